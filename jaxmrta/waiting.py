@@ -164,8 +164,17 @@ def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
 
 
 def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
-          dist: Sequence[Sequence[int]], *, max_steps: int | None = None):
+          dist: Sequence[Sequence[int]], *, max_steps: int | None = None,
+          events: dict | None = None):
     """TSWAP (module docstring): target swapping for unlabeled path finding with waits.
+
+    Args:
+      events: if given, a dict in which the run tallies (adding to counts already there):
+        ``steps`` (time steps run), ``swaps`` (target exchanges with a robot on its target),
+        ``rotations`` and ``rotated`` (deadlock rotations, and their members in all),
+        ``chain_hops`` (robots reached while following a chain of who-wants-whose-vertex),
+        ``moves``, and ``move_notices`` (per move, the robots then on vertices adjacent to the
+        vertex moved to).  The decentralized fallback counts its messages from these.
 
     Returns:
       ``(phi, paths)`` with trailing waits trimmed, or ``None`` if ``max_steps`` (default
@@ -182,9 +191,14 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
     def wanted(i: int) -> int:
         return _next_vertex(nbrs, dist[tgt[i]], pos[i])
 
+    n = dict.fromkeys(("steps", "swaps", "rotations", "rotated", "chain_hops", "moves",
+                       "move_notices"), 0)
+    out = None
     for _ in range(max_steps):
         if all(pos[i] == gv[tgt[i]] for i in range(N)):
-            return tgt, [trim(p) for p in traj]
+            out = tgt, [trim(p) for p in traj]
+            break
+        n["steps"] += 1
         for i in range(N):
             if pos[i] == gv[tgt[i]]:
                 continue
@@ -193,10 +207,13 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
                 continue
             if pos[j] == gv[tgt[j]]:
                 tgt[i], tgt[j] = tgt[j], tgt[i]
+                n["swaps"] += 1
                 continue
             cycle, seen = [i], {i}
             while True:  # follow who-wants-whose-vertex from i
                 nxt = where.get(wanted(cycle[-1]))
+                if nxt is not None:
+                    n["chain_hops"] += 1
                 if nxt is None or pos[nxt] == gv[tgt[nxt]] or (nxt in seen and nxt != i):
                     cycle = None
                     break
@@ -206,8 +223,10 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
                 seen.add(nxt)
             if cycle is not None:  # a_{l+1} takes a_l's target
                 old = [tgt[a] for a in cycle]
-                for n in range(len(cycle)):
-                    tgt[cycle[(n + 1) % len(cycle)]] = old[n]
+                for m in range(len(cycle)):
+                    tgt[cycle[(m + 1) % len(cycle)]] = old[m]
+                n["rotations"] += 1
+                n["rotated"] += len(cycle)
         for i in range(N):
             if pos[i] == gv[tgt[i]]:
                 continue
@@ -216,9 +235,15 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
                 del where[pos[i]]
                 where[u] = i
                 pos[i] = u
+                n["moves"] += 1
+                if events is not None:
+                    n["move_notices"] += sum(w in where for w in nbrs[u])
         for i in range(N):
             traj[i].append(pos[i])
-    return None
+    if events is not None:
+        for k, c in n.items():
+            events[k] = events.get(k, 0) + c
+    return out
 
 
 def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,

@@ -316,13 +316,14 @@ def test_waits_lower_the_failure_rate_under_stay():
     """Measured on this set (43 connected deployments): under "stay" without waits 34
     (dec-mdta), 40 (dec-mcta) and 36 (dec-random) are solved, with waits all 43 for each;
     under "vanish" all 43, with waits or without.  Asserted with a margin: waits never solve
-    fewer, under "stay" they solve at least 95% where without they solve at most 93%."""
+    fewer, under "stay" they solve all (the complete fallback) where without they solve at
+    most 93%."""
     without, runs = measure("stay", False)
     with_waits, runs_w = measure("stay", True)
     assert runs == runs_w and runs >= 40
     for i in INITIALS:
         assert with_waits[i] >= without[i]
-        assert with_waits[i] >= 0.95 * runs
+        assert with_waits[i] == runs
     assert sum(without.values()) <= 0.93 * 3 * runs
     vanish, _ = measure("vanish", False)
     vanish_w, _ = measure("vanish", True)
@@ -354,11 +355,18 @@ def test_rcom_rules_unchanged_with_waits():
         assert_wait_plan(instance, safe)
 
 
-def test_max_steps_still_stops_with_waits():
+def test_max_steps_hands_over_to_the_fallback_with_waits():
+    """Without waits max_steps stops the run (tests/test_decentral_simulate.py); with waits
+    the complete fallback takes over at that step and finishes it."""
     instance = make_instance(line(7), [0], [6])
     plan = run(instance, {"rcom": 2, "max_steps": 2, "allow_wait": True}, "random")
-    assert plan.status == "no_collision_free_plan" and "within 2 steps" in plan.reason
+    assert plan.status == "ok" and plan.reason == ""
+    assert "within 2 steps" in plan.stats["stuck"] and plan.stats["fallback_step"] == 2
     assert plan.paths == ((0, 1, 2, 3, 4, 5, 6),)
+    assert plan.stats["messages_fallback"] == 0  # nobody else to tell
+    assert plan.stats["messages_tswap_move"] == 0  # nobody adjacent to tell
+    assert plan.stats["tswap_moves"] == 4
+    assert_wait_plan(instance, plan)
 
 
 def test_solve_and_cli_allow_wait(tmp_path):
@@ -377,13 +385,15 @@ def test_solve_and_cli_allow_wait(tmp_path):
     assert main(["check", str(path), str(out)]) == 0
 
 
-def test_obstacle_maps_waits_and_deferrals(monkeypatch):
+def test_obstacle_maps_waits_deferrals_and_fallback(monkeypatch):
     """dec-random+gm (no CBAA: every deployment runs) on 80 seeded 7x7 grids with a quarter
     of the cells blocked, N from V/4 to V/2, R = 2.  Measured: under "stay" 33 solved without
-    waits, 67 with waits (60 if no pair may be deferred; 12 runs defer one); under "vanish"
-    70 and 78 (no deferral).  Asserted with a margin; every run's check agrees with it."""
+    waits; with waits all 80, graph modification alone (with deferrals) finishing 67 and the
+    complete fallback the other 13 (without deferrals it takes over in 20); under "vanish"
+    70 without waits, 80 with (the fallback ran twice).  Asserted: all solved with waits, and
+    the fallback ran where the local method gave up; every run's check agrees with it."""
     rng = np.random.default_rng(5)
-    solved, deferred = {}, 0
+    solved, fallbacks, deferred = {}, {}, 0
     for _ in range(80):
         r = obstacle_grid(rng, 7, 7, 0.25)
         V = r.n_vertices
@@ -404,11 +414,17 @@ def test_obstacle_maps_waits_and_deferrals(monkeypatch):
                 assert ok == (plan.status == "ok"), problem
                 key = (semantics, variant)
                 solved[key] = solved.get(key, 0) + (plan.status == "ok")
+                fallbacks[key] = fallbacks.get(key, 0) + (plan.stats["fallback_step"] >= 0)
                 if variant == "waits":
                     deferred += plan.stats["deferrals"] > 0
                 else:
                     assert plan.stats["deferrals"] == 0
-    assert solved["stay", "without"] <= 38
-    assert solved["stay", "waits"] >= 62 and deferred > 0
-    assert solved["stay", "no deferral"] < solved["stay", "waits"]
-    assert solved["vanish", "waits"] >= solved["vanish", "without"] + 5
+                if plan.stats["fallback_step"] >= 0:
+                    assert plan.status == "ok" and plan.reason == "" and plan.stats["stuck"]
+                    if semantics == "stay":
+                        assert check_plan(instance, plan, "vanish")[0]
+    assert solved["stay", "without"] <= 38 and fallbacks["stay", "without"] == 0
+    for key in [("stay", "waits"), ("stay", "no deferral"), ("vanish", "waits")]:
+        assert solved[key] == 80
+    assert 5 <= fallbacks["stay", "waits"] < fallbacks["stay", "no deferral"] and deferred > 0
+    assert solved["vanish", "without"] <= 75

@@ -32,10 +32,23 @@ from ..errors import JaxmrtaError
 #: * ``graph_send``: robot ``i`` sends ``f_k`` and ``gamma_k`` back (Algorithm 5, line 9);
 #: * ``wait_send``: with ``allow_wait`` (issue 6), robot ``i`` sends robot ``k`` a wait
 #:   schedule that ``k`` cannot derive from ``f_k, gamma_k`` (option 8 made ``k`` wait), once
-#:   per run of Algorithm 7 that does so.
+#:   per run of Algorithm 7 that does so;
+#:
+#: and those of the complete fallback (``allow_wait``, :mod:`.simulate`: TSWAP from the
+#: state at which graph modification gives up):
+#:
+#: * ``fallback``: the robot that gives up announces the switch to every other robot on the
+#:   roadmap (``n - 1`` sends; with a disconnected communication network this is an
+#:   idealisation: the announcement is assumed to reach everyone, relayed or not);
+#: * ``tswap_swap``: a target exchange with a robot parked on its target (request and reply:
+#:   2), and one per member of a deadlock rotation (each passes its target on);
+#: * ``tswap_chain``: one per hop of deadlock detection (a query passed to the robot on the
+#:   vertex that the chain's last robot wants);
+#: * ``tswap_move``: a robot that moves tells each robot then on a vertex adjacent to the
+#:   vertex it moved to (its new neighbours learn its position and target state).
 MESSAGE_KINDS: tuple[str, ...] = (
     "cbaa_bid", "cbaa_winner", "position", "state_request", "state_reply", "graph_send",
-    "wait_send",
+    "wait_send", "fallback", "tswap_swap", "tswap_chain", "tswap_move",
 )
 
 #: Relative slack on ``d_E <= R_com`` so that float32 coordinates do not drop a neighbour

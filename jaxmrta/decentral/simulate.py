@@ -83,8 +83,15 @@ from ..modify import (
     describe,
     evaluate_options,
 )
-from ..types import SEMANTICS, Evaluation
-from ..waiting import WAIT_OPTIONS, wait_candidates, wait_plan
+from ..types import SEMANTICS, UNREACHABLE, Evaluation
+from ..waiting import (
+    WAIT_OPTIONS,
+    goal_distances,
+    neighbour_lists,
+    tswap,
+    wait_candidates,
+    wait_plan,
+)
 from .cbaa import mcta_bids, mdta_bids, random_assignment, run_cbaa
 from .comm import RADIUS_SLACK, MessageCounter, check_rcom, neighbourhoods
 
@@ -355,8 +362,12 @@ class Execution(NamedTuple):
       status: ``"ok"`` or ``"no_collision_free_plan"``.
       reason: why not ``"ok"``.
       counters: goal_exchanges, edge_removals, gm_iterations, alg7_calls, waits (the wait
-        options applied; a later exchange or removal may drop a wait again), deferrals.
+        options applied; a later exchange or removal may drop a wait again), deferrals;
+        fallback_step (the step at which the complete fallback took over, ``-1`` if it did
+        not run), tswap_steps, tswap_swaps, tswap_rotations, tswap_moves (its run).
       busy: ``float[N]`` per-robot processing time of the execution phase, seconds.
+      stuck: why graph modification gave up when the fallback ran (``reason`` is then empty
+        if the fallback succeeded); ``""`` otherwise.
     """
 
     assignment: np.ndarray
@@ -366,6 +377,7 @@ class Execution(NamedTuple):
     reason: str
     counters: dict
     busy: np.ndarray
+    stuck: str = ""
 
 
 def _movable(robot: Robot, opts: DecentralOptions) -> bool:
@@ -413,7 +425,8 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation: Evaluatio
               for i, s in enumerate(instance.starts)]
     max_steps = opts.max_steps if opts.max_steps is not None else 10 * roadmap.n_vertices
     counters = dict(goal_exchanges=0, edge_removals=0, gm_iterations=0, alg7_calls=0, waits=0,
-                    deferrals=0)
+                    deferrals=0, fallback_step=-1, tswap_steps=0, tswap_swaps=0,
+                    tswap_rotations=0, tswap_moves=0)
     budget = wait_budget(roadmap, opts)
     seen: dict = {}
     status, reason = "ok", ""
@@ -480,6 +493,14 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation: Evaluatio
             r.busy += time.perf_counter() - t0
         t += 1
 
+    stuck = ""
+    if status != "ok" and opts.allow_wait:
+        why = _fallback(robots, t, instance, opts, counter, counters)
+        if why:
+            reason = f"{reason}; the complete fallback did not run or failed: {why}"
+        else:
+            status, reason, stuck = "ok", "", reason
+            t = max([t] + [len(r.trajectory) - 1 for r in robots])
     paths = [list(r.trajectory) for r in robots]
     if status != "ok":
         for r, p in zip(robots, paths, strict=True):
@@ -491,7 +512,52 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation: Evaluatio
                 p.extend(rest[1:])
     assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
     return Execution(assignment=assignment, paths=paths, steps=t, status=status, reason=reason,
-                     counters=counters, busy=np.array([r.busy for r in robots]))
+                     counters=counters, busy=np.array([r.busy for r in robots]), stuck=stuck)
+
+
+def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
+              counter: MessageCounter, counters: dict) -> str:
+    """The complete fallback (module docstring): TSWAP from the state at step ``t``.
+
+    The robots on the roadmap (under ``"vanish"`` those that have not arrived) start from
+    ``x_i(t)`` with their current goals; each robot's trajectory gets its TSWAP trajectory
+    appended and its state is set to its final goal, arrived.  Counts the messages
+    (``fallback``, ``tswap_*``) and charges TSWAP's processing time to its robots evenly.
+
+    Returns:
+      ``""`` on success, else why it could not run or failed (nothing is changed then).
+    """
+    t0 = time.perf_counter()
+    members = [r for r in robots if _present(r, opts)]
+    starts = [r.x for r in members]
+    phi = [r.state.goal for r in members]
+    gv = [int(g) for g in instance.goals]
+    dist = goal_distances(instance.roadmap, gv)
+    if len(set(starts)) < len(starts):
+        return f"two robots share a vertex at step {t}"
+    if any(dist[j][x] >= UNREACHABLE for j, x in zip(phi, starts, strict=True)):
+        return f"a robot's goal is unreachable from its vertex at step {t} (disconnected roadmap)"
+    counters["fallback_step"] = t
+    counter.send("fallback", len(members) - 1)
+    events: dict = {}
+    out = tswap(neighbour_lists(instance.roadmap), starts, gv, phi, dist, events=events)
+    counter.send("tswap_swap", 2 * events["swaps"] + events["rotated"])
+    counter.send("tswap_chain", events["chain_hops"])
+    counter.send("tswap_move", events["move_notices"])
+    for name in ("steps", "swaps", "rotations", "moves"):
+        counters[f"tswap_{name}"] += events[name]
+    share = (time.perf_counter() - t0) / max(1, len(members))
+    for r in members:
+        r.busy += share
+    if out is None:
+        return f"TSWAP did not finish within its step bound ({events['steps']} steps)"
+    for r, j, p in zip(members, *out, strict=True):
+        if len(p) > 1:  # moved: record the steps it stood still, then its TSWAP moves
+            r.trajectory.extend([r.x] * (t + 1 - len(r.trajectory)))
+            r.trajectory.extend(p[1:])
+        r.state = dataclasses.replace(r.state, start=p[-1], goal=int(j), path=(p[-1],))
+        r.arrived = True
+    return ""
 
 
 def _deferrable(ri: Robot, rk: Robot, ctx: PathContext) -> bool:
@@ -650,6 +716,8 @@ def solve_decentralized(instance, evaluation: Evaluation | None = None, options=
         **{f"messages_{kind}": n for kind, n in messages.items()},
         rcom=float(opts.rcom), rcom_required=need, **ex.counters,
     )
+    if ex.stuck:
+        stats["stuck"] = ex.stuck
     stats["wall_time"] = time.perf_counter() - wall0
     if opts.allow_wait:  # allow_wait, sum_of_costs and makespan, as the centralized plans
         return wait_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
