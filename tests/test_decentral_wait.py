@@ -1,8 +1,10 @@
 """The decentralized methods with waits (issue 6, ``allow_wait=True``): the star instance,
 parked robots that move on, realized plans that pass the independent checker in both
 semantics, the solved rates with and without waits on fixed seeded sets (grids, and grids
-with obstacles, where deferring an unresolved pair to the next step matters), wait messages,
-and the R_com rules (unchanged)."""
+with obstacles, where deferring an unresolved pair to the next step matters), the complete
+fallback (TSWAP where graph modification gives up: every run on a connected roadmap ends
+ok; a corridor where it is needed; its messages), wait messages, and the R_com rules
+(unchanged)."""
 
 import importlib
 import json
@@ -204,8 +206,8 @@ def deployment(rng, rows, cols, N):
 
 def test_many_seeded_deployments_pass_check_with_waits():
     """Every method, radii from 2 to beyond the diameter, both semantics: each plan declares
-    its waits and every plan that says ok passes check_plan (JSON route).  Under "vanish"
-    (as without waits) every run ends ok."""
+    its waits, every run ends ok (graph modification, else the complete fallback) and passes
+    check_plan (JSON route); under "stay" it passes under "vanish" too."""
     rng = np.random.default_rng(6)
     outcomes = {"ok": 0, "no_collision_free_plan": 0, "disconnected": 0}
     waited = 0
@@ -226,9 +228,10 @@ def test_many_seeded_deployments_pass_check_with_waits():
                     assert_wait_plan(instance, plan)
                     outcomes[plan.status] += 1
                     waited += plan.stats["waits"] > 0
-                    if semantics == "vanish":
-                        assert plan.status == "ok", plan.reason
-    assert outcomes["ok"] > 20 * outcomes["no_collision_free_plan"]
+                    assert plan.status == "ok", plan.reason
+                    if semantics == "stay":
+                        assert check_plan(instance, plan, "vanish")[0]
+    assert outcomes["ok"] > 300 and outcomes["no_collision_free_plan"] == 0
     assert waited > 0 and outcomes["disconnected"] > 0
 
 
@@ -271,9 +274,10 @@ def cases(draw):
 @settings(max_examples=60)
 @given(cases())
 def test_property_plans_with_waits_pass_check(case):
-    """Whatever the outcome, the run ends (bounded waits, the monitor, max_steps), its plan
-    declares its waits, and a plan that says ok passes the independent checker; under
-    "stay" it then passes under "vanish" too."""
+    """The run ends (bounded waits, the monitor, max_steps, then the fallback's bound), its
+    plan declares its waits, says ok (the roadmap is connected and R_com meets the
+    guarantee: the complete fallback) and passes the independent checker; under "stay" it
+    passes under "vanish" too."""
     instance, semantics, rcom = case
     ev = reference_evaluation(instance, semantics)
     for initial in INITIALS:
@@ -284,7 +288,8 @@ def test_property_plans_with_waits_pass_check(case):
             assert initial != "random"
             continue
         assert_wait_plan(instance, plan)
-        if plan.status == "ok" and semantics == "stay":
+        assert plan.status == "ok", plan.reason
+        if semantics == "stay":
             assert check_plan(instance, plan, "vanish")[0]
 
 
@@ -329,6 +334,166 @@ def test_waits_lower_the_failure_rate_under_stay():
     vanish_w, _ = measure("vanish", True)
     for i in INITIALS:
         assert vanish_w[i] >= vanish[i] >= 0.95 * runs
+
+
+# ---------------------------------------------------------------------------------------------
+# The complete fallback (TSWAP from the state where graph modification gives up)
+
+
+def test_seeded_open_and_obstacle_grids_all_solved():
+    """30 seeded deployments, open 6x6 grids and connected 7x7 obstacle maps in turn, N from
+    V/4 to V/2, R = 2 and 12, every initial, both semantics: every run ends ok and passes
+    the checker (a "stay" plan under "vanish" too).  Measured: the fallback ran in 5 of the
+    stay runs and 1 vanish run (dec-random and dec-mcta; dec-mdta's graph modification
+    finished alone on this set, its fallback runs in the corridor test below)."""
+    rng = np.random.default_rng(61)
+    runs, fallbacks = 0, 0
+    for trial in range(30):
+        r = obstacle_grid(rng, 7, 7, 0.25) if trial % 2 else grid(6, 6)
+        V = r.n_vertices
+        N = int(rng.integers(max(1, V // 4), max(1, V // 2) + 1))
+        instance = make_instance(r, rng.permutation(V)[:N].tolist(),
+                                 rng.permutation(V)[:N].tolist())
+        for semantics in SEMANTICS:
+            ev = reference_evaluation(instance, semantics)
+            for rcom in (2.0, 12.0):
+                for initial in INITIALS:
+                    opts = {"rcom": rcom, "semantics": semantics, "allow_wait": True}
+                    try:
+                        plan = solve_decentralized(instance, ev, opts, initial)
+                    except DisconnectedError:
+                        continue
+                    runs += 1
+                    assert plan.status == "ok", plan.reason
+                    assert check_plan(instance, plan)[0]
+                    if semantics == "stay":
+                        assert check_plan(instance, plan, "vanish")[0]
+                    fallbacks += plan.stats["fallback_step"] >= 0
+    assert runs >= 250 and fallbacks >= 3
+
+
+#: A corridor 0 - 1 - ... - 6 with a one-vertex pocket 7 above vertex 3.
+CORRIDOR = from_edges(8, [(v, v + 1) for v in range(6)] + [(3, 7)],
+                      coords=[[v, 0] for v in range(7)] + [[3, 1]])
+
+#: Per initial, a seeded corridor deployment (starts, goals, R_com) on which graph
+#: modification with waits gives up under "stay" (found by a seeded search).
+CORRIDOR_CASES = {
+    "mdta": ([1, 0, 4, 7, 2], [6, 5, 3, 2, 4], 12.0),
+    "mcta": ([3, 4, 5, 7, 6], [2, 0, 3, 6, 1], 12.0),
+    "random": ([3, 2, 5], [5, 6, 0], 2.0),
+}
+
+
+@pytest.mark.parametrize("initial", INITIALS)
+def test_corridor_needs_the_fallback(initial, monkeypatch):
+    """In the corridor the local method alone fails (with the fallback disabled the run ends
+    no_collision_free_plan); with it the run ends ok, collision-free in both semantics, and
+    records the step at which it switched, why, and its messages."""
+    starts, goals, rcom = CORRIDOR_CASES[initial]
+    instance = make_instance(CORRIDOR, starts, goals)
+    opts = {"rcom": rcom, "semantics": "stay", "allow_wait": True}
+    with monkeypatch.context() as m:
+        m.setattr(simulate_module, "_fallback", lambda *args: "disabled")
+        alone = run(instance, opts, initial)
+    assert alone.status == "no_collision_free_plan" and "disabled" in alone.reason
+    assert alone.stats["fallback_step"] == -1
+    plan = run(instance, opts, initial)
+    assert plan.status == "ok" and plan.reason == ""
+    s = plan.stats
+    assert s["fallback_step"] >= 0 and s["stuck"] in alone.reason
+    assert s["messages_fallback"] == instance.n_robots - 1  # "stay": everyone is present
+    assert s["tswap_moves"] > 0 and s["messages_tswap_move"] >= 0
+    assert_wait_plan(instance, plan)
+    for semantics in SEMANTICS:
+        assert check_plan(instance, plan, semantics)[0]
+    assert sorted(plan.assignment) == list(range(instance.n_robots))
+
+
+def test_tswap_events_by_hand():
+    """The tallies behind the fallback's messages, on two tiny cases worked by hand.
+
+    Line 0 - 1 - 2, robot 0 at v0 for v2, robot 1 parked on its target v1: robot 0 swaps
+    targets with it (1 swap); robot 1 moves to v2 (no robot next to v2 then), robot 0 to v1
+    one step later (robot 1 on v2 is next to it: 1 notice).  Triangle, each robot wanting the
+    next one's vertex: a deadlock found in 3 chain hops and one rotation of 3; no move."""
+    from jaxmrta.waiting import goal_distances, neighbour_lists, tswap
+
+    r = line(3)
+    events = {}
+    out = tswap(neighbour_lists(r), [0, 1], [2, 1], [0, 1], goal_distances(r, [2, 1]),
+                events=events)
+    assert out == ([1, 0], [[0, 0, 1], [1, 2]])
+    assert events == {"steps": 2, "swaps": 1, "rotations": 0, "rotated": 0, "chain_hops": 0,
+                      "moves": 2, "move_notices": 1}
+    tri = from_edges(3, [(0, 1), (1, 2), (0, 2)], coords=[[0, 0], [1, 0], [0, 1]])
+    events = {"moves": 5}  # tallies add to what is there
+    out = tswap(neighbour_lists(tri), [0, 1, 2], [1, 2, 0], [0, 1, 2],
+                goal_distances(tri, [1, 2, 0]), events=events)
+    assert out == ([2, 0, 1], [[0], [1], [2]])
+    assert events == {"steps": 1, "swaps": 0, "rotations": 1, "rotated": 3, "chain_hops": 3,
+                      "moves": 5, "move_notices": 0}
+
+
+def test_fallback_messages_follow_the_tswap_tallies(monkeypatch):
+    """The fallback's message kinds are the TSWAP tallies as comm.MESSAGE_KINDS defines them
+    (captured from the run), the total is the sum of the kinds, and under "vanish" only the
+    robots still on the roadmap take part and hear of the switch."""
+    from jaxmrta import waiting
+
+    seen = []
+
+    def spy(*args, **kwargs):
+        out = waiting.tswap(*args, **kwargs)
+        seen.append((len(args[1]), dict(kwargs["events"])))
+        return out
+
+    monkeypatch.setattr(simulate_module, "tswap", spy)
+    checked = 0
+    for semantics in SEMANTICS:
+        for initial, (starts, goals, rcom) in CORRIDOR_CASES.items():
+            instance = make_instance(CORRIDOR, starts, goals)
+            plan = run(instance, {"rcom": rcom, "semantics": semantics, "allow_wait": True},
+                       initial)
+            assert plan.status == "ok"
+            assert_wait_plan(instance, plan)
+            s = plan.stats
+            if s["fallback_step"] < 0:
+                assert not any(s[f"messages_{k}"] for k in ("fallback", "tswap_swap",
+                                                             "tswap_chain", "tswap_move"))
+                continue
+            n, ev = seen.pop()
+            assert n <= instance.n_robots and (semantics == "vanish" or n == instance.n_robots)
+            assert s["messages_fallback"] == n - 1
+            assert s["messages_tswap_swap"] == 2 * ev["swaps"] + ev["rotated"]
+            assert s["messages_tswap_chain"] == ev["chain_hops"]
+            assert s["messages_tswap_move"] == ev["move_notices"]
+            assert (s["tswap_steps"], s["tswap_swaps"], s["tswap_rotations"],
+                    s["tswap_moves"]) == (ev["steps"], ev["swaps"], ev["rotations"], ev["moves"])
+            checked += 1
+    assert checked >= 3 and not seen
+
+
+def test_without_waits_the_fallback_never_runs():
+    """allow_wait=False: the corridor runs fail as before, with no fallback and no message of
+    its kinds."""
+    for initial, (starts, goals, rcom) in CORRIDOR_CASES.items():
+        instance = make_instance(CORRIDOR, starts, goals)
+        plan = run(instance, {"rcom": rcom, "semantics": "stay"}, initial)
+        assert plan.status == "no_collision_free_plan"
+        s = plan.stats
+        assert s["fallback_step"] == -1 and "stuck" not in s
+        assert s["messages_fallback"] == s["messages_tswap_move"] == 0
+
+
+def test_fallback_needs_a_connected_roadmap():
+    """Two components, a goal in the other one: nothing can reach it, the fallback does not
+    run (TSWAP's completeness needs a connected graph) and the reason says both."""
+    two = from_edges(4, [(0, 1), (2, 3)], coords=[[0, 0], [1, 0], [5, 0], [6, 0]])
+    instance = make_instance(two, [0, 2], [3, 1])
+    plan = run(instance, {"rcom": 2, "semantics": "stay", "allow_wait": True}, "random")
+    assert plan.status == "no_collision_free_plan" and plan.stats["fallback_step"] == -1
+    assert "cannot reach" in plan.reason and "disconnected roadmap" in plan.reason
 
 
 # ---------------------------------------------------------------------------------------------
