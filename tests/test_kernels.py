@@ -183,8 +183,10 @@ def test_packed_batch_unpacks_to_the_boolean_graph():
     for semantics in ("vanish", "stay"):
         bits = conflict_bits_batch(roadmap_tables(R), s, g, semantics)
         A = evaluate(R, s, g, semantics).A
-        assert bits.dtype == jnp.uint32 and bits.shape == (5, 7, 7, 7, 1)
+        assert bits.dtype == jnp.uint32 and bits.shape == (5, 7, 7, 2)  # 49 bits: 2 words
         np.testing.assert_array_equal(jax.vmap(unpack_conflicts)(bits), A)
+        np.testing.assert_array_equal(unpack_conflicts(bits), A)  # batch axes
+        assert not (np.asarray(bits[..., 1]) >> (49 - 32)).any()  # padding bits clear
 
 
 def test_first_collision_point_matches_host_primitive():

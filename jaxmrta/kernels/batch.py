@@ -1,11 +1,13 @@
 """Jitted batch entry points: deployment sampling, chunked evaluation, device-side MDTA.
 
 Memory.  One deployment's evaluation holds ``4 N^2 (T+2)`` bytes of ``D`` and paths and
-``N^4`` bytes of ``A``; building ``A`` needs, per deployment, about
-``4 W (T+1) (V + 2E + 2 N^2)`` bytes of bit tables and gathered words (``W = ceil(N^2/32)``)
-plus ``5 N^4`` bytes while unpacking.  At (10x10, N = 30): 0.8 MB of output and about 7 MB of
-work per deployment, so a chunk of 256 deployments peaks near 2 GB.  :func:`iter_evaluate`
-walks any batch size in such chunks, holding one chunk at a time.
+``N^4`` bytes of ``A``; building ``A`` needs, per deployment, the occupancy table of
+:func:`~jaxmrta.kernels.conflicts.conflict_bits`, ``4 (T+2)(V+1) W`` bytes
+(``W = ceil(N^2 / 32)``; three such tables under ``"stay"``), ``4 N^2 W`` bytes of packed rows
+and about ``16 N^2 (T+2)`` bytes of indices; the unpacking to booleans runs over the whole
+chunk at once, ``N^4`` bytes per deployment.  At (10x10, N = 30): 0.8 MB of output and about
+0.5 MB of work per deployment; at (13x13, N = 40) 2.6 MB and 1.5 MB.  :func:`iter_evaluate`
+walks any batch size in chunks, holding one chunk at a time.
 """
 
 from __future__ import annotations
@@ -20,7 +22,13 @@ import optax
 
 from ..roadmap import Roadmap
 from ..types import Evaluation, RoadmapTables
-from .conflicts import assignment_collisions, conflict_bits, evaluate_deployment, trajectories
+from .conflicts import (
+    assignment_collisions,
+    conflict_bits,
+    distance_matrix,
+    trajectories,
+    unpack_conflicts,
+)
 from .tables import roadmap_tables
 
 #: Default deployments per chunk of :func:`iter_evaluate`.
@@ -83,21 +91,27 @@ def evaluate_batch(tables: RoadmapTables, starts: jax.Array, goals: jax.Array,
                    semantics: str = "vanish") -> Evaluation:
     """:func:`evaluate_deployment` over ``starts, goals: int32[B, N]``, jitted.
 
-    Equal to ``jax.vmap(evaluate_deployment)``; it maps over deployments in groups of
-    ``MAP_GROUP`` so that each deployment's loops stop at its own trajectory lengths.
+    Equal to ``jax.vmap(evaluate_deployment)``.  It maps over deployments in groups of
+    ``MAP_GROUP`` so that each deployment's loops stop at its own trajectory lengths, and
+    unpacks the batch's bit-packed graphs to ``A`` in one pass.
     """
-    return jax.lax.map(lambda sg: evaluate_deployment(tables, sg[0], sg[1], semantics),
-                       (starts, goals), batch_size=MAP_GROUP)
+
+    def one(sg):
+        paths = trajectories(tables, sg[0], sg[1])
+        return (distance_matrix(tables, sg[0], sg[1]), paths,
+                conflict_bits(tables, paths, sg[1], semantics))
+
+    D, paths, bits = jax.lax.map(one, (starts, goals), batch_size=MAP_GROUP)
+    return Evaluation(D=D, paths=paths, A=unpack_conflicts(bits))
 
 
 @functools.partial(jax.jit, static_argnames=("semantics",))
 def conflict_bits_batch(tables: RoadmapTables, starts: jax.Array, goals: jax.Array,
                         semantics: str = "vanish") -> jax.Array:
-    """``uint32[B, N, N, N, ceil(N/32)]`` the batch's conflict graphs, bit-packed.
+    """``uint32[B, N, N, ceil(N^2 / 32)]`` the batch's conflict graphs, bit-packed.
 
-    The same graphs as :func:`evaluate_batch`'s ``A`` (``unpack_conflicts`` per deployment
-    gives it back) in an eighth of the memory at ``N <= 32``, and without the cost of writing
-    ``N^4`` booleans.
+    The same graphs as :func:`evaluate_batch`'s ``A`` (:func:`unpack_conflicts` gives it
+    back) in an eighth of the memory, and without the cost of writing ``N^4`` booleans.
     """
 
     def one(sg):

@@ -3,36 +3,48 @@
 Every function here is pure and written for one deployment; batch with ``jax.vmap`` (see
 :mod:`jaxmrta.kernels.batch` for the jitted, chunked batch entry points).
 
-The conflict graph is built from bit sets, not all-pairs comparisons.  A canonical trajectory
-is a shortest path, so it is at vertex ``v`` exactly at time ``d(x_i, v)``: time need not be
-stored.  ``visits: uint32[V, N]`` holds in bit ``h`` of ``visits[v, k]`` whether ``xi_kh``
-passes ``v`` (one word per block of 32 goals).  Row ``(i, j)`` of the conflict graph, one
-word per robot ``k`` with a bit per goal ``h``, is then
+The conflict graph is built from bit sets, not all-pairs comparisons.  The ``Q = N^2``
+trajectories are numbered ``b = k N + h`` (``xi_kh``), and a set of trajectories is a row of
+``W = ceil(Q / 32)`` words: bit ``b % 32`` of word ``b // 32``.  The occupancy table
+``occ: uint32[T+2, V+1, W]`` holds in ``occ[t, v]`` the trajectories at vertex ``v`` at time
+``t`` (vertex ``V`` is an empty dummy that padded steps point at).  Row ``(i, j)`` of the
+conflict graph is then
 
-* Definition 1(a), the same vertex at the same time ``t``:
-  ``OR_t visits[xi_ij^t, k]`` where ``d(x_k, xi_ij^t) = t``;
+* Definition 1(a), the same vertex at the same time: ``OR_t occ[t, xi_ij^t]``;
 * Definition 1(b), a swap along one edge during ``t -> t+1``:
-  ``OR_t visits[xi_ij^t, k] & visits[xi_ij^{t+1}, k]`` where ``d(x_k, xi_ij^{t+1}) = t`` and
-  ``d(x_k, xi_ij^t) = t + 1`` (a shortest path holds one vertex per distance, so those two
-  visits are consecutive steps of ``xi_kh``);
-* under ``"stay"``, also ``xi_ij`` passing goal ``g_h`` after robot ``k`` parked there
-  (``D_ih > D_kh``), or ``xi_kh`` passing ``g_j`` after robot ``i`` parked (``D_kj > D_ij``).
+  ``OR_t occ[t+1, xi_ij^t] & occ[t, xi_ij^{t+1}]`` (the other robot is at ``xi_ij^{t+1}`` at
+  ``t`` and at ``xi_ij^t`` at ``t + 1``);
+* under ``"stay"``, the first term also holds the robots parked at ``v`` before ``t``
+  (``park[t, v]``: an exclusive prefix OR over time of the arrivals at ``v``), and
+  ``xi_ij`` parked at ``g_j`` meets every trajectory through ``g_j`` after its arrival
+  ``D_ij``: ``late[D_ij + 1, g_j]``, a suffix OR of ``occ`` over time;
 
-The tables are ``O(V N)`` words and stay in cache; a row costs ``O(D_ij N)`` word operations:
-rows are sorted by trajectory length and processed in blocks whose time loop ends at the
-block's longest trajectory.  The loops have data-dependent trip counts, so the batch entry
-points map over deployments (``lax.map``) rather than ``vmap`` them; ``vmap`` stays correct.
+then the bits of robot ``i`` (``k = i``) and of goal ``j`` (``h = j``) are cleared (Section 4.2).
+Time is explicit, so these rows are exact for any trajectories padded with ``-1``, not only
+shortest paths.  The table is ``(T+2)(V+1)W`` words (0.9 MB at (13x13, N = 40)) and stays in
+cache; a row costs ``3 W`` gathered words per step: rows are sorted by trajectory length and
+processed in blocks whose time loop ends at the block's longest trajectory.  The loops have
+data-dependent trip counts, so the batch entry points map over deployments (``lax.map``)
+rather than ``vmap`` them; ``vmap`` stays correct.
 """
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..types import NO_VERTEX, Evaluation, RoadmapTables
 
 #: Rows of the conflict graph processed together by :func:`conflict_bits`.
 ROW_BLOCK = 32
+
+
+def bit_words(n_robots: int) -> int:
+    """``W = ceil(N^2 / 32)``: words of one bit-packed row of the conflict graph."""
+    return -(-n_robots * n_robots // 32)
 
 
 def distance_matrix(tables: RoadmapTables, starts: jax.Array, goals: jax.Array) -> jax.Array:
@@ -56,101 +68,107 @@ def trajectories(tables: RoadmapTables, starts: jax.Array, goals: jax.Array) -> 
     return jnp.moveaxis(steps, 0, -1)
 
 
+@functools.cache
+def _row_masks(n_robots: int) -> np.ndarray:
+    """``uint32[N, N, W]``: the bits of row ``(i, j)`` that Section 4.2 excludes, ``k = i`` or
+    ``h = j`` (a host constant per ``N``)."""
+    N, W = n_robots, bit_words(n_robots)
+    b = np.arange(W * 32)
+    k, h = b // N, b % N
+    r = np.arange(N)
+    drop = ((k[None, None] == r[:, None, None]) | (h[None, None] == r[None, :, None])) & (b < N * N)
+    words = drop.reshape(N, N, W, 32).astype(np.uint64) << np.arange(32, dtype=np.uint64)
+    return words.sum(axis=-1).astype(np.uint32)
+
+
+def _length_order(length: jax.Array, horizon: int) -> jax.Array:
+    """``int32[Q]`` row indices by descending ``length`` (ties by index): one sort of int keys
+    (about 5x faster on the CPU than ``argsort``'s key-index pairs)."""
+    Q = length.shape[0]
+    key = (horizon + 1 - length) * Q + jnp.arange(Q, dtype=jnp.int32)
+    return jnp.sort(key) % Q
+
+
 def conflict_bits(
     tables: RoadmapTables, paths: jax.Array, goals: jax.Array, semantics: str = "vanish"
 ) -> jax.Array:
-    """``uint32[N, N, N, Wh]`` bit-packed conflict graph: bit ``h % 32`` of word
-    ``[i, j, k, h // 32]`` is ``A[i, j, k, h]`` (see the module docstring), ``Wh = ceil(N/32)``.
+    """``uint32[N, N, W]`` bit-packed conflict graph, ``W = ceil(N^2 / 32)``: bit
+    ``(k N + h) % 32`` of word ``[i, j, (k N + h) // 32]`` is ``A[i, j, k, h]`` (module
+    docstring).
 
     Args:
       tables: the roadmap's tables.
-      paths: ``int32[N, N, T+1]`` canonical trajectories from :func:`trajectories` (they must
-        be shortest paths; ``paths[i, 0, 0]`` is robot ``i``'s start).
-      goals: ``int32[N]``.
+      paths: ``int32[N, N, T+1]`` trajectories padded with ``-1`` after arrival (from
+        :func:`trajectories`).
+      goals: ``int32[N]`` goal vertices (where robots park under ``"stay"``).
       semantics: ``"vanish"`` or ``"stay"`` (static).
 
     Bits with ``i == k`` or ``j == h`` are cleared (Section 4.2: no edge between two
-    assignments of one robot or of one goal).
+    assignments of one robot or of one goal), as are the ``32 W - N^2`` padding bits.
     """
     if semantics not in ("vanish", "stay"):
         raise ValueError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
     N, _, S = paths.shape
-    Wh = (N + 31) // 32
-    from_start = tables.dist[paths[:, 0, 0]].T  # [V, N]: d(x_k, v)
+    Q, W, V = N * N, bit_words(N), tables.n_vertices
     valid = paths >= 0
-    at = jnp.maximum(paths, 0)
-    goal = jnp.arange(N)
-    bit = jnp.left_shift(jnp.uint32(1), (goal % 32).astype(jnp.uint32))  # [N]
-    robot = jnp.broadcast_to(goal[:, None, None], paths.shape)
-    word = jnp.broadcast_to((goal // 32)[None, :, None], paths.shape)
-    # A simple path passes a vertex once, so each cell gets each goal's bit once: add is OR.
-    visits = jnp.zeros((tables.n_vertices, N, Wh), jnp.uint32).at[at, robot, word].add(
-        jnp.where(valid, bit[None, :, None], jnp.uint32(0))
-    )
+    at = jnp.where(valid, paths, V).reshape(Q, S)  # padded steps at the dummy vertex V
+    b = jnp.arange(Q, dtype=jnp.int32)
+    word = b // 32
+    bit = jnp.left_shift(jnp.uint32(1), (b % 32).astype(jnp.uint32))  # [Q]
+    # occ[t, v]: trajectories at v at time t.  One trajectory is at one vertex at a time, so
+    # each (t, v, word) gets each bit at most once and the scatter's add is an OR; the
+    # dummy row V only receives zeros.  A flat index scatters faster than a 3-d one.
+    cell = (jnp.arange(S, dtype=jnp.int32)[None, :] * (V + 1) + at) * W + word[:, None]
+    occ = jnp.zeros(((S + 1) * (V + 1) * W,), jnp.uint32).at[cell.reshape(-1)].add(
+        jnp.where(valid.reshape(Q, S), bit[:, None], jnp.uint32(0)).reshape(-1)
+    ).reshape(S + 1, V + 1, W)
+    length = valid.reshape(Q, S).sum(axis=-1).astype(jnp.int32)  # D_ij + 1
+    here = occ
+    if semantics == "stay":
+        # Arrivals: trajectory b reaches goal g_h at time length_b - 1 and parks there.
+        goal_of = jnp.broadcast_to(goals[None, :], (N, N)).reshape(Q)
+        arrived = jnp.where(length > 0, length - 1, S + 1)  # an unreachable goal: none
+        arrive = jnp.zeros_like(occ).at[arrived, goal_of, word].add(bit, mode="drop")
+        park = jax.lax.associative_scan(jnp.bitwise_or, arrive, axis=0)
+        here = occ | jnp.concatenate([jnp.zeros_like(park[:1]), park[:-1]])  # parked before t
+        late = jax.lax.associative_scan(jnp.bitwise_or, occ, axis=0, reverse=True)
 
     # Rows are processed in blocks of ROW_BLOCK, longest trajectories first, and each block's
     # time loop stops at its longest trajectory: no work is spent after arrival.
-    Q = N * N
-    length = valid.reshape(Q, S).sum(axis=-1)
-    order = jnp.argsort(-length)
+    order = _length_order(length, S)
     n_blocks = -(-Q // ROW_BLOCK)
     Qp = n_blocks * ROW_BLOCK
-    at_q = jnp.zeros((Qp, S), jnp.int32).at[:Q].set(at.reshape(Q, S)[order])
-    valid_q = jnp.zeros((Qp, S), bool).at[:Q].set(valid.reshape(Q, S)[order])
+    at_q = jnp.full((Qp, S + 1), V, jnp.int32).at[:Q, :S].set(at[order])
     length_q = jnp.zeros(Qp, jnp.int32).at[:Q].set(length[order])
 
-    def block(b, out):
-        a = jax.lax.dynamic_slice(at_q, (b * ROW_BLOCK, 0), (ROW_BLOCK, S))
-        ok = jax.lax.dynamic_slice(valid_q, (b * ROW_BLOCK, 0), (ROW_BLOCK, S))
+    def block(i, out):
+        a = jax.lax.dynamic_slice(at_q, (i * ROW_BLOCK, 0), (ROW_BLOCK, S + 1))
 
-        def step(t, row):  # row: [ROW_BLOCK, N, Wh]
-            nxt = jnp.minimum(t + 1, S - 1)
-            u, v = a[:, t], a[:, nxt]
-            here, there = visits[u], visits[v]  # [ROW_BLOCK, N, Wh]
-            t_u, t_v = from_start[u][..., None], from_start[v][..., None]  # [ROW_BLOCK, N, 1]
-            met = ok[:, t, None, None] & (t_u == t)
-            swap = (ok[:, nxt] & (t + 1 < S))[:, None, None] & (t_v == t) & (t_u == t + 1)
-            return row | jnp.where(met, here, 0) | jnp.where(swap, here & there, 0)
+        def step(t, row):  # row: [ROW_BLOCK, W]
+            u, v = a[:, t], a[:, t + 1]
+            return row | here[t][u] | (occ[t + 1][u] & occ[t][v])
 
-        zero = jnp.zeros((ROW_BLOCK, N, Wh), jnp.uint32)
-        rows = jax.lax.fori_loop(0, length_q[b * ROW_BLOCK], step, zero)
-        return jax.lax.dynamic_update_slice(out, rows, (b * ROW_BLOCK, 0, 0))
+        rows = jax.lax.fori_loop(0, length_q[i * ROW_BLOCK], step,
+                                 jnp.zeros((ROW_BLOCK, W), jnp.uint32))
+        return jax.lax.dynamic_update_slice(out, rows, (i * ROW_BLOCK, 0))
 
-    sorted_rows = jax.lax.fori_loop(0, n_blocks, block, jnp.zeros((Qp, N, Wh), jnp.uint32))
-    rows = jnp.zeros((Q, N, Wh), jnp.uint32).at[order].set(sorted_rows[:Q]).reshape(N, N, N, Wh)
-    if semantics == "stay":
-        D = tables.dist[paths[:, 0, 0][:, None], goals[None, :]]
-        parked = _parked(paths, goals, D)  # [N, N, N, N]
-        lane = jnp.where((goal // 32)[:, None] == jnp.arange(Wh)[None, :], bit[:, None], 0)
-        lane = lane[None, None, None].astype(jnp.uint32)  # [1, 1, 1, N, Wh]
-        rows = rows | jnp.sum(jnp.where(parked[..., None], lane, jnp.uint32(0)), axis=3,
-                              dtype=jnp.uint32)
-    own_goal = jnp.zeros((N, Wh), jnp.uint32).at[goal, goal // 32].set(bit)  # [j, w]: bit j
-    rows = rows & ~own_goal[None, :, None, :]
-    return jnp.where((goal[:, None] == goal[None, :])[:, None, :, None], jnp.uint32(0), rows)
-
-
-def _parked(paths: jax.Array, goals: jax.Array, D: jax.Array) -> jax.Array:
-    """``bool[N, N, N, N]`` the ``"stay"`` collisions with a parked robot.
-
-    ``xi_ij`` passes ``g_h`` at ``D_ih`` after robot ``k`` parked there at ``D_kh``, or
-    ``xi_kh`` passes ``g_j`` at ``D_kj`` after robot ``i`` parked there at ``D_ij``.  (At equal
-    times it is an ordinary vertex collision.)
-    """
-    passes = (paths[:, :, :, None] == goals[None, None, None, :]).any(axis=2)  # [i, j, h]
-    later = D[:, None, :] > D[None, :, :]  # [i, k, h]: D_ih > D_kh
-    first = passes[:, :, None, :] & later[:, None, :, :]
-    # second[i, j, k, h] = passes[k, h, j] & (D_kj > D_ij) = first[k, h, i, j]
-    return first | jnp.transpose(first, (2, 3, 0, 1))
+    sorted_rows = jax.lax.fori_loop(0, n_blocks, block, jnp.zeros((Qp, W), jnp.uint32))
+    rank = jnp.zeros(Q, jnp.int32).at[order].set(b)  # row q is sorted row rank[q]
+    rows = sorted_rows[rank]
+    if semantics == "stay":  # xi_ij parked at g_j from D_ij on
+        rows = rows | jnp.where((length > 0)[:, None], late[length, goal_of], jnp.uint32(0))
+    return rows.reshape(N, N, W) & ~jnp.asarray(_row_masks(N))
 
 
 def unpack_conflicts(bits: jax.Array) -> jax.Array:
-    """``bool[N, N, N, N]`` conflict-graph adjacency ``A`` from :func:`conflict_bits`."""
-    N = bits.shape[0]
-    h = jnp.arange(N)
-    mask = jnp.left_shift(jnp.uint32(1), (h % 32).astype(jnp.uint32)).reshape(1, 1, 1, N)
-    words = bits if bits.shape[-1] == 1 else bits[..., h // 32]  # [N, N, N, 1 or N]
-    return (words & mask) != 0
+    """``bool[..., N, N, N, N]`` conflict-graph adjacency ``A`` from :func:`conflict_bits`'s
+    ``uint32[..., N, N, W]`` (any leading batch axes: one elementwise pass, no gather)."""
+    N = bits.shape[-2]
+    lead = bits.shape[:-3]
+    shift = jnp.arange(32, dtype=jnp.uint32).reshape((1,) * bits.ndim + (32,))
+    flags = (bits[..., None] >> shift) & 1  # [..., N, N, W, 32]
+    flags = flags.reshape(*lead, N, N, -1)[..., : N * N]
+    return flags.reshape(*lead, N, N, N, N).astype(bool)
 
 
 def conflict_graph(
