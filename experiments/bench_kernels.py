@@ -1,12 +1,17 @@
 """Kernel benchmark: deployments per second for full conflict graphs, against the reference.
 
-    python experiments/bench_kernels.py [--devices C] [--sizes 1000,10000] [--reference 2]
+    python experiments/bench_kernels.py [--sizes 1000,10000] [--workers W] [--chunk C]
+                                        [--reference 2] [--devices 1]
 
 Prints one table: for (10x10 grid, N = 30) and (13x13 grid, N = 40) at each batch size B,
-the compile time (first chunk, apart), deployments/s of D + trajectories + conflict graph
-A [B, N, N, N, N], the plain-Python reference's deployments/s measured in the same run, their
-ratio, and the process's peak resident memory.  ``--devices C`` exposes C host devices to XLA
-(one chunk is split across them); it must be set before JAX starts, so it is applied here.
+the compile time (first chunk, apart), deployments/s of ``iter_evaluate`` (D + trajectories
++ the conflict graph A [B, N, N, N, N] as booleans) with its defaults (``W`` chunks in
+flight, one per core; chunks of ``default_chunk(N)``), the same with one chunk at a time
+("1 thread"), the bit-packed graphs (``conflict_bits_batch``, lossless, ``uint32[B, N, N,
+ceil(N^2/32)]``) with ``W`` threads, the plain-Python reference's deployments/s measured in
+the same run, the ratio of the boolean rate to it, and the process's peak resident memory.
+``--devices C`` exposes C host devices to XLA (each chunk is then split across them); it must
+be set before JAX starts, so it is applied here.
 """
 
 from __future__ import annotations
@@ -17,13 +22,15 @@ import platform
 import resource
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--devices", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--devices", type=int, default=1)
     ap.add_argument("--sizes", default="1000,10000")
-    ap.add_argument("--chunk", type=int, default=128)
+    ap.add_argument("--chunk", type=int, default=None, help="default: default_chunk(N)")
+    ap.add_argument("--workers", type=int, default=None, help="default: the CPU count")
     ap.add_argument("--reference", type=int, default=2, help="deployments for the reference")
     args = ap.parse_args()
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
@@ -37,21 +44,40 @@ def main() -> None:
     from jaxmrta import roadmap as rm
     from jaxmrta.kernels import (
         conflict_bits_batch,
-        evaluate,
         iter_evaluate,
         roadmap_tables,
         sample_deployments,
     )
+    from jaxmrta.kernels.batch import default_chunk, default_workers
 
+    workers = args.workers or default_workers()
     sizes = [int(x) for x in args.sizes.split(",")]
     print(f"# jaxmrta kernel benchmark: {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores, jax {jax.__version__}, {jax.local_device_count()} "
-          f"{jax.default_backend()} device(s), chunk {args.chunk}")
-    print("| roadmap | N | B | compile s | deployments/s | packed deployments/s | reference deployments/s "
-          "| speed-up | peak RSS GB |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, jax {jax.__version__}, "
+          f"{jax.local_device_count()} {jax.default_backend()} device(s), {workers} workers")
+    print("| roadmap | N | B | chunk | compile s | deployments/s | 1 thread | packed deployments/s "
+          "| reference deployments/s | speed-up | peak RSS GB |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+
+    def boolean_rate(R, s, g, chunk, w):
+        t = time.perf_counter()
+        for _, ev in iter_evaluate(R, s, g, chunk=chunk, workers=w):
+            jax.block_until_ready(ev.A)
+        return s.shape[0] / (time.perf_counter() - t)
+
+    def packed_rate(tables, s, g, chunk, w):
+        def one(lo):
+            return jax.block_until_ready(conflict_bits_batch(tables, s[lo : lo + chunk],
+                                                             g[lo : lo + chunk])).shape
+        lows = [lo for lo in range(0, s.shape[0], chunk) if lo + chunk <= s.shape[0]]
+        t = time.perf_counter()
+        with ThreadPoolExecutor(w) as pool:
+            list(pool.map(one, lows))
+        return len(lows) * chunk / (time.perf_counter() - t)
+
     for (n, N) in [(10, 30), (13, 40)]:
         R = rm.grid(n, n)
+        chunk = args.chunk or default_chunk(N)
         # Reference: plain Python on a few deployments of the same study.
         s, g = sample_deployments(0, R, N, args.reference)
         nbrs = reference.adjacency_lists(R.adjacency.tolist())
@@ -60,29 +86,20 @@ def main() -> None:
             xi = reference.trajectories(nbrs, np.asarray(s[b]).tolist(), np.asarray(g[b]).tolist())
             reference.conflict_graph(xi)
         ref_rate = args.reference / (time.perf_counter() - t)
+        tables = roadmap_tables(R)
         for B in sizes:
             s, g = sample_deployments(0, R, N, B)
+            s, g = np.asarray(s), np.asarray(g)
             t = time.perf_counter()
-            jax.block_until_ready(evaluate(R, s[: args.chunk], g[: args.chunk]).A)  # compile
-            it = iter_evaluate(R, s[: args.chunk], g[: args.chunk], chunk=args.chunk)
-            for _, ev in it:
-                jax.block_until_ready(ev.A)
+            boolean_rate(R, s[: 2 * chunk], g[: 2 * chunk], chunk, workers)  # compile
+            jax.block_until_ready(conflict_bits_batch(tables, s[:chunk], g[:chunk]))
             compile_s = time.perf_counter() - t
-            t = time.perf_counter()
-            for _, ev in iter_evaluate(R, s, g, chunk=args.chunk):
-                jax.block_until_ready(ev.A)
-            rate = B / (time.perf_counter() - t)
-            # The same conflict graphs bit-packed (no N^4 booleans written), same chunks.
-            tables = roadmap_tables(R)
-            jax.block_until_ready(conflict_bits_batch(tables, s[: args.chunk], g[: args.chunk]))
-            t = time.perf_counter()
-            for lo in range(0, B, args.chunk):
-                jax.block_until_ready(conflict_bits_batch(tables, s[lo : lo + args.chunk],
-                                                          g[lo : lo + args.chunk]))
-            packed = B / (time.perf_counter() - t)
+            rate = boolean_rate(R, s, g, chunk, workers)
+            single = boolean_rate(R, s, g, chunk, 1)
+            packed = packed_rate(tables, s, g, chunk, workers)
             rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-            print(f"| {n}x{n} grid | {N} | {B} | {compile_s:.1f} | {rate:,.0f} | {packed:,.0f} | {ref_rate:.2f} "
-                  f"| {rate / ref_rate:,.0f}x | {rss:.1f} |", flush=True)
+            print(f"| {n}x{n} grid | {N} | {B} | {chunk} | {compile_s:.1f} | {rate:,.0f} | {single:,.0f} "
+                  f"| {packed:,.0f} | {ref_rate:.2f} | {rate / ref_rate:,.0f}x | {rss:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

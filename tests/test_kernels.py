@@ -165,16 +165,31 @@ def test_no_retrace_for_equal_shapes():
     assert evaluate_batch._cache_size() == size
 
 
-def test_iter_evaluate_chunks_equal_one_batch():
+@pytest.mark.parametrize("workers", [1, 3])
+def test_iter_evaluate_chunks_equal_one_batch(workers):
+    """In order, every deployment once, whether chunks run one at a time or in threads."""
     R = rm.grid(4, 5)
     s, g = sample_deployments(5, R, 4, 10)
     whole = evaluate(R, s, g, "stay")
-    seen = 0
-    for sl, ev in iter_evaluate(R, s, g, "stay", chunk=4):
+    slices = []
+    for sl, ev in iter_evaluate(R, s, g, "stay", chunk=4, workers=workers):
         np.testing.assert_array_equal(ev.A, whole.A[sl])
         np.testing.assert_array_equal(ev.paths, whole.paths[sl])
-        seen += sl.stop - sl.start
-    assert seen == 10
+        slices.append((sl.start, sl.stop))
+    assert slices == [(0, 4), (4, 8), (8, 10)]
+
+
+def test_iter_evaluate_default_chunk_and_bad_arguments():
+    from jaxmrta.errors import JaxmrtaError
+    from jaxmrta.kernels.batch import CHUNK_BYTES, DEFAULT_CHUNK, default_chunk
+
+    assert default_chunk(4) == DEFAULT_CHUNK and default_chunk(1000) == 1
+    assert default_chunk(30) == CHUNK_BYTES // 30**4 and default_chunk(40) * 40**4 <= CHUNK_BYTES
+    R = rm.grid(3, 3)
+    s, g = sample_deployments(0, R, 2, 3)
+    for bad in ({"chunk": 0}, {"workers": 0}):
+        with pytest.raises(JaxmrtaError, match="must be positive"):
+            next(iter_evaluate(R, s, g, **bad))
 
 
 def test_packed_batch_unpacks_to_the_boolean_graph():

@@ -7,13 +7,16 @@ Memory.  One deployment's evaluation holds ``4 N^2 (T+2)`` bytes of ``D`` and pa
 and about ``16 N^2 (T+2)`` bytes of indices; the unpacking to booleans runs over the whole
 chunk at once, ``N^4`` bytes per deployment.  At (10x10, N = 30): 0.8 MB of output and about
 0.5 MB of work per deployment; at (13x13, N = 40) 2.6 MB and 1.5 MB.  :func:`iter_evaluate`
-walks any batch size in chunks, holding one chunk at a time.
+walks any batch size in chunks, a few at a time.
 """
 
 from __future__ import annotations
 
 import functools
+import os
+from collections import deque
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import jax.numpy as jnp
@@ -31,8 +34,10 @@ from .conflicts import (
 )
 from .tables import roadmap_tables
 
-#: Default deployments per chunk of :func:`iter_evaluate`.
+#: The most deployments per chunk of :func:`iter_evaluate` (see :func:`default_chunk`).
 DEFAULT_CHUNK = 128
+#: Bytes of boolean ``A`` per chunk that :func:`default_chunk` aims at.
+CHUNK_BYTES = 8 << 20
 #: Deployments vmapped together inside :func:`evaluate_batch`'s sequential map.
 MAP_GROUP = 1
 
@@ -156,23 +161,60 @@ def _batch_sharding():
     return NamedSharding(Mesh(np.asarray(devices), ("b",)), PartitionSpec("b"))
 
 
-def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
-                  chunk: int = DEFAULT_CHUNK) -> Iterator[tuple[slice, Evaluation]]:
-    """Evaluate ``B`` deployments in chunks of ``chunk``, yielding ``(slice, Evaluation)``.
+def default_chunk(n_robots: int) -> int:
+    """Deployments per chunk of :func:`iter_evaluate`: about :data:`CHUNK_BYTES` of boolean
+    ``A`` (``N^4`` bytes a deployment), at most :data:`DEFAULT_CHUNK`.
 
-    Memory is bounded by one chunk (see the module docstring).  The last chunk is padded to
-    the chunk size so that every call reuses one compiled kernel.  With several local devices
-    each chunk is split across them (the chunk is rounded up to a multiple of their number).
+    Small chunks are faster on the CPU: a chunk's ``A`` of more than a few tens of MB is a
+    fresh memory mapping each time (the C allocator maps large blocks anew), and touching new
+    pages costs more than unpacking the bits.  Measured in ``experiments/BENCHMARKS.md``
+    ("Kernels"): chunks of 4 to 8 beat 128 by up to 1.8x at (13x13, N = 40).
+    """
+    return int(np.clip(CHUNK_BYTES // max(n_robots, 1) ** 4, 1, DEFAULT_CHUNK))
+
+
+def default_workers() -> int:
+    """Chunks :func:`iter_evaluate` keeps in flight: the machine's CPU count (at least 1)."""
+    return max(os.cpu_count() or 1, 1)
+
+
+def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
+                  chunk: int | None = None, *, workers: int | None = None,
+                  ) -> Iterator[tuple[slice, Evaluation]]:
+    """Evaluate ``B`` deployments in chunks, yielding ``(slice, Evaluation)`` in order.
+
+    Args:
+      roadmap: the roadmap.
+      starts, goals: ``int[B, N]``.
+      semantics: ``"vanish"`` or ``"stay"``.
+      chunk: deployments per chunk (default :func:`default_chunk`).  The last chunk is padded
+        to the chunk size so that every call reuses one compiled kernel.
+      workers: chunks evaluated at once from a thread pool (default :func:`default_workers`).
+        One XLA CPU device runs each kernel on one core, but runs calls from several threads
+        side by side: this is how a batch uses every core.  ``1`` evaluates in the caller's
+        thread.
+
+    Memory is bounded by ``workers + 1`` chunks (see the module docstring): a chunk is only
+    started when the one ``workers`` places ahead has been handed out.  With several local
+    devices each chunk is split across them (the chunk is rounded up to a multiple of their
+    number).
     """
     _check_semantics(semantics)
     tables = roadmap_tables(roadmap)
     starts, goals = np.asarray(starts, np.int32), np.asarray(goals, np.int32)
     B = starts.shape[0]
+    chunk = default_chunk(starts.shape[-1]) if chunk is None else int(chunk)
+    workers = default_workers() if workers is None else int(workers)
+    if chunk < 1 or workers < 1:
+        from ..errors import JaxmrtaError
+
+        raise JaxmrtaError(f"chunk and workers must be positive, got {chunk} and {workers}")
     sharding = _batch_sharding()
     if sharding is not None:
         n = len(jax.local_devices())
         chunk = -(-chunk // n) * n
-    for lo in range(0, B, chunk):
+
+    def run(lo: int) -> tuple[slice, Evaluation]:
         hi = min(lo + chunk, B)
         s, g = starts[lo:hi], goals[lo:hi]
         if hi - lo < chunk and (B > chunk or sharding is not None):
@@ -184,7 +226,20 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
         else:
             s, g = jax.device_put(s, sharding), jax.device_put(g, sharding)
         ev = evaluate_batch(tables, s, g, semantics)
-        yield slice(lo, hi), ev[: hi - lo]
+        return slice(lo, hi), jax.block_until_ready(ev[: hi - lo] if hi - lo < chunk else ev)
+
+    starts_at = range(0, B, chunk)
+    if workers == 1:
+        yield from map(run, starts_at)
+        return
+    with ThreadPoolExecutor(workers) as pool:
+        pending: deque = deque()
+        for lo in starts_at:
+            pending.append(pool.submit(run, lo))
+            if len(pending) >= workers:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
 
 
 @jax.jit
