@@ -10,8 +10,9 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ``"brute-force"``   exact Problem 2 for tiny instances (Algorithm 2's goal).
 ``"mdta+st"``       MDTA, then space-time planning with waits (:mod:`jaxmrta.waiting`);
                     complete under ``"stay"``.  ``allow_wait=True`` on the ``+gm`` methods
-                    adds wait options, and on the centralized ones a space-time fallback
-                    (issue 6).
+                    adds wait options and a complete fallback: space-time planning on the
+                    centralized ones, TSWAP from the current state on the decentralized
+                    ones (issue 6).
 ``"dec-mdta+gm"``   decentralized methods (Chapter 5), from :mod:`jaxmrta.decentral`;
 ``"dec-mcta+gm"``   they need ``rcom=``.
 ``"dec-random+gm"``

@@ -29,7 +29,8 @@ graph only grows, so ``(goal, |gamma_i|)`` names that state).  Every change then
 to a state it has not held this step, so a step always ends.  A step that returns the whole
 system to a state it was in at an earlier step (positions and plans, goals, graphs, and the
 neighbourhoods of this step and the one before, which fix the update lists) is a livelock:
-the simulation stops and says so, as it does when Algorithm 7 finds no option (Assumption 1
+the simulation stops and says so (with ``allow_wait`` the complete fallback takes over
+instead: end of this docstring), as it does when Algorithm 7 finds no option (Assumption 1
 fails on the modified graphs), and after ``max_steps``.
 
 Messages: one ``state_request``, one ``state_reply`` and one ``graph_send`` per run of
@@ -52,15 +53,58 @@ records the steps it stood there as waits.  Termination: each robot may take at 
 :func:`wait_budget` waits per step (the budget passed to :func:`modify_pair`), so a step still
 ends (removals are finite, exchanges are held to new states by the monitor, waits to the
 budget); the livelock test compares plans (waits included), and ``max_steps`` bounds the
-run.  A pair that Algorithm 7 cannot resolve stops the run only if its plans collide within
-the coming move; if they first collide two or more steps ahead the pair is *deferred*
-(:func:`_deferrable`): both keep their plans, and the robot that ran Algorithm 7 puts the
-other back in its update list at the next step (if still a neighbour), when other changes
-(and a fresh exchange monitor) may resolve it.  The coming move stays collision-free: every
-neighbour pair was, after its last change, either resolved or deferred with no collision
-before time 2.  Messages: a ``state_reply`` carries the sender's wait schedule with its state, and a
-``wait_send`` is counted when robot ``i`` tells ``k`` a wait schedule that ``k`` cannot derive
-from the graph it receives (option 8).
+run.  A pair that Algorithm 7 cannot resolve ends graph modification (the complete fallback
+below takes over) only if its plans collide within the coming move; if they first collide two
+or more steps ahead the pair is *deferred* (:func:`_deferrable`): both keep their plans, and
+the robot that ran Algorithm 7 puts the other back in its update list at the next step (if
+still a neighbour), when other changes (and a fresh exchange monitor) may resolve it.  The
+coming move stays collision-free: every neighbour pair was, after its last change, either
+resolved or deferred with no collision before time 2.  Messages: a ``state_reply`` carries the
+sender's wait schedule with its state, and a ``wait_send`` is counted when robot ``i`` tells
+``k`` a wait schedule that ``k`` cannot derive from the graph it receives (option 8).
+
+The complete fallback (issue 6, ``allow_wait=True``, both semantics; :func:`_fallback`).
+Where the run would stop with ``"no_collision_free_plan"`` (Algorithm 7 resolves a pair
+neither now nor by deferral, a livelock, or ``max_steps``) it switches, at that step ``t``,
+to TSWAP (:func:`jaxmrta.waiting.tswap`; Okumura and Défago, "Solving simultaneously target
+assignment and path planning efficiently with time-independent execution", Artificial
+Intelligence 2023, 103946) for the rest of the run: from the positions ``x_i(t)`` and the
+current goals ``f_i`` (a permutation: exchanges only permute them) of the robots on the
+roadmap (under ``"vanish"`` those that have not arrived; under ``"stay"`` all, parked ones
+included), with the unmodified roadmap's distances.  Each robot's TSWAP trajectory is appended
+to its realized one (a robot parked since an earlier step first records the steps it stood
+there), and the final goals are TSWAP's.  Why the result is collision-free, and the run
+complete under ``"stay"`` on a connected roadmap: the prefix up to ``t`` was executed
+collision-free (Proposition 3; :func:`solve_decentralized` re-checks it), so the positions
+at ``t`` are distinct; the junction is at those positions; TSWAP from any state with distinct
+positions and a permutation of targets on a connected graph moves robots only into empty
+vertices, one at a time (no vertex or edge conflict under ``"stay"``, hence none under
+``"vanish"``, where a robot that left only frees a vertex), and reaches all targets in
+finitely many steps (Okumura and Défago's completeness theorem; :mod:`jaxmrta.waiting`
+gives the argument).  TSWAP's own step bound remains: should it pass (never observed), or
+should the fallback not apply (two robots on one vertex, possible only below the ``R_com``
+guarantee, or a goal unreachable on a disconnected roadmap), the run ends
+``"no_collision_free_plan"`` with both reasons.  Without ``allow_wait`` nothing changes.
+
+TSWAP's rules are local (a robot exchanges targets with the robot on the adjacent vertex it
+wants, and deadlock detection follows a chain of adjacent robots), so the method stays
+decentralized; its messages are counted as their own kinds (:data:`.comm.MESSAGE_KINDS`):
+``fallback``, the switch announced to every other robot on the roadmap (``n - 1`` sends; on
+a disconnected communication network an idealisation); ``tswap_swap``, 2 per target exchange
+(request and reply) and 1 per member of a deadlock rotation; ``tswap_chain``, one per hop of
+deadlock detection; ``tswap_move``, one per move to each robot then on a vertex adjacent to
+the vertex moved to.  Occupancy of adjacent vertices is sensed for free, as neighbourhoods
+are.  TSWAP's processing time is charged evenly to the robots that run it.
+
+Choices where the issue is silent: the fallback also takes over after ``max_steps`` and a
+livelock (the run then exceeds ``max_steps``: it bounds graph modification, not the
+fallback); it restarts from the current goals, not the initial assignment (they are what
+the robots hold); graph modification does not resume after the switch.  A local layer
+before it, a space-time replan (:func:`jaxmrta.spacetime.plan_path`) of the failing pair
+against its neighbours' plans, was built and measured on the 80 obstacle maps of
+``tests/test_decentral_wait.py``: it avoided 3 of the 13 fallbacks of dec-random+gm at
+``R_com = 2``, none at 12, and left the sum of costs unchanged (mean ratio to the bound
+1.825 against 1.824), so it was left out (``experiments/DECENTRAL_WAITS.md``).
 """
 
 from __future__ import annotations
@@ -110,12 +154,14 @@ class DecentralOptions:
     Attributes:
       rcom: communication radius ``R_com`` (Euclidean, in coordinate units).
       semantics: ``"vanish"`` or ``"stay"``.
-      allow_wait: a robot may stay on its vertex for a step (issue 6; module docstring).
+      allow_wait: a robot may stay on its vertex for a step, and where graph modification
+        gives up the complete fallback (TSWAP) finishes the run (issue 6; module docstring).
       unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
         realized collisions are then reported in the plan).
       w1, w2: weights of the decentralized MCTA bid (5.6); ``w2=None`` picks
         :func:`.cbaa.default_w2`.
-      max_steps: a cap on time steps; ``None`` is ``10 V``.
+      max_steps: a cap on the time steps of graph modification; ``None`` is ``10 V``.
+        Without ``allow_wait`` the run stops there; with it the fallback takes over.
     """
 
     rcom: float
@@ -357,8 +403,9 @@ class Execution(NamedTuple):
 
     Attributes:
       assignment: ``int[N]`` final goal of each robot (a permutation).
-      paths: realized trajectories; on failure each completed by its remaining plan.
-      steps: time steps simulated.
+      paths: realized trajectories (with the fallback's appended when it ran); on failure
+        each completed by its remaining plan.
+      steps: time steps simulated (the last arrival when the fallback ran).
       status: ``"ok"`` or ``"no_collision_free_plan"``.
       reason: why not ``"ok"``.
       counters: goal_exchanges, edge_removals, gm_iterations, alg7_calls, waits (the wait
@@ -411,7 +458,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation: Evaluatio
         :func:`solve_decentralized` for its validation).
       evaluation: host evaluation, whose paths serve the unmodified graphs at ``t = 0``.
       counter: message counter (``state_request``, ``state_reply``, ``graph_send``,
-        ``wait_send``).
+        ``wait_send``; with the fallback ``fallback`` and ``tswap_*``).
 
     Returns:
       :class:`Execution`.
@@ -667,7 +714,9 @@ def solve_decentralized(instance, evaluation: Evaluation | None = None, options=
 
     Returns:
       A :class:`jaxmrta.plan.Plan` named ``"dec-<initial>+gm"`` whose paths are the realized
-      trajectories, with the measures of Figures 6.4 to 6.7 in ``stats``.
+      trajectories, with the measures of Figures 6.4 to 6.7 in ``stats`` (and
+      ``messages_<kind>`` per kind, :class:`Execution`'s counters, and ``stuck`` when the
+      fallback ran).
 
     Raises:
       RcomError: ``rcom`` below the guarantee of Proposition 3 without ``unsafe_rcom``.
