@@ -14,7 +14,7 @@ decentralized methods (names starting ``dec-``) once per communication radius ``
     rcom = [4]                   # needed iff a dec- method is listed
     time_limit = 60              # seconds per solve (optional)
     disjoint = true              # no goal on a start vertex (sample_deployments' default)
-    chunk = 64                   # deployments per device batch (optional)
+    chunk = 8                    # deployments per device batch (optional; default ~8 MB of A)
     solver = "jaxmrta.solve:solve"     # the solve function, "module:attribute" (optional)
     [options."dec-mcta+gm"]      # extra keyword options of one method (optional)
 

@@ -359,13 +359,6 @@ class StudyResult:
     config_hashes: tuple = ()
 
 
-def _chunk_for(config: StudyConfig, n_robots: int) -> int:
-    """Deployments per device batch: about 512 MB of conflict-graph work per chunk."""
-    if config.chunk is not None:
-        return config.chunk
-    return int(np.clip((1 << 29) // (6 * n_robots**4 + 1), 1, 64))
-
-
 def plan_study(config: StudyConfig, store: Store):
     """Deployments and missing runs per group: ``[(group, starts, goals, resamples, todo)]``.
 
@@ -393,8 +386,9 @@ def _tasks(config: StudyConfig, planned):
         if not trials:
             continue
         roadmap = config.roadmap(group.roadmap_spec)
-        chunk = _chunk_for(config, group.n_robots)
-        for sl, ev in iter_evaluate(roadmap, starts[trials], goals[trials], config.semantics, chunk):
+        # config.chunk None: the kernels' default_chunk (about 8 MB of A per chunk).
+        for sl, ev in iter_evaluate(roadmap, starts[trials], goals[trials], config.semantics,
+                                    config.chunk):
             ev = ev.to_numpy()
             for b, idx in enumerate(range(sl.start, sl.stop)):
                 t = trials[idx]
