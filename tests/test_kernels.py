@@ -241,3 +241,26 @@ def test_mdta_batch_equals_scipy():
         assert int(total[b]) == int(D[rows, cols].sum())
         assert sorted(np.asarray(phi[b]).tolist()) == list(range(8))
         assert int(collisions[b]) == int(assignment_collisions(ev.A[b], phi[b]))
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_unreachable_trajectories_have_no_conflicts(semantics):
+    """Two components, a 3x3 grid (robots 0, 1, 3; goals 0, 1, 3) and a path 9-12 (robot 2,
+    goal 2): a finite assignment exists while ``D_2j`` and ``D_i2`` are unreachable for the
+    others.  Those trajectories conflict with nothing (under "stay" a robot that never
+    arrives never parks); every entry of ``A`` equals the oracle's (unreachable: ``None``)."""
+    grid_edges = [(u, v) for u, v in rm.grid(3, 3).edges.tolist()]
+    R = rm.from_edges(13, grid_edges + [(9, 10), (10, 11), (11, 12)])
+    starts, goals = [0, 8, 9, 4], [2, 6, 12, 1]
+    ev = evaluate(R, starts, goals, semantics)
+    nbrs = reference.adjacency_lists(R.adjacency.tolist())
+    xi = reference.trajectories(nbrs, starts, goals)
+    A = np.asarray(ev.A)
+    for i, j, k, h in itertools.product(range(4), repeat=4):
+        p, q = xi[i][j], xi[k][h]
+        want = (i != k and j != h and p is not None and q is not None
+                and reference.collide(p, q, semantics))
+        assert A[i, j, k, h] == want, (i, j, k, h)
+    assert np.asarray(ev.D)[2, 0] == UNREACHABLE and xi[2][0] is None
+    assert A[2, :2].sum() == 0 and A[:, :, 2, :2].sum() == 0
+    assert A.sum() > 0  # the grid's trajectories do conflict

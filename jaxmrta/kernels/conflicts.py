@@ -36,7 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..types import NO_VERTEX, Evaluation, RoadmapTables
+from ..types import NO_VERTEX, UNREACHABLE, Evaluation, RoadmapTables
 
 #: Rows of the conflict graph processed together by :func:`conflict_bits`.
 ROW_BLOCK = 32
@@ -110,7 +110,10 @@ def conflict_bits(
         raise ValueError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
     N, _, S = paths.shape
     Q, W, V = N * N, bit_words(N), tables.n_vertices
-    valid = paths >= 0
+    # A trajectory toward an unreachable goal (only its start, then -1) conflicts with
+    # nothing and never parks: it is left out whole.
+    reachable = tables.dist[paths[:, 0, 0][:, None], goals[None, :]] < UNREACHABLE  # [N, N]
+    valid = (paths >= 0) & reachable[..., None]
     at = jnp.where(valid, paths, V).reshape(Q, S)  # padded steps at the dummy vertex V
     b = jnp.arange(Q, dtype=jnp.int32)
     word = b // 32
