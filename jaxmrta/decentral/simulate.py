@@ -572,7 +572,9 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
     (``fallback``, ``tswap_*``) and charges TSWAP's processing time to its robots evenly.
 
     Returns:
-      ``""`` on success, else why it could not run or failed (nothing is changed then).
+      ``""`` on success, else why it could not run or failed; the robots' trajectories and
+      states are then unchanged (a TSWAP run that failed still counts its messages and
+      ``fallback_step``).
     """
     t0 = time.perf_counter()
     members = [r for r in robots if _present(r, opts)]
