@@ -7,9 +7,9 @@ Two sets, under ``"stay"`` (the semantics of the completeness claim):
 
 * the 80 seeded 7x7 obstacle maps of ``tests/test_decentral_wait.py``
   (``test_obstacle_maps_waits_deferrals_and_fallback``: a quarter of the cells blocked, the
-  component of the first free cell kept, N from V/4 to V/2; its generator is imported from
-  the test), at R_com = 2 (dec-random only: CBAA's network is mostly disconnected there) and
-  at R_com = 12 (every initial);
+  component of the first free cell kept, N from V/4 to V/2; the generator is
+  ``jaxmrta.roadmap.obstacle_grid``), at R_com = 2 (dec-random only: CBAA's network is
+  mostly disconnected there) and at R_com = 12 (every initial);
 * ``--trials`` deployments of N = ``--robots`` on the 10x10 grid from
   ``jaxmrta.sample_deployments(seed, grid, N, trials)`` (distinct starts, distinct goals, no
   goal on a start), at R_com = 2 and 4; CBAA refuses the deployments whose network at t = 0
@@ -29,7 +29,6 @@ import argparse
 import os
 import platform
 import statistics
-import sys
 import time
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
@@ -79,14 +78,12 @@ def main() -> None:
 
     import jaxmrta as jm
     from jaxmrta.check import reference_evaluation
-
-    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
-    from test_decentral_wait import obstacle_grid
+    from jaxmrta.roadmap import obstacle_grid
 
     rng = np.random.default_rng(5)  # the test's seed and drawing order
     maps = []
     for _ in range(args.maps):
-        r = obstacle_grid(rng, 7, 7, 0.25)
+        r = obstacle_grid(7, 7, 0.25, rng)
         V = r.n_vertices
         N = int(rng.integers(max(1, V // 4), max(1, V // 2) + 1))
         inst = jm.make_instance(r, rng.permutation(V)[:N].tolist(),

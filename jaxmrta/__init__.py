@@ -26,6 +26,7 @@ from .roadmap import from_movingai as from_movingai
 from .roadmap import from_networkx as from_networkx
 from .roadmap import grid as grid
 from .roadmap import hexagonal as hexagonal
+from .roadmap import obstacle_grid as obstacle_grid
 from .types import SEMANTICS as SEMANTICS
 from .types import UNREACHABLE as UNREACHABLE
 from .types import Evaluation as Evaluation

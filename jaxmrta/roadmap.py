@@ -151,6 +151,33 @@ def grid(n: int, m: int) -> Roadmap:
     return from_edges(n * m, edges, np.stack([xs, ys], axis=1))
 
 
+def obstacle_grid(rows: int, cols: int, density: float, rng) -> Roadmap:
+    """A ``rows x cols`` grid with random blocked cells, kept connected.
+
+    Each cell is blocked with probability ``density`` (one ``rng.random(rows * cols)`` draw);
+    the roadmap is the 4-connected component of the free cells that holds the first free one
+    (the first cell is freed if every cell was drawn blocked), numbered in grid order, with the
+    grid's coordinates.
+
+    Args:
+      rows, cols: grid size.
+      density: blocking probability in ``[0, 1)``.
+      rng: a ``numpy.random.Generator`` or an int seed.
+    """
+    if not 0 <= density < 1:
+        raise RoadmapError(f"obstacle density must be in [0, 1), got {density}")
+    full = grid(rows, cols)
+    rng = np.random.default_rng(rng)
+    keep = rng.random(rows * cols) > density
+    first = int(np.argmax(keep))  # 0 when no cell is free: it is freed
+    keep[first] = True
+    G = full.to_networkx().subgraph(np.flatnonzero(keep).tolist())
+    cells = sorted(nx.node_connected_component(G, first))
+    index = {v: n for n, v in enumerate(cells)}
+    edges = [(index[u], index[w]) for u, w in G.subgraph(cells).edges]
+    return from_edges(len(cells), edges, coords=np.asarray(full.coords)[cells])
+
+
 def hexagonal(rows: int, cols: int) -> Roadmap:
     """networkx's hexagonal lattice of ``rows x cols`` hexagons with unit edges.
 

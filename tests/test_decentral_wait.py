@@ -27,6 +27,7 @@ from jaxmrta.decentral import (
 from jaxmrta.instance import make_instance
 from jaxmrta.modify import PathContext
 from jaxmrta.roadmap import from_edges
+from jaxmrta.roadmap import obstacle_grid as roadmap_obstacle_grid
 from jaxmrta.solve import solve
 from jaxmrta.spacetime import makespan, sum_of_costs, travelled
 
@@ -236,24 +237,8 @@ def test_many_seeded_deployments_pass_check_with_waits():
 
 
 def obstacle_grid(rng, rows, cols, density):
-    """A grid less random obstacle cells: the component of the free cells that holds the
-    first free one (so the roadmap is connected), with the grid's coordinates."""
-    r = grid(rows, cols)
-    keep = rng.random(rows * cols) > density
-    keep[int(np.argmax(keep))] = True
-    adj = np.asarray(r.adjacency, dtype=bool) & keep[:, None] & keep[None, :]
-    todo = [int(np.argmax(keep))]
-    seen = set(todo)
-    while todo:
-        for w in np.flatnonzero(adj[todo.pop()]).tolist():
-            if w not in seen:
-                seen.add(w)
-                todo.append(w)
-    cells = sorted(seen)
-    index = {v: n for n, v in enumerate(cells)}
-    edges = [(index[u], index[w]) for u in cells for w in np.flatnonzero(adj[u]).tolist()
-             if u < w]
-    return from_edges(len(cells), edges, coords=np.asarray(r.coords)[cells])
+    """:func:`jaxmrta.roadmap.obstacle_grid` with the generator first, as these tests draw."""
+    return roadmap_obstacle_grid(rows, cols, density, rng)
 
 
 @st.composite

@@ -75,3 +75,21 @@ def test_spec_parsing():
     with pytest.raises(RoadmapError, match="grid:ROWSxCOLS"):
         rm.parse_spec("grid:ten")
     assert jaxmrta.grid(2, 2) == rm.grid(2, 2)
+
+
+def test_obstacle_grid_connected_reproducible_and_validated():
+
+    from jaxmrta.roadmap import obstacle_grid
+
+    assert obstacle_grid(4, 5, 0.0, 0) == rm.grid(4, 5)  # nothing blocked: the grid itself
+    for seed in range(20):
+        r = obstacle_grid(7, 7, 0.3, seed)
+        assert r == obstacle_grid(7, 7, 0.3, np.random.default_rng(seed))
+        assert nx.is_connected(r.to_networkx()) and 1 <= r.n_vertices < 49
+        cells = {tuple(c) for c in r.coords.tolist()}
+        assert len(cells) == r.n_vertices  # distinct grid cells, unit edges between them
+        for u, v in r.edges.tolist():
+            assert np.abs(r.coords[u] - r.coords[v]).sum() == 1
+    for bad in (-0.1, 1.0):
+        with pytest.raises(RoadmapError, match="obstacle density"):
+            obstacle_grid(3, 3, bad, 0)
