@@ -78,7 +78,6 @@ def test_spec_parsing():
 
 
 def test_obstacle_grid_connected_reproducible_and_validated():
-
     from jaxmrta.roadmap import obstacle_grid
 
     assert obstacle_grid(4, 5, 0.0, 0) == rm.grid(4, 5)  # nothing blocked: the grid itself
