@@ -241,6 +241,14 @@ def obstacle_grid(rng, rows, cols, density):
     return roadmap_obstacle_grid(rows, cols, density, rng)
 
 
+def draw_instance(rng, r):
+    """N from V/4 to V/2 robots, random distinct starts and distinct goals (goals may lie on
+    starts), drawn from ``rng`` in this order."""
+    V = r.n_vertices
+    N = int(rng.integers(max(1, V // 4), max(1, V // 2) + 1))
+    return make_instance(r, rng.permutation(V)[:N].tolist(), rng.permutation(V)[:N].tolist())
+
+
 @st.composite
 def cases(draw):
     """A grid, or a grid with random obstacles, robots up to half the vertices, either
@@ -335,10 +343,7 @@ def test_seeded_open_and_obstacle_grids_all_solved():
     runs, fallbacks = 0, 0
     for trial in range(30):
         r = obstacle_grid(rng, 7, 7, 0.25) if trial % 2 else grid(6, 6)
-        V = r.n_vertices
-        N = int(rng.integers(max(1, V // 4), max(1, V // 2) + 1))
-        instance = make_instance(r, rng.permutation(V)[:N].tolist(),
-                                 rng.permutation(V)[:N].tolist())
+        instance = draw_instance(rng, r)
         for semantics in SEMANTICS:
             ev = reference_evaluation(instance, semantics)
             for rcom in (2.0, 12.0):
@@ -546,10 +551,7 @@ def test_obstacle_maps_waits_deferrals_and_fallback(monkeypatch):
     solved, fallbacks, deferred = {}, {}, 0
     for _ in range(80):
         r = obstacle_grid(rng, 7, 7, 0.25)
-        V = r.n_vertices
-        N = int(rng.integers(max(1, V // 4), max(1, V // 2) + 1))
-        instance = make_instance(r, rng.permutation(V)[:N].tolist(),
-                                 rng.permutation(V)[:N].tolist())
+        instance = draw_instance(rng, r)
         for semantics in SEMANTICS:
             ev = reference_evaluation(instance, semantics)
             for variant in ("without", "waits", "no deferral"):
