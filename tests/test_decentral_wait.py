@@ -114,19 +114,22 @@ def test_star_is_solvable_with_waits(initial, semantics):
             assert check_plan(instance, plan, other)[0]
 
 
-def test_star_with_goals_swapped_waits_exchanges_and_waits():
-    """Goals swapped (robot 0 to leaf 3, robot 1 to the centre), "stay": Algorithm 7 at t = 0
-    ties options 7 and 8 at J = 4 and takes 7 (robot 0 waits: 1 1 0 3), which clears p_col
-    (t = 1) but leaves robot 0 meeting robot 1, parked on the centre, at t = 2.  The exchange
-    (option 2, J = 1 + 2 = 3) then clears that collision point and brings back the star's
-    first case, which option 7 solves: applied 7, 2, 7; the plan has the optimum's one wait."""
+def test_star_with_goals_swapped_the_wait_that_only_postpones_is_not_offered():
+    """Goals swapped (robot 0 from leaf 1 to leaf 3, robot 1 from leaf 2 to the centre),
+    "stay": xi_0 = 1 0 3 and xi_1 = 2 0 meet on the centre at t = 1.  Option 7 (robot 0
+    waits: 1 1 0 3) clears p_col but robot 1, parked on the centre from t = 1, meets it there
+    at t = 2: the wait only postpones the conflict, so it is not offered (it would be taken
+    again and again).  Option 8 (robot 1 waits: 2 2 0) lets robot 0 cross first and resolves
+    the pair (J = 2 + 2 = 4): one iteration, one wait, sum of costs 4 (the optimum), and,
+    since robot 0 decided robot 1's wait, one wait_send beside the run's three messages."""
     instance = make_instance(STAR, [1, 2], [3, 0])
     plan = run(instance, {"rcom": 2, "semantics": "stay", "allow_wait": True}, "random")
     assert plan.status == "ok"
-    assert plan.assignment == (1, 0) and plan.paths == ((1, 1, 0), (2, 0, 3))
+    assert plan.assignment == (0, 1) and plan.paths == ((1, 0, 3), (2, 2, 0))
+    assert plan.extras == {"sum_of_costs": 4, "makespan": 2}
     s = plan.stats
-    assert (s["gm_iterations"], s["waits"], s["goal_exchanges"]) == (3, 2, 1)
-    assert s["messages"] == 3 and s["messages_wait_send"] == 0
+    assert (s["gm_iterations"], s["waits"], s["goal_exchanges"]) == (1, 1, 0)
+    assert s["messages"] == 4 and s["messages_wait_send"] == 1
     assert_wait_plan(instance, plan)
 
 

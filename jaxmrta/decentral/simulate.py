@@ -44,7 +44,12 @@ a vertex: its canonical path with waits inserted.  Algorithm 7 offers, beside Ta
 wait options of the centralized method (:data:`jaxmrta.waiting.WAIT_OPTIONS`): 7, robot ``i``
 waits one step before ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.waiting.wait_candidates`:
 a candidate when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times,
-ties to the lower option number).  An edge removal or an exchange replans a robot canonically,
+ties to the lower option number), except a wait that only postpones the conflict, after
+which the pair first collides one step after ``p_col`` (:func:`_postpones`: a robot waiting
+in front of one coming head-on, or of one parked in its way; it would be taken again at
+every iteration until the wait budget ran out: up to 474 waits in one run on the obstacle
+maps of ``experiments/DECENTRAL_WAITS.md`` before this rule, at most 24 with it, with the
+same runs solved and sums of costs within 1%).  An edge removal or an exchange replans a robot canonically,
 dropping its waits; a removal candidate whose "edge before p_col" is a wait (a loop) is not
 offered.  At a move a waiting robot keeps its vertex, and its plan's suffix is again its plan,
 so Proposition 3's argument is unchanged.  Under ``"stay"`` a parked robot may change again
@@ -267,6 +272,14 @@ class PairOutcome(NamedTuple):
         return not self.reason
 
 
+def _postpones(ctx: PathContext, c, col) -> bool:
+    """Whether a wait candidate only postpones the conflict: the pair then first collides one
+    step after ``p_col`` (a robot waiting in front of one coming head-on, or of one parked in
+    its way, meets it there a step later, and would wait again until its budget is spent)."""
+    nxt = ctx.first_collision(c.state_i, c.state_k)
+    return nxt is not None and nxt.time <= col.time + 1
+
+
 def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
                 movable: tuple[bool, bool] = (True, True),
                 held: tuple[frozenset, frozenset] = (frozenset(), frozenset()),
@@ -316,7 +329,8 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
         candidates = [c for c in evaluate_options(ctx, si, sk, col, options) if _loop_free(c)]
         if col is not None and any(budget):
             candidates += [c for c in wait_candidates(ctx, si, sk, col)
-                           if movable[c.option.modify] and budget[c.option.modify] > 0]
+                           if movable[c.option.modify] and budget[c.option.modify] > 0
+                           and not _postpones(ctx, c, col)]
         allowed = [c for c in candidates
                    if not (c.exchanges_goals
                            and (_key(c.state_i) in held_i or _key(c.state_k) in held_k))]
