@@ -24,7 +24,7 @@ import numpy as np
 
 import jaxmrta
 from jaxmrta.assign import solve_mcta, solve_mdta
-from jaxmrta.assign.hungarian import count_collisions
+from jaxmrta.assign.hungarian import count_conflicts
 from jaxmrta.assign.mcta import PRODUCT_MAX_N
 
 SIZES = ((10, 30), (13, 40))
@@ -52,7 +52,7 @@ def run(instances: int, incidence_instances: int, incidence_limit: float, seed: 
         mdta_h = []
         for b in range(instances):
             D, A = ev.D[b], ev.A[b]
-            mdta_h.append(count_collisions(A, solve_mdta(D)))
+            mdta_h.append(count_conflicts(A, solve_mdta(D)))
             for f in ORDER:
                 if f == "product" and N > PRODUCT_MAX_N:
                     continue

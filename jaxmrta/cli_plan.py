@@ -13,7 +13,8 @@ import sys
 
 from .cli_core import positive_float
 from .errors import JaxmrtaError, PlanError
-from .instance import load_instance, read_json
+from .instance import load_instance
+from .io import read_json
 
 EXIT_OK, EXIT_INVALID, EXIT_NO_PLAN = 0, 1, 3
 
@@ -62,7 +63,7 @@ def register(sub) -> None:
 def _load_plan(path: str):
     from .plan import Plan
 
-    data = read_json(path)
+    data = read_json(path, PlanError)
     try:
         Plan.from_json(data)
     except PlanError as err:

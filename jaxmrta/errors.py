@@ -2,6 +2,7 @@
 
 Every error caused by bad input is a ``ValueError`` subclass whose message is one line,
 the same line that the command-line interface prints on stderr before exiting with code 2.
+Every exception class of the package is defined here.
 """
 
 from __future__ import annotations
@@ -27,5 +28,25 @@ class SolverError(JaxmrtaError):
     """A method or option that cannot be applied to this instance (unknown method, too large...)."""
 
 
+class SemanticsError(JaxmrtaError):
+    """A collision semantics other than ``"vanish"`` and ``"stay"``."""
+
+
+class RcomError(SolverError):
+    """A communication radius below the roadmap's safe minimum (Section 5.2)."""
+
+
+class DisconnectedError(SolverError):
+    """The communication network is disconnected, so CBAA cannot reach consensus (Section 5.1)."""
+
+
 class ConfigError(JaxmrtaError):
     """A study configuration that cannot be run."""
+
+
+def check_semantics(semantics) -> str:
+    """``semantics`` itself when it is ``"vanish"`` or ``"stay"``; :class:`SemanticsError`
+    otherwise.  The one place the collision semantics is validated."""
+    if semantics not in ("vanish", "stay"):
+        raise SemanticsError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
+    return semantics

@@ -20,6 +20,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from . import roadmap as _roadmap
 from .errors import InstanceError, JaxmrtaError
+from .io import read_json
 from .roadmap import Roadmap
 from .types import UNREACHABLE
 
@@ -112,17 +113,6 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
     return Instance(roadmap=roadmap, starts=starts, goals=goals)
 
 
-def read_json(path: str | os.PathLike):
-    """Parse a JSON file, raising :class:`InstanceError` with one line on any failure."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
-    except json.JSONDecodeError as err:
-        raise InstanceError(f"{os.fspath(path)}: malformed JSON: {err.msg} at line {err.lineno}") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InstanceError(f"cannot read {os.fspath(path)!r}: {err}") from None
-
-
 def instance_from_json(data) -> Instance:
     """Validate instance JSON (already parsed) into an :class:`Instance`."""
     if not isinstance(data, dict):
@@ -136,7 +126,7 @@ def instance_from_json(data) -> Instance:
 def load_instance(path: str | os.PathLike) -> Instance:
     """Read and validate an instance JSON file."""
     try:
-        return instance_from_json(read_json(path))
+        return instance_from_json(read_json(path, InstanceError))
     except JaxmrtaError as err:
         msg = str(err)
         prefix = f"{os.fspath(path)}: "

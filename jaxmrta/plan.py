@@ -21,10 +21,11 @@ import math
 from collections.abc import Mapping
 
 from .errors import PlanError
+from .status import PLAN_STATUSES, Status
 from .types import SEMANTICS
 
-#: Plan status values.
-STATUSES: tuple[str, ...] = ("ok", "no_collision_free_plan", "time_limit")
+#: Plan status values (the plan JSON's ``"status"``).
+STATUSES: tuple[str, ...] = tuple(str(s) for s in PLAN_STATUSES)
 
 #: Keys of every plan JSON object (``reason`` only when ``status != "ok"``).
 _REQUIRED = ("method", "semantics", "assignment", "paths", "total_distance", "collision_free",
@@ -182,3 +183,51 @@ def default_stats(**values) -> dict:
         stats[k] = 0.0
     stats.update(values)
     return stats
+
+
+def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
+              lower_bound: int | None = None, status: str = Status.OK, reason: str = "",
+              stats: Mapping | None = None, allow_wait: bool = False,
+              require_collision_free: bool = False, extras: Mapping | None = None) -> Plan:
+    """The one plan builder: every method's result becomes a :class:`Plan` here.
+
+    The collisions are computed from ``paths`` by the host collision check (Definition 1
+    under ``semantics``), never taken from the solver, so ``collision_free`` cannot be wrong.
+    ``total_distance`` counts edges travelled (waits excluded, eq. 3.1); ``sum_of_costs``
+    (arrival times, waits included) and ``makespan`` are added as extras.
+
+    Args:
+      method, semantics: the plan's method name and collision semantics.
+      assignment: ``int[N]`` goal index of each robot.
+      paths: ``N`` vertex sequences, robot ``i``'s vertex at ``t = 0, 1, ...``.
+      D: ``int[N, N]`` distances (eq. 4.4), for the lower bound (the MDTA total, eq. B.1);
+        or give ``lower_bound`` directly.
+      status, reason: how the method ended (:class:`~jaxmrta.status.Status`).
+      stats: timings and counters.
+      allow_wait: whether the paths may repeat a vertex.
+      require_collision_free: the method promises a collision-free plan when its status is
+        ``"ok"``; if collisions remain, the status becomes ``"no_collision_free_plan"``.
+    """
+    from .assign.hungarian import lower_bound as mdta_bound
+    from .graphs import colliding_pairs
+
+    if lower_bound is None:
+        if D is None:
+            raise TypeError("make_plan needs D or lower_bound")
+        lower_bound = mdta_bound(D)
+    paths = tuple(tuple(int(v) for v in p) for p in paths)
+    pairs = tuple((i, k) for i, k, _ in colliding_pairs(paths, semantics))
+    status = Status(status)
+    if require_collision_free and pairs and status == Status.OK:
+        i, k = pairs[0]
+        status = Status.NO_COLLISION_FREE_PLAN
+        reason = f"the final check found {len(pairs)} colliding pair(s), first robots {i} and {k}"
+    travelled = sum(sum(1 for a, b in zip(p, p[1:]) if a != b) for p in paths)
+    more = {"sum_of_costs": sum(len(p) - 1 for p in paths),
+            "makespan": max((len(p) - 1 for p in paths), default=0)}
+    more.update(extras or {})
+    return Plan(method=method, semantics=semantics, assignment=tuple(int(j) for j in assignment),
+                paths=paths, total_distance=int(travelled), collisions=pairs,
+                lower_bound=int(lower_bound), status=str(status),
+                reason="" if status == Status.OK else (reason or status.message),
+                stats=dict(stats or {}), allow_wait=allow_wait, extras=more)

@@ -277,9 +277,9 @@ def parse_spec(spec: str) -> Roadmap:
     if kind == "movingai":
         return from_movingai(arg)
     if kind == "json":
-        from .instance import read_json
+        from .io import read_json
 
-        data = read_json(arg)
+        data = read_json(arg, RoadmapError)
         return from_json(data.get("roadmap", data) if isinstance(data, dict) else data)
     raise RoadmapError(f"unknown roadmap spec {spec!r}: use grid:NxM, hex:RxC, movingai:PATH or json:PATH")
 

@@ -107,11 +107,11 @@ def _initial(method: str, instance, evaluation, options) -> tuple[np.ndarray, di
 
 def _assignment_plan(name: str):
     def run(instance, evaluation, options) -> Plan:
-        from .assign.hungarian import colliding_pairs, total_distance
+        from .assign.hungarian import conflicting_pairs, total_distance
 
         D, A = np.asarray(evaluation.D), np.asarray(evaluation.A, dtype=bool)
         phi, stats, status, reason = _initial(name, instance, evaluation, options)
-        pairs = colliding_pairs(A, phi)
+        pairs = conflicting_pairs(A, phi)
         _, lower = _lower_bound(D)
         total = total_distance(D, phi)
         stats = default_stats(initial_total_distance=total, initial_collisions=len(pairs),
@@ -128,13 +128,13 @@ def _assignment_plan(name: str):
 
 def _gm_plan(name: str, initial: str):
     def run(instance, evaluation, options) -> Plan:
-        from .assign.hungarian import colliding_pairs, total_distance
+        from .assign.hungarian import conflicting_pairs, total_distance
         from .modify import PathContext, modify_graphs
 
         D, A = np.asarray(evaluation.D), np.asarray(evaluation.A, dtype=bool)
         t_start = time.perf_counter()
         phi, stats, status, reason = _initial(initial, instance, evaluation, options)
-        pairs = colliding_pairs(A, phi)
+        pairs = conflicting_pairs(A, phi)
         _, lower = _lower_bound(D)
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
@@ -172,7 +172,7 @@ def _gm_plan(name: str, initial: str):
 
 def _brute_force(instance, evaluation, options) -> Plan:
     from .assign.brute_force import solve_brute_force
-    from .assign.hungarian import colliding_pairs, total_distance
+    from .assign.hungarian import conflicting_pairs, total_distance
     from .graphs import first_collision
 
     semantics = options["semantics"]
@@ -181,7 +181,7 @@ def _brute_force(instance, evaluation, options) -> Plan:
     t0 = time.perf_counter()
     r = solve_brute_force(instance.roadmap, instance.starts.tolist(), instance.goals.tolist(),
                           lambda p, q: first_collision(p, q, semantics) is not None)
-    pairs0 = colliding_pairs(A, phi0)
+    pairs0 = conflicting_pairs(A, phi0)
     stats = default_stats(assign_time=time.perf_counter() - t0, initial_total_distance=lower,
                           initial_collisions=len(pairs0), search_nodes=r.nodes,
                           simple_paths=r.n_paths)

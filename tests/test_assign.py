@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from jaxmrta import make_instance, reference
-from jaxmrta.assign import FORMULATIONS, colliding_pairs, solve_mcta, solve_mdta, total_distance
+from jaxmrta.assign import FORMULATIONS, conflicting_pairs, solve_mcta, solve_mdta, total_distance
 from jaxmrta.assign.mcta import penalty_weight
 from jaxmrta.check import reference_evaluation
 from jaxmrta.roadmap import from_networkx, grid
@@ -32,7 +32,7 @@ def small_instance(seed, sizes=((3, 3), (3, 4), (2, 4), (4, 4)), robots=(3, 4, 5
 def enumerate_optimum(D, A):
     """Lexicographic (collisions, distance) optimum over all N! assignments."""
     N = D.shape[0]
-    return min((len(colliding_pairs(A, np.array(p))), total_distance(D, p))
+    return min((len(conflicting_pairs(A, np.array(p))), total_distance(D, p))
                for p in itertools.permutations(range(N)))
 
 
@@ -52,7 +52,7 @@ def test_colliding_pairs_match_reference():
             ev = reference_evaluation(inst, semantics)
             phi = solve_mdta(ev.D)
             paths = [ev.paths[i, j, : ev.D[i, j] + 1].tolist() for i, j in enumerate(phi)]
-            assert len(colliding_pairs(ev.A, phi)) == reference.count_collisions(paths, semantics)
+            assert len(conflicting_pairs(ev.A, phi)) == reference.count_collisions(paths, semantics)
 
 
 def test_penalty_weight_exceeds_every_total():
@@ -74,7 +74,7 @@ def test_formulations_agree_on_many_instances(semantics, count):
         for formulation in FORMULATIONS:
             r = solve_mcta(ev.D, ev.A, formulation=formulation)
             assert sorted(r.phi.tolist()) == list(range(len(r.phi)))
-            assert r.collisions == len(colliding_pairs(ev.A, r.phi))
+            assert r.collisions == len(conflicting_pairs(ev.A, r.phi))
             assert r.total == total_distance(ev.D, r.phi)
             if formulation == "conflict-free":
                 if expected[0] == 0:

@@ -46,12 +46,12 @@ def test_lexicographic_fewest_collisions_first():
                              rng.permutation(12)[:5].tolist())
         ev = reference_evaluation(inst)
         mdta = solve_mdta(ev.D)
-        from jaxmrta.assign import count_collisions, total_distance
+        from jaxmrta.assign import count_conflicts, total_distance
 
         r = solve_mcta(ev.D, ev.A)
-        assert r.collisions <= count_collisions(ev.A, mdta)
+        assert r.collisions <= count_conflicts(ev.A, mdta)
         assert r.total >= total_distance(ev.D, mdta)
-        if count_collisions(ev.A, mdta) == 0:
+        if count_conflicts(ev.A, mdta) == 0:
             assert r.rounds == 0 and r.total == total_distance(ev.D, mdta)
 
 

@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from jaxmrta import make_instance, reference
-from jaxmrta.assign import colliding_pairs, solve_mdta
+from jaxmrta.assign import conflicting_pairs, solve_mdta
 from jaxmrta.check import reference_evaluation
 from jaxmrta.graphs import Collision, canonical_path, distances_to, first_collision
 from jaxmrta.modify import (
@@ -131,7 +131,7 @@ def test_random_instances_end_collision_free_or_say_why(semantics):
         ctx, ev = context(inst, semantics)
         phi = solve_mdta(ev.D)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
-        res = modify_graphs(ctx, states, initial_pairs=colliding_pairs(ev.A, phi))
+        res = modify_graphs(ctx, states, initial_pairs=conflicting_pairs(ev.A, phi))
         paths = [list(s.path) for s in res.states]
         truth = [(i, k) for i in range(len(paths)) for k in range(i + 1, len(paths))
                  if reference.collide(paths[i], paths[k], semantics)]

@@ -1,7 +1,7 @@
 """CPU task assignment (no JAX): MDTA (Hungarian), MCTA on HiGHS, brute force (Algorithm 2)."""
 
-from .hungarian import colliding_pairs as colliding_pairs
-from .hungarian import count_collisions as count_collisions
+from .hungarian import conflicting_pairs as conflicting_pairs
+from .hungarian import count_conflicts as count_conflicts
 from .hungarian import solve_mdta as solve_mdta
 from .hungarian import total_distance as total_distance
 from .mcta import DEFAULT_FORMULATION as DEFAULT_FORMULATION

@@ -25,15 +25,27 @@ def total_distance(D: np.ndarray, phi) -> int:
     return int(np.asarray(D)[np.arange(len(phi)), phi].sum())
 
 
-def colliding_pairs(A: np.ndarray, phi) -> list[tuple[int, int]]:
-    """Robot pairs ``(i, k)``, ``i < k``, that collide under ``phi``: ``A[i, phi_i, k, phi_k]``."""
+def assignment_conflicts(A: np.ndarray, phi) -> np.ndarray:
+    """``bool[N, N]``: ``A[i, phi_i, k, phi_k]``, the conflict graph restricted to the chosen
+    trajectories (symmetric, zero diagonal).  The one place this gather is written."""
     phi = np.asarray(phi)
     r = np.arange(len(phi))
-    pair = np.asarray(A)[r[:, None], phi[:, None], r[None, :], phi[None, :]]
-    i, k = np.nonzero(np.triu(pair, 1))
+    return np.asarray(A)[r[:, None], phi[:, None], r[None, :], phi[None, :]]
+
+
+def conflicting_pairs(A: np.ndarray, phi) -> list[tuple[int, int]]:
+    """Robot pairs ``(i, k)``, ``i < k``, whose trajectories conflict under ``phi``:
+    ``A[i, phi_i, k, phi_k]``."""
+    i, k = np.nonzero(np.triu(assignment_conflicts(A, phi), 1))
     return list(zip(i.tolist(), k.tolist(), strict=True))
 
 
-def count_collisions(A: np.ndarray, phi) -> int:
-    """``h_A(phi)``, eq. (4.20): the number of colliding robot pairs."""
-    return len(colliding_pairs(A, phi))
+def count_conflicts(A: np.ndarray, phi) -> int:
+    """``h_A(phi)``, eq. (4.20): the number of conflicting robot pairs."""
+    return int(np.triu(assignment_conflicts(A, phi), 1).sum())
+
+
+def lower_bound(D: np.ndarray) -> int:
+    """The MDTA total distance ``min_phi f(phi)`` (eq. B.1): a lower bound of the total
+    distance of every plan, collision-free or not."""
+    return total_distance(D, solve_mdta(D))

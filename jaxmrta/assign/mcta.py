@@ -61,7 +61,7 @@ import scipy.sparse as sp
 
 from ..errors import SolverError
 from ..types import UNREACHABLE
-from .hungarian import count_collisions, solve_mdta, total_distance
+from .hungarian import count_conflicts, solve_mdta, total_distance
 
 #: Formulation names; ``None`` selects :data:`DEFAULT_FORMULATION`.
 FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "conflict-free")
@@ -432,7 +432,7 @@ def _packing_rounds(D, A, working, deadline):
             is_mip = True
             continue
         phi = _decode(x, N)
-        if count_collisions(A, phi) == 0:
+        if count_conflicts(A, phi) == 0:
             return phi, build, solve, rounds, "optimal"
         if is_mip:  # back to the LP for the next round
             h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
@@ -452,7 +452,7 @@ def _packing_rounds(D, A, working, deadline):
 def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
     N = D.shape[0]
     phi0 = solve_mdta(D)
-    h0 = count_collisions(A, phi0)
+    h0 = count_conflicts(A, phi0)
     if h0 == 0:
         return MctaResult(phi0, total_distance(D, phi0), 0, "optimal", "lazy", rounds=0)
     W = penalty_weight(D)
@@ -488,7 +488,7 @@ def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
         if x is None:  # time limit before any solution: keep the best so far
             return _lazy_result(D, A, best_phi, "time_limit", math.inf, build, solve, rounds)
         phi = _decode(x, N)
-        true_obj = total_distance(D, phi) + W * count_collisions(A, phi)
+        true_obj = total_distance(D, phi) + W * count_conflicts(A, phi)
         if true_obj < best_obj:
             best_phi, best_obj = phi, true_obj
         if code == "optimal":
@@ -503,7 +503,7 @@ def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
 
 
 def _lazy_result(D, A, phi, status, gap, build, solve, rounds) -> MctaResult:
-    return MctaResult(phi, total_distance(D, phi), count_collisions(A, phi), status, "lazy",
+    return MctaResult(phi, total_distance(D, phi), count_conflicts(A, phi), status, "lazy",
                       float(gap), build, solve, rounds)
 
 
@@ -560,5 +560,5 @@ def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
         gap = 0.0 if code == "infeasible" else math.inf
     else:
         phi = _decode(x, N)
-    return MctaResult(phi, total_distance(D, phi), count_collisions(A, phi), code, formulation,
+    return MctaResult(phi, total_distance(D, phi), count_conflicts(A, phi), code, formulation,
                       float(gap), build, ts)

@@ -5,8 +5,9 @@ The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
 :func:`solve_decentralized` with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``.
 """
 
+from ..errors import DisconnectedError as DisconnectedError
+from ..errors import RcomError as RcomError
 from .cbaa import CBAAResult as CBAAResult
-from .cbaa import DisconnectedError as DisconnectedError
 from .cbaa import check_connected as check_connected
 from .cbaa import default_w2 as default_w2
 from .cbaa import expected_collisions as expected_collisions
@@ -16,7 +17,6 @@ from .cbaa import random_assignment as random_assignment
 from .cbaa import run_cbaa as run_cbaa
 from .comm import MESSAGE_KINDS as MESSAGE_KINDS
 from .comm import MessageCounter as MessageCounter
-from .comm import RcomError as RcomError
 from .comm import check_rcom as check_rcom
 from .comm import components as components
 from .comm import links as links

@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import JaxmrtaError, SolverError
+from ..errors import DisconnectedError, SolverError
 from ..types import UNREACHABLE
 from .comm import MessageCounter, components
 
@@ -37,8 +37,6 @@ from .comm import MessageCounter, components
 NO_ROBOT = -1
 
 
-class DisconnectedError(JaxmrtaError):
-    """CBAA needs one connected communication network (Section 5.2); this one is not."""
 
 
 class CBAAResult(NamedTuple):

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from ..errors import JaxmrtaError
+from ..errors import RcomError
 
 #: Message kinds, one count each.  One message is one send from one robot to one other robot
 #: (a broadcast to ``n`` neighbours counts ``n``):
@@ -56,8 +56,6 @@ MESSAGE_KINDS: tuple[str, ...] = (
 RADIUS_SLACK = 1e-6
 
 
-class RcomError(JaxmrtaError):
-    """A communication radius below the guarantee of Proposition 3 (Assumption 2)."""
 
 
 class MessageCounter:
