@@ -209,7 +209,7 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         ``"ok"``; if collisions remain, the status becomes ``"no_collision_free_plan"``.
     """
     from .assign.hungarian import lower_bound as mdta_bound
-    from .graphs import colliding_pairs
+    from .paths.graphs import colliding_pairs
 
     if lower_bound is None:
         if D is None:

@@ -8,7 +8,7 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ``"mdta+gm"``       MDTA, then local graph modification (Algorithms 3, 4).
 ``"mcta+gm"``       MCTA, then local graph modification.
 ``"brute-force"``   exact Problem 2 for tiny instances (Algorithm 2's goal).
-``"mdta+st"``       MDTA, then space-time planning with waits (:mod:`jaxmrta.waiting`);
+``"mdta+st"``       MDTA, then space-time planning with waits (:mod:`jaxmrta.paths.complete`);
                     complete under ``"stay"``.  ``allow_wait=True`` on the ``+gm`` methods
                     adds wait options and a complete fallback: space-time planning on the
                     centralized ones, TSWAP from the current state on the decentralized
@@ -129,7 +129,7 @@ def _assignment_plan(name: str):
 def _gm_plan(name: str, initial: str):
     def run(instance, evaluation, options) -> Plan:
         from .assign.hungarian import conflicting_pairs, total_distance
-        from .modify import PathContext, modify_graphs
+        from .paths.modify import PathContext, modify_graphs
 
         D, A = np.asarray(evaluation.D), np.asarray(evaluation.A, dtype=bool)
         t_start = time.perf_counter()
@@ -145,7 +145,7 @@ def _gm_plan(name: str, initial: str):
         time_limit = options.get("time_limit")
         deadline = None if time_limit is None else t_start + time_limit
         if options.get("allow_wait"):  # issue 6: wait options, space-time fallback
-            from .waiting import finish_gm_with_waits
+            from .paths.complete import finish_gm_with_waits
 
             return finish_gm_with_waits(name, instance, ctx, states, initial_pairs=pairs,
                                         lower_bound=lower, stats=stats, options=options,
@@ -173,7 +173,7 @@ def _gm_plan(name: str, initial: str):
 def _brute_force(instance, evaluation, options) -> Plan:
     from .assign.brute_force import solve_brute_force
     from .assign.hungarian import conflicting_pairs, total_distance
-    from .graphs import first_collision
+    from .paths.graphs import first_collision
 
     semantics = options["semantics"]
     D, A = np.asarray(evaluation.D), np.asarray(evaluation.A, dtype=bool)
@@ -208,12 +208,12 @@ register_method("rmcta+gm", _gm_plan("rmcta+gm", "rmcta"), ("max_iterations", "r
 
 
 def _spacetime(instance, evaluation, options) -> Plan:
-    from .waiting import solve_spacetime
+    from .paths.complete import solve_spacetime
 
     return solve_spacetime(instance, evaluation, options)
 
 
-#: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.waiting).
+#: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.paths.complete).
 register_method("mdta+st", _spacetime, ("allow_wait", "restarts", "lns_iterations"))
 register_method("brute-force", _brute_force)
 

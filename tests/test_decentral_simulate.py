@@ -20,7 +20,7 @@ from jaxmrta.decentral import (
 )
 from jaxmrta.errors import SolverError
 from jaxmrta.instance import make_instance
-from jaxmrta.modify import PathContext
+from jaxmrta.paths.modify import PathContext
 from jaxmrta.roadmap import from_edges
 from jaxmrta.solve import solve
 

@@ -25,11 +25,11 @@ from jaxmrta.decentral import (
     solve_decentralized,
 )
 from jaxmrta.instance import make_instance
-from jaxmrta.modify import PathContext
+from jaxmrta.paths.modify import PathContext
 from jaxmrta.roadmap import from_edges
 from jaxmrta.roadmap import obstacle_grid as roadmap_obstacle_grid
 from jaxmrta.solve import solve
-from jaxmrta.spacetime import makespan, sum_of_costs, travelled
+from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
 
 INITIALS = ("mdta", "mcta", "random")
 SEMANTICS = ("vanish", "stay")
@@ -410,7 +410,7 @@ def test_tswap_events_by_hand():
     targets with it (1 swap); robot 1 moves to v2 (no robot next to v2 then), robot 0 to v1
     one step later (robot 1 on v2 is next to it: 1 notice).  Triangle, each robot wanting the
     next one's vertex: a deadlock found in 3 chain hops and one rotation of 3; no move."""
-    from jaxmrta.waiting import goal_distances, neighbour_lists, tswap
+    from jaxmrta.paths.complete import goal_distances, neighbour_lists, tswap
 
     r = line(3)
     events = {}
@@ -432,7 +432,7 @@ def test_fallback_messages_follow_the_tswap_tallies(monkeypatch):
     """The fallback's message kinds are the TSWAP tallies as comm.MESSAGE_KINDS defines them
     (captured from the run), the total is the sum of the kinds, and under "vanish" only the
     robots still on the roadmap take part and hear of the switch."""
-    from jaxmrta import waiting
+    from jaxmrta.paths import complete as waiting
 
     seen = []
 

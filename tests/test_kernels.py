@@ -11,7 +11,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from jaxmrta import graphs, reference
+from jaxmrta import reference
+from jaxmrta.paths import graphs
 from jaxmrta import roadmap as rm
 from jaxmrta.kernels import (
     assignment_collisions,

@@ -1,5 +1,5 @@
 """The direction of imports (STYLE.md): kernels import no scipy, highspy or matplotlib;
-the CPU solvers (assign/, modify.py) import no jax.  Checked on the source, statically, so
+the CPU solvers (assign/, paths/, decentral/) import no jax.  Checked on the source, statically, so
 that the package's own __init__ re-exports do not hide a violation."""
 
 import ast
@@ -12,11 +12,8 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "jaxmrta"
 RULES = [
     ("kernels/**/*.py", {"scipy", "highspy", "matplotlib"}),
     ("assign/**/*.py", {"jax", "jaxlib", "optax"}),
-    ("modify.py", {"jax", "jaxlib", "optax"}),
+    ("paths/**/*.py", {"jax", "jaxlib", "optax"}),
     ("decentral/**/*.py", {"jax", "jaxlib", "optax"}),
-    ("waiting.py", {"jax", "jaxlib", "optax"}),
-    ("spacetime.py", {"jax", "jaxlib", "optax"}),
-    ("graphs.py", {"jax", "jaxlib", "optax"}),
     ("reference.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
 ]
 
@@ -34,7 +31,7 @@ def imported_roots(path: pathlib.Path) -> set[str]:
 @pytest.mark.parametrize("pattern, forbidden", RULES, ids=[r[0] for r in RULES])
 def test_layering(pattern, forbidden):
     files = sorted(PACKAGE.glob(pattern))
-    if pattern in ("kernels/**/*.py", "graphs.py", "reference.py"):
+    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py"):
         assert files, f"no files match {pattern}"
     for path in files:
         bad = imported_roots(path) & forbidden

@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import conflicting_pairs, solve_mdta
 from jaxmrta.check import reference_evaluation
-from jaxmrta.graphs import Collision, canonical_path, distances_to, first_collision
-from jaxmrta.modify import (
+from jaxmrta.paths.graphs import Collision, canonical_path, distances_to, first_collision
+from jaxmrta.paths.modify import (
     TABLE_4_1,
     PathContext,
     RobotState,

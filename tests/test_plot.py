@@ -59,5 +59,5 @@ def test_figure_and_animation_files(tmp_path):
 
 
 def test_matplotlib_is_imported_lazily():
-    code = "import sys, jaxmrta.plot, jaxmrta.cli_plan; assert 'matplotlib' not in sys.modules"
+    code = "import sys, jaxmrta.plot, jaxmrta.cli.plan; assert 'matplotlib' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, env=ROOT_ENV)

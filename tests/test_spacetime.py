@@ -1,4 +1,4 @@
-"""Space-time search with waits (jaxmrta.spacetime): the reservation table, A* against a
+"""Space-time search with waits (jaxmrta.paths.spacetime): the reservation table, A* against a
 brute-force breadth-first search of the time-expanded graph, and Definition 1 on its output."""
 
 import random
@@ -9,9 +9,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from jaxmrta import reference
-from jaxmrta.graphs import distances_to
+from jaxmrta.paths.graphs import distances_to
 from jaxmrta.roadmap import from_edges, grid
-from jaxmrta.spacetime import Reservations, makespan, plan_path, sum_of_costs, travelled, trim
+from jaxmrta.paths.spacetime import Reservations, makespan, plan_path, sum_of_costs, travelled, trim
 
 
 def nbrs_of(roadmap):

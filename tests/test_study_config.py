@@ -155,7 +155,7 @@ def test_importing_the_package_and_the_study_commands_imports_no_matplotlib_or_d
     import subprocess
     import sys
 
-    code = ("import sys, jaxmrta, jaxmrta.study, jaxmrta.cli_study; "
+    code = ("import sys, jaxmrta, jaxmrta.study, jaxmrta.cli.study; "
             "bad = {'matplotlib', 'distributed', 'pyarrow'} & set(sys.modules); "
             "assert not bad, bad")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

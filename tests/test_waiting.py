@@ -13,12 +13,12 @@ from hypothesis import strategies as st
 
 from jaxmrta import check_plan, make_instance, reference, solve
 from jaxmrta.cli import main
-from jaxmrta.graphs import canonical_path, distances_to, first_collision
-from jaxmrta.modify import PathContext
+from jaxmrta.paths.graphs import canonical_path, distances_to, first_collision
+from jaxmrta.paths.modify import PathContext
 from jaxmrta.plan import Plan
 from jaxmrta.roadmap import from_edges, from_movingai, grid
 from jaxmrta.types import Evaluation
-from jaxmrta.waiting import (
+from jaxmrta.paths.complete import (
     goal_distances,
     improve,
     modify_with_waits,
@@ -326,18 +326,3 @@ def test_cli_solve_allow_wait_then_check(tmp_path, capsys):
     assert main(["check", str(inst), str(out)]) == 0
     code = main(["solve", str(inst), "--method", "mdta", "--allow-wait"])
     assert code == 2 and "allow_wait" in capsys.readouterr().err
-
-
-def test_waiting_modules_import_no_jax():
-    """Layering (STYLE.md): the CPU planners import no jax (checked on the source)."""
-    import ast
-    import pathlib
-
-    package = pathlib.Path(__file__).resolve().parents[1] / "jaxmrta"
-    for name in ("waiting.py", "spacetime.py"):
-        tree = ast.parse((package / name).read_text())
-        roots = {a.name.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.Import)
-                 for a in node.names}
-        roots |= {node.module.split(".")[0] for node in ast.walk(tree)
-                  if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module}
-        assert not roots & {"jax", "jaxlib", "optax"}, name

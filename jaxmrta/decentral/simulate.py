@@ -21,7 +21,7 @@ At the end of step 2 every pair of neighbours has collision-free plans (each pai
 after the last change of either robot), and canonical paths on an unchanged graph keep their
 suffixes, so with ``R_com`` of at least two hops' distance no collision happens during the
 move (Proposition 3).  Algorithm 7 itself is :func:`modify_pair`, on the option evaluation of
-the centralized Algorithm 4 (:func:`jaxmrta.modify.evaluate_options`).
+the centralized Algorithm 4 (:func:`jaxmrta.paths.modify.evaluate_options`).
 
 The monitor of goal exchanges: during one step a robot never takes, through an exchange
 (options 2, 5, 6), a goal it already held during this step on the same modified graph (its
@@ -41,8 +41,8 @@ the execution time is the sum over steps and robots (Section 6.2).
 
 Waiting (issue 6, ``allow_wait=True``).  A robot's plan is then a trajectory that may repeat
 a vertex: its canonical path with waits inserted.  Algorithm 7 offers, beside Table 4.1, the
-wait options of the centralized method (:data:`jaxmrta.waiting.WAIT_OPTIONS`): 7, robot ``i``
-waits one step before ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.waiting.wait_candidates`:
+wait options of the centralized method (:data:`jaxmrta.paths.complete.WAIT_OPTIONS`): 7, robot ``i``
+waits one step before ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.complete.wait_candidates`:
 a candidate when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times,
 ties to the lower option number), except a wait that only postpones the conflict, after
 which the pair first collides one step after ``p_col`` (:func:`_postpones`: a robot waiting
@@ -71,7 +71,7 @@ sender's wait schedule with its state, and a ``wait_send`` is counted when robot
 The complete fallback (issue 6, ``allow_wait=True``, both semantics; :func:`_fallback`).
 Where the run would stop with ``"no_collision_free_plan"`` (Algorithm 7 resolves a pair
 neither now nor by deferral, a livelock, or ``max_steps``) it switches, at that step ``t``,
-to TSWAP (:func:`jaxmrta.waiting.tswap`; Okumura and Défago, "Solving simultaneously target
+to TSWAP (:func:`jaxmrta.paths.complete.tswap`; Okumura and Défago, "Solving simultaneously target
 assignment and path planning efficiently with time-independent execution", Artificial
 Intelligence 2023, 103946) for the rest of the run: from the positions ``x_i(t)`` and the
 current goals ``f_i`` (a permutation: exchanges only permute them) of the robots on the
@@ -85,7 +85,7 @@ at ``t`` are distinct; the junction is at those positions; TSWAP from any state 
 positions and a permutation of targets on a connected graph moves robots only into empty
 vertices, one at a time (no vertex or edge conflict under ``"stay"``, hence none under
 ``"vanish"``, where a robot that left only frees a vertex), and reaches all targets in
-finitely many steps (Okumura and Défago's completeness theorem; :mod:`jaxmrta.waiting`
+finitely many steps (Okumura and Défago's completeness theorem; :mod:`jaxmrta.paths.complete`
 gives the argument).  TSWAP's own step bound remains: should it pass (never observed), or
 should the fallback not apply (two robots on one vertex, possible only below the ``R_com``
 guarantee, or a goal unreachable on a disconnected roadmap), the run ends
@@ -105,7 +105,7 @@ Choices where the issue is silent: the fallback also takes over after ``max_step
 livelock (the run then exceeds ``max_steps``: it bounds graph modification, not the
 fallback); it restarts from the current goals, not the initial assignment (they are what
 the robots hold); graph modification does not resume after the switch.  A local layer
-before it, a space-time replan (:func:`jaxmrta.spacetime.plan_path`) of the failing pair
+before it, a space-time replan (:func:`jaxmrta.paths.spacetime.plan_path`) of the failing pair
 against its neighbours' plans, was built and measured on the 80 obstacle maps of
 ``tests/test_decentral_wait.py``: it avoided 3 of the 13 fallbacks of dec-random+gm at
 ``R_com = 2``, none at 12, and left the sum of costs unchanged (mean ratio to the bound
@@ -122,8 +122,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import SolverError
-from ..graphs import colliding_pairs
-from ..modify import (
+from ..paths.graphs import colliding_pairs
+from ..paths.modify import (
     TABLE_4_1,
     Option,
     PathContext,
@@ -133,7 +133,7 @@ from ..modify import (
     evaluate_options,
 )
 from ..types import SEMANTICS, UNREACHABLE, Evaluation
-from ..waiting import (
+from ..paths.complete import (
     WAIT_OPTIONS,
     goal_distances,
     neighbour_lists,
@@ -197,7 +197,7 @@ class DecentralOptions:
 
 
 class StepContext(PathContext):
-    """A :class:`~jaxmrta.modify.PathContext` that memoises paths and collision checks.
+    """A :class:`~jaxmrta.paths.modify.PathContext` that memoises paths and collision checks.
 
     Within one step the robots' vertices are fixed and Algorithm 7 re-derives the same
     paths many times (every option replans both robots); :meth:`new_step` clears the memo.
@@ -251,7 +251,7 @@ class PairOutcome(NamedTuple):
     """Result of :func:`modify_pair`.
 
     Attributes:
-      i, k: the pair's new :class:`~jaxmrta.modify.RobotState`.
+      i, k: the pair's new :class:`~jaxmrta.paths.modify.RobotState`.
       held_i, held_k: the monitor's ``(goal, |gamma|)`` states of each, updated.
       applied: ``p*`` of every iteration of Algorithm 7's loop, in order.
       reason: why no option could be applied ("" on success).
@@ -290,7 +290,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
     goals when that is strictly shorter and the exchanged trajectories do not collide at all
     (option 2); if they collide at ``p_col``, the options of Algorithm 4 (3 and 4; 5 and 6 when
     the exchanged trajectories still collide at ``p_col``, else 2).  The options are evaluated
-    by :func:`jaxmrta.modify.evaluate_options`, the centralized Algorithm 4's core, so both
+    by :func:`jaxmrta.paths.modify.evaluate_options`, the centralized Algorithm 4's core, so both
     algorithms share one reading of Table 4.1 and of "the edge before or on ``p_col``".
     ``p* = min argmin_p J(p)`` is applied and the loop repeats until the pair does not collide.
 
@@ -302,12 +302,12 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
     held before during this step).
 
     With a wait budget (``waits``, issue 6) the loop also offers options 7 and 8 (robot ``i``
-    or ``k`` waits before ``p_col``; :func:`jaxmrta.waiting.wait_candidates`) to a movable
+    or ``k`` waits before ``p_col``; :func:`jaxmrta.paths.complete.wait_candidates`) to a movable
     robot with budget left, each use spending one; removals of a loop (the "edge" of a wait)
     are not offered.
 
     Args:
-      ctx: a :class:`~jaxmrta.modify.PathContext`.
+      ctx: a :class:`~jaxmrta.paths.modify.PathContext`.
       si, sk: the pair's states (``start`` is the robot's current vertex).
       movable: whether robot ``i``, ``k`` may change goal or graph.
       held: the monitor's sets of each; their current states are added.
@@ -362,7 +362,7 @@ class Robot:
     """The state that robot ``i`` holds during execution.
 
     Attributes:
-      state: its :class:`~jaxmrta.modify.RobotState`: current vertex ``x_i(t)`` (``start``),
+      state: its :class:`~jaxmrta.paths.modify.RobotState`: current vertex ``x_i(t)`` (``start``),
         goal ``f_i``, modified graph ``gamma_i`` (cumulative removed edges) and the canonical
         path ``xi_i(gamma_i)`` from ``x_i(t)``.
       trajectory: realized vertices ``x_i(0), ..., x_i(t)``.

@@ -218,7 +218,7 @@ def first_collision_point(p: jax.Array, q: jax.Array, semantics: str = "vanish")
     """The first collision of two trajectories ``int32[T+1]`` (``-1`` padded).
 
     Returns ``int32[4]`` ``(time, vertex, u, v)`` with the convention of
-    :class:`jaxmrta.graphs.Collision`: a vertex collision at ``t`` gives ``(t, v, -1, -1)``; a
+    :class:`jaxmrta.paths.graphs.Collision`: a vertex collision at ``t`` gives ``(t, v, -1, -1)``; a
     swap during ``t-1 -> t`` gives ``(t, -1, min, max)`` of the edge; a swap is ordered before a
     vertex collision at the same ``t``.  ``(-1, -1, -1, -1)`` if they never collide.
     """

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .types import UNREACHABLE
+from ..types import UNREACHABLE
 
 Edge = tuple[int, int]
 

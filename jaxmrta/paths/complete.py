@@ -5,7 +5,7 @@ Three layers, each used when the one before cannot finish:
 
 1. **Graph modification with waits** (:func:`modify_with_waits`, methods ``"mdta+gm"`` and
    ``"mcta+gm"`` with ``allow_wait=True``).  Algorithm 3's loop over colliding pairs, with
-   the six options of Table 4.1 (:func:`jaxmrta.modify.evaluate_options`) and two more:
+   the six options of Table 4.1 (:func:`jaxmrta.paths.modify.evaluate_options`) and two more:
 
    * option 7: robot ``i`` waits one step before ``p_col``;
    * option 8: robot ``k`` waits one step before ``p_col``.
@@ -22,7 +22,7 @@ Three layers, each used when the one before cannot finish:
 
 2. **Space-time repair** (:func:`repair`): when no option resolves a collision, or the bound is
    reached, the robots involved in a remaining collision are released and replanned one by one
-   with :func:`jaxmrta.spacetime.plan_path` (A* on (vertex, time) with waits) against every
+   with :func:`jaxmrta.paths.spacetime.plan_path` (A* on (vertex, time) with waits) against every
    other robot's fixed trajectory (the first step of :func:`plan_complete`).
 
 3. **The complete fallback** (:func:`plan_complete`): a space-time repair of given
@@ -84,9 +84,9 @@ from .modify import (
     evaluate_options,
     monitor_goal_exchanges,
 )
-from .plan import Plan, default_stats
+from ..plan import Plan, default_stats
 from .spacetime import Reservations, makespan, plan_path, sum_of_costs, travelled, trim
-from .types import UNREACHABLE
+from ..types import UNREACHABLE
 
 #: The wait options beside Table 4.1: robot i (``modify = 0``) or k (``1``) waits before p_col.
 WAIT_OPTIONS: tuple[Option, ...] = (
@@ -129,7 +129,7 @@ def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
                 dist: Sequence[Sequence[int]], semantics: str, order: Sequence[int] | None = None,
                 *, restarts: int = 8, deadline: float | None = None):
     """Prioritized planning: robots in ``order`` each take the earliest-arrival trajectory
-    (:func:`~jaxmrta.spacetime.plan_path`) against those already planned.
+    (:func:`~jaxmrta.paths.spacetime.plan_path`) against those already planned.
 
     Default order: shortest distance first (on 10x10 grids under ``"stay"`` it beats
     longest-first clearly: 1.14-1.17 against 1.24 times the Hungarian bound).  When a robot
@@ -257,7 +257,7 @@ def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,
     goals are redistributed among its robots by a minimum-distance assignment with random
     tie-breaking (the unlabeled freedom that graph modification's option 2 uses; ties are
     common on grids).  The group is replanned in a random order with
-    :func:`~jaxmrta.spacetime.plan_path` against the rest, each search bounded so that the
+    :func:`~jaxmrta.paths.spacetime.plan_path` against the rest, each search bounded so that the
     group's total arrival time cannot grow (``max_cost``).  The new goals and trajectories are
     kept when all are found, the old ones restored otherwise, so the plan stays collision-free
     and its sum of costs never increases.  Seeded (``random.Random(seed)``): deterministic.
@@ -529,7 +529,7 @@ def solve_spacetime(instance, evaluation, options) -> Plan:
     repair, else prioritized planning with restarts, else TSWAP; then LNS with goal
     exchanges).  Complete under ``"stay"`` on a connected roadmap (module docstring).
     ``evaluation`` is not used (it may be ``None``): distances come from the host."""
-    from .assign.hungarian import solve_mdta
+    from ..assign.hungarian import solve_mdta
 
     semantics = options.get("semantics", "stay")
     t0 = time.perf_counter()

@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 
-from .instance import load_instance, make_instance, save_instance
-from .roadmap import parse_spec
+from ..instance import load_instance, make_instance, save_instance
+from ..roadmap import parse_spec
 
 
 def positive_int(text: str) -> int:
@@ -66,7 +66,7 @@ def register(sub) -> None:
 
 
 def cmd_instance(args) -> int:
-    from .kernels import sample_deployments
+    from ..kernels import sample_deployments
 
     roadmap = parse_spec(args.roadmap)
     starts, goals = sample_deployments(args.seed, roadmap, args.robots, 1,
@@ -84,7 +84,7 @@ def conflict_summary(instance, semantics: str = "vanish") -> dict:
     """Conflict-graph edge count and the MDTA assignment's distance and collisions."""
     from scipy.optimize import linear_sum_assignment
 
-    from .kernels import assignment_collisions, evaluate
+    from ..kernels import assignment_collisions, evaluate
 
     ev = evaluate(instance.roadmap, instance.starts, instance.goals, semantics)
     D = np.asarray(ev.D)

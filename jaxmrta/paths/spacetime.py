@@ -31,7 +31,7 @@ from __future__ import annotations
 import heapq
 from collections.abc import Sequence
 
-from .types import UNREACHABLE
+from ..types import UNREACHABLE
 
 
 class Reservations:
@@ -116,7 +116,7 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
 
     Args:
       neighbours: :attr:`Roadmap.neighbours` (Python lists are fastest).
-      dist_to_goal: ``int[V]`` true hop distances to ``goal`` (:func:`jaxmrta.graphs.distances_to`);
+      dist_to_goal: ``int[V]`` true hop distances to ``goal`` (:func:`jaxmrta.paths.graphs.distances_to`);
         ``UNREACHABLE`` where there is no path.
       max_time: the horizon; default ``T_res + V``, which loses no solution (module docstring).
       max_cost: only trajectories arriving by ``max_cost`` are wanted (prunes ``f > max_cost``;

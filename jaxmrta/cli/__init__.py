@@ -11,10 +11,10 @@ import argparse
 import importlib
 import sys
 
-from .errors import JaxmrtaError
+from ..errors import JaxmrtaError
 
 #: Modules that contribute subcommands, in help order.
-COMMAND_MODULES = ("jaxmrta.cli_core", "jaxmrta.cli_study", "jaxmrta.cli_plan")
+COMMAND_MODULES = ("jaxmrta.cli.core", "jaxmrta.cli.study", "jaxmrta.cli.plan")
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 1, 2, 3
 

@@ -11,16 +11,16 @@ import json
 import os
 import sys
 
-from .cli_core import positive_float
-from .errors import JaxmrtaError, PlanError
-from .instance import load_instance
-from .io import read_json
+from .core import positive_float
+from ..errors import JaxmrtaError, PlanError
+from ..instance import load_instance
+from ..io import read_json
 
 EXIT_OK, EXIT_INVALID, EXIT_NO_PLAN = 0, 1, 3
 
 
 def register(sub) -> None:
-    from .solve import METHODS
+    from ..solve import METHODS
 
     p = sub.add_parser("solve", help="plan an instance with a method; write the plan JSON")
     p.add_argument("instance", help="instance JSON")
@@ -61,7 +61,7 @@ def register(sub) -> None:
 
 
 def _load_plan(path: str):
-    from .plan import Plan
+    from ..plan import Plan
 
     data = read_json(path, PlanError)
     try:
@@ -72,7 +72,7 @@ def _load_plan(path: str):
 
 
 def cmd_solve(args) -> int:
-    from .solve import solve
+    from ..solve import solve
 
     instance = load_instance(args.instance)
     options = {}
@@ -100,7 +100,7 @@ def cmd_solve(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .check import check_plan
+    from ..check import check_plan
 
     instance = load_instance(args.instance)
     ok, problem = check_plan(instance, _load_plan(args.plan), args.semantics)
@@ -120,13 +120,13 @@ def cmd_plot(args) -> int:
             raise JaxmrtaError("--animate needs a plan JSON")
         if ext != ".gif":
             raise JaxmrtaError(f"--animate writes a .gif, got {args.output!r}")
-        from .plot import animate_plan
+        from ..plot import animate_plan
 
         animate_plan(instance, plan, args.output, rcom=args.rcom)
     else:
         if ext not in (".png", ".pdf", ".svg"):
             raise JaxmrtaError(f"figure must be .png, .pdf or .svg, got {args.output!r}")
-        from .plot import save_plot
+        from ..plot import save_plot
 
         save_plot(instance, plan, args.output)
     print(f"wrote {args.output}", file=sys.stderr)

@@ -6,8 +6,8 @@ import os
 import signal
 import sys
 
-from .cli_core import positive_int as _positive_int
-from .errors import JaxmrtaError
+from .core import positive_int as _positive_int
+from ..errors import JaxmrtaError
 
 #: The demo: Figure 6.3's study (N = 30 on the 10x10 grid, MDTA, MDTA+GM, MCTA+GM), 50 trials.
 DEMO = {
@@ -64,8 +64,8 @@ def _sigterm(signum, frame):
 
 
 def run_and_show(config, args) -> int:
-    from .study import figures, report, run_study
-    from .study.store import Store
+    from ..study import figures, report, run_study
+    from ..study.store import Store
 
     if args.trials:
         config = config.with_trials(args.trials)
@@ -117,21 +117,21 @@ def run_and_show(config, args) -> int:
 
 
 def cmd_study(args) -> int:
-    from .study import load_config
+    from ..study import load_config
 
     return run_and_show(load_config(args.config), args)
 
 
 def cmd_demo(args) -> int:
-    from .study import config_from_dict
+    from ..study import config_from_dict
 
     return run_and_show(config_from_dict(DEMO, "demo"), args)
 
 
 def cmd_report(args) -> int:
-    from .study import figures
-    from .study.report import report
-    from .study.store import Store
+    from ..study import figures
+    from ..study.report import report
+    from ..study.store import Store
 
     if not os.path.exists(args.db):
         raise JaxmrtaError(f"no study database at {args.db!r}")

@@ -2,7 +2,7 @@
 
 Each robot keeps a :class:`RobotState`: its goal ``f_i``, its modified graph ``gamma_i`` (the
 roadmap less a set of removed undirected edges) and its canonical path on ``gamma_i`` (the
-project's tie-break rule, :mod:`jaxmrta.graphs`).  The six options of Table 4.1 are data
+project's tie-break rule, :mod:`jaxmrta.paths.graphs`).  The six options of Table 4.1 are data
 (:data:`TABLE_4_1`), evaluated by one function (:func:`apply_option`); the pairwise core of
 Algorithm 4 is :func:`evaluate_options` (reused by the decentralized Algorithm 7); the loop of
 Algorithm 3 is :func:`modify_graphs`.
@@ -11,10 +11,10 @@ Choices where the thesis is silent or vague
 -------------------------------------------
 * **Which colliding pair first** (Algorithm 3, line 2): the pair whose first collision is
   earliest in time, ties broken by the lowest ``(i, k)``.
-* **p_col** is the *first* collision of the pair (:func:`jaxmrta.graphs.first_collision`): a
+* **p_col** is the *first* collision of the pair (:func:`jaxmrta.paths.graphs.first_collision`): a
   vertex at a time ``t`` or an edge crossed during ``(t-1, t)``; "collide at p_col"
   (Algorithm 4, line 8) means the same place at the same time
-  (:func:`jaxmrta.graphs.collides_at`).
+  (:func:`jaxmrta.paths.graphs.collides_at`).
 * **"Remove the edge before or on p_col"**: for a collision at time ``t`` the edge
   ``(xi^{t-1}, xi^t)`` of the robot's path: the edge entering the collision vertex, or the
   swapped edge itself.  Under ``"stay"`` a robot already parked at its goal at ``t`` has no
