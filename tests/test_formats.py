@@ -1,0 +1,52 @@
+"""The MAPF tools' formats: solution text, .map export, plan rows."""
+
+import pytest
+
+from jaxmrta import formats
+from jaxmrta import roadmap as rm
+from jaxmrta.errors import PlanError, RoadmapError
+
+
+def test_solution_text_round_trip_and_header():
+    R = rm.grid(3, 4)
+    paths = [[0, 1, 2], [5, 5, 6, 10]]  # a wait, then unequal lengths
+    text = formats.write_solution(paths, R)
+    assert text.splitlines()[0] == "0:(0,0),(1,1),"
+    assert text.splitlines()[3] == "3:(2,0),(2,2),"
+    back = formats.read_solution("agents=2\nsolver=lacam\nsolution=\n" + text, R)
+    assert back == [[0, 1, 2, 2], [5, 5, 6, 10]]
+
+
+def test_solution_text_errors():
+    R = rm.grid(2, 2)
+    with pytest.raises(PlanError, match="no 't:"):
+        formats.read_solution("hello\n", R)
+    with pytest.raises(PlanError, match="line 2: time step 2"):
+        formats.read_solution("0:(0,0),\n2:(1,0),\n", R)
+    with pytest.raises(PlanError, match=r"cell \(5,0\)"):
+        formats.read_solution("0:(5,0),\n", R)
+    with pytest.raises(PlanError, match="1 agents where line 1 has 2"):
+        formats.read_solution("0:(0,0),(1,1),\n1:(0,1),\n", R)
+
+
+def test_movingai_map_round_trip(tmp_path):
+    text = "type octile\nheight 3\nwidth 4\nmap\n..@.\n....\n@...\n"
+    (tmp_path / "a.map").write_text(text)
+    R = rm.from_movingai(tmp_path / "a.map")
+    assert formats.write_movingai_map(R) == text
+    (tmp_path / "b.map").write_text(formats.write_movingai_map(rm.grid(2, 3)))
+    assert rm.from_movingai(tmp_path / "b.map") == rm.grid(2, 3)
+
+
+def test_not_a_grid_is_refused():
+    with pytest.raises(RoadmapError, match="not integer grid cells"):
+        formats.cell_table(rm.hexagonal(3, 3))
+    line = rm.from_edges(3, [(0, 1), (1, 2), (0, 2)], [[0, 0], [1, 0], [2, 0]])
+    with pytest.raises(RoadmapError, match="not the 4-connected grid"):
+        formats.write_movingai_map(line)
+
+
+def test_plan_rows():
+    R = rm.grid(2, 2)
+    assert formats.plan_rows([[0, 1], [3]], R) == [(0, 0, 0, 0.0, 0.0), (0, 1, 1, 1.0, 0.0),
+                                                   (1, 0, 3, 1.0, 1.0)]
