@@ -15,8 +15,8 @@ import json
 import os
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
-from scipy.sparse.csgraph import shortest_path
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components, shortest_path
 
 from . import roadmap as _roadmap
 from .errors import InstanceError, JaxmrtaError
@@ -61,17 +61,29 @@ def host_distances(roadmap: Roadmap) -> np.ndarray:
 
 
 def _vertex_ids(values, what: str, V: int) -> np.ndarray:
-    """``values`` as int32 vertex ids; ``what`` names one element ("robot" or "goal")."""
-    if not isinstance(values, list | tuple | np.ndarray):
+    """``values`` (any integer array-like: a list, a NumPy or JAX array) as int32 vertex ids;
+    ``what`` names one element ("robot" or "goal")."""
+    if isinstance(values, str | bytes | dict) or not hasattr(values, "__len__"):
         raise InstanceError(f"{what}s must be a list of vertex ids")
-    out = []
-    for n, v in enumerate(values):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer):
-            raise InstanceError(f"{what} {n} is not an integer vertex id: {v!r}")
+    arr = np.asarray(values)
+    if arr.ndim != 1:
+        raise InstanceError(f"{what}s must be a flat list of vertex ids, got shape {list(arr.shape)}")
+    if arr.dtype.kind not in "iu":
+        for n, v in enumerate(values):
+            if isinstance(v, bool) or not isinstance(v, int | np.integer):
+                raise InstanceError(f"{what} {n} is not an integer vertex id: {v!r}")
+    for n, v in enumerate(arr.tolist()):
         if not 0 <= int(v) < V:
             raise InstanceError(f"{what} {n} is at vertex {int(v)}, out of range 0..{V - 1}")
-        out.append(int(v))
-    return np.asarray(out, dtype=np.int32).reshape(-1)
+    return arr.astype(np.int32).reshape(-1)
+
+
+def _components(roadmap: Roadmap) -> np.ndarray:
+    """``int[V]`` the connected-component label of every vertex (O(V + E), no V x V table)."""
+    V = roadmap.n_vertices
+    e = np.asarray(roadmap.edges, dtype=np.int64).reshape(-1, 2)
+    graph = csr_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(V, V))
+    return connected_components(graph, directed=False)[1]
 
 
 def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
@@ -97,13 +109,15 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
             if v in seen:
                 raise InstanceError(f"{what}s {seen[v]} and {n} are both at vertex {v}")
             seen[v] = n
-    D = host_distances(roadmap)[starts][:, goals]
-    finite = D < UNREACHABLE
-    rows, cols = linear_sum_assignment(~finite)
-    if finite[rows, cols].sum() < len(starts):
-        # Name a robot that cannot be matched to any reachable goal.
-        stuck = [i for i in range(len(starts)) if not finite[i].any()]
-        i = stuck[0] if stuck else int(rows[~finite[rows, cols]][0])
+    # Some assignment has every distance finite iff every component holds as many goals as
+    # robots: each robot can take any goal of its component.
+    label = _components(roadmap)
+    n_labels = int(label.max()) + 1
+    surplus = (np.bincount(label[starts], minlength=n_labels)
+               - np.bincount(label[goals], minlength=n_labels))
+    unmatched = np.flatnonzero(surplus[label[starts]] > 0)
+    if len(unmatched):
+        i = int(unmatched[0])
         raise InstanceError(
             f"no assignment has all distances finite: robot {i} at vertex {int(starts[i])} "
             "cannot be matched to a reachable goal (roadmap disconnected)"

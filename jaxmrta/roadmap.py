@@ -194,10 +194,15 @@ def from_networkx(G: nx.Graph, pos=None) -> Roadmap:
 
     Nodes are numbered in sorted order when they are sortable (insertion order otherwise).
     Positions come from ``pos`` (a mapping node -> (x, y)), else the nodes' ``pos``
-    attribute, else a spring layout with a fixed seed.
+    attribute, else a spring layout with a fixed seed.  A multigraph's parallel edges are
+    collapsed into one (a roadmap is a simple graph).
     """
+    if not isinstance(G, nx.Graph):
+        raise RoadmapError(f"roadmap must be a networkx graph, got {type(G).__name__}")
     if G.is_directed():
         raise RoadmapError("roadmap must be an undirected graph")
+    if G.is_multigraph():
+        G = nx.Graph(G)
     nodes = list(G.nodes)
     if not nodes:
         raise RoadmapError("roadmap is empty: it needs at least one vertex, got 0")

@@ -77,3 +77,34 @@ def test_sampling_stays_in_the_largest_component():
     assert set(np.asarray(s).ravel().tolist()) | set(np.asarray(g).ravel().tolist()) <= {2, 3, 4, 5, 6}
     with pytest.raises(InstanceError, match="largest connected component has 5"):
         sample_deployments(0, R, 3, 1)
+
+
+def test_make_instance_takes_any_integer_array():
+    import jax
+
+    from jaxmrta import grid, make_instance, sample_deployments
+
+    R = grid(4, 4)
+    starts, goals = sample_deployments(jax.random.key(3), R, n_robots=5, batch=2)
+    inst = make_instance(R, starts[1], goals[1])
+    assert inst.starts.tolist() == np.asarray(starts[1]).tolist()
+    assert make_instance(R, np.array([0, 1], np.int64), (2, 3)).goals.tolist() == [2, 3]
+    with pytest.raises(InstanceError, match="robot 1 is not an integer"):
+        make_instance(R, [0, 1.5], [2, 3])
+    with pytest.raises(InstanceError, match="flat list"):
+        make_instance(R, [[0, 1]], [2, 3])
+
+
+def test_from_networkx_collapses_a_multigraph():
+    import networkx as nx
+
+    from jaxmrta import from_networkx
+    from jaxmrta.errors import RoadmapError
+
+    G = nx.MultiGraph([(0, 1), (0, 1), (1, 2)])
+    R = from_networkx(G, pos={0: (0, 0), 1: (1, 0), 2: (2, 0)})
+    assert R.edges.tolist() == [[0, 1], [1, 2]]
+    with pytest.raises(RoadmapError, match="self-loop"):
+        from_networkx(nx.MultiGraph([(0, 0)]), pos={0: (0, 0)})
+    with pytest.raises(RoadmapError, match="networkx graph"):
+        from_networkx([(0, 1)])
