@@ -1,19 +1,27 @@
 """An independent plan validator: ``check_plan(instance, plan) -> (ok, first_problem)``.
 
-It shares no code with the solvers: Definition 1 comes from the plain-Python oracle
-:mod:`jaxmrta.reference`, distances from scipy.  In order, it checks that
+It shares no code with the solvers: collisions (Definition 1) come from its own space-time
+occupancy table, checked against the plain-Python oracle :mod:`jaxmrta.reference` by the tests,
+and distances from scipy's breadth-first search.  It reads any plan on our collision model:
+ours (plan JSON), a partial one (only ``paths``, or ``assignment`` and ``paths``: the assignment
+is then read from the final vertices, and waits are allowed), or the solution text of the MAPF
+tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
 
 1. the assignment is a permutation of the goals;
 2. there is one path per robot, starting at the robot's start and ending at its goal;
 3. consecutive vertices are roadmap edges (a repeated vertex is a wait, allowed only in a plan
-   that declares ``"allow_wait": true``);
-4. ``total_distance`` is the number of edges travelled, ``lower_bound`` the MDTA total and
-   ``loss`` their difference;
+   that declares ``"allow_wait": true``, or in a partial plan);
+4. every figure the plan states is right: ``total_distance`` the edges travelled,
+   ``lower_bound`` the MDTA total (eq. B.1), ``loss`` their difference, ``sum_of_costs`` and
+   ``makespan``;
 5. ``collisions`` and ``collision_free`` are exactly what Definition 1 gives under the
-   semantics;
+   semantics, and ``status`` agrees with them (``"ok"`` only for a collision-free plan, unless
+   the method promises none; ``"no_collision_free_plan"`` and ``"collisions"`` only for a plan
+   that collides);
 6. the plan is collision-free.
 
-``ok`` is true when all hold; otherwise ``first_problem`` names the first that fails.
+``ok`` is true when all hold; otherwise ``first_problem`` names the first that fails.  Its
+cost is ``O(N T + V N)`` time and ``O(N T + V)`` memory: no all-pairs table, no conflict graph.
 """
 
 from __future__ import annotations
@@ -21,18 +29,25 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
 
 from . import reference
-from .errors import PlanError
-from .instance import Instance, host_distances
+from .errors import PlanError, check_semantics
+from .instance import Instance
 from .plan import Plan
+
+#: Goals per breadth-first-search batch when computing the lower bound (bounds memory).
+_BFS_BATCH = 64
 
 
 def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None = None):
-    """Validate ``plan`` (a :class:`Plan` or plan JSON) for ``instance``.
+    """Validate ``plan`` (a :class:`Plan`, plan JSON, or a partial plan) for ``instance``.
 
     Args:
-      semantics: the collision semantics to check under; default: the plan's own.
+      semantics: the collision semantics to check under; default: the plan's own, and
+        ``"stay"`` (the multi-agent path-finding convention) for a plan that names none.
 
     Returns:
       ``(ok, first_problem)``: ``first_problem`` is ``""`` when ``ok``.
@@ -40,88 +55,192 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
     Raises:
       PlanError: malformed plan JSON, or an unknown semantics.
     """
-    if not isinstance(plan, Plan):
-        if not isinstance(plan, Mapping):
-            raise PlanError("plan JSON must be an object")
-        claimed_free = plan.get("collision_free")
-        claimed_loss = plan.get("loss")
-        plan = Plan.from_json(plan)
+    claimed = {}
+    if isinstance(plan, Plan):
+        claimed = {"collision_free": plan.collision_free, "loss": plan.loss,
+                   "status": plan.status, **plan.extras}
+        allow_wait = plan.allow_wait
+    elif not isinstance(plan, Mapping):
+        raise PlanError("plan JSON must be an object")
+    elif _is_partial(plan):
+        plan, allow_wait = _partial_plan(instance, plan), True
     else:
-        claimed_free, claimed_loss = plan.collision_free, plan.loss
+        claimed = {k: plan[k] for k in ("collision_free", "loss", "status", "sum_of_costs",
+                                        "makespan") if k in plan}
+        plan = Plan.from_json(plan)
+        allow_wait = plan.allow_wait
     semantics = plan.semantics if semantics is None else semantics
-    if semantics not in ("vanish", "stay"):
-        raise PlanError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
-    N = instance.n_robots
-    starts = instance.starts.tolist()
-    goals = instance.goals.tolist()
-    adj = instance.roadmap.adjacency
-    V = instance.roadmap.n_vertices
+    try:
+        check_semantics(semantics)
+    except ValueError as err:
+        raise PlanError(str(err)) from None
+    problem = (_check_paths(instance, plan, allow_wait)
+               or _check_figures(instance, plan, claimed)
+               or _check_collisions(plan, claimed, semantics))
+    return (not problem), problem
 
+
+def _is_partial(data: Mapping) -> bool:
+    """A plan that is not ours: no ``total_distance``, ``lower_bound`` or ``collisions``."""
+    return not any(k in data for k in ("total_distance", "lower_bound", "collisions",
+                                       "collision_free"))
+
+
+def _partial_plan(instance: Instance, data: Mapping) -> Plan:
+    """A :class:`Plan` from ``paths`` (and an optional ``assignment``); the figures it does not
+    state are not checked, and ``semantics`` defaults to ``"stay"``."""
+    if "paths" not in data:
+        raise PlanError("plan JSON lacks 'paths'")
+    paths = data["paths"]
+    if not isinstance(paths, list) or not all(
+            isinstance(p, list) and all(isinstance(v, int) and not isinstance(v, bool) for v in p)
+            for p in paths):
+        raise PlanError("plan 'paths' must be a list of vertex lists")
+    paths = [list(p) for p in paths]
+    if "assignment" in data:
+        phi = data["assignment"]
+        if not isinstance(phi, list) or not all(isinstance(j, int) and not isinstance(j, bool)
+                                                for j in phi):
+            raise PlanError("plan assignment must be a list of integers")
+    else:
+        goal_of = {int(g): j for j, g in enumerate(instance.goals.tolist())}
+        phi = [goal_of.get(p[-1], -1) if p else -1 for p in paths]
+    semantics = data.get("semantics", "stay")
+    return Plan(method=str(data.get("method", "unknown")), semantics=semantics,
+                assignment=tuple(phi), paths=tuple(tuple(p) for p in paths), total_distance=0,
+                collisions=(), lower_bound=0, allow_wait=True)
+
+
+def _check_paths(instance: Instance, plan: Plan, allow_wait: bool) -> str:
+    N = instance.n_robots
+    starts, goals = instance.starts.tolist(), instance.goals.tolist()
+    V = instance.roadmap.n_vertices
+    edges = {(int(u), int(v)) for u, v in instance.roadmap.edges.tolist()}
     phi = list(plan.assignment)
     if len(phi) != N:
-        return False, f"assignment has {len(phi)} entries for {N} robots"
+        return f"assignment has {len(phi)} entries for {N} robots"
     if sorted(phi) != list(range(N)):
         bad = next((j for j in phi if not 0 <= j < N), None)
         if bad is not None:
-            return False, f"assignment names goal {bad}, out of range 0..{N - 1}"
+            return f"assignment names goal {bad}, out of range 0..{N - 1}"
         dup = next(j for j in phi if phi.count(j) > 1)
-        return False, f"assignment is not a permutation: goal {dup} is assigned twice"
+        return f"assignment is not a permutation: goal {dup} is assigned twice"
     if len(plan.paths) != N:
-        return False, f"plan has {len(plan.paths)} paths for {N} robots"
-    travelled = 0
+        return f"plan has {len(plan.paths)} paths for {N} robots"
     for i, path in enumerate(plan.paths):
         if not path:
-            return False, f"path of robot {i} is empty"
+            return f"path of robot {i} is empty"
         for v in path:
             if not 0 <= v < V:
-                return False, f"path of robot {i} visits vertex {v}, out of range 0..{V - 1}"
+                return f"path of robot {i} visits vertex {v}, out of range 0..{V - 1}"
         if path[0] != starts[i]:
-            return False, f"path of robot {i} starts at {path[0]}, not at its start {starts[i]}"
+            return f"path of robot {i} starts at {path[0]}, not at its start {starts[i]}"
         g = goals[phi[i]]
         if path[-1] != g:
-            return False, (f"path of robot {i} ends at {path[-1]}, not at its goal {phi[i]} "
-                           f"(vertex {g})")
+            return f"path of robot {i} ends at {path[-1]}, not at its goal {phi[i]} (vertex {g})"
         for t in range(len(path) - 1):
             u, v = path[t], path[t + 1]
             if u == v:
-                if not plan.allow_wait:
-                    return False, (f"robot {i} waits at vertex {u} at t = {t}, but the plan "
-                                   "does not declare allow_wait")
-                continue
-            if not adj[u, v]:
-                return False, f"robot {i} moves {u} -> {v} at t = {t}: not a roadmap edge"
-            travelled += 1
-    if plan.total_distance != travelled:
-        return False, (f"total_distance is {plan.total_distance} but the paths travel "
-                       f"{travelled} edges")
-    D = host_distances(instance.roadmap)[np.asarray(starts)][:, np.asarray(goals)]
-    from scipy.optimize import linear_sum_assignment
+                if not allow_wait:
+                    return (f"robot {i} waits at vertex {u} at t = {t}, but the plan does not "
+                            "declare allow_wait")
+            elif (min(u, v), max(u, v)) not in edges:
+                return f"robot {i} moves {u} -> {v} at t = {t}: not a roadmap edge"
+    return ""
 
+
+def mdta_total(instance: Instance) -> int:
+    """The MDTA total distance (eq. B.1), from breadth-first searches rooted at the goals
+    (``N x V`` in batches, never ``V x V``) and scipy's ``linear_sum_assignment``."""
+    R = instance.roadmap
+    V = R.n_vertices
+    e = np.asarray(R.edges, dtype=np.int64).reshape(-1, 2)
+    graph = csr_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(V, V))
+    goals, starts = instance.goals, instance.starts
+    D = np.empty((len(starts), len(goals)), dtype=np.float64)
+    for at in range(0, len(goals), _BFS_BATCH):
+        d = shortest_path(graph, directed=False, unweighted=True, indices=goals[at:at + _BFS_BATCH])
+        D[:, at:at + _BFS_BATCH] = d[:, starts].T
+    D[~np.isfinite(D)] = 1 << 20
     rows, cols = linear_sum_assignment(D)
-    mdta = int(D[rows, cols].sum())
+    return int(D[rows, cols].sum())
+
+
+def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
+    """Item 4: every figure the plan states (a partial plan states none)."""
+    travelled = sum(1 for p in plan.paths for a, b in zip(p, p[1:]) if a != b)
+    soc = sum(len(p) - 1 for p in plan.paths)
+    makespan = max((len(p) - 1 for p in plan.paths), default=0)
+    if not claimed:
+        return ""
+    if plan.total_distance != travelled:
+        return f"total_distance is {plan.total_distance} but the paths travel {travelled} edges"
+    mdta = mdta_total(instance)
     if plan.lower_bound != mdta:
-        return False, f"lower_bound is {plan.lower_bound} but the MDTA total is {mdta}"
-    if claimed_loss is not None and claimed_loss != travelled - mdta:
-        return False, f"loss is {claimed_loss} but total_distance - lower_bound is {travelled - mdta}"
-    paths = [list(p) for p in plan.paths]
-    actual = [(i, k) for i in range(N) for k in range(i + 1, N)
-              if reference.collide(paths[i], paths[k], semantics)]
-    claimed = sorted((min(i, k), max(i, k)) for i, k in plan.collisions)
-    if claimed != actual:
-        missing = sorted(set(actual) - set(claimed))
-        extra = sorted(set(claimed) - set(actual))
-        if missing:
-            i, k = missing[0]
-            return False, (f"robots {i} and {k} collide (Definition 1, {semantics!r}) but the "
-                           "plan does not list them")
-        i, k = extra[0]
-        return False, f"the plan lists robots {i} and {k} as colliding, but they do not"
-    if claimed_free != (not actual):
-        return False, f"collision_free is {claimed_free!r} but {len(actual)} pairs collide"
+        return f"lower_bound is {plan.lower_bound} but the MDTA total is {mdta}"
+    if claimed.get("loss", travelled - mdta) != travelled - mdta:
+        return f"loss is {claimed['loss']} but total_distance - lower_bound is {travelled - mdta}"
+    if claimed.get("sum_of_costs", soc) != soc:
+        return f"sum_of_costs is {claimed['sum_of_costs']!r} but the paths' arrival times sum to {soc}"
+    if claimed.get("makespan", makespan) != makespan:
+        return f"makespan is {claimed['makespan']!r} but the last arrival is at t = {makespan}"
+    return ""
+
+
+def colliding_pairs(paths, semantics: str) -> list[tuple[int, int]]:
+    """Every colliding robot pair ``(i, k)``, ``i < k``, sorted, by Definition 1 under
+    ``semantics``, from a space-time occupancy table (``O(N T)``).
+
+    ``"vanish"``: robot ``i`` is on the roadmap at ``t < len(paths[i])`` only; ``"stay"``: it
+    stays at its last vertex forever.  A vertex collision is two robots on one vertex at one
+    time; an edge collision two robots swapping the ends of an edge during ``(t, t + 1)``.
+    """
+    horizon = max((len(p) for p in paths), default=0)
+    pairs = set()
+    for t in range(horizon):
+        here: dict[int, list[int]] = {}
+        moves: dict[tuple[int, int], list[int]] = {}
+        for i, p in enumerate(paths):
+            if t < len(p):
+                v = p[t]
+            elif semantics == "stay":
+                v = p[-1]
+            else:
+                continue
+            here.setdefault(v, []).append(i)
+            if t + 1 < len(p) and p[t + 1] != v:
+                moves.setdefault((v, p[t + 1]), []).append(i)
+        for robots in here.values():
+            if len(robots) > 1:
+                pairs |= {(a, b) for n, a in enumerate(robots) for b in robots[n + 1:]}
+        for (u, v), robots in moves.items():
+            for k in moves.get((v, u), ()):
+                pairs |= {(min(i, k), max(i, k)) for i in robots}
+    return sorted(pairs)
+
+
+def _check_collisions(plan: Plan, claimed: Mapping, semantics: str) -> str:
+    actual = colliding_pairs([list(p) for p in plan.paths], semantics)
+    if claimed:
+        stated = sorted((min(i, k), max(i, k)) for i, k in plan.collisions)
+        if stated != actual:
+            missing = sorted(set(actual) - set(stated))
+            extra = sorted(set(stated) - set(actual))
+            if missing:
+                i, k = missing[0]
+                return (f"robots {i} and {k} collide (Definition 1, {semantics!r}) but the plan "
+                        "does not list them")
+            i, k = extra[0]
+            return f"the plan lists robots {i} and {k} as colliding, but they do not"
+        if "collision_free" in claimed and claimed["collision_free"] != (not actual):
+            return f"collision_free is {claimed['collision_free']!r} but {len(actual)} pairs collide"
     if actual:
         i, k = actual[0]
-        return False, f"robots {i} and {k} collide (Definition 1, {semantics!r})"
-    return True, ""
+        return f"robots {i} and {k} collide (Definition 1, {semantics!r})"
+    status = claimed.get("status", "ok")
+    if status in ("no_collision_free_plan", "collisions"):
+        return f"status is {status!r} but the plan is collision-free"
+    return ""
 
 
 def reference_evaluation(instance: Instance, semantics: str = "vanish"):

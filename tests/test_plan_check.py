@@ -3,6 +3,8 @@
 import copy
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from jaxmrta import PlanError, check_plan, make_instance, solve
 from jaxmrta.check import reference_evaluation
@@ -127,3 +129,40 @@ def test_malformed_plan_json_raises_one_line(bad, words):
     with pytest.raises(PlanError, match=words) as err:
         check_plan(inst, bad)
     assert "\n" not in str(err.value)
+
+
+@given(st.data())
+def test_occupancy_check_matches_the_oracle(data):
+    """check's own O(N T) collision table against Definition 1 by Algorithm 1, pair by pair,
+    on random walks with waits, unequal lengths and shared vertices, in both semantics."""
+    from jaxmrta import reference
+    from jaxmrta.check import colliding_pairs
+
+    R = grid(3, 3)
+    nbrs = R.neighbours
+    n = data.draw(st.integers(1, 6))
+    paths = []
+    for _ in range(n):
+        p = [data.draw(st.integers(0, 8))]
+        for _ in range(data.draw(st.integers(0, 7))):
+            p.append(data.draw(st.sampled_from([p[-1], *map(int, nbrs[p[-1]])])))
+        paths.append(p)
+    for semantics in ("vanish", "stay"):
+        want = [(i, k) for i in range(n) for k in range(i + 1, n)
+                if reference.collide(paths[i], paths[k], semantics)]
+        assert colliding_pairs(paths, semantics) == want
+
+
+def test_partial_plans_and_stated_figures(case):
+    inst, data = case
+    assert check_plan(inst, {"paths": data["paths"]}) == (True, "")
+    assert check_plan(inst, {"assignment": data["assignment"], "paths": data["paths"]}) == (True, "")
+    waits = [[p[0], *p] for p in data["paths"]]  # everyone waits one step first
+    assert check_plan(inst, {"paths": waits}) == (True, "")
+    ok, problem = check_plan(inst, {"paths": [data["paths"][1], data["paths"][0], data["paths"][2]]})
+    assert not ok and "starts at" in problem
+    for key, value, words in (("sum_of_costs", 999, "sum_of_costs is 999"),
+                              ("makespan", -7, "makespan is -7"),
+                              ("status", "no_collision_free_plan", "status is")):
+        ok, problem = check_plan(inst, mutate(data, lambda d: d.__setitem__(key, value)))
+        assert not ok and words in problem, problem
