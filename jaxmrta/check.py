@@ -15,9 +15,8 @@ tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
    ``lower_bound`` the MDTA total (eq. B.1), ``loss`` their difference, ``sum_of_costs`` and
    ``makespan``;
 5. ``collisions`` and ``collision_free`` are exactly what Definition 1 gives under the
-   semantics, and ``status`` agrees with them (``"ok"`` only for a collision-free plan, unless
-   the method promises none; ``"no_collision_free_plan"`` and ``"collisions"`` only for a plan
-   that collides);
+   semantics, and ``status`` agrees with them (``"no_collision_free_plan"`` and
+   ``"collisions"`` only for a plan that collides);
 6. the plan is collision-free.
 
 ``ok`` is true when all hold; otherwise ``first_problem`` names the first that fails.  Its

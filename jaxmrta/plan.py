@@ -6,7 +6,8 @@ Plan JSON::
      "assignment": [goal index per robot], "paths": [[vertex at t = 0, 1, ...] per robot],
      "total_distance": int, "collision_free": bool, "collisions": [[i, k], ...],
      "lower_bound": int (the MDTA total, eq. B.1), "loss": total_distance - lower_bound,
-     "status": "ok" | "no_collision_free_plan" | "time_limit", "reason": str (when not "ok"),
+     "status": "ok" | "no_collision_free_plan" | "time_limit" | "collisions",
+     "reason": str (when not "ok"),
      "stats": {...}}
 
 ``collisions`` lists the colliding robot pairs ``i < k`` by Definition 1 under ``semantics``.
@@ -206,7 +207,9 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
       stats: timings and counters.
       allow_wait: whether the paths may repeat a vertex.
       require_collision_free: the method promises a collision-free plan when its status is
-        ``"ok"``; if collisions remain, the status becomes ``"no_collision_free_plan"``.
+        ``"ok"``; if collisions remain, the status becomes ``"no_collision_free_plan"``.  For
+        a method that promises none (MDTA, MCTA alone) an ``"ok"`` plan that collides becomes
+        ``"collisions"``: a plan's status is ``"ok"`` only when it is collision-free.
     """
     from .assign.hungarian import lower_bound as mdta_bound
     from .paths.graphs import colliding_pairs
@@ -218,10 +221,14 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
     paths = tuple(tuple(int(v) for v in p) for p in paths)
     pairs = tuple((i, k) for i, k, _ in colliding_pairs(paths, semantics))
     status = Status(status)
-    if require_collision_free and pairs and status == Status.OK:
+    if pairs and status == Status.OK:
         i, k = pairs[0]
-        status = Status.NO_COLLISION_FREE_PLAN
-        reason = f"the final check found {len(pairs)} colliding pair(s), first robots {i} and {k}"
+        if require_collision_free:
+            status = Status.NO_COLLISION_FREE_PLAN
+            reason = f"the final check found {len(pairs)} colliding pair(s), first robots {i} and {k}"
+        else:
+            status = Status.COLLISIONS
+            reason = f"{len(pairs)} colliding pair(s), first robots {i} and {k}"
     travelled = sum(sum(1 for a, b in zip(p, p[1:]) if a != b) for p in paths)
     more = {"sum_of_costs": sum(len(p) - 1 for p in paths),
             "makespan": max((len(p) - 1 for p in paths), default=0)}

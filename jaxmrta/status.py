@@ -16,6 +16,7 @@ class Status(enum.StrEnum):
     OK = "ok"
     NO_COLLISION_FREE_PLAN = "no_collision_free_plan"
     TIME_LIMIT = "time_limit"
+    COLLISIONS = "collisions"
     ERROR = "error"
 
     @property
@@ -27,8 +28,10 @@ _MESSAGES = {
     Status.OK: "solved: the result is what the method promises (optimal, or collision-free)",
     Status.NO_COLLISION_FREE_PLAN: "no collision-free plan was found (the plan keeps its collisions)",
     Status.TIME_LIMIT: "stopped at the time limit with the best result found so far",
+    Status.COLLISIONS: "the trajectories collide (the method does not resolve collisions)",
     Status.ERROR: "the trial raised an error (stored with its message, never a plan)",
 }
 
 #: The statuses a plan may have (``ERROR`` is a stored trial's, never a plan's).
-PLAN_STATUSES: tuple[Status, ...] = (Status.OK, Status.NO_COLLISION_FREE_PLAN, Status.TIME_LIMIT)
+PLAN_STATUSES: tuple[Status, ...] = (Status.OK, Status.NO_COLLISION_FREE_PLAN, Status.TIME_LIMIT,
+                                     Status.COLLISIONS)
