@@ -1,0 +1,103 @@
+"""The command line never crashes: whatever the input files hold, every command ends with
+exit code 0, 1, 2 or 3 and never lets an exception (a traceback) escape."""
+
+import json
+import string
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from jaxmrta.cli import main
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-10**30, 10**30) | st.floats(allow_nan=True)
+    | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=8), inner, max_size=5),
+    max_leaves=30,
+)
+
+# Shapes close to real instances and plans, so that validation goes deep.
+instance_like = st.fixed_dictionaries({
+    "roadmap": st.one_of(json_values, st.fixed_dictionaries({
+        "coords": st.lists(st.lists(st.integers(-2, 5) | st.floats(allow_nan=True), max_size=3), max_size=6),
+        "edges": st.lists(st.lists(st.integers(-1, 6) | st.booleans(), max_size=3), max_size=8)})),
+    "starts": st.lists(st.integers(-1, 6) | st.text(max_size=2), max_size=4) | json_values,
+    "goals": st.lists(st.integers(-1, 6), max_size=4) | json_values,
+})
+plan_like = st.dictionaries(
+    st.sampled_from(["method", "semantics", "assignment", "paths", "total_distance",
+                     "collision_free", "collisions", "lower_bound", "status", "loss",
+                     "allow_wait", "stats", "sum_of_costs", "makespan"]),
+    json_values | st.lists(st.lists(st.integers(-1, 4), max_size=4), max_size=3)
+    | st.sampled_from(["vanish", "stay", "ok", "mdta"]),
+)
+contents = st.one_of(
+    st.binary(max_size=200),
+    json_values.map(lambda v: json.dumps(v).encode()),
+    instance_like.map(lambda v: json.dumps(v).encode()),
+    plan_like.map(lambda v: json.dumps(v).encode()),
+    st.text(string.printable, max_size=200).map(str.encode),
+)
+toml_values = st.one_of(
+    st.integers(-5, 10**20).map(str), st.sampled_from(["nan", "inf", "-inf", "true", '"x"', '".."',
+                                                       '"os:getcwd"', "[3, 3]", "[inf]", "[]"]),
+)
+toml_keys = st.sampled_from(["name", "roadmap", "robots", "trials", "seed", "methods",
+                             "semantics", "rcom", "connect_rcom", "time_limit", "solver", "batch"])
+
+fuzz = settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+
+
+def run(argv):
+    code = main([str(a) for a in argv])
+    assert code in (0, 1, 2, 3), (argv, code)
+    return code
+
+
+def valid_instance(tmp_path):
+    path = tmp_path / "valid.json"
+    if not path.exists():
+        run(["instance", "--roadmap", "grid:3x3", "--robots", "2", "--seed", "0", "-o", path])
+    return path
+
+
+@fuzz
+@given(data=contents, which=st.sampled_from(["instance", "plan"]))
+def test_check_and_solve_never_crash(tmp_path_factory, data, which):
+    tmp = tmp_path_factory.mktemp("f")
+    bad = tmp / "bad.json"
+    bad.write_bytes(data)
+    good = valid_instance(tmp)
+    if which == "instance":
+        run(["conflicts", bad])
+        run(["solve", bad, "--method", "mdta"])
+        run(["check", bad, good])
+        run(["instance", "--roadmap", f"json:{bad}", "--robots", "2", "-o", tmp / "x.json"])
+    else:
+        run(["check", good, bad])
+        run(["plot", good, bad, "-o", tmp / "x.png"])
+
+
+@fuzz
+@given(pairs=st.dictionaries(toml_keys, toml_values, max_size=6))
+def test_study_configs_never_crash(tmp_path_factory, pairs):
+    tmp = tmp_path_factory.mktemp("s")
+    text = "\n".join(f"{k} = {v}" for k, v in pairs.items())
+    cfg = tmp / "c.toml"
+    cfg.write_text(text)
+    run(["study", cfg, "--trials", "1", "--db", tmp / "s.sqlite", "--executor", "inline",
+         "--no-figures"])
+
+
+@fuzz
+@given(data=contents, arg=st.text(max_size=12))
+def test_odd_arguments_and_reports_never_crash(tmp_path_factory, data, arg):
+    tmp = tmp_path_factory.mktemp("r")
+    f = tmp / "r.sqlite"
+    f.write_bytes(data)
+    before = f.read_bytes()
+    run(["report", f])
+    assert f.read_bytes() == before
+    run(["instance", "--roadmap", arg, "--robots", "2", "-o", tmp / "i.json"])
+    run(["instance", "--roadmap", "grid:3x3", "--robots", arg, "-o", tmp / "i.json"])
+    run(["instance", "--roadmap", "grid:3x3", "--robots", "2", "--seed", arg, "-o", tmp / "i.json"])
