@@ -71,7 +71,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
+from scipy.sparse.csgraph import breadth_first_order
 
 from .graphs import collides_at, first_collision
 from .modify import (
@@ -99,17 +99,54 @@ WAIT_OPTIONS: tuple[Option, ...] = (
 # Helpers
 
 
-def goal_distances(roadmap, goal_vertices: Sequence[int]) -> list[list[int]]:
-    """``dist[j][v] = d(v, g_j)`` as Python lists (``UNREACHABLE`` where there is no path)."""
-    d = shortest_path(csr_matrix(roadmap.adjacency, dtype=np.int8), unweighted=True,
-                      directed=False, indices=np.asarray(goal_vertices, dtype=np.int64))
-    d = np.where(np.isfinite(d), d, UNREACHABLE).astype(np.int64)
-    return d.tolist()
+def _symmetric_csr(roadmap) -> csr_matrix:
+    """The roadmap as a symmetric ``V x V`` sparse matrix built from its edge list (``2 E``
+    entries; never a dense table)."""
+    V = roadmap.n_vertices
+    e = np.asarray(roadmap.edges, dtype=np.int32).reshape(-1, 2)
+    rows = np.concatenate([e[:, 0], e[:, 1]])
+    cols = np.concatenate([e[:, 1], e[:, 0]])
+    return csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(V, V))
+
+
+def goal_distances(roadmap, goal_vertices: Sequence[int]) -> np.ndarray:
+    """``int32[N, V]``: ``dist[j, v] = d(v, g_j)`` (``UNREACHABLE`` where there is no path).
+
+    One breadth-first search per goal on the roadmap's sparse edge list
+    (``scipy.sparse.csgraph.breadth_first_order``); the depth of each vertex in the search tree,
+    its hop distance, comes from pointer jumping over the predecessors (``log2`` of the depth
+    vectorized passes).  Memory ``O(N V)`` for the table and ``O(V + E)`` for the search.
+    """
+    graph = _symmetric_csr(roadmap)
+    V = roadmap.n_vertices
+    goals = [int(g) for g in goal_vertices]
+    out = np.full((len(goals), V), UNREACHABLE, dtype=np.int32)
+    for j, g in enumerate(goals):
+        order, pred = breadth_first_order(graph, g, directed=True, return_predecessors=True)
+        up = pred[order].astype(np.int64)  # the parent of each reached vertex, in BFS order
+        up[0] = g
+        index = np.full(V, -1, dtype=np.int64)
+        index[order] = np.arange(len(order))
+        nxt = index[up]  # position of the parent in ``order``
+        depth = np.ones(len(order), dtype=np.int32)
+        depth[0] = 0
+        while True:  # list ranking: depth[v] += depth[nxt[v]], nxt[v] = nxt[nxt[v]]
+            done = nxt == 0
+            if done.all():
+                break
+            depth = depth + np.where(done, 0, depth[nxt])
+            nxt = np.where(done, 0, nxt[nxt])
+        out[j, order] = depth
+    return out
 
 
 def neighbour_lists(roadmap) -> list[list[int]]:
-    """:attr:`Roadmap.neighbours` as Python lists (fast to iterate)."""
-    return [a.tolist() for a in roadmap.neighbours]
+    """``nbrs[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
+    to iterate), from the roadmap's edge list."""
+    graph = _symmetric_csr(roadmap)
+    graph.sort_indices()
+    ptr, idx = graph.indptr.tolist(), graph.indices.tolist()
+    return [idx[ptr[u]:ptr[u + 1]] for u in range(roadmap.n_vertices)]
 
 
 def _next_vertex(nbrs, dist: Sequence[int], v: int) -> int:
@@ -127,28 +164,30 @@ def _next_vertex(nbrs, dist: Sequence[int], v: int) -> int:
 
 def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
                 dist: Sequence[Sequence[int]], semantics: str, order: Sequence[int] | None = None,
-                *, restarts: int = 8, deadline: float | None = None):
+                *, restarts: int = 8, deadline: float | None = None,
+                max_expansions: int | None = None):
     """Prioritized planning: robots in ``order`` each take the earliest-arrival trajectory
     (:func:`~jaxmrta.paths.spacetime.plan_path`) against those already planned.
 
-    Default order: shortest distance first (on 10x10 grids under ``"stay"`` it beats
-    longest-first clearly: 1.14-1.17 against 1.24 times the Hungarian bound).  When a robot
+    Default order (:func:`_priority_order`): robots whose goal fewer canonical paths cross go
+    first, then shortest distance first.  When a robot
     finds no trajectory it moves to the front and planning restarts, at most ``restarts``
-    times.
+    times.  ``max_expansions`` bounds each search (:func:`~jaxmrta.paths.spacetime.plan_path`).
 
     Returns:
       ``(paths, attempts)``; ``paths`` is ``None`` on failure.
     """
     N = len(starts)
     if order is None:
-        order = sorted(range(N), key=lambda i: (dist[phi[i]][starts[i]], i))
+        order = _priority_order(nbrs, starts, goal_vertices, phi, dist)
     order = list(order)
     for attempt in range(restarts + 1):
         res = Reservations(semantics)
         paths: list = [None] * N
         failed = None
         for i in order:
-            p = plan_path(nbrs, starts[i], goal_vertices[phi[i]], res, dist[phi[i]])
+            p = plan_path(nbrs, starts[i], goal_vertices[phi[i]], res, dist[phi[i]],
+                          max_expansions=max_expansions)
             if p is None:
                 failed = i
                 break
@@ -161,6 +200,26 @@ def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
         order.remove(failed)
         order.insert(0, failed)
     return None, attempt + 1
+
+
+def _priority_order(nbrs, starts, goal_vertices, phi, dist) -> list[int]:
+    """Robots sorted by how many other robots' canonical paths cross their goal (after their
+    start), then by distance, then by index.
+
+    Under ``"stay"`` a robot parked on its goal blocks every later robot whose path crosses it,
+    while a robot planned after them only waits until they have passed; so crossed goals are
+    filled last.  Among equals the shortest distance goes first (on 10x10 grids it beats
+    longest-first clearly: 1.14-1.17 against 1.24 times the Hungarian bound).
+    """
+    goal_at = {int(g): j for j, g in enumerate(goal_vertices)}
+    crossed = [0] * len(goal_vertices)
+    for i, s in enumerate(starts):
+        for v in _shortest(nbrs, dist[phi[i]], s)[1:-1]:
+            j = goal_at.get(v)
+            if j is not None:
+                crossed[j] += 1
+    return sorted(range(len(starts)),
+                  key=lambda i: (crossed[phi[i]], int(dist[phi[i]][starts[i]]), i))
 
 
 def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
@@ -270,19 +329,25 @@ def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,
     rng = random.Random(seed)
     N = len(starts)
     res = Reservations(semantics)
+    visitors: dict[int, set[int]] = {}  # v -> the robots whose trajectory visits v
     for i, p in enumerate(paths):
         res.add(i, p)
+        for v in p:
+            visitors.setdefault(v, set()).add(i)
     paths, phi = list(paths), list(phi)
+    lb = [int(dist[phi[i]][starts[i]]) for i in range(N)]
     for _ in range(iterations):
         if deadline is not None and time.perf_counter() > deadline:
             break
-        lb = [dist[phi[i]][starts[i]] for i in range(N)]
         delayed = [i for i in range(N) if len(paths[i]) - 1 > lb[i]]
         if not delayed:
             break
         s = rng.choices(delayed, weights=[len(paths[i]) - 1 - lb[i] for i in delayed])[0]
-        on_path = set(_shortest(nbrs, dist[phi[s]], starts[s]))
-        touching = [k for k in range(N) if k != s and not on_path.isdisjoint(paths[k])]
+        touching = set()
+        for v in _shortest(nbrs, dist[phi[s]], starts[s]):
+            touching |= visitors.get(v, set())
+        touching.discard(s)
+        touching = sorted(touching)
         rng.shuffle(touching)
         members = [s] + touching[: group - 1]
         goals = {k: phi[k] for k in members}
@@ -308,8 +373,13 @@ def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,
             budget -= len(p) - 1
         if len(new) == len(members):
             for k, p in new.items():
+                for v in paths[k]:
+                    visitors[v].discard(k)
+                for v in p:
+                    visitors.setdefault(v, set()).add(k)
                 paths[k] = p
                 phi[k] = goals[k]
+                lb[k] = int(dist[goals[k]][starts[k]])
         else:
             for k in new:
                 res.remove(k)
@@ -327,22 +397,93 @@ def _shortest(nbrs, dist: Sequence[int], v: int) -> list[int]:
     return out
 
 
+def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
+             dist) -> list[int]:
+    """Goal exchanges after which no robot's canonical shortest path crosses another robot's
+    goal, as far as exchanges that never raise the total distance allow.
+
+    If robot ``k``'s canonical path reaches the goal ``g_j`` of robot ``i`` at step ``t``,
+    ``k`` takes ``g_j`` (it stops there, ``t`` steps) and ``i`` takes ``k``'s goal: by the
+    triangle inequality ``t + d(x_i, g_k) <= d(x_i, g_j) + d(x_k, g_k)``, so the total distance
+    never grows (an MDTA assignment stays one, eq. 4.5).  An exchange is made when it lowers
+    the total or else the number of (robot, foreign goal on its canonical path after the
+    start) pairs (a robot starting on a foreign goal only has to leave it in time); the
+    pair ``(total, crossings)`` decreases at every exchange, so the loop ends.  Under
+    ``"stay"`` a goal crossed by another robot's path forces one of them to wait or detour,
+    so this is the unlabeled freedom (option 2's goal exchange, Table 4.1) used before
+    planning.  Deterministic: robots are visited in index order.
+
+    Returns:
+      the new assignment ``phi``.
+    """
+    N = len(starts)
+    phi = [int(j) for j in phi]
+    goal_at = {int(g): j for j, g in enumerate(goal_vertices)}
+    owner = {j: i for i, j in enumerate(phi)}
+    paths = [_shortest(nbrs, dist[phi[i]], starts[i]) for i in range(N)]
+
+    def crossings(path) -> int:
+        return sum(1 for v in path[1:-1] if v in goal_at)
+
+    pending = list(range(N - 1, -1, -1))
+    queued = set(pending)
+    while pending:
+        k = pending.pop()
+        queued.discard(k)
+        for t, v in enumerate(paths[k][:-1]):
+            j = goal_at.get(v)
+            if j is None:
+                continue
+            i = owner[j]
+            new_k = paths[k][: t + 1]
+            new_i = _shortest(nbrs, dist[phi[k]], starts[i])
+            before = (len(paths[i]) + len(paths[k]), crossings(paths[i]) + crossings(paths[k]))
+            after = (len(new_i) + len(new_k), crossings(new_i) + crossings(new_k))
+            if after >= before:
+                continue
+            phi[i], phi[k] = phi[k], j
+            owner[phi[i]], owner[j] = i, k
+            paths[i], paths[k] = new_i, new_k
+            for r in (i, k):
+                if r not in queued:
+                    pending.append(r)
+                    queued.add(r)
+            break
+    return phi
+
+
 def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, initial=None,
-                  restarts: int = 8, lns_iterations: int = 60, deadline: float | None = None):
-    """Layer 3: from ``initial`` trajectories (if given) a space-time :func:`repair`; else, or
-    if it fails, prioritized planning; if that fails, TSWAP; then :func:`improve`.
+                  restarts: int = 8, lns_iterations: int = 60, deadline: float | None = None,
+                  exchange: bool = True, max_expansions: int | None = None):
+    """Layer 3: goal exchanges (:func:`untangle`, with ``exchange``); from ``initial``
+    trajectories (if given; robots whose goal was exchanged start from their canonical path)
+    a space-time :func:`repair`; else, or if it fails, prioritized planning; if that fails,
+    TSWAP; then :func:`improve`.
+
+    Args:
+      max_expansions: per search of the repair and of prioritized planning (a failing search
+        then costs at most this much before the next layer is tried); default none.
 
     Returns:
       ``(phi, paths, how)``: ``how`` is ``"repair"``, ``"prioritized"``, ``"tswap"``, or
       ``"failed"`` (with ``paths = None``; TSWAP ran out of ``max_steps``, which its
       completeness rules out).
     """
+    phi = [int(j) for j in phi]
+    if exchange:
+        new = untangle(nbrs, starts, goal_vertices, phi, dist)
+        if initial is not None:
+            initial = [p if new[i] == phi[i] else _shortest(nbrs, dist[new[i]], starts[i])
+                       for i, p in enumerate(initial)]
+        phi = new
     paths, how = None, "repair"
     if initial is not None:
-        paths = repair(nbrs, goal_vertices, phi, dist, initial, semantics)
+        paths = repair(nbrs, goal_vertices, phi, dist, initial, semantics,
+                       max_expansions=max_expansions)
     if paths is None:
         paths, _ = prioritized(nbrs, starts, goal_vertices, phi, dist, semantics,
-                               restarts=restarts, deadline=deadline)
+                               restarts=restarts, deadline=deadline,
+                               max_expansions=max_expansions)
         how = "prioritized"
     if paths is None:
         out = tswap(nbrs, starts, goal_vertices, phi, dist)
@@ -451,22 +592,63 @@ def colliding(paths, semantics: str) -> list[tuple[int, int]]:
             if first_collision(paths[i], paths[k], semantics) is not None]
 
 
-def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str):
+def _colliding_robots(paths, semantics: str) -> set[int]:
+    """The robots in at least one colliding pair (Definition 1 under ``semantics``), from a
+    space-time occupancy table: ``O(sum_i |xi_i|)`` time and memory instead of a check of
+    every pair.
+
+    A robot is on ``xi^t`` for ``t <= L = |xi| - 1``; under ``"stay"`` it is then parked on
+    ``xi^L`` for ever, under ``"vanish"`` it is gone.  Two robots collide on one vertex at one
+    time, or by crossing one edge in opposite directions during ``(t, t + 1)``.
+    """
+    at: dict[tuple[int, int], int] = {}
+    moves: set[tuple[int, int, int]] = set()
+    mover: dict[tuple[int, int, int], int] = {}
+    out: set[int] = set()
+    for i, p in enumerate(paths):
+        for t, v in enumerate(p):
+            k = at.setdefault((v, t), i)
+            if k != i:
+                out.update((i, k))
+            if t and p[t - 1] != v:
+                if (v, p[t - 1], t - 1) in moves:
+                    out.update((i, mover[(v, p[t - 1], t - 1)]))
+                moves.add((p[t - 1], v, t - 1))
+                mover[(p[t - 1], v, t - 1)] = i
+    if semantics == "stay":
+        parked: dict[int, list[tuple[int, int]]] = {}  # v -> [(arrival, robot)]
+        for i, p in enumerate(paths):
+            parked.setdefault(p[-1], []).append((len(p) - 1, i))
+        for i, p in enumerate(paths):
+            for t, v in enumerate(p):
+                for L, k in parked.get(v, ()):
+                    if k != i and t >= L:
+                        out.update((i, k))
+    return out
+
+
+def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str, *,
+           max_expansions: int | None = None):
     """Layer 2: release every robot in a colliding pair and replan them one by one in
     space-time (longest first) against the others' fixed trajectories.
+
+    Args:
+      max_expansions: per search, as in :func:`~jaxmrta.paths.spacetime.plan_path`.
 
     Returns:
       the new paths, or ``None`` when one of them finds no trajectory.
     """
-    involved = sorted({r for pair in colliding(paths, semantics) for r in pair},
+    involved = sorted(_colliding_robots(paths, semantics),
                       key=lambda i: (-(len(paths[i]) - 1), i))
+    fixed = set(involved)
     res = Reservations(semantics)
     for i, p in enumerate(paths):
-        if i not in involved:
+        if i not in fixed:
             res.add(i, p)
     out = list(paths)
     for i in involved:
-        p = plan_path(nbrs, paths[i][0], goal_vertices[phi[i]], res, dist[phi[i]])
+        p = plan_path(nbrs, paths[i][0], goal_vertices[phi[i]], res, dist[phi[i]],
+                      max_expansions=max_expansions)
         if p is None:
             return None
         res.add(i, p)

@@ -1,4 +1,4 @@
-"""Space-time search with waits against other robots' fixed trajectories (issue 6).
+"""Space-time search with waits against other robots' fixed trajectories.
 
 A robot's trajectory with waits is a list of vertices ``xi^0, xi^1, ...`` in which
 ``xi^{t+1}`` is ``xi^t`` (a wait) or a neighbour of it.  :class:`Reservations` holds the
@@ -16,14 +16,23 @@ visits that vertex at any time ``>= t`` (otherwise that robot would run into the
 A trajectory collision-free under ``"stay"`` is collision-free under ``"vanish"`` too: every
 time that ``"vanish"`` compares, ``"stay"`` compares with the same positions.
 
-:func:`plan_path` is A* on ``(vertex, time)`` with unit costs (a move or a wait), the true
-distance to the goal as heuristic (consistent, so the first trajectory found has the earliest
-arrival), ties to the deeper state.  **Horizon**: let ``T_res`` be the last time any fixed
-trajectory moves or arrives.  After ``T_res`` the obstacles are static (parked robots only), so
-if a trajectory exists, one exists that reaches its goal by ``T_res + V``: from wherever it is
-at ``T_res`` it can follow a shortest path among the free vertices.  The search is therefore
-bounded by ``T_res + V`` and always terminates, and returns ``None`` only when no trajectory
-exists.  Host code only: no JAX.
+
+:func:`plan_path` is A* on ``(vertex, time)`` with unit costs (a move or a wait) and a consistent
+heuristic, so the first trajectory found has the earliest arrival: from ``(v, t)`` the true
+distance ``d(v, g)`` to the goal, or under ``"stay"`` the wait ``t_g - t`` until the earliest
+time ``t_g`` at which the trajectory may end on ``g`` (one step after the last reserved visit
+of ``g``) when that is longer.  Ties go to the deeper state, then to the one nearer the goal.  **Horizon**: let ``T_res`` be the last time any fixed
+trajectory moves or arrives.  From ``T_res + 1`` on the obstacles are static (parked robots
+only): whether ``v`` is free, whether a move is free and whether a trajectory may end on ``v``
+no longer depend on the time.  So every state ``(v, t)`` with ``t > T_res`` is one state ``v``
+reached at its earliest time, a wait there never helps, and the search space is at most
+``V (T_res + 1)`` states in time-dependent layers plus ``V`` static ones: the search always
+terminates, finds the earliest arrival, and returns ``None`` only when no trajectory exists
+(or an explicit bound given by the caller is reached).  Memory grows with the states the
+search touches and with the reserved trajectories (``O(sum_i |xi_i|)`` table entries), never
+with ``V x T x N``.
+
+Host code only: no JAX.
 """
 
 from __future__ import annotations
@@ -36,6 +45,9 @@ from ..types import UNREACHABLE
 
 class Reservations:
     """The reservation table: vertex-time and edge-time occupancy of fixed trajectories.
+
+    Sparse: one entry per reserved ``(v, t)`` and per move, so its size is
+    ``O(sum_i |xi_i|)`` whatever ``V``.
 
     Attributes:
       semantics: ``"vanish"`` or ``"stay"``.
@@ -50,6 +62,8 @@ class Reservations:
         self._parked: dict[int, tuple[int, int]] = {}  # v -> (arrival time, robot)  ("stay")
         self._times: dict[int, dict[int, int]] = {}  # v -> {t: robot}, for can_end
         self._paths: dict[int, tuple[int, ...]] = {}  # robot -> its reserved trajectory
+        self._ends: dict[int, int] = {}  # arrival time -> how many reserved robots arrive then
+        self._last = 0
 
     def __contains__(self, robot: int) -> bool:
         return robot in self._paths
@@ -57,7 +71,11 @@ class Reservations:
     @property
     def last_time(self) -> int:
         """``T_res``: the last arrival time of a reserved trajectory (0 when empty)."""
-        return max((len(p) - 1 for p in self._paths.values()), default=0)
+        return self._last
+
+    def path(self, robot: int) -> tuple[int, ...]:
+        """``robot``'s reserved trajectory."""
+        return self._paths[robot]
 
     def add(self, robot: int, path: Sequence[int]) -> None:
         """Reserve ``robot``'s trajectory (it must not already hold one)."""
@@ -65,24 +83,37 @@ class Reservations:
             raise ValueError(f"robot {robot} already holds a reservation")
         path = tuple(int(v) for v in path)
         self._paths[robot] = path
+        vertex, edge, times = self._vertex, self._edge, self._times
         for t, v in enumerate(path):
-            self._vertex[(v, t)] = robot
-            self._times.setdefault(v, {})[t] = robot
+            vertex[(v, t)] = robot
+            times.setdefault(v, {})[t] = robot
             if t + 1 < len(path) and path[t + 1] != v:
-                self._edge[(v, path[t + 1], t)] = robot
+                edge[(v, path[t + 1], t)] = robot
         if self.semantics == "stay":
             self._parked[path[-1]] = (len(path) - 1, robot)
+        L = len(path) - 1
+        self._ends[L] = self._ends.get(L, 0) + 1
+        self._last = max(self._last, L)
 
     def remove(self, robot: int) -> tuple[int, ...]:
         """Release ``robot``'s reservation; returns its trajectory."""
         path = self._paths.pop(robot)
         for t, v in enumerate(path):
             del self._vertex[(v, t)]
-            del self._times[v][t]
+            visits = self._times[v]
+            del visits[t]
+            if not visits:
+                del self._times[v]
             if t + 1 < len(path) and path[t + 1] != v:
                 del self._edge[(v, path[t + 1], t)]
         if self.semantics == "stay":
             del self._parked[path[-1]]
+        L = len(path) - 1
+        self._ends[L] -= 1
+        if not self._ends[L]:
+            del self._ends[L]
+            if L == self._last:
+                self._last = max(self._ends, default=0)
         return path
 
     def vertex_free(self, v: int, t: int) -> bool:
@@ -110,31 +141,44 @@ class Reservations:
 
 def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
               dist_to_goal: Sequence[int], *, max_time: int | None = None,
-              max_cost: int | None = None) -> list[int] | None:
+              max_cost: int | None = None, max_expansions: int | None = None) -> list[int] | None:
     """The earliest-arrival trajectory with waits from ``start`` to ``goal`` that collides with
     no reserved trajectory, or ``None`` when there is none (within the bounds).
 
     Args:
       neighbours: :attr:`Roadmap.neighbours` (Python lists are fastest).
-      dist_to_goal: ``int[V]`` true hop distances to ``goal`` (:func:`jaxmrta.paths.graphs.distances_to`);
-        ``UNREACHABLE`` where there is no path.
-      max_time: the horizon; default ``T_res + V``, which loses no solution (module docstring).
+      dist_to_goal: ``int[V]`` true hop distances to ``goal`` (a list, or a NumPy row such as
+        one of :func:`jaxmrta.paths.complete.goal_distances`); ``UNREACHABLE`` where there is
+        no path.
+      max_time: a horizon on the arrival time; default none (the search is finite anyway,
+        module docstring).
       max_cost: only trajectories arriving by ``max_cost`` are wanted (prunes ``f > max_cost``;
         for improvement searches that accept nothing longer).
+      max_expansions: give up (``None``) after expanding this many states; default none.  A
+        cheap refusal for callers that have a fallback, at the price of completeness.
     """
-    h = dist_to_goal
+    h = dist_to_goal.tolist() if hasattr(dist_to_goal, "tolist") else dist_to_goal
     if h[start] >= UNREACHABLE or not reservations.vertex_free(start, 0):
         return None
-    limit = reservations.last_time + len(neighbours) if max_time is None else max_time
+    limit = UNREACHABLE if max_time is None else max_time
     if max_cost is not None:
         limit = min(limit, max_cost)
+    budget = UNREACHABLE if max_expansions is None else max_expansions
+    static = reservations.last_time + 1  # from here on the obstacles no longer change
+    # The earliest time the trajectory may end on the goal (under "stay" after the last visit
+    # of a reserved robot): ``max(h(v), ready - t)`` is a consistent heuristic too.
+    visits = reservations._times.get(goal) if reservations.semantics == "stay" else None
+    ready = max(visits) + 1 if visits else 0
     vertex, edge, parked = reservations._vertex, reservations._edge, reservations._parked
     parent: dict[tuple[int, int], tuple[int, int] | None] = {(start, 0): None}
-    heap = [(h[start], 0, start)]  # (f, -t, v): ties to the deeper state
+    earliest: dict[int, int] = {}  # v -> earliest time reached, for states with t >= static
+    heap = [(max(h[start], ready), 0, h[start], start)]  # (f, -t, h, v): ties deeper, nearer
     pop, push = heapq.heappop, heapq.heappush
     while heap:
-        f, neg_t, v = pop(heap)
+        f, neg_t, _, v = pop(heap)
         t = -neg_t
+        if t >= static and earliest[v] < t:
+            continue  # reached earlier since it was pushed
         if v == goal and reservations.can_end(v, t):
             path = []
             node = (v, t)
@@ -142,11 +186,19 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
                 path.append(node[0])
                 node = parent[node]
             return path[::-1]
-        if t >= limit:
+        budget -= 1
+        if t >= limit or budget < 0:
+            if budget < 0:
+                return None
             continue
         t1 = t + 1
         for w in (v, *neighbours[v]):
-            if (w, t1) in parent or (w, t1) in vertex:
+            if t1 > static:
+                if w == v or earliest.get(w, UNREACHABLE) <= t1:
+                    continue  # waiting among static obstacles never helps
+            elif (w, t1) in parent:
+                continue
+            if (w, t1) in vertex:
                 continue
             hw = h[w]
             if t1 + hw > limit:
@@ -156,8 +208,10 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
                 continue
             if w != v and (w, v, t) in edge:
                 continue
+            if t1 >= static:
+                earliest[w] = t1
             parent[(w, t1)] = (v, t)
-            push(heap, (t1 + hw, -t1, w))
+            push(heap, (max(t1 + hw, ready), -t1, hw, w))
     return None
 
 
