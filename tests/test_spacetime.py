@@ -157,3 +157,19 @@ def test_networkx_distance_agrees_on_a_random_graph():
         d = dist_to(rm, goal)
         for s, L in lengths.items():
             assert len(plan_path(nbrs, s, goal, Reservations("vanish"), d)) - 1 == L
+
+
+def test_a_sealed_goal_is_refused_and_max_expansions_bounds_the_search():
+    """Two parked robots wall off the goal of a 6x6 grid's corner while a reserved robot moves
+    for 60 steps: the search (static after the last reservation) still ends with None; a
+    solvable search with too small a budget also returns None, and with enough, the path."""
+    rm = grid(6, 6)
+    nbrs = nbrs_of(rm)
+    res = Reservations("stay")
+    res.add(0, [1])
+    res.add(1, [6])  # corner 0 is cut off
+    res.add(2, [35] + [34, 35] * 30)
+    assert plan_path(nbrs, 20, 0, res, dist_to(rm, 0)) is None
+    free = Reservations("stay")
+    assert plan_path(nbrs, 35, 0, free, dist_to(rm, 0), max_expansions=3) is None
+    assert len(plan_path(nbrs, 35, 0, free, dist_to(rm, 0), max_expansions=100)) == 11

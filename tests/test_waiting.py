@@ -19,6 +19,7 @@ from jaxmrta.plan import Plan
 from jaxmrta.roadmap import from_edges, from_movingai, grid
 from jaxmrta.types import Evaluation
 from jaxmrta.paths.complete import (
+    _colliding_robots,
     goal_distances,
     improve,
     modify_with_waits,
@@ -27,6 +28,7 @@ from jaxmrta.paths.complete import (
     repair,
     solve_spacetime,
     tswap,
+    untangle,
     wait_before,
 )
 
@@ -326,3 +328,93 @@ def test_cli_solve_allow_wait_then_check(tmp_path, capsys):
     assert main(["check", str(inst), str(out)]) == 0
     code = main(["solve", str(inst), "--method", "mdta", "--allow-wait"])
     assert code == 2 and "allow_wait" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------
+# The planners' sparse tables and exchanges
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_goal_distances_and_neighbour_lists_agree_with_breadth_first_search(seed):
+    """The N x V table from scipy's BFS and pointer jumping equals the plain BFS, on random
+    roadmaps with several components (unreachable vertices included)."""
+    rng = random.Random(seed)
+    V = rng.randint(1, 40)
+    edges = {(rng.randrange(V), rng.randrange(V)) for _ in range(rng.randint(0, 2 * V))}
+    rm = from_edges(V, sorted((u, v) for u, v in edges if u != v))
+    goals = rng.sample(range(V), min(V, 6))
+    dist = goal_distances(rm, goals)
+    assert dist.dtype == np.int32 and dist.shape == (len(goals), V)
+    for j, g in enumerate(goals):
+        assert dist[j].tolist() == distances_to(rm.neighbours, g).tolist()
+    assert neighbour_lists(rm) == [a.tolist() for a in rm.neighbours]
+
+
+def crossings(nbrs, starts, gv, phi, dist):
+    goal_set = set(gv)
+    return sum(v in goal_set for i, s in enumerate(starts)
+               for v in canonical_path(nbrs, dist[phi[i]], s)[1:-1])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_untangle_keeps_the_total_and_lowers_goal_crossings(seed):
+    rm = grid(7, 7)
+    inst = random_instance(rm, 20, seed)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    nbrs, dist = neighbour_lists(rm), goal_distances(rm, gv)
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    new = untangle(nbrs, starts, gv, phi, dist)
+    assert sorted(new) == list(range(20))
+    total = lambda f: sum(int(dist[f[i]][s]) for i, s in enumerate(starts))  # noqa: E731
+    assert total(new) == total(phi)  # still an MDTA assignment
+    assert crossings(nbrs, starts, gv, new, dist) <= crossings(nbrs, starts, gv, phi, dist)
+    # No exchange is left that would lower the crossings at equal total.
+    assert untangle(nbrs, starts, gv, new, dist) == new
+
+
+def test_untangle_lets_a_robot_stop_on_the_goal_it_crosses():
+    line = from_edges(3, [(0, 1), (1, 2)])  # robot 0 at 0 -> 2 crosses goal 1 of robot 1 at 2
+    nbrs, dist = neighbour_lists(line), goal_distances(line, [2, 1])
+    assert untangle(nbrs, [0, 2], [2, 1], [0, 1], dist) == [1, 0]
+
+
+@pytest.mark.parametrize("seed", range(200))
+def test_occupancy_collision_check_agrees_with_the_pairwise_check(seed):
+    rng = random.Random(seed)
+    nbrs = neighbour_lists(grid(4, 4))
+    paths = []
+    for _ in range(rng.randint(1, 6)):
+        v = rng.randrange(16)
+        p = [v]
+        for _ in range(rng.randint(0, 6)):
+            v = rng.choice(nbrs[v] + [v])
+            p.append(v)
+        paths.append(p)
+    for semantics in ("vanish", "stay"):
+        pairs = [(i, k) for i in range(len(paths)) for k in range(i + 1, len(paths))
+                 if first_collision(paths[i], paths[k], semantics) is not None]
+        assert _colliding_robots(paths, semantics) == {r for pair in pairs for r in pair}
+
+
+def test_plan_complete_on_a_benchmark_map_is_valid():
+    """random-32-32-10 with 150 robots under "stay": every plan valid (reference oracle)."""
+    import pathlib
+
+    rm = from_movingai(pathlib.Path(__file__).parents[1] / "experiments/maps/random-32-32-10.map")
+    rng = random.Random(3)
+    nbrs = neighbour_lists(rm)
+    reach = [v for v in range(rm.n_vertices) if len(nbrs[v])]
+    starts, gv = rng.sample(reach, 150), rng.sample(reach, 150)
+    dist = goal_distances(rm, gv)
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    phi, paths, how = plan_complete(nbrs, starts, gv, phi, dist, "stay", max_expansions=5000)
+    assert paths is not None and sorted(phi) == list(range(150))
+    for i, p in enumerate(paths):
+        assert p[0] == starts[i] and p[-1] == gv[phi[i]]
+        assert all(b == a or b in nbrs[a] for a, b in zip(p, p[1:], strict=False))
+    assert all(not reference.collide(paths[i], paths[k], "stay")
+               for i in range(150) for k in range(i + 1, 150))
