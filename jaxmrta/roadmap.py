@@ -1,13 +1,18 @@
-"""Roadmaps: undirected, simple graphs with unit-time edges, held as dense adjacency arrays.
+"""Roadmaps: undirected, simple graphs with unit-time edges, held as sorted edge lists.
 
 A robot crosses one edge per time step whatever the edge's drawn length; vertex coordinates
 serve only the Euclidean communication radius of the decentralized methods and the figures.
+
+The stored form grows with ``V + E``: the sorted edge list and a compressed sparse row (CSR)
+neighbour structure.  No ``V x V`` array is built unless a caller asks for
+:attr:`Roadmap.adjacency`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import os
 from collections.abc import Iterable
 
@@ -20,33 +25,76 @@ from .errors import RoadmapError
 MOVINGAI_PASSABLE = frozenset(".GS")
 MOVINGAI_BLOCKED = frozenset("@OTW")
 
+#: The most bytes :attr:`Roadmap.adjacency` may allocate (``V^2`` booleans): 1 GiB.
+DENSE_ADJACENCY_BYTES = 1 << 30
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Roadmap:
     """An undirected simple graph on vertices ``0 .. V-1``.
 
     Attributes:
-      adjacency: ``bool[V, V]`` symmetric, zero diagonal.
       coords: ``float32[V, 2]`` vertex positions ``(x, y)``.
       edges: ``int32[E, 2]`` each undirected edge once, ``u < v``, sorted.
+      indptr: ``int32[V + 1]`` CSR row pointers: the neighbours of ``u`` are
+        ``indices[indptr[u] : indptr[u + 1]]``.
+      indices: ``int32[2E]`` CSR column indices, each vertex's neighbours in increasing order.
     """
 
-    adjacency: np.ndarray
     coords: np.ndarray
     edges: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
 
     @property
     def n_vertices(self) -> int:
-        return self.adjacency.shape[0]
+        return self.coords.shape[0]
 
     @property
     def n_edges(self) -> int:
         return self.edges.shape[0]
 
     @functools.cached_property
+    def degrees(self) -> np.ndarray:
+        """``int32[V]`` the number of neighbours of each vertex."""
+        return np.diff(self.indptr).astype(np.int32)
+
+    @functools.cached_property
     def neighbours(self) -> tuple[np.ndarray, ...]:
         """``neighbours[u]``: the neighbours of ``u`` in increasing index order (int32)."""
-        return tuple(np.flatnonzero(row).astype(np.int32) for row in self.adjacency)
+        return tuple(np.split(self.indices, self.indptr[1:-1]))
+
+    @functools.cached_property
+    def neighbour_table(self) -> np.ndarray:
+        """``int32[V, K]`` each vertex's neighbours in increasing order, padded with ``-1``
+        (``K = max(1, max degree)``): the kernels' form of the graph."""
+        degree = self.degrees
+        table = np.full((self.n_vertices, max(1, int(degree.max(initial=0)))), -1, np.int32)
+        row = np.repeat(np.arange(self.n_vertices), degree)
+        table[row, np.arange(self.indices.shape[0]) - self.indptr[row]] = self.indices
+        table.setflags(write=False)
+        return table
+
+    @functools.cached_property
+    def adjacency(self) -> np.ndarray:
+        """``bool[V, V]`` the dense adjacency matrix, symmetric with a zero diagonal.
+
+        Built on first use and cached; ``V^2`` bytes, so meant for small roadmaps.
+
+        Raises:
+          RoadmapError: when ``V^2`` bytes exceed :data:`DENSE_ADJACENCY_BYTES`.
+        """
+        V = self.n_vertices
+        if V * V > DENSE_ADJACENCY_BYTES:
+            raise RoadmapError(
+                f"a dense adjacency matrix of {V} vertices needs {V * V / 2**30:.1f} GiB, over "
+                f"the {DENSE_ADJACENCY_BYTES / 2**30:.0f} GiB budget: use the roadmap's edges, "
+                "indptr/indices or neighbour_table")
+        adjacency = np.zeros((V, V), dtype=bool)
+        adjacency[self.edges[:, 0], self.edges[:, 1]] = True
+        adjacency[self.edges[:, 1], self.edges[:, 0]] = True
+        adjacency.setflags(write=False)
+        return adjacency
 
     def to_networkx(self) -> nx.Graph:
         """An ``nx.Graph`` with integer nodes and a ``pos`` attribute per node."""
@@ -74,19 +122,67 @@ class Roadmap:
         return f"Roadmap(V={self.n_vertices}, E={self.n_edges})"
 
 
+def _first_bad_edge(edge_list: list) -> str:
+    """The message for the first malformed entry of an edge list (the slow path of
+    :func:`from_edges`, taken only for bad input)."""
+    for e in edge_list:
+        try:
+            pair = tuple(e)
+        except TypeError:
+            return f"roadmap edge {e!r} is not a pair of integer vertex ids"
+        if len(pair) != 2 or not all(isinstance(x, int | np.integer) and not isinstance(x, bool)
+                                     for x in pair):
+            return f"roadmap edge {list(pair)!r} is not a pair of integer vertex ids"
+    return "roadmap edges must be a list of [u, v] integer pairs"
+
+
+def _edge_array(edges) -> np.ndarray:
+    """``int64[E, 2]`` from an array or any iterable of pairs; :class:`RoadmapError` for a
+    malformed entry.  Vectorised: the entries' types are collected in C, and only bad input
+    walks the list in Python."""
+    if isinstance(edges, np.ndarray):
+        if edges.size == 0:
+            return np.zeros((0, 2), np.int64)
+        if edges.dtype.kind not in "iu" or edges.ndim != 2 or edges.shape[1] != 2:
+            raise RoadmapError(_first_bad_edge(edges.tolist()))
+        return edges.astype(np.int64)
+    try:
+        edge_list = list(edges)
+    except TypeError:
+        raise RoadmapError("roadmap edges must be a list of [u, v] pairs") from None
+    if not edge_list:
+        return np.zeros((0, 2), np.int64)
+    try:
+        kinds = set(map(type, itertools.chain.from_iterable(edge_list)))
+    except TypeError:
+        raise RoadmapError(_first_bad_edge(edge_list)) from None
+    if not all(issubclass(k, int | np.integer) and k is not bool and k is not np.bool_
+               for k in kinds):
+        raise RoadmapError(_first_bad_edge(edge_list))
+    try:
+        arr = np.asarray(edge_list, dtype=np.int64)
+    except (ValueError, OverflowError):
+        raise RoadmapError(_first_bad_edge(edge_list)) from None
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise RoadmapError(_first_bad_edge(edge_list))
+    return arr
+
+
 def from_edges(n_vertices: int, edges: Iterable, coords=None) -> Roadmap:
-    """Build and validate a roadmap from an edge list.
+    """Build and validate a roadmap from an edge list, in ``O(V + E log E)`` vectorised work.
 
     Args:
       n_vertices: ``V``.
-      edges: pairs ``(u, v)`` of vertex ids in ``[0, V)``; each undirected edge may be given
-        once or in both directions, but never as a self-loop.
+      edges: pairs ``(u, v)`` of vertex ids in ``[0, V)`` (an ``int[E, 2]`` array or any
+        iterable of pairs); each undirected edge may be given once or in both directions, or
+        repeated, but never as a self-loop.
       coords: ``[V, 2]`` finite positions; defaults to vertices on a line, ``(v, 0)``.
 
     Raises:
-      RoadmapError: empty roadmap, bad coordinates, an edge out of range or a self-loop.
+      RoadmapError: empty roadmap, bad coordinates, a malformed edge, an edge out of range or
+        a self-loop (the first such edge in the input's order is named).
     """
-    if not isinstance(n_vertices, int | np.integer) or n_vertices <= 0:
+    if not isinstance(n_vertices, int | np.integer) or isinstance(n_vertices, bool) or n_vertices <= 0:
         raise RoadmapError(f"roadmap is empty: it needs at least one vertex, got {n_vertices!r}")
     V = int(n_vertices)
     if coords is None:
@@ -100,33 +196,36 @@ def from_edges(n_vertices: int, edges: Iterable, coords=None) -> Roadmap:
     if not np.all(np.isfinite(coords)):
         bad = int(np.flatnonzero(~np.isfinite(coords).all(axis=1))[0])
         raise RoadmapError(f"roadmap coords of vertex {bad} are not finite")
-    try:
-        edge_list = [tuple(e) for e in edges]
-    except TypeError:
-        raise RoadmapError("roadmap edges must be a list of [u, v] pairs") from None
-    adjacency = np.zeros((V, V), dtype=bool)
-    for e in edge_list:
-        if len(e) != 2 or not all(isinstance(x, int | np.integer) and not isinstance(x, bool)
-                                  for x in e):
-            raise RoadmapError(f"roadmap edge {list(e)!r} is not a pair of integer vertex ids")
-        u, v = int(e[0]), int(e[1])
-        if not (0 <= u < V and 0 <= v < V):
+    arr = _edge_array(edges)
+    out = (arr < 0) | (arr >= V)
+    loop = arr[:, 0] == arr[:, 1]
+    bad = out.any(axis=1) | loop
+    if bad.any():
+        e = int(np.argmax(bad))
+        u, v = int(arr[e, 0]), int(arr[e, 1])
+        if out[e].any():
             raise RoadmapError(f"roadmap edge ({u}, {v}) is out of range: vertex ids are 0..{V - 1}")
-        if u == v:
-            raise RoadmapError(f"roadmap edge ({u}, {v}) is a self-loop")
-        adjacency[u, v] = adjacency[v, u] = True
-    return _from_adjacency(adjacency, coords)
+        raise RoadmapError(f"roadmap edge ({u}, {v}) is a self-loop")
+    return _from_edge_array(V, arr, coords)
 
 
-def _from_adjacency(adjacency: np.ndarray, coords: np.ndarray) -> Roadmap:
-    us, vs = np.nonzero(np.triu(adjacency, k=1))
-    edges = np.stack([us, vs], axis=1).astype(np.int32).reshape(-1, 2)
-    adjacency = np.ascontiguousarray(adjacency, dtype=bool)
-    adjacency.setflags(write=False)
+def _from_edge_array(V: int, arr: np.ndarray, coords: np.ndarray) -> Roadmap:
+    """The :class:`Roadmap` of validated ``int[E', 2]`` edges (any order, duplicates allowed)."""
+    lo, hi = np.minimum(arr[:, 0], arr[:, 1]), np.maximum(arr[:, 0], arr[:, 1])
+    key = np.sort(lo.astype(np.int64) * V + hi)
+    key = key[np.concatenate([[True], key[1:] != key[:-1]])]  # each undirected edge once
+    edges = np.stack([key // V, key % V], axis=1).astype(np.int32).reshape(-1, 2)
+    src = np.concatenate([edges[:, 0], edges[:, 1]])
+    dst = np.concatenate([edges[:, 1], edges[:, 0]])
+    order = np.argsort(src.astype(np.int64) * V + dst, kind="stable")
+    indices = dst[order].astype(np.int32)
+    indptr = np.zeros(V + 1, np.int64)
+    np.cumsum(np.bincount(src, minlength=V), out=indptr[1:])
     coords = np.ascontiguousarray(coords, dtype=np.float32)
-    coords.setflags(write=False)
-    edges.setflags(write=False)
-    return Roadmap(adjacency=adjacency, coords=coords, edges=edges)
+    indptr = indptr.astype(np.int32)
+    for a in (coords, edges, indptr, indices):
+        a.setflags(write=False)
+    return Roadmap(coords=coords, edges=edges, indptr=indptr, indices=indices)
 
 
 def from_adjacency(adjacency, coords=None) -> Roadmap:
@@ -135,7 +234,7 @@ def from_adjacency(adjacency, coords=None) -> Roadmap:
     if adjacency.ndim != 2 or adjacency.shape[0] != adjacency.shape[1]:
         raise RoadmapError(f"adjacency must be square [V, V], got {list(adjacency.shape)}")
     us, vs = np.nonzero(adjacency)
-    return from_edges(adjacency.shape[0], zip(us.tolist(), vs.tolist(), strict=True), coords)
+    return from_edges(adjacency.shape[0], np.stack([us, vs], axis=1), coords)
 
 
 def grid(n: int, m: int) -> Roadmap:

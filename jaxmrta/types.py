@@ -21,6 +21,9 @@ Sentinels:
 * ``-1`` in a path means the robot has arrived (after ``xi^{D_ij}``) or, in a next-hop
   table, that there is no next vertex.
 
+Bit sets: a conflict-graph row over the ``Q`` trajectories is ``W`` uint32 words, trajectory
+``q = k N + h`` at bit ``q % 32`` of word ``q // 32``; the ``32 W - Q`` padding bits are clear.
+
 Distances and paths are int32 everywhere; no float64 is needed.
 """
 
@@ -30,6 +33,7 @@ import dataclasses
 from typing import Literal
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 #: Distance value meaning "no path".  Chosen as 2**20 so that a sum of the distances of up to
@@ -49,26 +53,22 @@ SEMANTICS: tuple[str, ...] = ("vanish", "stay")
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class RoadmapTables:
-    """Per-roadmap lookup tables that every per-deployment kernel reads.
+    """All-pairs lookup tables of a roadmap, read by every per-deployment kernel.
 
-    Built once per roadmap by :func:`jaxmrta.kernels.roadmap_tables`.
+    Built once per roadmap by :func:`jaxmrta.kernels.roadmap_tables` (``8 V^2`` bytes: for
+    small roadmaps, where many deployments share them).
 
     Attributes:
       dist: ``int32[V, V]`` hop distance ``d(u, v)``; ``UNREACHABLE`` when no path.
       next_hop: ``int32[V, V]`` ``next_hop[u, g]``: the canonical next vertex from ``u``
         toward ``g`` (the lowest-index neighbour ``w`` with ``d(w, g) = d(u, g) - 1``);
         ``-1`` when ``u == g`` or ``g`` is unreachable from ``u``.
-      edge_id: ``int32[V, V]`` id of the directed edge ``u -> v`` in ``[0, 2E)``, ``-1`` if
-        ``(u, v)`` is not an edge.  Edge ``e`` and its reverse are ``e`` and ``e ^ 1``.
-      horizon: static ``T``, the roadmap's diameter over reachable pairs.
-      n_directed_edges: static ``2E``.
+      horizon: static ``T``, at least the roadmap's diameter over reachable pairs.
     """
 
     dist: jax.Array
     next_hop: jax.Array
-    edge_id: jax.Array
     horizon: int = dataclasses.field(metadata=dict(static=True))
-    n_directed_edges: int = dataclasses.field(metadata=dict(static=True))
 
     @property
     def n_vertices(self) -> int:
@@ -77,31 +77,142 @@ class RoadmapTables:
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
+class GoalRootedTables:
+    """Goal-rooted lookup tables of one deployment: distances and next hops toward its ``N``
+    goals only (``8 N V`` bytes), for roadmaps too large for :class:`RoadmapTables`.
+
+    Built by :func:`jaxmrta.kernels.goal_tables` (breadth-first search from each goal).
+
+    Attributes:
+      dist: ``int32[N, V]`` ``dist[j, u] = d(u, g_j)``; ``UNREACHABLE`` when no path.
+      next_hop: ``int32[N, V]`` ``next_hop[j, u]``: the canonical next vertex from ``u``
+        toward ``g_j``, the same rule as :attr:`RoadmapTables.next_hop`; ``-1`` when
+        ``u == g_j`` or ``g_j`` is unreachable from ``u``.
+      horizon: static ``T``, at least the largest finite ``d(u, g_j)``.
+    """
+
+    dist: jax.Array
+    next_hop: jax.Array
+    horizon: int = dataclasses.field(metadata=dict(static=True))
+
+    @property
+    def n_vertices(self) -> int:
+        return self.dist.shape[-1]
+
+
+def _xp(a):
+    """``numpy`` for host arrays, ``jax.numpy`` otherwise."""
+    return np if isinstance(a, np.ndarray) else jnp
+
+
+def _flags(words, count: int):
+    """``bool[..., count]`` the first ``count`` bits of ``uint32[..., W]`` words (bit ``q`` at
+    bit ``q % 32`` of word ``q // 32``); NumPy on the host, else JAX."""
+    if isinstance(words, np.ndarray):
+        flags = np.unpackbits(np.ascontiguousarray(words, dtype="<u4").view(np.uint8), axis=-1,
+                              bitorder="little")
+        return flags[..., :count].view(bool)
+    shift = jnp.arange(32, dtype=jnp.uint32).reshape((1,) * words.ndim + (32,))
+    flags = (words[..., None] >> shift) & 1  # [..., W, 32]
+    return flags.reshape(*words.shape[:-1], -1)[..., :count].astype(bool)
+
+
+def unpack_bits(bits):
+    """``bool[..., N, N, N, N]`` from bit-packed rows ``uint32[..., N, N, W]`` (module
+    docstring: bit ``k N + h`` of row ``(i, j)`` is ``A[i, j, k, h]``).
+
+    NumPy arrays are unpacked on the host (``numpy.unpackbits``), others with one elementwise
+    pass in JAX; the result is of the same kind.
+    """
+    N = bits.shape[-2]
+    return _flags(bits, N * N).reshape(*bits.shape[:-1], N, N)
+
+
+def pack_bits(A) -> np.ndarray:
+    """``uint32[..., N, N, W]`` host bit-packed rows of a boolean ``A[..., N, N, N, N]``
+    (the inverse of :func:`unpack_bits`)."""
+    A = np.asarray(A, dtype=bool)
+    N = A.shape[-1]
+    W = -(-N * N // 32)
+    flat = np.zeros((*A.shape[:-2], W * 32), bool)
+    flat[..., : N * N] = A.reshape(*A.shape[:-2], N * N)
+    return np.packbits(flat, axis=-1, bitorder="little").view("<u4").astype(np.uint32)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True, init=False)
 class Evaluation:
     """Kernel output for one deployment, or for a batch with a leading ``B`` axis.
 
     Attributes:
       D: ``int32[B, N, N]`` ``D_ij = d(x_i, g_j)``, eq. (4.4).
       paths: ``int32[B, N, N, T+1]`` the canonical trajectory ``xi_ij``; ``paths[..., i, j, t]``
-        is ``xi_ij^t`` for ``t <= D_ij`` and ``-1`` afterwards.
-      A: ``bool[B, N, N, N, N]`` conflict-graph adjacency (Section 4.2, eq. 4.19):
-        ``A[i, j, k, h]`` iff ``i != k``, ``j != h`` and ``xi_ij``, ``xi_kh`` collide by
-        Definition 1 under the evaluation's semantics.  Symmetric in ``(i, j) <-> (k, h)``.
+        is ``xi_ij^t`` for ``t <= D_ij`` and ``-1`` afterwards (``T`` is the horizon of the
+        tables the kernels read; columns past every arrival are all ``-1``).
+      bits: ``uint32[B, N, N, W]``, ``W = ceil(N^2 / 32)``, the conflict graph bit-packed
+        (Section 4.2, eq. 4.19): bit ``k N + h`` of row ``(i, j)`` is ``A[i, j, k, h]``, true iff
+        ``i != k``, ``j != h`` and ``xi_ij``, ``xi_kh`` collide by Definition 1 under the
+        evaluation's semantics; symmetric in ``(i, j) <-> (k, h)``.  ``None`` when the
+        evaluation holds no conflict graph.
+
+    The arrays are JAX or NumPy arrays (:meth:`to_numpy`); the accessors answer in kind.
+    ``Evaluation(D=..., paths=..., A=...)`` takes a boolean graph instead of ``bits`` and
+    packs it on the host.
     """
 
     D: jax.Array
     paths: jax.Array
-    A: jax.Array
+    bits: jax.Array | None
+
+    def __init__(self, D, paths, bits=None, *, A=None):
+        if A is not None:
+            if bits is not None:
+                raise TypeError("Evaluation takes bits or A, not both")
+            bits = pack_bits(A)
+        object.__setattr__(self, "D", D)
+        object.__setattr__(self, "paths", paths)
+        object.__setattr__(self, "bits", bits)
+
+    def _require_bits(self):
+        if self.bits is None:
+            from .errors import JaxmrtaError
+
+            raise JaxmrtaError("this evaluation holds no conflict graph")
+        return self.bits
 
     @property
-    def lengths(self) -> jax.Array:
-        """``int32[B, N, N]``: ``l(xi_ij)``.  Canonical paths are shortest, so this is ``D``."""
-        return self.D
+    def A(self):
+        """``bool[B, N, N, N, N]`` the whole conflict graph unpacked: ``N^4`` bytes per
+        deployment, the expensive path.  Solvers read :meth:`conflict_row` and
+        :meth:`assignment_conflicts` instead."""
+        return unpack_bits(self._require_bits())
+
+    def conflict_row(self, i: int, j: int):
+        """``bool[N, N]`` row ``(i, j)`` of one deployment's conflict graph: ``[k, h]`` is
+        ``A[i, j, k, h]``."""
+        bits = self._require_bits()
+        N = bits.shape[-2]
+        return _flags(bits[i, j], N * N).reshape(N, N)
+
+    def assignment_conflicts(self, phi):
+        """``bool[N, N]`` ``A[r, phi_r, k, phi_k]`` for one deployment under the assignment
+        ``phi: int[N]`` (goal of each robot): which robot pairs collide (eq. 4.20), read
+        straight from the bits."""
+        bits = self._require_bits()
+        xp = _xp(bits)
+        N = bits.shape[-2]
+        r = xp.arange(N)
+        phi = xp.asarray(phi).astype(r.dtype)
+        q = r * N + phi  # bit of xi_{k, phi_k}
+        words = bits[r[:, None], phi[:, None], (q // 32)[None, :]]  # [N, N]
+        return ((words >> (q % 32).astype(xp.uint32)[None, :]) & 1).astype(bool)
 
     def __getitem__(self, b) -> Evaluation:
         """The evaluation of deployment ``b`` of a batch (or a sub-batch for a slice)."""
-        return Evaluation(D=self.D[b], paths=self.paths[b], A=self.A[b])
+        return Evaluation(D=self.D[b], paths=self.paths[b],
+                          bits=None if self.bits is None else self.bits[b])
 
     def to_numpy(self) -> Evaluation:
         """Host copies (numpy arrays) of every field, for the CPU solvers."""
-        return Evaluation(D=np.asarray(self.D), paths=np.asarray(self.paths), A=np.asarray(self.A))
+        return Evaluation(D=np.asarray(self.D), paths=np.asarray(self.paths),
+                          bits=None if self.bits is None else np.asarray(self.bits))

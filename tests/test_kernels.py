@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
 from jaxmrta import reference
-from jaxmrta.paths import graphs
 from jaxmrta import roadmap as rm
 from jaxmrta.kernels import (
     assignment_collisions,
@@ -20,7 +19,6 @@ from jaxmrta.kernels import (
     evaluate,
     evaluate_batch,
     evaluate_deployment,
-    first_collision_point,
     iter_evaluate,
     mdta_batch,
     roadmap_tables,
@@ -203,32 +201,6 @@ def test_packed_batch_unpacks_to_the_boolean_graph():
         np.testing.assert_array_equal(jax.vmap(unpack_conflicts)(bits), A)
         np.testing.assert_array_equal(unpack_conflicts(bits), A)  # batch axes
         assert not (np.asarray(bits[..., 1]) >> (49 - 32)).any()  # padding bits clear
-
-
-def test_first_collision_point_matches_host_primitive():
-    R = rm.grid(5, 5)
-    s, g = sample_deployments(2, R, 6, 3)
-    for semantics in ("vanish", "stay"):
-        ev = evaluate(R, s, g, semantics)
-        P = np.asarray(ev.paths)
-        for b, (i, j, k, h) in itertools.product(range(3), [(0, 1, 2, 3), (1, 0, 3, 2), (4, 5, 5, 4)]):
-            p, q = P[b, i, j], P[b, k, h]
-            got = np.asarray(first_collision_point(jnp.asarray(p), jnp.asarray(q), semantics)).tolist()
-            col = graphs.first_collision(p[p >= 0].tolist(), q[q >= 0].tolist(), semantics)
-            if col is None:
-                assert got == [-1, -1, -1, -1]
-            elif col.edge is None:
-                assert got == [col.time, col.vertex, -1, -1]
-            else:
-                assert got == [col.time, -1, *col.edge]
-
-
-def test_first_collision_point_swap_and_vertex():
-    # Swap on edge (1, 2): p = 0 1 2, q = 3 2 1 -> during 1 -> 2.
-    p, q = jnp.asarray([0, 1, 2, -1]), jnp.asarray([3, 2, 1, -1])
-    assert np.asarray(first_collision_point(p, q)).tolist() == [2, -1, 1, 2]
-    p, q = jnp.asarray([0, 1, 2, -1]), jnp.asarray([3, 1, -1, -1])
-    assert np.asarray(first_collision_point(p, q)).tolist() == [1, 1, -1, -1]
 
 
 def test_mdta_batch_equals_scipy():

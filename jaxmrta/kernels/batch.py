@@ -1,17 +1,27 @@
 """Jitted batch entry points: deployment sampling, chunked evaluation, device-side MDTA.
 
 Memory.  One deployment's evaluation holds ``4 N^2 (T+2)`` bytes of ``D`` and paths and
-``N^4`` bytes of ``A``; building ``A`` needs, per deployment, the occupancy table of
-:func:`~jaxmrta.kernels.conflicts.conflict_bits`, ``4 (T+2)(V+1) W`` bytes
-(``W = ceil(N^2 / 32)``; three such tables under ``"stay"``), ``4 N^2 W`` bytes of packed rows
-and about ``16 N^2 (T+2)`` bytes of indices; the unpacking to booleans runs over the whole
-chunk at once, ``N^4`` bytes per deployment.  At (10x10, N = 30): 0.8 MB of output and about
-0.5 MB of work per deployment; at (13x13, N = 40) 2.6 MB and 1.5 MB.  :func:`iter_evaluate`
-walks any batch size in chunks, a few at a time.
+``N^4 / 8`` bytes of bit-packed conflict graph; building it needs, per deployment, the
+occupancy table of :func:`~jaxmrta.kernels.conflicts.conflict_bits`, ``4 (T+2)(V+1) W`` bytes
+(``W = ceil(N^2 / 32)``; three such tables under ``"stay"``) and about ``16 N^2 (T+2)`` bytes
+of indices.  At (10x10, N = 30): 0.3 MB of output and about 0.5 MB of work per deployment; at
+(13x13, N = 40) 0.6 MB and 1.5 MB.  :func:`iter_evaluate` walks any batch size in chunks, a
+few at a time.
+
+Size decides the tables (:func:`~jaxmrta.kernels.tables.dense_tables_fit`): roadmaps of up to
+4,096 vertices get all-pairs tables shared by every deployment; larger ones get goal-rooted
+tables per deployment.  Both give identical evaluations.
+
+Buckets.  A single deployment is evaluated at bucketed shapes (:mod:`.buckets`): ``N``
+robots are padded with robots parked at an isolated padding vertex whose trajectories reach
+nothing, the roadmap with isolated vertices, the horizon with ``-1``; the result is sliced
+back, so padding changes no entry.  Batches run at their exact shapes: their one compile is
+shared by all their deployments, while padding ``N`` would cost up to ``1.25^4`` in work.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 from collections import deque
@@ -23,16 +33,18 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ..errors import JaxmrtaError, check_semantics
 from ..roadmap import Roadmap
-from ..types import Evaluation, RoadmapTables
+from ..types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
+from .buckets import bucket
 from .conflicts import (
     assignment_collisions,
     conflict_bits,
     distance_matrix,
+    evaluate_deployment,
     trajectories,
-    unpack_conflicts,
 )
-from .tables import roadmap_tables
+from .tables import dense_tables_fit, roadmap_tables, rooted_tables
 
 #: The most deployments per chunk of :func:`iter_evaluate` (see :func:`default_chunk`).
 DEFAULT_CHUNK = 128
@@ -97,8 +109,7 @@ def evaluate_batch(tables: RoadmapTables, starts: jax.Array, goals: jax.Array,
     """:func:`evaluate_deployment` over ``starts, goals: int32[B, N]``, jitted.
 
     Equal to ``jax.vmap(evaluate_deployment)``.  It maps over deployments in groups of
-    ``MAP_GROUP`` so that each deployment's loops stop at its own trajectory lengths, and
-    unpacks the batch's bit-packed graphs to ``A`` in one pass.
+    ``MAP_GROUP`` so that each deployment's loops stop at its own trajectory lengths.
     """
 
     def one(sg):
@@ -107,17 +118,14 @@ def evaluate_batch(tables: RoadmapTables, starts: jax.Array, goals: jax.Array,
                 conflict_bits(tables, paths, sg[1], semantics))
 
     D, paths, bits = jax.lax.map(one, (starts, goals), batch_size=MAP_GROUP)
-    return Evaluation(D=D, paths=paths, A=unpack_conflicts(bits))
+    return Evaluation(D=D, paths=paths, bits=bits)
 
 
 @functools.partial(jax.jit, static_argnames=("semantics",))
 def conflict_bits_batch(tables: RoadmapTables, starts: jax.Array, goals: jax.Array,
                         semantics: str = "vanish") -> jax.Array:
-    """``uint32[B, N, N, ceil(N^2 / 32)]`` the batch's conflict graphs, bit-packed.
-
-    The same graphs as :func:`evaluate_batch`'s ``A`` (:func:`unpack_conflicts` gives it
-    back) in an eighth of the memory, and without the cost of writing ``N^4`` booleans.
-    """
+    """``uint32[B, N, N, ceil(N^2 / 32)]`` the batch's conflict graphs, bit-packed, without
+    ``D`` and the trajectories (:func:`evaluate_batch`'s ``bits``)."""
 
     def one(sg):
         paths = trajectories(tables, sg[0], sg[1])
@@ -126,25 +134,60 @@ def conflict_bits_batch(tables: RoadmapTables, starts: jax.Array, goals: jax.Arr
     return jax.lax.map(one, (starts, goals), batch_size=MAP_GROUP)
 
 
-def _check_semantics(semantics: str) -> None:
-    if semantics not in ("vanish", "stay"):
-        from ..errors import JaxmrtaError
+_evaluate_one = jax.jit(evaluate_deployment, static_argnames=("semantics",))
 
-        raise JaxmrtaError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
+
+@functools.lru_cache(maxsize=32)
+def _bucketed_tables(roadmap: Roadmap) -> tuple[RoadmapTables, int]:
+    """The roadmap's all-pairs tables padded to ``bucket(V + 1)`` vertices (the padding
+    vertices isolated) with a bucketed horizon; and the true horizon."""
+    tables = roadmap_tables(roadmap)
+    pad = bucket(roadmap.n_vertices + 1) - roadmap.n_vertices
+    dist = jnp.pad(tables.dist, ((0, pad), (0, pad)), constant_values=UNREACHABLE)
+    hop = jnp.pad(tables.next_hop, ((0, pad), (0, pad)), constant_values=-1)
+    return RoadmapTables(dist=dist, next_hop=hop, horizon=bucket(tables.horizon)), tables.horizon
+
+
+def _bucketed_goal_tables(roadmap: Roadmap, goals: np.ndarray) -> tuple[GoalRootedTables, int]:
+    """Goal-rooted tables of ``goals: int32[N']`` on the roadmap padded to ``bucket(V + 1)``
+    isolated vertices, with a bucketed horizon; and the true horizon."""
+    table = roadmap.neighbour_table
+    pad = np.full((bucket(roadmap.n_vertices + 1) - roadmap.n_vertices, table.shape[1]), -1,
+                  np.int32)
+    tables = rooted_tables(jnp.asarray(np.concatenate([table, pad])), goals)
+    return dataclasses.replace(tables, horizon=bucket(tables.horizon)), tables.horizon
+
+
+def _evaluate_single(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray,
+                     semantics: str) -> Evaluation:
+    """One deployment at bucketed shapes (module docstring), sliced back; host arrays."""
+    N, V = starts.shape[0], roadmap.n_vertices
+    pad = np.full(bucket(N) - N, V, np.int32)  # robots and goals at an isolated vertex
+    s, g = np.concatenate([starts, pad]), np.concatenate([goals, pad])
+    if dense_tables_fit(V):
+        tables, horizon = _bucketed_tables(roadmap)
+    else:
+        tables, horizon = _bucketed_goal_tables(roadmap, g)
+    ev = _evaluate_one(tables, jnp.asarray(s), jnp.asarray(g), semantics=semantics).to_numpy()
+    bits = ev.bits if len(pad) == 0 else pack_bits(unpack_bits(ev.bits)[:N, :N, :N, :N])
+    return Evaluation(D=ev.D[:N, :N], paths=ev.paths[:N, :N, : horizon + 1], bits=bits)
 
 
 def evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish") -> Evaluation:
     """Evaluate one deployment (``starts, goals: int[N]``) or a batch (``int[B, N]``).
 
-    Returns an :class:`Evaluation` on the device; shapes as in its docstring, without the
-    ``B`` axis for a single deployment.  For large batches use :func:`iter_evaluate`.
+    Returns a host (NumPy) :class:`Evaluation`; shapes as in its docstring, without the
+    ``B`` axis for a single deployment.  A batch runs through :func:`iter_evaluate` (chunks
+    from a thread pool) and is gathered; for large batches iterate over it instead.
     """
-    _check_semantics(semantics)
-    tables = roadmap_tables(roadmap)
-    starts, goals = jnp.asarray(starts, jnp.int32), jnp.asarray(goals, jnp.int32)
+    check_semantics(semantics)
+    starts, goals = np.asarray(starts, np.int32), np.asarray(goals, np.int32)
     if starts.ndim == 1:
-        return evaluate_batch(tables, starts[None], goals[None], semantics)[0]
-    return evaluate_batch(tables, starts, goals, semantics)
+        return _evaluate_single(roadmap, starts, goals, semantics)
+    parts = [ev.to_numpy() for _, ev in iter_evaluate(roadmap, starts, goals, semantics)]
+    return Evaluation(D=np.concatenate([p.D for p in parts]),
+                      paths=np.concatenate([p.paths for p in parts]),
+                      bits=np.concatenate([p.bits for p in parts]))
 
 
 def _batch_sharding():
@@ -162,8 +205,8 @@ def _batch_sharding():
 
 
 def default_chunk(n_robots: int) -> int:
-    """Deployments per chunk of :func:`iter_evaluate`: about :data:`CHUNK_BYTES` of boolean
-    ``A`` (``N^4`` bytes a deployment), at most :data:`DEFAULT_CHUNK`.
+    """Deployments per chunk of :func:`iter_evaluate`: about :data:`CHUNK_BYTES` of work
+    (measured as ``N^4`` bytes a deployment, the boolean ``A``), at most :data:`DEFAULT_CHUNK`.
 
     Small chunks are faster on the CPU: a chunk's ``A`` of more than a few tens of MB is a
     fresh memory mapping each time (the C allocator maps large blocks anew), and touching new
@@ -183,6 +226,9 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
                   ) -> Iterator[tuple[slice, Evaluation]]:
     """Evaluate ``B`` deployments in chunks, yielding ``(slice, Evaluation)`` in order.
 
+    On a roadmap too large for all-pairs tables (:func:`dense_tables_fit`) each deployment
+    is one chunk, evaluated with its goal-rooted tables in the caller's thread.
+
     Args:
       roadmap: the roadmap.
       starts, goals: ``int[B, N]``.
@@ -199,16 +245,19 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
     devices each chunk is split across them (the chunk is rounded up to a multiple of their
     number).
     """
-    _check_semantics(semantics)
-    tables = roadmap_tables(roadmap)
+    check_semantics(semantics)
     starts, goals = np.asarray(starts, np.int32), np.asarray(goals, np.int32)
     B = starts.shape[0]
     chunk = default_chunk(starts.shape[-1]) if chunk is None else int(chunk)
     workers = default_workers() if workers is None else int(workers)
     if chunk < 1 or workers < 1:
-        from ..errors import JaxmrtaError
-
         raise JaxmrtaError(f"chunk and workers must be positive, got {chunk} and {workers}")
+    if not dense_tables_fit(roadmap.n_vertices):
+        for b in range(B):
+            ev = _evaluate_single(roadmap, starts[b], goals[b], semantics)
+            yield slice(b, b + 1), jax.tree.map(lambda a: a[None], ev)
+        return
+    tables = roadmap_tables(roadmap)
     sharding = _batch_sharding()
     if sharding is not None:
         n = len(jax.local_devices())

@@ -36,7 +36,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..types import NO_VERTEX, UNREACHABLE, Evaluation, RoadmapTables
+from ..errors import check_semantics
+from ..types import (
+    NO_VERTEX,
+    UNREACHABLE,
+    Evaluation,
+    GoalRootedTables,
+    RoadmapTables,
+    unpack_bits,
+)
+
+#: Either form of the roadmap tables (:mod:`jaxmrta.kernels.tables`).
+Tables = RoadmapTables | GoalRootedTables
 
 #: Rows of the conflict graph processed together by :func:`conflict_bits`.
 ROW_BLOCK = 32
@@ -47,25 +58,52 @@ def bit_words(n_robots: int) -> int:
     return -(-n_robots * n_robots // 32)
 
 
-def distance_matrix(tables: RoadmapTables, starts: jax.Array, goals: jax.Array) -> jax.Array:
-    """``int32[N, N]`` ``D_ij = d(x_i, g_j)`` (eq. 4.4) from ``starts, goals: int32[N]``."""
+def distance_matrix(tables: Tables, starts: jax.Array, goals: jax.Array) -> jax.Array:
+    """``int32[N, N]`` ``D_ij = d(x_i, g_j)`` (eq. 4.4) from ``starts, goals: int32[N]``.
+
+    With :class:`GoalRootedTables` the goals are the tables' roots, in order."""
+    if isinstance(tables, GoalRootedTables):
+        return tables.dist[jnp.arange(goals.shape[0])[None, :], starts[:, None]]
     return tables.dist[starts[:, None], goals[None, :]]
 
 
-def trajectories(tables: RoadmapTables, starts: jax.Array, goals: jax.Array) -> jax.Array:
-    """``int32[N, N, T+1]`` canonical trajectories, ``-1`` after arrival (Algorithms 8, 9).
+def _next_vertex(tables: Tables, u: jax.Array, j: jax.Array, goals: jax.Array) -> jax.Array:
+    """The canonical next vertex from ``u`` toward goal ``j`` (index arrays of one shape),
+    ``-1`` from ``-1``."""
+    uc = jnp.maximum(u, 0)
+    if isinstance(tables, GoalRootedTables):
+        nxt = tables.next_hop[j, uc]
+    else:
+        nxt = tables.next_hop[uc, goals[j]]
+    return jnp.where(u >= 0, nxt, NO_VERTEX)
 
-    ``xi_ij^0 = x_i`` and ``xi_ij^{t+1} = next_hop[xi_ij^t, g_j]`` until ``g_j``.
-    """
-    g = jnp.broadcast_to(goals[None, :], (starts.shape[0], goals.shape[0]))
-    u0 = jnp.broadcast_to(starts[:, None], g.shape).astype(jnp.int32)
+
+def _walk(tables: Tables, u0: jax.Array, j: jax.Array, goals: jax.Array) -> jax.Array:
+    """``int32[..., T+1]`` the canonical walks from ``u0`` toward goals ``j``."""
 
     def step(u, _):
-        nxt = jnp.where(u >= 0, tables.next_hop[jnp.maximum(u, 0), g], NO_VERTEX)
-        return nxt, u
+        return _next_vertex(tables, u, j, goals), u
 
-    _, steps = jax.lax.scan(step, u0, None, length=tables.horizon + 1)  # [T+1, N, N]
+    _, steps = jax.lax.scan(step, u0.astype(jnp.int32), None, length=tables.horizon + 1)
     return jnp.moveaxis(steps, 0, -1)
+
+
+def trajectories(tables: Tables, starts: jax.Array, goals: jax.Array) -> jax.Array:
+    """``int32[N, N, T+1]`` canonical trajectories, ``-1`` after arrival (Algorithms 8, 9).
+
+    ``xi_ij^0 = x_i`` and ``xi_ij^{t+1}`` is the canonical next hop from ``xi_ij^t`` toward
+    ``g_j`` until ``g_j``.
+    """
+    N = starts.shape[0]
+    j = jnp.broadcast_to(jnp.arange(goals.shape[0])[None, :], (N, goals.shape[0]))
+    return _walk(tables, jnp.broadcast_to(starts[:, None], j.shape), j, goals)
+
+
+def assigned_trajectories(tables: Tables, starts: jax.Array, goals: jax.Array,
+                          phi: jax.Array) -> jax.Array:
+    """``int32[N, T+1]`` the chosen trajectories ``xi_{i, phi_i}`` only, ``-1`` after arrival:
+    row ``i`` of :func:`trajectories`'s ``[i, phi_i]``, without the other ``N^2 - N``."""
+    return _walk(tables, starts, phi.astype(jnp.int32), goals)
 
 
 @functools.cache
@@ -90,7 +128,7 @@ def _length_order(length: jax.Array, horizon: int) -> jax.Array:
 
 
 def conflict_bits(
-    tables: RoadmapTables, paths: jax.Array, goals: jax.Array, semantics: str = "vanish"
+    tables: Tables, paths: jax.Array, goals: jax.Array, semantics: str = "vanish"
 ) -> jax.Array:
     """``uint32[N, N, W]`` bit-packed conflict graph, ``W = ceil(N^2 / 32)``: bit
     ``(k N + h) % 32`` of word ``[i, j, (k N + h) // 32]`` is ``A[i, j, k, h]`` (module
@@ -106,13 +144,12 @@ def conflict_bits(
     Bits with ``i == k`` or ``j == h`` are cleared (Section 4.2: no edge between two
     assignments of one robot or of one goal), as are the ``32 W - N^2`` padding bits.
     """
-    if semantics not in ("vanish", "stay"):
-        raise ValueError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
+    check_semantics(semantics)
     N, _, S = paths.shape
     Q, W, V = N * N, bit_words(N), tables.n_vertices
     # A trajectory toward an unreachable goal (only its start, then -1) conflicts with
     # nothing and never parks: it is left out whole.
-    reachable = tables.dist[paths[:, 0, 0][:, None], goals[None, :]] < UNREACHABLE  # [N, N]
+    reachable = distance_matrix(tables, paths[:, 0, 0], goals) < UNREACHABLE  # [N, N]
     valid = (paths >= 0) & reachable[..., None]
     at = jnp.where(valid, paths, V).reshape(Q, S)  # padded steps at the dummy vertex V
     b = jnp.arange(Q, dtype=jnp.int32)
@@ -166,40 +203,37 @@ def conflict_bits(
 def unpack_conflicts(bits: jax.Array) -> jax.Array:
     """``bool[..., N, N, N, N]`` conflict-graph adjacency ``A`` from :func:`conflict_bits`'s
     ``uint32[..., N, N, W]`` (any leading batch axes: one elementwise pass, no gather)."""
-    N = bits.shape[-2]
-    lead = bits.shape[:-3]
-    shift = jnp.arange(32, dtype=jnp.uint32).reshape((1,) * bits.ndim + (32,))
-    flags = (bits[..., None] >> shift) & 1  # [..., N, N, W, 32]
-    flags = flags.reshape(*lead, N, N, -1)[..., : N * N]
-    return flags.reshape(*lead, N, N, N, N).astype(bool)
+    return unpack_bits(bits)
 
 
 def conflict_graph(
-    tables: RoadmapTables, paths: jax.Array, goals: jax.Array, semantics: str = "vanish"
+    tables: Tables, paths: jax.Array, goals: jax.Array, semantics: str = "vanish"
 ) -> jax.Array:
     """``bool[N, N, N, N]`` conflict-graph adjacency ``A[i, j, k, h]`` (Section 4.2, eq. 4.19)."""
     return unpack_conflicts(conflict_bits(tables, paths, goals, semantics))
 
 
 def evaluate_deployment(
-    tables: RoadmapTables, starts: jax.Array, goals: jax.Array, semantics: str = "vanish"
+    tables: Tables, starts: jax.Array, goals: jax.Array, semantics: str = "vanish"
 ) -> Evaluation:
     """``D``, trajectories and conflict graph of one deployment; ``jax.vmap`` it over a batch.
 
     Args:
-      tables: from :func:`jaxmrta.kernels.roadmap_tables`.
+      tables: :func:`jaxmrta.kernels.roadmap_tables` of the roadmap, or
+        :func:`jaxmrta.kernels.goal_tables` of these goals.
       starts: ``int32[N]`` robot vertices.
       goals: ``int32[N]`` goal vertices.
       semantics: ``"vanish"`` or ``"stay"`` (static).
 
     Returns:
-      :class:`Evaluation` with ``D [N, N]``, ``paths [N, N, T+1]``, ``A [N, N, N, N]``.
+      :class:`Evaluation` with ``D [N, N]``, ``paths [N, N, T+1]`` and the conflict graph
+      bit-packed, ``bits [N, N, W]``.
     """
     paths = trajectories(tables, starts, goals)
     return Evaluation(
         D=distance_matrix(tables, starts, goals),
         paths=paths,
-        A=conflict_graph(tables, paths, goals, semantics),
+        bits=conflict_bits(tables, paths, goals, semantics),
     )
 
 
@@ -212,34 +246,3 @@ def assignment_collisions(A: jax.Array, phi: jax.Array) -> jax.Array:
     r = jnp.arange(N)
     pair = A[r[:, None], phi[:, None], r[None, :], phi[None, :]]  # [N, N]
     return (pair.sum() // 2).astype(jnp.int32)
-
-
-def first_collision_point(p: jax.Array, q: jax.Array, semantics: str = "vanish") -> jax.Array:
-    """The first collision of two trajectories ``int32[T+1]`` (``-1`` padded).
-
-    Returns ``int32[4]`` ``(time, vertex, u, v)`` with the convention of
-    :class:`jaxmrta.paths.graphs.Collision`: a vertex collision at ``t`` gives ``(t, v, -1, -1)``; a
-    swap during ``t-1 -> t`` gives ``(t, -1, min, max)`` of the edge; a swap is ordered before a
-    vertex collision at the same ``t``.  ``(-1, -1, -1, -1)`` if they never collide.
-    """
-    if semantics == "stay":
-        p = jnp.where(p >= 0, p, p[jnp.maximum(jnp.sum(p >= 0) - 1, 0)])
-        q = jnp.where(q >= 0, q, q[jnp.maximum(jnp.sum(q >= 0) - 1, 0)])
-    elif semantics != "vanish":
-        raise ValueError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
-    vertex = (p >= 0) & (p == q)  # [T+1]
-    swap = (p[1:] >= 0) & (q[1:] >= 0) & (p[1:] == q[:-1]) & (p[:-1] == q[1:]) & (p[1:] != p[:-1])
-    swap = jnp.concatenate([jnp.zeros(1, bool), swap])  # indexed by arrival time
-    # Order: at time t a swap (during t-1 -> t) precedes a vertex collision at t.
-    order = jnp.stack([swap, vertex], axis=1).reshape(-1)
-    first = jnp.argmax(order)
-    t, is_vertex = first // 2, first % 2 == 1
-    none = ~order.any()
-    u = jnp.minimum(p[t - 1], p[t])
-    v = jnp.maximum(p[t - 1], p[t])
-    out = jnp.where(
-        is_vertex,
-        jnp.stack([t, p[t], -1, -1]),
-        jnp.stack([t, -1, u, v]),
-    )
-    return jnp.where(none, -1, out).astype(jnp.int32)

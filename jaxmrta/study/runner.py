@@ -395,7 +395,8 @@ def _tasks(config: StudyConfig, planned):
                 yield Task(
                     study=config.name, trial=t, roadmap_spec=group.roadmap_spec, roadmap=roadmap,
                     starts=starts[t], goals=goals[t], resamples=int(resamples[t]),
-                    evaluation=Evaluation(D=ev.D[b].copy(), paths=ev.paths[b].copy(), A=ev.A[b].copy()),
+                    evaluation=Evaluation(D=ev.D[b].copy(), paths=ev.paths[b].copy(),
+                                          bits=ev.bits[b].copy()),
                     runs=todo[t], semantics=config.semantics, seed=config.seed,
                     time_limit=config.time_limit, solver=config.solver,
                 )
