@@ -213,7 +213,7 @@ def _from_edge_array(V: int, arr: np.ndarray, coords: np.ndarray) -> Roadmap:
     """The :class:`Roadmap` of validated ``int[E', 2]`` edges (any order, duplicates allowed)."""
     lo, hi = np.minimum(arr[:, 0], arr[:, 1]), np.maximum(arr[:, 0], arr[:, 1])
     key = np.sort(lo.astype(np.int64) * V + hi)
-    key = key[np.concatenate([[True], key[1:] != key[:-1]])]  # each undirected edge once
+    key = key[np.concatenate([key[:1] == key[:1], key[1:] != key[:-1]])]  # each undirected edge once
     edges = np.stack([key // V, key % V], axis=1).astype(np.int32).reshape(-1, 2)
     src = np.concatenate([edges[:, 0], edges[:, 1]])
     dst = np.concatenate([edges[:, 1], edges[:, 0]])

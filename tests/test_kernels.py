@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import networkx as nx
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
@@ -191,7 +191,7 @@ def test_iter_evaluate_default_chunk_and_bad_arguments():
             next(iter_evaluate(R, s, g, **bad))
 
 
-def test_packed_batch_unpacks_to_the_boolean_graph():
+def test_packed_batch_unpacks_to_the_boolean_graph():  # noqa: D103
     R = rm.grid(5, 6)
     s, g = sample_deployments(8, R, 7, 5)
     for semantics in ("vanish", "stay"):
@@ -237,3 +237,122 @@ def test_unreachable_trajectories_have_no_conflicts(semantics):
     assert np.asarray(ev.D)[2, 0] == UNREACHABLE and xi[2][0] is None
     assert A[2, :2].sum() == 0 and A[:, :, 2, :2].sum() == 0
     assert A.sum() > 0  # the grid's trajectories do conflict
+
+
+@st.composite
+def any_instances(draw):
+    """Random roadmaps, disconnected ones included, with any distinct starts and goals (a
+    goal may be unreachable from some starts)."""
+    V = draw(st.integers(2, 16))
+    G = nx.gnp_random_graph(V, draw(st.floats(0.05, 0.5)), seed=draw(st.integers(0, 10_000)))
+    N = draw(st.integers(1, V // 2))
+    perm = draw(st.permutations(range(V)))
+    return rm.from_networkx(G), np.asarray(perm[:N], np.int32), np.asarray(perm[N : 2 * N], np.int32)
+
+
+@settings(max_examples=12)  # each example compiles four kernels
+@given(any_instances(), st.sampled_from(["vanish", "stay"]))
+def test_goal_rooted_tables_equal_all_pairs(case, semantics):
+    """Same D, paths (up to the shorter horizon; the rest is -1) and conflict bits from the
+    all-pairs and the goal-rooted tables, and the same distances as networkx."""
+    from jaxmrta.kernels import goal_tables
+
+    R, s, g = case
+    dense, rooted = roadmap_tables(R), goal_tables(R, g)
+    lengths = dict(nx.all_pairs_shortest_path_length(R.to_networkx()))
+    want = [[lengths[u].get(int(v), UNREACHABLE) for v in g] for u in range(R.n_vertices)]
+    np.testing.assert_array_equal(np.asarray(rooted.dist).T, want)
+    one = jax.jit(evaluate_deployment, static_argnames="semantics")
+    a = one(dense, jnp.asarray(s), jnp.asarray(g), semantics=semantics)
+    b = one(rooted, jnp.asarray(s), jnp.asarray(g), semantics=semantics)
+    T = rooted.horizon
+    assert T <= dense.horizon and (np.asarray(a.paths)[..., T + 1 :] == -1).all()
+    np.testing.assert_array_equal(a.D, b.D)
+    np.testing.assert_array_equal(np.asarray(a.paths)[..., : T + 1], b.paths)
+    np.testing.assert_array_equal(a.bits, b.bits)
+
+
+def test_goal_rooted_next_hops_follow_the_canonical_rule():
+    from jaxmrta.kernels import goal_tables
+
+    R = rm.grid(2, 2)  # 0-1 / 2-3: from 0 toward 3 both 1 and 2 are one step closer: 1
+    t = goal_tables(R, [3, 0])
+    assert np.asarray(t.next_hop).tolist() == [[1, 3, 3, -1], [-1, 0, 0, 1]]
+
+
+def test_assigned_trajectories_are_the_chosen_rows():
+    from jaxmrta.kernels import assigned_trajectories, goal_tables
+
+    R = rm.grid(5, 6)
+    s, g = (np.asarray(x[0]) for x in sample_deployments(4, R, 6, 1))
+    phi = np.asarray([2, 0, 1, 5, 3, 4], np.int32)
+    tables = roadmap_tables(R)
+    full = np.asarray(evaluate_deployment(tables, jnp.asarray(s), jnp.asarray(g)).paths)
+    for t in (tables, goal_tables(R, g)):
+        got = np.asarray(assigned_trajectories(t, jnp.asarray(s), jnp.asarray(g), jnp.asarray(phi)))
+        np.testing.assert_array_equal(got, full[np.arange(6), phi, : t.horizon + 1])
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_bucketed_single_deployment_equals_exact_shapes(semantics):
+    """evaluate() pads N, V and T to buckets for one deployment: no entry changes."""
+    from jaxmrta.kernels import bucket
+
+    for R, N in ((rm.grid(5, 6), 9), (ROADMAPS["movingai"](), 11), (rm.grid(4, 4), 8)):
+        s, g = sample_deployments(7, R, N, 3)
+        exact = evaluate_batch(roadmap_tables(R), s, g, semantics)
+        assert (bucket(N) > N) == (N != 8) and bucket(R.n_vertices + 1) > R.n_vertices
+        for b in range(3):
+            one = evaluate(R, np.asarray(s[b]), np.asarray(g[b]), semantics)
+            np.testing.assert_array_equal(one.D, exact.D[b])
+            np.testing.assert_array_equal(one.paths, exact.paths[b])
+            np.testing.assert_array_equal(one.bits, exact.bits[b])
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_large_roadmap_path_equals_dense_path(monkeypatch, semantics):
+    """Above the dense budget evaluate/iter_evaluate use goal-rooted tables per deployment,
+    with identical D, paths and A; the unreachable part of a disconnected roadmap included."""
+    import jaxmrta.kernels.tables as tables_module
+
+    grid_edges = rm.grid(3, 3).edges.tolist()
+    R = rm.from_edges(13, grid_edges + [(9, 10), (10, 11), (11, 12)])
+    s = np.asarray([[0, 8, 9, 4], [1, 2, 3, 10]], np.int32)
+    g = np.asarray([[2, 6, 12, 1], [4, 5, 11, 0]], np.int32)
+    dense = evaluate(R, s, g, semantics)
+    monkeypatch.setattr(tables_module, "DENSE_TABLE_BYTES", 0)
+    assert not tables_module.dense_tables_fit(R.n_vertices)
+    rooted = evaluate(R, s, g, semantics)
+    for field in ("D", "bits", "A"):
+        np.testing.assert_array_equal(getattr(rooted, field), getattr(dense, field))
+    T = rooted.paths.shape[-1]
+    np.testing.assert_array_equal(rooted.paths, dense.paths[..., :T])
+    assert (dense.paths[..., T:] == -1).all()
+    for sl, ev in iter_evaluate(R, s, g, semantics):
+        np.testing.assert_array_equal(ev.bits, dense.bits[sl])
+        one = evaluate(R, s[sl.start], g[sl.start], semantics)
+        np.testing.assert_array_equal(one.paths, ev.paths[0])
+
+
+def test_evaluation_accessors_read_the_bits():
+    """A, conflict_row and assignment_conflicts agree, on host and device arrays."""
+    from jaxmrta.types import Evaluation
+
+    R = rm.grid(5, 5)
+    s, g = sample_deployments(0, R, 7, 1)
+    ev = evaluate(R, np.asarray(s[0]), np.asarray(g[0]), "stay")
+    A = ev.A
+    assert ev.bits.dtype == np.uint32 and ev.bits.shape == (7, 7, 2) and A.dtype == bool
+    r = np.arange(7)
+    for host in (ev, Evaluation(D=jnp.asarray(ev.D), paths=jnp.asarray(ev.paths),
+                                bits=jnp.asarray(ev.bits))):
+        for phi in itertools.islice(itertools.permutations(range(7)), 0, 5000, 500):
+            phi = np.asarray(phi)
+            want = A[r[:, None], phi[:, None], r[None, :], phi[None, :]]
+            np.testing.assert_array_equal(np.asarray(host.assignment_conflicts(phi)), want)
+        for i, j in ((0, 0), (3, 5), (6, 1)):
+            np.testing.assert_array_equal(np.asarray(host.conflict_row(i, j)), A[i, j])
+        np.testing.assert_array_equal(np.asarray(host.A), A)
+    again = Evaluation(D=ev.D, paths=ev.paths, A=A)  # a boolean graph is packed on the host
+    np.testing.assert_array_equal(again.bits, ev.bits)
+    assert A.sum() > 0

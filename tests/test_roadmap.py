@@ -92,3 +92,38 @@ def test_obstacle_grid_connected_reproducible_and_validated():
     for bad in (-0.1, 1.0):
         with pytest.raises(RoadmapError, match="obstacle density"):
             obstacle_grid(3, 3, bad, 0)
+
+
+def test_csr_neighbour_table_and_lazy_adjacency_agree():
+    R = rm.from_edges(6, np.asarray([[4, 1], [1, 4], [0, 5], [2, 1], [5, 3], [1, 0]]))
+    assert R.edges.tolist() == [[0, 1], [0, 5], [1, 2], [1, 4], [3, 5]]  # sorted, once
+    assert R.indptr.tolist() == [0, 2, 5, 6, 7, 8, 10]
+    assert [n.tolist() for n in R.neighbours] == [[1, 5], [0, 2, 4], [1], [5], [1], [0, 3]]
+    assert R.neighbour_table.tolist() == [[1, 5, -1], [0, 2, 4], [1, -1, -1], [5, -1, -1],
+                                          [1, -1, -1], [0, 3, -1]]
+    assert "adjacency" not in R.__dict__  # not built until asked for
+    A = R.adjacency
+    assert np.array_equal(A, A.T) and not A.diagonal().any() and A.sum() == 2 * R.n_edges
+    assert [np.flatnonzero(row).tolist() for row in A] == [n.tolist() for n in R.neighbours]
+    assert rm.from_adjacency(A, R.coords) == R
+
+
+@pytest.mark.parametrize("edges, message", [
+    ([(0, True)], r"\[0, True\] is not a pair"),
+    ([(0, 1.0)], r"\[0, 1.0\] is not a pair"),
+    ([(0, 1, 2)], "is not a pair"),
+    ([0], "0 is not a pair"),
+    ([(0, 1), (2, -1)], r"\(2, -1\) is out of range"),
+    (np.asarray([[0, 1], [2, 2]]), r"\(2, 2\) is a self-loop"),
+    (np.asarray([[0.0, 1.0]]), "is not a pair"),
+])
+def test_malformed_edges_name_the_first_bad_one(edges, message):
+    with pytest.raises(RoadmapError, match=message):
+        rm.from_edges(3, edges)
+
+
+def test_large_roadmaps_build_without_dense_tables():
+    R = rm.grid(300, 1000)  # 300k vertices: the dense adjacency would be 90 GB
+    assert R.n_vertices == 300_000 and R.neighbour_table.shape == (300_000, 4)
+    with pytest.raises(RoadmapError, match="dense adjacency"):
+        R.adjacency
