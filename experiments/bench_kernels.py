@@ -12,6 +12,13 @@ ceil(N^2/32)]``) with ``W`` threads, the plain-Python reference's deployments/s 
 the same run, the ratio of the boolean rate to it, and the process's peak resident memory.
 ``--devices C`` exposes C host devices to XLA (each chunk is then split across them); it must
 be set before JAX starts, so it is applied here.
+
+``--scale`` prints instead the field-scale table, each row in a fresh process (so that its
+peak resident memory is its own): building the roadmap (a MovingAI map or a 300k-vertex grid)
+and, for N random distinct starts and goals (seed 0) on its largest component, the
+goal-rooted tables (breadth-first search from the N goals, canonical next hops) with
+``D [N, N]``, the Hungarian assignment on ``D`` (scipy, timed apart) and the N chosen
+trajectories only (``assigned_trajectories``), compile time included (first call).
 """
 
 from __future__ import annotations
@@ -32,7 +39,13 @@ def main() -> None:
     ap.add_argument("--chunk", type=int, default=None, help="default: default_chunk(N)")
     ap.add_argument("--workers", type=int, default=None, help="default: the CPU count")
     ap.add_argument("--reference", type=int, default=2, help="deployments for the reference")
+    ap.add_argument("--scale", action="store_true", help="the field-scale table instead")
+    ap.add_argument("--scale-case", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.scale_case:
+        return scale_case(*args.scale_case.split(","))
+    if args.scale:
+        return scale_table()
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
                                + f" --xla_force_host_platform_device_count={args.devices}")
     os.environ.setdefault("JAX_PLATFORMS", "cpu")
@@ -100,6 +113,67 @@ def main() -> None:
             rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
             print(f"| {n}x{n} grid | {N} | {B} | {chunk} | {compile_s:.1f} | {rate:,.0f} | {single:,.0f} "
                   f"| {packed:,.0f} | {ref_rate:.2f} | {rate / ref_rate:,.0f}x | {rss:.1f} |", flush=True)
+
+
+MAPS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "maps")
+SCALE_CASES = [("random-32-32-10", 200), ("random-32-32-10", 400),
+               ("warehouse-10-20-10-2-1", 1000), ("den520d", 2000), ("grid548x548", 0)]
+
+
+def scale_table() -> None:
+    import subprocess
+
+    print(f"# field-scale tables: {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
+    print("| roadmap | V | N | roadmap s | tables + D s | Hungarian s | chosen paths s | T | "
+          "peak RSS GB |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, N in SCALE_CASES:
+        subprocess.run([sys.executable, __file__, "--scale-case", f"{name},{N}"], check=True)
+
+
+def scale_case(name: str, n: str) -> None:
+    N = int(n)
+    import numpy as np
+
+    from jaxmrta import roadmap as rm
+
+    t = time.perf_counter()
+    if name.startswith("grid"):
+        rows, cols = (int(x) for x in name[4:].split("x"))
+        R = rm.grid(rows, cols)
+    else:
+        R = rm.from_movingai(os.path.join(MAPS, f"{name}.map"))
+    R.neighbour_table
+    t_roadmap = time.perf_counter() - t
+    cells = ["-"] * 5
+    if N:
+        import jax
+        import jax.numpy as jnp
+        from scipy.optimize import linear_sum_assignment
+
+        from jaxmrta.kernels import assigned_trajectories, distance_matrix, goal_tables
+        from jaxmrta.kernels.batch import largest_component
+
+        perm = np.random.default_rng(0).permutation(largest_component(R))
+        s, g = jnp.asarray(perm[:N]), jnp.asarray(perm[N : 2 * N])
+        t = time.perf_counter()
+        tables = goal_tables(R, g)
+        D = np.asarray(jax.jit(distance_matrix)(tables, s, g))
+        t_tables = time.perf_counter() - t
+        t = time.perf_counter()
+        rows, cols = linear_sum_assignment(D)
+        t_lsa = time.perf_counter() - t
+        phi = np.empty(N, np.int32)
+        phi[rows] = cols
+        t = time.perf_counter()
+        paths = jax.block_until_ready(jax.jit(assigned_trajectories)(tables, s, g, jnp.asarray(phi)))
+        t_paths = time.perf_counter() - t
+        assert (np.asarray(paths)[np.arange(N), D[np.arange(N), phi]] == np.asarray(g)[phi]).all()
+        cells = [f"{t_tables:.2f}", f"{t_lsa:.2f}", f"{t_paths:.2f}", str(tables.horizon)]
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    print(f"| {name} | {R.n_vertices:,} | {N or '-'} | {t_roadmap:.2f} | {' | '.join(cells[:4])} "
+          f"| {rss:.2f} |", flush=True)
 
 
 if __name__ == "__main__":
