@@ -5,7 +5,7 @@
 
 Prints one table: for (10x10 grid, N = 30) and (13x13 grid, N = 40) at each batch size B,
 the compile time (first chunk, apart), deployments/s of ``iter_evaluate`` (D + trajectories
-+ the conflict graph A [B, N, N, N, N] as booleans) with its defaults (``W`` chunks in
++ the conflict graph, bit-packed as an Evaluation holds it) with its defaults (``W`` chunks in
 flight, one per core; chunks of ``default_chunk(N)``), the same with one chunk at a time
 ("1 thread"), the bit-packed graphs (``conflict_bits_batch``, lossless, ``uint32[B, N, N,
 ceil(N^2/32)]``) with ``W`` threads, the plain-Python reference's deployments/s measured in
@@ -75,7 +75,7 @@ def main() -> None:
     def boolean_rate(R, s, g, chunk, w):
         t = time.perf_counter()
         for _, ev in iter_evaluate(R, s, g, chunk=chunk, workers=w):
-            jax.block_until_ready(ev.A)
+            jax.block_until_ready(ev)  # D, trajectories and the packed graph, as studies get it
         return s.shape[0] / (time.perf_counter() - t)
 
     def packed_rate(tables, s, g, chunk, w):
