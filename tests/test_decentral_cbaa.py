@@ -47,7 +47,9 @@ def test_hand_worked_three_robots_on_a_line():
       g0.  Held: -, 1, 0.
     Round 3. Auction: r0 may bid only where (F_0j, 0) < (y_0j, z_0j): not g0 (1 > 0), not g1
       (4 > 2), g2 (6 < inf): bids g2.  Held: 2, 1, 0, distinct: done after 3 rounds.
-    Messages: 4 directed links, per round one y and one z list on each: 12 + 12.
+    Messages: 4 directed links, per round one message on each ("Send y_i and z_i",
+    Algorithm 11 line 1): 12 messages, carrying 12 y and 12 z lists (the count of one message
+    per list, 24, is the sum of the parts).
     """
     F = np.array([[1, 4, 6], [5, 2, 7], [0, 3, 8]], dtype=float)
     counter = MessageCounter()
@@ -56,7 +58,8 @@ def test_hand_worked_three_robots_on_a_line():
     assert res.rounds == 3
     assert counter.as_dict()["cbaa_bid"] == 12
     assert counter.as_dict()["cbaa_winner"] == 12
-    assert counter.total == 24
+    assert counter.total == 12
+    assert sum(counter.as_dict().values()) == 24
     assert res.busy.shape == (3,) and (res.busy >= 0).all()
 
 
@@ -88,6 +91,7 @@ def test_line_network_needs_many_hops(N):
     assert res.assignment.tolist() == [N - 1 - i for i in range(N)]
     assert res.rounds >= N - 1
     assert counter.as_dict()["cbaa_bid"] == res.rounds * 2 * (N - 1)
+    assert counter.total == res.rounds * 2 * (N - 1)
 
 
 @st.composite
@@ -136,11 +140,11 @@ def test_expected_collisions_hand_worked():
     A = np.zeros((3, 3, 3, 3), dtype=bool)
     for k, h in ((1, 0), (1, 2), (2, 0)):
         A[0, 1, k, h] = A[k, h, 0, 1] = True
-    b = expected_collisions(A, 0, frozenset({1, 2}))
+    b = expected_collisions(A[0][:, [1, 2], :])
     assert b.tolist() == [0.0, 0.75, 0.0]
     # Only robot 1 in the neighbourhood: (2 collisions) * 1/2 / 1.
-    assert expected_collisions(A, 0, frozenset({1})).tolist() == [0.0, 1.0, 0.0]
-    assert expected_collisions(A, 0, frozenset()).tolist() == [0.0, 0.0, 0.0]
+    assert expected_collisions(A[0][:, [1], :]).tolist() == [0.0, 1.0, 0.0]
+    assert expected_collisions(A[0][:, [], :]).tolist() == [0.0, 0.0, 0.0]
 
 
 def test_mcta_bids_are_lexicographic():
@@ -155,8 +159,10 @@ def test_mcta_bids_are_lexicographic():
     for j in range(N):
         A[:, j, :, j] = False
     nbrs = [frozenset(set(range(N)) - {i} - {(i + 2) % N}) for i in range(N)]
-    F = mcta_bids(D, A, nbrs)
-    b = np.stack([expected_collisions(A, i, nbrs[i]) for i in range(N)])
+    busy = np.zeros(N)
+    F = mcta_bids(D, lambda i: A[i][:, sorted(nbrs[i]), :], busy=busy)
+    b = np.stack([expected_collisions(A[i][:, sorted(nbrs[i]), :]) for i in range(N)])
+    assert (busy > 0).all()  # each robot is charged for building its rows and bids
     keys = sorted(((b[i, j], D[i, j]), F[i, j]) for i in range(N) for j in range(N))
     bids = [f for _, f in keys]
     assert bids == sorted(bids)

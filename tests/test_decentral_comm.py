@@ -7,6 +7,7 @@ import pytest
 
 from jaxmrta import JaxmrtaError, grid, hexagonal
 from jaxmrta.decentral import (
+    CARRIED,
     MESSAGE_KINDS,
     MessageCounter,
     RcomError,
@@ -90,6 +91,10 @@ def test_message_counter():
     c.send("cbaa_bid", 3)
     c.send("graph_send")
     assert c.total == 4
+    c.send("cbaa_winner", 3)  # carried by the cbaa_bid messages: parts, not messages
+    c.send("wait_send")  # carried by the graph_send message
+    assert c.total == 4 and sum(c.as_dict().values()) == 8
+    assert set(CARRIED) <= set(MESSAGE_KINDS) and set(CARRIED.values()) <= set(MESSAGE_KINDS)
     assert list(c.as_dict()) == list(MESSAGE_KINDS)
     assert c.as_dict()["cbaa_bid"] == 3
     with pytest.raises(ValueError):

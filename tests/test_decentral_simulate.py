@@ -68,7 +68,8 @@ def assert_valid(instance, plan, evaluation, semantics):
     assert plan.stats["initial_collisions"] >= 0
     assert plan.stats["execution_time"] >= 0 and plan.stats["wall_time"] > 0
     assert plan.stats["messages"] == sum(
-        plan.stats[f"messages_{k}"] for k in jaxmrta.decentral.MESSAGE_KINDS)
+        plan.stats[f"messages_{k}"] for k in jaxmrta.decentral.MESSAGE_KINDS
+        if k not in jaxmrta.decentral.CARRIED)
     assert plan.semantics == semantics
 
 
@@ -184,14 +185,17 @@ def test_hand_worked_random_stay():
 
 def test_hand_worked_mdta_messages():
     """CBAA first: D = [[6, 4], [3, 1]].  Round 1: both bid goal 1 (4 and 1); robot 0 loses.
-    Round 2: robot 0 bids goal 0.  2 rounds x 2 directed links x (y, z) = 8 CBAA messages,
-    then the 3 of the execution (as in the random case): 11."""
+    Round 2: robot 0 bids goal 0.  2 rounds x 2 directed links = 4 CBAA messages, each
+    carrying y and z (Algorithm 11, line 1: one send), then the 3 of the execution (as in the
+    random case): 7.  (Counting y and z as a message each gave 8 + 3 = 11: the sum of the
+    parts.)"""
     instance = make_instance(line(7), [0, 3], [6, 4])
     plan = run(instance, {"rcom": 3}, "mdta")
     s = plan.stats
     assert s["cbaa_rounds"] == 2
     assert (s["messages_cbaa_bid"], s["messages_cbaa_winner"]) == (4, 4)
-    assert s["messages"] == 11
+    assert s["messages"] == 7
+    assert sum(s[f"messages_{k}"] for k in jaxmrta.decentral.MESSAGE_KINDS) == 11
     assert plan.assignment == (0, 1)
     mcta = run(instance, {"rcom": 3}, "mcta")
     assert mcta.stats["messages_position"] == 2
@@ -266,13 +270,13 @@ def test_modify_pair_exchange_and_parked_robot():
     r = grid(2, 3)
     ctx = PathContext(r.neighbours, [0, 2], [2, 0], None, "vanish")
     out = modify_pair(ctx, ctx.state(0, 0), ctx.state(1, 1))
-    assert out.ok and out.applied == (2,)
+    assert out.ok and out.numbers == (2,)
     assert (out.i.goal, out.k.goal) == (1, 0)
 
     ctx = PathContext(r.neighbours, [0, 1], [2, 1], None, "stay")
     si, sk = ctx.state(0, 0), ctx.state(1, 1)
     out = modify_pair(ctx, si, sk, movable=(True, False))
-    assert out.ok and out.applied == (3, 3)
+    assert out.ok and out.numbers == (3, 3)
     assert out.i.path == (0, 3, 4, 5, 2) and out.i.removed == {(0, 1), (1, 4)}
     assert out.k == sk
     assert ctx.first_collision(out.i, out.k) is None
@@ -308,7 +312,7 @@ def test_exchange_monitor_blocks_returning_to_a_held_state():
     si, sk = ctx.state(0, 0), ctx.state(1, 1)
     out = modify_pair(ctx, si, sk, held=(frozenset({(1, 0)}), frozenset()))
     assert out.ok
-    assert 2 not in out.applied and 5 not in out.applied
+    assert 2 not in out.numbers and 5 not in out.numbers
     assert (out.i.goal, out.k.goal) == (0, 1)
-    assert out.applied[0] in (3, 4)
+    assert out.numbers[0] in (3, 4)
     assert ctx.first_collision(out.i, out.k) is None

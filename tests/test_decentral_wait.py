@@ -18,6 +18,7 @@ from jaxmrta import grid
 from jaxmrta.check import check_plan, reference_evaluation
 from jaxmrta.cli import main
 from jaxmrta.decentral import (
+    CARRIED,
     MESSAGE_KINDS,
     DisconnectedError,
     RcomError,
@@ -34,8 +35,10 @@ from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
 INITIALS = ("mdta", "mcta", "random")
 SEMANTICS = ("vanish", "stay")
 
-#: The module (``jaxmrta.decentral.simulate`` names the function re-exported by the package).
-simulate_module = importlib.import_module("jaxmrta.decentral.simulate")
+#: The modules whose private helpers the tests replace (the package re-exports functions of
+#: the same names).
+execution_module = importlib.import_module("jaxmrta.decentral.execution")
+pairwise_module = importlib.import_module("jaxmrta.decentral.pairwise")
 
 #: Issue 3's star: centre 0, leaves 1, 2, 3 (unit edges).
 STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)], coords=[[0, 0], [1, 0], [-1, 0], [0, 1]])
@@ -62,7 +65,8 @@ def assert_wait_plan(instance, plan):
                            "makespan": makespan(plan.paths)}
     assert plan.total_distance == sum(travelled(p) for p in plan.paths)
     assert plan.stats["waits"] >= 0
-    assert plan.stats["messages"] == sum(plan.stats[f"messages_{k}"] for k in MESSAGE_KINDS)
+    assert plan.stats["messages"] == sum(plan.stats[f"messages_{k}"] for k in MESSAGE_KINDS
+                                         if k not in CARRIED)
     data = plan.to_json()
     assert data["allow_wait"] is True
     ok, problem = check_plan(instance, json.loads(json.dumps(data)))  # the JSON route
@@ -121,7 +125,9 @@ def test_star_with_goals_swapped_the_wait_that_only_postpones_is_not_offered():
     at t = 2: the wait only postpones the conflict, so it is not offered (it would be taken
     again and again).  Option 8 (robot 1 waits: 2 2 0) lets robot 0 cross first and resolves
     the pair (J = 2 + 2 = 4): one iteration, one wait, sum of costs 4 (the optimum), and,
-    since robot 0 decided robot 1's wait, one wait_send beside the run's three messages."""
+    since robot 0 decided robot 1's wait, one wait_send carried by the graph_send: three
+    messages (four parts; it was counted as a fourth message before one send was one
+    message)."""
     instance = make_instance(STAR, [1, 2], [3, 0])
     plan = run(instance, {"rcom": 2, "semantics": "stay", "allow_wait": True}, "random")
     assert plan.status == "ok"
@@ -129,7 +135,7 @@ def test_star_with_goals_swapped_the_wait_that_only_postpones_is_not_offered():
     assert plan.extras == {"sum_of_costs": 4, "makespan": 2}
     s = plan.stats
     assert (s["gm_iterations"], s["waits"], s["goal_exchanges"]) == (1, 1, 0)
-    assert s["messages"] == 4 and s["messages_wait_send"] == 1
+    assert s["messages"] == 3 and s["messages_wait_send"] == 1
     assert_wait_plan(instance, plan)
 
 
@@ -140,12 +146,13 @@ def test_wait_decided_for_the_neighbour_is_a_message():
     from its unchanged goal and graph, so robot 0 sends it: state request, reply, graph
     send and one wait_send."""
     from jaxmrta.decentral.comm import MessageCounter
-    from jaxmrta.decentral.simulate import DecentralOptions, Robot, StepContext, _meet
+    from jaxmrta.decentral.execution import DecentralOptions, Robot, _meet
+    from jaxmrta.decentral.pairwise import StepContext
 
-    ctx = StepContext(STAR.neighbours, [1, 2], [0, 3], None, "vanish")
+    ctx = StepContext(STAR.neighbours, [1, 2], [0, 3], "vanish")
     opts = DecentralOptions(rcom=2, allow_wait=True)
-    ri = Robot(ctx.state(0, 0), [1], nbrs=frozenset({1}), waits_left=0)
-    rk = Robot(ctx.state(1, 1), [2], nbrs=frozenset({0}), waits_left=4)
+    ri = Robot(ctx.state(0, 0), [1], comm_nbrs=frozenset({1}), waits_left=0)
+    rk = Robot(ctx.state(1, 1), [2], comm_nbrs=frozenset({0}), waits_left=4)
     counter, counters = MessageCounter(), dict.fromkeys(
         ("goal_exchanges", "edge_removals", "gm_iterations", "alg7_calls", "waits"), 0)
     assert _meet(ri, rk, ctx, opts, counter, counters) == ""
@@ -153,6 +160,7 @@ def test_wait_decided_for_the_neighbour_is_a_message():
     assert (ri.waits_left, rk.waits_left, counters["waits"]) == (0, 3, 1)
     assert {k: v for k, v in counter.as_dict().items() if v} == {
         "state_request": 1, "state_reply": 1, "graph_send": 1, "wait_send": 1}
+    assert counter.total == 3  # the wait schedule rides on the graph_send
 
 
 def test_modify_pair_wait_budget():
@@ -163,11 +171,11 @@ def test_modify_pair_wait_budget():
         si, sk = ctx.state(0, 0), ctx.state(1, 1)
         assert not modify_pair(ctx, si, sk).ok
         out = modify_pair(ctx, si, sk, waits=(1, 1))
-        assert out.ok and out.applied == (7,) and (out.waits_i, out.waits_k) == (1, 0)
+        assert out.ok and out.numbers == (7,) and (out.waits_i, out.waits_k) == (1, 0)
         assert out.i.path == (1, 1, 0) and out.k == sk
         out = modify_pair(ctx, si, sk, waits=(0, 1))
         if semantics == "vanish":
-            assert out.ok and out.applied == (8,) and out.k.path == (2, 2, 0, 3)
+            assert out.ok and out.numbers == (8,) and out.k.path == (2, 2, 0, 3)
         else:
             assert not out.ok and "no option" in out.reason
         out = modify_pair(ctx, si, sk, movable=(False, True), waits=(1, 1))  # i may not wait
@@ -387,7 +395,7 @@ def test_corridor_needs_the_fallback(initial, monkeypatch):
     instance = make_instance(CORRIDOR, starts, goals)
     opts = {"rcom": rcom, "semantics": "stay", "allow_wait": True}
     with monkeypatch.context() as m:
-        m.setattr(simulate_module, "_fallback", lambda *args: "disabled")
+        m.setattr(execution_module, "_fallback", lambda *args: "disabled")
         alone = run(instance, opts, initial)
     assert alone.status == "no_collision_free_plan" and "disabled" in alone.reason
     assert alone.stats["fallback_step"] == -1
@@ -441,7 +449,7 @@ def test_fallback_messages_follow_the_tswap_tallies(monkeypatch):
         seen.append((len(args[1]), dict(kwargs["events"])))
         return out
 
-    monkeypatch.setattr(simulate_module, "tswap", spy)
+    monkeypatch.setattr(execution_module, "tswap", spy)
     checked = 0
     for semantics in SEMANTICS:
         for initial, (starts, goals, rcom) in CORRIDOR_CASES.items():
@@ -563,7 +571,7 @@ def test_obstacle_maps_waits_deferrals_and_fallback(monkeypatch):
                 opts = {"rcom": 2.0, "semantics": semantics, "allow_wait": variant != "without"}
                 with monkeypatch.context() as m:
                     if variant == "no deferral":
-                        m.setattr(simulate_module, "_deferrable", lambda *args: False)
+                        m.setattr(pairwise_module, "deferrable", lambda *args: False)
                     plan = solve_decentralized(instance, ev, opts, "random")
                 ok, problem = check_plan(instance, plan)
                 assert ok == (plan.status == "ok"), problem

@@ -1,6 +1,11 @@
 """Decentralized planning (Chapter 5): neighbourhoods within ``R_com``, CBAA coordination,
 and per-step local graph modification (Algorithms 5, 6, 7).
 
+Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
+(Algorithms 10, 11 and the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
+robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.trajectories`
+(the candidate trajectories the methods read) and :mod:`.methods` (the methods of Figure 5.1).
+
 The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
 :func:`solve_decentralized` with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``.
 """
@@ -8,24 +13,28 @@ The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
 from ..errors import DisconnectedError as DisconnectedError
 from ..errors import RcomError as RcomError
 from .cbaa import CBAAResult as CBAAResult
-from .cbaa import check_connected as check_connected
 from .cbaa import default_w2 as default_w2
 from .cbaa import expected_collisions as expected_collisions
+from .cbaa import local_conflict_rows as local_conflict_rows
 from .cbaa import mcta_bids as mcta_bids
 from .cbaa import mdta_bids as mdta_bids
 from .cbaa import random_assignment as random_assignment
 from .cbaa import run_cbaa as run_cbaa
+from .comm import CARRIED as CARRIED
 from .comm import MESSAGE_KINDS as MESSAGE_KINDS
 from .comm import MessageCounter as MessageCounter
+from .comm import check_connected as check_connected
+from .comm import check_connected_at as check_connected_at
 from .comm import check_rcom as check_rcom
 from .comm import components as components
 from .comm import links as links
 from .comm import links_over_time as links_over_time
 from .comm import neighbourhoods as neighbourhoods
 from .comm import required_rcom as required_rcom
-from .simulate import INITIALS as INITIALS
-from .simulate import DecentralOptions as DecentralOptions
-from .simulate import Execution as Execution
-from .simulate import modify_pair as modify_pair
-from .simulate import simulate as simulate
-from .simulate import solve_decentralized as solve_decentralized
+from .execution import DecentralOptions as DecentralOptions
+from .execution import Execution as Execution
+from .execution import simulate as simulate
+from .methods import INITIALS as INITIALS
+from .methods import solve_decentralized as solve_decentralized
+from .pairwise import modify_pair as modify_pair
+from .trajectories import HostEvaluation as HostEvaluation

@@ -24,19 +24,17 @@ so the assignment is final (the simulator checks this globally; a robot alone wo
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import DisconnectedError, SolverError
+from ..errors import SolverError
 from ..types import UNREACHABLE
-from .comm import MessageCounter, components
+from .comm import MessageCounter, check_connected
 
 #: No winner recorded for a goal (``z_ij = -1``, Algorithm 10 line 4).
 NO_ROBOT = -1
-
-
 
 
 class CBAAResult(NamedTuple):
@@ -73,32 +71,69 @@ def default_w2(D: np.ndarray) -> float:
     return float(max(N - 1, 1) ** 3 * (dmax + 1.0))
 
 
-def expected_collisions(A: np.ndarray, i: int, nbrs_i) -> np.ndarray:
+def local_conflict_rows(paths_i: np.ndarray, paths_nbrs: np.ndarray,
+                        semantics: str) -> np.ndarray:
+    """``bool[N, K, N]``: robot ``i``'s local conflict rows ``A[i, :, N_i, :]`` (eq. 4.19).
+
+    Robot ``i`` builds them itself from its own candidate trajectories and those of its
+    ``K = |N_i|`` neighbours (each computable from a neighbour's position): entry
+    ``[j, k, h]`` is whether ``xi_ij`` and ``xi_kh`` collide by Definition 1 under
+    ``semantics`` (the same vertex at the same time, or a swap along an edge), and ``j != h``.
+    Exactly the full graph's entries ``A[i, j, N_i[k], h]``, row by row, ``O(K N^2 T)``.
+
+    Args:
+      paths_i: ``int[N, T+1]`` ``xi_ij`` for every goal ``j``, ``-1`` after arrival.
+      paths_nbrs: ``int[K, N, T+1]`` ``xi_kh`` of each neighbour ``k`` (same padding).
+      semantics: ``"vanish"`` (an arrived robot is nowhere) or ``"stay"`` (it stays on its
+        goal, the padding is read as its last vertex).
+    """
+    a = _positions(np.asarray(paths_i), semantics)[:, None, None, :]  # [N, 1, 1, T+1]
+    b = _positions(np.asarray(paths_nbrs), semantics)[None]  # [1, K, N, T+1]
+    here = (a >= 0) & (b >= 0)
+    vertex = (here & (a == b)).any(-1)
+    a0, a1, b0, b1 = a[..., :-1], a[..., 1:], b[..., :-1], b[..., 1:]
+    swap = (here[..., :-1] & here[..., 1:] & (a1 == b0) & (a0 == b1) & (a0 != a1)).any(-1)
+    rows = vertex | swap
+    n = rows.shape[0]
+    rows[np.arange(n), :, np.arange(n)] = False  # j == h: two robots never share a goal
+    return rows
+
+
+def _positions(paths: np.ndarray, semantics: str) -> np.ndarray:
+    """``paths`` with the ``-1`` after arrival replaced by the goal under ``"stay"``."""
+    if semantics == "vanish" or paths.shape[-1] == 0:
+        return paths
+    last = np.maximum((paths >= 0).sum(-1, keepdims=True) - 1, 0)
+    t = np.minimum(np.arange(paths.shape[-1]), last)
+    return np.take_along_axis(paths, t, axis=-1)
+
+
+def expected_collisions(rows: np.ndarray) -> np.ndarray:
     """``float64[N]`` robot ``i``'s row ``b_ij`` of eq. (5.3), with ``p_kh = 1 / (N - 1)``.
 
-    ``b_ij = 1/|N_i| sum_{k in N_i} sum_h a_(i,j),(k,h) p_kh``: the expected number of
-    collisions of ``xi_ij`` with the neighbourhood's trajectories, normalised by the
-    neighbourhood's size.  ``a_(i,j),(k,j)`` is zero (two robots never share a goal), so the sum
-    over ``h`` covers the ``N - 1`` goals left for robot ``k``.  A robot with no neighbour
-    (or ``N = 1``) expects no collision.  Robot ``i`` needs only its neighbours' positions
-    (to build its rows of ``A``).
+    ``b_ij = 1/|N_i| sum_{k in N_i} sum_h a_(i,j),(k,h) p_kh`` from the local rows
+    ``rows = A[i, :, N_i, :]`` (``bool[N, |N_i|, N]``, :func:`local_conflict_rows`): the
+    expected number of collisions of ``xi_ij`` with the neighbourhood's trajectories,
+    normalised by the neighbourhood's size.  ``a_(i,j),(k,j)`` is zero (two robots never share
+    a goal), so the sum over ``h`` covers the ``N - 1`` goals left for robot ``k``.  A robot
+    with no neighbour (or ``N = 1``) expects no collision.
     """
-    A = np.asarray(A)
-    N = A.shape[0]
-    ks = sorted(nbrs_i)
-    if N < 2 or not ks:
+    rows = np.asarray(rows)
+    N, K = rows.shape[0], rows.shape[1]
+    if N < 2 or K == 0:
         return np.zeros(N)
-    counts = A[i][:, ks, :].sum(axis=(1, 2), dtype=np.int64)  # [j]
-    return counts / ((N - 1) * len(ks))
+    return rows.sum(axis=(1, 2), dtype=np.int64) / ((N - 1) * K)
 
 
-def mcta_bids(D: np.ndarray, A: np.ndarray, nbrs: Sequence[frozenset[int]],
-              w1: float = 1.0, w2: float | None = None, busy: np.ndarray | None = None
-              ) -> np.ndarray:
+def mcta_bids(D: np.ndarray, build_rows: Callable[[int], np.ndarray], w1: float = 1.0,
+              w2: float | None = None, busy: np.ndarray | None = None) -> np.ndarray:
     """``float64[N, N]`` decentralized MCTA bids ``F_ij = w1 D_ij + w2 b_ij`` (eqs. 5.3-5.6).
 
-    ``w2`` defaults to :func:`default_w2` (with ``w1 = 1``: ``w1 << w2``).  Each robot computes
-    its own row; its time is added to ``busy[i]`` when given.
+    Each robot ``i`` builds its own local conflict rows ``A[i, :, N_i, :]`` with
+    ``build_rows(i)`` (:func:`local_conflict_rows` on its and its neighbours' trajectories)
+    and computes its bids from them; both are timed and added to ``busy[i]`` when given, so
+    that a robot is charged for building its part of the conflict graph (Section 6.2).
+    ``w2`` defaults to :func:`default_w2` (with ``w1 = 1``: ``w1 << w2``).
     """
     D = np.asarray(D, dtype=np.float64)
     if w2 is None:
@@ -106,7 +141,7 @@ def mcta_bids(D: np.ndarray, A: np.ndarray, nbrs: Sequence[frozenset[int]],
     F = np.empty_like(D)
     for i in range(D.shape[0]):
         t0 = time.perf_counter()
-        F[i] = w1 * D[i] + w2 * expected_collisions(A, i, nbrs[i])
+        F[i] = w1 * D[i] + w2 * expected_collisions(build_rows(i))
         if busy is not None:
             busy[i] += time.perf_counter() - t0
     return F
@@ -117,28 +152,17 @@ def random_assignment(n_robots: int) -> np.ndarray:
     return np.arange(n_robots, dtype=np.int32)
 
 
-def check_connected(nbrs: Sequence[frozenset[int]]) -> None:
-    """Raise :class:`DisconnectedError` unless the communication graph is connected."""
-    comps = components(nbrs)
-    if len(comps) > 1:
-        sizes = sorted((len(c) for c in comps), reverse=True)
-        raise DisconnectedError(
-            f"communication graph at t = 0 is disconnected ({len(comps)} components of sizes "
-            f"{', '.join(map(str, sizes))}): CBAA needs every robot in one network; re-sample "
-            "the deployment or increase the communication radius"
-        )
-
-
-def run_cbaa(F: np.ndarray, nbrs: Sequence[frozenset[int]],
+def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
              counter: MessageCounter | None = None,
              max_rounds: int | None = None) -> CBAAResult:
     """CBAA, Algorithms 10 and 11, in synchronous rounds.
 
     Args:
       F: ``float[N, N]`` bids ``F_ij`` of robot ``i`` for goal ``j`` (lower is better).
-      nbrs: ``N_i`` per robot (symmetric), the communication graph; it must be connected.
-      counter: message counter; each round every robot sends ``y_i`` (``cbaa_bid``) and
-        ``z_i`` (``cbaa_winner``) to each of its neighbours.
+      comm_nbrs: ``N_i`` per robot (symmetric), the communication graph; it must be connected.
+      counter: message counter; each round every robot sends each of its neighbours one
+        message, ``y_i`` (``cbaa_bid``) with ``z_i`` (``cbaa_winner``) carried on it
+        (Algorithm 11, line 1).
       max_rounds: a safety cap; defaults to ``N * (N + 1) + 1``, beyond the ``N * diameter``
         rounds that CBAA needs.
 
@@ -151,10 +175,10 @@ def run_cbaa(F: np.ndarray, nbrs: Sequence[frozenset[int]],
     """
     F = np.asarray(F, dtype=np.float64)
     N = F.shape[0]
-    check_connected(nbrs)
+    check_connected(comm_nbrs)
     if max_rounds is None:
         max_rounds = N * (N + 1) + 1
-    nbr_lists = [sorted(ks) for ks in nbrs]
+    comm_lists = [sorted(ks) for ks in comm_nbrs]
     held = np.full(N, NO_ROBOT, dtype=np.int64)  # J_i when x_i has a one, else -1
     y = np.full((N, N), np.inf)  # y_i: lowest bid known per goal
     z = np.full((N, N), NO_ROBOT, dtype=np.int64)  # z_i: its bidder
@@ -177,7 +201,7 @@ def run_cbaa(F: np.ndarray, nbrs: Sequence[frozenset[int]],
         y_prev, z_prev = y.copy(), z.copy()
         for i in range(N):
             t0 = time.perf_counter()
-            ks = [i, *nbr_lists[i]]
+            ks = [i, *comm_lists[i]]
             if counter is not None and len(ks) > 1:
                 counter.send("cbaa_bid", len(ks) - 1)
                 counter.send("cbaa_winner", len(ks) - 1)

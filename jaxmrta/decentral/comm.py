@@ -5,8 +5,10 @@ of their current vertices is at most ``R_com`` (Section 5.1)::
 
     N_i = {k | d_E(x_i, x_k) <= R_com, k != i}
 
-Neighbourhoods are symmetric.  Sensing who is within the radius is free; what robots *send*
-is counted by :class:`MessageCounter`, by kind (:data:`MESSAGE_KINDS`).
+Neighbourhoods are symmetric, found with a KD-tree (``scipy.spatial.cKDTree``), so sensing
+costs ``O(N log N)`` plus the links, not ``O(N^2)``.  Sensing who is within the radius is
+free; what robots *send* is counted by :class:`MessageCounter` (the rule at
+:data:`MESSAGE_KINDS`).
 """
 
 from __future__ import annotations
@@ -15,26 +17,34 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
-from ..errors import RcomError
+from ..errors import DisconnectedError, RcomError
 
-#: Message kinds, one count each.  One message is one send from one robot to one other robot
-#: (a broadcast to ``n`` neighbours counts ``n``):
+#: Message kinds.  **The counting rule**: one message is one send from one robot to one other
+#: robot in one round (a broadcast to ``n`` neighbours is ``n`` messages), whatever it carries:
+#: an algorithm step that the thesis writes as one send is one message.  A message carries one
+#: or more *parts*, each of a kind; ``messages_<kind>`` counts the parts of that kind, and the
+#: total counts messages.  A kind in :data:`CARRIED` always rides on a message of another kind
+#: (same sender, receiver and round) and adds no message of its own, so the total is the sum of
+#: the other kinds' parts, and the sum over every kind rebuilds the one-part-per-message
+#: convention.
 #:
 #: * ``cbaa_bid``: robot ``i`` sends its lowest-bid list ``y_i`` to a neighbour (Algorithm 11,
-#:   line 1), once per neighbour per CBAA round;
-#: * ``cbaa_winner``: the same for its winner list ``z_i``;
+#:   line 1, "Send y_i and z_i"), once per neighbour per CBAA round;
+#: * ``cbaa_winner``: its winner list ``z_i``, carried by the same message;
 #: * ``position``: a neighbour's position sent to robot ``i`` so that it can build its local
-#:   conflict graph for the decentralized MCTA bids (5.3), once per ordered pair at ``t = 0``;
+#:   conflict rows for the decentralized MCTA bids (5.3), once per ordered pair at ``t = 0``;
 #: * ``state_request``: robot ``i`` asks robot ``k`` for ``x_k, f_k, gamma_k`` (Algorithm 5,
 #:   line 4);
-#: * ``state_reply``: robot ``k``'s answer;
+#: * ``state_reply``: robot ``k``'s answer (with waits: its wait schedule too);
 #: * ``graph_send``: robot ``i`` sends ``f_k`` and ``gamma_k`` back (Algorithm 5, line 9);
-#: * ``wait_send``: with ``allow_wait`` (issue 6), robot ``i`` sends robot ``k`` a wait
-#:   schedule that ``k`` cannot derive from ``f_k, gamma_k`` (option 8 made ``k`` wait), once
-#:   per run of Algorithm 7 that does so;
+#: * ``wait_send``: with ``allow_wait``, the wait schedule that robot ``k`` cannot derive from
+#:   ``f_k, gamma_k`` (option 8 made ``k`` wait), carried by that ``graph_send``;
 #:
-#: and those of the complete fallback (``allow_wait``, :mod:`.simulate`: TSWAP from the
+#: and those of the complete fallback (``allow_wait``, :mod:`.execution`: TSWAP from the
 #: state at which graph modification gives up):
 #:
 #: * ``fallback``: the robot that gives up announces the switch to every other robot on the
@@ -51,30 +61,33 @@ MESSAGE_KINDS: tuple[str, ...] = (
     "wait_send", "fallback", "tswap_swap", "tswap_chain", "tswap_move",
 )
 
+#: Kinds carried by another kind's message: ``{carried: carrier}``.
+CARRIED: dict[str, str] = {"cbaa_winner": "cbaa_bid", "wait_send": "graph_send"}
+
 #: Relative slack on ``d_E <= R_com`` so that float32 coordinates do not drop a neighbour
 #: that sits exactly on the radius (a hexagonal lattice's ``sqrt(3)``, say).
 RADIUS_SLACK = 1e-6
 
 
-
-
 class MessageCounter:
-    """Counts of messages sent, by kind (:data:`MESSAGE_KINDS`)."""
+    """Messages sent and their parts by kind (:data:`MESSAGE_KINDS`; the rule above)."""
 
     def __init__(self) -> None:
         self.counts: Counter[str] = Counter(dict.fromkeys(MESSAGE_KINDS, 0))
 
     def send(self, kind: str, n: int = 1) -> None:
+        """``n`` parts of ``kind``: ``n`` messages, or none if ``kind`` is :data:`CARRIED`."""
         if kind not in MESSAGE_KINDS:
             raise ValueError(f"unknown message kind {kind!r}")
         self.counts[kind] += int(n)
 
     @property
     def total(self) -> int:
-        return sum(self.counts.values())
+        """Messages: one per (sender, receiver, round)."""
+        return sum(n for kind, n in self.counts.items() if kind not in CARRIED)
 
     def as_dict(self) -> dict[str, int]:
-        """``{kind: count}`` for every kind, in :data:`MESSAGE_KINDS` order."""
+        """``{kind: parts}`` for every kind, in :data:`MESSAGE_KINDS` order."""
         return {kind: int(self.counts[kind]) for kind in MESSAGE_KINDS}
 
 
@@ -84,17 +97,31 @@ def required_rcom(roadmap) -> float:
     Two robots can collide during the next step only if their vertices are at most two hops
     apart (a shared vertex) or one hop (a swap).  The guarantee therefore needs every pair of
     vertices within two hops to be within ``R_com`` of each other: the largest Euclidean
-    distance over such pairs.  On a unit grid this is 2 (Assumption 2); in general it is at
-    most two edge lengths.  A roadmap with no edge needs 0.
+    distance over the edges and over the pairs of neighbours of a common vertex.  On a unit
+    grid this is 2 (Assumption 2); in general it is at most two edge lengths.  A roadmap with
+    no edge needs 0.  Sparse: ``O(sum_u deg(u)^2)``.
     """
-    adj = np.asarray(roadmap.adjacency, dtype=bool)
-    if not adj.any():
-        return 0.0
-    within2 = adj | ((adj.astype(np.int32) @ adj.astype(np.int32)) > 0)
-    np.fill_diagonal(within2, False)
-    us, vs = np.nonzero(np.triu(within2, k=1))
     coords = np.asarray(roadmap.coords, dtype=np.float64)
+    edges = np.asarray(roadmap.edges, dtype=np.int64).reshape(-1, 2)
+    if not len(edges):
+        return 0.0
+    us, vs = [edges[:, 0]], [edges[:, 1]]
+    for nb in roadmap.neighbours:
+        if len(nb) > 1:
+            a, b = np.triu_indices(len(nb), k=1)
+            us.append(nb[a])
+            vs.append(nb[b])
+    us, vs = np.concatenate(us), np.concatenate(vs)
     return float(np.max(np.linalg.norm(coords[us] - coords[vs], axis=1)))
+
+
+def check_radius(rcom) -> float:
+    """``rcom`` as a float when it is a positive finite number; :class:`RcomError` otherwise."""
+    if isinstance(rcom, bool) or not isinstance(rcom, int | float | np.integer | np.floating):
+        raise RcomError(f"communication radius must be a number, got {rcom!r}")
+    if not np.isfinite(rcom) or rcom <= 0:
+        raise RcomError(f"communication radius must be positive and finite, got {rcom!r}")
+    return float(rcom)
 
 
 def check_rcom(roadmap, rcom: float, unsafe_rcom: bool = False) -> float:
@@ -104,10 +131,7 @@ def check_rcom(roadmap, rcom: float, unsafe_rcom: bool = False) -> float:
       RcomError: ``rcom`` is not a positive finite number, or it is below
         :func:`required_rcom` and ``unsafe_rcom`` is not set.
     """
-    if isinstance(rcom, bool) or not isinstance(rcom, int | float | np.integer | np.floating):
-        raise RcomError(f"communication radius must be a number, got {rcom!r}")
-    if not np.isfinite(rcom) or rcom <= 0:
-        raise RcomError(f"communication radius must be positive and finite, got {rcom!r}")
+    rcom = check_radius(rcom)
     need = required_rcom(roadmap)
     if not unsafe_rcom and rcom < need * (1 - RADIUS_SLACK):
         raise RcomError(
@@ -116,6 +140,14 @@ def check_rcom(roadmap, rcom: float, unsafe_rcom: bool = False) -> float:
             "unsafe_rcom=True to run without the guarantee"
         )
     return need
+
+
+def _pairs_within(xy: np.ndarray, rcom: float) -> np.ndarray:
+    """``int[P, 2]``: the index pairs ``(a, b)``, ``a < b``, of points at most ``rcom`` apart
+    (with :data:`RADIUS_SLACK`), from a KD-tree (``scipy.spatial.cKDTree``)."""
+    if len(xy) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    return cKDTree(xy).query_pairs(rcom * (1 + RADIUS_SLACK), output_type="ndarray")
 
 
 def neighbourhoods(coords, positions: Sequence[int], present: Sequence[bool],
@@ -127,18 +159,48 @@ def neighbourhoods(coords, positions: Sequence[int], present: Sequence[bool],
       positions: ``int[N]`` current vertex ``x_i`` of each robot.
       present: ``bool[N]``; an absent robot (vanished) has and is in no neighbourhood.
     """
-    pos = np.asarray(coords, dtype=np.float64)[np.asarray(positions, dtype=np.int64)]
-    d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
-    mask = d <= rcom * (1 + RADIUS_SLACK)
-    live = np.asarray(present, dtype=bool)
-    mask &= live[:, None] & live[None, :]
-    np.fill_diagonal(mask, False)
-    return [frozenset(np.flatnonzero(row).tolist()) for row in mask]
+    live = np.flatnonzero(np.asarray(present, dtype=bool))
+    xy = np.asarray(coords, dtype=np.float64)[np.asarray(positions, dtype=np.int64)[live]]
+    out: list[set[int]] = [set() for _ in range(len(positions))]
+    for a, b in live[_pairs_within(xy, rcom)].tolist():
+        out[a].add(b)
+        out[b].add(a)
+    return [frozenset(ks) for ks in out]
 
 
-def links(nbrs: Sequence[Iterable[int]]) -> list[tuple[int, int]]:
+def check_connected(comm_nbrs: Sequence[Iterable[int]]) -> None:
+    """Raise :class:`DisconnectedError` unless the communication graph is connected."""
+    comps = components(comm_nbrs)
+    if len(comps) > 1:
+        _refuse_disconnected([len(c) for c in comps])
+
+
+def check_connected_at(coords, positions: Sequence[int], rcom: float) -> None:
+    """Raise :class:`DisconnectedError` unless the communication graph of robots on
+    ``positions`` (all present) is connected: a KD-tree and
+    ``scipy.sparse.csgraph.connected_components``, ``O(N log N)`` plus the links."""
+    n = len(positions)
+    xy = np.asarray(coords, dtype=np.float64)[np.asarray(positions, dtype=np.int64)]
+    pairs = _pairs_within(xy, rcom)
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),
+                       shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    if count > 1:
+        _refuse_disconnected(np.bincount(labels).tolist())
+
+
+def _refuse_disconnected(sizes: Sequence[int]) -> None:
+    sizes = sorted(sizes, reverse=True)
+    raise DisconnectedError(
+        f"communication graph at t = 0 is disconnected ({len(sizes)} components of sizes "
+        f"{', '.join(map(str, sizes))}): CBAA needs every robot in one network; re-sample "
+        "the deployment or increase the communication radius"
+    )
+
+
+def links(comm_nbrs: Sequence[Iterable[int]]) -> list[tuple[int, int]]:
     """The communication links ``(i, k)``, ``i < k``, of a neighbourhood list."""
-    return sorted((i, k) for i, ks in enumerate(nbrs) for k in ks if i < k)
+    return sorted((i, k) for i, ks in enumerate(comm_nbrs) for k in ks if i < k)
 
 
 def links_over_time(roadmap, paths: Sequence[Sequence[int]], rcom: float,
@@ -157,11 +219,11 @@ def links_over_time(roadmap, paths: Sequence[Sequence[int]], rcom: float,
     return out
 
 
-def components(nbrs: Sequence[Iterable[int]]) -> list[list[int]]:
+def components(comm_nbrs: Sequence[Iterable[int]]) -> list[list[int]]:
     """Connected components of the communication graph, each sorted, by smallest member."""
-    seen = [False] * len(nbrs)
+    seen = [False] * len(comm_nbrs)
     out = []
-    for s in range(len(nbrs)):
+    for s in range(len(comm_nbrs)):
         if seen[s]:
             continue
         seen[s] = True
@@ -169,7 +231,7 @@ def components(nbrs: Sequence[Iterable[int]]) -> list[list[int]]:
         while stack:
             u = stack.pop()
             comp.append(u)
-            for w in nbrs[u]:
+            for w in comm_nbrs[u]:
                 if not seen[w]:
                     seen[w] = True
                     stack.append(w)

@@ -1,0 +1,455 @@
+"""Decentralized execution: Algorithms 5 and 6 and the complete fallback (Section 5.3).
+
+A time-stepped, synchronous simulation.  At each step ``t``:
+
+1. every present robot senses its neighbourhood ``N_i(t)`` (:mod:`.comm`) and sets its update
+   list ``U_i = N_i(t) \\ N_i(t-1)`` (all of ``N_i(0)`` at ``t = 0``; Algorithm 5, line 1);
+2. sub-rounds until every update list is empty: in each, every robot with a non-empty ``U_i``,
+   in index order, takes the lowest index ``k`` from it, requests ``k``'s state, runs
+   Algorithm 7 on the pair (:func:`.pairwise.modify_pair`), and sends ``f_k, gamma_k`` back.
+   When the pair's goals or graphs changed (``p* != 1``) robot ``i`` refills
+   ``U_i = N_i(t) \\ k`` (Algorithm 5, line 7); robot ``k`` applies what it received and, if it
+   changed, refills ``U_k = N_k(t) \\ i``, else drops ``i`` from ``U_k`` (Algorithm 6);
+3. every robot that has not arrived moves one edge along its plan (a robot to which an
+   exchange gave the goal it stands on does not move: it arrives now); a robot that reaches
+   its goal has arrived: under ``"vanish"`` it leaves the roadmap and every neighbourhood,
+   under ``"stay"`` it parks there as a fixed obstacle whose goal and graph no longer change
+   (without waiting it could not leave and come back).  A robot that starts on its assigned
+   goal has arrived at ``t = 0``.
+
+At the end of step 2 every pair of neighbours has collision-free plans (each pair was checked
+after the last change of either robot), and canonical paths on an unchanged graph keep their
+suffixes, so with ``R_com`` of at least two hops' distance no collision happens during the
+move (Proposition 3).
+
+Termination.  The exchange monitor (:mod:`.pairwise`) makes every step end.  A step that
+returns the whole system to a state it was in at an earlier step (positions and plans, goals,
+graphs, and the neighbourhoods of this step and the one before, which fix the update lists)
+is a livelock: the run stops and says so, as it does when Algorithm 7 finds no option
+(Assumption 1 fails on the modified graphs), and after ``max_steps``.
+
+Messages (the rule at :data:`.comm.MESSAGE_KINDS`): one ``state_request``, one
+``state_reply`` and one ``graph_send`` per run of Algorithm 7 (sensing the neighbourhood is
+free).  Processing time: every piece of work is timed with ``time.perf_counter`` and charged
+to the robot that does it (Algorithm 7 to the robot that runs it, Algorithm 6 to the robot
+that receives, moving to each robot; sensing, one KD-tree query for all robots, in equal
+shares); the execution time is the sum over steps and robots (Section 6.2).
+
+Waiting (``allow_wait=True``).  A robot's plan is then a trajectory that may repeat a vertex:
+its canonical path with waits inserted (options 7, 8 of :mod:`.pairwise`).  At a move a
+waiting robot keeps its vertex, and its plan's suffix is again its plan, so Proposition 3's
+argument is unchanged.  Under ``"stay"`` a parked robot may change again (:func:`_movable`):
+an exchange or a removal can send it off its goal; its realized trajectory records the steps
+it stood there as waits.  Each robot may take at most :func:`wait_budget` waits per step, so
+a step still ends; the livelock test compares plans (waits included).  A pair that
+Algorithm 7 cannot resolve ends graph modification only if its plans collide within the
+coming move; otherwise it is deferred (:func:`.pairwise.deferrable`): the robot that ran
+Algorithm 7 puts the other back in its update list at the next step (if still a neighbour).
+A ``state_reply`` carries the sender's wait schedule with its state, and a ``wait_send`` the
+schedule that robot ``i`` decided for ``k`` (option 8) when ``k`` cannot derive it.
+
+The complete fallback (``allow_wait=True``, both semantics; :func:`_fallback`).  Where the run
+would stop with ``"no_collision_free_plan"`` (a pair resolved neither now nor by deferral, a
+livelock, or ``max_steps``) it switches, at that step ``t``, to TSWAP
+(:func:`jaxmrta.paths.complete.tswap`; Okumura and Défago, "Solving simultaneously target
+assignment and path planning efficiently with time-independent execution", Artificial
+Intelligence 2023, 103946) for the rest of the run: from the positions ``x_i(t)`` and the
+current goals ``f_i`` (a permutation: exchanges only permute them) of the robots on the
+roadmap (under ``"vanish"`` those that have not arrived; under ``"stay"`` all, parked ones
+included), with the unmodified roadmap's distances.  Each robot's TSWAP trajectory is appended
+to its realized one, and the final goals are TSWAP's; graph modification does not resume, and
+the run may then exceed ``max_steps`` (it bounds graph modification, not the fallback).  Why
+the result is collision-free, and the run complete under ``"stay"`` on a connected roadmap:
+the prefix up to ``t`` was executed collision-free (Proposition 3; the plan builder re-checks
+it), so the positions at ``t`` are distinct; TSWAP from any state with distinct positions and
+a permutation of targets on a connected graph moves robots only into empty vertices, one at a
+time (no vertex or edge conflict under ``"stay"``, hence none under ``"vanish"``), and reaches
+all targets in finitely many steps (Okumura and Défago's completeness theorem;
+:mod:`jaxmrta.paths.complete` gives the argument).  Should TSWAP's own step bound pass, or the
+fallback not apply (two robots on one vertex, possible only below the ``R_com`` guarantee, or
+a goal unreachable on a disconnected roadmap), the run ends ``"no_collision_free_plan"`` with
+both reasons.  TSWAP's rules are local (a robot exchanges targets with the robot on the
+adjacent vertex it wants; deadlock detection follows a chain of adjacent robots), so the
+method stays decentralized; its messages are counted as their own kinds (``fallback``,
+``tswap_swap``, ``tswap_chain``, ``tswap_move``), occupancy of adjacent vertices is sensed for
+free, and TSWAP's processing time is charged evenly to the robots that run it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import SolverError
+from ..paths.complete import WAIT_OPTIONS, goal_distances, neighbour_lists, tswap
+from ..paths.modify import RobotState
+from ..status import Status
+from ..types import UNREACHABLE
+from . import pairwise
+from .comm import MessageCounter, neighbourhoods
+from .pairwise import StepContext, modify_pair, monitor_key
+from .trajectories import HostEvaluation, trajectory
+
+@dataclasses.dataclass(frozen=True)
+class DecentralOptions:
+    """Options of the decentralized methods.
+
+    Attributes:
+      rcom: communication radius ``R_com`` (Euclidean, in coordinate units).
+      semantics: ``"vanish"`` or ``"stay"``.
+      allow_wait: a robot may stay on its vertex for a step, and where graph modification
+        gives up the complete fallback (TSWAP) finishes the run (module docstring).
+      unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
+        realized collisions are then reported in the plan).
+      w1, w2: weights of the decentralized MCTA bid (5.6); ``w2=None`` picks
+        :func:`.cbaa.default_w2`.
+      max_steps: a cap on the time steps of graph modification; ``None`` is ``10 V``.
+        Without ``allow_wait`` the run stops there; with it the fallback takes over.
+    """
+
+    rcom: float
+    semantics: str = "vanish"
+    allow_wait: bool = False
+    unsafe_rcom: bool = False
+    w1: float = 1.0
+    w2: float | None = None
+    max_steps: int | None = None
+
+    @classmethod
+    def from_any(cls, options) -> DecentralOptions:
+        """From a :class:`DecentralOptions`, a mapping, or any object with these attributes.
+
+        Unknown keys are ignored (the registry's options carry other methods' settings too).
+        """
+        if isinstance(options, cls):
+            return options
+        names = [f.name for f in dataclasses.fields(cls)]
+        if isinstance(options, Mapping):
+            values = {n: options[n] for n in names if options.get(n) is not None}
+        else:
+            values = {n: getattr(options, n) for n in names
+                      if getattr(options, n, None) is not None}
+        if "rcom" not in values:
+            raise SolverError("decentralized methods need a communication radius: rcom")
+        return cls(**values)
+
+
+
+@dataclasses.dataclass(eq=False)
+class Robot:
+    """The state that robot ``i`` holds during execution.
+
+    Attributes:
+      state: its :class:`~jaxmrta.paths.modify.RobotState`: current vertex ``x_i(t)`` (``start``),
+        goal ``f_i``, modified graph ``gamma_i`` (cumulative removed edges) and the canonical
+        path ``xi_i(gamma_i)`` from ``x_i(t)``.
+      trajectory: realized vertices ``x_i(0), ..., x_i(t)``.
+      arrived: reached its goal (vanished or parked).
+      comm_nbrs: ``N_i(t)``, its communication neighbourhood; prev_comm_nbrs: ``N_i(t-1)``.
+      update: ``U_i``, the update list.
+      held: ``(goal, |gamma_i|)`` held during this step (the exchange monitor).
+      waits_left: waits it may still take during this step (``allow_wait``).
+      deferred: neighbours with which Algorithm 7 failed this step on a collision two or more
+        steps ahead (``allow_wait``): checked again at the next step.
+      busy: processing time so far, seconds.
+    """
+
+    state: RobotState
+    trajectory: list
+    arrived: bool = False
+    comm_nbrs: frozenset = frozenset()
+    prev_comm_nbrs: frozenset = frozenset()
+    update: set = dataclasses.field(default_factory=set)
+    held: frozenset = frozenset()
+    waits_left: int = 0
+    deferred: set = dataclasses.field(default_factory=set)
+    busy: float = 0.0
+
+    @property
+    def index(self) -> int:
+        return self.state.robot
+
+    @property
+    def x(self) -> int:
+        return self.state.start
+
+    def at_goal(self) -> bool:
+        return len(self.state.path) == 1
+
+    def step(self, t: int) -> None:
+        """Go from ``x_i(t)`` to ``xi_i^1``: one edge along the plan, or a wait (the same vertex).
+
+        The plan from the next vertex is the current plan's suffix (on the same graph the
+        canonical path's suffix is canonical; waits stay where they were), so nothing is
+        recomputed.  A robot parked since an earlier step first records the steps it stood
+        there (under ``"stay"`` with waits an exchange or a removal may send it on again).
+        """
+        self.trajectory.extend([self.x] * (t + 1 - len(self.trajectory)))
+        s = self.state
+        self.state = dataclasses.replace(s, start=s.path[1], path=s.path[1:])
+        self.trajectory.append(self.x)
+
+
+class Execution(NamedTuple):
+    """The realized run of :func:`simulate`.
+
+    Attributes:
+      assignment: ``int[N]`` final goal of each robot (a permutation).
+      paths: realized trajectories (with the fallback's appended when it ran); on failure
+        each completed by its remaining plan.
+      steps: time steps simulated (the last arrival when the fallback ran).
+      status: ``"ok"`` or ``"no_collision_free_plan"``.
+      reason: why not ``"ok"``.
+      counters: goal_exchanges, edge_removals, gm_iterations, alg7_calls, waits (the wait
+        options applied; a later exchange or removal may drop a wait again), deferrals;
+        fallback_step (the step at which the complete fallback took over, ``-1`` if it did
+        not run), tswap_steps, tswap_swaps, tswap_rotations, tswap_moves (its run).
+      busy: ``float[N]`` per-robot processing time of the execution phase, seconds.
+      stuck: why graph modification gave up when the fallback ran (``reason`` is then empty
+        if the fallback succeeded); ``""`` otherwise.
+    """
+
+    assignment: np.ndarray
+    paths: list
+    steps: int
+    status: str
+    reason: str
+    counters: dict
+    busy: np.ndarray
+    stuck: str = ""
+
+
+def _movable(robot: Robot, opts: DecentralOptions) -> bool:
+    """Whether a robot's goal, graph and waits may still change: not once it has arrived,
+    unless it is parked (``"stay"``) and may wait (it can then leave and come back)."""
+    return not robot.arrived or (opts.allow_wait and opts.semantics == "stay")
+
+
+def wait_budget(roadmap, opts: DecentralOptions) -> int:
+    """Waits a robot may take per step: ``V`` with ``allow_wait``, else 0.
+
+    Any finite bound ends every step (module docstring); ``V`` is generous (a robot that lets
+    others through a corridor waits about as many steps as the corridor is long), and a robot
+    that spends it only loses the wait options for the rest of the step."""
+    return roadmap.n_vertices if opts.allow_wait else 0
+
+
+def _present(robot: Robot, opts: DecentralOptions) -> bool:
+    """Whether a robot is on the roadmap (in neighbourhoods): a parked one is, under "stay"."""
+    return not robot.arrived or opts.semantics == "stay"
+
+
+def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
+             counter: MessageCounter | None = None) -> Execution:
+    """Run the decentralized execution phase (Algorithms 5, 6, 7) from an initial assignment.
+
+    Args:
+      instance: the :class:`jaxmrta.Instance`.
+      assignment: ``int[N]`` initial goal index of each robot (a permutation).
+      opts: :class:`DecentralOptions` (``rcom`` is taken as given; see
+        :func:`solve_decentralized` for its validation).
+      evaluation: the trajectories of the unmodified graphs at ``t = 0``: a host
+        :class:`jaxmrta.Evaluation`, or an object with ``D`` and ``path(i, j)``
+        (:mod:`.trajectories`); ``None`` computes them on the host.
+      counter: message counter (``state_request``, ``state_reply``, ``graph_send``,
+        ``wait_send``; with the fallback ``fallback`` and ``tswap_*``).
+
+    Returns:
+      :class:`Execution`.
+    """
+    counter = MessageCounter() if counter is None else counter
+    roadmap = instance.roadmap
+    if evaluation is None:
+        evaluation = HostEvaluation(roadmap, instance.starts, instance.goals)
+    ctx = StepContext(roadmap.neighbours, instance.starts, instance.goals, opts.semantics,
+                      lambda i, j: trajectory(evaluation, i, j),
+                      getattr(evaluation, "goal_distances", None))
+    robots = [Robot(state=ctx.state(i, int(assignment[i])), trajectory=[int(s)])
+              for i, s in enumerate(instance.starts)]
+    max_steps = opts.max_steps if opts.max_steps is not None else 10 * roadmap.n_vertices
+    counters = dict(goal_exchanges=0, edge_removals=0, gm_iterations=0, alg7_calls=0, waits=0,
+                    deferrals=0, fallback_step=-1, tswap_steps=0, tswap_swaps=0,
+                    tswap_rotations=0, tswap_moves=0)
+    budget = wait_budget(roadmap, opts)
+    seen: dict = {}
+    status, reason = Status.OK, ""
+
+    for r in robots:
+        if r.state.path is None:
+            status = Status.NO_COLLISION_FREE_PLAN
+            reason = f"robot {r.index} cannot reach its initial goal {r.state.goal}"
+        r.arrived = r.state.path is not None and r.at_goal()
+    t = 0
+    while status == Status.OK and not all(r.arrived for r in robots):
+        if t >= max_steps:
+            status, reason = Status.NO_COLLISION_FREE_PLAN, f"not every robot arrived within {max_steps} steps"
+            break
+        ctx.new_step()
+        # 1. Sense neighbourhoods; set update lists (Algorithm 5, line 1).
+        t0 = time.perf_counter()
+        present = [_present(r, opts) for r in robots]
+        sensed = neighbourhoods(roadmap.coords, [r.x for r in robots], present, opts.rcom)
+        share = (time.perf_counter() - t0) / max(1, sum(present))
+        for r in robots:
+            if not present[r.index]:
+                continue
+            t0 = time.perf_counter() - share
+            r.prev_comm_nbrs = r.comm_nbrs
+            r.comm_nbrs = sensed[r.index]
+            r.held = frozenset({monitor_key(r.state)})
+            r.waits_left = budget
+            r.update = (set((r.comm_nbrs - r.prev_comm_nbrs) | (r.deferred & r.comm_nbrs))
+                        if _movable(r, opts) else set())
+            r.deferred = set()
+            r.busy += time.perf_counter() - t0
+        key = tuple((r.state.path, r.state.goal, len(r.state.removed), r.arrived, r.comm_nbrs,
+                     frozenset(r.update)) for r in robots)
+        if key in seen:
+            status = Status.NO_COLLISION_FREE_PLAN
+            reason = f"livelock: at step {t} the system is back in its state of step {seen[key]}"
+            break
+        seen[key] = t
+        # 2. Work through the update lists in synchronous sub-rounds (Algorithms 5, 6, 7).
+        while status == Status.OK and any(r.update for r in robots):
+            for r in robots:
+                if not r.update:
+                    continue
+                k = min(r.update)
+                r.update.discard(k)
+                failure = _meet(r, robots[k], ctx, opts, counter, counters)
+                if failure and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
+                                                                        ctx):
+                    r.deferred.add(k)
+                    counters["deferrals"] += 1
+                elif failure:
+                    status = Status.NO_COLLISION_FREE_PLAN
+                    reason = f"robots {r.index} and {k} at step {t}: {failure}"
+                    break
+        if status != Status.OK:
+            break
+        # 3. Move one step.  An exchange may have given a robot the goal it stands on, or
+        #    (parked, with waits) sent it on again.
+        for r in robots:
+            if r.arrived and r.at_goal():
+                continue
+            t0 = time.perf_counter()
+            if not r.at_goal():
+                r.step(t)
+            r.arrived = r.at_goal()
+            r.busy += time.perf_counter() - t0
+        t += 1
+
+    stuck = ""
+    if status != Status.OK and opts.allow_wait:
+        why = _fallback(robots, t, instance, opts, counter, counters)
+        if why:
+            reason = f"{reason}; the complete fallback did not run or failed: {why}"
+        else:
+            status, reason, stuck = Status.OK, "", reason
+            t = max([t] + [len(r.trajectory) - 1 for r in robots])
+    paths = [list(r.trajectory) for r in robots]
+    if status != Status.OK:
+        for r, p in zip(robots, paths, strict=True):
+            rest = r.state.path
+            if rest is None:
+                rest = ctx.state(r.index, r.state.goal, frozenset(), start=r.x).path
+            if rest is not None and len(rest) > 1:  # else at its goal, or its goal lies in
+                p.extend([r.x] * (t + 1 - len(p)))  # another component of the roadmap
+                p.extend(rest[1:])
+    assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
+    return Execution(assignment=assignment, paths=paths, steps=t, status=status, reason=reason,
+                     counters=counters, busy=np.array([r.busy for r in robots]), stuck=stuck)
+
+
+def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
+              counter: MessageCounter, counters: dict) -> str:
+    """The complete fallback (module docstring): TSWAP from the state at step ``t``.
+
+    The robots on the roadmap (under ``"vanish"`` those that have not arrived) start from
+    ``x_i(t)`` with their current goals; each robot's trajectory gets its TSWAP trajectory
+    appended and its state is set to its final goal, arrived.  Counts the messages
+    (``fallback``, ``tswap_*``) and charges TSWAP's processing time to its robots evenly.
+
+    Returns:
+      ``""`` on success, else why it could not run or failed; the robots' trajectories and
+      states are then unchanged (a TSWAP run that failed still counts its messages and
+      ``fallback_step``).
+    """
+    t0 = time.perf_counter()
+    members = [r for r in robots if _present(r, opts)]
+    starts = [r.x for r in members]
+    phi = [r.state.goal for r in members]
+    gv = [int(g) for g in instance.goals]
+    dist = goal_distances(instance.roadmap, gv)
+    if len(set(starts)) < len(starts):
+        return f"two robots share a vertex at step {t}"
+    if any(dist[j][x] >= UNREACHABLE for j, x in zip(phi, starts, strict=True)):
+        return f"a robot's goal is unreachable from its vertex at step {t} (disconnected roadmap)"
+    counters["fallback_step"] = t
+    counter.send("fallback", len(members) - 1)
+    events: dict = {}
+    out = tswap(neighbour_lists(instance.roadmap), starts, gv, phi, dist, events=events)
+    counter.send("tswap_swap", 2 * events["swaps"] + events["rotated"])
+    counter.send("tswap_chain", events["chain_hops"])
+    counter.send("tswap_move", events["move_notices"])
+    for name in ("steps", "swaps", "rotations", "moves"):
+        counters[f"tswap_{name}"] += events[name]
+    share = (time.perf_counter() - t0) / max(1, len(members))
+    for r in members:
+        r.busy += share
+    if out is None:
+        return f"TSWAP did not finish within its step bound ({events['steps']} steps)"
+    for r, j, p in zip(members, *out, strict=True):
+        if len(p) > 1:  # moved: record the steps it stood still, then its TSWAP moves
+            r.trajectory.extend([r.x] * (t + 1 - len(r.trajectory)))
+            r.trajectory.extend(p[1:])
+        r.state = dataclasses.replace(r.state, start=p[-1], goal=int(j), path=(p[-1],))
+        r.arrived = True
+    return ""
+
+
+def _meet(ri: Robot, rk: Robot, ctx: PathContext, opts: DecentralOptions,
+          counter: MessageCounter, counters: dict) -> str:
+    """Robot ``i`` works on ``k`` from its update list; returns a failure reason or ``""``."""
+    t0 = time.perf_counter()
+    counter.send("state_request")
+    counter.send("state_reply")
+    out = modify_pair(ctx, ri.state, rk.state, movable=(_movable(ri, opts), _movable(rk, opts)),
+                      held=(ri.held, rk.held), waits=(ri.waits_left, rk.waits_left))
+    counters["alg7_calls"] += 1
+    counters["gm_iterations"] += len(out.applied)
+    counters["goal_exchanges"] += sum(o.swap for o in out.applied)
+    counters["edge_removals"] += sum(o.modify is not None and o not in WAIT_OPTIONS
+                                     for o in out.applied)
+    counters["waits"] += out.waits_i + out.waits_k
+    if not out.ok:
+        ri.busy += time.perf_counter() - t0
+        return out.reason
+    counter.send("graph_send")
+    if out.waits_k:  # k cannot derive its waits from f_k, gamma_k: tell it
+        same_graph = (out.k.goal, out.k.removed) == (rk.state.goal, rk.state.removed)
+        derived = rk.state if same_graph else ctx.replan(rk.state, goal=out.k.goal,
+                                                         removed=out.k.removed)
+        if out.k.path != derived.path:
+            counter.send("wait_send")
+    ri.state, ri.held = out.i, out.held_i
+    ri.waits_left -= out.waits_i
+    if out.changed:  # p* != 1 (Algorithm 5, line 7)
+        ri.update = set(ri.comm_nbrs) - {rk.index}
+    t1 = time.perf_counter()
+    ri.busy += t1 - t0
+    # Algorithm 6 at robot k (a change of its waits is a change of its plan).
+    if out.k != rk.state:
+        rk.state = out.k
+        if _movable(rk, opts):
+            rk.update = set(rk.comm_nbrs) - {ri.index}
+    else:
+        rk.update.discard(ri.index)
+    rk.held = out.held_k
+    rk.waits_left -= out.waits_k
+    rk.busy += time.perf_counter() - t1
+    return ""

@@ -1,0 +1,234 @@
+"""Pairwise resolution: Algorithm 7, local graph modification of two neighbours (Section 5.3).
+
+Robot ``i`` runs :func:`modify_pair` on itself and a neighbour ``k``: the options of Table 4.1
+(:data:`jaxmrta.paths.modify.TABLE_4_1`), evaluated by the centralized Algorithm 4's core
+(:func:`jaxmrta.paths.modify.evaluate_options`), so both algorithms share one reading of
+Table 4.1 and of "the edge before or on ``p_col``".  Pure logic on two
+:class:`~jaxmrta.paths.modify.RobotState`: no messages, no timing (the execution loop,
+:mod:`.execution`, does those).
+
+Rules beside the listing, each where the thesis leaves a choice:
+
+* **Allowed options**: an option that would change a robot that may not change (a robot
+  parked at its goal, :func:`allowed_options`) is not offered.
+* **The exchange monitor**: during one step a robot never takes, through an exchange
+  (options 2, 5, 6), a goal it already held during this step on the same modified graph (its
+  graph only grows, so ``(goal, |gamma_i|)``, :func:`monitor_key`, names that state).  Every
+  change then moves a robot to a state it has not held this step, so a step always ends.
+* **Waits** (``allow_wait``): the wait options of the centralized method
+  (:data:`jaxmrta.paths.complete.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
+  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.complete.wait_candidates`: a candidate
+  when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times, ties to the
+  lower option number), for a movable robot with wait budget left, each use spending one.
+  A wait that only *postpones* the conflict (:func:`postpones`: the pair then first collides
+  one step after ``p_col``, a robot waiting in front of one coming head-on or of one parked
+  in its way) is not offered: it would be taken again at every iteration until the budget
+  ran out.  An edge removal or an exchange replans a robot canonically, dropping its waits.
+* **Deferral** (``allow_wait``): a pair that Algorithm 7 cannot resolve but whose plans first
+  collide two or more steps ahead (:func:`deferrable`) may keep its plans until the next step,
+  when other changes may resolve it; the coming move stays collision-free.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ..paths.complete import WAIT_OPTIONS, wait_candidates
+from ..paths.modify import (
+    TABLE_4_1,
+    Option,
+    PathContext,
+    RobotState,
+    best_candidate,
+    describe,
+    evaluate_options,
+)
+
+
+class StepContext(PathContext):
+    """A :class:`~jaxmrta.paths.modify.PathContext` that memoises paths and collision checks
+    within one step, and reads the unmodified graphs' trajectories from an evaluation.
+
+    Within one step the robots' vertices are fixed and Algorithm 7 re-derives the same paths
+    many times (every option replans both robots); :meth:`new_step` clears the memo.
+
+    Args:
+      neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.modify.PathContext`.
+      trajectory: ``(i, j) -> xi_ij`` (a vertex tuple, or ``None`` if unreachable), the
+        canonical trajectory from robot ``i``'s instance start to goal ``j`` on the roadmap;
+        ``None``: computed by breadth-first search.
+      goal_distances: ``j -> int[V]`` hop distances to goal ``j`` on the roadmap, or ``None``
+        (then computed by breadth-first search).
+    """
+
+    def __init__(self, neighbours, starts, goals, semantics: str = "vanish", trajectory=None,
+                 goal_distances=None):
+        super().__init__(neighbours, starts, goals, None, semantics)
+        self._trajectory = trajectory
+        self._goal_distances = goal_distances
+        self._states: dict = {}
+        self._collisions: dict = {}
+
+    def new_step(self) -> None:
+        self._states.clear()
+        self._collisions.clear()
+
+    def distances(self, goal: int, removed: frozenset):
+        if not removed and self._goal_distances is not None:
+            return self._goal_distances(goal)
+        return super().distances(goal, removed)
+
+    def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
+              start: int | None = None) -> RobotState:
+        key = (robot, goal, removed, start)
+        s = self._states.get(key)
+        if s is None:
+            if (self._trajectory is not None and not removed
+                    and (start is None or int(start) == self.starts[robot])):
+                s = RobotState(robot, self.starts[robot], goal, frozenset(),
+                               self._trajectory(robot, goal))
+            else:
+                s = super().state(robot, goal, removed, start)
+            self._states[key] = s
+        return s
+
+    def first_collision(self, a: RobotState, b: RobotState):
+        key = (a.path, b.path)
+        if key not in self._collisions:
+            self._collisions[key] = super().first_collision(a, b)
+        return self._collisions[key]
+
+
+def allowed_options(movable_i: bool, movable_k: bool) -> tuple[Option, ...]:
+    """Table 4.1 less the options that would change a robot that may not change."""
+    return tuple(
+        o for o in TABLE_4_1
+        if not (o.swap and not (movable_i and movable_k))
+        and not (o.modify == 0 and not movable_i)
+        and not (o.modify == 1 and not movable_k)
+    )
+
+
+def monitor_key(s: RobotState) -> tuple[int, int]:
+    """What the exchange monitor remembers of a state: ``(f_i, |gamma_i|)``."""
+    return (s.goal, len(s.removed))
+
+
+class PairOutcome(NamedTuple):
+    """Result of :func:`modify_pair`.
+
+    Attributes:
+      i, k: the pair's new :class:`~jaxmrta.paths.modify.RobotState`.
+      held_i, held_k: the monitor's ``(goal, |gamma|)`` states of each, updated.
+      applied: the :class:`~jaxmrta.paths.modify.Option` ``p*`` of every iteration of
+        Algorithm 7's loop, in order.
+      reason: why no option could be applied ("" on success).
+      waits_i, waits_k: wait options (7, 8) applied to each.
+    """
+
+    i: RobotState
+    k: RobotState
+    held_i: frozenset
+    held_k: frozenset
+    applied: tuple[Option, ...]
+    reason: str = ""
+    waits_i: int = 0
+    waits_k: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return not self.reason
+
+    @property
+    def numbers(self) -> tuple[int, ...]:
+        """The option numbers of :attr:`applied`."""
+        return tuple(o.number for o in self.applied)
+
+    @property
+    def changed(self) -> bool:
+        """``p* != 1`` (Algorithm 5, line 7): the last option applied changed a goal or graph."""
+        return bool(self.applied) and self.applied[-1].number != 1
+
+
+def postpones(ctx: PathContext, c, col) -> bool:
+    """Whether a wait candidate only postpones the conflict: the pair then first collides one
+    step after ``p_col``."""
+    nxt = ctx.first_collision(c.state_i, c.state_k)
+    return nxt is not None and nxt.time <= col.time + 1
+
+
+def deferrable(si: RobotState, sk: RobotState, ctx: PathContext) -> bool:
+    """Whether a pair that Algorithm 7 could not resolve may wait for the next step: its plans
+    (unchanged by the failed run) first collide two or more steps ahead, so not during the
+    coming move."""
+    if si.path is None or sk.path is None:
+        return False
+    col = ctx.first_collision(si, sk)
+    return col is not None and col.time >= 2
+
+
+def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
+                movable: tuple[bool, bool] = (True, True),
+                held: tuple[frozenset, frozenset] = (frozenset(), frozenset()),
+                waits: tuple[int, int] = (0, 0)) -> PairOutcome:
+    """Algorithm 7: local graph modification of robot ``i`` with robot ``k``.
+
+    Each iteration: if ``xi_i`` and ``xi_k`` do not collide, keep them (option 1) or exchange
+    goals when that is strictly shorter and the exchanged trajectories do not collide at all
+    (option 2); if they collide at ``p_col``, the options of Algorithm 4 (3 and 4; 5 and 6 when
+    the exchanged trajectories still collide at ``p_col``, else 2).  ``p* = min argmin_p J(p)``
+    is applied and the loop repeats until the pair does not collide.
+
+    Where the listing is ambiguous: ``J`` is reset at every iteration (the listing initialises
+    it once, outside the loop, so stale values could win); line 5 tests the *exchanged*
+    trajectories (the listing repeats line 3's test); the allowed options, the exchange
+    monitor and the waits follow the module docstring.
+
+    Args:
+      ctx: a :class:`~jaxmrta.paths.modify.PathContext`.
+      si, sk: the pair's states (``start`` is the robot's current vertex).
+      movable: whether robot ``i``, ``k`` may change goal or graph.
+      held: the monitor's sets of each; their current states are added.
+      waits: how many more waits robot ``i``, ``k`` may take (``(0, 0)``: Table 4.1 only).
+
+    Returns:
+      :class:`PairOutcome`; on failure the states are those of the failing iteration.
+    """
+    options = allowed_options(*movable)
+    held_i, held_k = set(held[0]) | {monitor_key(si)}, set(held[1]) | {monitor_key(sk)}
+    budget = list(waits)
+    applied: list[Option] = []
+    reason = ""
+    while True:
+        if si.path is None or sk.path is None:
+            reason = "a robot has no path to its goal (Assumption 1 fails)"
+            break
+        col = ctx.first_collision(si, sk)
+        candidates = evaluate_options(ctx, si, sk, col, options)
+        if col is not None and any(budget):
+            candidates += [c for c in wait_candidates(ctx, si, sk, col)
+                           if movable[c.option.modify] and budget[c.option.modify] > 0
+                           and not postpones(ctx, c, col)]
+        allowed = [c for c in candidates
+                   if not (c.exchanges_goals and (monitor_key(c.state_i) in held_i
+                                                  or monitor_key(c.state_k) in held_k))]
+        best = best_candidate(allowed)
+        if best is None:
+            why = ("the only options left are goal exchanges back to states held earlier in "
+                   "this step (goal-exchange monitor)" if candidates else
+                   "every option leaves a robot without a path to its goal (Assumption 1 "
+                   "fails) or keeps the collision")
+            reason = f"they collide at {describe(col)} and no option of Algorithm 7 resolves it: {why}"
+            break
+        applied.append(best.option)
+        if best.option.number == 1:
+            break
+        if best.option in WAIT_OPTIONS:
+            budget[best.option.modify] -= 1
+        si, sk = best.state_i, best.state_k
+        held_i.add(monitor_key(si))
+        held_k.add(monitor_key(sk))
+        if ctx.first_collision(si, sk) is None:
+            break
+    return PairOutcome(si, sk, frozenset(held_i), frozenset(held_k), tuple(applied), reason,
+                       waits[0] - budget[0], waits[1] - budget[1])
