@@ -300,7 +300,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
                           f"(accepted: {accepted})")
     if time_limit is not None and not time_limit > 0:
         raise SolverError(f"time_limit must be positive, got {time_limit!r}")
-    if evaluation is None:
+    if evaluation is None and method.startswith("dec-"):
+        pass  # the decentralized methods compute D and their trajectories on the host
+    elif evaluation is None:
         from .kernels import evaluate
 
         evaluation = evaluate(instance.roadmap, instance.starts, instance.goals,

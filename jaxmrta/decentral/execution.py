@@ -265,7 +265,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
     roadmap = instance.roadmap
     if evaluation is None:
         evaluation = HostEvaluation(roadmap, instance.starts, instance.goals)
-    ctx = StepContext(roadmap.neighbours, instance.starts, instance.goals, opts.semantics,
+    ctx = StepContext(neighbour_lists(roadmap), instance.starts, instance.goals, opts.semantics,
                       lambda i, j: trajectory(evaluation, i, j),
                       getattr(evaluation, "goal_distances", None))
     robots = [Robot(state=ctx.state(i, int(assignment[i])), trajectory=[int(s)])
