@@ -1,7 +1,19 @@
-"""Benchmark of the decentralized methods with waits and their complete fallback (issue 6).
+"""Benchmark of the decentralized methods with waits and their complete fallback.
 
     python experiments/bench_decentral_waits.py [--maps 80] [--trials 30] [--robots 30]
                                                 [--seed 0]
+    python experiments/bench_decentral_waits.py --scale [--map PATH] [--sizes 100,200,400]
+
+``--scale``: dec-mdta+gm and dec-random+gm on a MovingAI map (default
+``/work/shared/maps/random-32-32-10.map``), distinct random starts and goals from a fixed seed
+(``numpy.random.default_rng(seed)``: the first ``N`` of a permutation of the cells as starts,
+the next ``N`` as goals), ``evaluation=None`` (host distances and trajectories, no conflict
+graph), under both semantics with and without waits.  ``R_com`` is the smallest radius at which
+the start positions' communication network is connected (the longest edge of their Euclidean
+minimum spanning tree, at least ``required_rcom``).  Each case runs in a fresh process: wall
+time of ``solve_decentralized``, peak resident set (``ru_maxrss``, the whole process: Python,
+NumPy, SciPy and the instance), status, messages, sum of costs over the Hungarian bound, and
+``jaxmrta.check_plan``'s verdict; also the time to refuse ``R_com = 0.99`` of that radius.
 
 Two sets, under ``"stay"`` (the semantics of the completeness claim):
 
@@ -66,13 +78,95 @@ def measure(instances, method: str, rcom: float):
     return runs, solved0, solved, fallback, ratios, fb_ratios, ms
 
 
+def scale_case(map_path: str, N: int, semantics: str, wait: bool, method: str, seed: int):
+    """One ``--scale`` case, in this process: prints one JSON line."""
+    import json
+    import resource
+
+    import numpy as np
+    from scipy.sparse.csgraph import minimum_spanning_tree
+    from scipy.spatial import distance_matrix
+
+    import jaxmrta as jm
+    from jaxmrta.check import check_plan
+    from jaxmrta.decentral import DisconnectedError, required_rcom, solve_decentralized
+    from jaxmrta.roadmap import from_movingai
+
+    r = from_movingai(map_path)
+    v = np.random.default_rng(seed).permutation(r.n_vertices)
+    inst = jm.make_instance(r, v[:N].tolist(), v[N : 2 * N].tolist())
+    xy = np.asarray(r.coords, dtype=np.float64)[inst.starts]
+    rcom = max(float(minimum_spanning_tree(distance_matrix(xy, xy)).max()), required_rcom(r))
+    t0 = time.perf_counter()
+    try:
+        solve_decentralized(inst, None, {"rcom": 0.99 * rcom, "semantics": semantics}, "mdta")
+        refuse = None
+    except DisconnectedError:
+        refuse = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    plan = solve_decentralized(inst, None, {"rcom": rcom, "semantics": semantics,
+                                            "allow_wait": wait}, method)
+    wall = time.perf_counter() - t0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    ok = check_plan(inst, plan)[0]
+    print(json.dumps(dict(
+        V=r.n_vertices, N=N, semantics=semantics, wait=wait, method=method, rcom=rcom,
+        refuse_s=refuse, wall_s=wall, rss_mb=rss, status=plan.status, checked=ok,
+        messages=plan.stats["messages"], parts=sum(v for k, v in plan.stats.items()
+                                                   if k.startswith("messages_")),
+        steps=plan.stats["steps"], rounds=plan.stats["cbaa_rounds"],
+        fallback=plan.stats["fallback_step"] >= 0,
+        soc_lb=plan.extras["sum_of_costs"] / max(1, plan.lower_bound))))
+
+
+def scale(args) -> None:
+    import json
+    import subprocess
+    import sys
+
+    print(f"# {args.map}; {platform.processor() or platform.machine()}, {os.cpu_count()} "
+          f"CPUs, Python {platform.python_version()}; seed {args.seed}")
+    print("| N | method | semantics | waits | R_com | refusal at 0.99 R_com, s | wall s | "
+          "peak RSS MB | status | checked | messages (parts) | steps | CBAA rounds | "
+          "fallback | SOC/bound |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for N in (int(n) for n in args.sizes.split(",")):
+        for method in ("mdta", "random"):
+            for semantics in ("vanish", "stay"):
+                for wait in (False, True):
+                    out = subprocess.run(
+                        [sys.executable, __file__, "--scale-case", args.map, str(N), semantics,
+                         str(int(wait)), method, str(args.seed)],
+                        capture_output=True, text=True, check=False)
+                    if out.returncode:
+                        print(f"| {N} | dec-{method}+gm | {semantics} | {wait} | failed: "
+                              f"{out.stderr.strip().splitlines()[-1]} |")
+                        continue
+                    d = json.loads(out.stdout.strip().splitlines()[-1])
+                    refuse = "-" if d["refuse_s"] is None else f"{d['refuse_s']:.3f}"
+                    print(f"| {N} | dec-{method}+gm | {semantics} | {'yes' if wait else 'no'} "
+                          f"| {d['rcom']:.3f} | {refuse} | {d['wall_s']:.2f} | "
+                          f"{d['rss_mb']:.0f} | {d['status']} | {d['checked']} | "
+                          f"{d['messages']} ({d['parts']}) | {d['steps']} | {d['rounds']} | "
+                          f"{'yes' if d['fallback'] else 'no'} | {d['soc_lb']:.3f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", type=int, default=80)
     ap.add_argument("--trials", type=int, default=30)
     ap.add_argument("--robots", type=int, default=30)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scale", action="store_true")
+    ap.add_argument("--map", default="/work/shared/maps/random-32-32-10.map")
+    ap.add_argument("--sizes", default="100,200,400")
+    ap.add_argument("--scale-case", nargs=6, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.scale_case:
+        m, n, sem, wait, method, seed = args.scale_case
+        return scale_case(m, int(n), sem, wait == "1", method, int(seed))
+    if args.scale:
+        return scale(args)
 
     import numpy as np
 
