@@ -134,7 +134,7 @@ def test_solve_registry_and_default_evaluation():
     instance = make_instance(line(7), [0, 3], [6, 4])
     plan = solve(instance, "dec-mdta+gm", rcom=3)
     assert plan.method == "dec-mdta+gm" and plan.status == "ok"
-    plan2 = solve_decentralized(instance, None, DecentralOptions(rcom=3), "mdta")  # kernels
+    plan2 = solve_decentralized(instance, None, DecentralOptions(rcom=3), "mdta")  # host
     assert plan2.paths == plan.paths
 
 

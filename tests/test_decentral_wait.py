@@ -27,10 +27,10 @@ from jaxmrta.decentral import (
 )
 from jaxmrta.instance import make_instance
 from jaxmrta.paths.modify import PathContext
+from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
 from jaxmrta.roadmap import from_edges
 from jaxmrta.roadmap import obstacle_grid as roadmap_obstacle_grid
 from jaxmrta.solve import solve
-from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
 
 INITIALS = ("mdta", "mcta", "random")
 SEMANTICS = ("vanish", "stay")

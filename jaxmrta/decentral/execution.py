@@ -58,21 +58,20 @@ current goals ``f_i`` (a permutation: exchanges only permute them) of the robots
 roadmap (under ``"vanish"`` those that have not arrived; under ``"stay"`` all, parked ones
 included), with the unmodified roadmap's distances.  Each robot's TSWAP trajectory is appended
 to its realized one, and the final goals are TSWAP's; graph modification does not resume, and
-the run may then exceed ``max_steps`` (it bounds graph modification, not the fallback).  Why
-the result is collision-free, and the run complete under ``"stay"`` on a connected roadmap:
-the prefix up to ``t`` was executed collision-free (Proposition 3; the plan builder re-checks
-it), so the positions at ``t`` are distinct; TSWAP from any state with distinct positions and
-a permutation of targets on a connected graph moves robots only into empty vertices, one at a
-time (no vertex or edge conflict under ``"stay"``, hence none under ``"vanish"``), and reaches
-all targets in finitely many steps (Okumura and Défago's completeness theorem;
-:mod:`jaxmrta.paths.complete` gives the argument).  Should TSWAP's own step bound pass, or the
-fallback not apply (two robots on one vertex, possible only below the ``R_com`` guarantee, or
-a goal unreachable on a disconnected roadmap), the run ends ``"no_collision_free_plan"`` with
-both reasons.  TSWAP's rules are local (a robot exchanges targets with the robot on the
-adjacent vertex it wants; deadlock detection follows a chain of adjacent robots), so the
-method stays decentralized; its messages are counted as their own kinds (``fallback``,
-``tswap_swap``, ``tswap_chain``, ``tswap_move``), occupancy of adjacent vertices is sensed for
-free, and TSWAP's processing time is charged evenly to the robots that run it.
+the run may then exceed ``max_steps`` (it bounds graph modification, not the fallback).  The
+result is collision-free, and the run complete under ``"stay"`` on a connected roadmap: the
+prefix up to ``t`` was executed collision-free (Proposition 3; the plan builder re-checks it),
+so the positions at ``t`` are distinct, and TSWAP from distinct positions and a permutation of
+targets on a connected graph moves robots only into empty vertices, one at a time, and reaches
+all targets (Okumura and Défago's completeness theorem; :mod:`jaxmrta.paths.complete`).
+Should TSWAP's step bound pass, or the fallback not apply (two robots on one vertex, possible
+only below the ``R_com`` guarantee, or a goal unreachable on a disconnected roadmap), the run
+ends ``"no_collision_free_plan"`` with both reasons.  TSWAP's rules are local (a robot
+exchanges targets with the robot on the adjacent vertex it wants; deadlock detection follows a
+chain of adjacent robots), so the method stays decentralized; its messages are counted as
+their own kinds (``fallback``, ``tswap_swap``, ``tswap_chain``, ``tswap_move``), occupancy of
+adjacent vertices is sensed for free, and TSWAP's processing time is charged evenly to the
+robots that run it.
 """
 
 from __future__ import annotations
@@ -93,6 +92,7 @@ from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .pairwise import StepContext, modify_pair, monitor_key
 from .trajectories import HostEvaluation, trajectory
+
 
 @dataclasses.dataclass(frozen=True)
 class DecentralOptions:
@@ -136,7 +136,6 @@ class DecentralOptions:
         if "rcom" not in values:
             raise SolverError("decentralized methods need a communication radius: rcom")
         return cls(**values)
-
 
 
 @dataclasses.dataclass(eq=False)
@@ -202,8 +201,8 @@ class Execution(NamedTuple):
       paths: realized trajectories (with the fallback's appended when it ran); on failure
         each completed by its remaining plan.
       steps: time steps simulated (the last arrival when the fallback ran).
-      status: ``"ok"`` or ``"no_collision_free_plan"``.
-      reason: why not ``"ok"``.
+      status: :class:`~jaxmrta.status.Status` ``OK`` or ``NO_COLLISION_FREE_PLAN``.
+      reason: why not ``OK``.
       counters: goal_exchanges, edge_removals, gm_iterations, alg7_calls, waits (the wait
         options applied; a later exchange or removal may drop a wait again), deferrals;
         fallback_step (the step at which the complete fallback took over, ``-1`` if it did
@@ -232,9 +231,8 @@ def _movable(robot: Robot, opts: DecentralOptions) -> bool:
 def wait_budget(roadmap, opts: DecentralOptions) -> int:
     """Waits a robot may take per step: ``V`` with ``allow_wait``, else 0.
 
-    Any finite bound ends every step (module docstring); ``V`` is generous (a robot that lets
-    others through a corridor waits about as many steps as the corridor is long), and a robot
-    that spends it only loses the wait options for the rest of the step."""
+    Any finite bound ends every step (module docstring); a robot that spends it only loses
+    the wait options for the rest of the step."""
     return roadmap.n_vertices if opts.allow_wait else 0
 
 
@@ -412,7 +410,7 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
     return ""
 
 
-def _meet(ri: Robot, rk: Robot, ctx: PathContext, opts: DecentralOptions,
+def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
           counter: MessageCounter, counters: dict) -> str:
     """Robot ``i`` works on ``k`` from its update list; returns a failure reason or ``""``."""
     t0 = time.perf_counter()
