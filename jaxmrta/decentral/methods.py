@@ -68,7 +68,7 @@ def initial_assignment(initial: str, instance, evaluation, opts: DecentralOption
 def _host_arrays(evaluation):
     """An evaluation whose fields are host arrays (a :class:`jaxmrta.Evaluation` from the
     device is copied; one with ``path(i, j)`` is used as it is)."""
-    if hasattr(evaluation, "path"):
+    if hasattr(evaluation, "path") or not dataclasses.is_dataclass(evaluation):
         return evaluation
     return dataclasses.replace(evaluation, D=np.asarray(evaluation.D),
                                paths=np.asarray(evaluation.paths))
