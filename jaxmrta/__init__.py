@@ -2,40 +2,90 @@
 
 The work flows one way: roadmap and deployments -> jitted kernels (distances, trajectories,
 conflict graph) -> host arrays -> per-trial CPU solvers -> plans -> statistics.
+
+The public names below are loaded on first use (PEP 562), so that ``import jaxmrta`` and the
+command line start without importing JAX; ``from jaxmrta import *`` loads them all.
+
+``jaxmrta.solve`` is the function :func:`jaxmrta.solve.solve`; the method registry is
+``jaxmrta.METHODS`` (the module itself: ``importlib.import_module("jaxmrta.solve")``).
 """
 
-from .errors import ConfigError as ConfigError
-from .errors import InstanceError as InstanceError
-from .errors import JaxmrtaError as JaxmrtaError
-from .errors import PlanError as PlanError
-from .errors import RoadmapError as RoadmapError
-from .errors import SolverError as SolverError
-from .instance import Instance as Instance
-from .instance import instance_from_json as instance_from_json
-from .instance import load_instance as load_instance
-from .instance import make_instance as make_instance
-from .instance import save_instance as save_instance
-from .kernels import evaluate as evaluate
-from .kernels import evaluate_deployment as evaluate_deployment
-from .kernels import iter_evaluate as iter_evaluate
-from .kernels import mdta_batch as mdta_batch
-from .kernels import roadmap_tables as roadmap_tables
-from .kernels import sample_deployments as sample_deployments
-from .roadmap import Roadmap as Roadmap
-from .roadmap import from_movingai as from_movingai
-from .roadmap import from_networkx as from_networkx
-from .roadmap import grid as grid
-from .roadmap import hexagonal as hexagonal
-from .roadmap import obstacle_grid as obstacle_grid
-from .types import SEMANTICS as SEMANTICS
-from .types import UNREACHABLE as UNREACHABLE
-from .types import Evaluation as Evaluation
+from __future__ import annotations
+
+import importlib as _importlib
+import sys as _sys
+import types as _types
 
 __version__ = "0.1.0"
-from .check import check_plan as check_plan
-from .plan import Plan as Plan
-from .solve import solve as solve
-from .study import Store as Store
-from .study import StudyConfig as StudyConfig
-from .study import load_config as load_config
-from .study import run_study as run_study
+
+#: Public name -> the module that defines it.
+_EXPORTS: dict[str, str] = {
+    # errors
+    "JaxmrtaError": "errors", "RoadmapError": "errors", "InstanceError": "errors",
+    "PlanError": "errors", "SolverError": "errors", "SemanticsError": "errors",
+    "RcomError": "errors", "DisconnectedError": "errors", "ConfigError": "errors",
+    # constants and core types
+    "SEMANTICS": "constants", "UNREACHABLE": "constants", "NO_VERTEX": "constants",
+    "Status": "status",
+    "Evaluation": "types",
+    # roadmaps, grid maps and scenarios
+    "Roadmap": "roadmap", "grid": "roadmap", "hexagonal": "roadmap", "obstacle_grid": "roadmap",
+    "from_networkx": "roadmap", "from_movingai": "roadmap", "read_movingai": "roadmap",
+    "GridMap": "roadmap",
+    "parse_spec": "specs", "read_scenario": "scenario", "parse_cells": "scenario",
+    # instances
+    "Instance": "instance", "make_instance": "instance", "instance_from_json": "instance",
+    "load_instance": "instance", "save_instance": "instance",
+    # kernels
+    "evaluate": "kernels", "evaluate_deployment": "kernels", "iter_evaluate": "kernels",
+    "mdta_batch": "kernels", "roadmap_tables": "kernels", "sample_deployments": "kernels",
+    # methods and plans
+    "solve": "solve", "METHODS": "solve", "register_method": "solve",
+    "Plan": "plan", "check_plan": "check",
+    # studies
+    "Store": "study", "StudyConfig": "study", "load_config": "study", "run_study": "study",
+}
+
+#: Subpackages and modules reachable as attributes (``jaxmrta.kernels``) without an import.
+_SUBMODULES = frozenset({
+    "assign", "check", "cli", "constants", "decentral", "errors", "instance", "io", "kernels",
+    "paths", "plan", "plot", "reference", "roadmap", "scenario", "specs", "status", "study",
+    "types",
+})
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is not None:
+        value = getattr(_importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return _importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS) | _SUBMODULES)
+
+
+class _Package(_types.ModuleType):
+    """The package module, whose ``solve`` stays the function.
+
+    Importing the submodule ``jaxmrta.solve`` would otherwise rebind the package attribute
+    ``solve`` to that module; this property ignores the rebinding.
+    """
+
+    @property
+    def solve(self):
+        return getattr(_importlib.import_module(".solve", __name__), "solve")
+
+    @solve.setter
+    def solve(self, value) -> None:
+        if not isinstance(value, _types.ModuleType):
+            raise AttributeError("jaxmrta.solve is read-only")
+
+
+_sys.modules[__name__].__class__ = _Package

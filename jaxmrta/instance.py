@@ -22,7 +22,7 @@ from . import roadmap as _roadmap
 from .errors import InstanceError, JaxmrtaError
 from .io import read_json
 from .roadmap import Roadmap
-from .types import UNREACHABLE
+from .constants import UNREACHABLE
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

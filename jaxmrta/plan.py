@@ -22,7 +22,7 @@ from collections.abc import Mapping
 
 from .errors import PlanError
 from .status import PLAN_STATUSES, Status
-from .types import SEMANTICS
+from .constants import SEMANTICS
 
 #: Plan status values (the plan JSON's ``"status"``).
 STATUSES: tuple[str, ...] = tuple(str(s) for s in PLAN_STATUSES)

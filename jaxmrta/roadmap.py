@@ -14,6 +14,7 @@ from collections.abc import Iterable
 import networkx as nx
 import numpy as np
 
+from .constants import NO_VERTEX
 from .errors import RoadmapError
 
 #: MovingAI ``.map`` characters: passable and blocked terrain.
@@ -220,18 +221,85 @@ def from_networkx(G: nx.Graph, pos=None) -> Roadmap:
     return from_edges(len(nodes), edges, coords)
 
 
-def from_movingai(path: str | os.PathLike) -> Roadmap:
+@dataclasses.dataclass(frozen=True, eq=False)
+class GridMap:
+    """A roadmap whose vertices are the free cells of a ``width x height`` grid.
+
+    Vertex ``v`` is cell ``(x, y) = roadmap.coords[v]``: ``x`` the column, ``y`` the row
+    (row 0 is a MovingAI map's first text line).  Plans keep vertex ids; this table goes
+    between them and cells.
+
+    Attributes:
+      roadmap: the :class:`Roadmap`.
+      width, height: the grid's columns and rows.
+      vertex: ``int32[height, width]``: ``vertex[y, x]`` is the vertex of cell ``(x, y)``,
+        ``NO_VERTEX`` (-1) for a blocked cell.
+    """
+
+    roadmap: Roadmap
+    width: int
+    height: int
+    vertex: np.ndarray
+
+    @classmethod
+    def from_roadmap(cls, roadmap: Roadmap, width: int | None = None,
+                     height: int | None = None) -> GridMap:
+        """The cells of a roadmap whose coordinates are distinct non-negative integers (a
+        :func:`grid`, :func:`obstacle_grid` or MovingAI roadmap, or their JSON); the size
+        defaults to the coordinates' extent.
+
+        Raises:
+          RoadmapError: coordinates that are not grid cells, or cells outside the size.
+        """
+        xy = np.asarray(roadmap.coords, dtype=np.float64)
+        cells = xy.astype(np.int64)
+        if not (np.array_equal(cells, xy) and (cells >= 0).all()):
+            raise RoadmapError("roadmap vertices are not grid cells: coordinates must be "
+                               "non-negative integers (x, y)")
+        width = int(cells[:, 0].max()) + 1 if width is None else int(width)
+        height = int(cells[:, 1].max()) + 1 if height is None else int(height)
+        if (cells[:, 0] >= width).any() or (cells[:, 1] >= height).any():
+            raise RoadmapError(f"roadmap has cells outside a {width}x{height} grid")
+        vertex = np.full((height, width), NO_VERTEX, dtype=np.int32)
+        vertex[cells[:, 1], cells[:, 0]] = np.arange(len(cells), dtype=np.int32)
+        if (vertex >= 0).sum() != len(cells):
+            raise RoadmapError("roadmap vertices are not grid cells: two share a cell")
+        vertex.setflags(write=False)
+        return cls(roadmap=roadmap, width=width, height=height, vertex=vertex)
+
+    def vertex_at(self, x: int, y: int) -> int:
+        """The vertex of cell ``(x, y)``.
+
+        Raises:
+          RoadmapError: a cell outside the grid or blocked.
+        """
+        if not (0 <= x < self.width and 0 <= y < self.height):
+            raise RoadmapError(f"cell ({x}, {y}) is outside the {self.width}x{self.height} grid")
+        v = int(self.vertex[y, x])
+        if v == NO_VERTEX:
+            raise RoadmapError(f"cell ({x}, {y}) is blocked")
+        return v
+
+    def cell(self, v: int) -> tuple[int, int]:
+        """The cell ``(x, y)`` of vertex ``v``."""
+        x, y = self.roadmap.coords[v]
+        return int(x), int(y)
+
+
+def read_movingai(path: str | os.PathLike) -> GridMap:
     """Read a MovingAI ``.map`` grid (``type``, ``height``, ``width``, ``map``, then rows).
 
     ``.``, ``G`` and ``S`` are passable; ``@``, ``O``, ``T`` and ``W`` blocked; passable cells
-    are 4-connected.  Passable cells are numbered row by row; cell ``(x, y)`` (column x, row y
-    from the top) keeps coordinates ``(x, y)``.
+    are 4-connected (no diagonal moves, as the MAPF tools read these maps).  Passable cells
+    are numbered row by row; cell ``(x, y)`` (column x, row y from the top) is the vertex with
+    coordinates ``(x, y)``.
     """
+    name = os.fspath(path)
     try:
         with open(path, encoding="ascii") as f:
             lines = f.read().splitlines()
     except (OSError, UnicodeDecodeError) as err:
-        raise RoadmapError(f"cannot read MovingAI map {os.fspath(path)!r}: {err}") from None
+        raise RoadmapError(f"cannot read MovingAI map {name!r}: {err}") from None
     header: dict[str, str] = {}
     body_at = None
     for at, line in enumerate(lines):
@@ -245,43 +313,30 @@ def from_movingai(path: str | os.PathLike) -> Roadmap:
     try:
         height, width = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
-        raise RoadmapError(f"MovingAI map {os.fspath(path)!r} lacks a valid height/width header") from None
+        raise RoadmapError(f"MovingAI map {name!r} lacks a valid height/width header") from None
     if body_at is None:
-        raise RoadmapError(f"MovingAI map {os.fspath(path)!r} has no 'map' line")
+        raise RoadmapError(f"MovingAI map {name!r} has no 'map' line")
     rows = [line.rstrip("\r") for line in lines[body_at : body_at + height]]
-    if len(rows) != height or any(len(r) < width for r in rows):
-        raise RoadmapError(f"MovingAI map {os.fspath(path)!r} is shorter than {height}x{width}")
+    if height < 1 or width < 1 or len(rows) != height or any(len(r) < width for r in rows):
+        raise RoadmapError(f"MovingAI map {name!r} is shorter than {height}x{width}")
     cells = {}
     for y, row in enumerate(rows):
         for x, ch in enumerate(row[:width]):
             if ch in MOVINGAI_PASSABLE:
                 cells[(x, y)] = len(cells)
             elif ch not in MOVINGAI_BLOCKED:
-                raise RoadmapError(f"MovingAI map {os.fspath(path)!r}: unknown terrain {ch!r} at ({x}, {y})")
+                raise RoadmapError(f"MovingAI map {name!r}: unknown terrain {ch!r} at ({x}, {y})")
     if not cells:
-        raise RoadmapError(f"MovingAI map {os.fspath(path)!r} has no passable cell")
+        raise RoadmapError(f"MovingAI map {name!r} has no passable cell")
     edges = [(v, cells[(x + dx, y + dy)]) for (x, y), v in cells.items()
              for dx, dy in ((1, 0), (0, 1)) if (x + dx, y + dy) in cells]
-    return from_edges(len(cells), edges, list(cells))
+    return GridMap.from_roadmap(from_edges(len(cells), edges, list(cells)), width, height)
 
 
-def parse_spec(spec: str) -> Roadmap:
-    """A roadmap from the CLI's ``grid:10x10``, ``hex:8x8``, ``movingai:PATH`` or ``json:PATH``."""
-    kind, _, arg = spec.partition(":")
-    if kind in ("grid", "hex"):
-        try:
-            a, b = (int(x) for x in arg.lower().split("x"))
-        except ValueError:
-            raise RoadmapError(f"roadmap spec {spec!r}: expected {kind}:ROWSxCOLS, e.g. {kind}:10x10") from None
-        return grid(a, b) if kind == "grid" else hexagonal(a, b)
-    if kind == "movingai":
-        return from_movingai(arg)
-    if kind == "json":
-        from .io import read_json
-
-        data = read_json(arg, RoadmapError)
-        return from_json(data.get("roadmap", data) if isinstance(data, dict) else data)
-    raise RoadmapError(f"unknown roadmap spec {spec!r}: use grid:NxM, hex:RxC, movingai:PATH or json:PATH")
+def from_movingai(path: str | os.PathLike) -> Roadmap:
+    """The roadmap of a MovingAI ``.map`` grid (see :func:`read_movingai`, which also gives
+    the cell <-> vertex table); vertex coordinates are the cells ``(x, y)``."""
+    return read_movingai(path).roadmap
 
 
 def from_json(data) -> Roadmap:

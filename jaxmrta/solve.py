@@ -29,15 +29,19 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .constants import SEMANTICS
 from .errors import SolverError
 from .instance import Instance
 from .plan import Plan, default_stats
-from .types import SEMANTICS, Evaluation
 
-MethodFn = Callable[[Instance, Evaluation, dict], Plan]
+if TYPE_CHECKING:
+    from .types import Evaluation
+
+MethodFn = Callable[[Instance, "Evaluation", dict], Plan]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -255,6 +259,8 @@ def _check_evaluation(instance: Instance, evaluation: Evaluation) -> Evaluation:
         )
     if not np.array_equal(paths[:, 0, 0], instance.starts):
         raise SolverError("evaluation does not belong to this instance: its paths start elsewhere")
+    from .types import Evaluation
+
     return Evaluation(D=D, paths=paths, A=A)
 
 

@@ -4,6 +4,7 @@ import pytest
 
 import jaxmrta
 from jaxmrta import roadmap as rm
+from jaxmrta import specs
 from jaxmrta.errors import RoadmapError
 
 
@@ -68,12 +69,12 @@ def test_empty_roadmap_is_an_error():
 
 
 def test_spec_parsing():
-    assert rm.parse_spec("grid:10x10").n_vertices == 100
-    assert rm.parse_spec("hex:8x8").n_vertices == 160
+    assert specs.parse_spec("grid:10x10").n_vertices == 100
+    assert specs.parse_spec("hex:8x8").n_vertices == 160
     with pytest.raises(RoadmapError, match="unknown roadmap spec"):
-        rm.parse_spec("torus:3")
+        specs.parse_spec("torus:3")
     with pytest.raises(RoadmapError, match="grid:ROWSxCOLS"):
-        rm.parse_spec("grid:ten")
+        specs.parse_spec("grid:ten")
     assert jaxmrta.grid(2, 2) == rm.grid(2, 2)
 
 

@@ -1,8 +1,10 @@
 """The ``jaxmrta`` command line: a thin layer over the library.
 
 Each command module registers its subcommands with ``register(subparsers)``; each subcommand
-sets ``func(args) -> int`` (the exit code).  Exit codes: 0 ok, 2 bad input (one line on
-stderr, no traceback), 3 no collision-free plan; ``check`` uses 1 for an invalid plan.
+sets ``func(args) -> int`` (the exit code, :mod:`jaxmrta.cli.common`): 0 ok, 1 ``check``
+found an invalid plan, 2 bad input (one line on stderr, no traceback), 3 no collision-free
+plan.  Command modules import the library inside their handlers, so that ``--help`` and
+argument errors answer without loading JAX.
 """
 
 from __future__ import annotations
@@ -12,18 +14,19 @@ import importlib
 import sys
 
 from ..errors import JaxmrtaError
+from .common import EXIT_BAD_INPUT, EXIT_OK
 
 #: Modules that contribute subcommands, in help order.
 COMMAND_MODULES = ("jaxmrta.cli.core", "jaxmrta.cli.study", "jaxmrta.cli.plan")
 
-EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 1, 2, 3
-
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports usage errors as one line and exit code 2."""
+    """argparse that reports usage errors as one line and exit code 2; a subcommand's
+    message names the subcommand (``instance: argument --robots: ...``)."""
 
     def error(self, message):  # noqa: D102
-        raise JaxmrtaError(f"{self.prog}: {message}")
+        command = self.prog.partition(" ")[2]
+        raise JaxmrtaError(f"{command}: {message}" if command else message)
 
 
 def build_parser() -> argparse.ArgumentParser:

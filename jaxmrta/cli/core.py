@@ -1,60 +1,33 @@
-"""``jaxmrta instance`` and ``jaxmrta conflicts``."""
+"""``jaxmrta instance`` and ``jaxmrta conflicts``.
+
+Robots can be placed at random (``--seed``), from a MovingAI scenario (``--scen``, the first
+``--robots`` agents) or at cells (``--starts``/``--goals`` as ``"x,y;x,y;..."``) on roadmaps
+whose vertices are grid cells (``grid:``, ``movingai:``); vertex ids stay the plans' language,
+cells are printed beside them.
+"""
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
-import numpy as np
-
-from ..instance import load_instance, make_instance, save_instance
-from ..roadmap import parse_spec
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def positive_float(text: str) -> float:
-    """argparse type: a number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = 0.0
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def integer(text: str) -> int:
-    """argparse type: any integer."""
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-
-
-def add_semantics(parser) -> None:
-    parser.add_argument("--semantics", choices=("vanish", "stay"), default="vanish",
-                        help="collision semantics: 'vanish' (thesis, default) or 'stay'")
+from ..errors import InstanceError
+from .common import EXIT_OK, add_semantics, check_writable, positive_int, seed, write_text
 
 
 def register(sub) -> None:
-    p = sub.add_parser("instance", help="write a random instance JSON")
+    p = sub.add_parser("instance", help="write an instance JSON: random, from a .scen file, or at cells")
     p.add_argument("--roadmap", required=True,
                    help="grid:10x10 | hex:8x8 | movingai:PATH | json:PATH")
-    p.add_argument("--robots", required=True, type=positive_int, help="number of robots N")
-    p.add_argument("--seed", type=integer, default=0, help="random seed (trial 0 of this seed)")
+    p.add_argument("--robots", type=positive_int,
+                   help="number of robots N (random placement and --scen; with --starts, a check)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed (trial 0 of this seed)")
     p.add_argument("--allow-goal-on-start", action="store_true",
-                   help="let goals fall on start vertices (default: disjoint)")
+                   help="let random goals fall on start vertices (default: disjoint)")
+    p.add_argument("--scen", metavar="SCEN",
+                   help="MovingAI scenario: the first --robots agents' starts and goals")
+    p.add_argument("--starts", metavar="CELLS", help='start cells "x,y;x,y;..." (x column, y row)')
+    p.add_argument("--goals", metavar="CELLS", help='goal cells "x,y;x,y;...", as many as --starts')
     p.add_argument("-o", "--output", help="output file (default: stdout)")
     p.set_defaults(func=cmd_instance)
 
@@ -65,50 +38,144 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_conflicts)
 
 
-def cmd_instance(args) -> int:
-    from ..kernels import sample_deployments
+def _placement(args) -> str:
+    """``"random"``, ``"scen"`` or ``"cells"``, after checking the options go together."""
+    if args.scen is not None:
+        if args.starts is not None or args.goals is not None:
+            raise InstanceError("--scen gives starts and goals: drop --starts/--goals")
+        if args.robots is None:
+            raise InstanceError("--scen needs --robots N (the first N agents)")
+        return "scen"
+    if (args.starts is None) != (args.goals is None):
+        raise InstanceError("--starts and --goals go together")
+    if args.starts is not None:
+        return "cells"
+    if args.robots is None:
+        raise InstanceError("--robots N is needed for a random instance")
+    return "random"
 
-    roadmap = parse_spec(args.roadmap)
-    starts, goals = sample_deployments(args.seed, roadmap, args.robots, 1,
-                                       disjoint=not args.allow_goal_on_start)
-    instance = make_instance(roadmap, np.asarray(starts[0]).tolist(), np.asarray(goals[0]).tolist())
+
+def _deployment(args):
+    """``(roadmap, starts, goals)`` as the options ask."""
+    from ..specs import parse_grid_spec, parse_spec
+
+    placement = _placement(args)
+    if placement == "random":
+        roadmap = parse_spec(args.roadmap)
+        from ..kernels import sample_deployments
+
+        starts, goals = sample_deployments(args.seed, roadmap, args.robots, 1,
+                                           disjoint=not args.allow_goal_on_start)
+        return roadmap, starts[0].tolist(), goals[0].tolist()
+    from ..scenario import parse_cells, read_scenario
+
+    cells = parse_grid_spec(args.roadmap)
+    if placement == "scen":
+        starts, goals = read_scenario(args.scen, cells, args.robots)
+        return cells.roadmap, starts.tolist(), goals.tolist()
+    starts = parse_cells(args.starts, cells, "start")
+    goals = parse_cells(args.goals, cells, "goal")
+    if len(starts) != len(goals):
+        raise InstanceError(f"--starts gives {len(starts)} cells, --goals {len(goals)}")
+    if args.robots is not None and args.robots != len(starts):
+        raise InstanceError(f"--robots {args.robots}, but --starts gives {len(starts)} cells")
+    return cells.roadmap, starts.tolist(), goals.tolist()
+
+
+def cmd_instance(args) -> int:
+    from ..instance import make_instance
+
     if args.output:
-        save_instance(instance, args.output)
+        check_writable(args.output)
+    roadmap, starts, goals = _deployment(args)
+    text = json.dumps(make_instance(roadmap, starts, goals).to_json())
+    if args.output:
+        write_text(args.output, text)
     else:
-        json.dump(instance.to_json(), sys.stdout)
-        sys.stdout.write("\n")
-    return 0
+        sys.stdout.write(text + "\n")
+    return EXIT_OK
+
+
+def cells_of(roadmap):
+    """The :class:`~jaxmrta.roadmap.GridMap` of a roadmap whose vertices are cells, else
+    ``None``."""
+    from ..errors import RoadmapError
+    from ..roadmap import GridMap
+
+    try:
+        return GridMap.from_roadmap(roadmap)
+    except RoadmapError:
+        return None
+
+
+def name_vertex(v: int, cells) -> str:
+    """``"12"``, or ``"12 (2, 1)"`` with its cell when the roadmap has cells."""
+    return f"{v} {cells.cell(v)}" if cells is not None else str(v)
+
+
+def describe_collision(i: int, k: int, collision, cells) -> str:
+    """One line: where and when robots ``i`` and ``k`` first collide (Definition 1)."""
+    if collision.edge is not None:
+        u, v = collision.edge
+        where = f"swap along edge {name_vertex(u, cells)} - {name_vertex(v, cells)}"
+    else:
+        where = f"meet at vertex {name_vertex(collision.vertex, cells)}"
+    return f"robots {i} and {k} {where} at t = {collision.time}"
+
+
+def describe_collisions(paths, pairs, semantics: str, cells) -> list[str]:
+    """:func:`describe_collision` for each colliding pair ``(i, k)`` of ``paths`` (vertex
+    lists), at its first collision (:func:`jaxmrta.paths.graphs.first_collision`)."""
+    from ..paths.graphs import first_collision
+
+    return [describe_collision(i, k, first_collision(paths[i], paths[k], semantics), cells)
+            for i, k in pairs]
+
+
+def _mdta_conflicts(instance, semantics: str):
+    """The conflicts summary (conflict-graph edges, Section 4.2; the MDTA assignment, eq. B.1,
+    its total distance and colliding pairs) and the MDTA trajectories."""
+    import numpy as np
+
+    from ..assign.hungarian import conflicting_pairs, solve_mdta, total_distance
+    from ..kernels import evaluate
+
+    ev = evaluate(instance.roadmap, instance.starts, instance.goals, semantics)
+    D, A, xi = np.asarray(ev.D), np.asarray(ev.A, dtype=bool), np.asarray(ev.paths)
+    phi = solve_mdta(D)
+    pairs = conflicting_pairs(A, phi)
+    paths = [row[row >= 0].tolist() for row in xi[np.arange(len(phi)), phi]]
+    summary = {
+        "robots": instance.n_robots,
+        "semantics": semantics,
+        "conflict_edges": int(A.sum()) // 2,
+        "mdta_assignment": phi.tolist(),
+        "mdta_total_distance": total_distance(D, phi),
+        "mdta_collisions": len(pairs),
+        "mdta_colliding_pairs": [[i, k] for i, k in pairs],
+    }
+    return summary, paths
 
 
 def conflict_summary(instance, semantics: str = "vanish") -> dict:
-    """Conflict-graph edge count and the MDTA assignment's distance and collisions."""
-    from scipy.optimize import linear_sum_assignment
-
-    from ..kernels import assignment_collisions, evaluate
-
-    ev = evaluate(instance.roadmap, instance.starts, instance.goals, semantics)
-    D = np.asarray(ev.D)
-    rows, cols = linear_sum_assignment(D)
-    phi = np.empty(len(rows), dtype=np.int32)
-    phi[rows] = cols
-    return {
-        "robots": instance.n_robots,
-        "semantics": semantics,
-        "conflict_edges": int(np.asarray(ev.A).sum()) // 2,
-        "mdta_assignment": phi.tolist(),
-        "mdta_total_distance": int(D[rows, cols].sum()),
-        "mdta_collisions": int(assignment_collisions(ev.A, phi)),
-    }
+    """Conflict-graph edge count and the MDTA assignment's distance and colliding pairs."""
+    return _mdta_conflicts(instance, semantics)[0]
 
 
 def cmd_conflicts(args) -> int:
-    summary = conflict_summary(load_instance(args.instance), args.semantics)
+    from ..instance import load_instance
+
+    instance = load_instance(args.instance)
+    summary, paths = _mdta_conflicts(instance, args.semantics)
     if args.json:
         print(json.dumps(summary))
-    else:
-        print(f"robots:               {summary['robots']}")
-        print(f"semantics:            {summary['semantics']}")
-        print(f"conflict-graph edges: {summary['conflict_edges']}")
-        print(f"MDTA total distance:  {summary['mdta_total_distance']}")
-        print(f"MDTA colliding pairs: {summary['mdta_collisions']}")
-    return 0
+        return EXIT_OK
+    print(f"robots:               {summary['robots']}")
+    print(f"semantics:            {summary['semantics']}")
+    print(f"conflict-graph edges: {summary['conflict_edges']}")
+    print(f"MDTA total distance:  {summary['mdta_total_distance']}")
+    print(f"MDTA colliding pairs: {summary['mdta_collisions']}")
+    for line in describe_collisions(paths, summary["mdta_colliding_pairs"], args.semantics,
+                                    cells_of(instance.roadmap)):
+        print(f"  {line}")
+    return EXIT_OK

@@ -11,23 +11,47 @@ import json
 import os
 import sys
 
-from .core import positive_float
-from ..errors import JaxmrtaError, PlanError
-from ..instance import load_instance
-from ..io import read_json
+from ..errors import JaxmrtaError, PlanError, SolverError
+from .common import (
+    EXIT_INVALID,
+    EXIT_NO_PLAN,
+    EXIT_OK,
+    add_semantics,
+    check_writable,
+    positive_float,
+    write_text,
+)
 
-EXIT_OK, EXIT_INVALID, EXIT_NO_PLAN = 0, 1, 3
+#: Command-line flags of method options: flag -> the keyword of :func:`jaxmrta.solve`.
+OPTION_FLAGS = {"--rcom": "rcom", "--allow-wait": "allow_wait", "--unsafe-rcom": "unsafe_rcom"}
+
+#: At most this many collisions are described after ``solve -o``'s summary line.
+SHOWN_COLLISIONS = 10
+
+
+class _MethodNames:
+    """The method registry's names (:data:`jaxmrta.solve.METHODS`), read when argparse first
+    checks or lists them, so that registering the command imports no solver."""
+
+    @staticmethod
+    def _names() -> list[str]:
+        from ..solve import METHODS
+
+        return list(METHODS)
+
+    def __contains__(self, name) -> bool:
+        return name in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
 
 
 def register(sub) -> None:
-    from ..solve import METHODS
-
     p = sub.add_parser("solve", help="plan an instance with a method; write the plan JSON")
     p.add_argument("instance", help="instance JSON")
-    p.add_argument("--method", required=True, choices=list(METHODS), metavar="M",
-                   help=f"one of {', '.join(METHODS)}")
-    p.add_argument("--semantics", choices=("vanish", "stay"), default="vanish",
-                   help="collision semantics: 'vanish' (thesis, default) or 'stay'")
+    p.add_argument("--method", required=True, choices=_MethodNames(), metavar="M",
+                   help="one of %(choices)s")
+    add_semantics(p)
     p.add_argument("--time-limit", type=positive_float, metavar="S",
                    help="seconds for MCTA and graph modification")
     p.add_argument("--formulation", metavar="F",
@@ -45,8 +69,7 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="validate a plan independently of the solvers")
     p.add_argument("instance", help="instance JSON")
     p.add_argument("plan", help="plan JSON")
-    p.add_argument("--semantics", choices=("vanish", "stay"), default=None,
-                   help="collision semantics to check under (default: the plan's)")
+    add_semantics(p, default=None, help="collision semantics to check under (default: the plan's)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("plot", help="draw an instance and a plan (Figure 6.1), or animate it")
@@ -61,6 +84,7 @@ def register(sub) -> None:
 
 
 def _load_plan(path: str):
+    from ..io import read_json
     from ..plan import Plan
 
     data = read_json(path, PlanError)
@@ -71,36 +95,71 @@ def _load_plan(path: str):
     return data
 
 
+def _options(args) -> dict:
+    """The keyword options of :func:`jaxmrta.solve` the flags ask for, refused (in the
+    command line's terms) when the method takes no such option."""
+    from ..solve import METHODS
+
+    entry = METHODS[args.method]
+    given = {"rcom": args.rcom is not None, "allow_wait": args.allow_wait,
+             "unsafe_rcom": args.unsafe_rcom}
+    for flag, option in OPTION_FLAGS.items():
+        if given[option] and option not in entry.options:
+            takers = [m for m, e in METHODS.items() if option in e.options]
+            raise SolverError(f"{flag} is not an option of {args.method}: the methods that take it "
+                              f"are {', '.join(takers)}")
+    if args.formulation is not None and not entry.formulation:
+        takers = [m for m, e in METHODS.items() if e.formulation]
+        raise SolverError(f"--formulation is not an option of {args.method}: the methods that "
+                          f"take it are {', '.join(takers)}")
+    options = {"rcom": args.rcom} if args.rcom is not None else {}
+    options.update({option: True for option in ("allow_wait", "unsafe_rcom") if given[option]})
+    return options
+
+
+def _in_cli_terms(message: str) -> str:
+    """A library message with its keyword options spelled as this command's flags."""
+    for flag, option in OPTION_FLAGS.items():
+        message = message.replace(f"{option}=True", flag)
+    return message
+
+
 def cmd_solve(args) -> int:
+    from ..instance import load_instance
     from ..solve import solve
 
-    instance = load_instance(args.instance)
-    options = {}
-    if args.rcom is not None:
-        options["rcom"] = args.rcom
-    if args.allow_wait:
-        options["allow_wait"] = True
-    if args.unsafe_rcom:
-        options["unsafe_rcom"] = True
-    plan = solve(instance, args.method, semantics=args.semantics, time_limit=args.time_limit,
-                 formulation=args.formulation, **options)
-    text = json.dumps(plan.to_json())
     if args.output:
-        try:
-            with open(args.output, "w", encoding="utf-8") as f:
-                f.write(text + "\n")
-        except OSError as err:
-            raise JaxmrtaError(f"cannot write {args.output!r}: {err}") from None
-        print(f"{plan.method}: status {plan.status}, total distance {plan.total_distance} "
-              f"(lower bound {plan.lower_bound}), {len(plan.collisions)} colliding pairs"
-              + (f": {plan.reason}" if plan.reason else ""))
-    else:
+        check_writable(args.output)
+    instance = load_instance(args.instance)
+    options = _options(args)
+    try:
+        plan = solve(instance, args.method, semantics=args.semantics, time_limit=args.time_limit,
+                     formulation=args.formulation, **options)
+    except JaxmrtaError as err:
+        raise type(err)(_in_cli_terms(str(err))) from None
+    text = json.dumps(plan.to_json())
+    if not args.output:
         print(text)
+        return EXIT_OK if plan.collision_free else EXIT_NO_PLAN
+    write_text(args.output, text)
+    print(f"{plan.method}: status {plan.status}, total distance {plan.total_distance} "
+          f"(lower bound {plan.lower_bound}), {len(plan.collisions)} colliding pairs"
+          + (f": {plan.reason}" if plan.reason else ""))
+    if plan.collisions:
+        from .core import cells_of, describe_collisions
+
+        shown = [list(pair) for pair in plan.collisions[:SHOWN_COLLISIONS]]
+        for line in describe_collisions([list(p) for p in plan.paths], shown, plan.semantics,
+                                        cells_of(instance.roadmap)):
+            print(f"  {line}")
+        if len(plan.collisions) > SHOWN_COLLISIONS:
+            print(f"  ... and {len(plan.collisions) - SHOWN_COLLISIONS} more")
     return EXIT_OK if plan.collision_free else EXIT_NO_PLAN
 
 
 def cmd_check(args) -> int:
     from ..check import check_plan
+    from ..instance import load_instance
 
     instance = load_instance(args.instance)
     ok, problem = check_plan(instance, _load_plan(args.plan), args.semantics)
@@ -112,20 +171,23 @@ def cmd_check(args) -> int:
 
 
 def cmd_plot(args) -> int:
+    from ..instance import load_instance
+
+    ext = os.path.splitext(args.output)[1].lower()
+    if args.animate and ext != ".gif":
+        raise JaxmrtaError(f"--animate writes a .gif, got {args.output!r}")
+    if not args.animate and ext not in (".png", ".pdf", ".svg"):
+        raise JaxmrtaError(f"figure must be .png, .pdf or .svg, got {args.output!r}")
+    if args.animate and args.plan is None:
+        raise JaxmrtaError("--animate needs a plan JSON")
+    check_writable(args.output)
     instance = load_instance(args.instance)
     plan = _load_plan(args.plan) if args.plan else None
-    ext = os.path.splitext(args.output)[1].lower()
     if args.animate:
-        if plan is None:
-            raise JaxmrtaError("--animate needs a plan JSON")
-        if ext != ".gif":
-            raise JaxmrtaError(f"--animate writes a .gif, got {args.output!r}")
         from ..plot import animate_plan
 
         animate_plan(instance, plan, args.output, rcom=args.rcom)
     else:
-        if ext not in (".png", ".pdf", ".svg"):
-            raise JaxmrtaError(f"figure must be .png, .pdf or .svg, got {args.output!r}")
         from ..plot import save_plot
 
         save_plot(instance, plan, args.output)

@@ -6,7 +6,7 @@ import os
 import signal
 import sys
 
-from .core import positive_int as _positive_int
+from .common import positive_int as _positive_int
 from ..errors import JaxmrtaError
 
 #: The demo: Figure 6.3's study (N = 30 on the 10x10 grid, MDTA, MDTA+GM, MCTA+GM), 50 trials.

@@ -3,6 +3,7 @@
 This package imports no scipy, highspy or matplotlib.
 """
 
+from .._jaxconfig import configure_jax
 from .batch import DEFAULT_CHUNK as DEFAULT_CHUNK
 from .batch import conflict_bits_batch as conflict_bits_batch
 from .batch import evaluate as evaluate
@@ -22,3 +23,5 @@ from .conflicts import unpack_conflicts as unpack_conflicts
 from .tables import all_pairs_distances as all_pairs_distances
 from .tables import next_hops as next_hops
 from .tables import roadmap_tables as roadmap_tables
+
+configure_jax()

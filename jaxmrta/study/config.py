@@ -34,8 +34,9 @@ import os
 import tomllib
 
 from ..errors import ConfigError, JaxmrtaError
-from ..roadmap import Roadmap, parse_spec
+from ..roadmap import Roadmap
 from ..solve import METHODS
+from ..specs import parse_spec
 
 #: Bump when the meaning of a stored row changes.
 SCHEMA_VERSION = 1

@@ -1,0 +1,84 @@
+"""What the commands share: exit codes, argument types, arguments declared once, output files.
+
+Nothing here imports JAX (nor does any command module at import time), so that ``--help``
+and every bad-input error answer before JAX is loaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from ..constants import SEMANTICS
+from ..errors import JaxmrtaError
+
+#: Exit codes: 0 ok, 1 ``check`` found an invalid plan, 2 bad input (one line on stderr),
+#: 3 no collision-free plan (the plan is still written).
+EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 1, 2, 3
+
+#: Seeds the command line accepts: 64-bit signed integers.
+SEED_RANGE = (-(1 << 63), (1 << 63) - 1)
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def seed(text: str) -> int:
+    """argparse type: a 64-bit signed integer."""
+    lo, hi = SEED_RANGE
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or not lo <= value <= hi:
+        raise argparse.ArgumentTypeError(f"expected an integer seed from -2**63 to 2**63-1, got {text!r}")
+    return value
+
+
+def add_semantics(parser, default: str | None = "vanish", help: str | None = None) -> None:
+    """The ``--semantics`` option."""
+    parser.add_argument("--semantics", choices=SEMANTICS, default=default,
+                        help=help or "collision semantics: 'vanish' (thesis, default) or 'stay'")
+
+
+def check_writable(path: str, option: str = "-o") -> None:
+    """Refuse an output path whose folder does not exist or cannot be written, before any work.
+
+    Raises:
+      JaxmrtaError: one line naming ``option`` and the path.
+    """
+    folder = os.path.dirname(os.path.abspath(path)) or "."
+    if os.path.isdir(path):
+        raise JaxmrtaError(f"{option} {path!r} is a directory, not a file")
+    if not os.path.isdir(folder):
+        raise JaxmrtaError(f"{option} {path!r}: no folder {folder!r}")
+    if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise JaxmrtaError(f"{option} {path!r}: not writable")
+
+
+def write_text(path: str, text: str, option: str = "-o") -> None:
+    """Write ``text`` and a newline to ``path``, a one-line :class:`JaxmrtaError` if it fails."""
+    try:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text + "\n")
+    except OSError as err:
+        raise JaxmrtaError(f"cannot write {option} {path!r}: {err.strerror or err}") from None
