@@ -64,3 +64,91 @@ def test_console_entry_point_runs_as_a_module(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 2 and out.stderr.startswith("jaxmrta: error:")
     assert "Traceback" not in out.stderr
+
+
+MAPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "experiments" / "maps"
+MOVINGAI = f"movingai:{MAPS / 'random-32-32-10.map'}"
+SCEN = str(MAPS / "random-32-32-10-random-1.scen")
+
+
+def test_instance_from_scenario_takes_the_first_agents(tmp_path, capsys):
+    from jaxmrta.roadmap import read_movingai
+    from jaxmrta.scenario import read_scenario
+
+    path = tmp_path / "s.json"
+    code, _, err = run(["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "25", "-o", str(path)], capsys)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    starts, goals = read_scenario(SCEN, read_movingai(MAPS / "random-32-32-10.map"), 25)
+    assert data["starts"] == starts.tolist() and data["goals"] == goals.tolist()
+    first = open(SCEN).read().splitlines()[1].split("\t")
+    assert data["roadmap"]["coords"][data["starts"][0]] == [float(first[4]), float(first[5])]
+
+
+def test_instance_from_cells(tmp_path, capsys):
+    code, out, _ = run(["instance", "--roadmap", "grid:3x4", "--starts", "0,0;3,2", "--goals", "1,0; 0,2"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["starts"] == [0, 11] and data["goals"] == [1, 8]
+    code, out, _ = run(["instance", "--roadmap", MOVINGAI, "--starts", "11,6", "--goals", "7,18", "--robots", "1"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["roadmap"]["coords"][data["starts"][0]] == [11.0, 6.0]
+
+
+def test_conflicts_and_solve_name_cells(tmp_path, capsys):
+    from jaxmrta.instance import make_instance, save_instance
+    from jaxmrta.roadmap import grid
+
+    path = tmp_path / "b1.json"
+    save_instance(make_instance(grid(2, 3), [4, 2], [1, 0]), path)
+    code, out, _ = run(["conflicts", str(path)], capsys)
+    assert code == 0 and "robots 0 and 1 meet at vertex 1 (1, 0) at t = 1" in out
+    code, out, _ = run(["conflicts", str(path), "--json"], capsys)
+    assert json.loads(out)["mdta_colliding_pairs"] == [[0, 1]]
+    code, out, _ = run(["solve", str(path), "--method", "mdta", "-o", str(tmp_path / "p.json")], capsys)
+    assert code == 3 and "robots 0 and 1 meet at vertex 1 (1, 0) at t = 1" in out
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "462"], "462 agents requested, the scenario has 461"),
+        (["instance", "--roadmap", "grid:31x32", "--scen", SCEN, "--robots", "2"], "scenario is for a 32x32 map"),
+        (["instance", "--roadmap", MOVINGAI, "--scen", SCEN], "--scen needs --robots"),
+        (["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "2", "--starts", "0,0"], "drop --starts"),
+        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0;1,1"], "--starts and --goals go together"),
+        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0;1,1", "--goals", "2,2"], "--starts gives 2 cells, --goals 1"),
+        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0", "--goals", "2,7"], "goal 0: cell (2, 7) is outside the 4x4 grid"),
+        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0", "--goals", "1,1", "--robots", "2"], "--robots 2, but --starts gives 1"),
+        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0;1,1", "--goals", "1,1;1,1"], "goals 0 and 1 are both at vertex 5"),
+        (["instance", "--roadmap", "hex:2x2", "--starts", "0,0", "--goals", "1,1"], "has no cells"),
+        (["instance", "--roadmap", "grid:4x4"], "--robots N is needed"),
+        (["instance", "--roadmap", "grid:4x4", "--robots", "2", "--seed", "99999999999999999999999"], "--seed"),
+        (["instance", "--roadmap", "grid:4x4", "--robots", "2", "-o", "/nonexistent/dir/x.json"], "no folder"),
+    ],
+)
+def test_placement_errors_are_one_line(args, needle, capsys):
+    code, out, err = run(args, capsys)
+    assert code == 2 and out == ""
+    assert needle in err and err.count("\n") == 1 and err.startswith("jaxmrta: error: ")
+    assert "jaxmrta: error: jaxmrta" not in err
+
+
+def test_usage_error_names_the_subcommand_once(capsys):
+    code, _, err = run(["instance", "--roadmap", "grid:3x3", "--robots", "x"], capsys)
+    assert code == 2 and err.startswith("jaxmrta: error: instance: argument --robots:")
+
+
+def test_bad_json_roadmap_is_a_roadmap_error(tmp_path):
+    from jaxmrta.errors import RoadmapError
+    from jaxmrta.specs import parse_grid_spec, parse_spec
+
+    bad = tmp_path / "r.json"
+    bad.write_text('{"coords": [[0, 0]], "edges": [[0, 3]]}')
+    with pytest.raises(RoadmapError, match="out of range"):
+        parse_spec(f"json:{bad}")
+    bad.write_text("[" * 100_000)
+    with pytest.raises(RoadmapError, match="malformed JSON|nested too deeply"):
+        parse_spec(f"json:{bad}")
+    assert parse_grid_spec("grid:3x5").width == 5

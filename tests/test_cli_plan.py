@@ -116,3 +116,30 @@ def test_module_entry_point_subprocess(files):
                        cwd=str(files), env=dict(os.environ, PYTHONPATH=str(
                            pathlib.Path(__file__).resolve().parents[1])))
     assert r.returncode == 2 and r.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["solve", "{b1}", "--method", "mdta", "--allow-wait"],
+         "--allow-wait is not an option of mdta: the methods that take it are mdta+gm, mcta+gm"),
+        (["solve", "{b1}", "--method", "mdta+gm", "--rcom", "2"], "--rcom is not an option of mdta+gm"),
+        (["solve", "{b1}", "--method", "mdta", "--formulation", "lazy"],
+         "--formulation is not an option of mdta: the methods that take it are mcta, mcta+gm"),
+        (["solve", "{b1}", "--method", "dec-mdta+gm", "--rcom", "0.5"], "pass --unsafe-rcom to run"),
+        (["solve", "{b1}", "--method", "mdta", "-o", "/nonexistent/dir/p.json"], "no folder"),
+        (["plot", "{b1}", "-o", "/nonexistent/dir/x.png"], "no folder"),
+        (["plot", "{b1}", "{plan}", "--animate", "-o", "/nonexistent/dir/x.gif"], "no folder"),
+        (["report", "{db}", "-o", "/nonexistent/dir/r.md"], "no folder"),
+        (["report", "{db}", "--csv", "/nonexistent/dir/r.csv"], "--csv '/nonexistent/dir/r.csv': no folder"),
+    ],
+)
+def test_errors_speak_the_command_line(files, capsys, argv, needle):
+    plan = files / "plan.json"
+    run(capsys, "solve", files / "b1.json", "--method", "mdta+gm", "-o", plan)
+    db = files / "x.sqlite"
+    db.write_bytes(b"")
+    args = [a.format(b1=files / "b1.json", plan=plan, db=db) for a in argv]
+    code, out, err = run(capsys, *args)
+    assert code == 2 and needle in err and err.count("\n") == 1, err
+    assert "unsafe_rcom" not in err and "allow_wait" not in err

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 
 from ..errors import JaxmrtaError, PlanError, SolverError
@@ -120,7 +121,7 @@ def _options(args) -> dict:
 def _in_cli_terms(message: str) -> str:
     """A library message with its keyword options spelled as this command's flags."""
     for flag, option in OPTION_FLAGS.items():
-        message = message.replace(f"{option}=True", flag)
+        message = re.sub(rf"\b{option}=True\b", flag, message)
     return message
 
 

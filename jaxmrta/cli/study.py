@@ -6,6 +6,7 @@ import os
 import signal
 import sys
 
+from .common import check_writable, write_text
 from .common import positive_int as _positive_int
 from ..errors import JaxmrtaError
 
@@ -129,16 +130,18 @@ def cmd_demo(args) -> int:
 
 
 def cmd_report(args) -> int:
+    if not os.path.exists(args.db):
+        raise JaxmrtaError(f"no study database at {args.db!r}")
+    for option, path in (("-o", args.output), ("--csv", args.csv), ("--parquet", args.parquet)):
+        if path:
+            check_writable(path, option)
     from ..study import figures
     from ..study.report import report
     from ..study.store import Store
 
-    if not os.path.exists(args.db):
-        raise JaxmrtaError(f"no study database at {args.db!r}")
     text = report(args.db, args.study)
     if args.output:
-        with open(args.output, "w", encoding="utf-8") as f:
-            f.write(text + "\n")
+        write_text(args.output, text)
     else:
         print(text)
     with Store(args.db) as store:
