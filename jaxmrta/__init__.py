@@ -80,7 +80,7 @@ class _Package(_types.ModuleType):
 
     @property
     def solve(self):
-        return getattr(_importlib.import_module(".solve", __name__), "solve")
+        return _importlib.import_module(".solve", __name__).solve
 
     @solve.setter
     def solve(self, value) -> None:

@@ -19,10 +19,10 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse.csgraph import shortest_path
 
 from . import roadmap as _roadmap
+from .constants import UNREACHABLE
 from .errors import InstanceError, JaxmrtaError
 from .io import read_json
 from .roadmap import Roadmap
-from .constants import UNREACHABLE
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

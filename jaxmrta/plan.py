@@ -20,9 +20,9 @@ import dataclasses
 import math
 from collections.abc import Mapping
 
+from .constants import SEMANTICS
 from .errors import PlanError
 from .status import PLAN_STATUSES, Status
-from .constants import SEMANTICS
 
 #: Plan status values (the plan JSON's ``"status"``).
 STATUSES: tuple[str, ...] = tuple(str(s) for s in PLAN_STATUSES)

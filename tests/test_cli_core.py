@@ -69,6 +69,7 @@ def test_console_entry_point_runs_as_a_module(tmp_path):
 MAPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "experiments" / "maps"
 MOVINGAI = f"movingai:{MAPS / 'random-32-32-10.map'}"
 SCEN = str(MAPS / "random-32-32-10-random-1.scen")
+G4 = ["instance", "--roadmap", "grid:4x4"]
 
 
 def test_instance_from_scenario_takes_the_first_agents(tmp_path, capsys):
@@ -76,7 +77,8 @@ def test_instance_from_scenario_takes_the_first_agents(tmp_path, capsys):
     from jaxmrta.scenario import read_scenario
 
     path = tmp_path / "s.json"
-    code, _, err = run(["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "25", "-o", str(path)], capsys)
+    code, _, err = run(["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "25", "-o", str(path)],
+                       capsys)
     assert code == 0, err
     data = json.loads(path.read_text())
     starts, goals = read_scenario(SCEN, read_movingai(MAPS / "random-32-32-10.map"), 25)
@@ -90,7 +92,8 @@ def test_instance_from_cells(tmp_path, capsys):
     assert code == 0
     data = json.loads(out)
     assert data["starts"] == [0, 11] and data["goals"] == [1, 8]
-    code, out, _ = run(["instance", "--roadmap", MOVINGAI, "--starts", "11,6", "--goals", "7,18", "--robots", "1"], capsys)
+    code, out, _ = run(["instance", "--roadmap", MOVINGAI, "--starts", "11,6", "--goals", "7,18", "--robots", "1"],
+                       capsys)
     assert code == 0
     data = json.loads(out)
     assert data["roadmap"]["coords"][data["starts"][0]] == [11.0, 6.0]
@@ -113,19 +116,21 @@ def test_conflicts_and_solve_name_cells(tmp_path, capsys):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "462"], "462 agents requested, the scenario has 461"),
+        (["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "462"],
+         "462 agents requested, the scenario has 461"),
         (["instance", "--roadmap", "grid:31x32", "--scen", SCEN, "--robots", "2"], "scenario is for a 32x32 map"),
         (["instance", "--roadmap", MOVINGAI, "--scen", SCEN], "--scen needs --robots"),
-        (["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "2", "--starts", "0,0"], "drop --starts"),
-        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0;1,1"], "--starts and --goals go together"),
-        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0;1,1", "--goals", "2,2"], "--starts gives 2 cells, --goals 1"),
-        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0", "--goals", "2,7"], "goal 0: cell (2, 7) is outside the 4x4 grid"),
-        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0", "--goals", "1,1", "--robots", "2"], "--robots 2, but --starts gives 1"),
-        (["instance", "--roadmap", "grid:4x4", "--starts", "0,0;1,1", "--goals", "1,1;1,1"], "goals 0 and 1 are both at vertex 5"),
+        (["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "2", "--starts", "0,0"],
+         "drop --starts"),
+        (G4 + ["--starts", "0,0;1,1"], "--starts and --goals go together"),
+        (G4 + ["--starts", "0,0;1,1", "--goals", "2,2"], "--starts gives 2 cells, --goals 1"),
+        (G4 + ["--starts", "0,0", "--goals", "2,7"], "goal 0: cell (2, 7) is outside the 4x4 grid"),
+        (G4 + ["--starts", "0,0", "--goals", "1,1", "--robots", "2"], "--robots 2, but --starts gives 1"),
+        (G4 + ["--starts", "0,0;1,1", "--goals", "1,1;1,1"], "goals 0 and 1 are both at vertex 5"),
         (["instance", "--roadmap", "hex:2x2", "--starts", "0,0", "--goals", "1,1"], "has no cells"),
         (["instance", "--roadmap", "grid:4x4"], "--robots N is needed"),
-        (["instance", "--roadmap", "grid:4x4", "--robots", "2", "--seed", "99999999999999999999999"], "--seed"),
-        (["instance", "--roadmap", "grid:4x4", "--robots", "2", "-o", "/nonexistent/dir/x.json"], "no folder"),
+        (G4 + ["--robots", "2", "--seed", "99999999999999999999999"], "--seed"),
+        (G4 + ["--robots", "2", "-o", "/nonexistent/dir/x.json"], "no folder"),
     ],
 )
 def test_placement_errors_are_one_line(args, needle, capsys):

@@ -6,9 +6,9 @@ import os
 import signal
 import sys
 
+from ..errors import JaxmrtaError
 from .common import check_writable, write_text
 from .common import positive_int as _positive_int
-from ..errors import JaxmrtaError
 
 #: The demo: Figure 6.3's study (N = 30 on the 10x10 grid, MDTA, MDTA+GM, MCTA+GM), 50 trials.
 DEMO = {
