@@ -21,6 +21,10 @@ from .errors import RoadmapError
 MOVINGAI_PASSABLE = frozenset(".GS")
 MOVINGAI_BLOCKED = frozenset("@OTW")
 
+#: A roadmap's coordinates name grid cells (:meth:`GridMap.from_roadmap`, size inferred) only if
+#: their extent holds at most this many cells per vertex (plus 4096).
+_SPARSE_CELLS = 64
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Roadmap:
@@ -246,7 +250,7 @@ class GridMap:
                      height: int | None = None) -> GridMap:
         """The cells of a roadmap whose coordinates are distinct non-negative integers (a
         :func:`grid`, :func:`obstacle_grid` or MovingAI roadmap, or their JSON); the size
-        defaults to the coordinates' extent.
+        defaults to the coordinates' extent, which may then hold at most ``64 V + 4096`` cells.
 
         Raises:
           RoadmapError: coordinates that are not grid cells, or cells outside the size.
@@ -256,8 +260,11 @@ class GridMap:
         if not (np.array_equal(cells, xy) and (cells >= 0).all()):
             raise RoadmapError("roadmap vertices are not grid cells: coordinates must be "
                                "non-negative integers (x, y)")
-        width = int(cells[:, 0].max()) + 1 if width is None else int(width)
-        height = int(cells[:, 1].max()) + 1 if height is None else int(height)
+        if width is None or height is None:
+            width, height = (int(c) + 1 for c in cells.max(axis=0))
+            if width * height > _SPARSE_CELLS * len(cells) + 4096:
+                raise RoadmapError(f"roadmap vertices are not grid cells: {len(cells)} vertices "
+                                   f"spread over a {width}x{height} grid")
         if (cells[:, 0] >= width).any() or (cells[:, 1] >= height).any():
             raise RoadmapError(f"roadmap has cells outside a {width}x{height} grid")
         vertex = np.full((height, width), NO_VERTEX, dtype=np.int32)

@@ -125,3 +125,11 @@ def test_parse_cells():
     x, y = blocked_cell()
     with pytest.raises(InstanceError, match=f"cell \\({x}, {y}\\) is blocked"):
         parse_cells(f"{x},{y}", read_movingai(MAP))
+
+
+def test_far_apart_integer_coordinates_are_not_cells():
+    from jaxmrta.roadmap import from_edges
+
+    far = from_edges(2, [(0, 1)], [[0, 0], [100_000, 100_000]])
+    with pytest.raises(RoadmapError, match="spread over a 100001x100001 grid"):
+        GridMap.from_roadmap(far)
