@@ -12,8 +12,9 @@ this run, with its ratio to the reference ``python -c "import jax; jax.numpy.zer
 * ``jaxmrta solve`` of a random (size x size, N = robots) instance with ``mdta+gm``: with an
   empty persistent compilation cache (cold), with the cache filled by an earlier process
   (warm), and with the cache off;
-* the first and second ``jaxmrta.solve`` call inside one process (warm cache, cache off):
-  what a process pays once for its kernels, apart from the interpreter's start.
+* inside one process (warm cache, cache off): importing the kernels (JAX), then the first and
+  the second ``jaxmrta.solve`` call: what a process pays once for its kernels (compiling them,
+  or reading them from the cache), apart from the interpreter's start and JAX's import.
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ IN_PROCESS = """
 import json, sys, time
 import jaxmrta
 inst = jaxmrta.load_instance(sys.argv[1])
-times = []
+t0 = time.perf_counter()
+import jaxmrta.kernels
+times = [time.perf_counter() - t0]
 for _ in range(2):
     t0 = time.perf_counter()
     jaxmrta.solve(inst, "mdta+gm")
@@ -101,7 +104,7 @@ def main() -> None:
     for name, env in (("warm cache", warm_env), ("cache off", off_env)):
         runs = [json.loads(subprocess.run([py, "-c", IN_PROCESS, str(inst)], env=env, check=True,
                                           capture_output=True, text=True).stdout) for _ in range(r)]
-        in_process[name] = [statistics.median(t[k] for t in runs) for k in range(2)]
+        in_process[name] = [statistics.median(t[k] for t in runs) for k in range(3)]
     shutil.rmtree(tmp, ignore_errors=True)
 
     ref = statistics.median(rows[0][1])
@@ -115,10 +118,10 @@ def main() -> None:
         med = statistics.median(times)
         print(f"| {name} | {med:.2f} | {min(times):.2f} | {med / ref:.2f} |")
     print()
-    print("| in one process | first solve() s | second solve() s |")
-    print("|---|---:|---:|")
-    for name, (first, second) in in_process.items():
-        print(f"| {name} | {first:.2f} | {second:.3f} |")
+    print("| in one process | import JAX s | first solve() s | second solve() s |")
+    print("|---|---:|---:|---:|")
+    for name, (load, first, second) in in_process.items():
+        print(f"| {name} | {load:.2f} | {first:.2f} | {second:.3f} |")
 
 
 if __name__ == "__main__":

@@ -75,17 +75,21 @@ class _Package(_types.ModuleType):
     """The package module, whose ``solve`` stays the function.
 
     Importing the submodule ``jaxmrta.solve`` would otherwise rebind the package attribute
-    ``solve`` to that module; this property ignores the rebinding.
+    ``solve`` to that module; this property ignores that rebinding (any other value is kept,
+    so that ``jaxmrta.solve`` can still be replaced, by a test's monkeypatch for instance).
     """
 
     @property
     def solve(self):
-        return _importlib.import_module(".solve", __name__).solve
+        found = self.__dict__.get("solve")
+        if found is None or isinstance(found, _types.ModuleType):
+            return _importlib.import_module(".solve", __name__).solve
+        return found
 
     @solve.setter
     def solve(self, value) -> None:
         if not isinstance(value, _types.ModuleType):
-            raise AttributeError("jaxmrta.solve is read-only")
+            self.__dict__["solve"] = value
 
 
 _sys.modules[__name__].__class__ = _Package

@@ -152,3 +152,10 @@ def test_kernels_write_the_persistent_cache(tmp_path):
     off = subprocess.run([sys.executable, "-c", CACHE_PROBE], capture_output=True, text=True,
                          env={**env, "JAXMRTA_CACHE_DIR": ""}, timeout=300)
     assert off.stdout.strip() == "None", off.stderr
+
+
+def test_solve_can_be_replaced(monkeypatch):
+    monkeypatch.setattr(jaxmrta, "solve", len)
+    assert jaxmrta.solve is len
+    monkeypatch.undo()
+    assert jaxmrta.solve.__module__ == "jaxmrta.solve"
