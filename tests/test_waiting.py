@@ -325,4 +325,4 @@ def test_cli_solve_allow_wait_then_check(tmp_path, capsys):
     assert json.loads(out.read_text())["allow_wait"] is True
     assert main(["check", str(inst), str(out)]) == 0
     code = main(["solve", str(inst), "--method", "mdta", "--allow-wait"])
-    assert code == 2 and "allow_wait" in capsys.readouterr().err
+    assert code == 2 and "--allow-wait is not an option of mdta" in capsys.readouterr().err

@@ -8,7 +8,7 @@ decentralized methods (names starting ``dec-``) once per communication radius ``
     trials = 500
     seed = 0
     semantics = "vanish"         # or "stay"
-    roadmaps = ["grid:10x10"]    # jaxmrta.roadmap.parse_spec strings
+    roadmaps = ["grid:10x10"]    # jaxmrta.specs.parse_spec strings
     robots = [30]                # N values
     methods = ["mdta", "mdta+gm", "mcta+gm"]
     rcom = [4]                   # needed iff a dec- method is listed
