@@ -19,10 +19,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
 
 from . import roadmap as _roadmap
+from .constants import UNREACHABLE
 from .errors import InstanceError, JaxmrtaError
 from .io import read_json
 from .roadmap import Roadmap
-from .types import UNREACHABLE
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -24,7 +24,7 @@ from ..paths.graphs import colliding_pairs
 from ..plan import Plan, default_stats, make_plan
 from ..status import Status
 from .cbaa import local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
-from .comm import MessageCounter, check_connected_at, check_radius, check_rcom, neighbourhoods
+from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
 from .execution import DecentralOptions, simulate
 from .trajectories import HostEvaluation, trajectory, trajectory_table
 
@@ -119,10 +119,9 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     check_semantics(opts.semantics)
     if initial not in INITIALS:
         raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
-    check_radius(opts.rcom)
+    need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
     if initial != "random":
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)
-    need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
     if evaluation is None:
         evaluation = HostEvaluation(instance.roadmap, instance.starts, instance.goals)
     evaluation = _host_arrays(evaluation)

@@ -3,6 +3,7 @@
 This package imports no scipy, highspy or matplotlib.
 """
 
+from .._jaxconfig import configure_jax
 from .batch import DEFAULT_CHUNK as DEFAULT_CHUNK
 from .batch import conflict_bits_batch as conflict_bits_batch
 from .batch import evaluate as evaluate
@@ -26,3 +27,5 @@ from .tables import goal_tables as goal_tables
 from .tables import next_hops as next_hops
 from .tables import roadmap_tables as roadmap_tables
 from .tables import rooted_tables as rooted_tables
+
+configure_jax()
