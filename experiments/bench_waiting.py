@@ -55,7 +55,8 @@ def main() -> None:
     import numpy as np
 
     import jaxmrta as jm
-    from jaxmrta.paths.complete import goal_distances, neighbour_lists, tswap, wait_plan
+    from jaxmrta.paths.complete import goal_distances, neighbour_lists, tswap
+    from jaxmrta.plan import make_plan
 
     rm = jm.from_movingai(args.map) if args.map else jm.grid(args.size, args.size)
     where = os.path.basename(args.map) if args.map else f"grid {args.size}x{args.size}"
@@ -80,7 +81,8 @@ def main() -> None:
         phi = solve_mdta(D).tolist()
         lower = int(D[np.arange(len(phi)), phi].sum())
         phi, paths = tswap(neighbour_lists(rm), st, gv, phi, dist)
-        plan = wait_plan("tswap", args.semantics, phi, paths, lower, {})
+        plan = make_plan("tswap", args.semantics, phi, paths, lower_bound=lower, allow_wait=True,
+                         require_collision_free=True)
         return plan, time.perf_counter() - t0
 
     methods = {

@@ -10,7 +10,7 @@ Plan JSON::
      "stats": {...}}
 
 ``collisions`` lists the colliding robot pairs ``i < k`` by Definition 1 under ``semantics``.
-A plan whose path repeats a vertex (a wait) must declare ``"allow_wait": true`` (issue 6);
+A plan whose path repeats a vertex (a wait) must declare ``"allow_wait": true``;
 ``extras`` carries such additional top-level fields through ``to_json`` / ``from_json``.
 """
 
@@ -54,7 +54,7 @@ class Plan:
       status: one of :data:`STATUSES`.
       reason: why the status is not ``"ok"`` (empty when it is).
       stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers.
-      allow_wait: whether the paths may repeat a vertex (issue 6).
+      allow_wait: whether the paths may repeat a vertex (a wait).
       extras: further top-level JSON fields (for example ``sum_of_costs``), kept as given.
     """
 
@@ -209,14 +209,14 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         ``"ok"``; if collisions remain, the status becomes ``"no_collision_free_plan"``.
     """
     from .assign.hungarian import lower_bound as mdta_bound
-    from .paths.graphs import colliding_pairs
+    from .paths.graphs import collisions
 
     if lower_bound is None:
         if D is None:
             raise TypeError("make_plan needs D or lower_bound")
         lower_bound = mdta_bound(D)
     paths = tuple(tuple(int(v) for v in p) for p in paths)
-    pairs = tuple((i, k) for i, k, _ in colliding_pairs(paths, semantics))
+    pairs = tuple((i, k) for i, k, _ in collisions(paths, semantics))
     status = Status(status)
     if require_collision_free and pairs and status == Status.OK:
         i, k = pairs[0]

@@ -112,19 +112,12 @@ def positions(plan: Plan, t: int, semantics: str | None = None) -> list[int]:
 
 def collisions_at(plan: Plan, t: int, semantics: str | None = None):
     """``(vertices, edges)`` where robots collide at step ``t``: shared vertices at ``t`` and
-    edges swapped during ``(t-1, t)`` (Definition 1)."""
-    now = positions(plan, t, semantics)
-    before = positions(plan, t - 1, semantics) if t > 0 else None
-    vertices, edges = set(), set()
-    N = len(now)
-    for i in range(N):
-        for k in range(i + 1, N):
-            if now[i] != -1 and now[i] == now[k]:
-                vertices.add(now[i])
-            if before is not None and -1 not in (now[i], now[k], before[i], before[k]):
-                if now[i] == before[k] and now[k] == before[i] and now[i] != before[i]:
-                    edges.add((min(now[i], now[k]), max(now[i], now[k])))
-    return vertices, edges
+    edges swapped during ``(t-1, t)`` (Definition 1, by the host collision check
+    :func:`jaxmrta.paths.graphs.collisions_at`)."""
+    from .paths.graphs import collisions_at as _collisions_at
+
+    semantics = plan.semantics if semantics is None else semantics
+    return _collisions_at(plan.paths, t, semantics)
 
 
 def rcom_links(coords: np.ndarray, rcom: float) -> LinksFn:

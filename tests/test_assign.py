@@ -6,6 +6,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from jaxmrta.status import Status
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import FORMULATIONS, conflicting_pairs, solve_mcta, solve_mdta, total_distance
 from jaxmrta.assign.mcta import penalty_weight
@@ -78,10 +79,10 @@ def test_formulations_agree_on_many_instances(semantics, count):
             assert r.total == total_distance(ev.D, r.phi)
             if formulation == "conflict-free":
                 if expected[0] == 0:
-                    assert r.status == "optimal" and (r.collisions, r.total) == expected
+                    assert r.status == Status.OK and (r.collisions, r.total) == expected
                 else:
-                    assert r.status == "infeasible"
+                    assert r.status == Status.NO_COLLISION_FREE_PLAN
             else:
-                assert r.status == "optimal", (seed, formulation)
+                assert r.status == Status.OK, (seed, formulation)
                 assert (r.collisions, r.total) == expected, (seed, formulation)
     assert unavoidable >= 1  # the lazy formulation's second phase is exercised

@@ -1,4 +1,4 @@
-"""Planning with waits (issue 6): the star instance, completeness under "stay" on connected
+"""Planning with waits: the star instance, completeness under "stay" on connected
 roadmaps (hypothesis, seeded grids, MovingAI maps with obstacles), the graph-modification wait
 options and the space-time fallbacks, TSWAP, plan JSON and the CLI.  Every plan is validated by
 the independent checker (jaxmrta.check_plan)."""
@@ -14,20 +14,18 @@ from hypothesis import strategies as st
 from jaxmrta import check_plan, make_instance, reference, solve
 from jaxmrta.cli import main
 from jaxmrta.paths.graphs import canonical_path, distances_to, first_collision
-from jaxmrta.paths.modify import PathContext
+from jaxmrta.centralized import spacetime_method as solve_spacetime
+from jaxmrta.paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs, wait_before
 from jaxmrta.plan import Plan
 from jaxmrta.roadmap import from_edges, from_movingai, grid
 from jaxmrta.types import Evaluation
 from jaxmrta.paths.complete import (
     goal_distances,
     improve,
-    modify_with_waits,
     neighbour_lists,
     plan_complete,
     repair,
-    solve_spacetime,
     tswap,
-    wait_before,
 )
 
 STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
@@ -241,8 +239,9 @@ def test_wait_option_and_loop():
     ctx = PathContext(rm.neighbours, [3, 1], [5, 7], None, "stay")
     states = [ctx.state(0, 0), ctx.state(1, 1)]
     assert first_collision(states[0].path, states[1].path, "stay") is not None
-    out, stuck, n = modify_with_waits(ctx, states)
-    assert stuck is None and n["gm_iterations"] >= 1
+    res = modify_graphs(ctx, states, options=TABLE_4_1 + WAIT_OPTIONS)
+    assert res.status == "ok" and res.stuck is None and res.iterations >= 1
+    out = res.states
     assert first_collision(out[0].path, out[1].path, "stay") is None
     del inst
 

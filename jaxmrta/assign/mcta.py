@@ -23,7 +23,8 @@ Formulations (``formulation=``):
     (``SolverError``) above :data:`PRODUCT_MAX_N` robots.
 ``"conflict-free"``
     (B.6)-(B.10) of the thesis's reference [10]: minimum distance subject to
-    ``I(S)^T phi <= 1``; status ``"infeasible"`` when every assignment collides (Figure B.1).
+    ``I(S)^T phi <= 1``; status :attr:`Status.NO_COLLISION_FREE_PLAN` when every assignment
+    collides (Figure B.1, the program is infeasible).
 ``"lazy"`` (the default, :data:`DEFAULT_FORMULATION`)
     Exact, same optimum as the others, and much faster (see ``experiments/BENCHMARKS.md``).
     Conflict constraints are generated lazily, from the conflict edges among the pairs that a
@@ -60,6 +61,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
+from ..status import Status
 from ..types import UNREACHABLE
 from .hungarian import count_conflicts, solve_mdta, total_distance
 
@@ -79,8 +81,9 @@ class MctaResult:
         the program is infeasible).
       total: ``f(phi)``.
       collisions: ``h(phi)``, colliding robot pairs (true count from ``A``).
-      status: ``"optimal"``, ``"time_limit"`` (``phi`` is the best found, ``mip_gap`` its gap)
-        or ``"infeasible"`` (conflict-free program only).
+      status: :attr:`Status.OK` (optimal), :attr:`Status.TIME_LIMIT` (``phi`` is the best
+        found, ``mip_gap`` its gap) or :attr:`Status.NO_COLLISION_FREE_PLAN` (the
+        conflict-free program is infeasible: every assignment collides).
       formulation: the formulation used.
       mip_gap: relative gap of the returned objective to the proven bound (0 when optimal).
       build_time: seconds spent building programs (arrays and ``passModel``).
@@ -91,7 +94,7 @@ class MctaResult:
     phi: np.ndarray
     total: int
     collisions: int
-    status: str
+    status: Status
     formulation: str
     mip_gap: float = 0.0
     build_time: float = 0.0
@@ -200,7 +203,11 @@ def _pass(h, prog: _Program) -> None:
 
 
 def _run(prog: _Program, time_limit: float | None, start: np.ndarray | None = None):
-    """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``."""
+    """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``.
+
+    HiGHS's time limit is :attr:`Status.TIME_LIMIT`; an infeasible program
+    :attr:`Status.NO_COLLISION_FREE_PLAN`; any other end (an iteration or solution limit, an
+    interrupt: none is ever set here) raises :class:`SolverError` naming it."""
     import highspy
 
     t0 = time.perf_counter()
@@ -218,17 +225,18 @@ def _run(prog: _Program, time_limit: float | None, start: np.ndarray | None = No
     info = h.getInfo()
     MS = highspy.HighsModelStatus
     if status == MS.kOptimal:
-        code = "optimal"
+        code = Status.OK
     elif status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
-        code = "infeasible"
-    elif status in (MS.kTimeLimit, MS.kInterrupt, MS.kIterationLimit, MS.kSolutionLimit):
-        code = "time_limit"
+        code = Status.NO_COLLISION_FREE_PLAN
+    elif status == MS.kTimeLimit:
+        code = Status.TIME_LIMIT
     else:
-        raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)}")
+        raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
     has_x = info.primal_solution_status == 2  # kSolutionStatusFeasible
-    x = np.asarray(h.getSolution().col_value) if has_x and code != "infeasible" else None
+    x = (np.asarray(h.getSolution().col_value)
+         if has_x and code != Status.NO_COLLISION_FREE_PLAN else None)
     obj = float(info.objective_function_value) if x is not None else math.inf
-    gap = 0.0 if code == "optimal" else (float(info.mip_gap) if x is not None else math.inf)
+    gap = 0.0 if code == Status.OK else (float(info.mip_gap) if x is not None else math.inf)
     return x, code, obj, gap, t1 - t0, t2 - t1
 
 
@@ -414,17 +422,19 @@ def _packing_rounds(D, A, working, deadline):
         if deadline is not None:
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
-                return np.zeros(0), build, solve, rounds, "time_limit"
+                return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
             h.setOptionValue("time_limit", float(remaining))
         t1 = time.perf_counter()
         h.run()
         solve += time.perf_counter() - t1
         rounds += 1
         status = h.getModelStatus()
-        if status == MS.kInfeasible:
-            return None, build, solve, rounds, "infeasible"
+        if status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
+            return None, build, solve, rounds, Status.NO_COLLISION_FREE_PLAN
+        if status == MS.kTimeLimit:
+            return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
         if status != MS.kOptimal:
-            return np.zeros(0), build, solve, rounds, "time_limit"
+            raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
         x = np.asarray(h.getSolution().col_value)[:Q]
         if not is_mip and np.abs(x - np.round(x)).max() > 1e-6:
             h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
@@ -433,7 +443,7 @@ def _packing_rounds(D, A, working, deadline):
             continue
         phi = _decode(x, N)
         if count_conflicts(A, phi) == 0:
-            return phi, build, solve, rounds, "optimal"
+            return phi, build, solve, rounds, Status.OK
         if is_mip:  # back to the LP for the next round
             h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
                                     np.full(Q, highspy.HighsVarType.kContinuous))
@@ -449,12 +459,12 @@ def _packing_rounds(D, A, working, deadline):
         build += time.perf_counter() - t1
 
 
-def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
+def _solve_lazy(D, A, deadline) -> MctaResult:
     N = D.shape[0]
     phi0 = solve_mdta(D)
     h0 = count_conflicts(A, phi0)
     if h0 == 0:
-        return MctaResult(phi0, total_distance(D, phi0), 0, "optimal", "lazy", rounds=0)
+        return MctaResult(phi0, total_distance(D, phi0), 0, Status.OK, "lazy", rounds=0)
     W = penalty_weight(D)
     best_phi, best_obj = phi0, total_distance(D, phi0) + W * h0
     working = _used_edges(A, phi0)
@@ -469,15 +479,15 @@ def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
     build, solve, rounds = result[1:4]
     if result[0] is not None:
         phi, status = result[0], result[4]
-        return _lazy_result(D, A, phi if status == "optimal" else best_phi, status,
-                            0.0 if status == "optimal" else math.inf, build, solve, rounds)
+        return _lazy_result(D, A, phi if status == Status.OK else best_phi, status,
+                            0.0 if status == Status.OK else math.inf, build, solve, rounds)
     # Phase 2: the penalty program over the working set (at least one collision is unavoidable).
     lower = -math.inf
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0)
-            return _lazy_result(D, A, best_phi, "time_limit", gap, build, solve, rounds)
+            return _lazy_result(D, A, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
         edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
         prog = _build_lazy(D, W, edges)
         # Warm start: the best assignment so far, with its y_e = phi_a phi_b.
@@ -486,19 +496,19 @@ def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
         x, code, obj, gap, tb, ts = _run(prog, remaining, start)
         build, solve, rounds = build + tb, solve + ts, rounds + 1
         if x is None:  # time limit before any solution: keep the best so far
-            return _lazy_result(D, A, best_phi, "time_limit", math.inf, build, solve, rounds)
+            return _lazy_result(D, A, best_phi, Status.TIME_LIMIT, math.inf, build, solve, rounds)
         phi = _decode(x, N)
         true_obj = total_distance(D, phi) + W * count_conflicts(A, phi)
         if true_obj < best_obj:
             best_phi, best_obj = phi, true_obj
-        if code == "optimal":
+        if code == Status.OK:
             lower = max(lower, round(obj))
-        if code != "optimal":
+        if code != Status.OK:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0) if lower > -math.inf else gap
-            return _lazy_result(D, A, best_phi, "time_limit", gap, build, solve, rounds)
+            return _lazy_result(D, A, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
         new = _used_edges(A, phi) - working
         if not new or best_obj <= lower:
-            return _lazy_result(D, A, best_phi, "optimal", 0.0, build, solve, rounds)
+            return _lazy_result(D, A, best_phi, Status.OK, 0.0, build, solve, rounds)
         working |= new
 
 
@@ -519,7 +529,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
 
     Returns:
       :class:`MctaResult`.  At a time limit, ``phi`` is the best assignment found (MDTA if
-      HiGHS found none) with status ``"time_limit"`` and its gap.
+      HiGHS found none) with :attr:`Status.TIME_LIMIT` and its gap.
 
     Raises:
       SolverError: unknown formulation, or ``"product"`` with more than
@@ -538,7 +548,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
                           "'lazy', 'adjacency' or 'incidence'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if formulation == "lazy":
-        return _solve_lazy(D, A, time_limit, deadline)
+        return _solve_lazy(D, A, deadline)
     t0 = time.perf_counter()
     W = penalty_weight(D)
     if formulation == "adjacency":
@@ -555,9 +565,9 @@ def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
     build = t_arrays + tb
     if x is None:
         phi = solve_mdta(D)
-        if code == "optimal":  # cannot happen: optimal always has a solution
-            code = "time_limit"
-        gap = 0.0 if code == "infeasible" else math.inf
+        if code == Status.OK:  # cannot happen: optimal always has a solution
+            code = Status.TIME_LIMIT
+        gap = 0.0 if code == Status.NO_COLLISION_FREE_PLAN else math.inf
     else:
         phi = _decode(x, N)
     return MctaResult(phi, total_distance(D, phi), count_conflicts(A, phi), code, formulation,

@@ -41,8 +41,8 @@ the execution time is the sum over steps and robots (Section 6.2).
 
 Waiting (issue 6, ``allow_wait=True``).  A robot's plan is then a trajectory that may repeat
 a vertex: its canonical path with waits inserted.  Algorithm 7 offers, beside Table 4.1, the
-wait options of the centralized method (:data:`jaxmrta.paths.complete.WAIT_OPTIONS`): 7, robot ``i``
-waits one step before ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.complete.wait_candidates`:
+wait options of the centralized method (:data:`jaxmrta.paths.modify.WAIT_OPTIONS`): 7, robot ``i``
+waits one step before ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.modify.apply_option`:
 a candidate when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times,
 ties to the lower option number), except a wait that only postpones the conflict, after
 which the pair first collides one step after ``p_col`` (:func:`_postpones`: a robot waiting
@@ -122,9 +122,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import SolverError
-from ..paths.graphs import colliding_pairs
+from ..paths.graphs import collisions as _collisions
 from ..paths.modify import (
     TABLE_4_1,
+    WAIT_OPTIONS,
     Option,
     PathContext,
     RobotState,
@@ -133,14 +134,7 @@ from ..paths.modify import (
     evaluate_options,
 )
 from ..types import SEMANTICS, UNREACHABLE, Evaluation
-from ..paths.complete import (
-    WAIT_OPTIONS,
-    goal_distances,
-    neighbour_lists,
-    tswap,
-    wait_candidates,
-    wait_plan,
-)
+from ..paths.complete import goal_distances, neighbour_lists, tswap
 from .cbaa import mcta_bids, mdta_bids, random_assignment, run_cbaa
 from .comm import RADIUS_SLACK, MessageCounter, check_rcom, neighbourhoods
 
@@ -213,11 +207,11 @@ class StepContext(PathContext):
         self._collisions.clear()
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
-              start: int | None = None) -> RobotState:
-        key = (robot, goal, removed, start)
+              vertex: int | None = None) -> RobotState:
+        key = (robot, goal, removed, vertex)
         s = self._states.get(key)
         if s is None:
-            s = self._states[key] = super().state(robot, goal, removed, start)
+            s = self._states[key] = super().state(robot, goal, removed, vertex)
         return s
 
     def first_collision(self, a: RobotState, b: RobotState):
@@ -302,7 +296,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
     held before during this step).
 
     With a wait budget (``waits``, issue 6) the loop also offers options 7 and 8 (robot ``i``
-    or ``k`` waits before ``p_col``; :func:`jaxmrta.paths.complete.wait_candidates`) to a movable
+    or ``k`` waits before ``p_col``; :data:`jaxmrta.paths.modify.WAIT_OPTIONS`) to a movable
     robot with budget left, each use spending one; removals of a loop (the "edge" of a wait)
     are not offered.
 
@@ -328,7 +322,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
         col = ctx.first_collision(si, sk)
         candidates = [c for c in evaluate_options(ctx, si, sk, col, options) if _loop_free(c)]
         if col is not None and any(budget):
-            candidates += [c for c in wait_candidates(ctx, si, sk, col)
+            candidates += [c for c in evaluate_options(ctx, si, sk, col, WAIT_OPTIONS)
                            if movable[c.option.modify] and budget[c.option.modify] > 0
                            and not _postpones(ctx, c, col)]
         allowed = [c for c in candidates
@@ -393,7 +387,7 @@ class Robot:
 
     @property
     def x(self) -> int:
-        return self.state.start
+        return self.state.vertex
 
     def at_goal(self) -> bool:
         return len(self.state.path) == 1
@@ -408,7 +402,7 @@ class Robot:
         """
         self.trajectory.extend([self.x] * (t + 1 - len(self.trajectory)))
         s = self.state
-        self.state = dataclasses.replace(s, start=s.path[1], path=s.path[1:])
+        self.state = dataclasses.replace(s, vertex=s.path[1], path=s.path[1:])
         self.trajectory.append(self.x)
 
 
@@ -567,7 +561,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation: Evaluatio
         for r, p in zip(robots, paths, strict=True):
             rest = r.state.path
             if rest is None:
-                rest = ctx.state(r.index, r.state.goal, frozenset(), start=r.x).path
+                rest = ctx.state(r.index, r.state.goal, frozenset(), vertex=r.x).path
             if rest is not None and len(rest) > 1:  # else at its goal, or its goal lies in
                 p.extend([r.x] * (t + 1 - len(p)))  # another component of the roadmap
                 p.extend(rest[1:])
@@ -618,7 +612,7 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
         if len(p) > 1:  # moved: record the steps it stood still, then its TSWAP moves
             r.trajectory.extend([r.x] * (t + 1 - len(r.trajectory)))
             r.trajectory.extend(p[1:])
-        r.state = dataclasses.replace(r.state, start=p[-1], goal=int(j), path=(p[-1],))
+        r.state = dataclasses.replace(r.state, vertex=p[-1], goal=int(j), path=(p[-1],))
         r.arrived = True
     return ""
 
@@ -741,7 +735,7 @@ def solve_decentralized(instance, evaluation: Evaluation | None = None, options=
     """
     from scipy.optimize import linear_sum_assignment
 
-    from ..plan import Plan, default_stats
+    from ..plan import Plan, default_stats, make_plan
 
     wall0 = time.perf_counter()
     opts = DecentralOptions.from_any(options if options is not None else {})
@@ -764,7 +758,7 @@ def solve_decentralized(instance, evaluation: Evaluation | None = None, options=
     initial_collisions = int(A[r[:, None], phi0[:, None], r[None, :], phi0[None, :]].sum() // 2)
 
     ex = simulate(instance, phi0, opts, evaluation, counter)
-    collisions = tuple((i, k) for i, k, _ in colliding_pairs(ex.paths, opts.semantics))
+    collisions = tuple((i, k) for i, k, _ in _collisions(ex.paths, opts.semantics))
     status, reason = ex.status, ex.reason
     if status == "ok" and collisions:
         status = "no_collision_free_plan"
@@ -785,8 +779,9 @@ def solve_decentralized(instance, evaluation: Evaluation | None = None, options=
         stats["stuck"] = ex.stuck
     stats["wall_time"] = time.perf_counter() - wall0
     if opts.allow_wait:  # allow_wait, sum_of_costs and makespan, as the centralized plans
-        return wait_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
-                         lower_bound, stats, status=status, reason=reason)
+        return make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
+                         lower_bound=lower_bound, stats=stats, status=status, reason=reason,
+                         allow_wait=True)
     return Plan(
         method=f"dec-{initial}+gm", semantics=opts.semantics,
         assignment=tuple(int(j) for j in ex.assignment),

@@ -1,21 +1,42 @@
-"""Host-side (NumPy, no JAX) graph primitives for the CPU solvers.
+"""Host-side (NumPy, no JAX) graph primitives: distances rooted at the goals, the canonical
+path, and the one host collision check.
 
 The solvers work on each robot's *modified graph* ``gamma_i`` (Section 4.3): the roadmap less
 a set of removed undirected edges.  Distances and the canonical shortest path on such a graph
 follow exactly the rule of the kernels: from ``u`` toward ``g`` step to the lowest-index
 neighbour ``w`` with ``d(w, g) = d(u, g) - 1``.
+
+Distances are rooted at the goals: ``dist[j, v] = d(v, g_j)``, an ``int32[N, V]`` table from
+one breadth-first search per goal (:func:`distances_from_goals`), never a ``V x V`` table.
+:class:`GoalTables` serves a deployment from it: ``D`` (eq. 4.4) and the canonical trajectory
+``xi_ij`` on demand, which is all that a method using only the chosen trajectories needs.
+
+Collisions (Definition 1, Algorithm 1) are found two ways that agree exactly:
+:func:`first_collision` compares two trajectories (Algorithm 4's ``p_col``), and
+:func:`collisions` finds every colliding pair with its first collision from a space-time
+occupancy table in ``O(N T log(N T))``: robots on one vertex at one time share a sorted
+``(t, v)`` key, and a swap is a pair of moves with the same ``(t, edge)`` key in opposite
+directions.  Under ``"vanish"`` a robot is on the roadmap for ``t < len(path)``; under
+``"stay"`` it stays on its last vertex until the longest trajectory ends.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from collections import deque
 from typing import NamedTuple
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
 
 from ..types import UNREACHABLE
 
 Edge = tuple[int, int]
+
+#: Goals per breadth-first batch of :func:`distances_from_goals` (bounds its float64 buffer).
+_BFS_BATCH = 256
 
 
 def edge_key(u: int, v: int) -> Edge:
@@ -23,31 +44,56 @@ def edge_key(u: int, v: int) -> Edge:
     return (u, v) if u < v else (v, u)
 
 
-def distances_to(neighbours, target: int, removed=frozenset()) -> np.ndarray:
+# ---------------------------------------------------------------------------------------------
+# Distances and canonical paths
+
+
+def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
+    """``int32[N, V]``: ``dist[j, v] = d(v, g_j)``, ``UNREACHABLE`` where there is no path.
+
+    One breadth-first search per goal (scipy.sparse.csgraph on a CSR matrix built from
+    ``roadmap.edges``; with unit weights this is Algorithm 8 with the same result).  Memory is
+    ``N x V``; no ``V x V`` table is built.
+    """
+    V = roadmap.n_vertices
+    e = np.asarray(roadmap.edges, dtype=np.int64).reshape(-1, 2)
+    rows, cols = np.concatenate([e[:, 0], e[:, 1]]), np.concatenate([e[:, 1], e[:, 0]])
+    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(V, V))
+    goals = np.asarray(goal_vertices, dtype=np.int64).reshape(-1)
+    out = np.empty((len(goals), V), dtype=np.int32)
+    for lo in range(0, len(goals), _BFS_BATCH):
+        d = shortest_path(graph, method="D", unweighted=True, directed=True,
+                          indices=goals[lo: lo + _BFS_BATCH])
+        out[lo: lo + _BFS_BATCH] = np.where(np.isfinite(d), d, UNREACHABLE)
+    return out
+
+
+def distances_to(adjacent, target: int, removed=frozenset()) -> np.ndarray:
     """``int32[V]``: hop distance from every vertex to ``target`` on the roadmap less ``removed``.
 
-    ``neighbours`` is :attr:`Roadmap.neighbours`; ``removed`` a set of :func:`edge_key` edges.
+    ``adjacent`` is :attr:`Roadmap.neighbours`; ``removed`` a set of :func:`edge_key` edges.
     Unreachable vertices get ``UNREACHABLE``.  Breadth-first search: with unit weights this is
     Algorithm 8 (Dijkstra) with the same result.
     """
-    dist = np.full(len(neighbours), UNREACHABLE, dtype=np.int32)
+    dist = np.full(len(adjacent), UNREACHABLE, dtype=np.int32)
     dist[target] = 0
     queue = deque([target])
     while queue:
         u = queue.popleft()
         du = dist[u] + 1
-        for w in neighbours[u]:
+        for w in adjacent[u]:
             if dist[w] == UNREACHABLE and (not removed or edge_key(u, int(w)) not in removed):
                 dist[w] = du
                 queue.append(int(w))
     return dist
 
 
-def canonical_path(neighbours, dist_to_goal: np.ndarray, start: int, removed=frozenset()):
+def canonical_path(adjacent, dist_to_goal: np.ndarray, start: int, removed=frozenset()):
     """The canonical shortest path from ``start`` as a list of vertices, or ``None``.
 
-    ``dist_to_goal`` must come from :func:`distances_to` with the same ``removed`` set.
-    ``None`` when the goal is unreachable (Assumption 1 fails on this modified graph).
+    ``dist_to_goal`` must come from :func:`distances_to` (or :func:`distances_from_goals`
+    when nothing is removed) with the same ``removed`` set.  ``None`` when the goal is
+    unreachable (Assumption 1 fails on this modified graph).
     """
     d = int(dist_to_goal[start])
     if d >= UNREACHABLE:
@@ -55,7 +101,7 @@ def canonical_path(neighbours, dist_to_goal: np.ndarray, start: int, removed=fro
     path = [start]
     u = start
     while d > 0:
-        for w in neighbours[u]:
+        for w in adjacent[u]:
             w = int(w)
             if dist_to_goal[w] == d - 1 and (not removed or edge_key(u, w) not in removed):
                 u = w
@@ -63,6 +109,70 @@ def canonical_path(neighbours, dist_to_goal: np.ndarray, start: int, removed=fro
         path.append(u)
         d -= 1
     return path
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class GoalTables:
+    """The host evaluation of one deployment from distances rooted at its goals.
+
+    It has what the methods that use only the chosen trajectories need: ``D`` and the
+    canonical trajectory of any (robot, goal) pair, computed when asked for.
+
+    Attributes:
+      adjacent: :attr:`Roadmap.neighbours` (sorted neighbour arrays).
+      starts: ``int32[N]`` robot start vertices ``x_i(0)``.
+      goals: ``int32[N]`` goal vertices ``g_j``.
+      dist: ``int32[N, V]`` ``dist[j, v] = d(v, g_j)`` (:func:`distances_from_goals`).
+    """
+
+    adjacent: tuple
+    starts: np.ndarray
+    goals: np.ndarray
+    dist: np.ndarray
+
+    @functools.cached_property
+    def D(self) -> np.ndarray:
+        """``int32[N, N]``: ``D_ij = d(x_i, g_j) = dist[j, x_i]`` (eq. 4.4)."""
+        return np.ascontiguousarray(self.dist[:, self.starts].T)
+
+    def path(self, i: int, j: int) -> tuple[int, ...] | None:
+        """``xi_ij``, the canonical trajectory of robot ``i`` to goal ``j``; ``None`` if the
+        goal is unreachable."""
+        p = canonical_path(self.adjacent, self.dist[j], int(self.starts[i]))
+        return None if p is None else tuple(p)
+
+
+def goal_tables(roadmap, starts, goals) -> GoalTables:
+    """:class:`GoalTables` of ``starts`` and ``goals`` on ``roadmap``."""
+    starts = np.asarray(starts, dtype=np.int32).reshape(-1)
+    goals = np.asarray(goals, dtype=np.int32).reshape(-1)
+    return GoalTables(roadmap.neighbours, starts, goals, distances_from_goals(roadmap, goals))
+
+
+class EvaluationTables(NamedTuple):
+    """The :class:`GoalTables` interface (``D``, ``path(i, j)``) over a host
+    :class:`~jaxmrta.types.Evaluation`'s ``D`` and ``paths`` (``-1`` padded)."""
+
+    D: np.ndarray
+    paths: np.ndarray
+
+    def path(self, i: int, j: int) -> tuple[int, ...] | None:
+        d = int(self.D[i, j])
+        if d >= self.paths.shape[-1]:
+            return None
+        return tuple(int(v) for v in self.paths[i, j, : d + 1])
+
+
+def trajectory_tables(evaluation):
+    """``evaluation`` as an object with ``D`` and ``path(i, j)``: a :class:`GoalTables` (or
+    anything with a ``path`` method) as it is, an Evaluation through :class:`EvaluationTables`."""
+    if hasattr(evaluation, "path"):
+        return evaluation
+    return EvaluationTables(np.asarray(evaluation.D), np.asarray(evaluation.paths))
+
+
+# ---------------------------------------------------------------------------------------------
+# The host collision check
 
 
 class Collision(NamedTuple):
@@ -127,12 +237,115 @@ def collides_at(p, q, col: Collision, semantics: str = "vanish") -> bool:
     return -1 not in (a0, a1) and a1 == b0 and a0 == b1 and edge_key(a0, a1) == col.edge
 
 
-def colliding_pairs(paths, semantics: str = "vanish") -> list[tuple[int, int, Collision]]:
-    """Every colliding pair ``(i, k)``, ``i < k``, with its first collision point."""
+def _occupancy(paths, semantics: str, times=None):
+    """The space-time occupancy table: ``(robot, t, vertex, previous vertex)`` for every
+    robot present at ``t`` (previous ``-1`` at ``t = 0``), as int64 arrays; only the times in
+    ``times`` (an iterable of ``t``) when given.  A missing path (``None``) is never present."""
+    paths = [() if p is None else p for p in paths]
+    lengths = np.array([len(p) for p in paths], dtype=np.int64)
+    if len(paths) == 0 or lengths.max(initial=0) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, empty, empty
+    T1 = int(lengths.max())
+    padded = np.full((len(paths), T1 + 1), -1, dtype=np.int64)
+    for r, p in enumerate(paths):
+        if len(p):
+            padded[r, : len(p)] = p
+            if semantics == "stay":
+                padded[r, len(p): T1] = p[-1]
+    prev = np.concatenate([np.full((len(paths), 1), -1), padded[:, :-1]], axis=1)
+    present = padded[:, :T1] >= 0
+    if times is not None:
+        keep = np.zeros(T1, dtype=bool)
+        keep[[t for t in times if 0 <= t < T1]] = True
+        present &= keep[None, :]
+    robot, t = np.nonzero(present)
+    return robot, t, padded[robot, t], prev[robot, t]
+
+
+def _group_pairs(keys: np.ndarray, anchor_mask: np.ndarray, partner_mask: np.ndarray):
+    """Positions ``(a, b)`` into ``keys`` with ``keys[a] == keys[b]``, ``a != b``, ``a`` an
+    anchor and ``b`` a partner, for every such combination (vectorised)."""
+    order = np.argsort(keys, kind="stable")
+    k = keys[order]
+    if len(k) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
+    sizes = np.diff(np.append(starts, len(k)))
+    group = np.repeat(np.arange(len(starts)), sizes)
+    a_pos = np.flatnonzero(anchor_mask[order] & (sizes[group] > 1))
+    if len(a_pos) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    g = group[a_pos]
+    reps = sizes[g]
+    first = np.repeat(starts[g], reps)
+    offset = np.arange(reps.sum()) - np.repeat(np.cumsum(reps) - reps, reps)
+    a = np.repeat(a_pos, reps)
+    b = first + offset
+    ok = (a != b) & partner_mask[order][b]
+    return order[a[ok]], order[b[ok]]
+
+
+def _events(paths, semantics: str, times=None, first_only: bool = True):
+    """Collision events ``(i, k, rank, t, vertex, u, w)`` as arrays, ``i < k``: a vertex
+    collision at ``t`` (``u = w = -1``) or a swap of edge ``{u, w}`` arriving at ``t``
+    (``vertex = -1``); ``rank = 2 t`` for a swap, ``2 t + 1`` for a vertex collision, the
+    order of Algorithm 1.  With ``first_only`` a vertex event is kept only when one of the
+    two robots arrived at the vertex at ``t`` (else they already shared it at ``t - 1``)."""
+    robot, t, v, u = _occupancy(paths, semantics, times)
+    V = int(max(v.max(initial=0), u.max(initial=0))) + 2
+    # Vertex collisions: same (t, v).
+    entering = (u != v) if first_only else np.ones(len(v), dtype=bool)
+    a, b = _group_pairs(t * V + v, entering, np.ones(len(v), dtype=bool))
+    vi, vk = np.minimum(robot[a], robot[b]), np.maximum(robot[a], robot[b])
+    vt, vv = t[a], v[a]
+    # Swaps: moves u -> v during (t-1, t) with the same undirected edge, opposite directions.
+    mv = np.flatnonzero((u >= 0) & (u != v))
+    if times is not None:
+        mv = mv[np.isin(t[mv] - 1, np.asarray(list(times), dtype=np.int64))]
+    lo, hi = np.minimum(u[mv], v[mv]), np.maximum(u[mv], v[mv])
+    forward = u[mv] < v[mv]
+    sa, sb = _group_pairs((t[mv] * V + lo) * V + hi, ~forward, forward)
+    si, sk = np.minimum(robot[mv][sa], robot[mv][sb]), np.maximum(robot[mv][sa], robot[mv][sb])
+    st = t[mv][sa]
+    none = np.full(len(st), -1, dtype=np.int64)
+    return (np.concatenate([vi, si]), np.concatenate([vk, sk]),
+            np.concatenate([2 * vt + 1, 2 * st]), np.concatenate([vt, st]),
+            np.concatenate([vv, none]),
+            np.concatenate([np.full(len(vt), -1, dtype=np.int64), lo[sa]]),
+            np.concatenate([np.full(len(vt), -1, dtype=np.int64), hi[sa]]))
+
+
+def collisions(paths, semantics: str = "vanish") -> list[tuple[int, int, Collision]]:
+    """Every colliding pair ``(i, k)``, ``i < k``, with its first collision point (Definition 1
+    under ``semantics``), in order of ``(i, k)``.
+
+    Exactly :func:`first_collision` on every pair, from the space-time occupancy table
+    (module docstring): ``O(N T)`` entries sorted once, instead of ``N^2 / 2`` comparisons.
+    """
+    i, k, rank, t, v, u, w = _events(paths, semantics)
+    if len(i) == 0:
+        return []
+    N = len(paths)
+    order = np.lexsort((rank, k, i))
+    pair = i[order] * N + k[order]
+    first = order[np.concatenate([[True], pair[1:] != pair[:-1]])]
     out = []
-    for i in range(len(paths)):
-        for k in range(i + 1, len(paths)):
-            col = first_collision(paths[i], paths[k], semantics)
-            if col is not None:
-                out.append((i, k, col))
+    for e in first.tolist():
+        if v[e] >= 0:
+            col = Collision(int(t[e]), int(v[e]), None)
+        else:
+            col = Collision(int(t[e]), -1, (int(u[e]), int(w[e])))
+        out.append((int(i[e]), int(k[e]), col))
     return out
+
+
+def collisions_at(paths, t: int, semantics: str = "vanish") -> tuple[set[int], set[Edge]]:
+    """``(vertices, edges)`` where trajectories collide at step ``t``: vertices shared at
+    ``t`` and edges swapped during ``(t-1, t)`` (Definition 1), from the same occupancy table
+    as :func:`collisions`."""
+    i, _, _, tt, v, u, w = _events(paths, semantics, times=(t - 1, t), first_only=False)
+    at = tt == t
+    vertices = {int(x) for x in v[at & (v >= 0)]}
+    edges = {(int(a), int(b)) for a, b in zip(u[at & (v < 0)], w[at & (v < 0)], strict=True)}
+    return vertices, edges

@@ -7,6 +7,19 @@ project's tie-break rule, :mod:`jaxmrta.paths.graphs`).  The six options of Tabl
 Algorithm 4 is :func:`evaluate_options` (reused by the decentralized Algorithm 7); the loop of
 Algorithm 3 is :func:`modify_graphs`.
 
+Two more rows, :data:`WAIT_OPTIONS`, let a robot wait (``Option.wait``):
+
+* option 7: robot ``i`` waits one step before ``p_col``;
+* option 8: robot ``k`` waits one step before ``p_col``.
+
+For a first collision at time ``t`` "wait before p_col" repeats ``xi^{t-1}``
+(:func:`wait_before`): the robot stays on the vertex it holds at ``t - 1`` for one step and goes
+on along its path one step later (a robot already parked at ``t`` cannot take it).  Like options
+1 and 2 (no edge removed) a wait is a candidate only if the pair no longer collides at
+``p_col``; ``J`` is the sum of the two arrival times, waits included, so a wait (``+1``) beats a
+detour (``+2`` on a grid), and ties go to the lower option number.  An edge removal or a goal
+exchange replans a robot canonically on its modified graph, dropping its waits.
+
 Choices where the thesis is silent or vague
 -------------------------------------------
 * **Which colliding pair first** (Algorithm 3, line 2): the pair whose first collision is
@@ -19,7 +32,9 @@ Choices where the thesis is silent or vague
   ``(xi^{t-1}, xi^t)`` of the robot's path: the edge entering the collision vertex, or the
   swapped edge itself.  Under ``"stay"`` a robot already parked at its goal at ``t`` has no
   edge at ``t``: we remove its *last* edge (the one it arrived by), the edge before p_col on its
-  trajectory; a robot whose path has no edge (it starts on its goal) cannot take the option.
+  trajectory; a robot whose path has no edge (it starts on its goal) cannot take the option,
+  nor can a robot that waits during ``(t-1, t)`` (``xi^{t-1} = xi^t``: no edge is crossed there,
+  and removing none would change no graph).
 * **Which options compete** (Algorithm 4): an option without edge removal (1, 2) is a
   candidate only if its pair of trajectories does not collide at p_col; an option with edge
   removal (3 to 6) only if the pair it modifies does collide at p_col (lines 8-16).  Option 1
@@ -31,16 +46,20 @@ Choices where the thesis is silent or vague
   the graphs do not change, so the global state is the assignment; we remember the
   assignments visited since the last removal and refuse an exchange (option 2) that returns to
   one of them, falling back to the next best option.
-* **No option left**: stop with ``status = "no_collision_free_plan"`` and the reason, keeping
+* **No option left**: stop with :attr:`Status.NO_COLLISION_FREE_PLAN` and the reason, keeping
   the current (colliding) trajectories.
 
 Termination.  Every iteration applies an option that either removes an edge that is on the
 modified robot's current path, hence not yet removed (monotone: at most ``N |E|`` removals in
 all), or exchanges goals with every graph unchanged and reaches an assignment not visited since
 the last removal (at most ``N!`` in a row).  So the loop ends after finitely many iterations;
-``max_iterations`` and ``deadline`` only bound the time in practice.  The final trajectories
-are checked pair by pair, so a plan is never declared collision-free when it is not.
+``max_iterations`` and ``deadline`` only bound the time in practice.  Waits (options 7, 8) do
+not make the loop monotone, so with them it is bounded by ``max_iterations`` (default
+``10 N``).  The final trajectories
+are checked again (:func:`jaxmrta.paths.graphs.collisions`), so a result is never declared
+collision-free when it is not.
 """
+
 
 from __future__ import annotations
 
@@ -50,9 +69,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .graphs import Collision, canonical_path, collides_at, distances_to, edge_key, first_collision
-
-Edge = tuple[int, int]
+from ..status import Status
+from .graphs import (
+    Collision,
+    Edge,
+    canonical_path,
+    collides_at,
+    collisions,
+    distances_to,
+    edge_key,
+    first_collision,
+    trajectory_tables,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,76 +89,81 @@ class RobotState:
 
     Attributes:
       robot: ``i``.
-      start: the vertex the path starts from (``x_i(0)``; the current vertex in a simulation).
-      goal: ``f_i``, a goal index.
+      vertex: the vertex the path starts from: ``x_i(0)`` when planning, the robot's current
+        vertex ``x_i(t)`` during a simulation.
+      goal: ``f_i``, a goal index (not a vertex).
       removed: ``gamma_i`` as the set of removed undirected edges (:func:`edge_key` pairs).
-      path: the canonical path on ``gamma_i`` from ``start`` to ``g_{f_i}``; ``None`` when the
-        goal is unreachable on ``gamma_i`` (Assumption 1 fails).
+      path: the trajectory from ``vertex`` to ``g_{f_i}``: the canonical path on ``gamma_i``,
+        possibly with waits (a repeated vertex, options 7 and 8); ``None`` when the goal is
+        unreachable on ``gamma_i`` (Assumption 1 fails).
     """
 
     robot: int
-    start: int
+    vertex: int
     goal: int
     removed: frozenset = frozenset()
     path: tuple[int, ...] | None = None
 
     @property
     def length(self) -> float:
-        """``D_{i, f_i}(gamma_i)``; ``inf`` without a path."""
+        """Arrival time on ``path`` (``D_{i, f_i}(gamma_i)`` without waits); ``inf`` without a
+        path."""
         return float("inf") if self.path is None else len(self.path) - 1
 
 
 class PathContext:
     """Computes paths on modified graphs for one instance, with caches.
 
-    Unmodified graphs (no removed edge) from the robot's instance start use the
-    :class:`~jaxmrta.types.Evaluation`'s paths, never re-derived.
+    Unmodified graphs (no removed edge) from the robot's instance start take their canonical
+    trajectory from ``tables`` (never re-derived); distances on modified graphs come from a
+    breadth-first search per (goal, removed set).
 
     Args:
-      neighbours: :attr:`Roadmap.neighbours`.
+      adjacent: :attr:`Roadmap.neighbours`.
       starts: ``int[N]`` robot start vertices.
       goals: ``int[N]`` goal vertices.
-      evaluation: host evaluation (``D``, ``paths``) of these starts and goals, or ``None``.
+      tables: the instance's trajectories: a :class:`~jaxmrta.paths.graphs.GoalTables`, a host
+        :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``), or ``None`` (computed here).
       semantics: ``"vanish"`` or ``"stay"``.
     """
 
-    def __init__(self, neighbours, starts, goals, evaluation=None, semantics: str = "vanish"):
-        self.neighbours = neighbours
+    def __init__(self, adjacent, starts, goals, tables=None, semantics: str = "vanish"):
+        self.adjacent = adjacent
         self.starts = [int(s) for s in starts]
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
-        self._D = None if evaluation is None else np.asarray(evaluation.D)
-        self._paths = None if evaluation is None else np.asarray(evaluation.paths)
+        self._tables = None if tables is None else trajectory_tables(tables)
         self._dist: dict = {}
+        goal_dist = getattr(self._tables, "dist", None)
+        if goal_dist is not None:  # GoalTables: the unmodified graphs' distances are known
+            for j in range(len(self.goals)):
+                self._dist[(j, frozenset())] = goal_dist[j]
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
+        """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``."""
         key = (goal, removed)
         d = self._dist.get(key)
         if d is None:
-            d = self._dist[key] = distances_to(self.neighbours, self.goals[goal], removed)
+            d = self._dist[key] = distances_to(self.adjacent, self.goals[goal], removed)
         return d
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
-              start: int | None = None) -> RobotState:
+              vertex: int | None = None) -> RobotState:
         """The :class:`RobotState` of ``robot`` heading to ``goal`` on the roadmap less
-        ``removed``, from ``start`` (default: its instance start)."""
-        start = self.starts[robot] if start is None else int(start)
-        if not removed and self._paths is not None and start == self.starts[robot]:
-            d = int(self._D[robot, goal])
-            if d < len(self._paths[robot, goal]):
-                path = tuple(int(v) for v in self._paths[robot, goal, : d + 1])
-            else:
-                path = None
+        ``removed``, from ``vertex`` (default: its instance start)."""
+        vertex = self.starts[robot] if vertex is None else int(vertex)
+        if not removed and self._tables is not None and vertex == self.starts[robot]:
+            path = self._tables.path(robot, goal)
         else:
-            p = canonical_path(self.neighbours, self.distances(goal, removed), start, removed)
+            p = canonical_path(self.adjacent, self.distances(goal, removed), vertex, removed)
             path = None if p is None else tuple(p)
-        return RobotState(robot, start, goal, frozenset(removed), path)
+        return RobotState(robot, vertex, goal, frozenset(removed), path)
 
     def replan(self, s: RobotState, *, goal: int | None = None,
                removed: frozenset | None = None) -> RobotState:
-        """``s`` with another goal and/or removed-edge set, its path recomputed."""
+        """``s`` with another goal and/or removed-edge set, its path recomputed (canonical)."""
         return self.state(s.robot, s.goal if goal is None else goal,
-                          s.removed if removed is None else removed, s.start)
+                          s.removed if removed is None else removed, s.vertex)
 
     def first_collision(self, a: RobotState, b: RobotState) -> Collision | None:
         return first_collision(a.path, b.path, self.semantics)
@@ -138,12 +171,14 @@ class PathContext:
 
 @dataclasses.dataclass(frozen=True)
 class Option:
-    """One row of Table 4.1: exchange the goals or not, then remove an edge from the graph of
-    robot ``i`` (``modify = 0``), of robot ``k`` (``1``), or from neither (``None``)."""
+    """One row of Table 4.1 (or a wait option): exchange the goals or not, then change robot
+    ``i`` (``modify = 0``), robot ``k`` (``1``) or neither (``None``); the change is the
+    removal of an edge from its graph, or with ``wait`` one wait before ``p_col``."""
 
     number: int
     swap: bool
     modify: int | None
+    wait: bool = False
 
 
 #: Table 4.1, in the thesis's order (ties go to the lowest number).
@@ -154,6 +189,12 @@ TABLE_4_1: tuple[Option, ...] = (
     Option(4, swap=False, modify=1),
     Option(5, swap=True, modify=0),
     Option(6, swap=True, modify=1),
+)
+
+#: The wait options beside Table 4.1: robot ``i`` (7) or ``k`` (8) waits one step before p_col.
+WAIT_OPTIONS: tuple[Option, ...] = (
+    Option(7, swap=False, modify=0, wait=True),
+    Option(8, swap=False, modify=1, wait=True),
 )
 
 
@@ -168,7 +209,7 @@ class Candidate:
 
     @property
     def removes_edge(self) -> bool:
-        return self.option.modify is not None
+        return self.option.modify is not None and not self.option.wait
 
     @property
     def exchanges_goals(self) -> bool:
@@ -178,11 +219,20 @@ class Candidate:
 def edge_before_or_on(path: Sequence[int], col: Collision) -> Edge | None:
     """The edge of ``path`` "before or on" ``p_col``: ``(xi^{t-1}, xi^t)`` for a collision at
     time ``t``; for a robot already at the end of its path at ``t`` (parked, ``"stay"``) its last
-    edge; ``None`` for a path without edges."""
+    edge; ``None`` for a path without edges, or when ``xi^{t-1} = xi^t`` (the robot waits
+    there and crosses no edge)."""
     t = min(col.time, len(path) - 1)
-    if t < 1:
+    if t < 1 or path[t - 1] == path[t]:
         return None
     return edge_key(path[t - 1], path[t])
+
+
+def wait_before(path: Sequence[int], t: int) -> tuple[int, ...] | None:
+    """``path`` with one wait on ``xi^{t-1}`` (reaching ``xi^t`` one step later); ``None``
+    when the robot has arrived by ``t`` (nothing to delay) or ``t < 1``."""
+    if t < 1 or t > len(path) - 1:
+        return None
+    return (*path[:t], path[t - 1], *path[t:])
 
 
 def _blocked(ctx: PathContext, a: RobotState, b: RobotState, col: Collision | None) -> bool:
@@ -194,13 +244,25 @@ def _blocked(ctx: PathContext, a: RobotState, b: RobotState, col: Collision | No
 
 def apply_option(ctx: PathContext, option: Option, si: RobotState, sk: RobotState,
                  col: Collision | None) -> Candidate | None:
-    """Evaluate one option of Table 4.1 for the pair ``(si, sk)`` and collision ``col``.
+    """Evaluate one option for the pair ``(si, sk)`` and collision ``col``.
 
     Returns the :class:`Candidate`, or ``None`` when the option is not a candidate (see the
     module docstring: its precondition fails, or Assumption 1 fails on a modified graph).
     ``col = None`` means the pair does not collide (Algorithm 7's first branch): then only
-    options without edge removal can be candidates.
+    options 1 and 2 can be candidates.
     """
+    if option.wait:
+        if col is None or si.path is None or sk.path is None:
+            return None
+        target = si if option.modify == 0 else sk
+        p = wait_before(target.path, col.time)
+        if p is None:
+            return None
+        new = dataclasses.replace(target, path=p)
+        a, b = (new, sk) if option.modify == 0 else (si, new)
+        if collides_at(a.path, b.path, col, ctx.semantics):
+            return None
+        return Candidate(option, a.length + b.length, a, b)
     if option.swap:
         a, b = ctx.replan(si, goal=sk.goal), ctx.replan(sk, goal=si.goal)
     else:
@@ -266,24 +328,28 @@ class ModifyResult:
 
     Attributes:
       states: final :class:`RobotState` of every robot.
-      status: ``"ok"`` (no collision left), ``"no_collision_free_plan"`` or ``"time_limit"``.
-      reason: why, when not ``"ok"``.
+      status: :attr:`Status.OK` (no collision left), :attr:`Status.NO_COLLISION_FREE_PLAN`
+        (no option left, or ``max_iterations`` reached) or :attr:`Status.TIME_LIMIT`.
+      reason: why, when not OK.
       collisions: colliding pairs ``(i, k)`` of the final trajectories.
-      iterations, edge_removals, goal_exchanges: counters (Figure 6.3(d)).
+      iterations, edge_removals, goal_exchanges, waits: counters (Figure 6.3(d); ``waits``
+        counts options 7 and 8).
       stuck: ``(i, k, p_col)`` of the collision that could not be resolved, or ``None``.
     """
 
     states: tuple[RobotState, ...]
-    status: str
+    status: Status
     reason: str
     collisions: tuple[tuple[int, int], ...]
     iterations: int
     edge_removals: int
     goal_exchanges: int
+    waits: int = 0
     stuck: tuple | None = None
 
 
 def describe(col: Collision) -> str:
+    """``p_col`` in words: ``"vertex 5 at t = 3"`` or ``"edge 4-5 during t = 2..3"``."""
     if col.edge is not None:
         return f"edge {col.edge[0]}-{col.edge[1]} during t = {col.time - 1}..{col.time}"
     return f"vertex {col.vertex} at t = {col.time}"
@@ -299,47 +365,59 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
       ctx: the :class:`PathContext`.
       states: initial state of every robot (goal, removed edges, path).
       initial_pairs: the colliding pairs of ``states`` if known (for example from the
-        conflict graph ``A``); computed when ``None``.
-      options: the candidate moves (Table 4.1 by default).
-      max_iterations: a safety bound on iterations (``None``: none; the loop ends anyway,
-        see the module docstring).
-      deadline: ``time.perf_counter()`` value after which it stops with ``"time_limit"``.
+        conflict graph ``A``); found with the occupancy check when ``None``.
+      options: the candidate moves: :data:`TABLE_4_1` (the default), or
+        ``TABLE_4_1 + WAIT_OPTIONS`` to allow waits.
+      max_iterations: a bound on iterations; ``None``: none for Table 4.1 alone (the loop
+        ends anyway, see the module docstring), ``10 N`` with a wait option.
+      deadline: ``time.perf_counter()`` value after which it stops with ``TIME_LIMIT``.
     """
     states = list(states)
     N = len(states)
+    waits_allowed = any(o.wait for o in options)
+    if max_iterations is None and waits_allowed:
+        max_iterations = 10 * N
     col_of: dict[tuple[int, int], Collision] = {}
-    pairs = (initial_pairs if initial_pairs is not None
-             else [(i, k) for i in range(N) for k in range(i + 1, N)])
-    for i, k in pairs:
-        c = ctx.first_collision(states[i], states[k])
-        if c is not None:
-            col_of[(min(i, k), max(i, k))] = c
+    if initial_pairs is None:
+        for i, k, c in collisions([s.path for s in states], ctx.semantics):
+            col_of[(i, k)] = c
+    else:
+        for i, k in initial_pairs:
+            c = ctx.first_collision(states[i], states[k])
+            if c is not None:
+                col_of[(min(i, k), max(i, k))] = c
     visited = {tuple(s.goal for s in states)}
-    iterations = removals = exchanges = 0
-    status, reason, stuck = "ok", "", None
+    iterations = removals = exchanges = waits = 0
+    status, reason, stuck = Status.OK, "", None
     while col_of:
         if deadline is not None and time.perf_counter() > deadline:
-            status, reason = "time_limit", "time limit reached during graph modification"
+            status, reason = Status.TIME_LIMIT, "time limit reached during graph modification"
             break
         if max_iterations is not None and iterations >= max_iterations:
-            status = "no_collision_free_plan"
+            status = Status.NO_COLLISION_FREE_PLAN
             reason = f"graph modification stopped after {iterations} iterations"
             break
         (i, k), col = min(col_of.items(), key=lambda item: (item[1].time, item[0]))
         candidates = evaluate_options(ctx, states[i], states[k], col, options)
         best = best_candidate(monitor_goal_exchanges(candidates, states, i, k, visited))
         if best is None:
-            status = "no_collision_free_plan"
-            why = ("the only options left are goal exchanges back to assignments already "
-                   "visited (goal-exchange monitor)" if candidates else
-                   "every option leaves a robot without a path to its goal (Assumption 1 "
-                   "fails) or keeps the collision")
-            reason = (f"robots {i} and {k} collide at {describe(col)} and no option of "
-                      f"Table 4.1 resolves it: {why}")
+            status = Status.NO_COLLISION_FREE_PLAN
+            if waits_allowed:
+                reason = (f"robots {i} and {k} collide at {describe(col)} and no option 1-8 "
+                          "resolves it")
+            else:
+                why = ("the only options left are goal exchanges back to assignments already "
+                       "visited (goal-exchange monitor)" if candidates else
+                       "every option leaves a robot without a path to its goal (Assumption 1 "
+                       "fails) or keeps the collision")
+                reason = (f"robots {i} and {k} collide at {describe(col)} and no option of "
+                          f"Table 4.1 resolves it: {why}")
             stuck = (i, k, col)
             break
         iterations += 1
         states[i], states[k] = best.state_i, best.state_k
+        if best.option.wait:
+            waits += 1
         if best.exchanges_goals:
             exchanges += 1
         if best.removes_edge:
@@ -357,10 +435,9 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
                 else:
                     col_of[key] = c
     final = tuple(states)
-    collisions = tuple(
-        (a, b) for a in range(N) for b in range(a + 1, N)
-        if ctx.first_collision(final[a], final[b]) is not None
-    )
-    if collisions and status == "ok":  # cannot happen; never claim collision-free falsely
-        status, reason = "no_collision_free_plan", "collisions remain after graph modification"
-    return ModifyResult(final, status, reason, collisions, iterations, removals, exchanges, stuck)
+    pairs = tuple((a, b) for a, b, _ in collisions([s.path for s in final], ctx.semantics))
+    if pairs and status == Status.OK:  # cannot happen; never claim collision-free falsely
+        status = Status.NO_COLLISION_FREE_PLAN
+        reason = "collisions remain after graph modification"
+    return ModifyResult(final, status, reason, pairs, iterations, removals, exchanges, waits,
+                        stuck)
