@@ -1,7 +1,11 @@
 """An independent plan validator: ``check_plan(instance, plan) -> (ok, first_problem)``.
 
-It shares no code with the solvers: Definition 1 comes from the plain-Python oracle
-:mod:`jaxmrta.reference`, distances from scipy.  In order, it checks that
+It shares no collision code with the solvers: Definition 1 comes from the plain-Python
+oracle :mod:`jaxmrta.reference`, applied to the pairs that a plain-Python space-time
+occupancy table (``O(N T)``, written here) names as candidates; distances come from the one
+goal-rooted table (:func:`jaxmrta.paths.graphs.distances_from_goals`, ``N x V``), the
+assignment bound from scipy.  No ``V x V`` table and no conflict graph is built.  In order, it
+checks that
 
 1. the assignment is a permutation of the goals;
 2. there is one path per robot, starting at the robot's start and ending at its goal;
@@ -24,7 +28,8 @@ import numpy as np
 
 from . import reference
 from .errors import PlanError
-from .instance import Instance, host_distances
+from .instance import Instance
+from .paths.graphs import distances_from_goals
 from .plan import Plan
 
 
@@ -54,7 +59,7 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
     N = instance.n_robots
     starts = instance.starts.tolist()
     goals = instance.goals.tolist()
-    adj = instance.roadmap.adjacency
+    edges = {(int(u), int(v)) for u, v in np.asarray(instance.roadmap.edges).reshape(-1, 2)}
     V = instance.roadmap.n_vertices
 
     phi = list(plan.assignment)
@@ -88,13 +93,13 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
                     return False, (f"robot {i} waits at vertex {u} at t = {t}, but the plan "
                                    "does not declare allow_wait")
                 continue
-            if not adj[u, v]:
+            if (min(u, v), max(u, v)) not in edges:
                 return False, f"robot {i} moves {u} -> {v} at t = {t}: not a roadmap edge"
             travelled += 1
     if plan.total_distance != travelled:
         return False, (f"total_distance is {plan.total_distance} but the paths travel "
                        f"{travelled} edges")
-    D = host_distances(instance.roadmap)[np.asarray(starts)][:, np.asarray(goals)]
+    D = distances_from_goals(instance.roadmap, goals)[:, np.asarray(starts)].T
     from scipy.optimize import linear_sum_assignment
 
     rows, cols = linear_sum_assignment(D)
@@ -104,7 +109,7 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
     if claimed_loss is not None and claimed_loss != travelled - mdta:
         return False, f"loss is {claimed_loss} but total_distance - lower_bound is {travelled - mdta}"
     paths = [list(p) for p in plan.paths]
-    actual = [(i, k) for i in range(N) for k in range(i + 1, N)
+    actual = [(i, k) for i, k in _candidate_pairs(paths, semantics)
               if reference.collide(paths[i], paths[k], semantics)]
     claimed = sorted((min(i, k), max(i, k)) for i, k in plan.collisions)
     if claimed != actual:
@@ -124,6 +129,31 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
     return True, ""
 
 
+def _candidate_pairs(paths: list[list[int]], semantics: str) -> list[tuple[int, int]]:
+    """Every pair ``i < k`` that shares a vertex at some time or crosses one edge at the same
+    step, from a dict of space-time occupancy (``"stay"``: an arrived robot stays on its last
+    vertex until the longest path ends; ``"vanish"``: it leaves).  A superset of the pairs that
+    collide by Definition 1, in ``O(N T)`` plus the pairs found; sorted."""
+    horizon = max(len(p) for p in paths)
+    at: dict = {}
+    crossing: dict = {}
+    for i, p in enumerate(paths):
+        end = horizon if semantics == "stay" else len(p)
+        for t in range(end):
+            v = p[t] if t < len(p) else p[-1]
+            at.setdefault((t, v), []).append(i)
+            if t + 1 < end:
+                w = p[t + 1] if t + 1 < len(p) else p[-1]
+                if v != w:
+                    crossing.setdefault((t, min(v, w), max(v, w)), []).append(i)
+    out = set()
+    for group in (*at.values(), *crossing.values()):
+        for a in range(len(group)):
+            for b in range(a + 1, len(group)):
+                out.add((min(group[a], group[b]), max(group[a], group[b])))
+    return sorted(out)
+
+
 def reference_evaluation(instance: Instance, semantics: str = "vanish"):
     """A host :class:`~jaxmrta.types.Evaluation` computed by the plain-Python oracle
     (:mod:`jaxmrta.reference`), without JAX: ``O(N^4 T)``, for small instances and tests.
@@ -132,9 +162,9 @@ def reference_evaluation(instance: Instance, semantics: str = "vanish"):
     """
     from .types import UNREACHABLE, Evaluation
 
-    nbrs = reference.adjacency_lists(instance.roadmap.adjacency)
+    adjacent = reference.adjacency_lists(instance.roadmap.adjacency)
     starts, goals = instance.starts.tolist(), instance.goals.tolist()
-    xi = reference.trajectories(nbrs, starts, goals)
+    xi = reference.trajectories(adjacent, starts, goals)
     N = len(starts)
     T = max((len(p) - 1 for row in xi for p in row if p is not None), default=0)
     D = np.full((N, N), UNREACHABLE, dtype=np.int32)

@@ -16,11 +16,11 @@ import os
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse.csgraph import shortest_path
 
 from . import roadmap as _roadmap
 from .errors import InstanceError, JaxmrtaError
 from .io import read_json
+from .paths.graphs import distances_from_goals
 from .roadmap import Roadmap
 from .types import UNREACHABLE
 
@@ -49,15 +49,6 @@ class Instance:
             "starts": self.starts.tolist(),
             "goals": self.goals.tolist(),
         }
-
-
-def host_distances(roadmap: Roadmap) -> np.ndarray:
-    """``int32[V, V]`` all-pairs hop distances on the host (scipy), ``UNREACHABLE`` if none.
-
-    The kernels compute the same table on the device; this one serves validation.
-    """
-    d = shortest_path(roadmap.adjacency.astype(np.int8), unweighted=True, directed=False)
-    return np.where(np.isfinite(d), d, UNREACHABLE).astype(np.int32)
 
 
 def _vertex_ids(values, what: str, V: int) -> np.ndarray:
@@ -97,7 +88,7 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
             if v in seen:
                 raise InstanceError(f"{what}s {seen[v]} and {n} are both at vertex {v}")
             seen[v] = n
-    D = host_distances(roadmap)[starts][:, goals]
+    D = distances_from_goals(roadmap, goals)[:, starts].T  # D[i, j] = d(x_i, g_j)
     finite = D < UNREACHABLE
     rows, cols = linear_sum_assignment(~finite)
     if finite[rows, cols].sum() < len(starts):

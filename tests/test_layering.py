@@ -14,6 +14,8 @@ RULES = [
     ("assign/**/*.py", {"jax", "jaxlib", "optax"}),
     ("paths/**/*.py", {"jax", "jaxlib", "optax"}),
     ("decentral/**/*.py", {"jax", "jaxlib", "optax"}),
+    ("centralized.py", {"jax", "jaxlib", "optax"}),
+    ("check.py", {"jax", "jaxlib", "optax", "highspy"}),
     ("reference.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
 ]
 
@@ -31,7 +33,8 @@ def imported_roots(path: pathlib.Path) -> set[str]:
 @pytest.mark.parametrize("pattern, forbidden", RULES, ids=[r[0] for r in RULES])
 def test_layering(pattern, forbidden):
     files = sorted(PACKAGE.glob(pattern))
-    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py"):
+    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "centralized.py",
+                   "check.py"):
         assert files, f"no files match {pattern}"
     for path in files:
         bad = imported_roots(path) & forbidden

@@ -51,10 +51,8 @@ Formulations (``formulation=``):
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
-import os
 import time
 
 import numpy as np
@@ -63,7 +61,9 @@ import scipy.sparse as sp
 from ..errors import SolverError
 from ..status import Status
 from ..types import UNREACHABLE
-from .hungarian import count_conflicts, solve_mdta, total_distance
+from .highs import Program, new_highs, pass_model
+from .highs import run as run_program
+from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
 
 #: Formulation names; ``None`` selects :data:`DEFAULT_FORMULATION`.
 FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "conflict-free")
@@ -118,128 +118,6 @@ def conflict_edges(A: np.ndarray) -> np.ndarray:
     return np.stack([q, r], axis=1)
 
 
-# ---------------------------------------------------------------------------------------------
-# HiGHS plumbing
-
-
-_BANNER_SHOWN = False
-
-
-@contextlib.contextmanager
-def _quiet_fd1():
-    """Swallow what C++ writes on stdout (HiGHS prints a banner at its first construction)."""
-    try:
-        fd = os.dup(1)
-    except OSError:  # no stdout to protect
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(fd, 1)
-        os.close(fd)
-
-
-def _new_highs(time_limit: float | None):
-    global _BANNER_SHOWN
-    import highspy
-
-    if not _BANNER_SHOWN:
-        import sys
-
-        sys.stdout.flush()
-        with _quiet_fd1():
-            h = highspy.Highs()
-        _BANNER_SHOWN = True
-    else:
-        h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("mip_rel_gap", 0.0)
-    h.setOptionValue("mip_abs_gap", 0.5)  # objectives are integers
-    if time_limit is not None:
-        h.setOptionValue("time_limit", float(max(time_limit, 1e-3)))
-    return h
-
-
-@dataclasses.dataclass
-class _Program:
-    """A mixed-integer program ``min c x + offset``, ``row_lo <= M x <= row_hi``."""
-
-    c: np.ndarray
-    offset: float
-    M: sp.csc_matrix
-    row_lo: np.ndarray
-    row_hi: np.ndarray
-    col_lo: np.ndarray
-    col_hi: np.ndarray
-    integer: np.ndarray  # bool[n]
-
-
-def _pass(h, prog: _Program) -> None:
-    """Load ``prog`` into the Highs object ``h``."""
-    import highspy
-
-    lp = highspy.HighsLp()
-    n, m = len(prog.c), len(prog.row_lo)
-    lp.num_col_, lp.num_row_ = n, m
-    lp.col_cost_ = prog.c.astype(np.float64)
-    lp.offset_ = float(prog.offset)
-    lp.col_lower_ = prog.col_lo.astype(np.float64)
-    lp.col_upper_ = prog.col_hi.astype(np.float64)
-    lp.row_lower_ = prog.row_lo.astype(np.float64)
-    lp.row_upper_ = prog.row_hi.astype(np.float64)
-    M = prog.M.tocsc()
-    M.sort_indices()
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
-    lp.a_matrix_.start_ = M.indptr.astype(np.int32)
-    lp.a_matrix_.index_ = M.indices.astype(np.int32)
-    lp.a_matrix_.value_ = M.data.astype(np.float64)
-    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
-                       for b in prog.integer]
-    h.passModel(lp)
-
-
-def _run(prog: _Program, time_limit: float | None, start: np.ndarray | None = None):
-    """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``.
-
-    HiGHS's time limit is :attr:`Status.TIME_LIMIT`; an infeasible program
-    :attr:`Status.NO_COLLISION_FREE_PLAN`; any other end (an iteration or solution limit, an
-    interrupt: none is ever set here) raises :class:`SolverError` naming it."""
-    import highspy
-
-    t0 = time.perf_counter()
-    h = _new_highs(time_limit)
-    _pass(h, prog)
-    if start is not None:
-        sol = highspy.HighsSolution()
-        sol.col_value = start.astype(np.float64).tolist()
-        sol.value_valid = True
-        h.setSolution(sol)
-    t1 = time.perf_counter()
-    h.run()
-    t2 = time.perf_counter()
-    status = h.getModelStatus()
-    info = h.getInfo()
-    MS = highspy.HighsModelStatus
-    if status == MS.kOptimal:
-        code = Status.OK
-    elif status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
-        code = Status.NO_COLLISION_FREE_PLAN
-    elif status == MS.kTimeLimit:
-        code = Status.TIME_LIMIT
-    else:
-        raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
-    has_x = info.primal_solution_status == 2  # kSolutionStatusFeasible
-    x = (np.asarray(h.getSolution().col_value)
-         if has_x and code != Status.NO_COLLISION_FREE_PLAN else None)
-    obj = float(info.objective_function_value) if x is not None else math.inf
-    gap = 0.0 if code == Status.OK else (float(info.mip_gap) if x is not None else math.inf)
-    return x, code, obj, gap, t1 - t0, t2 - t1
-
-
 def _assignment_rows(N: int, n_cols: int) -> tuple[sp.csr_matrix, np.ndarray]:
     """(4.28), (4.29): each goal to one robot, each robot to one goal, over ``phi`` columns."""
     Q = N * N
@@ -261,7 +139,7 @@ def _decode(x: np.ndarray, N: int) -> np.ndarray:
 
 
 def _program(D, n_extra: int, extra_cost, offset, rows_le, extra_lo, extra_hi, extra_int,
-             assign_cost=None) -> _Program:
+             assign_cost=None) -> Program:
     """Assemble: ``phi`` columns then ``n_extra`` columns; ``rows_le`` is a list of
     ``(matrix over all columns, lo, hi)`` blocks, the assignment rows are appended."""
     N = D.shape[0]
@@ -276,14 +154,14 @@ def _program(D, n_extra: int, extra_cost, offset, rows_le, extra_lo, extra_hi, e
     lo = np.concatenate([b[1] for b in rows_le] + [ra])
     hi = np.concatenate([b[2] for b in rows_le] + [ra])
     plo, phi_hi = _phi_bounds(D)
-    return _Program(
+    return Program(
         c=c, offset=offset, M=sp.vstack(blocks, format="csc"), row_lo=lo, row_hi=hi,
         col_lo=np.concatenate([plo, extra_lo]), col_hi=np.concatenate([phi_hi, extra_hi]),
         integer=np.concatenate([np.ones(Q, bool), np.asarray(extra_int, bool)]),
     )
 
 
-def _build_adjacency(D, A, W) -> _Program:
+def _build_adjacency(D, A, W) -> Program:
     """(4.25)-(4.30)."""
     N = D.shape[0]
     Q = N * N
@@ -312,7 +190,7 @@ def _edge_matrix(edges: np.ndarray, Q: int, n_extra: int, sign: float) -> sp.csr
     return sp.csr_matrix((vals, (rows, cols)), shape=(E, Q + n_extra))
 
 
-def _build_incidence(D, A, W) -> _Program:
+def _build_incidence(D, A, W) -> Program:
     """(4.12)-(4.18)."""
     N = D.shape[0]
     Q = N * N
@@ -328,7 +206,7 @@ def _build_incidence(D, A, W) -> _Program:
     )
 
 
-def _build_product(D, A, W) -> _Program:
+def _build_product(D, A, W) -> Program:
     """(4.31)-(4.39) with ``y_{q,r}`` for the ordered pairs of assignments ``q, r`` that are
     adjacent in the conflict graph.  A pair with ``a_qr = 0`` has no cost and its constraints
     (4.35)-(4.37) hold for ``y = phi_q phi_r`` whatever ``phi``: leaving its ``y`` out changes
@@ -357,12 +235,12 @@ def _build_product(D, A, W) -> _Program:
     )
 
 
-def _build_conflict_free(D, A) -> _Program:
+def _build_conflict_free(D, A) -> Program:
     """(B.6)-(B.10): ``phi_a + phi_b <= 1`` for every conflict edge."""
     return _packing(D, conflict_edges(A))
 
 
-def _packing(D, edges: np.ndarray) -> _Program:
+def _packing(D, edges: np.ndarray) -> Program:
     """(B.6) restricted to ``edges``: ``phi_a + phi_b <= 1``."""
     N = D.shape[0]
     Q = N * N
@@ -374,7 +252,7 @@ def _packing(D, edges: np.ndarray) -> _Program:
                     np.zeros(0), np.zeros(0), np.zeros(0, bool))
 
 
-def _build_lazy(D, W, edges: np.ndarray) -> _Program:
+def _build_lazy(D, W, edges: np.ndarray) -> Program:
     N = D.shape[0]
     Q = N * N
     E = len(edges)
@@ -396,9 +274,7 @@ def _start_vector(phi: np.ndarray, N: int, n_extra: int, extra=None) -> np.ndarr
 def _used_edges(A: np.ndarray, phi: np.ndarray) -> set[tuple[int, int]]:
     """Conflict edges ``(q, r)``, ``q < r``, among the assignment pairs ``phi`` uses."""
     N = len(phi)
-    r = np.arange(N)
-    pair = np.asarray(A)[r[:, None], phi[:, None], r[None, :], phi[None, :]]
-    i, k = np.nonzero(np.triu(pair, 1))
+    i, k = np.nonzero(np.triu(assignment_conflicts(A, phi), 1))
     q1, q2 = i * N + phi[i], k * N + phi[k]
     return {(int(min(a, b)), int(max(a, b))) for a, b in zip(q1, q2, strict=True)}
 
@@ -413,8 +289,8 @@ def _packing_rounds(D, A, working, deadline):
     t0 = time.perf_counter()
     edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
     prog = _packing(D, edges)
-    h = _new_highs(None)
-    _pass(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
+    h = new_highs(None)
+    pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
     build = time.perf_counter() - t0
     solve, rounds, is_mip = 0.0, 0, False
     MS = highspy.HighsModelStatus
@@ -493,7 +369,7 @@ def _solve_lazy(D, A, deadline) -> MctaResult:
         # Warm start: the best assignment so far, with its y_e = phi_a phi_b.
         xb = _start_vector(best_phi, N, 0)
         start = _start_vector(best_phi, N, len(edges), xb[edges[:, 0]] * xb[edges[:, 1]])
-        x, code, obj, gap, tb, ts = _run(prog, remaining, start)
+        x, code, obj, gap, tb, ts = run_program(prog, remaining, start)
         build, solve, rounds = build + tb, solve + ts, rounds + 1
         if x is None:  # time limit before any solution: keep the best so far
             return _lazy_result(D, A, best_phi, Status.TIME_LIMIT, math.inf, build, solve, rounds)
@@ -561,7 +437,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
         prog = _build_conflict_free(D, A)
     t_arrays = time.perf_counter() - t0
     remaining = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
-    x, code, obj, gap, tb, ts = _run(prog, remaining)
+    x, code, obj, gap, tb, ts = run_program(prog, remaining)
     build = t_arrays + tb
     if x is None:
         phi = solve_mdta(D)

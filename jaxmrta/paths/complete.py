@@ -57,10 +57,9 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
+from ..types import UNREACHABLE
 from .graphs import collisions
 from .spacetime import Reservations, plan_path, trim
-from ..types import UNREACHABLE
-
 
 # ---------------------------------------------------------------------------------------------
 # Helpers

@@ -247,6 +247,8 @@ def _occupancy(paths, semantics: str, times=None):
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, empty, empty
     T1 = int(lengths.max())
+    if times is not None and semantics == "stay":  # parked robots stay on after T1
+        T1 = max(T1, max(times, default=0) + 1)
     padded = np.full((len(paths), T1 + 1), -1, dtype=np.int64)
     for r, p in enumerate(paths):
         if len(p):
@@ -330,14 +332,9 @@ def collisions(paths, semantics: str = "vanish") -> list[tuple[int, int, Collisi
     order = np.lexsort((rank, k, i))
     pair = i[order] * N + k[order]
     first = order[np.concatenate([[True], pair[1:] != pair[:-1]])]
-    out = []
-    for e in first.tolist():
-        if v[e] >= 0:
-            col = Collision(int(t[e]), int(v[e]), None)
-        else:
-            col = Collision(int(t[e]), -1, (int(u[e]), int(w[e])))
-        out.append((int(i[e]), int(k[e]), col))
-    return out
+    return [(a, b, Collision(tt, vv, None) if vv >= 0 else Collision(tt, -1, (uu, ww)))
+            for a, b, tt, vv, uu, ww in zip(*(x[first].tolist() for x in (i, k, t, v, u, w)),
+                                            strict=True)]
 
 
 def collisions_at(paths, t: int, semantics: str = "vanish") -> tuple[set[int], set[Edge]]:

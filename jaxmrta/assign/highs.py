@@ -1,0 +1,134 @@
+"""HiGHS plumbing for the integer programs of :mod:`jaxmrta.assign.mcta`: a quiet solver
+object with exact gaps and a time limit, a program held as sparse arrays, one solve that maps
+HiGHS's end to a :class:`~jaxmrta.status.Status`."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import os
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import SolverError
+from ..status import Status
+
+_BANNER_SHOWN = False
+
+
+@contextlib.contextmanager
+def _quiet_fd1():
+    """Swallow what C++ writes on stdout (HiGHS prints a banner at its first construction)."""
+    try:
+        fd = os.dup(1)
+    except OSError:  # no stdout to protect
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(fd, 1)
+        os.close(fd)
+
+
+def new_highs(time_limit: float | None):
+    global _BANNER_SHOWN
+    import highspy
+
+    if not _BANNER_SHOWN:
+        import sys
+
+        sys.stdout.flush()
+        with _quiet_fd1():
+            h = highspy.Highs()
+        _BANNER_SHOWN = True
+    else:
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("mip_rel_gap", 0.0)
+    h.setOptionValue("mip_abs_gap", 0.5)  # objectives are integers
+    if time_limit is not None:
+        h.setOptionValue("time_limit", float(max(time_limit, 1e-3)))
+    return h
+
+
+@dataclasses.dataclass
+class Program:
+    """A mixed-integer program ``min c x + offset``, ``row_lo <= M x <= row_hi``."""
+
+    c: np.ndarray
+    offset: float
+    M: sp.csc_matrix
+    row_lo: np.ndarray
+    row_hi: np.ndarray
+    col_lo: np.ndarray
+    col_hi: np.ndarray
+    integer: np.ndarray  # bool[n]
+
+
+def pass_model(h, prog: Program) -> None:
+    """Load ``prog`` into the Highs object ``h``."""
+    import highspy
+
+    lp = highspy.HighsLp()
+    n, m = len(prog.c), len(prog.row_lo)
+    lp.num_col_, lp.num_row_ = n, m
+    lp.col_cost_ = prog.c.astype(np.float64)
+    lp.offset_ = float(prog.offset)
+    lp.col_lower_ = prog.col_lo.astype(np.float64)
+    lp.col_upper_ = prog.col_hi.astype(np.float64)
+    lp.row_lower_ = prog.row_lo.astype(np.float64)
+    lp.row_upper_ = prog.row_hi.astype(np.float64)
+    M = prog.M.tocsc()
+    M.sort_indices()
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
+    lp.a_matrix_.start_ = M.indptr.astype(np.int32)
+    lp.a_matrix_.index_ = M.indices.astype(np.int32)
+    lp.a_matrix_.value_ = M.data.astype(np.float64)
+    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
+                       for b in prog.integer]
+    h.passModel(lp)
+
+
+def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None):
+    """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``.
+
+    HiGHS's time limit is :attr:`Status.TIME_LIMIT`; an infeasible program
+    :attr:`Status.NO_COLLISION_FREE_PLAN`; any other end (an iteration or solution limit, an
+    interrupt: none is ever set here) raises :class:`SolverError` naming it."""
+    import highspy
+
+    t0 = time.perf_counter()
+    h = new_highs(time_limit)
+    pass_model(h, prog)
+    if start is not None:
+        sol = highspy.HighsSolution()
+        sol.col_value = start.astype(np.float64).tolist()
+        sol.value_valid = True
+        h.setSolution(sol)
+    t1 = time.perf_counter()
+    h.run()
+    t2 = time.perf_counter()
+    status = h.getModelStatus()
+    info = h.getInfo()
+    MS = highspy.HighsModelStatus
+    if status == MS.kOptimal:
+        code = Status.OK
+    elif status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
+        code = Status.NO_COLLISION_FREE_PLAN
+    elif status == MS.kTimeLimit:
+        code = Status.TIME_LIMIT
+    else:
+        raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
+    has_x = info.primal_solution_status == 2  # kSolutionStatusFeasible
+    x = (np.asarray(h.getSolution().col_value)
+         if has_x and code != Status.NO_COLLISION_FREE_PLAN else None)
+    obj = float(info.objective_function_value) if x is not None else math.inf
+    gap = 0.0 if code == Status.OK else (float(info.mip_gap) if x is not None else math.inf)
+    return x, code, obj, gap, t1 - t0, t2 - t1

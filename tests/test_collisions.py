@@ -1,0 +1,181 @@
+"""The one host collision check and the goal-rooted tables (jaxmrta.paths.graphs), against the
+plain-Python oracle (jaxmrta.reference); what solve() computes for each method's needs."""
+
+import importlib
+import random
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from jaxmrta import make_instance, reference, solve
+from jaxmrta.check import _candidate_pairs, check_plan, reference_evaluation
+from jaxmrta.errors import SolverError
+from jaxmrta.paths.graphs import (
+    Collision,
+    collisions,
+    collisions_at,
+    distances_from_goals,
+    first_collision,
+    goal_tables,
+)
+from jaxmrta.paths.modify import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
+from jaxmrta.roadmap import from_edges, grid
+
+
+def random_paths(rng: random.Random, V: int, N: int, max_len: int, wait: float = 0.25):
+    """Trajectories with waits (repeated vertices) and unequal lengths; the moves need not be
+    edges of any roadmap (Definition 1 does not ask)."""
+    out = []
+    for _ in range(N):
+        p = [rng.randrange(V)]
+        for _ in range(rng.randint(0, max_len - 1)):
+            p.append(p[-1] if rng.random() < wait else rng.randrange(V))
+        out.append(p)
+    return out
+
+
+def pairwise(paths, semantics):
+    """The old all-pairs loop over first_collision."""
+    N = len(paths)
+    out = []
+    for i in range(N):
+        for k in range(i + 1, N):
+            c = first_collision(paths[i], paths[k], semantics)
+            if c is not None:
+                out.append((i, k, c))
+    return out
+
+
+def reference_pairs(paths, semantics):
+    N = len(paths)
+    return [(i, k) for i in range(N) for k in range(i + 1, N)
+            if reference.collide(paths[i], paths[k], semantics)]
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_collisions_exact_on_seeded_cases(semantics):
+    rng = random.Random(semantics)
+    for _ in range(1500):
+        V, N = rng.randint(2, 9), rng.randint(1, 8)
+        paths = random_paths(rng, V, N, rng.randint(1, 10))
+        got = collisions(paths, semantics)
+        assert got == pairwise(paths, semantics), paths
+        assert [(i, k) for i, k, _ in got] == reference_pairs(paths, semantics), paths
+
+
+@settings(max_examples=300)
+@given(seed=st.integers(0, 10**6), V=st.integers(1, 12), N=st.integers(0, 10),
+       max_len=st.integers(1, 14), semantics=st.sampled_from(["vanish", "stay"]))
+def test_collisions_exact_property(seed, V, N, max_len, semantics):
+    paths = random_paths(random.Random(seed), V, N, max_len)
+    got = collisions(paths, semantics)
+    assert got == pairwise(paths, semantics)
+    assert [(i, k) for i, k, _ in got] == reference_pairs(paths, semantics)
+    assert set(reference_pairs(paths, semantics)) <= set(_candidate_pairs(paths, semantics)) \
+        if paths else True
+
+
+def test_collision_points_and_semantics():
+    # A swap on edge 1-2 during 1..2 comes before the vertex collision that follows.
+    assert collisions([[0, 1, 2, 2], [3, 2, 1, 2]], "vanish") == [(0, 1, Collision(2, -1, (1, 2)))]
+    # A robot arrived on 5 at t = 1: it vanishes, or it stays and is hit at t = 2.
+    paths = [[4, 5], [3, 6, 5, 7]]
+    assert collisions(paths, "vanish") == []
+    assert collisions(paths, "stay") == [(0, 1, Collision(2, 5, None))]
+    # Waiting on a vertex that another robot enters.
+    assert collisions([[1, 1, 1], [0, 2, 1]], "vanish") == [(0, 1, Collision(2, 1, None))]
+    assert collisions([], "stay") == [] and collisions([[3]], "stay") == []
+
+
+def test_collisions_at_is_every_collision_of_a_step():
+    rng = random.Random(3)
+    for _ in range(300):
+        semantics = rng.choice(["vanish", "stay"])
+        paths = random_paths(rng, rng.randint(2, 6), rng.randint(1, 6), 8)
+        T = max(len(p) for p in paths) + 1
+
+        def pos(p, t, semantics=semantics):
+            return p[t] if t < len(p) else (p[-1] if semantics == "stay" else -1)
+
+        for t in range(T):
+            vertices, edges = set(), set()
+            for i in range(len(paths)):
+                for k in range(i + 1, len(paths)):
+                    a, b = pos(paths[i], t), pos(paths[k], t)
+                    if a != -1 and a == b:
+                        vertices.add(a)
+                    if t > 0:
+                        a0, b0 = pos(paths[i], t - 1), pos(paths[k], t - 1)
+                        if -1 not in (a, b, a0, b0) and a == b0 and b == a0 and a != a0:
+                            edges.add((min(a, b), max(a, b)))
+            assert collisions_at(paths, t, semantics) == (vertices, edges), (paths, t)
+
+
+def random_roadmap(seed: int, V: int):
+    rng = random.Random(seed)
+    edges = {(min(u, v), max(u, v)) for u, v in
+             (rng.sample(range(V), 2) for _ in range(rng.randrange(2 * V)))}
+    return from_edges(V, sorted(edges))
+
+
+def test_goal_tables_match_the_oracle():
+    for seed in range(40):
+        V = 3 + seed % 9
+        rm = random_roadmap(seed, V)
+        rng = random.Random(seed)
+        goals = rng.sample(range(V), min(V, 1 + seed % 4))
+        starts = rng.sample(range(V), len(goals))
+        nbrs = reference.adjacency_lists(rm.adjacency)
+        dist = distances_from_goals(rm, goals)
+        assert dist.dtype == np.int32 and dist.shape == (len(goals), V)
+        tables = goal_tables(rm, starts, goals)
+        for j, g in enumerate(goals):
+            want, _ = reference.dijkstra(nbrs, g)
+            assert [d if d < 2**20 else float("inf") for d in dist[j].tolist()] == want
+            for i, s in enumerate(starts):
+                p = reference.canonical_path(nbrs, want, s)
+                assert tables.path(i, j) == (None if p is None else tuple(p))
+                assert tables.D[i, j] == dist[j, s]
+
+
+def test_edge_before_or_on_never_returns_a_loop():
+    assert edge_before_or_on((0, 1, 1, 2), Collision(2, 1, None)) is None  # waiting at t = 2
+    assert edge_before_or_on((0, 1, 1, 2), Collision(3, 2, None)) == (1, 2)
+    assert edge_before_or_on((0, 1, 1, 2), Collision(1, 1, None)) == (0, 1)
+    assert [o.wait for o in TABLE_4_1] == [False] * 6
+    assert [(o.number, o.modify, o.wait) for o in WAIT_OPTIONS] == [(7, 0, True), (8, 1, True)]
+
+
+def test_trajectory_methods_run_no_kernel_and_build_no_conflict_graph(monkeypatch):
+    import jaxmrta.kernels
+
+    inst = make_instance(grid(4, 4), [0, 3, 12, 15, 5], [15, 12, 3, 0, 10])
+    ev = {s: reference_evaluation(inst, s) for s in ("vanish", "stay")}
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the kernels ran")
+
+    monkeypatch.setattr(jaxmrta.kernels, "evaluate", refuse)
+    for semantics in ("vanish", "stay"):
+        for method, kw in [("mdta", {}), ("mdta+gm", {}), ("mdta+gm", {"allow_wait": True}),
+                           ("mdta+st", {})]:
+            plan = solve(inst, method, semantics=semantics, **kw)
+            full = solve(inst, method, semantics=semantics, evaluation=ev[semantics], **kw)
+            assert (plan.assignment, plan.paths, plan.status) == \
+                (full.assignment, full.paths, full.status)
+            assert plan.stats["initial_collisions"] == full.stats["initial_collisions"]
+            if method != "mdta":
+                assert check_plan(inst, plan)[0]
+    with pytest.raises(AssertionError, match="kernels ran"):
+        solve(inst, "mcta", semantics="stay")
+
+
+def test_conflict_graph_budget_refuses_in_one_line(monkeypatch):
+    inst = make_instance(grid(4, 4), [0, 3, 12, 15], [15, 12, 3, 0])
+    monkeypatch.setattr(importlib.import_module("jaxmrta.solve"), "CONFLICT_GRAPH_BUDGET", 100)
+    with pytest.raises(SolverError, match=r"needs the conflict graph A: N\^4 = 256 bytes") as e:
+        solve(inst, "mcta+gm")
+    assert "\n" not in str(e.value)
+    assert solve(inst, "mdta+gm").status == "ok"  # needs no A
