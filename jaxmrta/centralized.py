@@ -45,6 +45,22 @@ def _initial_pairs(evaluation, phi, paths, semantics: str) -> list[tuple[int, in
     return [(i, k) for i, k, _ in collisions(paths, semantics)]
 
 
+def _trajectory_conflicts(tables, semantics: str):
+    """``conflicts(phi) -> bool[N, N]``: ``A[i, phi_i, k, phi_k]`` (eq. 4.19) from the
+    trajectories ``xi_{i, phi_i}`` by the occupancy check, without the conflict graph."""
+    tables = trajectory_tables(tables)
+
+    def conflicts(phi) -> np.ndarray:
+        phi = np.asarray(phi)
+        out = np.zeros((len(phi), len(phi)), dtype=bool)
+        for i, k, _ in collisions(_canonical_paths(tables, phi), semantics):
+            if phi[i] != phi[k]:
+                out[i, k] = out[k, i] = True
+        return out
+
+    return conflicts
+
+
 def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status, str]:
     """The initial assignment: ``(phi, stats, status, reason)``."""
     D = np.asarray(evaluation.D)
@@ -66,8 +82,12 @@ def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status
     else:
         from .assign.mcta import solve_mcta
 
-        r = solve_mcta(D, np.asarray(evaluation.A, dtype=bool),
-                       formulation=options.get("formulation"), time_limit=options.get("time_limit"))
+        if getattr(evaluation, "A", None) is not None:
+            given = dict(A=np.asarray(evaluation.A, dtype=bool))
+        else:  # the lazy formulation from the chosen trajectories alone
+            given = dict(conflicts=_trajectory_conflicts(evaluation, options["semantics"]))
+        r = solve_mcta(D, formulation=options.get("formulation"),
+                       time_limit=options.get("time_limit"), **given)
         phi = r.phi
         stats.update(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,
                      mip_gap=r.mip_gap, ilp_rounds=r.rounds,

@@ -26,14 +26,18 @@ holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options g
 (:func:`solve` rejects any other with :class:`SolverError`) and what it needs (:data:`NEEDS`):
 
 ``"conflicts"``
-    the full conflict graph: a host :class:`~jaxmrta.types.Evaluation` with ``D``, ``paths``
-    and ``A`` from the kernels.  Refused when ``A`` (``N^4`` bytes) would exceed
+    (``rmcta``, ``brute-force``, MCTA with a full-graph formulation, the decentralized
+    methods) the full conflict graph: a host :class:`~jaxmrta.types.Evaluation` with ``D``,
+    ``paths`` and ``A`` from the kernels.  Refused when ``A`` (``N^4`` bytes) would exceed
     :data:`CONFLICT_GRAPH_BUDGET`.
 ``"trajectories"``
-    only ``D`` and the chosen canonical trajectories: a
+    (``mdta``, ``mdta+gm``, ``mdta+st``, MCTA with the lazy formulation) only ``D`` and the
+    chosen canonical trajectories: a
     :class:`~jaxmrta.paths.graphs.GoalTables` from one breadth-first search per goal
     (``N x V`` distances, trajectories on demand); no kernel runs, no ``A`` and no ``V x V``
-    table is built.  A caller's full Evaluation serves as well (its ``D`` and ``paths``).
+    table is built; the lazy MCTA finds the conflicts among the trajectories each of its
+    programs uses by the occupancy check.  A caller's full Evaluation serves as well (its
+    ``D`` and ``paths``).
 """
 
 from __future__ import annotations
@@ -70,16 +74,21 @@ class Method:
     fn: MethodFn
     options: frozenset = frozenset()
     formulation: bool = False
-    needs: str = "conflicts"
+    needs: str | Callable[[dict], str] = "conflicts"
+
+    def needs_for(self, options: dict) -> str:
+        """What the method needs with these options (a callable ``needs`` decides)."""
+        return self.needs if isinstance(self.needs, str) else self.needs(options)
 
 
 METHODS: dict[str, Method] = {}
 
 
 def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = False,
-                    needs: str = "conflicts") -> None:
-    """Add (or replace) a method of the registry."""
-    if needs not in NEEDS:
+                    needs: str | Callable[[dict], str] = "conflicts") -> None:
+    """Add (or replace) a method of the registry; ``needs`` is one of :data:`NEEDS`, or a
+    function of the options dict that returns one."""
+    if isinstance(needs, str) and needs not in NEEDS:
         raise SolverError(f"unknown need {needs!r}: use one of {', '.join(NEEDS)}")
     METHODS[name] = Method(fn, frozenset(options), formulation, needs)
 
@@ -89,12 +98,20 @@ def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = 
 
 _GM_OPTIONS = ("max_iterations", "allow_wait")
 
+
+def _mcta_needs(options: dict) -> str:
+    """The lazy formulation (the default) builds its conflict rows from the trajectories it
+    uses; the full-graph formulations need ``A``."""
+    return "trajectories" if options.get("formulation") in (None, "lazy") else "conflicts"
+
+
 register_method("mdta", centralized.assignment_method("mdta"), needs="trajectories")
-register_method("mcta", centralized.assignment_method("mcta"), formulation=True)
+register_method("mcta", centralized.assignment_method("mcta"), formulation=True,
+                needs=_mcta_needs)
 register_method("mdta+gm", centralized.gm_method("mdta+gm", "mdta"), _GM_OPTIONS,
                 needs="trajectories")
 register_method("mcta+gm", centralized.gm_method("mcta+gm", "mcta"), _GM_OPTIONS,
-                formulation=True)
+                formulation=True, needs=_mcta_needs)
 register_method("rmcta", centralized.assignment_method("rmcta"), ("relaxed_steps",))
 register_method("rmcta+gm", centralized.gm_method("rmcta+gm", "rmcta"),
                 (*_GM_OPTIONS, "relaxed_steps"))
@@ -218,11 +235,12 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
                           f"(accepted: {accepted})")
     if time_limit is not None and not time_limit > 0:
         raise SolverError(f"time_limit must be positive, got {time_limit!r}")
-    if evaluation is None:
-        evaluation = _compute(instance, method, entry.needs, semantics)
-    else:
-        evaluation = _check_evaluation(instance, evaluation, entry.needs)
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
+    needs = entry.needs_for(opts)
+    if evaluation is None:
+        evaluation = _compute(instance, method, needs, semantics)
+    else:
+        evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()
     plan = entry.fn(instance, evaluation, opts)
     stats = dict(plan.stats)

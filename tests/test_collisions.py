@@ -168,14 +168,46 @@ def test_trajectory_methods_run_no_kernel_and_build_no_conflict_graph(monkeypatc
             assert plan.stats["initial_collisions"] == full.stats["initial_collisions"]
             if method != "mdta":
                 assert check_plan(inst, plan)[0]
+    solve(inst, "mcta", semantics="stay")  # the lazy formulation needs no A either
     with pytest.raises(AssertionError, match="kernels ran"):
-        solve(inst, "mcta", semantics="stay")
+        solve(inst, "mcta", semantics="stay", formulation="adjacency")
 
 
 def test_conflict_graph_budget_refuses_in_one_line(monkeypatch):
     inst = make_instance(grid(4, 4), [0, 3, 12, 15], [15, 12, 3, 0])
     monkeypatch.setattr(importlib.import_module("jaxmrta.solve"), "CONFLICT_GRAPH_BUDGET", 100)
     with pytest.raises(SolverError, match=r"needs the conflict graph A: N\^4 = 256 bytes") as e:
-        solve(inst, "mcta+gm")
+        solve(inst, "mcta+gm", formulation="incidence")
     assert "\n" not in str(e.value)
-    assert solve(inst, "mdta+gm").status == "ok"  # needs no A
+    assert solve(inst, "mdta+gm").status == solve(inst, "mcta+gm").status == "ok"  # need no A
+
+
+def test_lazy_mcta_conflict_rows_from_trajectories_equal_the_conflict_graph():
+    from jaxmrta.assign.hungarian import assignment_conflicts
+    from jaxmrta.assign.mcta import solve_mcta
+    from jaxmrta.centralized import _trajectory_conflicts
+
+    for seed in range(12):
+        inst = random_instance(seed)
+        for semantics in ("vanish", "stay"):
+            ev = reference_evaluation(inst, semantics)
+            conflicts = _trajectory_conflicts(goal_tables(inst.roadmap, inst.starts,
+                                                          inst.goals), semantics)
+            rng = np.random.default_rng(seed)
+            for _ in range(5):
+                phi = rng.permutation(inst.n_robots)
+                assert np.array_equal(conflicts(phi), assignment_conflicts(ev.A, phi))
+            a = solve_mcta(ev.D, ev.A)
+            b = solve_mcta(ev.D, conflicts=conflicts)
+            assert (a.phi.tolist(), a.status, a.collisions) == (b.phi.tolist(), b.status,
+                                                                b.collisions)
+            for method in ("mcta", "mcta+gm"):
+                p = solve(inst, method, semantics=semantics)
+                q = solve(inst, method, semantics=semantics, evaluation=ev)
+                assert (p.assignment, p.paths, p.status) == (q.assignment, q.paths, q.status)
+
+
+def random_instance(seed, n=4, m=4, N=6):
+    rng = np.random.default_rng(seed)
+    return make_instance(grid(n, m), rng.permutation(n * m)[:N].tolist(),
+                         rng.permutation(n * m)[:N].tolist())

@@ -80,7 +80,8 @@ class MctaResult:
       phi: ``int[N]`` goal of each robot (the best found; MDTA when nothing better was found or
         the program is infeasible).
       total: ``f(phi)``.
-      collisions: ``h(phi)``, colliding robot pairs (true count from ``A``).
+      collisions: ``h(phi)``, colliding robot pairs (true count from ``A``, or from the
+        ``conflicts`` function of the lazy formulation).
       status: :attr:`Status.OK` (optimal), :attr:`Status.TIME_LIMIT` (``phi`` is the best
         found, ``mip_gap`` its gap) or :attr:`Status.NO_COLLISION_FREE_PLAN` (the
         conflict-free program is infeasible: every assignment collides).
@@ -271,15 +272,20 @@ def _start_vector(phi: np.ndarray, N: int, n_extra: int, extra=None) -> np.ndarr
     return x
 
 
-def _used_edges(A: np.ndarray, phi: np.ndarray) -> set[tuple[int, int]]:
+def _count(conflicts, phi: np.ndarray) -> int:
+    """``h(phi)``, eq. (4.20), from ``conflicts(phi)`` (``bool[N, N]``, symmetric)."""
+    return int(np.triu(conflicts(phi), 1).sum())
+
+
+def _used_edges(conflicts, phi: np.ndarray) -> set[tuple[int, int]]:
     """Conflict edges ``(q, r)``, ``q < r``, among the assignment pairs ``phi`` uses."""
     N = len(phi)
-    i, k = np.nonzero(np.triu(assignment_conflicts(A, phi), 1))
+    i, k = np.nonzero(np.triu(conflicts(phi), 1))
     q1, q2 = i * N + phi[i], k * N + phi[k]
     return {(int(min(a, b)), int(max(a, b))) for a, b in zip(q1, q2, strict=True)}
 
 
-def _packing_rounds(D, A, working, deadline):
+def _packing_rounds(D, conflicts, working, deadline):
     """Phase 1 of ``"lazy"``: ``(phi | None, build, solve, rounds, status)``; ``phi`` is None
     when the conflict-free program is infeasible (at least one collision is unavoidable)."""
     import highspy
@@ -318,13 +324,13 @@ def _packing_rounds(D, A, working, deadline):
             is_mip = True
             continue
         phi = _decode(x, N)
-        if count_conflicts(A, phi) == 0:
+        if _count(conflicts, phi) == 0:
             return phi, build, solve, rounds, Status.OK
         if is_mip:  # back to the LP for the next round
             h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
                                     np.full(Q, highspy.HighsVarType.kContinuous))
             is_mip = False
-        new = _used_edges(A, phi) - working
+        new = _used_edges(conflicts, phi) - working
         working |= new
         t1 = time.perf_counter()
         add = np.array(sorted(new), dtype=np.int64).reshape(-1, 2)
@@ -335,15 +341,15 @@ def _packing_rounds(D, A, working, deadline):
         build += time.perf_counter() - t1
 
 
-def _solve_lazy(D, A, deadline) -> MctaResult:
+def _solve_lazy(D, conflicts, deadline) -> MctaResult:
     N = D.shape[0]
     phi0 = solve_mdta(D)
-    h0 = count_conflicts(A, phi0)
+    h0 = _count(conflicts, phi0)
     if h0 == 0:
         return MctaResult(phi0, total_distance(D, phi0), 0, Status.OK, "lazy", rounds=0)
     W = penalty_weight(D)
     best_phi, best_obj = phi0, total_distance(D, phi0) + W * h0
-    working = _used_edges(A, phi0)
+    working = _used_edges(conflicts, phi0)
     build = solve = 0.0
     rounds = 0
     # Phase 1: the conflict-free program (B.6) over the working set.  A collision-free optimum
@@ -351,11 +357,11 @@ def _solve_lazy(D, A, deadline) -> MctaResult:
     # avoids even the working set's conflicts).  Infeasible: at least one collision, phase 2.
     # One HiGHS model throughout: rows are added and the LP re-solved from the last basis; it is
     # made integer only once its LP optimum is fractional.
-    result = _packing_rounds(D, A, working, deadline)
+    result = _packing_rounds(D, conflicts, working, deadline)
     build, solve, rounds = result[1:4]
     if result[0] is not None:
         phi, status = result[0], result[4]
-        return _lazy_result(D, A, phi if status == Status.OK else best_phi, status,
+        return _lazy_result(D, conflicts, phi if status == Status.OK else best_phi, status,
                             0.0 if status == Status.OK else math.inf, build, solve, rounds)
     # Phase 2: the penalty program over the working set (at least one collision is unavoidable).
     lower = -math.inf
@@ -363,7 +369,7 @@ def _solve_lazy(D, A, deadline) -> MctaResult:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0)
-            return _lazy_result(D, A, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
         edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
         prog = _build_lazy(D, W, edges)
         # Warm start: the best assignment so far, with its y_e = phi_a phi_b.
@@ -372,34 +378,38 @@ def _solve_lazy(D, A, deadline) -> MctaResult:
         x, code, obj, gap, tb, ts = run_program(prog, remaining, start)
         build, solve, rounds = build + tb, solve + ts, rounds + 1
         if x is None:  # time limit before any solution: keep the best so far
-            return _lazy_result(D, A, best_phi, Status.TIME_LIMIT, math.inf, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, math.inf, build, solve, rounds)
         phi = _decode(x, N)
-        true_obj = total_distance(D, phi) + W * count_conflicts(A, phi)
+        true_obj = total_distance(D, phi) + W * _count(conflicts, phi)
         if true_obj < best_obj:
             best_phi, best_obj = phi, true_obj
         if code == Status.OK:
             lower = max(lower, round(obj))
         if code != Status.OK:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0) if lower > -math.inf else gap
-            return _lazy_result(D, A, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
-        new = _used_edges(A, phi) - working
+            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
+        new = _used_edges(conflicts, phi) - working
         if not new or best_obj <= lower:
-            return _lazy_result(D, A, best_phi, Status.OK, 0.0, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, Status.OK, 0.0, build, solve, rounds)
         working |= new
 
 
-def _lazy_result(D, A, phi, status, gap, build, solve, rounds) -> MctaResult:
-    return MctaResult(phi, total_distance(D, phi), count_conflicts(A, phi), status, "lazy",
+def _lazy_result(D, conflicts, phi, status, gap, build, solve, rounds) -> MctaResult:
+    return MctaResult(phi, total_distance(D, phi), _count(conflicts, phi), status, "lazy",
                       float(gap), build, solve, rounds)
 
 
-def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
-               time_limit: float | None = None) -> MctaResult:
+def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str | None = None,
+               time_limit: float | None = None, conflicts=None) -> MctaResult:
     """Solve MCTA (or the conflict-free program) for one deployment.
 
     Args:
       D: ``int[N, N]`` distances (eq. 4.4).
-      A: ``bool[N, N, N, N]`` conflict-graph adjacency (eq. 4.19).
+      A: ``bool[N, N, N, N]`` conflict-graph adjacency (eq. 4.19); every formulation but
+        ``"lazy"`` needs it.
+      conflicts: for ``"lazy"`` instead of ``A``: ``conflicts(phi) -> bool[N, N]``, the
+        conflict graph restricted to the pairs ``(i, phi_i)`` (``A[i, phi_i, k, phi_k]``), the
+        only rows that the lazy programs use.
       formulation: one of :data:`FORMULATIONS`; ``None`` is :data:`DEFAULT_FORMULATION`.
       time_limit: seconds for the whole solve (HiGHS's ``time_limit``); ``None`` for none.
 
@@ -408,23 +418,28 @@ def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
       HiGHS found none) with :attr:`Status.TIME_LIMIT` and its gap.
 
     Raises:
-      SolverError: unknown formulation, or ``"product"`` with more than
-        :data:`PRODUCT_MAX_N` robots.
+      SolverError: unknown formulation, a formulation other than ``"lazy"`` without ``A``,
+        or ``"product"`` with more than :data:`PRODUCT_MAX_N` robots.
     """
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
     if formulation not in FORMULATIONS:
         raise SolverError(f"unknown MCTA formulation {formulation!r}: use one of "
                           f"{', '.join(FORMULATIONS)}")
     D = np.asarray(D)
-    A = np.asarray(A, dtype=bool)
     N = D.shape[0]
+    if formulation == "lazy" and conflicts is not None:
+        return _solve_lazy(D, conflicts, None if time_limit is None
+                           else time.perf_counter() + time_limit)
+    if A is None:
+        raise SolverError(f"the {formulation!r} formulation needs the conflict graph A")
+    A = np.asarray(A, dtype=bool)
     if formulation == "product" and N > PRODUCT_MAX_N:
         raise SolverError(f"the product formulation (4.31) has N^4 = {N ** 4} binaries: "
                           f"refused above N = {PRODUCT_MAX_N} robots (got N = {N}); use "
                           "'lazy', 'adjacency' or 'incidence'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if formulation == "lazy":
-        return _solve_lazy(D, A, deadline)
+        return _solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline)
     t0 = time.perf_counter()
     W = penalty_weight(D)
     if formulation == "adjacency":
