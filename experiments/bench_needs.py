@@ -1,8 +1,9 @@
 """What ``solve()`` computes for the methods that need only the chosen trajectories: time and
 peak memory of one call, each case in a fresh process (peak RSS from ``ru_maxrss``).
 
-For ``mdta``, ``mdta+gm`` and ``mdta+st`` solve() builds goal-rooted tables (``N x V``) and
-runs no kernel and no conflict graph; every plan is checked by jaxmrta.check_plan.
+For ``mdta``, ``mdta+gm``, ``mdta+st`` and ``mcta+gm`` (the lazy MCTA) solve() builds
+goal-rooted tables (``N x V``) and runs no kernel and no conflict graph; every plan is checked
+by jaxmrta.check_plan.
 
     .venv/bin/python experiments/bench_needs.py [--robots 200] [--seed 0]
 """
@@ -53,7 +54,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for where in ("grid", args.map):
         for method, semantics, wait in [("mdta+gm", "stay", "1"), ("mdta+gm", "vanish", "0"),
-                                        ("mdta+st", "stay", "0"), ("mdta", "stay", "0")]:
+                                        ("mdta+st", "stay", "0"), ("mdta", "stay", "0"),
+                                        ("mcta+gm", "stay", "1")]:
             out = subprocess.run([sys.executable, "-c", CHILD, where, str(args.robots),
                                   str(args.seed), method, semantics, wait],
                                  capture_output=True, text=True, timeout=600)

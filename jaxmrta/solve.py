@@ -146,8 +146,9 @@ for _initial_name in ("mdta", "mcta", "random"):
 
 
 def _check_evaluation(instance: Instance, evaluation, needs: str):
-    """A caller's evaluation, checked against the instance: a host Evaluation (``A`` only
-    when ``needs == "conflicts"``), or for ``"trajectories"`` also a :class:`GoalTables`."""
+    """A caller's evaluation, checked against the instance: a host Evaluation (kept whole when
+    it holds ``A``, which the methods then use; ``A`` is required for ``"conflicts"``), or for
+    ``"trajectories"`` also a :class:`GoalTables` or an object with ``D`` and ``paths``."""
     N = instance.n_robots
     if isinstance(evaluation, GoalTables):
         if needs != "trajectories":
@@ -159,7 +160,10 @@ def _check_evaluation(instance: Instance, evaluation, needs: str):
         return evaluation
     D = np.asarray(evaluation.D)
     paths = np.asarray(evaluation.paths)
-    A = np.asarray(evaluation.A) if needs == "conflicts" else None
+    A = getattr(evaluation, "A", None)
+    A = None if A is None else np.asarray(A)
+    if A is None and needs == "conflicts":
+        raise SolverError("this method needs the conflict graph: the evaluation has no A")
     if (D.shape != (N, N) or paths.shape[:2] != (N, N)
             or (A is not None and A.shape != (N, N, N, N))):
         a = "" if A is None else f", A {list(A.shape)}"
