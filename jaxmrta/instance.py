@@ -16,10 +16,9 @@ import os
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, shortest_path
+from scipy.sparse.csgraph import connected_components
 
 from . import roadmap as _roadmap
-from .constants import UNREACHABLE
 from .errors import InstanceError, JaxmrtaError
 from .io import read_json
 from .roadmap import Roadmap
@@ -49,15 +48,6 @@ class Instance:
             "starts": self.starts.tolist(),
             "goals": self.goals.tolist(),
         }
-
-
-def host_distances(roadmap: Roadmap) -> np.ndarray:
-    """``int32[V, V]`` all-pairs hop distances on the host (scipy), ``UNREACHABLE`` if none.
-
-    The kernels compute the same table on the device; this one serves validation.
-    """
-    d = shortest_path(roadmap.adjacency.astype(np.int8), unweighted=True, directed=False)
-    return np.where(np.isfinite(d), d, UNREACHABLE).astype(np.int32)
 
 
 def _vertex_ids(values, what: str, V: int) -> np.ndarray:

@@ -23,7 +23,8 @@ Formulations (``formulation=``):
     (``SolverError``) above :data:`PRODUCT_MAX_N` robots.
 ``"conflict-free"``
     (B.6)-(B.10) of the thesis's reference [10]: minimum distance subject to
-    ``I(S)^T phi <= 1``; status ``"infeasible"`` when every assignment collides (Figure B.1).
+    ``I(S)^T phi <= 1``; status :attr:`Status.NO_COLLISION_FREE_PLAN` when every assignment
+    collides (Figure B.1, the program is infeasible).
 ``"lazy"`` (the default, :data:`DEFAULT_FORMULATION`)
     Exact, same optimum as the others, and much faster (see ``experiments/BENCHMARKS.md``).
     Conflict constraints are generated lazily, from the conflict edges among the pairs that a
@@ -50,18 +51,19 @@ Formulations (``formulation=``):
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
-import os
 import time
 
 import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
-from ..types import UNREACHABLE
-from .hungarian import count_conflicts, solve_mdta, total_distance
+from ..status import Status
+from ..constants import UNREACHABLE
+from .highs import Program, new_highs, pass_model
+from .highs import run as run_program
+from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
 
 #: Formulation names; ``None`` selects :data:`DEFAULT_FORMULATION`.
 FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "conflict-free")
@@ -78,9 +80,11 @@ class MctaResult:
       phi: ``int[N]`` goal of each robot (the best found; MDTA when nothing better was found or
         the program is infeasible).
       total: ``f(phi)``.
-      collisions: ``h(phi)``, colliding robot pairs (true count from ``A``).
-      status: ``"optimal"``, ``"time_limit"`` (``phi`` is the best found, ``mip_gap`` its gap)
-        or ``"infeasible"`` (conflict-free program only).
+      collisions: ``h(phi)``, colliding robot pairs (true count from ``A``, or from the
+        ``conflicts`` function of the lazy formulation).
+      status: :attr:`Status.OK` (optimal), :attr:`Status.TIME_LIMIT` (``phi`` is the best
+        found, ``mip_gap`` its gap) or :attr:`Status.NO_COLLISION_FREE_PLAN` (the
+        conflict-free program is infeasible: every assignment collides).
       formulation: the formulation used.
       mip_gap: relative gap of the returned objective to the proven bound (0 when optimal).
       build_time: seconds spent building programs (arrays and ``passModel``).
@@ -91,7 +95,7 @@ class MctaResult:
     phi: np.ndarray
     total: int
     collisions: int
-    status: str
+    status: Status
     formulation: str
     mip_gap: float = 0.0
     build_time: float = 0.0
@@ -115,123 +119,6 @@ def conflict_edges(A: np.ndarray) -> np.ndarray:
     return np.stack([q, r], axis=1)
 
 
-# ---------------------------------------------------------------------------------------------
-# HiGHS plumbing
-
-
-_BANNER_SHOWN = False
-
-
-@contextlib.contextmanager
-def _quiet_fd1():
-    """Swallow what C++ writes on stdout (HiGHS prints a banner at its first construction)."""
-    try:
-        fd = os.dup(1)
-    except OSError:  # no stdout to protect
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(fd, 1)
-        os.close(fd)
-
-
-def _new_highs(time_limit: float | None):
-    global _BANNER_SHOWN
-    import highspy
-
-    if not _BANNER_SHOWN:
-        import sys
-
-        sys.stdout.flush()
-        with _quiet_fd1():
-            h = highspy.Highs()
-        _BANNER_SHOWN = True
-    else:
-        h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("mip_rel_gap", 0.0)
-    h.setOptionValue("mip_abs_gap", 0.5)  # objectives are integers
-    if time_limit is not None:
-        h.setOptionValue("time_limit", float(max(time_limit, 1e-3)))
-    return h
-
-
-@dataclasses.dataclass
-class _Program:
-    """A mixed-integer program ``min c x + offset``, ``row_lo <= M x <= row_hi``."""
-
-    c: np.ndarray
-    offset: float
-    M: sp.csc_matrix
-    row_lo: np.ndarray
-    row_hi: np.ndarray
-    col_lo: np.ndarray
-    col_hi: np.ndarray
-    integer: np.ndarray  # bool[n]
-
-
-def _pass(h, prog: _Program) -> None:
-    """Load ``prog`` into the Highs object ``h``."""
-    import highspy
-
-    lp = highspy.HighsLp()
-    n, m = len(prog.c), len(prog.row_lo)
-    lp.num_col_, lp.num_row_ = n, m
-    lp.col_cost_ = prog.c.astype(np.float64)
-    lp.offset_ = float(prog.offset)
-    lp.col_lower_ = prog.col_lo.astype(np.float64)
-    lp.col_upper_ = prog.col_hi.astype(np.float64)
-    lp.row_lower_ = prog.row_lo.astype(np.float64)
-    lp.row_upper_ = prog.row_hi.astype(np.float64)
-    M = prog.M.tocsc()
-    M.sort_indices()
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
-    lp.a_matrix_.start_ = M.indptr.astype(np.int32)
-    lp.a_matrix_.index_ = M.indices.astype(np.int32)
-    lp.a_matrix_.value_ = M.data.astype(np.float64)
-    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
-                       for b in prog.integer]
-    h.passModel(lp)
-
-
-def _run(prog: _Program, time_limit: float | None, start: np.ndarray | None = None):
-    """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``."""
-    import highspy
-
-    t0 = time.perf_counter()
-    h = _new_highs(time_limit)
-    _pass(h, prog)
-    if start is not None:
-        sol = highspy.HighsSolution()
-        sol.col_value = start.astype(np.float64).tolist()
-        sol.value_valid = True
-        h.setSolution(sol)
-    t1 = time.perf_counter()
-    h.run()
-    t2 = time.perf_counter()
-    status = h.getModelStatus()
-    info = h.getInfo()
-    MS = highspy.HighsModelStatus
-    if status == MS.kOptimal:
-        code = "optimal"
-    elif status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
-        code = "infeasible"
-    elif status in (MS.kTimeLimit, MS.kInterrupt, MS.kIterationLimit, MS.kSolutionLimit):
-        code = "time_limit"
-    else:
-        raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)}")
-    has_x = info.primal_solution_status == 2  # kSolutionStatusFeasible
-    x = np.asarray(h.getSolution().col_value) if has_x and code != "infeasible" else None
-    obj = float(info.objective_function_value) if x is not None else math.inf
-    gap = 0.0 if code == "optimal" else (float(info.mip_gap) if x is not None else math.inf)
-    return x, code, obj, gap, t1 - t0, t2 - t1
-
-
 def _assignment_rows(N: int, n_cols: int) -> tuple[sp.csr_matrix, np.ndarray]:
     """(4.28), (4.29): each goal to one robot, each robot to one goal, over ``phi`` columns."""
     Q = N * N
@@ -253,7 +140,7 @@ def _decode(x: np.ndarray, N: int) -> np.ndarray:
 
 
 def _program(D, n_extra: int, extra_cost, offset, rows_le, extra_lo, extra_hi, extra_int,
-             assign_cost=None) -> _Program:
+             assign_cost=None) -> Program:
     """Assemble: ``phi`` columns then ``n_extra`` columns; ``rows_le`` is a list of
     ``(matrix over all columns, lo, hi)`` blocks, the assignment rows are appended."""
     N = D.shape[0]
@@ -268,14 +155,14 @@ def _program(D, n_extra: int, extra_cost, offset, rows_le, extra_lo, extra_hi, e
     lo = np.concatenate([b[1] for b in rows_le] + [ra])
     hi = np.concatenate([b[2] for b in rows_le] + [ra])
     plo, phi_hi = _phi_bounds(D)
-    return _Program(
+    return Program(
         c=c, offset=offset, M=sp.vstack(blocks, format="csc"), row_lo=lo, row_hi=hi,
         col_lo=np.concatenate([plo, extra_lo]), col_hi=np.concatenate([phi_hi, extra_hi]),
         integer=np.concatenate([np.ones(Q, bool), np.asarray(extra_int, bool)]),
     )
 
 
-def _build_adjacency(D, A, W) -> _Program:
+def _build_adjacency(D, A, W) -> Program:
     """(4.25)-(4.30)."""
     N = D.shape[0]
     Q = N * N
@@ -304,7 +191,7 @@ def _edge_matrix(edges: np.ndarray, Q: int, n_extra: int, sign: float) -> sp.csr
     return sp.csr_matrix((vals, (rows, cols)), shape=(E, Q + n_extra))
 
 
-def _build_incidence(D, A, W) -> _Program:
+def _build_incidence(D, A, W) -> Program:
     """(4.12)-(4.18)."""
     N = D.shape[0]
     Q = N * N
@@ -320,7 +207,7 @@ def _build_incidence(D, A, W) -> _Program:
     )
 
 
-def _build_product(D, A, W) -> _Program:
+def _build_product(D, A, W) -> Program:
     """(4.31)-(4.39) with ``y_{q,r}`` for the ordered pairs of assignments ``q, r`` that are
     adjacent in the conflict graph.  A pair with ``a_qr = 0`` has no cost and its constraints
     (4.35)-(4.37) hold for ``y = phi_q phi_r`` whatever ``phi``: leaving its ``y`` out changes
@@ -349,12 +236,12 @@ def _build_product(D, A, W) -> _Program:
     )
 
 
-def _build_conflict_free(D, A) -> _Program:
+def _build_conflict_free(D, A) -> Program:
     """(B.6)-(B.10): ``phi_a + phi_b <= 1`` for every conflict edge."""
     return _packing(D, conflict_edges(A))
 
 
-def _packing(D, edges: np.ndarray) -> _Program:
+def _packing(D, edges: np.ndarray) -> Program:
     """(B.6) restricted to ``edges``: ``phi_a + phi_b <= 1``."""
     N = D.shape[0]
     Q = N * N
@@ -366,7 +253,7 @@ def _packing(D, edges: np.ndarray) -> _Program:
                     np.zeros(0), np.zeros(0), np.zeros(0, bool))
 
 
-def _build_lazy(D, W, edges: np.ndarray) -> _Program:
+def _build_lazy(D, W, edges: np.ndarray) -> Program:
     N = D.shape[0]
     Q = N * N
     E = len(edges)
@@ -385,17 +272,20 @@ def _start_vector(phi: np.ndarray, N: int, n_extra: int, extra=None) -> np.ndarr
     return x
 
 
-def _used_edges(A: np.ndarray, phi: np.ndarray) -> set[tuple[int, int]]:
+def _count(conflicts, phi: np.ndarray) -> int:
+    """``h(phi)``, eq. (4.20), from ``conflicts(phi)`` (``bool[N, N]``, symmetric)."""
+    return int(np.triu(conflicts(phi), 1).sum())
+
+
+def _used_edges(conflicts, phi: np.ndarray) -> set[tuple[int, int]]:
     """Conflict edges ``(q, r)``, ``q < r``, among the assignment pairs ``phi`` uses."""
     N = len(phi)
-    r = np.arange(N)
-    pair = np.asarray(A)[r[:, None], phi[:, None], r[None, :], phi[None, :]]
-    i, k = np.nonzero(np.triu(pair, 1))
+    i, k = np.nonzero(np.triu(conflicts(phi), 1))
     q1, q2 = i * N + phi[i], k * N + phi[k]
     return {(int(min(a, b)), int(max(a, b))) for a, b in zip(q1, q2, strict=True)}
 
 
-def _packing_rounds(D, A, working, deadline):
+def _packing_rounds(D, conflicts, working, deadline):
     """Phase 1 of ``"lazy"``: ``(phi | None, build, solve, rounds, status)``; ``phi`` is None
     when the conflict-free program is infeasible (at least one collision is unavoidable)."""
     import highspy
@@ -405,8 +295,8 @@ def _packing_rounds(D, A, working, deadline):
     t0 = time.perf_counter()
     edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
     prog = _packing(D, edges)
-    h = _new_highs(None)
-    _pass(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
+    h = new_highs(None)
+    pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
     build = time.perf_counter() - t0
     solve, rounds, is_mip = 0.0, 0, False
     MS = highspy.HighsModelStatus
@@ -414,17 +304,19 @@ def _packing_rounds(D, A, working, deadline):
         if deadline is not None:
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
-                return np.zeros(0), build, solve, rounds, "time_limit"
+                return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
             h.setOptionValue("time_limit", float(remaining))
         t1 = time.perf_counter()
         h.run()
         solve += time.perf_counter() - t1
         rounds += 1
         status = h.getModelStatus()
-        if status == MS.kInfeasible:
-            return None, build, solve, rounds, "infeasible"
+        if status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
+            return None, build, solve, rounds, Status.NO_COLLISION_FREE_PLAN
+        if status == MS.kTimeLimit:
+            return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
         if status != MS.kOptimal:
-            return np.zeros(0), build, solve, rounds, "time_limit"
+            raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
         x = np.asarray(h.getSolution().col_value)[:Q]
         if not is_mip and np.abs(x - np.round(x)).max() > 1e-6:
             h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
@@ -432,13 +324,13 @@ def _packing_rounds(D, A, working, deadline):
             is_mip = True
             continue
         phi = _decode(x, N)
-        if count_conflicts(A, phi) == 0:
-            return phi, build, solve, rounds, "optimal"
+        if _count(conflicts, phi) == 0:
+            return phi, build, solve, rounds, Status.OK
         if is_mip:  # back to the LP for the next round
             h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
                                     np.full(Q, highspy.HighsVarType.kContinuous))
             is_mip = False
-        new = _used_edges(A, phi) - working
+        new = _used_edges(conflicts, phi) - working
         working |= new
         t1 = time.perf_counter()
         add = np.array(sorted(new), dtype=np.int64).reshape(-1, 2)
@@ -449,15 +341,15 @@ def _packing_rounds(D, A, working, deadline):
         build += time.perf_counter() - t1
 
 
-def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
+def _solve_lazy(D, conflicts, deadline) -> MctaResult:
     N = D.shape[0]
     phi0 = solve_mdta(D)
-    h0 = count_conflicts(A, phi0)
+    h0 = _count(conflicts, phi0)
     if h0 == 0:
-        return MctaResult(phi0, total_distance(D, phi0), 0, "optimal", "lazy", rounds=0)
+        return MctaResult(phi0, total_distance(D, phi0), 0, Status.OK, "lazy", rounds=0)
     W = penalty_weight(D)
     best_phi, best_obj = phi0, total_distance(D, phi0) + W * h0
-    working = _used_edges(A, phi0)
+    working = _used_edges(conflicts, phi0)
     build = solve = 0.0
     rounds = 0
     # Phase 1: the conflict-free program (B.6) over the working set.  A collision-free optimum
@@ -465,80 +357,89 @@ def _solve_lazy(D, A, time_limit, deadline) -> MctaResult:
     # avoids even the working set's conflicts).  Infeasible: at least one collision, phase 2.
     # One HiGHS model throughout: rows are added and the LP re-solved from the last basis; it is
     # made integer only once its LP optimum is fractional.
-    result = _packing_rounds(D, A, working, deadline)
+    result = _packing_rounds(D, conflicts, working, deadline)
     build, solve, rounds = result[1:4]
     if result[0] is not None:
         phi, status = result[0], result[4]
-        return _lazy_result(D, A, phi if status == "optimal" else best_phi, status,
-                            0.0 if status == "optimal" else math.inf, build, solve, rounds)
+        return _lazy_result(D, conflicts, phi if status == Status.OK else best_phi, status,
+                            0.0 if status == Status.OK else math.inf, build, solve, rounds)
     # Phase 2: the penalty program over the working set (at least one collision is unavoidable).
     lower = -math.inf
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0)
-            return _lazy_result(D, A, best_phi, "time_limit", gap, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
         edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
         prog = _build_lazy(D, W, edges)
         # Warm start: the best assignment so far, with its y_e = phi_a phi_b.
         xb = _start_vector(best_phi, N, 0)
         start = _start_vector(best_phi, N, len(edges), xb[edges[:, 0]] * xb[edges[:, 1]])
-        x, code, obj, gap, tb, ts = _run(prog, remaining, start)
+        x, code, obj, gap, tb, ts = run_program(prog, remaining, start)
         build, solve, rounds = build + tb, solve + ts, rounds + 1
         if x is None:  # time limit before any solution: keep the best so far
-            return _lazy_result(D, A, best_phi, "time_limit", math.inf, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, math.inf, build, solve, rounds)
         phi = _decode(x, N)
-        true_obj = total_distance(D, phi) + W * count_conflicts(A, phi)
+        true_obj = total_distance(D, phi) + W * _count(conflicts, phi)
         if true_obj < best_obj:
             best_phi, best_obj = phi, true_obj
-        if code == "optimal":
+        if code == Status.OK:
             lower = max(lower, round(obj))
-        if code != "optimal":
+        if code != Status.OK:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0) if lower > -math.inf else gap
-            return _lazy_result(D, A, best_phi, "time_limit", gap, build, solve, rounds)
-        new = _used_edges(A, phi) - working
+            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
+        new = _used_edges(conflicts, phi) - working
         if not new or best_obj <= lower:
-            return _lazy_result(D, A, best_phi, "optimal", 0.0, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, Status.OK, 0.0, build, solve, rounds)
         working |= new
 
 
-def _lazy_result(D, A, phi, status, gap, build, solve, rounds) -> MctaResult:
-    return MctaResult(phi, total_distance(D, phi), count_conflicts(A, phi), status, "lazy",
+def _lazy_result(D, conflicts, phi, status, gap, build, solve, rounds) -> MctaResult:
+    return MctaResult(phi, total_distance(D, phi), _count(conflicts, phi), status, "lazy",
                       float(gap), build, solve, rounds)
 
 
-def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
-               time_limit: float | None = None) -> MctaResult:
+def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str | None = None,
+               time_limit: float | None = None, conflicts=None) -> MctaResult:
     """Solve MCTA (or the conflict-free program) for one deployment.
 
     Args:
       D: ``int[N, N]`` distances (eq. 4.4).
-      A: ``bool[N, N, N, N]`` conflict-graph adjacency (eq. 4.19).
+      A: ``bool[N, N, N, N]`` conflict-graph adjacency (eq. 4.19); every formulation but
+        ``"lazy"`` needs it.
+      conflicts: for ``"lazy"`` instead of ``A``: ``conflicts(phi) -> bool[N, N]``, the
+        conflict graph restricted to the pairs ``(i, phi_i)`` (``A[i, phi_i, k, phi_k]``), the
+        only rows that the lazy programs use.
       formulation: one of :data:`FORMULATIONS`; ``None`` is :data:`DEFAULT_FORMULATION`.
       time_limit: seconds for the whole solve (HiGHS's ``time_limit``); ``None`` for none.
 
     Returns:
       :class:`MctaResult`.  At a time limit, ``phi`` is the best assignment found (MDTA if
-      HiGHS found none) with status ``"time_limit"`` and its gap.
+      HiGHS found none) with :attr:`Status.TIME_LIMIT` and its gap.
 
     Raises:
-      SolverError: unknown formulation, or ``"product"`` with more than
-        :data:`PRODUCT_MAX_N` robots.
+      SolverError: unknown formulation, a formulation other than ``"lazy"`` without ``A``,
+        or ``"product"`` with more than :data:`PRODUCT_MAX_N` robots.
     """
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
     if formulation not in FORMULATIONS:
         raise SolverError(f"unknown MCTA formulation {formulation!r}: use one of "
                           f"{', '.join(FORMULATIONS)}")
     D = np.asarray(D)
-    A = np.asarray(A, dtype=bool)
     N = D.shape[0]
+    if formulation == "lazy" and conflicts is not None:
+        return _solve_lazy(D, conflicts, None if time_limit is None
+                           else time.perf_counter() + time_limit)
+    if A is None:
+        raise SolverError(f"the {formulation!r} formulation needs the conflict graph A")
+    A = np.asarray(A, dtype=bool)
     if formulation == "product" and N > PRODUCT_MAX_N:
         raise SolverError(f"the product formulation (4.31) has N^4 = {N ** 4} binaries: "
                           f"refused above N = {PRODUCT_MAX_N} robots (got N = {N}); use "
                           "'lazy', 'adjacency' or 'incidence'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if formulation == "lazy":
-        return _solve_lazy(D, A, time_limit, deadline)
+        return _solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline)
     t0 = time.perf_counter()
     W = penalty_weight(D)
     if formulation == "adjacency":
@@ -551,13 +452,13 @@ def solve_mcta(D: np.ndarray, A: np.ndarray, *, formulation: str | None = None,
         prog = _build_conflict_free(D, A)
     t_arrays = time.perf_counter() - t0
     remaining = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
-    x, code, obj, gap, tb, ts = _run(prog, remaining)
+    x, code, obj, gap, tb, ts = run_program(prog, remaining)
     build = t_arrays + tb
     if x is None:
         phi = solve_mdta(D)
-        if code == "optimal":  # cannot happen: optimal always has a solution
-            code = "time_limit"
-        gap = 0.0 if code == "infeasible" else math.inf
+        if code == Status.OK:  # cannot happen: optimal always has a solution
+            code = Status.TIME_LIMIT
+        gap = 0.0 if code == Status.NO_COLLISION_FREE_PLAN else math.inf
     else:
         phi = _decode(x, N)
     return MctaResult(phi, total_distance(D, phi), count_conflicts(A, phi), code, formulation,

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import SolverError
-from ..types import UNREACHABLE
+from ..constants import UNREACHABLE
 from .comm import MessageCounter, check_connected
 
 #: No winner recorded for a goal (``z_ij = -1``, Algorithm 10 line 4).

@@ -84,10 +84,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import SolverError
-from ..paths.complete import WAIT_OPTIONS, goal_distances, neighbour_lists, tswap
+from ..paths.complete import goal_distances, neighbour_lists, tswap
 from ..paths.modify import RobotState
 from ..status import Status
-from ..types import UNREACHABLE
+from ..constants import UNREACHABLE
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .pairwise import StepContext, modify_pair, monitor_key
@@ -174,7 +174,7 @@ class Robot:
 
     @property
     def x(self) -> int:
-        return self.state.start
+        return self.state.vertex
 
     def at_goal(self) -> bool:
         return len(self.state.path) == 1
@@ -189,7 +189,7 @@ class Robot:
         """
         self.trajectory.extend([self.x] * (t + 1 - len(self.trajectory)))
         s = self.state
-        self.state = dataclasses.replace(s, start=s.path[1], path=s.path[1:])
+        self.state = dataclasses.replace(s, vertex=s.path[1], path=s.path[1:])
         self.trajectory.append(self.x)
 
 
@@ -354,7 +354,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
         for r, p in zip(robots, paths, strict=True):
             rest = r.state.path
             if rest is None:
-                rest = ctx.state(r.index, r.state.goal, frozenset(), start=r.x).path
+                rest = ctx.state(r.index, r.state.goal, frozenset(), vertex=r.x).path
             if rest is not None and len(rest) > 1:  # else at its goal, or its goal lies in
                 p.extend([r.x] * (t + 1 - len(p)))  # another component of the roadmap
                 p.extend(rest[1:])
@@ -405,7 +405,7 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
         if len(p) > 1:  # moved: record the steps it stood still, then its TSWAP moves
             r.trajectory.extend([r.x] * (t + 1 - len(r.trajectory)))
             r.trajectory.extend(p[1:])
-        r.state = dataclasses.replace(r.state, start=p[-1], goal=int(j), path=(p[-1],))
+        r.state = dataclasses.replace(r.state, vertex=p[-1], goal=int(j), path=(p[-1],))
         r.arrived = True
     return ""
 
@@ -421,7 +421,7 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
     counters["alg7_calls"] += 1
     counters["gm_iterations"] += len(out.applied)
     counters["goal_exchanges"] += sum(o.swap for o in out.applied)
-    counters["edge_removals"] += sum(o.modify is not None and o not in WAIT_OPTIONS
+    counters["edge_removals"] += sum(o.modify is not None and not o.wait
                                      for o in out.applied)
     counters["waits"] += out.waits_i + out.waits_k
     if not out.ok:

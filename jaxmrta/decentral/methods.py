@@ -20,7 +20,7 @@ import numpy as np
 
 from ..assign.hungarian import assignment_conflicts, lower_bound
 from ..errors import SolverError, check_semantics
-from ..paths.graphs import colliding_pairs
+from ..paths.graphs import collisions
 from ..plan import Plan, default_stats, make_plan
 from ..status import Status
 from .cbaa import local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
@@ -81,7 +81,7 @@ def _initial_collisions(evaluation, phi, semantics: str) -> int:
     if A is not None:
         return int(np.triu(assignment_conflicts(np.asarray(A), phi), 1).sum())
     paths = [trajectory(evaluation, i, int(j)) or () for i, j in enumerate(phi)]
-    return len(colliding_pairs([p for p in paths if p], semantics))
+    return len(collisions([p for p in paths if p], semantics))
 
 
 def solve_decentralized(instance, evaluation=None, options=None, initial: str = "mdta") -> Plan:

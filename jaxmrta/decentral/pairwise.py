@@ -16,8 +16,8 @@ Rules beside the listing, each where the thesis leaves a choice:
   graph only grows, so ``(goal, |gamma_i|)``, :func:`monitor_key`, names that state).  Every
   change then moves a robot to a state it has not held this step, so a step always ends.
 * **Waits** (``allow_wait``): the wait options of the centralized method
-  (:data:`jaxmrta.paths.complete.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
-  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.complete.wait_candidates`: a candidate
+  (:data:`jaxmrta.paths.modify.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
+  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.modify.evaluate_options` over them: a candidate
   when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times, ties to the
   lower option number), for a movable robot with wait budget left, each use spending one.
   A wait that only *postpones* the conflict (:func:`postpones`: the pair then first collides
@@ -33,9 +33,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ..paths.complete import WAIT_OPTIONS, wait_candidates
 from ..paths.modify import (
     TABLE_4_1,
+    WAIT_OPTIONS,
     Option,
     PathContext,
     RobotState,
@@ -79,16 +79,16 @@ class StepContext(PathContext):
         return super().distances(goal, removed)
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
-              start: int | None = None) -> RobotState:
-        key = (robot, goal, removed, start)
+              vertex: int | None = None) -> RobotState:
+        key = (robot, goal, removed, vertex)
         s = self._states.get(key)
         if s is None:
             if (self._trajectory is not None and not removed
-                    and (start is None or int(start) == self.starts[robot])):
+                    and (vertex is None or int(vertex) == self.starts[robot])):
                 s = RobotState(robot, self.starts[robot], goal, frozenset(),
                                self._trajectory(robot, goal))
             else:
-                s = super().state(robot, goal, removed, start)
+                s = super().state(robot, goal, removed, vertex)
             self._states[key] = s
         return s
 
@@ -206,7 +206,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
         col = ctx.first_collision(si, sk)
         candidates = evaluate_options(ctx, si, sk, col, options)
         if col is not None and any(budget):
-            candidates += [c for c in wait_candidates(ctx, si, sk, col)
+            candidates += [c for c in evaluate_options(ctx, si, sk, col, WAIT_OPTIONS)
                            if movable[c.option.modify] and budget[c.option.modify] > 0
                            and not postpones(ctx, c, col)]
         allowed = [c for c in candidates
@@ -223,7 +223,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
         applied.append(best.option)
         if best.option.number == 1:
             break
-        if best.option in WAIT_OPTIONS:
+        if best.option.wait:
             budget[best.option.modify] -= 1
         si, sk = best.state_i, best.state_k
         held_i.add(monitor_key(si))

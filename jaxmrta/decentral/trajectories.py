@@ -21,7 +21,7 @@ import numpy as np
 
 from ..paths.complete import goal_distances
 from ..paths.graphs import canonical_path
-from ..types import NO_VERTEX, UNREACHABLE
+from ..constants import NO_VERTEX, UNREACHABLE
 
 
 class HostEvaluation:

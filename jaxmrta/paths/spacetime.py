@@ -40,7 +40,7 @@ from __future__ import annotations
 import heapq
 from collections.abc import Sequence
 
-from ..types import UNREACHABLE
+from ..constants import UNREACHABLE
 
 
 class Reservations:
