@@ -16,6 +16,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 def _tests_on_path(monkeypatch):
     if HERE not in sys.path:
         monkeypatch.syspath_prepend(HERE)
+    monkeypatch.setenv("JAXMRTA_STUDY_SOLVERS", "test_study_fake:fake_solve")
 
 
 def test_study_then_report_exports_and_figures(tmp_path, capsys):

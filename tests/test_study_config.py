@@ -114,9 +114,9 @@ def test_deployments_are_reproducible_per_trial_and_connected_when_decentralized
 
 
 def test_unconnectable_radius_is_a_clear_error(monkeypatch):
-    from jaxmrta.study import runner
+    from jaxmrta.study import deployments
 
-    monkeypatch.setattr(runner, "MAX_ATTEMPTS", 5)
+    monkeypatch.setattr(deployments, "MAX_ATTEMPTS", 5)
     cfg = config_from_dict({**BASE, "robots": [3], "methods": ["dec-mdta+gm"], "rcom": [0.5]})
     with pytest.raises(ConfigError, match="no connected deployment"):
         sample_group(cfg, cfg.roadmap("grid:6x6"), 3)

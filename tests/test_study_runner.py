@@ -28,6 +28,7 @@ def _tests_on_path(monkeypatch):
     # Spawned workers inherit the environment: let them import the fake solver.
     path = os.environ.get("PYTHONPATH", "")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join(p for p in (HERE, ROOT, path) if p))
+    monkeypatch.setenv("JAXMRTA_STUDY_SOLVERS", "test_study_fake:fake_solve")
     if HERE not in sys.path:
         monkeypatch.syspath_prepend(HERE)
 

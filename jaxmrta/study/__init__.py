@@ -8,9 +8,10 @@ solvers (workers) -> store -> stats -> figures and report.
 from .config import StudyConfig as StudyConfig
 from .config import config_from_dict as config_from_dict
 from .config import load_config as load_config
+from .config import register_solver as register_solver
+from .deployments import communication_connected as communication_connected
+from .deployments import sample_group as sample_group
 from .runner import StudyResult as StudyResult
-from .runner import communication_connected as communication_connected
 from .runner import run_study as run_study
-from .runner import run_trial as run_trial
-from .runner import sample_group as sample_group
 from .store import Store as Store
+from .trial import run_trial as run_trial

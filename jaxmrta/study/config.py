@@ -15,8 +15,17 @@ decentralized methods (names starting ``dec-``) once per communication radius ``
     time_limit = 60              # seconds per solve (optional)
     disjoint = true              # no goal on a start vertex (sample_deployments' default)
     chunk = 8                    # deployments per device batch (optional; default ~8 MB of A)
-    solver = "jaxmrta.solve:solve"     # the solve function, "module:attribute" (optional)
-    [options."dec-mcta+gm"]      # extra keyword options of one method (optional)
+    solver = "jaxmrta.solve:solve"     # a registered solve function (optional, see below)
+    connect_rcom = 4             # radius the deployments must be connected at (optional)
+    [options."mcta+gm"]          # keyword options of one method (optional), as solve() takes
+    formulation = "adjacency"    # them: each must be one the method accepts
+
+Everything is checked when the config loads, and a bad value is a one-line
+:class:`~jaxmrta.errors.ConfigError` naming the key: numbers must be finite, ``robots`` and
+``rcom`` must not repeat, ``name`` starts with a letter or digit (the results go to
+``results/NAME``, never elsewhere), and ``solver`` must be registered: ``jaxmrta.solve:solve``,
+or a ``module:attribute`` listed in :data:`SOLVERS_ENV` (comma-separated) or added with
+:func:`register_solver` -- a config file alone never makes the runner import other code.
 
 Every row of the store carries a *config hash*: a digest of everything that determines it
 apart from the method name and trial index (roadmap geometry, N, seed, semantics, deployment
@@ -30,10 +39,12 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import tomllib
 
-from ..errors import ConfigError, JaxmrtaError
+from ..assign.mcta import FORMULATIONS
+from ..errors import ConfigError, JaxmrtaError, SemanticsError, check_semantics
 from ..roadmap import Roadmap, parse_spec
 from ..solve import METHODS
 
@@ -46,6 +57,27 @@ DECENTRALIZED = tuple(m for m in METHODS if m.startswith("dec-"))
 
 #: Figure layouts (jaxmrta.study.figures), named after the thesis figures they redraw.
 FIGURES = ("fig6_2", "fig6_3", "fig6_4", "fig6_5", "fig6_6", "fig6_7")
+
+#: The default solve function (its name is part of every config hash).
+DEFAULT_SOLVER = "jaxmrta.solve:solve"
+#: Environment variable naming further solve functions a config may use, comma-separated.
+SOLVERS_ENV = "JAXMRTA_STUDY_SOLVERS"
+_SOLVERS: set[str] = {DEFAULT_SOLVER}
+
+
+def register_solver(path: str) -> None:
+    """Allow study configs to name the solve function ``"module:attribute"``."""
+    _SOLVERS.add(path)
+
+
+def check_solver(path: str) -> str:
+    """``path`` when it names a registered solve function; :class:`ConfigError` otherwise."""
+    known = _SOLVERS | {p.strip() for p in os.environ.get(SOLVERS_ENV, "").split(",") if p.strip()}
+    if path not in known:
+        raise ConfigError(f"'solver' {path!r} is not a registered solve function (known: "
+                          f"{', '.join(sorted(known))}; see {SOLVERS_ENV})")
+    return path
+
 
 _KEYS = {
     "name", "description", "figures", "trials", "seed", "semantics", "roadmaps", "robots",
@@ -91,7 +123,7 @@ class StudyConfig:
     time_limit: float | None = None
     disjoint: bool = True
     chunk: int | None = None
-    solver: str = "jaxmrta.solve:solve"
+    solver: str = DEFAULT_SOLVER
     options: dict = dataclasses.field(default_factory=dict)
     figures: tuple[str, ...] = ()
     description: str = ""
@@ -141,6 +173,8 @@ class StudyConfig:
                             "rcom": R, "options": [list(o) for o in opts],
                             "time_limit": self.time_limit, "solver": self.solver,
                         }
+                        if self.resample_rcom is not None:
+                            key["redraw"] = "starts"  # jaxmrta.study.deployments
                         digest = hashlib.sha256(
                             json.dumps(key, sort_keys=True, default=str).encode()
                         ).hexdigest()[:16]
@@ -200,8 +234,10 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
         if key not in data:
             raise ConfigError(f"{where}: missing key {key!r}")
     name = data["name"]
-    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "._-" for c in name):
-        raise ConfigError(f"{where}: 'name' must be letters, digits, '.', '_' or '-', got {name!r}")
+    if (not isinstance(name, str) or not name or not name[0].isalnum()
+            or not all(c.isalnum() or c in "._-" for c in name)):
+        raise ConfigError(f"{where}: 'name' must be letters, digits, '.', '_' or '-', starting "
+                          f"with a letter or digit, got {name!r}")
 
     def integer(key, default, low=0):
         value = data.get(key, default)
@@ -215,8 +251,10 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     if chunk is not None:
         chunk = integer("chunk", None, 1)
     semantics = data.get("semantics", "vanish")
-    if semantics not in ("vanish", "stay"):
-        raise ConfigError(f"{where}: 'semantics' must be 'vanish' or 'stay', got {semantics!r}")
+    try:
+        check_semantics(semantics)
+    except SemanticsError as err:
+        raise ConfigError(f"{where}: 'semantics': {err}") from None
     roadmaps = _list(data, "roadmaps", str, where)
     if base_dir is not None:
         fixed = []
@@ -229,6 +267,8 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     robots = _list(data, "robots", int, where)
     if any(n < 1 for n in robots):
         raise ConfigError(f"{where}: 'robots' must be positive integers, got {robots}")
+    if len(set(robots)) != len(robots):
+        raise ConfigError(f"{where}: 'robots' lists a robot count twice: {robots}")
     methods = _list(data, "methods", str, where)
     known = CENTRALIZED + DECENTRALIZED
     for m in methods:
@@ -242,30 +282,42 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
         rcom = _list(data, "rcom", int | float, where)
         if not dec:
             raise ConfigError(f"{where}: 'rcom' is given but no decentralized (dec-) method is listed")
-        if any(r <= 0 for r in rcom):
-            raise ConfigError(f"{where}: 'rcom' must be positive, got {rcom}")
+        if not all(math.isfinite(r) and r > 0 for r in rcom):
+            raise ConfigError(f"{where}: 'rcom' must be positive finite numbers, got {rcom}")
+        if len(set(rcom)) != len(rcom):
+            raise ConfigError(f"{where}: 'rcom' lists a radius twice: {rcom}")
     elif dec:
         raise ConfigError(f"{where}: decentralized methods need 'rcom' (communication radii)")
     time_limit = data.get("time_limit")
     if time_limit is not None and (isinstance(time_limit, bool)
-                                   or not isinstance(time_limit, int | float) or time_limit <= 0):
-        raise ConfigError(f"{where}: 'time_limit' must be a positive number of seconds")
+                                   or not isinstance(time_limit, int | float)
+                                   or not math.isfinite(time_limit) or time_limit <= 0):
+        raise ConfigError(f"{where}: 'time_limit' must be a positive finite number of seconds, "
+                          f"got {time_limit!r}")
     disjoint = data.get("disjoint", True)
     if not isinstance(disjoint, bool):
         raise ConfigError(f"{where}: 'disjoint' must be true or false")
-    solver = data.get("solver", "jaxmrta.solve:solve")
+    solver = data.get("solver", DEFAULT_SOLVER)
     if not isinstance(solver, str) or ":" not in solver:
         raise ConfigError(f"{where}: 'solver' must be 'module:attribute', got {solver!r}")
+    try:
+        check_solver(solver)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from None
     options = data.get("options", {})
     if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
         raise ConfigError(f"{where}: 'options' must be a table of tables, one per method")
     for m in options:
         if m not in methods:
             raise ConfigError(f"{where}: options given for {m!r}, which 'methods' does not list")
+        if solver == DEFAULT_SOLVER:
+            _check_options(m, options[m], where)
     connect_rcom = data.get("connect_rcom")
     if connect_rcom is not None and (isinstance(connect_rcom, bool)
-                                     or not isinstance(connect_rcom, int | float)):
-        raise ConfigError(f"{where}: 'connect_rcom' must be a number")
+                                     or not isinstance(connect_rcom, int | float)
+                                     or not math.isfinite(connect_rcom) or connect_rcom <= 0):
+        raise ConfigError(f"{where}: 'connect_rcom' must be a positive finite number, "
+                          f"got {connect_rcom!r}")
     figures = _list(data, "figures", str, where) if "figures" in data else []
     for f in figures:
         if f not in FIGURES:
@@ -284,6 +336,23 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     except JaxmrtaError as err:
         raise ConfigError(f"{where}: {err}") from None
     return cfg
+
+
+def _check_options(method: str, opts: dict, where: str) -> None:
+    """Each option of ``[options."METHOD"]`` must be one that ``solve(..., method)`` takes."""
+    entry = METHODS[method]
+    accepted = set(entry.options) - {"rcom"} | ({"formulation"} if entry.formulation else set())
+    for key, value in opts.items():
+        at = f"{where}: [options.{json.dumps(method)}] {key!r}"
+        if key == "rcom":
+            raise ConfigError(f"{at}: give radii in the top-level 'rcom' list")
+        if key not in accepted:
+            raise ConfigError(f"{at}: unknown option of {method!r} (accepted: "
+                              f"{', '.join(sorted(accepted)) or 'none'})")
+        if key == "formulation" and value not in FORMULATIONS:
+            raise ConfigError(f"{at}: must be one of {', '.join(FORMULATIONS)}, got {value!r}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"{at}: must be finite, got {value!r}")
 
 
 def load_config(path: str | os.PathLike) -> StudyConfig:

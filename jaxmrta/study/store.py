@@ -18,8 +18,14 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import sqlite3
+import threading
 import time
+import urllib.parse
+import uuid
+
+from ..errors import JaxmrtaError
 
 #: Plan fields and stats that get a column of their own, with their SQL type.
 MEASURES: tuple[tuple[str, str], ...] = (
@@ -64,6 +70,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("error", "TEXT"),
     *MEASURES,
     ("solve_time", "REAL"),
+    ("evaluation_time", "REAL"),
     ("stats", "TEXT"),
     ("host", "TEXT"),
     ("pid", "INTEGER"),
@@ -74,26 +81,106 @@ COLUMN_NAMES = tuple(c for c, _ in COLUMNS)
 #: Columns that depend on the machine or the clock, not on the seed (left out when two runs'
 #: rows are compared).
 NONDETERMINISTIC = frozenset({"wall_time", "execution_time", "assign_time", "gm_time",
-                              "ilp_build_time", "ilp_solve_time", "solve_time", "stats",
+                              "ilp_build_time", "ilp_solve_time", "solve_time", "evaluation_time", "stats",
                               "host", "pid", "finished_at"})
 
 
-class Store:
-    """A study database.  Open it in the process that writes (the runner's main process)."""
+#: Seconds after its owner's last heartbeat that a claim on a trial lapses.
+CLAIM_TTL = 120.0
+#: Seconds between the heartbeats of a running study's claims.
+CLAIM_HEARTBEAT = 15.0
 
-    def __init__(self, path: str | os.PathLike, *, timeout: float = 60.0):
+
+def owner_id() -> str:
+    """``host:pid:token`` naming this process as the owner of claims."""
+    return f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
+
+
+def _owner_alive(owner: str) -> bool:
+    """False for an owner on this host whose process is gone; True otherwise."""
+    host, _, rest = owner.partition(":")
+    pid = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _fail(path: str, err: BaseException, doing: str) -> JaxmrtaError:
+    text = " ".join(str(getattr(err, "strerror", None) or err).split()) or type(err).__name__
+    return JaxmrtaError(f"cannot {doing} the study database {path!r}: {text}")
+
+
+class Store:
+    """A study database.  Open it in the process that writes (the runner's main process).
+
+    ``readonly=True`` opens an existing file as ``file:PATH?mode=ro``: nothing is created or
+    changed, not even a journal; a file that is not a study store (no ``rows`` table) is
+    refused with a one-line :class:`~jaxmrta.errors.JaxmrtaError`.  A writable store gets the
+    columns of :data:`COLUMNS` that an older store lacks (``ALTER TABLE ... ADD COLUMN``:
+    their old rows read ``NULL``) and a ``claims`` table.
+
+    Claims.  Two studies may share one database: before a trial is evaluated its runner
+    claims the trial's missing runs (:meth:`claim`, one transaction), skipping those another
+    live owner holds or that are stored; a claim lapses :data:`CLAIM_TTL` seconds after its
+    owner's last :meth:`heartbeat`, or at once when its owner was a process on this host
+    that no longer exists, and a stored row releases its claim.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, timeout: float = 60.0, readonly: bool = False):
         self.path = os.fspath(path)
-        folder = os.path.dirname(os.path.abspath(self.path))
-        os.makedirs(folder, exist_ok=True)
-        self.conn = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
-        self.conn.row_factory = sqlite3.Row
-        self.conn.execute("PRAGMA journal_mode=WAL")
-        self.conn.execute("PRAGMA synchronous=NORMAL")
-        cols = ", ".join(f"{c} {t}" for c, t in COLUMNS)
-        with self._transaction():
-            self.conn.execute(f"CREATE TABLE IF NOT EXISTS rows ({cols}, PRIMARY KEY ({', '.join(KEY)}))")
-            self.conn.execute("CREATE TABLE IF NOT EXISTS studies (study TEXT PRIMARY KEY, "
-                              "config TEXT, config_hashes TEXT, updated_at REAL)")
+        self.readonly = readonly
+        if readonly:
+            self.conn = self._open_readonly()
+            return
+        try:
+            folder = os.path.dirname(os.path.abspath(self.path))
+            os.makedirs(folder, exist_ok=True)
+            self.conn = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
+            self.conn.row_factory = sqlite3.Row
+            self._columns_of("sqlite_master")  # a file that is not a database fails here
+            self.conn.execute("PRAGMA journal_mode=WAL")
+            self.conn.execute("PRAGMA synchronous=NORMAL")
+            cols = ", ".join(f"{c} {t}" for c, t in COLUMNS)
+            with self._transaction():
+                self.conn.execute(f"CREATE TABLE IF NOT EXISTS rows ({cols}, "
+                                  f"PRIMARY KEY ({', '.join(KEY)}))")
+                self.conn.execute("CREATE TABLE IF NOT EXISTS studies (study TEXT PRIMARY KEY, "
+                                  "config TEXT, config_hashes TEXT, updated_at REAL)")
+                self.conn.execute("CREATE TABLE IF NOT EXISTS claims (study TEXT, config_hash "
+                                  "TEXT, method TEXT, trial INTEGER, owner TEXT, heartbeat REAL, "
+                                  f"PRIMARY KEY ({', '.join(KEY)}))")
+                have = self._columns_of("rows")
+                for c, t in COLUMNS:
+                    if c not in have:
+                        self.conn.execute(f"ALTER TABLE rows ADD COLUMN {c} {t.replace(' NOT NULL', '')}")
+        except (sqlite3.Error, OSError) as err:
+            raise _fail(self.path, err, "write") from None
+
+    def _open_readonly(self) -> sqlite3.Connection:
+        if not os.path.isfile(self.path):
+            raise JaxmrtaError(f"no study database at {self.path!r}")
+        uri = "file:" + urllib.parse.quote(os.path.abspath(self.path)) + "?mode=ro"
+        try:
+            conn = sqlite3.connect(uri, uri=True, isolation_level=None)
+            conn.row_factory = sqlite3.Row
+            self.conn = conn
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        except sqlite3.Error as err:
+            raise _fail(self.path, err, "read") from None
+        if "rows" not in tables or not set(KEY) <= self._columns_of("rows"):
+            conn.close()
+            raise JaxmrtaError(f"{self.path!r} is not a jaxmrta study database (no study rows)")
+        self._tables = tables
+        return conn
+
+    def _columns_of(self, table: str) -> set[str]:
+        return {r[1] for r in self.conn.execute(f"PRAGMA table_info({table})")}
 
     # -- writing ---------------------------------------------------------------------------
 
@@ -130,11 +217,51 @@ class Store:
         names = ", ".join(COLUMN_NAMES)
         marks = ", ".join("?" for _ in COLUMN_NAMES)
         values = [tuple(_sql(row.get(c)) for c in COLUMN_NAMES) for row in rows]
+        keys = [tuple(row.get(c) for c in KEY) for row in rows]
         with self._transaction():
             before = self.conn.total_changes
             self.conn.executemany(
                 f"INSERT INTO rows ({names}) VALUES ({marks}) ON CONFLICT DO NOTHING", values)
-            return self.conn.total_changes - before
+            inserted = self.conn.total_changes - before
+            self.conn.executemany("DELETE FROM claims WHERE study = ? AND config_hash = ? AND "
+                                  "method = ? AND trial = ?", keys)
+            return inserted
+
+    def claim(self, study: str, keys, owner: str) -> set[tuple[str, str, int]]:
+        """Claim the runs ``keys = [(config_hash, method, trial)]`` of ``study`` for ``owner``.
+
+        One transaction: lapsed claims are dropped, then every key that is neither stored nor
+        held by another owner is claimed.  Returns the keys now held by ``owner``.
+        """
+        now = time.time()
+        keys = [(h, m, int(t)) for h, m, t in keys]
+        with self._transaction():
+            held = {}
+            for h, m, t, o, beat in self.conn.execute(
+                    "SELECT config_hash, method, trial, owner, heartbeat FROM claims WHERE study = ?",
+                    (study,)):
+                held[(h, m, int(t))] = (o, beat)
+            lapsed = {o for o, beat in held.values()
+                      if o != owner and (beat < now - CLAIM_TTL or not _owner_alive(o))}
+            for o in lapsed:
+                self.conn.execute("DELETE FROM claims WHERE owner = ?", (o,))
+            done = self.done_keys(study)
+            mine = {k for k in keys if k not in done
+                    and (k not in held or held[k][0] == owner or held[k][0] in lapsed)}
+            self.conn.executemany(
+                "INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?)",
+                [(study, h, m, t, owner, now) for h, m, t in sorted(mine)])
+        return mine
+
+    def heartbeat(self, owner: str) -> None:
+        """Renew every claim of ``owner``."""
+        with self._transaction():
+            self.conn.execute("UPDATE claims SET heartbeat = ? WHERE owner = ?", (time.time(), owner))
+
+    def release(self, owner: str) -> None:
+        """Drop every claim of ``owner`` (its study stopped)."""
+        with self._transaction():
+            self.conn.execute("DELETE FROM claims WHERE owner = ?", (owner,))
 
     def delete_errors(self, study: str) -> int:
         """Forget a study's failed rows so that the next run retries them."""
@@ -152,6 +279,8 @@ class Store:
 
     def studies(self) -> dict[str, dict]:
         """``{study: config}``, each config with ``"config_hashes"``: its runs' hashes."""
+        if self.readonly and "studies" not in self._tables:
+            return {}
         cur = self.conn.execute("SELECT study, config, config_hashes FROM studies ORDER BY study")
         return {s: dict(json.loads(c), config_hashes=json.loads(h or "[]")) for s, c, h in cur}
 
@@ -162,7 +291,7 @@ class Store:
             sql += " WHERE study = ?"
             args.append(study)
         sql += " ORDER BY study, roadmap, n_robots, rcom, method, trial"
-        out = [dict(r) for r in self.conn.execute(sql, args)]
+        out = [dict(dict.fromkeys(COLUMN_NAMES), **dict(r)) for r in self.conn.execute(sql, args)]
         if config_hashes is not None:
             keep = set(config_hashes)
             out = [r for r in out if r["config_hash"] in keep]
@@ -201,6 +330,25 @@ class Store:
 
     def close(self) -> None:
         self.conn.close()
+
+    def keep_claims_alive(self, owner: str) -> threading.Event:
+        """Renew ``owner``'s claims every :data:`CLAIM_HEARTBEAT` seconds from a daemon
+        thread with its own connection, until the returned event is set."""
+        stop = threading.Event()
+
+        def beat():
+            conn = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+            try:
+                while not stop.wait(CLAIM_HEARTBEAT):
+                    conn.execute("UPDATE claims SET heartbeat = ? WHERE owner = ?",
+                                 (time.time(), owner))
+            except sqlite3.Error:
+                pass  # the study's own writes report a broken database
+            finally:
+                conn.close()
+
+        threading.Thread(target=beat, daemon=True, name="jaxmrta-claims").start()
+        return stop
 
     def __enter__(self):
         return self

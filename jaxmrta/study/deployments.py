@@ -1,0 +1,112 @@
+"""Deployments of a study group: goals drawn once, robots re-deployed until they can talk.
+
+Trial ``t`` of a group (roadmap, N) first draws its deployment with
+:func:`jaxmrta.kernels.sample_deployments` from ``fold_in(base, 0)`` at index ``t``, where
+``base = fold_in(key(seed), N)``: trial ``t`` is the same whatever ``trials``, chunk or executor, and every method
+and radius of the group shares it.  A centralized study keeps attempt 0.
+
+A decentralized study needs the robots' communication graph connected (Section 6.2: "the
+robots are re-deployed until the communication network is connected").  The thesis keeps the
+goals and re-deploys only the robots, and so does :func:`sample_group`: attempt ``a >= 1`` of
+trial ``t`` draws new starts only, from ``fold_in(fold_in(fold_in(base, REDRAW), a), t)``, as
+``N`` distinct vertices of the roadmap's largest connected component that are not goals of
+the trial (with ``disjoint = false``: any distinct vertices, as the first draw allows).  A
+trial's starts therefore depend only on (seed, N, t, attempt): replayable alone.
+``resamples`` counts the attempts a trial needed beyond the first.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..roadmap import Roadmap
+from .config import StudyConfig
+
+#: Deployments drawn per trial at most before a study gives up on a connected one.
+MAX_ATTEMPTS = 10_000
+
+#: Folded into the group key to separate the re-drawn starts' keys from the first draws'.
+REDRAW = 0x5EED
+
+
+def communication_connected(coords: np.ndarray, starts: np.ndarray, rcom: float) -> bool:
+    """Whether robots at ``starts`` form a connected communication graph.
+
+    Robots ``i`` and ``k`` communicate when the Euclidean distance between their vertices'
+    coordinates is at most ``rcom`` (Section 5.1); CBAA needs this graph connected.  The rule
+    is the decentralized simulation's own (:func:`jaxmrta.decentral.comm.neighbourhoods`), so a
+    deployment accepted here is one CBAA accepts.
+    """
+    from ..decentral.comm import components, neighbourhoods
+
+    starts = np.asarray(starts)
+    nbrs = neighbourhoods(coords, starts, np.ones(len(starts), dtype=bool), rcom)
+    return len(components(nbrs)) == 1
+
+
+@functools.cache
+def _redraw_fn():
+    import jax
+    import jax.numpy as jnp
+
+    @functools.partial(jax.jit, static_argnames=("n_robots", "disjoint"))
+    def redraw(key, candidates, goals, *, n_robots: int, disjoint: bool):
+        """``int32[T, N]`` new starts for every trial of a group at one attempt.
+
+        ``goals: int32[T, N]``; trial ``t`` uses ``fold_in(key, t)``; a permutation of the
+        candidates with the trial's goals moved behind (stable), first ``N`` kept.
+        """
+
+        def one(t, g):
+            perm = jax.random.permutation(jax.random.fold_in(key, t), candidates)
+            if disjoint:
+                taken = (perm[:, None] == g[None, :]).any(axis=1)
+                perm = perm[jnp.argsort(taken, stable=True)]
+            return perm[:n_robots].astype(jnp.int32)
+
+        return jax.vmap(one)(jnp.arange(goals.shape[0]), goals)
+
+    return redraw
+
+
+def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Deployments of one group: ``starts, goals: int32[T, N]`` and ``resamples: int[T]``.
+
+    Goals (and the first starts) are ``sample_deployments(fold_in(base, 0), ...)[t]``; a decentralized
+    study re-draws only the starts of each trial whose communication graph is not connected at
+    :attr:`StudyConfig.resample_rcom` (see the module docstring).
+    """
+    import jax
+
+    from ..kernels import sample_deployments
+    from ..kernels.batch import largest_component
+
+    T = config.trials
+    base = jax.random.fold_in(jax.random.key(config.seed), n_robots)
+    starts, goals = sample_deployments(jax.random.fold_in(base, 0), roadmap, n_robots, T,
+                                       disjoint=config.disjoint)
+    starts, goals = np.asarray(starts, np.int32).copy(), np.asarray(goals, np.int32)
+    resamples = np.zeros(T, np.int64)
+    R = config.resample_rcom
+    if R is None:
+        return starts, goals, resamples
+    candidates = largest_component(roadmap)
+    redraw_key = jax.random.fold_in(base, REDRAW)
+    todo = np.arange(T)
+    for attempt in range(MAX_ATTEMPTS):
+        if attempt:
+            s = np.asarray(_redraw_fn()(jax.random.fold_in(redraw_key, attempt), candidates,
+                                        goals, n_robots=n_robots, disjoint=config.disjoint))
+            starts[todo] = s[todo]
+            resamples[todo] = attempt
+        ok = np.array([communication_connected(roadmap.coords, starts[t], R) for t in todo], bool)
+        todo = todo[~ok]
+        if todo.size == 0:
+            return starts, goals, resamples
+    raise ConfigError(
+        f"no connected deployment of {n_robots} robots at R_com = {R} found in "
+        f"{MAX_ATTEMPTS} draws for trial {int(todo[0])}: use a larger radius or more robots")

@@ -1,0 +1,172 @@
+"""Where trials run: a process pool on this machine, a Dask cluster, or the main process.
+
+Every executor has the same small interface: ``workers`` (how many trials run at once),
+``submit(fn, task) -> future``, ``wait_any(futures) -> done``, ``died(err)`` (whether an
+exception means the worker process died), ``restart()`` and ``close(terminate)``.
+
+Pool workers watch their parent: each starts a daemon thread that polls ``os.getppid()`` every
+:data:`PARENT_POLL` seconds and ends the worker (``os._exit``) once the process that started it
+is gone, so a study killed with ``kill -9`` leaves no worker behind (and multiprocessing's
+resource tracker, which exits when the last holder of its pipe does).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import signal
+import threading
+import time
+
+from ..errors import ConfigError
+
+#: Seconds between a pool worker's checks that its parent process is alive.
+PARENT_POLL = 0.5
+#: Seconds a Dask client waits for an external scheduler before the study gives up.
+SCHEDULER_TIMEOUT = 5
+
+
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(PARENT_POLL)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _init_worker(parent: int | None = None) -> None:
+    """Process-pool worker set-up: CPU-only JAX, Ctrl-C left to the main process, and a
+    watchdog that ends the worker when its parent (the study's main process) dies."""
+    os.environ.setdefault("JAX_PLATFORMS", "cpu")
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid() if parent is None else parent
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                     name="jaxmrta-parent-watch").start()
+
+
+class LocalExecutor:
+    """A ``ProcessPoolExecutor`` of spawn-started workers (never fork after JAX started)."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self._start()
+
+    def _start(self):
+        self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                           initializer=_init_worker,
+                                           initargs=(os.getpid(),))
+
+    def submit(self, fn, task):
+        return self.pool.submit(fn, task)
+
+    def wait_any(self, futures):
+        done, _ = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
+        return done
+
+    @staticmethod
+    def died(err: BaseException) -> bool:
+        return isinstance(err, cf.process.BrokenProcessPool)
+
+    def restart(self):
+        self.close(terminate=True)
+        self._start()
+
+    def close(self, terminate: bool = False):
+        if terminate:
+            for p in list(getattr(self.pool, "_processes", {}).values()):
+                if p.is_alive():
+                    p.terminate()
+        self.pool.shutdown(wait=not terminate, cancel_futures=True)
+
+
+class InlineExecutor:
+    """Trials run one by one in the main process (debugging, tests, tiny studies)."""
+
+    workers = 1
+
+    def submit(self, fn, task):
+        fut = cf.Future()
+        try:
+            fut.set_result(fn(task))
+        except Exception as err:  # noqa: BLE001
+            fut.set_exception(err)
+        return fut
+
+    def wait_any(self, futures):
+        return set(futures)
+
+    @staticmethod
+    def died(err: BaseException) -> bool:
+        return False
+
+    def restart(self):  # pragma: no cover - nothing can die
+        pass
+
+    def close(self, terminate: bool = False):
+        pass
+
+
+class DaskExecutor:
+    """Trials on a Dask cluster: ``distributed.Client(scheduler)``.
+
+    ``scheduler``: an address (``tcp://host:8786``), a ``distributed.Client``, or ``None`` for a
+    ``LocalCluster`` of ``workers`` single-threaded worker processes on this machine.  Dask
+    re-runs the tasks of a dead worker itself; a task that keeps killing workers raises
+    ``KilledWorker``, which is recorded as that trial's error.
+    """
+
+    def __init__(self, scheduler=None, workers: int = 1):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise ConfigError("the dask executor needs distributed: pip install 'jaxmrta[dask]'") from None
+        self.cluster = None
+        self.own_client = True
+        if scheduler is None:
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None)
+            self.client = Client(self.cluster)
+        elif isinstance(scheduler, str):
+            try:
+                self.client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+            except (OSError, TimeoutError, ValueError) as err:
+                raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: "
+                                  f"{' '.join(str(err).split()) or type(err).__name__}") from None
+        else:
+            self.client, self.own_client = scheduler, False
+        self.workers = max(1, sum(w.get("nthreads", 1) for w in
+                                  self.client.scheduler_info().get("workers", {}).values()))
+
+    def submit(self, fn, task):
+        return self.client.submit(fn, task, pure=False)
+
+    def wait_any(self, futures):
+        from distributed import wait
+
+        done, _ = wait(list(futures), return_when="FIRST_COMPLETED")
+        return done
+
+    @staticmethod
+    def died(err: BaseException) -> bool:
+        return False
+
+    def restart(self):  # pragma: no cover - Dask replaces dead workers itself
+        pass
+
+    def close(self, terminate: bool = False):
+        if self.own_client:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def make_executor(name: str, workers: int, scheduler=None):
+    """``"local"`` (:class:`LocalExecutor`), ``"dask"`` (:class:`DaskExecutor`) or
+    ``"inline"`` (:class:`InlineExecutor`)."""
+    if name == "local":
+        return LocalExecutor(workers)
+    if name == "dask":
+        return DaskExecutor(scheduler, workers)
+    if name == "inline":
+        return InlineExecutor()
+    raise ConfigError(f"unknown executor {name!r}: use 'local', 'dask' or 'inline'")
