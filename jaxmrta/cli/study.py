@@ -32,11 +32,19 @@ def _add_run_options(p, default_trials: str = "the config's") -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address (default with --executor dask: a local cluster)")
     p.add_argument("--db", help="SQLite result store (default: OUT/NAME.sqlite)")
-    p.add_argument("--out", help="folder for the store, figures and report (default: results/NAME)")
+    p.add_argument("--out", help="folder for the figures and report (default: the --db's folder, "
+                                 "else results/NAME, which then also holds the store)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    _add_figure_time(p)
     p.add_argument("--retry-errors", action="store_true",
                    help="run again the trials stored with an error")
+
+
+def _add_figure_time(p) -> None:
+    p.add_argument("--figure-time", choices=("solve", "solve+evaluation"), default="solve",
+                   help="time panels: the solve alone (default) or with the trial's share of "
+                        "the kernels' evaluation")
 
 
 def register(sub) -> None:
@@ -52,6 +60,7 @@ def register(sub) -> None:
     p.add_argument("--csv", help="also export the rows to this CSV file")
     p.add_argument("--parquet", help="also export the rows to this Parquet file")
     p.add_argument("--figures", metavar="DIR", help="also draw the studies' figures into DIR")
+    _add_figure_time(p)
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="a small study (Figure 6.3, 50 trials): table and figure")
@@ -71,8 +80,10 @@ def run_and_show(config, args) -> int:
         config = config.with_trials(args.trials)
     if args.scheduler and args.executor != "dask":
         raise JaxmrtaError("--scheduler needs --executor dask")
-    out = args.out or os.path.join("results", config.name)
+    out = args.out or (os.path.dirname(os.path.abspath(args.db)) if args.db
+                       else os.path.join("results", config.name))
     db = args.db or os.path.join(out, f"{config.name}.sqlite")
+    check_writable(out, db)
     previous = signal.signal(signal.SIGTERM, _sigterm)
     try:
         result = run_study(config, db, workers=args.workers, executor=args.executor,
@@ -86,8 +97,11 @@ def run_and_show(config, args) -> int:
         signal.signal(signal.SIGTERM, previous)
     with Store(db) as store:
         rows = store.rows(config.name, config_hashes=result.config_hashes)
+    skipped = (f", {result.trials_skipped} left to another study on this store"
+               if result.trials_skipped else "")
     print(f"study {config.name}: {result.trials_run} trials run, {result.trials_done_before} "
-          f"already stored, {result.errors} rows with errors, {result.elapsed:.1f} s; store {db}")
+          f"already stored{skipped}, {result.errors} rows with errors, {result.elapsed:.1f} s; "
+          f"store {db}")
     resampled = {k: v for k, v in result.resamples.items() if v}
     if resampled:
         print("deployments re-drawn for a connected communication graph: "
@@ -106,7 +120,7 @@ def run_and_show(config, args) -> int:
     print(f"report: {report_path}")
     if not args.no_figures:
         try:
-            paths = figures.draw_study(rows, config.to_json(), out)
+            paths = figures.draw_study(rows, config.to_json(), out, time=args.figure_time)
         except JaxmrtaError as err:  # no matplotlib: the study itself is done and stored
             print(f"jaxmrta: no figures: {err}", file=sys.stderr)
             paths = []
@@ -114,6 +128,24 @@ def run_and_show(config, args) -> int:
             print()
             print("figures: " + ", ".join(paths))
     return 0
+
+
+def check_writable(out: str, db: str) -> None:
+    """Refuse, before any trial runs, an output folder or a database that cannot be written."""
+    from ..study.store import Store
+
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as err:
+        raise JaxmrtaError(f"cannot create the output folder {out!r}: {err.strerror}") from None
+    probe = os.path.join(out, f".jaxmrta-write-test-{os.getpid()}")
+    try:
+        with open(probe, "w", encoding="utf-8"):
+            pass
+        os.remove(probe)
+    except OSError as err:
+        raise JaxmrtaError(f"cannot write into the output folder {out!r}: {err.strerror}") from None
+    Store(db).close()  # creates or opens the store for writing, or a one-line error
 
 
 def cmd_study(args) -> int:
@@ -133,23 +165,25 @@ def cmd_report(args) -> int:
     from ..study.report import report
     from ..study.store import Store
 
-    if not os.path.exists(args.db):
-        raise JaxmrtaError(f"no study database at {args.db!r}")
     text = report(args.db, args.study)
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as f:
-            f.write(text + "\n")
-    else:
-        print(text)
-    with Store(args.db) as store:
-        if args.csv:
-            store.export_csv(args.csv, args.study)
-        if args.parquet:
-            store.export_parquet(args.parquet, args.study)
-        if args.figures:
-            for name, config in store.studies().items():
-                if args.study and name != args.study:
-                    continue
-                rows = store.rows(name, config_hashes=config.get("config_hashes") or None)
-                figures.draw_study(rows, config, os.path.join(args.figures, name))
+    try:
+        if args.output:
+            with open(args.output, "w", encoding="utf-8") as f:
+                f.write(text + "\n")
+        else:
+            print(text)
+        with Store(args.db, readonly=True) as store:
+            if args.csv:
+                store.export_csv(args.csv, args.study)
+            if args.parquet:
+                store.export_parquet(args.parquet, args.study)
+            if args.figures:
+                for name, config in store.studies().items():
+                    if args.study and name != args.study:
+                        continue
+                    rows = store.rows(name, config_hashes=config.get("config_hashes") or None)
+                    figures.draw_study(rows, config, os.path.join(args.figures, name),
+                                       time=args.figure_time)
+    except OSError as err:
+        raise JaxmrtaError(f"cannot write {err.filename!r}: {err.strerror}") from None
     return 0

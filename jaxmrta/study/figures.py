@@ -113,7 +113,13 @@ def _methods(rows) -> list[str]:
     return [m for m in order if m in present] + sorted(present - set(order))
 
 
-def fig6_2(rows):
+#: What the time panels show: the solve alone, or the solve and the kernels' evaluation.
+TIME_MEASURES = {"solve": "time", "solve+evaluation": "time_with_evaluation"}
+_TIME_LABELS = {"time": "execution time [s]",
+                "time_with_evaluation": "execution time + evaluation [s]"}
+
+
+def fig6_2(rows, time="time"):
     plt = _plt()
     roadmaps = sorted({r["roadmap"] for r in rows})
     fig, axes = plt.subplots(len(roadmaps), 3, figsize=(15, 4.2 * len(roadmaps)), squeeze=False)
@@ -134,9 +140,9 @@ def fig6_2(rows):
         row_axes[0].set_ylabel("trials")
         row_axes[0].set_title(f"(a) MDTA collisions, {rm}")
         row_axes[0].legend(title="collisions", fontsize=7, ncol=2)
-        handles += grouped_boxplot(row_axes[1], rs, "n_robots", "time", _methods(rs), log=True,
-                                   ylabel="execution time [s]")
-        row_axes[1].set_title(f"(b) execution time, {rm}")
+        handles += grouped_boxplot(row_axes[1], rs, "n_robots", time, _methods(rs), log=True,
+                                   ylabel=_TIME_LABELS[time])
+        row_axes[1].set_title(f"(b) {_TIME_LABELS[time][:-4]}, {rm}")
         handles += grouped_boxplot(row_axes[2], rs, "n_robots", "total_distance", _methods(rs),
                                    ylabel="total travel distance")
         row_axes[2].set_title(f"(c) total travel distance, {rm}")
@@ -147,7 +153,7 @@ def fig6_2(rows):
     return fig
 
 
-def fig6_3(rows):
+def fig6_3(rows, time="time"):
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
     by_trial = stats.trial_level(rows)
@@ -164,9 +170,9 @@ def fig6_3(rows):
     ax.set_title("(a) MDTA collisions")
     key = "mdta_collisions"
     methods = _methods(rows)
-    handles = grouped_boxplot(axes[0, 1], rows, key, "time", methods, xs=xs, log=True,
-                              ylabel="execution time [s]")
-    axes[0, 1].set_title("(b) execution time")
+    handles = grouped_boxplot(axes[0, 1], rows, key, time, methods, xs=xs, log=True,
+                              ylabel=_TIME_LABELS[time])
+    axes[0, 1].set_title(f"(b) {_TIME_LABELS[time][:-4]}")
     gm = [m for m in methods if m.endswith("+gm")]
     handles += grouped_boxplot(axes[1, 0], rows, key, "loss", gm, xs=xs, ylabel="loss")
     axes[1, 0].set_title("(c) loss against MDTA")
@@ -216,13 +222,13 @@ def _decentralized(rows, x, panels, title):
     return fig
 
 
-def _main_panels():
-    return [("time", "execution time [s]", True, False, "a"),
+def _main_panels(time="time"):
+    return [(time, _TIME_LABELS[time], True, False, "a"),
             ("total_distance", "total travel distance", False, False, "b"),
             ("messages", "messages sent", True, True, "c")]
 
 
-def _initial_panels():
+def _initial_panels(time="time"):
     return [("initial_total_distance", "initial total distance", False, True, "a"),
             ("goal_exchanges", "goal exchanges", False, True, "b"),
             ("initial_collisions", "potential collisions", False, True, "c"),
@@ -234,20 +240,20 @@ def _subtitle(rows) -> str:
     return ", ".join(rm)
 
 
-def fig6_4(rows):
-    return _decentralized(rows, "n_robots", _main_panels(), _subtitle(rows))
+def fig6_4(rows, time="time"):
+    return _decentralized(rows, "n_robots", _main_panels(time), _subtitle(rows))
 
 
-def fig6_5(rows):
-    return _decentralized(rows, "n_robots", _initial_panels(), _subtitle(rows))
+def fig6_5(rows, time="time"):
+    return _decentralized(rows, "n_robots", _initial_panels(time), _subtitle(rows))
 
 
-def fig6_6(rows):
-    return _decentralized(rows, "rcom", _main_panels(), _subtitle(rows))
+def fig6_6(rows, time="time"):
+    return _decentralized(rows, "rcom", _main_panels(time), _subtitle(rows))
 
 
-def fig6_7(rows):
-    return _decentralized(rows, "rcom", _initial_panels(), _subtitle(rows))
+def fig6_7(rows, time="time"):
+    return _decentralized(rows, "rcom", _initial_panels(time), _subtitle(rows))
 
 
 LAYOUTS = {"fig6_2": fig6_2, "fig6_3": fig6_3, "fig6_4": fig6_4, "fig6_5": fig6_5,
@@ -263,14 +269,20 @@ def default_figures(config: dict) -> list[str]:
 
 
 def draw(rows, layout: str, out_dir: str | os.PathLike, *, formats=("png", "pdf"),
-         dpi: int = 130) -> list[str]:
-    """Draw one layout from ``rows`` into ``out_dir/<layout>.<format>``; returns the paths."""
+         dpi: int = 130, time: str = "solve") -> list[str]:
+    """Draw one layout from ``rows`` into ``out_dir/<layout>.<format>``; returns the paths.
+
+    ``time``: a key of :data:`TIME_MEASURES`, what the time panels show ("solve", or
+    "solve+evaluation" to add each trial's ``evaluation_time``).
+    """
     if layout not in LAYOUTS:
         raise ConfigError(f"unknown figure {layout!r} (known: {', '.join(LAYOUTS)})")
+    if time not in TIME_MEASURES:
+        raise ConfigError(f"unknown figure time {time!r} (known: {', '.join(TIME_MEASURES)})")
     if not rows:
         return []
     plt = _plt()
-    fig = LAYOUTS[layout](rows)
+    fig = LAYOUTS[layout](rows, time=TIME_MEASURES[time])
     os.makedirs(out_dir, exist_ok=True)
     paths = []
     for fmt in formats:
@@ -281,9 +293,9 @@ def draw(rows, layout: str, out_dir: str | os.PathLike, *, formats=("png", "pdf"
     return paths
 
 
-def draw_study(rows, config: dict, out_dir) -> list[str]:
+def draw_study(rows, config: dict, out_dir, *, time: str = "solve") -> list[str]:
     """Every figure a study's config names (or :func:`default_figures`)."""
     paths = []
     for layout in config.get("figures") or default_figures(config):
-        paths += draw(rows, layout, out_dir)
+        paths += draw(rows, layout, out_dir, time=time)
     return paths

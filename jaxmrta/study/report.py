@@ -85,7 +85,8 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
         parts.append("")
     parts += [f"{len(rows)} rows. Each cell: median [Q1, Q3] over the trials without error; "
               "time is the solve's wall time (centralized) or the thesis's execution time "
-              "(decentralized), in seconds.", "", summary_table(rows), ""]
+              "(decentralized), in seconds; time + evaluation adds the trial's share of its "
+              "batch's kernel evaluation (D, trajectories, conflict graph).", "", summary_table(rows), ""]
     hist = histogram_table(rows)
     if hist:
         parts += ["MDTA colliding robot pairs per trial (number of trials per count):", "",
@@ -105,8 +106,10 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
 
 
 def report(db: str, study: str | None = None) -> str:
-    """Markdown for every study in ``db`` (or one), as ``jaxmrta report DB`` prints it."""
-    with Store(db) as store:
+    """Markdown for every study in ``db`` (or one), as ``jaxmrta report DB`` prints it.
+
+    The database is opened read-only (:class:`Store` with ``readonly=True``)."""
+    with Store(db, readonly=True) as store:
         configs = store.studies()
         names = [study] if study else sorted(configs) or sorted({r["study"] for r in store.rows()})
         parts = [f"# jaxmrta study report: `{db}`", ""]

@@ -4,7 +4,11 @@ histograms, and the numbers behind the Chapter 6 claims (experiments/REPRODUCTIO
 Rows are the store's dicts.  ``time`` is the derived measure the figures and the report use for
 "execution time": the thesis's execution time (``execution_time``, the sum over steps and
 robots of processing time) for the decentralized methods, the wall time of the solve for the
-centralized ones (their whole run is one process's processing time).
+centralized ones (their whole run is one process's processing time).  It leaves out the
+kernels' evaluation (D, trajectories, conflict graph: the problem the solver is handed);
+``time_with_evaluation`` adds the trial's ``evaluation_time`` (its share of its batch's kernel
+time), as the thesis times MCTA including setting up the problem (Section 4.2).  Rows stored
+without ``evaluation_time`` have no ``time_with_evaluation``.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import numpy as np
 #: (measure, label) in report order.
 REPORT_MEASURES: tuple[tuple[str, str], ...] = (
     ("time", "time [s]"),
+    ("time_with_evaluation", "time + evaluation [s]"),
     ("total_distance", "total distance"),
     ("loss", "loss"),
     ("initial_total_distance", "initial total distance"),
@@ -33,6 +38,9 @@ def value(row: dict, measure: str):
     if measure == "time":
         v = row.get("execution_time")
         return row.get("wall_time") if v is None else v
+    if measure == "time_with_evaluation":
+        t, e = value(row, "time"), row.get("evaluation_time")
+        return None if t is None or e is None else t + e
     if measure == "initial_collisions" and row.get("initial_collisions") is None \
             and row.get("method") == "mdta" and row.get("status") != "error":
         return row.get("collisions")  # plain MDTA: its plan is its initial assignment
@@ -140,16 +148,17 @@ def claims(rows) -> list[tuple[str, str]]:
             out.append((f"{method} loss ({roadmap}, N = {N})",
                         f"collision-free in {cf} of {len(ok)}; loss counts "
                         + ", ".join(f"{k}: {v}" for k, v in sorted(loss.items()))))
-    by_group = collections.defaultdict(dict)
-    for (roadmap, N, rcom, method), rs in groups.items():
-        q = quartiles(values(rs, "time"))
-        if q:
-            by_group[(roadmap, N, rcom)][method] = q[1]
-    for (roadmap, N, _rcom), med in by_group.items():
-        if "mdta+gm" in med and "mcta+gm" in med:
-            out.append((f"median time MDTA+GM vs MCTA+GM ({roadmap}, N = {N})",
-                        f"{med['mdta+gm'] * 1e3:.1f} ms vs {med['mcta+gm'] * 1e3:.1f} ms "
-                        f"({med['mcta+gm'] / max(med['mdta+gm'], 1e-12):.1f}x)"))
+    for measure, what in (("time", "time"), ("time_with_evaluation", "time + evaluation")):
+        by_group = collections.defaultdict(dict)
+        for (roadmap, N, rcom, method), rs in groups.items():
+            q = quartiles(values(rs, measure))
+            if q:
+                by_group[(roadmap, N, rcom)][method] = q[1]
+        for (roadmap, N, _rcom), med in by_group.items():
+            if "mdta+gm" in med and "mcta+gm" in med:
+                out.append((f"median {what} MDTA+GM vs MCTA+GM ({roadmap}, N = {N})",
+                            f"{med['mdta+gm'] * 1e3:.1f} ms vs {med['mcta+gm'] * 1e3:.1f} ms "
+                            f"({med['mcta+gm'] / max(med['mdta+gm'], 1e-12):.1f}x)"))
     return out
 
 

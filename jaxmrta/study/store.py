@@ -111,6 +111,18 @@ def _owner_alive(owner: str) -> bool:
     return True
 
 
+def _wal_at_rest(path: str) -> bool:
+    """Whether ``path`` is an SQLite file in WAL mode (header bytes 18-19 = 2) without a
+    ``-wal`` file, i.e. no connection is writing it."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(20)
+    except OSError:
+        return False
+    return (head[:16] == b"SQLite format 3\x00" and head[18:20] == b"\x02\x02"
+            and not os.path.exists(path + "-wal"))
+
+
 def _fail(path: str, err: BaseException, doing: str) -> JaxmrtaError:
     text = " ".join(str(getattr(err, "strerror", None) or err).split()) or type(err).__name__
     return JaxmrtaError(f"cannot {doing} the study database {path!r}: {text}")
@@ -119,8 +131,9 @@ def _fail(path: str, err: BaseException, doing: str) -> JaxmrtaError:
 class Store:
     """A study database.  Open it in the process that writes (the runner's main process).
 
-    ``readonly=True`` opens an existing file as ``file:PATH?mode=ro``: nothing is created or
-    changed, not even a journal; a file that is not a study store (no ``rows`` table) is
+    ``readonly=True`` opens an existing file as ``file:PATH?mode=ro`` (``&immutable=1`` for a
+    WAL database that no connection is writing): nothing is created or changed, not even a
+    journal; a file that is not a study store (no ``rows`` table) is
     refused with a one-line :class:`~jaxmrta.errors.JaxmrtaError`.  A writable store gets the
     columns of :data:`COLUMNS` that an older store lacks (``ALTER TABLE ... ADD COLUMN``:
     their old rows read ``NULL``) and a ``claims`` table.
@@ -159,6 +172,12 @@ class Store:
                 for c, t in COLUMNS:
                     if c not in have:
                         self.conn.execute(f"ALTER TABLE rows ADD COLUMN {c} {t.replace(' NOT NULL', '')}")
+            # A file opened read-only fails only when written: write, then roll back.
+            self.conn.execute("BEGIN IMMEDIATE")
+            try:
+                self.conn.execute("INSERT INTO claims VALUES ('', '', '', -1, '', 0)")
+            finally:
+                self.conn.execute("ROLLBACK")
         except (sqlite3.Error, OSError) as err:
             raise _fail(self.path, err, "write") from None
 
@@ -166,6 +185,10 @@ class Store:
         if not os.path.isfile(self.path):
             raise JaxmrtaError(f"no study database at {self.path!r}")
         uri = "file:" + urllib.parse.quote(os.path.abspath(self.path)) + "?mode=ro"
+        if _wal_at_rest(self.path):
+            # A WAL database with no writer: read it as immutable, or SQLite would create
+            # the -wal and -shm files beside it.
+            uri += "&immutable=1"
         try:
             conn = sqlite3.connect(uri, uri=True, isolation_level=None)
             conn.row_factory = sqlite3.Row
