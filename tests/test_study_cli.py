@@ -86,3 +86,17 @@ def test_every_figure_layout_draws(layout, tmp_path):
     paths = figures.draw(_synthetic_rows(), layout, tmp_path, formats=("png",), dpi=40)
     assert [os.path.basename(p) for p in paths] == [f"{layout}.png"]
     assert os.path.getsize(paths[0]) > 1000
+
+
+@pytest.mark.parametrize("layout", sorted(figures.LAYOUTS))
+def test_every_figure_layout_draws_solve_plus_evaluation_time(layout, tmp_path):
+    from jaxmrta.study import stats
+
+    rows = [dict(r, evaluation_time=0.5) for r in _synthetic_rows()]
+    assert all(stats.value(r, "time_with_evaluation") == stats.value(r, "time") + 0.5
+               for r in rows)
+    paths = figures.draw(rows, layout, tmp_path, formats=("png",), dpi=40,
+                         time="solve+evaluation")
+    assert os.path.getsize(paths[0]) > 1000
+    with pytest.raises(figures.ConfigError, match="unknown figure time"):
+        figures.draw(rows, layout, tmp_path, time="bogus")

@@ -20,7 +20,7 @@ BASE = dict(name="t", trials=5, roadmaps=["grid:6x6"], robots=[4, 6], methods=["
 
 def test_every_experiment_config_loads():
     paths = sorted(glob.glob(os.path.join(EXPERIMENTS, "fig6_*.toml")))
-    assert len(paths) == 6
+    assert len(paths) == 8  # six figures, and 6.2, 6.3 with the full MCTA program
     names = {os.path.basename(p): load_config(p) for p in paths}
     assert names["fig6_3.toml"].trials == 500 and names["fig6_3.toml"].robots == (30,)
     assert names["fig6_2.toml"].roadmaps == ("grid:13x13", "hex:8x8")
@@ -161,3 +161,17 @@ def test_importing_the_package_and_the_study_commands_imports_no_matplotlib_or_d
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           cwd=os.path.dirname(EXPERIMENTS))
     assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.parametrize("name", ["fig6_2", "fig6_3"])
+def test_full_program_configs_share_the_default_configs_deployments(name):
+    default = load_config(os.path.join(EXPERIMENTS, f"{name}.toml"))
+    full = load_config(os.path.join(EXPERIMENTS, f"{name}_full.toml"))
+    assert full.options == {"mcta+gm": {"formulation": "adjacency"}}
+    same = ("trials", "seed", "semantics", "roadmaps", "robots", "methods", "time_limit",
+            "disjoint", "figures")
+    assert all(getattr(full, k) == getattr(default, k) for k in same)
+    by_method = [{r.method: r.config_hash for r in g.runs} for g in (default.groups()[0],
+                                                                     full.groups()[0])]
+    assert by_method[0]["mdta+gm"] == by_method[1]["mdta+gm"]  # same deployments, same runs
+    assert by_method[0]["mcta+gm"] != by_method[1]["mcta+gm"]  # another MCTA program

@@ -29,6 +29,7 @@ import time
 
 import numpy as np
 
+from ..errors import ConfigError
 from .config import StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor

@@ -11,7 +11,10 @@ goals as JSON, ``resamples`` drawn before a connected one), the trial-level ``md
 then :data:`MEASURES` from the plan and its stats, the rest of the stats as JSON in
 ``stats``, and ``status``/``reason``/``error``: the plan's status and reason, or, for a trial
 that raised, ``status = 'error'`` and its exception in ``error``.  ``collisions`` is the number
-of colliding robot pairs of the final plan.
+of colliding robot pairs of the final plan.  ``solve_time`` is the solve's wall time in the
+worker; ``evaluation_time`` the trial's share of its batch's kernel evaluation (D,
+trajectories, conflict graph: the batch's wall time over the deployments it evaluated);
+stores written before that column existed read ``NULL`` there.
 """
 
 from __future__ import annotations
