@@ -52,6 +52,9 @@ def test_study_then_report_exports_and_figures(tmp_path, capsys):
     (["report", "no-such.sqlite"], "no study database"),
     (["study", "experiments/fig6_3.toml", "--scheduler", "tcp://x:1"], "--scheduler needs"),
     (["study", "experiments/fig6_3.toml", "--workers", "0"], "positive integer"),
+    (["report", "tests/data/study_v1.sqlite", "-o", "/nonexistent/dir/x.md"], "cannot write"),
+    (["report", "tests/data/study_v1.sqlite", "--csv", "/nonexistent/x.csv"], "cannot write"),
+    (["report", "experiments/fig6_3.toml"], "not a database"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, monkeypatch):
     monkeypatch.chdir(os.path.dirname(HERE))
