@@ -166,6 +166,8 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
     check_solver(config.solver)
     resolve_solver(config.solver)  # fail early, in the main process
     store = Store(db)
+    # A Dask scheduler is reached before the deployments are drawn: a bad address fails fast.
+    pool = make_executor(executor, workers, scheduler) if executor == "dask" else None
     owner = owner_id()
     stop_beat = store.keep_claims_alive(owner)
     try:
@@ -182,9 +184,12 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
                             for g, _, _, r, _ in planned}
         result.config_hashes = tuple(hashes)
         if result.trials_run:
-            _execute(config, store, planned, result, workers, executor, scheduler, progress,
-                     trial_fn, owner)
+            pool = pool or make_executor(executor, workers, scheduler)
+            pool, handed = None, pool  # _execute closes it
+            _execute(config, store, planned, result, handed, progress, trial_fn, owner)
     finally:
+        if pool is not None:
+            pool.close()
         stop_beat.set()
         try:
             store.release(owner)
@@ -194,11 +199,8 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
     return result
 
 
-def _execute(config, store, planned, result, workers, executor, scheduler, progress, trial_fn,
-             owner):
+def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
     from tqdm import tqdm
-
-    pool = make_executor(executor, workers, scheduler)
 
     def skipped(n):
         result.trials_skipped += n
