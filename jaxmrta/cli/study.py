@@ -73,7 +73,7 @@ def _sigterm(signum, frame):
 
 
 def run_and_show(config, args) -> int:
-    from ..study import figures, report, run_study
+    from ..study import check_outputs, figures, report, run_study
     from ..study.store import Store
 
     if args.trials:
@@ -83,7 +83,7 @@ def run_and_show(config, args) -> int:
     out = args.out or (os.path.dirname(os.path.abspath(args.db)) if args.db
                        else os.path.join("results", config.name))
     db = args.db or os.path.join(out, f"{config.name}.sqlite")
-    check_writable(out, db)
+    check_outputs(out, db)
     previous = signal.signal(signal.SIGTERM, _sigterm)
     try:
         result = run_study(config, db, workers=args.workers, executor=args.executor,
@@ -128,24 +128,6 @@ def run_and_show(config, args) -> int:
             print()
             print("figures: " + ", ".join(paths))
     return 0
-
-
-def check_writable(out: str, db: str) -> None:
-    """Refuse, before any trial runs, an output folder or a database that cannot be written."""
-    from ..study.store import Store
-
-    try:
-        os.makedirs(out, exist_ok=True)
-    except OSError as err:
-        raise JaxmrtaError(f"cannot create the output folder {out!r}: {err.strerror}") from None
-    probe = os.path.join(out, f".jaxmrta-write-test-{os.getpid()}")
-    try:
-        with open(probe, "w", encoding="utf-8"):
-            pass
-        os.remove(probe)
-    except OSError as err:
-        raise JaxmrtaError(f"cannot write into the output folder {out!r}: {err.strerror}") from None
-    Store(db).close()  # creates or opens the store for writing, or a one-line error
 
 
 def cmd_study(args) -> int:

@@ -12,6 +12,7 @@ from .config import register_solver as register_solver
 from .deployments import communication_connected as communication_connected
 from .deployments import sample_group as sample_group
 from .runner import StudyResult as StudyResult
+from .runner import check_outputs as check_outputs
 from .runner import run_study as run_study
 from .store import Store as Store
 from .trial import run_trial as run_trial

@@ -137,8 +137,8 @@ class StudyConfig:
     def resample_rcom(self) -> float | None:
         """Radius at which deployments must have a connected communication graph.
 
-        Section 6.2 re-samples deployments whose robots' communication graph is not
-        connected.  All radii of a study share one set of deployments (the thesis compares
+        Section 6.2 re-deploys the robots (the goals stay) while their communication graph
+        is not connected (:mod:`jaxmrta.study.deployments`).  All radii of a study share one set of deployments (the thesis compares
         them so), hence the smallest radius: connected there means connected at every larger
         one.  ``None`` for a centralized study (nothing is re-sampled).
         """

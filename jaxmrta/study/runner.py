@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, JaxmrtaError
 from .config import StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor
@@ -141,6 +141,24 @@ def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped):
                             time_limit=config.time_limit, solver=config.solver,
                             evaluation_time=seconds,
                         )
+
+
+def check_outputs(out: str | os.PathLike, db: str | os.PathLike) -> None:
+    """Refuse, before any trial runs, an output folder (report, figures) or a database that
+    cannot be written: one-line :class:`~jaxmrta.errors.JaxmrtaError`."""
+    out = os.fspath(out)
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as err:
+        raise JaxmrtaError(f"cannot create the output folder {out!r}: {err.strerror}") from None
+    probe = os.path.join(out, f".jaxmrta-write-test-{os.getpid()}")
+    try:
+        with open(probe, "w", encoding="utf-8"):
+            pass
+        os.remove(probe)
+    except OSError as err:
+        raise JaxmrtaError(f"cannot write into the output folder {out!r}: {err.strerror}") from None
+    Store(db).close()  # creates or opens the store for writing, or a one-line error
 
 
 def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None = None,
