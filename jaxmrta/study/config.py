@@ -138,9 +138,9 @@ class StudyConfig:
         """Radius at which deployments must have a connected communication graph.
 
         Section 6.2 re-deploys the robots (the goals stay) while their communication graph
-        is not connected (:mod:`jaxmrta.study.deployments`).  All radii of a study share one set of deployments (the thesis compares
-        them so), hence the smallest radius: connected there means connected at every larger
-        one.  ``None`` for a centralized study (nothing is re-sampled).
+        is not connected (:mod:`jaxmrta.study.deployments`).  All radii of a study share one
+        set of deployments (the thesis compares them so), hence the smallest radius: connected
+        there means connected at every larger one.  ``None`` for a centralized study (nothing is re-sampled).
         """
         if self.connect_rcom is not None:
             return self.connect_rcom
