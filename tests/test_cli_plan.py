@@ -44,7 +44,7 @@ def test_solve_colliding_plan_exit_3_but_written(files, capsys):
     code, out, _ = run(capsys, "solve", files / "b1.json", "--method", "mdta", "-o", plan)
     assert code == 3
     data = json.loads(plan.read_text())
-    assert data["status"] == "ok" and not data["collision_free"]
+    assert data["status"] == "collisions" and not data["collision_free"]  # exit 3 is never "ok"
     code, out, _ = run(capsys, "check", files / "b1.json", plan)
     assert code == 1 and "robots 0 and 1 collide" in out
 

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jaxmrta import make_instance, reference, solve
-from jaxmrta.check import _candidate_pairs, check_plan, reference_evaluation
+from jaxmrta.check import check_plan, colliding_pairs, reference_evaluation
 from jaxmrta.errors import SolverError
 from jaxmrta.paths.graphs import (
     Collision,
@@ -73,8 +73,7 @@ def test_collisions_exact_property(seed, V, N, max_len, semantics):
     got = collisions(paths, semantics)
     assert got == pairwise(paths, semantics)
     assert [(i, k) for i, k, _ in got] == reference_pairs(paths, semantics)
-    assert set(reference_pairs(paths, semantics)) <= set(_candidate_pairs(paths, semantics)) \
-        if paths else True
+    assert colliding_pairs(paths, semantics) == reference_pairs(paths, semantics)
 
 
 def test_collision_points_and_semantics():

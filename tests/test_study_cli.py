@@ -16,6 +16,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 def _tests_on_path(monkeypatch):
     if HERE not in sys.path:
         monkeypatch.syspath_prepend(HERE)
+    monkeypatch.setenv("JAXMRTA_STUDY_SOLVERS", "test_study_fake:fake_solve")
 
 
 def test_study_then_report_exports_and_figures(tmp_path, capsys):
@@ -51,6 +52,9 @@ def test_study_then_report_exports_and_figures(tmp_path, capsys):
     (["report", "no-such.sqlite"], "no study database"),
     (["study", "experiments/fig6_3.toml", "--scheduler", "tcp://x:1"], "--scheduler needs"),
     (["study", "experiments/fig6_3.toml", "--workers", "0"], "positive integer"),
+    (["report", "tests/data/study_v1.sqlite", "-o", "/nonexistent/dir/x.md"], "no folder"),
+    (["report", "tests/data/study_v1.sqlite", "--csv", "/nonexistent/x.csv"], "no folder"),
+    (["report", "experiments/fig6_3.toml"], "not a database"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, monkeypatch):
     monkeypatch.chdir(os.path.dirname(HERE))
@@ -85,3 +89,17 @@ def test_every_figure_layout_draws(layout, tmp_path):
     paths = figures.draw(_synthetic_rows(), layout, tmp_path, formats=("png",), dpi=40)
     assert [os.path.basename(p) for p in paths] == [f"{layout}.png"]
     assert os.path.getsize(paths[0]) > 1000
+
+
+@pytest.mark.parametrize("layout", sorted(figures.LAYOUTS))
+def test_every_figure_layout_draws_solve_plus_evaluation_time(layout, tmp_path):
+    from jaxmrta.study import stats
+
+    rows = [dict(r, evaluation_time=0.5) for r in _synthetic_rows()]
+    assert all(stats.value(r, "time_with_evaluation") == stats.value(r, "time") + 0.5
+               for r in rows)
+    paths = figures.draw(rows, layout, tmp_path, formats=("png",), dpi=40,
+                         time="solve+evaluation")
+    assert os.path.getsize(paths[0]) > 1000
+    with pytest.raises(figures.ConfigError, match="unknown figure time"):
+        figures.draw(rows, layout, tmp_path, time="bogus")

@@ -23,10 +23,12 @@ def test_tiny_study_with_every_method(tmp_path):
     assert len(rows) == 4 * (3 + 3 * 2)
     rm = grid(5, 5)
     for r in rows:
-        assert r["status"] in ("ok", "no_collision_free_plan"), r["error"]
+        assert r["status"] in ("ok", "no_collision_free_plan", "collisions"), r["error"]
         assert r["total_distance"] >= r["lower_bound"] and r["loss"] >= 0
-        if r["method"].endswith("+gm") and r["status"] == "ok":
+        if r["status"] == "ok":
             assert r["collision_free"] == 1 and r["collisions"] == 0
+        if r["status"] == "collisions":
+            assert r["method"] == "mdta" and r["collisions"] > 0
         if r["method"] == "mdta":
             # The trial-level MDTA collisions are those of the MDTA method's plan.
             assert r["collisions"] == r["mdta_collisions"]
