@@ -61,7 +61,7 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
         allow_wait = plan.allow_wait
     elif not isinstance(plan, Mapping):
         raise PlanError("plan JSON must be an object")
-    elif _is_partial(plan):
+    elif is_partial(plan):
         plan, allow_wait = _partial_plan(instance, plan), True
     else:
         claimed = {k: plan[k] for k in ("collision_free", "loss", "status", "sum_of_costs",
@@ -79,8 +79,23 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
     return (not problem), problem
 
 
-def _is_partial(data: Mapping) -> bool:
-    """A plan that is not ours: no ``total_distance``, ``lower_bound`` or ``collisions``."""
+def plan_fits(instance: Instance, plan: Plan | Mapping) -> str:
+    """The first reason why ``plan`` (as :func:`check_plan` takes it) does not fit
+    ``instance`` (robots, starts, goals, roadmap edges; waits allowed, collisions and stated
+    figures not checked), or ``""``: what drawing or exporting a plan needs.
+
+    Raises:
+      PlanError: malformed plan JSON.
+    """
+    if isinstance(plan, Mapping):
+        plan = _partial_plan(instance, plan) if is_partial(plan) else Plan.from_json(plan)
+    elif not isinstance(plan, Plan):
+        raise PlanError("plan JSON must be an object")
+    return _check_paths(instance, plan, allow_wait=True)
+
+
+def is_partial(data: Mapping) -> bool:
+    """A plan that is not ours (:func:`check_plan` checks only what it states): no ``total_distance``, ``lower_bound`` or ``collisions``."""
     return not any(k in data for k in ("total_distance", "lower_bound", "collisions",
                                        "collision_free"))
 

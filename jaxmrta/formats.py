@@ -20,27 +20,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from .errors import PlanError, RoadmapError
-from .roadmap import Roadmap
+from .roadmap import GridMap, Roadmap
 
 _STEP = re.compile(r"^\s*(\d+)\s*:(.*)$")
 _CELL = re.compile(r"\(\s*(-?\d+)\s*,\s*(-?\d+)\s*\)")
-
-
-def cell_table(roadmap: Roadmap) -> dict[tuple[int, int], int]:
-    """``{(x, y): vertex}`` for a roadmap whose coordinates are distinct integer cells.
-
-    Raises:
-      RoadmapError: the coordinates are not distinct integer cells (a hexagonal lattice, a
-        roadmap from networkx with real positions), so cells do not name vertices.
-    """
-    xy = np.asarray(roadmap.coords, dtype=np.float64)
-    cells = np.rint(xy).astype(np.int64)
-    if not np.array_equal(cells, xy):
-        raise RoadmapError("the roadmap's coordinates are not integer grid cells")
-    table = {(int(x), int(y)): v for v, (x, y) in enumerate(cells.tolist())}
-    if len(table) != roadmap.n_vertices:
-        raise RoadmapError("two vertices of the roadmap share a grid cell")
-    return table
 
 
 def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
@@ -53,7 +36,7 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
       PlanError: no time step, steps out of order, a different number of agents on some line,
         or a cell that is not a vertex of the roadmap.
     """
-    table = cell_table(roadmap)
+    grid = GridMap.from_roadmap(roadmap)
     configs: list[list[int]] = []
     for n, line in enumerate(text.splitlines(), start=1):
         m = _STEP.match(line)
@@ -63,8 +46,9 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
             raise PlanError(f"solution line {n}: time step {m.group(1)} where {len(configs)} was expected")
         config = []
         for x, y in _CELL.findall(m.group(2)):
-            v = table.get((int(x), int(y)))
-            if v is None:
+            x, y = int(x), int(y)
+            v = int(grid.vertex[y, x]) if 0 <= x < grid.width and 0 <= y < grid.height else -1
+            if v < 0:
                 raise PlanError(f"solution line {n}: cell ({x},{y}) is not a free cell of the roadmap")
             config.append(v)
         if configs and len(config) != len(configs[0]):
@@ -78,7 +62,8 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
 def write_solution(paths: Sequence[Sequence[int]], roadmap: Roadmap) -> str:
     """Solution text for ``paths`` (a robot that has arrived stays at its goal, as the
     visualizer and the MAPF tools expect)."""
-    cells = {v: xy for xy, v in cell_table(roadmap).items()}
+    grid = GridMap.from_roadmap(roadmap)
+    cells = [grid.cell(v) for v in range(roadmap.n_vertices)]
     horizon = max((len(p) for p in paths), default=0)
     lines = []
     for t in range(horizon):
@@ -95,21 +80,18 @@ def write_movingai_map(roadmap: Roadmap) -> str:
         that are not side by side, or two side-by-side cells are not joined), so a ``.map``
         would describe another graph.
     """
-    table = cell_table(roadmap)
-    xs = [x for x, _ in table]
-    ys = [y for _, y in table]
-    if min(xs) < 0 or min(ys) < 0:
-        raise RoadmapError("the roadmap has cells with negative coordinates")
-    width, height = max(xs) + 1, max(ys) + 1
-    want = {(v, table[(x + dx, y + dy)]) for (x, y), v in table.items()
-            for dx, dy in ((1, 0), (0, 1)) if (x + dx, y + dy) in table}
+    grid = GridMap.from_roadmap(roadmap)
+    free = grid.vertex >= 0
+    right = free[:, :-1] & free[:, 1:]
+    down = free[:-1, :] & free[1:, :]
+    want = {tuple(e) for e in np.concatenate([
+        np.stack([grid.vertex[:, :-1][right], grid.vertex[:, 1:][right]], axis=1),
+        np.stack([grid.vertex[:-1, :][down], grid.vertex[1:, :][down]], axis=1)]).tolist()}
     have = {(int(u), int(v)) for u, v in roadmap.edges.tolist()}
-    if {tuple(sorted(e)) for e in want} != have:
+    if {(min(e), max(e)) for e in want} != have:
         raise RoadmapError("the roadmap is not the 4-connected grid of its cells: no .map describes it")
-    rows = [["@"] * width for _ in range(height)]
-    for x, y in table:
-        rows[y][x] = "."
-    body = "\n".join("".join(r) for r in rows)
+    body = "\n".join("".join("." if f else "@" for f in row) for row in free)
+    height, width = free.shape
     return f"type octile\nheight {height}\nwidth {width}\nmap\n{body}\n"
 
 

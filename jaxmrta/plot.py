@@ -46,8 +46,13 @@ def _colours(N: int):
 
 
 def draw_roadmap(ax, roadmap) -> None:
-    """Edges in light grey, vertices as small dots."""
+    """Edges in light grey, vertices as small dots.  A roadmap of grid cells (a MovingAI map,
+    :func:`~jaxmrta.roadmap.grid`) is drawn with row 0 at the top, as the ``.map`` file and
+    the MAPF tools show it."""
     from matplotlib.collections import LineCollection
+
+    from .errors import RoadmapError
+    from .roadmap import GridMap
 
     xy = roadmap.coords
     segs = xy[roadmap.edges] if roadmap.n_edges else np.zeros((0, 2, 2))
@@ -55,6 +60,11 @@ def draw_roadmap(ax, roadmap) -> None:
     ax.scatter(xy[:, 0], xy[:, 1], s=6, c="0.6", zorder=2)
     ax.set_aspect("equal")
     ax.autoscale_view()
+    try:
+        GridMap.from_roadmap(roadmap)
+        ax.invert_yaxis()
+    except RoadmapError:
+        pass  # a roadmap with real coordinates: y up
     ax.set_xticks([])
     ax.set_yticks([])
 

@@ -39,8 +39,8 @@ def test_movingai_map_round_trip(tmp_path):
 
 
 def test_not_a_grid_is_refused():
-    with pytest.raises(RoadmapError, match="not integer grid cells"):
-        formats.cell_table(rm.hexagonal(3, 3))
+    with pytest.raises(RoadmapError, match="not grid cells"):
+        formats.write_movingai_map(rm.hexagonal(3, 3))
     line = rm.from_edges(3, [(0, 1), (1, 2), (0, 2)], [[0, 0], [1, 0], [2, 0]])
     with pytest.raises(RoadmapError, match="not the 4-connected grid"):
         formats.write_movingai_map(line)

@@ -61,3 +61,20 @@ def test_figure_and_animation_files(tmp_path):
 def test_matplotlib_is_imported_lazily():
     code = "import sys, jaxmrta.plot, jaxmrta.cli.plan; assert 'matplotlib' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, env=ROOT_ENV)
+
+
+def test_grid_maps_are_drawn_with_row_0_at_the_top(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from jaxmrta.plot import draw_roadmap
+    from jaxmrta.roadmap import from_movingai, hexagonal
+
+    (tmp_path / "a.map").write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.@.\n")
+    for roadmap, top_down in ((from_movingai(tmp_path / "a.map"), True), (hexagonal(3, 3), False)):
+        fig, ax = plt.subplots()
+        draw_roadmap(ax, roadmap)
+        assert ax.yaxis_inverted() == top_down
+        plt.close(fig)

@@ -99,7 +99,8 @@ def pass_model(h, prog: Program) -> None:
 def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None):
     """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``.
 
-    HiGHS's time limit is :attr:`Status.TIME_LIMIT`; an infeasible program
+    HiGHS's time limit, or the deadline ``time_limit`` after the call began (held by the
+    interrupt callbacks), is :attr:`Status.TIME_LIMIT`; an infeasible program
     :attr:`Status.NO_COLLISION_FREE_PLAN`; any other end (an iteration or solution limit, an
     interrupt: none is ever set here) raises :class:`SolverError` naming it."""
     import highspy
@@ -107,6 +108,20 @@ def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None
     t0 = time.perf_counter()
     h = new_highs(time_limit)
     pass_model(h, prog)
+    stopped = []
+    if time_limit is not None:  # passing the model counts against the limit
+        deadline = t0 + time_limit
+        h.setOptionValue("time_limit", float(max(deadline - time.perf_counter(), 1e-3)))
+
+        def stop_at_deadline(event) -> None:
+            # HiGHS checks its own limit only between phases; its interrupt callbacks come
+            # often enough to hold the deadline within a few percent.
+            if time.perf_counter() > deadline:
+                stopped.append(True)
+                event.interrupt()
+
+        for callback in (h.cbMipInterrupt, h.cbSimplexInterrupt, h.cbIpmInterrupt):
+            callback.subscribe(stop_at_deadline)
     if start is not None:
         sol = highspy.HighsSolution()
         sol.col_value = start.astype(np.float64).tolist()
@@ -122,7 +137,7 @@ def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None
         code = Status.OK
     elif status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
         code = Status.NO_COLLISION_FREE_PLAN
-    elif status == MS.kTimeLimit:
+    elif status == MS.kTimeLimit or (status == MS.kInterrupt and stopped):
         code = Status.TIME_LIMIT
     else:
         raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")

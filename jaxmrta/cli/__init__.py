@@ -17,7 +17,7 @@ from ..errors import JaxmrtaError
 from .common import EXIT_BAD_INPUT, EXIT_OK
 
 #: Modules that contribute subcommands, in help order.
-COMMAND_MODULES = ("jaxmrta.cli.core", "jaxmrta.cli.study", "jaxmrta.cli.plan")
+COMMAND_MODULES = ("jaxmrta.cli.core", "jaxmrta.cli.study", "jaxmrta.cli.plan", "jaxmrta.cli.export")
 
 
 class _Parser(argparse.ArgumentParser):

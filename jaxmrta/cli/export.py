@@ -12,7 +12,8 @@ import io
 import json
 import os
 
-from ..errors import JaxmrtaError, PlanError, RoadmapError
+from ..errors import RoadmapError
+from .common import check_writable, write_text
 
 FORMATS = ("mapf-visualizer", "json", "csv")
 
@@ -27,42 +28,30 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_export)
 
 
-def _write(path: str, text: str) -> None:
-    try:
-        with open(path, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-    except OSError as err:
-        raise JaxmrtaError(f"cannot write {path!r}: {err.strerror or err}") from None
-
-
 def cmd_export(args) -> int:
     from .. import formats
-    from ..check import check_plan
     from ..instance import load_instance
-    from ..io import read_json
-    from ..plan import Plan
+    from .plan import fitting_plan
 
+    check_writable(args.output)
     instance = load_instance(args.instance)
-    data = read_json(args.plan, PlanError)
-    plan = Plan.from_json(data)
-    ok, problem = check_plan(instance, plan)
-    if not ok and "collid" not in problem:
-        raise PlanError(f"{args.plan}: the plan does not fit the instance: {problem}")
+    data = fitting_plan(args.plan, instance)
+    paths = data["paths"]
     if args.format == "json":
-        _write(args.output, json.dumps(plan.to_json()) + "\n")
+        write_text(args.output, json.dumps(data))
     elif args.format == "csv":
         out = io.StringIO()
         w = csv.writer(out)
         w.writerow(("robot", "t", "vertex", "x", "y"))
-        w.writerows(formats.plan_rows(plan.paths, instance.roadmap))
-        _write(args.output, out.getvalue())
+        w.writerows(formats.plan_rows(paths, instance.roadmap))
+        write_text(args.output, out.getvalue().rstrip("\n"))
     else:
-        text = formats.write_solution(plan.paths, instance.roadmap)
+        text = formats.write_solution(paths, instance.roadmap)
         try:
             grid_map = formats.write_movingai_map(instance.roadmap)
         except RoadmapError:
             grid_map = None
-        _write(args.output, text)
+        write_text(args.output, text.rstrip("\n"))
         if grid_map is not None:
-            _write(os.path.splitext(args.output)[0] + ".map", grid_map)
+            write_text(os.path.splitext(args.output)[0] + ".map", grid_map.rstrip("\n"))
     return 0

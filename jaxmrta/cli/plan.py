@@ -29,6 +29,9 @@ OPTION_FLAGS = {"--rcom": "rcom", "--allow-wait": "allow_wait", "--unsafe-rcom":
 #: At most this many collisions are described after ``solve -o``'s summary line.
 SHOWN_COLLISIONS = 10
 
+#: A line of the MAPF tools' solution text: ``t:(x,y),...``.
+_SOLUTION_LINE = re.compile(r"^\s*\d+\s*:\s*\(", re.M)
+
 
 class _MethodNames:
     """The method registry's names (:data:`jaxmrta.solve.METHODS`), read when argparse first
@@ -69,8 +72,10 @@ def register(sub) -> None:
 
     p = sub.add_parser("check", help="validate a plan independently of the solvers")
     p.add_argument("instance", help="instance JSON")
-    p.add_argument("plan", help="plan JSON")
-    add_semantics(p, default=None, help="collision semantics to check under (default: the plan's)")
+    p.add_argument("plan", help="plan JSON (ours, or only 'paths'), or the MAPF tools' "
+                                "solution text (t:(x,y),...)")
+    add_semantics(p, default=None, help="collision semantics to check under (default: the "
+                                        "plan's; 'stay' for a plan that names none)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("plot", help="draw an instance and a plan (Figure 6.1), or animate it")
@@ -84,15 +89,48 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_plot)
 
 
-def _load_plan(path: str):
-    from ..io import read_json
+def load_plan(path: str, instance):
+    """Plan JSON (ours, or a partial plan: ``paths``, optionally ``assignment``), or the MAPF
+    tools' solution text (``t:(x,y),(x,y),...`` lines, :mod:`jaxmrta.formats`), as the
+    mapping :func:`jaxmrta.check.check_plan` reads; the text format is a partial plan under
+    ``"stay"``.  Raises :class:`PlanError` with one line."""
+    from ..check import is_partial
     from ..plan import Plan
 
-    data = read_json(path, PlanError)
     try:
-        Plan.from_json(data)
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except (OSError, UnicodeDecodeError) as err:
+        raise PlanError(f"cannot read {path!r}: {err}") from None
+    try:
+        data = json.loads(text)
+    except RecursionError:
+        raise PlanError(f"{path}: JSON nested too deeply") from None
+    except json.JSONDecodeError as err:
+        if not _SOLUTION_LINE.search(text):
+            raise PlanError(f"{path}: malformed JSON: {err.msg} at line {err.lineno}") from None
+        from ..formats import read_solution
+
+        try:
+            return {"paths": read_solution(text, instance.roadmap), "semantics": "stay"}
+        except JaxmrtaError as err:
+            raise PlanError(f"{path}: {err}") from None
+    try:
+        if not isinstance(data, dict) or not is_partial(data):
+            Plan.from_json(data)
     except PlanError as err:
         raise PlanError(f"{path}: {err}") from None
+    return data
+
+
+def fitting_plan(path: str, instance):
+    """:func:`load_plan`, refused (bad input, exit 2) when it does not fit the instance."""
+    from ..check import plan_fits
+
+    data = load_plan(path, instance)
+    problem = plan_fits(instance, data)
+    if problem:
+        raise PlanError(f"{path}: the plan does not fit the instance: {problem}")
     return data
 
 
@@ -163,7 +201,7 @@ def cmd_check(args) -> int:
     from ..instance import load_instance
 
     instance = load_instance(args.instance)
-    ok, problem = check_plan(instance, _load_plan(args.plan), args.semantics)
+    ok, problem = check_plan(instance, load_plan(args.plan, instance), args.semantics)
     if ok:
         print("ok: valid and collision-free")
         return EXIT_OK
@@ -183,7 +221,7 @@ def cmd_plot(args) -> int:
         raise JaxmrtaError("--animate needs a plan JSON")
     check_writable(args.output)
     instance = load_instance(args.instance)
-    plan = _load_plan(args.plan) if args.plan else None
+    plan = fitting_plan(args.plan, instance) if args.plan else None
     if args.animate:
         from ..plot import animate_plan
 
