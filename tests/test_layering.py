@@ -39,3 +39,70 @@ def test_layering(pattern, forbidden):
     for path in files:
         bad = imported_roots(path) & forbidden
         assert not bad, f"{path.relative_to(PACKAGE)} imports {sorted(bad)}"
+
+
+# The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
+# so that the methods that need no kernel, --help and every bad-input error run without JAX.
+JAX_FREE = ["constants.py", "errors.py", "status.py", "io.py", "roadmap.py", "instance.py",
+            "plan.py", "check.py", "formats.py", "scenario.py", "specs.py", "centralized.py",
+            "solve.py", "paths/**/*.py", "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
+
+
+def module_name(path: pathlib.Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def internal_imports(path: pathlib.Path, *, top_level_only: bool = False) -> set[str]:
+    """The jaxmrta modules ``path`` imports, function-level imports included unless
+    ``top_level_only``: ``from .a import b`` names ``a.b`` when that is a module, else ``a``."""
+    name = module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    tree = ast.parse(path.read_text())
+    nodes = tree.body if top_level_only else ast.walk(tree)
+    out = set()
+    for node in nodes:
+        if isinstance(node, ast.If) and top_level_only:  # `if TYPE_CHECKING:` imports nothing
+            continue
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.split(".")[0] == "jaxmrta"}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            elif node.module and node.module.split(".")[0] == "jaxmrta":
+                mod = node.module
+            else:
+                continue
+            for a in node.names:
+                sub = f"{mod}.{a.name}"
+                out.add(sub if sub in MODULES else mod)
+    return out - {name}
+
+
+MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def test_no_import_cycle():
+    """No cycle among the package's modules, counting imports inside functions too (a package
+    is not counted as importing its own submodules through its lazy ``__init__``)."""
+    import networkx as nx
+
+    G = nx.DiGraph()
+    for name, path in MODULES.items():
+        for dep in internal_imports(path):
+            if dep in MODULES and not name.startswith(dep + ".") and dep != "jaxmrta":
+                G.add_edge(name, dep)
+    assert G.number_of_edges() > 100 and G.has_edge("jaxmrta.plan", "jaxmrta.paths.graphs")
+    cycles = list(nx.simple_cycles(G))
+    assert not cycles, f"import cycles: {sorted(cycles, key=len)[:3]}"
+
+
+@pytest.mark.parametrize("pattern", JAX_FREE)
+def test_jax_free_layers_import_no_jax_module_at_import_time(pattern):
+    heavy = {"jaxmrta.types", "jaxmrta.kernels", "jaxmrta.study"}
+    for path in sorted(PACKAGE.glob(pattern)):
+        bad = {m for m in internal_imports(path, top_level_only=True)
+               if any(m == h or m.startswith(h + ".") for h in heavy)}
+        assert not bad, f"{path.relative_to(PACKAGE)} imports {sorted(bad)} at import time"
