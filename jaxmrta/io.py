@@ -20,3 +20,14 @@ def read_json(path: str | os.PathLike, error: type[JaxmrtaError] = JaxmrtaError)
         raise error(f"{os.fspath(path)}: JSON nested too deeply") from None
     except (OSError, UnicodeDecodeError) as err:
         raise error(f"cannot read {os.fspath(path)!r}: {err}") from None
+
+
+def read_lines(path: str | os.PathLike, what: str, error: type[JaxmrtaError] = JaxmrtaError,
+               encoding: str = "utf-8") -> list[str]:
+    """The lines of a text file (``what`` names it in the message: "MovingAI map"), raising
+    ``error`` with one line when it cannot be read or decoded."""
+    try:
+        with open(path, encoding=encoding) as f:
+            return f.read().splitlines()
+    except (OSError, UnicodeDecodeError) as err:
+        raise error(f"cannot read {what} {os.fspath(path)!r}: {err}") from None

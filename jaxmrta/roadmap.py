@@ -404,12 +404,10 @@ def read_movingai(path: str | os.PathLike) -> GridMap:
     are numbered row by row; cell ``(x, y)`` (column x, row y from the top) is the vertex with
     coordinates ``(x, y)``.
     """
+    from .io import read_lines
+
     name = os.fspath(path)
-    try:
-        with open(path, encoding="ascii") as f:
-            lines = f.read().splitlines()
-    except (OSError, UnicodeDecodeError) as err:
-        raise RoadmapError(f"cannot read MovingAI map {name!r}: {err}") from None
+    lines = read_lines(path, "MovingAI map", RoadmapError, encoding="ascii")
     header: dict[str, str] = {}
     body_at = None
     for at, line in enumerate(lines):

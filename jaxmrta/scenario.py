@@ -14,6 +14,7 @@ import os
 import numpy as np
 
 from .errors import InstanceError, RoadmapError
+from .io import read_lines
 from .roadmap import GridMap, Roadmap
 
 #: Fields of a scenario line.
@@ -27,11 +28,7 @@ def _grid(cells: GridMap | Roadmap) -> GridMap:
 def _agents(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
     """``(line number, fields)`` of every agent line of a scenario file."""
     name = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            lines = f.read().splitlines()
-    except (OSError, UnicodeDecodeError) as err:
-        raise InstanceError(f"cannot read scenario {name!r}: {err}") from None
+    lines = read_lines(path, "scenario", InstanceError)
     numbered = [(n, line) for n, line in enumerate(lines, 1) if line.strip()]
     if not numbered or numbered[0][1].split()[:1] != ["version"]:
         raise InstanceError(f"{name}: not a MovingAI scenario: the first line must be 'version 1'")

@@ -68,9 +68,10 @@ class RoadmapTables:
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
-class GoalRootedTables:
+class GoalRootedTables(RoadmapTables):
     """Goal-rooted lookup tables of one deployment: distances and next hops toward its ``N``
-    goals only (``8 N V`` bytes), for roadmaps too large for :class:`RoadmapTables`.
+    goals only (``8 N V`` bytes), for roadmaps too large for :class:`RoadmapTables`; the same
+    fields with the goals as the first axis.
 
     Built by :func:`jaxmrta.kernels.goal_tables` (breadth-first search from each goal).
 
@@ -81,14 +82,6 @@ class GoalRootedTables:
         ``u == g_j`` or ``g_j`` is unreachable from ``u``.
       horizon: static ``T``, at least the largest finite ``d(u, g_j)``.
     """
-
-    dist: jax.Array
-    next_hop: jax.Array
-    horizon: int = dataclasses.field(metadata=dict(static=True))
-
-    @property
-    def n_vertices(self) -> int:
-        return self.dist.shape[-1]
 
 
 def _xp(a):
