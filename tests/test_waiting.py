@@ -20,6 +20,7 @@ from jaxmrta.roadmap import from_edges, from_movingai, grid
 from jaxmrta.types import Evaluation
 from jaxmrta.paths.complete import (
     _colliding_robots,
+    colliding,
     goal_distances,
     improve,
     modify_with_waits,
@@ -395,6 +396,7 @@ def test_occupancy_collision_check_agrees_with_the_pairwise_check(seed):
     for semantics in ("vanish", "stay"):
         pairs = [(i, k) for i in range(len(paths)) for k in range(i + 1, len(paths))
                  if first_collision(paths[i], paths[k], semantics) is not None]
+        assert colliding(paths, semantics) == pairs
         assert _colliding_robots(paths, semantics) == {r for pair in pairs for r in pair}
 
 

@@ -9,24 +9,37 @@ from __future__ import annotations
 import time
 
 from .fields import shortest_path
-from .graphs import first_collision
 from .lns import improve
 from .prioritized import prioritized, untangle
 from .spacetime import Reservations, plan_path
 from .tswap import tswap
 
 
+#: The default LNS time budget of :func:`plan_complete`, per robot (seconds).
+LNS_SECONDS_PER_ROBOT = 0.002
+
+
 def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, initial=None,
                   restarts: int = 8, lns_iterations: int = 60, deadline: float | None = None,
-                  exchange: bool = True, max_expansions: int | None = None):
+                  exchange: bool = True, max_expansions: int | None = None,
+                  lns_time: float | None = None, lns_patience: int | None = None,
+                  events: dict | None = None):
     """Layer 3: goal exchanges (:func:`untangle`, with ``exchange``); from ``initial``
     trajectories (if given; robots whose goal was exchanged start from their canonical path)
     a space-time :func:`repair`; else, or if it fails, prioritized planning; if that fails,
     TSWAP; then :func:`improve`.
 
+    The search :func:`improve` runs ``lns_iterations`` iterations (seed 0), then goes on
+    (seed 1) while it keeps finding better plans: until ``lns_patience`` consecutive
+    iterations (default ``N``) have not lowered the sum of costs, or ``lns_time`` seconds
+    (default :data:`LNS_SECONDS_PER_ROBOT` ``* N``; ``0``: no second phase) have passed since
+    it started, or ``deadline``.  The first phase is deterministic; the second stops on a
+    clock only when its patience lasts longer than ``lns_time``.
+
     Args:
       max_expansions: per search of the repair and of prioritized planning (a failing search
         then costs at most this much before the next layer is tried); default none.
+      events: if given, a dict in which :func:`improve` tallies its iterations.
 
     Returns:
       ``(phi, paths, how)``: ``how`` is ``"repair"``, ``"prioritized"``, ``"tswap"``, or
@@ -34,6 +47,7 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
       completeness rules out).
     """
     phi = [int(j) for j in phi]
+    N = len(phi)
     if exchange:
         new = untangle(nbrs, starts, goal_vertices, phi, dist)
         if initial is not None:
@@ -54,42 +68,42 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
         if out is None:
             return list(phi), None, "failed"
         (phi, paths), how = out, "tswap"
+    t0 = time.perf_counter()
     if lns_iterations:
         phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
-                             iterations=lns_iterations, deadline=deadline)
+                             iterations=lns_iterations, deadline=deadline, events=events)
+    lns_time = LNS_SECONDS_PER_ROBOT * N if lns_time is None else lns_time
+    if lns_time > 0:
+        stop = t0 + lns_time if deadline is None else min(t0 + lns_time, deadline)
+        phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
+                             iterations=None, seed=1, deadline=stop, events=events,
+                             patience=N if lns_patience is None else lns_patience)
     return list(phi), paths, how
 
 
 def colliding(paths, semantics: str) -> list[tuple[int, int]]:
-    """Every colliding pair ``(i, k)``, ``i < k`` (Definition 1)."""
-    N = len(paths)
-    return [(i, k) for i in range(N) for k in range(i + 1, N)
-            if first_collision(paths[i], paths[k], semantics) is not None]
-
-
-def _colliding_robots(paths, semantics: str) -> set[int]:
-    """The robots in at least one colliding pair (Definition 1 under ``semantics``), from a
-    space-time occupancy table: ``O(sum_i |xi_i|)`` time and memory instead of a check of
-    every pair.
+    """Every colliding pair ``(i, k)``, ``i < k``, sorted (Definition 1 under ``semantics``),
+    from a space-time occupancy table: ``O(sum_i |xi_i|)`` time and memory plus the pairs
+    found, instead of a check of every pair.
 
     A robot is on ``xi^t`` for ``t <= L = |xi| - 1``; under ``"stay"`` it is then parked on
     ``xi^L`` for ever, under ``"vanish"`` it is gone.  Two robots collide on one vertex at one
     time, or by crossing one edge in opposite directions during ``(t, t + 1)``.
     """
-    at: dict[tuple[int, int], int] = {}
-    moves: set[tuple[int, int, int]] = set()
-    mover: dict[tuple[int, int, int], int] = {}
-    out: set[int] = set()
+    at: dict[tuple[int, int], list[int]] = {}  # (v, t) -> the robots there
+    mover: dict[tuple[int, int, int], list[int]] = {}  # (u, w, t) -> robots moving u -> w
+    out: set[tuple[int, int]] = set()
     for i, p in enumerate(paths):
         for t, v in enumerate(p):
-            k = at.setdefault((v, t), i)
-            if k != i:
-                out.update((i, k))
+            at.setdefault((v, t), []).append(i)
             if t and p[t - 1] != v:
-                if (v, p[t - 1], t - 1) in moves:
-                    out.update((i, mover[(v, p[t - 1], t - 1)]))
-                moves.add((p[t - 1], v, t - 1))
-                mover[(p[t - 1], v, t - 1)] = i
+                mover.setdefault((p[t - 1], v, t - 1), []).append(i)
+    for robots in at.values():
+        for n, i in enumerate(robots):
+            out.update((min(i, k), max(i, k)) for k in robots[n + 1:])
+    for (u, w, t), robots in mover.items():
+        for k in mover.get((w, u, t), ()):
+            out.update((min(i, k), max(i, k)) for i in robots)
     if semantics == "stay":
         parked: dict[int, list[tuple[int, int]]] = {}  # v -> [(arrival, robot)]
         for i, p in enumerate(paths):
@@ -98,8 +112,13 @@ def _colliding_robots(paths, semantics: str) -> set[int]:
             for t, v in enumerate(p):
                 for L, k in parked.get(v, ()):
                     if k != i and t >= L:
-                        out.update((i, k))
-    return out
+                        out.add((min(i, k), max(i, k)))
+    return sorted(out)
+
+
+def _colliding_robots(paths, semantics: str) -> set[int]:
+    """The robots in at least one colliding pair (:func:`colliding`)."""
+    return {r for pair in colliding(paths, semantics) for r in pair}
 
 
 def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str, *,

@@ -157,7 +157,8 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
       max_expansions: give up (``None``) after expanding this many states; default none.  A
         cheap refusal for callers that have a fallback, at the price of completeness.
     """
-    h = dist_to_goal.tolist() if hasattr(dist_to_goal, "tolist") else dist_to_goal
+    # A NumPy row is read through a memoryview: Python ints per item, no copy of V entries.
+    h = memoryview(dist_to_goal) if hasattr(dist_to_goal, "__array_interface__") else dist_to_goal
     if h[start] >= UNREACHABLE or not reservations.vertex_free(start, 0):
         return None
     limit = UNREACHABLE if max_time is None else max_time
