@@ -94,7 +94,7 @@ def scenario_agents(roadmap, n: int):
 def hungarian(roadmap, starts, goals):
     """The MDTA assignment and its total (the bound LB), from goal distances (N x V)."""
     from jaxmrta.assign.hungarian import solve_mdta
-    from jaxmrta.paths.complete import goal_distances
+    from jaxmrta.paths.fields import goal_distances
 
     D = goal_distances(roadmap, goals)[:, starts].T
     phi = solve_mdta(D).tolist()
@@ -201,12 +201,13 @@ def run_child(spec: dict) -> dict:
         status, phi, paths = plan.status, list(plan.assignment), [list(p) for p in plan.paths]
     elif method == "planners":
         from jaxmrta.assign.hungarian import solve_mdta
-        from jaxmrta.paths.complete import _shortest, goal_distances, neighbour_lists, plan_complete
+        from jaxmrta.paths.fallback import plan_complete
+        from jaxmrta.paths.fields import goal_distances, neighbour_lists, shortest_path
 
         dist = goal_distances(roadmap, goals)
         phi = solve_mdta(dist[:, starts].T).tolist()
         nbrs = neighbour_lists(roadmap)
-        initial = [_shortest(nbrs, dist[j], s) for s, j in zip(starts, phi, strict=True)]
+        initial = [shortest_path(nbrs, dist[j], s) for s, j in zip(starts, phi, strict=True)]
         phi, paths, how = plan_complete(nbrs, starts, goals, phi, dist, "stay", initial=initial)
         status = "ok" if paths is not None else "failed"
     elif method == "mdta+gm":

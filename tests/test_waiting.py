@@ -301,6 +301,49 @@ def test_improve_never_raises_the_sum_of_costs():
     assert reference.count_collisions([list(p) for p in better], "stay") == 0
 
 
+def test_improve_with_patience_stops_and_keeps_the_plan_valid():
+    """With no iteration bound the search stops after ``patience`` idle iterations (or when
+    no robot is delayed), never raises the sum of costs, and tallies its iterations."""
+    rm = grid(6, 6)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 16, 5, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = goal_distances(rm, gv)
+    phi, paths = tswap(nbrs, starts, gv, list(range(16)), dist)
+    before = sum(len(p) - 1 for p in paths)
+    events = {}
+    phi2, better = improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=None,
+                           patience=10, events=events)
+    after = sum(len(p) - 1 for p in better)
+    assert after <= before and events["lns_iterations"] >= 1
+    assert events["lns_accepted"] <= events["lns_iterations"]
+    delayed = [i for i, p in enumerate(better) if len(p) - 1 > dist[phi2[i]][starts[i]]]
+    assert not delayed or events["lns_iterations"] >= 10
+    assert all(p[-1] == gv[phi2[i]] for i, p in enumerate(better))
+    assert reference.count_collisions([list(p) for p in better], "stay") == 0
+
+
+def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
+    """The second search phase (patience and time budget) starts from the first phase's
+    plan, which is deterministic: the default never ends above ``lns_time=0``."""
+    rm = grid(7, 7)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 24, 2, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = goal_distances(rm, gv)
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_time=0) for _ in range(2)]
+    assert runs[0] == runs[1]
+    events = {}
+    phi2, paths, _ = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
+    assert sum(len(p) - 1 for p in paths) <= sum(len(p) - 1 for p in runs[0][1])
+    assert events["lns_iterations"] >= 60 or all(
+        len(p) - 1 == dist[phi2[i]][starts[i]] for i, p in enumerate(paths))
+    assert reference.count_collisions([list(p) for p in paths], "stay") == 0
+
+
 # ---------------------------------------------------------------------------------------------
 # Plan JSON, check and the CLI
 
@@ -337,7 +380,7 @@ def test_cli_solve_allow_wait_then_check(tmp_path, capsys):
 
 @pytest.mark.parametrize("seed", range(20))
 def test_goal_distances_and_neighbour_lists_agree_with_breadth_first_search(seed):
-    """The N x V table from scipy's BFS and pointer jumping equals the plain BFS, on random
+    """The N x V table from scipy's BFS and its level bounds equals the plain BFS, on random
     roadmaps with several components (unreachable vertices included)."""
     rng = random.Random(seed)
     V = rng.randint(1, 40)
