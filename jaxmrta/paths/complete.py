@@ -32,7 +32,12 @@ Three layers, each used when the one before cannot finish:
    simultaneously target assignment and path planning efficiently with time-independent
    execution", ICAPS 2022 / AIJ 2023).  Whichever succeeds, a seeded
    large-neighbourhood search (:func:`improve`, with goal exchanges inside each group) then
-   lowers the sum of costs, never raising it and never introducing a collision.
+   lowers the sum of costs, never raising it and never introducing a collision: a fixed
+   number of iterations, then on while it keeps improving, within a time budget.  The
+   planners live in :mod:`jaxmrta.paths.fallback` (repair, :func:`plan_complete`),
+   :mod:`~jaxmrta.paths.prioritized`, :mod:`~jaxmrta.paths.tswap`, :mod:`~jaxmrta.paths.lns`
+   and :mod:`~jaxmrta.paths.fields` (goal distances, canonical paths); their names are
+   importable from here too.
 
 Why the fallback is complete (``"stay"``, connected roadmap, distinct starts and goals):
 TSWAP is (:mod:`jaxmrta.paths.tswap`, after Okumura and Défago); :func:`tswap` still bounds the

@@ -148,7 +148,7 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
     Args:
       neighbours: :attr:`Roadmap.neighbours` (Python lists are fastest).
       dist_to_goal: ``int[V]`` true hop distances to ``goal`` (a list, or a NumPy row such as
-        one of :func:`jaxmrta.paths.complete.goal_distances`); ``UNREACHABLE`` where there is
+        one of :func:`jaxmrta.paths.fields.goal_distances`); ``UNREACHABLE`` where there is
         no path.
       max_time: a horizon on the arrival time; default none (the search is finite anyway,
         module docstring).
