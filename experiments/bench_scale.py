@@ -94,9 +94,9 @@ def scenario_agents(roadmap, n: int):
 def hungarian(roadmap, starts, goals):
     """The MDTA assignment and its total (the bound LB), from goal distances (N x V)."""
     from jaxmrta.assign.hungarian import solve_mdta
-    from jaxmrta.paths.complete import goal_distances
+    from jaxmrta.paths.graphs import distances_from_goals
 
-    D = goal_distances(roadmap, goals)[:, starts].T
+    D = distances_from_goals(roadmap, goals)[:, starts].T
     phi = solve_mdta(D).tolist()
     return phi, int(D[np.arange(len(phi)), phi].sum())
 
@@ -201,12 +201,14 @@ def run_child(spec: dict) -> dict:
         status, phi, paths = plan.status, list(plan.assignment), [list(p) for p in plan.paths]
     elif method == "planners":
         from jaxmrta.assign.hungarian import solve_mdta
-        from jaxmrta.paths.complete import _shortest, goal_distances, neighbour_lists, plan_complete
+        from jaxmrta.paths.fallback import plan_complete
+        from jaxmrta.paths.fields import neighbour_lists, shortest_path
+        from jaxmrta.paths.graphs import distances_from_goals
 
-        dist = goal_distances(roadmap, goals)
+        dist = distances_from_goals(roadmap, goals)
         phi = solve_mdta(dist[:, starts].T).tolist()
         nbrs = neighbour_lists(roadmap)
-        initial = [_shortest(nbrs, dist[j], s) for s, j in zip(starts, phi, strict=True)]
+        initial = [shortest_path(nbrs, dist[j], s) for s, j in zip(starts, phi, strict=True)]
         phi, paths, how = plan_complete(nbrs, starts, goals, phi, dist, "stay", initial=initial)
         status = "ok" if paths is not None else "failed"
     elif method == "mdta+gm":

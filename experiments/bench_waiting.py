@@ -55,7 +55,8 @@ def main() -> None:
     import numpy as np
 
     import jaxmrta as jm
-    from jaxmrta.paths.complete import goal_distances, neighbour_lists, tswap
+    from jaxmrta.paths.complete import neighbour_lists, tswap
+    from jaxmrta.paths.graphs import distances_from_goals
     from jaxmrta.plan import make_plan
 
     rm = jm.from_movingai(args.map) if args.map else jm.grid(args.size, args.size)
@@ -74,7 +75,7 @@ def main() -> None:
     def run_tswap(inst, ev):
         t0 = time.perf_counter()
         gv, st = inst.goals.tolist(), inst.starts.tolist()
-        dist = goal_distances(rm, gv)
+        dist = distances_from_goals(rm, gv)
         D = np.asarray(dist)[:, st].T
         from jaxmrta.assign.hungarian import solve_mdta
 

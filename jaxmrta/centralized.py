@@ -172,11 +172,12 @@ def gm_method(name: str, initial: str):
 def _complete(instance, phi, paths, stuck: str, semantics: str, stats: dict):
     """The complete fallback after graph modification stopped (``stuck`` says why): returns
     ``(phi, paths, status, reason)`` and records ``fallback``, ``fallback_time``, ``stuck``."""
-    from .paths.complete import goal_distances, neighbour_lists, plan_complete
+    from .paths.complete import neighbour_lists, plan_complete
+    from .paths.graphs import distances_from_goals
 
     t1 = time.perf_counter()
     gv = instance.goals.tolist()
-    dist = goal_distances(instance.roadmap, gv)
+    dist = distances_from_goals(instance.roadmap, gv)
     phi, full, how = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(),
                                    gv, phi, dist, semantics, initial=paths)
     stats["fallback"] = how
@@ -195,7 +196,8 @@ def spacetime_method(instance, evaluation, options) -> Plan:
 
     ``evaluation`` needs ``D`` and ``path(i, j)`` only (``None``: computed here from the
     distances rooted at the goals)."""
-    from .paths.complete import goal_distances, neighbour_lists, plan_complete
+    from .paths.complete import neighbour_lists, plan_complete
+    from .paths.graphs import distances_from_goals
 
     semantics = options.get("semantics", "stay")
     t0 = time.perf_counter()
@@ -207,7 +209,7 @@ def spacetime_method(instance, evaluation, options) -> Plan:
     initial = _canonical_paths(evaluation, phi)
     t1 = time.perf_counter()
     gv, starts = instance.goals.tolist(), instance.starts.tolist()
-    dist = goal_distances(instance.roadmap, gv)
+    dist = distances_from_goals(instance.roadmap, gv)
     time_limit = options.get("time_limit")
     deadline = None if time_limit is None else t0 + time_limit
     phi, paths, how = plan_complete(neighbour_lists(instance.roadmap), starts, gv, phi, dist,

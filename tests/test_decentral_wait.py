@@ -418,11 +418,12 @@ def test_tswap_events_by_hand():
     targets with it (1 swap); robot 1 moves to v2 (no robot next to v2 then), robot 0 to v1
     one step later (robot 1 on v2 is next to it: 1 notice).  Triangle, each robot wanting the
     next one's vertex: a deadlock found in 3 chain hops and one rotation of 3; no move."""
-    from jaxmrta.paths.complete import goal_distances, neighbour_lists, tswap
+    from jaxmrta.paths.complete import neighbour_lists, tswap
+    from jaxmrta.paths.graphs import distances_from_goals
 
     r = line(3)
     events = {}
-    out = tswap(neighbour_lists(r), [0, 1], [2, 1], [0, 1], goal_distances(r, [2, 1]),
+    out = tswap(neighbour_lists(r), [0, 1], [2, 1], [0, 1], distances_from_goals(r, [2, 1]),
                 events=events)
     assert out == ([1, 0], [[0, 0, 1], [1, 2]])
     assert events == {"steps": 2, "swaps": 1, "rotations": 0, "rotated": 0, "chain_hops": 0,
@@ -430,7 +431,7 @@ def test_tswap_events_by_hand():
     tri = from_edges(3, [(0, 1), (1, 2), (0, 2)], coords=[[0, 0], [1, 0], [0, 1]])
     events = {"moves": 5}  # tallies add to what is there
     out = tswap(neighbour_lists(tri), [0, 1, 2], [1, 2, 0], [0, 1, 2],
-                goal_distances(tri, [1, 2, 0]), events=events)
+                distances_from_goals(tri, [1, 2, 0]), events=events)
     assert out == ([2, 0, 1], [[0], [1], [2]])
     assert events == {"steps": 1, "swaps": 0, "rotations": 1, "rotated": 3, "chain_hops": 3,
                       "moves": 5, "move_notices": 0}

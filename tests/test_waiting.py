@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from jaxmrta import check_plan, make_instance, reference, solve
 from jaxmrta.cli import main
-from jaxmrta.paths.graphs import canonical_path, distances_to, first_collision
+from jaxmrta.paths.graphs import canonical_path, distances_from_goals, distances_to, first_collision
 from jaxmrta.centralized import spacetime_method as solve_spacetime
 from jaxmrta.paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs, wait_before
 from jaxmrta.plan import Plan
@@ -21,7 +21,7 @@ from jaxmrta.roadmap import from_edges, from_movingai, grid
 from jaxmrta.types import Evaluation
 from jaxmrta.paths.complete import (
     _colliding_robots,
-    goal_distances,
+    colliding,
     improve,
     neighbour_lists,
     plan_complete,
@@ -114,7 +114,7 @@ def test_star_under_stay_the_centre_robot_must_arrive_last():
     """Under "stay" a robot parked on the centre blocks the other for ever: for either
     assignment the plan has the centre's robot arrive after the other has crossed it."""
     nbrs = neighbour_lists(STAR)
-    dist = goal_distances(STAR, [0, 3])
+    dist = distances_from_goals(STAR, [0, 3])
     for phi in ([0, 1], [1, 0]):
         phi, paths, how = plan_complete(nbrs, [1, 2], [0, 3], phi, dist, "stay")
         centre = phi.index(0)
@@ -252,7 +252,7 @@ def test_repair_replans_only_the_colliding_robots():
     rm = grid(3, 3)
     nbrs = neighbour_lists(rm)
     gv = [5, 7, 0]
-    dist = goal_distances(rm, gv)
+    dist = distances_from_goals(rm, gv)
     paths = [[3, 4, 5], [1, 4, 7], [2, 1, 0]]  # robots 0 and 1 meet on 4 at t = 1
     fixed = repair(nbrs, gv, [0, 1, 2], dist, paths, "vanish")
     assert fixed[2] == paths[2]  # robot 2 was not involved: kept
@@ -270,7 +270,7 @@ def test_tswap_is_complete_on_dense_instances(seed):
     n = rng.randint(1, V)
     starts, gv = rng.sample(range(V), n), rng.sample(range(V), n)
     phi = rng.sample(range(n), n)
-    out = tswap(neighbour_lists(rm), starts, gv, phi, goal_distances(rm, gv))
+    out = tswap(neighbour_lists(rm), starts, gv, phi, distances_from_goals(rm, gv))
     assert out is not None
     phi, paths = out
     assert sorted(phi) == list(range(n))
@@ -285,7 +285,7 @@ def test_improve_never_raises_the_sum_of_costs():
     nbrs = neighbour_lists(rm)
     inst = random_instance(rm, 14, 3, disjoint=True)
     starts, gv = inst.starts.tolist(), inst.goals.tolist()
-    dist = goal_distances(rm, gv)
+    dist = distances_from_goals(rm, gv)
     out = tswap(nbrs, starts, gv, list(range(14)), dist)
     phi, paths = out
     before = sum(len(p) - 1 for p in paths)
@@ -297,6 +297,49 @@ def test_improve_never_raises_the_sum_of_costs():
         assert all(p[-1] == gv[phi2[i]] for i, p in enumerate(better))
         assert reference.count_collisions([list(p) for p in better], "stay") == 0
     assert reference.count_collisions([list(p) for p in better], "stay") == 0
+
+
+def test_improve_with_patience_stops_and_keeps_the_plan_valid():
+    """With no iteration bound the search stops after ``patience`` idle iterations (or when
+    no robot is delayed), never raises the sum of costs, and tallies its iterations."""
+    rm = grid(6, 6)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 16, 5, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    phi, paths = tswap(nbrs, starts, gv, list(range(16)), dist)
+    before = sum(len(p) - 1 for p in paths)
+    events = {}
+    phi2, better = improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=None,
+                           patience=10, events=events)
+    after = sum(len(p) - 1 for p in better)
+    assert after <= before and events["lns_iterations"] >= 1
+    assert events["lns_accepted"] <= events["lns_iterations"]
+    delayed = [i for i, p in enumerate(better) if len(p) - 1 > dist[phi2[i]][starts[i]]]
+    assert not delayed or events["lns_iterations"] >= 10
+    assert all(p[-1] == gv[phi2[i]] for i, p in enumerate(better))
+    assert reference.count_collisions([list(p) for p in better], "stay") == 0
+
+
+def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
+    """The second search phase (patience and time budget) starts from the first phase's
+    plan, which is deterministic: the default never ends above ``lns_time=0``."""
+    rm = grid(7, 7)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 24, 2, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_time=0) for _ in range(2)]
+    assert runs[0] == runs[1]
+    events = {}
+    phi2, paths, _ = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
+    assert sum(len(p) - 1 for p in paths) <= sum(len(p) - 1 for p in runs[0][1])
+    assert events["lns_iterations"] >= 60 or all(
+        len(p) - 1 == dist[phi2[i]][starts[i]] for i, p in enumerate(paths))
+    assert reference.count_collisions([list(p) for p in paths], "stay") == 0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -334,15 +377,15 @@ def test_cli_solve_allow_wait_then_check(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_goal_distances_and_neighbour_lists_agree_with_breadth_first_search(seed):
-    """The N x V table from scipy's BFS and pointer jumping equals the plain BFS, on random
+def test_distances_from_goals_and_neighbour_lists_agree_with_breadth_first_search(seed):
+    """The N x V table from scipy's BFS and its level bounds equals the plain BFS, on random
     roadmaps with several components (unreachable vertices included)."""
     rng = random.Random(seed)
     V = rng.randint(1, 40)
     edges = {(rng.randrange(V), rng.randrange(V)) for _ in range(rng.randint(0, 2 * V))}
     rm = from_edges(V, sorted((u, v) for u, v in edges if u != v))
     goals = rng.sample(range(V), min(V, 6))
-    dist = goal_distances(rm, goals)
+    dist = distances_from_goals(rm, goals)
     assert dist.dtype == np.int32 and dist.shape == (len(goals), V)
     for j, g in enumerate(goals):
         assert dist[j].tolist() == distances_to(rm.neighbours, g).tolist()
@@ -360,7 +403,7 @@ def test_untangle_keeps_the_total_and_lowers_goal_crossings(seed):
     rm = grid(7, 7)
     inst = random_instance(rm, 20, seed)
     starts, gv = inst.starts.tolist(), inst.goals.tolist()
-    nbrs, dist = neighbour_lists(rm), goal_distances(rm, gv)
+    nbrs, dist = neighbour_lists(rm), distances_from_goals(rm, gv)
     from jaxmrta.assign.hungarian import solve_mdta
 
     phi = solve_mdta(dist[:, starts].T).tolist()
@@ -375,7 +418,7 @@ def test_untangle_keeps_the_total_and_lowers_goal_crossings(seed):
 
 def test_untangle_lets_a_robot_stop_on_the_goal_it_crosses():
     line = from_edges(3, [(0, 1), (1, 2)])  # robot 0 at 0 -> 2 crosses goal 1 of robot 1 at 2
-    nbrs, dist = neighbour_lists(line), goal_distances(line, [2, 1])
+    nbrs, dist = neighbour_lists(line), distances_from_goals(line, [2, 1])
     assert untangle(nbrs, [0, 2], [2, 1], [0, 1], dist) == [1, 0]
 
 
@@ -394,6 +437,7 @@ def test_occupancy_collision_check_agrees_with_the_pairwise_check(seed):
     for semantics in ("vanish", "stay"):
         pairs = [(i, k) for i in range(len(paths)) for k in range(i + 1, len(paths))
                  if first_collision(paths[i], paths[k], semantics) is not None]
+        assert colliding(paths, semantics) == pairs
         assert _colliding_robots(paths, semantics) == {r for pair in pairs for r in pair}
 
 
@@ -406,7 +450,7 @@ def test_plan_complete_on_a_benchmark_map_is_valid():
     nbrs = neighbour_lists(rm)
     reach = [v for v in range(rm.n_vertices) if len(nbrs[v])]
     starts, gv = rng.sample(reach, 150), rng.sample(reach, 150)
-    dist = goal_distances(rm, gv)
+    dist = distances_from_goals(rm, gv)
     from jaxmrta.assign.hungarian import solve_mdta
 
     phi = solve_mdta(dist[:, starts].T).tolist()

@@ -84,7 +84,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import SolverError
-from ..paths.complete import goal_distances, neighbour_lists, tswap
+from ..paths.complete import neighbour_lists, tswap
+from ..paths.graphs import distances_from_goals
 from ..paths.modify import RobotState
 from ..status import Status
 from ..constants import UNREACHABLE
@@ -382,7 +383,7 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
     starts = [r.x for r in members]
     phi = [r.state.goal for r in members]
     gv = [int(g) for g in instance.goals]
-    dist = goal_distances(instance.roadmap, gv)
+    dist = distances_from_goals(instance.roadmap, gv)
     if len(set(starts)) < len(starts):
         return f"two robots share a vertex at step {t}"
     if any(dist[j][x] >= UNREACHABLE for j, x in zip(phi, starts, strict=True)):

@@ -19,8 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..paths.complete import goal_distances
-from ..paths.graphs import canonical_path
+from ..paths.graphs import canonical_path, distances_from_goals
 from ..constants import NO_VERTEX, UNREACHABLE
 
 
@@ -34,7 +33,7 @@ class HostEvaluation:
     def __init__(self, roadmap, starts: Sequence[int], goals: Sequence[int]):
         self._neighbours = roadmap.neighbours
         self._starts = [int(s) for s in starts]
-        self._dist = np.asarray(goal_distances(roadmap, [int(g) for g in goals]),
+        self._dist = np.asarray(distances_from_goals(roadmap, [int(g) for g in goals]),
                                 dtype=np.int32)  # [N, V]
         self.D = np.ascontiguousarray(self._dist[:, self._starts].T)
         self._paths: dict = {}

@@ -23,20 +23,18 @@ directions.  Under ``"vanish"`` a robot is on the roadmap for ``t < len(path)``;
 from __future__ import annotations
 
 import dataclasses
+from bisect import bisect_left
 import functools
 from collections import deque
 from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
+from scipy.sparse.csgraph import breadth_first_order
 
 from ..constants import UNREACHABLE
 
 Edge = tuple[int, int]
-
-#: Goals per breadth-first batch of :func:`distances_from_goals` (bounds its float64 buffer).
-_BFS_BATCH = 256
 
 
 def edge_key(u: int, v: int) -> Edge:
@@ -51,20 +49,33 @@ def edge_key(u: int, v: int) -> Edge:
 def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
     """``int32[N, V]``: ``dist[j, v] = d(v, g_j)``, ``UNREACHABLE`` where there is no path.
 
-    One breadth-first search per goal (scipy.sparse.csgraph on a CSR matrix built from
-    ``roadmap.edges``; with unit weights this is Algorithm 8 with the same result).  Memory is
-    ``N x V``; no ``V x V`` table is built.
+    One breadth-first search per goal (``scipy.sparse.csgraph.breadth_first_order`` on the
+    roadmap's CSR arrays; with unit weights this is Algorithm 8 with the same result).  A search
+    lists the vertices level by level and the position of each vertex's parent never decreases
+    along that order, so level ``l + 1`` ends where the first vertex whose parent lies past
+    level ``l`` begins: one bisection per level gives the level boundaries, and the depths
+    follow as a run-length fill.  Memory ``O(N V)`` for the table and ``O(V + E)`` per search;
+    no ``V x V`` table is built.
     """
     V = roadmap.n_vertices
-    e = np.asarray(roadmap.edges, dtype=np.int64).reshape(-1, 2)
-    rows, cols = np.concatenate([e[:, 0], e[:, 1]]), np.concatenate([e[:, 1], e[:, 0]])
-    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(V, V))
-    goals = np.asarray(goal_vertices, dtype=np.int64).reshape(-1)
-    out = np.empty((len(goals), V), dtype=np.int32)
-    for lo in range(0, len(goals), _BFS_BATCH):
-        d = shortest_path(graph, method="D", unweighted=True, directed=True,
-                          indices=goals[lo: lo + _BFS_BATCH])
-        out[lo: lo + _BFS_BATCH] = np.where(np.isfinite(d), d, UNREACHABLE)
+    goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
+    out = np.full((len(goals), V), UNREACHABLE, dtype=np.int32)
+    if not goals:
+        return out
+    indices = np.asarray(roadmap.indices)
+    graph = csr_matrix((np.ones(indices.shape[0]), indices, np.asarray(roadmap.indptr)),
+                       shape=(V, V))
+    graph.has_canonical_format = True  # sorted, no duplicates: scipy need not copy it
+    position = np.empty(V, dtype=np.int64)
+    for j, g in enumerate(goals):
+        order, pred = breadth_first_order(graph, g, directed=True, return_predecessors=True)
+        n = order.shape[0]
+        position[order] = np.arange(n)
+        parent = position[pred[order[1:]]].tolist()  # nondecreasing
+        bounds = [0, 1]  # level l holds order[bounds[l]:bounds[l + 1]]
+        while bounds[-1] < n:
+            bounds.append(1 + bisect_left(parent, bounds[-1], bounds[-2]))
+        out[j, order] = np.repeat(np.arange(len(bounds) - 1, dtype=np.int32), np.diff(bounds))
     return out
 
 

@@ -148,7 +148,7 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
     Args:
       neighbours: :attr:`Roadmap.neighbours` (Python lists are fastest).
       dist_to_goal: ``int[V]`` true hop distances to ``goal`` (a list, or a NumPy row such as
-        one of :func:`jaxmrta.paths.complete.goal_distances`); ``UNREACHABLE`` where there is
+        one of :func:`jaxmrta.paths.graphs.distances_from_goals`); ``UNREACHABLE`` where there is
         no path.
       max_time: a horizon on the arrival time; default none (the search is finite anyway,
         module docstring).
@@ -157,7 +157,8 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
       max_expansions: give up (``None``) after expanding this many states; default none.  A
         cheap refusal for callers that have a fallback, at the price of completeness.
     """
-    h = dist_to_goal.tolist() if hasattr(dist_to_goal, "tolist") else dist_to_goal
+    # A NumPy row is read through a memoryview: Python ints per item, no copy of V entries.
+    h = memoryview(dist_to_goal) if hasattr(dist_to_goal, "__array_interface__") else dist_to_goal
     if h[start] >= UNREACHABLE or not reservations.vertex_free(start, 0):
         return None
     limit = UNREACHABLE if max_time is None else max_time

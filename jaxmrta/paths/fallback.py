@@ -1,0 +1,123 @@
+"""Layers 2 and 3 of planning with waits (:mod:`jaxmrta.paths.complete`): space-time repair
+of given trajectories, and the complete fallback :func:`plan_complete`.
+
+Host code only: no JAX.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .fields import shortest_path
+from .graphs import collisions
+from .lns import improve
+from .prioritized import prioritized, untangle
+from .spacetime import Reservations, plan_path
+from .tswap import tswap
+
+
+#: The default LNS time budget of :func:`plan_complete`, per robot (seconds).
+LNS_SECONDS_PER_ROBOT = 0.002
+
+
+def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, initial=None,
+                  restarts: int = 8, lns_iterations: int = 60, deadline: float | None = None,
+                  exchange: bool = True, max_expansions: int | None = None,
+                  lns_time: float | None = None, lns_patience: int | None = None,
+                  events: dict | None = None):
+    """Layer 3: goal exchanges (:func:`untangle`, with ``exchange``); from ``initial``
+    trajectories (if given; robots whose goal was exchanged start from their canonical path)
+    a space-time :func:`repair`; else, or if it fails, prioritized planning; if that fails,
+    TSWAP; then :func:`improve`.
+
+    The search :func:`improve` runs ``lns_iterations`` iterations (seed 0), then goes on
+    (seed 1) while it keeps finding better plans: until ``lns_patience`` consecutive
+    iterations (default ``N``) have not lowered the sum of costs, or ``lns_time`` seconds
+    (default :data:`LNS_SECONDS_PER_ROBOT` ``* N``; ``0``: no second phase) have passed since
+    it started, or ``deadline``.  The first phase is deterministic; the second stops on a
+    clock only when its patience lasts longer than ``lns_time``.
+
+    Args:
+      max_expansions: per search of the repair and of prioritized planning (a failing search
+        then costs at most this much before the next layer is tried); default none.
+      events: if given, a dict in which :func:`improve` tallies its iterations.
+
+    Returns:
+      ``(phi, paths, how)``: ``how`` is ``"repair"``, ``"prioritized"``, ``"tswap"``, or
+      ``"failed"`` (with ``paths = None``; TSWAP ran out of ``max_steps``, which its
+      completeness rules out).
+    """
+    phi = [int(j) for j in phi]
+    N = len(phi)
+    if exchange:
+        new = untangle(nbrs, starts, goal_vertices, phi, dist)
+        if initial is not None:
+            initial = [p if new[i] == phi[i] else shortest_path(nbrs, dist[new[i]], starts[i])
+                       for i, p in enumerate(initial)]
+        phi = new
+    paths, how = None, "repair"
+    if initial is not None:
+        paths = repair(nbrs, goal_vertices, phi, dist, initial, semantics,
+                       max_expansions=max_expansions)
+    if paths is None:
+        paths, _ = prioritized(nbrs, starts, goal_vertices, phi, dist, semantics,
+                               restarts=restarts, deadline=deadline,
+                               max_expansions=max_expansions)
+        how = "prioritized"
+    if paths is None:
+        out = tswap(nbrs, starts, goal_vertices, phi, dist)
+        if out is None:
+            return list(phi), None, "failed"
+        (phi, paths), how = out, "tswap"
+    t0 = time.perf_counter()
+    if lns_iterations:
+        phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
+                             iterations=lns_iterations, deadline=deadline, events=events)
+    lns_time = LNS_SECONDS_PER_ROBOT * N if lns_time is None else lns_time
+    if lns_time > 0:
+        stop = t0 + lns_time if deadline is None else min(t0 + lns_time, deadline)
+        phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
+                             iterations=None, seed=1, deadline=stop, events=events,
+                             patience=N if lns_patience is None else lns_patience)
+    return list(phi), paths, how
+
+
+def colliding(paths, semantics: str) -> list[tuple[int, int]]:
+    """Every colliding pair ``(i, k)``, ``i < k``, sorted (Definition 1 under ``semantics``),
+    by the one host collision check (:func:`jaxmrta.paths.graphs.collisions`, an occupancy
+    table in ``O(N T)``)."""
+    return [(i, k) for i, k, _ in collisions(paths, semantics)]
+
+
+def _colliding_robots(paths, semantics: str) -> set[int]:
+    """The robots in at least one colliding pair (:func:`colliding`)."""
+    return {r for pair in colliding(paths, semantics) for r in pair}
+
+
+def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str, *,
+           max_expansions: int | None = None):
+    """Layer 2: release every robot in a colliding pair and replan them one by one in
+    space-time (longest first) against the others' fixed trajectories.
+
+    Args:
+      max_expansions: per search, as in :func:`~jaxmrta.paths.spacetime.plan_path`.
+
+    Returns:
+      the new paths, or ``None`` when one of them finds no trajectory.
+    """
+    involved = sorted(_colliding_robots(paths, semantics),
+                      key=lambda i: (-(len(paths[i]) - 1), i))
+    fixed = set(involved)
+    res = Reservations(semantics)
+    for i, p in enumerate(paths):
+        if i not in fixed:
+            res.add(i, p)
+    out = list(paths)
+    for i in involved:
+        p = plan_path(nbrs, paths[i][0], goal_vertices[phi[i]], res, dist[phi[i]],
+                      max_expansions=max_expansions)
+        if p is None:
+            return None
+        res.add(i, p)
+        out[i] = p
+    return out

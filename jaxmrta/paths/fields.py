@@ -1,0 +1,41 @@
+"""Neighbour lists and canonical shortest paths on the goal-rooted distance tables
+(:func:`jaxmrta.paths.graphs.distances_from_goals`, ``N x V``; never ``V x V``), for the
+planners on large roadmaps.
+
+Host code only: no JAX.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..constants import UNREACHABLE
+
+
+def neighbour_lists(roadmap) -> list[list[int]]:
+    """``nbrs[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
+    to iterate), from the roadmap's CSR arrays."""
+    ptr, idx = np.asarray(roadmap.indptr).tolist(), np.asarray(roadmap.indices).tolist()
+    return [idx[ptr[u]:ptr[u + 1]] for u in range(roadmap.n_vertices)]
+
+
+def next_vertex(nbrs, dist: Sequence[int], v: int) -> int:
+    """The canonical next hop from ``v`` toward the goal of ``dist``: the lowest-index
+    neighbour one step closer (``v`` itself on the goal)."""
+    d = dist[v] - 1
+    for w in nbrs[v]:
+        if dist[w] == d:
+            return w
+    return v
+
+
+def shortest_path(nbrs, dist: Sequence[int], v: int) -> list[int]:
+    """The canonical shortest path from ``v`` to the goal of ``dist`` (:func:`next_vertex`
+    at every step)."""
+    out = [v]
+    while dist[v] > 0:
+        v = next_vertex(nbrs, dist, v)
+        out.append(v)
+    return out
