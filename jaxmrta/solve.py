@@ -244,7 +244,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
                           "mcta+gm or mdta+st)")
     unknown = [k for k in unknown if not (k == "allow_wait" and not options[k])]
     if unknown:
-        accepted = ", ".join(sorted(entry.options)) or "none"
+        accepted = ", ".join(sorted(entry.options | ({"formulation"} if entry.formulation else set()))) or "none"
         raise SolverError(f"method {method!r} does not take option(s) {', '.join(unknown)} "
                           f"(accepted: {accepted})")
     if time_limit is not None and not time_limit > 0:

@@ -186,3 +186,14 @@ def test_properties_of_every_plan(seed, semantics):
 
 def test_public_api():
     assert jaxmrta.solve is solve and jaxmrta.Plan is Plan and jaxmrta.check_plan is check_plan
+
+
+def test_unknown_option_lists_every_accepted_one_formulation_included():
+    from jaxmrta import SolverError, make_instance, solve
+    from jaxmrta.roadmap import grid
+
+    inst = make_instance(grid(3, 3), [0, 8], [2, 6])
+    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, formulation, max_iterations\)"):
+        solve(inst, "mcta+gm", bogus=1)
+    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, max_iterations\)"):
+        solve(inst, "mdta+gm", bogus=1)
