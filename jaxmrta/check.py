@@ -95,7 +95,8 @@ def plan_fits(instance: Instance, plan: Plan | Mapping) -> str:
 
 
 def is_partial(data: Mapping) -> bool:
-    """A plan that is not ours (:func:`check_plan` checks only what it states): no ``total_distance``, ``lower_bound`` or ``collisions``."""
+    """A plan that is not ours (:func:`check_plan` checks only what it states): no
+    ``total_distance``, ``lower_bound``, ``collisions`` or ``collision_free``."""
     return not any(k in data for k in ("total_distance", "lower_bound", "collisions",
                                        "collision_free"))
 
@@ -182,7 +183,7 @@ def mdta_total(instance: Instance) -> int:
 
 def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
     """Item 4: every figure the plan states (a partial plan states none)."""
-    travelled = sum(1 for p in plan.paths for a, b in zip(p, p[1:]) if a != b)
+    travelled = sum(1 for p in plan.paths for a, b in zip(p, p[1:], strict=False) if a != b)
     soc = sum(len(p) - 1 for p in plan.paths)
     makespan = max((len(p) - 1 for p in plan.paths), default=0)
     if not claimed:

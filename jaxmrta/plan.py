@@ -229,7 +229,7 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         else:
             status = Status.COLLISIONS
             reason = f"{len(pairs)} colliding pair(s), first robots {i} and {k}"
-    travelled = sum(sum(1 for a, b in zip(p, p[1:]) if a != b) for p in paths)
+    travelled = sum(sum(1 for a, b in zip(p, p[1:], strict=False) if a != b) for p in paths)
     more = {"sum_of_costs": sum(len(p) - 1 for p in paths),
             "makespan": max((len(p) - 1 for p in paths), default=0)}
     more.update(extras or {})

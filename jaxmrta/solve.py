@@ -26,8 +26,9 @@ holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options g
 (:func:`solve` rejects any other with :class:`SolverError`) and what it needs (:data:`NEEDS`):
 
 ``"conflicts"``
-    (``rmcta``, ``brute-force``, MCTA with a full-graph formulation) the full conflict graph: a host :class:`~jaxmrta.types.Evaluation` with ``D``,
-    ``paths`` and ``A`` from the kernels.  Refused when ``A`` (``N^4`` bytes) would exceed
+    (``rmcta``, ``brute-force``, MCTA with a full-graph formulation) the full conflict graph:
+    a host :class:`~jaxmrta.types.Evaluation` with ``D``, ``paths`` and the packed ``A`` from
+    the kernels.  Refused when ``A`` (``N^4`` bytes) would exceed
     :data:`CONFLICT_GRAPH_BUDGET`.
 ``"trajectories"``
     (``mdta``, ``mdta+gm``, ``mdta+st``, MCTA with the lazy formulation) only ``D`` and the

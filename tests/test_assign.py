@@ -6,12 +6,12 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from jaxmrta.status import Status
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import FORMULATIONS, conflicting_pairs, solve_mcta, solve_mdta, total_distance
 from jaxmrta.assign.mcta import penalty_weight
 from jaxmrta.check import reference_evaluation
 from jaxmrta.roadmap import from_networkx, grid
+from jaxmrta.status import Status
 
 
 def small_instance(seed, sizes=((3, 3), (3, 4), (2, 4), (4, 4)), robots=(3, 4, 5)):

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from jaxmrta.status import Status
 from jaxmrta import SolverError, make_instance
 from jaxmrta.assign import solve_mcta, solve_mdta
 from jaxmrta.assign.mcta import PRODUCT_MAX_N
 from jaxmrta.check import reference_evaluation
 from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.status import Status
 
 
 def star_instance():

@@ -164,5 +164,5 @@ def test_partial_plans_and_stated_figures(case):
     for key, value, words in (("sum_of_costs", 999, "sum_of_costs is 999"),
                               ("makespan", -7, "makespan is -7"),
                               ("status", "no_collision_free_plan", "status is")):
-        ok, problem = check_plan(inst, mutate(data, lambda d: d.__setitem__(key, value)))
+        ok, problem = check_plan(inst, mutate(data, lambda d, k=key, v=value: d.__setitem__(k, v)))
         assert not ok and words in problem, problem

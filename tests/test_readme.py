@@ -2,7 +2,6 @@
 exit 0), and the Python blocks in order in one namespace.  The two install commands at the top
 are what CI itself runs."""
 
-import os
 import pathlib
 import re
 import shlex

@@ -127,4 +127,4 @@ def test_large_roadmaps_build_without_dense_tables():
     R = rm.grid(300, 1000)  # 300k vertices: the dense adjacency would be 90 GB
     assert R.n_vertices == 300_000 and R.neighbour_table.shape == (300_000, 4)
     with pytest.raises(RoadmapError, match="dense adjacency"):
-        R.adjacency
+        R.adjacency  # noqa: B018 (the property raises)

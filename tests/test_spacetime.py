@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 
 from jaxmrta import reference
 from jaxmrta.paths.graphs import distances_to
-from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.paths.spacetime import Reservations, makespan, plan_path, sum_of_costs, travelled, trim
+from jaxmrta.roadmap import from_edges, grid
 
 
 def nbrs_of(roadmap):

@@ -12,13 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jaxmrta import check_plan, make_instance, reference, solve
-from jaxmrta.cli import main
-from jaxmrta.paths.graphs import canonical_path, distances_from_goals, distances_to, first_collision
 from jaxmrta.centralized import spacetime_method as solve_spacetime
-from jaxmrta.paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs, wait_before
-from jaxmrta.plan import Plan
-from jaxmrta.roadmap import from_edges, from_movingai, grid
-from jaxmrta.types import Evaluation
+from jaxmrta.cli import main
 from jaxmrta.paths.complete import (
     _colliding_robots,
     colliding,
@@ -29,6 +24,11 @@ from jaxmrta.paths.complete import (
     tswap,
     untangle,
 )
+from jaxmrta.paths.graphs import canonical_path, distances_from_goals, distances_to, first_collision
+from jaxmrta.paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs, wait_before
+from jaxmrta.plan import Plan
+from jaxmrta.roadmap import from_edges, from_movingai, grid
+from jaxmrta.types import Evaluation
 
 STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
 

@@ -58,9 +58,9 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..status import Status
-from ..constants import UNREACHABLE
 from .highs import Program, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance

@@ -29,8 +29,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import SolverError
 from ..constants import UNREACHABLE
+from ..errors import SolverError
 from .comm import MessageCounter, check_connected
 
 #: No winner recorded for a goal (``z_ij = -1``, Algorithm 10 line 4).

@@ -83,12 +83,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..paths.complete import neighbour_lists, tswap
 from ..paths.graphs import distances_from_goals
 from ..paths.modify import RobotState
 from ..status import Status
-from ..constants import UNREACHABLE
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .pairwise import StepContext, modify_pair, monitor_key

@@ -19,8 +19,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..paths.graphs import canonical_path, distances_from_goals
 from ..constants import NO_VERTEX, UNREACHABLE
+from ..paths.graphs import canonical_path, distances_from_goals
 
 
 class HostEvaluation:

@@ -15,7 +15,6 @@ from .prioritized import prioritized, untangle
 from .spacetime import Reservations, plan_path
 from .tswap import tswap
 
-
 #: The default LNS time budget of :func:`plan_complete`, per robot (seconds).
 LNS_SECONDS_PER_ROBOT = 0.002
 

@@ -11,8 +11,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..constants import UNREACHABLE
-
 
 def neighbour_lists(roadmap) -> list[list[int]]:
     """``nbrs[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast

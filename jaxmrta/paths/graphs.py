@@ -23,8 +23,8 @@ directions.  Under ``"vanish"`` a robot is on the roadmap for ``t < len(path)``;
 from __future__ import annotations
 
 import dataclasses
-from bisect import bisect_left
 import functools
+from bisect import bisect_left
 from collections import deque
 from typing import NamedTuple
 
