@@ -23,15 +23,15 @@ distance ``d(v, g)`` to the goal, or under ``"stay"`` the wait ``t_g - t`` until
 time ``t_g`` at which the trajectory may end on ``g`` (one step after the last reserved visit
 of ``g``) when that is longer.  Ties go to the deeper state, then to the one nearer the goal.
 
-**Horizon**: let ``T_res`` be the last time any fixed trajectory moves or arrives.  From
-``T_res + 1`` on the obstacles are static (parked robots only): whether ``v`` is free, whether
-a move is free and whether a trajectory may end on ``v`` no longer depend on the time.  So
-every state ``(v, t)`` with ``t > T_res`` is one state ``v`` reached at its earliest time, a wait there never helps, and the search space is at most
-``V (T_res + 1)`` states in time-dependent layers plus ``V`` static ones: the search always
-terminates, finds the earliest arrival, and returns ``None`` only when no trajectory exists
-(or an explicit bound given by the caller is reached).  Memory grows with the states the
-search touches and with the reserved trajectories (``O(sum_i |xi_i|)`` table entries), never
-with ``V x T x N``.
+**Horizon**: let ``T_res`` be the last time any fixed trajectory moves or arrives. From ``T_res
++ 1`` on the obstacles are static (parked robots only): whether ``v`` is free, whether a move
+is free and whether a trajectory may end on ``v`` no longer depend on the time. So every state
+``(v, t)`` with ``t > T_res`` is one state ``v`` reached at its earliest time, a wait there
+never helps, and the search space is at most ``V (T_res + 1)`` states in time-dependent layers
+plus ``V`` static ones: the search always terminates, finds the earliest arrival, and returns
+``None`` only when no trajectory exists (or an explicit bound given by the caller is reached).
+Memory grows with the states the search touches and with the reserved trajectories (``O(sum_i
+|xi_i|)`` table entries), never with ``V x T x N``.
 
 Host code only: no JAX.
 """
