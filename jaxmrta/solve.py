@@ -226,7 +226,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
 
     Returns:
       A :class:`~jaxmrta.plan.Plan`; ``stats["wall_time"]`` covers the whole call except
-      computing ``evaluation``.
+      computing ``evaluation``; when :func:`solve` computed it, ``stats["evaluation_time"]``
+      gives that time (the decentralized methods, which compute their own, count it in
+      ``wall_time``: each robot's share is part of the thesis's execution time).
 
     Raises:
       SolverError: unknown method (the message lists them), unknown option, bad evaluation,
@@ -245,19 +247,23 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
                           "mcta+gm or mdta+st)")
     unknown = [k for k in unknown if not (k == "allow_wait" and not options[k])]
     if unknown:
-        accepted = ", ".join(sorted(entry.options | ({"formulation"} if entry.formulation else set()))) or "none"
+        accepted = entry.options | ({"formulation"} if entry.formulation else set())
+        accepted = ", ".join(sorted(accepted)) or "none"
         raise SolverError(f"method {method!r} does not take option(s) {', '.join(unknown)} "
                           f"(accepted: {accepted})")
     if time_limit is not None and not time_limit > 0:
         raise SolverError(f"time_limit must be positive, got {time_limit!r}")
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
+    extra = {}
     if evaluation is None:
+        t0 = time.perf_counter()
         evaluation = _compute(instance, method, needs, semantics)
+        extra["evaluation_time"] = time.perf_counter() - t0
     else:
         evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()
     plan = entry.fn(instance, evaluation, opts)
-    stats = dict(plan.stats)
+    stats = dict(plan.stats, **extra)
     stats["wall_time"] = time.perf_counter() - t0
     return dataclasses.replace(plan, stats=stats)

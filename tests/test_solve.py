@@ -197,3 +197,14 @@ def test_unknown_option_lists_every_accepted_one_formulation_included():
         solve(inst, "mcta+gm", bogus=1)
     with pytest.raises(SolverError, match=r"\(accepted: allow_wait, max_iterations\)"):
         solve(inst, "mdta+gm", bogus=1)
+
+
+def test_a_single_solve_reports_its_evaluation_time():
+    from jaxmrta import make_instance, solve
+    from jaxmrta.check import reference_evaluation
+    from jaxmrta.roadmap import grid
+
+    inst = make_instance(grid(3, 3), [0, 8], [2, 6])
+    for method in ("mdta+gm", "mcta+gm"):
+        assert solve(inst, method).stats["evaluation_time"] > 0
+    assert "evaluation_time" not in solve(inst, "mdta+gm", evaluation=reference_evaluation(inst)).stats
