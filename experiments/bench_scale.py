@@ -1,38 +1,47 @@
-"""The planners at field scale: the MovingAI benchmark maps, hundreds to thousands of robots,
-"stay" with waits, beside the field's planners on the same assignments.
+"""The methods at field scale through ``jaxmrta.solve()``: the MovingAI benchmark maps,
+hundreds to thousands of robots, "stay" with waits and "vanish", beside the field's planners
+on the same assignments.
 
     .venv/bin/python experiments/bench_scale.py [--quick] [--timeout S] [--cases NAME ...]
+        [--methods M ...] [--semantics S ...] [--out rows.jsonl]
+    .venv/bin/python experiments/bench_scale.py --report rows.jsonl    # the markdown table
 
 Instances: on each map (``jaxmrta.roadmap.from_movingai``), ``N`` distinct random starts and
 ``N`` distinct random goals in the largest connected component, from ``numpy`` seed 0; and on
-random-32-32-10 the first ``N`` agents of ``random-32-32-10-random-1.scen`` (x the column, y
-the row).  Every (instance, method) runs in a child process of its own, under a timeout, and
-reports the time of the method call alone (process start, map reading and the instance
-excluded), the peak resident set of that child during the call (``VmHWM`` after a reset via
-``/proc/self/clear_refs``, so it includes the roadmap held in memory), the status, the sum of
-costs over the Hungarian bound (``LB``: the MDTA total), and whether the plan is valid by this
-script's own check (below).
+random-32-32-10 the first ``N`` agents of ``random-32-32-10-random-1.scen``
+(``jaxmrta.read_scenario``).  Every (instance, semantics, method) runs in a child process of
+its own, under a timeout, and reports the time of the call alone (process start, map reading
+and building the instance excluded), the peak resident set of that child during the call
+(``VmHWM`` after a reset via ``/proc/self/clear_refs``, so it includes the roadmap held in
+memory), the status, the sum of costs over the Hungarian bound (``SoC/LB``, ``LB`` the plan's
+``lower_bound``: the MDTA total), and whether the plan is valid, by ``jaxmrta.check_plan`` and
+by this script's own check (below).
 
-Methods:
+Methods, each timed as ``jaxmrta.solve(instance, method, semantics=..., allow_wait=...,
+**opts)``:
 
-* ``mdta+st``: the registered method's body, ``jaxmrta.paths.complete.solve_spacetime``,
-  called without the evaluation (``jaxmrta.solve`` would first build the dense evaluation,
-  V x V tables and the N^4 conflict graph).
-* ``planners``: the planner layer alone, as ``mdta+st`` uses it: goal distances, MDTA,
-  ``plan_complete`` (the plan builder's all-pairs collision recount left out).
-* ``mdta+gm``: ``jaxmrta.solve(..., "mdta+gm", allow_wait=True)``; it needs the dense
-  evaluation, so it is reported "not run (reason)" above ``--gm-max`` robots.
-* ``lacam``, ``pibt``: ``pymapf`` (the ``bench`` extra), given each robot's MDTA goal;
-  LaCAM with a time limit equal to the timeout.
+* ``mdta+gm``: ``allow_wait=True`` under "stay", plain under "vanish".
+* ``mdta+st``: space-time planning (waits are part of the method).
+* ``mcta+gm`` (``N <= 400``): the lazy MCTA, then graph modification; ``allow_wait=True``
+  under "stay"; ``time_limit`` = the timeout, so HiGHS stops and the call reports its status.
+* ``dec-mdta+gm`` (``N <= 400``): ``rcom`` = the smallest radius that connects the start
+  positions, at least 2: the longest edge of the Euclidean minimum spanning tree of the start
+  coordinates (``scipy.sparse.csgraph.minimum_spanning_tree``), and 2 (the grid's
+  ``required_rcom``) when that is shorter; ``allow_wait=True`` under "stay".
+* ``lacam``, ``pibt``: ``pymapf`` (the ``bench`` extra), given each robot's MDTA goal, with a
+  time limit of ``--pymapf-timeout`` seconds; run once per instance (they plan for "stay"),
+  judged under "stay", and shown beside both semantics' rows.
 * pogema's A* is reported "not run": pogema 1.4 pins ``numpy<=1.26.4``, which the project's
   jax cannot run with, and its A* is a per-agent policy inside an observation environment,
   not a planner of whole trajectories.
 
-Validity (independent of the package's checks): moves along roadmap edges or waits, each
-trajectory from its start to its assigned goal, the assignment a permutation, and, per time
-step up to the makespan, no two robots on one vertex and no two crossing one edge, robots
-parked on their goals after arrival ("stay").  ``O(N T)``.  With ``N <= 100`` the plans are
-also checked pairwise by ``jaxmrta.reference.collide`` (Definition 1).
+Validity, the script's own check (independent of the package): the assignment a permutation,
+each trajectory from its start to its assigned goal along roadmap edges or waits, and per time
+step no two robots on one vertex and no two crossing one edge (Definition 1): under "stay" a
+robot stays on its goal after arrival; under "vanish" robot ``i`` takes part at times
+``0 .. l(xi_i)`` only.  ``O(N T)``.  With ``N <= 100`` the plans are also checked pairwise by
+``jaxmrta.reference.collide``.  ``check_plan`` (also ``O(N T)``) checks the plan's stated
+figures as well; the pymapf plans go to it as partial plans (assignment and paths).
 """
 
 from __future__ import annotations
@@ -41,6 +50,7 @@ import argparse
 import json
 import os
 import pickle
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -56,7 +66,12 @@ CASES = {
     "den520d": (500, 1000, 2000),
 }
 SCEN = "random-32-32-10-random-1.scen"
-METHODS = ("mdta+st", "planners", "mdta+gm", "lacam", "pibt", "pogema-astar")
+OURS = ("mdta+gm", "mdta+st", "mcta+gm", "dec-mdta+gm")
+PEERS = ("lacam", "pibt", "pogema-astar")
+METHODS = OURS + PEERS
+SEMANTICS = ("stay", "vanish")
+#: Methods run only up to this many robots.
+SMALL_ONLY = {"mcta+gm": 400, "dec-mdta+gm": 400}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -81,14 +96,14 @@ def random_agents(roadmap, n: int, seed: int = 0):
 
 
 def scenario_agents(roadmap, n: int):
-    cell = {(int(x), int(y)): v for v, (x, y) in enumerate(np.asarray(roadmap.coords).tolist())}
-    with open(os.path.join(MAPS, SCEN)) as f:
-        rows = [line.split("\t") for line in f.read().splitlines()[1:] if line.strip()]
-    if n > len(rows):
+    from jaxmrta import read_scenario
+    from jaxmrta.errors import InstanceError
+
+    try:
+        starts, goals = read_scenario(os.path.join(MAPS, SCEN), roadmap, n)
+    except InstanceError:
         return None
-    starts = [cell[(int(r[4]), int(r[5]))] for r in rows[:n]]
-    goals = [cell[(int(r[6]), int(r[7]))] for r in rows[:n]]
-    return starts, goals
+    return starts.tolist(), goals.tolist()
 
 
 def hungarian(roadmap, starts, goals):
@@ -101,12 +116,23 @@ def hungarian(roadmap, starts, goals):
     return phi, int(D[np.arange(len(phi)), phi].sum())
 
 
+def connecting_rcom(roadmap, starts) -> float:
+    """The longest edge of the Euclidean minimum spanning tree of the start coordinates, and
+    at least 2: the smallest radius under which the robots' network is connected at t = 0."""
+    from scipy.sparse.csgraph import minimum_spanning_tree
+    from scipy.spatial.distance import pdist, squareform
+
+    xy = np.asarray(roadmap.coords, dtype=np.float64)[starts]
+    tree = minimum_spanning_tree(squareform(pdist(xy)))
+    return max(2.0, float(tree.max()) if tree.nnz else 0.0)
+
+
 # ---------------------------------------------------------------------------------------------
 # The independent check
 
 
-def check(roadmap, starts, goals, phi, paths) -> str:
-    """"" when the plan is valid under "stay", else what is wrong (module docstring)."""
+def check(roadmap, starts, goals, phi, paths, semantics: str) -> str:
+    """"" when the plan is valid under ``semantics``, else what is wrong (module docstring)."""
     N = len(starts)
     if paths is None or len(paths) != N:
         return "no plan"
@@ -119,14 +145,18 @@ def check(roadmap, starts, goals, phi, paths) -> str:
             return f"robot {i} does not go from its start to its goal"
         if any(a != b and (a, b) not in edges for a, b in zip(p, p[1:], strict=False)):
             return f"robot {i} jumps"
+    stay = semantics == "stay"
     T = max(len(p) for p in paths)
-    prev = [p[0] for p in paths]
+    prev = None
     for t in range(T):
-        now = [p[t] if t < len(p) else p[-1] for p in paths]
-        if len(set(now)) < N:
+        if stay:
+            now = {i: (p[t] if t < len(p) else p[-1]) for i, p in enumerate(paths)}
+        else:
+            now = {i: p[t] for i, p in enumerate(paths) if t < len(p)}
+        if len(set(now.values())) < len(now):
             return f"two robots on one vertex at t = {t}"
-        if t:
-            moved = {(a, b) for a, b in zip(prev, now, strict=True) if a != b}
+        if prev is not None:
+            moved = {(prev[i], v) for i, v in now.items() if i in prev and prev[i] != v}
             if any((b, a) in moved for a, b in moved):
                 return f"two robots cross one edge during ({t - 1}, {t})"
         prev = now
@@ -135,13 +165,13 @@ def check(roadmap, starts, goals, phi, paths) -> str:
 
         for i in range(N):
             for k in range(i + 1, N):
-                if reference.collide(list(paths[i]), list(paths[k]), "stay"):
+                if reference.collide(list(paths[i]), list(paths[k]), semantics):
                     return f"robots {i} and {k} collide (reference)"
     return ""
 
 
 # ---------------------------------------------------------------------------------------------
-# One (instance, method) in a child process
+# One (instance, semantics, method) in a child process
 
 
 def _reset_peak() -> bool:
@@ -184,49 +214,51 @@ def _pymapf_plan(roadmap, starts, goals, phi, algorithm: str, time_limit: float)
     return [trim([vertex[tuple(c)] for c in sol.paths[f"a{i}"]]) for i in range(len(starts))]
 
 
+def _solve_options(method: str, semantics: str, spec: dict) -> dict:
+    """The keyword options of the ``solve()`` call (module docstring)."""
+    opts: dict = {"semantics": semantics}
+    if method in ("mdta+gm", "mcta+gm", "dec-mdta+gm") and semantics == "stay":
+        opts["allow_wait"] = True
+    if method == "mcta+gm":
+        opts["time_limit"] = spec["timeout"]
+    if method == "dec-mdta+gm":
+        opts["rcom"] = spec["rcom"]
+    return opts
+
+
 def run_child(spec: dict) -> dict:
+    from jaxmrta import check_plan, make_instance, solve
+
     with open(spec["roadmap"], "rb") as f:
         roadmap = pickle.load(f)
-    starts, goals, method = spec["starts"], spec["goals"], spec["method"]
+    starts, goals, method, semantics = (spec["starts"], spec["goals"], spec["method"],
+                                        spec["semantics"])
     phi0, lower = spec["phi"], spec["lower"]
+    instance = make_instance(roadmap, starts, goals)
+    extra = {}
     _reset_peak()
     t0 = time.perf_counter()
-    status, phi, paths = "ok", phi0, None
-    if method == "mdta+st":
-        from jaxmrta.instance import Instance
-        from jaxmrta.paths.complete import solve_spacetime
-
-        inst = Instance(roadmap, np.asarray(starts, np.int32), np.asarray(goals, np.int32))
-        plan = solve_spacetime(inst, None, {"semantics": "stay"})
-        status, phi, paths = plan.status, list(plan.assignment), [list(p) for p in plan.paths]
-    elif method == "planners":
-        from jaxmrta.assign.hungarian import solve_mdta
-        from jaxmrta.paths.fallback import plan_complete
-        from jaxmrta.paths.fields import neighbour_lists, shortest_path
-        from jaxmrta.paths.graphs import distances_from_goals
-
-        dist = distances_from_goals(roadmap, goals)
-        phi = solve_mdta(dist[:, starts].T).tolist()
-        nbrs = neighbour_lists(roadmap)
-        initial = [shortest_path(nbrs, dist[j], s) for s, j in zip(starts, phi, strict=True)]
-        phi, paths, how = plan_complete(nbrs, starts, goals, phi, dist, "stay", initial=initial)
-        status = "ok" if paths is not None else "failed"
-    elif method == "mdta+gm":
-        from jaxmrta import make_instance, solve
-
-        plan = solve(make_instance(roadmap, starts, goals), "mdta+gm", semantics="stay",
-                     allow_wait=True)
-        status, phi, paths = plan.status, list(plan.assignment), [list(p) for p in plan.paths]
+    if method in OURS:
+        plan = solve(instance, method, **_solve_options(method, semantics, spec))
+        wall = time.perf_counter() - t0
+        status, phi, paths = str(plan.status), list(plan.assignment), [list(p) for p in plan.paths]
+        lower = plan.lower_bound
+        extra["planner"] = plan.stats.get("planner")
+        judged = plan
     else:
-        paths = _pymapf_plan(roadmap, starts, goals, phi0, method, spec["timeout"])
-        status = "ok" if paths is not None else "no solution"
-    wall = time.perf_counter() - t0
+        paths = _pymapf_plan(roadmap, starts, goals, phi0, method, spec["pymapf_timeout"])
+        wall = time.perf_counter() - t0
+        status, phi = ("ok" if paths is not None else "no solution"), phi0
+        judged = {"assignment": phi, "paths": paths} if paths is not None else None
     peak = _peak_gb()
-    problem = check(roadmap, starts, goals, phi, paths)
+    problem = check(roadmap, starts, goals, phi, paths, semantics)
+    ok, first = (check_plan(instance, judged, semantics) if judged is not None
+                 else (False, "no plan"))
     soc = sum(len(p) - 1 for p in paths) if paths else None
     return {"wall": wall, "rss": peak, "status": status,
             "ratio": soc / lower if soc is not None and lower else None,
-            "valid": problem == "", "problem": problem}
+            "valid": problem == "", "problem": problem,
+            "check_plan": bool(ok), "check_problem": first, **extra}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -238,22 +270,22 @@ def measure(spec: dict, timeout: float) -> dict:
         json.dump(spec, f)
     try:
         out = subprocess.run([sys.executable, __file__, "--child", f.name], capture_output=True,
-                             text=True, timeout=timeout + 30)
+                             text=True, timeout=timeout + 20)
     except subprocess.TimeoutExpired:
-        return {"status": f"timeout ({timeout:.0f} s)"}
+        return {"status": f"killed at {timeout + 20:.0f} s"}
     finally:
         os.unlink(f.name)
     if out.returncode != 0:
         last = (out.stderr.strip().splitlines() or ["?"])[-1]
-        return {"status": f"died (exit {out.returncode}: {last[:60]})"}
+        return {"status": f"died (exit {out.returncode}: {last[:80]})"}
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def not_run(method: str, N: int, args) -> str | None:
+def not_run(method: str, N: int) -> str | None:
     if method == "pogema-astar":
         return "pogema pins numpy<=1.26.4; its A* is a per-agent policy"
-    if method == "mdta+gm" and N > args.gm_max:
-        return "solve() builds the dense V x V / N^4 evaluation"
+    if N > SMALL_ONLY.get(method, N):
+        return f"N > {SMALL_ONLY[method]}"
     if method in ("lacam", "pibt"):
         try:
             import pymapf  # noqa: F401
@@ -262,25 +294,99 @@ def not_run(method: str, N: int, args) -> str | None:
     return None
 
 
+def _fmt(r: dict, key: str, f: str) -> str:
+    return (f % r[key]) if r.get(key) is not None else "-"
+
+
+def _cell_time(r: dict | None) -> str:
+    if r is None:
+        return "-"
+    if r.get("wall") is None:
+        return r["status"]
+    t = f"{r['wall']:.2f}"
+    return t if r.get("valid") else f"{t} (no plan)"
+
+
+def report(rows: list[dict]) -> str:
+    """The markdown table of ``rows`` (our methods, each with LaCAM and PIBT of its
+    instance), the time ratios to LaCAM and the median SoC/LB per size."""
+    def peer(r, name):
+        return next((q for q in rows if q["method"] == name and q["map"] == r["map"]
+                     and q["N"] == r["N"] and q["agents"] == r["agents"]), None)
+
+    out = ["| map | N | agents | semantics | method | time s | GB | status | SoC/LB | valid "
+           "(own / check_plan) | LaCAM s | LaCAM SoC/LB | PIBT s | PIBT SoC/LB | time / LaCAM |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["method"] not in OURS or r["status"].startswith("not run"):
+            continue
+        la, pi = peer(r, "lacam"), peer(r, "pibt")
+        if r.get("wall") is None:
+            ratio = "-"
+        elif la and la.get("wall") and la.get("valid"):
+            ratio = f"{r['wall'] / la['wall']:.2g}"
+        elif la and (la.get("wall") or "killed" in la.get("status", "")):
+            ratio = f"< {r['wall'] / (la.get('wall') or float(la['status'].split()[2])):.2g}"
+        else:
+            ratio = "-"
+        valid = ("-" if r.get("valid") is None
+                 else f"{r['valid']} / {r['check_plan']}"
+                 + ("" if r["valid"] and r["check_plan"]
+                    else f" ({r.get('problem') or r.get('check_problem')})"))
+        out.append(f"| {r['map']} | {r['N']} | {r['agents']} | {r['semantics']} | {r['method']} | "
+                   f"{_fmt(r, 'wall', '%.2f') if r.get('wall') is not None else r['status']} | "
+                   f"{_fmt(r, 'rss', '%.2f')} | {r['status'] if r.get('wall') is not None else '-'} | "
+                   f"{_fmt(r, 'ratio', '%.3f')} | {valid} | {_cell_time(la)} | "
+                   f"{_fmt(la or {}, 'ratio', '%.3f')} | {_cell_time(pi)} | "
+                   f"{_fmt(pi or {}, 'ratio', '%.3f')} | {ratio} |")
+    out.append("")
+    out.append("Median SoC/LB of the valid plans per (map, N), our methods over both semantics "
+               "and both kinds of agents (mdta+gm / mdta+st / all of ours run at that size):")
+    out.append("")
+    for (m, n), by in _medians(rows):
+        cells = [f"{statistics.median(by[k]):.3f}" if by.get(k) else "-"
+                 for k in ("mdta+gm", "mdta+st")]
+        every = [x for v in by.values() for x in v]
+        out.append(f"* {m} N = {n}: {cells[0]} / {cells[1]} / {statistics.median(every):.3f}")
+    return "\n".join(out)
+
+
+def _medians(rows):
+    groups: dict = {}
+    for r in rows:
+        if r["method"] in OURS and r.get("valid") and r.get("ratio") is not None:
+            by = groups.setdefault((r["map"], r["N"]), {})
+            by.setdefault(r["method"], []).append(r["ratio"])
+    return groups.items()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child")
-    ap.add_argument("--timeout", type=float, default=120.0)
+    ap.add_argument("--report", help="print the markdown table of a --out file")
+    ap.add_argument("--timeout", type=float, default=60.0)
+    ap.add_argument("--pymapf-timeout", type=float, default=60.0,
+                    help="the time limit given to pymapf's LaCAM and PIBT")
     ap.add_argument("--quick", action="store_true", help="the smallest N of each map only")
     ap.add_argument("--cases", nargs="*", default=list(CASES))
+    ap.add_argument("--sizes", nargs="*", type=int, help="only these N")
     ap.add_argument("--methods", nargs="*", default=list(METHODS))
-    ap.add_argument("--gm-max", type=int, default=0,
-                    help="run mdta+gm (through solve()) up to this many robots")
+    ap.add_argument("--semantics", nargs="*", default=list(SEMANTICS))
+    ap.add_argument("--out", help="append one JSON row per case to this file")
     args = ap.parse_args()
     if args.child:
         with open(args.child) as f:
             print(json.dumps(run_child(json.load(f))))
         return
+    if args.report:
+        with open(args.report) as f:
+            print(report([json.loads(line) for line in f if line.strip()]))
+        return
     from jaxmrta.roadmap import from_movingai
 
-    rows = []
-    print(f"{'map':24} {'N':>5} {'agents':6} {'method':9} {'time s':>8} {'RSS GB':>7} "
-          f"{'SoC/LB':>7} {'valid':5}  status", flush=True)
+    print(f"# load average {os.getloadavg()}", flush=True)
+    print(f"{'map':24} {'N':>5} {'agents':6} {'sem':6} {'method':11} {'time s':>8} {'GB':>5} "
+          f"{'SoC/LB':>7} {'valid':11}  status", flush=True)
     tmp = tempfile.mkdtemp()
     for name in args.cases:
         t0 = time.perf_counter()
@@ -291,7 +397,7 @@ def main() -> None:
             pickle.dump(roadmap, f)
         print(f"# {name}: V = {roadmap.n_vertices}, from_movingai {load:.1f} s", flush=True)
         sizes = CASES[name][:1] if args.quick else CASES[name]
-        for N in sizes:
+        for N in (n for n in sizes if not args.sizes or n in args.sizes):
             kinds = [("random", random_agents(roadmap, N))]
             if name == "random-32-32-10":
                 scen = scenario_agents(roadmap, N)
@@ -299,29 +405,32 @@ def main() -> None:
                     kinds.append(("scen", scen))
             for kind, (starts, goals) in kinds:
                 phi, lower = hungarian(roadmap, starts, goals)
+                rcom = connecting_rcom(roadmap, starts) if N <= 400 else None
                 for method in args.methods:
-                    reason = not_run(method, N, args)
-                    if reason is not None:
-                        r = {"status": f"not run ({reason})"}
-                    else:
-                        r = measure({"roadmap": path, "starts": starts, "goals": goals,
-                                     "phi": phi, "lower": lower, "method": method,
-                                     "timeout": args.timeout}, args.timeout)
-                    r.update(map=name, N=N, agents=kind, method=method)
-                    rows.append(r)
-                    fmt = lambda k, f: (f % r[k]) if r.get(k) is not None else "-"  # noqa: E731
-                    print(f"{name:24} {N:>5} {kind:6} {method:9} {fmt('wall', '%.2f'):>8} "
-                          f"{fmt('rss', '%.2f'):>7} {fmt('ratio', '%.3f'):>7} "
-                          f"{str(r.get('valid', '-')):5}  {r['status']} {r.get('problem', '')}",
-                          flush=True)
-    print("\nTime ratios to LaCAM's in the same run (method time / lacam time):")
-    for r in rows:
-        if r["method"] in ("mdta+st", "planners") and r.get("wall") is not None:
-            lacam = next((q for q in rows if q["method"] == "lacam" and q["map"] == r["map"]
-                          and q["N"] == r["N"] and q["agents"] == r["agents"]), None)
-            if lacam and lacam.get("wall") and lacam.get("valid"):
-                print(f"  {r['map']} N={r['N']} {r['agents']} {r['method']}: "
-                      f"{r['wall'] / lacam['wall']:.2f}")
+                    for semantics in (args.semantics if method in OURS else ("stay",)):
+                        reason = not_run(method, N)
+                        if reason is not None:
+                            r = {"status": f"not run ({reason})"}
+                        else:
+                            r = measure({"roadmap": path, "starts": starts, "goals": goals,
+                                         "phi": phi, "lower": lower, "method": method,
+                                         "semantics": semantics, "rcom": rcom,
+                                         "timeout": args.timeout,
+                                         "pymapf_timeout": args.pymapf_timeout},
+                                        args.pymapf_timeout if method in PEERS
+                                        else args.timeout)
+                        r.update(map=name, N=N, agents=kind, method=method, semantics=semantics,
+                                 rcom=rcom if method == "dec-mdta+gm" else None)
+                        if args.out:
+                            with open(args.out, "a") as f:
+                                f.write(json.dumps(r) + "\n")
+                        v = ("-" if r.get("valid") is None
+                             else f"{r['valid']}/{r.get('check_plan')}")
+                        print(f"{name:24} {N:>5} {kind:6} {semantics:6} {method:11} "
+                              f"{_fmt(r, 'wall', '%.2f'):>8} {_fmt(r, 'rss', '%.2f'):>5} "
+                              f"{_fmt(r, 'ratio', '%.3f'):>7} {v:11}  {r['status']} "
+                              f"{r.get('problem', '')} {r.get('check_problem', '')}", flush=True)
+    print(f"# load average {os.getloadavg()}", flush=True)
 
 
 if __name__ == "__main__":
