@@ -96,6 +96,24 @@ def pass_model(h, prog: Program) -> None:
     h.passModel(lp)
 
 
+def hold_deadline(h, deadline: float) -> list:
+    """Stop ``h`` at the wall-clock ``deadline`` (``time.perf_counter()``), over every later
+    ``run()`` of this model: HiGHS's own ``time_limit`` is on its run clock, checked between
+    phases; its interrupt callbacks come often enough to hold the deadline within a few
+    percent.  Returns a list that becomes non-empty once the deadline has stopped a run (the
+    run then ends ``kInterrupt``: a time limit)."""
+    stopped: list = []
+
+    def stop_at_deadline(event) -> None:
+        if time.perf_counter() > deadline:
+            stopped.append(True)
+            event.interrupt()
+
+    for callback in (h.cbMipInterrupt, h.cbSimplexInterrupt, h.cbIpmInterrupt):
+        callback.subscribe(stop_at_deadline)
+    return stopped
+
+
 def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None):
     """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``.
 
@@ -107,21 +125,8 @@ def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None
 
     t0 = time.perf_counter()
     h = new_highs(time_limit)
-    pass_model(h, prog)
-    stopped = []
-    if time_limit is not None:  # passing the model counts against the limit
-        deadline = t0 + time_limit
-        h.setOptionValue("time_limit", float(max(deadline - time.perf_counter(), 1e-3)))
-
-        def stop_at_deadline(event) -> None:
-            # HiGHS checks its own limit only between phases; its interrupt callbacks come
-            # often enough to hold the deadline within a few percent.
-            if time.perf_counter() > deadline:
-                stopped.append(True)
-                event.interrupt()
-
-        for callback in (h.cbMipInterrupt, h.cbSimplexInterrupt, h.cbIpmInterrupt):
-            callback.subscribe(stop_at_deadline)
+    pass_model(h, prog)  # passing the model counts against the limit
+    stopped = [] if time_limit is None else hold_deadline(h, t0 + time_limit)
     if start is not None:
         sol = highspy.HighsSolution()
         sol.col_value = start.astype(np.float64).tolist()

@@ -61,7 +61,7 @@ import scipy.sparse as sp
 from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..status import Status
-from .highs import Program, new_highs, pass_model
+from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
 
@@ -297,6 +297,7 @@ def _packing_rounds(D, conflicts, working, deadline):
     prog = _packing(D, edges)
     h = new_highs(None)
     pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
+    stopped = [] if deadline is None else hold_deadline(h, deadline)
     build = time.perf_counter() - t0
     solve, rounds, is_mip = 0.0, 0, False
     MS = highspy.HighsModelStatus
@@ -305,6 +306,9 @@ def _packing_rounds(D, conflicts, working, deadline):
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
                 return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
+            # HiGHS compares this with its run clock, which adds up over the rounds on this
+            # model: a conservative limit (a large MIP checks it only now and then, so the
+            # deadline callbacks stop it at the deadline too).
             h.setOptionValue("time_limit", float(remaining))
         t1 = time.perf_counter()
         h.run()
@@ -313,7 +317,7 @@ def _packing_rounds(D, conflicts, working, deadline):
         status = h.getModelStatus()
         if status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
             return None, build, solve, rounds, Status.NO_COLLISION_FREE_PLAN
-        if status == MS.kTimeLimit:
+        if status == MS.kTimeLimit or (status == MS.kInterrupt and stopped):
             return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
         if status != MS.kOptimal:
             raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
