@@ -172,3 +172,27 @@ def test_property_states_consistent(seed, semantics):
         again = ctx.state(s.robot, s.goal, s.removed)
         assert again.path == s.path
     assert isinstance(res.states[0], RobotState)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_distances_on_modified_graphs_match_the_oracle(seed):
+    """distances_to (scipy BFS on the CSR arrays less the removed edges) against the
+    plain-Python Dijkstra of the reference on the same modified graph."""
+    import math
+    import random
+
+    from jaxmrta import reference
+    from jaxmrta.constants import UNREACHABLE
+    from jaxmrta.paths.graphs import csr_arrays, distances_to, edge_key
+    from jaxmrta.roadmap import from_edges
+
+    rng = random.Random(seed)
+    V = rng.randint(1, 30)
+    edges = sorted({edge_key(rng.randrange(V), rng.randrange(V)) for _ in range(2 * V)} - {(v, v) for v in range(V)})
+    R = from_edges(V, edges)
+    removed = frozenset(rng.sample(edges, min(len(edges), rng.randint(0, 5))))
+    kept = [[w for w in map(int, R.neighbours[u]) if edge_key(u, w) not in removed] for u in range(V)]
+    for target in rng.sample(range(V), min(V, 4)):
+        want = [UNREACHABLE if math.isinf(d) else int(d) for d in reference.dijkstra(kept, target)[0]]
+        assert distances_to(R.neighbours, target, removed).tolist() == want
+        assert distances_to(R.neighbours, target, removed, csr_arrays(R.neighbours)).tolist() == want

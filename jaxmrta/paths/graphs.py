@@ -25,7 +25,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 from bisect import bisect_left
-from collections import deque
 from typing import NamedTuple
 
 import numpy as np
@@ -60,42 +59,67 @@ def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
     V = roadmap.n_vertices
     goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
     out = np.full((len(goals), V), UNREACHABLE, dtype=np.int32)
-    if not goals:
-        return out
-    indices = np.asarray(roadmap.indices)
-    graph = csr_matrix((np.ones(indices.shape[0]), indices, np.asarray(roadmap.indptr)),
-                       shape=(V, V))
-    graph.has_canonical_format = True  # sorted, no duplicates: scipy need not copy it
-    position = np.empty(V, dtype=np.int64)
+    graph = _csr_graph(np.asarray(roadmap.indptr), np.asarray(roadmap.indices))
     for j, g in enumerate(goals):
-        order, pred = breadth_first_order(graph, g, directed=True, return_predecessors=True)
-        n = order.shape[0]
-        position[order] = np.arange(n)
-        parent = position[pred[order[1:]]].tolist()  # nondecreasing
-        bounds = [0, 1]  # level l holds order[bounds[l]:bounds[l + 1]]
-        while bounds[-1] < n:
-            bounds.append(1 + bisect_left(parent, bounds[-1], bounds[-2]))
-        out[j, order] = np.repeat(np.arange(len(bounds) - 1, dtype=np.int32), np.diff(bounds))
+        _fill_depths(graph, g, out[j])
     return out
 
 
-def distances_to(adjacent, target: int, removed=frozenset()) -> np.ndarray:
+def _csr_graph(indptr: np.ndarray, indices: np.ndarray) -> csr_matrix:
+    V = len(indptr) - 1
+    graph = csr_matrix((np.ones(indices.shape[0]), indices, indptr), shape=(V, V))
+    graph.has_canonical_format = True  # sorted, no duplicates: scipy need not copy it
+    return graph
+
+
+def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
+    """``out[v] = d(v, source)`` for every ``v`` the breadth-first search from ``source``
+    reaches (the others keep their value): the level-boundary fill of
+    :func:`distances_from_goals`."""
+    order, pred = breadth_first_order(graph, source, directed=True, return_predecessors=True)
+    n = order.shape[0]
+    position = np.empty(graph.shape[0], dtype=np.int64)
+    position[order] = np.arange(n)
+    parent = position[pred[order[1:]]].tolist()  # nondecreasing
+    bounds = [0, 1]  # level l holds order[bounds[l]:bounds[l + 1]]
+    while bounds[-1] < n:
+        bounds.append(1 + bisect_left(parent, bounds[-1], bounds[-2]))
+    out[order] = np.repeat(np.arange(len(bounds) - 1, dtype=np.int32), np.diff(bounds))
+
+
+def csr_arrays(adjacent) -> tuple[np.ndarray, np.ndarray]:
+    """``(indptr, indices)`` of the sorted neighbour lists ``adjacent`` (arrays or lists)."""
+    lengths = np.fromiter((len(a) for a in adjacent), dtype=np.int64, count=len(adjacent))
+    indptr = np.zeros(len(adjacent) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=indptr[1:])
+    indices = (np.concatenate([np.asarray(a, dtype=np.int64) for a in adjacent])
+               if indptr[-1] else np.zeros(0, dtype=np.int64))
+    return indptr, indices
+
+
+def distances_to(adjacent, target: int, removed=frozenset(), csr=None) -> np.ndarray:
     """``int32[V]``: hop distance from every vertex to ``target`` on the roadmap less ``removed``.
 
-    ``adjacent`` is :attr:`Roadmap.neighbours`; ``removed`` a set of :func:`edge_key` edges.
-    Unreachable vertices get ``UNREACHABLE``.  Breadth-first search: with unit weights this is
-    Algorithm 8 (Dijkstra) with the same result.
+    ``adjacent`` is :attr:`Roadmap.neighbours` (or the same as lists); ``csr`` its
+    :func:`csr_arrays`, computed here when not given; ``removed`` a set of :func:`edge_key`
+    edges.  Unreachable vertices get ``UNREACHABLE``.  Breadth-first search (scipy, as
+    :func:`distances_from_goals`): with unit weights this is Algorithm 8 (Dijkstra) with the
+    same result.
     """
-    dist = np.full(len(adjacent), UNREACHABLE, dtype=np.int32)
-    dist[target] = 0
-    queue = deque([target])
-    while queue:
-        u = queue.popleft()
-        du = dist[u] + 1
-        for w in adjacent[u]:
-            if dist[w] == UNREACHABLE and (not removed or edge_key(u, int(w)) not in removed):
-                dist[w] = du
-                queue.append(int(w))
+    indptr, indices = csr_arrays(adjacent) if csr is None else csr
+    if removed:
+        keep = np.ones(len(indices), dtype=bool)
+        for u, v in removed:
+            for a, b in ((u, v), (v, u)):
+                lo, hi = int(indptr[a]), int(indptr[a + 1])
+                k = lo + int(np.searchsorted(indices[lo:hi], b))
+                if k < hi and indices[k] == b:
+                    keep[k] = False
+        kept = np.zeros(len(indices) + 1, dtype=np.int64)
+        np.cumsum(keep, out=kept[1:])
+        indptr, indices = kept[indptr], indices[keep]
+    dist = np.full(len(indptr) - 1, UNREACHABLE, dtype=np.int32)
+    _fill_depths(_csr_graph(indptr, indices), int(target), dist)
     return dist
 
 

@@ -76,6 +76,7 @@ from .graphs import (
     canonical_path,
     collides_at,
     collisions,
+    csr_arrays,
     distances_to,
     edge_key,
     first_collision,
@@ -129,6 +130,7 @@ class PathContext:
 
     def __init__(self, adjacent, starts, goals, tables=None, semantics: str = "vanish"):
         self.adjacent = adjacent
+        self._csr = csr_arrays(adjacent)
         self.starts = [int(s) for s in starts]
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
@@ -144,7 +146,7 @@ class PathContext:
         key = (goal, removed)
         d = self._dist.get(key)
         if d is None:
-            d = self._dist[key] = distances_to(self.adjacent, self.goals[goal], removed)
+            d = self._dist[key] = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
         return d
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
