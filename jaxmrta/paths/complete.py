@@ -23,24 +23,11 @@ Three layers, each used when the one before cannot finish:
    lowers the sum of costs, never raising it and never introducing a collision: a fixed
    number of seeded iterations, then on while it keeps improving, within a time budget.
 
-Why the fallback is complete (``"stay"``, connected roadmap, distinct starts and goals).
-TSWAP keeps one target per robot (a permutation, changed only by exchanges) and repeats, per
-time step: (a) for each robot ``i`` not on its target, let ``u`` be the next vertex of its
-canonical shortest path; if ``u`` holds a robot ``j`` on its own target, exchange their
-targets; else if the robots ``i = a_0 -> a_1 -> ... -> a_{m-1} -> a_0``, each wanting the next
-one's vertex, form a cycle (a deadlock), rotate the targets backward along it:
-``a_{l+1}`` takes ``a_l``'s target; (b) each robot in turn moves to its next vertex if that
-vertex is empty at that moment.  Moves into empty vertices, one robot at a time, never put two
-robots on one vertex and never swap two (so Definition 1 holds under ``"stay"``, hence under
-``"vanish"``).  With ``Phi = sum_i d(v_i, g_i)``: a move lowers ``Phi`` by one, an exchange with
-a parked robot keeps it, a rotation of ``m`` robots lowers it by ``m``.  Okumura and Défago
-prove TSWAP complete for any initial target assignment on connected graphs (Artificial
-Intelligence 2023, 103946: every robot reaches a target in finitely many steps); this
-implementation keeps their target-swap and deadlock-rotation rules and moves only into empty
-vertices.  :func:`tswap` still bounds the steps (``max_steps``) and reports failure
-instead of looping, and :func:`plan_complete` then says so in the plan's status (never observed
-in the tests).  A plan collision-free under ``"stay"`` is collision-free under ``"vanish"``,
-so the fallback serves both semantics.
+Why the fallback is complete (``"stay"``, connected roadmap, distinct starts and goals): TSWAP
+is, by Okumura and Défago's argument (:mod:`jaxmrta.paths.tswap` gives it for these rules);
+:func:`tswap` still bounds the steps and :func:`plan_complete` then says so in the plan's
+status (never observed in the tests).  A plan collision-free under ``"stay"`` is
+collision-free under ``"vanish"``, so the fallback serves both semantics.
 
 The method ``"mdta+st"`` is layer 3 alone from the MDTA assignment and its canonical
 trajectories (``allow_wait`` implied): a space-time planner without graph modification,
@@ -50,7 +37,7 @@ complete under ``"stay"`` (``experiments/BENCHMARKS.md``, "Waiting", compares it
 This module is the layer's entry point; the planners live in :mod:`~jaxmrta.paths.fallback`
 (:func:`repair`, :func:`plan_complete`), :mod:`~jaxmrta.paths.prioritized` (prioritized
 planning, its order, :func:`untangle`), :mod:`~jaxmrta.paths.tswap`, :mod:`~jaxmrta.paths.lns`
-(:func:`improve`) and :mod:`~jaxmrta.paths.fields` (goal distances, neighbour lists,
+(:func:`improve`) and :mod:`~jaxmrta.paths.fields` (neighbour lists,
 canonical paths).
 """
 
