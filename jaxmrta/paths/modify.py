@@ -357,6 +357,15 @@ def describe(col: Collision) -> str:
     return f"vertex {col.vertex} at t = {col.time}"
 
 
+def _index(visitors: dict, robot: int, old_path, new_path) -> None:
+    """Move ``robot`` in the vertex -> robots index from ``old_path``'s vertices to
+    ``new_path``'s."""
+    for v in set(old_path or ()):
+        visitors[v].discard(robot)
+    for v in set(new_path or ()):
+        visitors.setdefault(v, set()).add(robot)
+
+
 def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
                   initial_pairs: Sequence[tuple[int, int]] | None = None,
                   options: Sequence[Option] = TABLE_4_1, max_iterations: int | None = None,
@@ -389,6 +398,10 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
             if c is not None:
                 col_of[(min(i, k), max(i, k))] = c
     visited = {tuple(s.goal for s in states)}
+    visitors: dict[int, set[int]] = {}  # vertex -> the robots whose paths visit it
+    old_paths = [s.path for s in states]
+    for r, path in enumerate(old_paths):
+        _index(visitors, r, None, path)
     iterations = removals = exchanges = waits = 0
     status, reason, stuck = Status.OK, "", None
     while col_of:
@@ -427,9 +440,16 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
             visited = set()
         visited.add(tuple(s.goal for s in states))
         for r in (i, k):
-            for o in range(N):
-                if o == r:
-                    continue
+            _index(visitors, r, old_paths[r], states[r].path)
+            old_paths[r] = states[r].path
+        for r in (i, k):
+            # Two trajectories can collide only if they share a vertex (a swap shares both
+            # ends), so only the robots visiting a vertex of r's path are checked again.
+            near = set().union(*(visitors.get(v, ()) for v in set(states[r].path or ())))
+            near.discard(r)
+            for key in [key for key in col_of if r in key and (key[0] + key[1] - r) not in near]:
+                del col_of[key]
+            for o in near:
                 key = (min(r, o), max(r, o))
                 c = ctx.first_collision(states[key[0]], states[key[1]])
                 if c is None:
