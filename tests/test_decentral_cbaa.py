@@ -1,5 +1,6 @@
 """CBAA (Algorithms 10, 11) and the decentralized bids (5.3-5.7)."""
 
+import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import given
@@ -15,6 +16,8 @@ from jaxmrta.decentral import (
     random_assignment,
     run_cbaa,
 )
+from jaxmrta.decentral.cbaa import diameter
+from jaxmrta.errors import SolverError
 
 
 def path_graph(n):
@@ -46,32 +49,43 @@ def test_hand_worked_three_robots_on_a_line():
     Round 2. Nobody is free, no bid.  Consensus: r0 learns (0, r2) on g0 from r1 and loses
       g0.  Held: -, 1, 0.
     Round 3. Auction: r0 may bid only where (F_0j, 0) < (y_0j, z_0j): not g0 (1 > 0), not g1
-      (4 > 2), g2 (6 < inf): bids g2.  Held: 2, 1, 0, distinct: done after 3 rounds.
-    Messages: 4 directed links, per round one message on each ("Send y_i and z_i",
-    Algorithm 11 line 1): 12 messages, carrying 12 y and 12 z lists (the count of one message
-    per list, 24, is the sum of the parts).
+      (4 > 2), g2 (6 < inf): bids g2.  Held: 2, 1, 0, distinct (final).  Consensus: r1 learns
+      r0's bid on g2.
+    Round 4. r2 learns it from r1: the last change anywhere (converged = 4).
+    Stopping (diameter D = 2, so 2D = 4 unchanged rounds): r0's and r1's lists last changed in
+    round 3, r2's in round 4; r0 and r1 stop after round 7, r2 after round 8: 8 rounds.
+    Messages: per round one message ("Send y_i and z_i", Algorithm 11 line 1) from each active
+    robot to each neighbour: r0 7 x 1, r1 7 x 2, r2 8 x 1 = 29 messages, carrying 29 y and 29
+    z lists (the count of one message per list, 58, is the sum of the parts).
     """
     F = np.array([[1, 4, 6], [5, 2, 7], [0, 3, 8]], dtype=float)
     counter = MessageCounter()
     res = run_cbaa(F, path_graph(3), counter)
     assert res.assignment.tolist() == [2, 1, 0]
-    assert res.rounds == 3
-    assert counter.as_dict()["cbaa_bid"] == 12
-    assert counter.as_dict()["cbaa_winner"] == 12
-    assert counter.total == 12
-    assert sum(counter.as_dict().values()) == 24
+    assert res.diameter_bound == 2
+    assert res.converged == 4
+    assert res.stopped.tolist() == [7, 7, 8]
+    assert res.rounds == 8
+    assert counter.as_dict()["cbaa_bid"] == 29
+    assert counter.as_dict()["cbaa_winner"] == 29
+    assert counter.total == 29
+    assert sum(counter.as_dict().values()) == 58
     assert res.busy.shape == (3,) and (res.busy >= 0).all()
 
 
 def test_tie_goes_to_lower_index():
-    """Equal bids on goal 0: robot 0 keeps it; robot 1 cannot re-bid (1, 1) against (1, 0)."""
+    """Equal bids on goal 0: robot 0 keeps it; robot 1 cannot re-bid (1, 1) against (1, 0).
+    Round 1 both bid goal 0; robot 1 loses it; round 2 it bids goal 1 (converged: robot 0
+    learns of it in the same round).  D = 1: each stops after 2 unchanged rounds, round 4."""
     F = np.array([[1.0, 5.0], [1.0, 5.0]])
     res = run_cbaa(F, [frozenset({1}), frozenset({0})])
     assert res.assignment.tolist() == [0, 1]
-    assert res.rounds == 2
+    assert res.converged == 2
+    assert res.rounds == 4
 
 
 def test_single_robot():
+    """Diameter 0: the robot stops after the round in which it bids."""
     res = run_cbaa(np.array([[3.0]]), [frozenset()])
     assert res.assignment.tolist() == [0]
     assert res.rounds == 1
@@ -89,9 +103,12 @@ def test_line_network_needs_many_hops(N):
     counter = MessageCounter()
     res = run_cbaa(F, path_graph(N), counter)
     assert res.assignment.tolist() == [N - 1 - i for i in range(N)]
-    assert res.rounds >= N - 1
-    assert counter.as_dict()["cbaa_bid"] == res.rounds * 2 * (N - 1)
-    assert counter.total == res.rounds * 2 * (N - 1)
+    assert res.converged >= N - 1
+    assert res.rounds >= res.converged + 2 * (N - 1)
+    sends = sum(int(res.stopped[i]) * len(path_graph(N)[i]) for i in range(N))
+    assert counter.as_dict()["cbaa_bid"] == sends
+    assert counter.total == sends
+    assert (res.stopped >= 2 * (N - 1)).all()
 
 
 @st.composite
@@ -115,11 +132,50 @@ def connected_bids(draw):
 
 @given(connected_bids())
 def test_cbaa_is_a_permutation_equal_to_greedy(case):
+    """Every robot stops by its own rule on the greedy assignment, after at least 2D rounds
+    and no later than 2D rounds after the last change anywhere."""
     F, nbrs = case
     res = run_cbaa(F, nbrs)
     N = F.shape[0]
+    D = diameter(nbrs)
     assert sorted(res.assignment.tolist()) == list(range(N))
     assert res.assignment.tolist() == greedy(F)
+    assert res.diameter_bound == D
+    assert (res.stopped >= 2 * D).all()
+    assert res.converged <= res.rounds <= res.converged + 2 * D
+    assert res.rounds >= D
+
+
+def diameter_by_networkx(nbrs):
+    g = nx.Graph()
+    g.add_nodes_from(range(len(nbrs)))
+    g.add_edges_from((i, k) for i, ks in enumerate(nbrs) for k in ks)
+    return nx.diameter(g)
+
+
+@given(connected_bids())
+def test_diameter_matches_networkx(case):
+    _, nbrs = case
+    assert diameter(nbrs) == diameter_by_networkx(nbrs)
+
+
+@given(connected_bids(), st.integers(0, 5))
+def test_any_true_diameter_bound_gives_the_same_assignment(case, extra):
+    """A looser shared bound (up to N - 1 and beyond) only adds rounds after convergence."""
+    F, nbrs = case
+    D = diameter(nbrs)
+    tight, loose = run_cbaa(F, nbrs), run_cbaa(F, nbrs, diameter_bound=D + extra)
+    assert loose.assignment.tolist() == tight.assignment.tolist()
+    assert loose.converged == tight.converged
+    assert (loose.stopped == tight.stopped + 2 * extra).all()
+
+
+def test_diameter_bound_below_the_diameter_is_refused():
+    F = np.zeros((4, 4))
+    with pytest.raises(SolverError, match="below the communication graph's diameter 3"):
+        run_cbaa(F, path_graph(4), diameter_bound=2)
+    with pytest.raises(SolverError, match="must be an integer"):
+        run_cbaa(F, path_graph(4), diameter_bound=3.5)
 
 
 def test_disconnected_is_a_clear_error():

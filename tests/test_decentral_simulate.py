@@ -185,17 +185,18 @@ def test_hand_worked_random_stay():
 
 def test_hand_worked_mdta_messages():
     """CBAA first: D = [[6, 4], [3, 1]].  Round 1: both bid goal 1 (4 and 1); robot 0 loses.
-    Round 2: robot 0 bids goal 0.  2 rounds x 2 directed links = 4 CBAA messages, each
-    carrying y and z (Algorithm 11, line 1: one send), then the 3 of the execution (as in the
-    random case): 7.  (Counting y and z as a message each gave 8 + 3 = 11: the sum of the
-    parts.)"""
+    Round 2: robot 0 bids goal 0 (the last change: robot 1 hears it in the same round).  The
+    network's diameter is 1, so each robot stops after 2 unchanged rounds: after round 4.
+    4 rounds x 2 directed links = 8 CBAA messages, each carrying y and z (Algorithm 11, line 1:
+    one send), then the 3 of the execution (as in the random case): 11.  (Counting y and z as
+    a message each gives 16 + 3 = 19: the sum of the parts.)"""
     instance = make_instance(line(7), [0, 3], [6, 4])
     plan = run(instance, {"rcom": 3}, "mdta")
     s = plan.stats
-    assert s["cbaa_rounds"] == 2
-    assert (s["messages_cbaa_bid"], s["messages_cbaa_winner"]) == (4, 4)
-    assert s["messages"] == 7
-    assert sum(s[f"messages_{k}"] for k in jaxmrta.decentral.MESSAGE_KINDS) == 11
+    assert (s["cbaa_rounds"], s["cbaa_converged"], s["cbaa_diameter_bound"]) == (4, 2, 1)
+    assert (s["messages_cbaa_bid"], s["messages_cbaa_winner"]) == (8, 8)
+    assert s["messages"] == 11
+    assert sum(s[f"messages_{k}"] for k in jaxmrta.decentral.MESSAGE_KINDS) == 19
     assert plan.assignment == (0, 1)
     mcta = run(instance, {"rcom": 3}, "mcta")
     assert mcta.stats["messages_position"] == 2

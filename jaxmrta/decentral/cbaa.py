@@ -15,19 +15,37 @@ reads differently from what is implemented here:
   (ties to the lower index), and when no goal is available it places no bid this round
   (``argmin`` over an all-zero ``sigma`` would otherwise pick goal 0).
 
-The rounds stop as soon as every robot holds a goal and the held goals are distinct: each
-held goal's holder then holds the lowest bid ever placed on it, which no later round can beat,
-so the assignment is final (the simulator checks this globally; a robot alone would run the
-``N * diameter`` rounds that standard CBAA needs).
+Termination (a rule each robot applies alone).  Robot ``i`` stops after a round in which its
+lists ``(y_i, z_i)`` have been unchanged for ``2 D`` consecutive rounds, where ``D`` is a bound on
+the communication graph's diameter that every robot knows (Choi, Brunet and How, "Consensus-based
+decentralized auctions for robust task allocation", IEEE Transactions on Robotics 25(4), 2009,
+assume such a bound: CBAA converges within ``N D`` rounds, their Theorem 1).  A stopped robot
+sends nothing more; the others go on with its last lists.  Why ``2 D`` unchanged rounds prove
+convergence: every entry of every ``y`` only falls, and a bid that beats every bid placed so far
+on its goal (a *record*, in the ``(y, z)`` order) changes the lists of every robot it reaches,
+each within ``D`` rounds.  If robot ``i``'s lists were unchanged in rounds ``r+1 .. r+2D``, no
+record was placed in rounds ``r+1 .. r+D+1``, and ``i`` already held every record placed up to
+round ``r+D+1``.  Its lists reach every robot by round ``r+D``, so then every robot knows the
+lowest bid on every goal, each goal's lowest bidder holds it and every other robot has been
+outbid.  A robot still without a goal would bid in round ``r+D+1``, and its bid would be a
+record (it beats every bid known on its goal, and all are known): there is none, so every robot
+holds a distinct goal and no robot bids again.  The robots therefore stop on the converged
+assignment, the same as a global observer's (:attr:`CBAAResult.converged`), after at least
+``2 D`` rounds, and at most ``2 D`` rounds after the last change anywhere.  ``D`` defaults to
+the diameter of the network at ``t = 0`` (:func:`diameter`), as if announced to the robots;
+``N - 1`` bounds the diameter of any connected network of ``N`` robots and needs no knowledge
+of the network.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import NamedTuple
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
 
 from ..constants import UNREACHABLE
 from ..errors import SolverError
@@ -42,13 +60,21 @@ class CBAAResult(NamedTuple):
 
     Attributes:
       assignment: ``int[N]`` the goal ``J_i`` won by each robot (a permutation).
-      rounds: synchronous rounds (one auction and one consensus each) until convergence.
+      rounds: synchronous rounds (one auction and one consensus each) until the last robot
+        stopped by the rule of the module docstring.
       busy: ``float[N]`` each robot's processing time, seconds (``time.perf_counter``).
+      converged: the round after which no list changed any more (what a global observer sees;
+        no robot knows it).
+      stopped: ``int[N]`` the round at which each robot stopped.
+      diameter_bound: the bound ``D`` the robots used.
     """
 
     assignment: np.ndarray
     rounds: int
     busy: np.ndarray
+    converged: int = 0
+    stopped: np.ndarray | None = None
+    diameter_bound: int = 0
 
 
 def mdta_bids(D: np.ndarray) -> np.ndarray:
@@ -152,68 +178,124 @@ def random_assignment(n_robots: int) -> np.ndarray:
     return np.arange(n_robots, dtype=np.int32)
 
 
+def diameter(comm_nbrs: Sequence[Iterable[int]]) -> int:
+    """Hop diameter of a connected communication graph (0 for one robot): breadth-first
+    searches from every robot (``scipy.sparse.csgraph.shortest_path``, unweighted), in chunks
+    of rows so that no ``N x N`` table is held."""
+    N = len(comm_nbrs)
+    rows = [i for i, ks in enumerate(comm_nbrs) for _ in ks]
+    cols = [k for ks in comm_nbrs for k in ks]
+    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(N, N))
+    out = 0
+    for a in range(0, N, 256):
+        d = shortest_path(graph, unweighted=True, indices=np.arange(a, min(N, a + 256)))
+        out = max(out, int(d[np.isfinite(d)].max(initial=0)))
+    return out
+
+
+def _auction(i: int, F: np.ndarray, y: np.ndarray, z: np.ndarray, held: np.ndarray) -> None:
+    """Algorithm 10 for robot ``i`` on its own lists (in place)."""
+    if held[i] != NO_ROBOT:
+        return
+    # sigma_ij: (F_ij, i) beats (y_ij, z_ij); an empty z (-1) never ties a finite F.
+    sigma = (F[i] < y[i]) | ((F[i] == y[i]) & (i < z[i]))
+    if sigma.any():
+        J = int(np.argmin(np.where(sigma, F[i], np.inf)))
+        held[i] = J
+        y[i, J] = F[i, J]
+        z[i, J] = i
+
+
+def _consensus(i: int, ks: list[int], y_prev: np.ndarray, z_prev: np.ndarray, y: np.ndarray,
+               z: np.ndarray, held: np.ndarray) -> None:
+    """Algorithm 11 for robot ``i`` from the lists ``y_prev, z_prev`` of ``ks`` (itself and
+    its neighbours, after everyone's auction), in place."""
+    N = y.shape[1]
+    ys, zs = y_prev[ks], z_prev[ks]  # [|ks|, N]
+    # Lowest (y, z): lowest bid, ties to the lower bidder; -1 only with y = inf.
+    zkey = np.where(zs == NO_ROBOT, N, zs)
+    best = np.lexsort((zkey, ys), axis=0)[0]
+    idx = np.arange(N)
+    y[i] = ys[best, idx]
+    z[i] = zs[best, idx]
+    if held[i] != NO_ROBOT and z[i, held[i]] != i:
+        held[i] = NO_ROBOT
+
+
 def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
-             counter: MessageCounter | None = None,
-             max_rounds: int | None = None) -> CBAAResult:
-    """CBAA, Algorithms 10 and 11, in synchronous rounds.
+             counter: MessageCounter | None = None, max_rounds: int | None = None,
+             diameter_bound: int | None = None) -> CBAAResult:
+    """CBAA, Algorithms 10 and 11, in synchronous rounds, each robot stopping by itself.
 
     Args:
       F: ``float[N, N]`` bids ``F_ij`` of robot ``i`` for goal ``j`` (lower is better).
       comm_nbrs: ``N_i`` per robot (symmetric), the communication graph; it must be connected.
-      counter: message counter; each round every robot sends each of its neighbours one
-        message, ``y_i`` (``cbaa_bid``) with ``z_i`` (``cbaa_winner``) carried on it
-        (Algorithm 11, line 1).
-      max_rounds: a safety cap; defaults to ``N * (N + 1) + 1``, beyond the ``N * diameter``
-        rounds that CBAA needs.
+      counter: message counter; each round every robot that has not stopped sends each of
+        its neighbours one message, ``y_i`` (``cbaa_bid``) with ``z_i`` (``cbaa_winner``)
+        carried on it (Algorithm 11, line 1).
+      max_rounds: a safety cap; defaults to ``N * (N + 1) + 2 D + 1``, beyond the ``N D``
+        rounds that CBAA needs to converge and the ``2 D`` of the stopping rule.
+      diameter_bound: ``D``, the bound on the network's diameter that the robots share (the
+        module docstring); must be at least the diameter; ``None``: :func:`diameter`.
 
     Returns:
       :class:`CBAAResult`.
 
     Raises:
       DisconnectedError: the communication graph is not connected.
-      SolverError: no convergence within ``max_rounds`` (a bug; never expected).
+      SolverError: ``diameter_bound`` below the diameter, or no convergence within
+        ``max_rounds`` (a bug; never expected).
     """
     F = np.asarray(F, dtype=np.float64)
     N = F.shape[0]
     check_connected(comm_nbrs)
-    if max_rounds is None:
-        max_rounds = N * (N + 1) + 1
+    D = _checked_bound(comm_nbrs, diameter_bound)
+    max_rounds = N * (N + 1) + 2 * D + 1 if max_rounds is None else max_rounds
     comm_lists = [sorted(ks) for ks in comm_nbrs]
     held = np.full(N, NO_ROBOT, dtype=np.int64)  # J_i when x_i has a one, else -1
     y = np.full((N, N), np.inf)  # y_i: lowest bid known per goal
     z = np.full((N, N), NO_ROBOT, dtype=np.int64)  # z_i: its bidder
     busy = np.zeros(N)
-    idx = np.arange(N)
+    unchanged = np.zeros(N, dtype=np.int64)  # rounds since robot i's lists last changed
+    stopped = np.zeros(N, dtype=np.int64)  # 0 while active, else the round it stopped
+    converged = 0
     for rounds in range(1, max_rounds + 1):
-        # Algorithm 10: auction, each robot on its own lists.
-        for i in range(N):
+        active = np.flatnonzero(stopped == 0).tolist()
+        y_start, z_start = y.copy(), z.copy()
+        for i in active:
             t0 = time.perf_counter()
-            if held[i] == NO_ROBOT:
-                # sigma_ij: (F_ij, i) beats (y_ij, z_ij); an empty z (-1) never ties a finite F.
-                sigma = (F[i] < y[i]) | ((F[i] == y[i]) & (i < z[i]))
-                if sigma.any():
-                    J = int(np.argmin(np.where(sigma, F[i], np.inf)))
-                    held[i] = J
-                    y[i, J] = F[i, J]
-                    z[i, J] = i
+            _auction(i, F, y, z, held)
             busy[i] += time.perf_counter() - t0
-        # Algorithm 11: consensus on the lists after everyone's auction (synchronous).
-        y_prev, z_prev = y.copy(), z.copy()
-        for i in range(N):
+        y_prev, z_prev = y.copy(), z.copy()  # synchronous: everyone's post-auction lists
+        for i in active:
             t0 = time.perf_counter()
-            ks = [i, *comm_lists[i]]
-            if counter is not None and len(ks) > 1:
-                counter.send("cbaa_bid", len(ks) - 1)
-                counter.send("cbaa_winner", len(ks) - 1)
-            ys, zs = y_prev[ks], z_prev[ks]  # [|ks|, N]
-            # Lowest (y, z): lowest bid, ties to the lower bidder; -1 only with y = inf.
-            zkey = np.where(zs == NO_ROBOT, N, zs)
-            best = np.lexsort((zkey, ys), axis=0)[0]
-            y[i] = ys[best, idx]
-            z[i] = zs[best, idx]
-            if held[i] != NO_ROBOT and z[i, held[i]] != i:
-                held[i] = NO_ROBOT
+            if counter is not None and comm_lists[i]:
+                counter.send("cbaa_bid", len(comm_lists[i]))
+                counter.send("cbaa_winner", len(comm_lists[i]))
+            _consensus(i, [i, *comm_lists[i]], y_prev, z_prev, y, z, held)
+            same = bool(np.array_equal(y[i], y_start[i]) and np.array_equal(z[i], z_start[i]))
+            unchanged[i] = unchanged[i] + 1 if same else 0
+            if unchanged[i] >= 2 * D and held[i] != NO_ROBOT:
+                stopped[i] = rounds
             busy[i] += time.perf_counter() - t0
-        if (held != NO_ROBOT).all() and len(set(held.tolist())) == N:
-            return CBAAResult(assignment=held.astype(np.int32), rounds=rounds, busy=busy)
+        if not (np.array_equal(y, y_start) and np.array_equal(z, z_start)):
+            converged = rounds
+        if (stopped > 0).all():
+            if len(set(held.tolist())) != N:
+                raise SolverError("CBAA robots stopped on an assignment that is not a permutation")
+            return CBAAResult(assignment=held.astype(np.int32), rounds=rounds, busy=busy,
+                              converged=converged, stopped=stopped, diameter_bound=D)
     raise SolverError(f"CBAA did not converge within {max_rounds} rounds")
+
+
+def _checked_bound(comm_nbrs, diameter_bound: int | None) -> int:
+    """The diameter bound ``D``: the given one if it is at least the diameter, else raise."""
+    if diameter_bound is None:
+        return diameter(comm_nbrs)
+    if isinstance(diameter_bound, bool) or not isinstance(diameter_bound, int | np.integer):
+        raise SolverError(f"diameter_bound must be an integer, got {diameter_bound!r}")
+    actual = diameter(comm_nbrs)
+    if diameter_bound < actual:
+        raise SolverError(f"diameter_bound {diameter_bound} is below the communication "
+                          f"graph's diameter {actual}: CBAA's stopping rule needs a true bound")
+    return int(diameter_bound)

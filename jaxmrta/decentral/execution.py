@@ -110,6 +110,8 @@ class DecentralOptions:
         :func:`.cbaa.default_w2`.
       max_steps: a cap on the time steps of graph modification; ``None`` is ``10 V``.
         Without ``allow_wait`` the run stops there; with it the fallback takes over.
+      diameter_bound: the bound on the communication graph's diameter that the robots share,
+        for CBAA's stopping rule (:mod:`.cbaa`); ``None``: the diameter at ``t = 0``.
     """
 
     rcom: float
@@ -119,6 +121,7 @@ class DecentralOptions:
     w1: float = 1.0
     w2: float | None = None
     max_steps: int | None = None
+    diameter_bound: int | None = None
 
     @classmethod
     def from_any(cls, options) -> DecentralOptions:

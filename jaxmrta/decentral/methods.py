@@ -23,7 +23,7 @@ from ..errors import SolverError, check_semantics
 from ..paths.graphs import collisions
 from ..plan import Plan, default_stats, make_plan
 from ..status import Status
-from .cbaa import local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
+from .cbaa import CBAAResult, local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
 from .execution import DecentralOptions, simulate
 from .trajectories import HostEvaluation, trajectory, trajectory_table
@@ -34,7 +34,7 @@ INITIALS: tuple[str, ...] = ("mdta", "mcta", "random")
 
 def initial_assignment(initial: str, instance, evaluation, opts: DecentralOptions,
                        counter: MessageCounter):
-    """The planning phase (Section 5.2): ``(assignment, rounds, busy[N])``.
+    """The planning phase (Section 5.2): ``(CBAAResult, busy[N])`` (Random TA: no rounds).
 
     ``"mdta"`` and ``"mcta"`` run CBAA on the neighbourhoods at ``t = 0`` (which must be
     connected: :class:`~jaxmrta.errors.DisconnectedError` otherwise); ``"random"`` needs no
@@ -44,7 +44,7 @@ def initial_assignment(initial: str, instance, evaluation, opts: DecentralOption
     """
     N = instance.n_robots
     if initial == "random":
-        return random_assignment(N), 0, np.zeros(N)
+        return CBAAResult(random_assignment(N), 0, np.zeros(N)), np.zeros(N)
     comm_nbrs = neighbourhoods(instance.roadmap.coords, instance.starts, [True] * N, opts.rcom)
     D = np.asarray(evaluation.D)
     busy = np.zeros(N)
@@ -61,8 +61,8 @@ def initial_assignment(initial: str, instance, evaluation, opts: DecentralOption
         F = mcta_bids(D, build_rows, opts.w1, opts.w2, busy)
     else:
         raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
-    res = run_cbaa(F, comm_nbrs, counter)
-    return res.assignment, res.rounds, busy + res.busy
+    res = run_cbaa(F, comm_nbrs, counter, diameter_bound=opts.diameter_bound)
+    return res, busy + res.busy
 
 
 def _host_arrays(evaluation):
@@ -128,7 +128,8 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     D = np.asarray(evaluation.D)
     counter = MessageCounter()
 
-    phi0, rounds, busy_assign = initial_assignment(initial, instance, evaluation, opts, counter)
+    cbaa, busy_assign = initial_assignment(initial, instance, evaluation, opts, counter)
+    phi0 = cbaa.assignment
     initial_total = int(D[np.arange(len(phi0)), phi0].sum())
     initial_collisions = _initial_collisions(evaluation, phi0, opts.semantics)
 
@@ -137,7 +138,8 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     stats = default_stats(
         assign_time=assign_time, gm_time=gm_time, execution_time=assign_time + gm_time,
         initial_total_distance=initial_total, initial_collisions=initial_collisions,
-        steps=ex.steps, cbaa_rounds=rounds, messages=counter.total,
+        steps=ex.steps, cbaa_rounds=cbaa.rounds, cbaa_converged=cbaa.converged,
+        cbaa_diameter_bound=cbaa.diameter_bound, messages=counter.total,
         **{f"messages_{kind}": n for kind, n in counter.as_dict().items()},
         rcom=float(opts.rcom), rcom_required=need, **ex.counters,
     )
