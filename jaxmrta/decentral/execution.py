@@ -92,7 +92,7 @@ from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .pairwise import StepContext, modify_pair, monitor_key
-from .trajectories import HostEvaluation, trajectory
+from .trajectories import HostEvaluation
 
 
 @dataclasses.dataclass(frozen=True)
@@ -254,9 +254,9 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
       assignment: ``int[N]`` initial goal index of each robot (a permutation).
       opts: :class:`DecentralOptions` (``rcom`` is taken as given; see
         :func:`solve_decentralized` for its validation).
-      evaluation: the trajectories of the unmodified graphs at ``t = 0``: a host
-        :class:`jaxmrta.Evaluation`, or an object with ``D`` and ``path(i, j)``
-        (:mod:`.trajectories`); ``None`` computes them on the host.
+      evaluation: the robots' own planning on the unmodified roadmap, a
+        :class:`.trajectories.HostEvaluation` (its charges bill each robot for the fields
+        and trajectories it uses); ``None`` builds one.
       counter: message counter (``state_request``, ``state_reply``, ``graph_send``,
         ``wait_send``; with the fallback ``fallback`` and ``tswap_*``).
 
@@ -268,10 +268,13 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
     if evaluation is None:
         evaluation = HostEvaluation(roadmap, instance.starts, instance.goals)
     ctx = StepContext(neighbour_lists(roadmap), instance.starts, instance.goals, opts.semantics,
-                      lambda i, j: trajectory(evaluation, i, j),
-                      getattr(evaluation, "goal_distances", None))
-    robots = [Robot(state=ctx.state(i, int(assignment[i])), trajectory=[int(s)])
-              for i, s in enumerate(instance.starts)]
+                      evaluation)
+    billed_before = ctx.charges.charges.copy()
+    robots = []
+    for i, s in enumerate(instance.starts):
+        ctx.actor = i  # each robot plans its own initial trajectory
+        robots.append(Robot(state=ctx.state(i, int(assignment[i])), trajectory=[int(s)]))
+    ctx.actor = None
     max_steps = opts.max_steps if opts.max_steps is not None else 10 * roadmap.n_vertices
     counters = dict(goal_exchanges=0, edge_removals=0, gm_iterations=0, alg7_calls=0, waits=0,
                     deferrals=0, fallback_step=-1, tswap_steps=0, tswap_swaps=0,
@@ -363,8 +366,9 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
                 p.extend([r.x] * (t + 1 - len(p)))  # another component of the roadmap
                 p.extend(rest[1:])
     assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
+    busy = np.array([r.busy for r in robots]) + (ctx.charges.charges - billed_before)
     return Execution(assignment=assignment, paths=paths, steps=t, status=status, reason=reason,
-                     counters=counters, busy=np.array([r.busy for r in robots]), stuck=stuck)
+                     counters=counters, busy=busy, stuck=stuck)
 
 
 def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
@@ -418,6 +422,7 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
           counter: MessageCounter, counters: dict) -> str:
     """Robot ``i`` works on ``k`` from its update list; returns a failure reason or ``""``."""
     t0 = time.perf_counter()
+    ctx.actor = ri.index
     counter.send("state_request")
     counter.send("state_reply")
     out = modify_pair(ctx, ri.state, rk.state, movable=(_movable(ri, opts), _movable(rk, opts)),
@@ -430,6 +435,7 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
     counters["waits"] += out.waits_i + out.waits_k
     if not out.ok:
         ri.busy += time.perf_counter() - t0
+        ctx.actor = None
         return out.reason
     counter.send("graph_send")
     if out.waits_k:  # k cannot derive its waits from f_k, gamma_k: tell it
@@ -444,8 +450,11 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
         ri.update = set(ri.comm_nbrs) - {rk.index}
     t1 = time.perf_counter()
     ri.busy += t1 - t0
-    # Algorithm 6 at robot k (a change of its waits is a change of its plan).
+    # Algorithm 6 at robot k (a change of its waits is a change of its plan): k derives its
+    # plan from f_k, gamma_k (and the schedule), so it pays for that distance field.
+    ctx.actor = rk.index
     if out.k != rk.state:
+        ctx.state(rk.index, out.k.goal, out.k.removed, rk.x)
         rk.state = out.k
         if _movable(rk, opts):
             rk.update = set(rk.comm_nbrs) - {ri.index}
@@ -454,4 +463,5 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
     rk.held = out.held_k
     rk.waits_left -= out.waits_k
     rk.busy += time.perf_counter() - t1
+    ctx.actor = None
     return ""

@@ -9,6 +9,17 @@ complete fallback (:mod:`.execution`, :mod:`.pairwise`), then the one plan build
 What each method reads: ``D`` and the chosen canonical trajectories (:mod:`.trajectories`);
 decentralized MCTA also each robot's and its neighbours' trajectories to every goal, from
 which each robot builds its own rows of the conflict graph.  None needs the full ``A``.
+
+Robots pay for their own planning.  The robots compute their distances and trajectories on
+the host (:class:`.trajectories.HostEvaluation`, one breadth-first search per goal, each timed),
+never from the kernels' batch evaluation; the simulator computes each piece once and bills
+every robot that uses it at the piece's measured cost (:class:`.trajectories.PlanningCharges`):
+under ``"mdta"`` its row ``D_i`` (one search from its start) and the field of every goal it
+plans to, under ``"mcta"`` the ``N`` goal fields and the trajectories of itself and its
+neighbours to every goal, in execution the field behind every path it derives or evaluates
+in Algorithm 7 (on the roadmap or a modified graph; a robot keeps the fields it has).  The
+execution time (``execution_time``, Section 6.2) is the sum of these charges and each robot's
+timed work.
 """
 
 from __future__ import annotations
@@ -26,61 +37,68 @@ from ..status import Status
 from .cbaa import CBAAResult, local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
 from .execution import DecentralOptions, simulate
-from .trajectories import HostEvaluation, trajectory, trajectory_table
+from .trajectories import HostEvaluation, trajectory_table
 
 #: Initial assignments of the decentralized methods (Figure 5.1).
 INITIALS: tuple[str, ...] = ("mdta", "mcta", "random")
 
 
-def initial_assignment(initial: str, instance, evaluation, opts: DecentralOptions,
+def initial_assignment(initial: str, instance, host: HostEvaluation, opts: DecentralOptions,
                        counter: MessageCounter):
     """The planning phase (Section 5.2): ``(CBAAResult, busy[N])`` (Random TA: no rounds).
 
     ``"mdta"`` and ``"mcta"`` run CBAA on the neighbourhoods at ``t = 0`` (which must be
-    connected: :class:`~jaxmrta.errors.DisconnectedError` otherwise); ``"random"`` needs no
-    message.  For ``"mcta"`` each robot receives its neighbours' positions (``position``
-    messages) and builds its local conflict rows ``A[i, :, N_i, :]`` from its own and its
-    neighbours' trajectories (:func:`.cbaa.local_conflict_rows`), timed in its busy time.
+    connected: :class:`~jaxmrta.errors.DisconnectedError` otherwise); each robot pays for its
+    row ``D_i`` of the distances: under ``"mdta"`` one breadth-first search from its start,
+    charged at ``host.field_cost``.  ``"random"`` needs no message and no row.  For
+    ``"mcta"`` each robot receives its neighbours' positions (``position`` messages), computes
+    the trajectories of itself and its neighbours to every goal (it pays for the ``N`` goal
+    fields, which hold ``D_i`` too, and for each trajectory's extraction,
+    :class:`.trajectories.PlanningCharges`) and builds its local
+    conflict rows ``A[i, :, N_i, :]`` (:func:`.cbaa.local_conflict_rows`, timed in its busy
+    time).
     """
     N = instance.n_robots
     if initial == "random":
         return CBAAResult(random_assignment(N), 0, np.zeros(N)), np.zeros(N)
     comm_nbrs = neighbourhoods(instance.roadmap.coords, instance.starts, [True] * N, opts.rcom)
-    D = np.asarray(evaluation.D)
+    D = np.asarray(host.D)
     busy = np.zeros(N)
     if initial == "mdta":
+        busy += host.field_cost  # each robot's own row D_i: one search from its start
         F = mdta_bids(D)
     elif initial == "mcta":
         for i in range(N):
             counter.send("position", len(comm_nbrs[i]))
+        for i in range(N):  # the shared computation; each robot pays for what it reads
+            for j in range(N):
+                host.path(i, j)
+        before = host.charges.charges.copy()
 
         def build_rows(i: int) -> np.ndarray:
-            table = trajectory_table(evaluation, [i, *sorted(comm_nbrs[i])])
+            robots = [i, *sorted(comm_nbrs[i])]
+            for r in robots:
+                for j in range(N):
+                    host.bill_path(i, r, j)
+            table = trajectory_table(host, robots)
             return local_conflict_rows(table[0], table[1:], opts.semantics)
 
         F = mcta_bids(D, build_rows, opts.w1, opts.w2, busy)
+        busy += host.charges.charges - before
     else:
         raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
     res = run_cbaa(F, comm_nbrs, counter, diameter_bound=opts.diameter_bound)
     return res, busy + res.busy
 
 
-def _host_arrays(evaluation):
-    """An evaluation whose fields are host arrays (a :class:`jaxmrta.Evaluation` from the
-    device is copied; one with ``path(i, j)`` is used as it is)."""
-    if hasattr(evaluation, "path") or not dataclasses.is_dataclass(evaluation):
-        return evaluation
-    return dataclasses.replace(evaluation, D=np.asarray(evaluation.D),
-                               paths=np.asarray(evaluation.paths))
-
-
-def _initial_collisions(evaluation, phi, semantics: str) -> int:
-    """Colliding pairs among the initially assigned trajectories: the gather
-    ``A[i, phi_i, k, phi_k]`` when the evaluation holds ``A``, else the host check."""
+def _initial_collisions(evaluation, host: HostEvaluation, phi, semantics: str) -> int:
+    """Colliding pairs among the initially assigned trajectories (a measurement, billed to no
+    robot): the gather ``A[i, phi_i, k, phi_k]`` when ``evaluation`` holds ``A``, else the
+    host check."""
     A = getattr(evaluation, "A", None)
     if A is not None:
         return int(np.triu(assignment_conflicts(np.asarray(A), phi), 1).sum())
-    paths = [trajectory(evaluation, i, int(j)) or () for i, j in enumerate(phi)]
+    paths = [host.path(i, int(j)) or () for i, j in enumerate(phi)]
     return len(collisions([p for p in paths if p], semantics))
 
 
@@ -94,10 +112,9 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
 
     Args:
       instance: the :class:`jaxmrta.Instance`.
-      evaluation: its :class:`jaxmrta.Evaluation` under ``options.semantics`` (host or device
-        arrays; ``A`` is read only for ``initial_collisions``), or any object with ``D`` and
-        ``path(i, j)``; ``None`` computes distances and trajectories on the host from the
-        ``N`` goals (:class:`.trajectories.HostEvaluation`).
+      evaluation: its :class:`jaxmrta.Evaluation` under ``options.semantics``, or ``None``:
+        only its ``A`` is read, for the measurement ``initial_collisions``; the robots plan
+        for themselves (the module docstring).
       options: :class:`DecentralOptions`, or a mapping / object with ``rcom``, ``semantics``
         and optionally ``allow_wait``, ``unsafe_rcom``, ``w1``, ``w2``, ``max_steps``.
       initial: ``"mdta"`` (bids 5.7), ``"mcta"`` (bids 5.6) or ``"random"`` (robot ``i`` takes
@@ -122,18 +139,16 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
     if initial != "random":
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)
-    if evaluation is None:
-        evaluation = HostEvaluation(instance.roadmap, instance.starts, instance.goals)
-    evaluation = _host_arrays(evaluation)
-    D = np.asarray(evaluation.D)
+    host = HostEvaluation(instance.roadmap, instance.starts, instance.goals)
+    D = host.D
     counter = MessageCounter()
 
-    cbaa, busy_assign = initial_assignment(initial, instance, evaluation, opts, counter)
+    cbaa, busy_assign = initial_assignment(initial, instance, host, opts, counter)
     phi0 = cbaa.assignment
     initial_total = int(D[np.arange(len(phi0)), phi0].sum())
-    initial_collisions = _initial_collisions(evaluation, phi0, opts.semantics)
+    initial_collisions = _initial_collisions(evaluation, host, phi0, opts.semantics)
 
-    ex = simulate(instance, phi0, opts, evaluation, counter)
+    ex = simulate(instance, phi0, opts, host, counter)
     assign_time, gm_time = float(busy_assign.sum()), float(ex.busy.sum())
     stats = default_stats(
         assign_time=assign_time, gm_time=gm_time, execution_time=assign_time + gm_time,

@@ -31,6 +31,7 @@ Rules beside the listing, each where the thesis leaves a choice:
 
 from __future__ import annotations
 
+import time
 from typing import NamedTuple
 
 from ..paths.modify import (
@@ -43,29 +44,35 @@ from ..paths.modify import (
     describe,
     evaluate_options,
 )
+from .trajectories import field_key
 
 
 class StepContext(PathContext):
     """A :class:`~jaxmrta.paths.modify.PathContext` that memoises paths and collision checks
-    within one step, and reads the unmodified graphs' trajectories from an evaluation.
+    within one step, reads the unmodified graphs' trajectories from a host evaluation, and
+    bills the robots for the planning they use.
 
     Within one step the robots' vertices are fixed and Algorithm 7 re-derives the same paths
-    many times (every option replans both robots); :meth:`new_step` clears the memo.
+    many times (every option replans both robots); :meth:`new_step` clears the memo.  The
+    robot doing the work is :attr:`actor` (``None``: nobody is billed); every distance field
+    (a breadth-first search, on the roadmap or a modified graph) and every trajectory it uses
+    is billed to it once through ``host.charges``
+    (:class:`~jaxmrta.decentral.trajectories.PlanningCharges`): a piece first computed while
+    it was the actor is already in its timed work; one computed by the simulator or another
+    robot is charged at the piece's measured cost.
 
     Args:
       neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.modify.PathContext`.
-      trajectory: ``(i, j) -> xi_ij`` (a vertex tuple, or ``None`` if unreachable), the
-        canonical trajectory from robot ``i``'s instance start to goal ``j`` on the roadmap;
-        ``None``: computed by breadth-first search.
-      goal_distances: ``j -> int[V]`` hop distances to goal ``j`` on the roadmap, or ``None``
-        (then computed by breadth-first search).
+      host: a :class:`~jaxmrta.decentral.trajectories.HostEvaluation` of the instance (the
+        unmodified roadmap's fields and trajectories, and the charges), or ``None``: every
+        path by breadth-first search, nobody billed.
     """
 
-    def __init__(self, neighbours, starts, goals, semantics: str = "vanish", trajectory=None,
-                 goal_distances=None):
+    def __init__(self, neighbours, starts, goals, semantics: str = "vanish", host=None):
         super().__init__(neighbours, starts, goals, None, semantics)
-        self._trajectory = trajectory
-        self._goal_distances = goal_distances
+        self._host = host
+        self.charges = None if host is None else host.charges
+        self.actor: int | None = None
         self._states: dict = {}
         self._collisions: dict = {}
 
@@ -74,22 +81,36 @@ class StepContext(PathContext):
         self._collisions.clear()
 
     def distances(self, goal: int, removed: frozenset):
-        if not removed and self._goal_distances is not None:
-            return self._goal_distances(goal)
-        return super().distances(goal, removed)
+        key = field_key(goal, removed)
+        if not removed and self._host is not None:
+            d = self._host.goal_distances(goal)
+        elif self.charges is None or self.charges.known(key):
+            d = super().distances(goal, removed)
+        else:
+            t0 = time.perf_counter()
+            d = super().distances(goal, removed)
+            self.charges.record(key, time.perf_counter() - t0, by=self.actor)
+        if self.charges is not None:
+            self.charges.bill(self.actor, key)
+        return d
+
+    def _from_host(self, robot: int, removed: frozenset, vertex: int | None) -> bool:
+        return (self._host is not None and not removed
+                and (vertex is None or int(vertex) == self.starts[robot]))
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
               vertex: int | None = None) -> RobotState:
         key = (robot, goal, removed, vertex)
         s = self._states.get(key)
-        if s is None:
-            if (self._trajectory is not None and not removed
-                    and (vertex is None or int(vertex) == self.starts[robot])):
-                s = RobotState(robot, self.starts[robot], goal, frozenset(),
-                               self._trajectory(robot, goal))
-            else:
-                s = super().state(robot, goal, removed, vertex)
-            self._states[key] = s
+        if self._from_host(robot, removed, vertex):
+            path = self._host.bill_path(self.actor, robot, goal)
+            if s is None:
+                s = RobotState(robot, self.starts[robot], goal, frozenset(), path)
+        elif s is None:
+            s = super().state(robot, goal, removed, vertex)
+        else:
+            self.distances(goal, removed)  # the field behind a memoised path: billed
+        self._states[key] = s
         return s
 
     def first_collision(self, a: RobotState, b: RobotState):
