@@ -193,33 +193,51 @@ def diameter(comm_nbrs: Sequence[Iterable[int]]) -> int:
     return out
 
 
-def _auction(i: int, F: np.ndarray, y: np.ndarray, z: np.ndarray, held: np.ndarray) -> None:
-    """Algorithm 10 for robot ``i`` on its own lists (in place)."""
-    if held[i] != NO_ROBOT:
-        return
-    # sigma_ij: (F_ij, i) beats (y_ij, z_ij); an empty z (-1) never ties a finite F.
-    sigma = (F[i] < y[i]) | ((F[i] == y[i]) & (i < z[i]))
-    if sigma.any():
-        J = int(np.argmin(np.where(sigma, F[i], np.inf)))
-        held[i] = J
-        y[i, J] = F[i, J]
-        z[i, J] = i
+def _auction(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
+             held: np.ndarray) -> None:
+    """Algorithm 10 for the robots ``bidders`` (those holding no goal), each on its own lists,
+    in place (``z`` holds ``N`` for no robot)."""
+    b = bidders
+    # sigma_ij: (F_ij, i) beats (y_ij, z_ij); an empty z (y = inf) never ties a finite F.
+    sigma = (F[b] < y[b]) | ((F[b] == y[b]) & (b[:, None] < z[b]))
+    has = sigma.any(axis=1)
+    b = b[has]
+    J = np.argmin(np.where(sigma[has], F[b], np.inf), axis=1)
+    held[b] = J
+    y[b, J] = F[b, J]
+    z[b, J] = b
 
 
-def _consensus(i: int, ks: list[int], y_prev: np.ndarray, z_prev: np.ndarray, y: np.ndarray,
-               z: np.ndarray, held: np.ndarray) -> None:
-    """Algorithm 11 for robot ``i`` from the lists ``y_prev, z_prev`` of ``ks`` (itself and
-    its neighbours, after everyone's auction), in place."""
+def _consensus(receivers: np.ndarray, ks: np.ndarray, changed: np.ndarray, y_prev: np.ndarray,
+               z_prev: np.ndarray, y: np.ndarray, zkey: np.ndarray) -> None:
+    """Algorithm 11 for the robots ``receivers``, in place, from the entries that ``changed``
+    since the previous round's consensus.
+
+    Robot ``i`` sets, per goal, ``(y_ij, z_ij)`` to the lowest over itself and its neighbours
+    ``ks[i]`` (``int[N, K+1]``, padded with itself) of ``(y_kj, z_kj)`` in the lists they hold
+    after this round's auction (``y_prev``; ``zkey`` holds ``z`` with ``N`` for no robot: the
+    lowest bid, ties to the lower bidder).  Every list only falls in that order, and ``y_i``
+    is already the lowest of the unchanged entries, so the lowest of ``y_i`` and the changed
+    entries (``changed``: ``bool[N, N]``, ``(k, j)`` changed) is the same result.
+    """
     N = y.shape[1]
-    ys, zs = y_prev[ks], z_prev[ks]  # [|ks|, N]
-    # Lowest (y, z): lowest bid, ties to the lower bidder; -1 only with y = inf.
-    zkey = np.where(zs == NO_ROBOT, N, zs)
-    best = np.lexsort((zkey, ys), axis=0)[0]
-    idx = np.arange(N)
-    y[i] = ys[best, idx]
-    z[i] = zs[best, idx]
-    if held[i] != NO_ROBOT and z[i, held[i]] != i:
-        held[i] = NO_ROBOT
+    k_idx, j_idx = np.nonzero(changed)
+    if not len(k_idx):
+        return
+    I = ks[k_idx].ravel()
+    J = np.repeat(j_idx, ks.shape[1])
+    V = np.repeat(y_prev[k_idx, j_idx], ks.shape[1])
+    Z = np.repeat(z_prev[k_idx, j_idx], ks.shape[1])
+    take = np.zeros(N, dtype=bool)
+    take[receivers] = True
+    keep = take[I]
+    I, J, V, Z = I[keep], J[keep], V[keep], Z[keep]
+    old = y[I, J]
+    np.minimum.at(y, (I, J), V)
+    new = y[I, J]
+    zkey[I[new < old], J[new < old]] = N  # a lower bid: its bidder replaces the old one
+    hit = V == new
+    np.minimum.at(zkey, (I[hit], J[hit]), Z[hit])
 
 
 def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
@@ -247,38 +265,105 @@ def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
         ``max_rounds`` (a bug; never expected).
     """
     F = np.asarray(F, dtype=np.float64)
+    check_connected(comm_nbrs)
+    D = _checked_bound(comm_nbrs, diameter_bound)
+    return _rounds(F, comm_nbrs, counter, max_rounds, D, _auction, np.inf)
+
+
+def _price_bid(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
+               held: np.ndarray, epsilon: float) -> None:
+    """The distributed auction's bid of the robots ``bidders`` (in place; ``y = -p`` holds
+    the prices).  A robot without a goal takes ``j* = argmin_j (F_ij + p_j)`` and raises its
+    price by the margin to the second best plus ``epsilon`` (Bertsekas' bid; with one goal
+    only, ``epsilon``)."""
+    b = bidders
+    cost = F[b] - y[b]  # F_ij + p_j
+    J = np.argmin(cost, axis=1)
+    best = cost[np.arange(len(b)), J]
+    second = np.partition(cost, 1, axis=1)[:, 1] if cost.shape[1] > 1 else best
+    held[b] = J
+    y[b, J] -= (second - best) + epsilon
+    z[b, J] = b
+
+
+def run_auction(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
+                counter: MessageCounter | None = None, epsilon: float | None = None,
+                max_rounds: int | None = None, diameter_bound: int | None = None) -> CBAAResult:
+    """A distributed auction for the assignment problem: ``min sum_i F_(i, phi_i)`` within
+    ``N epsilon`` (beyond the thesis, whose CBAA is greedy).
+
+    Zavlanos, Spesivtsev and Pappas, "A distributed auction algorithm for the assignment
+    problem", IEEE CDC 2008: Bertsekas' auction run by robots that know only their own row of
+    ``F`` and talk to their neighbours.  Each robot keeps a price ``p_j`` per goal with its
+    highest bidder, agreed on by the same max-consensus as CBAA's (Algorithm 11, on
+    ``y = -p``, ties to the lower robot index); a robot that holds no goal, or learns that it
+    was outbid, bids (:func:`_price_bid`).  Prices only rise, so the stopping rule of the
+    module docstring applies unchanged (a robot stops after ``2 D`` rounds with unchanged
+    lists), and so do the messages (one per neighbour per round, ``cbaa_bid`` carrying the
+    prices, ``cbaa_winner`` the bidders).  With integer ``F`` and ``epsilon < 1 / N`` the
+    assignment is optimal; the default ``epsilon = 1 / (N + 1)``.
+
+    Args, Returns, Raises: as :func:`run_cbaa` (``epsilon`` must be positive).
+    """
+    F = np.asarray(F, dtype=np.float64)
     N = F.shape[0]
     check_connected(comm_nbrs)
     D = _checked_bound(comm_nbrs, diameter_bound)
+    eps = 1.0 / (N + 1) if epsilon is None else float(epsilon)
+    if not np.isfinite(eps) or eps <= 0:
+        raise SolverError(f"auction epsilon must be positive, got {epsilon!r}")
+    if max_rounds is None:  # every bid raises a price by epsilon: N (range F / eps + 1) bids
+        spread = float(F.max() - F.min()) if F.size else 0.0
+        max_rounds = int(N * (spread / eps + 1) * (D + 1)) + 2 * D + 1
+    return _rounds(F, comm_nbrs, counter, max_rounds, D,
+                   lambda b, F_, y, z, held: _price_bid(b, F_, y, z, held, eps), 0.0)
+
+
+def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds: int | None,
+            D: int, bid, y0: float) -> CBAAResult:
+    """The synchronous rounds shared by CBAA and the auction: every active robot without a
+    goal bids (``bid(bidders, F, y, z, held)``, ``z`` with ``N`` for no robot), then every active robot takes the consensus;
+    each stops by the rule of the module docstring.  ``y`` starts at ``y0`` everywhere, ``z``
+    at :data:`NO_ROBOT`.  Each phase runs for all its robots at once (NumPy over their lists,
+    each robot's work the same ``O(|N_i| N)``); its time is shared equally among them."""
+    N = F.shape[0]
     max_rounds = N * (N + 1) + 2 * D + 1 if max_rounds is None else max_rounds
-    comm_lists = [sorted(ks) for ks in comm_nbrs]
+    K = max((len(k) for k in comm_nbrs), default=0)
+    ks = np.array([[i, *sorted(c), *[i] * (K - len(c))] for i, c in enumerate(comm_nbrs)],
+                  dtype=np.int64).reshape(N, K + 1)
+    degree = np.array([len(c) for c in comm_nbrs], dtype=np.int64)
     held = np.full(N, NO_ROBOT, dtype=np.int64)  # J_i when x_i has a one, else -1
-    y = np.full((N, N), np.inf)  # y_i: lowest bid known per goal
-    z = np.full((N, N), NO_ROBOT, dtype=np.int64)  # z_i: its bidder
+    y = np.full((N, N), y0)  # y_i: lowest bid known per goal
+    zkey = np.full((N, N), N, dtype=np.int64)  # z_i: its bidder (N: none, -1 in Algorithm 10)
     busy = np.zeros(N)
     unchanged = np.zeros(N, dtype=np.int64)  # rounds since robot i's lists last changed
     stopped = np.zeros(N, dtype=np.int64)  # 0 while active, else the round it stopped
     converged = 0
+    y_last, z_last = y.copy(), zkey.copy()  # the post-auction lists of the previous round
     for rounds in range(1, max_rounds + 1):
-        active = np.flatnonzero(stopped == 0).tolist()
-        y_start, z_start = y.copy(), z.copy()
-        for i in active:
-            t0 = time.perf_counter()
-            _auction(i, F, y, z, held)
-            busy[i] += time.perf_counter() - t0
-        y_prev, z_prev = y.copy(), z.copy()  # synchronous: everyone's post-auction lists
-        for i in active:
-            t0 = time.perf_counter()
-            if counter is not None and comm_lists[i]:
-                counter.send("cbaa_bid", len(comm_lists[i]))
-                counter.send("cbaa_winner", len(comm_lists[i]))
-            _consensus(i, [i, *comm_lists[i]], y_prev, z_prev, y, z, held)
-            same = bool(np.array_equal(y[i], y_start[i]) and np.array_equal(z[i], z_start[i]))
-            unchanged[i] = unchanged[i] + 1 if same else 0
-            if unchanged[i] >= 2 * D and held[i] != NO_ROBOT:
-                stopped[i] = rounds
-            busy[i] += time.perf_counter() - t0
-        if not (np.array_equal(y, y_start) and np.array_equal(z, z_start)):
+        active = np.flatnonzero(stopped == 0)
+        y_start, z_start = y.copy(), zkey.copy()
+        t0 = time.perf_counter()
+        bidders = active[held[active] == NO_ROBOT]
+        if len(bidders):
+            bid(bidders, F, y, zkey, held)
+        t1 = time.perf_counter()
+        busy[bidders] += (t1 - t0) / max(1, len(bidders))
+        changed = (y != y_last) | (zkey != z_last)
+        y_last, z_last = y.copy(), zkey.copy()  # synchronous: everyone's post-auction lists
+        if counter is not None:
+            counter.send("cbaa_bid", int(degree[active].sum()))
+            counter.send("cbaa_winner", int(degree[active].sum()))
+        _consensus(active, ks, changed, y_last, z_last, y, zkey)
+        h = held[active]
+        lost = (h != NO_ROBOT) & (zkey[active, np.maximum(h, 0)] != active)
+        held[active[lost]] = NO_ROBOT
+        same = (y[active] == y_start[active]).all(axis=1) & \
+            (zkey[active] == z_start[active]).all(axis=1)
+        unchanged[active] = np.where(same, unchanged[active] + 1, 0)
+        stopped[active[(unchanged[active] >= 2 * D) & (held[active] != NO_ROBOT)]] = rounds
+        busy[active] += (time.perf_counter() - t1) / len(active)
+        if not same.all():
             converged = rounds
         if (stopped > 0).all():
             if len(set(held.tolist())) != N:
