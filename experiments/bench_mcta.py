@@ -68,7 +68,7 @@ def run(instances: int, incidence_instances: int, incidence_limit: float, seed: 
                 row["build"].append(r.build_time)
                 row["solve"].append(r.solve_time)
                 row["total"].append(total)
-                row["status"].append(r.status)
+                row["status"].append(r.outcome)
                 row["opt"].append((r.collisions, r.total))
         ref = np.median(rows["adjacency"]["total"])
         adj_opt = rows["adjacency"]["opt"]

@@ -34,7 +34,7 @@ def main() -> None:
     from jaxmrta.instance import make_instance
     from jaxmrta.kernels import assignment_collisions, evaluate, sample_deployments
     from jaxmrta.kernels.relaxed import relaxed_mcta_batch
-    from jaxmrta.solve import solve
+    from jaxmrta.registry import solve
     from jaxmrta.types import Evaluation
 
     R = rm.grid(args.grid, args.grid)

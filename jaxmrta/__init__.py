@@ -6,15 +6,13 @@ conflict graph) -> host arrays -> per-trial CPU solvers -> plans -> statistics.
 The public names below are loaded on first use (PEP 562), so that ``import jaxmrta`` and the
 command line start without importing JAX; ``from jaxmrta import *`` loads them all.
 
-``jaxmrta.solve`` is the function :func:`jaxmrta.solve.solve`; the method registry is
-``jaxmrta.METHODS`` (the module itself: ``importlib.import_module("jaxmrta.solve")``).
+``jaxmrta.solve`` is the function :func:`jaxmrta.registry.solve`; the method registry is
+``jaxmrta.METHODS`` (module :mod:`jaxmrta.registry`).
 """
 
 from __future__ import annotations
 
 import importlib as _importlib
-import sys as _sys
-import types as _types
 
 __version__ = "0.1.0"
 
@@ -40,7 +38,8 @@ _EXPORTS: dict[str, str] = {
     "evaluate": "kernels", "evaluate_deployment": "kernels", "iter_evaluate": "kernels",
     "mdta_batch": "kernels", "roadmap_tables": "kernels", "sample_deployments": "kernels",
     # methods and plans
-    "solve": "solve", "METHODS": "solve", "register_method": "solve",
+    "solve": "registry", "METHODS": "registry", "register_method": "registry",
+    "Method": "registry",
     "Plan": "plan", "check_plan": "check",
     # studies
     "Store": "study", "StudyConfig": "study", "load_config": "study", "run_study": "study",
@@ -49,8 +48,8 @@ _EXPORTS: dict[str, str] = {
 #: Subpackages and modules reachable as attributes (``jaxmrta.kernels``) without an import.
 _SUBMODULES = frozenset({
     "assign", "check", "cli", "constants", "decentral", "errors", "instance", "io", "kernels",
-    "paths", "plan", "plot", "reference", "roadmap", "scenario", "specs", "status", "study",
-    "types",
+    "paths", "plan", "plot", "reference", "registry", "roadmap", "scenario", "specs", "status",
+    "study", "types",
 })
 
 __all__ = sorted(_EXPORTS)
@@ -70,26 +69,3 @@ def __getattr__(name: str):
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_EXPORTS) | _SUBMODULES)
 
-
-class _Package(_types.ModuleType):
-    """The package module, whose ``solve`` stays the function.
-
-    Importing the submodule ``jaxmrta.solve`` would otherwise rebind the package attribute
-    ``solve`` to that module; this property ignores that rebinding (any other value is kept,
-    so that ``jaxmrta.solve`` can still be replaced, by a test's monkeypatch for instance).
-    """
-
-    @property
-    def solve(self):
-        found = self.__dict__.get("solve")
-        if found is None or isinstance(found, _types.ModuleType):
-            return _importlib.import_module(".solve", __name__).solve
-        return found
-
-    @solve.setter
-    def solve(self, value) -> None:
-        if not isinstance(value, _types.ModuleType):
-            self.__dict__["solve"] = value
-
-
-_sys.modules[__name__].__class__ = _Package

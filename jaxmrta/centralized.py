@@ -2,16 +2,15 @@
 or space-time planning; each returns its :class:`~jaxmrta.plan.Plan` through
 :func:`jaxmrta.plan.make_plan`.
 
-A method receives the instance, what it declared it needs (see :mod:`jaxmrta.solve`) and its
-options:
+A method receives the instance, a :class:`~jaxmrta.source.TrajectorySource` holding what it
+declared it needs (see :mod:`jaxmrta.registry`) and its options:
 
-* ``"conflicts"``: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``);
-* ``"trajectories"``: an object with ``D`` and ``path(i, j)``, the canonical trajectory
-  ``xi_ij`` (:class:`~jaxmrta.paths.graphs.GoalTables`, or
-  :class:`~jaxmrta.paths.graphs.EvaluationTables` over a given Evaluation).
+* ``"conflicts"``: a host :class:`~jaxmrta.types.Evaluation` with the conflict graph;
+* ``"trajectories"``: ``D`` and ``path(i, j)``, the canonical trajectory ``xi_ij``
+  (:class:`~jaxmrta.paths.graphs.GoalTables`, or a given Evaluation).
 
-Solvers return results with a :class:`~jaxmrta.status.Status` (:class:`MctaResult`,
-:class:`ModifyResult`, ...); the plan's status follows from them here.
+Each stage ends with an :class:`~jaxmrta.status.Outcome`; :meth:`Outcome.then
+<jaxmrta.status.Outcome.then>` combines them into the plan's status.
 """
 
 from __future__ import annotations
@@ -21,40 +20,35 @@ import time
 import numpy as np
 
 from .assign.hungarian import lower_bound, solve_mdta, total_distance
-from .paths.graphs import collisions, goal_tables, trajectory_tables
+from .paths.graphs import collisions, goal_tables
 from .paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs
 from .plan import Plan, default_stats, make_plan
-from .status import Status
-
-#: ``mcta_status`` stat values (as studies have stored them) of each MCTA result status.
-MCTA_STATUS_NAMES = {Status.OK: "optimal", Status.TIME_LIMIT: "time_limit",
-                     Status.NO_COLLISION_FREE_PLAN: "infeasible"}
+from .source import TrajectorySource
+from .status import MctaOutcome, Outcome, Status
 
 
-def _canonical_paths(tables, phi) -> list[tuple[int, ...]]:
+def _canonical_paths(source: TrajectorySource, phi) -> list[tuple[int, ...]]:
     """``xi_{i, phi_i}`` for every robot."""
-    tables = trajectory_tables(tables)
-    return [tables.path(i, int(j)) for i, j in enumerate(phi)]
+    return [source.path(i, int(j)) for i, j in enumerate(phi)]
 
 
-def _initial_pairs(evaluation, phi, paths, semantics: str) -> list[tuple[int, int]]:
-    """The colliding pairs of the chosen trajectories: from the conflict graph's bits when the
-    evaluation holds them, else by the occupancy check."""
-    if hasattr(evaluation, "assignment_conflicts"):
-        i, k = np.nonzero(np.triu(np.asarray(evaluation.assignment_conflicts(phi)), 1))
+def _initial_pairs(source: TrajectorySource, phi, paths, semantics: str) -> list[tuple[int, int]]:
+    """The colliding pairs of the chosen trajectories: from the conflict graph when the
+    source holds it, else by the occupancy check."""
+    if source.has_conflict_graph:
+        i, k = np.nonzero(np.triu(np.asarray(source.assignment_conflicts(phi)), 1))
         return list(zip(i.tolist(), k.tolist(), strict=True))
     return [(i, k) for i, k, _ in collisions(paths, semantics)]
 
 
-def _trajectory_conflicts(tables, semantics: str):
+def _trajectory_conflicts(source: TrajectorySource, semantics: str):
     """``conflicts(phi) -> bool[N, N]``: ``A[i, phi_i, k, phi_k]`` (eq. 4.19) from the
     trajectories ``xi_{i, phi_i}`` by the occupancy check, without the conflict graph."""
-    tables = trajectory_tables(tables)
 
     def conflicts(phi) -> np.ndarray:
         phi = np.asarray(phi)
         out = np.zeros((len(phi), len(phi)), dtype=bool)
-        for i, k, _ in collisions(_canonical_paths(tables, phi), semantics):
+        for i, k, _ in collisions(_canonical_paths(source, phi), semantics):
             if phi[i] != phi[k]:
                 out[i, k] = out[k, i] = True
         return out
@@ -62,18 +56,41 @@ def _trajectory_conflicts(tables, semantics: str):
     return conflicts
 
 
-def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status, str]:
-    """The initial assignment: ``(phi, stats, status, reason)``."""
-    D = np.asarray(evaluation.D)
+def _mcta_given(source: TrajectorySource, options) -> dict:
+    """What MCTA reads: the lazy formulation's ``conflicts(phi)`` (from the conflict graph
+    when held, else from the chosen trajectories), or ``A`` for the full-graph ones."""
+    if options.get("formulation") not in (None, "lazy"):
+        return dict(A=np.asarray(source.A, dtype=bool))
+    if source.has_conflict_graph:
+        return dict(conflicts=lambda phi: np.asarray(source.assignment_conflicts(phi)))
+    return dict(conflicts=_trajectory_conflicts(source, options["semantics"]))
+
+
+def assignment_outcome(mcta: MctaOutcome | None, *, planned: bool) -> Outcome:
+    """The plan-level :class:`Outcome` of the initial assignment: MCTA at its time limit is a
+    ``TIME_LIMIT``; an infeasible conflict-free program (B.6) fails the assignment alone, but
+    not a method that plans after it (graph modification resolves the collisions)."""
+    if mcta == MctaOutcome.TIME_LIMIT:
+        return Outcome(Status.TIME_LIMIT, mcta.message)
+    if mcta == MctaOutcome.INFEASIBLE and not planned:
+        return Outcome(Status.NO_COLLISION_FREE_PLAN, mcta.message)
+    return Outcome()
+
+
+def _initial(method: str, source: TrajectorySource,
+             options) -> tuple[np.ndarray, dict, MctaOutcome | None]:
+    """The initial assignment: ``(phi, stats, mcta)`` (``mcta`` the program's outcome, for
+    the MCTA methods)."""
+    D = np.asarray(source.D)
     t0 = time.perf_counter()
     stats = {}
-    status, reason = Status.OK, ""
+    mcta = None
     if method == "mdta":
         phi = solve_mdta(D)
     elif method == "rmcta":
         from .kernels.relaxed import max_conflict_pairs, relaxed_mcta
 
-        A = np.asarray(evaluation.A, dtype=bool)
+        A = np.asarray(source.A, dtype=bool)
         phi0 = solve_mdta(D)
         phi, n_collisions, _ = relaxed_mcta(D, A, phi0.astype(np.int32),
                                             max_pairs=max_conflict_pairs(A),
@@ -83,41 +100,30 @@ def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status
     else:
         from .assign.mcta import solve_mcta
 
-        lazy = options.get("formulation") in (None, "lazy")
-        if lazy and hasattr(evaluation, "assignment_conflicts"):
-            given = dict(conflicts=lambda phi: np.asarray(evaluation.assignment_conflicts(phi)))
-        elif hasattr(evaluation, "bits"):
-            given = dict(A=np.asarray(evaluation.A, dtype=bool))
-        else:  # the lazy formulation from the chosen trajectories alone
-            given = dict(conflicts=_trajectory_conflicts(evaluation, options["semantics"]))
         r = solve_mcta(D, formulation=options.get("formulation"),
-                       time_limit=options.get("time_limit"), **given)
-        phi = r.phi
+                       time_limit=options.get("time_limit"), **_mcta_given(source, options))
+        phi, mcta = r.phi, r.outcome
         stats.update(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,
-                     mip_gap=r.mip_gap, ilp_rounds=r.rounds,
-                     mcta_status=MCTA_STATUS_NAMES[r.status], formulation=r.formulation)
-        if r.status == Status.TIME_LIMIT:
-            status, reason = r.status, "MCTA stopped at the time limit (best assignment found)"
-        elif r.status == Status.NO_COLLISION_FREE_PLAN:
-            status = r.status
-            reason = "the conflict-free program (B.6) is infeasible: every assignment collides"
+                     mip_gap=r.mip_gap, ilp_rounds=r.rounds, mcta_status=str(r.outcome),
+                     formulation=r.formulation)
     stats["assign_time"] = time.perf_counter() - t0
-    return phi, stats, status, reason
+    return phi, stats, mcta
 
 
 def assignment_method(name: str):
     """``"mdta"``, ``"mcta"``, ``"rmcta"``: the assignment's canonical trajectories, which
     may collide."""
 
-    def run(instance, evaluation, options) -> Plan:
+    def run(instance, evaluation: TrajectorySource, options) -> Plan:
         D = np.asarray(evaluation.D)
-        phi, stats, status, reason = _initial(name, evaluation, options)
+        phi, stats, mcta = _initial(name, evaluation, options)
         paths = _canonical_paths(evaluation, phi)
         pairs = _initial_pairs(evaluation, phi, paths, options["semantics"])
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
+        outcome = assignment_outcome(mcta, planned=False)
         return make_plan(name, options["semantics"], phi, paths, lower_bound=lower_bound(D),
-                         status=status, reason=reason, stats=stats)
+                         status=outcome.status, reason=outcome.reason, stats=stats)
 
     return run
 
@@ -127,11 +133,11 @@ def gm_method(name: str, initial: str):
     with ``allow_wait`` options 7 and 8 too, and the complete fallback
     (:func:`jaxmrta.paths.complete.plan_complete`) when graph modification stops short."""
 
-    def run(instance, evaluation, options) -> Plan:
+    def run(instance, evaluation: TrajectorySource, options) -> Plan:
         D = np.asarray(evaluation.D)
         t_start = time.perf_counter()
         semantics = options["semantics"]
-        phi, stats, status, reason = _initial(initial, evaluation, options)
+        phi, stats, mcta = _initial(initial, evaluation, options)
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
@@ -152,44 +158,43 @@ def gm_method(name: str, initial: str):
         stats["removed_edges"] = sum(len(s.removed) for s in res.states)
         phi = [s.goal for s in res.states]
         paths = [s.path for s in res.states]
-        gm_status, gm_reason = res.status, res.reason
+        planned = Outcome(res.status, res.reason)
         if allow_wait:
             stats["fallback"] = "none"
-            if gm_status != Status.OK:
-                phi, paths, gm_status, gm_reason = _complete(instance, phi, paths, res.reason,
-                                                             semantics, stats)
-        if gm_status != Status.OK:
-            status, reason = gm_status, gm_reason
-        elif status == Status.NO_COLLISION_FREE_PLAN:  # (B.6) infeasible, but GM succeeded
-            status, reason = Status.OK, ""
+            if not planned.ok:  # the fallback retries what graph modification could not
+                phi, paths, planned = _complete(instance, phi, paths, res.reason, semantics,
+                                                stats)
+        outcome = assignment_outcome(mcta, planned=True).then(planned)
         return make_plan(name, semantics, phi, paths, lower_bound=lower_bound(D),
-                         status=status, reason=reason, stats=stats, allow_wait=allow_wait,
-                         require_collision_free=True)
+                         status=outcome.status, reason=outcome.reason, stats=stats,
+                         allow_wait=allow_wait, require_collision_free=True)
 
     return run
 
 
 def _complete(instance, phi, paths, stuck: str, semantics: str, stats: dict):
     """The complete fallback after graph modification stopped (``stuck`` says why): returns
-    ``(phi, paths, status, reason)`` and records ``fallback``, ``fallback_time``, ``stuck``."""
+    ``(phi, paths, outcome)`` and records ``fallback`` (``"failed"`` when it failed),
+    ``fallback_time``, ``stuck``."""
     from .paths.complete import neighbour_lists, plan_complete
     from .paths.graphs import distances_from_goals
 
     t1 = time.perf_counter()
     gv = instance.goals.tolist()
     dist = distances_from_goals(instance.roadmap, gv)
-    phi, full, how = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(),
-                                   gv, phi, dist, semantics, initial=paths)
-    stats["fallback"] = how
-    if full is None:
-        return (phi, paths, Status.NO_COLLISION_FREE_PLAN,
-                f"{stuck}; the space-time fallback failed")
+    done = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(), gv, phi,
+                         dist, semantics, initial=paths)
+    if done.status != Status.OK:
+        stats["fallback"] = "failed"
+        return (done.phi, paths,
+                Outcome(done.status, f"{stuck}; the space-time fallback failed"))
+    stats["fallback"] = done.how
     stats["fallback_time"] = time.perf_counter() - t1
     stats["stuck"] = stuck
-    return phi, full, Status.OK, ""
+    return done.phi, done.paths, Outcome()
 
 
-def spacetime_method(instance, evaluation, options) -> Plan:
+def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> Plan:
     """``"mdta+st"``: MDTA, then layer 3 of :mod:`jaxmrta.paths.complete` from the canonical
     trajectories (space-time repair, else prioritized planning with restarts, else TSWAP; then
     LNS with goal exchanges).  Complete under ``"stay"`` on a connected roadmap.
@@ -212,22 +217,20 @@ def spacetime_method(instance, evaluation, options) -> Plan:
     dist = distances_from_goals(instance.roadmap, gv)
     time_limit = options.get("time_limit")
     deadline = None if time_limit is None else t0 + time_limit
-    phi, paths, how = plan_complete(neighbour_lists(instance.roadmap), starts, gv, phi, dist,
-                                    semantics, initial=initial,
-                                    restarts=options.get("restarts", 8),
-                                    lns_iterations=options.get("lns_iterations", 60),
-                                    deadline=deadline)
+    done = plan_complete(neighbour_lists(instance.roadmap), starts, gv, phi, dist, semantics,
+                         initial=initial, restarts=options.get("restarts", 8),
+                         lns_iterations=options.get("lns_iterations", 60), deadline=deadline)
+    ok = done.status == Status.OK
     stats = default_stats(assign_time=t1 - t0, initial_total_distance=lower,
-                          planner=how, plan_time=time.perf_counter() - t1)
-    if paths is None:
-        return make_plan("mdta+st", semantics, phi, [[s] for s in starts], lower_bound=lower,
-                         status=Status.NO_COLLISION_FREE_PLAN,
-                         reason="TSWAP exceeded its step bound", stats=stats, allow_wait=True)
-    return make_plan("mdta+st", semantics, phi, paths, lower_bound=lower, stats=stats,
-                     allow_wait=True, require_collision_free=True)
+                          planner=done.how if ok else "failed",
+                          plan_time=time.perf_counter() - t1)
+    paths = done.paths if ok else [[s] for s in starts]
+    return make_plan("mdta+st", semantics, done.phi, paths, lower_bound=lower,
+                     status=done.status, reason=done.reason, stats=stats, allow_wait=True,
+                     require_collision_free=True)
 
 
-def brute_force_method(instance, evaluation, options) -> Plan:
+def brute_force_method(instance, evaluation: TrajectorySource, options) -> Plan:
     """``"brute-force"``: exact Problem 2 by exhaustive search (tiny instances)."""
     from .assign.brute_force import solve_brute_force
     from .paths.graphs import first_collision

@@ -52,7 +52,8 @@ class Plan:
       total_distance: ``sum_i l(xi_i)``, edges travelled (eq. 3.1; waits excluded).
       collisions: colliding robot pairs ``(i, k)``, ``i < k``, by Definition 1.
       lower_bound: the MDTA total distance, a lower bound of every plan's total.
-      status: one of :data:`STATUSES`.
+      status: a :class:`~jaxmrta.status.Status` of :data:`PLAN_STATUSES
+        <jaxmrta.status.PLAN_STATUSES>` (a string value is converted).
       reason: why the status is not ``"ok"`` (empty when it is).
       stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers.
       allow_wait: whether the paths may repeat a vertex (a wait).
@@ -66,11 +67,16 @@ class Plan:
     total_distance: int
     collisions: tuple[tuple[int, int], ...]
     lower_bound: int
-    status: str = "ok"
+    status: Status = Status.OK
     reason: str = ""
     stats: Mapping = dataclasses.field(default_factory=dict)
     allow_wait: bool = False
     extras: Mapping = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise PlanError(f"plan status {self.status!r} is not one of {', '.join(STATUSES)}")
+        object.__setattr__(self, "status", Status(self.status))
 
     @property
     def collision_free(self) -> bool:
@@ -96,9 +102,9 @@ class Plan:
             "collisions": [[int(i), int(k)] for i, k in self.collisions],
             "lower_bound": int(self.lower_bound),
             "loss": int(self.loss),
-            "status": self.status,
+            "status": str(self.status),
         }
-        if self.status != "ok":
+        if self.status != Status.OK:
             out["reason"] = self.reason
         if self.allow_wait:
             out["allow_wait"] = True
@@ -148,7 +154,7 @@ class Plan:
             method=str(data["method"]), semantics=data["semantics"],
             assignment=tuple(assignment), paths=paths,
             total_distance=int(data["total_distance"]), collisions=collisions,
-            lower_bound=int(data["lower_bound"]), status=data["status"],
+            lower_bound=int(data["lower_bound"]), status=Status(data["status"]),
             reason=str(data.get("reason", "")), stats=dict(stats), allow_wait=allow_wait,
             extras={k: v for k, v in data.items() if k not in _OWN},
         )
@@ -187,7 +193,7 @@ def default_stats(**values) -> dict:
 
 
 def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
-              lower_bound: int | None = None, status: str = Status.OK, reason: str = "",
+              lower_bound: int | None = None, status: Status = Status.OK, reason: str = "",
               stats: Mapping | None = None, allow_wait: bool = False,
               require_collision_free: bool = False, extras: Mapping | None = None) -> Plan:
     """The one plan builder: every method's result becomes a :class:`Plan` here.
@@ -216,7 +222,7 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
 
     if lower_bound is None:
         if D is None:
-            raise TypeError("make_plan needs D or lower_bound")
+            raise PlanError("make_plan needs D or lower_bound")
         lower_bound = mdta_bound(D)
     paths = tuple(tuple(int(v) for v in p) for p in paths)
     pairs = tuple((i, k) for i, k, _ in collisions(paths, semantics))
@@ -235,6 +241,6 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
     more.update(extras or {})
     return Plan(method=method, semantics=semantics, assignment=tuple(int(j) for j in assignment),
                 paths=paths, total_distance=int(travelled), collisions=pairs,
-                lower_bound=int(lower_bound), status=str(status),
+                lower_bound=int(lower_bound), status=status,
                 reason="" if status == Status.OK else (reason or status.message),
                 stats=dict(stats or {}), allow_wait=allow_wait, extras=more)

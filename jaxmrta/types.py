@@ -139,7 +139,8 @@ class Evaluation:
         evaluation's semantics; symmetric in ``(i, j) <-> (k, h)``.  ``None`` when the
         evaluation holds no conflict graph.
 
-    The arrays are JAX or NumPy arrays (:meth:`to_numpy`); the accessors answer in kind.
+    The arrays are JAX or NumPy arrays (:meth:`to_numpy`); the accessors answer in kind.  One
+    deployment's host evaluation is a :class:`~jaxmrta.source.TrajectorySource`.
     ``Evaluation(D=..., paths=..., A=...)`` takes a boolean graph instead of ``bits`` and
     packs it on the host.
     """
@@ -151,11 +152,41 @@ class Evaluation:
     def __init__(self, D, paths, bits=None, *, A=None):
         if A is not None:
             if bits is not None:
-                raise TypeError("Evaluation takes bits or A, not both")
+                from .errors import JaxmrtaError
+
+                raise JaxmrtaError("Evaluation takes bits or A, not both")
             bits = pack_bits(A)
         object.__setattr__(self, "D", D)
         object.__setattr__(self, "paths", paths)
         object.__setattr__(self, "bits", bits)
+
+    @property
+    def starts(self):
+        """``int32[B, N]`` the robots' start vertices ``x_i(0) = xi_ij^0``."""
+        return self.paths[..., :, 0, 0]
+
+    @property
+    def has_conflict_graph(self) -> bool:
+        """Whether the evaluation holds the conflict graph (``bits``)."""
+        return self.bits is not None
+
+    def path(self, i: int, j: int) -> tuple[int, ...] | None:
+        """``xi_ij`` of one deployment, the first ``D_ij + 1`` entries of ``paths[i, j]``;
+        ``None`` when goal ``j`` is unreachable from robot ``i``
+        (:class:`~jaxmrta.source.TrajectorySource`)."""
+        d = int(self.D[i, j])
+        row = self.paths[i, j]
+        if d >= UNREACHABLE or d >= len(row):
+            return None
+        return tuple(int(v) for v in np.asarray(row[: d + 1]))
+
+    def trajectory_table(self, robots) -> np.ndarray:
+        """``int32[len(robots), N, T+1]``: rows ``paths[robots]`` of one deployment, host."""
+        return np.asarray(self.paths[np.asarray(robots, dtype=np.int64)], dtype=np.int32)
+
+    def goal_distances(self, j: int) -> None:
+        """``None``: an evaluation holds no distances rooted at the goals."""
+        return None
 
     def _require_bits(self):
         if self.bits is None:

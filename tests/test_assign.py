@@ -11,7 +11,7 @@ from jaxmrta.assign import FORMULATIONS, conflicting_pairs, solve_mcta, solve_md
 from jaxmrta.assign.mcta import penalty_weight
 from jaxmrta.check import reference_evaluation
 from jaxmrta.roadmap import from_networkx, grid
-from jaxmrta.status import Status
+from jaxmrta.status import MctaOutcome
 
 
 def small_instance(seed, sizes=((3, 3), (3, 4), (2, 4), (4, 4)), robots=(3, 4, 5)):
@@ -79,10 +79,10 @@ def test_formulations_agree_on_many_instances(semantics, count):
             assert r.total == total_distance(ev.D, r.phi)
             if formulation == "conflict-free":
                 if expected[0] == 0:
-                    assert r.status == Status.OK and (r.collisions, r.total) == expected
+                    assert r.outcome == MctaOutcome.OPTIMAL and (r.collisions, r.total) == expected
                 else:
-                    assert r.status == Status.NO_COLLISION_FREE_PLAN
+                    assert r.outcome == MctaOutcome.INFEASIBLE
             else:
-                assert r.status == Status.OK, (seed, formulation)
+                assert r.outcome == MctaOutcome.OPTIMAL, (seed, formulation)
                 assert (r.collisions, r.total) == expected, (seed, formulation)
     assert unavoidable >= 1  # the lazy formulation's second phase is exercised

@@ -174,7 +174,7 @@ def test_trajectory_methods_run_no_kernel_and_build_no_conflict_graph(monkeypatc
 
 def test_conflict_graph_budget_refuses_in_one_line(monkeypatch):
     inst = make_instance(grid(4, 4), [0, 3, 12, 15], [15, 12, 3, 0])
-    monkeypatch.setattr(importlib.import_module("jaxmrta.solve"), "CONFLICT_GRAPH_BUDGET", 100)
+    monkeypatch.setattr(importlib.import_module("jaxmrta.registry"), "CONFLICT_GRAPH_BUDGET", 100)
     with pytest.raises(SolverError, match=r"needs the conflict graph A: N\^4 = 256 bytes") as e:
         solve(inst, "mcta+gm", formulation="incidence")
     assert "\n" not in str(e.value)
@@ -198,7 +198,7 @@ def test_lazy_mcta_conflict_rows_from_trajectories_equal_the_conflict_graph():
                 assert np.array_equal(conflicts(phi), assignment_conflicts(ev.A, phi))
             a = solve_mcta(ev.D, ev.A)
             b = solve_mcta(ev.D, conflicts=conflicts)
-            assert (a.phi.tolist(), a.status, a.collisions) == (b.phi.tolist(), b.status,
+            assert (a.phi.tolist(), a.outcome, a.collisions) == (b.phi.tolist(), b.outcome,
                                                                 b.collisions)
             for method in ("mcta", "mcta+gm"):
                 p = solve(inst, method, semantics=semantics)

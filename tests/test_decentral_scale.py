@@ -13,7 +13,6 @@ from jaxmrta import grid, hexagonal
 from jaxmrta.check import check_plan, reference_evaluation
 from jaxmrta.decentral import (
     DisconnectedError,
-    HostEvaluation,
     check_connected_at,
     components,
     local_conflict_rows,
@@ -21,9 +20,10 @@ from jaxmrta.decentral import (
     required_rcom,
     solve_decentralized,
 )
-from jaxmrta.decentral.trajectories import trajectory, trajectory_table
 from jaxmrta.instance import make_instance
+from jaxmrta.paths.graphs import goal_tables
 from jaxmrta.roadmap import obstacle_grid
+from jaxmrta.source import table_from_paths
 
 methods_module = importlib.import_module("jaxmrta.decentral.methods")
 
@@ -54,11 +54,11 @@ def test_local_conflict_rows_are_exactly_the_full_graphs_rows(semantics):
         N = instance.n_robots
         for i in range(N):
             for ks in ([k for k in range(N) if k != i], [k for k in range(N) if k % 2 != i % 2]):
-                table = trajectory_table(ev, [i, *ks])
+                table = ev.trajectory_table([i, *ks])
                 rows = local_conflict_rows(table[0], table[1:], semantics)
                 np.testing.assert_array_equal(rows, A[i][:, ks, :])
-                host = trajectory_table(HostEvaluation(instance.roadmap, instance.starts,
-                                                       instance.goals), [i, *ks])
+                host = goal_tables(instance.roadmap, instance.starts,
+                                   instance.goals).trajectory_table([i, *ks])
                 np.testing.assert_array_equal(
                     local_conflict_rows(host[0], host[1:], semantics), rows)
                 checked += rows.sum()
@@ -68,24 +68,41 @@ def test_local_conflict_rows_are_exactly_the_full_graphs_rows(semantics):
 def test_host_evaluation_matches_the_oracle():
     for instance in instances(3, 12):
         ev = reference_evaluation(instance, "vanish")
-        host = HostEvaluation(instance.roadmap, instance.starts, instance.goals)
+        host = goal_tables(instance.roadmap, instance.starts, instance.goals)
         np.testing.assert_array_equal(host.D, np.asarray(ev.D))
+        np.testing.assert_array_equal(host.starts, np.asarray(ev.starts))
         N = instance.n_robots
         for i in range(N):
             for j in range(N):
-                assert host.path(i, j) == trajectory(ev, i, j)
-                assert trajectory(host, i, j) == host.path(i, j)
+                assert host.path(i, j) == ev.path(i, j)
 
 
 class PathsOnly:
-    """An evaluation with ``D`` and ``path(i, j)`` only (no paths array, no A)."""
+    """A trajectory source that answers ``path(i, j)`` only (no paths array, no A, no goal
+    distances)."""
+
+    has_conflict_graph = False
 
     def __init__(self, ev):
         self.D = np.asarray(ev.D)
+        self.starts = np.asarray(ev.starts)
         self._ev = ev
 
     def path(self, i, j):
-        return trajectory(self._ev, i, j)
+        return self._ev.path(i, j)
+
+    def trajectory_table(self, robots):
+        return table_from_paths(self, robots)
+
+    def goal_distances(self, j):
+        return None
+
+    def assignment_conflicts(self, phi):
+        raise AssertionError("no conflict graph")
+
+    @property
+    def A(self):
+        raise AssertionError("no conflict graph")
 
 
 @pytest.mark.parametrize("allow_wait", [False, True])
@@ -131,7 +148,7 @@ def test_disconnected_refusal_comes_before_any_trajectory(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("computed trajectories before checking the network")
 
-    monkeypatch.setattr(methods_module, "HostEvaluation", forbidden)
+    monkeypatch.setattr(methods_module, "goal_tables", forbidden)
     monkeypatch.setattr(importlib.import_module("jaxmrta.kernels"), "evaluate", forbidden)
     instance = make_instance(grid(1, 9), [0, 8], [4, 5])
     for initial in ("mdta", "mcta"):

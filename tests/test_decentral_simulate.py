@@ -21,8 +21,8 @@ from jaxmrta.decentral import (
 from jaxmrta.errors import SolverError
 from jaxmrta.instance import make_instance
 from jaxmrta.paths.modify import PathContext
+from jaxmrta.registry import solve
 from jaxmrta.roadmap import from_edges
-from jaxmrta.solve import solve
 
 INITIALS = ("mdta", "mcta", "random")
 

@@ -28,9 +28,9 @@ from jaxmrta.decentral import (
 from jaxmrta.instance import make_instance
 from jaxmrta.paths.modify import PathContext
 from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
+from jaxmrta.registry import solve
 from jaxmrta.roadmap import from_edges
 from jaxmrta.roadmap import obstacle_grid as roadmap_obstacle_grid
-from jaxmrta.solve import solve
 
 INITIALS = ("mdta", "mcta", "random")
 SEMANTICS = ("vanish", "stay")

@@ -45,7 +45,7 @@ def test_layering(pattern, forbidden):
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
 JAX_FREE = ["constants.py", "errors.py", "status.py", "io.py", "roadmap.py", "instance.py",
             "plan.py", "check.py", "formats.py", "scenario.py", "specs.py", "centralized.py",
-            "solve.py", "paths/**/*.py", "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
+            "registry.py", "source.py", "paths/**/*.py", "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
 
 def module_name(path: pathlib.Path) -> str:

@@ -8,7 +8,7 @@ from jaxmrta.assign import solve_mcta, solve_mdta
 from jaxmrta.assign.mcta import PRODUCT_MAX_N
 from jaxmrta.check import reference_evaluation
 from jaxmrta.roadmap import from_edges, grid
-from jaxmrta.status import Status
+from jaxmrta.status import MctaOutcome
 
 
 def star_instance():
@@ -26,7 +26,7 @@ def figure_b1_instance():
 def test_unavoidable_collision_is_minimized_not_refused(formulation):
     ev = reference_evaluation(star_instance())
     r = solve_mcta(ev.D, ev.A, formulation=formulation)
-    assert r.status == Status.OK and r.collisions == 1
+    assert r.outcome == MctaOutcome.OPTIMAL and r.collisions == 1
     # Among the 1-collision assignments (both), the shorter total: 1 + 2 = 3 either way.
     assert r.total == 3
 
@@ -35,7 +35,7 @@ def test_unavoidable_collision_is_minimized_not_refused(formulation):
 def test_conflict_free_reports_infeasible(instance):
     ev = reference_evaluation(instance())
     r = solve_mcta(ev.D, ev.A, formulation="conflict-free")
-    assert r.status == Status.NO_COLLISION_FREE_PLAN
+    assert r.outcome == MctaOutcome.INFEASIBLE
     assert sorted(r.phi.tolist()) == [0, 1]  # still an assignment (MDTA's)
 
 
@@ -77,9 +77,9 @@ def test_time_limit_returns_an_assignment_with_status():
     ev = reference_evaluation(inst)
     for formulation in ("adjacency", "lazy"):
         r = solve_mcta(ev.D, ev.A, formulation=formulation, time_limit=0.01)
-        assert r.status in (Status.TIME_LIMIT, Status.OK)
+        assert r.outcome in (MctaOutcome.TIME_LIMIT, MctaOutcome.OPTIMAL)
         assert sorted(r.phi.tolist()) == list(range(14))
-        if r.status == "time_limit":
+        if r.outcome == "time_limit":
             assert r.mip_gap > 0
         assert r.solve_time < 1.0
 

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 import jaxmrta
 from jaxmrta import Plan, SolverError, check_plan, make_instance, solve
 from jaxmrta.check import reference_evaluation
+from jaxmrta.registry import METHODS, register_method
 from jaxmrta.roadmap import from_edges, from_networkx, grid
-from jaxmrta.solve import METHODS, register_method
 
 CENTRAL = ("mdta", "mcta", "mdta+gm", "mcta+gm")
 

@@ -94,14 +94,14 @@ def test_scenario_instance_needs_no_jax(tmp_path):
 
 
 def test_import_jaxmrta_imports_no_jax():
-    code = ("import sys, jaxmrta, jaxmrta.solve, jaxmrta.instance, jaxmrta.check, jaxmrta.specs, "
+    code = ("import sys, jaxmrta, jaxmrta.registry, jaxmrta.instance, jaxmrta.check, jaxmrta.specs, "
             "jaxmrta.scenario; print('jax' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "False", out.stderr
 
 
 def test_lazy_api():
-    from jaxmrta.solve import METHODS, solve
+    from jaxmrta.registry import METHODS, solve
 
     assert jaxmrta.solve is solve and jaxmrta.METHODS is METHODS
     assert set(jaxmrta.__all__) <= set(dir(jaxmrta))
@@ -112,9 +112,9 @@ def test_lazy_api():
         jaxmrta.no_such_name  # noqa: B018
     star = subprocess.run([sys.executable, "-c", "from jaxmrta import *; print(solve.__module__, grid(2, 2))"],
                           capture_output=True, text=True, timeout=120)
-    assert star.stdout.split() == ["jaxmrta.solve", "Roadmap(V=4,", "E=4)"], star.stderr
+    assert star.stdout.split() == ["jaxmrta.registry", "Roadmap(V=4,", "E=4)"], star.stderr
     # importing the registry module first keeps jaxmrta.solve the function
-    first = subprocess.run([sys.executable, "-c", "import jaxmrta.solve, jaxmrta; print(callable(jaxmrta.solve))"],
+    first = subprocess.run([sys.executable, "-c", "import jaxmrta.registry, jaxmrta; print(callable(jaxmrta.solve))"],
                            capture_output=True, text=True, timeout=120)
     assert first.stdout.strip() == "True", first.stderr
 
@@ -158,4 +158,4 @@ def test_solve_can_be_replaced(monkeypatch):
     monkeypatch.setattr(jaxmrta, "solve", len)
     assert jaxmrta.solve is len
     monkeypatch.undo()
-    assert jaxmrta.solve.__module__ == "jaxmrta.solve"
+    assert jaxmrta.solve.__module__ == "jaxmrta.registry"

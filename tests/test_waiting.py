@@ -116,7 +116,7 @@ def test_star_under_stay_the_centre_robot_must_arrive_last():
     nbrs = neighbour_lists(STAR)
     dist = distances_from_goals(STAR, [0, 3])
     for phi in ([0, 1], [1, 0]):
-        phi, paths, how = plan_complete(nbrs, [1, 2], [0, 3], phi, dist, "stay")
+        phi, paths, how, _, _ = plan_complete(nbrs, [1, 2], [0, 3], phi, dist, "stay")
         centre = phi.index(0)
         assert paths[centre][-1] == 0
         assert len(paths[centre]) - 1 > paths[1 - centre].index(0)
@@ -335,7 +335,7 @@ def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
     runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_time=0) for _ in range(2)]
     assert runs[0] == runs[1]
     events = {}
-    phi2, paths, _ = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
+    phi2, paths, *_ = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
     assert sum(len(p) - 1 for p in paths) <= sum(len(p) - 1 for p in runs[0][1])
     assert events["lns_iterations"] >= 60 or all(
         len(p) - 1 == dist[phi2[i]][starts[i]] for i, p in enumerate(paths))
@@ -454,7 +454,8 @@ def test_plan_complete_on_a_benchmark_map_is_valid():
     from jaxmrta.assign.hungarian import solve_mdta
 
     phi = solve_mdta(dist[:, starts].T).tolist()
-    phi, paths, how = plan_complete(nbrs, starts, gv, phi, dist, "stay", max_expansions=5000)
+    phi, paths, how, _, _ = plan_complete(nbrs, starts, gv, phi, dist, "stay",
+                                          max_expansions=5000)
     assert paths is not None and sorted(phi) == list(range(150))
     for i, p in enumerate(paths):
         assert p[0] == starts[i] and p[-1] == gv[phi[i]]

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
-from ..status import Status
+from ..status import MctaOutcome
 
 _BANNER_SHOWN = False
 
@@ -115,11 +115,11 @@ def hold_deadline(h, deadline: float) -> list:
 
 
 def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None):
-    """Solve; returns ``(x or None, status, objective, gap, build_time, solve_time)``.
+    """Solve; returns ``(x or None, outcome, objective, gap, build_time, solve_time)``.
 
     HiGHS's time limit, or the deadline ``time_limit`` after the call began (held by the
-    interrupt callbacks), is :attr:`Status.TIME_LIMIT`; an infeasible program
-    :attr:`Status.NO_COLLISION_FREE_PLAN`; any other end (an iteration or solution limit, an
+    interrupt callbacks), is :attr:`MctaOutcome.TIME_LIMIT`; an infeasible program
+    :attr:`MctaOutcome.INFEASIBLE`; any other end (an iteration or solution limit, an
     interrupt: none is ever set here) raises :class:`SolverError` naming it."""
     import highspy
 
@@ -139,16 +139,16 @@ def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None
     info = h.getInfo()
     MS = highspy.HighsModelStatus
     if status == MS.kOptimal:
-        code = Status.OK
+        code = MctaOutcome.OPTIMAL
     elif status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
-        code = Status.NO_COLLISION_FREE_PLAN
+        code = MctaOutcome.INFEASIBLE
     elif status == MS.kTimeLimit or (status == MS.kInterrupt and stopped):
-        code = Status.TIME_LIMIT
+        code = MctaOutcome.TIME_LIMIT
     else:
         raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
     has_x = info.primal_solution_status == 2  # kSolutionStatusFeasible
     x = (np.asarray(h.getSolution().col_value)
-         if has_x and code != Status.NO_COLLISION_FREE_PLAN else None)
+         if has_x and code != MctaOutcome.INFEASIBLE else None)
     obj = float(info.objective_function_value) if x is not None else math.inf
-    gap = 0.0 if code == Status.OK else (float(info.mip_gap) if x is not None else math.inf)
+    gap = 0.0 if code == MctaOutcome.OPTIMAL else (float(info.mip_gap) if x is not None else math.inf)
     return x, code, obj, gap, t1 - t0, t2 - t1

@@ -23,7 +23,7 @@ Formulations (``formulation=``):
     (``SolverError``) above :data:`PRODUCT_MAX_N` robots.
 ``"conflict-free"``
     (B.6)-(B.10) of the thesis's reference [10]: minimum distance subject to
-    ``I(S)^T phi <= 1``; status :attr:`Status.NO_COLLISION_FREE_PLAN` when every assignment
+    ``I(S)^T phi <= 1``; outcome :attr:`MctaOutcome.INFEASIBLE` when every assignment
     collides (Figure B.1, the program is infeasible).
 ``"lazy"`` (the default, :data:`DEFAULT_FORMULATION`)
     Exact, same optimum as the others, and much faster (see ``experiments/BENCHMARKS.md``).
@@ -60,7 +60,7 @@ import scipy.sparse as sp
 
 from ..constants import UNREACHABLE
 from ..errors import SolverError
-from ..status import Status
+from ..status import MctaOutcome
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
@@ -82,9 +82,9 @@ class MctaResult:
       total: ``f(phi)``.
       collisions: ``h(phi)``, colliding robot pairs (true count from ``A``, or from the
         ``conflicts`` function of the lazy formulation).
-      status: :attr:`Status.OK` (optimal), :attr:`Status.TIME_LIMIT` (``phi`` is the best
-        found, ``mip_gap`` its gap) or :attr:`Status.NO_COLLISION_FREE_PLAN` (the
-        conflict-free program is infeasible: every assignment collides).
+      outcome: how the program ended (:class:`~jaxmrta.status.MctaOutcome`):
+        ``OPTIMAL``, ``TIME_LIMIT`` (``phi`` is the best found, ``mip_gap`` its gap) or
+        ``INFEASIBLE`` (the conflict-free program: every assignment collides).
       formulation: the formulation used.
       mip_gap: relative gap of the returned objective to the proven bound (0 when optimal).
       build_time: seconds spent building programs (arrays and ``passModel``).
@@ -95,7 +95,7 @@ class MctaResult:
     phi: np.ndarray
     total: int
     collisions: int
-    status: Status
+    outcome: MctaOutcome
     formulation: str
     mip_gap: float = 0.0
     build_time: float = 0.0
@@ -286,7 +286,7 @@ def _used_edges(conflicts, phi: np.ndarray) -> set[tuple[int, int]]:
 
 
 def _packing_rounds(D, conflicts, working, deadline):
-    """Phase 1 of ``"lazy"``: ``(phi | None, build, solve, rounds, status)``; ``phi`` is None
+    """Phase 1 of ``"lazy"``: ``(phi | None, build, solve, rounds, outcome)``; ``phi`` is None
     when the conflict-free program is infeasible (at least one collision is unavoidable)."""
     import highspy
 
@@ -305,7 +305,7 @@ def _packing_rounds(D, conflicts, working, deadline):
         if deadline is not None:
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
-                return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
+                return np.zeros(0), build, solve, rounds, MctaOutcome.TIME_LIMIT
             # HiGHS compares this with its run clock, which adds up over the rounds on this
             # model: a conservative limit (a large MIP checks it only now and then, so the
             # deadline callbacks stop it at the deadline too).
@@ -316,9 +316,9 @@ def _packing_rounds(D, conflicts, working, deadline):
         rounds += 1
         status = h.getModelStatus()
         if status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
-            return None, build, solve, rounds, Status.NO_COLLISION_FREE_PLAN
+            return None, build, solve, rounds, MctaOutcome.INFEASIBLE
         if status == MS.kTimeLimit or (status == MS.kInterrupt and stopped):
-            return np.zeros(0), build, solve, rounds, Status.TIME_LIMIT
+            return np.zeros(0), build, solve, rounds, MctaOutcome.TIME_LIMIT
         if status != MS.kOptimal:
             raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
         x = np.asarray(h.getSolution().col_value)[:Q]
@@ -329,7 +329,7 @@ def _packing_rounds(D, conflicts, working, deadline):
             continue
         phi = _decode(x, N)
         if _count(conflicts, phi) == 0:
-            return phi, build, solve, rounds, Status.OK
+            return phi, build, solve, rounds, MctaOutcome.OPTIMAL
         if is_mip:  # back to the LP for the next round
             h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
                                     np.full(Q, highspy.HighsVarType.kContinuous))
@@ -350,7 +350,7 @@ def _solve_lazy(D, conflicts, deadline) -> MctaResult:
     phi0 = solve_mdta(D)
     h0 = _count(conflicts, phi0)
     if h0 == 0:
-        return MctaResult(phi0, total_distance(D, phi0), 0, Status.OK, "lazy", rounds=0)
+        return MctaResult(phi0, total_distance(D, phi0), 0, MctaOutcome.OPTIMAL, "lazy", rounds=0)
     W = penalty_weight(D)
     best_phi, best_obj = phi0, total_distance(D, phi0) + W * h0
     working = _used_edges(conflicts, phi0)
@@ -364,16 +364,17 @@ def _solve_lazy(D, conflicts, deadline) -> MctaResult:
     result = _packing_rounds(D, conflicts, working, deadline)
     build, solve, rounds = result[1:4]
     if result[0] is not None:
-        phi, status = result[0], result[4]
-        return _lazy_result(D, conflicts, phi if status == Status.OK else best_phi, status,
-                            0.0 if status == Status.OK else math.inf, build, solve, rounds)
+        phi, outcome = result[0], result[4]
+        optimal = outcome == MctaOutcome.OPTIMAL
+        return _lazy_result(D, conflicts, phi if optimal else best_phi, outcome,
+                            0.0 if optimal else math.inf, build, solve, rounds)
     # Phase 2: the penalty program over the working set (at least one collision is unavoidable).
     lower = -math.inf
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0)
-            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, MctaOutcome.TIME_LIMIT, gap, build, solve, rounds)
         edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
         prog = _build_lazy(D, W, edges)
         # Warm start: the best assignment so far, with its y_e = phi_a phi_b.
@@ -382,24 +383,24 @@ def _solve_lazy(D, conflicts, deadline) -> MctaResult:
         x, code, obj, gap, tb, ts = run_program(prog, remaining, start)
         build, solve, rounds = build + tb, solve + ts, rounds + 1
         if x is None:  # time limit before any solution: keep the best so far
-            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, math.inf, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, MctaOutcome.TIME_LIMIT, math.inf, build, solve, rounds)
         phi = _decode(x, N)
         true_obj = total_distance(D, phi) + W * _count(conflicts, phi)
         if true_obj < best_obj:
             best_phi, best_obj = phi, true_obj
-        if code == Status.OK:
+        if code == MctaOutcome.OPTIMAL:
             lower = max(lower, round(obj))
-        if code != Status.OK:
+        if code != MctaOutcome.OPTIMAL:
             gap = (best_obj - lower) / max(abs(best_obj), 1.0) if lower > -math.inf else gap
-            return _lazy_result(D, conflicts, best_phi, Status.TIME_LIMIT, gap, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, MctaOutcome.TIME_LIMIT, gap, build, solve, rounds)
         new = _used_edges(conflicts, phi) - working
         if not new or best_obj <= lower:
-            return _lazy_result(D, conflicts, best_phi, Status.OK, 0.0, build, solve, rounds)
+            return _lazy_result(D, conflicts, best_phi, MctaOutcome.OPTIMAL, 0.0, build, solve, rounds)
         working |= new
 
 
-def _lazy_result(D, conflicts, phi, status, gap, build, solve, rounds) -> MctaResult:
-    return MctaResult(phi, total_distance(D, phi), _count(conflicts, phi), status, "lazy",
+def _lazy_result(D, conflicts, phi, outcome, gap, build, solve, rounds) -> MctaResult:
+    return MctaResult(phi, total_distance(D, phi), _count(conflicts, phi), outcome, "lazy",
                       float(gap), build, solve, rounds)
 
 
@@ -419,7 +420,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
 
     Returns:
       :class:`MctaResult`.  At a time limit, ``phi`` is the best assignment found (MDTA if
-      HiGHS found none) with :attr:`Status.TIME_LIMIT` and its gap.
+      HiGHS found none) with :attr:`MctaOutcome.TIME_LIMIT` and its gap.
 
     Raises:
       SolverError: unknown formulation, a formulation other than ``"lazy"`` without ``A``,
@@ -460,9 +461,9 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
     build = t_arrays + tb
     if x is None:
         phi = solve_mdta(D)
-        if code == Status.OK:  # cannot happen: optimal always has a solution
-            code = Status.TIME_LIMIT
-        gap = 0.0 if code == Status.NO_COLLISION_FREE_PLAN else math.inf
+        if code == MctaOutcome.OPTIMAL:  # cannot happen: optimal always has a solution
+            code = MctaOutcome.TIME_LIMIT
+        gap = 0.0 if code == MctaOutcome.INFEASIBLE else math.inf
     else:
         phi = _decode(x, N)
     return MctaResult(phi, total_distance(D, phi), count_conflicts(A, phi), code, formulation,

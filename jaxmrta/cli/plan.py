@@ -34,12 +34,12 @@ _SOLUTION_LINE = re.compile(r"^\s*\d+\s*:\s*\(", re.M)
 
 
 class _MethodNames:
-    """The method registry's names (:data:`jaxmrta.solve.METHODS`), read when argparse first
+    """The method registry's names (:data:`jaxmrta.registry.METHODS`), read when argparse first
     checks or lists them, so that registering the command imports no solver."""
 
     @staticmethod
     def _names() -> list[str]:
-        from ..solve import METHODS
+        from ..registry import METHODS
 
         return list(METHODS)
 
@@ -137,7 +137,7 @@ def fitting_plan(path: str, instance):
 def _options(args) -> dict:
     """The keyword options of :func:`jaxmrta.solve` the flags ask for, refused (in the
     command line's terms) when the method takes no such option."""
-    from ..solve import METHODS
+    from ..registry import METHODS
 
     entry = METHODS[args.method]
     given = {"rcom": args.rcom is not None, "allow_wait": args.allow_wait,
@@ -165,7 +165,7 @@ def _in_cli_terms(message: str) -> str:
 
 def cmd_solve(args) -> int:
     from ..instance import load_instance
-    from ..solve import solve
+    from ..registry import solve
 
     if args.output:
         check_writable(args.output)

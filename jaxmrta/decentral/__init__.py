@@ -3,8 +3,9 @@ and per-step local graph modification (Algorithms 5, 6, 7).
 
 Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
 (Algorithms 10, 11 and the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
-robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.trajectories`
-(the candidate trajectories the methods read) and :mod:`.methods` (the methods of Figure 5.1).
+robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback) and :mod:`.methods`
+(the methods of Figure 5.1).  The candidate trajectories the methods read come from a
+:class:`~jaxmrta.source.TrajectorySource`.
 
 The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
 :func:`solve_decentralized` with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``.
@@ -37,4 +38,3 @@ from .execution import simulate as simulate
 from .methods import INITIALS as INITIALS
 from .methods import solve_decentralized as solve_decentralized
 from .pairwise import modify_pair as modify_pair
-from .trajectories import HostEvaluation as HostEvaluation

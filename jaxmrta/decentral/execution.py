@@ -86,13 +86,12 @@ import numpy as np
 from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..paths.complete import neighbour_lists, tswap
-from ..paths.graphs import distances_from_goals
+from ..paths.graphs import distances_from_goals, goal_tables
 from ..paths.modify import RobotState
 from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .pairwise import StepContext, modify_pair, monitor_key
-from .trajectories import HostEvaluation, trajectory
 
 
 @dataclasses.dataclass(frozen=True)
@@ -251,9 +250,9 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
       assignment: ``int[N]`` initial goal index of each robot (a permutation).
       opts: :class:`DecentralOptions` (``rcom`` is taken as given; see
         :func:`solve_decentralized` for its validation).
-      evaluation: the trajectories of the unmodified graphs at ``t = 0``: a host
-        :class:`jaxmrta.Evaluation`, or an object with ``D`` and ``path(i, j)``
-        (:mod:`.trajectories`); ``None`` computes them on the host.
+      evaluation: the trajectories of the unmodified graphs at ``t = 0``, a
+        :class:`~jaxmrta.source.TrajectorySource` (a host :class:`jaxmrta.Evaluation` or
+        :class:`~jaxmrta.paths.graphs.GoalTables`); ``None`` computes them on the host.
       counter: message counter (``state_request``, ``state_reply``, ``graph_send``,
         ``wait_send``; with the fallback ``fallback`` and ``tswap_*``).
 
@@ -263,10 +262,9 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
     counter = MessageCounter() if counter is None else counter
     roadmap = instance.roadmap
     if evaluation is None:
-        evaluation = HostEvaluation(roadmap, instance.starts, instance.goals)
+        evaluation = goal_tables(roadmap, instance.starts, instance.goals)
     ctx = StepContext(neighbour_lists(roadmap), instance.starts, instance.goals, opts.semantics,
-                      lambda i, j: trajectory(evaluation, i, j),
-                      getattr(evaluation, "goal_distances", None))
+                      evaluation)
     robots = [Robot(state=ctx.state(i, int(assignment[i])), trajectory=[int(s)])
               for i, s in enumerate(instance.starts)]
     max_steps = opts.max_steps if opts.max_steps is not None else 10 * roadmap.n_vertices

@@ -6,9 +6,10 @@ CBAA with the bids 5.7 or 5.6, or Random TA, :mod:`.cbaa`), then Algorithms 5-7 
 complete fallback (:mod:`.execution`, :mod:`.pairwise`), then the one plan builder
 (:func:`jaxmrta.plan.make_plan`).
 
-What each method reads: ``D`` and the chosen canonical trajectories (:mod:`.trajectories`);
-decentralized MCTA also each robot's and its neighbours' trajectories to every goal, from
-which each robot builds its own rows of the conflict graph.  None needs the full ``A``.
+What each method reads of its :class:`~jaxmrta.source.TrajectorySource`: ``D`` and the chosen
+canonical trajectories; decentralized MCTA also each robot's and its neighbours' trajectories
+to every goal, from which each robot builds its own rows of the conflict graph.  None needs
+the full ``A``.
 """
 
 from __future__ import annotations
@@ -18,15 +19,15 @@ import time
 
 import numpy as np
 
-from ..assign.hungarian import assignment_conflicts, lower_bound
+from ..assign.hungarian import lower_bound
 from ..errors import SolverError, check_semantics
-from ..paths.graphs import collisions
+from ..paths.graphs import collisions, goal_tables
 from ..plan import Plan, default_stats, make_plan
+from ..source import TrajectorySource
 from ..status import Status
 from .cbaa import local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
 from .execution import DecentralOptions, simulate
-from .trajectories import HostEvaluation, trajectory, trajectory_table
 
 #: Initial assignments of the decentralized methods (Figure 5.1).
 INITIALS: tuple[str, ...] = ("mdta", "mcta", "random")
@@ -55,7 +56,7 @@ def initial_assignment(initial: str, instance, evaluation, opts: DecentralOption
             counter.send("position", len(comm_nbrs[i]))
 
         def build_rows(i: int) -> np.ndarray:
-            table = trajectory_table(evaluation, [i, *sorted(comm_nbrs[i])])
+            table = evaluation.trajectory_table([i, *sorted(comm_nbrs[i])])
             return local_conflict_rows(table[0], table[1:], opts.semantics)
 
         F = mcta_bids(D, build_rows, opts.w1, opts.w2, busy)
@@ -65,22 +66,12 @@ def initial_assignment(initial: str, instance, evaluation, opts: DecentralOption
     return res.assignment, res.rounds, busy + res.busy
 
 
-def _host_arrays(evaluation):
-    """An evaluation whose fields are host arrays (a :class:`jaxmrta.Evaluation` from the
-    device is copied; one with ``path(i, j)`` is used as it is)."""
-    if hasattr(evaluation, "path") or not dataclasses.is_dataclass(evaluation):
-        return evaluation
-    return dataclasses.replace(evaluation, D=np.asarray(evaluation.D),
-                               paths=np.asarray(evaluation.paths))
-
-
-def _initial_collisions(evaluation, phi, semantics: str) -> int:
-    """Colliding pairs among the initially assigned trajectories: the gather
-    ``A[i, phi_i, k, phi_k]`` when the evaluation holds ``A``, else the host check."""
-    A = getattr(evaluation, "A", None)
-    if A is not None:
-        return int(np.triu(assignment_conflicts(np.asarray(A), phi), 1).sum())
-    paths = [trajectory(evaluation, i, int(j)) or () for i, j in enumerate(phi)]
+def _initial_collisions(evaluation: TrajectorySource, phi, semantics: str) -> int:
+    """Colliding pairs among the initially assigned trajectories: ``A[i, phi_i, k, phi_k]``
+    when the evaluation holds the conflict graph, else the host check."""
+    if evaluation.has_conflict_graph:
+        return int(np.triu(np.asarray(evaluation.assignment_conflicts(phi)), 1).sum())
+    paths = [evaluation.path(i, int(j)) or () for i, j in enumerate(phi)]
     return len(collisions([p for p in paths if p], semantics))
 
 
@@ -94,10 +85,11 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
 
     Args:
       instance: the :class:`jaxmrta.Instance`.
-      evaluation: its :class:`jaxmrta.Evaluation` under ``options.semantics`` (host or device
-        arrays; ``A`` is read only for ``initial_collisions``), or any object with ``D`` and
-        ``path(i, j)``; ``None`` computes distances and trajectories on the host from the
-        ``N`` goals (:class:`.trajectories.HostEvaluation`).
+      evaluation: its :class:`~jaxmrta.source.TrajectorySource` under ``options.semantics``:
+        a :class:`jaxmrta.Evaluation` (its conflict graph, when held, is read only for
+        ``initial_collisions``) or :class:`~jaxmrta.paths.graphs.GoalTables`; ``None``
+        computes distances and trajectories on the host from the ``N`` goals
+        (:func:`~jaxmrta.paths.graphs.goal_tables`).
       options: :class:`DecentralOptions`, or a mapping / object with ``rcom``, ``semantics``
         and optionally ``allow_wait``, ``unsafe_rcom``, ``w1``, ``w2``, ``max_steps``.
       initial: ``"mdta"`` (bids 5.7), ``"mcta"`` (bids 5.6) or ``"random"`` (robot ``i`` takes
@@ -123,8 +115,7 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     if initial != "random":
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)
     if evaluation is None:
-        evaluation = HostEvaluation(instance.roadmap, instance.starts, instance.goals)
-    evaluation = _host_arrays(evaluation)
+        evaluation = goal_tables(instance.roadmap, instance.starts, instance.goals)
     D = np.asarray(evaluation.D)
     counter = MessageCounter()
 

@@ -43,29 +43,27 @@ from ..paths.modify import (
     describe,
     evaluate_options,
 )
+from ..source import TrajectorySource
 
 
 class StepContext(PathContext):
     """A :class:`~jaxmrta.paths.modify.PathContext` that memoises paths and collision checks
-    within one step, and reads the unmodified graphs' trajectories from an evaluation.
+    within one step, and reads the unmodified graphs' trajectories from a trajectory source.
 
     Within one step the robots' vertices are fixed and Algorithm 7 re-derives the same paths
     many times (every option replans both robots); :meth:`new_step` clears the memo.
 
     Args:
       neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.modify.PathContext`.
-      trajectory: ``(i, j) -> xi_ij`` (a vertex tuple, or ``None`` if unreachable), the
-        canonical trajectory from robot ``i``'s instance start to goal ``j`` on the roadmap;
-        ``None``: computed by breadth-first search.
-      goal_distances: ``j -> int[V]`` hop distances to goal ``j`` on the roadmap, or ``None``
-        (then computed by breadth-first search).
+      source: the :class:`~jaxmrta.source.TrajectorySource` of the unmodified roadmap (the
+        canonical trajectory from robot ``i``'s instance start to goal ``j``, and the
+        distances to the goals when it holds them); ``None``: computed by breadth-first
+        search.
     """
 
-    def __init__(self, neighbours, starts, goals, semantics: str = "vanish", trajectory=None,
-                 goal_distances=None):
-        super().__init__(neighbours, starts, goals, None, semantics)
-        self._trajectory = trajectory
-        self._goal_distances = goal_distances
+    def __init__(self, neighbours, starts, goals, semantics: str = "vanish",
+                 source: TrajectorySource | None = None):
+        super().__init__(neighbours, starts, goals, source, semantics)
         self._states: dict = {}
         self._collisions: dict = {}
 
@@ -73,23 +71,12 @@ class StepContext(PathContext):
         self._states.clear()
         self._collisions.clear()
 
-    def distances(self, goal: int, removed: frozenset):
-        if not removed and self._goal_distances is not None:
-            return self._goal_distances(goal)
-        return super().distances(goal, removed)
-
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
               vertex: int | None = None) -> RobotState:
         key = (robot, goal, removed, vertex)
         s = self._states.get(key)
         if s is None:
-            if (self._trajectory is not None and not removed
-                    and (vertex is None or int(vertex) == self.starts[robot])):
-                s = RobotState(robot, self.starts[robot], goal, frozenset(),
-                               self._trajectory(robot, goal))
-            else:
-                s = super().state(robot, goal, removed, vertex)
-            self._states[key] = s
+            s = self._states[key] = super().state(robot, goal, removed, vertex)
         return s
 
     def first_collision(self, a: RobotState, b: RobotState):

@@ -41,6 +41,7 @@ planning, its order, :func:`untangle`), :mod:`~jaxmrta.paths.tswap`, :mod:`~jaxm
 canonical paths).
 """
 
+from .fallback import Completion as Completion
 from .fallback import _colliding_robots as _colliding_robots
 from .fallback import colliding as colliding
 from .fallback import plan_complete as plan_complete

@@ -7,7 +7,9 @@ Host code only: no JAX.
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
+from ..status import Status
 from .fields import shortest_path
 from .graphs import collisions
 from .lns import improve
@@ -17,6 +19,26 @@ from .tswap import tswap
 
 #: The default LNS time budget of :func:`plan_complete`, per robot (seconds).
 LNS_SECONDS_PER_ROBOT = 0.002
+
+
+class Completion(NamedTuple):
+    """The result of :func:`plan_complete`.
+
+    Attributes:
+      phi: goal index of each robot (goal exchanges included).
+      paths: one trajectory per robot (with waits); ``None`` when ``status`` is not ``OK``.
+      how: the layer that produced ``paths``: ``"repair"``, ``"prioritized"`` or
+        ``"tswap"`` (the last one tried when none did).
+      status: :attr:`Status.OK`, or :attr:`Status.NO_COLLISION_FREE_PLAN` when TSWAP ran out
+        of ``max_steps`` (which its completeness rules out).
+      reason: why not ``OK`` (empty when it is).
+    """
+
+    phi: list[int]
+    paths: list | None
+    how: str
+    status: Status = Status.OK
+    reason: str = ""
 
 
 def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, initial=None,
@@ -42,9 +64,7 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
       events: if given, a dict in which :func:`improve` tallies its iterations.
 
     Returns:
-      ``(phi, paths, how)``: ``how`` is ``"repair"``, ``"prioritized"``, ``"tswap"``, or
-      ``"failed"`` (with ``paths = None``; TSWAP ran out of ``max_steps``, which its
-      completeness rules out).
+      a :class:`Completion`.
     """
     phi = [int(j) for j in phi]
     N = len(phi)
@@ -66,7 +86,8 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
     if paths is None:
         out = tswap(nbrs, starts, goal_vertices, phi, dist)
         if out is None:
-            return list(phi), None, "failed"
+            return Completion(list(phi), None, "tswap", Status.NO_COLLISION_FREE_PLAN,
+                              "TSWAP exceeded its step bound")
         (phi, paths), how = out, "tswap"
     t0 = time.perf_counter()
     if lns_iterations:
@@ -78,7 +99,7 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
         phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
                              iterations=None, seed=1, deadline=stop, events=events,
                              patience=N if lns_patience is None else lns_patience)
-    return list(phi), paths, how
+    return Completion(list(phi), paths, how)
 
 
 def colliding(paths, semantics: str) -> list[tuple[int, int]]:

@@ -9,7 +9,8 @@ neighbour ``w`` with ``d(w, g) = d(u, g) - 1``.
 Distances are rooted at the goals: ``dist[j, v] = d(v, g_j)``, an ``int32[N, V]`` table from
 one breadth-first search per goal (:func:`distances_from_goals`), never a ``V x V`` table.
 :class:`GoalTables` serves a deployment from it: ``D`` (eq. 4.4) and the canonical trajectory
-``xi_ij`` on demand, which is all that a method using only the chosen trajectories needs.
+``xi_ij`` on demand, which is all that a method using only the chosen trajectories needs (a
+:class:`~jaxmrta.source.TrajectorySource` without the conflict graph).
 
 Collisions (Definition 1, Algorithm 1) are found two ways that agree exactly:
 :func:`first_collision` compares two trajectories (Algorithm 4's ``p_col``), and
@@ -32,6 +33,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
 from ..constants import UNREACHABLE
+from ..errors import JaxmrtaError
+from ..source import table_from_paths
 
 Edge = tuple[int, int]
 
@@ -148,10 +151,11 @@ def canonical_path(adjacent, dist_to_goal: np.ndarray, start: int, removed=froze
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class GoalTables:
-    """The host evaluation of one deployment from distances rooted at its goals.
+    """The host trajectory source of one deployment from distances rooted at its goals: a
+    :class:`~jaxmrta.source.TrajectorySource` without the conflict graph.
 
     It has what the methods that use only the chosen trajectories need: ``D`` and the
-    canonical trajectory of any (robot, goal) pair, computed when asked for.
+    canonical trajectory of any (robot, goal) pair, computed when first asked for.
 
     Attributes:
       adjacent: :attr:`Roadmap.neighbours` (sorted neighbour arrays).
@@ -164,6 +168,9 @@ class GoalTables:
     starts: np.ndarray
     goals: np.ndarray
     dist: np.ndarray
+    _paths: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    has_conflict_graph = False
 
     @functools.cached_property
     def D(self) -> np.ndarray:
@@ -173,8 +180,26 @@ class GoalTables:
     def path(self, i: int, j: int) -> tuple[int, ...] | None:
         """``xi_ij``, the canonical trajectory of robot ``i`` to goal ``j``; ``None`` if the
         goal is unreachable."""
-        p = canonical_path(self.adjacent, self.dist[j], int(self.starts[i]))
-        return None if p is None else tuple(p)
+        key = (int(i), int(j))
+        if key not in self._paths:
+            p = canonical_path(self.adjacent, self.dist[key[1]], int(self.starts[key[0]]))
+            self._paths[key] = None if p is None else tuple(p)
+        return self._paths[key]
+
+    def trajectory_table(self, robots) -> np.ndarray:
+        """``int32[len(robots), N, T+1]`` (:meth:`TrajectorySource.trajectory_table`)."""
+        return table_from_paths(self, robots)
+
+    def goal_distances(self, j: int) -> np.ndarray:
+        """``int32[V]`` ``dist[j]``, the distances to goal ``j``."""
+        return self.dist[j]
+
+    def assignment_conflicts(self, phi) -> np.ndarray:
+        raise JaxmrtaError("these goal tables hold no conflict graph")
+
+    @property
+    def A(self) -> np.ndarray:
+        raise JaxmrtaError("these goal tables hold no conflict graph")
 
 
 def goal_tables(roadmap, starts, goals) -> GoalTables:
@@ -182,28 +207,6 @@ def goal_tables(roadmap, starts, goals) -> GoalTables:
     starts = np.asarray(starts, dtype=np.int32).reshape(-1)
     goals = np.asarray(goals, dtype=np.int32).reshape(-1)
     return GoalTables(roadmap.neighbours, starts, goals, distances_from_goals(roadmap, goals))
-
-
-class EvaluationTables(NamedTuple):
-    """The :class:`GoalTables` interface (``D``, ``path(i, j)``) over a host
-    :class:`~jaxmrta.types.Evaluation`'s ``D`` and ``paths`` (``-1`` padded)."""
-
-    D: np.ndarray
-    paths: np.ndarray
-
-    def path(self, i: int, j: int) -> tuple[int, ...] | None:
-        d = int(self.D[i, j])
-        if d >= self.paths.shape[-1]:
-            return None
-        return tuple(int(v) for v in self.paths[i, j, : d + 1])
-
-
-def trajectory_tables(evaluation):
-    """``evaluation`` as an object with ``D`` and ``path(i, j)``: a :class:`GoalTables` (or
-    anything with a ``path`` method) as it is, an Evaluation through :class:`EvaluationTables`."""
-    if hasattr(evaluation, "path"):
-        return evaluation
-    return EvaluationTables(np.asarray(evaluation.D), np.asarray(evaluation.paths))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -69,6 +69,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..source import TrajectorySource
 from ..status import Status
 from .graphs import (
     Collision,
@@ -80,7 +81,6 @@ from .graphs import (
     distances_to,
     edge_key,
     first_collision,
-    trajectory_tables,
 )
 
 
@@ -123,23 +123,25 @@ class PathContext:
       adjacent: :attr:`Roadmap.neighbours`.
       starts: ``int[N]`` robot start vertices.
       goals: ``int[N]`` goal vertices.
-      tables: the instance's trajectories: a :class:`~jaxmrta.paths.graphs.GoalTables`, a host
-        :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``), or ``None`` (computed here).
+      tables: the instance's :class:`~jaxmrta.source.TrajectorySource` (a
+        :class:`~jaxmrta.paths.graphs.GoalTables` or a host
+        :class:`~jaxmrta.types.Evaluation`), or ``None`` (paths computed here).
       semantics: ``"vanish"`` or ``"stay"``.
     """
 
-    def __init__(self, adjacent, starts, goals, tables=None, semantics: str = "vanish"):
+    def __init__(self, adjacent, starts, goals, tables: TrajectorySource | None = None,
+                 semantics: str = "vanish"):
         self.adjacent = adjacent
         self._csr = csr_arrays(adjacent)
         self.starts = [int(s) for s in starts]
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
-        self._tables = None if tables is None else trajectory_tables(tables)
+        self._tables = tables
         self._dist: dict = {}
-        goal_dist = getattr(self._tables, "dist", None)
-        if goal_dist is not None:  # GoalTables: the unmodified graphs' distances are known
-            for j in range(len(self.goals)):
-                self._dist[(j, frozenset())] = goal_dist[j]
+        for j in range(len(self.goals) if tables is not None else 0):
+            d = tables.goal_distances(j)  # the unmodified graphs' distances, when held
+            if d is not None:
+                self._dist[(j, frozenset())] = d
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
         """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``."""

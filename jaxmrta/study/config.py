@@ -1,7 +1,7 @@
 """Study configurations: one TOML file per Monte-Carlo study (``experiments/fig6_*.toml``).
 
 A study runs every method on the same deployments for each *group* (roadmap, N), and the
-decentralized methods (names starting ``dec-``) once per communication radius ``R_com``::
+decentralized methods (the registry's ``kind``) once per communication radius ``R_com``::
 
     name = "fig6_3"
     figures = ["fig6_3"]         # figure layouts, see jaxmrta.study.figures (optional)
@@ -45,16 +45,17 @@ import tomllib
 
 from ..assign.mcta import FORMULATIONS
 from ..errors import ConfigError, JaxmrtaError, SemanticsError, check_semantics
+from ..registry import METHODS
+from ..registry import is_decentralized as is_decentralized
 from ..roadmap import Roadmap
-from ..solve import METHODS
 from ..specs import parse_spec
 
 #: Bump when the meaning of a stored row changes.
 SCHEMA_VERSION = 1
 
 #: Methods known to the study runner: jaxmrta.solve's registry, in its order, split by kind.
-CENTRALIZED = tuple(m for m in METHODS if not m.startswith("dec-"))
-DECENTRALIZED = tuple(m for m in METHODS if m.startswith("dec-"))
+CENTRALIZED = tuple(m for m, e in METHODS.items() if not e.decentralized)
+DECENTRALIZED = tuple(m for m, e in METHODS.items() if e.decentralized)
 
 #: Figure layouts (jaxmrta.study.figures), named after the thesis figures they redraw.
 FIGURES = ("fig6_2", "fig6_3", "fig6_4", "fig6_5", "fig6_6", "fig6_7")
@@ -84,10 +85,6 @@ _KEYS = {
     "name", "description", "figures", "trials", "seed", "semantics", "roadmaps", "robots",
     "methods", "rcom", "time_limit", "disjoint", "chunk", "solver", "options", "connect_rcom",
 }
-
-
-def is_decentralized(method: str) -> bool:
-    return method.startswith("dec-")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -271,7 +268,7 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     if len(set(robots)) != len(robots):
         raise ConfigError(f"{where}: 'robots' lists a robot count twice: {robots}")
     methods = _list(data, "methods", str, where)
-    known = CENTRALIZED + DECENTRALIZED
+    known = tuple(METHODS)
     for m in methods:
         if m not in known:
             raise ConfigError(f"{where}: unknown method {m!r} (known: {', '.join(known)})")

@@ -21,19 +21,17 @@ import os
 import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
+from ..registry import METHODS, is_decentralized, method_label
 from . import stats
 
-_COLORS = {"mdta": "#1f77b4", "mcta": "#9467bd", "mdta+gm": "#ff7f0e", "mcta+gm": "#2ca02c",
-           "brute-force": "#7f7f7f", "dec-mdta+gm": "#d62728", "dec-mcta+gm": "#8c564b",
-           "dec-random+gm": "#e377c2"}
-_LABELS = {"mdta": "MDTA", "mcta": "MCTA", "mdta+gm": "MDTA+GM", "mcta+gm": "MCTA+GM",
-           "brute-force": "brute force", "dec-mdta+gm": "dec. MDTA+GM",
-           "dec-mcta+gm": "dec. MCTA+GM", "dec-random+gm": "dec. Random TA+GM"}
+#: The prefix of a centralized method drawn as the reference in a decentralized figure.
+REFERENCE = "centralized "
 
 
-for _m in ("mdta", "mcta", "mdta+gm", "mcta+gm"):
-    _COLORS[f"centralized {_m}"] = _COLORS[_m]
-    _LABELS[f"centralized {_m}"] = f"centralized {_LABELS[_m]}"
+def _entry(method: str):
+    """The registry's :class:`~jaxmrta.registry.Method` of a figure's method name (a
+    reference name ``"centralized <m>"`` is ``<m>``'s), or ``None``."""
+    return METHODS.get(method.removeprefix(REFERENCE))
 
 
 def _plt():
@@ -49,13 +47,17 @@ def _plt():
 
 
 def label(method: str) -> str:
-    return _LABELS.get(method, method)
+    """The legend label of a method: the registry's, ``"centralized ..."`` for a reference."""
+    if method.startswith(REFERENCE) and method.removeprefix(REFERENCE) in METHODS:
+        return REFERENCE + method_label(method.removeprefix(REFERENCE))
+    return method_label(method)
 
 
 def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=False,
-                    ylabel: str = ""):
+                    ylabel: str = "", colours: dict | None = None):
     """Box plots of ``measure`` per value of ``x`` (a row key, or a function of a row), one
-    box per method side by side; outliers as ``+`` like the thesis's figures."""
+    box per method side by side; outliers as ``+`` like the thesis's figures.  A method's
+    colour is ``colours[m]``, else the registry's, else the colour cycle's."""
     key = (lambda r: r.get(x)) if isinstance(x, str) else x
     ok = [r for r in rows if r.get("status") != "error"]
     if xs is None:
@@ -72,7 +74,9 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
                 pos.append(p - 0.4 + width * (n + 0.5))
         if not data:
             continue
-        color = _COLORS.get(m, f"C{n}")
+        entry = _entry(m)
+        color = (colours or {}).get(m) or (entry.colour if entry is not None else None)
+        color = color or f"C{n}"
         bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True,
                         manage_ticks=False, sym="+",
                         boxprops=dict(facecolor=color, alpha=0.5, edgecolor=color),
@@ -108,7 +112,9 @@ def _legend(fig, handles):
 
 
 def _methods(rows) -> list[str]:
-    order = list(_LABELS)
+    """The methods of ``rows`` in the registry's order (the references after), the unknown
+    ones last, sorted."""
+    order = list(METHODS) + [REFERENCE + m for m in METHODS]
     present = {r["method"] for r in rows}
     return [m for m in order if m in present] + sorted(present - set(order))
 
@@ -153,6 +159,10 @@ def fig6_2(rows, time="time"):
     return fig
 
 
+#: The method whose graph modification Figure 6.3(d) counts.
+FIG6_3_GM = "mdta+gm"
+
+
 def fig6_3(rows, time="time"):
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
@@ -173,17 +183,16 @@ def fig6_3(rows, time="time"):
     handles = grouped_boxplot(axes[0, 1], rows, key, time, methods, xs=xs, log=True,
                               ylabel=_TIME_LABELS[time])
     axes[0, 1].set_title(f"(b) {_TIME_LABELS[time][:-4]}")
-    gm = [m for m in methods if m.endswith("+gm")]
+    gm = [m for m in methods if _entry(m) is not None and _entry(m).planning == "gm"]
     handles += grouped_boxplot(axes[1, 0], rows, key, "loss", gm, xs=xs, ylabel="loss")
     axes[1, 0].set_title("(c) loss against MDTA")
     ax = axes[1, 1]
-    mdta_gm = [dict(r, method="edge removals") for r in rows if r["method"] == "mdta+gm"]
+    mdta_gm = [dict(r, method="edge removals") for r in rows if r["method"] == FIG6_3_GM]
     mdta_gm += [dict(r, method="goal exchanges", edge_removals=r.get("goal_exchanges"))
-                for r in rows if r["method"] == "mdta+gm"]
-    _COLORS.setdefault("edge removals", "#17becf")
-    _COLORS.setdefault("goal exchanges", "#bcbd22")
+                for r in rows if r["method"] == FIG6_3_GM]
     handles += grouped_boxplot(ax, mdta_gm, key, "edge_removals",
-                               ["edge removals", "goal exchanges"], xs=xs, ylabel="count")
+                               ["edge removals", "goal exchanges"], xs=xs, ylabel="count",
+                               colours={"edge removals": "#17becf", "goal exchanges": "#bcbd22"})
     ax.set_title("(d) graph modification of MDTA+GM")
     for ax in axes.flat[1:]:
         ax.set_xlabel("number of collisions in MDTA")
@@ -197,8 +206,8 @@ def _by_x(rows, x):
     and, with ``x = "rcom"``, drawn at every radius (their R_com is None)."""
     out = []
     for r in rows:
-        if not r["method"].startswith("dec-"):
-            r = dict(r, method=f"centralized {r['method']}", _broadcast=x == "rcom")
+        if not is_decentralized(r["method"]):
+            r = dict(r, method=REFERENCE + r["method"], _broadcast=x == "rcom")
         out.append(r)
     return out
 
@@ -212,7 +221,7 @@ def _decentralized(rows, x, panels, title):
     fig, axes = plt.subplots(rows_n, cols, figsize=(5.5 * cols, 4.2 * rows_n), squeeze=False)
     handles = []
     for ax, (measure, ylabel, log, dec_only, tag) in zip(axes.flat, panels, strict=True):
-        methods = [m for m in _methods(rows) if not dec_only or m.startswith("dec-")]
+        methods = [m for m in _methods(rows) if not dec_only or is_decentralized(m)]
         handles += grouped_boxplot(ax, rows, x, measure, methods, xs=xs, log=log, ylabel=ylabel)
         ax.set_title(f"({tag}) {ylabel}")
         ax.set_xlabel("number of robots N" if x == "n_robots" else "communication radius R_com")
@@ -262,7 +271,7 @@ LAYOUTS = {"fig6_2": fig6_2, "fig6_3": fig6_3, "fig6_4": fig6_4, "fig6_5": fig6_
 
 def default_figures(config: dict) -> list[str]:
     """Layouts for a study that names none: by its shape (sizes, radii, methods)."""
-    dec = any(m.startswith("dec-") for m in config["methods"])
+    dec = any(is_decentralized(m) for m in config["methods"])
     if dec:
         return ["fig6_6", "fig6_7"] if len(config.get("rcom") or ()) > 1 else ["fig6_4", "fig6_5"]
     return ["fig6_2"] if len(config["robots"]) > 1 or len(config["roadmaps"]) > 1 else ["fig6_3"]

@@ -17,6 +17,8 @@ import collections
 
 import numpy as np
 
+from ..registry import METHODS, method_label
+
 #: (measure, label) in report order.
 REPORT_MEASURES: tuple[tuple[str, str], ...] = (
     ("time", "time [s]"),
@@ -120,6 +122,10 @@ def mdta_collision_histogram(rows) -> dict[tuple, dict]:
     return out
 
 
+#: The two methods whose median times Section 6.1 compares (MDTA+GM is the faster).
+TIME_CLAIM = ("mdta+gm", "mcta+gm")
+
+
 def claims(rows) -> list[tuple[str, str]]:
     """Chapter 6 claims that the rows can speak to: ``[(claim, our number)]``."""
     out = []
@@ -133,8 +139,11 @@ def claims(rows) -> list[tuple[str, str]]:
         ok = [r for r in rs if r.get("status") != "error"]
         if not ok:
             continue
-        if method in ("mcta", "mcta+gm"):
-            init = [value(r, "initial_collisions") if method == "mcta+gm" else r.get("collisions")
+        entry = METHODS.get(method)
+        if entry is None or entry.decentralized:
+            continue
+        if entry.initial == "mcta" and entry.planning in ("none", "gm"):
+            init = [value(r, "initial_collisions") if entry.planning == "gm" else r.get("collisions")
                     for r in ok]
             init = [v for v in init if v is not None]
             if init:
@@ -142,7 +151,7 @@ def claims(rows) -> list[tuple[str, str]]:
                 out.append((f"MCTA collision-free ({roadmap}, N = {N})",
                             f"{free} of {len(init)} trials ({100 * free / len(init):.1f}%); "
                             f"max {max(init)} colliding pairs"))
-        if method.endswith("+gm") and not method.startswith("dec-"):
+        if entry.planning == "gm":
             loss = collections.Counter(int(r["loss"]) for r in ok if r.get("loss") is not None)
             cf = sum(bool(r.get("collision_free")) for r in ok)
             out.append((f"{method} loss ({roadmap}, N = {N})",
@@ -154,11 +163,13 @@ def claims(rows) -> list[tuple[str, str]]:
             q = quartiles(values(rs, measure))
             if q:
                 by_group[(roadmap, N, rcom)][method] = q[1]
+        fast, slow = TIME_CLAIM
         for (roadmap, N, _rcom), med in by_group.items():
-            if "mdta+gm" in med and "mcta+gm" in med:
-                out.append((f"median {what} MDTA+GM vs MCTA+GM ({roadmap}, N = {N})",
-                            f"{med['mdta+gm'] * 1e3:.1f} ms vs {med['mcta+gm'] * 1e3:.1f} ms "
-                            f"({med['mcta+gm'] / max(med['mdta+gm'], 1e-12):.1f}x)"))
+            if fast in med and slow in med:
+                out.append((f"median {what} {method_label(fast)} vs {method_label(slow)} "
+                            f"({roadmap}, N = {N})",
+                            f"{med[fast] * 1e3:.1f} ms vs {med[slow] * 1e3:.1f} ms "
+                            f"({med[slow] / max(med[fast], 1e-12):.1f}x)"))
     return out
 
 

@@ -58,9 +58,16 @@ def mdta_collisions(evaluation: Evaluation) -> int:
     return int(np.triu(np.asarray(evaluation.assignment_conflicts(phi)), 1).sum())
 
 
+#: Solver paths that stored configs name (each is part of a config hash) and the function
+#: they resolve to: ``"jaxmrta.solve:solve"`` is :func:`jaxmrta.solve`, whose module is
+#: :mod:`jaxmrta.registry`.
+SOLVER_ALIASES = {"jaxmrta.solve:solve": "jaxmrta.registry:solve"}
+
+
 def resolve_solver(path: str):
-    """The solve function named ``"module:attribute"`` (imported here, in the caller)."""
-    module, _, attr = path.partition(":")
+    """The solve function named ``"module:attribute"`` (imported here, in the caller), or one
+    of :data:`SOLVER_ALIASES`."""
+    module, _, attr = SOLVER_ALIASES.get(path, path).partition(":")
     try:
         obj = importlib.import_module(module)
         for part in attr.split("."):

@@ -1,5 +1,9 @@
 """The method registry: ``jaxmrta.solve(instance, "mdta+gm", ...) -> Plan``.
 
+Each is a :class:`Method` that says what callers would otherwise parse from its name: its
+kind (centralized or decentralized), whether it takes waits, its label and colour in figures,
+its initial assignment and what follows it.  A new method is one :func:`register_method`.
+
 Methods (Section 4.4, Figure 4.4, Chapter 5):
 
 ==================  =========================================================================
@@ -20,7 +24,8 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ``"dec-random+gm"``
 ==================  =========================================================================
 
-A method is a callable ``(instance, evaluation, options) -> Plan``; ``options`` is a dict
+A method is a callable ``(instance, evaluation, options) -> Plan`` (``evaluation`` a
+:class:`~jaxmrta.source.TrajectorySource`, or ``None``); ``options`` is a dict
 holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options given to
 :func:`solve`.  :func:`register_method` adds one; each declares the extra options it accepts
 (:func:`solve` rejects any other with :class:`SolverError`) and what it needs (:data:`NEEDS`):
@@ -36,7 +41,7 @@ holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options g
     :class:`~jaxmrta.paths.graphs.GoalTables` from one breadth-first search per goal
     (``N x V`` distances, trajectories on demand); no kernel runs, no ``A`` and no ``V x V``
     table is built; the lazy MCTA finds the conflicts among the trajectories each of its
-    programs uses by the occupancy check.  A caller's full Evaluation serves as well (its
+    programs uses by the occupancy check.  A caller's Evaluation serves as well (its
     ``D`` and ``paths``).
 ``"nothing"``
     (the decentralized methods) ``evaluation`` stays ``None`` unless the caller passes one:
@@ -48,25 +53,30 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import centralized
 from .errors import SolverError, check_semantics
 from .instance import Instance
-from .paths.graphs import EvaluationTables, GoalTables, goal_tables
+from .paths.graphs import goal_tables
 from .plan import Plan
+from .source import TrajectorySource
 
-if TYPE_CHECKING:
-    from .types import Evaluation
-
-MethodFn = Callable[[Instance, object, dict], Plan]
+MethodFn = Callable[[Instance, TrajectorySource | None, dict], Plan]
 
 #: What a method may need: the full conflict graph, only distances and trajectories, or
 #: nothing (the method computes what it needs itself: the decentralized methods, whose robots
 #: each build their own rows).
 NEEDS: tuple[str, ...] = ("conflicts", "trajectories", "nothing")
+
+#: How a method plans: one planner for all robots (Chapter 4) or each robot on its own with
+#: its neighbours (Chapter 5).
+KINDS: tuple[str, ...] = ("centralized", "decentralized")
+
+#: What follows the initial assignment: nothing, local graph modification (Algorithms 3-7),
+#: or space-time planning with waits (:mod:`jaxmrta.paths.complete`).
+PLANNING: tuple[str, ...] = ("none", "gm", "st")
 
 #: Bytes of the dense conflict graph ``A`` (``N^4`` booleans) above which a method that needs
 #: it is refused instead of computed: 2 GB, reached at ``N = 212`` robots.
@@ -75,36 +85,88 @@ CONFLICT_GRAPH_BUDGET: int = 2 * 10**9
 
 @dataclasses.dataclass(frozen=True)
 class Method:
-    """A registered method: its callable, the keyword options it accepts (beyond
-    ``semantics``, ``time_limit``), whether it takes ``formulation=``, and what it needs
-    (one of :data:`NEEDS`)."""
+    """A registered method: everything a caller needs to know about it without parsing its
+    name.
+
+    Attributes:
+      fn: the callable ``(instance, evaluation, options) -> Plan``.
+      options: the keyword options it accepts beyond ``semantics`` and ``time_limit``
+        (``allow_wait`` among them when ``waits``).
+      formulation: whether it takes ``formulation=`` (the MCTA methods).
+      needs: one of :data:`NEEDS`, or a function of the options dict that returns one.
+      kind: one of :data:`KINDS`; a decentralized method takes ``rcom=`` and is drawn per
+        communication radius in studies.
+      waits: whether it can plan with waits (``allow_wait=True``).
+      label: its name in figures and tables (default: the method name).
+      colour: its matplotlib colour in figures (``None``: the figure's colour cycle).
+      initial: the initial assignment (``"mdta"``, ``"mcta"``, ``"rmcta"``,
+        ``"brute-force"``, ``"random"``).
+      planning: what follows the assignment, one of :data:`PLANNING`.
+    """
 
     fn: MethodFn
     options: frozenset = frozenset()
     formulation: bool = False
     needs: str | Callable[[dict], str] = "conflicts"
+    kind: str = "centralized"
+    waits: bool = False
+    label: str | None = None
+    colour: str | None = None
+    initial: str = ""
+    planning: str = "none"
 
     def needs_for(self, options: dict) -> str:
         """What the method needs with these options (a callable ``needs`` decides)."""
         return self.needs if isinstance(self.needs, str) else self.needs(options)
+
+    @property
+    def decentralized(self) -> bool:
+        return self.kind == "decentralized"
 
 
 METHODS: dict[str, Method] = {}
 
 
 def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = False,
-                    needs: str | Callable[[dict], str] = "conflicts") -> None:
-    """Add (or replace) a method of the registry; ``needs`` is one of :data:`NEEDS`, or a
-    function of the options dict that returns one."""
+                    needs: str | Callable[[dict], str] = "conflicts",
+                    kind: str = "centralized", waits: bool = False, label: str | None = None,
+                    colour: str | None = None, initial: str = "",
+                    planning: str = "none") -> Method:
+    """Add (or replace) a method of the registry and return its :class:`Method`.
+
+    ``needs`` is one of :data:`NEEDS` or a function of the options dict that returns one;
+    ``kind`` one of :data:`KINDS`; ``planning`` one of :data:`PLANNING`; ``waits`` adds
+    ``allow_wait`` to the accepted options; ``initial`` defaults to ``name``.
+    """
     if isinstance(needs, str) and needs not in NEEDS:
         raise SolverError(f"unknown need {needs!r}: use one of {', '.join(NEEDS)}")
-    METHODS[name] = Method(fn, frozenset(options), formulation, needs)
+    if kind not in KINDS:
+        raise SolverError(f"unknown method kind {kind!r}: use one of {', '.join(KINDS)}")
+    if planning not in PLANNING:
+        raise SolverError(f"unknown planning {planning!r}: use one of {', '.join(PLANNING)}")
+    options = frozenset(options) | ({"allow_wait"} if waits else set())
+    method = Method(fn, options, formulation, needs, kind, waits, label, colour,
+                    initial or name, planning)
+    METHODS[name] = method
+    return method
+
+
+def method_label(name: str) -> str:
+    """The figure label of a method (its name when it is not registered or has none)."""
+    entry = METHODS.get(name)
+    return entry.label if entry is not None and entry.label else name
+
+
+def is_decentralized(name: str) -> bool:
+    """Whether ``name`` is a registered decentralized method."""
+    entry = METHODS.get(name)
+    return entry is not None and entry.decentralized
 
 
 # ---------------------------------------------------------------------------------------------
 # Centralized methods (jaxmrta.centralized)
 
-_GM_OPTIONS = ("max_iterations", "allow_wait")
+_GM_OPTIONS = ("max_iterations",)
 
 
 def _mcta_needs(options: dict) -> str:
@@ -113,21 +175,24 @@ def _mcta_needs(options: dict) -> str:
     return "trajectories" if options.get("formulation") in (None, "lazy") else "conflicts"
 
 
-register_method("mdta", centralized.assignment_method("mdta"), needs="trajectories")
+register_method("mdta", centralized.assignment_method("mdta"), needs="trajectories",
+                label="MDTA", colour="#1f77b4")
 register_method("mcta", centralized.assignment_method("mcta"), formulation=True,
-                needs=_mcta_needs)
+                needs=_mcta_needs, label="MCTA", colour="#9467bd")
 register_method("mdta+gm", centralized.gm_method("mdta+gm", "mdta"), _GM_OPTIONS,
-                needs="trajectories")
+                needs="trajectories", waits=True, label="MDTA+GM", colour="#ff7f0e",
+                initial="mdta", planning="gm")
 register_method("mcta+gm", centralized.gm_method("mcta+gm", "mcta"), _GM_OPTIONS,
-                formulation=True, needs=_mcta_needs)
+                formulation=True, needs=_mcta_needs, waits=True, label="MCTA+GM",
+                colour="#2ca02c", initial="mcta", planning="gm")
 register_method("rmcta", centralized.assignment_method("rmcta"), ("relaxed_steps",))
 register_method("rmcta+gm", centralized.gm_method("rmcta+gm", "rmcta"),
-                (*_GM_OPTIONS, "relaxed_steps"))
+                (*_GM_OPTIONS, "relaxed_steps"), waits=True, initial="rmcta", planning="gm")
 #: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.paths.complete).
-register_method("mdta+st", centralized.spacetime_method, ("allow_wait", "restarts",
-                                                           "lns_iterations"),
-                needs="trajectories")
-register_method("brute-force", centralized.brute_force_method)
+register_method("mdta+st", centralized.spacetime_method, ("restarts", "lns_iterations"),
+                needs="trajectories", waits=True, initial="mdta", planning="st")
+register_method("brute-force", centralized.brute_force_method, label="brute force",
+                colour="#7f7f7f")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -146,50 +211,38 @@ def _decentralized(initial: str) -> MethodFn:
     return run
 
 
-for _initial_name in ("mdta", "mcta", "random"):
+for _initial_name, _label, _colour in (("mdta", "dec. MDTA+GM", "#d62728"),
+                                        ("mcta", "dec. MCTA+GM", "#8c564b"),
+                                        ("random", "dec. Random TA+GM", "#e377c2")):
     register_method(f"dec-{_initial_name}+gm", _decentralized(_initial_name), DECENTRAL_OPTIONS,
-                    needs="nothing")
+                    needs="nothing", kind="decentralized", waits=True, label=_label,
+                    colour=_colour, initial=_initial_name, planning="gm")
 
 
 # ---------------------------------------------------------------------------------------------
 
 
-def _check_evaluation(instance: Instance, evaluation, needs: str):
-    """A caller's evaluation, checked against the instance: a host Evaluation (kept whole, its
-    packed ``A`` unpacked only by the methods that read it; required for ``"conflicts"``), or
-    for the other needs also a :class:`GoalTables` or an object with ``D`` and ``paths``."""
+def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
+                      needs: str) -> TrajectorySource:
+    """A caller's trajectory source (a host :class:`~jaxmrta.types.Evaluation` or
+    :class:`~jaxmrta.paths.graphs.GoalTables`), checked against the instance: ``D`` of
+    ``N x N``, the robots' starts, and the conflict graph when the method needs it."""
     N = instance.n_robots
-    if isinstance(evaluation, GoalTables):
-        if needs == "conflicts":
-            raise SolverError("this method needs the conflict graph: pass an Evaluation, not "
-                              "GoalTables")
-        if evaluation.dist.shape[0] != N or not np.array_equal(evaluation.starts,
-                                                               instance.starts):
-            raise SolverError("evaluation does not belong to this instance")
-        return evaluation
     D = np.asarray(evaluation.D)
-    paths = np.asarray(evaluation.paths)
-    bits = getattr(evaluation, "bits", None)
-    if bits is None and needs == "conflicts":
+    if D.shape != (N, N):
+        raise SolverError(f"evaluation D {list(D.shape)} does not fit an instance of {N} robots "
+                          "(pass one deployment, not a batch)")
+    if needs == "conflicts" and not evaluation.has_conflict_graph:
         raise SolverError("this method needs the conflict graph: the evaluation has no A")
-    words = -(-N * N // 32)
-    if (D.shape != (N, N) or paths.shape[:2] != (N, N)
-            or (bits is not None and tuple(np.shape(bits)) != (N, N, words))):
-        b = "" if bits is None else f", bits {list(np.shape(bits))}"
-        raise SolverError(
-            f"evaluation shapes D {list(D.shape)}, paths {list(paths.shape)}{b} "
-            f"do not fit an instance of {N} robots (pass one deployment, not a batch)"
-        )
-    if not np.array_equal(paths[:, 0, 0], instance.starts):
+    if not np.array_equal(np.asarray(evaluation.starts), instance.starts):
         raise SolverError("evaluation does not belong to this instance: its paths start elsewhere")
-    if bits is None:
-        return EvaluationTables(D, paths)
     return evaluation
 
 
-def _compute(instance: Instance, method: str, needs: str, semantics: str):
-    """What a method needs, computed: :class:`GoalTables` on the host, or the kernels'
-    Evaluation (refused above :data:`CONFLICT_GRAPH_BUDGET`)."""
+def _compute(instance: Instance, method: str, needs: str,
+             semantics: str) -> TrajectorySource | None:
+    """What a method needs, computed: :class:`~jaxmrta.paths.graphs.GoalTables` on the host,
+    or the kernels' Evaluation (refused above :data:`CONFLICT_GRAPH_BUDGET`)."""
     if needs == "nothing":
         return None
     if needs == "trajectories":
@@ -207,7 +260,7 @@ def _compute(instance: Instance, method: str, needs: str, semantics: str):
 
 
 def solve(instance: Instance, method: str, *, semantics: str = "vanish",
-          time_limit: float | None = None, evaluation: Evaluation | None = None,
+          time_limit: float | None = None, evaluation: TrajectorySource | None = None,
           formulation: str | None = None, **options) -> Plan:
     """Plan with ``method`` (see the module docstring) under ``semantics``.
 
@@ -216,9 +269,10 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       method: a name in :data:`METHODS`.
       semantics: ``"vanish"`` (Algorithm 1 as written) or ``"stay"``.
       time_limit: seconds (MCTA's integer program and graph modification); ``None``: none.
-      evaluation: host :class:`~jaxmrta.types.Evaluation` of this instance under this
-        semantics (``D``, ``paths``, ``A``); when ``None`` only what the method needs is
-        computed (module docstring).
+      evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
+        semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
+        :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
+        is computed (module docstring).
       formulation: MCTA formulation (``"lazy"`` default, ``"adjacency"``, ``"incidence"``,
         ``"product"``, ``"conflict-free"``), for the MCTA methods only.
       **options: method options, e.g. ``max_iterations=`` (graph modification), ``rcom=``
@@ -242,9 +296,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     if formulation is not None and not entry.formulation:
         raise SolverError(f"method {method!r} takes no formulation (only the MCTA methods do)")
     unknown = sorted(k for k in options if k not in entry.options)
-    if options.get("allow_wait") and method in ("mdta", "mcta", "rmcta", "brute-force"):
-        raise SolverError(f"allow_wait is not implemented for {method!r} (use mdta+gm, "
-                          "mcta+gm or mdta+st)")
+    if options.get("allow_wait") and not entry.waits:
+        takers = ", ".join(m for m, e in METHODS.items() if e.waits and not e.decentralized)
+        raise SolverError(f"allow_wait is not implemented for {method!r} (use {takers})")
     unknown = [k for k in unknown if not (k == "allow_wait" and not options[k])]
     if unknown:
         accepted = entry.options | ({"formulation"} if entry.formulation else set())
