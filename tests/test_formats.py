@@ -50,3 +50,22 @@ def test_plan_rows():
     R = rm.grid(2, 2)
     assert formats.plan_rows([[0, 1], [3]], R) == [(0, 0, 0, 0.0, 0.0), (0, 1, 1, 1.0, 0.0),
                                                    (1, 0, 3, 1.0, 1.0)]
+
+
+def test_solution_text_in_tswap_layout():
+    """Kei18/tswap's result file: a key=value header, ``internal_info`` lines, the instance's
+    ``starts=`` and ``goals=`` cells, then the solution; robots end on any goal (unlabelled),
+    so ``check_plan`` reads the assignment from the final cells."""
+    from jaxmrta import check_plan, make_instance
+
+    R = rm.grid(2, 3)
+    inst = make_instance(R, [0, 2], [5, 3])
+    head = ("instance=inst.txt\nagents=2\nmap_file=/tmp/g.map\nsolver=TSWAP\nsolved=1\nsoc=2\n"
+            "makespan=1\ncomp_time=0\ninternal_info=\nelapsed_assignment:0\n"
+            "estimated_makespan:1\nstarts=(0,0),(2,0),\ngoals=(2,1),(0,1),\nsolution=\n")
+    paths = formats.read_solution(head + "0:(0,0),(2,0),\n1:(0,1),(2,1),\n", R)
+    assert paths == [[0, 3], [2, 5]]
+    assert check_plan(inst, {"paths": paths}) == (True, "")
+    crossing = formats.read_solution(head + "0:(0,0),(2,0),\n1:(1,0),(1,0),\n", R)
+    assert crossing == [[0, 1], [2, 1]]
+    assert not check_plan(inst, {"paths": crossing})[0]
