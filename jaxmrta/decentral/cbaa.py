@@ -322,9 +322,9 @@ def run_auction(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
 def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds: int | None,
             D: int, bid, y0: float) -> CBAAResult:
     """The synchronous rounds shared by CBAA and the auction: every active robot without a
-    goal bids (``bid(bidders, F, y, z, held)``, ``z`` with ``N`` for no robot), then every active robot takes the consensus;
-    each stops by the rule of the module docstring.  ``y`` starts at ``y0`` everywhere, ``z``
-    at :data:`NO_ROBOT`.  Each phase runs for all its robots at once (NumPy over their lists,
+    goal bids (``bid(bidders, F, y, z, held)``, ``z`` with ``N`` for no robot), then every
+    active robot takes the consensus; each stops by the rule of the module docstring.  ``y``
+    starts at ``y0`` everywhere, ``z`` at no robot.  Each phase runs for all its robots at once (NumPy over their lists,
     each robot's work the same ``O(|N_i| N)``); its time is shared equally among them."""
     N = F.shape[0]
     max_rounds = N * (N + 1) + 2 * D + 1 if max_rounds is None else max_rounds

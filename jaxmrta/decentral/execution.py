@@ -92,7 +92,7 @@ from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .pairwise import StepContext, modify_pair, monitor_key
-from .trajectories import HostEvaluation
+from .planning import OwnPlanning
 
 
 @dataclasses.dataclass(frozen=True)
@@ -255,7 +255,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
       opts: :class:`DecentralOptions` (``rcom`` is taken as given; see
         :func:`solve_decentralized` for its validation).
       evaluation: the robots' own planning on the unmodified roadmap, a
-        :class:`.trajectories.HostEvaluation` (its charges bill each robot for the fields
+        :class:`.planning.OwnPlanning` (its charges bill each robot for the fields
         and trajectories it uses); ``None`` builds one.
       counter: message counter (``state_request``, ``state_reply``, ``graph_send``,
         ``wait_send``; with the fallback ``fallback`` and ``tswap_*``).
@@ -266,7 +266,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
     counter = MessageCounter() if counter is None else counter
     roadmap = instance.roadmap
     if evaluation is None:
-        evaluation = HostEvaluation(roadmap, instance.starts, instance.goals)
+        evaluation = OwnPlanning(roadmap, instance.starts, instance.goals)
     ctx = StepContext(neighbour_lists(roadmap), instance.starts, instance.goals, opts.semantics,
                       evaluation)
     billed_before = ctx.charges.charges.copy()

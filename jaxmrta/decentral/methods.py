@@ -6,14 +6,14 @@ CBAA with the bids 5.7 or 5.6, or Random TA, :mod:`.cbaa`), then Algorithms 5-7 
 complete fallback (:mod:`.execution`, :mod:`.pairwise`), then the one plan builder
 (:func:`jaxmrta.plan.make_plan`).
 
-What each method reads: ``D`` and the chosen canonical trajectories (:mod:`.trajectories`);
+What each method reads: ``D`` and the chosen canonical trajectories (:mod:`.planning`);
 decentralized MCTA also each robot's and its neighbours' trajectories to every goal, from
 which each robot builds its own rows of the conflict graph.  None needs the full ``A``.
 
 Robots pay for their own planning.  The robots compute their distances and trajectories on
-the host (:class:`.trajectories.HostEvaluation`, one breadth-first search per goal, each timed),
+the host (:class:`.planning.OwnPlanning`, one breadth-first search per goal, each timed),
 never from the kernels' batch evaluation; the simulator computes each piece once and bills
-every robot that uses it at the piece's measured cost (:class:`.trajectories.PlanningCharges`):
+every robot that uses it at the piece's measured cost (:class:`.planning.PlanningCharges`):
 under ``"mdta"`` its row ``D_i`` (one search from its start) and the field of every goal it
 plans to, under ``"mcta"`` the ``N`` goal fields and the trajectories of itself and its
 neighbours to every goal, in execution the field behind every path it derives or evaluates
@@ -29,21 +29,22 @@ import time
 
 import numpy as np
 
-from ..assign.hungarian import assignment_conflicts, lower_bound
+from ..assign.hungarian import lower_bound
 from ..errors import SolverError, check_semantics
 from ..paths.graphs import collisions
 from ..plan import Plan, default_stats, make_plan
+from ..source import TrajectorySource
 from ..status import Status
 from .cbaa import CBAAResult, local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
 from .execution import DecentralOptions, simulate
-from .trajectories import HostEvaluation, trajectory_table
+from .planning import OwnPlanning
 
 #: Initial assignments of the decentralized methods (Figure 5.1).
 INITIALS: tuple[str, ...] = ("mdta", "mcta", "random")
 
 
-def initial_assignment(initial: str, instance, host: HostEvaluation, opts: DecentralOptions,
+def initial_assignment(initial: str, instance, host: OwnPlanning, opts: DecentralOptions,
                        counter: MessageCounter):
     """The planning phase (Section 5.2): ``(CBAAResult, busy[N])`` (Random TA: no rounds).
 
@@ -54,7 +55,7 @@ def initial_assignment(initial: str, instance, host: HostEvaluation, opts: Decen
     ``"mcta"`` each robot receives its neighbours' positions (``position`` messages), computes
     the trajectories of itself and its neighbours to every goal (it pays for the ``N`` goal
     fields, which hold ``D_i`` too, and for each trajectory's extraction,
-    :class:`.trajectories.PlanningCharges`) and builds its local
+    :class:`.planning.PlanningCharges`) and builds its local
     conflict rows ``A[i, :, N_i, :]`` (:func:`.cbaa.local_conflict_rows`, timed in its busy
     time).
     """
@@ -80,7 +81,7 @@ def initial_assignment(initial: str, instance, host: HostEvaluation, opts: Decen
             for r in robots:
                 for j in range(N):
                     host.bill_path(i, r, j)
-            table = trajectory_table(host, robots)
+            table = host.trajectory_table(robots)
             return local_conflict_rows(table[0], table[1:], opts.semantics)
 
         F = mcta_bids(D, build_rows, opts.w1, opts.w2, busy)
@@ -91,13 +92,13 @@ def initial_assignment(initial: str, instance, host: HostEvaluation, opts: Decen
     return res, busy + res.busy
 
 
-def _initial_collisions(evaluation, host: HostEvaluation, phi, semantics: str) -> int:
+def _initial_collisions(evaluation: TrajectorySource | None, host: OwnPlanning, phi,
+                        semantics: str) -> int:
     """Colliding pairs among the initially assigned trajectories (a measurement, billed to no
-    robot): the gather ``A[i, phi_i, k, phi_k]`` when ``evaluation`` holds ``A``, else the
+    robot): ``A[i, phi_i, k, phi_k]`` when ``evaluation`` holds the conflict graph, else the
     host check."""
-    A = getattr(evaluation, "A", None)
-    if A is not None:
-        return int(np.triu(assignment_conflicts(np.asarray(A), phi), 1).sum())
+    if evaluation is not None and evaluation.has_conflict_graph:
+        return int(np.triu(np.asarray(evaluation.assignment_conflicts(phi)), 1).sum())
     paths = [host.path(i, int(j)) or () for i, j in enumerate(phi)]
     return len(collisions([p for p in paths if p], semantics))
 
@@ -112,9 +113,10 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
 
     Args:
       instance: the :class:`jaxmrta.Instance`.
-      evaluation: its :class:`jaxmrta.Evaluation` under ``options.semantics``, or ``None``:
-        only its ``A`` is read, for the measurement ``initial_collisions``; the robots plan
-        for themselves (the module docstring).
+      evaluation: its :class:`~jaxmrta.source.TrajectorySource` under
+        ``options.semantics``, or ``None``: only its conflict graph, when it holds one, is
+        read, for the measurement ``initial_collisions``; the robots plan for themselves
+        (the module docstring).
       options: :class:`DecentralOptions`, or a mapping / object with ``rcom``, ``semantics``
         and optionally ``allow_wait``, ``unsafe_rcom``, ``w1``, ``w2``, ``max_steps``.
       initial: ``"mdta"`` (bids 5.7), ``"mcta"`` (bids 5.6) or ``"random"`` (robot ``i`` takes
@@ -139,7 +141,7 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
     if initial != "random":
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)
-    host = HostEvaluation(instance.roadmap, instance.starts, instance.goals)
+    host = OwnPlanning(instance.roadmap, instance.starts, instance.goals)
     D = host.D
     counter = MessageCounter()
 

@@ -44,7 +44,7 @@ from ..paths.modify import (
     describe,
     evaluate_options,
 )
-from .trajectories import field_key
+from .planning import field_key
 
 
 class StepContext(PathContext):
@@ -57,13 +57,13 @@ class StepContext(PathContext):
     robot doing the work is :attr:`actor` (``None``: nobody is billed); every distance field
     (a breadth-first search, on the roadmap or a modified graph) and every trajectory it uses
     is billed to it once through ``host.charges``
-    (:class:`~jaxmrta.decentral.trajectories.PlanningCharges`): a piece first computed while
+    (:class:`~jaxmrta.decentral.planning.PlanningCharges`): a piece first computed while
     it was the actor is already in its timed work; one computed by the simulator or another
     robot is charged at the piece's measured cost.
 
     Args:
       neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.modify.PathContext`.
-      host: a :class:`~jaxmrta.decentral.trajectories.HostEvaluation` of the instance (the
+      host: a :class:`~jaxmrta.decentral.planning.OwnPlanning` of the instance (the
         unmodified roadmap's fields and trajectories, and the charges), or ``None``: every
         path by breadth-first search, nobody billed.
     """
