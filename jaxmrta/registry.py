@@ -199,7 +199,8 @@ register_method("brute-force", centralized.brute_force_method, label="brute forc
 # Decentralized methods (jaxmrta.decentral, imported when called)
 
 #: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
-DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps")
+DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "diameter_bound",
+                     "assignment", "auction_epsilon", "resolution")
 
 
 def _decentralized(initial: str) -> MethodFn:

@@ -91,8 +91,13 @@ from ..paths.modify import RobotState
 from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
-from .pairwise import StepContext, modify_pair, monitor_key
+from .pairwise import StepContext, improving_exchange, modify_pair, monitor_key
 from .planning import OwnPlanning
+
+#: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
+ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
+#: Local resolutions (:class:`DecentralOptions` ``resolution``).
+RESOLUTIONS: tuple[str, ...] = ("thesis", "swap")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,6 +117,14 @@ class DecentralOptions:
         Without ``allow_wait`` the run stops there; with it the fallback takes over.
       diameter_bound: the bound on the communication graph's diameter that the robots share,
         for CBAA's stopping rule (:mod:`.cbaa`); ``None``: the diameter at ``t = 0``.
+      assignment: the initial assignment's protocol: ``"cbaa"`` (the thesis's, Appendix
+        B.3) or ``"auction"`` (beyond the thesis: the distributed auction of
+        :func:`.cbaa.run_auction`, within ``N * auction_epsilon`` of the optimum of the bids).
+      auction_epsilon: the auction's bid increment ``epsilon``.
+      resolution: how neighbours resolve their plans: ``"thesis"`` (Algorithms 5-7 as
+        written) or ``"swap"`` (beyond the thesis: before Algorithm 7 two robots that meet
+        exchange goals when that shortens their summed distance on the roadmap,
+        :func:`improving_exchange`).
     """
 
     rcom: float
@@ -122,6 +135,17 @@ class DecentralOptions:
     w2: float | None = None
     max_steps: int | None = None
     diameter_bound: int | None = None
+    assignment: str = "cbaa"
+    auction_epsilon: float = 1.0
+    resolution: str = "thesis"
+
+    def __post_init__(self) -> None:
+        if self.assignment not in ASSIGNMENTS:
+            raise SolverError(f"unknown decentralized assignment {self.assignment!r}: use one "
+                              f"of {', '.join(ASSIGNMENTS)}")
+        if self.resolution not in RESOLUTIONS:
+            raise SolverError(f"unknown local resolution {self.resolution!r}: use one of "
+                              f"{', '.join(RESOLUTIONS)}")
 
     @classmethod
     def from_any(cls, options) -> DecentralOptions:
@@ -275,79 +299,9 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
         ctx.actor = i  # each robot plans its own initial trajectory
         robots.append(Robot(state=ctx.state(i, int(assignment[i])), trajectory=[int(s)]))
     ctx.actor = None
-    max_steps = opts.max_steps if opts.max_steps is not None else 10 * roadmap.n_vertices
-    counters = dict(goal_exchanges=0, edge_removals=0, gm_iterations=0, alg7_calls=0, waits=0,
-                    deferrals=0, fallback_step=-1, tswap_steps=0, tswap_swaps=0,
-                    tswap_rotations=0, tswap_moves=0)
-    budget = wait_budget(roadmap, opts)
-    seen: dict = {}
-    status, reason = Status.OK, ""
-
-    for r in robots:
-        if r.state.path is None:
-            status = Status.NO_COLLISION_FREE_PLAN
-            reason = f"robot {r.index} cannot reach its initial goal {r.state.goal}"
-        r.arrived = r.state.path is not None and r.at_goal()
-    t = 0
-    while status == Status.OK and not all(r.arrived for r in robots):
-        if t >= max_steps:
-            status, reason = Status.NO_COLLISION_FREE_PLAN, f"not every robot arrived within {max_steps} steps"
-            break
-        ctx.new_step()
-        # 1. Sense neighbourhoods; set update lists (Algorithm 5, line 1).
-        t0 = time.perf_counter()
-        present = [_present(r, opts) for r in robots]
-        sensed = neighbourhoods(roadmap.coords, [r.x for r in robots], present, opts.rcom)
-        share = (time.perf_counter() - t0) / max(1, sum(present))
-        for r in robots:
-            if not present[r.index]:
-                continue
-            t0 = time.perf_counter() - share
-            r.prev_comm_nbrs = r.comm_nbrs
-            r.comm_nbrs = sensed[r.index]
-            r.held = frozenset({monitor_key(r.state)})
-            r.waits_left = budget
-            r.update = (set((r.comm_nbrs - r.prev_comm_nbrs) | (r.deferred & r.comm_nbrs))
-                        if _movable(r, opts) else set())
-            r.deferred = set()
-            r.busy += time.perf_counter() - t0
-        key = tuple((r.state.path, r.state.goal, len(r.state.removed), r.arrived, r.comm_nbrs,
-                     frozenset(r.update)) for r in robots)
-        if key in seen:
-            status = Status.NO_COLLISION_FREE_PLAN
-            reason = f"livelock: at step {t} the system is back in its state of step {seen[key]}"
-            break
-        seen[key] = t
-        # 2. Work through the update lists in synchronous sub-rounds (Algorithms 5, 6, 7).
-        while status == Status.OK and any(r.update for r in robots):
-            for r in robots:
-                if not r.update:
-                    continue
-                k = min(r.update)
-                r.update.discard(k)
-                failure = _meet(r, robots[k], ctx, opts, counter, counters)
-                if failure and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
-                                                                        ctx):
-                    r.deferred.add(k)
-                    counters["deferrals"] += 1
-                elif failure:
-                    status = Status.NO_COLLISION_FREE_PLAN
-                    reason = f"robots {r.index} and {k} at step {t}: {failure}"
-                    break
-        if status != Status.OK:
-            break
-        # 3. Move one step.  An exchange may have given a robot the goal it stands on, or
-        #    (parked, with waits) sent it on again.
-        for r in robots:
-            if r.arrived and r.at_goal():
-                continue
-            t0 = time.perf_counter()
-            if not r.at_goal():
-                r.step(t)
-            r.arrived = r.at_goal()
-            r.busy += time.perf_counter() - t0
-        t += 1
-
+    counters = dict.fromkeys(COUNTERS, 0)
+    counters["fallback_step"] = -1
+    t, status, reason = _run_steps(robots, ctx, instance, opts, counter, counters)
     stuck = ""
     if status != Status.OK and opts.allow_wait:
         why = _fallback(robots, t, instance, opts, counter, counters)
@@ -356,19 +310,123 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
         else:
             status, reason, stuck = Status.OK, "", reason
             t = max([t] + [len(r.trajectory) - 1 for r in robots])
-    paths = [list(r.trajectory) for r in robots]
-    if status != Status.OK:
-        for r, p in zip(robots, paths, strict=True):
-            rest = r.state.path
-            if rest is None:
-                rest = ctx.state(r.index, r.state.goal, frozenset(), vertex=r.x).path
-            if rest is not None and len(rest) > 1:  # else at its goal, or its goal lies in
-                p.extend([r.x] * (t + 1 - len(p)))  # another component of the roadmap
-                p.extend(rest[1:])
+    paths = _realized_paths(robots, ctx, t, completed=status != Status.OK)
     assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
     busy = np.array([r.busy for r in robots]) + (ctx.charges.charges - billed_before)
     return Execution(assignment=assignment, paths=paths, steps=t, status=status, reason=reason,
                      counters=counters, busy=busy, stuck=stuck)
+
+
+#: The counters of :attr:`Execution.counters`.
+COUNTERS: tuple[str, ...] = (
+    "goal_exchanges", "improving_exchanges", "edge_removals", "gm_iterations", "alg7_calls",
+    "waits", "deferrals", "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations",
+    "tswap_moves",
+)
+
+
+def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralOptions,
+               counter: MessageCounter, counters: dict) -> tuple[int, str, str]:
+    """The time steps of graph modification (the module docstring's 1-3) until every robot
+    has arrived or the run stops; returns ``(t, status, reason)``."""
+    max_steps = opts.max_steps if opts.max_steps is not None else 10 * instance.roadmap.n_vertices
+    seen: dict = {}
+    for r in robots:
+        r.arrived = r.state.path is not None and r.at_goal()
+    for r in robots:
+        if r.state.path is None:
+            return 0, Status.NO_COLLISION_FREE_PLAN, (
+                f"robot {r.index} cannot reach its initial goal {r.state.goal}")
+    t = 0
+    while not all(r.arrived for r in robots):
+        if t >= max_steps:
+            return t, Status.NO_COLLISION_FREE_PLAN, (
+                f"not every robot arrived within {max_steps} steps")
+        ctx.new_step()
+        _sense(robots, instance.roadmap, opts)
+        key = tuple((r.state.path, r.state.goal, len(r.state.removed), r.arrived, r.comm_nbrs,
+                     frozenset(r.update)) for r in robots)
+        if key in seen:
+            return t, Status.NO_COLLISION_FREE_PLAN, (
+                f"livelock: at step {t} the system is back in its state of step {seen[key]}")
+        seen[key] = t
+        failure = _work_update_lists(robots, ctx, opts, counter, counters)
+        if failure:
+            return t, Status.NO_COLLISION_FREE_PLAN, f"{failure[0]} at step {t}: {failure[1]}"
+        _move(robots, t)
+        t += 1
+    return t, Status.OK, ""
+
+
+def _sense(robots: list[Robot], roadmap, opts: DecentralOptions) -> None:
+    """Step 1: every present robot senses ``N_i(t)`` and sets its update list (Algorithm 5,
+    line 1); one KD-tree query for all, its time shared equally."""
+    t0 = time.perf_counter()
+    present = [_present(r, opts) for r in robots]
+    sensed = neighbourhoods(roadmap.coords, [r.x for r in robots], present, opts.rcom)
+    share = (time.perf_counter() - t0) / max(1, sum(present))
+    budget = wait_budget(roadmap, opts)
+    for r in robots:
+        if not present[r.index]:
+            continue
+        t0 = time.perf_counter() - share
+        r.prev_comm_nbrs = r.comm_nbrs
+        r.comm_nbrs = sensed[r.index]
+        r.held = frozenset({monitor_key(r.state)})
+        r.waits_left = budget
+        r.update = (set((r.comm_nbrs - r.prev_comm_nbrs) | (r.deferred & r.comm_nbrs))
+                    if _movable(r, opts) else set())
+        r.deferred = set()
+        r.busy += time.perf_counter() - t0
+
+
+def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOptions,
+                       counter: MessageCounter, counters: dict) -> tuple | None:
+    """Step 2: synchronous sub-rounds until every update list is empty (Algorithms 5, 6, 7);
+    ``None``, or ``("robots i and k", reason)`` for the pair that ends the run."""
+    while any(r.update for r in robots):
+        for r in robots:
+            if not r.update:
+                continue
+            k = min(r.update)
+            r.update.discard(k)
+            failure = _meet(r, robots[k], ctx, opts, counter, counters)
+            if failure and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
+                                                                    ctx):
+                r.deferred.add(k)
+                counters["deferrals"] += 1
+            elif failure:
+                return (f"robots {r.index} and {k}", failure)
+    return None
+
+
+def _move(robots: list[Robot], t: int) -> None:
+    """Step 3: every robot not at its goal moves one step.  An exchange may have given a
+    robot the goal it stands on, or (parked, with waits) sent it on again."""
+    for r in robots:
+        if r.arrived and r.at_goal():
+            continue
+        t0 = time.perf_counter()
+        if not r.at_goal():
+            r.step(t)
+        r.arrived = r.at_goal()
+        r.busy += time.perf_counter() - t0
+
+
+def _realized_paths(robots: list[Robot], ctx: StepContext, t: int, completed: bool) -> list:
+    """The realized trajectories; when the run failed (``completed``) each is completed by its
+    remaining plan (or its canonical path from where it stands)."""
+    paths = [list(r.trajectory) for r in robots]
+    if not completed:
+        return paths
+    for r, p in zip(robots, paths, strict=True):
+        rest = r.state.path
+        if rest is None:
+            rest = ctx.state(r.index, r.state.goal, frozenset(), vertex=r.x).path
+        if rest is not None and len(rest) > 1:  # else at its goal, or its goal lies in
+            p.extend([r.x] * (t + 1 - len(p)))  # another component of the roadmap
+            p.extend(rest[1:])
+    return paths
 
 
 def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
@@ -418,6 +476,33 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
     return ""
 
 
+def _resolve(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions, counters: dict):
+    """Robot ``i``'s decision for the pair: Algorithm 7 on the pair's states, after an
+    improving exchange under ``resolution="swap"`` (kept only if Algorithm 7 then resolves
+    the exchanged pair).  Returns ``(PairOutcome, exchanged)``."""
+    kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
+              waits=(ri.waits_left, rk.waits_left))
+    if opts.resolution == "swap" and all(kw["movable"]):
+        swapped = improving_exchange(ctx, ri.state, rk.state, kw["held"])
+        if swapped is not None:
+            out = modify_pair(ctx, *swapped, **kw)
+            _tally(out, counters)
+            if out.ok:
+                counters["improving_exchanges"] += 1
+                return out, True
+    out = modify_pair(ctx, ri.state, rk.state, **kw)
+    _tally(out, counters)
+    return out, False
+
+
+def _tally(out, counters: dict) -> None:
+    counters["alg7_calls"] += 1
+    counters["gm_iterations"] += len(out.applied)
+    counters["goal_exchanges"] += sum(o.swap for o in out.applied)
+    counters["edge_removals"] += sum(o.modify is not None and not o.wait for o in out.applied)
+    counters["waits"] += out.waits_i + out.waits_k
+
+
 def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
           counter: MessageCounter, counters: dict) -> str:
     """Robot ``i`` works on ``k`` from its update list; returns a failure reason or ``""``."""
@@ -425,14 +510,7 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
     ctx.actor = ri.index
     counter.send("state_request")
     counter.send("state_reply")
-    out = modify_pair(ctx, ri.state, rk.state, movable=(_movable(ri, opts), _movable(rk, opts)),
-                      held=(ri.held, rk.held), waits=(ri.waits_left, rk.waits_left))
-    counters["alg7_calls"] += 1
-    counters["gm_iterations"] += len(out.applied)
-    counters["goal_exchanges"] += sum(o.swap for o in out.applied)
-    counters["edge_removals"] += sum(o.modify is not None and not o.wait
-                                     for o in out.applied)
-    counters["waits"] += out.waits_i + out.waits_k
+    out, exchanged = _resolve(ri, rk, ctx, opts, counters)
     if not out.ok:
         ri.busy += time.perf_counter() - t0
         ctx.actor = None
@@ -446,7 +524,7 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
             counter.send("wait_send")
     ri.state, ri.held = out.i, out.held_i
     ri.waits_left -= out.waits_i
-    if out.changed:  # p* != 1 (Algorithm 5, line 7)
+    if out.changed or exchanged:  # p* != 1 (Algorithm 5, line 7), or a new goal
         ri.update = set(ri.comm_nbrs) - {rk.index}
     t1 = time.perf_counter()
     ri.busy += t1 - t0

@@ -35,7 +35,15 @@ from ..paths.graphs import collisions
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
 from ..status import Status
-from .cbaa import CBAAResult, local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
+from .cbaa import (
+    CBAAResult,
+    local_conflict_rows,
+    mcta_bids,
+    mdta_bids,
+    random_assignment,
+    run_auction,
+    run_cbaa,
+)
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
 from .execution import DecentralOptions, simulate
 from .planning import OwnPlanning
@@ -88,7 +96,11 @@ def initial_assignment(initial: str, instance, host: OwnPlanning, opts: Decentra
         busy += host.charges.charges - before
     else:
         raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
-    res = run_cbaa(F, comm_nbrs, counter, diameter_bound=opts.diameter_bound)
+    if opts.assignment == "auction":
+        res = run_auction(F, comm_nbrs, counter, epsilon=opts.auction_epsilon,
+                          diameter_bound=opts.diameter_bound)
+    else:
+        res = run_cbaa(F, comm_nbrs, counter, diameter_bound=opts.diameter_bound)
     return res, busy + res.busy
 
 

@@ -178,6 +178,34 @@ def postpones(ctx: PathContext, c, col) -> bool:
     return nxt is not None and nxt.time <= col.time + 1
 
 
+def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
+                       held: tuple[frozenset, frozenset]) -> tuple[RobotState, RobotState] | None:
+    """The exchange of ``resolution="swap"`` (beyond the thesis): robots ``i`` and ``k``
+    exchange goals when that strictly lowers ``d(x_i, g_(f_i)) + d(x_k, g_(f_k))`` on the
+    unmodified roadmap (a 2-opt step of the assignment, decided by robot ``i`` from the state
+    it received), each replanned canonically on the roadmap (its removed edges served its old
+    goal).  Returns the exchanged states, or ``None`` when the exchange is not shorter, leaves
+    a robot without a path, or would return a robot to a state held earlier in this step
+    (the exchange monitor, so a step still ends: every exchange lowers the summed distance or
+    moves a robot to a state it has not held).
+    """
+    if si.path is None or sk.path is None:
+        return None
+
+    def d(s: RobotState, goal: int) -> int:
+        return int(ctx.distances(goal, frozenset())[s.vertex])
+
+    if d(si, sk.goal) + d(sk, si.goal) >= d(si, si.goal) + d(sk, sk.goal):
+        return None
+    if (sk.goal, 0) in held[0] or (si.goal, 0) in held[1]:
+        return None
+    a = ctx.state(si.robot, sk.goal, frozenset(), si.vertex)
+    b = ctx.state(sk.robot, si.goal, frozenset(), sk.vertex)
+    if a.path is None or b.path is None:
+        return None
+    return a, b
+
+
 def deferrable(si: RobotState, sk: RobotState, ctx: PathContext) -> bool:
     """Whether a pair that Algorithm 7 could not resolve may wait for the next step: its plans
     (unchanged by the failed run) first collide two or more steps ahead, so not during the
