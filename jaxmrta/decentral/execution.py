@@ -91,7 +91,7 @@ from ..paths.modify import RobotState
 from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
-from .pairwise import StepContext, improving_exchange, modify_pair, monitor_key
+from .pairwise import StepContext, improving_exchange, modify_pair, monitor_key, pair_waits
 from .planning import OwnPlanning
 
 #: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
@@ -124,7 +124,8 @@ class DecentralOptions:
       resolution: how neighbours resolve their plans: ``"thesis"`` (Algorithms 5-7 as
         written) or ``"swap"`` (beyond the thesis: before Algorithm 7 two robots that meet
         exchange goals when that shortens their summed distance on the roadmap,
-        :func:`improving_exchange`).
+        :func:`.pairwise.improving_exchange`; where Algorithm 7 gives up, one of the pair
+        waits until the other has passed, :func:`.pairwise.pair_waits`).
     """
 
     rcom: float
@@ -319,7 +320,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
 
 #: The counters of :attr:`Execution.counters`.
 COUNTERS: tuple[str, ...] = (
-    "goal_exchanges", "improving_exchanges", "edge_removals", "gm_iterations", "alg7_calls",
+    "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations", "alg7_calls",
     "waits", "deferrals", "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations",
     "tswap_moves",
 )
@@ -477,9 +478,10 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
 
 
 def _resolve(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions, counters: dict):
-    """Robot ``i``'s decision for the pair: Algorithm 7 on the pair's states, after an
-    improving exchange under ``resolution="swap"`` (kept only if Algorithm 7 then resolves
-    the exchanged pair).  Returns ``(PairOutcome, exchanged)``."""
+    """Robot ``i``'s decision for the pair: Algorithm 7 on the pair's states; under
+    ``resolution="swap"`` after an improving exchange (kept only if Algorithm 7 then resolves
+    the exchanged pair), and where Algorithm 7 gives up, the pair's waits
+    (:func:`.pairwise.pair_waits`).  Returns ``(PairOutcome, exchanged)``."""
     kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
               waits=(ri.waits_left, rk.waits_left))
     if opts.resolution == "swap" and all(kw["movable"]):
@@ -492,6 +494,12 @@ def _resolve(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions, cou
                 return out, True
     out = modify_pair(ctx, ri.state, rk.state, **kw)
     _tally(out, counters)
+    if not out.ok and opts.resolution == "swap":
+        waited = pair_waits(ctx, ri.state, rk.state, **kw)
+        if waited is not None:
+            counters["pair_waits"] += 1
+            counters["waits"] += waited.waits_i + waited.waits_k
+            return waited, False
     return out, False
 
 

@@ -206,6 +206,39 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
     return a, b
 
 
+def pair_waits(ctx: PathContext, si: RobotState, sk: RobotState, *,
+               movable: tuple[bool, bool], held: tuple[frozenset, frozenset],
+               waits: tuple[int, int]) -> PairOutcome | None:
+    """The waits of ``resolution="swap"`` when Algorithm 7 gives up (beyond the thesis): one
+    robot of the pair waits ``w`` steps on the vertex it holds just before the pair's first
+    collision, the smallest ``w`` (within its wait budget) after which the pair's plans do not
+    collide at all; of the two robots the one whose waits give the lower ``J`` (summed arrival
+    times; ties to robot ``i``).  Decided by robot ``i`` from the states it holds; ``None``
+    when neither robot can.
+    """
+    col = ctx.first_collision(si, sk)
+    if col is None or si.path is None or sk.path is None:
+        return None
+    best = None
+    for who, (s, other) in enumerate(((si, sk), (sk, si))):
+        t = col.time
+        if not movable[who] or t < 1 or t > len(s.path) - 1:
+            continue
+        for w in range(1, min(waits[who], len(s.path) + len(other.path)) + 1):
+            p = (*s.path[:t], *[s.path[t - 1]] * w, *s.path[t:])
+            new = RobotState(s.robot, s.vertex, s.goal, s.removed, p)
+            a, b = (new, sk) if who == 0 else (si, new)
+            if ctx.first_collision(a, b) is None:
+                if best is None or a.length + b.length < best[0]:
+                    best = (a.length + b.length, who, w, a, b)
+                break
+    if best is None:
+        return None
+    _, who, w, a, b = best
+    return PairOutcome(a, b, held[0] | {monitor_key(a)}, held[1] | {monitor_key(b)},
+                       (WAIT_OPTIONS[who],) * w, "", w if who == 0 else 0, w if who == 1 else 0)
+
+
 def deferrable(si: RobotState, sk: RobotState, ctx: PathContext) -> bool:
     """Whether a pair that Algorithm 7 could not resolve may wait for the next step: its plans
     (unchanged by the failed run) first collide two or more steps ahead, so not during the

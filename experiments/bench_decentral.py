@@ -1,0 +1,179 @@
+"""The decentralized methods at field sizes: dec-mdta+gm as the thesis runs it and with the
+options beyond it, beside the centralized mdta+gm and TSWAP, under "stay" with waits.
+
+    .venv/bin/python experiments/bench_decentral.py [--cases MAP:N ...] [--variants V ...]
+        [--out rows.jsonl]
+    .venv/bin/python experiments/bench_decentral.py --report rows.jsonl   # the markdown table
+
+Instances: on each MovingAI map (``/work/shared/maps`` or ``experiments/maps``), ``N``
+distinct random starts and goals in the largest connected component, from ``numpy`` seed 0
+(``bench_scale.random_agents``: the same draw as ``bench_scale.py``).  ``R_com`` = the longest
+edge of the Euclidean minimum spanning tree of the starts, at least 2
+(``bench_scale.connecting_rcom``).  ``LB`` = the Hungarian optimum of the distances.
+
+Variants (each one ``jaxmrta.solve`` call under ``semantics="stay"``, ``allow_wait=True``):
+
+* ``thesis``: ``dec-mdta+gm``, CBAA and Algorithms 5-7 (the defaults);
+* ``auction``: ``assignment="auction"`` (the distributed auction, ``epsilon = 1``);
+* ``swap``: ``resolution="swap"`` (improving goal exchanges between robots that meet);
+* ``auction+swap``: both;
+* ``mdta+gm``: the centralized method, for reference;
+* ``tswap``: TSWAP (``jaxmrta.paths.tswap``) from the Hungarian assignment, the field's local
+  rule, for reference (pymapf's LaCAM and PIBT when ``pymapf`` is installed: ``lacam``,
+  ``pibt``).
+
+Columns: wall time of the call, status, SoC/LB (sum over robots of the arrival time, waits
+included, over LB), validity by ``jaxmrta.check_plan`` and by ``bench_scale.check`` (the
+scripts' own Definition 1 check), CBAA (or auction) rounds and the communication graph's
+diameter at ``t = 0``, messages in all and per robot, whether the complete fallback ran.
+Each solve runs in this process, one after another; the load average is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+from bench_scale import check, connecting_rcom, hungarian, random_agents  # noqa: E402
+
+MAP_DIRS = ("/work/shared/maps", os.path.join(HERE, "maps"))
+CASES = ("random-32-32-10:200", "random-32-32-10:400", "room-32-32-4:200", "room-32-32-4:400",
+         "warehouse-10-20-10-2-1:200", "warehouse-10-20-10-2-1:400")
+VARIANTS = {
+    "thesis": {},
+    "auction": {"assignment": "auction"},
+    "swap": {"resolution": "swap"},
+    "auction+swap": {"assignment": "auction", "resolution": "swap"},
+}
+REFERENCES = ("mdta+gm", "tswap", "lacam", "pibt")
+
+
+def map_path(name: str) -> str:
+    for d in MAP_DIRS:
+        p = os.path.join(d, f"{name}.map")
+        if os.path.exists(p):
+            return p
+    raise SystemExit(f"no map {name}.map in {', '.join(MAP_DIRS)}")
+
+
+def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom: float) -> dict:
+    from jaxmrta import check_plan, solve
+    from jaxmrta.decentral.cbaa import diameter
+    from jaxmrta.decentral.comm import neighbourhoods
+
+    t0 = time.perf_counter()
+    if variant in VARIANTS:
+        plan = solve(instance, "dec-mdta+gm", semantics="stay", allow_wait=True, rcom=rcom,
+                     **VARIANTS[variant])
+    elif variant == "mdta+gm":
+        plan = solve(instance, "mdta+gm", semantics="stay", allow_wait=True)
+    else:
+        return run_peer(instance, roadmap, starts, goals, phi, lower, variant)
+    wall = time.perf_counter() - t0
+    paths = [list(p) for p in plan.paths]
+    soc = sum(len(p) - 1 for p in paths)
+    ok, problem = check_plan(instance, plan)
+    own = check(roadmap, starts, goals, list(plan.assignment), paths, "stay")
+    s = plan.stats
+    row = {"wall": wall, "status": str(plan.status), "ratio": soc / lower, "check_plan": bool(ok),
+           "valid": own == "", "problem": own or problem}
+    if variant in VARIANTS:
+        N = len(starts)
+        nbrs = neighbourhoods(roadmap.coords, starts, [True] * N, rcom)
+        row.update(rounds=s["cbaa_rounds"], converged=s["cbaa_converged"],
+                   diameter=diameter(nbrs), messages=s["messages"],
+                   per_robot=s["messages"] / N, fallback=s["fallback_step"] >= 0,
+                   execution_time=s["execution_time"],
+                   initial_ratio=s["initial_total_distance"] / lower,
+                   improving_exchanges=s.get("improving_exchanges", 0))
+    return row
+
+
+def run_peer(instance, roadmap, starts, goals, phi, lower, variant: str) -> dict:
+    from jaxmrta import check_plan
+    from jaxmrta.paths.complete import neighbour_lists, tswap
+    from jaxmrta.paths.graphs import distances_from_goals
+
+    t0 = time.perf_counter()
+    if variant == "tswap":
+        out = tswap(neighbour_lists(roadmap), starts, goals, phi,
+                    distances_from_goals(roadmap, goals))
+        if out is None:
+            return {"status": "no plan (step bound)"}
+        phi_out, paths = list(out[0]), [list(p) for p in out[1]]
+    else:
+        try:
+            import pymapf  # noqa: F401
+            from bench_scale import _pymapf_plan
+        except ImportError:
+            return {"status": "not run (pymapf not installed)"}
+        paths = _pymapf_plan(roadmap, starts, goals, phi, variant, 60.0)
+        if paths is None:
+            return {"status": "no solution"}
+        phi_out = phi
+    wall = time.perf_counter() - t0
+    own = check(roadmap, starts, goals, phi_out, paths, "stay")
+    ok, problem = check_plan(instance, {"assignment": phi_out, "paths": paths}, "stay")
+    return {"wall": wall, "status": "ok", "ratio": sum(len(p) - 1 for p in paths) / lower,
+            "check_plan": bool(ok), "valid": own == "", "problem": own or problem}
+
+
+def report(rows: list[dict]) -> str:
+    out = ["| map | N | R_com | method | time s | status | SoC/LB | valid (own / check_plan) | "
+           "initial/LB | rounds (converged) | diameter | messages | per robot | fallback |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        def f(key, fmt):
+            return fmt % r[key] if r.get(key) is not None else "-"
+        valid = f"{r['valid']} / {r['check_plan']}" if "valid" in r else "-"
+        rounds = f"{r['rounds']} ({r['converged']})" if "rounds" in r else "-"
+        out.append(f"| {r['map']} | {r['N']} | {r['rcom']:.2f} | {r['variant']} | "
+                   f"{f('wall', '%.1f')} | {r['status']} | {f('ratio', '%.3f')} | {valid} | "
+                   f"{f('initial_ratio', '%.3f')} | {rounds} | {f('diameter', '%d')} | "
+                   f"{f('messages', '%d')} | {f('per_robot', '%.0f')} | "
+                   f"{r['fallback'] if 'fallback' in r else '-'} |")
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="*", default=list(CASES))
+    ap.add_argument("--variants", nargs="*", default=[*VARIANTS, *REFERENCES])
+    ap.add_argument("--out")
+    ap.add_argument("--report")
+    args = ap.parse_args()
+    if args.report:
+        with open(args.report) as f:
+            print(report([json.loads(line) for line in f if line.strip()]))
+        return
+    from jaxmrta import make_instance
+    from jaxmrta.roadmap import from_movingai
+
+    print(f"# load average {os.getloadavg()}", flush=True)
+    for case in args.cases:
+        name, N = case.split(":")
+        N = int(N)
+        roadmap = from_movingai(map_path(name))
+        starts, goals = random_agents(roadmap, N)
+        phi, lower = hungarian(roadmap, starts, goals)
+        rcom = connecting_rcom(roadmap, starts)
+        instance = make_instance(roadmap, starts, goals)
+        for variant in args.variants:
+            r = run_variant(instance, roadmap, starts, goals, phi, lower, variant, rcom)
+            r.update(map=name, N=N, rcom=rcom, variant=variant)
+            if args.out:
+                with open(args.out, "a") as f:
+                    f.write(json.dumps(r) + "\n")
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
+                              for k, v in r.items()}), flush=True)
+    print(f"# load average {os.getloadavg()}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
