@@ -128,9 +128,12 @@ def report(rows: list[dict]) -> str:
     out = ["| map | N | R_com | method | time s | status | SoC/LB | valid (own / check_plan) | "
            "initial/LB | rounds (converged) | diameter | messages | per robot | fallback |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    def cell(r, key, fmt):
+        return fmt % r[key] if r.get(key) is not None else "-"
+
     for r in rows:
-        def f(key, fmt):
-            return fmt % r[key] if r.get(key) is not None else "-"
+        def f(key, fmt, r=r):
+            return cell(r, key, fmt)
         valid = f"{r['valid']} / {r['check_plan']}" if "valid" in r else "-"
         rounds = f"{r['rounds']} ({r['converged']})" if "rounds" in r else "-"
         out.append(f"| {r['map']} | {r['N']} | {r['rcom']:.2f} | {r['variant']} | "

@@ -90,8 +90,9 @@ def test_charges_bill_each_robot_once_at_the_recorded_cost():
 
 def test_step_context_bills_the_fields_a_robot_uses():
     """Robot 0 extracts its own trajectory: it pays goal 0's field (the extraction is its own
-    timed work); robot 1 reading the same trajectory pays the field and the extraction; a field on a modified graph computed while
-    robot 0 is the actor costs robot 0 nothing more, robot 1 its measured cost."""
+    timed work); robot 1 reading the same trajectory pays the field and the extraction; a
+    field on a modified graph computed while robot 0 is the actor costs robot 0 nothing more,
+    robot 1 its measured cost."""
     r = grid(3, 4)
     instance = make_instance(r, [0, 11], [3, 8])
     own = OwnPlanning(r, instance.starts, instance.goals)

@@ -3,23 +3,29 @@ and per-step local graph modification (Algorithms 5, 6, 7).
 
 Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
 (Algorithms 10, 11 and the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
-robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback) and :mod:`.methods`
-(the methods of Figure 5.1).  The candidate trajectories the methods read come from a
+robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.planning`
+(the robots' own distances and trajectories, and what each pays for them) and
+:mod:`.methods` (the methods of Figure 5.1).  The candidate trajectories the methods read come from a
 :class:`~jaxmrta.source.TrajectorySource`.
 
 The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
-:func:`solve_decentralized` with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``.
+:func:`solve_decentralized` with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``.  Two
+options go beyond the thesis (:class:`DecentralOptions`): ``assignment="auction"`` (a
+distributed auction instead of CBAA's greedy consensus) and ``resolution="swap"`` (improving
+goal exchanges and pair-chosen waits beside Algorithm 7); the defaults are the thesis's.
 """
 
 from ..errors import DisconnectedError as DisconnectedError
 from ..errors import RcomError as RcomError
 from .cbaa import CBAAResult as CBAAResult
 from .cbaa import default_w2 as default_w2
+from .cbaa import diameter as diameter
 from .cbaa import expected_collisions as expected_collisions
 from .cbaa import local_conflict_rows as local_conflict_rows
 from .cbaa import mcta_bids as mcta_bids
 from .cbaa import mdta_bids as mdta_bids
 from .cbaa import random_assignment as random_assignment
+from .cbaa import run_auction as run_auction
 from .cbaa import run_cbaa as run_cbaa
 from .comm import CARRIED as CARRIED
 from .comm import MESSAGE_KINDS as MESSAGE_KINDS
@@ -38,3 +44,5 @@ from .execution import simulate as simulate
 from .methods import INITIALS as INITIALS
 from .methods import solve_decentralized as solve_decentralized
 from .pairwise import modify_pair as modify_pair
+from .planning import OwnPlanning as OwnPlanning
+from .planning import PlanningCharges as PlanningCharges

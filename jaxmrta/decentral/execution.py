@@ -48,6 +48,17 @@ Algorithm 7 puts the other back in its update list at the next step (if still a 
 A ``state_reply`` carries the sender's wait schedule with its state, and a ``wait_send`` the
 schedule that robot ``i`` decided for ``k`` (option 8) when ``k`` cannot derive it.
 
+Beyond the thesis, ``resolution="swap"`` (:func:`_resolve`): before Algorithm 7 robot ``i``
+exchanges goals with ``k`` when that strictly lowers their summed distance on the roadmap
+(:func:`.pairwise.improving_exchange`, a 2-opt step of the assignment; the exchanged pair then
+goes through Algorithm 7, and the exchange is kept only if that resolves it), and where
+Algorithm 7 gives up, one of the pair waits until the other has passed
+(:func:`.pairwise.pair_waits`).  Both are decided by robot ``i`` from the state it received and
+travel on the same ``graph_send`` (and ``wait_send``): no new message kind.  Both keep a step
+finite: an improving exchange lowers the summed distance and is refused by the exchange
+monitor when it would return a robot to a state held earlier in the step; pair waits spend
+the wait budget.
+
 The complete fallback (``allow_wait=True``, both semantics; :func:`_fallback`).  Where the run
 would stop with ``"no_collision_free_plan"`` (a pair resolved neither now nor by deferral, a
 livelock, or ``max_steps``) it switches, at that step ``t``, to TSWAP
