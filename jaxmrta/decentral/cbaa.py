@@ -208,36 +208,37 @@ def _auction(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
     z[b, J] = b
 
 
-def _consensus(receivers: np.ndarray, ks: np.ndarray, changed: np.ndarray, y_prev: np.ndarray,
-               z_prev: np.ndarray, y: np.ndarray, zkey: np.ndarray) -> None:
-    """Algorithm 11 for the robots ``receivers``, in place, from the entries that ``changed``
-    since the previous round's consensus.
+def _consensus(receivers: np.ndarray, ks: np.ndarray, k_idx: np.ndarray, j_idx: np.ndarray,
+               y: np.ndarray, zkey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 11 for the robots marked in ``receivers`` (``bool[N]``), in place, from the
+    entries ``(k_idx, j_idx)`` that changed in the lists since the previous round's
+    consensus; returns the entries ``(i, j)`` that it changed.
 
     Robot ``i`` sets, per goal, ``(y_ij, z_ij)`` to the lowest over itself and its neighbours
     ``ks[i]`` (``int[N, K+1]``, padded with itself) of ``(y_kj, z_kj)`` in the lists they hold
-    after this round's auction (``y_prev``; ``zkey`` holds ``z`` with ``N`` for no robot: the
-    lowest bid, ties to the lower bidder).  Every list only falls in that order, and ``y_i``
-    is already the lowest of the unchanged entries, so the lowest of ``y_i`` and the changed
-    entries (``changed``: ``bool[N, N]``, ``(k, j)`` changed) is the same result.
+    after this round's auction (``zkey`` holds ``z`` with ``N`` for no robot: the lowest bid,
+    ties to the lower bidder).  Every list only falls in that order, and ``y_i`` is already
+    the lowest of the unchanged entries, so the lowest of ``y_i`` and the changed entries is
+    the same result.  The changed values are read before any is written (synchronous).
     """
     N = y.shape[1]
-    k_idx, j_idx = np.nonzero(changed)
     if not len(k_idx):
-        return
+        return k_idx, j_idx
     I = ks[k_idx].ravel()
     J = np.repeat(j_idx, ks.shape[1])
-    V = np.repeat(y_prev[k_idx, j_idx], ks.shape[1])
-    Z = np.repeat(z_prev[k_idx, j_idx], ks.shape[1])
-    take = np.zeros(N, dtype=bool)
-    take[receivers] = True
-    keep = take[I]
+    V = np.repeat(y[k_idx, j_idx], ks.shape[1])
+    Z = np.repeat(zkey[k_idx, j_idx], ks.shape[1])
+    keep = receivers[I]
     I, J, V, Z = I[keep], J[keep], V[keep], Z[keep]
-    old = y[I, J]
+    old_y, old_z = y[I, J], zkey[I, J]
     np.minimum.at(y, (I, J), V)
     new = y[I, J]
-    zkey[I[new < old], J[new < old]] = N  # a lower bid: its bidder replaces the old one
+    zkey[I[new < old_y], J[new < old_y]] = N  # a lower bid: its bidder replaces the old one
     hit = V == new
     np.minimum.at(zkey, (I[hit], J[hit]), Z[hit])
+    moved = (new != old_y) | (zkey[I, J] != old_z)
+    flat = np.unique(I[moved] * N + J[moved])  # each changed entry once
+    return flat // N, flat % N
 
 
 def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
@@ -339,31 +340,33 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
     unchanged = np.zeros(N, dtype=np.int64)  # rounds since robot i's lists last changed
     stopped = np.zeros(N, dtype=np.int64)  # 0 while active, else the round it stopped
     converged = 0
-    y_last, z_last = y.copy(), zkey.copy()  # the post-auction lists of the previous round
+    pending = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)  # last consensus's
     for rounds in range(1, max_rounds + 1):
         active = np.flatnonzero(stopped == 0)
-        y_start, z_start = y.copy(), zkey.copy()
         t0 = time.perf_counter()
         bidders = active[held[active] == NO_ROBOT]
         if len(bidders):
             bid(bidders, F, y, zkey, held)
+        placed = bidders[held[bidders] != NO_ROBOT]
         t1 = time.perf_counter()
         busy[bidders] += (t1 - t0) / max(1, len(bidders))
-        changed = (y != y_last) | (zkey != z_last)
-        y_last, z_last = y.copy(), zkey.copy()  # synchronous: everyone's post-auction lists
         if counter is not None:
             counter.send("cbaa_bid", int(degree[active].sum()))
             counter.send("cbaa_winner", int(degree[active].sum()))
-        _consensus(active, ks, changed, y_last, z_last, y, zkey)
+        # Synchronous: the lists changed since the last consensus (its changes, then the bids).
+        k_idx = np.concatenate([pending[0], placed])
+        j_idx = np.concatenate([pending[1], held[placed]])
+        pending = _consensus(stopped == 0, ks, k_idx, j_idx, y, zkey)
         h = held[active]
         lost = (h != NO_ROBOT) & (zkey[active, np.maximum(h, 0)] != active)
         held[active[lost]] = NO_ROBOT
-        same = (y[active] == y_start[active]).all(axis=1) & \
-            (zkey[active] == z_start[active]).all(axis=1)
-        unchanged[active] = np.where(same, unchanged[active] + 1, 0)
+        moved = np.zeros(N, dtype=bool)
+        moved[placed] = True
+        moved[pending[0]] = True
+        unchanged[active] = np.where(moved[active], 0, unchanged[active] + 1)
         stopped[active[(unchanged[active] >= 2 * D) & (held[active] != NO_ROBOT)]] = rounds
         busy[active] += (time.perf_counter() - t1) / len(active)
-        if not same.all():
+        if moved.any():
             converged = rounds
         if (stopped > 0).all():
             if len(set(held.tolist())) != N:
