@@ -73,10 +73,10 @@ def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status
     elif method == "rmcta":
         from .kernels.relaxed import max_conflict_pairs, relaxed_mcta
 
-        A = np.asarray(evaluation.A, dtype=bool)
+        bits = np.asarray(evaluation.bits)  # the kernel reads the packed graph itself
         phi0 = solve_mdta(D)
-        phi, n_collisions, _ = relaxed_mcta(D, A, phi0.astype(np.int32),
-                                            max_pairs=max_conflict_pairs(A),
+        phi, n_collisions, _ = relaxed_mcta(D, bits, phi0.astype(np.int32),
+                                            max_pairs=max_conflict_pairs(bits),
                                             steps=int(options.get("relaxed_steps") or 150))
         phi = np.asarray(phi, dtype=np.int64)
         stats.update(relaxed_collisions=int(n_collisions))

@@ -101,15 +101,44 @@ def _flags(words, count: int):
     return flags.reshape(*words.shape[:-1], -1)[..., :count].astype(bool)
 
 
+@jax.jit
+def _unpack_device(bits: jax.Array) -> jax.Array:
+    """:func:`unpack_bits` for JAX arrays: one fused elementwise kernel (shift, mask,
+    compare) that writes ``bool[..., N, N, N, N]`` straight from the words."""
+    N = bits.shape[-2]
+    return _flags(bits, N * N).reshape(*bits.shape[:-1], N, N)
+
+
 def unpack_bits(bits):
     """``bool[..., N, N, N, N]`` from bit-packed rows ``uint32[..., N, N, W]`` (module
     docstring: bit ``k N + h`` of row ``(i, j)`` is ``A[i, j, k, h]``).
 
-    NumPy arrays are unpacked on the host (``numpy.unpackbits``), others with one elementwise
-    pass in JAX; the result is of the same kind.
+    NumPy arrays are unpacked on the host (``numpy.unpackbits``), JAX arrays on their device
+    by one jitted kernel (inlined when called under another trace); the result is of the
+    same kind.
     """
-    N = bits.shape[-2]
-    return _flags(bits, N * N).reshape(*bits.shape[:-1], N, N)
+    if isinstance(bits, np.ndarray):
+        N = bits.shape[-2]
+        return _flags(bits, N * N).reshape(*bits.shape[:-1], N, N)
+    return _unpack_device(bits)
+
+
+def assignment_pairs(A, phi):
+    """``bool[N, N]`` ``A[r, phi_r, k, phi_k]``: which robot pairs' trajectories collide
+    under the assignment ``phi: int[N]`` (goal of each robot; eq. 4.20), from one
+    deployment's conflict graph given either way: bit-packed ``uint32[N, N, W]`` (a
+    ``uint32`` array; ``N^2`` words gathered, bit ``k N + phi_k`` of word ``(k N + phi_k) //
+    32`` in row ``(r, phi_r)``) or boolean ``A: bool[N, N, N, N]``.  NumPy for host arrays,
+    JAX otherwise (jit- and vmap-safe)."""
+    xp = _xp(A)
+    N = A.shape[-2]
+    r = xp.arange(N)
+    phi = xp.asarray(phi).astype(r.dtype)
+    if A.dtype != xp.uint32:
+        return A[r[:, None], phi[:, None], r[None, :], phi[None, :]].astype(bool)
+    q = r * N + phi  # bit of xi_{k, phi_k}
+    words = A[r[:, None], phi[:, None], (q // 32)[None, :]]  # [N, N]
+    return ((words >> (q % 32).astype(xp.uint32)[None, :]) & 1).astype(bool)
 
 
 def pack_bits(A) -> np.ndarray:
@@ -166,9 +195,11 @@ class Evaluation:
 
     @property
     def A(self):
-        """``bool[B, N, N, N, N]`` the whole conflict graph unpacked: ``N^4`` bytes per
-        deployment, the expensive path.  Solvers read :meth:`conflict_row` and
-        :meth:`assignment_conflicts` instead."""
+        """``bool[B, N, N, N, N]`` the whole conflict graph unpacked (:func:`unpack_bits`: on
+        the device by a jitted kernel for JAX arrays, on the host for NumPy ones): ``N^4``
+        bytes per deployment, the expensive path.  Solvers read :meth:`conflict_row` and
+        :meth:`assignment_conflicts`, and the batched kernels (``mdta_batch``, collision
+        counts) take :attr:`bits`, instead."""
         return unpack_bits(self._require_bits())
 
     def conflict_row(self, i: int, j: int):
@@ -181,15 +212,8 @@ class Evaluation:
     def assignment_conflicts(self, phi):
         """``bool[N, N]`` ``A[r, phi_r, k, phi_k]`` for one deployment under the assignment
         ``phi: int[N]`` (goal of each robot): which robot pairs collide (eq. 4.20), read
-        straight from the bits."""
-        bits = self._require_bits()
-        xp = _xp(bits)
-        N = bits.shape[-2]
-        r = xp.arange(N)
-        phi = xp.asarray(phi).astype(r.dtype)
-        q = r * N + phi  # bit of xi_{k, phi_k}
-        words = bits[r[:, None], phi[:, None], (q // 32)[None, :]]  # [N, N]
-        return ((words >> (q % 32).astype(xp.uint32)[None, :]) & 1).astype(bool)
+        straight from the bits (:func:`assignment_pairs`)."""
+        return assignment_pairs(self._require_bits(), phi)
 
     def __getitem__(self, b) -> Evaluation:
         """The evaluation of deployment ``b`` of a batch (or a sub-batch for a slice)."""

@@ -92,6 +92,7 @@ def test_kernels_equal_oracle_on_roadmaps(name, semantics):
             paths = [xi[i][phi[i]] for i in range(N)]
             want = reference.count_collisions(paths, semantics)
             assert int(assignment_collisions(ev.A, jnp.asarray(phi))) == want
+            assert int(assignment_collisions(jnp.asarray(ev.bits), jnp.asarray(phi))) == want
 
 
 @st.composite
@@ -203,17 +204,60 @@ def test_packed_batch_unpacks_to_the_boolean_graph():  # noqa: D103
         assert not (np.asarray(bits[..., 1]) >> (49 - 32)).any()  # padding bits clear
 
 
-def test_mdta_batch_equals_scipy():
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_mdta_batch_equals_scipy_and_the_oracle_from_bits_or_booleans(semantics):
+    """The README's loop: ``mdta_batch(ev.D, ev.bits)`` on iter_evaluate's device arrays
+    equals the boolean graph's answer, scipy's optimum and the reference's collision count."""
     R = rm.grid(6, 6)
     s, g = sample_deployments(9, R, 8, 16)
-    ev = evaluate(R, s, g)
-    phi, total, collisions = mdta_batch(ev.D, ev.A)
-    for b in range(16):
-        D = np.asarray(ev.D[b])
-        rows, cols = linear_sum_assignment(D)
-        assert int(total[b]) == int(D[rows, cols].sum())
-        assert sorted(np.asarray(phi[b]).tolist()) == list(range(8))
-        assert int(collisions[b]) == int(assignment_collisions(ev.A[b], phi[b]))
+    nbrs = reference.adjacency_lists(R.adjacency.tolist())
+    seen = 0
+    for sl, ev in iter_evaluate(R, s, g, semantics, chunk=5):
+        assert isinstance(ev.bits, jax.Array) and ev.bits.dtype == jnp.uint32
+        phi, total, collisions = mdta_batch(ev.D, ev.bits)
+        for got, want in zip((phi, total, collisions), mdta_batch(ev.D, ev.A), strict=True):
+            np.testing.assert_array_equal(got, want)
+        for b, t in enumerate(range(sl.start, sl.stop)):
+            D = np.asarray(ev.D[b])
+            rows, cols = linear_sum_assignment(D)
+            assert int(total[b]) == int(D[rows, cols].sum())
+            assert sorted(np.asarray(phi[b]).tolist()) == list(range(8))
+            xi = reference.trajectories(nbrs, np.asarray(s[t]).tolist(), np.asarray(g[t]).tolist())
+            paths = [xi[i][int(phi[b, i])] for i in range(8)]
+            assert int(collisions[b]) == reference.count_collisions(paths, semantics)
+            seen += int(collisions[b]) > 0
+    assert seen > 0  # some MDTA assignments do collide
+
+
+def test_device_unpacking_is_one_jitted_kernel_equal_to_the_oracle():
+    """``ev.A`` of a device evaluation unpacks in a jitted kernel (compiled once per shape)
+    and equals the reference's graph; the host path (NumPy) gives the same booleans."""
+    from jaxmrta.types import _unpack_device
+
+    R = rm.grid(5, 5)
+    s, g = sample_deployments(2, R, 6, 6)
+    for sl, ev in iter_evaluate(R, s, g, "stay", chunk=3):
+        A = ev.A
+        assert isinstance(A, jax.Array) and A.dtype == jnp.bool_ and A.shape == (3,) + (6,) * 4
+        size = _unpack_device._cache_size()
+        np.testing.assert_array_equal(ev.A, np.asarray(ev.to_numpy().A))
+        assert _unpack_device._cache_size() == size  # no retrace for the same shape
+        for b, t in enumerate(range(sl.start, sl.stop)):
+            _, want = oracle(R, np.asarray(s[t]).tolist(), np.asarray(g[t]).tolist(), "stay")
+            np.testing.assert_array_equal(np.asarray(A[b]), want)
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_vmapped_evaluation_holds_less_than_ten_times_its_output(semantics):
+    """XLA's memory analysis of the README's ``vmap(evaluate_deployment)``: its temporary
+    buffers stay below 6x the output (the docstring's figures are 3.2x and 4.7x)."""
+    R = rm.grid(10, 10)
+    tables = roadmap_tables(R)
+    s, g = sample_deployments(0, R, 30, 8)
+    f = jax.jit(jax.vmap(evaluate_deployment, in_axes=(None, 0, 0, None)), static_argnums=3)
+    memory = f.lower(tables, s, g, semantics).compile().memory_analysis()
+    assert memory.output_size_in_bytes >= 8 * 4 * 30 * 30 * 2  # D, paths, bits
+    assert memory.temp_size_in_bytes < 6 * memory.output_size_in_bytes
 
 
 @pytest.mark.parametrize("semantics", ["vanish", "stay"])

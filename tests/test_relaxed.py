@@ -49,5 +49,10 @@ def test_relaxed_mcta_batch_gives_permutations_no_worse_than_mdta():
     # The batch equals the single-deployment kernel.
     one = relaxed_mcta(ev.D[3], ev.A[3], phi0[3], max_pairs=max_conflict_pairs(ev.A), steps=60)
     np.testing.assert_array_equal(one[0], phi[3])
+    # The packed graph gives the same answer, without unpacking on the host.
+    packed = relaxed_mcta_batch(ev.D, ev.bits, phi0, steps=60)
+    for got, want in zip(packed, (phi, col, soft), strict=True):
+        np.testing.assert_array_equal(got, want)
+    assert max_conflict_pairs(ev.bits) == max_conflict_pairs(ev.A)
     # On this batch the relaxation removes collisions overall (a fixed-seed statistical check).
     assert int(col.sum()) < int(col0.sum())

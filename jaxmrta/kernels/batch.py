@@ -293,11 +293,13 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
 
 @jax.jit
 def mdta_batch(D: jax.Array, A: jax.Array):
-    """Device-side MDTA (eq. B.1) for a batch with optax's Hungarian algorithm.
+    """Device-side MDTA (eq. B.1) for a batch with optax's Hungarian algorithm, jitted.
 
     Args:
       D: ``int32[B, N, N]``.
-      A: ``bool[B, N, N, N, N]``.
+      A: the batch's conflict graphs, bit-packed ``uint32[B, N, N, W]`` (``Evaluation.bits``:
+        each deployment's ``N^2`` words of ``A[r, phi_r, k, phi_k]`` are gathered, nothing is
+        unpacked) or boolean ``bool[B, N, N, N, N]`` (``Evaluation.A``).
 
     Returns:
       ``(phi, total, collisions)``: ``int32[B, N]`` goal of each robot, ``int32[B]`` total

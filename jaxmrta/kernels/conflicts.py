@@ -15,9 +15,10 @@ conflict graph is then
   ``OR_t occ[t+1, xi_ij^t] & occ[t, xi_ij^{t+1}]`` (the other robot is at ``xi_ij^{t+1}`` at
   ``t`` and at ``xi_ij^t`` at ``t + 1``);
 * under ``"stay"``, the first term also holds the robots parked at ``v`` before ``t``
-  (``park[t, v]``: an exclusive prefix OR over time of the arrivals at ``v``), and
-  ``xi_ij`` parked at ``g_j`` meets every trajectory through ``g_j`` after its arrival
-  ``D_ij``: ``late[D_ij + 1, g_j]``, a suffix OR of ``occ`` over time;
+  (``park[t, h]``: an exclusive prefix OR over time of the arrivals at goal ``g_h``, kept
+  per goal, ``[T+2, N+1, W]``, and read at ``v``'s goal slot), and ``xi_ij`` parked at
+  ``g_j`` meets every trajectory through ``g_j`` after its arrival ``D_ij``:
+  ``late[D_ij + 1, j]``, a suffix OR over time of ``occ`` at the goals, ``[T+2, N, W]``;
 
 then the bits of robot ``i`` (``k = i``) and of goal ``j`` (``h = j``) are cleared (Section 4.2).
 Time is explicit, so these rows are exact for any trajectories padded with ``-1``, not only
@@ -43,6 +44,7 @@ from ..types import (
     Evaluation,
     GoalRootedTables,
     RoadmapTables,
+    assignment_pairs,
     unpack_bits,
 )
 
@@ -165,13 +167,20 @@ def conflict_bits(
     length = valid.reshape(Q, S).sum(axis=-1).astype(jnp.int32)  # D_ij + 1
     here = occ
     if semantics == "stay":
+        # Robots park at the N goal vertices only, so arrivals and parked sets are kept per
+        # goal slot, [S+1, N+1, W] (slot N empty), not per vertex: slot[v] names the goal at
+        # v (one slot for goals sharing a vertex, as bucket padding's do).
+        slot = jnp.full(V + 1, N, jnp.int32).at[goals].set(jnp.arange(N, dtype=jnp.int32))
+        slot_of = jnp.broadcast_to(slot[goals][None, :], (N, N)).reshape(Q)
         # Arrivals: trajectory b reaches goal g_h at time length_b - 1 and parks there.
-        goal_of = jnp.broadcast_to(goals[None, :], (N, N)).reshape(Q)
         arrived = jnp.where(length > 0, length - 1, S + 1)  # an unreachable goal: none
-        arrive = jnp.zeros_like(occ).at[arrived, goal_of, word].add(bit, mode="drop")
+        arrive = jnp.zeros((S + 1, N + 1, W), jnp.uint32).at[arrived, slot_of, word].add(
+            bit, mode="drop")
         park = jax.lax.associative_scan(jnp.bitwise_or, arrive, axis=0)
-        here = occ | jnp.concatenate([jnp.zeros_like(park[:1]), park[:-1]])  # parked before t
-        late = jax.lax.associative_scan(jnp.bitwise_or, occ, axis=0, reverse=True)
+        parked = jnp.concatenate([jnp.zeros_like(park[:1]), park[:-1]])  # parked before t
+        here = occ | parked[:, slot]
+        # late[t, h]: trajectories through g_h at t or later (a suffix OR over time).
+        late = jax.lax.associative_scan(jnp.bitwise_or, occ[:, goals], axis=0, reverse=True)
 
     # Rows are processed in blocks of ROW_BLOCK, longest trajectories first, and each block's
     # time loop stops at its longest trajectory: no work is spent after arrival.
@@ -196,13 +205,16 @@ def conflict_bits(
     rank = jnp.zeros(Q, jnp.int32).at[order].set(b)  # row q is sorted row rank[q]
     rows = sorted_rows[rank]
     if semantics == "stay":  # xi_ij parked at g_j from D_ij on
-        rows = rows | jnp.where((length > 0)[:, None], late[length, goal_of], jnp.uint32(0))
+        rows = rows | jnp.where((length > 0)[:, None], late[length, b % N], jnp.uint32(0))
     return rows.reshape(N, N, W) & ~jnp.asarray(_row_masks(N))
 
 
 def unpack_conflicts(bits: jax.Array) -> jax.Array:
     """``bool[..., N, N, N, N]`` conflict-graph adjacency ``A`` from :func:`conflict_bits`'s
-    ``uint32[..., N, N, W]`` (any leading batch axes: one elementwise pass, no gather)."""
+    ``uint32[..., N, N, W]`` (any leading batch axes): one jitted elementwise kernel, no
+    gather (:func:`jaxmrta.types.unpack_bits`).  Writes ``N^4`` bytes per deployment: the
+    batched consumers (:func:`assignment_collisions`, ``mdta_batch``, ``relaxed_mcta``) take
+    the bits themselves."""
     return unpack_bits(bits)
 
 
@@ -213,6 +225,7 @@ def conflict_graph(
     return unpack_conflicts(conflict_bits(tables, paths, goals, semantics))
 
 
+@functools.partial(jax.jit, static_argnames=("semantics",))
 def evaluate_deployment(
     tables: Tables, starts: jax.Array, goals: jax.Array, semantics: str = "vanish"
 ) -> Evaluation:
@@ -228,6 +241,14 @@ def evaluate_deployment(
     Returns:
       :class:`Evaluation` with ``D [N, N]``, ``paths [N, N, T+1]`` and the conflict graph
       bit-packed, ``bits [N, N, W]``.
+
+    Jitted, so ``jax.vmap`` of it is one compiled program whose buffers XLA reuses.  What it
+    holds besides its output (``4 N^2 (T+2) + 4 N^2 W`` bytes): the occupancy table ``occ``,
+    ``4 (T+2)(V+1) W`` bytes, and under ``"stay"`` a second one (``occ`` with the parked
+    robots) and the per-goal tables, ``8 (T+2)(N+1) W`` bytes; indices of ``16 N^2 (T+2)``
+    bytes.  Measured by XLA's memory analysis of the vmapped program at (10x10, N = 30): its
+    temporary buffers are 3.2x the output under ``"vanish"``, 4.7x under ``"stay"``
+    (``experiments/bench_kernels.py --memory``).
     """
     paths = trajectories(tables, starts, goals)
     return Evaluation(
@@ -238,11 +259,12 @@ def evaluate_deployment(
 
 
 def assignment_collisions(A: jax.Array, phi: jax.Array) -> jax.Array:
-    """Number of colliding robot pairs under assignment ``phi: int32[N]`` (goal of robot i).
+    """``int32`` number of colliding robot pairs under assignment ``phi: int32[N]`` (goal of
+    robot i): ``h_A(phi) = 1/2 sum_ij b_ij(phi) phi_ij`` (eqs. 4.19, 4.20).
 
-    ``h_A(phi) = 1/2 sum_ij b_ij(phi) phi_ij`` (eqs. 4.19, 4.20) from ``A: bool[N, N, N, N]``.
+    ``A`` is the deployment's conflict graph bit-packed, ``uint32[N, N, W]`` (as
+    :func:`conflict_bits` and :attr:`Evaluation.bits` hold it: ``N^2`` words are gathered,
+    nothing is unpacked), or boolean, ``bool[N, N, N, N]``
+    (:func:`jaxmrta.types.assignment_pairs`).
     """
-    N = phi.shape[0]
-    r = jnp.arange(N)
-    pair = A[r[:, None], phi[:, None], r[None, :], phi[None, :]]  # [N, N]
-    return (pair.sum() // 2).astype(jnp.int32)
+    return (jnp.asarray(assignment_pairs(A, phi)).sum() // 2).astype(jnp.int32)

@@ -31,6 +31,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from ..types import unpack_bits
 from .conflicts import assignment_collisions
 
 
@@ -45,8 +46,11 @@ def sinkhorn(log_alpha: jax.Array, iterations: int) -> jax.Array:
 
 
 def conflict_pairs(A: jax.Array, max_pairs: int) -> jax.Array:
-    """``int32[max_pairs, 2]`` the ordered adjacent pairs ``(q, r)`` of the conflict graph,
-    ``q = i N + j``; padded with ``(Q, Q)``, an index one past the end."""
+    """``int32[max_pairs, 2]`` the ordered adjacent pairs ``(q, r)`` of the conflict graph
+    ``A`` (bit-packed ``uint32[N, N, W]``, unpacked here on the device, or ``bool[N, N, N,
+    N]``), ``q = i N + j``; padded with ``(Q, Q)``, an index one past the end."""
+    if A.dtype == jnp.uint32:
+        A = unpack_bits(A)
     Q = A.shape[0] * A.shape[1]
     q, r = jnp.nonzero(A.reshape(Q, Q), size=max_pairs, fill_value=Q)
     return jnp.stack([q, r], axis=1).astype(jnp.int32)
@@ -66,12 +70,19 @@ def _hungarian(cost: jax.Array) -> jax.Array:
 
 
 def max_conflict_pairs(A) -> int:
-    """A static bound on the ordered conflict pairs of every deployment in ``A [..., N, N, N, N]``:
+    """A static bound on the ordered conflict pairs of every deployment in ``A`` (bit-packed
+    ``uint32[..., N, N, W]``: its set bits, the padding bits being clear; or ``bool[..., N, N,
+    N, N]``):
     the largest count, rounded up to a power of two (so few distinct bounds get compiled)."""
     import numpy as np
 
     A = np.asarray(A)
-    count = int(A.reshape(-1, A.shape[-4] ** 2 * A.shape[-2] ** 2).sum(axis=1).max(initial=1))
+    if A.dtype == np.uint32:
+        words = np.ascontiguousarray(A, dtype="<u4").reshape(-1, A.shape[-3] * A.shape[-2] * A.shape[-1])
+        per = np.unpackbits(words.view(np.uint8), axis=1)
+    else:
+        per = A.reshape(-1, A.shape[-4] ** 2 * A.shape[-2] ** 2)
+    count = int(per.sum(axis=1, dtype=np.int64).max(initial=1))
     return 1 << max(count - 1, 1).bit_length()
 
 
@@ -84,7 +95,7 @@ def relaxed_mcta(D: jax.Array, A: jax.Array, mdta_phi: jax.Array, *, max_pairs: 
 
     Args:
       D: ``int32[N, N]`` distances (eq. 4.4).
-      A: ``bool[N, N, N, N]`` conflict graph (eq. 4.19).
+      A: conflict graph (eq. 4.19), bit-packed ``uint32[N, N, W]`` or ``bool[N, N, N, N]``.
       mdta_phi: ``int32[N]`` the MDTA assignment, kept unless the rounding beats it.
       max_pairs: static bound on the ordered conflict pairs (:func:`max_conflict_pairs`).
 
@@ -120,7 +131,8 @@ def relaxed_mcta(D: jax.Array, A: jax.Array, mdta_phi: jax.Array, *, max_pairs: 
 
 
 def relaxed_mcta_batch(D, A, mdta_phi, *, w2: float = 8.0, steps: int = 150):
-    """:func:`relaxed_mcta` vmapped over ``D [B, N, N]``, ``A [B, N, N, N, N]``, ``mdta_phi [B, N]``."""
+    """:func:`relaxed_mcta` vmapped over ``D [B, N, N]``, ``A`` (``uint32[B, N, N, W]`` bits
+    or ``bool[B, N, N, N, N]``) and ``mdta_phi [B, N]``."""
     return _relaxed_batch(D, A, mdta_phi, max_pairs=max_conflict_pairs(A), w2=w2, steps=steps)
 
 
