@@ -37,6 +37,10 @@ def _quiet_fd1():
 
 
 def new_highs(time_limit: float | None):
+    """A quiet HiGHS object: exact MIP gaps, the time limit, and one thread (``threads = 1``:
+    these programs are small and solved one per process at a time; HiGHS's default pool
+    of worker threads spins beside the solve, which on a machine whose cores the study's
+    other workers hold costs CPU and gives nothing)."""
     global _BANNER_SHOWN
     import highspy
 
@@ -50,6 +54,7 @@ def new_highs(time_limit: float | None):
     else:
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", 1)
     h.setOptionValue("mip_rel_gap", 0.0)
     h.setOptionValue("mip_abs_gap", 0.5)  # objectives are integers
     if time_limit is not None:

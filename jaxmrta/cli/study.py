@@ -28,8 +28,10 @@ def _add_run_options(p, default_trials: str = "the config's") -> None:
     p.add_argument("--trials", type=_positive_int, help=f"trials per group (default: {default_trials})")
     p.add_argument("--workers", type=_positive_int,
                    help="worker processes (default: the number of CPUs)")
-    p.add_argument("--executor", choices=("local", "dask", "inline"), default="local",
-                   help="local process pool (default), a Dask cluster, or inline (this process)")
+    p.add_argument("--executor", choices=("auto", "local", "dask", "inline"), default="auto",
+                   help="auto (default: inline when at most 24 runs are missing and --workers "
+                        "is not given, else local), "
+                        "a local process pool, a Dask cluster, or inline (this process)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address (default with --executor dask: a local cluster)")
     p.add_argument("--db", help="SQLite result store (default: OUT/NAME.sqlite)")

@@ -2,7 +2,15 @@
 
 Every executor has the same small interface: ``workers`` (how many trials run at once),
 ``submit(fn, task) -> future``, ``wait_any(futures) -> done``, ``died(err)`` (whether an
-exception means the worker process died), ``restart()`` and ``close(terminate)``.
+exception means the worker process died), ``ready()`` (wait until the workers have started),
+``restart()`` and ``close(terminate)``.
+
+Warm workers.  An executor takes ``warm = (fn, args)``, run once in every worker as it starts
+(:func:`jaxmrta.study.trial.warm_up`: the imports the study's solvers would otherwise make in
+their first trial, so that no trial's ``solve_time`` holds an import), and in the main process
+by the inline executor.  A pool starts all its workers when it is made, so that they import
+while the main process draws and evaluates the first deployments; each then serves every
+trial of the study.
 
 Pool workers watch their parent: each starts a daemon thread that polls ``os.getppid()`` every
 :data:`PARENT_POLL` seconds and ends the worker (``os._exit``) once the process that started it
@@ -34,27 +42,43 @@ def _watch_parent(parent: int) -> None:
             os._exit(1)
 
 
-def _init_worker(parent: int | None = None) -> None:
-    """Process-pool worker set-up: CPU-only JAX, Ctrl-C left to the main process, and a
-    watchdog that ends the worker when its parent (the study's main process) dies."""
+def _init_worker(parent: int | None = None, warm=None) -> None:
+    """Process-pool worker set-up: CPU-only JAX, Ctrl-C left to the main process, a
+    watchdog that ends the worker when its parent (the study's main process) dies, then
+    ``warm = (fn, args)`` (module docstring)."""
     os.environ.setdefault("JAX_PLATFORMS", "cpu")
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid() if parent is None else parent
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
                      name="jaxmrta-parent-watch").start()
+    if warm is not None:
+        warm[0](*warm[1])
+
+
+def _started() -> int:
+    """A pool worker's answer once its set-up is done: its process id."""
+    return os.getpid()
 
 
 class LocalExecutor:
-    """A ``ProcessPoolExecutor`` of spawn-started workers (never fork after JAX started)."""
+    """A ``ProcessPoolExecutor`` of spawn-started workers (never fork after JAX started),
+    all started at once and kept for the whole study."""
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, warm=None):
         self.workers = workers
+        self.warm = warm
         self._start()
 
     def _start(self):
         self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
                                            initializer=_init_worker,
-                                           initargs=(os.getpid(),))
+                                           initargs=(os.getpid(), self.warm))
+        # The pool starts a process per submission while none is idle: one each.
+        self._started = [self.pool.submit(_started) for _ in range(self.workers)]
+
+    def ready(self) -> None:
+        """Wait until a worker has started and warmed up (the others follow)."""
+        cf.wait(self._started, return_when=cf.FIRST_COMPLETED)
 
     def submit(self, fn, task):
         return self.pool.submit(fn, task)
@@ -83,6 +107,13 @@ class InlineExecutor:
     """Trials run one by one in the main process (debugging, tests, tiny studies)."""
 
     workers = 1
+
+    def __init__(self, warm=None):
+        if warm is not None:
+            warm[0](*warm[1])
+
+    def ready(self) -> None:
+        pass
 
     def submit(self, fn, task):
         fut = cf.Future()
@@ -115,7 +146,7 @@ class DaskExecutor:
     ``KilledWorker``, which is recorded as that trial's error.
     """
 
-    def __init__(self, scheduler=None, workers: int = 1):
+    def __init__(self, scheduler=None, workers: int = 1, warm=None):
         try:
             from distributed import Client, LocalCluster
         except ImportError:
@@ -136,6 +167,11 @@ class DaskExecutor:
             self.client, self.own_client = scheduler, False
         self.workers = max(1, sum(w.get("nthreads", 1) for w in
                                   self.client.scheduler_info().get("workers", {}).values()))
+        if warm is not None:
+            self.client.run(warm[0], *warm[1])  # the workers present now
+
+    def ready(self) -> None:
+        pass
 
     def submit(self, fn, task):
         return self.client.submit(fn, task, pure=False)
@@ -160,13 +196,13 @@ class DaskExecutor:
             self.cluster.close()
 
 
-def make_executor(name: str, workers: int, scheduler=None):
+def make_executor(name: str, workers: int, scheduler=None, warm=None):
     """``"local"`` (:class:`LocalExecutor`), ``"dask"`` (:class:`DaskExecutor`) or
-    ``"inline"`` (:class:`InlineExecutor`)."""
+    ``"inline"`` (:class:`InlineExecutor`); ``warm = (fn, args)`` as in the module docstring."""
     if name == "local":
-        return LocalExecutor(workers)
+        return LocalExecutor(workers, warm)
     if name == "dask":
-        return DaskExecutor(scheduler, workers)
+        return DaskExecutor(scheduler, workers, warm)
     if name == "inline":
-        return InlineExecutor()
+        return InlineExecutor(warm)
     raise ConfigError(f"unknown executor {name!r}: use 'local', 'dask' or 'inline'")

@@ -34,7 +34,7 @@ from .config import StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor
 from .store import Store, owner_id
-from .trial import Task, error_rows, one_line, resolve_solver, run_trial
+from .trial import Task, error_rows, one_line, resolve_solver, run_trial, warm_up
 
 # -- the study ------------------------------------------------------------------------------
 
@@ -56,6 +56,24 @@ class StudyResult:
     config_hashes: tuple = ()
 
 
+#: The ``"auto"`` executor runs a study inline (in the main process) when at most this many
+#: runs (trial x method) are missing and no worker count is asked for, and in a local pool
+#: otherwise: a pool worker's start
+#: (an interpreter, JAX, scipy and HiGHS imported) costs about as much as 25 to 50 runs of the
+#: Chapter 6 methods (30-70 ms each), so below this a pool cannot win back its start.
+AUTO_INLINE_RUNS = 24
+
+
+def _todo(config: StudyConfig, group, done) -> dict:
+    """``{trial: runs}``: the runs of ``group`` that miss a row in ``done``."""
+    todo = {}
+    for t in range(config.trials):
+        missing = tuple(r for r in group.runs if (r.config_hash, r.method, t) not in done)
+        if missing:
+            todo[t] = missing
+    return todo
+
+
 def plan_study(config: StudyConfig, store: Store):
     """Deployments and missing runs per group: ``[(group, starts, goals, resamples, todo)]``.
 
@@ -66,13 +84,18 @@ def plan_study(config: StudyConfig, store: Store):
     for group in config.groups():
         roadmap = config.roadmap(group.roadmap_spec)
         starts, goals, resamples = sample_group(config, roadmap, group.n_robots)
-        todo = {}
-        for t in range(config.trials):
-            missing = tuple(r for r in group.runs if (r.config_hash, r.method, t) not in done)
-            if missing:
-                todo[t] = missing
-        out.append((group, starts, goals, resamples, todo))
+        out.append((group, starts, goals, resamples, _todo(config, group, done)))
     return out
+
+
+def choose_executor(executor: str, missing_runs: int, workers: int | None = None) -> str:
+    """The executor a study runs on: ``executor`` itself, or for ``"auto"`` ``"inline"`` when
+    at most :data:`AUTO_INLINE_RUNS` runs are missing and ``workers`` is not given (a worker
+    count asks for a pool), else ``"local"``."""
+    if executor != "auto":
+        return executor
+    small = missing_runs <= AUTO_INLINE_RUNS and workers is None
+    return "inline" if small else "local"
 
 
 def _evaluate(roadmap, starts, goals, semantics, size):
@@ -162,15 +185,22 @@ def check_outputs(out: str | os.PathLike, db: str | os.PathLike) -> None:
 
 
 def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None = None,
-              executor: str = "local", scheduler=None, progress: bool = True,
+              executor: str = "auto", scheduler=None, progress: bool = True,
               retry_errors: bool = False, trial_fn=run_trial) -> StudyResult:
     """Run (or resume) a study into the SQLite database ``db``.
+
+    The executor starts before the deployments are drawn: pool workers start once, import
+    what the study's methods need (:func:`~jaxmrta.study.trial.warm_up`) while the main
+    process draws and evaluates the first batch, and serve every trial; the progress bar's
+    clock starts with the first trial.
 
     Args:
       config: the study.
       db: the database path (created if needed).
       workers: worker processes (default: the machine's CPU count).
-      executor: ``"local"`` (a process pool), ``"dask"``, or ``"inline"`` (the main process).
+      executor: ``"auto"`` (the default: :func:`choose_executor`, inline for a study of at
+        most :data:`AUTO_INLINE_RUNS` missing runs when ``workers`` is not given, else local), ``"local"`` (a process
+        pool), ``"dask"``, or ``"inline"`` (the main process).
       scheduler: for ``"dask"``: an address, a ``distributed.Client``, or ``None`` for a
         local cluster.
       progress: show a tqdm progress bar (trials per second, time left) on stderr.
@@ -178,19 +208,27 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
       trial_fn: the per-trial function (picklable; :func:`run_trial` by default).
     """
     t_start = time.perf_counter()
-    workers = workers or os.cpu_count() or 1
-    if executor not in ("local", "dask", "inline"):
-        raise ConfigError(f"unknown executor {executor!r}: use 'local', 'dask' or 'inline'")
+    asked, workers = workers, workers or os.cpu_count() or 1
+    if executor not in ("auto", "local", "dask", "inline"):
+        raise ConfigError(f"unknown executor {executor!r}: use 'auto', 'local', 'dask' or 'inline'")
     check_solver(config.solver)
     resolve_solver(config.solver)  # fail early, in the main process
     store = Store(db)
-    # A Dask scheduler is reached before the deployments are drawn: a bad address fails fast.
-    pool = make_executor(executor, workers, scheduler) if executor == "dask" else None
+    pool = None
     owner = owner_id()
     stop_beat = store.keep_claims_alive(owner)
     try:
         if retry_errors:
             store.delete_errors(config.name)
+        groups = config.groups()
+        done = store.done_keys(config.name)
+        missing = sum(len(runs) for g in groups for runs in _todo(config, g, done).values())
+        kind = choose_executor(executor, missing, asked)
+        # A Dask scheduler is reached before the deployments are drawn: a bad address fails
+        # fast; pool workers start now and import while the deployments are drawn.
+        if missing or kind == "dask":
+            warm = (warm_up, (config.solver, tuple(r for g in groups for r in g.runs)))
+            pool = make_executor(kind, workers, scheduler, warm)
         planned = plan_study(config, store)
         hashes = [r.config_hash for g, *_ in planned for r in g.runs]
         store.register_study(config.name, config.to_json(), hashes)
@@ -202,7 +240,6 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
                             for g, _, _, r, _ in planned}
         result.config_hashes = tuple(hashes)
         if result.trials_run:
-            pool = pool or make_executor(executor, workers, scheduler)
             pool, handed = None, pool  # _execute closes it
             _execute(config, store, planned, result, handed, progress, trial_fn, owner)
     finally:
@@ -229,7 +266,7 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
     limit = max(2 * pool.workers, 2)
     inflight: dict = {}
     suspects: collections.deque = collections.deque()  # in flight when a worker died
-    unsent: collections.deque = collections.deque()  # refused by a pool found broken
+    unsent: collections.deque = collections.deque()  # drawn, not sent: the first, or refused
 
     def submit(task, isolated):
         nonlocal broken
@@ -245,6 +282,13 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                desc=config.name, disable=not progress, dynamic_ncols=True, smoothing=0.05)
     exhausted = broken = False
     try:
+        # The first batch is drawn and evaluated (compiled) while the workers start; the
+        # bar's clock then restarts, so that its rate and time left count trials only.
+        first = next(tasks, None)
+        if first is not None:
+            unsent.append(first)
+        pool.ready()
+        bar.unpause()
         while True:
             if not broken:
                 if suspects:

@@ -11,6 +11,7 @@ import dataclasses
 import importlib
 import os
 import socket
+import sys
 import time
 import traceback
 
@@ -56,6 +57,38 @@ def mdta_collisions(evaluation: Evaluation) -> int:
 
     phi = solve_mdta(evaluation.D)
     return int(np.triu(np.asarray(evaluation.assignment_conflicts(phi)), 1).sum())
+
+
+def _lazy_modules(runs) -> list[str]:
+    """The modules the solvers of ``runs`` import on first use (``jaxmrta.solve`` imports
+    each method's code when it is first called), by the method's initial assignment."""
+    modules = ["jaxmrta.instance", "jaxmrta.solve", "jaxmrta.assign.hungarian"]
+    for run in runs:
+        first = run.method.split("+")[0]
+        if first == "mcta":
+            modules += ["jaxmrta.assign.mcta", "highspy"]
+        elif first == "rmcta":
+            modules.append("jaxmrta.kernels.relaxed")
+        elif first == "brute-force":
+            modules.append("jaxmrta.assign.brute_force")
+        elif first.startswith("dec-"):
+            modules.append("jaxmrta.decentral")
+        if run.method.endswith("+st") or dict(run.options).get("allow_wait"):
+            modules.append("jaxmrta.paths.complete")
+    return list(dict.fromkeys(modules))
+
+
+def warm_up(solver: str, runs=()) -> None:
+    """Make a worker ready for the trials of ``runs``: import the solve function and every
+    module its methods import on first use, and construct HiGHS once (its banner), so that no
+    trial's ``solve_time`` holds an import (run by every executor before its first trial)."""
+    resolve_solver(solver)
+    for module in _lazy_modules(runs):
+        importlib.import_module(module)
+    if "highspy" in sys.modules:
+        from ..assign.highs import new_highs
+
+        new_highs(None)
 
 
 def resolve_solver(path: str):
