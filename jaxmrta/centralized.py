@@ -12,6 +12,13 @@ options:
 
 Solvers return results with a :class:`~jaxmrta.status.Status` (:class:`MctaResult`,
 :class:`ModifyResult`, ...); the plan's status follows from them here.
+
+``objective=`` (:mod:`jaxmrta.assign.objectives`; ``slack=`` with it) picks the initial
+assignment of the MDTA methods: ``"sum"``, the Hungarian (eq. B.1, the thesis), or
+``"makespan"``, the lexicographic bottleneck assignment.  For the MCTA methods ``"makespan"``
+restricts the program to the assignments whose every distance is at most ``b + slack``
+(fewest collisions, then least total, among those).  Every plan states both bounds,
+``lower_bound`` and ``makespan_lower_bound``, computed once with the assignment.
 """
 
 from __future__ import annotations
@@ -20,7 +27,8 @@ import time
 
 import numpy as np
 
-from .assign.hungarian import lower_bound, solve_mdta, total_distance
+from .assign.hungarian import solve_mdta, total_distance
+from .assign.objectives import assign, bounds, restrict
 from .paths.graphs import collisions, goal_tables, trajectory_tables
 from .paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs
 from .plan import Plan, default_stats, make_plan
@@ -62,14 +70,22 @@ def _trajectory_conflicts(tables, semantics: str):
     return conflicts
 
 
-def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status, str]:
-    """The initial assignment: ``(phi, stats, status, reason)``."""
+def _objective(options) -> tuple[str, int | None]:
+    """``(objective, slack)`` of the options (validated by :func:`jaxmrta.solve`)."""
+    return options.get("objective") or "sum", options.get("slack")
+
+
+def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status, str, tuple]:
+    """The initial assignment: ``(phi, stats, status, reason, (lower_bound,
+    makespan_lower_bound))``."""
     D = np.asarray(evaluation.D)
     t0 = time.perf_counter()
     stats = {}
     status, reason = Status.OK, ""
+    objective, slack = _objective(options)
     if method == "mdta":
-        phi = solve_mdta(D)
+        a = assign(D, objective, slack)
+        phi, plan_bounds = a.phi, (a.lower_bound, a.makespan_lower_bound)
     elif method == "rmcta":
         from .kernels.relaxed import max_conflict_pairs, relaxed_mcta
 
@@ -90,7 +106,9 @@ def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status
             given = dict(A=np.asarray(evaluation.A, dtype=bool))
         else:  # the lazy formulation from the chosen trajectories alone
             given = dict(conflicts=_trajectory_conflicts(evaluation, options["semantics"]))
-        r = solve_mcta(D, formulation=options.get("formulation"),
+        plan_bounds = bounds(D)
+        r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
+                       formulation=options.get("formulation"),
                        time_limit=options.get("time_limit"), **given)
         phi = r.phi
         stats.update(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,
@@ -101,8 +119,10 @@ def _initial(method: str, evaluation, options) -> tuple[np.ndarray, dict, Status
         elif r.status == Status.NO_COLLISION_FREE_PLAN:
             status = r.status
             reason = "the conflict-free program (B.6) is infeasible: every assignment collides"
+    if method == "rmcta":
+        plan_bounds = bounds(D)
     stats["assign_time"] = time.perf_counter() - t0
-    return phi, stats, status, reason
+    return phi, stats, status, reason, plan_bounds
 
 
 def assignment_method(name: str):
@@ -111,13 +131,13 @@ def assignment_method(name: str):
 
     def run(instance, evaluation, options) -> Plan:
         D = np.asarray(evaluation.D)
-        phi, stats, status, reason = _initial(name, evaluation, options)
+        phi, stats, status, reason, (lower, b) = _initial(name, evaluation, options)
         paths = _canonical_paths(evaluation, phi)
         pairs = _initial_pairs(evaluation, phi, paths, options["semantics"])
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
-        return make_plan(name, options["semantics"], phi, paths, lower_bound=lower_bound(D),
-                         status=status, reason=reason, stats=stats)
+        return make_plan(name, options["semantics"], phi, paths, lower_bound=lower,
+                         makespan_lower_bound=b, status=status, reason=reason, stats=stats)
 
     return run
 
@@ -131,7 +151,7 @@ def gm_method(name: str, initial: str):
         D = np.asarray(evaluation.D)
         t_start = time.perf_counter()
         semantics = options["semantics"]
-        phi, stats, status, reason = _initial(initial, evaluation, options)
+        phi, stats, status, reason, (lower, b) = _initial(initial, evaluation, options)
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
@@ -162,8 +182,9 @@ def gm_method(name: str, initial: str):
             status, reason = gm_status, gm_reason
         elif status == Status.NO_COLLISION_FREE_PLAN:  # (B.6) infeasible, but GM succeeded
             status, reason = Status.OK, ""
-        return make_plan(name, semantics, phi, paths, lower_bound=lower_bound(D),
-                         status=status, reason=reason, stats=stats, allow_wait=allow_wait,
+        return make_plan(name, semantics, phi, paths, lower_bound=lower,
+                         makespan_lower_bound=b, status=status, reason=reason, stats=stats,
+                         allow_wait=allow_wait,
                          require_collision_free=True)
 
     return run
@@ -190,9 +211,9 @@ def _complete(instance, phi, paths, stuck: str, semantics: str, stats: dict):
 
 
 def spacetime_method(instance, evaluation, options) -> Plan:
-    """``"mdta+st"``: MDTA, then layer 3 of :mod:`jaxmrta.paths.complete` from the canonical
-    trajectories (space-time repair, else prioritized planning with restarts, else TSWAP; then
-    LNS with goal exchanges).  Complete under ``"stay"`` on a connected roadmap.
+    """``"mdta+st"``: MDTA (or the assignment of ``objective=``), then layer 3 of
+    :mod:`jaxmrta.paths.complete` from the canonical trajectories (space-time repair, else
+    prioritized planning with restarts, else TSWAP; then LNS with goal exchanges).  Complete under ``"stay"`` on a connected roadmap.
 
     ``evaluation`` needs ``D`` and ``path(i, j)`` only (``None``: computed here from the
     distances rooted at the goals)."""
@@ -204,8 +225,8 @@ def spacetime_method(instance, evaluation, options) -> Plan:
     if evaluation is None:
         evaluation = goal_tables(instance.roadmap, instance.starts, instance.goals)
     D = np.asarray(evaluation.D)
-    phi = solve_mdta(D).tolist()
-    lower = total_distance(D, phi)
+    a = assign(D, *_objective(options))
+    phi, lower, b = a.phi.tolist(), a.lower_bound, a.makespan_lower_bound
     initial = _canonical_paths(evaluation, phi)
     t1 = time.perf_counter()
     gv, starts = instance.goals.tolist(), instance.starts.tolist()
@@ -217,13 +238,14 @@ def spacetime_method(instance, evaluation, options) -> Plan:
                                     restarts=options.get("restarts", 8),
                                     lns_iterations=options.get("lns_iterations", 60),
                                     deadline=deadline)
-    stats = default_stats(assign_time=t1 - t0, initial_total_distance=lower,
+    stats = default_stats(assign_time=t1 - t0, initial_total_distance=total_distance(D, a.phi),
                           planner=how, plan_time=time.perf_counter() - t1)
     if paths is None:
         return make_plan("mdta+st", semantics, phi, [[s] for s in starts], lower_bound=lower,
-                         status=Status.NO_COLLISION_FREE_PLAN,
+                         makespan_lower_bound=b, status=Status.NO_COLLISION_FREE_PLAN,
                          reason="TSWAP exceeded its step bound", stats=stats, allow_wait=True)
-    return make_plan("mdta+st", semantics, phi, paths, lower_bound=lower, stats=stats,
+    return make_plan("mdta+st", semantics, phi, paths, lower_bound=lower,
+                     makespan_lower_bound=b, stats=stats,
                      allow_wait=True, require_collision_free=True)
 
 
@@ -234,8 +256,8 @@ def brute_force_method(instance, evaluation, options) -> Plan:
 
     semantics = options["semantics"]
     D = np.asarray(evaluation.D)
-    phi0 = solve_mdta(D)
-    lower = total_distance(D, phi0)
+    a = assign(D)
+    phi0, lower, b = a.phi, a.lower_bound, a.makespan_lower_bound
     t0 = time.perf_counter()
     r = solve_brute_force(instance.roadmap, instance.starts.tolist(), instance.goals.tolist(),
                           lambda p, q: first_collision(p, q, semantics) is not None)
@@ -246,8 +268,9 @@ def brute_force_method(instance, evaluation, options) -> Plan:
                           simple_paths=r.n_paths)
     if r.phi is None:
         return make_plan("brute-force", semantics, phi0, paths0, lower_bound=lower,
-                         status=Status.NO_COLLISION_FREE_PLAN,
+                         makespan_lower_bound=b, status=Status.NO_COLLISION_FREE_PLAN,
                          reason="exhaustive search: no assignment and simple paths (no waiting) "
                                 "are pairwise collision-free", stats=stats)
-    return make_plan("brute-force", semantics, r.phi, r.paths, lower_bound=lower, stats=stats,
+    return make_plan("brute-force", semantics, r.phi, r.paths, lower_bound=lower,
+                     makespan_lower_bound=b, stats=stats,
                      require_collision_free=True)

@@ -13,7 +13,10 @@ tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
    that declares ``"allow_wait": true``, or in a partial plan);
 4. every figure the plan states is right: ``total_distance`` the edges travelled,
    ``lower_bound`` the MDTA total (eq. B.1), ``loss`` their difference, ``sum_of_costs`` and
-   ``makespan``;
+   ``makespan``, and ``makespan_lower_bound`` (when stated) the least longest distance ``b``
+   of any assignment: verified, not searched for, by two feasibility tests of
+   ``linear_sum_assignment`` with the entries above a threshold forbidden: an assignment
+   within ``b`` exists, and none within ``b - 1``;
 5. ``collisions`` and ``collision_free`` are exactly what Definition 1 gives under the
    semantics, and ``status`` agrees with them (``"no_collision_free_plan"`` and
    ``"collisions"`` only for a plan that collides);
@@ -165,8 +168,28 @@ def _check_paths(instance: Instance, plan: Plan, allow_wait: bool) -> str:
 
 
 def mdta_total(instance: Instance) -> int:
-    """The MDTA total distance (eq. B.1), from breadth-first searches rooted at the goals
-    (``N x V`` in batches, never ``V x V``) and scipy's ``linear_sum_assignment``."""
+    """The MDTA total distance (eq. B.1), from :func:`goal_distances` and scipy's
+    ``linear_sum_assignment``."""
+    D = goal_distances(instance)
+    rows, cols = linear_sum_assignment(D)
+    return int(D[rows, cols].sum())
+
+
+def within(D: np.ndarray, t: int) -> bool:
+    """Whether some assignment has every distance ``D_{i, phi_i} <= t``: scipy's
+    ``linear_sum_assignment`` on ``D`` with the other entries ``inf`` (it refuses an
+    infeasible matrix)."""
+    cost = np.where(D <= t, 0.0, np.inf)
+    try:
+        linear_sum_assignment(cost)
+    except ValueError:
+        return False
+    return True
+
+
+def goal_distances(instance: Instance) -> np.ndarray:
+    """``float64[N, N]``: ``d(x_i, g_j)`` from breadth-first searches rooted at the goals
+    (``N x V`` in batches, never ``V x V``); ``2^20`` where there is no path."""
     R = instance.roadmap
     V = R.n_vertices
     e = np.asarray(R.edges, dtype=np.int64).reshape(-1, 2)
@@ -177,8 +200,7 @@ def mdta_total(instance: Instance) -> int:
         d = shortest_path(graph, directed=False, unweighted=True, indices=goals[at:at + _BFS_BATCH])
         D[:, at:at + _BFS_BATCH] = d[:, starts].T
     D[~np.isfinite(D)] = 1 << 20
-    rows, cols = linear_sum_assignment(D)
-    return int(D[rows, cols].sum())
+    return D
 
 
 def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
@@ -190,9 +212,17 @@ def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
         return ""
     if plan.total_distance != travelled:
         return f"total_distance is {plan.total_distance} but the paths travel {travelled} edges"
-    mdta = mdta_total(instance)
+    D = goal_distances(instance)
+    rows, cols = linear_sum_assignment(D)
+    mdta = int(D[rows, cols].sum())
     if plan.lower_bound != mdta:
         return f"lower_bound is {plan.lower_bound} but the MDTA total is {mdta}"
+    b = plan.makespan_lower_bound
+    if b is not None and not within(D, b):
+        return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
+    if b is not None and within(D, b - 1):
+        return (f"makespan_lower_bound is {b} but an assignment has every distance "
+                f"<= {b - 1}")
     if claimed.get("loss", travelled - mdta) != travelled - mdta:
         return f"loss is {claimed['loss']} but total_distance - lower_bound is {travelled - mdta}"
     if claimed.get("sum_of_costs", soc) != soc:

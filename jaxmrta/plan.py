@@ -6,6 +6,7 @@ Plan JSON::
      "assignment": [goal index per robot], "paths": [[vertex at t = 0, 1, ...] per robot],
      "total_distance": int, "collision_free": bool, "collisions": [[i, k], ...],
      "lower_bound": int (the MDTA total, eq. B.1), "loss": total_distance - lower_bound,
+     "makespan_lower_bound": int (b, the least longest distance of any assignment),
      "status": "ok" | "no_collision_free_plan" | "time_limit" | "collisions",
      "reason": str (when not "ok"),
      "stats": {...}}
@@ -13,6 +14,8 @@ Plan JSON::
 ``collisions`` lists the colliding robot pairs ``i < k`` by Definition 1 under ``semantics``.
 A plan whose path repeats a vertex (a wait) must declare ``"allow_wait": true``;
 ``extras`` carries such additional top-level fields through ``to_json`` / ``from_json``.
+``makespan_lower_bound`` (:func:`jaxmrta.assign.objectives.bottleneck`: no plan finishes
+before it) is optional in plan JSON read back: plans written without it still parse.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ STATUSES: tuple[str, ...] = tuple(str(s) for s in PLAN_STATUSES)
 #: Keys of every plan JSON object (``reason`` only when ``status != "ok"``).
 _REQUIRED = ("method", "semantics", "assignment", "paths", "total_distance", "collision_free",
              "collisions", "lower_bound", "status")
-_OWN = frozenset(_REQUIRED) | {"loss", "reason", "stats", "allow_wait"}
+_OWN = frozenset(_REQUIRED) | {"loss", "reason", "stats", "allow_wait", "makespan_lower_bound"}
 
 #: Stats every centralized plan carries (zeros where a phase did not run).
 STAT_KEYS: tuple[str, ...] = (
@@ -57,6 +60,8 @@ class Plan:
       stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers.
       allow_wait: whether the paths may repeat a vertex (a wait).
       extras: further top-level JSON fields (for example ``sum_of_costs``), kept as given.
+      makespan_lower_bound: ``b = min_phi max_i D_{i, phi_i}``, a lower bound of every plan's
+        makespan (:func:`jaxmrta.assign.objectives.bottleneck`); ``None`` when not stated.
     """
 
     method: str
@@ -71,6 +76,7 @@ class Plan:
     stats: Mapping = dataclasses.field(default_factory=dict)
     allow_wait: bool = False
     extras: Mapping = dataclasses.field(default_factory=dict)
+    makespan_lower_bound: int | None = None
 
     @property
     def collision_free(self) -> bool:
@@ -96,8 +102,10 @@ class Plan:
             "collisions": [[int(i), int(k)] for i, k in self.collisions],
             "lower_bound": int(self.lower_bound),
             "loss": int(self.loss),
-            "status": self.status,
         }
+        if self.makespan_lower_bound is not None:
+            out["makespan_lower_bound"] = int(self.makespan_lower_bound)
+        out["status"] = self.status
         if self.status != "ok":
             out["reason"] = self.reason
         if self.allow_wait:
@@ -133,8 +141,8 @@ class Plan:
         ):
             raise PlanError("plan 'collisions' must be a list of [i, k] robot pairs")
         collisions = tuple(tuple(_int_list(c, "collision pair")) for c in collisions)
-        for key in ("total_distance", "lower_bound"):
-            if not _is_int(data[key]):
+        for key in ("total_distance", "lower_bound", "makespan_lower_bound"):
+            if key in data and not _is_int(data[key]):
                 raise PlanError(f"plan {key!r} must be an integer, got {data[key]!r}")
         if not isinstance(data["collision_free"], bool):
             raise PlanError("plan 'collision_free' must be true or false")
@@ -151,6 +159,8 @@ class Plan:
             lower_bound=int(data["lower_bound"]), status=data["status"],
             reason=str(data.get("reason", "")), stats=dict(stats), allow_wait=allow_wait,
             extras={k: v for k, v in data.items() if k not in _OWN},
+            makespan_lower_bound=(int(data["makespan_lower_bound"])
+                                  if "makespan_lower_bound" in data else None),
         )
 
 
@@ -187,7 +197,8 @@ def default_stats(**values) -> dict:
 
 
 def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
-              lower_bound: int | None = None, status: str = Status.OK, reason: str = "",
+              lower_bound: int | None = None, makespan_lower_bound: int | None = None,
+              status: str = Status.OK, reason: str = "",
               stats: Mapping | None = None, allow_wait: bool = False,
               require_collision_free: bool = False, extras: Mapping | None = None) -> Plan:
     """The one plan builder: every method's result becomes a :class:`Plan` here.
@@ -201,8 +212,9 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
       method, semantics: the plan's method name and collision semantics.
       assignment: ``int[N]`` goal index of each robot.
       paths: ``N`` vertex sequences, robot ``i``'s vertex at ``t = 0, 1, ...``.
-      D: ``int[N, N]`` distances (eq. 4.4), for the lower bound (the MDTA total, eq. B.1);
-        or give ``lower_bound`` directly.
+      D: ``int[N, N]`` distances (eq. 4.4), for the bounds (the MDTA total, eq. B.1, and
+        ``b``, :func:`jaxmrta.assign.objectives.bounds`); or give ``lower_bound`` and
+        ``makespan_lower_bound`` directly (a method that computed them with its assignment).
       status, reason: how the method ended (:class:`~jaxmrta.status.Status`).
       stats: timings and counters.
       allow_wait: whether the paths may repeat a vertex.
@@ -211,13 +223,14 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         a method that promises none (MDTA, MCTA alone) an ``"ok"`` plan that collides becomes
         ``"collisions"``: a plan's status is ``"ok"`` only when it is collision-free.
     """
-    from .assign.hungarian import lower_bound as mdta_bound
     from .paths.graphs import collisions
 
-    if lower_bound is None:
+    if lower_bound is None or (makespan_lower_bound is None and D is not None):
         if D is None:
             raise TypeError("make_plan needs D or lower_bound")
-        lower_bound = mdta_bound(D)
+        from .assign.objectives import bounds
+
+        lower_bound, makespan_lower_bound = bounds(D)
     paths = tuple(tuple(int(v) for v in p) for p in paths)
     pairs = tuple((i, k) for i, k, _ in collisions(paths, semantics))
     status = Status(status)
@@ -237,4 +250,6 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
                 paths=paths, total_distance=int(travelled), collisions=pairs,
                 lower_bound=int(lower_bound), status=str(status),
                 reason="" if status == Status.OK else (reason or status.message),
-                stats=dict(stats or {}), allow_wait=allow_wait, extras=more)
+                stats=dict(stats or {}), allow_wait=allow_wait, extras=more,
+                makespan_lower_bound=(None if makespan_lower_bound is None
+                                      else int(makespan_lower_bound)))

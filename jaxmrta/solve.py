@@ -20,6 +20,11 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ``"dec-random+gm"``
 ==================  =========================================================================
 
+``objective=`` (``"sum"``, the default, or ``"makespan"``; ``slack=`` with the latter, see
+:mod:`jaxmrta.assign.objectives`) picks the initial assignment of ``mdta``, ``mdta+gm``,
+``mdta+st``, ``mcta`` and ``mcta+gm``; the decentralized methods take only ``"sum"`` (their
+CBAA bids, 5.7 and 5.6, are the thesis's); ``rmcta`` and ``brute-force`` take none.
+
 A method is a callable ``(instance, evaluation, options) -> Plan``; ``options`` is a dict
 holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options given to
 :func:`solve`.  :func:`register_method` adds one; each declares the extra options it accepts
@@ -53,6 +58,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import centralized
+from .assign.objectives import check_objective
 from .errors import SolverError, check_semantics
 from .instance import Instance
 from .paths.graphs import EvaluationTables, GoalTables, goal_tables
@@ -104,7 +110,9 @@ def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = 
 # ---------------------------------------------------------------------------------------------
 # Centralized methods (jaxmrta.centralized)
 
-_GM_OPTIONS = ("max_iterations", "allow_wait")
+#: The assignment-objective options (:mod:`jaxmrta.assign.objectives`).
+OBJECTIVE_OPTIONS = ("objective", "slack")
+_GM_OPTIONS = ("max_iterations", "allow_wait", *OBJECTIVE_OPTIONS)
 
 
 def _mcta_needs(options: dict) -> str:
@@ -113,19 +121,21 @@ def _mcta_needs(options: dict) -> str:
     return "trajectories" if options.get("formulation") in (None, "lazy") else "conflicts"
 
 
-register_method("mdta", centralized.assignment_method("mdta"), needs="trajectories")
-register_method("mcta", centralized.assignment_method("mcta"), formulation=True,
-                needs=_mcta_needs)
+register_method("mdta", centralized.assignment_method("mdta"), OBJECTIVE_OPTIONS,
+                needs="trajectories")
+register_method("mcta", centralized.assignment_method("mcta"), OBJECTIVE_OPTIONS,
+                formulation=True, needs=_mcta_needs)
 register_method("mdta+gm", centralized.gm_method("mdta+gm", "mdta"), _GM_OPTIONS,
                 needs="trajectories")
 register_method("mcta+gm", centralized.gm_method("mcta+gm", "mcta"), _GM_OPTIONS,
                 formulation=True, needs=_mcta_needs)
 register_method("rmcta", centralized.assignment_method("rmcta"), ("relaxed_steps",))
 register_method("rmcta+gm", centralized.gm_method("rmcta+gm", "rmcta"),
-                (*_GM_OPTIONS, "relaxed_steps"))
+                ("max_iterations", "allow_wait", "relaxed_steps"))
 #: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.paths.complete).
 register_method("mdta+st", centralized.spacetime_method, ("allow_wait", "restarts",
-                                                           "lns_iterations"),
+                                                           "lns_iterations",
+                                                           *OBJECTIVE_OPTIONS),
                 needs="trajectories")
 register_method("brute-force", centralized.brute_force_method)
 
@@ -134,13 +144,19 @@ register_method("brute-force", centralized.brute_force_method)
 # Decentralized methods (jaxmrta.decentral, imported when called)
 
 #: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
-DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps")
+DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective")
 
 
 def _decentralized(initial: str) -> MethodFn:
     def run(instance, evaluation, options) -> Plan:
         from .decentral import solve_decentralized
 
+        if options.get("objective", "sum") != "sum":
+            raise SolverError(f"objective {options['objective']!r} is not available for "
+                              f"dec-{initial}+gm: its assignment is CBAA with the thesis's "
+                              "bids (5.7, 5.6), which minimize the sum; use mdta+gm, mdta+st "
+                              "or mcta+gm")
+        options = {k: v for k, v in options.items() if k != "objective"}
         return solve_decentralized(instance, evaluation, options, initial)
 
     return run
@@ -221,6 +237,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         computed (module docstring).
       formulation: MCTA formulation (``"lazy"`` default, ``"adjacency"``, ``"incidence"``,
         ``"product"``, ``"conflict-free"``), for the MCTA methods only.
+      objective, slack (in ``options``): the assignment objective (module docstring).
       **options: method options, e.g. ``max_iterations=`` (graph modification), ``rcom=``
         (decentralized methods).
 
@@ -231,8 +248,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       ``wall_time``: each robot's share is part of the thesis's execution time).
 
     Raises:
-      SolverError: unknown method (the message lists them), unknown option, bad evaluation,
-        a conflict graph above :data:`CONFLICT_GRAPH_BUDGET`.
+      SolverError: unknown method (the message lists them), unknown option, unknown
+        objective (the message lists them), bad evaluation, a conflict graph above
+        :data:`CONFLICT_GRAPH_BUDGET`.
       SemanticsError: unknown semantics.
     """
     if method not in METHODS:
@@ -245,7 +263,10 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     if options.get("allow_wait") and method in ("mdta", "mcta", "rmcta", "brute-force"):
         raise SolverError(f"allow_wait is not implemented for {method!r} (use mdta+gm, "
                           "mcta+gm or mdta+st)")
-    unknown = [k for k in unknown if not (k == "allow_wait" and not options[k])]
+    if "objective" in options or "slack" in options:
+        check_objective(options.get("objective", "sum"), options.get("slack"))
+    unknown = [k for k in unknown if not ((k == "allow_wait" and not options[k])
+                                          or (k == "objective" and options[k] == "sum"))]
     if unknown:
         accepted = entry.options | ({"formulation"} if entry.formulation else set())
         accepted = ", ".join(sorted(accepted)) or "none"

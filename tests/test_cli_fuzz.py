@@ -27,7 +27,8 @@ instance_like = st.fixed_dictionaries({
 plan_like = st.dictionaries(
     st.sampled_from(["method", "semantics", "assignment", "paths", "total_distance",
                      "collision_free", "collisions", "lower_bound", "status", "loss",
-                     "allow_wait", "stats", "sum_of_costs", "makespan"]),
+                     "allow_wait", "stats", "sum_of_costs", "makespan",
+                     "makespan_lower_bound"]),
     json_values | st.lists(st.lists(st.integers(-1, 4), max_size=4), max_size=3)
     | st.sampled_from(["vanish", "stay", "ok", "mdta"]),
 )
@@ -101,3 +102,17 @@ def test_odd_arguments_and_reports_never_crash(tmp_path_factory, data, arg):
     run(["instance", "--roadmap", arg, "--robots", "2", "-o", tmp / "i.json"])
     run(["instance", "--roadmap", "grid:3x3", "--robots", arg, "-o", tmp / "i.json"])
     run(["instance", "--roadmap", "grid:3x3", "--robots", "2", "--seed", arg, "-o", tmp / "i.json"])
+
+
+@fuzz
+@given(objective=st.sampled_from(["sum", "makespan", "", "Makespan", "max"]) | st.text(max_size=8),
+       slack=st.sampled_from(["0", "2", "-1", "x", "1e3", ""]) | st.none(),
+       method=st.sampled_from(["mdta", "mdta+gm", "brute-force", "rmcta", "dec-mdta+gm"]))
+def test_objective_flags_never_crash(tmp_path_factory, objective, slack, method):
+    tmp = tmp_path_factory.mktemp("o")
+    argv = ["solve", valid_instance(tmp), "--method", method, "--objective", objective]
+    argv += [] if slack is None else ["--slack", slack]
+    argv += ["--rcom", "3"] if method.startswith("dec-") else []
+    code = run(argv + ["-o", tmp / "p.json"])
+    if objective not in ("sum", "makespan"):
+        assert code == 2

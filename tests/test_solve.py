@@ -193,9 +193,11 @@ def test_unknown_option_lists_every_accepted_one_formulation_included():
     from jaxmrta.roadmap import grid
 
     inst = make_instance(grid(3, 3), [0, 8], [2, 6])
-    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, formulation, max_iterations\)"):
+    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, formulation, "
+                                          r"max_iterations, objective, slack\)"):
         solve(inst, "mcta+gm", bogus=1)
-    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, max_iterations\)"):
+    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, max_iterations, "
+                                          r"objective, slack\)"):
         solve(inst, "mdta+gm", bogus=1)
 
 

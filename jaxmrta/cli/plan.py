@@ -19,12 +19,14 @@ from .common import (
     EXIT_OK,
     add_semantics,
     check_writable,
+    nonnegative_int,
     positive_float,
     write_text,
 )
 
 #: Command-line flags of method options: flag -> the keyword of :func:`jaxmrta.solve`.
-OPTION_FLAGS = {"--rcom": "rcom", "--allow-wait": "allow_wait", "--unsafe-rcom": "unsafe_rcom"}
+OPTION_FLAGS = {"--rcom": "rcom", "--allow-wait": "allow_wait", "--unsafe-rcom": "unsafe_rcom",
+                "--objective": "objective", "--slack": "slack"}
 
 #: At most this many collisions are described after ``solve -o``'s summary line.
 SHOWN_COLLISIONS = 10
@@ -67,6 +69,12 @@ def register(sub) -> None:
                    help="accept a radius below Assumption 2's (no collision-free guarantee)")
     p.add_argument("--allow-wait", action="store_true",
                    help="robots may wait on a vertex (the +gm, dec-*+gm and mdta+st methods)")
+    p.add_argument("--objective", metavar="O",
+                   help="assignment objective: sum (eq. B.1, default) or makespan (the least "
+                        "longest distance b, then the least sum within b + slack)")
+    p.add_argument("--slack", type=nonnegative_int, metavar="K",
+                   help="steps above b a distance may take with --objective makespan "
+                        "(default 0)")
     p.add_argument("-o", "--output", help="plan JSON file (default: stdout)")
     p.set_defaults(func=cmd_solve)
 
@@ -137,11 +145,15 @@ def fitting_plan(path: str, instance):
 def _options(args) -> dict:
     """The keyword options of :func:`jaxmrta.solve` the flags ask for, refused (in the
     command line's terms) when the method takes no such option."""
+    from ..assign.objectives import check_objective
     from ..solve import METHODS
 
     entry = METHODS[args.method]
+    if args.objective is not None or args.slack is not None:
+        check_objective(args.objective or "sum", args.slack)
     given = {"rcom": args.rcom is not None, "allow_wait": args.allow_wait,
-             "unsafe_rcom": args.unsafe_rcom}
+             "unsafe_rcom": args.unsafe_rcom,
+             "objective": args.objective not in (None, "sum"), "slack": args.slack is not None}
     for flag, option in OPTION_FLAGS.items():
         if given[option] and option not in entry.options:
             takers = [m for m, e in METHODS.items() if option in e.options]
@@ -153,6 +165,8 @@ def _options(args) -> dict:
                           f"take it are {', '.join(takers)}")
     options = {"rcom": args.rcom} if args.rcom is not None else {}
     options.update({option: True for option in ("allow_wait", "unsafe_rcom") if given[option]})
+    options.update({option: getattr(args, option) for option in ("objective", "slack")
+                    if given[option]})
     return options
 
 
@@ -182,7 +196,8 @@ def cmd_solve(args) -> int:
         return EXIT_OK if plan.collision_free else EXIT_NO_PLAN
     write_text(args.output, text)
     print(f"{plan.method}: status {plan.status}, total distance {plan.total_distance} "
-          f"(lower bound {plan.lower_bound}), {len(plan.collisions)} colliding pairs"
+          f"(lower bound {plan.lower_bound}), makespan {plan.extras.get('makespan')} "
+          f"(lower bound {plan.makespan_lower_bound}), {len(plan.collisions)} colliding pairs"
           + (f": {plan.reason}" if plan.reason else ""))
     if plan.collisions:
         from .core import cells_of, describe_collisions

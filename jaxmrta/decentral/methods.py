@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from ..assign.hungarian import assignment_conflicts, lower_bound
+from ..assign.hungarian import assignment_conflicts
+from ..assign.objectives import bounds
 from ..errors import SolverError, check_semantics
 from ..paths.graphs import collisions
 from ..plan import Plan, default_stats, make_plan
@@ -143,8 +144,9 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     )
     if ex.stuck:
         stats["stuck"] = ex.stuck
+    lower, b = bounds(D)
     plan = make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
-                     lower_bound=lower_bound(D), status=ex.status, reason=ex.reason,
+                     lower_bound=lower, makespan_lower_bound=b, status=ex.status, reason=ex.reason,
                      stats=stats, allow_wait=opts.allow_wait, require_collision_free=True)
     if ex.status == Status.OK and plan.collisions:
         plan = dataclasses.replace(plan, reason=(
