@@ -55,7 +55,8 @@ class Plan:
       total_distance: ``sum_i l(xi_i)``, edges travelled (eq. 3.1; waits excluded).
       collisions: colliding robot pairs ``(i, k)``, ``i < k``, by Definition 1.
       lower_bound: the MDTA total distance, a lower bound of every plan's total.
-      status: one of :data:`STATUSES`.
+      status: a :class:`~jaxmrta.status.Status` of :data:`PLAN_STATUSES
+        <jaxmrta.status.PLAN_STATUSES>` (a string value is converted).
       reason: why the status is not ``"ok"`` (empty when it is).
       stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers.
       allow_wait: whether the paths may repeat a vertex (a wait).
@@ -71,12 +72,17 @@ class Plan:
     total_distance: int
     collisions: tuple[tuple[int, int], ...]
     lower_bound: int
-    status: str = "ok"
+    status: Status = Status.OK
     reason: str = ""
     stats: Mapping = dataclasses.field(default_factory=dict)
     allow_wait: bool = False
     extras: Mapping = dataclasses.field(default_factory=dict)
     makespan_lower_bound: int | None = None
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise PlanError(f"plan status {self.status!r} is not one of {', '.join(STATUSES)}")
+        object.__setattr__(self, "status", Status(self.status))
 
     @property
     def collision_free(self) -> bool:
@@ -105,8 +111,8 @@ class Plan:
         }
         if self.makespan_lower_bound is not None:
             out["makespan_lower_bound"] = int(self.makespan_lower_bound)
-        out["status"] = self.status
-        if self.status != "ok":
+        out["status"] = str(self.status)
+        if self.status != Status.OK:
             out["reason"] = self.reason
         if self.allow_wait:
             out["allow_wait"] = True
@@ -156,7 +162,7 @@ class Plan:
             method=str(data["method"]), semantics=data["semantics"],
             assignment=tuple(assignment), paths=paths,
             total_distance=int(data["total_distance"]), collisions=collisions,
-            lower_bound=int(data["lower_bound"]), status=data["status"],
+            lower_bound=int(data["lower_bound"]), status=Status(data["status"]),
             reason=str(data.get("reason", "")), stats=dict(stats), allow_wait=allow_wait,
             extras={k: v for k, v in data.items() if k not in _OWN},
             makespan_lower_bound=(int(data["makespan_lower_bound"])
@@ -198,7 +204,7 @@ def default_stats(**values) -> dict:
 
 def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
               lower_bound: int | None = None, makespan_lower_bound: int | None = None,
-              status: str = Status.OK, reason: str = "",
+              status: Status = Status.OK, reason: str = "",
               stats: Mapping | None = None, allow_wait: bool = False,
               require_collision_free: bool = False, extras: Mapping | None = None) -> Plan:
     """The one plan builder: every method's result becomes a :class:`Plan` here.
@@ -227,7 +233,7 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
 
     if lower_bound is None or (makespan_lower_bound is None and D is not None):
         if D is None:
-            raise TypeError("make_plan needs D or lower_bound")
+            raise PlanError("make_plan needs D or lower_bound")
         from .assign.objectives import bounds
 
         lower_bound, makespan_lower_bound = bounds(D)
@@ -248,7 +254,7 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
     more.update(extras or {})
     return Plan(method=method, semantics=semantics, assignment=tuple(int(j) for j in assignment),
                 paths=paths, total_distance=int(travelled), collisions=pairs,
-                lower_bound=int(lower_bound), status=str(status),
+                lower_bound=int(lower_bound), status=status,
                 reason="" if status == Status.OK else (reason or status.message),
                 stats=dict(stats or {}), allow_wait=allow_wait, extras=more,
                 makespan_lower_bound=(None if makespan_lower_bound is None

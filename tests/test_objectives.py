@@ -5,6 +5,7 @@ plans valid under both semantics with each objective, and bad input."""
 import itertools
 import json
 
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -18,7 +19,7 @@ from jaxmrta.assign.objectives import (
     restrict,
     threshold_matching,
 )
-from jaxmrta.check import check_plan, reference_evaluation
+from jaxmrta.check import check_plan
 from jaxmrta.cli import main
 from jaxmrta.constants import UNREACHABLE
 from jaxmrta.plan import Plan
@@ -88,6 +89,13 @@ def test_bad_objective_and_slack_are_refused_with_one_line():
     assert OBJECTIVES == ("sum", "makespan")
 
 
+def distances(inst):
+    """``D`` by networkx's breadth-first search (independent of the package's)."""
+    G = nx.Graph([tuple(e) for e in inst.roadmap.edges.tolist()])
+    rows = [nx.single_source_shortest_path_length(G, int(s)) for s in inst.starts]
+    return np.array([[r[int(g)] for g in inst.goals] for r in rows], dtype=np.int32)
+
+
 def _instance(seed, n=5, size=4):
     rng = np.random.default_rng(seed)
     R = grid(size, size)
@@ -104,7 +112,7 @@ METHODS = [("mdta", {}), ("mdta+gm", {}), ("mdta+gm", {"allow_wait": True}),
 def test_plans_state_both_bounds_right_and_check_valid(semantics, objective):
     for seed in range(4):
         inst = _instance(seed)
-        D = reference_evaluation(inst, semantics).D  # the plain-Python oracle's distances
+        D = distances(inst)
         total, b, _ = brute(D)
         for method, kw in METHODS:
             if method == "mdta+st" and semantics == "vanish":
@@ -123,7 +131,7 @@ def test_plans_state_both_bounds_right_and_check_valid(semantics, objective):
 def test_makespan_objective_bounds_the_initial_longest_trajectory():
     for seed in range(6):
         inst = _instance(seed, n=8, size=6)
-        D = reference_evaluation(inst).D
+        D = distances(inst)
         _, b, within = brute(D) if len(D) <= 7 else (None, bottleneck(D), None)
         for slack in (0, 2):
             plan = solve(inst, "mdta", objective="makespan", slack=slack)
@@ -140,7 +148,7 @@ def test_makespan_objective_bounds_the_initial_longest_trajectory():
 def test_dec_methods_take_sum_and_refuse_makespan():
     inst = _instance(1)
     plan = solve(inst, "dec-mdta+gm", rcom=10.0, objective="sum")
-    assert plan.makespan_lower_bound == brute(reference_evaluation(inst).D)[1]
+    assert plan.makespan_lower_bound == brute(distances(inst))[1]
     with pytest.raises(SolverError, match="objective 'makespan' is not available for "
                                           "dec-mdta\\+gm: its assignment is CBAA"):
         solve(inst, "dec-mdta+gm", rcom=10.0, objective="makespan")
