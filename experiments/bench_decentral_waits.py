@@ -171,8 +171,8 @@ def main() -> None:
     import numpy as np
 
     import jaxmrta as jm
-    from jaxmrta.check import reference_evaluation
     from jaxmrta.roadmap import obstacle_grid
+    from jaxmrta.testing import reference_evaluation
 
     rng = np.random.default_rng(5)  # the test's seed and drawing order
     maps = []

@@ -32,7 +32,6 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from . import reference
 from .errors import PlanError, check_semantics
 from .instance import Instance
 from .plan import Plan
@@ -258,32 +257,11 @@ def _check_collisions(plan: Plan, claimed: Mapping, semantics: str) -> str:
     return ""
 
 
-def reference_evaluation(instance: Instance, semantics: str = "vanish"):
-    """A host :class:`~jaxmrta.types.Evaluation` computed by the plain-Python oracle
-    (:mod:`jaxmrta.reference`), without JAX: ``O(N^4 T)``, for small instances and tests.
+def __getattr__(name: str):
+    """``reference_evaluation`` is :func:`jaxmrta.testing.reference_evaluation` (the
+    oracle's evaluation lives with the conformance kit)."""
+    if name == "reference_evaluation":
+        from .testing import reference_evaluation
 
-    ``paths`` is padded with ``-1`` to the longest trajectory (not the roadmap's diameter).
-    """
-    from .types import UNREACHABLE, Evaluation
-
-    nbrs = reference.adjacency_lists(instance.roadmap.adjacency)
-    starts, goals = instance.starts.tolist(), instance.goals.tolist()
-    xi = reference.trajectories(nbrs, starts, goals)
-    N = len(starts)
-    T = max((len(p) - 1 for row in xi for p in row if p is not None), default=0)
-    D = np.full((N, N), UNREACHABLE, dtype=np.int32)
-    paths = np.full((N, N, T + 1), -1, dtype=np.int32)
-    for i in range(N):
-        for j in range(N):
-            if xi[i][j] is not None:
-                D[i, j] = len(xi[i][j]) - 1
-                paths[i, j, : len(xi[i][j])] = xi[i][j]
-    A = np.zeros((N, N, N, N), dtype=bool)
-    for i in range(N):
-        for j in range(N):
-            for k in range(N):
-                for h in range(N):
-                    if (i != k and j != h and xi[i][j] is not None and xi[k][h] is not None
-                            and reference.collide(xi[i][j], xi[k][h], semantics)):
-                        A[i, j, k, h] = True
-    return Evaluation(D=D, paths=paths, A=A)
+        return reference_evaluation
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

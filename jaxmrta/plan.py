@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from .constants import SEMANTICS
 from .errors import PlanError
@@ -40,6 +40,31 @@ STAT_KEYS: tuple[str, ...] = (
 )
 
 
+class Stats(Mapping):
+    """A plan's statistics: a read-only mapping (a plan is made once, by :func:`make_plan`;
+    ``dataclasses.replace(plan, stats=...)`` gives a plan with other statistics)."""
+
+    __slots__ = ("_values",)
+
+    def __init__(self, values: Mapping | None = None):
+        self._values = dict(values or {})
+
+    def __getitem__(self, key):
+        return self._values[key]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        return f"Stats({self._values!r})"
+
+    def __reduce__(self):
+        return (Stats, (self._values,))
+
+
 @dataclasses.dataclass(frozen=True)
 class Plan:
     """A task assignment and one trajectory per robot.
@@ -55,7 +80,8 @@ class Plan:
       status: a :class:`~jaxmrta.status.Status` of :data:`PLAN_STATUSES
         <jaxmrta.status.PLAN_STATUSES>` (a string value is converted).
       reason: why the status is not ``"ok"`` (empty when it is).
-      stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers.
+      stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers; read-only
+        (:class:`Stats`).
       allow_wait: whether the paths may repeat a vertex (a wait).
       extras: further top-level JSON fields (for example ``sum_of_costs``), kept as given.
     """
@@ -69,7 +95,7 @@ class Plan:
     lower_bound: int
     status: Status = Status.OK
     reason: str = ""
-    stats: Mapping = dataclasses.field(default_factory=dict)
+    stats: Mapping = dataclasses.field(default_factory=Stats)
     allow_wait: bool = False
     extras: Mapping = dataclasses.field(default_factory=dict)
 
@@ -77,6 +103,8 @@ class Plan:
         if self.status not in STATUSES:
             raise PlanError(f"plan status {self.status!r} is not one of {', '.join(STATUSES)}")
         object.__setattr__(self, "status", Status(self.status))
+        if not isinstance(self.stats, Stats):
+            object.__setattr__(self, "stats", Stats(self.stats))
 
     @property
     def collision_free(self) -> bool:
@@ -195,7 +223,8 @@ def default_stats(**values) -> dict:
 def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
               lower_bound: int | None = None, status: Status = Status.OK, reason: str = "",
               stats: Mapping | None = None, allow_wait: bool = False,
-              require_collision_free: bool = False, extras: Mapping | None = None) -> Plan:
+              require_collision_free: bool = False, extras: Mapping | None = None,
+              collision_reason: Callable[[tuple], str] | None = None) -> Plan:
     """The one plan builder: every method's result becomes a :class:`Plan` here.
 
     The collisions are computed from ``paths`` by the host collision check (Definition 1
@@ -216,6 +245,9 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         ``"ok"``; if collisions remain, the status becomes ``"no_collision_free_plan"``.  For
         a method that promises none (MDTA, MCTA alone) an ``"ok"`` plan that collides becomes
         ``"collisions"``: a plan's status is ``"ok"`` only when it is collision-free.
+      collision_reason: ``pairs -> reason``, what the method says when the final check finds
+        the colliding ``pairs`` in a plan it ended ``"ok"`` (default: their count and the
+        first pair).
     """
     from .assign.hungarian import lower_bound as mdta_bound
     from .paths.graphs import collisions
@@ -235,6 +267,8 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         else:
             status = Status.COLLISIONS
             reason = f"{len(pairs)} colliding pair(s), first robots {i} and {k}"
+        if collision_reason is not None:
+            reason = collision_reason(pairs)
     travelled = sum(sum(1 for a, b in zip(p, p[1:], strict=False) if a != b) for p in paths)
     more = {"sum_of_costs": sum(len(p) - 1 for p in paths),
             "makespan": max((len(p) - 1 for p in paths), default=0)}
@@ -243,4 +277,4 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
                 paths=paths, total_distance=int(travelled), collisions=pairs,
                 lower_bound=int(lower_bound), status=status,
                 reason="" if status == Status.OK else (reason or status.message),
-                stats=dict(stats or {}), allow_wait=allow_wait, extras=more)
+                stats=Stats(stats), allow_wait=allow_wait, extras=more)

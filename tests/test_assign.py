@@ -9,9 +9,9 @@ import pytest
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import FORMULATIONS, conflicting_pairs, solve_mcta, solve_mdta, total_distance
 from jaxmrta.assign.mcta import penalty_weight
-from jaxmrta.check import reference_evaluation
 from jaxmrta.roadmap import from_networkx, grid
 from jaxmrta.status import MctaOutcome
+from jaxmrta.testing import reference_evaluation
 
 
 def small_instance(seed, sizes=((3, 3), (3, 4), (2, 4), (4, 4)), robots=(3, 4, 5)):

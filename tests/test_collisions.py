@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jaxmrta import make_instance, reference, solve
-from jaxmrta.check import check_plan, colliding_pairs, reference_evaluation
+from jaxmrta.check import check_plan, colliding_pairs
 from jaxmrta.errors import SolverError
 from jaxmrta.paths.graphs import (
     Collision,
@@ -22,6 +22,7 @@ from jaxmrta.paths.graphs import (
 )
 from jaxmrta.paths.modify import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
 from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.testing import reference_evaluation
 
 
 def random_paths(rng: random.Random, V: int, N: int, max_len: int, wait: float = 0.25):

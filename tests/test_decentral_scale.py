@@ -10,7 +10,7 @@ import pytest
 
 import jaxmrta
 from jaxmrta import grid, hexagonal
-from jaxmrta.check import check_plan, reference_evaluation
+from jaxmrta.check import check_plan
 from jaxmrta.decentral import (
     DisconnectedError,
     check_connected_at,
@@ -24,6 +24,7 @@ from jaxmrta.instance import make_instance
 from jaxmrta.paths.graphs import goal_tables
 from jaxmrta.roadmap import obstacle_grid
 from jaxmrta.source import table_from_paths
+from jaxmrta.testing import reference_evaluation
 
 methods_module = importlib.import_module("jaxmrta.decentral.methods")
 

@@ -8,7 +8,7 @@ from scipy.optimize import linear_sum_assignment
 
 import jaxmrta
 from jaxmrta import grid
-from jaxmrta.check import check_plan, reference_evaluation
+from jaxmrta.check import check_plan
 from jaxmrta.decentral import (
     DecentralOptions,
     DisconnectedError,
@@ -23,6 +23,7 @@ from jaxmrta.instance import make_instance
 from jaxmrta.paths.modify import PathContext
 from jaxmrta.registry import solve
 from jaxmrta.roadmap import from_edges
+from jaxmrta.testing import reference_evaluation
 
 INITIALS = ("mdta", "mcta", "random")
 

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jaxmrta import grid
-from jaxmrta.check import check_plan, reference_evaluation
+from jaxmrta.check import check_plan
 from jaxmrta.cli import main
 from jaxmrta.decentral import (
     CARRIED,
@@ -31,6 +31,7 @@ from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
 from jaxmrta.registry import solve
 from jaxmrta.roadmap import from_edges
 from jaxmrta.roadmap import obstacle_grid as roadmap_obstacle_grid
+from jaxmrta.testing import reference_evaluation
 
 INITIALS = ("mdta", "mcta", "random")
 SEMANTICS = ("vanish", "stay")

@@ -6,9 +6,9 @@ import pytest
 from jaxmrta import SolverError, make_instance
 from jaxmrta.assign import solve_mcta, solve_mdta
 from jaxmrta.assign.mcta import PRODUCT_MAX_N
-from jaxmrta.check import reference_evaluation
 from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.status import MctaOutcome
+from jaxmrta.testing import reference_evaluation
 
 
 def star_instance():

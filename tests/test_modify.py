@@ -7,7 +7,6 @@ from hypothesis import strategies as st
 
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import conflicting_pairs, solve_mdta
-from jaxmrta.check import reference_evaluation
 from jaxmrta.paths.graphs import Collision, canonical_path, distances_to, first_collision
 from jaxmrta.paths.modify import (
     TABLE_4_1,
@@ -20,6 +19,7 @@ from jaxmrta.paths.modify import (
     modify_graphs,
 )
 from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.testing import reference_evaluation
 
 
 def context(instance, semantics="vanish", evaluation=True):

@@ -7,9 +7,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from jaxmrta import PlanError, check_plan, make_instance, solve
-from jaxmrta.check import reference_evaluation
 from jaxmrta.plan import Plan
 from jaxmrta.roadmap import grid
+from jaxmrta.testing import reference_evaluation
 
 
 @pytest.fixture(scope="module")

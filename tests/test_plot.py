@@ -6,10 +6,10 @@ import subprocess
 import sys
 
 from jaxmrta import make_instance
-from jaxmrta.check import reference_evaluation
 from jaxmrta.plot import animate_plan, collisions_at, plot_plan, positions, rcom_links, save_plot
 from jaxmrta.registry import solve
 from jaxmrta.roadmap import grid
+from jaxmrta.testing import reference_evaluation
 
 ROOT_ENV = dict(os.environ, PYTHONPATH=str(pathlib.Path(__file__).resolve().parents[1]))
 

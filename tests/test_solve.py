@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 
 import jaxmrta
 from jaxmrta import Plan, SolverError, check_plan, make_instance, solve
-from jaxmrta.check import reference_evaluation
 from jaxmrta.registry import METHODS, register_method
 from jaxmrta.roadmap import from_edges, from_networkx, grid
+from jaxmrta.testing import reference_evaluation
 
 CENTRAL = ("mdta", "mcta", "mdta+gm", "mcta+gm")
 
@@ -201,8 +201,8 @@ def test_unknown_option_lists_every_accepted_one_formulation_included():
 
 def test_a_single_solve_reports_its_evaluation_time():
     from jaxmrta import make_instance, solve
-    from jaxmrta.check import reference_evaluation
     from jaxmrta.roadmap import grid
+    from jaxmrta.testing import reference_evaluation
 
     inst = make_instance(grid(3, 3), [0, 8], [2, 6])
     for method in ("mdta+gm", "mcta+gm"):

@@ -57,6 +57,36 @@ def simple_paths(G: nx.Graph, source: int, target: int, budget: int) -> list[tup
     return out
 
 
+def _candidate_paths(roadmap, starts, goals) -> tuple[list[list[list]], int]:
+    """``(P, n)``: ``P[i][j]`` the simple paths from robot ``i``'s start to goal ``j``,
+    shortest first (:func:`simple_paths`), and ``n`` their number, at most :data:`MAX_PATHS`
+    in all."""
+    G = roadmap.to_networkx()
+    budget = MAX_PATHS
+    P = []
+    for s in starts:
+        row = []
+        for g in goals:
+            paths = simple_paths(G, int(s), int(g), budget)
+            budget -= len(paths)
+            row.append(paths)
+        P.append(row)
+    return P, MAX_PATHS - budget
+
+
+def _bound(shortest, used, i: int) -> int | None:
+    """A lower bound of the length still to come after robot ``i - 1``: each remaining robot's
+    shortest path to its nearest unused goal; ``None`` when one has none."""
+    N = len(shortest)
+    total = 0
+    for r in range(i, N):
+        m = [shortest[r][j] for j in range(N) if not used[j] and shortest[r][j] is not None]
+        if not m:
+            return None
+        total += min(m)
+    return total
+
+
 def solve_brute_force(roadmap, starts, goals, collide) -> BruteForceResult:
     """Exact Problem 2 (see the module docstring).
 
@@ -72,17 +102,7 @@ def solve_brute_force(roadmap, starts, goals, collide) -> BruteForceResult:
     N = len(starts)
     if N > MAX_ROBOTS:
         raise SolverError(f"brute force refused: {N} robots, at most {MAX_ROBOTS}")
-    G = roadmap.to_networkx()
-    budget = MAX_PATHS
-    P = []
-    for i in range(N):
-        row = []
-        for j in range(N):
-            paths = simple_paths(G, int(starts[i]), int(goals[j]), budget)
-            budget -= len(paths)
-            row.append(paths)
-        P.append(row)
-    n_paths = MAX_PATHS - budget
+    P, n_paths = _candidate_paths(roadmap, starts, goals)
     shortest = [[len(P[i][j][0]) - 1 if P[i][j] else None for j in range(N)] for i in range(N)]
     cache: dict = {}
 
@@ -99,14 +119,8 @@ def solve_brute_force(roadmap, starts, goals, collide) -> BruteForceResult:
     used = [False] * N
     nodes = [0]
 
-    def bound(i: int) -> int:
-        total = 0
-        for r in range(i, N):
-            m = [shortest[r][j] for j in range(N) if not used[j] and shortest[r][j] is not None]
-            if not m:
-                return None
-            total += min(m)
-        return total
+    def bound(i: int) -> int | None:
+        return _bound(shortest, used, i)
 
     def search(i: int, total: int) -> None:
         nodes[0] += 1

@@ -14,7 +14,6 @@ the full ``A``.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
@@ -24,7 +23,6 @@ from ..errors import SolverError, check_semantics
 from ..paths.graphs import collisions, goal_tables
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
-from ..status import Status
 from .cbaa import local_conflict_rows, mcta_bids, mdta_bids, random_assignment, run_cbaa
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
 from .execution import DecentralOptions, simulate
@@ -134,12 +132,13 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     )
     if ex.stuck:
         stats["stuck"] = ex.stuck
-    plan = make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
+    stats["wall_time"] = time.perf_counter() - wall0
+
+    def unsafe(pairs) -> str:
+        return (f"realized trajectories collide ({len(pairs)} pairs): R_com {opts.rcom:g} is "
+                f"below the guarantee {need:g}")
+
+    return make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
                      lower_bound=lower_bound(D), status=ex.status, reason=ex.reason,
-                     stats=stats, allow_wait=opts.allow_wait, require_collision_free=True)
-    if ex.status == Status.OK and plan.collisions:
-        plan = dataclasses.replace(plan, reason=(
-            f"realized trajectories collide ({len(plan.collisions)} pairs): R_com "
-            f"{opts.rcom:g} is below the guarantee {need:g}"))
-    plan.stats["wall_time"] = time.perf_counter() - wall0
-    return plan
+                     stats=stats, allow_wait=opts.allow_wait, require_collision_free=True,
+                     collision_reason=unsafe)

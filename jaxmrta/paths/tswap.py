@@ -65,48 +65,67 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
             out = tgt, [trim(p) for p in traj]
             break
         n["steps"] += 1
-        for i in range(N):
-            if pos[i] == gv[tgt[i]]:
-                continue
-            j = where.get(wanted(i))
-            if j is None:
-                continue
-            if pos[j] == gv[tgt[j]]:
-                tgt[i], tgt[j] = tgt[j], tgt[i]
-                n["swaps"] += 1
-                continue
-            cycle, seen = [i], {i}
-            while True:  # follow who-wants-whose-vertex from i
-                nxt = where.get(wanted(cycle[-1]))
-                if nxt is not None:
-                    n["chain_hops"] += 1
-                if nxt is None or pos[nxt] == gv[tgt[nxt]] or (nxt in seen and nxt != i):
-                    cycle = None
-                    break
-                if nxt == i:
-                    break
-                cycle.append(nxt)
-                seen.add(nxt)
-            if cycle is not None:  # a_{l+1} takes a_l's target
-                old = [tgt[a] for a in cycle]
-                for m in range(len(cycle)):
-                    tgt[cycle[(m + 1) % len(cycle)]] = old[m]
-                n["rotations"] += 1
-                n["rotated"] += len(cycle)
-        for i in range(N):
-            if pos[i] == gv[tgt[i]]:
-                continue
-            u = wanted(i)
-            if u not in where:
-                del where[pos[i]]
-                where[u] = i
-                pos[i] = u
-                n["moves"] += 1
-                if events is not None:
-                    n["move_notices"] += sum(w in where for w in nbrs[u])
+        _exchange_targets(pos, tgt, gv, where, wanted, n)
+        _move(nbrs, pos, tgt, gv, where, wanted, n, events is not None)
         for i in range(N):
             traj[i].append(pos[i])
     if events is not None:
         for k, c in n.items():
             events[k] = events.get(k, 0) + c
     return out
+
+
+def _exchange_targets(pos, tgt, gv, where, wanted, n: dict) -> None:
+    """The first half of a TSWAP step: each robot not on its target whose next vertex holds
+    a robot on its own target swaps targets with it; robots in a deadlock cycle (each wanting
+    the next one's vertex) rotate their targets."""
+    for i in range(len(pos)):
+        if pos[i] == gv[tgt[i]]:
+            continue
+        j = where.get(wanted(i))
+        if j is None:
+            continue
+        if pos[j] == gv[tgt[j]]:
+            tgt[i], tgt[j] = tgt[j], tgt[i]
+            n["swaps"] += 1
+            continue
+        cycle = _deadlock_cycle(i, pos, tgt, gv, where, wanted, n)
+        if cycle is not None:  # a_{l+1} takes a_l's target
+            old = [tgt[a] for a in cycle]
+            for m in range(len(cycle)):
+                tgt[cycle[(m + 1) % len(cycle)]] = old[m]
+            n["rotations"] += 1
+            n["rotated"] += len(cycle)
+
+
+def _deadlock_cycle(i: int, pos, tgt, gv, where, wanted, n: dict) -> list[int] | None:
+    """Follow who-wants-whose-vertex from robot ``i``: the robots of the cycle back to ``i``,
+    or ``None`` when the chain ends, reaches a robot on its target, or loops elsewhere."""
+    cycle, seen = [i], {i}
+    while True:
+        nxt = where.get(wanted(cycle[-1]))
+        if nxt is not None:
+            n["chain_hops"] += 1
+        if nxt is None or pos[nxt] == gv[tgt[nxt]] or (nxt in seen and nxt != i):
+            return None
+        if nxt == i:
+            return cycle
+        cycle.append(nxt)
+        seen.add(nxt)
+
+
+def _move(nbrs, pos, tgt, gv, where, wanted, n: dict, notices: bool) -> None:
+    """The second half of a TSWAP step: each robot not on its target moves to its next
+    vertex when that is free (in robot order); with ``notices``, count the robots adjacent to
+    each vertex moved to."""
+    for i in range(len(pos)):
+        if pos[i] == gv[tgt[i]]:
+            continue
+        u = wanted(i)
+        if u not in where:
+            del where[pos[i]]
+            where[u] = i
+            pos[i] = u
+            n["moves"] += 1
+            if notices:
+                n["move_notices"] += sum(w in where for w in nbrs[u])

@@ -216,9 +216,163 @@ def _kind_name(kind) -> str:
     return "numbers"
 
 
+def _integer(key: str, default, low: int = 0):
+    """A validator of an integer key ``>= low`` (``default`` when absent; a ``None`` default
+    stays ``None``)."""
+
+    def check(data, where, got):
+        value = data.get(key, default)
+        if value is None and default is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"{where}: {key!r} must be an integer >= {low}, got {value!r}")
+        return value
+
+    return check
+
+
+def _positive(key: str, what: str):
+    """A validator of an optional positive finite number (``what`` names it in the error)."""
+
+    def check(data, where, got):
+        value = data.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                                  or not math.isfinite(value) or value <= 0):
+            raise ConfigError(f"{where}: {key!r} must be a positive finite {what}, "
+                              f"got {value!r}")
+        return None if value is None else float(value)
+
+    return check
+
+
+def _name(data, where, got) -> str:
+    name = data["name"]
+    if (not isinstance(name, str) or not name or not name[0].isalnum()
+            or not all(c.isalnum() or c in "._-" for c in name)):
+        raise ConfigError(f"{where}: 'name' must be letters, digits, '.', '_' or '-', starting "
+                          f"with a letter or digit, got {name!r}")
+    return name
+
+
+def _semantics(data, where, got) -> str:
+    semantics = data.get("semantics", "vanish")
+    try:
+        check_semantics(semantics)
+    except SemanticsError as err:
+        raise ConfigError(f"{where}: 'semantics': {err}") from None
+    return semantics
+
+
+def _roadmaps(data, where, got) -> tuple[str, ...]:
+    """The roadmap specs; relative ``movingai:`` and ``json:`` paths taken from ``base_dir``."""
+    roadmaps = _list(data, "roadmaps", str, where)
+    base_dir = got["base_dir"]
+    if base_dir is None:
+        return tuple(roadmaps)
+    fixed = []
+    for spec in roadmaps:
+        kind, sep, arg = spec.partition(":")
+        if kind in ("movingai", "json") and arg and not os.path.isabs(arg):
+            spec = f"{kind}{sep}{os.path.join(base_dir, arg)}"
+        fixed.append(spec)
+    return tuple(fixed)
+
+
+def _robots(data, where, got) -> tuple[int, ...]:
+    robots = _list(data, "robots", int, where)
+    if any(n < 1 for n in robots):
+        raise ConfigError(f"{where}: 'robots' must be positive integers, got {robots}")
+    if len(set(robots)) != len(robots):
+        raise ConfigError(f"{where}: 'robots' lists a robot count twice: {robots}")
+    return tuple(robots)
+
+
+def _methods(data, where, got) -> tuple[str, ...]:
+    """Registered method names (the registry, read now: a method registered after import
+    counts)."""
+    methods = _list(data, "methods", str, where)
+    known = tuple(METHODS)
+    for m in methods:
+        if m not in known:
+            raise ConfigError(f"{where}: unknown method {m!r} (known: {', '.join(known)})")
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"{where}: 'methods' lists a method twice")
+    return tuple(methods)
+
+
+def _rcom(data, where, got) -> tuple[float, ...]:
+    """Communication radii: required exactly when a decentralized method is listed."""
+    dec = any(is_decentralized(m) for m in got["methods"])
+    if "rcom" not in data:
+        if dec:
+            raise ConfigError(f"{where}: decentralized methods need 'rcom' (communication radii)")
+        return ()
+    rcom = _list(data, "rcom", int | float, where)
+    if not dec:
+        raise ConfigError(f"{where}: 'rcom' is given but no decentralized (dec-) method is listed")
+    if not all(math.isfinite(r) and r > 0 for r in rcom):
+        raise ConfigError(f"{where}: 'rcom' must be positive finite numbers, got {rcom}")
+    if len(set(rcom)) != len(rcom):
+        raise ConfigError(f"{where}: 'rcom' lists a radius twice: {rcom}")
+    return tuple(float(r) for r in rcom)
+
+
+def _disjoint(data, where, got) -> bool:
+    disjoint = data.get("disjoint", True)
+    if not isinstance(disjoint, bool):
+        raise ConfigError(f"{where}: 'disjoint' must be true or false")
+    return disjoint
+
+
+def _solver(data, where, got) -> str:
+    solver = data.get("solver", DEFAULT_SOLVER)
+    if not isinstance(solver, str) or ":" not in solver:
+        raise ConfigError(f"{where}: 'solver' must be 'module:attribute', got {solver!r}")
+    try:
+        check_solver(solver)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from None
+    return solver
+
+
+def _options(data, where, got) -> dict:
+    """Per-method keyword options, checked against the registry for the default solver."""
+    options = data.get("options", {})
+    if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
+        raise ConfigError(f"{where}: 'options' must be a table of tables, one per method")
+    for m in options:
+        if m not in got["methods"]:
+            raise ConfigError(f"{where}: options given for {m!r}, which 'methods' does not list")
+        if got["solver"] == DEFAULT_SOLVER:
+            _check_options(m, options[m], where)
+    return {k: dict(v) for k, v in options.items()}
+
+
+def _figures(data, where, got) -> tuple[str, ...]:
+    figures = _list(data, "figures", str, where) if "figures" in data else []
+    for f in figures:
+        if f not in FIGURES:
+            raise ConfigError(f"{where}: unknown figure {f!r} (known: {', '.join(FIGURES)})")
+    return tuple(figures)
+
+
+#: The validator of each :class:`StudyConfig` field, in the order the keys are checked (a
+#: validator reads the fields validated before it in ``got``).
+_VALIDATORS = (
+    ("name", _name), ("trials", _integer("trials", 100, 1)), ("seed", _integer("seed", 0)),
+    ("chunk", _integer("chunk", None, 1)), ("semantics", _semantics), ("roadmaps", _roadmaps),
+    ("robots", _robots), ("methods", _methods), ("rcom", _rcom),
+    ("time_limit", _positive("time_limit", "number of seconds")), ("disjoint", _disjoint),
+    ("solver", _solver), ("options", _options),
+    ("connect_rcom", _positive("connect_rcom", "number")), ("figures", _figures),
+    ("description", lambda data, where, got: str(data.get("description", ""))),
+)
+
+
 def config_from_dict(data: dict, where: str = "study config", base_dir: str | None = None
                      ) -> StudyConfig:
-    """Validate a parsed TOML table into a :class:`StudyConfig`.
+    """Validate a parsed TOML table into a :class:`StudyConfig`, key by key
+    (:data:`_VALIDATORS`), then load every roadmap once.
 
     ``base_dir``: relative ``movingai:`` and ``json:`` roadmap paths are taken from there
     (the config file's folder).
@@ -231,103 +385,11 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     for key in ("name", "roadmaps", "robots", "methods"):
         if key not in data:
             raise ConfigError(f"{where}: missing key {key!r}")
-    name = data["name"]
-    if (not isinstance(name, str) or not name or not name[0].isalnum()
-            or not all(c.isalnum() or c in "._-" for c in name)):
-        raise ConfigError(f"{where}: 'name' must be letters, digits, '.', '_' or '-', starting "
-                          f"with a letter or digit, got {name!r}")
-
-    def integer(key, default, low=0):
-        value = data.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"{where}: {key!r} must be an integer >= {low}, got {value!r}")
-        return value
-
-    trials = integer("trials", 100, 1)
-    seed = integer("seed", 0)
-    chunk = data.get("chunk")
-    if chunk is not None:
-        chunk = integer("chunk", None, 1)
-    semantics = data.get("semantics", "vanish")
-    try:
-        check_semantics(semantics)
-    except SemanticsError as err:
-        raise ConfigError(f"{where}: 'semantics': {err}") from None
-    roadmaps = _list(data, "roadmaps", str, where)
-    if base_dir is not None:
-        fixed = []
-        for spec in roadmaps:
-            kind, sep, arg = spec.partition(":")
-            if kind in ("movingai", "json") and arg and not os.path.isabs(arg):
-                spec = f"{kind}{sep}{os.path.join(base_dir, arg)}"
-            fixed.append(spec)
-        roadmaps = fixed
-    robots = _list(data, "robots", int, where)
-    if any(n < 1 for n in robots):
-        raise ConfigError(f"{where}: 'robots' must be positive integers, got {robots}")
-    if len(set(robots)) != len(robots):
-        raise ConfigError(f"{where}: 'robots' lists a robot count twice: {robots}")
-    methods = _list(data, "methods", str, where)
-    known = tuple(METHODS)
-    for m in methods:
-        if m not in known:
-            raise ConfigError(f"{where}: unknown method {m!r} (known: {', '.join(known)})")
-    if len(set(methods)) != len(methods):
-        raise ConfigError(f"{where}: 'methods' lists a method twice")
-    dec = any(is_decentralized(m) for m in methods)
-    rcom: list = []
-    if "rcom" in data:
-        rcom = _list(data, "rcom", int | float, where)
-        if not dec:
-            raise ConfigError(f"{where}: 'rcom' is given but no decentralized (dec-) method is listed")
-        if not all(math.isfinite(r) and r > 0 for r in rcom):
-            raise ConfigError(f"{where}: 'rcom' must be positive finite numbers, got {rcom}")
-        if len(set(rcom)) != len(rcom):
-            raise ConfigError(f"{where}: 'rcom' lists a radius twice: {rcom}")
-    elif dec:
-        raise ConfigError(f"{where}: decentralized methods need 'rcom' (communication radii)")
-    time_limit = data.get("time_limit")
-    if time_limit is not None and (isinstance(time_limit, bool)
-                                   or not isinstance(time_limit, int | float)
-                                   or not math.isfinite(time_limit) or time_limit <= 0):
-        raise ConfigError(f"{where}: 'time_limit' must be a positive finite number of seconds, "
-                          f"got {time_limit!r}")
-    disjoint = data.get("disjoint", True)
-    if not isinstance(disjoint, bool):
-        raise ConfigError(f"{where}: 'disjoint' must be true or false")
-    solver = data.get("solver", DEFAULT_SOLVER)
-    if not isinstance(solver, str) or ":" not in solver:
-        raise ConfigError(f"{where}: 'solver' must be 'module:attribute', got {solver!r}")
-    try:
-        check_solver(solver)
-    except ConfigError as err:
-        raise ConfigError(f"{where}: {err}") from None
-    options = data.get("options", {})
-    if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
-        raise ConfigError(f"{where}: 'options' must be a table of tables, one per method")
-    for m in options:
-        if m not in methods:
-            raise ConfigError(f"{where}: options given for {m!r}, which 'methods' does not list")
-        if solver == DEFAULT_SOLVER:
-            _check_options(m, options[m], where)
-    connect_rcom = data.get("connect_rcom")
-    if connect_rcom is not None and (isinstance(connect_rcom, bool)
-                                     or not isinstance(connect_rcom, int | float)
-                                     or not math.isfinite(connect_rcom) or connect_rcom <= 0):
-        raise ConfigError(f"{where}: 'connect_rcom' must be a positive finite number, "
-                          f"got {connect_rcom!r}")
-    figures = _list(data, "figures", str, where) if "figures" in data else []
-    for f in figures:
-        if f not in FIGURES:
-            raise ConfigError(f"{where}: unknown figure {f!r} (known: {', '.join(FIGURES)})")
-    cfg = StudyConfig(
-        name=name, trials=trials, seed=seed, semantics=semantics, roadmaps=tuple(roadmaps),
-        robots=tuple(robots), methods=tuple(methods), rcom=tuple(float(r) for r in rcom),
-        time_limit=None if time_limit is None else float(time_limit), disjoint=disjoint,
-        chunk=chunk, solver=solver, options={k: dict(v) for k, v in options.items()},
-        figures=tuple(figures), description=str(data.get("description", "")),
-        connect_rcom=None if connect_rcom is None else float(connect_rcom),
-    )
+    got: dict = {"base_dir": base_dir}
+    for key, check in _VALIDATORS:
+        got[key] = check(data, where, got)
+    del got["base_dir"]
+    cfg = StudyConfig(**got)
     try:
         for spec in cfg.roadmaps:
             cfg.roadmap(spec)
