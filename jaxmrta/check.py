@@ -256,12 +256,3 @@ def _check_collisions(plan: Plan, claimed: Mapping, semantics: str) -> str:
         return f"status is {status!r} but the plan is collision-free"
     return ""
 
-
-def __getattr__(name: str):
-    """``reference_evaluation`` is :func:`jaxmrta.testing.reference_evaluation` (the
-    oracle's evaluation lives with the conformance kit)."""
-    if name == "reference_evaluation":
-        from .testing import reference_evaluation
-
-        return reference_evaluation
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
