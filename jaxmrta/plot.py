@@ -13,6 +13,7 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
+from .errors import PlanError
 from .plan import Plan
 
 #: ``links(t, positions) -> [(i, k), ...]``: the robot pairs to join at step ``t``;
@@ -25,7 +26,7 @@ def _as_plan(plan) -> Plan | None:
         return plan
     if isinstance(plan, Mapping):
         return Plan.from_json(plan)
-    raise TypeError(f"expected a Plan or plan JSON, got {type(plan).__name__}")
+    raise PlanError(f"expected a Plan or plan JSON, got {type(plan).__name__}")
 
 
 def _pyplot():
@@ -156,7 +157,7 @@ def animate_plan(instance, plan, path: str | os.PathLike, *, rcom: float | None 
 
     plan = _as_plan(plan)
     if plan is None:
-        raise ValueError("an animation needs a plan")
+        raise PlanError("an animation needs a plan")
     if links is None and rcom is not None:
         links = rcom_links(instance.roadmap.coords, rcom)
     xy = instance.roadmap.coords

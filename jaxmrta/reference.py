@@ -10,6 +10,8 @@ from __future__ import annotations
 import heapq
 import math
 
+from .errors import check_semantics
+
 
 def adjacency_lists(adjacency) -> list[list[int]]:
     """Sorted neighbour lists from a dense ``[V, V]`` adjacency (any nested sequence)."""
@@ -72,8 +74,8 @@ def collide(p: list[int], q: list[int], semantics: str = "vanish") -> bool:
         n = max(len(p), len(q))
         p = p + [p[-1]] * (n - len(p))
         q = q + [q[-1]] * (n - len(q))
-    elif semantics != "vanish":
-        raise ValueError(f"unknown semantics {semantics!r}")
+    else:
+        check_semantics(semantics)
     t_min = min(len(p), len(q)) - 1
     for t in range(t_min + 1):
         if p[t] == q[t]:

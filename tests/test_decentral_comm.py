@@ -17,6 +17,7 @@ from jaxmrta.decentral import (
     neighbourhoods,
     required_rcom,
 )
+from jaxmrta.errors import SolverError
 from jaxmrta.roadmap import from_edges
 
 
@@ -97,5 +98,5 @@ def test_message_counter():
     assert set(CARRIED) <= set(MESSAGE_KINDS) and set(CARRIED.values()) <= set(MESSAGE_KINDS)
     assert list(c.as_dict()) == list(MESSAGE_KINDS)
     assert c.as_dict()["cbaa_bid"] == 3
-    with pytest.raises(ValueError):
+    with pytest.raises(SolverError):
         c.send("gossip")

@@ -1,4 +1,5 @@
-"""The direction of imports (STYLE.md): kernels import no scipy, highspy or matplotlib;
+"""The direction of imports (roadmap -> kernels -> host arrays -> CPU solvers -> plans ->
+statistics, the README's Layout): kernels import no scipy, highspy or matplotlib;
 the CPU solvers (assign/, paths/, decentral/) import no jax.  Checked on the source, statically, so
 that the package's own __init__ re-exports do not hide a violation."""
 

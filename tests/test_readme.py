@@ -59,3 +59,13 @@ def test_every_command_is_documented():
             for flag in action.option_strings:
                 if flag.startswith("--") and flag not in ("--help", "--output"):
                     assert flag in table, (name, flag)
+
+
+def test_layout_names_every_module():
+    """The Layout block names each module of the package (a file stem, or its folder)."""
+    body = README.split("\n## Layout\n", 1)[1].split("\n## ", 1)[0]
+    words = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", body))
+    package = ROOT / "jaxmrta"
+    missing = [str(p.relative_to(package)) for p in sorted(package.rglob("*.py"))
+               if p.stem not in words and p.stem != "__init__"]
+    assert not missing, f"README Layout does not name {missing}"

@@ -9,6 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from jaxmrta import reference
+from jaxmrta.errors import SemanticsError
 from jaxmrta.paths.graphs import distances_to
 from jaxmrta.paths.spacetime import Reservations, makespan, plan_path, sum_of_costs, travelled, trim
 from jaxmrta.roadmap import from_edges, grid
@@ -100,7 +101,7 @@ def test_reservations_add_remove_roundtrip():
     assert not res.can_end(1, 2) and res.can_end(1, 3) is True and not res.can_end(2, 9)
     assert res.remove(0) == (0, 1, 1, 2)
     assert res.vertex_free(2, 10) and res.last_time == 0 and 0 not in res
-    with pytest.raises(ValueError):
+    with pytest.raises(SemanticsError):
         Reservations("park")
 
 

@@ -21,7 +21,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..errors import DisconnectedError, RcomError
+from ..errors import DisconnectedError, RcomError, SolverError
 
 #: Message kinds.  **The counting rule**: one message is one send from one robot to one other
 #: robot in one round (a broadcast to ``n`` neighbours is ``n`` messages), whatever it carries:
@@ -78,7 +78,7 @@ class MessageCounter:
     def send(self, kind: str, n: int = 1) -> None:
         """``n`` parts of ``kind``: ``n`` messages, or none if ``kind`` is :data:`CARRIED`."""
         if kind not in MESSAGE_KINDS:
-            raise ValueError(f"unknown message kind {kind!r}")
+            raise SolverError(f"unknown message kind {kind!r}")
         self.counts[kind] += int(n)
 
     @property

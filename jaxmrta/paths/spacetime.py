@@ -42,6 +42,7 @@ import heapq
 from collections.abc import Sequence
 
 from ..constants import UNREACHABLE
+from ..errors import SolverError, check_semantics
 
 
 class Reservations:
@@ -55,9 +56,7 @@ class Reservations:
     """
 
     def __init__(self, semantics: str = "stay"):
-        if semantics not in ("vanish", "stay"):
-            raise ValueError(f"unknown semantics {semantics!r}")
-        self.semantics = semantics
+        self.semantics = check_semantics(semantics)
         self._vertex: dict[tuple[int, int], int] = {}  # (v, t) -> robot
         self._edge: dict[tuple[int, int, int], int] = {}  # (u, w, t): moves u -> w in (t, t+1)
         self._parked: dict[int, tuple[int, int]] = {}  # v -> (arrival time, robot)  ("stay")
@@ -81,7 +80,7 @@ class Reservations:
     def add(self, robot: int, path: Sequence[int]) -> None:
         """Reserve ``robot``'s trajectory (it must not already hold one)."""
         if robot in self._paths:
-            raise ValueError(f"robot {robot} already holds a reservation")
+            raise SolverError(f"robot {robot} already holds a reservation")
         path = tuple(int(v) for v in path)
         self._paths[robot] = path
         vertex, edge, times = self._vertex, self._edge, self._times
