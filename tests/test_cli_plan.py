@@ -143,3 +143,19 @@ def test_errors_speak_the_command_line(files, capsys, argv, needle):
     code, out, err = run(capsys, *args)
     assert code == 2 and needle in err and err.count("\n") == 1, err
     assert "unsafe_rcom" not in err and "allow_wait" not in err
+
+
+STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
+
+
+def test_cli_solve_allow_wait_then_check(tmp_path, capsys):
+    inst = tmp_path / "star.json"
+    inst.write_text(json.dumps(make_instance(STAR, [1, 2], [0, 3]).to_json()))
+    out = tmp_path / "plan.json"
+    code = main(["solve", str(inst), "--method", "mdta+st", "--semantics", "stay",
+                 "--allow-wait", "-o", str(out)])
+    assert code == 0
+    assert json.loads(out.read_text())["allow_wait"] is True
+    assert main(["check", str(inst), str(out)]) == 0
+    code = main(["solve", str(inst), "--method", "mdta", "--allow-wait"])
+    assert code == 2 and "--allow-wait is not an option of mdta" in capsys.readouterr().err

@@ -10,6 +10,7 @@ from jaxmrta.assign import conflicting_pairs, solve_mdta
 from jaxmrta.paths.graphs import Collision, canonical_path, distances_to, first_collision
 from jaxmrta.paths.modify import (
     TABLE_4_1,
+    WAIT_OPTIONS,
     PathContext,
     RobotState,
     apply_option,
@@ -17,6 +18,7 @@ from jaxmrta.paths.modify import (
     edge_before_or_on,
     evaluate_options,
     modify_graphs,
+    wait_before,
 )
 from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.testing import reference_evaluation
@@ -196,3 +198,19 @@ def test_distances_on_modified_graphs_match_the_oracle(seed):
         want = [UNREACHABLE if math.isinf(d) else int(d) for d in reference.dijkstra(kept, target)[0]]
         assert distances_to(R.neighbours, target, removed).tolist() == want
         assert distances_to(R.neighbours, target, removed, csr_arrays(R.neighbours)).tolist() == want
+
+
+def test_wait_option_and_loop():
+    assert wait_before((5, 6, 7), 2) == (5, 6, 6, 7)
+    assert wait_before((5, 6, 7), 3) is None and wait_before((5,), 1) is None
+    # A crossing: 3 -> 4 -> 5 and 1 -> 4 -> 7 meet on the centre 4 of a 3x3 grid at t = 1.
+    rm = grid(3, 3)
+    inst = make_instance(rm, [3, 1], [5, 7])
+    ctx = PathContext(rm.neighbours, [3, 1], [5, 7], None, "stay")
+    states = [ctx.state(0, 0), ctx.state(1, 1)]
+    assert first_collision(states[0].path, states[1].path, "stay") is not None
+    res = modify_graphs(ctx, states, options=TABLE_4_1 + WAIT_OPTIONS)
+    assert res.status == "ok" and res.stuck is None and res.iterations >= 1
+    out = res.states
+    assert first_collision(out[0].path, out[1].path, "stay") is None
+    del inst

@@ -1,14 +1,16 @@
 """Plan JSON and the independent validator."""
 
 import copy
+import json
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from jaxmrta import PlanError, check_plan, make_instance, solve
+from jaxmrta.centralized import spacetime_method as solve_spacetime
 from jaxmrta.plan import Plan
-from jaxmrta.roadmap import grid
+from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.testing import reference_evaluation
 
 
@@ -166,3 +168,19 @@ def test_partial_plans_and_stated_figures(case):
                               ("status", "no_collision_free_plan", "status is")):
         ok, problem = check_plan(inst, mutate(data, lambda d, k=key, v=value: d.__setitem__(k, v)))
         assert not ok and words in problem, problem
+
+
+STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
+
+
+def test_plan_json_declares_waits_and_check_refuses_undeclared_waits():
+    inst = make_instance(STAR, [1, 2], [0, 3])
+    plan = solve_spacetime(inst, None, {"semantics": "stay"})
+    data = plan.to_json()
+    assert data["allow_wait"] is True
+    assert (data["sum_of_costs"], data["makespan"], data["total_distance"]) == (4, 2, 3)
+    again = Plan.from_json(json.loads(json.dumps(data)))
+    assert again.allow_wait and again.extras == plan.extras
+    del data["allow_wait"]
+    ok, problem = check_plan(inst, data)
+    assert not ok and "allow_wait" in problem

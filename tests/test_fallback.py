@@ -1,0 +1,138 @@
+"""paths/fallback.py: the space-time repair of given trajectories and the complete fallback
+plan_complete (layers 2 and 3 of planning with waits); every plan checked by jaxmrta.check_plan."""
+
+import random
+
+import pytest
+
+from jaxmrta import check_plan, make_instance, reference
+from jaxmrta.paths.complete import (
+    _colliding_robots,
+    colliding,
+    neighbour_lists,
+    plan_complete,
+    repair,
+)
+from jaxmrta.paths.graphs import distances_from_goals, first_collision
+from jaxmrta.roadmap import from_edges, from_movingai, grid
+
+STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
+
+
+MAZE = """type octile
+height 8
+width 8
+map
+........
+.@@.@@@.
+.@......
+.@.@@.@.
+...@..@.
+.@@@.@@.
+........
+..@...@.
+"""
+
+
+def random_instance(roadmap, n, seed, disjoint=False):
+    rng = random.Random(seed)
+    V = roadmap.n_vertices
+    starts = rng.sample(range(V), n)
+    pool = [v for v in range(V) if v not in starts] if disjoint else list(range(V))
+    return make_instance(roadmap, starts, rng.sample(pool, n))
+
+
+def assert_valid(instance, plan):
+    ok, problem = check_plan(instance, plan)
+    assert ok, problem
+    ok, problem = check_plan(instance, plan.to_json())  # the JSON route too
+    assert ok, problem
+
+
+def test_star_under_stay_the_centre_robot_must_arrive_last():
+    """Under "stay" a robot parked on the centre blocks the other for ever: for either
+    assignment the plan has the centre's robot arrive after the other has crossed it."""
+    nbrs = neighbour_lists(STAR)
+    dist = distances_from_goals(STAR, [0, 3])
+    for phi in ([0, 1], [1, 0]):
+        phi, paths, how, _, _ = plan_complete(nbrs, [1, 2], [0, 3], phi, dist, "stay")
+        centre = phi.index(0)
+        assert paths[centre][-1] == 0
+        assert len(paths[centre]) - 1 > paths[1 - centre].index(0)
+        assert not reference.collide(paths[0], paths[1], "stay")
+
+
+def test_repair_replans_only_the_colliding_robots():
+    rm = grid(3, 3)
+    nbrs = neighbour_lists(rm)
+    gv = [5, 7, 0]
+    dist = distances_from_goals(rm, gv)
+    paths = [[3, 4, 5], [1, 4, 7], [2, 1, 0]]  # robots 0 and 1 meet on 4 at t = 1
+    fixed = repair(nbrs, gv, [0, 1, 2], dist, paths, "vanish")
+    assert fixed[2] == paths[2]  # robot 2 was not involved: kept
+    for i in range(3):
+        for k in range(i + 1, 3):
+            assert not reference.collide(fixed[i], fixed[k], "vanish")
+
+
+def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
+    """The second search phase (patience and time budget) starts from the first phase's
+    plan, which is deterministic: the default never ends above ``lns_time=0``."""
+    rm = grid(7, 7)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 24, 2, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_time=0) for _ in range(2)]
+    assert runs[0] == runs[1]
+    events = {}
+    phi2, paths, *_ = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
+    assert sum(len(p) - 1 for p in paths) <= sum(len(p) - 1 for p in runs[0][1])
+    assert events["lns_iterations"] >= 60 or all(
+        len(p) - 1 == dist[phi2[i]][starts[i]] for i, p in enumerate(paths))
+    assert reference.count_collisions([list(p) for p in paths], "stay") == 0
+
+
+def test_plan_complete_on_a_benchmark_map_is_valid():
+    """random-32-32-10 with 150 robots under "stay": every plan valid (reference oracle)."""
+    import pathlib
+
+    rm = from_movingai(pathlib.Path(__file__).parents[1] / "experiments/maps/random-32-32-10.map")
+    rng = random.Random(3)
+    nbrs = neighbour_lists(rm)
+    reach = [v for v in range(rm.n_vertices) if len(nbrs[v])]
+    starts, gv = rng.sample(reach, 150), rng.sample(reach, 150)
+    dist = distances_from_goals(rm, gv)
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    phi, paths, how, _, _ = plan_complete(nbrs, starts, gv, phi, dist, "stay",
+                                          max_expansions=5000)
+    assert paths is not None and sorted(phi) == list(range(150))
+    for i, p in enumerate(paths):
+        assert p[0] == starts[i] and p[-1] == gv[phi[i]]
+        assert all(b == a or b in nbrs[a] for a, b in zip(p, p[1:], strict=False))
+    assert all(not reference.collide(paths[i], paths[k], "stay")
+               for i in range(150) for k in range(i + 1, 150))
+
+
+@pytest.mark.parametrize("seed", range(200))
+def test_occupancy_collision_check_agrees_with_the_pairwise_check(seed):
+    rng = random.Random(seed)
+    nbrs = neighbour_lists(grid(4, 4))
+    paths = []
+    for _ in range(rng.randint(1, 6)):
+        v = rng.randrange(16)
+        p = [v]
+        for _ in range(rng.randint(0, 6)):
+            v = rng.choice(nbrs[v] + [v])
+            p.append(v)
+        paths.append(p)
+    for semantics in ("vanish", "stay"):
+        pairs = [(i, k) for i in range(len(paths)) for k in range(i + 1, len(paths))
+                 if first_collision(paths[i], paths[k], semantics) is not None]
+        assert colliding(paths, semantics) == pairs
+        assert _colliding_robots(paths, semantics) == {r for pair in pairs for r in pair}
