@@ -26,15 +26,17 @@ import jaxmrta
 from jaxmrta.assign import solve_mcta, solve_mdta
 from jaxmrta.assign.hungarian import count_conflicts
 from jaxmrta.assign.mcta import PRODUCT_MAX_N
+from jaxmrta.study import stats
 
 SIZES = ((10, 30), (13, 40))
 ORDER = ("lazy", "adjacency", "incidence", "product", "conflict-free")
 
 
 def quartiles(x) -> str:
-    if len(x) == 0:
+    q = stats.quartiles(x)
+    if q is None:
         return "-"
-    q1, q2, q3 = np.percentile(np.asarray(x), [25, 50, 75])
+    q1, q2, q3 = q
     return f"{q2:.4f} [{q1:.4f}, {q3:.4f}]"
 
 

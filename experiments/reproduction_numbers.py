@@ -19,6 +19,8 @@ import sqlite3
 
 import numpy as np
 
+from jaxmrta.study.stats import quartiles
+
 
 def _load(path: str) -> list[dict]:
     conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
@@ -57,8 +59,7 @@ def _med(rows, measure) -> float:
 
 def _q(rows, measure) -> str:
     f = _MEASURES.get(measure, lambda r: r[measure])
-    x = np.asarray([f(r) for r in rows if r.get("status") != "error"], dtype=float)
-    q1, q2, q3 = np.percentile(x, [25, 50, 75])
+    q1, q2, q3 = quartiles([f(r) for r in rows if r.get("status") != "error"])
     return f"{q2:g} [{q1:g}, {q3:g}]"
 
 

@@ -15,8 +15,6 @@ import json
 import os
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from . import roadmap as _roadmap
 from .errors import InstanceError, JaxmrtaError
@@ -68,14 +66,6 @@ def _vertex_ids(values, what: str, V: int) -> np.ndarray:
     return arr.astype(np.int32).reshape(-1)
 
 
-def _components(roadmap: Roadmap) -> np.ndarray:
-    """``int[V]`` the connected-component label of every vertex (O(V + E), no V x V table)."""
-    V = roadmap.n_vertices
-    e = np.asarray(roadmap.edges, dtype=np.int64).reshape(-1, 2)
-    graph = csr_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(V, V))
-    return connected_components(graph, directed=False)[1]
-
-
 def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
     """Validate and build an :class:`Instance`.
 
@@ -101,7 +91,7 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
             seen[v] = n
     # Some assignment has every distance finite iff every component holds as many goals as
     # robots: each robot can take any goal of its component.
-    label = _components(roadmap)
+    label = roadmap.components
     n_labels = int(label.max()) + 1
     surplus = (np.bincount(label[starts], minlength=n_labels)
                - np.bincount(label[goals], minlength=n_labels))

@@ -251,6 +251,7 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
     """
     from .assign.hungarian import lower_bound as mdta_bound
     from .paths.graphs import collisions
+    from .paths.spacetime import makespan, sum_of_costs, travelled
 
     if lower_bound is None:
         if D is None:
@@ -269,12 +270,11 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
             reason = f"{len(pairs)} colliding pair(s), first robots {i} and {k}"
         if collision_reason is not None:
             reason = collision_reason(pairs)
-    travelled = sum(sum(1 for a, b in zip(p, p[1:], strict=False) if a != b) for p in paths)
-    more = {"sum_of_costs": sum(len(p) - 1 for p in paths),
-            "makespan": max((len(p) - 1 for p in paths), default=0)}
+    total = sum(travelled(p) for p in paths)
+    more = {"sum_of_costs": sum_of_costs(paths), "makespan": makespan(paths)}
     more.update(extras or {})
     return Plan(method=method, semantics=semantics, assignment=tuple(int(j) for j in assignment),
-                paths=paths, total_distance=int(travelled), collisions=pairs,
+                paths=paths, total_distance=int(total), collisions=pairs,
                 lower_bound=int(lower_bound), status=status,
                 reason="" if status == Status.OK else (reason or status.message),
                 stats=Stats(stats), allow_wait=allow_wait, extras=more)

@@ -242,7 +242,8 @@ def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
 def _compute(instance: Instance, method: str, needs: str,
              semantics: str) -> TrajectorySource | None:
     """What a method needs, computed: :class:`~jaxmrta.paths.graphs.GoalTables` on the host,
-    or the kernels' Evaluation (refused above :data:`CONFLICT_GRAPH_BUDGET`)."""
+    or the kernels' Evaluation (refused above :data:`CONFLICT_GRAPH_BUDGET`; ``method`` names
+    the asker in the refusal)."""
     if needs == "nothing":
         return None
     if needs == "trajectories":
@@ -250,7 +251,7 @@ def _compute(instance: Instance, method: str, needs: str,
     N = instance.n_robots
     if N ** 4 > CONFLICT_GRAPH_BUDGET:
         raise SolverError(
-            f"method {method!r} needs the conflict graph A: N^4 = {N ** 4:,} bytes "
+            f"{method} needs the conflict graph A: N^4 = {N ** 4:,} bytes "
             f"({N ** 4 / 1e9:.1f} GB) for N = {N}, above the budget of "
             f"{CONFLICT_GRAPH_BUDGET / 1e9:g} GB; use mdta+gm, mdta+st or mdta"
         )
@@ -312,7 +313,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     extra = {}
     if evaluation is None:
         t0 = time.perf_counter()
-        evaluation = _compute(instance, method, needs, semantics)
+        evaluation = _compute(instance, f"method {method!r}", needs, semantics)
         extra["evaluation_time"] = time.perf_counter() - t0
     else:
         evaluation = _check_evaluation(instance, evaluation, needs)
@@ -321,3 +322,37 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     stats = dict(plan.stats, **extra)
     stats["wall_time"] = time.perf_counter() - t0
     return dataclasses.replace(plan, stats=stats)
+
+
+def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict, list]:
+    """The conflict summary of an instance and the MDTA trajectories: ``(summary, paths)``.
+
+    ``summary`` holds ``robots``, ``semantics``, ``conflict_edges`` (edges of the conflict
+    graph, Section 4.2), and the MDTA assignment (eq. B.1) with its total distance and
+    colliding pairs (eq. 4.20): ``mdta_assignment``, ``mdta_total_distance``,
+    ``mdta_collisions``, ``mdta_colliding_pairs``.  ``paths`` are the canonical trajectories
+    ``xi_{i, phi_i}``.  The conflict graph comes from the kernels, refused like a method's above
+    :data:`CONFLICT_GRAPH_BUDGET`; its edges are counted on the packed bits.
+
+    Raises:
+      SolverError: the conflict graph above the budget; SemanticsError: unknown semantics.
+    """
+    from .assign.hungarian import solve_mdta, total_distance
+
+    check_semantics(semantics)
+    ev = _compute(instance, "the conflict summary", "conflicts", semantics)
+    D = np.asarray(ev.D)
+    phi = solve_mdta(D)
+    hits = np.asarray(ev.assignment_conflicts(phi))
+    pairs = [(int(i), int(k)) for i, k in zip(*np.nonzero(np.triu(hits, 1)), strict=True)]
+    summary = {
+        "robots": instance.n_robots,
+        "semantics": semantics,
+        "conflict_edges": sum(int(np.unpackbits(row.view(np.uint8)).sum())
+                              for row in np.asarray(ev.bits)) // 2,
+        "mdta_assignment": phi.tolist(),
+        "mdta_total_distance": total_distance(D, phi),
+        "mdta_collisions": len(pairs),
+        "mdta_colliding_pairs": [[i, k] for i, k in pairs],
+    }
+    return summary, [list(ev.path(i, int(j))) for i, j in enumerate(phi)]

@@ -64,6 +64,21 @@ class Roadmap:
         return np.diff(self.indptr).astype(np.int32)
 
     @functools.cached_property
+    def components(self) -> np.ndarray:
+        """``int32[V]`` the connected-component label of every vertex, from the CSR arrays
+        (scipy's ``connected_components``, ``O(V + E)``, no ``V x V`` table); read-only.
+        The one home of the roadmap's connectivity (:func:`largest_component`)."""
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        V = self.n_vertices
+        graph = csr_matrix((np.ones(len(self.indices), dtype=np.int8), self.indices,
+                            self.indptr), shape=(V, V))
+        labels = connected_components(graph, directed=False)[1].astype(np.int32)
+        labels.setflags(write=False)
+        return labels
+
+    @functools.cached_property
     def neighbours(self) -> tuple[np.ndarray, ...]:
         """``neighbours[u]``: the neighbours of ``u`` in increasing index order (int32)."""
         return tuple(np.split(self.indices, self.indptr[1:-1]))
@@ -124,6 +139,19 @@ class Roadmap:
 
     def __repr__(self) -> str:
         return f"Roadmap(V={self.n_vertices}, E={self.n_edges})"
+
+
+def largest_component(roadmap: Roadmap) -> np.ndarray:
+    """``int32[C]`` the vertices of the roadmap's largest connected component, sorted (of two
+    as large, the one with the lowest vertex)."""
+    labels = roadmap.components
+    V = len(labels)
+    sizes = np.bincount(labels)
+    lowest = np.full(len(sizes), V, dtype=np.int64)
+    np.minimum.at(lowest, labels, np.arange(V))
+    biggest = np.flatnonzero(sizes == sizes.max())
+    best = biggest[np.argmin(lowest[biggest])]
+    return np.flatnonzero(labels == best).astype(np.int32)
 
 
 def _first_bad_edge(edge_list: list) -> str:

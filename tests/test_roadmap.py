@@ -128,3 +128,20 @@ def test_large_roadmaps_build_without_dense_tables():
     assert R.n_vertices == 300_000 and R.neighbour_table.shape == (300_000, 4)
     with pytest.raises(RoadmapError, match="dense adjacency"):
         R.adjacency  # noqa: B018 (the property raises)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_components_and_largest_component_match_networkx(seed):
+    import networkx as nx
+
+    from jaxmrta.roadmap import from_networkx, largest_component
+
+    G = nx.gnp_random_graph(14, 0.12, seed=seed)
+    R = from_networkx(G)
+    comps = list(nx.connected_components(R.to_networkx()))
+    labels = R.components
+    assert len(set(labels.tolist())) == len(comps)
+    for c in comps:
+        assert len({int(labels[v]) for v in c}) == 1
+    best = max(comps, key=lambda c: (len(c), -min(c)))
+    assert largest_component(R).tolist() == sorted(best)

@@ -113,60 +113,31 @@ def name_vertex(v: int, cells) -> str:
     return f"{v} {cells.cell(v)}" if cells is not None else str(v)
 
 
-def describe_collision(i: int, k: int, collision, cells) -> str:
-    """One line: where and when robots ``i`` and ``k`` first collide (Definition 1)."""
-    if collision.edge is not None:
-        u, v = collision.edge
-        where = f"swap along edge {name_vertex(u, cells)} - {name_vertex(v, cells)}"
-    else:
-        where = f"meet at vertex {name_vertex(collision.vertex, cells)}"
-    return f"robots {i} and {k} {where} at t = {collision.time}"
-
-
 def describe_collisions(paths, pairs, semantics: str, cells) -> list[str]:
-    """:func:`describe_collision` for each colliding pair ``(i, k)`` of ``paths`` (vertex
-    lists), at its first collision (:func:`jaxmrta.paths.graphs.first_collision`)."""
-    from ..paths.graphs import first_collision
+    """:func:`jaxmrta.paths.graphs.describe_pair` for each colliding pair ``(i, k)`` of
+    ``paths`` (vertex lists), at its first collision
+    (:func:`jaxmrta.paths.graphs.first_collision`), vertices named with their cells."""
+    from ..paths.graphs import describe_pair, first_collision
 
-    return [describe_collision(i, k, first_collision(paths[i], paths[k], semantics), cells)
-            for i, k in pairs]
-
-
-def _mdta_conflicts(instance, semantics: str):
-    """The conflicts summary (conflict-graph edges, Section 4.2; the MDTA assignment, eq. B.1,
-    its total distance and colliding pairs) and the MDTA trajectories."""
-    import numpy as np
-
-    from ..assign.hungarian import conflicting_pairs, solve_mdta, total_distance
-    from ..kernels import evaluate
-
-    ev = evaluate(instance.roadmap, instance.starts, instance.goals, semantics)
-    D, A, xi = np.asarray(ev.D), np.asarray(ev.A, dtype=bool), np.asarray(ev.paths)
-    phi = solve_mdta(D)
-    pairs = conflicting_pairs(A, phi)
-    paths = [row[row >= 0].tolist() for row in xi[np.arange(len(phi)), phi]]
-    summary = {
-        "robots": instance.n_robots,
-        "semantics": semantics,
-        "conflict_edges": int(A.sum()) // 2,
-        "mdta_assignment": phi.tolist(),
-        "mdta_total_distance": total_distance(D, phi),
-        "mdta_collisions": len(pairs),
-        "mdta_colliding_pairs": [[i, k] for i, k in pairs],
-    }
-    return summary, paths
+    return [describe_pair(i, k, first_collision(paths[i], paths[k], semantics),
+                          lambda v: name_vertex(v, cells)) for i, k in pairs]
 
 
 def conflict_summary(instance, semantics: str = "vanish") -> dict:
-    """Conflict-graph edge count and the MDTA assignment's distance and colliding pairs."""
-    return _mdta_conflicts(instance, semantics)[0]
+    """Conflict-graph edge count and the MDTA assignment's distance and colliding pairs
+    (:func:`jaxmrta.registry.mdta_conflicts`)."""
+    from ..registry import mdta_conflicts
+
+    return mdta_conflicts(instance, semantics)[0]
 
 
 def cmd_conflicts(args) -> int:
     from ..instance import load_instance
 
     instance = load_instance(args.instance)
-    summary, paths = _mdta_conflicts(instance, args.semantics)
+    from ..registry import mdta_conflicts
+
+    summary, paths = mdta_conflicts(instance, args.semantics)
     if args.json:
         print(json.dumps(summary))
         return EXIT_OK

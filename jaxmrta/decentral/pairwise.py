@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from ..paths.graphs import describe
 from ..paths.modify import (
     TABLE_4_1,
     WAIT_OPTIONS,
@@ -40,7 +41,6 @@ from ..paths.modify import (
     PathContext,
     RobotState,
     best_candidate,
-    describe,
     evaluate_options,
 )
 from ..source import TrajectorySource

@@ -4,12 +4,12 @@ This package imports no scipy, highspy or matplotlib.
 """
 
 from .._jaxconfig import configure_jax
+from ..roadmap import largest_component as largest_component
 from .batch import DEFAULT_CHUNK as DEFAULT_CHUNK
 from .batch import conflict_bits_batch as conflict_bits_batch
 from .batch import evaluate as evaluate
 from .batch import evaluate_batch as evaluate_batch
 from .batch import iter_evaluate as iter_evaluate
-from .batch import largest_component as largest_component
 from .batch import mdta_batch as mdta_batch
 from .batch import sample_deployments as sample_deployments
 from .buckets import bucket as bucket

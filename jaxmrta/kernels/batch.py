@@ -34,7 +34,7 @@ import numpy as np
 import optax
 
 from ..errors import JaxmrtaError, check_semantics
-from ..roadmap import Roadmap
+from ..roadmap import Roadmap, largest_component
 from ..types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
 from .buckets import bucket
 from .conflicts import (
@@ -52,14 +52,6 @@ DEFAULT_CHUNK = 128
 CHUNK_BYTES = 8 << 20
 #: Deployments vmapped together inside :func:`evaluate_batch`'s sequential map.
 MAP_GROUP = 1
-
-
-def largest_component(roadmap: Roadmap) -> np.ndarray:
-    """``int32[C]`` vertices of the roadmap's largest connected component, sorted."""
-    import networkx as nx
-
-    comp = max(nx.connected_components(roadmap.to_networkx()), key=lambda c: (len(c), -min(c)))
-    return np.asarray(sorted(comp), dtype=np.int32)
 
 
 @functools.partial(jax.jit, static_argnames=("n_robots", "batch", "disjoint"))

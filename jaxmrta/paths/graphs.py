@@ -240,6 +240,25 @@ def position(path, t: int, semantics: str) -> int:
     return path[-1] if semantics == "stay" else -1
 
 
+def describe(col: Collision) -> str:
+    """``p_col`` in words: ``"vertex 5 at t = 3"`` or ``"edge 4-5 during t = 2..3"`` (the
+    solvers' reasons)."""
+    if col.edge is not None:
+        return f"edge {col.edge[0]}-{col.edge[1]} during t = {col.time - 1}..{col.time}"
+    return f"vertex {col.vertex} at t = {col.time}"
+
+
+def describe_pair(i: int, k: int, col: Collision, name=str) -> str:
+    """One line: where and when robots ``i`` and ``k`` first collide (Definition 1), each
+    vertex named by ``name(v)`` (the command line's collision lines)."""
+    if col.edge is not None:
+        u, v = col.edge
+        where = f"swap along edge {name(u)} - {name(v)}"
+    else:
+        where = f"meet at vertex {name(col.vertex)}"
+    return f"robots {i} and {k} {where} at t = {col.time}"
+
+
 def first_collision(p, q, semantics: str = "vanish") -> Collision | None:
     """The earliest collision between trajectories ``p`` and ``q`` (Definition 1, Algorithm 1).
 

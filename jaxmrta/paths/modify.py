@@ -78,6 +78,7 @@ from .graphs import (
     collides_at,
     collisions,
     csr_arrays,
+    describe,
     distances_to,
     edge_key,
     first_collision,
@@ -350,13 +351,6 @@ class ModifyResult:
     goal_exchanges: int
     waits: int = 0
     stuck: tuple | None = None
-
-
-def describe(col: Collision) -> str:
-    """``p_col`` in words: ``"vertex 5 at t = 3"`` or ``"edge 4-5 during t = 2..3"``."""
-    if col.edge is not None:
-        return f"edge {col.edge[0]}-{col.edge[1]} during t = {col.time - 1}..{col.time}"
-    return f"vertex {col.vertex} at t = {col.time}"
 
 
 def _index(visitors: dict, robot: int, old_path, new_path) -> None:

@@ -83,7 +83,7 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int
     import jax
 
     from ..kernels import sample_deployments
-    from ..kernels.batch import largest_component
+    from ..roadmap import largest_component
 
     T = config.trials
     base = jax.random.fold_in(jax.random.key(config.seed), n_robots)

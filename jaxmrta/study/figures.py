@@ -159,10 +159,6 @@ def fig6_2(rows, time="time"):
     return fig
 
 
-#: The method whose graph modification Figure 6.3(d) counts.
-FIG6_3_GM = "mdta+gm"
-
-
 def fig6_3(rows, time="time"):
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
@@ -187,9 +183,9 @@ def fig6_3(rows, time="time"):
     handles += grouped_boxplot(axes[1, 0], rows, key, "loss", gm, xs=xs, ylabel="loss")
     axes[1, 0].set_title("(c) loss against MDTA")
     ax = axes[1, 1]
-    mdta_gm = [dict(r, method="edge removals") for r in rows if r["method"] == FIG6_3_GM]
+    mdta_gm = [dict(r, method="edge removals") for r in rows if r["method"] == stats.FIG6_3_GM]
     mdta_gm += [dict(r, method="goal exchanges", edge_removals=r.get("goal_exchanges"))
-                for r in rows if r["method"] == FIG6_3_GM]
+                for r in rows if r["method"] == stats.FIG6_3_GM]
     handles += grouped_boxplot(ax, mdta_gm, key, "edge_removals",
                                ["edge removals", "goal exchanges"], xs=xs, ylabel="count",
                                colours={"edge removals": "#17becf", "goal exchanges": "#bcbd22"})

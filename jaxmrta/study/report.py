@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from ..registry import METHODS
 from . import stats
+from .stats import FIG6_3_GM
 from .store import Store
 
 
@@ -51,8 +53,9 @@ def collisions_table(rows) -> str:
     if not counts:
         return ""
     head = ["MDTA collisions", "trials"] + [f"{m} time [ms]" for m in methods]
-    head += [f"{m} trials with loss" for m in methods if m.endswith("+gm")]
-    head += ["mdta+gm edge removals", "mdta+gm goal exchanges"] if "mdta+gm" in methods else []
+    gm_methods = [m for m in methods if m in METHODS and METHODS[m].planning == "gm"]
+    head += [f"{m} trials with loss" for m in gm_methods]
+    head += [f"{FIG6_3_GM} edge removals", f"{FIG6_3_GM} goal exchanges"] if FIG6_3_GM in methods else []
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in counts:
         rs = [r for r in rows if r.get("mdta_collisions") == c and r.get("status") != "error"]
@@ -60,12 +63,11 @@ def collisions_table(rows) -> str:
         for m in methods:
             q = stats.quartiles(stats.values([r for r in rs if r["method"] == m], "time"))
             cells.append("-" if q is None else f"{q[1] * 1e3:.3g}")
-        for m in methods:
-            if m.endswith("+gm"):
-                loss = [r["loss"] for r in rs if r["method"] == m and r.get("loss") is not None]
-                cells.append(f"{sum(v > 0 for v in loss)} (max {max(loss, default=0)})")
-        if "mdta+gm" in methods:
-            gm = [r for r in rs if r["method"] == "mdta+gm"]
+        for m in gm_methods:
+            loss = [r["loss"] for r in rs if r["method"] == m and r.get("loss") is not None]
+            cells.append(f"{sum(v > 0 for v in loss)} (max {max(loss, default=0)})")
+        if FIG6_3_GM in methods:
+            gm = [r for r in rs if r["method"] == FIG6_3_GM]
             for m in ("edge_removals", "goal_exchanges"):
                 q = stats.quartiles(stats.values(gm, m))
                 cells.append(stats.format_q(q))

@@ -122,6 +122,9 @@ def mdta_collision_histogram(rows) -> dict[tuple, dict]:
     return out
 
 
+#: The method whose graph modification Figure 6.3(d) counts.
+FIG6_3_GM = "mdta+gm"
+
 #: The two methods whose median times Section 6.1 compares (MDTA+GM is the faster).
 TIME_CLAIM = ("mdta+gm", "mcta+gm")
 

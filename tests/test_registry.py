@@ -208,3 +208,24 @@ def test_a_single_solve_reports_its_evaluation_time():
     for method in ("mdta+gm", "mcta+gm"):
         assert solve(inst, method).stats["evaluation_time"] > 0
     assert "evaluation_time" not in solve(inst, "mdta+gm", evaluation=reference_evaluation(inst)).stats
+
+
+def test_mdta_conflicts_counts_the_conflict_graph_and_keeps_the_budget(monkeypatch):
+    import importlib
+
+    from jaxmrta.assign.hungarian import conflicting_pairs
+    from jaxmrta.registry import mdta_conflicts
+
+    for seed in range(4):
+        inst = tiny_instance(seed)
+        for semantics in ("vanish", "stay"):
+            summary, paths = mdta_conflicts(inst, semantics)
+            ev = reference_evaluation(inst, semantics)
+            A = np.asarray(ev.A)
+            assert summary["conflict_edges"] == int(A.sum()) // 2
+            phi = summary["mdta_assignment"]
+            assert summary["mdta_colliding_pairs"] == [list(p) for p in conflicting_pairs(A, phi)]
+            assert paths == [list(ev.path(i, j)) for i, j in enumerate(phi)]
+    monkeypatch.setattr(importlib.import_module("jaxmrta.registry"), "CONFLICT_GRAPH_BUDGET", 10)
+    with pytest.raises(SolverError, match="the conflict summary needs the conflict graph A"):
+        mdta_conflicts(tiny_instance(0))
