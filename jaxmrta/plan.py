@@ -6,6 +6,7 @@ Plan JSON::
      "assignment": [goal index per robot], "paths": [[vertex at t = 0, 1, ...] per robot],
      "total_distance": int, "collision_free": bool, "collisions": [[i, k], ...],
      "lower_bound": int (the MDTA total, eq. B.1), "loss": total_distance - lower_bound,
+     "makespan_lower_bound": int (b, the least longest distance of any assignment),
      "status": "ok" | "no_collision_free_plan" | "time_limit" | "collisions",
      "reason": str (when not "ok"),
      "stats": {...}}
@@ -13,13 +14,15 @@ Plan JSON::
 ``collisions`` lists the colliding robot pairs ``i < k`` by Definition 1 under ``semantics``.
 A plan whose path repeats a vertex (a wait) must declare ``"allow_wait": true``;
 ``extras`` carries such additional top-level fields through ``to_json`` / ``from_json``.
+``makespan_lower_bound`` (:func:`jaxmrta.assign.objectives.bottleneck`: no plan finishes
+before it) is optional in plan JSON read back: plans written without it still parse.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from .constants import SEMANTICS
 from .errors import PlanError
@@ -31,13 +34,38 @@ STATUSES: tuple[str, ...] = tuple(str(s) for s in PLAN_STATUSES)
 #: Keys of every plan JSON object (``reason`` only when ``status != "ok"``).
 _REQUIRED = ("method", "semantics", "assignment", "paths", "total_distance", "collision_free",
              "collisions", "lower_bound", "status")
-_OWN = frozenset(_REQUIRED) | {"loss", "reason", "stats", "allow_wait"}
+_OWN = frozenset(_REQUIRED) | {"loss", "reason", "stats", "allow_wait", "makespan_lower_bound"}
 
 #: Stats every centralized plan carries (zeros where a phase did not run).
 STAT_KEYS: tuple[str, ...] = (
     "wall_time", "assign_time", "gm_time", "ilp_build_time", "ilp_solve_time", "edge_removals",
     "goal_exchanges", "gm_iterations", "initial_total_distance", "initial_collisions",
 )
+
+
+class Stats(Mapping):
+    """A plan's statistics: a read-only mapping (a plan is made once, by :func:`make_plan`;
+    ``dataclasses.replace(plan, stats=...)`` gives a plan with other statistics)."""
+
+    __slots__ = ("_values",)
+
+    def __init__(self, values: Mapping | None = None):
+        self._values = dict(values or {})
+
+    def __getitem__(self, key):
+        return self._values[key]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        return f"Stats({self._values!r})"
+
+    def __reduce__(self):
+        return (Stats, (self._values,))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,11 +80,15 @@ class Plan:
       total_distance: ``sum_i l(xi_i)``, edges travelled (eq. 3.1; waits excluded).
       collisions: colliding robot pairs ``(i, k)``, ``i < k``, by Definition 1.
       lower_bound: the MDTA total distance, a lower bound of every plan's total.
-      status: one of :data:`STATUSES`.
+      status: a :class:`~jaxmrta.status.Status` of :data:`PLAN_STATUSES
+        <jaxmrta.status.PLAN_STATUSES>` (a string value is converted).
       reason: why the status is not ``"ok"`` (empty when it is).
-      stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers.
+      stats: timings and counters (see :data:`STAT_KEYS`), JSON numbers; read-only
+        (:class:`Stats`).
       allow_wait: whether the paths may repeat a vertex (a wait).
       extras: further top-level JSON fields (for example ``sum_of_costs``), kept as given.
+      makespan_lower_bound: ``b = min_phi max_i D_{i, phi_i}``, a lower bound of every plan's
+        makespan (:func:`jaxmrta.assign.objectives.bottleneck`); ``None`` when not stated.
     """
 
     method: str
@@ -66,11 +98,19 @@ class Plan:
     total_distance: int
     collisions: tuple[tuple[int, int], ...]
     lower_bound: int
-    status: str = "ok"
+    status: Status = Status.OK
     reason: str = ""
-    stats: Mapping = dataclasses.field(default_factory=dict)
+    stats: Mapping = dataclasses.field(default_factory=Stats)
     allow_wait: bool = False
     extras: Mapping = dataclasses.field(default_factory=dict)
+    makespan_lower_bound: int | None = None
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise PlanError(f"plan status {self.status!r} is not one of {', '.join(STATUSES)}")
+        object.__setattr__(self, "status", Status(self.status))
+        if not isinstance(self.stats, Stats):
+            object.__setattr__(self, "stats", Stats(self.stats))
 
     @property
     def collision_free(self) -> bool:
@@ -96,9 +136,11 @@ class Plan:
             "collisions": [[int(i), int(k)] for i, k in self.collisions],
             "lower_bound": int(self.lower_bound),
             "loss": int(self.loss),
-            "status": self.status,
         }
-        if self.status != "ok":
+        if self.makespan_lower_bound is not None:
+            out["makespan_lower_bound"] = int(self.makespan_lower_bound)
+        out["status"] = str(self.status)
+        if self.status != Status.OK:
             out["reason"] = self.reason
         if self.allow_wait:
             out["allow_wait"] = True
@@ -133,8 +175,8 @@ class Plan:
         ):
             raise PlanError("plan 'collisions' must be a list of [i, k] robot pairs")
         collisions = tuple(tuple(_int_list(c, "collision pair")) for c in collisions)
-        for key in ("total_distance", "lower_bound"):
-            if not _is_int(data[key]):
+        for key in ("total_distance", "lower_bound", "makespan_lower_bound"):
+            if key in data and not _is_int(data[key]):
                 raise PlanError(f"plan {key!r} must be an integer, got {data[key]!r}")
         if not isinstance(data["collision_free"], bool):
             raise PlanError("plan 'collision_free' must be true or false")
@@ -148,9 +190,11 @@ class Plan:
             method=str(data["method"]), semantics=data["semantics"],
             assignment=tuple(assignment), paths=paths,
             total_distance=int(data["total_distance"]), collisions=collisions,
-            lower_bound=int(data["lower_bound"]), status=data["status"],
+            lower_bound=int(data["lower_bound"]), status=Status(data["status"]),
             reason=str(data.get("reason", "")), stats=dict(stats), allow_wait=allow_wait,
             extras={k: v for k, v in data.items() if k not in _OWN},
+            makespan_lower_bound=(int(data["makespan_lower_bound"])
+                                  if "makespan_lower_bound" in data else None),
         )
 
 
@@ -187,9 +231,11 @@ def default_stats(**values) -> dict:
 
 
 def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
-              lower_bound: int | None = None, status: str = Status.OK, reason: str = "",
+              lower_bound: int | None = None, makespan_lower_bound: int | None = None,
+              status: Status = Status.OK, reason: str = "",
               stats: Mapping | None = None, allow_wait: bool = False,
-              require_collision_free: bool = False, extras: Mapping | None = None) -> Plan:
+              require_collision_free: bool = False, extras: Mapping | None = None,
+              collision_reason: Callable[[tuple], str] | None = None) -> Plan:
     """The one plan builder: every method's result becomes a :class:`Plan` here.
 
     The collisions are computed from ``paths`` by the host collision check (Definition 1
@@ -201,8 +247,9 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
       method, semantics: the plan's method name and collision semantics.
       assignment: ``int[N]`` goal index of each robot.
       paths: ``N`` vertex sequences, robot ``i``'s vertex at ``t = 0, 1, ...``.
-      D: ``int[N, N]`` distances (eq. 4.4), for the lower bound (the MDTA total, eq. B.1);
-        or give ``lower_bound`` directly.
+      D: ``int[N, N]`` distances (eq. 4.4), for the bounds (the MDTA total, eq. B.1, and
+        ``b``, :func:`jaxmrta.assign.objectives.bounds`); or give ``lower_bound`` and
+        ``makespan_lower_bound`` directly (a method that computed them with its assignment).
       status, reason: how the method ended (:class:`~jaxmrta.status.Status`).
       stats: timings and counters.
       allow_wait: whether the paths may repeat a vertex.
@@ -210,14 +257,19 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         ``"ok"``; if collisions remain, the status becomes ``"no_collision_free_plan"``.  For
         a method that promises none (MDTA, MCTA alone) an ``"ok"`` plan that collides becomes
         ``"collisions"``: a plan's status is ``"ok"`` only when it is collision-free.
+      collision_reason: ``pairs -> reason``, what the method says when the final check finds
+        the colliding ``pairs`` in a plan it ended ``"ok"`` (default: their count and the
+        first pair).
     """
-    from .assign.hungarian import lower_bound as mdta_bound
     from .paths.graphs import collisions
+    from .paths.spacetime import makespan, sum_of_costs, travelled
 
-    if lower_bound is None:
+    if lower_bound is None or (makespan_lower_bound is None and D is not None):
         if D is None:
-            raise TypeError("make_plan needs D or lower_bound")
-        lower_bound = mdta_bound(D)
+            raise PlanError("make_plan needs D or lower_bound")
+        from .assign.objectives import bounds
+
+        lower_bound, makespan_lower_bound = bounds(D)
     paths = tuple(tuple(int(v) for v in p) for p in paths)
     pairs = tuple((i, k) for i, k, _ in collisions(paths, semantics))
     status = Status(status)
@@ -229,12 +281,15 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         else:
             status = Status.COLLISIONS
             reason = f"{len(pairs)} colliding pair(s), first robots {i} and {k}"
-    travelled = sum(sum(1 for a, b in zip(p, p[1:], strict=False) if a != b) for p in paths)
-    more = {"sum_of_costs": sum(len(p) - 1 for p in paths),
-            "makespan": max((len(p) - 1 for p in paths), default=0)}
+        if collision_reason is not None:
+            reason = collision_reason(pairs)
+    total = sum(travelled(p) for p in paths)
+    more = {"sum_of_costs": sum_of_costs(paths), "makespan": makespan(paths)}
     more.update(extras or {})
     return Plan(method=method, semantics=semantics, assignment=tuple(int(j) for j in assignment),
-                paths=paths, total_distance=int(travelled), collisions=pairs,
-                lower_bound=int(lower_bound), status=str(status),
+                paths=paths, total_distance=int(total), collisions=pairs,
+                lower_bound=int(lower_bound), status=status,
                 reason="" if status == Status.OK else (reason or status.message),
-                stats=dict(stats or {}), allow_wait=allow_wait, extras=more)
+                stats=Stats(stats), allow_wait=allow_wait, extras=more,
+                makespan_lower_bound=(None if makespan_lower_bound is None
+                                      else int(makespan_lower_bound)))

@@ -8,7 +8,7 @@ from scipy.optimize import linear_sum_assignment
 
 import jaxmrta
 from jaxmrta import grid
-from jaxmrta.check import check_plan, reference_evaluation
+from jaxmrta.check import check_plan
 from jaxmrta.decentral import (
     DecentralOptions,
     DisconnectedError,
@@ -21,8 +21,9 @@ from jaxmrta.decentral import (
 from jaxmrta.errors import SolverError
 from jaxmrta.instance import make_instance
 from jaxmrta.paths.modify import PathContext
+from jaxmrta.registry import solve
 from jaxmrta.roadmap import from_edges
-from jaxmrta.solve import solve
+from jaxmrta.testing import reference_evaluation
 
 INITIALS = ("mdta", "mcta", "random")
 

@@ -60,9 +60,9 @@ def mdta_collisions(evaluation: Evaluation) -> int:
 
 
 def _lazy_modules(runs) -> list[str]:
-    """The modules the solvers of ``runs`` import on first use (``jaxmrta.solve`` imports
-    each method's code when it is first called), by the method's initial assignment."""
-    modules = ["jaxmrta.instance", "jaxmrta.solve", "jaxmrta.assign.hungarian"]
+    """The modules the solvers of ``runs`` import on first use (:mod:`jaxmrta.registry`
+    imports each method's code when it is first called), by the method's initial assignment."""
+    modules = ["jaxmrta.instance", "jaxmrta.registry", "jaxmrta.assign.hungarian"]
     for run in runs:
         first = run.method.split("+")[0]
         if first == "mcta":
@@ -91,9 +91,16 @@ def warm_up(solver: str, runs=()) -> None:
         new_highs(None)
 
 
+#: Solver paths that stored configs name (each is part of a config hash) and the function
+#: they resolve to: ``"jaxmrta.solve:solve"`` is :func:`jaxmrta.solve`, whose module is
+#: :mod:`jaxmrta.registry`.
+SOLVER_ALIASES = {"jaxmrta.solve:solve": "jaxmrta.registry:solve"}
+
+
 def resolve_solver(path: str):
-    """The solve function named ``"module:attribute"`` (imported here, in the caller)."""
-    module, _, attr = path.partition(":")
+    """The solve function named ``"module:attribute"`` (imported here, in the caller), or one
+    of :data:`SOLVER_ALIASES`."""
+    module, _, attr = SOLVER_ALIASES.get(path, path).partition(":")
     try:
         obj = importlib.import_module(module)
         for part in attr.split("."):

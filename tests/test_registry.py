@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 
 import jaxmrta
 from jaxmrta import Plan, SolverError, check_plan, make_instance, solve
-from jaxmrta.check import reference_evaluation
+from jaxmrta.registry import METHODS, register_method
 from jaxmrta.roadmap import from_edges, from_networkx, grid
-from jaxmrta.solve import METHODS, register_method
+from jaxmrta.testing import reference_evaluation
 
 CENTRAL = ("mdta", "mcta", "mdta+gm", "mcta+gm")
 
@@ -193,18 +193,41 @@ def test_unknown_option_lists_every_accepted_one_formulation_included():
     from jaxmrta.roadmap import grid
 
     inst = make_instance(grid(3, 3), [0, 8], [2, 6])
-    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, formulation, max_iterations\)"):
+    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, formulation, "
+                                          r"max_iterations, objective, slack\)"):
         solve(inst, "mcta+gm", bogus=1)
-    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, max_iterations\)"):
+    with pytest.raises(SolverError, match=r"\(accepted: allow_wait, max_iterations, "
+                                          r"objective, slack\)"):
         solve(inst, "mdta+gm", bogus=1)
 
 
 def test_a_single_solve_reports_its_evaluation_time():
     from jaxmrta import make_instance, solve
-    from jaxmrta.check import reference_evaluation
     from jaxmrta.roadmap import grid
+    from jaxmrta.testing import reference_evaluation
 
     inst = make_instance(grid(3, 3), [0, 8], [2, 6])
     for method in ("mdta+gm", "mcta+gm"):
         assert solve(inst, method).stats["evaluation_time"] > 0
     assert "evaluation_time" not in solve(inst, "mdta+gm", evaluation=reference_evaluation(inst)).stats
+
+
+def test_mdta_conflicts_counts_the_conflict_graph_and_keeps_the_budget(monkeypatch):
+    import importlib
+
+    from jaxmrta.assign.hungarian import conflicting_pairs
+    from jaxmrta.registry import mdta_conflicts
+
+    for seed in range(4):
+        inst = tiny_instance(seed)
+        for semantics in ("vanish", "stay"):
+            summary, paths = mdta_conflicts(inst, semantics)
+            ev = reference_evaluation(inst, semantics)
+            A = np.asarray(ev.A)
+            assert summary["conflict_edges"] == int(A.sum()) // 2
+            phi = summary["mdta_assignment"]
+            assert summary["mdta_colliding_pairs"] == [list(p) for p in conflicting_pairs(A, phi)]
+            assert paths == [list(ev.path(i, j)) for i, j in enumerate(phi)]
+    monkeypatch.setattr(importlib.import_module("jaxmrta.registry"), "CONFLICT_GRAPH_BUDGET", 10)
+    with pytest.raises(SolverError, match="the conflict summary needs the conflict graph A"):
+        mdta_conflicts(tiny_instance(0))

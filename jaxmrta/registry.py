@@ -1,0 +1,380 @@
+"""The method registry: ``jaxmrta.solve(instance, "mdta+gm", ...) -> Plan``.
+
+Each is a :class:`Method` that says what callers would otherwise parse from its name: its
+kind (centralized or decentralized), whether it takes waits, its label and colour in figures,
+its initial assignment and what follows it.  A new method is one :func:`register_method`.
+
+Methods (Section 4.4, Figure 4.4, Chapter 5):
+
+==================  =========================================================================
+``"mdta"``          MDTA (Hungarian, eq. B.1); the trajectories may collide.
+``"mcta"``          MCTA (Section 4.2) on HiGHS; may collide when no assignment avoids it.
+``"mdta+gm"``       MDTA, then local graph modification (Algorithms 3, 4).
+``"mcta+gm"``       MCTA, then local graph modification.
+``"brute-force"``   exact Problem 2 for tiny instances (Algorithm 2's goal).
+``"rmcta"``         relaxed MCTA (:mod:`jaxmrta.kernels.relaxed`); ``"rmcta+gm"`` then
+                    graph modification.
+``"mdta+st"``       MDTA, then space-time planning with waits (:mod:`jaxmrta.paths.complete`);
+                    complete under ``"stay"``.  ``allow_wait=True`` on the ``+gm`` methods
+                    adds wait options and a complete fallback: space-time planning on the
+                    centralized ones, TSWAP from the current state on the decentralized
+                    ones.
+``"dec-mdta+gm"``   decentralized methods (Chapter 5), from :mod:`jaxmrta.decentral`;
+``"dec-mcta+gm"``   they need ``rcom=``.
+``"dec-random+gm"``
+==================  =========================================================================
+
+``objective=`` (``"sum"``, the default, or ``"makespan"``; ``slack=`` with the latter, see
+:mod:`jaxmrta.assign.objectives`) picks the initial assignment of ``mdta``, ``mdta+gm``,
+``mdta+st``, ``mcta`` and ``mcta+gm``; the decentralized methods take only ``"sum"`` (their
+CBAA bids, 5.7 and 5.6, are the thesis's); ``rmcta`` and ``brute-force`` take none.
+
+A method is a callable ``(instance, evaluation, options) -> Plan`` (``evaluation`` a
+:class:`~jaxmrta.source.TrajectorySource`, or ``None``); ``options`` is a dict
+holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options given to
+:func:`solve`.  :func:`register_method` adds one; each declares the extra options it accepts
+(:func:`solve` rejects any other with :class:`SolverError`) and what it needs (:data:`NEEDS`):
+
+``"conflicts"``
+    (``rmcta``, ``brute-force``, MCTA with a full-graph formulation) the full conflict graph:
+    a host :class:`~jaxmrta.types.Evaluation` with ``D``, ``paths`` and the packed ``A`` from
+    the kernels.  Refused when ``A`` (``N^4`` bytes) would exceed
+    :data:`CONFLICT_GRAPH_BUDGET`.
+``"trajectories"``
+    (``mdta``, ``mdta+gm``, ``mdta+st``, MCTA with the lazy formulation) only ``D`` and the
+    chosen canonical trajectories: a
+    :class:`~jaxmrta.paths.graphs.GoalTables` from one breadth-first search per goal
+    (``N x V`` distances, trajectories on demand); no kernel runs, no ``A`` and no ``V x V``
+    table is built; the lazy MCTA finds the conflicts among the trajectories each of its
+    programs uses by the occupancy check.  A caller's Evaluation serves as well (its
+    ``D`` and ``paths``).
+``"nothing"``
+    (the decentralized methods) ``evaluation`` stays ``None`` unless the caller passes one:
+    each robot computes its own distances, trajectories and conflict rows (Chapter 5).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from . import centralized
+from .assign.objectives import check_objective
+from .errors import SolverError, check_semantics
+from .instance import Instance
+from .paths.graphs import goal_tables
+from .plan import Plan
+from .source import TrajectorySource
+
+MethodFn = Callable[[Instance, TrajectorySource | None, dict], Plan]
+
+#: What a method may need: the full conflict graph, only distances and trajectories, or
+#: nothing (the method computes what it needs itself: the decentralized methods, whose robots
+#: each build their own rows).
+NEEDS: tuple[str, ...] = ("conflicts", "trajectories", "nothing")
+
+#: How a method plans: one planner for all robots (Chapter 4) or each robot on its own with
+#: its neighbours (Chapter 5).
+KINDS: tuple[str, ...] = ("centralized", "decentralized")
+
+#: What follows the initial assignment: nothing, local graph modification (Algorithms 3-7),
+#: or space-time planning with waits (:mod:`jaxmrta.paths.complete`).
+PLANNING: tuple[str, ...] = ("none", "gm", "st")
+
+#: Bytes of the dense conflict graph ``A`` (``N^4`` booleans) above which a method that needs
+#: it is refused instead of computed: 2 GB, reached at ``N = 212`` robots.
+CONFLICT_GRAPH_BUDGET: int = 2 * 10**9
+
+
+@dataclasses.dataclass(frozen=True)
+class Method:
+    """A registered method: everything a caller needs to know about it without parsing its
+    name.
+
+    Attributes:
+      fn: the callable ``(instance, evaluation, options) -> Plan``.
+      options: the keyword options it accepts beyond ``semantics`` and ``time_limit``
+        (``allow_wait`` among them when ``waits``).
+      formulation: whether it takes ``formulation=`` (the MCTA methods).
+      needs: one of :data:`NEEDS`, or a function of the options dict that returns one.
+      kind: one of :data:`KINDS`; a decentralized method takes ``rcom=`` and is drawn per
+        communication radius in studies.
+      waits: whether it can plan with waits (``allow_wait=True``).
+      label: its name in figures and tables (default: the method name).
+      colour: its matplotlib colour in figures (``None``: the figure's colour cycle).
+      initial: the initial assignment (``"mdta"``, ``"mcta"``, ``"rmcta"``,
+        ``"brute-force"``, ``"random"``).
+      planning: what follows the assignment, one of :data:`PLANNING`.
+    """
+
+    fn: MethodFn
+    options: frozenset = frozenset()
+    formulation: bool = False
+    needs: str | Callable[[dict], str] = "conflicts"
+    kind: str = "centralized"
+    waits: bool = False
+    label: str | None = None
+    colour: str | None = None
+    initial: str = ""
+    planning: str = "none"
+
+    def needs_for(self, options: dict) -> str:
+        """What the method needs with these options (a callable ``needs`` decides)."""
+        return self.needs if isinstance(self.needs, str) else self.needs(options)
+
+    @property
+    def decentralized(self) -> bool:
+        return self.kind == "decentralized"
+
+
+METHODS: dict[str, Method] = {}
+
+
+def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = False,
+                    needs: str | Callable[[dict], str] = "conflicts",
+                    kind: str = "centralized", waits: bool = False, label: str | None = None,
+                    colour: str | None = None, initial: str = "",
+                    planning: str = "none") -> Method:
+    """Add (or replace) a method of the registry and return its :class:`Method`.
+
+    ``needs`` is one of :data:`NEEDS` or a function of the options dict that returns one;
+    ``kind`` one of :data:`KINDS`; ``planning`` one of :data:`PLANNING`; ``waits`` adds
+    ``allow_wait`` to the accepted options; ``initial`` defaults to ``name``.
+    """
+    if isinstance(needs, str) and needs not in NEEDS:
+        raise SolverError(f"unknown need {needs!r}: use one of {', '.join(NEEDS)}")
+    if kind not in KINDS:
+        raise SolverError(f"unknown method kind {kind!r}: use one of {', '.join(KINDS)}")
+    if planning not in PLANNING:
+        raise SolverError(f"unknown planning {planning!r}: use one of {', '.join(PLANNING)}")
+    options = frozenset(options) | ({"allow_wait"} if waits else set())
+    method = Method(fn, options, formulation, needs, kind, waits, label, colour,
+                    initial or name, planning)
+    METHODS[name] = method
+    return method
+
+
+def method_label(name: str) -> str:
+    """The figure label of a method (its name when it is not registered or has none)."""
+    entry = METHODS.get(name)
+    return entry.label if entry is not None and entry.label else name
+
+
+def is_decentralized(name: str) -> bool:
+    """Whether ``name`` is a registered decentralized method."""
+    entry = METHODS.get(name)
+    return entry is not None and entry.decentralized
+
+
+# ---------------------------------------------------------------------------------------------
+# Centralized methods (jaxmrta.centralized)
+
+#: The assignment-objective options (:mod:`jaxmrta.assign.objectives`).
+OBJECTIVE_OPTIONS = ("objective", "slack")
+_GM_OPTIONS = ("max_iterations",)
+
+
+def _mcta_needs(options: dict) -> str:
+    """The lazy formulation (the default) builds its conflict rows from the trajectories it
+    uses; the full-graph formulations need ``A``."""
+    return "trajectories" if options.get("formulation") in (None, "lazy") else "conflicts"
+
+
+register_method("mdta", centralized.assignment_method("mdta"), OBJECTIVE_OPTIONS,
+                needs="trajectories", label="MDTA", colour="#1f77b4")
+register_method("mcta", centralized.assignment_method("mcta"), OBJECTIVE_OPTIONS,
+                formulation=True, needs=_mcta_needs, label="MCTA", colour="#9467bd")
+register_method("mdta+gm", centralized.gm_method("mdta+gm", "mdta"),
+                (*_GM_OPTIONS, *OBJECTIVE_OPTIONS),
+                needs="trajectories", waits=True, label="MDTA+GM", colour="#ff7f0e",
+                initial="mdta", planning="gm")
+register_method("mcta+gm", centralized.gm_method("mcta+gm", "mcta"),
+                (*_GM_OPTIONS, *OBJECTIVE_OPTIONS),
+                formulation=True, needs=_mcta_needs, waits=True, label="MCTA+GM",
+                colour="#2ca02c", initial="mcta", planning="gm")
+register_method("rmcta", centralized.assignment_method("rmcta"), ("relaxed_steps",))
+register_method("rmcta+gm", centralized.gm_method("rmcta+gm", "rmcta"),
+                (*_GM_OPTIONS, "relaxed_steps"), waits=True, initial="rmcta", planning="gm")
+#: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.paths.complete).
+register_method("mdta+st", centralized.spacetime_method,
+                ("restarts", "lns_iterations", *OBJECTIVE_OPTIONS),
+                needs="trajectories", waits=True, initial="mdta", planning="st")
+register_method("brute-force", centralized.brute_force_method, label="brute force",
+                colour="#7f7f7f")
+
+
+# ---------------------------------------------------------------------------------------------
+# Decentralized methods (jaxmrta.decentral, imported when called)
+
+#: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
+DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective")
+
+
+def _decentralized(initial: str) -> MethodFn:
+    def run(instance, evaluation, options) -> Plan:
+        from .decentral import solve_decentralized
+
+        if options.get("objective", "sum") != "sum":
+            raise SolverError(f"objective {options['objective']!r} is not available for "
+                              f"dec-{initial}+gm: its assignment is CBAA with the thesis's "
+                              "bids (5.7, 5.6), which minimize the sum; use mdta+gm, mdta+st "
+                              "or mcta+gm")
+        options = {k: v for k, v in options.items() if k != "objective"}
+        return solve_decentralized(instance, evaluation, options, initial)
+
+    return run
+
+
+for _initial_name, _label, _colour in (("mdta", "dec. MDTA+GM", "#d62728"),
+                                        ("mcta", "dec. MCTA+GM", "#8c564b"),
+                                        ("random", "dec. Random TA+GM", "#e377c2")):
+    register_method(f"dec-{_initial_name}+gm", _decentralized(_initial_name), DECENTRAL_OPTIONS,
+                    needs="nothing", kind="decentralized", waits=True, label=_label,
+                    colour=_colour, initial=_initial_name, planning="gm")
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
+                      needs: str) -> TrajectorySource:
+    """A caller's trajectory source (a host :class:`~jaxmrta.types.Evaluation` or
+    :class:`~jaxmrta.paths.graphs.GoalTables`), checked against the instance: ``D`` of
+    ``N x N``, the robots' starts, and the conflict graph when the method needs it."""
+    N = instance.n_robots
+    D = np.asarray(evaluation.D)
+    if D.shape != (N, N):
+        raise SolverError(f"evaluation D {list(D.shape)} does not fit an instance of {N} robots "
+                          "(pass one deployment, not a batch)")
+    if needs == "conflicts" and not evaluation.has_conflict_graph:
+        raise SolverError("this method needs the conflict graph: the evaluation has no A")
+    if not np.array_equal(np.asarray(evaluation.starts), instance.starts):
+        raise SolverError("evaluation does not belong to this instance: its paths start elsewhere")
+    return evaluation
+
+
+def _compute(instance: Instance, method: str, needs: str,
+             semantics: str) -> TrajectorySource | None:
+    """What a method needs, computed: :class:`~jaxmrta.paths.graphs.GoalTables` on the host,
+    or the kernels' Evaluation (refused above :data:`CONFLICT_GRAPH_BUDGET`; ``method`` names
+    the asker in the refusal)."""
+    if needs == "nothing":
+        return None
+    if needs == "trajectories":
+        return goal_tables(instance.roadmap, instance.starts, instance.goals)
+    N = instance.n_robots
+    if N ** 4 > CONFLICT_GRAPH_BUDGET:
+        raise SolverError(
+            f"{method} needs the conflict graph A: N^4 = {N ** 4:,} bytes "
+            f"({N ** 4 / 1e9:.1f} GB) for N = {N}, above the budget of "
+            f"{CONFLICT_GRAPH_BUDGET / 1e9:g} GB; use mdta+gm, mdta+st or mdta"
+        )
+    from .kernels import evaluate
+
+    return evaluate(instance.roadmap, instance.starts, instance.goals, semantics).to_numpy()
+
+
+def solve(instance: Instance, method: str, *, semantics: str = "vanish",
+          time_limit: float | None = None, evaluation: TrajectorySource | None = None,
+          formulation: str | None = None, **options) -> Plan:
+    """Plan with ``method`` (see the module docstring) under ``semantics``.
+
+    Args:
+      instance: the :class:`~jaxmrta.instance.Instance`.
+      method: a name in :data:`METHODS`.
+      semantics: ``"vanish"`` (Algorithm 1 as written) or ``"stay"``.
+      time_limit: seconds (MCTA's integer program and graph modification); ``None``: none.
+      evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
+        semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
+        :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
+        is computed (module docstring).
+      formulation: MCTA formulation (``"lazy"`` default, ``"adjacency"``, ``"incidence"``,
+        ``"product"``, ``"conflict-free"``), for the MCTA methods only.
+      objective, slack (in ``options``): the assignment objective (module docstring).
+      **options: method options, e.g. ``max_iterations=`` (graph modification), ``rcom=``
+        (decentralized methods).
+
+    Returns:
+      A :class:`~jaxmrta.plan.Plan`; ``stats["wall_time"]`` covers the whole call except
+      computing ``evaluation``; when :func:`solve` computed it, ``stats["evaluation_time"]``
+      gives that time (the decentralized methods, which compute their own, count it in
+      ``wall_time``: each robot's share is part of the thesis's execution time).
+
+    Raises:
+      SolverError: unknown method (the message lists them), unknown option, unknown
+        objective (the message lists them), bad evaluation, a conflict graph above
+        :data:`CONFLICT_GRAPH_BUDGET`.
+      SemanticsError: unknown semantics.
+    """
+    if method not in METHODS:
+        raise SolverError(f"unknown method {method!r}: use one of {', '.join(METHODS)}")
+    check_semantics(semantics)
+    entry = METHODS[method]
+    if formulation is not None and not entry.formulation:
+        raise SolverError(f"method {method!r} takes no formulation (only the MCTA methods do)")
+    unknown = sorted(k for k in options if k not in entry.options)
+    if options.get("allow_wait") and not entry.waits:
+        takers = ", ".join(m for m, e in METHODS.items() if e.waits and not e.decentralized)
+        raise SolverError(f"allow_wait is not implemented for {method!r} (use {takers})")
+    if "objective" in options or "slack" in options:
+        check_objective(options.get("objective", "sum"), options.get("slack"))
+    unknown = [k for k in unknown if not ((k == "allow_wait" and not options[k])
+                                          or (k == "objective" and options[k] == "sum"))]
+    if unknown:
+        accepted = entry.options | ({"formulation"} if entry.formulation else set())
+        accepted = ", ".join(sorted(accepted)) or "none"
+        raise SolverError(f"method {method!r} does not take option(s) {', '.join(unknown)} "
+                          f"(accepted: {accepted})")
+    if time_limit is not None and not time_limit > 0:
+        raise SolverError(f"time_limit must be positive, got {time_limit!r}")
+    opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
+    needs = entry.needs_for(opts)
+    extra = {}
+    if evaluation is None:
+        t0 = time.perf_counter()
+        evaluation = _compute(instance, f"method {method!r}", needs, semantics)
+        extra["evaluation_time"] = time.perf_counter() - t0
+    else:
+        evaluation = _check_evaluation(instance, evaluation, needs)
+    t0 = time.perf_counter()
+    plan = entry.fn(instance, evaluation, opts)
+    stats = dict(plan.stats, **extra)
+    stats["wall_time"] = time.perf_counter() - t0
+    return dataclasses.replace(plan, stats=stats)
+
+
+def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict, list]:
+    """The conflict summary of an instance and the MDTA trajectories: ``(summary, paths)``.
+
+    ``summary`` holds ``robots``, ``semantics``, ``conflict_edges`` (edges of the conflict
+    graph, Section 4.2), and the MDTA assignment (eq. B.1) with its total distance and
+    colliding pairs (eq. 4.20): ``mdta_assignment``, ``mdta_total_distance``,
+    ``mdta_collisions``, ``mdta_colliding_pairs``.  ``paths`` are the canonical trajectories
+    ``xi_{i, phi_i}``.  The conflict graph comes from the kernels, refused like a method's above
+    :data:`CONFLICT_GRAPH_BUDGET`; its edges are counted on the packed bits.
+
+    Raises:
+      SolverError: the conflict graph above the budget; SemanticsError: unknown semantics.
+    """
+    from .assign.hungarian import solve_mdta, total_distance
+
+    check_semantics(semantics)
+    ev = _compute(instance, "the conflict summary", "conflicts", semantics)
+    D = np.asarray(ev.D)
+    phi = solve_mdta(D)
+    hits = np.asarray(ev.assignment_conflicts(phi))
+    pairs = [(int(i), int(k)) for i, k in zip(*np.nonzero(np.triu(hits, 1)), strict=True)]
+    summary = {
+        "robots": instance.n_robots,
+        "semantics": semantics,
+        "conflict_edges": sum(int(np.unpackbits(row.view(np.uint8)).sum())
+                              for row in np.asarray(ev.bits)) // 2,
+        "mdta_assignment": phi.tolist(),
+        "mdta_total_distance": total_distance(D, phi),
+        "mdta_collisions": len(pairs),
+        "mdta_colliding_pairs": [[i, k] for i, k in pairs],
+    }
+    return summary, [list(ev.path(i, int(j))) for i, j in enumerate(phi)]
