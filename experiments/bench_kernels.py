@@ -13,6 +13,18 @@ the same run, the ratio of the boolean rate to it, and the process's peak reside
 ``--devices C`` exposes C host devices to XLA (each chunk is then split across them); it must
 be set before JAX starts, so it is applied here.
 
+A second table is the README's batch loop at (10x10 grid, N = 30): ``for sl, ev in
+iter_evaluate(...): mdta_batch(ev.D, ev.bits)`` (a version whose ``mdta_batch`` takes only the
+boolean graph runs it as its README wrote it, with ``ev.A``), deployments/s and its ratio to
+the reference's rate measured in this run; the same loop with ``ev.A``; and ``ev.A`` alone
+(unpacking the device evaluations that the loop yields, deployments/s).
+
+``--memory`` prints instead the memory of the README's ``jax.vmap(evaluate_deployment)`` at
+(10x10 grid, N = 30), each row in a fresh process: the peak resident memory the call adds
+(over the process after imports, tables and deployments; compile included) for B = 50 and
+200 deployments, and its growth per deployment against the output's bytes per deployment;
+and XLA's memory analysis of the jitted vmapped function (temporary buffers / output).
+
 ``--scale`` prints instead the field-scale table, each row in a fresh process (so that its
 peak resident memory is its own): building the roadmap (a MovingAI map or a 300k-vertex grid)
 and, for N random distinct starts and goals (seed 0) on its largest component, the
@@ -41,11 +53,17 @@ def main() -> None:
     ap.add_argument("--reference", type=int, default=2, help="deployments for the reference")
     ap.add_argument("--scale", action="store_true", help="the field-scale table instead")
     ap.add_argument("--scale-case", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--memory", action="store_true", help="the vmap memory table instead")
+    ap.add_argument("--memory-case", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.scale_case:
         return scale_case(*args.scale_case.split(","))
     if args.scale:
         return scale_table()
+    if args.memory_case:
+        return memory_case(*args.memory_case.split(","))
+    if args.memory:
+        return memory_table()
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
                                + f" --xla_force_host_platform_device_count={args.devices}")
     os.environ.setdefault("JAX_PLATFORMS", "cpu")
@@ -88,6 +106,7 @@ def main() -> None:
             list(pool.map(one, lows))
         return len(lows) * chunk / (time.perf_counter() - t)
 
+    loops = []
     for (n, N) in [(10, 30), (13, 40)]:
         R = rm.grid(n, n)
         chunk = args.chunk or default_chunk(N)
@@ -113,6 +132,88 @@ def main() -> None:
             rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
             print(f"| {n}x{n} grid | {N} | {B} | {chunk} | {compile_s:.1f} | {rate:,.0f} | {single:,.0f} "
                   f"| {packed:,.0f} | {ref_rate:.2f} | {rate / ref_rate:,.0f}x | {rss:.1f} |", flush=True)
+        if N == 30:
+            loops.append(readme_loop(R, f"{n}x{n} grid", sizes[-1], ref_rate))
+    print()
+    print("| roadmap | N | B | README loop deployments/s | / reference | loop with ev.A | "
+          "ev.A alone deployments/s | reference deployments/s |")
+    print("|---|---|---|---|---|---|---|---|")
+    for row in loops:
+        print(row, flush=True)
+
+
+def readme_loop(R, name: str, B: int, ref_rate: float) -> str:
+    """The README's batch loop on ``B`` deployments of (R, N = 30), its ``ev.A`` variant and
+    ``ev.A`` alone, as a table row (each timed after one untimed pass that compiles)."""
+    import jax
+    import numpy as np
+
+    from jaxmrta import types
+    from jaxmrta.kernels import iter_evaluate, mdta_batch, sample_deployments
+
+    s, g = (np.asarray(x) for x in sample_deployments(1, R, 30, B))
+    reads_bits = hasattr(types, "assignment_pairs")  # else mdta_batch takes bool A only
+
+    def loop(graph):
+        t = time.perf_counter()
+        for _, ev in iter_evaluate(R, s, g, semantics="vanish"):
+            jax.block_until_ready(mdta_batch(ev.D, graph(ev)))
+        return B / (time.perf_counter() - t)
+
+    readme = (lambda ev: ev.bits) if reads_bits else (lambda ev: ev.A)
+    loop(readme)
+    rate = loop(readme)
+    with_A = loop(lambda ev: ev.A)
+    evs = [ev for _, ev in iter_evaluate(R, s, g, semantics="vanish")]
+    jax.block_until_ready(evs[0].A)
+    t = time.perf_counter()
+    for ev in evs:
+        jax.block_until_ready(ev.A)
+    unpack = B / (time.perf_counter() - t)
+    return (f"| {name} | 30 | {B} | {rate:,.0f} | {rate / ref_rate:,.0f}x | "
+            f"{with_A:,.0f} | {unpack:,.0f} | {ref_rate:.2f} |")
+
+
+def memory_table() -> None:
+    import subprocess
+
+    print(f"# vmap(evaluate_deployment) memory at (10x10 grid, N = 30): "
+          f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"load {os.getloadavg()[0]:.2f}")
+    print("| semantics | B | peak RSS added MB | output MB | added / output | growth per "
+          "deployment / output per deployment | XLA temp / output (jitted) |")
+    print("|---|---|---|---|---|---|---|")
+    for semantics in ("vanish", "stay"):
+        got = {}
+        for B in (50, 200):
+            out = subprocess.run([sys.executable, __file__, "--memory-case", f"{semantics},{B}"],
+                                 check=True, capture_output=True, text=True).stdout.split()
+            got[B] = [float(x) for x in out]
+        slope = (got[200][0] - got[50][0]) / 150 / (got[200][1] / 200)
+        for B, (added, output, temp) in got.items():
+            print(f"| {semantics} | {B} | {added:.0f} | {output:.1f} | {added / output:.1f}x | "
+                  f"{slope:.1f}x | {temp:.2f}x |", flush=True)
+
+
+def memory_case(semantics: str, b: str) -> None:
+    """Prints ``added-MB output-MB temp/output`` for the README's vmap call at B = ``b``."""
+    import jax
+
+    import jaxmrta
+
+    B = int(b)
+    R = jaxmrta.grid(10, 10)
+    starts, goals = jaxmrta.sample_deployments(jax.random.key(0), R, n_robots=30, batch=B)
+    tables = jaxmrta.roadmap_tables(R)
+    jax.block_until_ready((starts, goals, tables))
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10
+    f = jax.vmap(jaxmrta.evaluate_deployment, in_axes=(None, 0, 0, None))
+    ev = jax.block_until_ready(f(tables, starts, goals, semantics))
+    added = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10 - base
+    output = sum(x.nbytes for x in jax.tree.leaves(ev)) / 2**20
+    memory = jax.jit(f, static_argnums=3).lower(tables, starts, goals, semantics).compile()
+    analysis = memory.memory_analysis()
+    print(added, output, analysis.temp_size_in_bytes / analysis.output_size_in_bytes)
 
 
 MAPS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "maps")
@@ -144,7 +245,7 @@ def scale_case(name: str, n: str) -> None:
         R = rm.grid(rows, cols)
     else:
         R = rm.from_movingai(os.path.join(MAPS, f"{name}.map"))
-    R.neighbour_table
+    R.neighbour_table  # noqa: B018 - built here, timed with the roadmap
     t_roadmap = time.perf_counter() - t
     cells = ["-"] * 5
     if N:
