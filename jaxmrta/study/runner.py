@@ -58,9 +58,9 @@ class StudyResult:
 
 #: The ``"auto"`` executor runs a study inline (in the main process) when at most this many
 #: runs (trial x method) are missing and no worker count is asked for, and in a local pool
-#: otherwise: a pool worker's start
-#: (an interpreter, JAX, scipy and HiGHS imported) costs about as much as 25 to 50 runs of the
-#: Chapter 6 methods (30-70 ms each), so below this a pool cannot win back its start.
+#: otherwise: a pool worker's start (an interpreter, JAX, scipy and HiGHS imported) costs
+#: about as much as 25 to 50 runs of the Chapter 6 methods (30-70 ms each), so below this a
+#: pool cannot win back its start.
 AUTO_INLINE_RUNS = 24
 
 
@@ -198,9 +198,9 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
       config: the study.
       db: the database path (created if needed).
       workers: worker processes (default: the machine's CPU count).
-      executor: ``"auto"`` (the default: :func:`choose_executor`, inline for a study of at
-        most :data:`AUTO_INLINE_RUNS` missing runs when ``workers`` is not given, else local), ``"local"`` (a process
-        pool), ``"dask"``, or ``"inline"`` (the main process).
+      executor: ``"auto"`` (the default, :func:`choose_executor`: inline for a study of at
+        most :data:`AUTO_INLINE_RUNS` missing runs when ``workers`` is not given, else
+        local), ``"local"`` (a process pool), ``"dask"``, or ``"inline"`` (the main process).
       scheduler: for ``"dask"``: an address, a ``distributed.Client``, or ``None`` for a
         local cluster.
       progress: show a tqdm progress bar (trials per second, time left) on stderr.
