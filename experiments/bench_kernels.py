@@ -152,13 +152,13 @@ def scale_case(name: str, n: str) -> None:
         import jax.numpy as jnp
         from scipy.optimize import linear_sum_assignment
 
-        from jaxmrta.kernels import assigned_trajectories, distance_matrix, goal_tables
+        from jaxmrta.kernels import assigned_trajectories, distance_matrix, goal_rooted_tables
         from jaxmrta.kernels.batch import largest_component
 
         perm = np.random.default_rng(0).permutation(largest_component(R))
         s, g = jnp.asarray(perm[:N]), jnp.asarray(perm[N : 2 * N])
         t = time.perf_counter()
-        tables = goal_tables(R, g)
+        tables = goal_rooted_tables(R, g)
         D = np.asarray(jax.jit(distance_matrix)(tables, s, g))
         t_tables = time.perf_counter() - t
         t = time.perf_counter()

@@ -162,7 +162,7 @@ def gm_method(name: str, initial: str):
         if allow_wait:
             stats["fallback"] = "none"
             if not planned.ok:  # the fallback retries what graph modification could not
-                phi, paths, planned = _complete(instance, phi, paths, res.reason, semantics,
+                phi, paths, planned = _fallback(instance, phi, paths, res.reason, semantics,
                                                 stats)
         outcome = assignment_outcome(mcta, planned=True).then(planned)
         return make_plan(name, semantics, phi, paths, lower_bound=lower_bound(D),
@@ -172,7 +172,7 @@ def gm_method(name: str, initial: str):
     return run
 
 
-def _complete(instance, phi, paths, stuck: str, semantics: str, stats: dict):
+def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict):
     """The complete fallback after graph modification stopped (``stuck`` says why): returns
     ``(phi, paths, outcome)`` and records ``fallback`` (``"failed"`` when it failed),
     ``fallback_time``, ``stuck``."""

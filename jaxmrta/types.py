@@ -73,7 +73,7 @@ class GoalRootedTables(RoadmapTables):
     goals only (``8 N V`` bytes), for roadmaps too large for :class:`RoadmapTables`; the same
     fields with the goals as the first axis.
 
-    Built by :func:`jaxmrta.kernels.goal_tables` (breadth-first search from each goal).
+    Built by :func:`jaxmrta.kernels.goal_rooted_tables` (breadth-first search from each goal).
 
     Attributes:
       dist: ``int32[N, V]`` ``dist[j, u] = d(u, g_j)``; ``UNREACHABLE`` when no path.

@@ -255,10 +255,10 @@ def any_instances(draw):
 def test_goal_rooted_tables_equal_all_pairs(case, semantics):
     """Same D, paths (up to the shorter horizon; the rest is -1) and conflict bits from the
     all-pairs and the goal-rooted tables, and the same distances as networkx."""
-    from jaxmrta.kernels import goal_tables
+    from jaxmrta.kernels import goal_rooted_tables
 
     R, s, g = case
-    dense, rooted = roadmap_tables(R), goal_tables(R, g)
+    dense, rooted = roadmap_tables(R), goal_rooted_tables(R, g)
     lengths = dict(nx.all_pairs_shortest_path_length(R.to_networkx()))
     want = [[lengths[u].get(int(v), UNREACHABLE) for v in g] for u in range(R.n_vertices)]
     np.testing.assert_array_equal(np.asarray(rooted.dist).T, want)
@@ -273,22 +273,22 @@ def test_goal_rooted_tables_equal_all_pairs(case, semantics):
 
 
 def test_goal_rooted_next_hops_follow_the_canonical_rule():
-    from jaxmrta.kernels import goal_tables
+    from jaxmrta.kernels import goal_rooted_tables
 
     R = rm.grid(2, 2)  # 0-1 / 2-3: from 0 toward 3 both 1 and 2 are one step closer: 1
-    t = goal_tables(R, [3, 0])
+    t = goal_rooted_tables(R, [3, 0])
     assert np.asarray(t.next_hop).tolist() == [[1, 3, 3, -1], [-1, 0, 0, 1]]
 
 
 def test_assigned_trajectories_are_the_chosen_rows():
-    from jaxmrta.kernels import assigned_trajectories, goal_tables
+    from jaxmrta.kernels import assigned_trajectories, goal_rooted_tables
 
     R = rm.grid(5, 6)
     s, g = (np.asarray(x[0]) for x in sample_deployments(4, R, 6, 1))
     phi = np.asarray([2, 0, 1, 5, 3, 4], np.int32)
     tables = roadmap_tables(R)
     full = np.asarray(evaluate_deployment(tables, jnp.asarray(s), jnp.asarray(g)).paths)
-    for t in (tables, goal_tables(R, g)):
+    for t in (tables, goal_rooted_tables(R, g)):
         got = np.asarray(assigned_trajectories(t, jnp.asarray(s), jnp.asarray(g), jnp.asarray(phi)))
         np.testing.assert_array_equal(got, full[np.arange(6), phi, : t.horizon + 1])
 

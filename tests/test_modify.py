@@ -16,8 +16,8 @@ from jaxmrta.paths.modify import (
     apply_option,
     best_candidate,
     edge_before_or_on,
-    evaluate_options,
     modify_graphs,
+    score_options,
     wait_before,
 )
 from jaxmrta.roadmap import from_edges, grid
@@ -77,7 +77,7 @@ def test_figure_b1_resolved_by_one_edge_removal():
     states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
     col = ctx.first_collision(states[0], states[1])
     assert col is not None
-    cands = evaluate_options(ctx, states[0], states[1], col)
+    cands = score_options(ctx, states[0], states[1], col)
     assert all(c.option.number != 1 for c in cands)  # option 1 keeps the collision
     best = best_candidate(cands)
     assert best.removes_edge
@@ -108,7 +108,7 @@ def test_option_without_path_is_infeasible():
     assert col == Collision(1, 1, None)
     for option in TABLE_4_1[2:]:  # every removal disconnects (3, 4) or is not needed (5, 6)
         assert apply_option(ctx, option, si, sk, col) is None
-    (only,) = evaluate_options(ctx, si, sk, col)
+    (only,) = score_options(ctx, si, sk, col)
     assert only.option.number == 2 and only.J == 0  # each robot takes the goal it stands on
 
 
@@ -121,7 +121,7 @@ def test_no_collision_means_only_keep_or_exchange():
     for i in range(inst.n_robots):
         for k in range(i + 1, inst.n_robots):
             if ctx.first_collision(s[i], s[k]) is None:
-                cands = evaluate_options(ctx, s[i], s[k], None)
+                cands = score_options(ctx, s[i], s[k], None)
                 assert {c.option.number for c in cands} <= {1, 2}
                 assert cands[0].option.number == 1 and cands[0].J == s[i].length + s[k].length
 

@@ -2,7 +2,7 @@
 
 Robot ``i`` runs :func:`modify_pair` on itself and a neighbour ``k``: the options of Table 4.1
 (:data:`jaxmrta.paths.modify.TABLE_4_1`), evaluated by the centralized Algorithm 4's core
-(:func:`jaxmrta.paths.modify.evaluate_options`), so both algorithms share one reading of
+(:func:`jaxmrta.paths.modify.score_options`), so both algorithms share one reading of
 Table 4.1 and of "the edge before or on ``p_col``".  Pure logic on two
 :class:`~jaxmrta.paths.modify.RobotState`: no messages, no timing (the execution loop,
 :mod:`.execution`, does those).
@@ -17,7 +17,7 @@ Rules beside the listing, each where the thesis leaves a choice:
   change then moves a robot to a state it has not held this step, so a step always ends.
 * **Waits** (``allow_wait``): the wait options of the centralized method
   (:data:`jaxmrta.paths.modify.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
-  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.modify.evaluate_options` over them: a candidate
+  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.modify.score_options` over them: a candidate
   when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times, ties to the
   lower option number), for a movable robot with wait budget left, each use spending one.
   A wait that only *postpones* the conflict (:func:`postpones`: the pair then first collides
@@ -41,7 +41,7 @@ from ..paths.modify import (
     PathContext,
     RobotState,
     best_candidate,
-    evaluate_options,
+    score_options,
 )
 from ..source import TrajectorySource
 
@@ -191,9 +191,9 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
             reason = "a robot has no path to its goal (Assumption 1 fails)"
             break
         col = ctx.first_collision(si, sk)
-        candidates = evaluate_options(ctx, si, sk, col, options)
+        candidates = score_options(ctx, si, sk, col, options)
         if col is not None and any(budget):
-            candidates += [c for c in evaluate_options(ctx, si, sk, col, WAIT_OPTIONS)
+            candidates += [c for c in score_options(ctx, si, sk, col, WAIT_OPTIONS)
                            if movable[c.option.modify] and budget[c.option.modify] > 0
                            and not postpones(ctx, c, col)]
         allowed = [c for c in candidates

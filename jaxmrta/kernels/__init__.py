@@ -22,10 +22,10 @@ from .conflicts import evaluate_deployment as evaluate_deployment
 from .conflicts import trajectories as trajectories
 from .conflicts import unpack_conflicts as unpack_conflicts
 from .tables import dense_tables_fit as dense_tables_fit
-from .tables import goal_distances as goal_distances
-from .tables import goal_tables as goal_tables
+from .tables import goal_rooted_tables as goal_rooted_tables
 from .tables import next_hops as next_hops
 from .tables import roadmap_tables as roadmap_tables
+from .tables import rooted_distances as rooted_distances
 from .tables import rooted_tables as rooted_tables
 
 configure_jax()

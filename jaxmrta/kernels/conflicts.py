@@ -220,7 +220,7 @@ def evaluate_deployment(
 
     Args:
       tables: :func:`jaxmrta.kernels.roadmap_tables` of the roadmap, or
-        :func:`jaxmrta.kernels.goal_tables` of these goals.
+        :func:`jaxmrta.kernels.goal_rooted_tables` of these goals.
       starts: ``int32[N]`` robot vertices.
       goals: ``int32[N]`` goal vertices.
       semantics: ``"vanish"`` or ``"stay"`` (static).

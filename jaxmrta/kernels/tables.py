@@ -29,7 +29,7 @@ def dense_tables_fit(n_vertices: int) -> bool:
 
 
 @jax.jit
-def goal_distances(neighbours: jax.Array, goals: jax.Array) -> jax.Array:
+def rooted_distances(neighbours: jax.Array, goals: jax.Array) -> jax.Array:
     """``int32[N, V]`` ``dist[j, u] = d(u, g_j)`` by breadth-first search from each goal.
 
     One first-in-first-out queue per goal, all advanced together: each step pops one vertex
@@ -80,7 +80,7 @@ def next_hops(neighbours: jax.Array, dist: jax.Array) -> jax.Array:
 
     Args:
       neighbours: ``int32[V, K]`` each vertex's neighbours in increasing order, padded with -1.
-      dist: ``int32[N, V]`` from :func:`goal_distances`.
+      dist: ``int32[N, V]`` from :func:`rooted_distances`.
     """
     hop = jnp.full(dist.shape, NO_VERTEX, jnp.int32)
     target = jnp.where(dist < UNREACHABLE, dist - 1, -2)  # -2: matches no distance
@@ -100,11 +100,11 @@ def _horizon(dist: jax.Array) -> int:
 def roadmap_tables(roadmap: Roadmap) -> RoadmapTables:
     """The all-pairs :class:`RoadmapTables` of a roadmap (cached per roadmap).
 
-    A search from every vertex (:func:`goal_distances`); ``d`` is symmetric, so the rooted
+    A search from every vertex (:func:`rooted_distances`); ``d`` is symmetric, so the rooted
     table is ``d`` itself, and its next hops transposed are ``next_hop[u, g]``.
     """
     neighbours = jnp.asarray(roadmap.neighbour_table)
-    dist = goal_distances(neighbours, jnp.arange(roadmap.n_vertices, dtype=jnp.int32))
+    dist = rooted_distances(neighbours, jnp.arange(roadmap.n_vertices, dtype=jnp.int32))
     hop = next_hops(neighbours, dist)
     return RoadmapTables(dist=dist, next_hop=hop.T, horizon=_horizon(dist))
 
@@ -112,11 +112,11 @@ def roadmap_tables(roadmap: Roadmap) -> RoadmapTables:
 def rooted_tables(neighbours: jax.Array, goals) -> GoalRootedTables:
     """The :class:`GoalRootedTables` of ``goals: int[N]`` on the graph of a neighbour table
     ``int32[V, K]``; the horizon is the largest finite distance found."""
-    dist = goal_distances(neighbours, jnp.asarray(goals, jnp.int32))
+    dist = rooted_distances(neighbours, jnp.asarray(goals, jnp.int32))
     return GoalRootedTables(dist=dist, next_hop=next_hops(neighbours, dist),
                             horizon=_horizon(dist))
 
 
-def goal_tables(roadmap: Roadmap, goals) -> GoalRootedTables:
+def goal_rooted_tables(roadmap: Roadmap, goals) -> GoalRootedTables:
     """The :class:`GoalRootedTables` of the goals ``int[N]`` of one deployment."""
     return rooted_tables(jnp.asarray(roadmap.neighbour_table), goals)

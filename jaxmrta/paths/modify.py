@@ -4,7 +4,7 @@ Each robot keeps a :class:`RobotState`: its goal ``f_i``, its modified graph ``g
 roadmap less a set of removed undirected edges) and its canonical path on ``gamma_i`` (the
 project's tie-break rule, :mod:`jaxmrta.paths.graphs`).  The six options of Table 4.1 are data
 (:data:`TABLE_4_1`), evaluated by one function (:func:`apply_option`); the pairwise core of
-Algorithm 4 is :func:`evaluate_options` (reused by the decentralized Algorithm 7); the loop of
+Algorithm 4 is :func:`score_options` (reused by the decentralized Algorithm 7); the loop of
 Algorithm 3 is :func:`modify_graphs`.
 
 Two more rows, :data:`WAIT_OPTIONS`, let a robot wait (``Option.wait``):
@@ -292,8 +292,8 @@ def apply_option(ctx: PathContext, option: Option, si: RobotState, sk: RobotStat
     return Candidate(option, a.length + b.length, a, b)
 
 
-def evaluate_options(ctx: PathContext, si: RobotState, sk: RobotState, col: Collision | None,
-                     options: Sequence[Option] = TABLE_4_1) -> list[Candidate]:
+def score_options(ctx: PathContext, si: RobotState, sk: RobotState, col: Collision | None,
+                  options: Sequence[Option] = TABLE_4_1) -> list[Candidate]:
     """Algorithm 4's core: every candidate option for robots ``i, k`` colliding at ``col``,
     with ``J(p)`` and the resulting states, in option order (choose ``min J``, then the lowest
     number: :func:`best_candidate`)."""
@@ -409,7 +409,7 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
             reason = f"graph modification stopped after {iterations} iterations"
             break
         (i, k), col = min(col_of.items(), key=lambda item: (item[1].time, item[0]))
-        candidates = evaluate_options(ctx, states[i], states[k], col, options)
+        candidates = score_options(ctx, states[i], states[k], col, options)
         best = best_candidate(monitor_goal_exchanges(candidates, states, i, k, visited))
         if best is None:
             status = Status.NO_COLLISION_FREE_PLAN
