@@ -11,6 +11,13 @@ declared it needs (see :mod:`jaxmrta.registry`) and its options:
 
 Each stage ends with an :class:`~jaxmrta.status.Outcome`; :meth:`Outcome.then
 <jaxmrta.status.Outcome.then>` combines them into the plan's status.
+
+``objective=`` (:mod:`jaxmrta.assign.objectives`; ``slack=`` with it) picks the initial
+assignment of the MDTA methods: ``"sum"``, the Hungarian (eq. B.1, the thesis), or
+``"makespan"``, the lexicographic bottleneck assignment.  For the MCTA methods ``"makespan"``
+restricts the program to the assignments whose every distance is at most ``b + slack``
+(fewest collisions, then least total, among those).  Every plan states both bounds,
+``lower_bound`` and ``makespan_lower_bound``, computed once with the assignment.
 """
 
 from __future__ import annotations
@@ -19,7 +26,8 @@ import time
 
 import numpy as np
 
-from .assign.hungarian import lower_bound, solve_mdta, total_distance
+from .assign.hungarian import solve_mdta, total_distance
+from .assign.objectives import assign, bounds, restrict
 from .paths.graphs import collisions, goal_tables
 from .paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs
 from .plan import Plan, default_stats, make_plan
@@ -77,16 +85,23 @@ def assignment_outcome(mcta: MctaOutcome | None, *, planned: bool) -> Outcome:
     return Outcome()
 
 
+def _objective(options) -> tuple[str, int | None]:
+    """``(objective, slack)`` of the options (validated by :func:`jaxmrta.solve`)."""
+    return options.get("objective") or "sum", options.get("slack")
+
+
 def _initial(method: str, source: TrajectorySource,
-             options) -> tuple[np.ndarray, dict, MctaOutcome | None]:
-    """The initial assignment: ``(phi, stats, mcta)`` (``mcta`` the program's outcome, for
-    the MCTA methods)."""
+             options) -> tuple[np.ndarray, dict, MctaOutcome | None, tuple[int, int]]:
+    """The initial assignment: ``(phi, stats, mcta, (lower_bound, makespan_lower_bound))``
+    (``mcta`` the program's outcome, for the MCTA methods)."""
     D = np.asarray(source.D)
     t0 = time.perf_counter()
     stats = {}
     mcta = None
+    objective, slack = _objective(options)
     if method == "mdta":
-        phi = solve_mdta(D)
+        a = assign(D, objective, slack)
+        phi, plan_bounds = a.phi, (a.lower_bound, a.makespan_lower_bound)
     elif method == "rmcta":
         from .kernels.relaxed import max_conflict_pairs, relaxed_mcta
 
@@ -100,14 +115,18 @@ def _initial(method: str, source: TrajectorySource,
     else:
         from .assign.mcta import solve_mcta
 
-        r = solve_mcta(D, formulation=options.get("formulation"),
+        plan_bounds = bounds(D)
+        r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
+                       formulation=options.get("formulation"),
                        time_limit=options.get("time_limit"), **_mcta_given(source, options))
         phi, mcta = r.phi, r.outcome
         stats.update(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,
                      mip_gap=r.mip_gap, ilp_rounds=r.rounds, mcta_status=str(r.outcome),
                      formulation=r.formulation)
+    if method == "rmcta":
+        plan_bounds = bounds(D)
     stats["assign_time"] = time.perf_counter() - t0
-    return phi, stats, mcta
+    return phi, stats, mcta, plan_bounds
 
 
 def assignment_method(name: str):
@@ -116,14 +135,15 @@ def assignment_method(name: str):
 
     def run(instance, evaluation: TrajectorySource, options) -> Plan:
         D = np.asarray(evaluation.D)
-        phi, stats, mcta = _initial(name, evaluation, options)
+        phi, stats, mcta, (lower, b) = _initial(name, evaluation, options)
         paths = _canonical_paths(evaluation, phi)
         pairs = _initial_pairs(evaluation, phi, paths, options["semantics"])
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
         outcome = assignment_outcome(mcta, planned=False)
-        return make_plan(name, options["semantics"], phi, paths, lower_bound=lower_bound(D),
-                         status=outcome.status, reason=outcome.reason, stats=stats)
+        return make_plan(name, options["semantics"], phi, paths, lower_bound=lower,
+                         makespan_lower_bound=b, status=outcome.status, reason=outcome.reason,
+                         stats=stats)
 
     return run
 
@@ -137,7 +157,7 @@ def gm_method(name: str, initial: str):
         D = np.asarray(evaluation.D)
         t_start = time.perf_counter()
         semantics = options["semantics"]
-        phi, stats, mcta = _initial(initial, evaluation, options)
+        phi, stats, mcta, (lower, b) = _initial(initial, evaluation, options)
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
@@ -165,9 +185,9 @@ def gm_method(name: str, initial: str):
                 phi, paths, planned = _fallback(instance, phi, paths, res.reason, semantics,
                                                 stats)
         outcome = assignment_outcome(mcta, planned=True).then(planned)
-        return make_plan(name, semantics, phi, paths, lower_bound=lower_bound(D),
-                         status=outcome.status, reason=outcome.reason, stats=stats,
-                         allow_wait=allow_wait, require_collision_free=True)
+        return make_plan(name, semantics, phi, paths, lower_bound=lower,
+                         makespan_lower_bound=b, status=outcome.status, reason=outcome.reason,
+                         stats=stats, allow_wait=allow_wait, require_collision_free=True)
 
     return run
 
@@ -195,9 +215,10 @@ def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict):
 
 
 def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> Plan:
-    """``"mdta+st"``: MDTA, then layer 3 of :mod:`jaxmrta.paths.complete` from the canonical
-    trajectories (space-time repair, else prioritized planning with restarts, else TSWAP; then
-    LNS with goal exchanges).  Complete under ``"stay"`` on a connected roadmap.
+    """``"mdta+st"``: MDTA (or the assignment of ``objective=``), then layer 3 of
+    :mod:`jaxmrta.paths.complete` from the canonical trajectories (space-time repair, else
+    prioritized planning with restarts, else TSWAP; then LNS with goal exchanges).  Complete
+    under ``"stay"`` on a connected roadmap.
 
     ``evaluation`` needs ``D`` and ``path(i, j)`` only (``None``: computed here from the
     distances rooted at the goals)."""
@@ -209,8 +230,8 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
     if evaluation is None:
         evaluation = goal_tables(instance.roadmap, instance.starts, instance.goals)
     D = np.asarray(evaluation.D)
-    phi = solve_mdta(D).tolist()
-    lower = total_distance(D, phi)
+    a = assign(D, *_objective(options))
+    phi, lower, b = a.phi.tolist(), a.lower_bound, a.makespan_lower_bound
     initial = _canonical_paths(evaluation, phi)
     t1 = time.perf_counter()
     gv, starts = instance.goals.tolist(), instance.starts.tolist()
@@ -221,13 +242,13 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
                          initial=initial, restarts=options.get("restarts", 8),
                          lns_iterations=options.get("lns_iterations", 60), deadline=deadline)
     ok = done.status == Status.OK
-    stats = default_stats(assign_time=t1 - t0, initial_total_distance=lower,
+    stats = default_stats(assign_time=t1 - t0, initial_total_distance=total_distance(D, a.phi),
                           planner=done.how if ok else "failed",
                           plan_time=time.perf_counter() - t1)
     paths = done.paths if ok else [[s] for s in starts]
     return make_plan("mdta+st", semantics, done.phi, paths, lower_bound=lower,
-                     status=done.status, reason=done.reason, stats=stats, allow_wait=True,
-                     require_collision_free=True)
+                     makespan_lower_bound=b, status=done.status, reason=done.reason,
+                     stats=stats, allow_wait=True, require_collision_free=True)
 
 
 def brute_force_method(instance, evaluation: TrajectorySource, options) -> Plan:
@@ -237,8 +258,8 @@ def brute_force_method(instance, evaluation: TrajectorySource, options) -> Plan:
 
     semantics = options["semantics"]
     D = np.asarray(evaluation.D)
-    phi0 = solve_mdta(D)
-    lower = total_distance(D, phi0)
+    a = assign(D)
+    phi0, lower, b = a.phi, a.lower_bound, a.makespan_lower_bound
     t0 = time.perf_counter()
     r = solve_brute_force(instance.roadmap, instance.starts.tolist(), instance.goals.tolist(),
                           lambda p, q: first_collision(p, q, semantics) is not None)
@@ -249,8 +270,9 @@ def brute_force_method(instance, evaluation: TrajectorySource, options) -> Plan:
                           simple_paths=r.n_paths)
     if r.phi is None:
         return make_plan("brute-force", semantics, phi0, paths0, lower_bound=lower,
-                         status=Status.NO_COLLISION_FREE_PLAN,
+                         makespan_lower_bound=b, status=Status.NO_COLLISION_FREE_PLAN,
                          reason="exhaustive search: no assignment and simple paths (no waiting) "
                                 "are pairwise collision-free", stats=stats)
-    return make_plan("brute-force", semantics, r.phi, r.paths, lower_bound=lower, stats=stats,
+    return make_plan("brute-force", semantics, r.phi, r.paths, lower_bound=lower,
+                     makespan_lower_bound=b, stats=stats,
                      require_collision_free=True)

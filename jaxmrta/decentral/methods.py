@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from ..assign.hungarian import lower_bound
+from ..assign.objectives import bounds
 from ..errors import SolverError, check_semantics
 from ..paths.graphs import collisions, goal_tables
 from ..plan import Plan, default_stats, make_plan
@@ -138,7 +138,8 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
         return (f"realized trajectories collide ({len(pairs)} pairs): R_com {opts.rcom:g} is "
                 f"below the guarantee {need:g}")
 
+    lower, b = bounds(D)
     return make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
-                     lower_bound=lower_bound(D), status=ex.status, reason=ex.reason,
+                     lower_bound=lower, makespan_lower_bound=b, status=ex.status, reason=ex.reason,
                      stats=stats, allow_wait=opts.allow_wait, require_collision_free=True,
                      collision_reason=unsafe)
