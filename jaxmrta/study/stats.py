@@ -44,9 +44,15 @@ def value(row: dict, measure: str):
         t, e = value(row, "time"), row.get("evaluation_time")
         return None if t is None or e is None else t + e
     if measure == "initial_collisions" and row.get("initial_collisions") is None \
-            and row.get("method") == "mdta" and row.get("status") != "error":
-        return row.get("collisions")  # plain MDTA: its plan is its initial assignment
+            and _assignment_only(row.get("method")) and row.get("status") != "error":
+        return row.get("collisions")  # an assignment alone: its plan is its initial assignment
     return row.get(measure)
+
+
+def _assignment_only(method) -> bool:
+    """Whether ``method`` is a registered assignment with nothing after it (MDTA, MCTA)."""
+    entry = METHODS.get(method)
+    return entry is not None and entry.planning == "none"
 
 
 def values(rows, measure: str) -> np.ndarray:
