@@ -34,7 +34,7 @@ import numpy as np
 import optax
 
 from ..errors import JaxmrtaError, check_semantics
-from ..roadmap import Roadmap
+from ..roadmap import Roadmap, largest_component
 from ..types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
 from .buckets import bucket
 from .conflicts import (
@@ -52,14 +52,6 @@ DEFAULT_CHUNK = 128
 CHUNK_BYTES = 8 << 20
 #: Deployments vmapped together inside :func:`evaluate_batch`'s sequential map.
 MAP_GROUP = 1
-
-
-def largest_component(roadmap: Roadmap) -> np.ndarray:
-    """``int32[C]`` vertices of the roadmap's largest connected component, sorted."""
-    import networkx as nx
-
-    comp = max(nx.connected_components(roadmap.to_networkx()), key=lambda c: (len(c), -min(c)))
-    return np.asarray(sorted(comp), dtype=np.int32)
 
 
 @functools.partial(jax.jit, static_argnames=("n_robots", "batch", "disjoint"))
@@ -293,11 +285,13 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
 
 @jax.jit
 def mdta_batch(D: jax.Array, A: jax.Array):
-    """Device-side MDTA (eq. B.1) for a batch with optax's Hungarian algorithm.
+    """Device-side MDTA (eq. B.1) for a batch with optax's Hungarian algorithm, jitted.
 
     Args:
       D: ``int32[B, N, N]``.
-      A: ``bool[B, N, N, N, N]``.
+      A: the batch's conflict graphs, bit-packed ``uint32[B, N, N, W]`` (``Evaluation.bits``:
+        each deployment's ``N^2`` words of ``A[r, phi_r, k, phi_k]`` are gathered, nothing is
+        unpacked) or boolean ``bool[B, N, N, N, N]`` (``Evaluation.A``).
 
     Returns:
       ``(phi, total, collisions)``: ``int32[B, N]`` goal of each robot, ``int32[B]`` total
