@@ -141,10 +141,12 @@ def gm_method(name: str, initial: str):
         time_limit = options.get("time_limit")
         deadline = None if time_limit is None else t_start + time_limit
         allow_wait = bool(options.get("allow_wait"))
+        objective = options.get("objective") or "sum"
         t0 = time.perf_counter()
         res = modify_graphs(ctx, states, initial_pairs=pairs,
                             options=TABLE_4_1 + WAIT_OPTIONS if allow_wait else TABLE_4_1,
-                            max_iterations=options.get("max_iterations"), deadline=deadline)
+                            max_iterations=options.get("max_iterations"), deadline=deadline,
+                            objective=objective)
         stats.update(gm_time=time.perf_counter() - t0, gm_iterations=res.iterations,
                      edge_removals=res.edge_removals, goal_exchanges=res.goal_exchanges)
         if allow_wait:
@@ -157,7 +159,7 @@ def gm_method(name: str, initial: str):
             stats["fallback"] = "none"
             if gm_status != Status.OK:
                 phi, paths, gm_status, gm_reason = _complete(instance, phi, paths, res.reason,
-                                                             semantics, stats)
+                                                             semantics, stats, objective)
         if gm_status != Status.OK:
             status, reason = gm_status, gm_reason
         elif status == Status.NO_COLLISION_FREE_PLAN:  # (B.6) infeasible, but GM succeeded
@@ -169,9 +171,11 @@ def gm_method(name: str, initial: str):
     return run
 
 
-def _complete(instance, phi, paths, stuck: str, semantics: str, stats: dict):
-    """The complete fallback after graph modification stopped (``stuck`` says why): returns
-    ``(phi, paths, status, reason)`` and records ``fallback``, ``fallback_time``, ``stuck``."""
+def _complete(instance, phi, paths, stuck: str, semantics: str, stats: dict,
+              objective: str = "sum"):
+    """The complete fallback after graph modification stopped (``stuck`` says why), keeping
+    ``objective``: returns ``(phi, paths, status, reason)`` and records ``fallback``,
+    ``fallback_time``, ``stuck``."""
     from .paths.complete import neighbour_lists, plan_complete
     from .paths.graphs import distances_from_goals
 
@@ -179,7 +183,7 @@ def _complete(instance, phi, paths, stuck: str, semantics: str, stats: dict):
     gv = instance.goals.tolist()
     dist = distances_from_goals(instance.roadmap, gv)
     phi, full, how = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(),
-                                   gv, phi, dist, semantics, initial=paths)
+                                   gv, phi, dist, semantics, initial=paths, objective=objective)
     stats["fallback"] = how
     if full is None:
         return (phi, paths, Status.NO_COLLISION_FREE_PLAN,
@@ -216,7 +220,8 @@ def spacetime_method(instance, evaluation, options) -> Plan:
                                     semantics, initial=initial,
                                     restarts=options.get("restarts", 8),
                                     lns_iterations=options.get("lns_iterations", 60),
-                                    deadline=deadline)
+                                    deadline=deadline,
+                                    objective=options.get("objective") or "sum")
     stats = default_stats(assign_time=t1 - t0, initial_total_distance=lower,
                           planner=how, plan_time=time.perf_counter() - t1)
     if paths is None:

@@ -23,7 +23,7 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
                   restarts: int = 8, lns_iterations: int = 60, deadline: float | None = None,
                   exchange: bool = True, max_expansions: int | None = None,
                   lns_time: float | None = None, lns_patience: int | None = None,
-                  events: dict | None = None):
+                  events: dict | None = None, objective: str = "sum"):
     """Layer 3: goal exchanges (:func:`untangle`, with ``exchange``); from ``initial``
     trajectories (if given; robots whose goal was exchanged start from their canonical path)
     a space-time :func:`repair`; else, or if it fails, prioritized planning; if that fails,
@@ -35,6 +35,10 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
     (default :data:`LNS_SECONDS_PER_ROBOT` ``* N``; ``0``: no second phase) have passed since
     it started, or ``deadline``.  The first phase is deterministic; the second stops on a
     clock only when its patience lasts longer than ``lns_time``.
+
+    ``objective`` (``"sum"`` or ``"makespan"``) goes to every layer: :func:`untangle`,
+    :func:`repair`, :func:`~jaxmrta.paths.prioritized.prioritized` and :func:`improve` each
+    say what it changes there; ``"sum"`` leaves every layer as described above.
 
     Args:
       max_expansions: per search of the repair and of prioritized planning (a failing search
@@ -49,7 +53,7 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
     phi = [int(j) for j in phi]
     N = len(phi)
     if exchange:
-        new = untangle(nbrs, starts, goal_vertices, phi, dist)
+        new = untangle(nbrs, starts, goal_vertices, phi, dist, objective)
         if initial is not None:
             initial = [p if new[i] == phi[i] else shortest_path(nbrs, dist[new[i]], starts[i])
                        for i, p in enumerate(initial)]
@@ -57,11 +61,11 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
     paths, how = None, "repair"
     if initial is not None:
         paths = repair(nbrs, goal_vertices, phi, dist, initial, semantics,
-                       max_expansions=max_expansions)
+                       max_expansions=max_expansions, objective=objective)
     if paths is None:
         paths, _ = prioritized(nbrs, starts, goal_vertices, phi, dist, semantics,
                                restarts=restarts, deadline=deadline,
-                               max_expansions=max_expansions)
+                               max_expansions=max_expansions, objective=objective)
         how = "prioritized"
     if paths is None:
         out = tswap(nbrs, starts, goal_vertices, phi, dist)
@@ -71,13 +75,15 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
     t0 = time.perf_counter()
     if lns_iterations:
         phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
-                             iterations=lns_iterations, deadline=deadline, events=events)
+                             iterations=lns_iterations, deadline=deadline, events=events,
+                             objective=objective)
     lns_time = LNS_SECONDS_PER_ROBOT * N if lns_time is None else lns_time
     if lns_time > 0:
         stop = t0 + lns_time if deadline is None else min(t0 + lns_time, deadline)
         phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
                              iterations=None, seed=1, deadline=stop, events=events,
-                             patience=N if lns_patience is None else lns_patience)
+                             patience=N if lns_patience is None else lns_patience,
+                             objective=objective)
     return list(phi), paths, how
 
 
@@ -94,9 +100,11 @@ def _colliding_robots(paths, semantics: str) -> set[int]:
 
 
 def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str, *,
-           max_expansions: int | None = None):
+           max_expansions: int | None = None, objective: str = "sum"):
     """Layer 2: release every robot in a colliding pair and replan them one by one in
-    space-time (longest first) against the others' fixed trajectories.
+    space-time against the others' fixed trajectories: longest trajectory first
+    (``objective="sum"``), or least slack first (``"makespan"``: longest distance to the goal
+    first, so the robots that decide the makespan take the earliest arrivals).
 
     Args:
       max_expansions: per search, as in :func:`~jaxmrta.paths.spacetime.plan_path`.
@@ -104,8 +112,13 @@ def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str, *,
     Returns:
       the new paths, or ``None`` when one of them finds no trajectory.
     """
-    involved = sorted(_colliding_robots(paths, semantics),
-                      key=lambda i: (-(len(paths[i]) - 1), i))
+    if objective == "makespan":
+        def key(i):
+            return (-int(dist[phi[i]][paths[i][0]]), i)
+    else:
+        def key(i):
+            return (-(len(paths[i]) - 1), i)
+    involved = sorted(_colliding_robots(paths, semantics), key=key)
     fixed = set(involved)
     res = Reservations(semantics)
     for i, p in enumerate(paths):

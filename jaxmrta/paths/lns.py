@@ -1,5 +1,5 @@
-"""Large-neighbourhood search on the sum of costs, with goal exchanges inside each group: the
-last step of :func:`jaxmrta.paths.fallback.plan_complete`.
+"""Large-neighbourhood search on the plan's objective, with goal exchanges inside each group:
+the last step of :func:`jaxmrta.paths.fallback.plan_complete`.
 
 Host code only: no JAX.
 """
@@ -13,11 +13,116 @@ from .fields import shortest_path
 from .spacetime import Reservations, plan_path
 
 
+class _Search:
+    """The state of one :func:`improve` run: the plan, its reservations, the vertex -> robots
+    index, the delayed robots (arrival later than the distance) and the robots by arrival."""
+
+    def __init__(self, nbrs, starts, goal_vertices, phi, dist, paths, semantics: str):
+        self.nbrs, self.starts, self.goal_vertices, self.dist = nbrs, starts, goal_vertices, dist
+        self.paths, self.phi = list(paths), list(phi)
+        self.res = Reservations(semantics)
+        self.visitors: dict[int, set[int]] = {}  # v -> the robots whose trajectory visits v
+        self.delay: dict[int, int] = {}  # robot -> arrival time less distance, if positive
+        self.arriving: dict[int, set[int]] = {}  # arrival time -> the robots arriving then
+        for i, p in enumerate(self.paths):
+            self.res.add(i, p)
+            for v in p:
+                self.visitors.setdefault(v, set()).add(i)
+            self._note(i)
+
+    @property
+    def makespan(self) -> int:
+        """The latest arrival of the plan."""
+        return max(self.arriving, default=0)
+
+    def _note(self, k: int) -> None:
+        """Record robot ``k``'s delay and arrival from its current path."""
+        L = len(self.paths[k]) - 1
+        self.arriving.setdefault(L, set()).add(k)
+        d = L - int(self.dist[self.phi[k]][self.starts[k]])
+        if d > 0:
+            self.delay[k] = d
+        else:
+            self.delay.pop(k, None)
+
+    def draw(self, rng: random.Random, late_first: bool) -> int:
+        """A delayed robot, with probability proportional to its delay; with ``late_first``
+        one of the delayed robots arriving at the makespan, if any, uniformly."""
+        if late_first:
+            late = sorted(self.arriving[self.makespan] & self.delay.keys())
+            if late:
+                return rng.choice(late)
+        return rng.choices(list(self.delay), weights=list(self.delay.values()))[0]
+
+    def group(self, rng: random.Random, s: int, size: int, reassign: bool) -> dict[int, int]:
+        """``s`` and up to ``size - 1`` robots touching its canonical shortest path (those
+        visiting its goal first), each with its goal: the group's goals redistributed by a
+        minimum-distance assignment with random tie-breaking when ``reassign``."""
+        from scipy.optimize import linear_sum_assignment
+
+        phi, starts, dist = self.phi, self.starts, self.dist
+        first = sorted(self.visitors.get(self.goal_vertices[phi[s]], set()) - {s})
+        touching = set()
+        for v in shortest_path(self.nbrs, dist[phi[s]], starts[s]):
+            touching |= self.visitors.get(v, set())
+        touching = sorted(touching - set(first) - {s})
+        rng.shuffle(first)
+        rng.shuffle(touching)
+        members = ([s] + first + touching)[:size]
+        goals = {k: phi[k] for k in members}
+        if reassign and len(members) > 1:
+            js = [phi[k] for k in members]
+            cost = [[dist[j][starts[k]] + rng.random() / len(members) for j in js]
+                    for k in members]
+            rows, cols = linear_sum_assignment(cost)
+            goals = {members[r]: js[c] for r, c in zip(rows, cols, strict=True)}
+        return goals
+
+    def replan(self, rng: random.Random, goals: dict[int, int], latest: int | None):
+        """Replan the group in a random order against the rest, the group's total arrival time
+        bounded by its old one (and every arrival by ``latest`` when given).  Returns the
+        saving in the sum of costs and keeps the new trajectories, or ``None`` with the old
+        ones restored."""
+        members = list(goals)
+        old = {k: self.res.remove(k) for k in members}
+        before = budget = sum(len(p) - 1 for p in old.values())
+        rng.shuffle(members)
+        rest = sum(self.dist[goals[k]][self.starts[k]] for k in members)
+        new = {}
+        for k in members:
+            rest -= self.dist[goals[k]][self.starts[k]]
+            p = plan_path(self.nbrs, self.starts[k], self.goal_vertices[goals[k]], self.res,
+                          self.dist[goals[k]], max_cost=budget - rest, max_time=latest)
+            if p is None:
+                break
+            self.res.add(k, p)
+            new[k] = p
+            budget -= len(p) - 1
+        if len(new) < len(members):
+            for k in new:
+                self.res.remove(k)
+            for k, p in old.items():
+                self.res.add(k, p)
+            return None
+        for k, p in new.items():
+            for v in self.paths[k]:
+                self.visitors[v].discard(k)
+            for v in p:
+                self.visitors.setdefault(v, set()).add(k)
+            L = len(self.paths[k]) - 1
+            self.arriving[L].discard(k)
+            if not self.arriving[L]:
+                del self.arriving[L]
+            self.paths[k], self.phi[k] = p, goals[k]
+            self._note(k)
+        return before - budget
+
+
 def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,
             iterations: int | None = 60, group: int = 6, reassign: bool = True, seed: int = 0,
             deadline: float | None = None, patience: int | None = None,
-            events: dict | None = None) -> tuple[list[int], list]:
-    """Large-neighbourhood search on the sum of costs (MAPF-LNS style), with goal exchanges.
+            events: dict | None = None, objective: str = "sum") -> tuple[list[int], list]:
+    """Large-neighbourhood search on the plan's objective (MAPF-LNS style), with goal exchanges.
 
     Each iteration draws a delayed robot ``s`` (arrival later than its distance), with
     probability proportional to its delay, and releases it with up to ``group - 1`` robots
@@ -32,93 +137,44 @@ def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,
     stays collision-free and its sum of costs never increases.  Seeded
     (``random.Random(seed)``): deterministic unless ``deadline`` stops it.
 
+    With ``objective="makespan"`` the score is ``(makespan, sum of costs)``: every search is
+    also bounded by the current latest arrival (``max_time``), so neither figure ever grows,
+    and every other iteration draws ``s`` among the delayed robots that arrive at the makespan
+    (only they can lower it).  ``"sum"`` is the search above unchanged.
+
     Args:
       iterations: at most this many iterations (``None``: no bound).
       deadline: stop at this ``time.perf_counter()`` value.
-      patience: stop after this many consecutive iterations that did not lower the sum of
-        costs (``None``: never).  The search also stops when no robot is delayed.
+      patience: stop after this many consecutive iterations that lowered neither figure of
+        the score (``None``: never).  The search also stops when no robot is delayed.
       events: if given, a dict in which the run adds ``lns_iterations`` and ``lns_accepted``
         (iterations whose group was replaced).
+      objective: ``"sum"`` or ``"makespan"``.
 
     Returns:
       ``(phi, paths)``.
     """
-    from scipy.optimize import linear_sum_assignment
-
     rng = random.Random(seed)
-    N = len(starts)
-    res = Reservations(semantics)
-    visitors: dict[int, set[int]] = {}  # v -> the robots whose trajectory visits v
-    for i, p in enumerate(paths):
-        res.add(i, p)
-        for v in p:
-            visitors.setdefault(v, set()).add(i)
-    paths, phi = list(paths), list(phi)
-    delay = {}  # robot -> arrival time less distance, for the delayed robots
-    for i in range(N):
-        d = len(paths[i]) - 1 - int(dist[phi[i]][starts[i]])
-        if d > 0:
-            delay[i] = d
+    search = _Search(nbrs, starts, goal_vertices, phi, dist, paths, semantics)
+    keep_makespan = objective == "makespan"
     done = accepted = idle = 0
-    while delay and (iterations is None or done < iterations):
+    while search.delay and (iterations is None or done < iterations):
         if deadline is not None and time.perf_counter() > deadline:
             break
         if patience is not None and idle >= patience:
             break
+        latest = search.makespan if keep_makespan else None
+        s = search.draw(rng, late_first=keep_makespan and done % 2 == 0)
         done += 1
-        s = rng.choices(list(delay), weights=list(delay.values()))[0]
-        goal = goal_vertices[phi[s]]
-        first = sorted(visitors.get(goal, set()) - {s})
-        touching = set()
-        for v in shortest_path(nbrs, dist[phi[s]], starts[s]):
-            touching |= visitors.get(v, set())
-        touching = sorted(touching - set(first) - {s})
-        rng.shuffle(first)
-        rng.shuffle(touching)
-        members = ([s] + first + touching)[:group]
-        goals = {k: phi[k] for k in members}
-        if reassign and len(members) > 1:
-            js = [phi[k] for k in members]
-            cost = [[dist[j][starts[k]] + rng.random() / len(members) for j in js]
-                    for k in members]
-            rows, cols = linear_sum_assignment(cost)
-            goals = {members[r]: js[c] for r, c in zip(rows, cols, strict=True)}
-        old = {k: res.remove(k) for k in members}
-        before = budget = sum(len(p) - 1 for p in old.values())
-        rng.shuffle(members)
-        rest = sum(dist[goals[k]][starts[k]] for k in members)
-        new = {}
-        for k in members:
-            rest -= dist[goals[k]][starts[k]]
-            p = plan_path(nbrs, starts[k], goal_vertices[goals[k]], res, dist[goals[k]],
-                          max_cost=budget - rest)
-            if p is None:
-                break
-            res.add(k, p)
-            new[k] = p
-            budget -= len(p) - 1
-        if len(new) == len(members):
-            accepted += 1
-            idle = idle + 1 if before - budget == 0 else 0
-            for k, p in new.items():
-                for v in paths[k]:
-                    visitors[v].discard(k)
-                for v in p:
-                    visitors.setdefault(v, set()).add(k)
-                paths[k] = p
-                phi[k] = goals[k]
-                d = len(p) - 1 - int(dist[goals[k]][starts[k]])
-                if d > 0:
-                    delay[k] = d
-                else:
-                    delay.pop(k, None)
-        else:
+        goals = search.group(rng, s, group, reassign)
+        saved = search.replan(rng, goals, latest)
+        if saved is None:
             idle += 1
-            for k in new:
-                res.remove(k)
-            for k, p in old.items():
-                res.add(k, p)
+            continue
+        accepted += 1
+        improved = saved > 0 or (latest is not None and search.makespan < latest)
+        idle = 0 if improved else idle + 1
     if events is not None:
         events["lns_iterations"] = events.get("lns_iterations", 0) + done
         events["lns_accepted"] = events.get("lns_accepted", 0) + accepted
-    return phi, paths
+    return search.phi, search.paths

@@ -49,6 +49,20 @@ Choices where the thesis is silent or vague
 * **No option left**: stop with :attr:`Status.NO_COLLISION_FREE_PLAN` and the reason, keeping
   the current (colliding) trajectories.
 
+Beyond the thesis: the objective ``"makespan"``
+-----------------------------------------------
+From an assignment that minimizes the longest distance first (the lexicographic bottleneck
+assignment), the thesis's score ``J`` would undo it: it is blind to *which* robot arrives
+later, so a tie between "the latest robot waits" and "a robot with slack waits" goes to the
+lower option number, and a detour of the latest robot beats a goal exchange that costs one
+step more.  With ``objective="makespan"`` :func:`modify_graphs` scores each candidate by
+``(excess, J, number)``, ``excess`` the steps by which the later of the pair's two new arrival
+times passes the current latest arrival of all robots (:func:`best_candidate`): a resolution
+that keeps both robots within that bound always wins, and among those (or among those that
+pass it by as little as possible) ``J`` decides as in the thesis.  The bound is the plan's
+makespan as it stands (it grows only when no candidate stays within it).  ``"sum"`` (the
+default) is the thesis's score unchanged, and every plan it gives is the same.
+
 Termination.  Every iteration applies an option that either removes an edge that is on the
 modified robot's current path, hence not yet removed (monotone: at most ``N |E|`` removals in
 all), or exchanges goals with every graph unchanged and reaches an assignment not visited since
@@ -69,6 +83,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..errors import SolverError
 from ..status import Status
 from .graphs import (
     Collision,
@@ -302,11 +317,27 @@ def evaluate_options(ctx: PathContext, si: RobotState, sk: RobotState, col: Coll
     return out
 
 
-def best_candidate(candidates: Sequence[Candidate]) -> Candidate | None:
-    """``p* = min(argmin_p J(p))`` (Algorithm 4, line 17)."""
+#: The objectives graph modification can keep: the sum of arrival times (the thesis) or, first,
+#: the latest arrival (the makespan), then the sum.
+OBJECTIVES: tuple[str, ...] = ("sum", "makespan")
+
+
+def best_candidate(candidates: Sequence[Candidate], bound: int | None = None
+                   ) -> Candidate | None:
+    """``p* = min(argmin_p J(p))`` (Algorithm 4, line 17).
+
+    With ``bound`` (the objective ``"makespan"``: the current latest arrival of all robots)
+    the score is lexicographic, ``(excess, J, number)`` with ``excess = max(0, max(l_i, l_k)
+    - bound)`` the steps by which the pair's later arrival would pass the bound: a resolution
+    that keeps both robots within the bound beats any that pushes one past it, and among
+    those the thesis's ``J`` decides.  ``bound = None`` is the thesis's score unchanged.
+    """
     if not candidates:
         return None
-    return min(candidates, key=lambda c: (c.J, c.option.number))
+    if bound is None:
+        return min(candidates, key=lambda c: (c.J, c.option.number))
+    return min(candidates, key=lambda c: (max(0, max(c.state_i.length, c.state_k.length)
+                                              - bound), c.J, c.option.number))
 
 
 def monitor_goal_exchanges(candidates: Sequence[Candidate], states: Sequence[RobotState], i: int,
@@ -357,19 +388,102 @@ def describe(col: Collision) -> str:
     return f"vertex {col.vertex} at t = {col.time}"
 
 
-def _index(visitors: dict, robot: int, old_path, new_path) -> None:
-    """Move ``robot`` in the vertex -> robots index from ``old_path``'s vertices to
-    ``new_path``'s."""
-    for v in set(old_path or ()):
-        visitors[v].discard(robot)
-    for v in set(new_path or ()):
-        visitors.setdefault(v, set()).add(robot)
+class _Conflicts:
+    """The colliding pairs of the current trajectories with their first collision, and the
+    vertex -> robots index that limits the checks after a change: two trajectories can collide
+    only if they share a vertex (a swap shares both ends)."""
+
+    def __init__(self, ctx: PathContext, states: Sequence[RobotState],
+                 initial_pairs: Sequence[tuple[int, int]] | None):
+        self.ctx = ctx
+        self.col_of: dict[tuple[int, int], Collision] = {}
+        if initial_pairs is None:
+            for i, k, c in collisions([s.path for s in states], ctx.semantics):
+                self.col_of[(i, k)] = c
+        else:
+            for i, k in initial_pairs:
+                c = ctx.first_collision(states[i], states[k])
+                if c is not None:
+                    self.col_of[(min(i, k), max(i, k))] = c
+        self.visitors: dict[int, set[int]] = {}
+        self.paths = [s.path for s in states]
+        for r, path in enumerate(self.paths):
+            for v in set(path or ()):
+                self.visitors.setdefault(v, set()).add(r)
+
+    def __bool__(self) -> bool:
+        return bool(self.col_of)
+
+    def first(self) -> tuple[tuple[int, int], Collision]:
+        """The pair whose first collision is earliest, ties to the lowest ``(i, k)``."""
+        return min(self.col_of.items(), key=lambda item: (item[1].time, item[0]))
+
+    def update(self, states: Sequence[RobotState], robots: Sequence[int]) -> None:
+        """Re-index ``robots`` after their states changed and check them again against the
+        robots that share a vertex with their new paths."""
+        for r in robots:
+            for v in set(self.paths[r] or ()):
+                self.visitors[v].discard(r)
+            self.paths[r] = states[r].path
+            for v in set(self.paths[r] or ()):
+                self.visitors.setdefault(v, set()).add(r)
+        for r in robots:
+            near = set().union(*(self.visitors.get(v, ()) for v in set(self.paths[r] or ())))
+            near.discard(r)
+            for key in [key for key in self.col_of
+                        if r in key and (key[0] + key[1] - r) not in near]:
+                del self.col_of[key]
+            for o in near:
+                key = (min(r, o), max(r, o))
+                c = self.ctx.first_collision(states[key[0]], states[key[1]])
+                if c is None:
+                    self.col_of.pop(key, None)
+                else:
+                    self.col_of[key] = c
+
+
+class _Arrivals:
+    """The multiset of the robots' arrival times, for the current latest arrival (the bound
+    of :func:`best_candidate` under the objective ``"makespan"``); a robot without a path
+    (``inf``) counts for none."""
+
+    def __init__(self, states: Sequence[RobotState]):
+        self.count: dict[float, int] = {}
+        for s in states:
+            self.count[s.length] = self.count.get(s.length, 0) + 1
+        self.latest = self._max()
+
+    def _max(self) -> int:
+        return int(max((t for t in self.count if t != float("inf")), default=0))
+
+    def move(self, old: float, new: float) -> None:
+        """One robot's arrival time changes from ``old`` to ``new``."""
+        self.count[new] = self.count.get(new, 0) + 1
+        self.count[old] -= 1
+        if not self.count[old]:
+            del self.count[old]
+        if new != float("inf") and new > self.latest:
+            self.latest = int(new)
+        elif old == self.latest and old not in self.count:
+            self.latest = self._max()
+
+
+def _stuck_reason(i: int, k: int, col: Collision, candidates, waits_allowed: bool) -> str:
+    """Why graph modification stops at the pair ``(i, k)`` colliding at ``col``."""
+    if waits_allowed:
+        return f"robots {i} and {k} collide at {describe(col)} and no option 1-8 resolves it"
+    why = ("the only options left are goal exchanges back to assignments already visited "
+           "(goal-exchange monitor)" if candidates else
+           "every option leaves a robot without a path to its goal (Assumption 1 fails) or "
+           "keeps the collision")
+    return (f"robots {i} and {k} collide at {describe(col)} and no option of Table 4.1 "
+            f"resolves it: {why}")
 
 
 def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
                   initial_pairs: Sequence[tuple[int, int]] | None = None,
                   options: Sequence[Option] = TABLE_4_1, max_iterations: int | None = None,
-                  deadline: float | None = None) -> ModifyResult:
+                  deadline: float | None = None, objective: str = "sum") -> ModifyResult:
     """Algorithm 3: resolve collisions pair by pair with Algorithm 4 until none is left.
 
     Args:
@@ -382,84 +496,52 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
       max_iterations: a bound on iterations; ``None``: none for Table 4.1 alone (the loop
         ends anyway, see the module docstring), ``10 N`` with a wait option.
       deadline: ``time.perf_counter()`` value after which it stops with ``TIME_LIMIT``.
+      objective: ``"sum"`` (the thesis's ``J``) or ``"makespan"``: each choice first keeps
+        the pair within the current latest arrival of all robots, then minimizes ``J``
+        (:func:`best_candidate`).  The loop, its options and its termination are the same.
     """
+    if objective not in OBJECTIVES:
+        raise SolverError(f"unknown objective {objective!r}: use one of {', '.join(OBJECTIVES)}")
     states = list(states)
-    N = len(states)
     waits_allowed = any(o.wait for o in options)
     if max_iterations is None and waits_allowed:
-        max_iterations = 10 * N
-    col_of: dict[tuple[int, int], Collision] = {}
-    if initial_pairs is None:
-        for i, k, c in collisions([s.path for s in states], ctx.semantics):
-            col_of[(i, k)] = c
-    else:
-        for i, k in initial_pairs:
-            c = ctx.first_collision(states[i], states[k])
-            if c is not None:
-                col_of[(min(i, k), max(i, k))] = c
+        max_iterations = 10 * len(states)
+    conflicts = _Conflicts(ctx, states, initial_pairs)
+    arrivals = _Arrivals(states) if objective == "makespan" else None
     visited = {tuple(s.goal for s in states)}
-    visitors: dict[int, set[int]] = {}  # vertex -> the robots whose paths visit it
-    old_paths = [s.path for s in states]
-    for r, path in enumerate(old_paths):
-        _index(visitors, r, None, path)
-    iterations = removals = exchanges = waits = 0
+    n = dict(iterations=0, edge_removals=0, goal_exchanges=0, waits=0)
     status, reason, stuck = Status.OK, "", None
-    while col_of:
+    while conflicts:
         if deadline is not None and time.perf_counter() > deadline:
             status, reason = Status.TIME_LIMIT, "time limit reached during graph modification"
             break
-        if max_iterations is not None and iterations >= max_iterations:
+        if max_iterations is not None and n["iterations"] >= max_iterations:
             status = Status.NO_COLLISION_FREE_PLAN
-            reason = f"graph modification stopped after {iterations} iterations"
+            reason = f"graph modification stopped after {n['iterations']} iterations"
             break
-        (i, k), col = min(col_of.items(), key=lambda item: (item[1].time, item[0]))
+        (i, k), col = conflicts.first()
         candidates = evaluate_options(ctx, states[i], states[k], col, options)
-        best = best_candidate(monitor_goal_exchanges(candidates, states, i, k, visited))
+        best = best_candidate(monitor_goal_exchanges(candidates, states, i, k, visited),
+                              None if arrivals is None else arrivals.latest)
         if best is None:
-            status = Status.NO_COLLISION_FREE_PLAN
-            if waits_allowed:
-                reason = (f"robots {i} and {k} collide at {describe(col)} and no option 1-8 "
-                          "resolves it")
-            else:
-                why = ("the only options left are goal exchanges back to assignments already "
-                       "visited (goal-exchange monitor)" if candidates else
-                       "every option leaves a robot without a path to its goal (Assumption 1 "
-                       "fails) or keeps the collision")
-                reason = (f"robots {i} and {k} collide at {describe(col)} and no option of "
-                          f"Table 4.1 resolves it: {why}")
-            stuck = (i, k, col)
+            status, stuck = Status.NO_COLLISION_FREE_PLAN, (i, k, col)
+            reason = _stuck_reason(i, k, col, candidates, waits_allowed)
             break
-        iterations += 1
-        states[i], states[k] = best.state_i, best.state_k
-        if best.option.wait:
-            waits += 1
-        if best.exchanges_goals:
-            exchanges += 1
+        n["iterations"] += 1
+        n["waits"] += best.option.wait
+        n["goal_exchanges"] += best.exchanges_goals
         if best.removes_edge:
-            removals += 1
+            n["edge_removals"] += 1
             visited = set()
+        if arrivals is not None:
+            arrivals.move(states[i].length, best.state_i.length)
+            arrivals.move(states[k].length, best.state_k.length)
+        states[i], states[k] = best.state_i, best.state_k
         visited.add(tuple(s.goal for s in states))
-        for r in (i, k):
-            _index(visitors, r, old_paths[r], states[r].path)
-            old_paths[r] = states[r].path
-        for r in (i, k):
-            # Two trajectories can collide only if they share a vertex (a swap shares both
-            # ends), so only the robots visiting a vertex of r's path are checked again.
-            near = set().union(*(visitors.get(v, ()) for v in set(states[r].path or ())))
-            near.discard(r)
-            for key in [key for key in col_of if r in key and (key[0] + key[1] - r) not in near]:
-                del col_of[key]
-            for o in near:
-                key = (min(r, o), max(r, o))
-                c = ctx.first_collision(states[key[0]], states[key[1]])
-                if c is None:
-                    col_of.pop(key, None)
-                else:
-                    col_of[key] = c
+        conflicts.update(states, (i, k))
     final = tuple(states)
     pairs = tuple((a, b) for a, b, _ in collisions([s.path for s in final], ctx.semantics))
     if pairs and status == Status.OK:  # cannot happen; never claim collision-free falsely
         status = Status.NO_COLLISION_FREE_PLAN
         reason = "collisions remain after graph modification"
-    return ModifyResult(final, status, reason, pairs, iterations, removals, exchanges, waits,
-                        stuck)
+    return ModifyResult(final, status, reason, pairs, stuck=stuck, **n)

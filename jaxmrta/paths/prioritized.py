@@ -17,12 +17,15 @@ from .spacetime import Reservations, plan_path
 def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
                 dist: Sequence[Sequence[int]], semantics: str, order: Sequence[int] | None = None,
                 *, restarts: int = 8, deadline: float | None = None,
-                max_expansions: int | None = None):
+                max_expansions: int | None = None, objective: str = "sum"):
     """Prioritized planning: robots in ``order`` each take the earliest-arrival trajectory
     (:func:`~jaxmrta.paths.spacetime.plan_path`) against those already planned.
 
     Default order (:func:`_priority_order`): robots whose goal fewer canonical paths cross go
-    first, then shortest distance first.  When a robot
+    first, then (``objective="sum"``) shortest distance first, or (``"makespan"``) least
+    slack first: the slack of a robot is the longest distance of the assignment less its
+    own, so the robots that decide the makespan plan first and take their shortest
+    trajectories while the others absorb the waits.  When a robot
     finds no trajectory it moves to the front and planning restarts, at most ``restarts``
     times.  ``max_expansions`` bounds each search (:func:`~jaxmrta.paths.spacetime.plan_path`).
 
@@ -31,7 +34,7 @@ def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
     """
     N = len(starts)
     if order is None:
-        order = _priority_order(nbrs, starts, goal_vertices, phi, dist)
+        order = _priority_order(nbrs, starts, goal_vertices, phi, dist, objective)
     order = list(order)
     for attempt in range(restarts + 1):
         res = Reservations(semantics)
@@ -54,9 +57,11 @@ def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
     return None, attempt + 1
 
 
-def _priority_order(nbrs, starts, goal_vertices, phi, dist) -> list[int]:
+def _priority_order(nbrs, starts, goal_vertices, phi, dist, objective: str = "sum"
+                    ) -> list[int]:
     """Robots sorted by how many other robots' canonical paths cross their goal (after their
-    start), then by distance, then by index.
+    start), then by distance (``"makespan"``: by slack, longest distance first), then by
+    index.
 
     Under ``"stay"`` a robot parked on its goal blocks every later robot whose path crosses it,
     while a robot planned after them only waits until they have passed; so crossed goals are
@@ -70,12 +75,13 @@ def _priority_order(nbrs, starts, goal_vertices, phi, dist) -> list[int]:
             j = goal_at.get(v)
             if j is not None:
                 crossed[j] += 1
+    sign = -1 if objective == "makespan" else 1
     return sorted(range(len(starts)),
-                  key=lambda i: (crossed[phi[i]], int(dist[phi[i]][starts[i]]), i))
+                  key=lambda i: (crossed[phi[i]], sign * int(dist[phi[i]][starts[i]]), i))
 
 
 def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
-             dist) -> list[int]:
+             dist, objective: str = "sum") -> list[int]:
     """Goal exchanges after which no robot's canonical shortest path crosses another robot's
     goal, as far as exchanges that never raise the total distance allow.
 
@@ -90,6 +96,10 @@ def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Seq
     so this is the unlabeled freedom (option 2's goal exchange, Table 4.1) used before
     planning.  Deterministic: robots are visited in index order.
 
+    With ``objective="makespan"`` an exchange is also refused when it gives either robot a
+    distance longer than the assignment's longest (the exchange may lower the total and
+    still lengthen the longest trajectory); ``"sum"`` is the rule above unchanged.
+
     Returns:
       the new assignment ``phi``.
     """
@@ -98,6 +108,7 @@ def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Seq
     goal_at = {int(g): j for j, g in enumerate(goal_vertices)}
     owner = {j: i for i, j in enumerate(phi)}
     paths = [shortest_path(nbrs, dist[phi[i]], starts[i]) for i in range(N)]
+    longest = max((len(p) for p in paths), default=0) if objective == "makespan" else None
 
     def crossings(path) -> int:
         return sum(1 for v in path[1:-1] if v in goal_at)
@@ -114,6 +125,8 @@ def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Seq
             i = owner[j]
             new_k = paths[k][: t + 1]
             new_i = shortest_path(nbrs, dist[phi[k]], starts[i])
+            if longest is not None and len(new_i) > longest:
+                continue
             before = (len(paths[i]) + len(paths[k]), crossings(paths[i]) + crossings(paths[k]))
             after = (len(new_i) + len(new_k), crossings(new_i) + crossings(new_k))
             if after >= before:
