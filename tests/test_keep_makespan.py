@@ -57,3 +57,26 @@ def test_an_unknown_objective_is_refused():
     ctx, states = plus_states("stay")
     with pytest.raises(SolverError, match="unknown objective 'latest': use one of sum, makespan"):
         modify_graphs(ctx, states, objective="latest")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_decremental_distances_match_a_fresh_search(seed):
+    """distances_after_removal against distances_to on random removal sequences."""
+    import numpy as np
+
+    from jaxmrta.paths.graphs import distances_after_removal, distances_to, edge_key
+    from jaxmrta.roadmap import obstacle_grid
+
+    rng = np.random.default_rng(seed)
+    rm = obstacle_grid(9, 9, 0.2, rng)
+    nb = rm.neighbours
+    edges = [edge_key(int(u), int(v)) for u, v in np.asarray(rm.edges)]
+    for goal in rng.choice(rm.n_vertices, 3, replace=False).tolist():
+        removed = frozenset()
+        dist = distances_to(nb, goal)
+        order = rng.permutation(len(edges))[: len(edges) // 2]
+        for idx in order.tolist():
+            removed = removed | {edges[idx]}
+            dist = distances_after_removal(nb, dist, removed, edges[idx], limit=rm.n_vertices)
+            assert dist.dtype == np.int32
+            np.testing.assert_array_equal(dist, distances_to(nb, goal, removed))

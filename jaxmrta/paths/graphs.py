@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import heapq
 from bisect import bisect_left
 from typing import NamedTuple
 
@@ -121,6 +122,76 @@ def distances_to(adjacent, target: int, removed=frozenset(), csr=None) -> np.nda
     dist = np.full(len(indptr) - 1, UNREACHABLE, dtype=np.int32)
     _fill_depths(_csr_graph(indptr, indices), int(target), dist)
     return dist
+
+
+#: The most affected vertices :func:`distances_after_removal` repairs itself; beyond, one
+#: breadth-first search in scipy is faster than the per-vertex Python work.
+DECREMENTAL_LIMIT: int = 128
+
+
+def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge: Edge,
+                            limit: int = DECREMENTAL_LIMIT) -> np.ndarray | None:
+    """``int32[V]`` distances to the same goal as ``dist`` once ``edge`` is removed too, or
+    ``None`` when more than ``limit`` vertices are affected (the caller searches afresh).
+
+    ``dist`` holds the distances on the roadmap less ``removed - {edge}`` (``removed``
+    contains ``edge``).  Decremental breadth-first search: removing an edge can only raise
+    distances, and only at the vertices all of whose shortest paths used it.  If the edge
+    joins two vertices of equal distance, or its farther end ``a`` keeps another neighbour one
+    step closer, nothing changes and ``dist`` itself is returned.  Otherwise the *affected*
+    vertices are found level by level from ``a``: a vertex one level further than an affected
+    one is affected when none of its neighbours one step closer is unaffected.  Every other
+    vertex keeps a shortest path of the same length; the affected ones get their distance
+    from a search seeded at their unaffected neighbours (``UNREACHABLE`` where there is none
+    left).  The result equals :func:`distances_to` on the roadmap less ``removed``, in time
+    proportional to the affected region rather than ``V``.  A single corridor's cut can
+    affect most of a map, hence ``limit``.
+    """
+    a, b = edge
+    da, db = int(dist[a]), int(dist[b])
+    if da == db or min(da, db) >= UNREACHABLE:
+        return dist
+    if da < db:
+        a, b, da = b, a, db
+
+    def valid(v: int, w: int) -> bool:
+        return edge_key(v, w) not in removed
+
+    def keeps_parent(v: int, dv: int, affected) -> bool:
+        return any(dist[w] == dv - 1 and w not in affected and valid(v, w)
+                   for w in adjacent[v])
+
+    if keeps_parent(a, da, ()):
+        return dist
+    affected, level, d = {a}, [a], da
+    while level:
+        children = sorted({int(x) for v in level for x in adjacent[v]
+                           if dist[x] == d + 1 and x not in affected and valid(v, int(x))})
+        d += 1
+        level = [x for x in children if not keeps_parent(x, d, affected)]
+        affected.update(level)
+        if len(affected) > limit:
+            return None
+    out = dist.copy()
+    heap = []
+    for v in affected:
+        best = min((int(dist[w]) + 1 for w in adjacent[v]
+                    if w not in affected and valid(v, int(w)) and dist[w] < UNREACHABLE),
+                   default=UNREACHABLE)
+        out[v] = best
+        if best < UNREACHABLE:
+            heap.append((best, v))
+    heapq.heapify(heap)
+    while heap:
+        dv, v = heapq.heappop(heap)
+        if dv > out[v]:
+            continue
+        for w in adjacent[v]:
+            w = int(w)
+            if w in affected and dv + 1 < out[w] and valid(v, w):
+                out[w] = dv + 1
+                heapq.heappush(heap, (dv + 1, w))
+    return out
 
 
 def canonical_path(adjacent, dist_to_goal: np.ndarray, start: int, removed=frozenset()):

@@ -92,6 +92,7 @@ from .graphs import (
     collides_at,
     collisions,
     csr_arrays,
+    distances_after_removal,
     distances_to,
     edge_key,
     first_collision,
@@ -157,11 +158,21 @@ class PathContext:
                 self._dist[(j, frozenset())] = goal_dist[j]
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
-        """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``."""
+        """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``: from a
+        cached graph with one removed edge fewer by the decremental search
+        (:func:`~jaxmrta.paths.graphs.distances_after_removal`) when there is one and few
+        vertices are affected, else by a breadth-first search."""
         key = (goal, removed)
         d = self._dist.get(key)
         if d is None:
-            d = self._dist[key] = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
+            for e in removed:
+                parent = self._dist.get((goal, removed - {e}))
+                if parent is not None:
+                    d = distances_after_removal(self.adjacent, parent, removed, e)
+                    break
+            if d is None:
+                d = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
+            self._dist[key] = d
         return d
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
