@@ -2,6 +2,7 @@
 layer under the objective "makespan" prefer resolutions that keep every robot within the
 current latest arrival; under "sum" they are the thesis's choices unchanged."""
 
+import numpy as np
 import pytest
 
 from jaxmrta.errors import SolverError
@@ -62,8 +63,6 @@ def test_an_unknown_objective_is_refused():
 @pytest.mark.parametrize("seed", range(6))
 def test_decremental_distances_match_a_fresh_search(seed):
     """distances_after_removal against distances_to on random removal sequences."""
-    import numpy as np
-
     from jaxmrta.paths.graphs import distances_after_removal, distances_to, edge_key
     from jaxmrta.roadmap import obstacle_grid
 
@@ -80,3 +79,118 @@ def test_decremental_distances_match_a_fresh_search(seed):
             dist = distances_after_removal(nb, dist, removed, edges[idx], limit=rm.n_vertices)
             assert dist.dtype == np.int32
             np.testing.assert_array_equal(dist, distances_to(nb, goal, removed))
+
+
+# ---------------------------------------------------------------------------------------------
+# Plans under the objective "makespan": valid under both semantics, never past what they keep
+
+
+def bottleneck_phi(D):
+    """The lexicographic bottleneck assignment by brute threshold scan (tests only): the least
+    b with a perfect matching among the entries <= b, then the least sum among them."""
+    from scipy.optimize import linear_sum_assignment
+
+    for b in np.unique(D):
+        C = np.where(D <= b, D, 10**6)
+        r, c = linear_sum_assignment(C)
+        if C[r, c].max() < 10**6:
+            return c.tolist(), int(b)
+    raise AssertionError("no assignment")
+
+
+def seeded_instances(count=12):
+    from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.roadmap import obstacle_grid
+
+    out = []
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        rm = obstacle_grid(8, 8, 0.15, rng)
+        if rm.n_vertices < 30:
+            continue
+        N = 6 + seed % 7
+        starts = rng.choice(rm.n_vertices, N, replace=False).tolist()
+        goals = rng.choice(rm.n_vertices, N, replace=False).tolist()
+        dist = distances_from_goals(rm, goals)
+        out.append((rm, starts, goals, dist))
+        if len(out) == count:
+            break
+    return out
+
+
+def assert_valid(paths, starts, goal_vertices, phi, rm, semantics):
+    from jaxmrta import reference
+
+    edges = {tuple(e) for e in rm.edges.tolist()}
+    edges |= {(v, u) for u, v in edges}
+    assert sorted(phi) == list(range(len(phi)))
+    for i, p in enumerate(paths):
+        assert p[0] == starts[i] and p[-1] == goal_vertices[phi[i]]
+        assert all(a == b or (a, b) in edges for a, b in zip(p, p[1:], strict=False))
+    for i in range(len(paths)):
+        for k in range(i + 1, len(paths)):
+            assert not reference.collide(list(paths[i]), list(paths[k]), semantics), (i, k)
+
+
+@pytest.mark.parametrize("semantics", ["stay", "vanish"])
+def test_graph_modification_from_the_bottleneck_assignment_is_valid(semantics):
+    from jaxmrta.paths.graphs import GoalTables
+
+    options = TABLE_4_1 + WAIT_OPTIONS if semantics == "stay" else TABLE_4_1
+    solved = 0
+    for rm, starts, goals, dist in seeded_instances():
+        tables = GoalTables(rm.neighbours, np.asarray(starts),
+                            np.asarray(goals), dist)
+        phi, b = bottleneck_phi(tables.D)
+        ctx = PathContext(rm.neighbours, starts, goals, tables, semantics)
+        res = modify_graphs(ctx, [ctx.state(i, j) for i, j in enumerate(phi)],
+                            options=options, objective="makespan")
+        if res.status != "ok":
+            continue
+        solved += 1
+        paths = [s.path for s in res.states]
+        assert_valid(paths, starts, goals, [s.goal for s in res.states], rm, semantics)
+        assert max(len(p) - 1 for p in paths) >= b  # no plan finishes before b
+    assert solved >= 6
+
+
+@pytest.mark.parametrize("semantics", ["stay", "vanish"])
+def test_the_space_time_layer_keeps_the_makespan(semantics):
+    """plan_complete and improve under "makespan": valid plans; LNS never raises the makespan
+    nor the sum of costs of the plan it is given; untangle keeps the longest distance."""
+    from jaxmrta.paths.complete import improve, neighbour_lists, plan_complete, untangle
+    from jaxmrta.paths.graphs import GoalTables
+
+    for rm, starts, goals, dist in seeded_instances(8):
+        nbrs = neighbour_lists(rm)
+        D = GoalTables(rm.neighbours, np.asarray(starts),
+                       np.asarray(goals), dist).D
+        phi, b = bottleneck_phi(D)
+        new = untangle(nbrs, starts, goals, phi, dist, "makespan")
+        assert max(int(D[i, j]) for i, j in enumerate(new)) <= b
+        done = plan_complete(nbrs, starts, goals, phi, dist, semantics, lns_iterations=0,
+                             lns_time=0, objective="makespan")
+        assert done.paths is not None
+        assert_valid(done.paths, starts, goals, done.phi, rm, semantics)
+        before = (max(len(p) - 1 for p in done.paths), sum(len(p) - 1 for p in done.paths))
+        phi2, paths2 = improve(nbrs, starts, goals, done.phi, dist, done.paths, semantics,
+                               iterations=40, objective="makespan")
+        assert_valid(paths2, starts, goals, phi2, rm, semantics)
+        assert max(len(p) - 1 for p in paths2) <= before[0]
+        assert sum(len(p) - 1 for p in paths2) <= before[1]
+
+
+def test_prioritized_order_by_slack():
+    """Among robots whose goals no canonical path crosses, "sum" plans the shortest distance
+    first and "makespan" the least slack (longest distance) first."""
+    from jaxmrta.paths.complete import neighbour_lists
+    from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.paths.prioritized import _priority_order
+    from jaxmrta.roadmap import grid
+
+    rm = grid(1, 9)  # a line 0 - 8
+    starts, goals = [0, 8], [1, 4]  # robot 0: 1 step, robot 1: 4 steps; no goal crossed
+    nbrs = neighbour_lists(rm)
+    dist = distances_from_goals(rm, goals)
+    assert _priority_order(nbrs, starts, goals, [0, 1], dist) == [0, 1]
+    assert _priority_order(nbrs, starts, goals, [0, 1], dist, "makespan") == [1, 0]
