@@ -44,8 +44,9 @@ Choices where the thesis is silent or vague
   its goal is infeasible (``J = inf``).
 * **The goal-exchange monitor** (the endless loop of Section 4.3): between two edge removals
   the graphs do not change, so the global state is the assignment; we remember the
-  assignments visited since the last removal and refuse an exchange (option 2) that returns to
-  one of them, falling back to the next best option.
+  assignments visited since the last removal (by a 64-bit hash,
+  :class:`VisitedAssignments`) and refuse an exchange (option 2) that returns to one of them,
+  falling back to the next best option.
 * **No option left**: stop with :attr:`Status.NO_COLLISION_FREE_PLAN` and the reason, keeping
   the current (colliding) trajectories.
 
@@ -78,7 +79,9 @@ collision-free when it is not.
 from __future__ import annotations
 
 import dataclasses
+import heapq
 import time
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
@@ -98,6 +101,10 @@ from .graphs import (
     edge_key,
     first_collision,
 )
+
+#: Bytes of modified graphs' distance arrays (``int32[V]`` each) that a :class:`PathContext`
+#: keeps (least recently used first out); the unmodified graphs' come from the tables.
+DISTANCE_CACHE_BYTES: int = 1 << 28
 
 
 @dataclasses.dataclass(frozen=True)
@@ -153,29 +160,43 @@ class PathContext:
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
         self._tables = tables
-        self._dist: dict = {}
+        self._base: dict[int, np.ndarray] = {}  # goal -> the unmodified graph's distances
         for j in range(len(self.goals) if tables is not None else 0):
-            d = tables.goal_distances(j)  # the unmodified graphs' distances, when held
+            d = tables.goal_distances(j)  # views of the tables' rows, when held
             if d is not None:
-                self._dist[(j, frozenset())] = d
+                self._base[j] = d
+        self._dist: OrderedDict = OrderedDict()  # (goal, removed) -> distances, LRU order
+        self._capacity = max(16, DISTANCE_CACHE_BYTES // (4 * max(1, len(adjacent))))
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
         """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``: from a
         cached graph with one removed edge fewer by the decremental search
         (:func:`~jaxmrta.paths.graphs.distances_after_removal`) when there is one and few
-        vertices are affected, else by a breadth-first search."""
+        vertices are affected, else by a breadth-first search.  Modified graphs' distances
+        are kept in a least-recently-used cache of :data:`DISTANCE_CACHE_BYTES`."""
+        if not removed and goal in self._base:
+            return self._base[goal]
         key = (goal, removed)
         d = self._dist.get(key)
+        if d is not None:
+            self._dist.move_to_end(key)
+            return d
+        for e in removed:
+            parent = self._cached(goal, removed - {e})
+            if parent is not None:
+                d = distances_after_removal(self.adjacent, parent, removed, e)
+                break
         if d is None:
-            for e in removed:
-                parent = self._dist.get((goal, removed - {e}))
-                if parent is not None:
-                    d = distances_after_removal(self.adjacent, parent, removed, e)
-                    break
-            if d is None:
-                d = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
-            self._dist[key] = d
+            d = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
+        self._dist[key] = d
+        if len(self._dist) > self._capacity:
+            self._dist.popitem(last=False)
         return d
+
+    def _cached(self, goal: int, removed: frozenset) -> np.ndarray | None:
+        if not removed and goal in self._base:
+            return self._base[goal]
+        return self._dist.get((goal, removed))
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
               vertex: int | None = None) -> RobotState:
@@ -353,19 +374,53 @@ def best_candidate(candidates: Sequence[Candidate], bound: int | None = None
                                               - bound), c.J, c.option.number))
 
 
-def monitor_goal_exchanges(candidates: Sequence[Candidate], states: Sequence[RobotState], i: int,
-                           k: int, visited) -> list[Candidate]:
+_MASK = (1 << 64) - 1
+
+
+def _zobrist(i: int, j: int) -> int:
+    """A 64-bit hash of "robot ``i`` holds goal ``j``" (splitmix64 of the pair)."""
+    x = (i * 0x9E3779B97F4A7C15 + (j + 1) * 0xD1B54A32D192ED03) & _MASK
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK
+    return x ^ (x >> 31)
+
+
+class VisitedAssignments:
+    """The goal-exchange monitor's memory (Section 4.3): the assignments visited since the last
+    edge removal, each kept as its 64-bit Zobrist hash (the XOR of :func:`_zobrist` over the
+    robots), updated in ``O(1)`` per exchange instead of an ``N``-tuple per assignment.  Two
+    distinct assignments share a hash with probability ``2^-64``; that could only refuse an
+    exchange, never let the loop return to an assignment it has seen."""
+
+    def __init__(self, goals: Sequence[int]):
+        self.goals = [int(j) for j in goals]
+        self.key = 0
+        for i, j in enumerate(self.goals):
+            self.key ^= _zobrist(i, j)
+        self.seen = {self.key}
+
+    def key_after(self, i: int, gi: int, k: int, gk: int) -> int:
+        """The hash of the assignment with robot ``i`` on goal ``gi`` and ``k`` on ``gk``."""
+        g = self.goals
+        return (self.key ^ _zobrist(i, g[i]) ^ _zobrist(i, gi) ^ _zobrist(k, g[k])
+                ^ _zobrist(k, gk))
+
+    def move(self, i: int, gi: int, k: int, gk: int, removed_edge: bool) -> None:
+        """Robots ``i`` and ``k`` now hold ``gi`` and ``gk``; an edge removal forgets the past."""
+        self.key = self.key_after(i, gi, k, gk)
+        self.goals[i], self.goals[k] = gi, gk
+        if removed_edge:
+            self.seen = set()
+        self.seen.add(self.key)
+
+
+def monitor_goal_exchanges(candidates: Sequence[Candidate], visited: VisitedAssignments,
+                           i: int, k: int) -> list[Candidate]:
     """The goal-exchange monitor (Section 4.3): drop the candidates that exchange goals without
-    removing an edge and so return to an assignment in ``visited`` (a set of goal tuples)."""
-    allowed = []
-    for c in candidates:
-        if c.exchanges_goals and not c.removes_edge:
-            goals = [s.goal for s in states]
-            goals[i], goals[k] = c.state_i.goal, c.state_k.goal
-            if tuple(goals) in visited:
-                continue
-        allowed.append(c)
-    return allowed
+    removing an edge and so return to an assignment in ``visited``."""
+    return [c for c in candidates
+            if not (c.exchanges_goals and not c.removes_edge)
+            or visited.key_after(i, c.state_i.goal, k, c.state_k.goal) not in visited.seen]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -402,22 +457,25 @@ def describe(col: Collision) -> str:
 
 
 class _Conflicts:
-    """The colliding pairs of the current trajectories with their first collision, and the
-    vertex -> robots index that limits the checks after a change: two trajectories can collide
-    only if they share a vertex (a swap shares both ends)."""
+    """The colliding pairs of the current trajectories with their first collision, a heap of
+    them by ``(time, i, k)`` (stale entries skipped when they surface), each robot's colliding
+    partners, and the vertex -> robots index that limits the checks after a change: two
+    trajectories can collide only if they share a vertex (a swap shares both ends)."""
 
     def __init__(self, ctx: PathContext, states: Sequence[RobotState],
                  initial_pairs: Sequence[tuple[int, int]] | None):
         self.ctx = ctx
         self.col_of: dict[tuple[int, int], Collision] = {}
+        self.partners: dict[int, set[int]] = {}
+        self.heap: list[tuple[int, int, int]] = []
         if initial_pairs is None:
             for i, k, c in collisions([s.path for s in states], ctx.semantics):
-                self.col_of[(i, k)] = c
+                self._set((i, k), c)
         else:
             for i, k in initial_pairs:
                 c = ctx.first_collision(states[i], states[k])
                 if c is not None:
-                    self.col_of[(min(i, k), max(i, k))] = c
+                    self._set((min(i, k), max(i, k)), c)
         self.visitors: dict[int, set[int]] = {}
         self.paths = [s.path for s in states]
         for r, path in enumerate(self.paths):
@@ -427,9 +485,28 @@ class _Conflicts:
     def __bool__(self) -> bool:
         return bool(self.col_of)
 
+    def _set(self, key: tuple[int, int], c: Collision) -> None:
+        old = self.col_of.get(key)
+        self.col_of[key] = c
+        if old is None:
+            self.partners.setdefault(key[0], set()).add(key[1])
+            self.partners.setdefault(key[1], set()).add(key[0])
+        if old is None or old.time != c.time:
+            heapq.heappush(self.heap, (c.time, *key))
+
+    def _drop(self, key: tuple[int, int]) -> None:
+        if self.col_of.pop(key, None) is not None:
+            self.partners[key[0]].discard(key[1])
+            self.partners[key[1]].discard(key[0])
+
     def first(self) -> tuple[tuple[int, int], Collision]:
         """The pair whose first collision is earliest, ties to the lowest ``(i, k)``."""
-        return min(self.col_of.items(), key=lambda item: (item[1].time, item[0]))
+        while True:
+            t, i, k = self.heap[0]
+            c = self.col_of.get((i, k))
+            if c is not None and c.time == t:
+                return (i, k), c
+            heapq.heappop(self.heap)
 
     def update(self, states: Sequence[RobotState], robots: Sequence[int]) -> None:
         """Re-index ``robots`` after their states changed and check them again against the
@@ -443,16 +520,15 @@ class _Conflicts:
         for r in robots:
             near = set().union(*(self.visitors.get(v, ()) for v in set(self.paths[r] or ())))
             near.discard(r)
-            for key in [key for key in self.col_of
-                        if r in key and (key[0] + key[1] - r) not in near]:
-                del self.col_of[key]
+            for o in self.partners.get(r, set()) - near:
+                self._drop((min(r, o), max(r, o)))
             for o in near:
                 key = (min(r, o), max(r, o))
                 c = self.ctx.first_collision(states[key[0]], states[key[1]])
                 if c is None:
-                    self.col_of.pop(key, None)
+                    self._drop(key)
                 else:
-                    self.col_of[key] = c
+                    self._set(key, c)
 
 
 class _Arrivals:
@@ -521,7 +597,7 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
         max_iterations = 10 * len(states)
     conflicts = _Conflicts(ctx, states, initial_pairs)
     arrivals = _Arrivals(states) if objective == "makespan" else None
-    visited = {tuple(s.goal for s in states)}
+    visited = VisitedAssignments([s.goal for s in states])
     n = dict(iterations=0, edge_removals=0, goal_exchanges=0, waits=0)
     status, reason, stuck = Status.OK, "", None
     while conflicts:
@@ -534,7 +610,7 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
             break
         (i, k), col = conflicts.first()
         candidates = evaluate_options(ctx, states[i], states[k], col, options)
-        best = best_candidate(monitor_goal_exchanges(candidates, states, i, k, visited),
+        best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k),
                               None if arrivals is None else arrivals.latest)
         if best is None:
             status, stuck = Status.NO_COLLISION_FREE_PLAN, (i, k, col)
@@ -543,14 +619,12 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
         n["iterations"] += 1
         n["waits"] += best.option.wait
         n["goal_exchanges"] += best.exchanges_goals
-        if best.removes_edge:
-            n["edge_removals"] += 1
-            visited = set()
+        n["edge_removals"] += best.removes_edge
         if arrivals is not None:
             arrivals.move(states[i].length, best.state_i.length)
             arrivals.move(states[k].length, best.state_k.length)
         states[i], states[k] = best.state_i, best.state_k
-        visited.add(tuple(s.goal for s in states))
+        visited.move(i, best.state_i.goal, k, best.state_k.goal, best.removes_edge)
         conflicts.update(states, (i, k))
     final = tuple(states)
     pairs = tuple((a, b) for a, b, _ in collisions([s.path for s in final], ctx.semantics))
