@@ -24,6 +24,11 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ``"dec-random+gm"``
 ==================  =========================================================================
 
+``objective=`` (``"sum"``, the default, or ``"makespan"``; ``slack=`` with the latter, see
+:mod:`jaxmrta.assign.objectives`) picks the initial assignment of ``mdta``, ``mdta+gm``,
+``mdta+st``, ``mcta`` and ``mcta+gm``; the decentralized methods take only ``"sum"`` (their
+CBAA bids, 5.7 and 5.6, are the thesis's); ``rmcta`` and ``brute-force`` take none.
+
 A method is a callable ``(instance, evaluation, options) -> Plan`` (``evaluation`` a
 :class:`~jaxmrta.source.TrajectorySource`, or ``None``); ``options`` is a dict
 holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options given to
@@ -57,6 +62,7 @@ from collections.abc import Callable
 import numpy as np
 
 from . import centralized
+from .assign.objectives import check_objective
 from .errors import SolverError, check_semantics
 from .instance import Instance
 from .paths.graphs import goal_tables
@@ -166,6 +172,8 @@ def is_decentralized(name: str) -> bool:
 # ---------------------------------------------------------------------------------------------
 # Centralized methods (jaxmrta.centralized)
 
+#: The assignment-objective options (:mod:`jaxmrta.assign.objectives`).
+OBJECTIVE_OPTIONS = ("objective", "slack")
 _GM_OPTIONS = ("max_iterations",)
 
 
@@ -175,21 +183,24 @@ def _mcta_needs(options: dict) -> str:
     return "trajectories" if options.get("formulation") in (None, "lazy") else "conflicts"
 
 
-register_method("mdta", centralized.assignment_method("mdta"), needs="trajectories",
-                label="MDTA", colour="#1f77b4")
-register_method("mcta", centralized.assignment_method("mcta"), formulation=True,
-                needs=_mcta_needs, label="MCTA", colour="#9467bd")
-register_method("mdta+gm", centralized.gm_method("mdta+gm", "mdta"), _GM_OPTIONS,
+register_method("mdta", centralized.assignment_method("mdta"), OBJECTIVE_OPTIONS,
+                needs="trajectories", label="MDTA", colour="#1f77b4")
+register_method("mcta", centralized.assignment_method("mcta"), OBJECTIVE_OPTIONS,
+                formulation=True, needs=_mcta_needs, label="MCTA", colour="#9467bd")
+register_method("mdta+gm", centralized.gm_method("mdta+gm", "mdta"),
+                (*_GM_OPTIONS, *OBJECTIVE_OPTIONS),
                 needs="trajectories", waits=True, label="MDTA+GM", colour="#ff7f0e",
                 initial="mdta", planning="gm")
-register_method("mcta+gm", centralized.gm_method("mcta+gm", "mcta"), _GM_OPTIONS,
+register_method("mcta+gm", centralized.gm_method("mcta+gm", "mcta"),
+                (*_GM_OPTIONS, *OBJECTIVE_OPTIONS),
                 formulation=True, needs=_mcta_needs, waits=True, label="MCTA+GM",
                 colour="#2ca02c", initial="mcta", planning="gm")
 register_method("rmcta", centralized.assignment_method("rmcta"), ("relaxed_steps",))
 register_method("rmcta+gm", centralized.gm_method("rmcta+gm", "rmcta"),
                 (*_GM_OPTIONS, "relaxed_steps"), waits=True, initial="rmcta", planning="gm")
 #: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.paths.complete).
-register_method("mdta+st", centralized.spacetime_method, ("restarts", "lns_iterations"),
+register_method("mdta+st", centralized.spacetime_method,
+                ("restarts", "lns_iterations", *OBJECTIVE_OPTIONS),
                 needs="trajectories", waits=True, initial="mdta", planning="st")
 register_method("brute-force", centralized.brute_force_method, label="brute force",
                 colour="#7f7f7f")
@@ -199,13 +210,19 @@ register_method("brute-force", centralized.brute_force_method, label="brute forc
 # Decentralized methods (jaxmrta.decentral, imported when called)
 
 #: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
-DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps")
+DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective")
 
 
 def _decentralized(initial: str) -> MethodFn:
     def run(instance, evaluation, options) -> Plan:
         from .decentral import solve_decentralized
 
+        if options.get("objective", "sum") != "sum":
+            raise SolverError(f"objective {options['objective']!r} is not available for "
+                              f"dec-{initial}+gm: its assignment is CBAA with the thesis's "
+                              "bids (5.7, 5.6), which minimize the sum; use mdta+gm, mdta+st "
+                              "or mcta+gm")
+        options = {k: v for k, v in options.items() if k != "objective"}
         return solve_decentralized(instance, evaluation, options, initial)
 
     return run
@@ -275,6 +292,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         is computed (module docstring).
       formulation: MCTA formulation (``"lazy"`` default, ``"adjacency"``, ``"incidence"``,
         ``"product"``, ``"conflict-free"``), for the MCTA methods only.
+      objective, slack (in ``options``): the assignment objective (module docstring).
       **options: method options, e.g. ``max_iterations=`` (graph modification), ``rcom=``
         (decentralized methods).
 
@@ -285,8 +303,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       ``wall_time``: each robot's share is part of the thesis's execution time).
 
     Raises:
-      SolverError: unknown method (the message lists them), unknown option, bad evaluation,
-        a conflict graph above :data:`CONFLICT_GRAPH_BUDGET`.
+      SolverError: unknown method (the message lists them), unknown option, unknown
+        objective (the message lists them), bad evaluation, a conflict graph above
+        :data:`CONFLICT_GRAPH_BUDGET`.
       SemanticsError: unknown semantics.
     """
     if method not in METHODS:
@@ -299,7 +318,10 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     if options.get("allow_wait") and not entry.waits:
         takers = ", ".join(m for m, e in METHODS.items() if e.waits and not e.decentralized)
         raise SolverError(f"allow_wait is not implemented for {method!r} (use {takers})")
-    unknown = [k for k in unknown if not (k == "allow_wait" and not options[k])]
+    if "objective" in options or "slack" in options:
+        check_objective(options.get("objective", "sum"), options.get("slack"))
+    unknown = [k for k in unknown if not ((k == "allow_wait" and not options[k])
+                                          or (k == "objective" and options[k] == "sum"))]
     if unknown:
         accepted = entry.options | ({"formulation"} if entry.formulation else set())
         accepted = ", ".join(sorted(accepted)) or "none"

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from ..assign.hungarian import lower_bound
+from ..assign.objectives import bounds
 from ..errors import SolverError, check_semantics
 from ..paths.graphs import collisions, goal_tables
 from ..plan import Plan, default_stats, make_plan
@@ -134,8 +134,9 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     )
     if ex.stuck:
         stats["stuck"] = ex.stuck
+    lower, b = bounds(D)
     plan = make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
-                     lower_bound=lower_bound(D), status=ex.status, reason=ex.reason,
+                     lower_bound=lower, makespan_lower_bound=b, status=ex.status, reason=ex.reason,
                      stats=stats, allow_wait=opts.allow_wait, require_collision_free=True)
     if ex.status == Status.OK and plan.collisions:
         plan = dataclasses.replace(plan, reason=(
