@@ -70,8 +70,8 @@ def run_case(args) -> dict:
     instance = make_instance(roadmap, starts, goals)
     _reset_peak()
     t0 = time.perf_counter()
-    objective = {} if args.objective == "sum" else {"objective": args.objective}  # the default
-    plan = solve(instance, "mdta+gm", semantics="stay", allow_wait=True, **objective)
+    plan = solve(instance, "mdta+gm", semantics="stay", allow_wait=True,
+                 objective=args.objective)
     wall = time.perf_counter() - t0
     peak = _peak_gb()
     paths = [list(p) for p in plan.paths]

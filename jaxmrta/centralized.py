@@ -167,7 +167,7 @@ def gm_method(name: str, initial: str):
         time_limit = options.get("time_limit")
         deadline = None if time_limit is None else t_start + time_limit
         allow_wait = bool(options.get("allow_wait"))
-        objective = options.get("objective") or "sum"
+        objective = _objective(options)[0]
         t0 = time.perf_counter()
         res = modify_graphs(ctx, states, initial_pairs=pairs,
                             options=TABLE_4_1 + WAIT_OPTIONS if allow_wait else TABLE_4_1,
@@ -245,7 +245,7 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
     done = plan_complete(neighbour_lists(instance.roadmap), starts, gv, phi, dist, semantics,
                          initial=initial, restarts=options.get("restarts", 8),
                          lns_iterations=options.get("lns_iterations", 60), deadline=deadline,
-                         objective=options.get("objective") or "sum")
+                         objective=_objective(options)[0])
     ok = done.status == Status.OK
     stats = default_stats(assign_time=t1 - t0, initial_total_distance=total_distance(D, a.phi),
                           planner=done.how if ok else "failed",
