@@ -86,6 +86,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..assign.objectives import OBJECTIVES
 from ..errors import SolverError
 from ..source import TrajectorySource
 from ..status import Status
@@ -351,9 +352,11 @@ def evaluate_options(ctx: PathContext, si: RobotState, sk: RobotState, col: Coll
     return out
 
 
-#: The objectives graph modification can keep: the sum of arrival times (the thesis) or, first,
-#: the latest arrival (the makespan), then the sum.
-OBJECTIVES: tuple[str, ...] = ("sum", "makespan")
+def _score(c: Candidate, bound: int | None) -> tuple:
+    """The key :func:`best_candidate` minimizes."""
+    if bound is None:
+        return (c.J, c.option.number)
+    return (max(0, max(c.state_i.length, c.state_k.length) - bound), c.J, c.option.number)
 
 
 def best_candidate(candidates: Sequence[Candidate], bound: int | None = None
@@ -368,10 +371,7 @@ def best_candidate(candidates: Sequence[Candidate], bound: int | None = None
     """
     if not candidates:
         return None
-    if bound is None:
-        return min(candidates, key=lambda c: (c.J, c.option.number))
-    return min(candidates, key=lambda c: (max(0, max(c.state_i.length, c.state_k.length)
-                                              - bound), c.J, c.option.number))
+    return min(candidates, key=lambda c: _score(c, bound))
 
 
 _MASK = (1 << 64) - 1
@@ -421,6 +421,38 @@ def monitor_goal_exchanges(candidates: Sequence[Candidate], visited: VisitedAssi
     return [c for c in candidates
             if not (c.exchanges_goals and not c.removes_edge)
             or visited.key_after(i, c.state_i.goal, k, c.state_k.goal) not in visited.seen]
+
+
+def choose_option(ctx: PathContext, si: RobotState, sk: RobotState, col: Collision,
+                  options: Sequence[Option], visited: VisitedAssignments,
+                  bound: int | None = None) -> tuple[Candidate | None, list[Candidate]]:
+    """Algorithm 4 inside Algorithm 3's loop: :func:`best_candidate` among the candidates the
+    goal-exchange monitor allows, and every candidate found.
+
+    The options without an edge removal (1, 2, 7, 8) are evaluated first.  Removing an edge
+    never shortens a path, so options 3 and 4 score at least ``(0, l_i + l_k, 3)`` and 5 and 6
+    at least ``(0, l'_i + l'_k, 5)`` (``l'`` the lengths after the goal exchange; without
+    the leading ``0`` under the thesis's score); when the best so far scores below both,
+    options 3-6 cannot be chosen and their modified graphs are not computed.  The choice is
+    the one :func:`evaluate_options` over all options would give.
+    """
+    i, k = si.robot, sk.robot
+    cheap = [o for o in options if o.modify is None or o.wait]
+    removals = [o for o in options if not (o.modify is None or o.wait)]
+    candidates = evaluate_options(ctx, si, sk, col, cheap)
+    best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k), bound)
+    if removals and best is not None:
+        lead = () if bound is None else (0,)
+        floor = [(*lead, si.length + sk.length, 3)]
+        if any(o.swap for o in removals):
+            a, b = ctx.replan(si, goal=sk.goal), ctx.replan(sk, goal=si.goal)
+            floor.append((*lead, a.length + b.length, 5))
+        if _score(best, bound) < min(floor):
+            return best, candidates
+    if removals:
+        candidates += evaluate_options(ctx, si, sk, col, removals)
+        best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k), bound)
+    return best, candidates
 
 
 @dataclasses.dataclass(frozen=True)
@@ -609,9 +641,8 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
             reason = f"graph modification stopped after {n['iterations']} iterations"
             break
         (i, k), col = conflicts.first()
-        candidates = evaluate_options(ctx, states[i], states[k], col, options)
-        best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k),
-                              None if arrivals is None else arrivals.latest)
+        best, candidates = choose_option(ctx, states[i], states[k], col, options, visited,
+                                         None if arrivals is None else arrivals.latest)
         if best is None:
             status, stuck = Status.NO_COLLISION_FREE_PLAN, (i, k, col)
             reason = _stuck_reason(i, k, col, candidates, waits_allowed)
