@@ -3,7 +3,7 @@ its bound, solve time and peak memory, every plan checked.
 
     .venv/bin/python experiments/bench_makespan.py --map den520d --robots 2000 \
         [--objective makespan] [--seed 0] [--scen FILE]
-    .venv/bin/python experiments/bench_makespan.py --sample [--objectives sum makespan]
+    .venv/bin/python experiments/bench_makespan.py --sample [--objectives sum makespan] [--slack S]
 
 One case per process: ``--map`` (a MovingAI map name in ../shared/maps or experiments/maps, or
 a path) and ``--robots N``: ``N`` distinct random starts and ``N`` distinct random goals in the
@@ -70,8 +70,9 @@ def run_case(args) -> dict:
     instance = make_instance(roadmap, starts, goals)
     _reset_peak()
     t0 = time.perf_counter()
+    slack = {} if args.slack is None else {"slack": args.slack}
     plan = solve(instance, "mdta+gm", semantics="stay", allow_wait=True,
-                 objective=args.objective)
+                 objective=args.objective, **slack)
     wall = time.perf_counter() - t0
     peak = _peak_gb()
     paths = [list(p) for p in plan.paths]
@@ -81,7 +82,8 @@ def run_case(args) -> dict:
     ok, first = check_plan(instance, plan, "stay")
     makespan = int(lengths.max())
     return {"map": os.path.basename(path).removesuffix(".map"), "N": args.robots,
-            "objective": args.objective, "seed": args.seed, "status": str(plan.status),
+            "objective": args.objective + ("" if args.slack is None else f" slack {args.slack}"),
+            "seed": args.seed, "status": str(plan.status),
             "soc_lb": float(lengths.sum() / plan.lower_bound), "makespan": makespan,
             "b": b, "makespan_b": makespan / b if b else None,
             "meets_makespan": bool(b) and makespan <= max(b + 2, 1.10 * b),
@@ -106,7 +108,7 @@ HEADER = ("| map | N | objective | status | SoC/LB | makespan | b | makespan/b |
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
-def sample(objectives, seed: int, timeout: float) -> None:
+def sample(objectives, seed: int, timeout: float, slack: int | None = None) -> None:
     """The sample cases, each objective in a child process; one table and the time ratios."""
     print(f"# load average {os.getloadavg()}", flush=True)
     print(HEADER, flush=True)
@@ -115,6 +117,8 @@ def sample(objectives, seed: int, timeout: float) -> None:
         for objective in objectives:
             cmd = [sys.executable, __file__, "--map", name, "--robots", str(N), "--objective",
                    objective, "--seed", str(seed), "--json"]
+            if slack is not None and objective == "makespan":
+                cmd += ["--slack", str(slack)]
             try:
                 out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
             except subprocess.TimeoutExpired:
@@ -129,7 +133,8 @@ def sample(objectives, seed: int, timeout: float) -> None:
             print(row_text(r), flush=True)
     print("\n| map | N | solve time makespan / sum |\n|---|---|---|")
     for name, N in SAMPLE:
-        t = {r["objective"]: r["wall"] for r in rows if r["map"] == name and r["N"] == N}
+        t = {r["objective"].split()[0]: r["wall"] for r in rows
+             if r["map"] == name and r["N"] == N}
         if "sum" in t and "makespan" in t:
             print(f"| {name} | {N} | {t['makespan'] / t['sum']:.2f} |")
 
@@ -140,6 +145,7 @@ def main() -> None:
     ap.add_argument("--robots", type=int)
     ap.add_argument("--objective", default="makespan")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--slack", type=int, help="slack= of the makespan objective (default: its own)")
     ap.add_argument("--scen", help="the first N agents of this MovingAI scenario")
     ap.add_argument("--json", action="store_true", help="print the row as JSON")
     ap.add_argument("--sample", action="store_true", help="the sample cases, both objectives")
@@ -147,7 +153,7 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=600.0, help="per case, with --sample")
     args = ap.parse_args()
     if args.sample:
-        sample(args.objectives, args.seed, args.timeout)
+        sample(args.objectives, args.seed, args.timeout, args.slack)
         return
     if not args.map or not args.robots:
         ap.error("--map and --robots (or --sample)")
