@@ -12,8 +12,8 @@ from jaxmrta.paths.modify import (
     WAIT_OPTIONS,
     PathContext,
     best_candidate,
-    evaluate_options,
     modify_graphs,
+    score_options,
 )
 from jaxmrta.roadmap import from_edges
 
@@ -36,7 +36,7 @@ def test_the_wait_goes_to_the_robot_with_slack(semantics):
     ctx, states = plus_states(semantics)
     assert [s.length for s in states] == [6, 4]
     (_, _, col), = collisions([s.path for s in states], semantics)
-    cands = evaluate_options(ctx, states[0], states[1], col, TABLE_4_1 + WAIT_OPTIONS)
+    cands = score_options(ctx, states[0], states[1], col, TABLE_4_1 + WAIT_OPTIONS)
     assert sorted(c.option.number for c in cands) == [7, 8]
     assert cands[0].J == cands[1].J == 11
     # The thesis's score: ties to the lower number, robot 0 (the latest) waits.

@@ -4,12 +4,12 @@ This package imports no scipy, highspy or matplotlib.
 """
 
 from .._jaxconfig import configure_jax
+from ..roadmap import largest_component as largest_component
 from .batch import DEFAULT_CHUNK as DEFAULT_CHUNK
 from .batch import conflict_bits_batch as conflict_bits_batch
 from .batch import evaluate as evaluate
 from .batch import evaluate_batch as evaluate_batch
 from .batch import iter_evaluate as iter_evaluate
-from .batch import largest_component as largest_component
 from .batch import mdta_batch as mdta_batch
 from .batch import sample_deployments as sample_deployments
 from .buckets import bucket as bucket
@@ -22,10 +22,10 @@ from .conflicts import evaluate_deployment as evaluate_deployment
 from .conflicts import trajectories as trajectories
 from .conflicts import unpack_conflicts as unpack_conflicts
 from .tables import dense_tables_fit as dense_tables_fit
-from .tables import goal_distances as goal_distances
-from .tables import goal_tables as goal_tables
+from .tables import goal_rooted_tables as goal_rooted_tables
 from .tables import next_hops as next_hops
 from .tables import roadmap_tables as roadmap_tables
+from .tables import rooted_distances as rooted_distances
 from .tables import rooted_tables as rooted_tables
 
 configure_jax()

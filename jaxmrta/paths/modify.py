@@ -4,7 +4,7 @@ Each robot keeps a :class:`RobotState`: its goal ``f_i``, its modified graph ``g
 roadmap less a set of removed undirected edges) and its canonical path on ``gamma_i`` (the
 project's tie-break rule, :mod:`jaxmrta.paths.graphs`).  The six options of Table 4.1 are data
 (:data:`TABLE_4_1`), evaluated by one function (:func:`apply_option`); the pairwise core of
-Algorithm 4 is :func:`evaluate_options` (reused by the decentralized Algorithm 7); the loop of
+Algorithm 4 is :func:`score_options` (reused by the decentralized Algorithm 7); the loop of
 Algorithm 3 is :func:`modify_graphs`.
 
 Two more rows, :data:`WAIT_OPTIONS`, let a robot wait (``Option.wait``):
@@ -97,6 +97,7 @@ from .graphs import (
     collides_at,
     collisions,
     csr_arrays,
+    describe,
     distances_after_removal,
     distances_to,
     edge_key,
@@ -339,8 +340,8 @@ def apply_option(ctx: PathContext, option: Option, si: RobotState, sk: RobotStat
     return Candidate(option, a.length + b.length, a, b)
 
 
-def evaluate_options(ctx: PathContext, si: RobotState, sk: RobotState, col: Collision | None,
-                     options: Sequence[Option] = TABLE_4_1) -> list[Candidate]:
+def score_options(ctx: PathContext, si: RobotState, sk: RobotState, col: Collision | None,
+                  options: Sequence[Option] = TABLE_4_1) -> list[Candidate]:
     """Algorithm 4's core: every candidate option for robots ``i, k`` colliding at ``col``,
     with ``J(p)`` and the resulting states, in option order (choose ``min J``, then the lowest
     number: :func:`best_candidate`)."""
@@ -434,12 +435,12 @@ def choose_option(ctx: PathContext, si: RobotState, sk: RobotState, col: Collisi
     at least ``(0, l'_i + l'_k, 5)`` (``l'`` the lengths after the goal exchange; without
     the leading ``0`` under the thesis's score); when the best so far scores below both,
     options 3-6 cannot be chosen and their modified graphs are not computed.  The choice is
-    the one :func:`evaluate_options` over all options would give.
+    the one :func:`score_options` over all options would give.
     """
     i, k = si.robot, sk.robot
     cheap = [o for o in options if o.modify is None or o.wait]
     removals = [o for o in options if not (o.modify is None or o.wait)]
-    candidates = evaluate_options(ctx, si, sk, col, cheap)
+    candidates = score_options(ctx, si, sk, col, cheap)
     best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k), bound)
     if removals and best is not None:
         lead = () if bound is None else (0,)
@@ -450,7 +451,7 @@ def choose_option(ctx: PathContext, si: RobotState, sk: RobotState, col: Collisi
         if _score(best, bound) < min(floor):
             return best, candidates
     if removals:
-        candidates += evaluate_options(ctx, si, sk, col, removals)
+        candidates += score_options(ctx, si, sk, col, removals)
         best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k), bound)
     return best, candidates
 
@@ -479,13 +480,6 @@ class ModifyResult:
     goal_exchanges: int
     waits: int = 0
     stuck: tuple | None = None
-
-
-def describe(col: Collision) -> str:
-    """``p_col`` in words: ``"vertex 5 at t = 3"`` or ``"edge 4-5 during t = 2..3"``."""
-    if col.edge is not None:
-        return f"edge {col.edge[0]}-{col.edge[1]} during t = {col.time - 1}..{col.time}"
-    return f"vertex {col.vertex} at t = {col.time}"
 
 
 class _Conflicts:
