@@ -44,10 +44,25 @@ Choices where the thesis is silent or vague
   its goal is infeasible (``J = inf``).
 * **The goal-exchange monitor** (the endless loop of Section 4.3): between two edge removals
   the graphs do not change, so the global state is the assignment; we remember the
-  assignments visited since the last removal and refuse an exchange (option 2) that returns to
-  one of them, falling back to the next best option.
+  assignments visited since the last removal (by a 64-bit hash,
+  :class:`VisitedAssignments`) and refuse an exchange (option 2) that returns to one of them,
+  falling back to the next best option.
 * **No option left**: stop with :attr:`Status.NO_COLLISION_FREE_PLAN` and the reason, keeping
   the current (colliding) trajectories.
+
+Beyond the thesis: the objective ``"makespan"``
+-----------------------------------------------
+From an assignment that minimizes the longest distance first (the lexicographic bottleneck
+assignment), the thesis's score ``J`` would undo it: it is blind to *which* robot arrives
+later, so a tie between "the latest robot waits" and "a robot with slack waits" goes to the
+lower option number, and a detour of the latest robot beats a goal exchange that costs one
+step more.  With ``objective="makespan"`` :func:`modify_graphs` scores each candidate by
+``(excess, J, number)``, ``excess`` the steps by which the later of the pair's two new arrival
+times passes the current latest arrival of all robots (:func:`best_candidate`): a resolution
+that keeps both robots within that bound always wins, and among those (or among those that
+pass it by as little as possible) ``J`` decides as in the thesis.  The bound is the plan's
+makespan as it stands (it grows only when no candidate stays within it).  ``"sum"`` (the
+default) is the thesis's score unchanged, and every plan it gives is the same.
 
 Termination.  Every iteration applies an option that either removes an edge that is on the
 modified robot's current path, hence not yet removed (monotone: at most ``N |E|`` removals in
@@ -64,11 +79,15 @@ collision-free when it is not.
 from __future__ import annotations
 
 import dataclasses
+import heapq
 import time
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
 
+from ..assign.objectives import OBJECTIVES
+from ..errors import SolverError
 from ..source import TrajectorySource
 from ..status import Status
 from .graphs import (
@@ -79,10 +98,15 @@ from .graphs import (
     collisions,
     csr_arrays,
     describe,
+    distances_after_removal,
     distances_to,
     edge_key,
     first_collision,
 )
+
+#: Bytes of modified graphs' distance arrays (``int32[V]`` each) that a :class:`PathContext`
+#: keeps (least recently used first out); the unmodified graphs' come from the tables.
+DISTANCE_CACHE_BYTES: int = 1 << 28
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,19 +162,43 @@ class PathContext:
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
         self._tables = tables
-        self._dist: dict = {}
+        self._base: dict[int, np.ndarray] = {}  # goal -> the unmodified graph's distances
         for j in range(len(self.goals) if tables is not None else 0):
-            d = tables.goal_distances(j)  # the unmodified graphs' distances, when held
+            d = tables.goal_distances(j)  # views of the tables' rows, when held
             if d is not None:
-                self._dist[(j, frozenset())] = d
+                self._base[j] = d
+        self._dist: OrderedDict = OrderedDict()  # (goal, removed) -> distances, LRU order
+        self._capacity = max(16, DISTANCE_CACHE_BYTES // (4 * max(1, len(adjacent))))
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
-        """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``."""
+        """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``: from a
+        cached graph with one removed edge fewer by the decremental search
+        (:func:`~jaxmrta.paths.graphs.distances_after_removal`) when there is one and few
+        vertices are affected, else by a breadth-first search.  Modified graphs' distances
+        are kept in a least-recently-used cache of :data:`DISTANCE_CACHE_BYTES`."""
+        if not removed and goal in self._base:
+            return self._base[goal]
         key = (goal, removed)
         d = self._dist.get(key)
+        if d is not None:
+            self._dist.move_to_end(key)
+            return d
+        for e in removed:
+            parent = self._cached(goal, removed - {e})
+            if parent is not None:
+                d = distances_after_removal(self.adjacent, parent, removed, e)
+                break
         if d is None:
-            d = self._dist[key] = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
+            d = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
+        self._dist[key] = d
+        if len(self._dist) > self._capacity:
+            self._dist.popitem(last=False)
         return d
+
+    def _cached(self, goal: int, removed: frozenset) -> np.ndarray | None:
+        if not removed and goal in self._base:
+            return self._base[goal]
+        return self._dist.get((goal, removed))
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
               vertex: int | None = None) -> RobotState:
@@ -305,26 +353,107 @@ def score_options(ctx: PathContext, si: RobotState, sk: RobotState, col: Collisi
     return out
 
 
-def best_candidate(candidates: Sequence[Candidate]) -> Candidate | None:
-    """``p* = min(argmin_p J(p))`` (Algorithm 4, line 17)."""
+def _score(c: Candidate, bound: int | None) -> tuple:
+    """The key :func:`best_candidate` minimizes."""
+    if bound is None:
+        return (c.J, c.option.number)
+    return (max(0, max(c.state_i.length, c.state_k.length) - bound), c.J, c.option.number)
+
+
+def best_candidate(candidates: Sequence[Candidate], bound: int | None = None
+                   ) -> Candidate | None:
+    """``p* = min(argmin_p J(p))`` (Algorithm 4, line 17).
+
+    With ``bound`` (the objective ``"makespan"``: the current latest arrival of all robots)
+    the score is lexicographic, ``(excess, J, number)`` with ``excess = max(0, max(l_i, l_k)
+    - bound)`` the steps by which the pair's later arrival would pass the bound: a resolution
+    that keeps both robots within the bound beats any that pushes one past it, and among
+    those the thesis's ``J`` decides.  ``bound = None`` is the thesis's score unchanged.
+    """
     if not candidates:
         return None
-    return min(candidates, key=lambda c: (c.J, c.option.number))
+    return min(candidates, key=lambda c: _score(c, bound))
 
 
-def monitor_goal_exchanges(candidates: Sequence[Candidate], states: Sequence[RobotState], i: int,
-                           k: int, visited) -> list[Candidate]:
+_MASK = (1 << 64) - 1
+
+
+def _zobrist(i: int, j: int) -> int:
+    """A 64-bit hash of "robot ``i`` holds goal ``j``" (splitmix64 of the pair)."""
+    x = (i * 0x9E3779B97F4A7C15 + (j + 1) * 0xD1B54A32D192ED03) & _MASK
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK
+    return x ^ (x >> 31)
+
+
+class VisitedAssignments:
+    """The goal-exchange monitor's memory (Section 4.3): the assignments visited since the last
+    edge removal, each kept as its 64-bit Zobrist hash (the XOR of :func:`_zobrist` over the
+    robots), updated in ``O(1)`` per exchange instead of an ``N``-tuple per assignment.  Two
+    distinct assignments share a hash with probability ``2^-64``; that could only refuse an
+    exchange, never let the loop return to an assignment it has seen."""
+
+    def __init__(self, goals: Sequence[int]):
+        self.goals = [int(j) for j in goals]
+        self.key = 0
+        for i, j in enumerate(self.goals):
+            self.key ^= _zobrist(i, j)
+        self.seen = {self.key}
+
+    def key_after(self, i: int, gi: int, k: int, gk: int) -> int:
+        """The hash of the assignment with robot ``i`` on goal ``gi`` and ``k`` on ``gk``."""
+        g = self.goals
+        return (self.key ^ _zobrist(i, g[i]) ^ _zobrist(i, gi) ^ _zobrist(k, g[k])
+                ^ _zobrist(k, gk))
+
+    def move(self, i: int, gi: int, k: int, gk: int, removed_edge: bool) -> None:
+        """Robots ``i`` and ``k`` now hold ``gi`` and ``gk``; an edge removal forgets the past."""
+        self.key = self.key_after(i, gi, k, gk)
+        self.goals[i], self.goals[k] = gi, gk
+        if removed_edge:
+            self.seen = set()
+        self.seen.add(self.key)
+
+
+def monitor_goal_exchanges(candidates: Sequence[Candidate], visited: VisitedAssignments,
+                           i: int, k: int) -> list[Candidate]:
     """The goal-exchange monitor (Section 4.3): drop the candidates that exchange goals without
-    removing an edge and so return to an assignment in ``visited`` (a set of goal tuples)."""
-    allowed = []
-    for c in candidates:
-        if c.exchanges_goals and not c.removes_edge:
-            goals = [s.goal for s in states]
-            goals[i], goals[k] = c.state_i.goal, c.state_k.goal
-            if tuple(goals) in visited:
-                continue
-        allowed.append(c)
-    return allowed
+    removing an edge and so return to an assignment in ``visited``."""
+    return [c for c in candidates
+            if not (c.exchanges_goals and not c.removes_edge)
+            or visited.key_after(i, c.state_i.goal, k, c.state_k.goal) not in visited.seen]
+
+
+def choose_option(ctx: PathContext, si: RobotState, sk: RobotState, col: Collision,
+                  options: Sequence[Option], visited: VisitedAssignments,
+                  bound: int | None = None) -> tuple[Candidate | None, list[Candidate]]:
+    """Algorithm 4 inside Algorithm 3's loop: :func:`best_candidate` among the candidates the
+    goal-exchange monitor allows, and every candidate found.
+
+    The options without an edge removal (1, 2, 7, 8) are evaluated first.  Removing an edge
+    never shortens a path, so options 3 and 4 score at least ``(0, l_i + l_k, 3)`` and 5 and 6
+    at least ``(0, l'_i + l'_k, 5)`` (``l'`` the lengths after the goal exchange; without
+    the leading ``0`` under the thesis's score); when the best so far scores below both,
+    options 3-6 cannot be chosen and their modified graphs are not computed.  The choice is
+    the one :func:`score_options` over all options would give.
+    """
+    i, k = si.robot, sk.robot
+    cheap = [o for o in options if o.modify is None or o.wait]
+    removals = [o for o in options if not (o.modify is None or o.wait)]
+    candidates = score_options(ctx, si, sk, col, cheap)
+    best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k), bound)
+    if removals and best is not None:
+        lead = () if bound is None else (0,)
+        floor = [(*lead, si.length + sk.length, 3)]
+        if any(o.swap for o in removals):
+            a, b = ctx.replan(si, goal=sk.goal), ctx.replan(sk, goal=si.goal)
+            floor.append((*lead, a.length + b.length, 5))
+        if _score(best, bound) < min(floor):
+            return best, candidates
+    if removals:
+        candidates += score_options(ctx, si, sk, col, removals)
+        best = best_candidate(monitor_goal_exchanges(candidates, visited, i, k), bound)
+    return best, candidates
 
 
 @dataclasses.dataclass(frozen=True)
@@ -353,19 +482,123 @@ class ModifyResult:
     stuck: tuple | None = None
 
 
-def _index(visitors: dict, robot: int, old_path, new_path) -> None:
-    """Move ``robot`` in the vertex -> robots index from ``old_path``'s vertices to
-    ``new_path``'s."""
-    for v in set(old_path or ()):
-        visitors[v].discard(robot)
-    for v in set(new_path or ()):
-        visitors.setdefault(v, set()).add(robot)
+class _Conflicts:
+    """The colliding pairs of the current trajectories with their first collision, a heap of
+    them by ``(time, i, k)`` (stale entries skipped when they surface), each robot's colliding
+    partners, and the vertex -> robots index that limits the checks after a change: two
+    trajectories can collide only if they share a vertex (a swap shares both ends)."""
+
+    def __init__(self, ctx: PathContext, states: Sequence[RobotState],
+                 initial_pairs: Sequence[tuple[int, int]] | None):
+        self.ctx = ctx
+        self.col_of: dict[tuple[int, int], Collision] = {}
+        self.partners: dict[int, set[int]] = {}
+        self.heap: list[tuple[int, int, int]] = []
+        if initial_pairs is None:
+            for i, k, c in collisions([s.path for s in states], ctx.semantics):
+                self._set((i, k), c)
+        else:
+            for i, k in initial_pairs:
+                c = ctx.first_collision(states[i], states[k])
+                if c is not None:
+                    self._set((min(i, k), max(i, k)), c)
+        self.visitors: dict[int, set[int]] = {}
+        self.paths = [s.path for s in states]
+        for r, path in enumerate(self.paths):
+            for v in set(path or ()):
+                self.visitors.setdefault(v, set()).add(r)
+
+    def __bool__(self) -> bool:
+        return bool(self.col_of)
+
+    def _set(self, key: tuple[int, int], c: Collision) -> None:
+        old = self.col_of.get(key)
+        self.col_of[key] = c
+        if old is None:
+            self.partners.setdefault(key[0], set()).add(key[1])
+            self.partners.setdefault(key[1], set()).add(key[0])
+        if old is None or old.time != c.time:
+            heapq.heappush(self.heap, (c.time, *key))
+
+    def _drop(self, key: tuple[int, int]) -> None:
+        if self.col_of.pop(key, None) is not None:
+            self.partners[key[0]].discard(key[1])
+            self.partners[key[1]].discard(key[0])
+
+    def first(self) -> tuple[tuple[int, int], Collision]:
+        """The pair whose first collision is earliest, ties to the lowest ``(i, k)``."""
+        while True:
+            t, i, k = self.heap[0]
+            c = self.col_of.get((i, k))
+            if c is not None and c.time == t:
+                return (i, k), c
+            heapq.heappop(self.heap)
+
+    def update(self, states: Sequence[RobotState], robots: Sequence[int]) -> None:
+        """Re-index ``robots`` after their states changed and check them again against the
+        robots that share a vertex with their new paths."""
+        for r in robots:
+            for v in set(self.paths[r] or ()):
+                self.visitors[v].discard(r)
+            self.paths[r] = states[r].path
+            for v in set(self.paths[r] or ()):
+                self.visitors.setdefault(v, set()).add(r)
+        for r in robots:
+            near = set().union(*(self.visitors.get(v, ()) for v in set(self.paths[r] or ())))
+            near.discard(r)
+            for o in self.partners.get(r, set()) - near:
+                self._drop((min(r, o), max(r, o)))
+            for o in near:
+                key = (min(r, o), max(r, o))
+                c = self.ctx.first_collision(states[key[0]], states[key[1]])
+                if c is None:
+                    self._drop(key)
+                else:
+                    self._set(key, c)
+
+
+class _Arrivals:
+    """The multiset of the robots' arrival times, for the current latest arrival (the bound
+    of :func:`best_candidate` under the objective ``"makespan"``); a robot without a path
+    (``inf``) counts for none."""
+
+    def __init__(self, states: Sequence[RobotState]):
+        self.count: dict[float, int] = {}
+        for s in states:
+            self.count[s.length] = self.count.get(s.length, 0) + 1
+        self.latest = self._max()
+
+    def _max(self) -> int:
+        return int(max((t for t in self.count if t != float("inf")), default=0))
+
+    def move(self, old: float, new: float) -> None:
+        """One robot's arrival time changes from ``old`` to ``new``."""
+        self.count[new] = self.count.get(new, 0) + 1
+        self.count[old] -= 1
+        if not self.count[old]:
+            del self.count[old]
+        if new != float("inf") and new > self.latest:
+            self.latest = int(new)
+        elif old == self.latest and old not in self.count:
+            self.latest = self._max()
+
+
+def _stuck_reason(i: int, k: int, col: Collision, candidates, waits_allowed: bool) -> str:
+    """Why graph modification stops at the pair ``(i, k)`` colliding at ``col``."""
+    if waits_allowed:
+        return f"robots {i} and {k} collide at {describe(col)} and no option 1-8 resolves it"
+    why = ("the only options left are goal exchanges back to assignments already visited "
+           "(goal-exchange monitor)" if candidates else
+           "every option leaves a robot without a path to its goal (Assumption 1 fails) or "
+           "keeps the collision")
+    return (f"robots {i} and {k} collide at {describe(col)} and no option of Table 4.1 "
+            f"resolves it: {why}")
 
 
 def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
                   initial_pairs: Sequence[tuple[int, int]] | None = None,
                   options: Sequence[Option] = TABLE_4_1, max_iterations: int | None = None,
-                  deadline: float | None = None) -> ModifyResult:
+                  deadline: float | None = None, objective: str = "sum") -> ModifyResult:
     """Algorithm 3: resolve collisions pair by pair with Algorithm 4 until none is left.
 
     Args:
@@ -378,84 +611,49 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
       max_iterations: a bound on iterations; ``None``: none for Table 4.1 alone (the loop
         ends anyway, see the module docstring), ``10 N`` with a wait option.
       deadline: ``time.perf_counter()`` value after which it stops with ``TIME_LIMIT``.
+      objective: ``"sum"`` (the thesis's ``J``) or ``"makespan"``: each choice first keeps
+        the pair within the current latest arrival of all robots, then minimizes ``J``
+        (:func:`best_candidate`).  The loop, its options and its termination are the same.
     """
+    if objective not in OBJECTIVES:
+        raise SolverError(f"unknown objective {objective!r}: use one of {', '.join(OBJECTIVES)}")
     states = list(states)
-    N = len(states)
     waits_allowed = any(o.wait for o in options)
     if max_iterations is None and waits_allowed:
-        max_iterations = 10 * N
-    col_of: dict[tuple[int, int], Collision] = {}
-    if initial_pairs is None:
-        for i, k, c in collisions([s.path for s in states], ctx.semantics):
-            col_of[(i, k)] = c
-    else:
-        for i, k in initial_pairs:
-            c = ctx.first_collision(states[i], states[k])
-            if c is not None:
-                col_of[(min(i, k), max(i, k))] = c
-    visited = {tuple(s.goal for s in states)}
-    visitors: dict[int, set[int]] = {}  # vertex -> the robots whose paths visit it
-    old_paths = [s.path for s in states]
-    for r, path in enumerate(old_paths):
-        _index(visitors, r, None, path)
-    iterations = removals = exchanges = waits = 0
+        max_iterations = 10 * len(states)
+    conflicts = _Conflicts(ctx, states, initial_pairs)
+    arrivals = _Arrivals(states) if objective == "makespan" else None
+    visited = VisitedAssignments([s.goal for s in states])
+    n = dict(iterations=0, edge_removals=0, goal_exchanges=0, waits=0)
     status, reason, stuck = Status.OK, "", None
-    while col_of:
+    while conflicts:
         if deadline is not None and time.perf_counter() > deadline:
             status, reason = Status.TIME_LIMIT, "time limit reached during graph modification"
             break
-        if max_iterations is not None and iterations >= max_iterations:
+        if max_iterations is not None and n["iterations"] >= max_iterations:
             status = Status.NO_COLLISION_FREE_PLAN
-            reason = f"graph modification stopped after {iterations} iterations"
+            reason = f"graph modification stopped after {n['iterations']} iterations"
             break
-        (i, k), col = min(col_of.items(), key=lambda item: (item[1].time, item[0]))
-        candidates = score_options(ctx, states[i], states[k], col, options)
-        best = best_candidate(monitor_goal_exchanges(candidates, states, i, k, visited))
+        (i, k), col = conflicts.first()
+        best, candidates = choose_option(ctx, states[i], states[k], col, options, visited,
+                                         None if arrivals is None else arrivals.latest)
         if best is None:
-            status = Status.NO_COLLISION_FREE_PLAN
-            if waits_allowed:
-                reason = (f"robots {i} and {k} collide at {describe(col)} and no option 1-8 "
-                          "resolves it")
-            else:
-                why = ("the only options left are goal exchanges back to assignments already "
-                       "visited (goal-exchange monitor)" if candidates else
-                       "every option leaves a robot without a path to its goal (Assumption 1 "
-                       "fails) or keeps the collision")
-                reason = (f"robots {i} and {k} collide at {describe(col)} and no option of "
-                          f"Table 4.1 resolves it: {why}")
-            stuck = (i, k, col)
+            status, stuck = Status.NO_COLLISION_FREE_PLAN, (i, k, col)
+            reason = _stuck_reason(i, k, col, candidates, waits_allowed)
             break
-        iterations += 1
+        n["iterations"] += 1
+        n["waits"] += best.option.wait
+        n["goal_exchanges"] += best.exchanges_goals
+        n["edge_removals"] += best.removes_edge
+        if arrivals is not None:
+            arrivals.move(states[i].length, best.state_i.length)
+            arrivals.move(states[k].length, best.state_k.length)
         states[i], states[k] = best.state_i, best.state_k
-        if best.option.wait:
-            waits += 1
-        if best.exchanges_goals:
-            exchanges += 1
-        if best.removes_edge:
-            removals += 1
-            visited = set()
-        visited.add(tuple(s.goal for s in states))
-        for r in (i, k):
-            _index(visitors, r, old_paths[r], states[r].path)
-            old_paths[r] = states[r].path
-        for r in (i, k):
-            # Two trajectories can collide only if they share a vertex (a swap shares both
-            # ends), so only the robots visiting a vertex of r's path are checked again.
-            near = set().union(*(visitors.get(v, ()) for v in set(states[r].path or ())))
-            near.discard(r)
-            for key in [key for key in col_of if r in key and (key[0] + key[1] - r) not in near]:
-                del col_of[key]
-            for o in near:
-                key = (min(r, o), max(r, o))
-                c = ctx.first_collision(states[key[0]], states[key[1]])
-                if c is None:
-                    col_of.pop(key, None)
-                else:
-                    col_of[key] = c
+        visited.move(i, best.state_i.goal, k, best.state_k.goal, best.removes_edge)
+        conflicts.update(states, (i, k))
     final = tuple(states)
     pairs = tuple((a, b) for a, b, _ in collisions([s.path for s in final], ctx.semantics))
     if pairs and status == Status.OK:  # cannot happen; never claim collision-free falsely
         status = Status.NO_COLLISION_FREE_PLAN
         reason = "collisions remain after graph modification"
-    return ModifyResult(final, status, reason, pairs, iterations, removals, exchanges, waits,
-                        stuck)
+    return ModifyResult(final, status, reason, pairs, stuck=stuck, **n)

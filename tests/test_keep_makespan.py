@@ -1,0 +1,196 @@
+"""Planning that keeps the makespan: graph modification, its wait options and the space-time
+layer under the objective "makespan" prefer resolutions that keep every robot within the
+current latest arrival; under "sum" they are the thesis's choices unchanged."""
+
+import numpy as np
+import pytest
+
+from jaxmrta.errors import SolverError
+from jaxmrta.paths.graphs import collisions
+from jaxmrta.paths.modify import (
+    TABLE_4_1,
+    WAIT_OPTIONS,
+    PathContext,
+    best_candidate,
+    modify_graphs,
+    score_options,
+)
+from jaxmrta.roadmap import from_edges
+
+# A plus-shaped tree: centre 0; arms 1-2-3 (left), 4-5-6 (right), 7-8-9 (top), 10 (bottom).
+PLUS = from_edges(11, [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5), (5, 6), (0, 7), (7, 8), (8, 9),
+                       (0, 10)])
+# Robot 0 crosses left to right (6 steps, the latest arrival); robot 1 comes down from the top
+# to the bottom (4 steps); both reach the centre at t = 3.  On a tree no edge removal leaves a
+# path and the goal exchange keeps the collision, so only the waits resolve it, at equal J.
+STARTS, GOALS = [3, 9], [6, 10]
+
+
+def plus_states(semantics):
+    ctx = PathContext(PLUS.neighbours, STARTS, GOALS, None, semantics)
+    return ctx, [ctx.state(0, 0), ctx.state(1, 1)]
+
+
+@pytest.mark.parametrize("semantics", ["stay", "vanish"])
+def test_the_wait_goes_to_the_robot_with_slack(semantics):
+    ctx, states = plus_states(semantics)
+    assert [s.length for s in states] == [6, 4]
+    (_, _, col), = collisions([s.path for s in states], semantics)
+    cands = score_options(ctx, states[0], states[1], col, TABLE_4_1 + WAIT_OPTIONS)
+    assert sorted(c.option.number for c in cands) == [7, 8]
+    assert cands[0].J == cands[1].J == 11
+    # The thesis's score: ties to the lower number, robot 0 (the latest) waits.
+    assert best_candidate(cands).option.number == 7
+    # Kept within the latest arrival (6): robot 1 waits instead.
+    assert best_candidate(cands, bound=6).option.number == 8
+    by_objective = {}
+    for objective in ("sum", "makespan"):
+        res = modify_graphs(ctx, states, options=TABLE_4_1 + WAIT_OPTIONS, objective=objective)
+        assert res.status == "ok" and not res.collisions
+        assert not collisions([s.path for s in res.states], semantics)
+        by_objective[objective] = [s.length for s in res.states]
+    assert by_objective["sum"] == [7, 4]
+    assert by_objective["makespan"] == [6, 5]
+    assert sum(by_objective["sum"]) == sum(by_objective["makespan"])
+
+
+def test_an_unknown_objective_is_refused():
+    ctx, states = plus_states("stay")
+    with pytest.raises(SolverError, match="unknown objective 'latest': use one of sum, makespan"):
+        modify_graphs(ctx, states, objective="latest")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_decremental_distances_match_a_fresh_search(seed):
+    """distances_after_removal against distances_to on random removal sequences."""
+    from jaxmrta.paths.graphs import distances_after_removal, distances_to, edge_key
+    from jaxmrta.roadmap import obstacle_grid
+
+    rng = np.random.default_rng(seed)
+    rm = obstacle_grid(9, 9, 0.2, rng)
+    nb = rm.neighbours
+    edges = [edge_key(int(u), int(v)) for u, v in np.asarray(rm.edges)]
+    for goal in rng.choice(rm.n_vertices, 3, replace=False).tolist():
+        removed = frozenset()
+        dist = distances_to(nb, goal)
+        order = rng.permutation(len(edges))[: len(edges) // 2]
+        for idx in order.tolist():
+            removed = removed | {edges[idx]}
+            dist = distances_after_removal(nb, dist, removed, edges[idx], limit=rm.n_vertices)
+            assert dist.dtype == np.int32
+            np.testing.assert_array_equal(dist, distances_to(nb, goal, removed))
+
+
+# ---------------------------------------------------------------------------------------------
+# Plans under the objective "makespan": valid under both semantics, never past what they keep
+
+
+def bottleneck_phi(D):
+    """The lexicographic bottleneck assignment by brute threshold scan (tests only): the least
+    b with a perfect matching among the entries <= b, then the least sum among them."""
+    from scipy.optimize import linear_sum_assignment
+
+    for b in np.unique(D):
+        C = np.where(D <= b, D, 10**6)
+        r, c = linear_sum_assignment(C)
+        if C[r, c].max() < 10**6:
+            return c.tolist(), int(b)
+    raise AssertionError("no assignment")
+
+
+def seeded_instances(count=12):
+    from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.roadmap import obstacle_grid
+
+    out = []
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        rm = obstacle_grid(8, 8, 0.15, rng)
+        if rm.n_vertices < 30:
+            continue
+        N = 6 + seed % 7
+        starts = rng.choice(rm.n_vertices, N, replace=False).tolist()
+        goals = rng.choice(rm.n_vertices, N, replace=False).tolist()
+        dist = distances_from_goals(rm, goals)
+        out.append((rm, starts, goals, dist))
+        if len(out) == count:
+            break
+    return out
+
+
+def assert_valid(paths, starts, goal_vertices, phi, rm, semantics):
+    from jaxmrta import reference
+
+    edges = {tuple(e) for e in rm.edges.tolist()}
+    edges |= {(v, u) for u, v in edges}
+    assert sorted(phi) == list(range(len(phi)))
+    for i, p in enumerate(paths):
+        assert p[0] == starts[i] and p[-1] == goal_vertices[phi[i]]
+        assert all(a == b or (a, b) in edges for a, b in zip(p, p[1:], strict=False))
+    for i in range(len(paths)):
+        for k in range(i + 1, len(paths)):
+            assert not reference.collide(list(paths[i]), list(paths[k]), semantics), (i, k)
+
+
+@pytest.mark.parametrize("semantics", ["stay", "vanish"])
+def test_graph_modification_from_the_bottleneck_assignment_is_valid(semantics):
+    from jaxmrta.paths.graphs import GoalTables
+
+    options = TABLE_4_1 + WAIT_OPTIONS if semantics == "stay" else TABLE_4_1
+    solved = 0
+    for rm, starts, goals, dist in seeded_instances():
+        tables = GoalTables(rm.neighbours, np.asarray(starts),
+                            np.asarray(goals), dist)
+        phi, b = bottleneck_phi(tables.D)
+        ctx = PathContext(rm.neighbours, starts, goals, tables, semantics)
+        res = modify_graphs(ctx, [ctx.state(i, j) for i, j in enumerate(phi)],
+                            options=options, objective="makespan")
+        if res.status != "ok":
+            continue
+        solved += 1
+        paths = [s.path for s in res.states]
+        assert_valid(paths, starts, goals, [s.goal for s in res.states], rm, semantics)
+        assert max(len(p) - 1 for p in paths) >= b  # no plan finishes before b
+    assert solved >= 6
+
+
+@pytest.mark.parametrize("semantics", ["stay", "vanish"])
+def test_the_space_time_layer_keeps_the_makespan(semantics):
+    """plan_complete and improve under "makespan": valid plans; LNS never raises the makespan
+    nor the sum of costs of the plan it is given; untangle keeps the longest distance."""
+    from jaxmrta.paths.complete import improve, neighbour_lists, plan_complete, untangle
+    from jaxmrta.paths.graphs import GoalTables
+
+    for rm, starts, goals, dist in seeded_instances(8):
+        nbrs = neighbour_lists(rm)
+        D = GoalTables(rm.neighbours, np.asarray(starts),
+                       np.asarray(goals), dist).D
+        phi, b = bottleneck_phi(D)
+        new = untangle(nbrs, starts, goals, phi, dist, "makespan")
+        assert max(int(D[i, j]) for i, j in enumerate(new)) <= b
+        done = plan_complete(nbrs, starts, goals, phi, dist, semantics, lns_iterations=0,
+                             lns_time=0, objective="makespan")
+        assert done.paths is not None
+        assert_valid(done.paths, starts, goals, done.phi, rm, semantics)
+        before = (max(len(p) - 1 for p in done.paths), sum(len(p) - 1 for p in done.paths))
+        phi2, paths2 = improve(nbrs, starts, goals, done.phi, dist, done.paths, semantics,
+                               iterations=40, objective="makespan")
+        assert_valid(paths2, starts, goals, phi2, rm, semantics)
+        assert max(len(p) - 1 for p in paths2) <= before[0]
+        assert sum(len(p) - 1 for p in paths2) <= before[1]
+
+
+def test_prioritized_order_by_slack():
+    """Among robots whose goals no canonical path crosses, "sum" plans the shortest distance
+    first and "makespan" the least slack (longest distance) first."""
+    from jaxmrta.paths.complete import neighbour_lists
+    from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.paths.prioritized import _priority_order
+    from jaxmrta.roadmap import grid
+
+    rm = grid(1, 9)  # a line 0 - 8
+    starts, goals = [0, 8], [1, 4]  # robot 0: 1 step, robot 1: 4 steps; no goal crossed
+    nbrs = neighbour_lists(rm)
+    dist = distances_from_goals(rm, goals)
+    assert _priority_order(nbrs, starts, goals, [0, 1], dist) == [0, 1]
+    assert _priority_order(nbrs, starts, goals, [0, 1], dist, "makespan") == [1, 0]
