@@ -62,6 +62,9 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
     elif not isinstance(plan, Mapping):
         raise PlanError("plan JSON must be an object")
     elif is_partial(plan):
+        ends = "" if "assignment" in plan else _unassigned_ends(instance, plan.get("paths"))
+        if ends:
+            return False, ends
         plan, allow_wait = _partial_plan(instance, plan), True
     else:
         claimed = {k: plan[k] for k in ("collision_free", "loss", "status", "sum_of_costs",
@@ -99,6 +102,25 @@ def is_partial(data: Mapping) -> bool:
     ``total_distance``, ``lower_bound``, ``collisions`` or ``collision_free``."""
     return not any(k in data for k in ("total_distance", "lower_bound", "collisions",
                                        "collision_free"))
+
+
+def _unassigned_ends(instance: Instance, paths) -> str:
+    """For paths without an assignment (the MAPF tools' solution text): the first path that
+    ends on no goal, or on a goal another path ended on first, in the paths' own terms."""
+    if not isinstance(paths, list) or len(paths) != instance.n_robots:
+        return ""  # left to the usual checks
+    goal_of = {int(g): j for j, g in enumerate(instance.goals.tolist())}
+    owner: dict[int, int] = {}
+    for i, p in enumerate(paths):
+        if not isinstance(p, list) or not p:
+            return ""
+        v = p[-1]
+        if v not in goal_of:
+            return f"robot {i} ends at vertex {v} at t = {len(p) - 1}, which is no goal"
+        if v in owner:
+            return f"robots {owner[v]} and {i} both end at goal vertex {v}"
+        owner[v] = i
+    return ""
 
 
 def _partial_plan(instance: Instance, data: Mapping) -> Plan:

@@ -6,8 +6,9 @@ Solution text (one line per time step, the configuration of every agent at ``t``
     0:(x,y),(x,y),...
     1:(x,y),(x,y),...
 
-``x`` is the column and ``y`` the row of a grid cell.  Lines that do not start with ``t:`` (the
-``key=value`` header of LaCAM's output files, a ``solution=`` line) are skipped.  Cells map to
+``x`` is the column and ``y`` the row of a grid cell.  Besides the time steps, a line may be
+empty or a ``key=value`` header line (LaCAM's output files: ``agents=``, ``solution=``, ...),
+which are skipped; any other line is an error naming its line number.  Cells map to
 vertices through the roadmap's coordinates, which for :func:`jaxmrta.roadmap.grid` and
 :func:`jaxmrta.roadmap.from_movingai` are exactly the cells ``(x, y)``.
 """
@@ -22,8 +23,11 @@ import numpy as np
 from .errors import PlanError, RoadmapError
 from .roadmap import GridMap, Roadmap
 
-_STEP = re.compile(r"^\s*(\d+)\s*:(.*)$")
+_STEP = re.compile(r"^\s*([+-]?\d+)\s*:(.*)$")
 _CELL = re.compile(r"\(\s*(-?\d+)\s*,\s*(-?\d+)\s*\)")
+#: A time step's configuration: cells, each followed by a comma (the last one optionally).
+_CONFIG = re.compile(r"^\s*(\(\s*-?\d+\s*,\s*-?\d+\s*\)\s*(,\s*|$))*$")
+_HEADER = re.compile(r"^\s*[A-Za-z_][\w.-]*\s*=")
 
 
 def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
@@ -33,20 +37,32 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
     stays at its goal repeats it (trim the trailing repeats for a plan's paths).
 
     Raises:
-      PlanError: no time step, steps out of order, a different number of agents on some line,
-        or a cell that is not a vertex of the roadmap.
+      PlanError: naming the line: a line that is neither a time step nor a header, no time
+        step, steps out of order, a different number of agents on some line, an integer of
+        more than :data:`jaxmrta.limits.MAX_DIGITS` digits, or a cell that is not a vertex
+        of the roadmap.
     """
+    from .limits import parse_int
+
     grid = GridMap.from_roadmap(roadmap)
     configs: list[list[int]] = []
     for n, line in enumerate(text.splitlines(), start=1):
         m = _STEP.match(line)
         if m is None:
+            if line.strip() and not _HEADER.match(line):
+                raise PlanError(f"solution line {n}: expected a time step 't:(x,y),(x,y),...' or "
+                                f"a 'key=value' header, got {line.strip()[:40]!r}")
             continue
-        if int(m.group(1)) != len(configs):
-            raise PlanError(f"solution line {n}: time step {m.group(1)} where {len(configs)} was expected")
+        where = f"solution line {n}"
+        step = parse_int(m.group(1), f"{where}: time step", PlanError)
+        if step != len(configs):
+            raise PlanError(f"{where}: time step {m.group(1)} where {len(configs)} was expected")
+        if not _CONFIG.match(m.group(2)):
+            raise PlanError(f"{where}: expected the agents' cells '(x,y),(x,y),...' after "
+                            f"'{m.group(1)}:', got {m.group(2).strip()[:40]!r}")
         config = []
         for x, y in _CELL.findall(m.group(2)):
-            x, y = int(x), int(y)
+            x, y = (parse_int(c, f"{where}: cell", PlanError) for c in (x, y))
             v = int(grid.vertex[y, x]) if 0 <= x < grid.width and 0 <= y < grid.height else -1
             if v < 0:
                 raise PlanError(f"solution line {n}: cell ({x},{y}) is not a free cell of the roadmap")

@@ -15,8 +15,6 @@ import json
 import os
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from . import roadmap as _roadmap
 from .errors import InstanceError, JaxmrtaError
@@ -52,13 +50,13 @@ class Instance:
 
 def _vertex_ids(values, what: str, V: int) -> np.ndarray:
     """``values`` (any integer array-like: a list, a NumPy or JAX array) as int32 vertex ids;
-    ``what`` names one element ("robot" or "goal")."""
+    ``what`` names one element ("robot" or "goal").  A boolean is not a vertex id."""
     if isinstance(values, str | bytes | dict) or not hasattr(values, "__len__"):
         raise InstanceError(f"{what}s must be a list of vertex ids")
     arr = np.asarray(values)
     if arr.ndim != 1:
         raise InstanceError(f"{what}s must be a flat list of vertex ids, got shape {list(arr.shape)}")
-    if arr.dtype.kind not in "iu":
+    if arr.dtype.kind not in "iu" or isinstance(values, list | tuple):
         for n, v in enumerate(values):
             if isinstance(v, bool) or not isinstance(v, int | np.integer):
                 raise InstanceError(f"{what} {n} is not an integer vertex id: {v!r}")
@@ -66,14 +64,6 @@ def _vertex_ids(values, what: str, V: int) -> np.ndarray:
         if not 0 <= int(v) < V:
             raise InstanceError(f"{what} {n} is at vertex {int(v)}, out of range 0..{V - 1}")
     return arr.astype(np.int32).reshape(-1)
-
-
-def _components(roadmap: Roadmap) -> np.ndarray:
-    """``int[V]`` the connected-component label of every vertex (O(V + E), no V x V table)."""
-    V = roadmap.n_vertices
-    e = np.asarray(roadmap.edges, dtype=np.int64).reshape(-1, 2)
-    graph = csr_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(V, V))
-    return connected_components(graph, directed=False)[1]
 
 
 def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
@@ -101,7 +91,7 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
             seen[v] = n
     # Some assignment has every distance finite iff every component holds as many goals as
     # robots: each robot can take any goal of its component.
-    label = _components(roadmap)
+    label = roadmap.component_labels
     n_labels = int(label.max()) + 1
     surplus = (np.bincount(label[starts], minlength=n_labels)
                - np.bincount(label[goals], minlength=n_labels))

@@ -10,16 +10,28 @@ from .errors import JaxmrtaError
 
 def read_json(path: str | os.PathLike, error: type[JaxmrtaError] = JaxmrtaError):
     """Parse a JSON file, raising ``error`` with one line on any failure (unreadable file,
-    bad encoding, malformed or too deeply nested JSON)."""
+    bad encoding, malformed or too deeply nested JSON, an integer past the interpreter's
+    digit limit)."""
     try:
         with open(path, encoding="utf-8") as f:
-            return json.load(f)
-    except json.JSONDecodeError as err:
-        raise error(f"{os.fspath(path)}: malformed JSON: {err.msg} at line {err.lineno}") from None
-    except RecursionError:
-        raise error(f"{os.fspath(path)}: JSON nested too deeply") from None
+            text = f.read()
     except (OSError, UnicodeDecodeError) as err:
         raise error(f"cannot read {os.fspath(path)!r}: {err}") from None
+    return parse_json(text, os.fspath(path), error)
+
+
+def parse_json(text: str, where: str, error: type[JaxmrtaError] = JaxmrtaError):
+    """Parse JSON text (``where`` names it), raising ``error`` with one line when it is
+    malformed, nested too deeply, or holds an integer of more digits than the interpreter
+    converts (4300)."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise error(f"{where}: malformed JSON: {err.msg} at line {err.lineno}") from None
+    except RecursionError:
+        raise error(f"{where}: JSON nested too deeply") from None
+    except ValueError as err:  # int() past sys.get_int_max_str_digits()
+        raise error(f"{where}: malformed JSON: {' '.join(str(err).split()[:8])}") from None
 
 
 def read_lines(path: str | os.PathLike, what: str, error: type[JaxmrtaError] = JaxmrtaError,

@@ -15,6 +15,10 @@ import numpy as np
 
 from .plan import Plan
 
+#: Frames :func:`animate_plan` draws at most (one per time step): a longer plan is refused
+#: before anything is drawn.
+MAX_FRAMES: int = 2000
+
 #: ``links(t, positions) -> [(i, k), ...]``: the robot pairs to join at step ``t``;
 #: ``positions[i]`` is robot ``i``'s vertex, or ``-1`` when it has left (``"vanish"``).
 LinksFn = Callable[[int, list[int]], Iterable[tuple[int, int]]]
@@ -72,6 +76,8 @@ def draw_roadmap(ax, roadmap) -> None:
 def plot_plan(instance, plan=None, ax=None, *, title: str | None = None):
     """Figure 6.1: roadmap, starts (green crosses), goals (blue stars), trajectories.
 
+    The default title counts the colliding pairs of the plan's paths (Definition 1 under its
+    semantics, :func:`jaxmrta.paths.graphs.collisions`), not the pairs the plan states.
     Returns the matplotlib ``Axes``.
     """
     plt = _pyplot()
@@ -90,8 +96,10 @@ def plot_plan(instance, plan=None, ax=None, *, title: str | None = None):
     ax.scatter(s[:, 0], s[:, 1], marker="x", c="green", s=60, zorder=4, label="robots")
     ax.scatter(g[:, 0], g[:, 1], marker="*", c="blue", s=90, zorder=4, label="goals")
     if title is None and plan is not None:
+        from .paths.graphs import collisions
+
         title = (f"{plan.method}: total {plan.total_distance}, "
-                 f"{len(plan.collisions)} colliding pairs")
+                 f"{len(collisions(plan.paths, plan.semantics))} colliding pairs")
     if title:
         ax.set_title(title)
     return ax
@@ -150,18 +158,28 @@ def animate_plan(instance, plan, path: str | os.PathLike, *, rcom: float | None 
 
     Collisions of each step are marked in red (a red circle on the vertex, a red segment on a
     swapped edge).  ``links`` (or ``rcom``, Euclidean radius) draws communication links.
+
+    Raises:
+      JaxmrtaError: no plan, or a plan of more than :data:`MAX_FRAMES` time steps.
     """
-    plt = _pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from .errors import JaxmrtaError
 
     plan = _as_plan(plan)
     if plan is None:
-        raise ValueError("an animation needs a plan")
+        raise JaxmrtaError("an animation needs a plan")
+    steps = max(len(p) for p in plan.paths)
+    if steps > MAX_FRAMES:
+        raise JaxmrtaError(f"the plan has {steps:,} time steps; an animation draws at most "
+                           f"{MAX_FRAMES:,} frames (jaxmrta.plot.MAX_FRAMES); a still figure has no "
+                           "such limit")
+    plt = _pyplot()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
     if links is None and rcom is not None:
         links = rcom_links(instance.roadmap.coords, rcom)
     xy = instance.roadmap.coords
     colours = _colours(plan.n_robots)
-    T = max(len(p) for p in plan.paths)
+    T = steps
     fig, ax = plt.subplots(figsize=(6, 6))
 
     def frame(t):

@@ -64,6 +64,20 @@ class Roadmap:
         return np.diff(self.indptr).astype(np.int32)
 
     @functools.cached_property
+    def component_labels(self) -> np.ndarray:
+        """``int32[V]`` the connected component of every vertex, numbered in the order of
+        their lowest vertex (scipy's ``connected_components`` on the CSR arrays, O(V + E))."""
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        V = self.n_vertices
+        graph = csr_matrix((np.ones(len(self.indices), np.int8), self.indices, self.indptr),
+                           shape=(V, V))
+        labels = connected_components(graph, directed=False)[1].astype(np.int32)
+        labels.setflags(write=False)
+        return labels
+
+    @functools.cached_property
     def neighbours(self) -> tuple[np.ndarray, ...]:
         """``neighbours[u]``: the neighbours of ``u`` in increasing index order (int32)."""
         return tuple(np.split(self.indices, self.indptr[1:-1]))
@@ -241,13 +255,31 @@ def from_adjacency(adjacency, coords=None) -> Roadmap:
     return from_edges(adjacency.shape[0], np.stack([us, vs], axis=1), coords)
 
 
+def _check_size(rows, cols, what: str) -> None:
+    """Refuse a lattice size that is not two positive integers, or of more than
+    :data:`jaxmrta.limits.MAX_CELLS` cells, before anything is allocated."""
+    from .limits import check_cells
+
+    for value in (rows, cols):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            raise RoadmapError(f"{what} size must be integers (rows x columns), got "
+                               f"{rows!r} x {cols!r}")
+    if rows < 1 or cols < 1:
+        raise RoadmapError(f"{what} size must be at least 1x1, got {rows}x{cols}")
+    check_cells(int(rows) * int(cols), f"a {rows} x {cols} {what}", RoadmapError)
+
+
 def grid(n: int, m: int) -> Roadmap:
     """The ``n x m`` 4-connected grid (n rows, m columns, Figure 2.1).
 
     Vertex ``y * m + x`` sits at coordinates ``(x, y)``, ``0 <= x < m``, ``0 <= y < n``.
+
+    Raises:
+      RoadmapError: ``n`` or ``m`` not a positive integer, or more than
+        :data:`jaxmrta.limits.MAX_CELLS` cells.
     """
-    if n < 1 or m < 1:
-        raise RoadmapError(f"grid size must be at least 1x1, got {n}x{m}")
+    _check_size(n, m, "grid")
+    n, m = int(n), int(m)
     ys, xs = np.divmod(np.arange(n * m), m)
     edges = [(v, v + 1) for v in range(n * m) if xs[v] + 1 < m]
     edges += [(v, v + m) for v in range(n * m) if ys[v] + 1 < n]
@@ -287,8 +319,7 @@ def hexagonal(rows: int, cols: int) -> Roadmap:
     ``hexagonal(8, 8)`` has the thesis's 160 vertices (Figure 6.1).  Vertices are numbered in
     the sorted order of networkx's ``(column, row)`` node labels.
     """
-    if rows < 1 or cols < 1:
-        raise RoadmapError(f"hexagonal lattice size must be at least 1x1, got {rows}x{cols}")
+    _check_size(rows, cols, "hexagonal lattice")
     return from_networkx(nx.hexagonal_lattice_graph(rows, cols, with_positions=True))
 
 
@@ -424,6 +455,9 @@ def read_movingai(path: str | os.PathLike) -> GridMap:
         raise RoadmapError(f"MovingAI map {name!r} lacks a valid height/width header") from None
     if body_at is None:
         raise RoadmapError(f"MovingAI map {name!r} has no 'map' line")
+    from .limits import check_cells
+
+    check_cells(height * width, f"MovingAI map {name!r}", RoadmapError)
     rows = [line.rstrip("\r") for line in lines[body_at : body_at + height]]
     if height < 1 or width < 1 or len(rows) != height or any(len(r) < width for r in rows):
         raise RoadmapError(f"MovingAI map {name!r} is shorter than {height}x{width}")

@@ -86,8 +86,9 @@ def read_scenario(path: str | os.PathLike, cells: GridMap | Roadmap,
     for i in range(n):
         line, (width, height, sx, sy, gx, gy) = agents[i][0], numbers[i]
         if (width, height) != (grid.width, grid.height):
-            raise InstanceError(f"{name}:{line}: scenario is for a {width}x{height} map (width x height), the map "
-                                f"is {grid.width}x{grid.height}")
+            raise InstanceError(f"{name}:{line}: scenario is for a {width}x{height} map (width x "
+                                f"height), the map is {grid.width}x{grid.height} (a grid: spec "
+                                f"names rows first: grid:{height}x{width} is this scenario's)")
         for what, out, x, y in (("start", starts, sx, sy), ("goal", goals, gx, gy)):
             try:
                 out.append(grid.vertex_at(x, y))

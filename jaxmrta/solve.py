@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import centralized
+from . import centralized, limits
 from .errors import SolverError, check_semantics
 from .instance import Instance
 from .paths.graphs import EvaluationTables, GoalTables, goal_tables
@@ -69,8 +69,8 @@ MethodFn = Callable[[Instance, object, dict], Plan]
 NEEDS: tuple[str, ...] = ("conflicts", "trajectories", "nothing")
 
 #: Bytes of the dense conflict graph ``A`` (``N^4`` booleans) above which a method that needs
-#: it is refused instead of computed: 2 GB, reached at ``N = 212`` robots.
-CONFLICT_GRAPH_BUDGET: int = 2 * 10**9
+#: it is refused instead of computed (:func:`jaxmrta.limits.check_conflict_graph`).
+CONFLICT_GRAPH_BUDGET: int = limits.CONFLICT_GRAPH_BUDGET
 
 
 @dataclasses.dataclass(frozen=True)
@@ -159,6 +159,10 @@ def _check_evaluation(instance: Instance, evaluation, needs: str):
     packed ``A`` unpacked only by the methods that read it; required for ``"conflicts"``), or
     for the other needs also a :class:`GoalTables` or an object with ``D`` and ``paths``."""
     N = instance.n_robots
+    if not isinstance(evaluation, GoalTables) and not all(
+            hasattr(evaluation, k) for k in ("D", "paths")):
+        raise SolverError(f"evaluation must be an Evaluation of this instance (D, paths and the "
+                          f"conflict graph) or GoalTables, got {type(evaluation).__name__}")
     if isinstance(evaluation, GoalTables):
         if needs == "conflicts":
             raise SolverError("this method needs the conflict graph: pass an Evaluation, not "
@@ -194,13 +198,7 @@ def _compute(instance: Instance, method: str, needs: str, semantics: str):
         return None
     if needs == "trajectories":
         return goal_tables(instance.roadmap, instance.starts, instance.goals)
-    N = instance.n_robots
-    if N ** 4 > CONFLICT_GRAPH_BUDGET:
-        raise SolverError(
-            f"method {method!r} needs the conflict graph A: N^4 = {N ** 4:,} bytes "
-            f"({N ** 4 / 1e9:.1f} GB) for N = {N}, above the budget of "
-            f"{CONFLICT_GRAPH_BUDGET / 1e9:g} GB; use mdta+gm, mdta+st or mdta"
-        )
+    limits.check_conflict_graph(instance.n_robots, needed_by=f"method {method!r}")
     from .kernels import evaluate
 
     return evaluate(instance.roadmap, instance.starts, instance.goals, semantics).to_numpy()
@@ -251,8 +249,10 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         accepted = ", ".join(sorted(accepted)) or "none"
         raise SolverError(f"method {method!r} does not take option(s) {', '.join(unknown)} "
                           f"(accepted: {accepted})")
-    if time_limit is not None and not time_limit > 0:
-        raise SolverError(f"time_limit must be positive, got {time_limit!r}")
+    if time_limit is not None and (isinstance(time_limit, bool)
+                                   or not isinstance(time_limit, int | float | np.number)
+                                   or not 0 < time_limit < float("inf")):
+        raise SolverError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
     extra = {}

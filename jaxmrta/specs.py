@@ -1,6 +1,11 @@
 """Roadmap specifications as text, as the command line and study configs write them:
 ``grid:ROWSxCOLS``, ``hex:ROWSxCOLS``, ``movingai:PATH`` (a ``.map`` file) and ``json:PATH``
-(a roadmap or instance JSON file)."""
+(a roadmap or instance JSON file).
+
+``grid:4x3`` is 4 rows by 3 columns (:func:`jaxmrta.roadmap.grid`): the number of rows comes
+first, so its cells ``(x, y)`` have ``x < 3`` and ``y < 4``, and a MovingAI scenario for it
+says width 3, height 4 (MovingAI writes width first).  Sizes above
+:data:`jaxmrta.limits.MAX_CELLS` cells are refused before anything is allocated."""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ from .io import read_json
 from .roadmap import GridMap, Roadmap, from_json, grid, hexagonal, read_movingai
 
 #: The spec forms, for messages.
-SPEC_FORMS = "grid:NxM, hex:RxC, movingai:PATH or json:PATH"
+SPEC_FORMS = "grid:ROWSxCOLS, hex:ROWSxCOLS, movingai:PATH or json:PATH"
 
 
 def _read(spec: str) -> Roadmap | GridMap:
@@ -17,10 +22,14 @@ def _read(spec: str) -> Roadmap | GridMap:
         raise RoadmapError(f"roadmap spec must be a string, got {spec!r}")
     kind, _, arg = spec.partition(":")
     if kind in ("grid", "hex"):
+        from .limits import parse_int
+
         try:
-            a, b = (int(x) for x in arg.lower().split("x"))
-        except ValueError:
-            raise RoadmapError(f"roadmap spec {spec!r}: expected {kind}:ROWSxCOLS, e.g. {kind}:10x10") from None
+            a, b = (parse_int(x, f"roadmap spec {spec!r}", RoadmapError)
+                    for x in arg.lower().split("x"))
+        except (ValueError, RoadmapError):
+            raise RoadmapError(f"roadmap spec {spec!r}: expected {kind}:ROWSxCOLS (rows first), "
+                               f"e.g. {kind}:10x10") from None
         return grid(a, b) if kind == "grid" else hexagonal(a, b)
     if kind == "movingai":
         return read_movingai(arg)

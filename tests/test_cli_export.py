@@ -51,7 +51,7 @@ def test_check_reads_partial_plans_and_finds_their_collisions(files, capsys):
     text.write_text("0:(0,0),(2,0),\n1:(1,0),(1,0),\n2:(2,0),(0,0),\n")
     capsys.readouterr()
     assert main(["check", str(line), str(text)]) == 1
-    assert "robots 0 and 1 collide (Definition 1, 'stay')" in capsys.readouterr().out
+    assert "agents 0 and 1 collide (Definition 1, 'stay')" in capsys.readouterr().out
     # A cell that is not a free cell of the map: bad input, one line.
     bad = files / "bad.txt"
     starts = [formats.write_solution([[p[0]] for p in plan["paths"]], from_movingai(files / "a.map"))]

@@ -174,7 +174,7 @@ def test_trajectory_methods_run_no_kernel_and_build_no_conflict_graph(monkeypatc
 
 def test_conflict_graph_budget_refuses_in_one_line(monkeypatch):
     inst = make_instance(grid(4, 4), [0, 3, 12, 15], [15, 12, 3, 0])
-    monkeypatch.setattr(importlib.import_module("jaxmrta.solve"), "CONFLICT_GRAPH_BUDGET", 100)
+    monkeypatch.setattr(importlib.import_module("jaxmrta.limits"), "CONFLICT_GRAPH_BUDGET", 100)
     with pytest.raises(SolverError, match=r"needs the conflict graph A: N\^4 = 256 bytes") as e:
         solve(inst, "mcta+gm", formulation="incidence")
     assert "\n" not in str(e.value)

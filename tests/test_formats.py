@@ -20,7 +20,18 @@ def test_solution_text_round_trip_and_header():
 def test_solution_text_errors():
     R = rm.grid(2, 2)
     with pytest.raises(PlanError, match="no 't:"):
+        formats.read_solution("agents=2\n\n", R)
+    # a line that is neither a time step nor a header names its line
+    with pytest.raises(PlanError, match="line 1: expected a time step"):
         formats.read_solution("hello\n", R)
+    with pytest.raises(PlanError, match="line 3: expected a time step .* got 'hello world'"):
+        formats.read_solution("0:(0,0),\n1:(1,0),\nhello world\n", R)
+    with pytest.raises(PlanError, match="line 1: time step -1 where 0"):
+        formats.read_solution("-1:(0,0),\n0:(0,0),\n", R)
+    with pytest.raises(PlanError, match=r"line 1: expected the agents' cells"):
+        formats.read_solution("0:((0,0)),(1,1),\n", R)
+    with pytest.raises(PlanError, match="line 2: cell: an integer of 5000 digits"):
+        formats.read_solution("0:(0,0),\n1:(" + "1" * 5000 + ",0),\n", R)
     with pytest.raises(PlanError, match="line 2: time step 2"):
         formats.read_solution("0:(0,0),\n2:(1,0),\n", R)
     with pytest.raises(PlanError, match=r"cell \(5,0\)"):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from ..errors import JaxmrtaError
@@ -48,7 +49,19 @@ def main(argv=None) -> int:
         print("jaxmrta: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
+        _silence_stdout()
         return EXIT_OK
+
+
+def _silence_stdout() -> None:
+    """After the reader of stdout went away (``jaxmrta report DB | head``): point stdout at
+    ``/dev/null``, so that the interpreter's last flush is silent, as Unix tools are."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

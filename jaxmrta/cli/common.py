@@ -11,14 +11,11 @@ import os
 
 from ..constants import SEMANTICS
 from ..errors import JaxmrtaError
+from ..limits import SEED_RANGE
 
 #: Exit codes: 0 ok, 1 ``check`` found an invalid plan, 2 bad input (one line on stderr),
 #: 3 no collision-free plan (the plan is still written).
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 1, 2, 3
-
-#: Seeds the command line accepts: 64-bit signed integers.
-SEED_RANGE = (-(1 << 63), (1 << 63) - 1)
-
 
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
@@ -43,7 +40,7 @@ def positive_float(text: str) -> float:
 
 
 def seed(text: str) -> int:
-    """argparse type: a 64-bit signed integer."""
+    """argparse type: a 64-bit signed integer (:data:`jaxmrta.limits.SEED_RANGE`)."""
     lo, hi = SEED_RANGE
     try:
         value = int(text)
@@ -60,8 +57,44 @@ def add_semantics(parser, default: str | None = "vanish", help: str | None = Non
                         help=help or "collision semantics: 'vanish' (thesis, default) or 'stay'")
 
 
-def check_writable(path: str, option: str = "-o") -> None:
-    """Refuse an output path whose folder does not exist or cannot be written, before any work.
+def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """Whether ``a`` and ``b`` name one file: the same resolved path (symbolic links and
+    ``..`` followed), or, both existing, the same device and inode (a hard link)."""
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def store_files(db: str | os.PathLike) -> list[str]:
+    """A SQLite store and the files SQLite keeps beside it (``-wal``, ``-shm``, ``-journal``)."""
+    db = os.fspath(db)
+    return [db] + [db + suffix for suffix in ("-wal", "-shm", "-journal")]
+
+
+def spec_files(spec: str | None) -> list[str]:
+    """The file a roadmap spec reads (``movingai:PATH``, ``json:PATH``), if any."""
+    kind, _, arg = (spec or "").partition(":")
+    return [arg] if kind in ("movingai", "json") and arg else []
+
+
+def check_not_input(path: str, option: str, inputs: dict | None) -> None:
+    """Refuse an output ``path`` that is one of ``inputs`` (``{what: path or [paths]}``),
+    compared by :func:`same_file`: one line naming ``option``, ``what`` and the path."""
+    for what, others in (inputs or {}).items():
+        for other in [others] if isinstance(others, str | os.PathLike) else others or ():
+            if other and same_file(path, other):
+                raise JaxmrtaError(f"{option} {os.fspath(path)!r} is the {what} "
+                                   f"{os.fspath(other)!r}: refusing to write over it")
+
+
+def check_writable(path: str, option: str = "-o", inputs: dict | None = None) -> None:
+    """Refuse, before any work, an output path whose folder does not exist or cannot be
+    written, or that is one of ``inputs`` (``{what: path or [paths]}``: the command's input
+    files, its store; compared by :func:`same_file`), so that no command writes over what it
+    reads.
 
     Raises:
       JaxmrtaError: one line naming ``option`` and the path.
@@ -69,6 +102,7 @@ def check_writable(path: str, option: str = "-o") -> None:
     folder = os.path.dirname(os.path.abspath(path)) or "."
     if os.path.isdir(path):
         raise JaxmrtaError(f"{option} {path!r} is a directory, not a file")
+    check_not_input(path, option, inputs)
     if not os.path.isdir(folder):
         raise JaxmrtaError(f"{option} {path!r}: no folder {folder!r}")
     if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):

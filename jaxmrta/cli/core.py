@@ -12,13 +12,22 @@ import json
 import sys
 
 from ..errors import InstanceError
-from .common import EXIT_OK, add_semantics, check_writable, positive_int, seed, write_text
+from .common import (
+    EXIT_OK,
+    add_semantics,
+    check_writable,
+    positive_int,
+    seed,
+    spec_files,
+    write_text,
+)
 
 
 def register(sub) -> None:
     p = sub.add_parser("instance", help="write an instance JSON: random, from a .scen file, or at cells")
     p.add_argument("--roadmap", required=True,
-                   help="grid:10x10 | hex:8x8 | movingai:PATH | json:PATH")
+                   help="grid:ROWSxCOLS (rows first: grid:4x3 is 3 cells wide) | hex:ROWSxCOLS | "
+                        "movingai:PATH | json:PATH")
     p.add_argument("--robots", type=positive_int,
                    help="number of robots N (random placement and --scen; with --starts, a check)")
     p.add_argument("--seed", type=seed, default=0, help="random seed (trial 0 of this seed)")
@@ -86,7 +95,8 @@ def cmd_instance(args) -> int:
     from ..instance import make_instance
 
     if args.output:
-        check_writable(args.output)
+        check_writable(args.output, inputs={"roadmap file": spec_files(args.roadmap),
+                                            "scenario": args.scen})
     roadmap, starts, goals = _deployment(args)
     text = json.dumps(make_instance(roadmap, starts, goals).to_json())
     if args.output:
@@ -138,6 +148,9 @@ def _mdta_conflicts(instance, semantics: str):
     import numpy as np
 
     from ..assign.hungarian import conflicting_pairs, solve_mdta, total_distance
+    from ..limits import check_conflict_graph
+
+    check_conflict_graph(instance.n_robots, needed_by="conflicts")  # A is unpacked below
     from ..kernels import evaluate
 
     ev = evaluate(instance.roadmap, instance.starts, instance.goals, semantics)

@@ -3,6 +3,11 @@
 ``--format mapf-visualizer`` writes the solution text that Kei18's mapf-visualizer, LaCAM and
 PIBT use (and the ``.map`` beside it when the roadmap is a grid of cells), ``json`` the plan
 JSON, ``csv`` one row per robot and time step: ``robot,t,vertex,x,y``.
+
+The solution text keeps an arrived robot on its goal (``"stay"``), so a plan that collides
+under ``"stay"`` (a ``"vanish"`` plan whose robot passes over another's goal after it
+arrived) is refused for it, naming the first collision: no tool would play it as the plan
+it is.  A plan whose stated collisions are not its paths' is refused in every format.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import io
 import json
 import os
 
-from ..errors import RoadmapError
+from ..errors import PlanError, RoadmapError
 from .common import check_writable, write_text
 
 FORMATS = ("mapf-visualizer", "json", "csv")
@@ -31,11 +36,15 @@ def register(sub) -> None:
 def cmd_export(args) -> int:
     from .. import formats
     from ..instance import load_instance
-    from .plan import fitting_plan
+    from .plan import stated_plan
 
-    check_writable(args.output)
+    inputs = {"instance": args.instance, "plan": args.plan}
+    check_writable(args.output, inputs=inputs)
+    beside = os.path.splitext(args.output)[0] + ".map"
+    if args.format == "mapf-visualizer":
+        check_writable(beside, "the .map beside -o", inputs=inputs)
     instance = load_instance(args.instance)
-    data = fitting_plan(args.plan, instance)
+    data = stated_plan(args.plan, instance)
     paths = data["paths"]
     if args.format == "json":
         write_text(args.output, json.dumps(data))
@@ -46,6 +55,7 @@ def cmd_export(args) -> int:
         w.writerows(formats.plan_rows(paths, instance.roadmap))
         write_text(args.output, out.getvalue().rstrip("\n"))
     else:
+        _check_stay(args.plan, paths, instance)
         text = formats.write_solution(paths, instance.roadmap)
         try:
             grid_map = formats.write_movingai_map(instance.roadmap)
@@ -53,5 +63,20 @@ def cmd_export(args) -> int:
             grid_map = None
         write_text(args.output, text.rstrip("\n"))
         if grid_map is not None:
-            write_text(os.path.splitext(args.output)[0] + ".map", grid_map.rstrip("\n"))
+            write_text(beside, grid_map.rstrip("\n"))
     return 0
+
+
+def _check_stay(path: str, paths, instance) -> None:
+    """Refuse paths that collide under ``"stay"``, the solution text's semantics (Definition 1
+    by :func:`jaxmrta.check.colliding_pairs`, the independent validator)."""
+    from ..check import colliding_pairs
+    from .core import cells_of, describe_collisions
+
+    pairs = colliding_pairs([list(p) for p in paths], "stay")
+    if pairs:
+        first = describe_collisions([list(p) for p in paths], pairs[:1], "stay",
+                                    cells_of(instance.roadmap))[0]
+        raise PlanError(f"{path}: the solution text keeps arrived robots on their goals "
+                        f"('stay'), and there {first} ({len(pairs)} colliding pairs): solve "
+                        "with --semantics stay, or export --format json or csv")

@@ -29,6 +29,9 @@ OPTION_FLAGS = {"--rcom": "rcom", "--allow-wait": "allow_wait", "--unsafe-rcom":
 #: At most this many collisions are described after ``solve -o``'s summary line.
 SHOWN_COLLISIONS = 10
 
+#: Key :func:`load_plan` sets in a plan read from solution text.
+TEXT_KEY = "from_solution_text"
+
 #: A line of the MAPF tools' solution text: ``t:(x,y),...``.
 _SOLUTION_LINE = re.compile(r"^\s*\d+\s*:\s*\(", re.M)
 
@@ -102,17 +105,18 @@ def load_plan(path: str, instance):
             text = f.read()
     except (OSError, UnicodeDecodeError) as err:
         raise PlanError(f"cannot read {path!r}: {err}") from None
+    from ..io import parse_json
+
     try:
-        data = json.loads(text)
-    except RecursionError:
-        raise PlanError(f"{path}: JSON nested too deeply") from None
-    except json.JSONDecodeError as err:
+        data = parse_json(text, path, PlanError)
+    except PlanError:
         if not _SOLUTION_LINE.search(text):
-            raise PlanError(f"{path}: malformed JSON: {err.msg} at line {err.lineno}") from None
+            raise
         from ..formats import read_solution
 
         try:
-            return {"paths": read_solution(text, instance.roadmap), "semantics": "stay"}
+            return {"paths": read_solution(text, instance.roadmap), "semantics": "stay",
+                    TEXT_KEY: True}
         except JaxmrtaError as err:
             raise PlanError(f"{path}: {err}") from None
     try:
@@ -131,6 +135,26 @@ def fitting_plan(path: str, instance):
     problem = plan_fits(instance, data)
     if problem:
         raise PlanError(f"{path}: the plan does not fit the instance: {problem}")
+    return data
+
+
+def stated_plan(path: str, instance):
+    """:func:`fitting_plan`, refused (bad input) when its stated ``collisions`` or
+    ``collision_free`` are not what its paths give (Definition 1 under its semantics, by
+    :func:`jaxmrta.check.colliding_pairs`): a figure or an export must not repeat a false
+    claim."""
+    from ..check import colliding_pairs, is_partial
+
+    data = fitting_plan(path, instance)
+    if is_partial(data):
+        return data
+    semantics = data.get("semantics", "vanish")
+    actual = colliding_pairs([list(p) for p in data["paths"]], semantics)
+    stated = sorted((min(i, k), max(i, k)) for i, k in data.get("collisions") or [])
+    free = data.get("collision_free", not stated)
+    if actual != stated or free != (not actual):
+        raise PlanError(f"{path}: the plan states {len(stated)} colliding pairs but its paths "
+                        f"have {len(actual)} under {semantics!r}: run 'jaxmrta check' on it")
     return data
 
 
@@ -168,7 +192,7 @@ def cmd_solve(args) -> int:
     from ..solve import solve
 
     if args.output:
-        check_writable(args.output)
+        check_writable(args.output, inputs={"instance": args.instance})
     instance = load_instance(args.instance)
     options = _options(args)
     try:
@@ -201,12 +225,28 @@ def cmd_check(args) -> int:
     from ..instance import load_instance
 
     instance = load_instance(args.instance)
-    ok, problem = check_plan(instance, load_plan(args.plan, instance), args.semantics)
+    plan = load_plan(args.plan, instance)
+    ok, problem = check_plan(instance, plan, args.semantics)
     if ok:
         print("ok: valid and collision-free")
         return EXIT_OK
+    if plan.get(TEXT_KEY):
+        problem = in_text_terms(problem, instance.roadmap)
     print(f"invalid: {problem}")
     return EXIT_INVALID
+
+
+def in_text_terms(message: str, roadmap) -> str:
+    """A checker's message about a plan read from solution text, in the text's terms: its
+    agents (``robot 3`` -> ``agent 3``) and cells (``vertex 12`` -> ``cell (2,1)``)."""
+    from ..roadmap import GridMap
+
+    grid = GridMap.from_roadmap(roadmap)
+    message = re.sub(r"\brobot(s?) (\d+)", r"agent\1 \2", message)
+    return re.sub(r"\b(?:goal )?vertex (\d+)",
+                  lambda m: "{}cell ({},{})".format("goal " if m.group(0).startswith("goal")
+                                                   else "", *grid.cell(int(m.group(1)))),
+                  message)
 
 
 def cmd_plot(args) -> int:
@@ -219,9 +259,9 @@ def cmd_plot(args) -> int:
         raise JaxmrtaError(f"figure must be .png, .pdf or .svg, got {args.output!r}")
     if args.animate and args.plan is None:
         raise JaxmrtaError("--animate needs a plan JSON")
-    check_writable(args.output)
+    check_writable(args.output, inputs={"instance": args.instance, "plan": args.plan})
     instance = load_instance(args.instance)
-    plan = fitting_plan(args.plan, instance) if args.plan else None
+    plan = stated_plan(args.plan, instance) if args.plan else None
     if args.animate:
         from ..plot import animate_plan
 

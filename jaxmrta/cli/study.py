@@ -7,7 +7,7 @@ import signal
 import sys
 
 from ..errors import JaxmrtaError
-from .common import check_writable, write_text
+from .common import check_not_input, check_writable, store_files, write_text
 from .common import positive_int as _positive_int
 
 #: The demo: Figure 6.3's study (N = 30 on the 10x10 grid, MDTA, MDTA+GM, MCTA+GM), 50 trials.
@@ -69,33 +69,76 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_demo, config=None)
 
 
-def _sigterm(signum, frame):
-    raise KeyboardInterrupt
+class _Interrupt:
+    """SIGTERM and SIGINT during a run: the first raises ``KeyboardInterrupt`` in the main
+    thread and makes the process ignore both from then on, so that the clean-up (workers
+    terminated, claims released, the store closed) is not itself interrupted; whatever the
+    clean-up then raises, the run ends with the one "interrupted" line."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self):
+        self.caught = False
+        self.previous = {}
+
+    def handler(self, signum, frame):
+        if self.caught:
+            return
+        self.caught = True
+        for s in self.SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        self.previous = {s: signal.signal(s, self.handler) for s in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self.previous.items():
+            signal.signal(s, h)
+
+
+def _check_outputs_apart(config, args, out: str, db: str) -> None:
+    """Refuse a store that is the config file, the report or one of the figures, before
+    anything is written: the report and figures must never be written over the store."""
+    from ..study.figures import figure_paths
+
+    store = store_files(db)
+    config_file = {"study config": getattr(args, "config", None) or ()}
+    check_not_input(db, "--db", config_file)
+    outputs = [("the report", os.path.join(out, "report.md"))]
+    if not args.no_figures:
+        outputs += [("a figure", p) for p in figure_paths(config.to_json(), out)]
+    for what, path in outputs:
+        check_not_input(path, what, {"study database (--db)": store, **config_file})
 
 
 def run_and_show(config, args) -> int:
-    from ..study import check_outputs, figures, report, run_study
-    from ..study.store import Store
-
     if args.trials:
-        config = config.with_trials(args.trials)
+        config = config.with_trials(args.trials, "--trials")
     if args.scheduler and args.executor != "dask":
         raise JaxmrtaError("--scheduler needs --executor dask")
     out = args.out or (os.path.dirname(os.path.abspath(args.db)) if args.db
                        else os.path.join("results", config.name))
     db = args.db or os.path.join(out, f"{config.name}.sqlite")
+    _check_outputs_apart(config, args, out, db)
+    from ..study import check_outputs, figures, report, run_study
+    from ..study.store import Store
+
     check_outputs(out, db)
-    previous = signal.signal(signal.SIGTERM, _sigterm)
-    try:
-        result = run_study(config, db, workers=args.workers, executor=args.executor,
-                           scheduler=args.scheduler, progress=not args.no_progress,
-                           retry_errors=args.retry_errors)
-    except KeyboardInterrupt:
+    with _Interrupt() as interrupt:
+        try:
+            result = run_study(config, db, workers=args.workers, executor=args.executor,
+                               scheduler=args.scheduler, progress=not args.no_progress,
+                               retry_errors=args.retry_errors)
+        except BaseException:
+            if not interrupt.caught:
+                raise
+            result = None
+    if result is None:
         print(f"jaxmrta: interrupted; finished trials are stored in {db}: run the same "
               "command to resume", file=sys.stderr)
         return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     with Store(db) as store:
         rows = store.rows(config.name, config_hashes=result.config_hashes)
     skipped = (f", {result.trials_skipped} left to another study on this store"
@@ -132,28 +175,42 @@ def run_and_show(config, args) -> int:
 
 
 def cmd_study(args) -> int:
-    from ..study import load_config
+    from ..study.config import load_config
 
     return run_and_show(load_config(args.config), args)
 
 
 def cmd_demo(args) -> int:
-    from ..study import config_from_dict
+    from ..study.config import config_from_dict
 
     return run_and_show(config_from_dict(DEMO, "demo"), args)
 
 
-def cmd_report(args) -> int:
-    if not os.path.exists(args.db):
-        raise JaxmrtaError(f"no study database at {args.db!r}")
+def _report_outputs(args) -> dict:
+    """``{what: path}`` of the files ``report`` writes besides the figures (checked and
+    refused, before anything is written, when one is the store, a file SQLite keeps beside
+    it, or another of them), and the store's files under ``"study database"``."""
+    protected: dict = {"study database": store_files(args.db)}
     for option, path in (("-o", args.output), ("--csv", args.csv), ("--parquet", args.parquet)):
         if path:
-            check_writable(path, option)
-    from ..study import figures
+            check_writable(path, option, inputs=protected)
+            protected[f"{option} output"] = path
+    return protected
+
+
+def cmd_report(args) -> int:
+    protected = _report_outputs(args)
+    from ..study.figures import figure_paths
     from ..study.report import report
     from ..study.store import Store
 
-    text = report(args.db, args.study)
+    text = report(args.db, args.study)  # a file that is no study store, an unknown study fail
+    with Store(args.db, readonly=True) as store:
+        studies = {k: v for k, v in store.studies().items() if args.study in (None, k)}
+    for name, config in studies.items() if args.figures else ():
+        for path in figure_paths(config, os.path.join(args.figures, name)):
+            check_not_input(path, "--figures", protected)
+    from ..study import figures
     try:
         if args.output:
             write_text(args.output, text)
@@ -165,12 +222,12 @@ def cmd_report(args) -> int:
             if args.parquet:
                 store.export_parquet(args.parquet, args.study)
             if args.figures:
-                for name, config in store.studies().items():
-                    if args.study and name != args.study:
-                        continue
+                for name, config in studies.items():
                     rows = store.rows(name, config_hashes=config.get("config_hashes") or None)
                     figures.draw_study(rows, config, os.path.join(args.figures, name),
                                        time=args.figure_time)
+    except BrokenPipeError:
+        raise
     except OSError as err:
         raise JaxmrtaError(f"cannot write {err.filename!r}: {err.strerror}") from None
     return 0

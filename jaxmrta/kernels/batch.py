@@ -33,7 +33,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ..errors import JaxmrtaError, check_semantics
+from ..errors import InstanceError, JaxmrtaError, check_semantics
+from ..limits import check_conflict_graph
 from ..roadmap import Roadmap
 from ..types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
 from .buckets import bucket
@@ -55,11 +56,14 @@ MAP_GROUP = 1
 
 
 def largest_component(roadmap: Roadmap) -> np.ndarray:
-    """``int32[C]`` vertices of the roadmap's largest connected component, sorted."""
-    import networkx as nx
-
-    comp = max(nx.connected_components(roadmap.to_networkx()), key=lambda c: (len(c), -min(c)))
-    return np.asarray(sorted(comp), dtype=np.int32)
+    """``int32[C]`` vertices of the roadmap's largest connected component, sorted; of equal
+    largest ones, the one with the lowest vertex (:attr:`Roadmap.component_labels`)."""
+    labels = roadmap.component_labels
+    sizes = np.bincount(labels)
+    lowest = np.full(len(sizes), roadmap.n_vertices)
+    np.minimum.at(lowest, labels, np.arange(roadmap.n_vertices))
+    best = min(np.flatnonzero(sizes == sizes.max()), key=lambda c: lowest[c])
+    return np.flatnonzero(labels == best).astype(np.int32)
 
 
 @functools.partial(jax.jit, static_argnames=("n_robots", "batch", "disjoint"))
@@ -97,7 +101,9 @@ def sample_deployments(key, roadmap: Roadmap, n_robots: int, batch: int, *,
             f"component has {len(candidates)} vertices"
         )
     if isinstance(key, int):
-        key = jax.random.key(key)
+        from ..limits import check_seed
+
+        key = jax.random.key(check_seed(key))
     starts, goals = _sample(key, jnp.asarray(candidates), jnp.int32(first),
                             n_robots=n_robots, batch=batch, disjoint=disjoint)
     return starts.astype(jnp.int32), goals.astype(jnp.int32)
@@ -158,6 +164,42 @@ def _bucketed_goal_tables(roadmap: Roadmap, goals: np.ndarray) -> tuple[GoalRoot
     return dataclasses.replace(tables, horizon=bucket(tables.horizon)), tables.horizon
 
 
+def _deployments(roadmap: Roadmap, starts, goals) -> tuple[np.ndarray, np.ndarray]:
+    """``starts, goals`` as ``int32[N]`` or ``int32[B, N]`` after checking them: integer
+    vertex ids (booleans are not) of the roadmap, equal shapes, at least one robot, no two
+    robots (goals) of one deployment on one vertex.
+
+    Raises:
+      InstanceError: one line naming the first offending deployment and robot or goal.
+    """
+    V = roadmap.n_vertices
+    out = []
+    for what, values in (("robot", starts), ("goal", goals)):
+        arr = np.asarray(values)
+        if isinstance(values, list | tuple) and any(
+                isinstance(x, bool) for x in np.asarray(values, dtype=object).ravel()):
+            raise InstanceError(f"{what}s hold a boolean, which is not a vertex id")
+        if arr.dtype.kind not in "iu" or arr.ndim not in (1, 2) or arr.shape[-1] < 1:
+            raise InstanceError(f"{what}s must be a non-empty int[N] or int[B, N] array of vertex "
+                                f"ids, got {arr.dtype} {list(arr.shape)}")
+        bad = np.argwhere((arr < 0) | (arr >= V))
+        if len(bad):
+            at = tuple(int(x) for x in bad[0])
+            raise InstanceError(f"{what} {at[-1]}{f' of deployment {at[0]}' if arr.ndim == 2 else ''}"
+                                f" is at vertex {int(arr[at])}, out of range 0..{V - 1}")
+        rows = np.sort(arr.reshape(-1, arr.shape[-1]), axis=-1)
+        dup = np.argwhere(rows[:, 1:] == rows[:, :-1])
+        if len(dup):
+            b, n = (int(x) for x in dup[0])
+            raise InstanceError(f"two {what}s{f' of deployment {b}' if arr.ndim == 2 else ''} are "
+                                f"at vertex {int(rows[b, n])}")
+        out.append(arr.astype(np.int32))
+    if out[0].shape != out[1].shape:
+        raise InstanceError(f"starts {list(out[0].shape)} and goals {list(out[1].shape)} differ "
+                            "in shape")
+    return out[0], out[1]
+
+
 def _evaluate_single(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray,
                      semantics: str) -> Evaluation:
     """One deployment at bucketed shapes (module docstring), sliced back; host arrays."""
@@ -168,6 +210,8 @@ def _evaluate_single(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray,
         tables, horizon = _bucketed_tables(roadmap)
     else:
         tables, horizon = _bucketed_goal_tables(roadmap, g)
+    check_conflict_graph(len(s), tables.n_vertices, tables.horizon + 1, semantics, dense=False,
+                         needed_by="evaluate")
     ev = _evaluate_one(tables, jnp.asarray(s), jnp.asarray(g), semantics=semantics).to_numpy()
     bits = ev.bits if len(pad) == 0 else pack_bits(unpack_bits(ev.bits)[:N, :N, :N, :N])
     return Evaluation(D=ev.D[:N, :N], paths=ev.paths[:N, :N, : horizon + 1], bits=bits)
@@ -179,9 +223,13 @@ def evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish") -> Eval
     Returns a host (NumPy) :class:`Evaluation`; shapes as in its docstring, without the
     ``B`` axis for a single deployment.  A batch runs through :func:`iter_evaluate` (chunks
     from a thread pool) and is gathered; for large batches iterate over it instead.
+
+    Raises:
+      InstanceError: starts or goals that are not distinct vertex ids of the roadmap.
+      SolverError: a conflict graph above :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
     """
     check_semantics(semantics)
-    starts, goals = np.asarray(starts, np.int32), np.asarray(goals, np.int32)
+    starts, goals = _deployments(roadmap, starts, goals)
     if starts.ndim == 1:
         return _evaluate_single(roadmap, starts, goals, semantics)
     parts = [ev.to_numpy() for _, ev in iter_evaluate(roadmap, starts, goals, semantics)]
@@ -244,20 +292,35 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
     started when the one ``workers`` places ahead has been handed out.  With several local
     devices each chunk is split across them (the chunk is rounded up to a multiple of their
     number).
+
+    Raises:
+      InstanceError: starts or goals that are not distinct vertex ids of the roadmap.
+      SolverError: a deployment's conflict graph above
+        :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
     """
     check_semantics(semantics)
-    starts, goals = np.asarray(starts, np.int32), np.asarray(goals, np.int32)
-    B = starts.shape[0]
+    starts, goals = _deployments(roadmap, starts, goals)
+    if starts.ndim != 2:
+        raise InstanceError(f"iter_evaluate takes a batch int[B, N], got shape {list(starts.shape)}")
     chunk = default_chunk(starts.shape[-1]) if chunk is None else int(chunk)
     workers = default_workers() if workers is None else int(workers)
     if chunk < 1 or workers < 1:
         raise JaxmrtaError(f"chunk and workers must be positive, got {chunk} and {workers}")
+    return _iter_chunks(roadmap, starts, goals, semantics, chunk, workers)
+
+
+def _iter_chunks(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray, semantics: str,
+                 chunk: int, workers: int) -> Iterator[tuple[slice, Evaluation]]:
+    """:func:`iter_evaluate`'s chunks, its arguments checked."""
+    B = starts.shape[0]
     if not dense_tables_fit(roadmap.n_vertices):
         for b in range(B):
             ev = _evaluate_single(roadmap, starts[b], goals[b], semantics)
             yield slice(b, b + 1), jax.tree.map(lambda a: a[None], ev)
         return
     tables = roadmap_tables(roadmap)
+    check_conflict_graph(starts.shape[1], roadmap.n_vertices, tables.horizon + 1, semantics,
+                         dense=False, needed_by="iter_evaluate")
     sharding = _batch_sharding()
     if sharding is not None:
         n = len(jax.local_devices())

@@ -3,16 +3,33 @@ statistics, figures and the markdown report (thesis Chapter 6).
 
 The work flows one way: config -> deployments (device) -> kernels (device) -> per-trial
 solvers (workers) -> store -> stats -> figures and report.
+
+The names below are imported on first use, so that reading a config or a store (and
+refusing a bad one) loads no JAX.
 """
 
-from .config import StudyConfig as StudyConfig
-from .config import config_from_dict as config_from_dict
-from .config import load_config as load_config
-from .config import register_solver as register_solver
-from .deployments import communication_connected as communication_connected
-from .deployments import sample_group as sample_group
-from .runner import StudyResult as StudyResult
-from .runner import check_outputs as check_outputs
-from .runner import run_study as run_study
-from .store import Store as Store
-from .trial import run_trial as run_trial
+import importlib
+
+#: Public name -> the submodule that defines it.
+_EXPORTS = {
+    "StudyConfig": "config", "config_from_dict": "config", "load_config": "config",
+    "register_solver": "config",
+    "communication_connected": "deployments", "sample_group": "deployments",
+    "StudyResult": "runner", "check_outputs": "runner", "run_study": "runner",
+    "Store": "store",
+    "run_trial": "trial",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

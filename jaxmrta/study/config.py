@@ -45,6 +45,7 @@ import tomllib
 
 from ..assign.mcta import FORMULATIONS
 from ..errors import ConfigError, JaxmrtaError, SemanticsError, check_semantics
+from ..limits import MAX_PLACEMENTS, MAX_TRIALS, SEED_RANGE, check_int
 from ..roadmap import Roadmap
 from ..solve import METHODS
 from ..specs import parse_spec
@@ -147,9 +148,8 @@ class StudyConfig:
             return self.connect_rcom
         return min(self.rcom) if self.decentralized else None
 
-    def with_trials(self, trials: int) -> StudyConfig:
-        if trials < 1:
-            raise ConfigError(f"trials must be a positive integer, got {trials}")
+    def with_trials(self, trials: int, what: str = "trials") -> StudyConfig:
+        check_trials(trials, self.robots, what)
         return dataclasses.replace(self, trials=trials)
 
     def roadmap(self, spec: str) -> Roadmap:
@@ -199,6 +199,18 @@ def _roadmap(spec: str) -> Roadmap:
     return _ROADMAPS[spec]
 
 
+def check_trials(trials, robots, what: str = "'trials'") -> int:
+    """``trials`` when it is an integer from 1 to :data:`~jaxmrta.limits.MAX_TRIALS` whose
+    product with the largest N stays within :data:`~jaxmrta.limits.MAX_PLACEMENTS` (every
+    trial's deployment is drawn at once); :class:`ConfigError` otherwise."""
+    check_int(trials, what, 1, MAX_TRIALS, ConfigError)
+    if trials * max(robots, default=1) > MAX_PLACEMENTS:
+        raise ConfigError(f"{what} = {trials:,} with N = {max(robots)} draws "
+                          f"{trials * max(robots):,} robot placements per group, above the "
+                          f"limit of {MAX_PLACEMENTS:,}: run fewer trials")
+    return trials
+
+
 def _list(data, key, kind, where):
     value = data[key]
     if isinstance(value, kind) and not isinstance(value, bool):
@@ -240,17 +252,12 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
         raise ConfigError(f"{where}: 'name' must be letters, digits, '.', '_' or '-', starting "
                           f"with a letter or digit, got {name!r}")
 
-    def integer(key, default, low=0):
-        value = data.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"{where}: {key!r} must be an integer >= {low}, got {value!r}")
-        return value
-
-    trials = integer("trials", 100, 1)
-    seed = integer("seed", 0)
+    trials = data.get("trials", 100)
+    check_int(trials, f"{where}: 'trials'", 1, MAX_TRIALS, ConfigError)
+    seed = check_int(data.get("seed", 0), f"{where}: 'seed'", 0, SEED_RANGE[1], ConfigError)
     chunk = data.get("chunk")
     if chunk is not None:
-        chunk = integer("chunk", None, 1)
+        chunk = check_int(chunk, f"{where}: 'chunk'", 1, MAX_TRIALS, ConfigError)
     semantics = data.get("semantics", "vanish")
     try:
         check_semantics(semantics)
@@ -268,6 +275,7 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     robots = _list(data, "robots", int, where)
     if any(n < 1 for n in robots):
         raise ConfigError(f"{where}: 'robots' must be positive integers, got {robots}")
+    check_trials(trials, robots, f"{where}: 'trials'")
     if len(set(robots)) != len(robots):
         raise ConfigError(f"{where}: 'robots' lists a robot count twice: {robots}")
     methods = _list(data, "methods", str, where)
@@ -364,6 +372,11 @@ def load_config(path: str | os.PathLike) -> StudyConfig:
             data = tomllib.load(f)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{where}: malformed TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{where}: not UTF-8 text (byte {err.start}): a TOML file is "
+                          "UTF-8") from None
+    except ValueError as err:  # an integer past the interpreter's digit limit
+        raise ConfigError(f"{where}: malformed TOML: {' '.join(str(err).split()[:8])}") from None
     except OSError as err:
         raise ConfigError(f"cannot read study config {where!r}: {err.strerror}") from None
     return config_from_dict(data, where, base_dir=os.path.dirname(os.path.abspath(where)))

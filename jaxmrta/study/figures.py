@@ -293,6 +293,12 @@ def draw(rows, layout: str, out_dir: str | os.PathLike, *, formats=("png", "pdf"
     return paths
 
 
+def figure_paths(config: dict, out_dir: str | os.PathLike, formats=("png", "pdf")) -> list[str]:
+    """The files :func:`draw_study` may write for ``config`` into ``out_dir``."""
+    return [os.path.join(os.fspath(out_dir), f"{layout}.{fmt}")
+            for layout in config.get("figures") or default_figures(config) for fmt in formats]
+
+
 def draw_study(rows, config: dict, out_dir, *, time: str = "solve") -> list[str]:
     """Every figure a study's config names (or :func:`default_figures`)."""
     paths = []

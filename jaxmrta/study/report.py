@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..errors import JaxmrtaError
 from . import stats
 from .store import Store
 
@@ -108,14 +109,29 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
 def report(db: str, study: str | None = None) -> str:
     """Markdown for every study in ``db`` (or one), as ``jaxmrta report DB`` prints it.
 
-    The database is opened read-only (:class:`Store` with ``readonly=True``)."""
+    Each study shows the rows of its latest config; rows of an earlier config stored under
+    the same name are counted in a note, not mixed in.  The database is opened read-only
+    (:class:`Store` with ``readonly=True``).
+
+    Raises:
+      JaxmrtaError: ``db`` is not a study store, or it holds no study ``study`` (the
+        message lists those it holds).
+    """
     with Store(db, readonly=True) as store:
         configs = store.studies()
-        names = [study] if study else sorted(configs) or sorted({r["study"] for r in store.rows()})
+        present = store.names()
+        if study is not None and study not in present:
+            raise JaxmrtaError(f"{db}: no study {study!r} in this store (studies: "
+                               f"{', '.join(present) or 'none'})")
         parts = [f"# jaxmrta study report: `{db}`", ""]
-        for name in names:
+        for name in [study] if study else sorted(configs) or present:
             config = configs.get(name)
             hashes = config.get("config_hashes") if config else None
             rows = store.rows(name, config_hashes=hashes or None)
             parts.append(study_report(name, rows, config))
+            older = store.count(name) - len(rows)
+            if older:
+                parts += [f"Note: {older} stored rows of study `{name}` come from another "
+                          "config of the same name (it changed since they were run) and are "
+                          "not shown.", ""]
     return "\n".join(parts)

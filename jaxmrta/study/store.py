@@ -88,6 +88,10 @@ NONDETERMINISTIC = frozenset({"wall_time", "execution_time", "assign_time", "gm_
                               "host", "pid", "finished_at"})
 
 
+#: SQLite ``application_id`` (header bytes 68-71) of a study store: ``b"jMRT"``.  A store
+#: written before the id existed is recognised by its tables (:func:`_is_ours`).
+APPLICATION_ID: int = int.from_bytes(b"jMRT", "big")
+
 #: Seconds after its owner's last heartbeat that a claim on a trial lapses.
 CLAIM_TTL = 120.0
 #: Seconds between the heartbeats of a running study's claims.
@@ -126,6 +130,54 @@ def _wal_at_rest(path: str) -> bool:
             and not os.path.exists(path + "-wal"))
 
 
+def _read_uri(path: str) -> str:
+    """A read-only URI for ``path`` (``immutable`` for a WAL database at rest, so that SQLite
+    creates no ``-wal`` or ``-shm`` file beside it)."""
+    uri = "file:" + urllib.parse.quote(os.path.abspath(path)) + "?mode=ro"
+    return uri + "&immutable=1" if _wal_at_rest(path) else uri
+
+
+def _is_ours(conn: sqlite3.Connection) -> tuple[bool, list[str]]:
+    """``(ours, tables)`` of an open database: ours when it carries :data:`APPLICATION_ID`,
+    or when its application id is unset and it has no table (a new database) or a study
+    store's ``rows`` and ``studies`` tables with their key columns (a store written before
+    the id existed)."""
+    app_id = conn.execute("PRAGMA application_id").fetchone()[0]
+    tables = sorted(r[0] for r in conn.execute(
+        "SELECT name FROM sqlite_master WHERE type = 'table'"))
+    if app_id == APPLICATION_ID:
+        return True, tables
+    if app_id != 0:
+        return False, tables
+
+    def columns(table):
+        return {r[1] for r in conn.execute(f"PRAGMA table_info({table})")}
+
+    old_store = ({"rows", "studies"} <= set(tables) and set(KEY) <= columns("rows")
+                 and {"study", "config", "config_hashes", "updated_at"} <= columns("studies"))
+    return not tables or old_store, tables
+
+
+def _check_ours(path: str) -> None:
+    """Refuse, before anything is written, an existing file that is not a study store:
+    another program's SQLite database, or a file that is no database at all."""
+    if not os.path.isfile(path) or os.path.getsize(path) == 0:
+        return
+    try:
+        conn = sqlite3.connect(_read_uri(path), uri=True, isolation_level=None)
+        try:
+            ours, tables = _is_ours(conn)
+        finally:
+            conn.close()
+    except sqlite3.Error as err:
+        raise _fail(path, err, "write") from None
+    if not ours:
+        shown = ", ".join(tables[:5]) + (", ..." if len(tables) > 5 else "")
+        raise JaxmrtaError(f"{path!r} is not a jaxmrta study database (an SQLite database with "
+                           f"tables {shown or 'none'} and no jaxmrta marker): refusing to write "
+                           "to it; name a new file")
+
+
 def _fail(path: str, err: BaseException, doing: str) -> JaxmrtaError:
     text = " ".join(str(getattr(err, "strerror", None) or err).split()) or type(err).__name__
     return JaxmrtaError(f"cannot {doing} the study database {path!r}: {text}")
@@ -137,9 +189,12 @@ class Store:
     ``readonly=True`` opens an existing file as ``file:PATH?mode=ro`` (``&immutable=1`` for a
     WAL database that no connection is writing): nothing is created or changed, not even a
     journal; a file that is not a study store (no ``rows`` table) is
-    refused with a one-line :class:`~jaxmrta.errors.JaxmrtaError`.  A writable store gets the
-    columns of :data:`COLUMNS` that an older store lacks (``ALTER TABLE ... ADD COLUMN``:
-    their old rows read ``NULL``) and a ``claims`` table.
+    refused with a one-line :class:`~jaxmrta.errors.JaxmrtaError`.  A store is opened for
+    writing only when it is ours: new, empty, or marked with :data:`APPLICATION_ID` (or, written
+    before the marker, holding our ``rows`` and ``studies`` tables); any other file is refused
+    before anything is written to it.  A writable store gets the marker, the columns of
+    :data:`COLUMNS` that an older store lacks (``ALTER TABLE ... ADD COLUMN``: their old rows
+    read ``NULL``) and a ``claims`` table.
 
     Claims.  Two studies may share one database: before a trial is evaluated its runner
     claims the trial's missing runs (:meth:`claim`, one transaction), skipping those another
@@ -154,12 +209,18 @@ class Store:
         if readonly:
             self.conn = self._open_readonly()
             return
+        _check_ours(self.path)
         try:
             folder = os.path.dirname(os.path.abspath(self.path))
             os.makedirs(folder, exist_ok=True)
             self.conn = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
             self.conn.row_factory = sqlite3.Row
             self._columns_of("sqlite_master")  # a file that is not a database fails here
+            if not _is_ours(self.conn)[0]:  # created by another program since the check
+                self.conn.close()
+                raise JaxmrtaError(f"{self.path!r} is not a jaxmrta study database: refusing "
+                                   "to write to it")
+            self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=NORMAL")
             cols = ", ".join(f"{c} {t}" for c, t in COLUMNS)
@@ -187,13 +248,8 @@ class Store:
     def _open_readonly(self) -> sqlite3.Connection:
         if not os.path.isfile(self.path):
             raise JaxmrtaError(f"no study database at {self.path!r}")
-        uri = "file:" + urllib.parse.quote(os.path.abspath(self.path)) + "?mode=ro"
-        if _wal_at_rest(self.path):
-            # A WAL database with no writer: read it as immutable, or SQLite would create
-            # the -wal and -shm files beside it.
-            uri += "&immutable=1"
         try:
-            conn = sqlite3.connect(uri, uri=True, isolation_level=None)
+            conn = sqlite3.connect(_read_uri(self.path), uri=True, isolation_level=None)
             conn.row_factory = sqlite3.Row
             self.conn = conn
             tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
@@ -309,6 +365,11 @@ class Store:
             return {}
         cur = self.conn.execute("SELECT study, config, config_hashes FROM studies ORDER BY study")
         return {s: dict(json.loads(c), config_hashes=json.loads(h or "[]")) for s, c, h in cur}
+
+    def names(self) -> list[str]:
+        """Every study with a stored config or rows, sorted."""
+        rows = {r[0] for r in self.conn.execute("SELECT DISTINCT study FROM rows")}
+        return sorted(rows | set(self.studies()))
 
     def rows(self, study: str | None = None, *, config_hashes=None) -> list[dict]:
         """Rows as dicts, ordered by study, group, method, trial."""
