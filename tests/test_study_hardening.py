@@ -14,7 +14,7 @@ import time
 import pytest
 
 from jaxmrta import ConfigError
-from jaxmrta.study import Store, config_from_dict, run_study
+from jaxmrta.study import Store, config_from_dict, load_config, run_study
 from jaxmrta.study.store import owner_id
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -316,6 +316,50 @@ def test_two_studies_on_one_store_run_each_trial_once(tmp_path):
     with Store(db) as store:
         rows = store.rows("two")
         assert len(rows) == 16 and len({r["pid"] for r in rows}) == 2
+        assert store.conn.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
+
+
+def _stored(db) -> int:
+    try:
+        return sqlite3.connect(db).execute("SELECT COUNT(*) FROM rows").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+def test_a_study_takes_over_the_claims_of_a_killed_one(tmp_path):
+    """Another process holds four trials' claims (fresh heartbeat, live pid); the study runs
+    the rest, then waits; once the holder is killed (SIGKILL: its claims stay) the study
+    takes them over and stores every trial."""
+    import socket
+
+    text = ('name = "dead"\nchunk = 1\ntrials = 12\nroadmaps = ["grid:5x5"]\nrobots = [3]\n'
+            f'methods = ["mdta"]\nsolver = "{FAKE}"\n[options.mdta]\nsleep = 0.2\n')
+    config = tmp_path / "dead.toml"
+    config.write_text(text)
+    db = tmp_path / "dead.sqlite"
+    (run,) = load_config(config).groups()[0].runs
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+    try:
+        with Store(db) as store:
+            owner = f"{socket.gethostname()}:{holder.pid}:holder"
+            assert len(store.claim("dead", [(run.config_hash, "mdta", t) for t in range(4)],
+                                   owner)) == 4
+        study = subprocess.Popen([sys.executable, "-m", "jaxmrta", "study", str(config), "--db",
+                                  str(db), "--executor", "inline", "--no-progress",
+                                  "--no-figures"], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
+        deadline = time.time() + 120
+        while _stored(db) < 8 and time.time() < deadline:  # all but the held four
+            time.sleep(0.1)
+        time.sleep(1.0)
+        assert study.poll() is None and _stored(db) == 8  # it waits for the holder
+    finally:
+        holder.kill()
+        holder.wait()
+    out, _ = study.communicate(timeout=120)
+    assert study.returncode == 0, out
+    assert "left to another study" not in out and "12 trials run" in out
+    with Store(db) as store:
+        assert sorted(r["trial"] for r in store.rows("dead")) == list(range(12))
         assert store.conn.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
 
 

@@ -13,6 +13,11 @@
    (:mod:`jaxmrta.study.executors`) that runs every missing method on it
    (:func:`jaxmrta.study.trial.run_trial`).
 4. The main process writes each finished trial's rows in one transaction (:class:`Store`).
+5. Trials skipped because another study on the store held them are looked at again until
+   each is stored: every :data:`CLAIM_POLL` seconds the runner claims them anew, which takes
+   over the claims of an owner that died (its process gone from this host, or its heartbeat
+   older than :data:`~jaxmrta.study.store.CLAIM_TTL`), and runs what it got.  A study thus
+   ends with all its rows stored, by itself or by the other study.
 
 A worker that dies takes its in-flight trials with it; they are re-run one at a time, and a
 trial that kills its worker alone is recorded as an error.  A method that raises is recorded
@@ -35,6 +40,9 @@ from .deployments import sample_group
 from .executors import make_executor
 from .store import Store, owner_id
 from .trial import Task, error_rows, one_line, resolve_solver, run_trial
+
+#: Seconds between looks at the trials another study on the same store holds.
+CLAIM_POLL: float = 2.0
 
 # -- the study ------------------------------------------------------------------------------
 
@@ -205,6 +213,13 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             pool = pool or make_executor(executor, workers, scheduler)
             pool, handed = None, pool  # _execute closes it
             _execute(config, store, planned, result, handed, progress, trial_fn, owner)
+        while result.trials_skipped:
+            left = _take_over(config, store, result, owner)
+            if left is None:
+                break
+            pool = make_executor(executor, workers, scheduler)
+            pool, handed = None, pool
+            _execute(config, store, left, result, handed, progress, trial_fn, owner)
     finally:
         if pool is not None:
             pool.close()
@@ -215,6 +230,25 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             store.close()
     result.elapsed = time.perf_counter() - t_start
     return result
+
+
+def _take_over(config, store, result, owner):
+    """The skipped trials still missing a row, once some can be claimed (their owner died
+    or released them), as :func:`plan_study` gives them; ``None`` when every one is stored.
+    Waits :data:`CLAIM_POLL` seconds between looks while live owners hold them all; the
+    trials counted in ``result.trials_skipped`` are then those the other study stored."""
+    while True:
+        planned = plan_study(config, store)
+        left = sum(len(todo) for *_, todo in planned)
+        if not left:
+            return None
+        held = store.held_by_others(config.name, owner)
+        if any((r.config_hash, r.method, t) not in held
+               for group, *_, todo in planned for t, runs in todo.items() for r in runs):
+            result.trials_skipped = max(result.trials_skipped - left, 0)
+            result.trials_run += left
+            return planned
+        time.sleep(CLAIM_POLL)
 
 
 def _execute(config, store, planned, result, pool, progress, trial_fn, owner):

@@ -335,6 +335,16 @@ class Store:
                 [(study, h, m, t, owner, now) for h, m, t in sorted(mine)])
         return mine
 
+    def held_by_others(self, study: str, owner: str | None = None) -> set[tuple[str, str, int]]:
+        """``{(config_hash, method, trial)}`` of ``study`` claimed by a live owner other than
+        ``owner``: one whose heartbeat is within :data:`CLAIM_TTL` and whose process, on this
+        host, still exists."""
+        now = time.time()
+        return {(h, m, int(t)) for h, m, t, o, beat in self.conn.execute(
+                    "SELECT config_hash, method, trial, owner, heartbeat FROM claims "
+                    "WHERE study = ?", (study,))
+                if o != owner and beat >= now - CLAIM_TTL and _owner_alive(o)}
+
     def heartbeat(self, owner: str) -> None:
         """Renew every claim of ``owner``."""
         with self._transaction():
