@@ -7,8 +7,8 @@ Solution text (one line per time step, the configuration of every agent at ``t``
     1:(x,y),(x,y),...
 
 ``x`` is the column and ``y`` the row of a grid cell.  Besides the time steps, a line may be
-empty or a ``key=value`` header line (LaCAM's output files: ``agents=``, ``solution=``, ...),
-which are skipped; any other line is an error naming its line number.  Cells map to
+empty or a header line ``key=value`` or ``key:value`` (LaCAM's and TSWAP's output files:
+``agents=``, ``solution=``, ``elapsed_assignment:0``, ...), which are skipped; any other line is an error naming its line number.  Cells map to
 vertices through the roadmap's coordinates, which for :func:`jaxmrta.roadmap.grid` and
 :func:`jaxmrta.roadmap.from_movingai` are exactly the cells ``(x, y)``.
 """
@@ -27,7 +27,7 @@ _STEP = re.compile(r"^\s*([+-]?\d+)\s*:(.*)$")
 _CELL = re.compile(r"\(\s*(-?\d+)\s*,\s*(-?\d+)\s*\)")
 #: A time step's configuration: cells, each followed by a comma (the last one optionally).
 _CONFIG = re.compile(r"^\s*(\(\s*-?\d+\s*,\s*-?\d+\s*\)\s*(,\s*|$))*$")
-_HEADER = re.compile(r"^\s*[A-Za-z_][\w.-]*\s*=")
+_HEADER = re.compile(r"^\s*[A-Za-z_][\w.-]*\s*[=:]")
 
 
 def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:

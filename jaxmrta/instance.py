@@ -91,7 +91,7 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
             seen[v] = n
     # Some assignment has every distance finite iff every component holds as many goals as
     # robots: each robot can take any goal of its component.
-    label = roadmap.component_labels
+    label = roadmap.components
     n_labels = int(label.max()) + 1
     surplus = (np.bincount(label[starts], minlength=n_labels)
                - np.bincount(label[goals], minlength=n_labels))

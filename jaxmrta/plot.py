@@ -13,6 +13,7 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
+from .errors import JaxmrtaError, PlanError
 from .plan import Plan
 
 #: Frames :func:`animate_plan` draws at most (one per time step): a longer plan is refused
@@ -29,7 +30,7 @@ def _as_plan(plan) -> Plan | None:
         return plan
     if isinstance(plan, Mapping):
         return Plan.from_json(plan)
-    raise TypeError(f"expected a Plan or plan JSON, got {type(plan).__name__}")
+    raise PlanError(f"expected a Plan or plan JSON, got {type(plan).__name__}")
 
 
 def _pyplot():
@@ -162,16 +163,15 @@ def animate_plan(instance, plan, path: str | os.PathLike, *, rcom: float | None 
     Raises:
       JaxmrtaError: no plan, or a plan of more than :data:`MAX_FRAMES` time steps.
     """
-    from .errors import JaxmrtaError
 
     plan = _as_plan(plan)
     if plan is None:
-        raise JaxmrtaError("an animation needs a plan")
+        raise PlanError("an animation needs a plan")
     steps = max(len(p) for p in plan.paths)
     if steps > MAX_FRAMES:
         raise JaxmrtaError(f"the plan has {steps:,} time steps; an animation draws at most "
-                           f"{MAX_FRAMES:,} frames (jaxmrta.plot.MAX_FRAMES); a still figure has no "
-                           "such limit")
+                           f"{MAX_FRAMES:,} frames (jaxmrta.plot.MAX_FRAMES); a still figure has "
+                           "no such limit")
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 

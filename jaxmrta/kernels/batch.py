@@ -35,7 +35,7 @@ import optax
 
 from ..errors import InstanceError, JaxmrtaError, check_semantics
 from ..limits import check_conflict_graph
-from ..roadmap import Roadmap
+from ..roadmap import Roadmap, largest_component
 from ..types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
 from .buckets import bucket
 from .conflicts import (
@@ -53,17 +53,6 @@ DEFAULT_CHUNK = 128
 CHUNK_BYTES = 8 << 20
 #: Deployments vmapped together inside :func:`evaluate_batch`'s sequential map.
 MAP_GROUP = 1
-
-
-def largest_component(roadmap: Roadmap) -> np.ndarray:
-    """``int32[C]`` vertices of the roadmap's largest connected component, sorted; of equal
-    largest ones, the one with the lowest vertex (:attr:`Roadmap.component_labels`)."""
-    labels = roadmap.component_labels
-    sizes = np.bincount(labels)
-    lowest = np.full(len(sizes), roadmap.n_vertices)
-    np.minimum.at(lowest, labels, np.arange(roadmap.n_vertices))
-    best = min(np.flatnonzero(sizes == sizes.max()), key=lambda c: lowest[c])
-    return np.flatnonzero(labels == best).astype(np.int32)
 
 
 @functools.partial(jax.jit, static_argnames=("n_robots", "batch", "disjoint"))
