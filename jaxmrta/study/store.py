@@ -158,26 +158,6 @@ def _is_ours(conn: sqlite3.Connection) -> tuple[bool, list[str]]:
     return not tables or old_store, tables
 
 
-def _check_ours(path: str) -> None:
-    """Refuse, before anything is written, an existing file that is not a study store:
-    another program's SQLite database, or a file that is no database at all."""
-    if not os.path.isfile(path) or os.path.getsize(path) == 0:
-        return
-    try:
-        conn = sqlite3.connect(_read_uri(path), uri=True, isolation_level=None)
-        try:
-            ours, tables = _is_ours(conn)
-        finally:
-            conn.close()
-    except sqlite3.Error as err:
-        raise _fail(path, err, "write") from None
-    if not ours:
-        shown = ", ".join(tables[:5]) + (", ..." if len(tables) > 5 else "")
-        raise JaxmrtaError(f"{path!r} is not a jaxmrta study database (an SQLite database with "
-                           f"tables {shown or 'none'} and no jaxmrta marker): refusing to write "
-                           "to it; name a new file")
-
-
 def _fail(path: str, err: BaseException, doing: str) -> JaxmrtaError:
     text = " ".join(str(getattr(err, "strerror", None) or err).split()) or type(err).__name__
     return JaxmrtaError(f"cannot {doing} the study database {path!r}: {text}")
@@ -209,17 +189,21 @@ class Store:
         if readonly:
             self.conn = self._open_readonly()
             return
-        _check_ours(self.path)
         try:
             folder = os.path.dirname(os.path.abspath(self.path))
             os.makedirs(folder, exist_ok=True)
             self.conn = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
             self.conn.row_factory = sqlite3.Row
-            self._columns_of("sqlite_master")  # a file that is not a database fails here
-            if not _is_ours(self.conn)[0]:  # created by another program since the check
+            # Judged through this connection, before any write: a file that is no database
+            # fails here, another program's database is refused (never read with a file
+            # descriptor of our own, whose closing would drop this process's SQLite locks).
+            ours, tables = _is_ours(self.conn)
+            if not ours:
                 self.conn.close()
-                raise JaxmrtaError(f"{self.path!r} is not a jaxmrta study database: refusing "
-                                   "to write to it")
+                shown = ", ".join(tables[:5]) + (", ..." if len(tables) > 5 else "")
+                raise JaxmrtaError(f"{self.path!r} is not a jaxmrta study database (an SQLite "
+                                   f"database with tables {shown} and no jaxmrta marker): "
+                                   "refusing to write to it; name a new file")
             self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=NORMAL")
@@ -426,11 +410,18 @@ class Store:
         return len(rows)
 
     def close(self) -> None:
+        """Close the connection, after the heartbeat thread (:meth:`keep_claims_alive`) has
+        stopped and closed its own: no connection of this store outlives it."""
+        beat = getattr(self, "_beat", None)
+        if beat is not None:
+            beat[0].set()
+            beat[1].join()
         self.conn.close()
 
     def keep_claims_alive(self, owner: str) -> threading.Event:
         """Renew ``owner``'s claims every :data:`CLAIM_HEARTBEAT` seconds from a daemon
-        thread with its own connection, until the returned event is set."""
+        thread with its own connection, until the returned event is set (:meth:`close` sets
+        it and waits for the thread)."""
         stop = threading.Event()
 
         def beat():
@@ -444,7 +435,9 @@ class Store:
             finally:
                 conn.close()
 
-        threading.Thread(target=beat, daemon=True, name="jaxmrta-claims").start()
+        thread = threading.Thread(target=beat, daemon=True, name="jaxmrta-claims")
+        thread.start()
+        self._beat = (stop, thread)
         return stop
 
     def __enter__(self):
