@@ -84,6 +84,10 @@ KINDS: tuple[str, ...] = ("centralized", "decentralized")
 #: or space-time planning with waits (:mod:`jaxmrta.paths.complete`).
 PLANNING: tuple[str, ...] = ("none", "gm", "st")
 
+#: Seconds a method still gets under ``time_limit`` when computing the evaluation used it up:
+#: enough for MCTA to return its best incumbent or for graph modification to stop cleanly.
+MIN_TIME_LEFT: float = 0.05
+
 #: Bytes of the dense conflict graph ``A`` (``N^4`` booleans) above which a method that needs
 #: it is refused instead of computed (:func:`jaxmrta.limits.check_conflict_graph`, the one
 #: check of every path that builds ``A``).
@@ -287,7 +291,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       instance: the :class:`~jaxmrta.instance.Instance`.
       method: a name in :data:`METHODS`.
       semantics: ``"vanish"`` (Algorithm 1 as written) or ``"stay"``.
-      time_limit: seconds (MCTA's integer program and graph modification); ``None``: none.
+      time_limit: seconds for the whole call (MCTA's integer program and graph modification
+        get what computing the evaluation left, at least :data:`MIN_TIME_LEFT`); ``None``:
+        none.
       evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
         :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
@@ -340,6 +346,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         t0 = time.perf_counter()
         evaluation = _compute(instance, f"method {method!r}", needs, semantics)
         extra["evaluation_time"] = time.perf_counter() - t0
+        if time_limit is not None:  # the limit bounds the whole call, evaluation included
+            opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
     else:
         evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()
