@@ -21,7 +21,8 @@ instance_like = st.fixed_dictionaries({
     "roadmap": st.one_of(json_values, st.fixed_dictionaries({
         "coords": st.lists(st.lists(st.integers(-2, 5) | st.floats(allow_nan=True), max_size=3), max_size=6),
         "edges": st.lists(st.lists(st.integers(-1, 6) | st.booleans(), max_size=3), max_size=8)})),
-    "starts": st.lists(st.integers(-1, 6) | st.text(max_size=2), max_size=4) | json_values,
+    "starts": st.lists(st.integers(-1, 6) | st.text(max_size=2) | st.booleans(), max_size=4)
+    | json_values,
     "goals": st.lists(st.integers(-1, 6), max_size=4) | json_values,
 })
 plan_like = st.dictionaries(
@@ -116,3 +117,29 @@ def test_objective_flags_never_crash(tmp_path_factory, objective, slack, method)
     code = run(argv + ["-o", tmp / "p.json"])
     if objective not in ("sum", "makespan"):
         assert code == 2
+
+
+@fuzz
+@given(data=contents, which=st.sampled_from(["solve", "export", "plot", "report", "instance",
+                                             "study"]))
+def test_no_command_writes_over_its_input(tmp_path_factory, data, which):
+    """Whatever the input holds, a command whose output is one of its inputs (or the store)
+    is refused with exit 2 and the input keeps its bytes."""
+    tmp = tmp_path_factory.mktemp("o")
+    good = valid_instance(tmp)
+    bad = tmp / "in.json"
+    bad.write_bytes(data)
+    plan = tmp / "plan.json"
+    run(["solve", good, "--method", "mdta", "-o", plan])
+    argv = {
+        "solve": ["solve", bad, "--method", "mdta", "-o", bad],
+        "export": ["export", good, plan, "--format", "json", "-o", plan],
+        "plot": ["plot", good, plan, "-o", tmp / "x.png"],
+        "report": ["report", bad, "--csv", bad],
+        "instance": ["instance", "--roadmap", f"json:{bad}", "--robots", "2", "-o", bad],
+        "study": ["study", bad, "--db", bad, "--executor", "inline", "--no-figures"],
+    }[which]
+    files = {p: p.read_bytes() for p in (bad, plan, good)}
+    code = run(argv)
+    assert code == 2 or which == "plot"
+    assert {p: p.read_bytes() for p in files} == files

@@ -372,3 +372,34 @@ def test_a_bad_scheduler_address_fails_within_seconds(tmp_path):
         run_study(cfg, tmp_path / "d.sqlite", executor="dask", scheduler="tcp://127.0.0.1:9",
                   progress=False)
     assert time.perf_counter() - t0 < 15
+
+
+def test_sigterm_always_ends_with_the_interrupted_line(tmp_path):
+    """SIGTERM at varied moments (loading, claiming, solving): one line, exit 130, never a
+    traceback; the store resumes."""
+    config = tmp_path / "term.toml"
+    config.write_text('name = "term"\nchunk = 2\ntrials = 40\nroadmaps = ["grid:5x5"]\n'
+                      f'robots = [3]\nmethods = ["mdta"]\nsolver = "{FAKE}"\n'
+                      '[options.mdta]\nsleep = 0.1\n')
+    db = tmp_path / "term.sqlite"
+    cmd = [sys.executable, "-m", "jaxmrta", "study", str(config), "--db", str(db),
+           "--workers", "2", "--no-progress", "--no-figures"]
+    for rows_before_term in (0, 1, 4, 9, 16):
+        proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True)
+        deadline = time.time() + 60
+        start = _stored(db)
+        while time.time() < deadline and _stored(db) < start + rows_before_term:
+            time.sleep(0.05)
+        if rows_before_term == 0:
+            time.sleep(3.0)  # inside the imports or the first claims
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+        if proc.returncode == 0:
+            break  # finished before the signal
+        assert proc.returncode == 130 and "Traceback" not in err, err
+        assert err.strip().splitlines()[-1].startswith("jaxmrta: interrupted"), err
+    done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    with Store(db) as store:
+        assert sorted(r["trial"] for r in store.rows("term")) == list(range(40))

@@ -114,6 +114,22 @@ def _check_outputs_apart(config, args, out: str, db: str) -> None:
 
 
 def run_and_show(config, args) -> int:
+    """Run the study, then print its table and write the report and figures; a SIGTERM or
+    SIGINT at any moment of it ends with the one "interrupted" line (:class:`_Interrupt`)."""
+    db = args.db or os.path.join(args.out or os.path.join("results", config.name),
+                                 f"{config.name}.sqlite")
+    with _Interrupt() as interrupt:
+        try:
+            return _run_and_show(config, args)
+        except BaseException:
+            if not interrupt.caught:
+                raise
+    print(f"jaxmrta: interrupted; finished trials are stored in {db}: run the same "
+          "command to resume", file=sys.stderr)
+    return 130
+
+
+def _run_and_show(config, args) -> int:
     if args.trials:
         config = config.with_trials(args.trials, "--trials")
     if args.scheduler and args.executor != "dask":
@@ -126,19 +142,9 @@ def run_and_show(config, args) -> int:
     from ..study.store import Store
 
     check_outputs(out, db)
-    with _Interrupt() as interrupt:
-        try:
-            result = run_study(config, db, workers=args.workers, executor=args.executor,
-                               scheduler=args.scheduler, progress=not args.no_progress,
-                               retry_errors=args.retry_errors)
-        except BaseException:
-            if not interrupt.caught:
-                raise
-            result = None
-    if result is None:
-        print(f"jaxmrta: interrupted; finished trials are stored in {db}: run the same "
-              "command to resume", file=sys.stderr)
-        return 130
+    result = run_study(config, db, workers=args.workers, executor=args.executor,
+                       scheduler=args.scheduler, progress=not args.no_progress,
+                       retry_errors=args.retry_errors)
     with Store(db) as store:
         rows = store.rows(config.name, config_hashes=result.config_hashes)
     skipped = (f", {result.trials_skipped} left to another study on this store"
@@ -175,9 +181,17 @@ def run_and_show(config, args) -> int:
 
 
 def cmd_study(args) -> int:
-    from ..study.config import load_config
+    with _Interrupt() as interrupt:  # from the first moment: loading the config included
+        try:
+            from ..study.config import load_config
 
-    return run_and_show(load_config(args.config), args)
+            config = load_config(args.config)
+        except KeyboardInterrupt:
+            if not interrupt.caught:
+                raise
+            print("jaxmrta: interrupted", file=sys.stderr)
+            return 130
+    return run_and_show(config, args)
 
 
 def cmd_demo(args) -> int:

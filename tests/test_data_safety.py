@@ -1,0 +1,129 @@
+"""Nothing lost, nothing altered: every hostile command is refused with one line and exit 2,
+and every file in its folder (inputs, the store, other programs' files) keeps its bytes;
+no file appears.  Each case names the mechanism that refuses it."""
+
+import hashlib
+import json
+import os
+import sqlite3
+
+import pytest
+
+from jaxmrta.cli import main
+
+CONFIG = ('name = "x"\ntrials = 2\nseed = 0\nroadmaps = ["grid:4x4"]\nrobots = [2]\n'
+          'methods = ["mdta"]\n')
+
+
+def _hashes(folder) -> dict:
+    out = {}
+    for root, _, names in os.walk(folder):
+        for name in names:
+            path = os.path.join(root, name)
+            with open(path, "rb") as f:
+                out[os.path.relpath(path, folder)] = hashlib.sha256(f.read()).hexdigest()
+    return out
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("safe")
+    old = os.getcwd()
+    os.chdir(tmp)
+    try:
+        (tmp / "x.toml").write_text(CONFIG)
+        assert main(["study", "x.toml", "--db", "s.sqlite", "--executor", "inline",
+                     "--no-progress", "--no-figures"]) == 0
+        os.remove("report.md")
+        os.link("s.sqlite", "hard.sqlite")
+        os.symlink("s.sqlite", "sym.md")
+        app = sqlite3.connect("app.sqlite")  # another program's database
+        app.execute("CREATE TABLE users (name TEXT)")
+        app.execute("CREATE TABLE rows (x)")
+        app.commit()
+        app.close()
+        # robot 0 arrives at vertex 1 at t = 1; robot 1 passes over it at t = 2: fine under
+        # "vanish", a collision in the solution text, which keeps robot 0 there
+        inst = {"roadmap": {"coords": [[x, 0] for x in range(4)] + [[0, 1]],
+                            "edges": [[0, 1], [1, 2], [2, 3], [0, 4]]},
+                "starts": [0, 4], "goals": [1, 3]}
+        (tmp / "inst.json").write_text(json.dumps(inst))
+        assert main(["solve", "inst.json", "--method", "mdta", "-o", "mdta.json"]) in (0, 3)
+        vanish = dict(json.loads((tmp / "mdta.json").read_text()), semantics="vanish",
+                      assignment=[0, 1], paths=[[0, 1], [4, 0, 1, 2, 3]], total_distance=5,
+                      collisions=[], collision_free=True, status="ok", reason="")
+        (tmp / "vanish.json").write_text(json.dumps(vanish))
+        assert main(["check", "inst.json", "vanish.json"]) == 0  # a valid plan under "vanish"
+        lying = dict(vanish, semantics="stay")  # collides under "stay", states no collision
+        (tmp / "lying.json").write_text(json.dumps(lying))
+        (tmp / "notes.txt").write_text("not a database\n")
+        (tmp / "bad.toml").write_bytes(b'name = "x\xff"\n')
+        (tmp / "seed.toml").write_text(CONFIG.replace("seed = 0", "seed = " + "9" * 23))
+        (tmp / "digits.json").write_text('{"roadmap": {"coords": [[0, 0]], "edges": []}, '
+                                         '"starts": [' + "1" * 5000 + '], "goals": [0]}')
+        (tmp / "bool.json").write_text(json.dumps(dict(inst, starts=[0, True])))
+        (tmp / "m.map").write_text("type octile\nheight 1\nwidth 3\nmap\n...\n")
+        yield tmp
+    finally:
+        os.chdir(old)
+
+
+HOSTILE = [
+    # outputs that are an input or the store (cli.common.check_writable: path and inode)
+    ["report", "s.sqlite", "-o", "s.sqlite"],
+    ["report", "s.sqlite", "--csv", "s.sqlite"],
+    ["report", "s.sqlite", "--parquet", "s.sqlite"],
+    ["report", "s.sqlite", "-o", "hard.sqlite"],
+    ["report", "s.sqlite", "-o", "sym.md"],
+    ["report", "s.sqlite", "-o", "a.md", "--csv", "a.md"],
+    ["report", "s.sqlite", "--csv", "s.sqlite-wal"],
+    ["solve", "inst.json", "--method", "mdta", "-o", "inst.json"],
+    ["export", "inst.json", "vanish.json", "--format", "json", "-o", "vanish.json"],
+    ["instance", "--roadmap", "movingai:m.map", "--robots", "1", "-o", "m.map"],
+    # the report and figures of a study never go over its store (cli.study)
+    ["study", "x.toml", "--db", "rep/report.md", "--executor", "inline"],
+    ["study", "x.toml", "--db", "fig6_3.png", "--out", ".", "--executor", "inline"],
+    ["study", "x.toml", "--db", "x.toml", "--executor", "inline"],
+    # a store is ours only with our marker (study.store: application_id, or our tables)
+    ["study", "x.toml", "--db", "app.sqlite", "--executor", "inline", "--no-figures"],
+    ["study", "x.toml", "--db", "notes.txt", "--executor", "inline", "--no-figures"],
+    # the solution text keeps arrived robots: a vanish plan that collides there is refused
+    ["export", "inst.json", "vanish.json", "--format", "mapf-visualizer", "-o", "out.txt"],
+    # a plan whose stated collisions are not its paths' is neither drawn nor exported
+    ["export", "inst.json", "lying.json", "--format", "json", "-o", "out.json"],
+    ["plot", "inst.json", "lying.json", "-o", "out.png"],
+    # bad numbers, refused before a store or an allocation (jaxmrta.limits)
+    ["study", "bad.toml", "--db", "new.sqlite"],
+    ["study", "seed.toml", "--db", "new.sqlite"],
+    ["study", "x.toml", "--trials", "1000000000000", "--db", "new.sqlite"],
+    ["instance", "--roadmap", "grid:100000x100000", "--robots", "2", "-o", "big.json"],
+    ["solve", "digits.json", "--method", "mdta", "-o", "p.json"],
+    ["solve", "bool.json", "--method", "mdta", "-o", "p.json"],
+    ["report", "notes.txt", "-o", "r.md"],
+    ["report", "s.sqlite", "--study", "nosuch", "-o", "r.md"],
+]
+
+
+@pytest.mark.parametrize("argv", HOSTILE, ids=lambda a: " ".join(a)[:60])
+def test_hostile_commands_change_no_file(folder, argv, capsys):
+    before = _hashes(folder)
+    capsys.readouterr()
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, (argv, err)
+    assert err.startswith("jaxmrta: error: ") and err.count("\n") == 1, err
+    assert _hashes(folder) == before, argv
+
+
+def test_the_store_still_reports_and_the_old_store_resumes(folder, tmp_path, capsys):
+    assert main(["report", str(folder / "s.sqlite")]) == 0
+    assert "## Study `x`" in capsys.readouterr().out
+    import shutil
+
+    old = tmp_path / "v1.sqlite"
+    shutil.copy(os.path.join(os.path.dirname(__file__), "data", "study_v1.sqlite"), old)
+    from jaxmrta.study.store import APPLICATION_ID, Store
+
+    with Store(old) as store:  # a store from before the marker is ours: it gets the marker
+        assert store.conn.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
+        assert store.count() > 0
