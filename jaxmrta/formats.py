@@ -9,8 +9,9 @@ Solution text (one line per time step, the configuration of every agent at ``t``
 ``x`` is the column and ``y`` the row of a grid cell.  Besides the time steps, a line may be
 empty or a header line ``key=value`` or ``key:value`` (LaCAM's and TSWAP's output files:
 ``agents=``, ``solution=``, ``elapsed_assignment:0``, ...), which are skipped; any other
-line is an error naming its line number.  Cells map to vertices through the roadmap's coordinates, which for :func:`jaxmrta.roadmap.grid` and
-:func:`jaxmrta.roadmap.from_movingai` are exactly the cells ``(x, y)``.
+line is an error naming its line number.  Cells map to vertices through the roadmap's
+coordinates, which for :func:`jaxmrta.roadmap.grid` and :func:`jaxmrta.roadmap.from_movingai`
+are exactly the cells ``(x, y)``.
 """
 
 from __future__ import annotations
