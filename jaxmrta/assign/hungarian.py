@@ -11,9 +11,10 @@ def solve_mdta(D: np.ndarray) -> np.ndarray:
 
     ``D: int[N, N]`` may hold ``UNREACHABLE`` entries; they are large enough never to be chosen
     when a finite assignment exists (instances guarantee one).  Ties are broken by scipy's
-    ``linear_sum_assignment`` (deterministic for a given ``D``).
+    ``linear_sum_assignment`` (deterministic for a given ``D``).  It solves on ``float64``
+    (exact for integers below ``2^53``); ``D`` is converted once, straight to it.
     """
-    rows, cols = linear_sum_assignment(np.asarray(D, dtype=np.int64))
+    rows, cols = linear_sum_assignment(np.asarray(D, dtype=np.float64))
     phi = np.empty(len(rows), dtype=np.int64)
     phi[rows] = cols
     return phi

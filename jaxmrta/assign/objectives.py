@@ -28,7 +28,8 @@ entries.  (``scipy.sparse.csgraph.maximum_bipartite_matching`` and with it
 ``min_weight_full_bipartite_matching``, which checks feasibility with it first, take time
 exponential in the depth of layered graphs, and the threshold graphs of grid distances are
 such graphs: see ``experiments/OBJECTIVES.md``.)  The least total within the threshold is
-scipy's ``linear_sum_assignment`` with the entries above it forbidden (``inf``).
+scipy's ``min_weight_full_bipartite_matching`` on the allowed entries, exact, given the
+perfect matching the search found first in each row (:func:`sparse_assignment`).
 
 CPU only; imports no JAX.
 """
@@ -38,9 +39,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import maximum_flow
+from scipy.sparse.csgraph import maximum_flow, min_weight_full_bipartite_matching
 
 from ..constants import UNREACHABLE
 from ..errors import SolverError
@@ -54,6 +54,9 @@ DEFAULT_OBJECTIVE: str = "sum"
 
 #: Steps above ``b`` that the ``"makespan"`` objective allows a distance to take.
 DEFAULT_SLACK: int = 0
+
+#: Rows of ``D`` compared with a threshold at once (a boolean block of ``_BLOCK x N``).
+_BLOCK = 1024
 
 
 class Assignment(NamedTuple):
@@ -86,18 +89,20 @@ def check_objective(objective, slack=None) -> tuple[str, int]:
     return objective, int(slack)
 
 
-def _allowed(D: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(rows, cols)`` of the entries ``D_ij <= t``, row-major."""
-    return np.nonzero(D <= t)
+def _entries(D: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` (``int32``) of the entries ``D_ij <= t``, row-major, scanned in blocks
+    of rows so that no ``N x N`` temporary but a boolean block is made."""
+    rows, cols = [], []
+    for a in range(0, D.shape[0], _BLOCK):
+        i, j = np.nonzero(D[a:a + _BLOCK] <= t)
+        rows.append((i + a).astype(np.int32))
+        cols.append(j.astype(np.int32))
+    return np.concatenate(rows), np.concatenate(cols)
 
 
-def threshold_matching(D: np.ndarray, t: int) -> np.ndarray | None:
-    """A perfect matching using only entries ``D_ij <= t``: ``int64[N]`` (robot -> goal), or
-    ``None`` when none exists.  A unit-capacity maximum flow (Dinic) from a source through the
-    robots and goals to a sink; memory ``O(N + E)`` for the ``E`` allowed entries."""
-    D = np.asarray(D)
-    N = D.shape[0]
-    r, c = _allowed(D, t)
+def _matching(N: int, r: np.ndarray, c: np.ndarray) -> np.ndarray | None:
+    """A perfect matching on the entries ``(r, c)``, or ``None``: a unit-capacity maximum
+    flow (Dinic) source -> robots -> goals -> sink."""
     if len(np.unique(r)) < N or len(np.unique(c)) < N:
         return None
     s, z = 2 * N, 2 * N + 1
@@ -114,6 +119,48 @@ def threshold_matching(D: np.ndarray, t: int) -> np.ndarray | None:
     return phi
 
 
+def threshold_matching(D: np.ndarray, t: int) -> np.ndarray | None:
+    """A perfect matching using only entries ``D_ij <= t``: ``int64[N]`` (robot -> goal), or
+    ``None`` when none exists (module docstring); memory ``O(N + E)`` for the ``E`` allowed
+    entries."""
+    D = np.asarray(D)
+    return _matching(D.shape[0], *_entries(D, t))
+
+
+def _bottleneck(D: np.ndarray) -> tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """``(b, a perfect matching within b, the entries D_ij <= b)``: the search of the module
+    docstring.  The doubling walk scans ``D`` once per step; the bisection then filters the
+    entries of the least threshold found feasible instead of scanning ``D`` again."""
+    N = D.shape[0]
+    lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
+    values = np.unique(D[(D >= lo) & (D < UNREACHABLE)])
+    bad, k, step = -1, 0, 1  # values[bad] fails (-1: below lo), values[k] to be probed
+    while True:
+        if k >= len(values):
+            raise SolverError("no assignment reaches every goal: D has no finite perfect "
+                              "matching")
+        entries = _entries(D, int(values[k]))
+        phi = _matching(N, *entries)
+        if phi is not None:
+            break
+        if k == len(values) - 1:
+            k = len(values)
+            continue
+        bad, k, step = k, min(k + step, len(values) - 1), 2 * step
+    good = k
+    r, c = entries
+    d = D[r, c]
+    while good - bad > 1:
+        mid = (bad + good) // 2
+        keep = d <= values[mid]
+        found = _matching(N, r[keep], c[keep])
+        if found is None:
+            bad = mid
+        else:
+            good, phi, r, c, d = mid, found, r[keep], c[keep], d[keep]
+    return int(values[good]), phi, (r, c)
+
+
 def bottleneck(D: np.ndarray) -> int:
     """``b = min_phi max_i D_{i, phi_i}``: the least longest distance of any assignment (the
     plan's ``makespan_lower_bound``); search described in the module docstring.
@@ -124,39 +171,46 @@ def bottleneck(D: np.ndarray) -> int:
     D = np.asarray(D)
     if D.shape[0] == 0:
         return 0
-    lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
-    values = np.unique(D[(D >= lo) & (D < UNREACHABLE)])
-    bad, k, step = -1, 0, 1  # values[bad] fails (-1: below lo), values[k] to be probed
-    while k < len(values) and threshold_matching(D, int(values[k])) is None:
-        if k == len(values) - 1:
-            raise SolverError("no assignment reaches every goal: D has no finite perfect "
-                              "matching")
-        bad, k, step = k, min(k + step, len(values) - 1), 2 * step
-    if k >= len(values):
-        raise SolverError("no assignment reaches every goal: D has no finite perfect matching")
-    good = k
-    while good - bad > 1:
-        mid = (bad + good) // 2
-        if threshold_matching(D, int(values[mid])) is None:
-            bad = mid
-        else:
-            good = mid
-    return int(values[good])
+    return _bottleneck(D)[0]
+
+
+def sparse_assignment(D: np.ndarray, r: np.ndarray, c: np.ndarray,
+                      phi: np.ndarray) -> np.ndarray:
+    """``int64[N]``: the least-total perfect matching on the entries ``(r, c)`` of ``D``
+    (``min_weight_full_bipartite_matching``, LAPJVsp; weights ``D_ij + 1``, since it reads a
+    zero as no entry, which adds ``N`` to every total alike).  ``phi``, a perfect matching on
+    these entries, is put first in each robot's row: scipy's feasibility test
+    (``maximum_bipartite_matching``) then finds a perfect matching in its first phase instead
+    of searching the layered threshold graph."""
+    N = D.shape[0]
+    first = np.where(c == phi[r], -1, c)
+    order = np.lexsort((first, r))
+    r, c = r[order], c[order]
+    indptr = np.zeros(N + 1, dtype=np.int64)
+    np.cumsum(np.bincount(r, minlength=N), out=indptr[1:])
+    graph = csr_matrix((D[r, c].astype(np.float64) + 1.0, c, indptr), shape=(N, N))
+    rows, cols = min_weight_full_bipartite_matching(graph)
+    out = np.empty(N, dtype=np.int64)
+    out[rows] = cols
+    return out
 
 
 def bottleneck_assignment(D: np.ndarray, slack: int = DEFAULT_SLACK,
                           b: int | None = None) -> np.ndarray:
     """``int64[N]``: the least-total assignment among those with every ``D_{i, phi_i} <=
-    b + slack`` (``b`` from :func:`bottleneck` unless given): scipy's
-    ``linear_sum_assignment`` with the other entries forbidden."""
+    b + slack`` (``b`` from :func:`bottleneck` unless given): :func:`sparse_assignment` on
+    the allowed entries, which hold a perfect matching found within ``b``."""
     D = np.asarray(D)
-    b = bottleneck(D) if b is None else b
-    cost = D.astype(np.float64)
-    cost[D > b + slack] = np.inf
-    rows, cols = linear_sum_assignment(cost)
-    phi = np.empty(len(rows), dtype=np.int64)
-    phi[rows] = cols
-    return phi
+    N = D.shape[0]
+    if N == 0:
+        return np.zeros(0, dtype=np.int64)
+    b, phi, entries = _bottleneck(D) if b is None else (b, None, None)
+    if phi is None or slack:
+        entries = _entries(D, b + slack)
+        phi = phi if phi is not None else _matching(N, *entries)
+    if phi is None:
+        raise SolverError(f"no assignment has every distance <= {b + slack}")
+    return sparse_assignment(D, *entries, phi)
 
 
 def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE,
@@ -166,11 +220,15 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE,
     ``b`` is ``makespan_lower_bound``."""
     objective, slack = check_objective(objective, slack)
     D = np.asarray(D)
-    b = bottleneck(D)
+    if D.shape[0] == 0:
+        return Assignment(np.zeros(0, dtype=np.int64), 0, 0)
+    b, phi_b, entries = _bottleneck(D)
     if objective == "sum":
         phi = solve_mdta(D)
         return Assignment(phi, total_distance(D, phi), b)
-    phi = bottleneck_assignment(D, slack, b)
+    if slack:
+        entries = _entries(D, b + slack)
+    phi = sparse_assignment(D, *entries, phi_b)
     return Assignment(phi, total_distance(D, solve_mdta(D)), b)
 
 
