@@ -76,7 +76,9 @@ def test_the_centralized_rows_of_an_old_study_are_rebuilt_identically(v1, tmp_pa
 
     cfg = load_config(os.path.join(DATA, "study_v1_oldc.toml"))
     run_study(cfg, tmp_path / "new.sqlite", executor="inline", progress=False)
-    keep = [c for c in COLUMN_NAMES if c not in NONDETERMINISTIC]
+    # Columns added after the store was written read NULL in its rows; the new rows fill them.
+    added = ("sum_of_costs", "makespan", "makespan_lower_bound")
+    keep = [c for c in COLUMN_NAMES if c not in NONDETERMINISTIC and c not in added]
 
     def row(r, c):
         # One deliberate change since the store was written: a plan that collides is never
@@ -89,6 +91,8 @@ def test_the_centralized_rows_of_an_old_study_are_rebuilt_identically(v1, tmp_pa
         old = sorted(tuple(r[c] for c in keep) for r in a.rows("oldc"))
         new = sorted(tuple(row(r, c) for c in keep) for r in b.rows("oldc"))
         assert all(r["collisions"] > 0 for r in b.rows("oldc") if r["status"] == "collisions")
+        assert all(r[c] is None for r in a.rows("oldc") for c in added)
+        assert all(r["makespan"] >= r["makespan_lower_bound"] > 0 for r in b.rows("oldc"))
     assert old == new
 
 

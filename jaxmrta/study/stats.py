@@ -8,7 +8,9 @@ centralized ones (their whole run is one process's processing time).  It leaves 
 kernels' evaluation (D, trajectories, conflict graph: the problem the solver is handed);
 ``time_with_evaluation`` adds the trial's ``evaluation_time`` (its share of its batch's kernel
 time), as the thesis times MCTA including setting up the problem (Section 4.2).  Rows stored
-without ``evaluation_time`` have no ``time_with_evaluation``.
+without ``evaluation_time`` have no ``time_with_evaluation``.  ``soc_ratio`` is the sum of
+costs over the MDTA bound (``lower_bound``) and ``makespan_ratio`` the makespan over
+``makespan_lower_bound``; rows stored without those figures have neither.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ REPORT_MEASURES: tuple[tuple[str, str], ...] = (
     ("time_with_evaluation", "time + evaluation [s]"),
     ("total_distance", "total distance"),
     ("loss", "loss"),
+    ("soc_ratio", "SoC/LB"),
+    ("makespan_ratio", "makespan/b"),
     ("initial_total_distance", "initial total distance"),
     ("initial_collisions", "initial collisions"),
     ("edge_removals", "edge removals"),
@@ -35,6 +39,12 @@ REPORT_MEASURES: tuple[tuple[str, str], ...] = (
 GROUP_KEY = ("roadmap", "n_robots", "rcom", "method")
 
 
+#: Derived ratios: the sum of costs over the MDTA bound (eq. B.1), the makespan over ``b``
+#: (the least longest distance of any assignment); ``None`` for rows stored without them.
+_RATIOS = {"soc_ratio": ("sum_of_costs", "lower_bound"),
+           "makespan_ratio": ("makespan", "makespan_lower_bound")}
+
+
 def value(row: dict, measure: str):
     """A row's measure, with ``time`` derived (see the module docstring); ``None`` if absent."""
     if measure == "time":
@@ -43,6 +53,9 @@ def value(row: dict, measure: str):
     if measure == "time_with_evaluation":
         t, e = value(row, "time"), row.get("evaluation_time")
         return None if t is None or e is None else t + e
+    if measure in _RATIOS:
+        top, bottom = (row.get(k) for k in _RATIOS[measure])
+        return None if top is None or not bottom else top / bottom
     if measure == "initial_collisions" and row.get("initial_collisions") is None \
             and row.get("method") == "mdta" and row.get("status") != "error":
         return row.get("collisions")  # plain MDTA: its plan is its initial assignment

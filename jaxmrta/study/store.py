@@ -14,7 +14,8 @@ that raised, ``status = 'error'`` and its exception in ``error``.  ``collisions`
 of colliding robot pairs of the final plan.  ``solve_time`` is the solve's wall time in the
 worker; ``evaluation_time`` the trial's share of its batch's kernel evaluation (D,
 trajectories, conflict graph: the batch's wall time over the deployments it evaluated);
-stores written before that column existed read ``NULL`` there.
+stores written before that column existed read ``NULL`` there, and so do they in
+``sum_of_costs``, ``makespan`` (the plan's arrival-time figures) and ``makespan_lower_bound``.
 """
 
 from __future__ import annotations
@@ -50,6 +51,9 @@ MEASURES: tuple[tuple[str, str], ...] = (
     ("initial_collisions", "INTEGER"),
     ("messages", "INTEGER"),
     ("steps", "INTEGER"),
+    ("sum_of_costs", "INTEGER"),
+    ("makespan", "INTEGER"),
+    ("makespan_lower_bound", "INTEGER"),
 )
 
 KEY = ("study", "config_hash", "method", "trial")

@@ -89,6 +89,12 @@ def _plan_measures(plan) -> dict:
         "lower_bound": int(plan.lower_bound),
         "loss": int(plan.loss),
     }
+    extras = getattr(plan, "extras", {}) or {}
+    for name in ("sum_of_costs", "makespan"):
+        if extras.get(name) is not None:
+            row[name] = int(extras[name])
+    if getattr(plan, "makespan_lower_bound", None) is not None:
+        row["makespan_lower_bound"] = int(plan.makespan_lower_bound)
     for name, _ in MEASURES:
         if name not in row and name in stats:
             row[name] = stats.pop(name)
