@@ -14,7 +14,10 @@ its own, under a timeout, and reports the time of the call alone (process start,
 and building the instance excluded), the peak resident set of that child during the call
 (``VmHWM`` after a reset via ``/proc/self/clear_refs``, so it includes the roadmap held in
 memory), the status, the sum of costs over the Hungarian bound (``SoC/LB``, ``LB`` the plan's
-``lower_bound``: the MDTA total), and whether the plan is valid, by ``jaxmrta.check_plan`` and
+``lower_bound``: the MDTA total), the makespan over ``b`` (``makespan/b``, ``b`` the plan's
+``makespan_lower_bound``: the least longest distance of any assignment; ``--objective
+makespan`` gives our methods but dec-mdta+gm the lexicographic bottleneck assignment), and
+whether the plan is valid, by ``jaxmrta.check_plan`` and
 by this script's own check (below).
 
 Methods, each timed as ``jaxmrta.solve(instance, method, semantics=..., allow_wait=...,
@@ -107,13 +110,14 @@ def scenario_agents(roadmap, n: int):
 
 
 def hungarian(roadmap, starts, goals):
-    """The MDTA assignment and its total (the bound LB), from goal distances (N x V)."""
-    from jaxmrta.assign.hungarian import solve_mdta
+    """The MDTA assignment, its total (the bound LB) and ``b`` (the least longest distance,
+    the makespan bound), from goal distances (N x V)."""
+    from jaxmrta.assign.objectives import assign
     from jaxmrta.paths.graphs import distances_from_goals
 
     D = distances_from_goals(roadmap, goals)[:, starts].T
-    phi = solve_mdta(D).tolist()
-    return phi, int(D[np.arange(len(phi)), phi].sum())
+    a = assign(D)
+    return a.phi.tolist(), a.lower_bound, a.makespan_lower_bound
 
 
 def connecting_rcom(roadmap, starts) -> float:
@@ -217,6 +221,8 @@ def _pymapf_plan(roadmap, starts, goals, phi, algorithm: str, time_limit: float)
 def _solve_options(method: str, semantics: str, spec: dict) -> dict:
     """The keyword options of the ``solve()`` call (module docstring)."""
     opts: dict = {"semantics": semantics}
+    if spec.get("objective", "sum") != "sum" and method != "dec-mdta+gm":
+        opts["objective"] = spec["objective"]
     if method in ("mdta+gm", "mcta+gm", "dec-mdta+gm") and semantics == "stay":
         opts["allow_wait"] = True
     if method == "mcta+gm":
@@ -233,7 +239,7 @@ def run_child(spec: dict) -> dict:
         roadmap = pickle.load(f)
     starts, goals, method, semantics = (spec["starts"], spec["goals"], spec["method"],
                                         spec["semantics"])
-    phi0, lower = spec["phi"], spec["lower"]
+    phi0, lower, b = spec["phi"], spec["lower"], spec["b"]
     instance = make_instance(roadmap, starts, goals)
     extra = {}
     _reset_peak()
@@ -242,7 +248,7 @@ def run_child(spec: dict) -> dict:
         plan = solve(instance, method, **_solve_options(method, semantics, spec))
         wall = time.perf_counter() - t0
         status, phi, paths = str(plan.status), list(plan.assignment), [list(p) for p in plan.paths]
-        lower = plan.lower_bound
+        lower, b = plan.lower_bound, plan.makespan_lower_bound
         extra["planner"] = plan.stats.get("planner")
         judged = plan
     else:
@@ -255,8 +261,10 @@ def run_child(spec: dict) -> dict:
     ok, first = (check_plan(instance, judged, semantics) if judged is not None
                  else (False, "no plan"))
     soc = sum(len(p) - 1 for p in paths) if paths else None
+    makespan = max(len(p) - 1 for p in paths) if paths else None
     return {"wall": wall, "rss": peak, "status": status,
             "ratio": soc / lower if soc is not None and lower else None,
+            "makespan_ratio": makespan / b if makespan is not None and b else None,
             "valid": problem == "", "problem": problem,
             "check_plan": bool(ok), "check_problem": first, **extra}
 
@@ -314,9 +322,10 @@ def report(rows: list[dict]) -> str:
         return next((q for q in rows if q["method"] == name and q["map"] == r["map"]
                      and q["N"] == r["N"] and q["agents"] == r["agents"]), None)
 
-    out = ["| map | N | agents | semantics | method | time s | GB | status | SoC/LB | valid "
-           "(own / check_plan) | LaCAM s | LaCAM SoC/LB | PIBT s | PIBT SoC/LB | time / LaCAM |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| map | N | agents | semantics | method | time s | GB | status | SoC/LB | makespan/b "
+           "| valid (own / check_plan) | LaCAM s | LaCAM SoC/LB | LaCAM makespan/b | PIBT s "
+           "| PIBT SoC/LB | time / LaCAM |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["method"] not in OURS or r["status"].startswith("not run"):
             continue
@@ -336,8 +345,9 @@ def report(rows: list[dict]) -> str:
         out.append(f"| {r['map']} | {r['N']} | {r['agents']} | {r['semantics']} | {r['method']} | "
                    f"{_fmt(r, 'wall', '%.2f') if r.get('wall') is not None else r['status']} | "
                    f"{_fmt(r, 'rss', '%.2f')} | {r['status'] if r.get('wall') is not None else '-'} | "
-                   f"{_fmt(r, 'ratio', '%.3f')} | {valid} | {_cell_time(la)} | "
-                   f"{_fmt(la or {}, 'ratio', '%.3f')} | {_cell_time(pi)} | "
+                   f"{_fmt(r, 'ratio', '%.3f')} | {_fmt(r, 'makespan_ratio', '%.2f')} | "
+                   f"{valid} | {_cell_time(la)} | {_fmt(la or {}, 'ratio', '%.3f')} | "
+                   f"{_fmt(la or {}, 'makespan_ratio', '%.2f')} | {_cell_time(pi)} | "
                    f"{_fmt(pi or {}, 'ratio', '%.3f')} | {ratio} |")
     out.append("")
     out.append("Median SoC/LB of the valid plans per (map, N), our methods over both semantics "
@@ -373,6 +383,8 @@ def main() -> None:
     ap.add_argument("--methods", nargs="*", default=list(METHODS))
     ap.add_argument("--semantics", nargs="*", default=list(SEMANTICS))
     ap.add_argument("--out", help="append one JSON row per case to this file")
+    ap.add_argument("--objective", default="sum", choices=("sum", "makespan"),
+                    help="the assignment objective of our methods (dec-mdta+gm: sum only)")
     args = ap.parse_args()
     if args.child:
         with open(args.child) as f:
@@ -386,7 +398,7 @@ def main() -> None:
 
     print(f"# load average {os.getloadavg()}", flush=True)
     print(f"{'map':24} {'N':>5} {'agents':6} {'sem':6} {'method':11} {'time s':>8} {'GB':>5} "
-          f"{'SoC/LB':>7} {'valid':11}  status", flush=True)
+          f"{'SoC/LB':>7} {'mk/b':>5} {'valid':11}  status", flush=True)
     tmp = tempfile.mkdtemp()
     for name in args.cases:
         t0 = time.perf_counter()
@@ -404,7 +416,7 @@ def main() -> None:
                 if scen is not None:
                     kinds.append(("scen", scen))
             for kind, (starts, goals) in kinds:
-                phi, lower = hungarian(roadmap, starts, goals)
+                phi, lower, b = hungarian(roadmap, starts, goals)
                 rcom = connecting_rcom(roadmap, starts) if N <= 400 else None
                 for method in args.methods:
                     for semantics in (args.semantics if method in OURS else ("stay",)):
@@ -413,7 +425,8 @@ def main() -> None:
                             r = {"status": f"not run ({reason})"}
                         else:
                             r = measure({"roadmap": path, "starts": starts, "goals": goals,
-                                         "phi": phi, "lower": lower, "method": method,
+                                         "phi": phi, "lower": lower, "b": b,
+                                         "objective": args.objective, "method": method,
                                          "semantics": semantics, "rcom": rcom,
                                          "timeout": args.timeout,
                                          "pymapf_timeout": args.pymapf_timeout},
@@ -428,7 +441,8 @@ def main() -> None:
                              else f"{r['valid']}/{r.get('check_plan')}")
                         print(f"{name:24} {N:>5} {kind:6} {semantics:6} {method:11} "
                               f"{_fmt(r, 'wall', '%.2f'):>8} {_fmt(r, 'rss', '%.2f'):>5} "
-                              f"{_fmt(r, 'ratio', '%.3f'):>7} {v:11}  {r['status']} "
+                              f"{_fmt(r, 'ratio', '%.3f'):>7} "
+                              f"{_fmt(r, 'makespan_ratio', '%.2f'):>5} {v:11}  {r['status']} "
                               f"{r.get('problem', '')} {r.get('check_problem', '')}", flush=True)
     print(f"# load average {os.getloadavg()}", flush=True)
 
