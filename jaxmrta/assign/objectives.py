@@ -20,11 +20,12 @@ assignment, and the two lower bounds every plan states.
 How ``b`` is found: a perfect matching of robots to goals using only entries ``D_ij <= t``
 exists exactly when ``t >= b``, so ``b`` is the least distance value ``t`` for which one
 exists.  The search starts at ``max(max_i min_j D_ij, max_j min_i D_ij)`` (every robot and
-every goal needs one entry within ``t``) and walks the distinct values of ``D`` upward in
-doubling steps, then bisects, so no probed threshold graph is much denser than the one at
-``b``.  Each probe is a maximum flow (``scipy.sparse.csgraph.maximum_flow``, Dinic) on source
--> robots -> goals -> sink with unit capacities, in ``O(E sqrt(N))`` for ``E`` allowed
-entries.  (``scipy.sparse.csgraph.maximum_bipartite_matching`` and with it
+every goal needs one entry within ``t``) and walks the integer thresholds upward in
+doubling steps, then bisects (the distance values are integers: the least feasible integer
+is one of them), so no probed threshold graph is much denser than the one at ``b``.  Each
+probe is a maximum flow (``scipy.sparse.csgraph.maximum_flow``, Dinic) on source -> robots
+-> goals -> sink with unit capacities, in ``O(E sqrt(N))`` for ``E`` allowed entries.
+(``scipy.sparse.csgraph.maximum_bipartite_matching``, and with it
 ``min_weight_full_bipartite_matching``, which checks feasibility with it first, take time
 exponential in the depth of layered graphs, and the threshold graphs of grid distances are
 such graphs: see ``experiments/OBJECTIVES.md``.)  The least total within the threshold is
@@ -127,38 +128,44 @@ def threshold_matching(D: np.ndarray, t: int) -> np.ndarray | None:
     return _matching(D.shape[0], *_entries(D, t))
 
 
+def _finite_max(D: np.ndarray) -> int:
+    """The largest entry of ``D`` below ``UNREACHABLE``, scanned in blocks of rows."""
+    return max(int(np.where(block < UNREACHABLE, block, -1).max())
+               for block in (D[a:a + _BLOCK] for a in range(0, D.shape[0], _BLOCK)))
+
+
 def _bottleneck(D: np.ndarray) -> tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray]]:
     """``(b, a perfect matching within b, the entries D_ij <= b)``: the search of the module
-    docstring.  The doubling walk scans ``D`` once per step; the bisection then filters the
-    entries of the least threshold found feasible instead of scanning ``D`` again."""
+    docstring, over the integers from the start value to the largest finite entry (a
+    threshold between two distance values allows what the lower one does, so the least
+    feasible integer is a distance value).  The doubling walk scans ``D`` once per step; the
+    bisection then filters the entries of the least threshold found feasible instead of
+    scanning ``D`` again."""
     N = D.shape[0]
     lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
-    values = np.unique(D[(D >= lo) & (D < UNREACHABLE)])
-    bad, k, step = -1, 0, 1  # values[bad] fails (-1: below lo), values[k] to be probed
+    hi = _finite_max(D)
+    bad, t, step = lo - 1, lo, 1  # bad: a threshold known to fail; t: the next probe
     while True:
-        if k >= len(values):
-            raise SolverError("no assignment reaches every goal: D has no finite perfect "
-                              "matching")
-        entries = _entries(D, int(values[k]))
+        entries = _entries(D, t)
         phi = _matching(N, *entries)
         if phi is not None:
             break
-        if k == len(values) - 1:
-            k = len(values)
-            continue
-        bad, k, step = k, min(k + step, len(values) - 1), 2 * step
-    good = k
+        if t >= hi:
+            raise SolverError("no assignment reaches every goal: D has no finite perfect "
+                              "matching")
+        bad, t, step = t, min(t + step, hi), 2 * step
+    good = t
     r, c = entries
     d = D[r, c]
     while good - bad > 1:
         mid = (bad + good) // 2
-        keep = d <= values[mid]
+        keep = d <= mid
         found = _matching(N, r[keep], c[keep])
         if found is None:
             bad = mid
         else:
             good, phi, r, c, d = mid, found, r[keep], c[keep], d[keep]
-    return int(values[good]), phi, (r, c)
+    return int(good), phi, (r, c)
 
 
 def bottleneck(D: np.ndarray) -> int:
