@@ -7,19 +7,21 @@ from hypothesis import strategies as st
 
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import conflicting_pairs, solve_mdta
-from jaxmrta.check import reference_evaluation
 from jaxmrta.paths.graphs import Collision, canonical_path, distances_to, first_collision
 from jaxmrta.paths.modify import (
     TABLE_4_1,
+    WAIT_OPTIONS,
     PathContext,
     RobotState,
     apply_option,
     best_candidate,
     edge_before_or_on,
-    evaluate_options,
     modify_graphs,
+    score_options,
+    wait_before,
 )
 from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.testing import reference_evaluation
 
 
 def context(instance, semantics="vanish", evaluation=True):
@@ -75,7 +77,7 @@ def test_figure_b1_resolved_by_one_edge_removal():
     states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
     col = ctx.first_collision(states[0], states[1])
     assert col is not None
-    cands = evaluate_options(ctx, states[0], states[1], col)
+    cands = score_options(ctx, states[0], states[1], col)
     assert all(c.option.number != 1 for c in cands)  # option 1 keeps the collision
     best = best_candidate(cands)
     assert best.removes_edge
@@ -106,7 +108,7 @@ def test_option_without_path_is_infeasible():
     assert col == Collision(1, 1, None)
     for option in TABLE_4_1[2:]:  # every removal disconnects (3, 4) or is not needed (5, 6)
         assert apply_option(ctx, option, si, sk, col) is None
-    (only,) = evaluate_options(ctx, si, sk, col)
+    (only,) = score_options(ctx, si, sk, col)
     assert only.option.number == 2 and only.J == 0  # each robot takes the goal it stands on
 
 
@@ -119,7 +121,7 @@ def test_no_collision_means_only_keep_or_exchange():
     for i in range(inst.n_robots):
         for k in range(i + 1, inst.n_robots):
             if ctx.first_collision(s[i], s[k]) is None:
-                cands = evaluate_options(ctx, s[i], s[k], None)
+                cands = score_options(ctx, s[i], s[k], None)
                 assert {c.option.number for c in cands} <= {1, 2}
                 assert cands[0].option.number == 1 and cands[0].J == s[i].length + s[k].length
 
@@ -196,3 +198,19 @@ def test_distances_on_modified_graphs_match_the_oracle(seed):
         want = [UNREACHABLE if math.isinf(d) else int(d) for d in reference.dijkstra(kept, target)[0]]
         assert distances_to(R.neighbours, target, removed).tolist() == want
         assert distances_to(R.neighbours, target, removed, csr_arrays(R.neighbours)).tolist() == want
+
+
+def test_wait_option_and_loop():
+    assert wait_before((5, 6, 7), 2) == (5, 6, 6, 7)
+    assert wait_before((5, 6, 7), 3) is None and wait_before((5,), 1) is None
+    # A crossing: 3 -> 4 -> 5 and 1 -> 4 -> 7 meet on the centre 4 of a 3x3 grid at t = 1.
+    rm = grid(3, 3)
+    inst = make_instance(rm, [3, 1], [5, 7])
+    ctx = PathContext(rm.neighbours, [3, 1], [5, 7], None, "stay")
+    states = [ctx.state(0, 0), ctx.state(1, 1)]
+    assert first_collision(states[0].path, states[1].path, "stay") is not None
+    res = modify_graphs(ctx, states, options=TABLE_4_1 + WAIT_OPTIONS)
+    assert res.status == "ok" and res.stuck is None and res.iterations >= 1
+    out = res.states
+    assert first_collision(out[0].path, out[1].path, "stay") is None
+    del inst

@@ -57,9 +57,15 @@ def value(row: dict, measure: str):
         top, bottom = (row.get(k) for k in _RATIOS[measure])
         return None if top is None or not bottom else top / bottom
     if measure == "initial_collisions" and row.get("initial_collisions") is None \
-            and row.get("method") == "mdta" and row.get("status") != "error":
-        return row.get("collisions")  # plain MDTA: its plan is its initial assignment
+            and _assignment_only(row.get("method")) and row.get("status") != "error":
+        return row.get("collisions")  # an assignment alone: its plan is its initial assignment
     return row.get(measure)
+
+
+def _assignment_only(method) -> bool:
+    """Whether ``method`` is a registered assignment with nothing after it (MDTA, MCTA)."""
+    entry = METHODS.get(method)
+    return entry is not None and entry.planning == "none"
 
 
 def values(rows, measure: str) -> np.ndarray:
@@ -134,6 +140,9 @@ def mdta_collision_histogram(rows) -> dict[tuple, dict]:
                     "max": max(c), "mean": float(np.mean(c))}
     return out
 
+
+#: The method whose graph modification Figure 6.3(d) counts.
+FIG6_3_GM = "mdta+gm"
 
 #: The two methods whose median times Section 6.1 compares (MDTA+GM is the faster).
 TIME_CLAIM = ("mdta+gm", "mcta+gm")
