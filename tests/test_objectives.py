@@ -204,3 +204,22 @@ def test_cli_objective(tmp_path, capsys):
     assert "--objective is not an option of brute-force" in capsys.readouterr().err
     assert main(["solve", str(inst), "--method", "mdta", "--slack", "2"]) == 2
     assert "slack applies to the objective 'makespan' only" in capsys.readouterr().err
+
+
+def test_study_configs_take_the_objective_and_keep_default_hashes(tmp_path):
+    from jaxmrta.errors import ConfigError
+    from jaxmrta.study.config import load_config
+
+    base = ('name = "o"\ntrials = 1\nroadmaps = ["grid:4x4"]\nrobots = [3]\n'
+            'methods = ["mdta+gm"]\n')
+    paths = {}
+    for tag, extra in (("plain", ""),
+                       ("makespan", '[options."mdta+gm"]\nobjective = "makespan"\nslack = 1\n'),
+                       ("bad", '[options."mdta+gm"]\nobjective = "max"\n')):
+        paths[tag] = tmp_path / f"{tag}.toml"
+        paths[tag].write_text(base + extra)
+    with pytest.raises(ConfigError, match="unknown objective 'max': use one of sum, makespan"):
+        load_config(paths["bad"])
+    hashes = {t: {r.config_hash for g in load_config(paths[t]).groups() for r in g.runs}
+              for t in ("plain", "makespan")}
+    assert hashes["plain"] != hashes["makespan"]

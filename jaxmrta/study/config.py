@@ -44,7 +44,8 @@ import os
 import tomllib
 
 from ..assign.mcta import FORMULATIONS
-from ..errors import ConfigError, JaxmrtaError, SemanticsError, check_semantics
+from ..assign.objectives import check_objective
+from ..errors import ConfigError, JaxmrtaError, SemanticsError, SolverError, check_semantics
 from ..registry import METHODS
 from ..registry import is_decentralized as is_decentralized
 from ..roadmap import Roadmap
@@ -411,6 +412,11 @@ def _check_options(method: str, opts: dict, where: str) -> None:
                               f"{', '.join(sorted(accepted)) or 'none'})")
         if key == "formulation" and value not in FORMULATIONS:
             raise ConfigError(f"{at}: must be one of {', '.join(FORMULATIONS)}, got {value!r}")
+        if key in ("objective", "slack"):
+            try:
+                check_objective(opts.get("objective", "sum"), opts.get("slack"))
+            except SolverError as err:
+                raise ConfigError(f"{at}: {err}") from None
         if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f"{at}: must be finite, got {value!r}")
 
