@@ -167,10 +167,12 @@ def gm_method(name: str, initial: str):
         time_limit = options.get("time_limit")
         deadline = None if time_limit is None else t_start + time_limit
         allow_wait = bool(options.get("allow_wait"))
+        objective = _objective(options)[0]
         t0 = time.perf_counter()
         res = modify_graphs(ctx, states, initial_pairs=pairs,
                             options=TABLE_4_1 + WAIT_OPTIONS if allow_wait else TABLE_4_1,
-                            max_iterations=options.get("max_iterations"), deadline=deadline)
+                            max_iterations=options.get("max_iterations"), deadline=deadline,
+                            objective=objective)
         stats.update(gm_time=time.perf_counter() - t0, gm_iterations=res.iterations,
                      edge_removals=res.edge_removals, goal_exchanges=res.goal_exchanges)
         if allow_wait:
@@ -183,7 +185,7 @@ def gm_method(name: str, initial: str):
             stats["fallback"] = "none"
             if not planned.ok:  # the fallback retries what graph modification could not
                 phi, paths, planned = _fallback(instance, phi, paths, res.reason, semantics,
-                                                stats)
+                                                stats, objective)
         outcome = assignment_outcome(mcta, planned=True).then(planned)
         return make_plan(name, semantics, phi, paths, lower_bound=lower,
                          makespan_lower_bound=b, status=outcome.status, reason=outcome.reason,
@@ -192,9 +194,11 @@ def gm_method(name: str, initial: str):
     return run
 
 
-def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict):
-    """The complete fallback after graph modification stopped (``stuck`` says why): returns
-    ``(phi, paths, outcome)`` and records ``fallback`` (``"failed"`` when it failed),
+def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict,
+              objective: str = "sum"):
+    """The complete fallback after graph modification stopped (``stuck`` says why), keeping
+    ``objective``: returns ``(phi, paths, outcome)`` and records ``fallback`` (``"failed"``
+    when it failed),
     ``fallback_time``, ``stuck``."""
     from .paths.complete import neighbour_lists, plan_complete
     from .paths.graphs import distances_from_goals
@@ -203,7 +207,7 @@ def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict):
     gv = instance.goals.tolist()
     dist = distances_from_goals(instance.roadmap, gv)
     done = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(), gv, phi,
-                         dist, semantics, initial=paths)
+                         dist, semantics, initial=paths, objective=objective)
     if done.status != Status.OK:
         stats["fallback"] = "failed"
         return (done.phi, paths,
@@ -240,7 +244,8 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
     deadline = None if time_limit is None else t0 + time_limit
     done = plan_complete(neighbour_lists(instance.roadmap), starts, gv, phi, dist, semantics,
                          initial=initial, restarts=options.get("restarts", 8),
-                         lns_iterations=options.get("lns_iterations", 60), deadline=deadline)
+                         lns_iterations=options.get("lns_iterations", 60), deadline=deadline,
+                         objective=_objective(options)[0])
     ok = done.status == Status.OK
     stats = default_stats(assign_time=t1 - t0, initial_total_distance=total_distance(D, a.phi),
                           planner=done.how if ok else "failed",
