@@ -50,13 +50,13 @@ class Instance:
 
 def _vertex_ids(values, what: str, V: int) -> np.ndarray:
     """``values`` (any integer array-like: a list, a NumPy or JAX array) as int32 vertex ids;
-    ``what`` names one element ("robot" or "goal")."""
+    ``what`` names one element ("robot" or "goal").  A boolean is not a vertex id."""
     if isinstance(values, str | bytes | dict) or not hasattr(values, "__len__"):
         raise InstanceError(f"{what}s must be a list of vertex ids")
     arr = np.asarray(values)
     if arr.ndim != 1:
         raise InstanceError(f"{what}s must be a flat list of vertex ids, got shape {list(arr.shape)}")
-    if arr.dtype.kind not in "iu":
+    if arr.dtype.kind not in "iu" or isinstance(values, list | tuple):
         for n, v in enumerate(values):
             if isinstance(v, bool) or not isinstance(v, int | np.integer):
                 raise InstanceError(f"{what} {n} is not an integer vertex id: {v!r}")

@@ -61,7 +61,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import centralized
+from . import centralized, limits
 from .assign.objectives import check_objective
 from .errors import SolverError, check_semantics
 from .instance import Instance
@@ -84,9 +84,14 @@ KINDS: tuple[str, ...] = ("centralized", "decentralized")
 #: or space-time planning with waits (:mod:`jaxmrta.paths.complete`).
 PLANNING: tuple[str, ...] = ("none", "gm", "st")
 
+#: Seconds a method still gets under ``time_limit`` when computing the evaluation used it up:
+#: enough for MCTA to return its best incumbent or for graph modification to stop cleanly.
+MIN_TIME_LEFT: float = 0.05
+
 #: Bytes of the dense conflict graph ``A`` (``N^4`` booleans) above which a method that needs
-#: it is refused instead of computed: 2 GB, reached at ``N = 212`` robots.
-CONFLICT_GRAPH_BUDGET: int = 2 * 10**9
+#: it is refused instead of computed (:func:`jaxmrta.limits.check_conflict_graph`, the one
+#: check of every path that builds ``A``).
+CONFLICT_GRAPH_BUDGET: int = limits.CONFLICT_GRAPH_BUDGET
 
 
 @dataclasses.dataclass(frozen=True)
@@ -246,13 +251,19 @@ def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
     :class:`~jaxmrta.paths.graphs.GoalTables`), checked against the instance: ``D`` of
     ``N x N``, the robots' starts, and the conflict graph when the method needs it."""
     N = instance.n_robots
-    D = np.asarray(evaluation.D)
+    try:
+        D = np.asarray(evaluation.D)
+        starts, full = np.asarray(evaluation.starts), evaluation.has_conflict_graph
+    except AttributeError:
+        raise SolverError("evaluation must be a TrajectorySource of this instance (an "
+                          "Evaluation or GoalTables), got "
+                          f"{type(evaluation).__name__}") from None
     if D.shape != (N, N):
         raise SolverError(f"evaluation D {list(D.shape)} does not fit an instance of {N} robots "
                           "(pass one deployment, not a batch)")
-    if needs == "conflicts" and not evaluation.has_conflict_graph:
+    if needs == "conflicts" and not full:
         raise SolverError("this method needs the conflict graph: the evaluation has no A")
-    if not np.array_equal(np.asarray(evaluation.starts), instance.starts):
+    if not np.array_equal(starts, instance.starts):
         raise SolverError("evaluation does not belong to this instance: its paths start elsewhere")
     return evaluation
 
@@ -266,13 +277,7 @@ def _compute(instance: Instance, method: str, needs: str,
         return None
     if needs == "trajectories":
         return goal_tables(instance.roadmap, instance.starts, instance.goals)
-    N = instance.n_robots
-    if N ** 4 > CONFLICT_GRAPH_BUDGET:
-        raise SolverError(
-            f"{method} needs the conflict graph A: N^4 = {N ** 4:,} bytes "
-            f"({N ** 4 / 1e9:.1f} GB) for N = {N}, above the budget of "
-            f"{CONFLICT_GRAPH_BUDGET / 1e9:g} GB; use mdta+gm, mdta+st or mdta"
-        )
+    limits.check_conflict_graph(instance.n_robots, needed_by=method)
     from .kernels import evaluate
 
     return evaluate(instance.roadmap, instance.starts, instance.goals, semantics).to_numpy()
@@ -287,7 +292,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       instance: the :class:`~jaxmrta.instance.Instance`.
       method: a name in :data:`METHODS`.
       semantics: ``"vanish"`` (Algorithm 1 as written) or ``"stay"``.
-      time_limit: seconds (MCTA's integer program and graph modification); ``None``: none.
+      time_limit: seconds for the whole call (MCTA's integer program and graph modification
+        get what computing the evaluation left, at least :data:`MIN_TIME_LEFT`); ``None``:
+        none.
       evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
         :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
@@ -329,8 +336,10 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         accepted = ", ".join(sorted(accepted)) or "none"
         raise SolverError(f"method {method!r} does not take option(s) {', '.join(unknown)} "
                           f"(accepted: {accepted})")
-    if time_limit is not None and not time_limit > 0:
-        raise SolverError(f"time_limit must be positive, got {time_limit!r}")
+    if time_limit is not None and (isinstance(time_limit, bool)
+                                   or not isinstance(time_limit, int | float | np.number)
+                                   or not 0 < time_limit < float("inf")):
+        raise SolverError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
     extra = {}
@@ -338,6 +347,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         t0 = time.perf_counter()
         evaluation = _compute(instance, f"method {method!r}", needs, semantics)
         extra["evaluation_time"] = time.perf_counter() - t0
+        if time_limit is not None:  # the limit bounds the whole call, evaluation included
+            opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
     else:
         evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()

@@ -228,6 +228,6 @@ def test_mdta_conflicts_counts_the_conflict_graph_and_keeps_the_budget(monkeypat
             phi = summary["mdta_assignment"]
             assert summary["mdta_colliding_pairs"] == [list(p) for p in conflicting_pairs(A, phi)]
             assert paths == [list(ev.path(i, j)) for i, j in enumerate(phi)]
-    monkeypatch.setattr(importlib.import_module("jaxmrta.registry"), "CONFLICT_GRAPH_BUDGET", 10)
+    monkeypatch.setattr(importlib.import_module("jaxmrta.limits"), "CONFLICT_GRAPH_BUDGET", 10)
     with pytest.raises(SolverError, match="the conflict summary needs the conflict graph A"):
         mdta_conflicts(tiny_instance(0))
