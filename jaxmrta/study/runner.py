@@ -288,6 +288,22 @@ def _take_over(config, store, result, owner):
         time.sleep(CLAIM_POLL)
 
 
+def _rows_of(fut, task, isolated: bool, pool) -> tuple[list | None, bool]:
+    """The rows of a finished trial and whether its worker died.  A trial whose worker died
+    while others ran beside it gives ``None`` (it is re-run alone); run alone, it gives an
+    error row, as does a trial that raised."""
+    try:
+        return fut.result(), False
+    except KeyboardInterrupt:
+        raise
+    except BaseException as err:  # noqa: BLE001
+        if not pool.died(err):
+            return error_rows(task, one_line(err)), False
+        if not isolated:
+            return None, True
+        return error_rows(task, "worker process died while running this trial"), True
+
+
 def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
     from tqdm import tqdm
 
@@ -345,19 +361,11 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                 continue
             for fut in pool.wait_any(inflight):
                 task, isolated = inflight.pop(fut)
-                try:
-                    rows = fut.result()
-                except BaseException as err:  # noqa: BLE001
-                    if isinstance(err, KeyboardInterrupt):
-                        raise
-                    if pool.died(err):
-                        broken = True
-                        if not isolated:
-                            suspects.append(task)
-                            continue
-                        rows = error_rows(task, "worker process died while running this trial")
-                    else:
-                        rows = error_rows(task, one_line(err))
+                rows, died = _rows_of(fut, task, isolated, pool)
+                broken = broken or died
+                if rows is None:
+                    suspects.append(task)
+                    continue
                 result.rows_written += store.write(rows)
                 result.errors += sum(r.get("status") == "error" for r in rows)
                 bar.update(1)
