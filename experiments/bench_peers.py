@@ -29,17 +29,17 @@ memory cap (killed past either):
   with the timeout as its time limit.
 
 Columns: ``status``; ``valid`` (``jaxmrta check`` under "stay": the plan's own figures, every
-robot at its assigned goal, collision-free; for tswap's unlabelled output the assignment is read
-from the final cells); ``SoC/LB`` (sum over robots of the arrival time, the last step off the
-final cell plus one, over ``LB`` the least total distance of any assignment,
+robot at its assigned goal, collision-free; for tswap's unlabelled output the assignment is
+read from the final cells); ``SoC/LB`` (sum over robots of the arrival time, the last step off
+the final cell plus one, over ``LB`` the least total distance of any assignment,
 ``scipy.optimize.linear_sum_assignment``); ``mk/b`` (makespan over ``b``, the least possible
-longest distance of any assignment: binary search over the distance values with
-``scipy.sparse.csgraph.maximum_bipartite_matching``; no plan can finish earlier); ``solver s``
+longest distance of any assignment, :func:`bounds`; no plan can finish earlier); ``solver s``
 (the tool's own figure: tswap's ``comp_time``, jaxmrta's ``wall_time`` plus
 ``evaluation_time``, LaCAM's call; map reading and process start excluded); ``process s``
-(the whole command); ``peak GB`` (the child's peak resident set, ``wait4``); ``/TSWAP`` (solver
-time over TSWAP default's).  Distances and bounds come from this script's own reading of the
-``.map`` and breadth-first search (``scipy.sparse.csgraph.shortest_path``), not from jaxmrta.
+(the whole command); ``peak GB`` (the child's peak resident set, :func:`watched`); ``/TSWAP``
+(solver time over TSWAP default's).  Distances and bounds come from this script's own reading
+of the ``.map`` and breadth-first search (``scipy.sparse.csgraph.shortest_path``), not from
+jaxmrta, and are kept in ``experiments/peers/build/bounds/`` (minutes at 10,000 robots).
 
 ``--report`` prints the markdown table of saved cases and, for ``mdta+gm/makespan``, the
 targets: ``SoC/LB <= 1.05``, ``makespan <= max(b + 2, 1.10 b)``, solver time ``<=`` TSWAP
@@ -66,6 +66,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 MAP_DIRS = (os.path.join(HERE, "maps"), os.path.join(HERE, "..", "..", "shared", "maps"),
             os.path.join(HERE, "..", "shared", "maps"), "/work/shared/maps")
 TSWAP_APP = os.path.join(HERE, "peers", "build", "tswap-app")
+BOUNDS_CACHE = os.path.join(HERE, "peers", "build", "bounds")
 TSWAP_RUNS = {"tswap": ["-s", "TSWAP"], "tswap-m5": ["-s", "TSWAP", "-m", "5"],
               "flownetwork": ["-s", "FlowNetwork", "-l"]}
 OURS = {"mdta+gm": [], "mdta+gm/makespan": ["--objective", "makespan"]}
@@ -176,21 +177,66 @@ def distances(graph, starts, goals) -> np.ndarray:
 
 def bounds(D: np.ndarray):
     """``(LB, b, phi)``: the least total distance of an assignment (and that assignment) and
-    the least possible longest distance ``b`` (binary search with a maximum matching)."""
+    the least possible longest distance ``b``: the least distance value ``t`` at which the
+    bipartite graph ``D <= t`` has a perfect matching (a maximum flow of ``N``, Dinic's
+    ``scipy.sparse.csgraph.maximum_flow``: scipy's Hopcroft-Karp takes seconds on these
+    structured graphs where this takes milliseconds), searched upwards from the largest of the
+    row and column minima (a bound below ``b``) with doubling steps, then by bisection, so that
+    most matchings run on sparse graphs."""
     from scipy.optimize import linear_sum_assignment
     from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import maximum_bipartite_matching
+    from scipy.sparse.csgraph import maximum_flow
 
     rows, phi = linear_sum_assignment(D)
     lb = int(D[rows, phi].sum())
     values = np.unique(D)
+    N = len(D)
+    source, sink = 2 * N, 2 * N + 1
+
+    def perfect(k: int) -> bool:
+        i, j = np.nonzero(D <= values[k])
+        u = np.r_[np.full(N, source), i, N + np.arange(N)]
+        v = np.r_[np.arange(N), N + j, np.full(N, sink)]
+        net = csr_matrix((np.ones(len(u), np.int32), (u, v)), shape=(2 * N + 2, 2 * N + 2))
+        return maximum_flow(net, source, sink, method="dinic").flow_value == N
+
     lo = int(np.searchsorted(values, max(D.min(axis=1).max(), D.min(axis=0).max())))
-    hi = int(np.searchsorted(values, D[rows, phi].max()))
+    hi = int(np.searchsorted(values, D[rows, phi].max()))  # perfect: the sum's assignment
+    step = 1
+    while lo < hi and not perfect(lo):
+        lo, top = lo + 1, min(lo + step, hi)
+        if perfect(top):
+            hi = top
+            break
+        lo, step = top + 1, 2 * step
     while lo < hi:
         mid = (lo + hi) // 2
-        match = maximum_bipartite_matching(csr_matrix(D <= values[mid]), perm_type="column")
-        lo, hi = (lo, mid) if (match >= 0).all() else (mid + 1, hi)
+        lo, hi = (lo, mid) if perfect(mid) else (mid + 1, hi)
     return lb, int(values[lo]), phi.tolist()
+
+
+def cached_bounds(map_path: str, graph, starts, goals):
+    """:func:`bounds` of :func:`distances`, kept in ``experiments/peers/build/bounds/`` under
+    a hash of the map file and the agents' cells (minutes at 10,000 robots)."""
+    import hashlib
+
+    with open(map_path, "rb") as f:
+        key = hashlib.sha256(f.read() + np.asarray(starts, np.int64).tobytes()
+                             + np.asarray(goals, np.int64).tobytes()).hexdigest()[:20]
+    path = os.path.join(BOUNDS_CACHE, f"{key}.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            got = json.load(f)
+        return got["LB"], got["b"], got["phi"], got["lengths"], got["seconds"], True
+    t0 = time.perf_counter()
+    D = distances(graph, starts, goals)
+    lb, b, phi = bounds(D)
+    lengths = np.diag(D).tolist()
+    seconds = time.perf_counter() - t0
+    os.makedirs(BOUNDS_CACHE, exist_ok=True)
+    with open(path, "w") as f:
+        json.dump({"LB": lb, "b": b, "phi": phi, "lengths": lengths, "seconds": seconds}, f)
+    return lb, b, phi, lengths, seconds, False
 
 
 # ---------------------------------------------------------------------------------------------
@@ -362,16 +408,12 @@ def make_case(a, tmp: str) -> dict:
     else:
         scen = os.path.join(tmp, "instance.scen")
         starts, goals = random_cells(graph, a.robots, a.seed)
-    t0 = time.perf_counter()
-    D = distances(graph, starts, goals)
-    lb, b, phi = bounds(D)
-    bound_s = time.perf_counter() - t0
+    lb, b, phi, lengths, bound_s, cached = cached_bounds(map_path, graph, starts, goals)
     if not a.scen:
-        write_scen(scen, map_path, free, cells, starts, goals, np.diag(D).tolist())
-    del D
+        write_scen(scen, map_path, free, cells, starts, goals, lengths)
     case = {"map": map_path, "name": os.path.basename(map_path)[:-4], "N": a.robots,
             "seed": None if a.scen else a.seed, "scen": scen, "V": int(graph.shape[0]),
-            "LB": lb, "b": b, "phi": phi, "bound_s": bound_s, "dir": tmp,
+            "LB": lb, "b": b, "phi": phi, "bound_s": bound_s, "bound_cached": cached, "dir": tmp,
             "instance": os.path.join(tmp, "instance.json"),
             "tswap": os.path.join(tmp, "instance-tswap.txt")}
     write_tswap_instance(case["tswap"], map_path, cells, starts, goals, a.timeout)
@@ -482,7 +524,8 @@ def main() -> None:
     case = make_case(a, tmp)
     origin = a.scen if a.scen else f"seed {a.seed}"
     print(f"# {case['name']} N = {case['N']} ({origin}); "
-          f"V = {case['V']}, LB = {case['LB']}, b = {case['b']} ({case['bound_s']:.1f} s); "
+          f"V = {case['V']}, LB = {case['LB']}, b = {case['b']} ({case['bound_s']:.1f} s"
+          f"{', cached' if case['bound_cached'] else ''}); "
           f"{platform.node()}, {os.cpu_count()} cores, load {load}; files in {tmp}", flush=True)
     rows = []
     for m in a.methods:
