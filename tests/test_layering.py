@@ -1,4 +1,5 @@
-"""The direction of imports (STYLE.md): kernels import no scipy, highspy or matplotlib;
+"""The direction of imports (roadmap -> kernels -> host arrays -> CPU solvers -> plans ->
+statistics, the README's Layout): kernels import no scipy, highspy or matplotlib;
 the CPU solvers (assign/, paths/, decentral/) import no jax.  Checked on the source, statically, so
 that the package's own __init__ re-exports do not hide a violation."""
 
@@ -45,7 +46,7 @@ def test_layering(pattern, forbidden):
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
 JAX_FREE = ["constants.py", "errors.py", "status.py", "io.py", "roadmap.py", "instance.py",
             "plan.py", "check.py", "formats.py", "scenario.py", "specs.py", "centralized.py",
-            "solve.py", "paths/**/*.py", "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
+            "registry.py", "source.py", "paths/**/*.py", "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
 
 def module_name(path: pathlib.Path) -> str:
