@@ -3,9 +3,10 @@ Kei18/tswap's TSWAP (default and ``-m 5``) and makespan-optimal FlowNetwork, and
 LaCAM, every plan checked by ``jaxmrta check``.
 
     .venv/bin/python experiments/bench_peers.py --map warehouse-10-20-10-2-1 --robots 1000
-        [--seed 0 | --scen FILE] [--timeout 120] [--cap-gb 4] [--methods M ...]
-        [--tswap BIN] [--out case.json]
+        [--seed 0 | --scen FILE] [--timeout 120] [--lacam-timeout 60] [--cap-gb 4]
+        [--methods M ...] [--tswap BIN] [--out case.json]
     .venv/bin/python experiments/bench_peers.py --report case1.json case2.json ...
+    .venv/bin/python experiments/bench_peers.py --targets DIR [--timeout 300]  # TARGET_CASES
 
 ``--map``: a name in ``experiments/maps`` or ``../shared/maps`` (or a path to a ``.map``).
 The instance: ``--robots`` distinct random starts and distinct random goals in the largest
@@ -26,7 +27,7 @@ memory cap (killed past either):
   --allow-wait`` with the default objective (sum, eq. B.1) and with ``--objective makespan``
   (rows say "no --objective" on a CLI without it).
 * ``lacam``: pymapf's LaCAM (``pip install -e .[bench]``) given the Hungarian assignment below,
-  with the timeout as its time limit.
+  with ``--lacam-timeout`` as its time limit.
 
 Columns: ``status``; ``valid`` (``jaxmrta check`` under "stay": the plan's own figures, every
 robot at its assigned goal, collision-free; for tswap's unlabelled output the assignment is
@@ -43,7 +44,9 @@ jaxmrta, and are kept in ``experiments/peers/build/bounds/`` (minutes at 10,000 
 
 ``--report`` prints the markdown table of saved cases and, for ``mdta+gm/makespan``, the
 targets: ``SoC/LB <= 1.05``, ``makespan <= max(b + 2, 1.10 b)``, solver time ``<=`` TSWAP
-default's (at least 2 s allowed), peak ``<= 3 GB``.
+default's (at least 2 s allowed; when TSWAP default was killed past the timeout, the time it
+ran), peak ``<= 3 GB``.  ``--targets DIR`` runs the cases of ``TARGET_CASES`` one at a time
+into ``DIR`` (a case already there is kept) and prints that report.
 """
 
 from __future__ import annotations
@@ -347,9 +350,9 @@ def run_lacam(case: dict, a) -> dict:
     spec = os.path.join(case["dir"], "lacam-spec.json")
     with open(spec, "w") as f:
         json.dump({"map": case["map"], "scen": case["scen"], "N": case["N"], "phi": case["phi"],
-                   "time_limit": a.timeout, "out": out}, f)
+                   "time_limit": a.lacam_timeout, "out": out}, f)
     rc, stdout, err, wall, peak, why = watched([sys.executable, __file__, "--lacam-child", spec],
-                                               a.timeout + 60, a.cap_gb)
+                                               a.lacam_timeout + 60, a.cap_gb)
     row = {"process_s": wall, "peak_gb": peak, "plan": out}
     if why or rc != 0:
         return {**row, "status": why or f"exit {rc}: {err.strip()[-80:]}"}
@@ -438,6 +441,10 @@ def _f(x, fmt: str) -> str:
     return "-" if x is None else fmt % x
 
 
+def _gb(x) -> str:
+    return "-" if x is None else "<0.01" if x < 0.005 else f"{x:.2f}"
+
+
 def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
     base = next((r.get("solver_s") for r in rows if r["method"] == "tswap"
                  and r.get("valid")), None)
@@ -451,7 +458,7 @@ def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
         lines.append([r["method"], r["status"], valid, _f(r.get("soc"), "%d"),
                       _f(r.get("soc_lb"), "%.3f"), _f(r.get("makespan"), "%d"),
                       _f(r.get("mk_b"), "%.2f"), _f(r.get("solver_s"), "%.3f"),
-                      _f(r.get("process_s"), "%.1f"), _f(r.get("peak_gb"), "%.2f"),
+                      _f(r.get("process_s"), "%.1f"), _gb(r.get("peak_gb")),
                       _f(ratio, "%.2g")])
     if markdown:
         return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -461,22 +468,38 @@ def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
                      for x in [head, *lines])
 
 
+def _time_budget(rows: list[dict]):
+    """``(budget s or None, note)``: TSWAP default's solver time (at least the floor); when it
+    was killed past the timeout, the time it had run (a bound below its time)."""
+    ts = next((q for q in rows if q["method"] == "tswap"), None)
+    if ts is None or ts["status"].startswith("not built"):
+        return None, "TSWAP default not run"
+    if ts.get("valid") and ts.get("solver_s") is not None:
+        return max(ts["solver_s"], TIME_FLOOR), ""
+    if "killed after" in ts["status"]:
+        return max(ts["process_s"], TIME_FLOOR), f" (TSWAP default: {ts['status']})"
+    return None, f"TSWAP default: {ts['status']}"
+
+
 def targets(case: dict, rows: list[dict]) -> str:
     """One markdown line: ``mdta+gm/makespan`` against the targets (module docstring)."""
     r = next((q for q in rows if q["method"] == "mdta+gm/makespan"), None)
+    head = f"* {case['name']} N = {case['N']}: "
     if r is None or r.get("soc") is None:
-        return f"* {case['name']} N = {case['N']}: mdta+gm/makespan {r and r['status']}: no plan"
-    ts = next((q for q in rows if q["method"] == "tswap"), {})
-    budget = max(ts.get("solver_s") or 0.0, TIME_FLOOR)
+        return head + f"mdta+gm/makespan {r['status'] if r else 'not run'}: no plan"
+    budget, note = _time_budget(rows)
     mk_max = max(case["b"] + MK_SLACK, MK_FACTOR * case["b"])
     tests = [(r.get("valid") is True, "valid"),
              (r["soc_lb"] <= SOC_TARGET, f"SoC/LB {r['soc_lb']:.3f} <= {SOC_TARGET}"),
              (r["makespan"] <= mk_max, f"makespan {r['makespan']} <= {mk_max:g}"),
-             (r["solver_s"] <= budget, f"{r['solver_s']:.2f} s <= {budget:.2f} s"),
+             (None if budget is None else r["solver_s"] <= budget,
+              f"{r['solver_s']:.2f} s <= " + (f"{budget:.2f} s{note}" if budget is not None
+                                              else f"? ({note})")),
              (r["peak_gb"] <= GB_TARGET, f"{r['peak_gb']:.2f} GB <= {GB_TARGET:g} GB")]
-    met = all(ok for ok, _ in tests)
-    return (f"* {case['name']} N = {case['N']}: {'all met' if met else 'NOT all met'}: "
-            + "; ".join(f"{t} {'yes' if ok else 'NO'}" for ok, t in tests))
+    verdict = ("all met" if all(ok for ok, _ in tests) else
+               "not all met" if any(ok is False for ok, _ in tests) else "met where measured")
+    mark = {True: "yes", False: "NO", None: "undetermined"}
+    return head + verdict + ": " + "; ".join(f"{t} {mark[ok]}" for ok, t in tests)
 
 
 def report(paths: list[str]) -> str:
@@ -497,35 +520,24 @@ def report(paths: list[str]) -> str:
     return "\n".join(out)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--map")
-    ap.add_argument("--robots", type=int)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--scen", help="take the first --robots agents of this scenario")
-    ap.add_argument("--timeout", type=float, default=120.0, help="seconds per method")
-    ap.add_argument("--cap-gb", type=float, default=4.0, help="resident memory cap per method")
-    ap.add_argument("--methods", nargs="*", default=list(METHODS), choices=METHODS)
-    ap.add_argument("--tswap", default=TSWAP_APP, help="tswap's app (default: %(default)s)")
-    ap.add_argument("--jaxmrta", default=shutil.which("jaxmrta", path=os.path.dirname(
-        sys.executable)) or "jaxmrta", help="the jaxmrta command (default: %(default)s)")
-    ap.add_argument("--out", help="write the case and its rows as JSON")
-    ap.add_argument("--report", nargs="*", help="print the markdown of saved --out files")
-    ap.add_argument("--lacam-child", help=argparse.SUPPRESS)
-    a = ap.parse_args()
-    if a.lacam_child:
-        return lacam_child(a.lacam_child)
-    if a.report:
-        return print(report(a.report))
-    if not a.map or not a.robots:
-        ap.error("--map and --robots are required")
+#: The targets' cases (``--targets``): map, N, scenario (``None``: random, seed 0), memory cap.
+TARGET_CASES = (
+    ("room-32-32-4", 100, None, 4), ("random-32-32-10", 400, None, 4),
+    ("maze-32-32-2", 100, None, 4), ("empty-32-32", 400, None, 4),
+    ("random-64-64-10", 1000, None, 4), ("warehouse-10-20-10-2-1", 1000, None, 4),
+    ("den520d", 2000, None, 4),
+    ("warehouse-20-40-10-2-2", 10000, "warehouse-20-40-10-2-2-10000agents-1.scen", 10),
+)
+
+
+def run_case(a) -> dict:
+    """One instance, every method of ``a.methods``: prints the table, returns the record."""
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     tmp = tempfile.mkdtemp(prefix="bench_peers-")
     case = make_case(a, tmp)
     origin = a.scen if a.scen else f"seed {a.seed}"
-    print(f"# {case['name']} N = {case['N']} ({origin}); "
-          f"V = {case['V']}, LB = {case['LB']}, b = {case['b']} ({case['bound_s']:.1f} s"
-          f"{', cached' if case['bound_cached'] else ''}); "
+    print(f"# {case['name']} N = {case['N']} ({origin}); V = {case['V']}, LB = {case['LB']}, "
+          f"b = {case['b']} ({case['bound_s']:.1f} s{', cached' if case['bound_cached'] else ''}); "
           f"{platform.node()}, {os.cpu_count()} cores, load {load}; files in {tmp}", flush=True)
     rows = []
     for m in a.methods:
@@ -538,13 +550,60 @@ def main() -> None:
             row["status"] += f" (states b = {row['stated_b']}, not {case['b']})"
         rows.append(row)
         print(f"#   {m}: {row['status']}", flush=True)
-    print(table(case, rows))
+    print(table(case, rows), flush=True)
     load_after = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return {"case": {k: v for k, v in case.items() if k not in ("phi", "solve_help")},
+            "rows": rows, "load": f"{load} -> {load_after}",
+            "machine": f"{platform.node()}, {os.cpu_count()} cores",
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+
+
+def run_targets(a) -> None:
+    """Every case of :data:`TARGET_CASES`, one at a time, each saved as ``DIR/MAP-N.json``
+    (a case already saved there is not run again), then the report of all."""
+    os.makedirs(a.targets, exist_ok=True)
+    saved = []
+    for name, n, scen, cap in TARGET_CASES:
+        path = os.path.join(a.targets, f"{name}-{n}.json")
+        if not os.path.exists(path):
+            a.map, a.robots, a.seed, a.cap_gb = name, n, 0, cap
+            a.scen = os.path.join(HERE, "maps", scen) if scen else None
+            with open(path, "w") as f:
+                json.dump(run_case(a), f, indent=1)
+        saved.append(path)
+    print(report(saved))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--map")
+    ap.add_argument("--robots", type=int)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scen", help="take the first --robots agents of this scenario")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds per method")
+    ap.add_argument("--lacam-timeout", type=float, default=60.0, help="LaCAM's time limit")
+    ap.add_argument("--cap-gb", type=float, default=4.0, help="resident memory cap per method")
+    ap.add_argument("--methods", nargs="*", default=list(METHODS), choices=METHODS)
+    ap.add_argument("--tswap", default=TSWAP_APP, help="tswap's app (default: %(default)s)")
+    ap.add_argument("--jaxmrta", default=shutil.which("jaxmrta", path=os.path.dirname(
+        sys.executable)) or "jaxmrta", help="the jaxmrta command (default: %(default)s)")
+    ap.add_argument("--out", help="write the case and its rows as JSON")
+    ap.add_argument("--report", nargs="*", help="print the markdown of saved --out files")
+    ap.add_argument("--targets", metavar="DIR", help="run the targets' cases into DIR")
+    ap.add_argument("--lacam-child", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.lacam_child:
+        return lacam_child(a.lacam_child)
+    if a.report:
+        return print(report(a.report))
+    if a.targets:
+        return run_targets(a)
+    if not a.map or not a.robots:
+        ap.error("--map and --robots are required (or --report, --targets)")
+    record = run_case(a)
     if a.out:
         with open(a.out, "w") as f:
-            json.dump({"case": {k: v for k, v in case.items() if k not in ("phi", "solve_help")},
-                       "rows": rows, "load": f"{load} -> {load_after}",
-                       "machine": f"{platform.node()}, {os.cpu_count()} cores"}, f, indent=1)
+            json.dump(record, f, indent=1)
 
 
 if __name__ == "__main__":
