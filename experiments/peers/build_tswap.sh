@@ -40,7 +40,8 @@ if is_bare "$SNAP"; then
     TSWAP_REV="$(git -C "$SNAP" rev-parse HEAD)"
     PINNED="$(git -C "$SNAP" rev-parse HEAD:third_party/grid-pathfinding)"
     rm -rf "$BUILD/tswap-src" && mkdir -p "$BUILD/tswap-src"
-    git -C "$SNAP" archive HEAD app.cpp unlabeled_mapf | tar -x -C "$BUILD/tswap-src"
+    # (git names blobs missing from a partial snapshot, e.g. instances.zip; those are not needed)
+    git -C "$SNAP" archive HEAD app.cpp unlabeled_mapf 2>/dev/null | tar -x -C "$BUILD/tswap-src"
     TSWAP="$BUILD/tswap-src"
 else
     TSWAP="$SNAP"
@@ -51,7 +52,8 @@ fi
     || { echo "build_tswap: $1 is not a Kei18/tswap snapshot (no app.cpp, unlabeled_mapf/src)" >&2; exit 2; }
 
 # --- grid-pathfinding at the pinned commit
-GP_ARG="${2:-$TSWAP/third_party/grid-pathfinding}"
+GP_ARG="${2:-}"
+GP_ARG="${GP_ARG:-$TSWAP/third_party/grid-pathfinding}"
 [[ -d "$GP_ARG" ]] || { echo "build_tswap: no grid-pathfinding at $GP_ARG (clone tswap with --recursive, or give its path)" >&2; exit 2; }
 GP_ARG="$(cd "$GP_ARG" && pwd)"
 if is_bare "$GP_ARG"; then
