@@ -358,7 +358,7 @@ def run_lacam(case: dict, a) -> dict:
         return {**row, "status": why or f"exit {rc}: {err.strip()[-80:]}"}
     res = json.loads(stdout.strip().splitlines()[-1])
     if not os.path.exists(out):
-        return {**row, "status": "no solution", "solver_s": res["solver_s"]}
+        return {**row, "status": f"no solution in {a.lacam_timeout:g} s", "solver_s": res["solver_s"]}
     with open(out) as f:
         paths = json.load(f)["paths"]
     return {**row, "status": "ok", "solver_s": res["solver_s"], "arrivals": arrivals(paths)}
@@ -370,12 +370,12 @@ def lacam_child(spec_path: str) -> None:
     from bench_scale import _pymapf_plan
 
     from jaxmrta import read_scenario
-    from jaxmrta.roadmap import from_movingai
+    from jaxmrta.roadmap import from_movingai, read_movingai
 
     with open(spec_path) as f:
         spec = json.load(f)
     roadmap = from_movingai(spec["map"])
-    starts, goals = read_scenario(spec["scen"], roadmap, spec["N"])
+    starts, goals = read_scenario(spec["scen"], read_movingai(spec["map"]), spec["N"])
     t0 = time.perf_counter()
     paths = _pymapf_plan(roadmap, starts.tolist(), goals.tolist(), spec["phi"], "lacam",
                          spec["time_limit"])
@@ -455,7 +455,7 @@ def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
         ratio = (r["solver_s"] / base if base and r.get("solver_s") is not None else None)
         valid = "-" if r.get("valid") is None else ("yes" if r["valid"] else
                                                      f"NO: {r.get('problem', '')}")
-        lines.append([r["method"], r["status"], valid, _f(r.get("soc"), "%d"),
+        lines.append([r["method"], r["status"][:60], valid[:60], _f(r.get("soc"), "%d"),
                       _f(r.get("soc_lb"), "%.3f"), _f(r.get("makespan"), "%d"),
                       _f(r.get("mk_b"), "%.2f"), _f(r.get("solver_s"), "%.3f"),
                       _f(r.get("process_s"), "%.1f"), _gb(r.get("peak_gb")),
