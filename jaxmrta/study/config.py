@@ -44,7 +44,9 @@ import os
 import tomllib
 
 from ..assign.mcta import FORMULATIONS
-from ..errors import ConfigError, JaxmrtaError, SemanticsError, check_semantics
+from ..assign.objectives import check_objective
+from ..errors import ConfigError, JaxmrtaError, SemanticsError, SolverError, check_semantics
+from ..limits import MAX_PLACEMENTS, MAX_TRIALS, SEED_RANGE, check_int
 from ..registry import METHODS
 from ..registry import is_decentralized as is_decentralized
 from ..roadmap import Roadmap
@@ -144,9 +146,8 @@ class StudyConfig:
             return self.connect_rcom
         return min(self.rcom) if self.decentralized else None
 
-    def with_trials(self, trials: int) -> StudyConfig:
-        if trials < 1:
-            raise ConfigError(f"trials must be a positive integer, got {trials}")
+    def with_trials(self, trials: int, what: str = "trials") -> StudyConfig:
+        check_trials(trials, self.robots, what)
         return dataclasses.replace(self, trials=trials)
 
     def roadmap(self, spec: str) -> Roadmap:
@@ -196,6 +197,18 @@ def _roadmap(spec: str) -> Roadmap:
     return _ROADMAPS[spec]
 
 
+def check_trials(trials, robots, what: str = "'trials'") -> int:
+    """``trials`` when it is an integer from 1 to :data:`~jaxmrta.limits.MAX_TRIALS` whose
+    product with the largest N stays within :data:`~jaxmrta.limits.MAX_PLACEMENTS` (every
+    trial's deployment is drawn at once); :class:`ConfigError` otherwise."""
+    check_int(trials, what, 1, MAX_TRIALS, ConfigError)
+    if trials * max(robots, default=1) > MAX_PLACEMENTS:
+        raise ConfigError(f"{what} = {trials:,} with N = {max(robots)} draws "
+                          f"{trials * max(robots):,} robot placements per group, above the "
+                          f"limit of {MAX_PLACEMENTS:,}: run fewer trials")
+    return trials
+
+
 def _list(data, key, kind, where):
     value = data[key]
     if isinstance(value, kind) and not isinstance(value, bool):
@@ -216,17 +229,15 @@ def _kind_name(kind) -> str:
     return "numbers"
 
 
-def _integer(key: str, default, low: int = 0):
-    """A validator of an integer key ``>= low`` (``default`` when absent; a ``None`` default
-    stays ``None``)."""
+def _integer(key: str, default, low: int = 0, high: int = SEED_RANGE[1]):
+    """A validator of an integer key in ``[low, high]`` (:func:`jaxmrta.limits.check_int`;
+    ``default`` when absent; a ``None`` default stays ``None``)."""
 
     def check(data, where, got):
         value = data.get(key, default)
         if value is None and default is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"{where}: {key!r} must be an integer >= {low}, got {value!r}")
-        return value
+        return check_int(value, f"{where}: {key!r}", low, high, ConfigError)
 
     return check
 
@@ -284,6 +295,7 @@ def _robots(data, where, got) -> tuple[int, ...]:
         raise ConfigError(f"{where}: 'robots' must be positive integers, got {robots}")
     if len(set(robots)) != len(robots):
         raise ConfigError(f"{where}: 'robots' lists a robot count twice: {robots}")
+    check_trials(got["trials"], robots, f"{where}: 'trials'")
     return tuple(robots)
 
 
@@ -359,8 +371,9 @@ def _figures(data, where, got) -> tuple[str, ...]:
 #: The validator of each :class:`StudyConfig` field, in the order the keys are checked (a
 #: validator reads the fields validated before it in ``got``).
 _VALIDATORS = (
-    ("name", _name), ("trials", _integer("trials", 100, 1)), ("seed", _integer("seed", 0)),
-    ("chunk", _integer("chunk", None, 1)), ("semantics", _semantics), ("roadmaps", _roadmaps),
+    ("name", _name), ("trials", _integer("trials", 100, 1, MAX_TRIALS)),
+    ("seed", _integer("seed", 0)), ("chunk", _integer("chunk", None, 1, MAX_TRIALS)),
+    ("semantics", _semantics), ("roadmaps", _roadmaps),
     ("robots", _robots), ("methods", _methods), ("rcom", _rcom),
     ("time_limit", _positive("time_limit", "number of seconds")), ("disjoint", _disjoint),
     ("solver", _solver), ("options", _options),
@@ -411,6 +424,11 @@ def _check_options(method: str, opts: dict, where: str) -> None:
                               f"{', '.join(sorted(accepted)) or 'none'})")
         if key == "formulation" and value not in FORMULATIONS:
             raise ConfigError(f"{at}: must be one of {', '.join(FORMULATIONS)}, got {value!r}")
+        if key in ("objective", "slack"):
+            try:
+                check_objective(opts.get("objective", "sum"), opts.get("slack"))
+            except SolverError as err:
+                raise ConfigError(f"{at}: {err}") from None
         if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f"{at}: must be finite, got {value!r}")
 
@@ -423,6 +441,11 @@ def load_config(path: str | os.PathLike) -> StudyConfig:
             data = tomllib.load(f)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{where}: malformed TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{where}: not UTF-8 text (byte {err.start}): a TOML file is "
+                          "UTF-8") from None
+    except ValueError as err:  # an integer past the interpreter's digit limit
+        raise ConfigError(f"{where}: malformed TOML: {' '.join(str(err).split()[:8])}") from None
     except OSError as err:
         raise ConfigError(f"cannot read study config {where!r}: {err.strerror}") from None
     return config_from_dict(data, where, base_dir=os.path.dirname(os.path.abspath(where)))

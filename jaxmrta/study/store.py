@@ -92,6 +92,10 @@ NONDETERMINISTIC = frozenset({"wall_time", "execution_time", "assign_time", "gm_
                               "host", "pid", "finished_at"})
 
 
+#: SQLite ``application_id`` (header bytes 68-71) of a study store: ``b"jMRT"``.  A store
+#: written before the id existed is recognised by its tables (:func:`_is_ours`).
+APPLICATION_ID: int = int.from_bytes(b"jMRT", "big")
+
 #: Seconds after its owner's last heartbeat that a claim on a trial lapses.
 CLAIM_TTL = 120.0
 #: Seconds between the heartbeats of a running study's claims.
@@ -130,6 +134,34 @@ def _wal_at_rest(path: str) -> bool:
             and not os.path.exists(path + "-wal"))
 
 
+def _read_uri(path: str) -> str:
+    """A read-only URI for ``path`` (``immutable`` for a WAL database at rest, so that SQLite
+    creates no ``-wal`` or ``-shm`` file beside it)."""
+    uri = "file:" + urllib.parse.quote(os.path.abspath(path)) + "?mode=ro"
+    return uri + "&immutable=1" if _wal_at_rest(path) else uri
+
+
+def _is_ours(conn: sqlite3.Connection) -> tuple[bool, list[str]]:
+    """``(ours, tables)`` of an open database: ours when it carries :data:`APPLICATION_ID`,
+    or when its application id is unset and it has no table (a new database) or a study
+    store's ``rows`` and ``studies`` tables with their key columns (a store written before
+    the id existed)."""
+    app_id = conn.execute("PRAGMA application_id").fetchone()[0]
+    tables = sorted(r[0] for r in conn.execute(
+        "SELECT name FROM sqlite_master WHERE type = 'table'"))
+    if app_id == APPLICATION_ID:
+        return True, tables
+    if app_id != 0:
+        return False, tables
+
+    def columns(table):
+        return {r[1] for r in conn.execute(f"PRAGMA table_info({table})")}
+
+    old_store = ({"rows", "studies"} <= set(tables) and set(KEY) <= columns("rows")
+                 and {"study", "config", "config_hashes", "updated_at"} <= columns("studies"))
+    return not tables or old_store, tables
+
+
 def _fail(path: str, err: BaseException, doing: str) -> JaxmrtaError:
     text = " ".join(str(getattr(err, "strerror", None) or err).split()) or type(err).__name__
     return JaxmrtaError(f"cannot {doing} the study database {path!r}: {text}")
@@ -141,9 +173,12 @@ class Store:
     ``readonly=True`` opens an existing file as ``file:PATH?mode=ro`` (``&immutable=1`` for a
     WAL database that no connection is writing): nothing is created or changed, not even a
     journal; a file that is not a study store (no ``rows`` table) is
-    refused with a one-line :class:`~jaxmrta.errors.JaxmrtaError`.  A writable store gets the
-    columns of :data:`COLUMNS` that an older store lacks (``ALTER TABLE ... ADD COLUMN``:
-    their old rows read ``NULL``) and a ``claims`` table.
+    refused with a one-line :class:`~jaxmrta.errors.JaxmrtaError`.  A store is opened for
+    writing only when it is ours: new, empty, or marked with :data:`APPLICATION_ID` (or, written
+    before the marker, holding our ``rows`` and ``studies`` tables); any other file is refused
+    before anything is written to it.  A writable store gets the marker, the columns of
+    :data:`COLUMNS` that an older store lacks (``ALTER TABLE ... ADD COLUMN``: their old rows
+    read ``NULL``) and a ``claims`` table.
 
     Claims.  Two studies may share one database: before a trial is evaluated its runner
     claims the trial's missing runs (:meth:`claim`, one transaction), skipping those another
@@ -163,7 +198,17 @@ class Store:
             os.makedirs(folder, exist_ok=True)
             self.conn = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
             self.conn.row_factory = sqlite3.Row
-            self._columns_of("sqlite_master")  # a file that is not a database fails here
+            # Judged through this connection, before any write: a file that is no database
+            # fails here, another program's database is refused (never read with a file
+            # descriptor of our own, whose closing would drop this process's SQLite locks).
+            ours, tables = _is_ours(self.conn)
+            if not ours:
+                self.conn.close()
+                shown = ", ".join(tables[:5]) + (", ..." if len(tables) > 5 else "")
+                raise JaxmrtaError(f"{self.path!r} is not a jaxmrta study database (an SQLite "
+                                   f"database with tables {shown} and no jaxmrta marker): "
+                                   "refusing to write to it; name a new file")
+            self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=NORMAL")
             cols = ", ".join(f"{c} {t}" for c, t in COLUMNS)
@@ -191,13 +236,8 @@ class Store:
     def _open_readonly(self) -> sqlite3.Connection:
         if not os.path.isfile(self.path):
             raise JaxmrtaError(f"no study database at {self.path!r}")
-        uri = "file:" + urllib.parse.quote(os.path.abspath(self.path)) + "?mode=ro"
-        if _wal_at_rest(self.path):
-            # A WAL database with no writer: read it as immutable, or SQLite would create
-            # the -wal and -shm files beside it.
-            uri += "&immutable=1"
         try:
-            conn = sqlite3.connect(uri, uri=True, isolation_level=None)
+            conn = sqlite3.connect(_read_uri(self.path), uri=True, isolation_level=None)
             conn.row_factory = sqlite3.Row
             self.conn = conn
             tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
@@ -283,6 +323,16 @@ class Store:
                 [(study, h, m, t, owner, now) for h, m, t in sorted(mine)])
         return mine
 
+    def held_by_others(self, study: str, owner: str | None = None) -> set[tuple[str, str, int]]:
+        """``{(config_hash, method, trial)}`` of ``study`` claimed by a live owner other than
+        ``owner``: one whose heartbeat is within :data:`CLAIM_TTL` and whose process, on this
+        host, still exists."""
+        now = time.time()
+        return {(h, m, int(t)) for h, m, t, o, beat in self.conn.execute(
+                    "SELECT config_hash, method, trial, owner, heartbeat FROM claims "
+                    "WHERE study = ?", (study,))
+                if o != owner and beat >= now - CLAIM_TTL and _owner_alive(o)}
+
     def heartbeat(self, owner: str) -> None:
         """Renew every claim of ``owner``."""
         with self._transaction():
@@ -313,6 +363,11 @@ class Store:
             return {}
         cur = self.conn.execute("SELECT study, config, config_hashes FROM studies ORDER BY study")
         return {s: dict(json.loads(c), config_hashes=json.loads(h or "[]")) for s, c, h in cur}
+
+    def names(self) -> list[str]:
+        """Every study with a stored config or rows, sorted."""
+        rows = {r[0] for r in self.conn.execute("SELECT DISTINCT study FROM rows")}
+        return sorted(rows | set(self.studies()))
 
     def rows(self, study: str | None = None, *, config_hashes=None) -> list[dict]:
         """Rows as dicts, ordered by study, group, method, trial."""
@@ -359,11 +414,18 @@ class Store:
         return len(rows)
 
     def close(self) -> None:
+        """Close the connection, after the heartbeat thread (:meth:`keep_claims_alive`) has
+        stopped and closed its own: no connection of this store outlives it."""
+        beat = getattr(self, "_beat", None)
+        if beat is not None:
+            beat[0].set()
+            beat[1].join()
         self.conn.close()
 
     def keep_claims_alive(self, owner: str) -> threading.Event:
         """Renew ``owner``'s claims every :data:`CLAIM_HEARTBEAT` seconds from a daemon
-        thread with its own connection, until the returned event is set."""
+        thread with its own connection, until the returned event is set (:meth:`close` sets
+        it and waits for the thread)."""
         stop = threading.Event()
 
         def beat():
@@ -377,7 +439,9 @@ class Store:
             finally:
                 conn.close()
 
-        threading.Thread(target=beat, daemon=True, name="jaxmrta-claims").start()
+        thread = threading.Thread(target=beat, daemon=True, name="jaxmrta-claims")
+        thread.start()
+        self._beat = (stop, thread)
         return stop
 
     def __enter__(self):
