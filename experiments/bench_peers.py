@@ -3,9 +3,10 @@ Kei18/tswap's TSWAP (default and ``-m 5``) and makespan-optimal FlowNetwork, and
 LaCAM, every plan checked by ``jaxmrta check``.
 
     .venv/bin/python experiments/bench_peers.py --map warehouse-10-20-10-2-1 --robots 1000
-        [--seed 0 | --scen FILE] [--timeout 120] [--cap-gb 4] [--methods M ...]
-        [--tswap BIN] [--out case.json]
+        [--seed 0 | --scen FILE] [--timeout 120] [--lacam-timeout 60] [--cap-gb 4]
+        [--methods M ...] [--tswap BIN] [--out case.json]
     .venv/bin/python experiments/bench_peers.py --report case1.json case2.json ...
+    .venv/bin/python experiments/bench_peers.py --targets DIR [--timeout 300]  # TARGET_CASES
 
 ``--map``: a name in ``experiments/maps`` or ``../shared/maps`` (or a path to a ``.map``).
 The instance: ``--robots`` distinct random starts and distinct random goals in the largest
@@ -26,24 +27,26 @@ memory cap (killed past either):
   --allow-wait`` with the default objective (sum, eq. B.1) and with ``--objective makespan``
   (rows say "no --objective" on a CLI without it).
 * ``lacam``: pymapf's LaCAM (``pip install -e .[bench]``) given the Hungarian assignment below,
-  with the timeout as its time limit.
+  with ``--lacam-timeout`` as its time limit.
 
 Columns: ``status``; ``valid`` (``jaxmrta check`` under "stay": the plan's own figures, every
-robot at its assigned goal, collision-free; for tswap's unlabelled output the assignment is read
-from the final cells); ``SoC/LB`` (sum over robots of the arrival time, the last step off the
-final cell plus one, over ``LB`` the least total distance of any assignment,
+robot at its assigned goal, collision-free; for tswap's unlabelled output the assignment is
+read from the final cells); ``SoC/LB`` (sum over robots of the arrival time, the last step off
+the final cell plus one, over ``LB`` the least total distance of any assignment,
 ``scipy.optimize.linear_sum_assignment``); ``mk/b`` (makespan over ``b``, the least possible
-longest distance of any assignment: binary search over the distance values with
-``scipy.sparse.csgraph.maximum_bipartite_matching``; no plan can finish earlier); ``solver s``
+longest distance of any assignment, :func:`bounds`; no plan can finish earlier); ``solver s``
 (the tool's own figure: tswap's ``comp_time``, jaxmrta's ``wall_time`` plus
 ``evaluation_time``, LaCAM's call; map reading and process start excluded); ``process s``
-(the whole command); ``peak GB`` (the child's peak resident set, ``wait4``); ``/TSWAP`` (solver
-time over TSWAP default's).  Distances and bounds come from this script's own reading of the
-``.map`` and breadth-first search (``scipy.sparse.csgraph.shortest_path``), not from jaxmrta.
+(the whole command); ``peak GB`` (the child's peak resident set, :func:`watched`); ``/TSWAP``
+(solver time over TSWAP default's).  Distances and bounds come from this script's own reading
+of the ``.map`` and breadth-first search (``scipy.sparse.csgraph.shortest_path``), not from
+jaxmrta, and are kept in ``experiments/peers/build/bounds/`` (minutes at 10,000 robots).
 
 ``--report`` prints the markdown table of saved cases and, for ``mdta+gm/makespan``, the
 targets: ``SoC/LB <= 1.05``, ``makespan <= max(b + 2, 1.10 b)``, solver time ``<=`` TSWAP
-default's (at least 2 s allowed), peak ``<= 3 GB``.
+default's (at least 2 s allowed; when TSWAP default was killed past the timeout, the time it
+ran), peak ``<= 3 GB``.  ``--targets DIR`` runs the cases of ``TARGET_CASES`` one at a time
+into ``DIR`` (a case already there is kept) and prints that report.
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 MAP_DIRS = (os.path.join(HERE, "maps"), os.path.join(HERE, "..", "..", "shared", "maps"),
             os.path.join(HERE, "..", "shared", "maps"), "/work/shared/maps")
 TSWAP_APP = os.path.join(HERE, "peers", "build", "tswap-app")
+BOUNDS_CACHE = os.path.join(HERE, "peers", "build", "bounds")
 TSWAP_RUNS = {"tswap": ["-s", "TSWAP"], "tswap-m5": ["-s", "TSWAP", "-m", "5"],
               "flownetwork": ["-s", "FlowNetwork", "-l"]}
 OURS = {"mdta+gm": [], "mdta+gm/makespan": ["--objective", "makespan"]}
@@ -176,21 +180,66 @@ def distances(graph, starts, goals) -> np.ndarray:
 
 def bounds(D: np.ndarray):
     """``(LB, b, phi)``: the least total distance of an assignment (and that assignment) and
-    the least possible longest distance ``b`` (binary search with a maximum matching)."""
+    the least possible longest distance ``b``: the least distance value ``t`` at which the
+    bipartite graph ``D <= t`` has a perfect matching (a maximum flow of ``N``, Dinic's
+    ``scipy.sparse.csgraph.maximum_flow``: scipy's Hopcroft-Karp takes seconds on these
+    structured graphs where this takes milliseconds), searched upwards from the largest of the
+    row and column minima (a bound below ``b``) with doubling steps, then by bisection, so that
+    most matchings run on sparse graphs."""
     from scipy.optimize import linear_sum_assignment
     from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import maximum_bipartite_matching
+    from scipy.sparse.csgraph import maximum_flow
 
     rows, phi = linear_sum_assignment(D)
     lb = int(D[rows, phi].sum())
     values = np.unique(D)
+    N = len(D)
+    source, sink = 2 * N, 2 * N + 1
+
+    def perfect(k: int) -> bool:
+        i, j = np.nonzero(D <= values[k])
+        u = np.r_[np.full(N, source), i, N + np.arange(N)]
+        v = np.r_[np.arange(N), N + j, np.full(N, sink)]
+        net = csr_matrix((np.ones(len(u), np.int32), (u, v)), shape=(2 * N + 2, 2 * N + 2))
+        return maximum_flow(net, source, sink, method="dinic").flow_value == N
+
     lo = int(np.searchsorted(values, max(D.min(axis=1).max(), D.min(axis=0).max())))
-    hi = int(np.searchsorted(values, D[rows, phi].max()))
+    hi = int(np.searchsorted(values, D[rows, phi].max()))  # perfect: the sum's assignment
+    step = 1
+    while lo < hi and not perfect(lo):
+        lo, top = lo + 1, min(lo + step, hi)
+        if perfect(top):
+            hi = top
+            break
+        lo, step = top + 1, 2 * step
     while lo < hi:
         mid = (lo + hi) // 2
-        match = maximum_bipartite_matching(csr_matrix(D <= values[mid]), perm_type="column")
-        lo, hi = (lo, mid) if (match >= 0).all() else (mid + 1, hi)
+        lo, hi = (lo, mid) if perfect(mid) else (mid + 1, hi)
     return lb, int(values[lo]), phi.tolist()
+
+
+def cached_bounds(map_path: str, graph, starts, goals):
+    """:func:`bounds` of :func:`distances`, kept in ``experiments/peers/build/bounds/`` under
+    a hash of the map file and the agents' cells (minutes at 10,000 robots)."""
+    import hashlib
+
+    with open(map_path, "rb") as f:
+        key = hashlib.sha256(f.read() + np.asarray(starts, np.int64).tobytes()
+                             + np.asarray(goals, np.int64).tobytes()).hexdigest()[:20]
+    path = os.path.join(BOUNDS_CACHE, f"{key}.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            got = json.load(f)
+        return got["LB"], got["b"], got["phi"], got["lengths"], got["seconds"], True
+    t0 = time.perf_counter()
+    D = distances(graph, starts, goals)
+    lb, b, phi = bounds(D)
+    lengths = np.diag(D).tolist()
+    seconds = time.perf_counter() - t0
+    os.makedirs(BOUNDS_CACHE, exist_ok=True)
+    with open(path, "w") as f:
+        json.dump({"LB": lb, "b": b, "phi": phi, "lengths": lengths, "seconds": seconds}, f)
+    return lb, b, phi, lengths, seconds, False
 
 
 # ---------------------------------------------------------------------------------------------
@@ -301,15 +350,15 @@ def run_lacam(case: dict, a) -> dict:
     spec = os.path.join(case["dir"], "lacam-spec.json")
     with open(spec, "w") as f:
         json.dump({"map": case["map"], "scen": case["scen"], "N": case["N"], "phi": case["phi"],
-                   "time_limit": a.timeout, "out": out}, f)
+                   "time_limit": a.lacam_timeout, "out": out}, f)
     rc, stdout, err, wall, peak, why = watched([sys.executable, __file__, "--lacam-child", spec],
-                                               a.timeout + 60, a.cap_gb)
+                                               a.lacam_timeout + 60, a.cap_gb)
     row = {"process_s": wall, "peak_gb": peak, "plan": out}
     if why or rc != 0:
         return {**row, "status": why or f"exit {rc}: {err.strip()[-80:]}"}
     res = json.loads(stdout.strip().splitlines()[-1])
     if not os.path.exists(out):
-        return {**row, "status": "no solution", "solver_s": res["solver_s"]}
+        return {**row, "status": f"no solution in {a.lacam_timeout:g} s", "solver_s": res["solver_s"]}
     with open(out) as f:
         paths = json.load(f)["paths"]
     return {**row, "status": "ok", "solver_s": res["solver_s"], "arrivals": arrivals(paths)}
@@ -321,12 +370,12 @@ def lacam_child(spec_path: str) -> None:
     from bench_scale import _pymapf_plan
 
     from jaxmrta import read_scenario
-    from jaxmrta.roadmap import from_movingai
+    from jaxmrta.roadmap import from_movingai, read_movingai
 
     with open(spec_path) as f:
         spec = json.load(f)
     roadmap = from_movingai(spec["map"])
-    starts, goals = read_scenario(spec["scen"], roadmap, spec["N"])
+    starts, goals = read_scenario(spec["scen"], read_movingai(spec["map"]), spec["N"])
     t0 = time.perf_counter()
     paths = _pymapf_plan(roadmap, starts.tolist(), goals.tolist(), spec["phi"], "lacam",
                          spec["time_limit"])
@@ -362,16 +411,12 @@ def make_case(a, tmp: str) -> dict:
     else:
         scen = os.path.join(tmp, "instance.scen")
         starts, goals = random_cells(graph, a.robots, a.seed)
-    t0 = time.perf_counter()
-    D = distances(graph, starts, goals)
-    lb, b, phi = bounds(D)
-    bound_s = time.perf_counter() - t0
+    lb, b, phi, lengths, bound_s, cached = cached_bounds(map_path, graph, starts, goals)
     if not a.scen:
-        write_scen(scen, map_path, free, cells, starts, goals, np.diag(D).tolist())
-    del D
+        write_scen(scen, map_path, free, cells, starts, goals, lengths)
     case = {"map": map_path, "name": os.path.basename(map_path)[:-4], "N": a.robots,
             "seed": None if a.scen else a.seed, "scen": scen, "V": int(graph.shape[0]),
-            "LB": lb, "b": b, "phi": phi, "bound_s": bound_s, "dir": tmp,
+            "LB": lb, "b": b, "phi": phi, "bound_s": bound_s, "bound_cached": cached, "dir": tmp,
             "instance": os.path.join(tmp, "instance.json"),
             "tswap": os.path.join(tmp, "instance-tswap.txt")}
     write_tswap_instance(case["tswap"], map_path, cells, starts, goals, a.timeout)
@@ -396,6 +441,10 @@ def _f(x, fmt: str) -> str:
     return "-" if x is None else fmt % x
 
 
+def _gb(x) -> str:
+    return "-" if x is None else "<0.01" if x < 0.005 else f"{x:.2f}"
+
+
 def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
     base = next((r.get("solver_s") for r in rows if r["method"] == "tswap"
                  and r.get("valid")), None)
@@ -406,10 +455,10 @@ def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
         ratio = (r["solver_s"] / base if base and r.get("solver_s") is not None else None)
         valid = "-" if r.get("valid") is None else ("yes" if r["valid"] else
                                                      f"NO: {r.get('problem', '')}")
-        lines.append([r["method"], r["status"], valid, _f(r.get("soc"), "%d"),
+        lines.append([r["method"], r["status"][:60], valid[:60], _f(r.get("soc"), "%d"),
                       _f(r.get("soc_lb"), "%.3f"), _f(r.get("makespan"), "%d"),
                       _f(r.get("mk_b"), "%.2f"), _f(r.get("solver_s"), "%.3f"),
-                      _f(r.get("process_s"), "%.1f"), _f(r.get("peak_gb"), "%.2f"),
+                      _f(r.get("process_s"), "%.1f"), _gb(r.get("peak_gb")),
                       _f(ratio, "%.2g")])
     if markdown:
         return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -419,22 +468,38 @@ def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
                      for x in [head, *lines])
 
 
+def _time_budget(rows: list[dict]):
+    """``(budget s or None, note)``: TSWAP default's solver time (at least the floor); when it
+    was killed past the timeout, the time it had run (a bound below its time)."""
+    ts = next((q for q in rows if q["method"] == "tswap"), None)
+    if ts is None or ts["status"].startswith("not built"):
+        return None, "TSWAP default not run"
+    if ts.get("valid") and ts.get("solver_s") is not None:
+        return max(ts["solver_s"], TIME_FLOOR), ""
+    if "killed after" in ts["status"]:
+        return max(ts["process_s"], TIME_FLOOR), f" (TSWAP default: {ts['status']})"
+    return None, f"TSWAP default: {ts['status']}"
+
+
 def targets(case: dict, rows: list[dict]) -> str:
     """One markdown line: ``mdta+gm/makespan`` against the targets (module docstring)."""
     r = next((q for q in rows if q["method"] == "mdta+gm/makespan"), None)
+    head = f"* {case['name']} N = {case['N']}: "
     if r is None or r.get("soc") is None:
-        return f"* {case['name']} N = {case['N']}: mdta+gm/makespan {r and r['status']}: no plan"
-    ts = next((q for q in rows if q["method"] == "tswap"), {})
-    budget = max(ts.get("solver_s") or 0.0, TIME_FLOOR)
+        return head + f"mdta+gm/makespan {r['status'] if r else 'not run'}: no plan"
+    budget, note = _time_budget(rows)
     mk_max = max(case["b"] + MK_SLACK, MK_FACTOR * case["b"])
     tests = [(r.get("valid") is True, "valid"),
              (r["soc_lb"] <= SOC_TARGET, f"SoC/LB {r['soc_lb']:.3f} <= {SOC_TARGET}"),
              (r["makespan"] <= mk_max, f"makespan {r['makespan']} <= {mk_max:g}"),
-             (r["solver_s"] <= budget, f"{r['solver_s']:.2f} s <= {budget:.2f} s"),
+             (None if budget is None else r["solver_s"] <= budget,
+              f"{r['solver_s']:.2f} s <= " + (f"{budget:.2f} s{note}" if budget is not None
+                                              else f"? ({note})")),
              (r["peak_gb"] <= GB_TARGET, f"{r['peak_gb']:.2f} GB <= {GB_TARGET:g} GB")]
-    met = all(ok for ok, _ in tests)
-    return (f"* {case['name']} N = {case['N']}: {'all met' if met else 'NOT all met'}: "
-            + "; ".join(f"{t} {'yes' if ok else 'NO'}" for ok, t in tests))
+    verdict = ("all met" if all(ok for ok, _ in tests) else
+               "not all met" if any(ok is False for ok, _ in tests) else "met where measured")
+    mark = {True: "yes", False: "NO", None: "undetermined"}
+    return head + verdict + ": " + "; ".join(f"{t} {mark[ok]}" for ok, t in tests)
 
 
 def report(paths: list[str]) -> str:
@@ -455,34 +520,24 @@ def report(paths: list[str]) -> str:
     return "\n".join(out)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--map")
-    ap.add_argument("--robots", type=int)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--scen", help="take the first --robots agents of this scenario")
-    ap.add_argument("--timeout", type=float, default=120.0, help="seconds per method")
-    ap.add_argument("--cap-gb", type=float, default=4.0, help="resident memory cap per method")
-    ap.add_argument("--methods", nargs="*", default=list(METHODS), choices=METHODS)
-    ap.add_argument("--tswap", default=TSWAP_APP, help="tswap's app (default: %(default)s)")
-    ap.add_argument("--jaxmrta", default=shutil.which("jaxmrta", path=os.path.dirname(
-        sys.executable)) or "jaxmrta", help="the jaxmrta command (default: %(default)s)")
-    ap.add_argument("--out", help="write the case and its rows as JSON")
-    ap.add_argument("--report", nargs="*", help="print the markdown of saved --out files")
-    ap.add_argument("--lacam-child", help=argparse.SUPPRESS)
-    a = ap.parse_args()
-    if a.lacam_child:
-        return lacam_child(a.lacam_child)
-    if a.report:
-        return print(report(a.report))
-    if not a.map or not a.robots:
-        ap.error("--map and --robots are required")
+#: The targets' cases (``--targets``): map, N, scenario (``None``: random, seed 0), memory cap.
+TARGET_CASES = (
+    ("room-32-32-4", 100, None, 4), ("random-32-32-10", 400, None, 4),
+    ("maze-32-32-2", 100, None, 4), ("empty-32-32", 400, None, 4),
+    ("random-64-64-10", 1000, None, 4), ("warehouse-10-20-10-2-1", 1000, None, 4),
+    ("den520d", 2000, None, 4),
+    ("warehouse-20-40-10-2-2", 10000, "warehouse-20-40-10-2-2-10000agents-1.scen", 10),
+)
+
+
+def run_case(a) -> dict:
+    """One instance, every method of ``a.methods``: prints the table, returns the record."""
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     tmp = tempfile.mkdtemp(prefix="bench_peers-")
     case = make_case(a, tmp)
     origin = a.scen if a.scen else f"seed {a.seed}"
-    print(f"# {case['name']} N = {case['N']} ({origin}); "
-          f"V = {case['V']}, LB = {case['LB']}, b = {case['b']} ({case['bound_s']:.1f} s); "
+    print(f"# {case['name']} N = {case['N']} ({origin}); V = {case['V']}, LB = {case['LB']}, "
+          f"b = {case['b']} ({case['bound_s']:.1f} s{', cached' if case['bound_cached'] else ''}); "
           f"{platform.node()}, {os.cpu_count()} cores, load {load}; files in {tmp}", flush=True)
     rows = []
     for m in a.methods:
@@ -495,13 +550,60 @@ def main() -> None:
             row["status"] += f" (states b = {row['stated_b']}, not {case['b']})"
         rows.append(row)
         print(f"#   {m}: {row['status']}", flush=True)
-    print(table(case, rows))
+    print(table(case, rows), flush=True)
     load_after = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return {"case": {k: v for k, v in case.items() if k not in ("phi", "solve_help")},
+            "rows": rows, "load": f"{load} -> {load_after}",
+            "machine": f"{platform.node()}, {os.cpu_count()} cores",
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+
+
+def run_targets(a) -> None:
+    """Every case of :data:`TARGET_CASES`, one at a time, each saved as ``DIR/MAP-N.json``
+    (a case already saved there is not run again), then the report of all."""
+    os.makedirs(a.targets, exist_ok=True)
+    saved = []
+    for name, n, scen, cap in TARGET_CASES:
+        path = os.path.join(a.targets, f"{name}-{n}.json")
+        if not os.path.exists(path):
+            a.map, a.robots, a.seed, a.cap_gb = name, n, 0, cap
+            a.scen = os.path.join(HERE, "maps", scen) if scen else None
+            with open(path, "w") as f:
+                json.dump(run_case(a), f, indent=1)
+        saved.append(path)
+    print(report(saved))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--map")
+    ap.add_argument("--robots", type=int)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scen", help="take the first --robots agents of this scenario")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds per method")
+    ap.add_argument("--lacam-timeout", type=float, default=60.0, help="LaCAM's time limit")
+    ap.add_argument("--cap-gb", type=float, default=4.0, help="resident memory cap per method")
+    ap.add_argument("--methods", nargs="*", default=list(METHODS), choices=METHODS)
+    ap.add_argument("--tswap", default=TSWAP_APP, help="tswap's app (default: %(default)s)")
+    ap.add_argument("--jaxmrta", default=shutil.which("jaxmrta", path=os.path.dirname(
+        sys.executable)) or "jaxmrta", help="the jaxmrta command (default: %(default)s)")
+    ap.add_argument("--out", help="write the case and its rows as JSON")
+    ap.add_argument("--report", nargs="*", help="print the markdown of saved --out files")
+    ap.add_argument("--targets", metavar="DIR", help="run the targets' cases into DIR")
+    ap.add_argument("--lacam-child", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.lacam_child:
+        return lacam_child(a.lacam_child)
+    if a.report:
+        return print(report(a.report))
+    if a.targets:
+        return run_targets(a)
+    if not a.map or not a.robots:
+        ap.error("--map and --robots are required (or --report, --targets)")
+    record = run_case(a)
     if a.out:
         with open(a.out, "w") as f:
-            json.dump({"case": {k: v for k, v in case.items() if k not in ("phi", "solve_help")},
-                       "rows": rows, "load": f"{load} -> {load_after}",
-                       "machine": f"{platform.node()}, {os.cpu_count()} cores"}, f, indent=1)
+            json.dump(record, f, indent=1)
 
 
 if __name__ == "__main__":
