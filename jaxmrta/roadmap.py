@@ -84,6 +84,12 @@ class Roadmap:
         return tuple(np.split(self.indices, self.indptr[1:-1]))
 
     @functools.cached_property
+    def neighbour_lists(self) -> list[list[int]]:
+        """:attr:`neighbours` as Python lists (the host planners iterate them fastest)."""
+        ptr, idx = self.indptr.tolist(), self.indices.tolist()
+        return [idx[ptr[u]:ptr[u + 1]] for u in range(self.n_vertices)]
+
+    @functools.cached_property
     def neighbour_table(self) -> np.ndarray:
         """``int32[V, K]`` each vertex's neighbours in increasing order, padded with ``-1``
         (``K = max(1, max degree)``): the kernels' form of the graph."""

@@ -9,14 +9,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-
 
 def neighbour_lists(roadmap) -> list[list[int]]:
     """``nbrs[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
-    to iterate), from the roadmap's CSR arrays."""
-    ptr, idx = np.asarray(roadmap.indptr).tolist(), np.asarray(roadmap.indices).tolist()
-    return [idx[ptr[u]:ptr[u + 1]] for u in range(roadmap.n_vertices)]
+    to iterate): the roadmap's cached :attr:`~jaxmrta.roadmap.Roadmap.neighbour_lists`."""
+    return roadmap.neighbour_lists
 
 
 def next_vertex(nbrs, dist: Sequence[int], v: int) -> int:
