@@ -7,6 +7,7 @@ import random
 
 import numpy as np
 import pytest
+from cases import MAZE, STAR, assert_valid, random_instance
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -17,22 +18,6 @@ from jaxmrta.paths.graphs import canonical_path, distances_to
 from jaxmrta.roadmap import from_edges, from_movingai, grid
 from jaxmrta.status import MctaOutcome, Outcome, Status
 from jaxmrta.types import Evaluation
-
-STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
-
-MAZE = """type octile
-height 8
-width 8
-map
-........
-.@@.@@@.
-.@......
-.@.@@.@.
-...@..@.
-.@@@.@@.
-........
-..@...@.
-"""
 
 
 def host_evaluation(instance, semantics):
@@ -57,21 +42,6 @@ def host_evaluation(instance, semantics):
                     if i != k and j != h:
                         A[i, j, k, h] = reference.collide(xi[i][j], xi[k][h], semantics)
     return Evaluation(D=D, paths=paths, A=A)
-
-
-def random_instance(roadmap, n, seed, disjoint=False):
-    rng = random.Random(seed)
-    V = roadmap.n_vertices
-    starts = rng.sample(range(V), n)
-    pool = [v for v in range(V) if v not in starts] if disjoint else list(range(V))
-    return make_instance(roadmap, starts, rng.sample(pool, n))
-
-
-def assert_valid(instance, plan):
-    ok, problem = check_plan(instance, plan)
-    assert ok, problem
-    ok, problem = check_plan(instance, plan.to_json())  # the JSON route too
-    assert ok, problem
 
 
 # ---------------------------------------------------------------------------------------------

@@ -4,8 +4,9 @@ plan_complete (layers 2 and 3 of planning with waits); every plan checked by jax
 import random
 
 import pytest
+from cases import STAR, random_instance
 
-from jaxmrta import check_plan, make_instance, reference
+from jaxmrta import reference
 from jaxmrta.paths.complete import (
     _colliding_robots,
     colliding,
@@ -14,39 +15,7 @@ from jaxmrta.paths.complete import (
     repair,
 )
 from jaxmrta.paths.graphs import distances_from_goals, first_collision
-from jaxmrta.roadmap import from_edges, from_movingai, grid
-
-STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
-
-
-MAZE = """type octile
-height 8
-width 8
-map
-........
-.@@.@@@.
-.@......
-.@.@@.@.
-...@..@.
-.@@@.@@.
-........
-..@...@.
-"""
-
-
-def random_instance(roadmap, n, seed, disjoint=False):
-    rng = random.Random(seed)
-    V = roadmap.n_vertices
-    starts = rng.sample(range(V), n)
-    pool = [v for v in range(V) if v not in starts] if disjoint else list(range(V))
-    return make_instance(roadmap, starts, rng.sample(pool, n))
-
-
-def assert_valid(instance, plan):
-    ok, problem = check_plan(instance, plan)
-    assert ok, problem
-    ok, problem = check_plan(instance, plan.to_json())  # the JSON route too
-    assert ok, problem
+from jaxmrta.roadmap import from_movingai, grid
 
 
 def test_star_under_stay_the_centre_robot_must_arrive_last():

@@ -6,20 +6,11 @@ import random
 import numpy as np
 import pytest
 
-from jaxmrta import make_instance
 from jaxmrta.paths.complete import (
     neighbour_lists,
 )
 from jaxmrta.paths.graphs import distances_from_goals, distances_to
 from jaxmrta.roadmap import from_edges
-
-
-def random_instance(roadmap, n, seed, disjoint=False):
-    rng = random.Random(seed)
-    V = roadmap.n_vertices
-    starts = rng.sample(range(V), n)
-    pool = [v for v in range(V) if v not in starts] if disjoint else list(range(V))
-    return make_instance(roadmap, starts, rng.sample(pool, n))
 
 
 @pytest.mark.parametrize("seed", range(20))

@@ -1,9 +1,10 @@
 """paths/lns.py: the large-neighbourhood search never raises the sum of costs and keeps the
 plan valid."""
 
-import random
 
-from jaxmrta import check_plan, make_instance, reference
+from cases import random_instance
+
+from jaxmrta import reference
 from jaxmrta.paths.complete import (
     improve,
     neighbour_lists,
@@ -11,21 +12,6 @@ from jaxmrta.paths.complete import (
 )
 from jaxmrta.paths.graphs import distances_from_goals
 from jaxmrta.roadmap import grid
-
-
-def random_instance(roadmap, n, seed, disjoint=False):
-    rng = random.Random(seed)
-    V = roadmap.n_vertices
-    starts = rng.sample(range(V), n)
-    pool = [v for v in range(V) if v not in starts] if disjoint else list(range(V))
-    return make_instance(roadmap, starts, rng.sample(pool, n))
-
-
-def assert_valid(instance, plan):
-    ok, problem = check_plan(instance, plan)
-    assert ok, problem
-    ok, problem = check_plan(instance, plan.to_json())  # the JSON route too
-    assert ok, problem
 
 
 def test_improve_never_raises_the_sum_of_costs():

@@ -1,24 +1,15 @@
 """paths/prioritized.py: goal exchanges (untangle) keep the total and lower goal crossings."""
 
-import random
 
 import pytest
+from cases import random_instance
 
-from jaxmrta import make_instance
 from jaxmrta.paths.complete import (
     neighbour_lists,
     untangle,
 )
 from jaxmrta.paths.graphs import canonical_path, distances_from_goals
 from jaxmrta.roadmap import from_edges, grid
-
-
-def random_instance(roadmap, n, seed, disjoint=False):
-    rng = random.Random(seed)
-    V = roadmap.n_vertices
-    starts = rng.sample(range(V), n)
-    pool = [v for v in range(V) if v not in starts] if disjoint else list(range(V))
-    return make_instance(roadmap, starts, rng.sample(pool, n))
 
 
 def crossings(nbrs, starts, gv, phi, dist):

@@ -4,7 +4,7 @@ import random
 
 import pytest
 
-from jaxmrta import make_instance, reference
+from jaxmrta import reference
 from jaxmrta.paths.complete import (
     neighbour_lists,
     tswap,
@@ -20,14 +20,6 @@ def random_connected(seed, V):
         u, v = rng.sample(range(V), 2)
         edges.add((min(u, v), max(u, v)))
     return from_edges(V, sorted(edges))
-
-
-def random_instance(roadmap, n, seed, disjoint=False):
-    rng = random.Random(seed)
-    V = roadmap.n_vertices
-    starts = rng.sample(range(V), n)
-    pool = [v for v in range(V) if v not in starts] if disjoint else list(range(V))
-    return make_instance(roadmap, starts, rng.sample(pool, n))
 
 
 @pytest.mark.parametrize("seed", range(20))
