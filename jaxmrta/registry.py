@@ -39,7 +39,7 @@ holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options g
     (``rmcta``, ``brute-force``, MCTA with a full-graph formulation) the full conflict graph:
     a host :class:`~jaxmrta.types.Evaluation` with ``D``, ``paths`` and the packed ``A`` from
     the kernels.  Refused when ``A`` (``N^4`` bytes) would exceed
-    :data:`CONFLICT_GRAPH_BUDGET`.
+    :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
 ``"trajectories"``
     (``mdta``, ``mdta+gm``, ``mdta+st``, MCTA with the lazy formulation) only ``D`` and the
     chosen canonical trajectories: a
@@ -87,11 +87,6 @@ PLANNING: tuple[str, ...] = ("none", "gm", "st")
 #: Seconds a method still gets under ``time_limit`` when computing the evaluation used it up:
 #: enough for MCTA to return its best incumbent or for graph modification to stop cleanly.
 MIN_TIME_LEFT: float = 0.05
-
-#: Bytes of the dense conflict graph ``A`` (``N^4`` booleans) above which a method that needs
-#: it is refused instead of computed (:func:`jaxmrta.limits.check_conflict_graph`, the one
-#: check of every path that builds ``A``).
-CONFLICT_GRAPH_BUDGET: int = limits.CONFLICT_GRAPH_BUDGET
 
 
 @dataclasses.dataclass(frozen=True)
@@ -271,8 +266,8 @@ def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
 def _compute(instance: Instance, method: str, needs: str,
              semantics: str) -> TrajectorySource | None:
     """What a method needs, computed: :class:`~jaxmrta.paths.graphs.GoalTables` on the host,
-    or the kernels' Evaluation (refused above :data:`CONFLICT_GRAPH_BUDGET`; ``method`` names
-    the asker in the refusal)."""
+    or the kernels' Evaluation (refused above :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`;
+    ``method`` names the asker in the refusal)."""
     if needs == "nothing":
         return None
     if needs == "trajectories":
@@ -314,7 +309,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     Raises:
       SolverError: unknown method (the message lists them), unknown option, unknown
         objective (the message lists them), bad evaluation, a conflict graph above
-        :data:`CONFLICT_GRAPH_BUDGET`.
+        :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
       SemanticsError: unknown semantics.
     """
     if method not in METHODS:
@@ -366,7 +361,7 @@ def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict,
     colliding pairs (eq. 4.20): ``mdta_assignment``, ``mdta_total_distance``,
     ``mdta_collisions``, ``mdta_colliding_pairs``.  ``paths`` are the canonical trajectories
     ``xi_{i, phi_i}``.  The conflict graph comes from the kernels, refused like a method's above
-    :data:`CONFLICT_GRAPH_BUDGET`; its edges are counted on the packed bits.
+    :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`; its edges are counted on the packed bits.
 
     Raises:
       SolverError: the conflict graph above the budget; SemanticsError: unknown semantics.
