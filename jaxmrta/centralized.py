@@ -28,6 +28,7 @@ import numpy as np
 
 from .assign.hungarian import solve_mdta, total_distance
 from .assign.objectives import assign, bounds, restrict
+from .assign.transshipment import Network
 from .paths.graphs import collisions, goal_tables
 from .paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs
 from .plan import Plan, default_stats, make_plan
@@ -90,17 +91,18 @@ def _objective(options) -> tuple[str, int | None]:
     return options.get("objective") or "sum", options.get("slack")
 
 
-def _initial(method: str, source: TrajectorySource,
-             options) -> tuple[np.ndarray, dict, MctaOutcome | None, tuple[int, int]]:
+def _initial(method: str, source: TrajectorySource, options,
+             network: Network) -> tuple[np.ndarray, dict, MctaOutcome | None, tuple[int, int]]:
     """The initial assignment: ``(phi, stats, mcta, (lower_bound, makespan_lower_bound))``
-    (``mcta`` the program's outcome, for the MCTA methods)."""
+    (``mcta`` the program's outcome, for the MCTA methods); ``network`` the instance's, for
+    the size rule of :func:`jaxmrta.assign.objectives.mdta`."""
     D = np.asarray(source.D)
     t0 = time.perf_counter()
     stats = {}
     mcta = None
     objective, slack = _objective(options)
     if method == "mdta":
-        a = assign(D, objective, slack)
+        a = assign(D, objective, slack, network)
         phi, plan_bounds = a.phi, (a.lower_bound, a.makespan_lower_bound)
     elif method == "rmcta":
         from .kernels.relaxed import max_conflict_pairs, relaxed_mcta
@@ -115,7 +117,7 @@ def _initial(method: str, source: TrajectorySource,
     else:
         from .assign.mcta import solve_mcta
 
-        plan_bounds = bounds(D)
+        plan_bounds = bounds(D, network)
         r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
                        formulation=options.get("formulation"),
                        time_limit=options.get("time_limit"), **_mcta_given(source, options))
@@ -124,7 +126,7 @@ def _initial(method: str, source: TrajectorySource,
                      mip_gap=r.mip_gap, ilp_rounds=r.rounds, mcta_status=str(r.outcome),
                      formulation=r.formulation)
     if method == "rmcta":
-        plan_bounds = bounds(D)
+        plan_bounds = bounds(D, network)
     stats["assign_time"] = time.perf_counter() - t0
     return phi, stats, mcta, plan_bounds
 
@@ -135,7 +137,8 @@ def assignment_method(name: str):
 
     def run(instance, evaluation: TrajectorySource, options) -> Plan:
         D = np.asarray(evaluation.D)
-        phi, stats, mcta, (lower, b) = _initial(name, evaluation, options)
+        phi, stats, mcta, (lower, b) = _initial(name, evaluation, options,
+                                                Network.of(instance))
         paths = _canonical_paths(evaluation, phi)
         pairs = _initial_pairs(evaluation, phi, paths, options["semantics"])
         stats = default_stats(initial_total_distance=total_distance(D, phi),
@@ -157,7 +160,8 @@ def gm_method(name: str, initial: str):
         D = np.asarray(evaluation.D)
         t_start = time.perf_counter()
         semantics = options["semantics"]
-        phi, stats, mcta, (lower, b) = _initial(initial, evaluation, options)
+        phi, stats, mcta, (lower, b) = _initial(initial, evaluation, options,
+                                                Network.of(instance))
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
@@ -234,7 +238,7 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
     if evaluation is None:
         evaluation = goal_tables(instance.roadmap, instance.starts, instance.goals)
     D = np.asarray(evaluation.D)
-    a = assign(D, *_objective(options))
+    a = assign(D, *_objective(options), Network.of(instance))
     phi, lower, b = a.phi.tolist(), a.lower_bound, a.makespan_lower_bound
     initial = _canonical_paths(evaluation, phi)
     t1 = time.perf_counter()

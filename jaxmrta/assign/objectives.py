@@ -32,6 +32,15 @@ such graphs: see ``experiments/OBJECTIVES.md``.)  The least total within the thr
 scipy's ``min_weight_full_bipartite_matching`` on the allowed entries, exact, given the
 perfect matching the search found first in each row (:func:`sparse_assignment`).
 
+How the ``"sum"`` optimum is found: the dense Hungarian on ``D`` for ``N <=``
+:data:`DENSE_LIMIT` robots, or whenever no roadmap is given; above, with the roadmap given
+(``network=``, a :class:`~jaxmrta.assign.transshipment.Network`), the minimum-cost flow on
+the roadmap (:func:`jaxmrta.assign.transshipment.transshipment_assignment`), which has the
+same optimal total in ``O(V + E)`` memory instead of the Hungarian's ``float64[N, N]`` copy
+and ``O(N^3)`` time.  Both are exact: ``lower_bound`` is the same number either way; where
+several assignments reach it, the ``"sum"`` assignment above the limit may be another optimal
+one than the Hungarian's.
+
 CPU only; imports no JAX.
 """
 
@@ -46,6 +55,7 @@ from scipy.sparse.csgraph import maximum_flow, min_weight_full_bipartite_matchin
 from ..constants import UNREACHABLE
 from ..errors import SolverError
 from .hungarian import solve_mdta, total_distance
+from .transshipment import Network, transshipment_assignment
 
 #: The assignment objectives, in the order the command line lists them.
 OBJECTIVES: tuple[str, ...] = ("sum", "makespan")
@@ -55,6 +65,10 @@ DEFAULT_OBJECTIVE: str = "sum"
 
 #: Steps above ``b`` that the ``"makespan"`` objective allows a distance to take.
 DEFAULT_SLACK: int = 0
+
+#: The most robots whose ``"sum"`` assignment and ``lower_bound`` come from the dense Hungarian
+#: when a roadmap is given; above, from the minimum-cost flow on it (module docstring).
+DENSE_LIMIT: int = 2048
 
 #: Rows of ``D`` compared with a threshold at once (a boolean block of ``_BLOCK x N``).
 _BLOCK = 1024
@@ -220,29 +234,45 @@ def bottleneck_assignment(D: np.ndarray, slack: int = DEFAULT_SLACK,
     return sparse_assignment(D, *entries, phi)
 
 
-def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE,
-           slack: int | None = None) -> Assignment:
+def mdta(D: np.ndarray, network: Network | None = None) -> tuple[np.ndarray, int]:
+    """``(phi, lower_bound)``: an MDTA assignment (eq. B.1) and its total, by the size rule of
+    the module docstring (the Hungarian, or the flow on ``network`` above
+    :data:`DENSE_LIMIT` robots)."""
+    D = np.asarray(D)
+    if network is None or D.shape[0] <= DENSE_LIMIT:
+        phi = solve_mdta(D)
+        return phi, total_distance(D, phi)
+    phi, total = transshipment_assignment(*network)
+    if total_distance(D, phi) != total:
+        raise SolverError("the flow's assignment disagrees with D: D is not the roadmap's "
+                          "hop distances between these starts and goals")
+    return phi, total
+
+
+def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None = None,
+           network: Network | None = None) -> Assignment:
     """The assignment of ``objective`` (module docstring) with both bounds, each computed
-    once: for ``"sum"`` the Hungarian's total is ``lower_bound``; for ``"makespan"`` its
-    ``b`` is ``makespan_lower_bound``."""
+    once: for ``"sum"`` the MDTA total is ``lower_bound``; for ``"makespan"`` its ``b`` is
+    ``makespan_lower_bound``.  ``network``: the roadmap, starts and goals that ``D`` measures,
+    for the size rule of :func:`mdta`."""
     objective, slack = check_objective(objective, slack)
     D = np.asarray(D)
     if D.shape[0] == 0:
         return Assignment(np.zeros(0, dtype=np.int64), 0, 0)
     b, phi_b, entries = _bottleneck(D)
     if objective == "sum":
-        phi = solve_mdta(D)
-        return Assignment(phi, total_distance(D, phi), b)
+        phi, lower = mdta(D, network)
+        return Assignment(phi, lower, b)
     if slack:
         entries = _entries(D, b + slack)
     phi = sparse_assignment(D, *entries, phi_b)
-    return Assignment(phi, total_distance(D, solve_mdta(D)), b)
+    return Assignment(phi, mdta(D, network)[1], b)
 
 
-def bounds(D: np.ndarray) -> tuple[int, int]:
+def bounds(D: np.ndarray, network: Network | None = None) -> tuple[int, int]:
     """``(lower_bound, makespan_lower_bound)`` of a deployment: the MDTA total (eq. B.1) and
     ``b`` (:func:`bottleneck`), for the methods whose assignment is neither objective's."""
-    a = assign(D)
+    a = assign(D, network=network)
     return a.lower_bound, a.makespan_lower_bound
 
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import heapq
-from bisect import bisect_left
 from typing import NamedTuple
 
 import numpy as np
@@ -53,12 +52,9 @@ def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
     """``int32[N, V]``: ``dist[j, v] = d(v, g_j)``, ``UNREACHABLE`` where there is no path.
 
     One breadth-first search per goal (``scipy.sparse.csgraph.breadth_first_order`` on the
-    roadmap's CSR arrays; with unit weights this is Algorithm 8 with the same result).  A search
-    lists the vertices level by level and the position of each vertex's parent never decreases
-    along that order, so level ``l + 1`` ends where the first vertex whose parent lies past
-    level ``l`` begins: one bisection per level gives the level boundaries, and the depths
-    follow as a run-length fill.  Memory ``O(N V)`` for the table and ``O(V + E)`` per search;
-    no ``V x V`` table is built.
+    roadmap's CSR arrays; with unit weights this is Algorithm 8 with the same result), each
+    turned into depths by :func:`_fill_depths`.  Memory ``O(N V)`` for the table and
+    ``O(V + E)`` per search; no ``V x V`` table is built.
     """
     V = roadmap.n_vertices
     goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
@@ -78,17 +74,26 @@ def _csr_graph(indptr: np.ndarray, indices: np.ndarray) -> csr_matrix:
 
 def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
     """``out[v] = d(v, source)`` for every ``v`` the breadth-first search from ``source``
-    reaches (the others keep their value): the level-boundary fill of
-    :func:`distances_from_goals`."""
+    reaches (the others keep their value).
+
+    The search lists the ``n`` reached vertices level by level, and the children of each
+    level follow it in the order of their parents.  With ``c[k]`` the number of children of
+    the ``k``-th listed vertex (one ``bincount`` of the predecessors) and ``C`` its prefix
+    sum, level ``l`` holding positions ``[b_l, b_{l+1})`` gives ``b_{l+2} = 1 + C[b_{l+1} -
+    1]`` (the source, then every child of levels ``0..l``): one scalar step per level, then
+    one run-length fill of the depths in search order.  ``O(V)`` vectorised work besides the
+    search itself.
+    """
     order, pred = breadth_first_order(graph, source, directed=True, return_predecessors=True)
+    V = graph.shape[0]
+    order = order.astype(np.intp)
+    children = np.bincount(pred[order[1:]], minlength=V)
+    C = np.cumsum(children[order])
     n = order.shape[0]
-    position = np.empty(graph.shape[0], dtype=np.int64)
-    position[order] = np.arange(n)
-    parent = position[pred[order[1:]]].tolist()  # nondecreasing
     bounds = [0, 1]  # level l holds order[bounds[l]:bounds[l + 1]]
     while bounds[-1] < n:
-        bounds.append(1 + bisect_left(parent, bounds[-1], bounds[-2]))
-    out[order] = np.repeat(np.arange(len(bounds) - 1, dtype=np.int32), np.diff(bounds))
+        bounds.append(1 + int(C[bounds[-1] - 1]))
+    out[order] = np.repeat(np.arange(len(bounds) - 1, dtype=out.dtype), np.diff(bounds))
 
 
 def csr_arrays(adjacent) -> tuple[np.ndarray, np.ndarray]:
