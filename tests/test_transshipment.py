@@ -12,6 +12,7 @@ from jaxmrta import SolverError, make_instance, solve
 from jaxmrta.assign import objectives
 from jaxmrta.assign.hungarian import solve_mdta, total_distance
 from jaxmrta.assign.transshipment import Network, min_cost_flow, transshipment_assignment
+from jaxmrta.constants import UNREACHABLE
 from jaxmrta.paths.graphs import _csr_graph, _fill_depths
 from jaxmrta.roadmap import from_networkx, grid
 
@@ -120,7 +121,7 @@ def test_the_depth_fill_matches_scipy_shortest_paths(seed):
     for s in range(V):
         out = np.full(V, -7, dtype=np.int32)
         _fill_depths(graph, s, out)
-        expected = np.where(np.isfinite(dist[s]), dist[s], -7).astype(np.int32)
+        expected = np.where(np.isfinite(dist[s]), dist[s], UNREACHABLE).astype(np.int32)
         assert np.array_equal(out, expected)
 
 

@@ -58,7 +58,7 @@ def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
     """
     V = roadmap.n_vertices
     goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
-    out = np.full((len(goals), V), UNREACHABLE, dtype=np.int32)
+    out = np.empty((len(goals), V), dtype=np.int32)
     graph = _csr_graph(np.asarray(roadmap.indptr), np.asarray(roadmap.indices))
     for j, g in enumerate(goals):
         _fill_depths(graph, g, out[j])
@@ -66,15 +66,24 @@ def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
 
 
 def _csr_graph(indptr: np.ndarray, indices: np.ndarray) -> csr_matrix:
+    """The unweighted graph of CSR arrays for scipy's searches (their weights unread)."""
     V = len(indptr) - 1
-    graph = csr_matrix((np.ones(indices.shape[0]), indices, indptr), shape=(V, V))
-    graph.has_canonical_format = True  # sorted, no duplicates: scipy need not copy it
+    graph = csr_matrix((_ones(indices.shape[0]), indices, indptr), shape=(V, V))
+    graph.has_canonical_format = True  # no duplicates: scipy need not copy it
     return graph
+
+
+@functools.lru_cache(maxsize=4)
+def _ones(n: int) -> np.ndarray:
+    """A read-only ``float64[n]`` of ones, shared by the graphs of one size."""
+    out = np.ones(n)
+    out.flags.writeable = False
+    return out
 
 
 def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
     """``out[v] = d(v, source)`` for every ``v`` the breadth-first search from ``source``
-    reaches (the others keep their value).
+    reaches, ``UNREACHABLE`` for the others (``out`` needs no initial value).
 
     The search lists the ``n`` reached vertices level by level, and the children of each
     level follow it in the order of their parents.  With ``c[k]`` the number of children of
@@ -93,16 +102,19 @@ def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
     bounds = [0, 1]  # level l holds order[bounds[l]:bounds[l + 1]]
     while bounds[-1] < n:
         bounds.append(1 + int(C[bounds[-1] - 1]))
+    if n < V:
+        out.fill(UNREACHABLE)
     out[order] = np.repeat(np.arange(len(bounds) - 1, dtype=out.dtype), np.diff(bounds))
 
 
 def csr_arrays(adjacent) -> tuple[np.ndarray, np.ndarray]:
-    """``(indptr, indices)`` of the sorted neighbour lists ``adjacent`` (arrays or lists)."""
+    """``(indptr, indices)`` (``int32``, scipy's index type) of the sorted neighbour lists
+    ``adjacent`` (arrays or lists)."""
     lengths = np.fromiter((len(a) for a in adjacent), dtype=np.int64, count=len(adjacent))
-    indptr = np.zeros(len(adjacent) + 1, dtype=np.int64)
+    indptr = np.zeros(len(adjacent) + 1, dtype=np.int32)
     np.cumsum(lengths, out=indptr[1:])
-    indices = (np.concatenate([np.asarray(a, dtype=np.int64) for a in adjacent])
-               if indptr[-1] else np.zeros(0, dtype=np.int64))
+    indices = (np.concatenate([np.asarray(a, dtype=np.int32) for a in adjacent])
+               if indptr[-1] else np.zeros(0, dtype=np.int32))
     return indptr, indices
 
 
@@ -113,21 +125,19 @@ def distances_to(adjacent, target: int, removed=frozenset(), csr=None) -> np.nda
     :func:`csr_arrays`, computed here when not given; ``removed`` a set of :func:`edge_key`
     edges.  Unreachable vertices get ``UNREACHABLE``.  Breadth-first search (scipy, as
     :func:`distances_from_goals`): with unit weights this is Algorithm 8 (Dijkstra) with the
-    same result.
+    same result.  A removed edge's two arcs become self-loops in a copy of ``indices`` (a
+    self-loop never reaches a new vertex), so the search runs on the roadmap's own ``indptr``.
     """
     indptr, indices = csr_arrays(adjacent) if csr is None else csr
     if removed:
-        keep = np.ones(len(indices), dtype=bool)
+        sorted_indices, indices = indices, np.array(indices, dtype=np.int32)
         for u, v in removed:
             for a, b in ((u, v), (v, u)):
                 lo, hi = int(indptr[a]), int(indptr[a + 1])
-                k = lo + int(np.searchsorted(indices[lo:hi], b))
-                if k < hi and indices[k] == b:
-                    keep[k] = False
-        kept = np.zeros(len(indices) + 1, dtype=np.int64)
-        np.cumsum(keep, out=kept[1:])
-        indptr, indices = kept[indptr], indices[keep]
-    dist = np.full(len(indptr) - 1, UNREACHABLE, dtype=np.int32)
+                k = lo + int(np.searchsorted(sorted_indices[lo:hi], b))
+                if k < hi and sorted_indices[k] == b:
+                    indices[k] = a
+    dist = np.empty(len(indptr) - 1, dtype=np.int32)
     _fill_depths(_csr_graph(indptr, indices), int(target), dist)
     return dist
 
@@ -250,8 +260,14 @@ class GoalTables:
 
     @functools.cached_property
     def D(self) -> np.ndarray:
-        """``int32[N, N]``: ``D_ij = d(x_i, g_j) = dist[j, x_i]`` (eq. 4.4)."""
-        return np.ascontiguousarray(self.dist[:, self.starts].T)
+        """``int32[N, N]``: ``D_ij = d(x_i, g_j) = dist[j, x_i]`` (eq. 4.4), gathered in
+        blocks of 64 goals (a transposed copy of ``dist[:, starts]`` in one piece writes
+        ``D`` a column at a time, twice as slow at ``N = 10,000``)."""
+        starts = self.starts.astype(np.intp)
+        D = np.empty((len(starts), self.dist.shape[0]), dtype=self.dist.dtype)
+        for j in range(0, self.dist.shape[0], 64):
+            D[:, j:j + 64] = self.dist[j:j + 64][:, starts].T
+        return D
 
     def path(self, i: int, j: int) -> tuple[int, ...] | None:
         """``xi_ij``, the canonical trajectory of robot ``i`` to goal ``j``; ``None`` if the
