@@ -63,14 +63,15 @@ class Network(NamedTuple):
 def _arcs(indptr: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(tail, head, rev)`` of the roadmap's directed arcs in CSR order (``int64[2E]``):
     arc ``k`` is ``tail[k] -> head[k]`` and ``rev[k]`` is the arc ``head[k] -> tail[k]``.
-    :class:`SolverError` when the adjacency is not symmetric."""
+    :class:`SolverError` when the neighbour lists are not sorted or the adjacency is not
+    symmetric."""
     V = len(indptr) - 1
     tail = np.repeat(np.arange(V, dtype=np.int64), np.diff(indptr))
     head = np.asarray(indices, dtype=np.int64)
     key = tail * V + head
-    order = np.argsort(key, kind="stable")
-    pos = np.searchsorted(key[order], head * V + tail)
-    rev = order[np.minimum(pos, len(key) - 1)] if len(key) else pos
+    if np.any(np.diff(key) <= 0):
+        raise SolverError("the roadmap's neighbour lists are not sorted and distinct")
+    rev = np.minimum(np.searchsorted(key, head * V + tail), max(len(key) - 1, 0))
     if len(key) and not np.array_equal(key[rev], head * V + tail):
         raise SolverError("the roadmap's adjacency is not symmetric")
     return tail, head, rev
@@ -85,12 +86,13 @@ def min_cost_flow(indptr, indices, starts, goals) -> np.ndarray:
     indptr = np.asarray(indptr, dtype=np.int64)
     V = len(indptr) - 1
     tail, head, rev = _arcs(indptr, indices)
+    key = tail * V + head  # increasing: arc k is the k-th (tail, head) pair
     excess = (np.bincount(np.asarray(starts, dtype=np.int64), minlength=V)
               - np.bincount(np.asarray(goals, dtype=np.int64), minlength=V))
     flow = np.zeros(len(head), dtype=np.int64)
     pi = np.zeros(V, dtype=np.int64)
     big = int(max(1, (excess > 0).sum()))
-    S, T = V, V + 1
+    limit = np.inf
     for _ in range(2 * V + 2):  # phases: distinct augmenting-path costs, at most 2V - 1
         sources = np.flatnonzero(excess > 0)
         if len(sources) == 0:
@@ -98,31 +100,44 @@ def min_cost_flow(indptr, indices, starts, goals) -> np.ndarray:
         sinks = np.flatnonzero(excess < 0)
         backward = flow[rev] > 0  # arc k cancels flow on rev[k] (cost -1), else cost +1
         w = np.where(backward, -1, 1) + pi[tail] - pi[head]
-        d = dijkstra(csr_matrix((w.astype(np.float64), head, indptr), shape=(V, V)),
-                     indices=sources, min_only=True)
+        graph = csr_matrix((w.astype(np.float64), head, indptr), shape=(V, V))
+        d = dijkstra(graph, indices=sources, min_only=True, limit=limit)
         delta = d[sinks].min()
+        if not np.isfinite(delta) and np.isfinite(limit):
+            d = dijkstra(graph, indices=sources, min_only=True)
+            delta = d[sinks].min()
         if not np.isfinite(delta):
             raise SolverError("no assignment reaches every goal: some goal has no path from "
                               "any start")
+        limit = 2 * delta + 1  # the next phase's search radius, widened when it falls short
         m = np.minimum(d, delta).astype(np.int64)
         pi += m
-        admissible = np.flatnonzero(w + m[tail] - m[head] == 0)
+        # zero reduced cost after the update, on a shortest path (d <= delta at both ends)
+        admissible = np.flatnonzero((w + m[tail] - m[head] == 0) & (d[head] <= delta))
         cap = np.where(backward[admissible], flow[rev[admissible]], big)
-        rows = np.concatenate([tail[admissible], np.full(len(sources), S), sinks])
-        cols = np.concatenate([head[admissible], sources, np.full(len(sinks), T)])
+        sinks = sinks[d[sinks] == delta]
+        # the maximum flow on the vertices it can use, renumbered 0..n-1, then S = n, T = n + 1
+        used = np.unique(np.concatenate([tail[admissible], head[admissible], sources, sinks]))
+        n = len(used)
+        ids = np.searchsorted(used, np.concatenate([tail[admissible], head[admissible], sources,
+                                                    sinks]))
+        a_tail, a_head, src, snk = np.split(ids, np.cumsum([len(admissible), len(admissible),
+                                                            len(sources)]))
+        rows = np.concatenate([a_tail, np.full(len(src), n), snk])
+        cols = np.concatenate([a_head, src, np.full(len(snk), n + 1)])
         caps = np.concatenate([cap, np.ones(len(sources) + len(sinks), dtype=np.int64)])
-        graph = csr_matrix((caps.astype(np.int32), (rows, cols)), shape=(V + 2, V + 2))
-        sent = maximum_flow(graph, S, T, method="dinic").flow.tocoo()
+        graph = csr_matrix((caps.astype(np.int32), (rows, cols)), shape=(n + 2, n + 2))
+        sent = maximum_flow(graph, n, n + 1, method="dinic").flow.tocoo()
         pos = sent.data > 0
         u, v, x = sent.row[pos].astype(np.int64), sent.col[pos].astype(np.int64), sent.data[pos]
-        on_roadmap = (u < V) & (v < V)
-        k = np.searchsorted(tail * V + head, u[on_roadmap] * V + v[on_roadmap])
+        on_roadmap = (u < n) & (v < n)
+        k = np.searchsorted(key, used[u[on_roadmap]] * V + used[v[on_roadmap]])
         xk = x[on_roadmap].astype(np.int64)
         back = backward[k]
         np.add.at(flow, k[~back], xk[~back])
         np.subtract.at(flow, rev[k[back]], xk[back])
-        excess[v[u == S]] -= 1
-        excess[u[v == T]] += 1
+        excess[used[v[u == n]]] -= 1
+        excess[used[u[v == n + 1]]] += 1
     raise SolverError("the minimum-cost flow did not converge")
 
 

@@ -144,7 +144,7 @@ def distances_to(adjacent, target: int, removed=frozenset(), csr=None) -> np.nda
 
 #: The most affected vertices :func:`distances_after_removal` repairs itself; beyond, one
 #: breadth-first search in scipy is faster than the per-vertex Python work.
-DECREMENTAL_LIMIT: int = 128
+DECREMENTAL_LIMIT: int = 32
 
 
 def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge: Edge,
