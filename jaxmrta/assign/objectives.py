@@ -148,29 +148,36 @@ def _finite_max(D: np.ndarray) -> int:
                for block in (D[a:a + _BLOCK] for a in range(0, D.shape[0], _BLOCK)))
 
 
-def _bottleneck(D: np.ndarray) -> tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """``(b, a perfect matching within b, the entries D_ij <= b)``: the search of the module
-    docstring, over the integers from the start value to the largest finite entry (a
-    threshold between two distance values allows what the lower one does, so the least
-    feasible integer is a distance value).  The doubling walk scans ``D`` once per step; the
-    bisection then filters the entries of the least threshold found feasible instead of
-    scanning ``D`` again."""
+def _bottleneck(D: np.ndarray, slack: int = 0
+                ) -> tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """``(b, a perfect matching within b, the entries D_ij <= b + slack)``: the search of the
+    module docstring, over the integers from the start value ``lo`` to the largest finite
+    entry (a threshold between two distance values allows what the lower one does, so the
+    least feasible integer is a distance value).  One scan of ``D`` collects the entries up to
+    ``max(t, 2 lo)`` and every probe (and ``b + slack``) up to there filters them; a walk past
+    it scans again.  The matching returned is the one found on the entries ``D_ij <= b`` in
+    row-major order, whichever thresholds were probed before."""
     N = D.shape[0]
     lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
-    hi = _finite_max(D)
+    hi = None  # the largest finite entry, found once a probe fails
     bad, t, step = lo - 1, lo, 1  # bad: a threshold known to fail; t: the next probe
+    scanned = -1  # R, C, E: the entries D_ij <= scanned, row-major, and their values
     while True:
-        entries = _entries(D, t)
-        phi = _matching(N, *entries)
+        if t > scanned:
+            scanned = max(t, 2 * lo)
+            R, C = _entries(D, scanned)
+            E = D[R, C]
+        keep = E <= t
+        phi = _matching(N, R[keep], C[keep])
         if phi is not None:
             break
+        hi = _finite_max(D) if hi is None else hi
         if t >= hi:
             raise SolverError("no assignment reaches every goal: D has no finite perfect "
                               "matching")
         bad, t, step = t, min(t + step, hi), 2 * step
     good = t
-    r, c = entries
-    d = D[r, c]
+    r, c, d = R[keep], C[keep], E[keep]
     while good - bad > 1:
         mid = (bad + good) // 2
         keep = d <= mid
@@ -179,7 +186,12 @@ def _bottleneck(D: np.ndarray) -> tuple[int, np.ndarray, tuple[np.ndarray, np.nd
             bad = mid
         else:
             good, phi, r, c, d = mid, found, r[keep], c[keep], d[keep]
-    return int(good), phi, (r, c)
+    if slack == 0:
+        return int(good), phi, (r, c)
+    if good + slack <= scanned:
+        keep = E <= good + slack
+        return int(good), phi, (R[keep], C[keep])
+    return int(good), phi, _entries(D, good + slack)
 
 
 def bottleneck(D: np.ndarray) -> int:
@@ -225,10 +237,10 @@ def bottleneck_assignment(D: np.ndarray, slack: int = DEFAULT_SLACK,
     N = D.shape[0]
     if N == 0:
         return np.zeros(0, dtype=np.int64)
-    b, phi, entries = _bottleneck(D) if b is None else (b, None, None)
-    if phi is None or slack:
+    b, phi, entries = _bottleneck(D, slack) if b is None else (b, None, None)
+    if phi is None:
         entries = _entries(D, b + slack)
-        phi = phi if phi is not None else _matching(N, *entries)
+        phi = _matching(N, *entries)
     if phi is None:
         raise SolverError(f"no assignment has every distance <= {b + slack}")
     return sparse_assignment(D, *entries, phi)
@@ -259,12 +271,10 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None 
     D = np.asarray(D)
     if D.shape[0] == 0:
         return Assignment(np.zeros(0, dtype=np.int64), 0, 0)
-    b, phi_b, entries = _bottleneck(D)
+    b, phi_b, entries = _bottleneck(D, slack)
     if objective == "sum":
         phi, lower = mdta(D, network)
         return Assignment(phi, lower, b)
-    if slack:
-        entries = _entries(D, b + slack)
     phi = sparse_assignment(D, *entries, phi_b)
     return Assignment(phi, mdta(D, network)[1], b)
 
