@@ -22,6 +22,12 @@ moves along edges or waits, no vertex or edge collision under "stay").
 ``--sample`` runs the sample cases (:data:`SAMPLE`) for each objective, each in a child
 process, and prints one markdown table with the time ratio makespan / sum measured in the
 same run.
+
+``--before TREE --cases MAP:N ...`` runs each case and objective twice, alternately: with the
+package of the source tree ``TREE`` (a ``git archive`` of an older commit, put first on
+``PYTHONPATH``) and with this one, each in a child process, and prints both rows and the
+ratios after / before of the solve's wall and CPU time (``time.process_time``: on a loaded
+machine the steadier figure).  ``--scen`` applies to every case.
 """
 
 from __future__ import annotations
@@ -70,10 +76,12 @@ def run_case(args) -> dict:
     instance = make_instance(roadmap, starts, goals)
     _reset_peak()
     t0 = time.perf_counter()
+    c0 = time.process_time()
     slack = {} if args.slack is None else {"slack": args.slack}
     plan = solve(instance, "mdta+gm", semantics="stay", allow_wait=True,
                  objective=args.objective, **slack)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     peak = _peak_gb()
     paths = [list(p) for p in plan.paths]
     lengths = np.array([len(p) - 1 for p in paths])
@@ -87,7 +95,7 @@ def run_case(args) -> dict:
             "soc_lb": float(lengths.sum() / plan.lower_bound), "makespan": makespan,
             "b": b, "makespan_b": makespan / b if b else None,
             "meets_makespan": bool(b) and makespan <= max(b + 2, 1.10 * b),
-            "wall": wall, "gm_time": plan.stats.get("gm_time"),
+            "wall": wall, "cpu": cpu, "gm_time": plan.stats.get("gm_time"),
             "fallback": plan.stats.get("fallback"), "rss_gb": peak,
             "valid": own == "" and bool(ok), "problem": own or first}
 
@@ -98,14 +106,14 @@ def row_text(r: dict) -> str:
 
     return (f"| {r['map']} | {r['N']} | {r['objective']} | {r['status']} | {f('soc_lb', '%.3f')} "
             f"| {r['makespan']} | {f('b', '%d')} | {f('makespan_b', '%.3f')} "
-            f"| {'yes' if r['meets_makespan'] else 'no'} | {f('wall', '%.2f')} "
+            f"| {'yes' if r['meets_makespan'] else 'no'} | {f('wall', '%.2f')} | {f('cpu', '%.2f')} "
             f"| {f('gm_time', '%.2f')} | {f('rss_gb', '%.2f')} "
             f"| {'yes' if r['valid'] else 'NO: ' + r['problem']} |")
 
 
 HEADER = ("| map | N | objective | status | SoC/LB | makespan | b | makespan/b | <= max(b+2, 1.1b) "
-          "| solve s | gm s | peak GB | valid (check_plan + own) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| solve s | CPU s | gm s | peak GB | valid (check_plan + own) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def sample(objectives, seed: int, timeout: float, slack: int | None = None) -> None:
@@ -139,6 +147,46 @@ def sample(objectives, seed: int, timeout: float, slack: int | None = None) -> N
             print(f"| {name} | {N} | {t['makespan'] / t['sum']:.2f} |")
 
 
+def compare(before: str, cases, objectives, slack, scen, timeout: float) -> None:
+    """Each case and objective with the package of ``before``, then with this tree, each in
+    a child process (module docstring); both rows and the ratios after / before."""
+    print(f"# load average {os.getloadavg()}", flush=True)
+    print(HEADER.replace("| map |", "| tree | map |", 1).replace("|---|", "|---|---|", 1),
+          flush=True)
+    ratios = []
+    for case in cases:
+        name, N = case.rsplit(":", 1)
+        for objective in objectives:
+            rows = {}
+            for label, tree in (("before", before), ("after", os.path.dirname(HERE))):
+                cmd = [sys.executable, __file__, "--map", name, "--robots", N, "--objective",
+                       objective, "--json"] + (["--scen", scen] if scen else [])
+                if slack is not None and objective == "makespan":
+                    cmd += ["--slack", str(slack)]
+                env = dict(os.environ, PYTHONPATH=os.path.abspath(tree))
+                try:
+                    out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                                         env=env)
+                except subprocess.TimeoutExpired:
+                    print(f"| {label} | {name} | {N} | {objective} | killed at {timeout:.0f} s |")
+                    continue
+                if out.returncode != 0:
+                    last = (out.stderr.strip().splitlines() or ["?"])[-1]
+                    print(f"| {label} | {name} | {N} | {objective} | died: {last[:100]} |")
+                    continue
+                rows[label] = json.loads(out.stdout.strip().splitlines()[-1])
+                print(f"| {label} " + row_text(rows[label]), flush=True)
+            if len(rows) == 2:
+                b, a = rows["before"], rows["after"]
+                ratios.append(f"| {name} | {N} | {a['objective']} | {a['wall'] / b['wall']:.2f} "
+                              f"| {a['cpu'] / b['cpu']:.2f} | {b['rss_gb']:.2f} -> "
+                              f"{a['rss_gb']:.2f} |")
+    print(f"# load average {os.getloadavg()}")
+    print("\n| map | N | objective | wall after / before | CPU after / before | peak GB |\n"
+          "|---|---|---|---|---|---|")
+    print("\n".join(ratios))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--map")
@@ -151,7 +199,12 @@ def main() -> None:
     ap.add_argument("--sample", action="store_true", help="the sample cases, both objectives")
     ap.add_argument("--objectives", nargs="*", default=["sum", "makespan"])
     ap.add_argument("--timeout", type=float, default=600.0, help="per case, with --sample")
+    ap.add_argument("--before", help="a source tree to compare with (module docstring)")
+    ap.add_argument("--cases", nargs="*", default=[], help="MAP:N cases, with --before")
     args = ap.parse_args()
+    if args.before:
+        compare(args.before, args.cases, args.objectives, args.slack, args.scen, args.timeout)
+        return
     if args.sample:
         sample(args.objectives, args.seed, args.timeout, args.slack)
         return

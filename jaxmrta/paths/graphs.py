@@ -96,7 +96,9 @@ def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
     order, pred = breadth_first_order(graph, source, directed=True, return_predecessors=True)
     V = graph.shape[0]
     order = order.astype(np.intp)
-    children = np.bincount(pred[order[1:]], minlength=V)
+    # scipy's "no predecessor" (negative), at the source and at every unreached vertex
+    none = int(pred[source])
+    children = np.bincount(pred - none, minlength=V - none)[-none:]
     C = np.cumsum(children[order])
     n = order.shape[0]
     bounds = [0, 1]  # level l holds order[bounds[l]:bounds[l + 1]]
