@@ -74,6 +74,12 @@ def _mcta_given(source: TrajectorySource, options) -> dict:
     return dict(conflicts=_trajectory_conflicts(source, options["semantics"]))
 
 
+#: The share of a time limit that MCTA's program gets when graph modification follows it
+#: (``mcta+gm``): the rest is graph modification's, so that a program stopped at its limit
+#: leaves time to resolve the collisions of its best assignment.
+MCTA_SHARE: float = 0.5
+
+
 def assignment_outcome(mcta: MctaOutcome | None, *, planned: bool) -> Outcome:
     """The plan-level :class:`Outcome` of the initial assignment: MCTA at its time limit is a
     ``TIME_LIMIT``; an infeasible conflict-free program (B.6) fails the assignment alone, but
@@ -129,6 +135,24 @@ def _initial(method: str, source: TrajectorySource,
     return phi, stats, mcta, plan_bounds
 
 
+def evaluation_timed_out(instance, method: str, options, time_limit: float) -> Plan:
+    """The plan of ``method`` when the time limit passed before the kernels' conflict graph
+    was ready: the canonical trajectories of the assignment of ``objective=`` (MDTA by
+    default: where MCTA and its relatives start, eq. B.1) from the host distance tables, with
+    status ``"time_limit"``; their collisions are the plan's, as for a method stopped at its
+    limit."""
+    tables = goal_tables(instance.roadmap, instance.starts, instance.goals)
+    D = np.asarray(tables.D)
+    a = assign(D, *_objective(options))
+    paths = _canonical_paths(tables, a.phi)
+    stats = default_stats(initial_total_distance=total_distance(D, a.phi))
+    return make_plan(method, options["semantics"], a.phi, paths, lower_bound=a.lower_bound,
+                     makespan_lower_bound=a.makespan_lower_bound, status=Status.TIME_LIMIT,
+                     reason=f"the time limit ({time_limit:g} s) passed while the kernels "
+                            "computed the conflict graph: the trajectories of the "
+                            f"{_objective(options)[0]} assignment", stats=stats)
+
+
 def assignment_method(name: str):
     """``"mdta"``, ``"mcta"``, ``"rmcta"``: the assignment's canonical trajectories, which
     may collide."""
@@ -157,14 +181,16 @@ def gm_method(name: str, initial: str):
         D = np.asarray(evaluation.D)
         t_start = time.perf_counter()
         semantics = options["semantics"]
-        phi, stats, mcta, (lower, b) = _initial(initial, evaluation, options)
+        time_limit = options.get("time_limit")
+        given = options if time_limit is None else dict(options,
+                                                        time_limit=MCTA_SHARE * time_limit)
+        phi, stats, mcta, (lower, b) = _initial(initial, evaluation, given)
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
         pairs = _initial_pairs(evaluation, phi, [s.path for s in states], semantics)
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
-        time_limit = options.get("time_limit")
         deadline = None if time_limit is None else t_start + time_limit
         allow_wait = bool(options.get("allow_wait"))
         objective = _objective(options)[0]
@@ -185,7 +211,7 @@ def gm_method(name: str, initial: str):
             stats["fallback"] = "none"
             if not planned.ok:  # the fallback retries what graph modification could not
                 phi, paths, planned = _fallback(instance, phi, paths, res.reason, semantics,
-                                                stats, objective)
+                                                stats, objective, deadline)
         outcome = assignment_outcome(mcta, planned=True).then(planned)
         return make_plan(name, semantics, phi, paths, lower_bound=lower,
                          makespan_lower_bound=b, status=outcome.status, reason=outcome.reason,
@@ -195,11 +221,10 @@ def gm_method(name: str, initial: str):
 
 
 def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict,
-              objective: str = "sum"):
+              objective: str = "sum", deadline: float | None = None):
     """The complete fallback after graph modification stopped (``stuck`` says why), keeping
-    ``objective``: returns ``(phi, paths, outcome)`` and records ``fallback`` (``"failed"``
-    when it failed),
-    ``fallback_time``, ``stuck``."""
+    ``objective`` and the method's ``deadline``: returns ``(phi, paths, outcome)`` and records
+    ``fallback`` (``"failed"`` when it failed), ``fallback_time``, ``stuck``."""
     from .paths.complete import neighbour_lists, plan_complete
     from .paths.graphs import distances_from_goals
 
@@ -207,7 +232,7 @@ def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict,
     gv = instance.goals.tolist()
     dist = distances_from_goals(instance.roadmap, gv)
     done = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(), gv, phi,
-                         dist, semantics, initial=paths, objective=objective)
+                         dist, semantics, initial=paths, objective=objective, deadline=deadline)
     if done.status != Status.OK:
         stats["fallback"] = "failed"
         return (done.phi, paths,

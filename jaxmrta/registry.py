@@ -63,6 +63,7 @@ import numpy as np
 
 from . import centralized, limits
 from .assign.objectives import check_objective
+from .deadline import before
 from .errors import SolverError, check_semantics
 from .instance import Instance
 from .paths.graphs import goal_tables
@@ -263,19 +264,24 @@ def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
     return evaluation
 
 
-def _compute(instance: Instance, method: str, needs: str,
-             semantics: str) -> TrajectorySource | None:
+def _compute(instance: Instance, method: str, needs: str, semantics: str,
+             deadline: float | None = None) -> TrajectorySource | None:
     """What a method needs, computed: :class:`~jaxmrta.paths.graphs.GoalTables` on the host,
     or the kernels' Evaluation (refused above :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`;
-    ``method`` names the asker in the refusal)."""
+    ``method`` names the asker in the refusal).  The kernels' evaluation is ``None`` when it
+    has not finished by ``deadline`` (:func:`jaxmrta.deadline.before`)."""
     if needs == "nothing":
         return None
     if needs == "trajectories":
         return goal_tables(instance.roadmap, instance.starts, instance.goals)
     limits.check_conflict_graph(instance.n_robots, needed_by=method)
-    from .kernels import evaluate
 
-    return evaluate(instance.roadmap, instance.starts, instance.goals, semantics).to_numpy()
+    def work() -> TrajectorySource:
+        from .kernels import evaluate  # imports JAX: part of the evaluation's time
+
+        return evaluate(instance.roadmap, instance.starts, instance.goals, semantics).to_numpy()
+
+    return before(deadline, work)
 
 
 def solve(instance: Instance, method: str, *, semantics: str = "vanish",
@@ -287,9 +293,11 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       instance: the :class:`~jaxmrta.instance.Instance`.
       method: a name in :data:`METHODS`.
       semantics: ``"vanish"`` (Algorithm 1 as written) or ``"stay"``.
-      time_limit: seconds for the whole call (MCTA's integer program and graph modification
-        get what computing the evaluation left, at least :data:`MIN_TIME_LEFT`); ``None``:
-        none.
+      time_limit: seconds for the whole call, evaluation included (MCTA's integer program
+        and graph modification get what computing the evaluation left, at least
+        :data:`MIN_TIME_LEFT`).  When the kernels' conflict graph is not ready by then, the
+        plan is MDTA's canonical trajectories with status ``"time_limit"``
+        (:func:`jaxmrta.centralized.evaluation_timed_out`).  ``None``: no limit.
       evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
         :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
@@ -338,12 +346,17 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
     extra = {}
+    t0 = time.perf_counter()
     if evaluation is None:
-        t0 = time.perf_counter()
-        evaluation = _compute(instance, f"method {method!r}", needs, semantics)
+        deadline = None if time_limit is None else t0 + time_limit
+        evaluation = _compute(instance, f"method {method!r}", needs, semantics, deadline)
         extra["evaluation_time"] = time.perf_counter() - t0
         if time_limit is not None:  # the limit bounds the whole call, evaluation included
             opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
+        if evaluation is None and needs == "conflicts":
+            plan = centralized.evaluation_timed_out(instance, method, opts, time_limit)
+            stats = dict(plan.stats, **extra, wall_time=time.perf_counter() - t0)
+            return dataclasses.replace(plan, stats=stats)
     else:
         evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()

@@ -231,3 +231,61 @@ def test_mdta_conflicts_counts_the_conflict_graph_and_keeps_the_budget(monkeypat
     monkeypatch.setattr(importlib.import_module("jaxmrta.limits"), "CONFLICT_GRAPH_BUDGET", 10)
     with pytest.raises(SolverError, match="the conflict summary needs the conflict graph A"):
         mdta_conflicts(tiny_instance(0))
+
+
+def test_time_limit_bounds_the_conflict_graph_evaluation(monkeypatch):
+    """An evaluation that is not ready by the limit is abandoned: the plan is the MDTA
+    trajectories with status time_limit (the fake evaluation would block for 30 s)."""
+    import jaxmrta.kernels
+
+    release = __import__("threading").Event()
+
+    def slow_evaluate(*args, **kwargs):
+        release.wait(30)
+        raise AssertionError("solve waited for the abandoned evaluation")
+
+    monkeypatch.setattr(jaxmrta.kernels, "evaluate", slow_evaluate)
+    rng = np.random.default_rng(3)
+    inst = make_instance(grid(5, 5), rng.permutation(25)[:8].tolist(),
+                         rng.permutation(25)[:8].tolist())
+    try:
+        plan = solve(inst, "mcta", formulation="adjacency", time_limit=0.2)
+    finally:
+        release.set()
+    assert plan.status == "time_limit"
+    assert "conflict graph" in plan.reason
+    mdta = solve(inst, "mdta")
+    assert plan.assignment == mdta.assignment and plan.paths == mdta.paths
+    ok, problem = check_plan(inst, plan)
+    assert ok == plan.collision_free and ("collide" in problem or ok), problem
+    assert plan.stats["evaluation_time"] >= 0.2
+
+
+def test_an_evaluation_error_is_raised_under_a_time_limit(monkeypatch):
+    import jaxmrta.kernels
+
+    def failing(*args, **kwargs):
+        raise SolverError("kernel refused")
+
+    monkeypatch.setattr(jaxmrta.kernels, "evaluate", failing)
+    with pytest.raises(SolverError, match="kernel refused"):
+        solve(star_instance(), "rmcta", time_limit=30)
+
+
+def test_mcta_gets_its_share_of_the_limit_when_graph_modification_follows(monkeypatch):
+    import jaxmrta.assign.mcta as mcta
+    from jaxmrta.centralized import MCTA_SHARE
+
+    given_limits = []
+    real = mcta.solve_mcta
+
+    def spy(*args, **kwargs):
+        given_limits.append(kwargs.get("time_limit"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mcta, "solve_mcta", spy)
+    inst = star_instance()
+    ev = reference_evaluation(inst)
+    solve(inst, "mcta+gm", evaluation=ev, time_limit=8.0)
+    solve(inst, "mcta", evaluation=ev, time_limit=8.0)
+    assert given_limits == [MCTA_SHARE * 8.0, 8.0]

@@ -299,12 +299,15 @@ def _packing_rounds(D, conflicts, working, deadline):
     pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
     stopped = [] if deadline is None else hold_deadline(h, deadline)
     build = time.perf_counter() - t0
-    solve, rounds, is_mip = 0.0, 0, False
+    solve, rounds, is_mip, last_lp = 0.0, 0, False, 0.0
     MS = highspy.HighsModelStatus
     while True:
         if deadline is not None:
             remaining = deadline - time.perf_counter()
-            if remaining <= 0:
+            # A MIP round solves the root LP again, and HiGHS's MIP set-up answers neither
+            # its time limit nor the deadline callbacks: start one only when the time left
+            # exceeds the last LP round's.
+            if remaining <= 0 or (is_mip and remaining <= last_lp):
                 return np.zeros(0), build, solve, rounds, MctaOutcome.TIME_LIMIT
             # HiGHS compares this with its run clock, which adds up over the rounds on this
             # model: a conservative limit (a large MIP checks it only now and then, so the
@@ -313,6 +316,7 @@ def _packing_rounds(D, conflicts, working, deadline):
         t1 = time.perf_counter()
         h.run()
         solve += time.perf_counter() - t1
+        last_lp = last_lp if is_mip else time.perf_counter() - t1
         rounds += 1
         status = h.getModelStatus()
         if status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):

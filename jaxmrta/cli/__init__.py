@@ -39,6 +39,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run the command line; as the program (``argv`` None), end at once after the command
+    when a time limit left work running in the background (:mod:`jaxmrta.deadline`): its
+    output is written, and waiting for the work would overrun the limit."""
+    code = _main(argv)
+    if argv is None:
+        from .. import deadline
+
+        if deadline.pending():
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+    return code
+
+
+def _main(argv) -> int:
     try:
         args = build_parser().parse_args(argv)
         return int(args.func(args))
