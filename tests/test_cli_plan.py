@@ -159,3 +159,23 @@ def test_cli_solve_allow_wait_then_check(tmp_path, capsys):
     assert main(["check", str(inst), str(out)]) == 0
     code = main(["solve", str(inst), "--method", "mdta", "--allow-wait"])
     assert code == 2 and "--allow-wait is not an option of mdta" in capsys.readouterr().err
+
+
+def test_a_time_limit_that_abandons_the_kernels_ends_the_process_cleanly(tmp_path):
+    """A fresh process imports JAX and compiles the conflict kernels inside the limit: at
+    0.3 s the evaluation is abandoned; the process writes its plan and exits 3 (not killed by
+    tearing JAX down under the running compilation)."""
+    inst, plan = tmp_path / "i.json", tmp_path / "p.json"
+    assert main(["instance", "--roadmap", "grid:8x8", "--robots", "20", "--seed", "4",
+                 "-o", str(inst)]) == 0
+    r = subprocess.run([sys.executable, "-m", "jaxmrta", "solve", str(inst), "--method", "mcta",
+                        "--formulation", "adjacency", "--time-limit", "0.3", "-o", str(plan)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode in (0, 3), r.stderr
+    data = json.loads(plan.read_text())
+    if data["status"] == "time_limit":
+        assert r.returncode == 3 and "conflict graph" in data["reason"]
+    from jaxmrta import check_plan, load_instance
+
+    ok, problem = check_plan(load_instance(inst), data)
+    assert ok == data["collision_free"] and (ok or "collide" in problem), problem
