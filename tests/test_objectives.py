@@ -11,6 +11,7 @@ import pytest
 
 from jaxmrta import SolverError, make_instance, solve
 from jaxmrta.assign.objectives import (
+    DEFAULT_SLACK,
     OBJECTIVES,
     assign,
     bottleneck,
@@ -85,7 +86,7 @@ def test_bad_objective_and_slack_are_refused_with_one_line():
             check_objective("makespan", slack)
     with pytest.raises(SolverError, match="slack applies to the objective 'makespan' only"):
         check_objective("sum", 2)
-    assert check_objective("makespan") == ("makespan", 0)
+    assert check_objective("makespan") == ("makespan", DEFAULT_SLACK) == ("makespan", 1)
     assert OBJECTIVES == ("sum", "makespan")
 
 
@@ -215,11 +216,17 @@ def test_study_configs_take_the_objective_and_keep_default_hashes(tmp_path):
     paths = {}
     for tag, extra in (("plain", ""),
                        ("makespan", '[options."mdta+gm"]\nobjective = "makespan"\nslack = 1\n'),
+                       ("default", '[options."mdta+gm"]\nobjective = "makespan"\n'),
+                       ("slack0", '[options."mdta+gm"]\nobjective = "makespan"\nslack = 0\n'),
                        ("bad", '[options."mdta+gm"]\nobjective = "max"\n')):
         paths[tag] = tmp_path / f"{tag}.toml"
         paths[tag].write_text(base + extra)
     with pytest.raises(ConfigError, match="unknown objective 'max': use one of sum, makespan"):
         load_config(paths["bad"])
     hashes = {t: {r.config_hash for g in load_config(paths[t]).groups() for r in g.runs}
-              for t in ("plain", "makespan")}
+              for t in ("plain", "makespan", "default", "slack0")}
     assert hashes["plain"] != hashes["makespan"]
+    # the hash names the slack the trials run with, the default's too
+    assert hashes["default"] == hashes["makespan"] != hashes["slack0"]
+    run = load_config(paths["default"]).groups()[0].runs[0]
+    assert dict(run.options) == {"objective": "makespan", "slack": DEFAULT_SLACK}

@@ -10,10 +10,14 @@ assignment, and the two lower bounds every plan states.
     ``b = min_phi max_i D_{i, phi_i}``  (:func:`bottleneck`),
 
     then the least total among the assignments whose every distance is at most ``b + slack``
-    (:func:`bottleneck_assignment`).  ``slack`` (an integer ``>= 0``, default
-    :data:`DEFAULT_SLACK`) trades a longer longest trajectory for a smaller total: at
-    ``slack = 0`` the longest canonical trajectory is exactly ``b``; a large slack gives MDTA
-    back.  ``b`` is the plan's ``makespan_lower_bound``: every trajectory from ``x_i`` to its
+    (:func:`bottleneck_assignment`).  ``slack`` (an integer ``>= 0``) trades a longer longest
+    trajectory for a smaller total: ``slack = 0`` is the lexicographic bottleneck assignment
+    itself, whose longest canonical trajectory is exactly ``b``; a large slack gives MDTA
+    back.  The default, :data:`DEFAULT_SLACK` ``= 1``, is the one that keeps plans near both
+    bounds: on the MovingAI benchmark cases of ``experiments/BENCHMARKS.md`` one step of slack
+    lowers the sum of costs from up to 1.062 to at most 1.026 times ``lower_bound``, while the
+    planned makespan stays within ``max(b + 2, 1.1 b)`` (it is the planning, not the
+    assignment, that sets it there); two steps lengthen the makespan.  ``b`` is the plan's ``makespan_lower_bound``: every trajectory from ``x_i`` to its
     goal has at least ``D_{i, f_i}`` steps, so no plan, with or without waits, under either
     semantics, finishes before ``t = b``.
 
@@ -53,8 +57,9 @@ OBJECTIVES: tuple[str, ...] = ("sum", "makespan")
 #: The thesis's objective (eq. B.1).
 DEFAULT_OBJECTIVE: str = "sum"
 
-#: Steps above ``b`` that the ``"makespan"`` objective allows a distance to take.
-DEFAULT_SLACK: int = 0
+#: Steps above ``b`` that the ``"makespan"`` objective allows a distance to take unless told
+#: (module docstring: why one).
+DEFAULT_SLACK: int = 1
 
 #: Rows of ``D`` compared with a threshold at once (a boolean block of ``_BLOCK x N``).
 _BLOCK = 1024

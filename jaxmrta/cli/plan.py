@@ -77,7 +77,7 @@ def register(sub) -> None:
                         "longest distance b, then the least sum within b + slack)")
     p.add_argument("--slack", type=nonnegative_int, metavar="K",
                    help="steps above b a distance may take with --objective makespan "
-                        "(default 0)")
+                        "(default 1; 0: the lexicographic bottleneck assignment)")
     p.add_argument("-o", "--output", help="plan JSON file (default: stdout)")
     p.set_defaults(func=cmd_solve)
 

@@ -163,7 +163,7 @@ class StudyConfig:
                 runs = []
                 for method in self.methods:
                     radii = self.rcom if is_decentralized(method) else (None,)
-                    opts = tuple(sorted(self.options.get(method, {}).items()))
+                    opts = tuple(sorted(_effective(self.options.get(method, {})).items()))
                     for R in radii:
                         key = {
                             "v": SCHEMA_VERSION, "roadmap": geometry, "n_robots": N,
@@ -409,6 +409,14 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     except JaxmrtaError as err:
         raise ConfigError(f"{where}: {err}") from None
     return cfg
+
+
+def _effective(opts: dict) -> dict:
+    """A method's options with the slack of the ``"makespan"`` objective made explicit, so
+    that the config hash names the slack the trials ran with (not a default that may move)."""
+    if opts.get("objective") == "makespan" and "slack" not in opts:
+        return dict(opts, slack=check_objective("makespan")[1])
+    return opts
 
 
 def _check_options(method: str, opts: dict, where: str) -> None:
