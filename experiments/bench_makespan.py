@@ -27,7 +27,8 @@ same run.
 package of the source tree ``TREE`` (a ``git archive`` of an older commit, put first on
 ``PYTHONPATH``) and with this one, each in a child process, and prints both rows and the
 ratios after / before of the solve's wall and CPU time (``time.process_time``: on a loaded
-machine the steadier figure).  ``--scen`` applies to every case.
+machine the steadier figure).  A case ``MAP:N:SCEN`` takes the first ``N`` agents of the
+scenario file ``SCEN``; ``--scen`` applies to the cases without one.
 """
 
 from __future__ import annotations
@@ -155,12 +156,13 @@ def compare(before: str, cases, objectives, slack, scen, timeout: float) -> None
           flush=True)
     ratios = []
     for case in cases:
-        name, N = case.rsplit(":", 1)
+        name, N, *own = case.split(":", 2)
+        case_scen = own[0] if own else scen
         for objective in objectives:
             rows = {}
             for label, tree in (("before", before), ("after", os.path.dirname(HERE))):
                 cmd = [sys.executable, __file__, "--map", name, "--robots", N, "--objective",
-                       objective, "--json"] + (["--scen", scen] if scen else [])
+                       objective, "--json"] + (["--scen", case_scen] if case_scen else [])
                 if slack is not None and objective == "makespan":
                     cmd += ["--slack", str(slack)]
                 env = dict(os.environ, PYTHONPATH=os.path.abspath(tree))
@@ -200,7 +202,7 @@ def main() -> None:
     ap.add_argument("--objectives", nargs="*", default=["sum", "makespan"])
     ap.add_argument("--timeout", type=float, default=600.0, help="per case, with --sample")
     ap.add_argument("--before", help="a source tree to compare with (module docstring)")
-    ap.add_argument("--cases", nargs="*", default=[], help="MAP:N cases, with --before")
+    ap.add_argument("--cases", nargs="*", default=[], help="MAP:N[:SCEN] cases, with --before")
     args = ap.parse_args()
     if args.before:
         compare(args.before, args.cases, args.objectives, args.slack, args.scen, args.timeout)
