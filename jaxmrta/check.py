@@ -33,14 +33,11 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
+from scipy.sparse.csgraph import breadth_first_order
 
 from .errors import PlanError, check_semantics
 from .instance import Instance
 from .plan import Plan
-
-#: Goals per breadth-first-search batch when computing the lower bound (bounds memory).
-_BFS_BATCH = 64
 
 
 def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None = None):
@@ -209,19 +206,43 @@ def within(D: np.ndarray, t: int) -> bool:
 
 
 def goal_distances(instance: Instance) -> np.ndarray:
-    """``float64[N, N]``: ``d(x_i, g_j)`` from breadth-first searches rooted at the goals
-    (``N x V`` in batches, never ``V x V``); ``2^20`` where there is no path."""
+    """``float64[N, N]``: ``d(x_i, g_j)`` from one breadth-first search per goal (``N x V`` at
+    most one row at a time, never ``V x V``); ``2^20`` where there is no path.
+
+    Each search is scipy's ``breadth_first_order`` on the graph of the edge list, both
+    directions; the depths of its tree come from :func:`_tree_depths`."""
     R = instance.roadmap
     V = R.n_vertices
     e = np.asarray(R.edges, dtype=np.int64).reshape(-1, 2)
-    graph = csr_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(V, V))
+    both = np.concatenate([e, e[:, ::-1]])
+    graph = csr_matrix((np.ones(len(both), dtype=np.int8), (both[:, 0], both[:, 1])),
+                       shape=(V, V))
     goals, starts = instance.goals, instance.starts
     D = np.empty((len(starts), len(goals)), dtype=np.float64)
-    for at in range(0, len(goals), _BFS_BATCH):
-        d = shortest_path(graph, directed=False, unweighted=True, indices=goals[at:at + _BFS_BATCH])
-        D[:, at:at + _BFS_BATCH] = d[:, starts].T
+    for j, g in enumerate(goals.tolist()):
+        _, pred = breadth_first_order(graph, g, directed=True, return_predecessors=True)
+        D[:, j] = _tree_depths(pred, g)[starts]
     D[~np.isfinite(D)] = 1 << 20
     return D
+
+
+def _tree_depths(pred: np.ndarray, root: int) -> np.ndarray:
+    """``float64[V]``: each vertex's depth in the tree of parents ``pred`` (``pred[v] < 0`` at
+    the root and off the tree), ``inf`` off the tree: pointer doubling, ``depth(v) +=
+    depth(up(v))`` and ``up(v) = up(up(v))`` until every vertex points at the root or at
+    itself, in ``O(V log depth)``."""
+    V = len(pred)
+    on_tree = pred >= 0
+    up = np.where(on_tree, pred, np.arange(V))
+    depth = on_tree.astype(np.int64)
+    while True:
+        nxt = up[up]
+        if np.array_equal(nxt, up):
+            break
+        depth += depth[up]
+        up = nxt
+    on_tree[root] = True
+    return np.where(on_tree, depth, np.inf)
 
 
 def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
