@@ -76,6 +76,10 @@ DEFAULT_SLACK: int = 1
 #: when a roadmap is given; above, from the minimum-cost flow on it (module docstring).
 DENSE_LIMIT: int = 2048
 
+#: Distance levels above the search's start value that its first scan of ``D`` collects
+#: (at most twice the start value): the probes up to there need no second scan.
+_SCAN_AHEAD = 8
+
 #: Rows of ``D`` compared with a threshold at once (a boolean block of ``_BLOCK x N``).
 _BLOCK = 1024
 
@@ -160,9 +164,9 @@ def _bottleneck(D: np.ndarray, slack: int = 0
     module docstring, over the integers from the start value ``lo`` to the largest finite
     entry (a threshold between two distance values allows what the lower one does, so the
     least feasible integer is a distance value).  One scan of ``D`` collects the entries up to
-    ``max(t, 2 lo)`` and every probe (and ``b + slack``) up to there filters them; a walk past
-    it scans again.  The matching returned is the one found on the entries ``D_ij <= b`` in
-    row-major order, whichever thresholds were probed before."""
+    ``max(t, min(2 lo, lo + 8))`` (:data:`_SCAN_AHEAD`) and every probe (and ``b + slack``) up
+    to there filters them; a walk past it scans again.  The matching returned is the one found
+    on the entries ``D_ij <= b`` in row-major order, whichever thresholds were probed before."""
     N = D.shape[0]
     lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
     hi = None  # the largest finite entry, found once a probe fails
@@ -170,7 +174,7 @@ def _bottleneck(D: np.ndarray, slack: int = 0
     scanned = -1  # R, C, E: the entries D_ij <= scanned, row-major, and their values
     while True:
         if t > scanned:
-            scanned = max(t, 2 * lo)
+            scanned = max(t, min(2 * lo, lo + _SCAN_AHEAD))
             R, C = _entries(D, scanned)
             E = D[R, C]
         keep = E <= t
