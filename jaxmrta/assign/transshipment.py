@@ -117,10 +117,12 @@ def min_cost_flow(indptr, indices, starts, goals) -> np.ndarray:
         cap = np.where(backward[admissible], flow[rev[admissible]], big)
         sinks = sinks[d[sinks] == delta]
         # the maximum flow on the vertices it can use, renumbered 0..n-1, then S = n, T = n + 1
-        used = np.unique(np.concatenate([tail[admissible], head[admissible], sources, sinks]))
+        ends = np.concatenate([tail[admissible], head[admissible], sources, sinks])
+        mark = np.zeros(V, dtype=bool)
+        mark[ends] = True
+        used = np.flatnonzero(mark)  # new number -> vertex
         n = len(used)
-        ids = np.searchsorted(used, np.concatenate([tail[admissible], head[admissible], sources,
-                                                    sinks]))
+        ids = (np.cumsum(mark) - 1)[ends]
         a_tail, a_head, src, snk = np.split(ids, np.cumsum([len(admissible), len(admissible),
                                                             len(sources)]))
         rows = np.concatenate([a_tail, np.full(len(src), n), snk])
