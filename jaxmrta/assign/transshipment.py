@@ -13,13 +13,15 @@ assignment's ``N^2`` entries.
 :func:`min_cost_flow` solves it by the primal-dual method (successive shortest paths with
 blocking flows): with vertex potentials ``pi`` every residual arc keeps a non-negative reduced
 cost ``c(u, v) + pi(u) - pi(v)``; each phase finds the reduced distances ``d`` from every
-start with supply left (``scipy.sparse.csgraph.dijkstra``, ``min_only``), raises ``pi`` by
-``min(d, delta)`` (``delta`` the distance of the nearest goal with demand left), and sends a
-maximum flow (``scipy.sparse.csgraph.maximum_flow``, Dinic) along the arcs of zero reduced
-cost.  Every augmenting path of a phase is a cheapest one, and the next phase's are dearer, so
-there are at most as many phases as distinct augmenting-path costs; the flow stays integral,
-and it is optimal when every supply is routed (a flow with potentials of non-negative reduced
-cost on every residual arc has no negative cycle).
+start with supply left (``scipy.sparse.csgraph.dijkstra``, ``min_only``, within twice the
+last phase's ``delta`` and searched again without bound when no goal lies within), raises
+``pi`` by ``min(d, delta)`` (``delta`` the distance of the nearest goal with demand left), and
+sends a maximum flow (``scipy.sparse.csgraph.maximum_flow``, Dinic) along the arcs of zero
+reduced cost that lie on shortest paths, on those arcs' vertices only.  Every augmenting
+path of a phase is a cheapest one, and the next phase's are dearer, so there are at most as
+many phases as distinct augmenting-path costs; the flow stays integral, and it is optimal
+when every supply is routed (a flow with potentials of non-negative reduced cost on every
+residual arc has no negative cycle).
 
 :func:`transshipment_assignment` splits the optimal flow into start-to-goal walks, robots in
 index order, each walk taking the lowest-index arc with flow left and ending at the first goal
