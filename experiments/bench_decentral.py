@@ -164,7 +164,7 @@ def main() -> None:
         N = int(N)
         roadmap = from_movingai(map_path(name))
         starts, goals = random_agents(roadmap, N)
-        phi, lower = hungarian(roadmap, starts, goals)
+        phi, lower, _ = hungarian(roadmap, starts, goals)
         rcom = connecting_rcom(roadmap, starts)
         instance = make_instance(roadmap, starts, goals)
         for variant in args.variants:

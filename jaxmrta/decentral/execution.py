@@ -59,6 +59,31 @@ finite: an improving exchange lowers the summed distance and is refused by the e
 monitor when it would return a robot to a state held earlier in the step; pair waits spend
 the wait budget.
 
+Beyond the thesis, ``resolution="local"`` (:func:`_resolve_local`, for ``allow_wait``):
+robot ``i`` resolves now only what collides in the coming move and defers the rest.
+
+* A pair whose plans collide first exchanges goals when that does not lengthen their summed
+  distance (:func:`.pairwise.improving_exchange` with ``allow_equal``: TSWAP's target swap
+  with a robot parked on the way, and head-on pairs, which an exchange always shortens),
+  at any horizon; the exchange is kept if the exchanged pair then collides two or more steps
+  ahead or not at all, or Algorithm 7 resolves it.
+* A collision two or more steps ahead is otherwise left alone: ``k`` goes back on ``i``'s
+  update list at the next step, as a deferred pair does (the coming move stays
+  collision-free, so Proposition 3's argument holds).  With ``R_com`` of a few hops the
+  neighbourhood changes every step, and resolving far conflicts now sets off chains of
+  exchanges and removals through the crowd that the next steps undo.
+* A collision in the coming move: of the exchange, the pair's waits
+  (:func:`.pairwise.pair_waits`) and Algorithm 7's outcome, the one that adds least to the
+  pair's sum of arrival times counted from ``t = 0`` (:func:`_arrival`: a robot parked since
+  step ``a`` that is sent on arrives at ``t + |xi|``, not ``a``, so pushing it costs
+  ``t - a``); ties to that order.  If none applies, the hold (:func:`.pairwise.hold_pair`):
+  one robot, else both, stays one step where it is, and the pair is deferred.
+
+Robot ``i`` decides all of this from the state it received; the ``state_reply`` carries the
+step at which ``k`` arrived with its state, and the outcome travels on the ``graph_send``
+(and ``wait_send``): no new message kind.  A step still ends: exchanges are bounded by the
+monitor and the summed distance, holds and waits by the wait budget.
+
 The complete fallback (``allow_wait=True``, both semantics; :func:`_fallback`).  Where the run
 would stop with ``"no_collision_free_plan"`` (a pair resolved neither now nor by deferral, a
 livelock, or ``max_steps``) it switches, at that step ``t``, to TSWAP
@@ -108,7 +133,7 @@ from .planning import OwnPlanning
 #: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
 ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
 #: Local resolutions (:class:`DecentralOptions` ``resolution``).
-RESOLUTIONS: tuple[str, ...] = ("thesis", "swap")
+RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,7 +161,10 @@ class DecentralOptions:
         written) or ``"swap"`` (beyond the thesis: before Algorithm 7 two robots that meet
         exchange goals when that shortens their summed distance on the roadmap,
         :func:`.pairwise.improving_exchange`; where Algorithm 7 gives up, one of the pair
-        waits until the other has passed, :func:`.pairwise.pair_waits`).
+        waits until the other has passed, :func:`.pairwise.pair_waits`) or ``"local"``
+        (beyond the thesis, needs ``allow_wait``: only what collides in the coming move is
+        resolved now, by the cheapest of an exchange, the pair's waits and Algorithm 7, or a
+        hold; the rest is deferred; the module docstring).
     """
 
     rcom: float
@@ -158,6 +186,9 @@ class DecentralOptions:
         if self.resolution not in RESOLUTIONS:
             raise SolverError(f"unknown local resolution {self.resolution!r}: use one of "
                               f"{', '.join(RESOLUTIONS)}")
+        if self.resolution == "local" and not self.allow_wait:
+            raise SolverError('resolution="local" needs allow_wait=True: it defers pairs and '
+                              "holds robots with waits")
 
     @classmethod
     def from_any(cls, options) -> DecentralOptions:
@@ -331,9 +362,9 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
 
 #: The counters of :attr:`Execution.counters`.
 COUNTERS: tuple[str, ...] = (
-    "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations", "alg7_calls",
-    "waits", "deferrals", "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations",
-    "tswap_moves",
+    "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations",
+    "alg7_calls", "waits", "deferrals", "ahead_deferrals", "holds", "alg7_resolved",
+    "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations", "tswap_moves",
 )
 
 
@@ -354,7 +385,7 @@ def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralO
         if t >= max_steps:
             return t, Status.NO_COLLISION_FREE_PLAN, (
                 f"not every robot arrived within {max_steps} steps")
-        ctx.new_step()
+        ctx.new_step(t)
         _sense(robots, instance.roadmap, opts)
         key = tuple((r.state.path, r.state.goal, len(r.state.removed), r.arrived, r.comm_nbrs,
                      frozenset(r.update)) for r in robots)
@@ -495,6 +526,8 @@ def _resolve(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions, cou
     (:func:`.pairwise.pair_waits`).  Returns ``(PairOutcome, exchanged)``."""
     kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
               waits=(ri.waits_left, rk.waits_left))
+    if opts.resolution == "local":
+        return _resolve_local(ri, rk, ctx, kw, counters)
     if opts.resolution == "swap" and all(kw["movable"]):
         swapped = improving_exchange(ctx, ri.state, rk.state, kw["held"])
         if swapped is not None:
@@ -512,6 +545,69 @@ def _resolve(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions, cou
             counters["waits"] += waited.waits_i + waited.waits_k
             return waited, False
     return out, False
+
+
+def _arrival(robot: Robot, state: RobotState, t: int) -> int:
+    """The arrival time, counted from ``t = 0``, of ``robot`` at step ``t`` if it follows
+    ``state``: the step it parked if it stays parked, else ``t + |xi|``."""
+    if robot.arrived and len(state.path) == 1 and state.vertex == robot.x:
+        return len(robot.trajectory) - 1  # parked since then (trajectory filled lazily)
+    return t + len(state.path) - 1
+
+
+def _resolve_local(ri: Robot, rk: Robot, ctx: StepContext, kw: dict, counters: dict):
+    """Robot ``i``'s decision under ``resolution="local"`` (module docstring).  Returns
+    ``(PairOutcome, exchanged)``; a successful outcome may still collide two or more steps
+    ahead (the caller defers the pair)."""
+    col = ctx.first_collision(ri.state, rk.state)
+    if col is None:  # Algorithm 7: option 1, or 2 (a shorter exchange)
+        out = modify_pair(ctx, ri.state, rk.state, **kw)
+        _tally(out, counters)
+        return out, False
+    t, held = ctx.t, kw["held"]
+    base = _arrival(ri, ri.state, t) + _arrival(rk, rk.state, t)
+
+    def cost(o: pairwise.PairOutcome) -> int:
+        return _arrival(ri, o.i, t) + _arrival(rk, o.k, t) - base
+
+    found = []  # (added arrival time, order, outcome, exchanged)
+    swapped = None
+    if all(kw["movable"]):
+        swapped = improving_exchange(ctx, ri.state, rk.state, held, allow_equal=True)
+    if swapped is not None:
+        after = ctx.first_collision(*swapped)
+        if after is None or after.time >= 2:
+            a, b = swapped
+            o = pairwise.PairOutcome(a, b, held[0] | {monitor_key(a)},
+                                     held[1] | {monitor_key(b)}, ())
+        else:
+            o = modify_pair(ctx, *swapped, **kw)
+            _tally(o, counters)
+        if o.ok:
+            found.append((cost(o), 0, o, True))
+    if col.time >= 2:  # not in the coming move: an exchange now, else defer
+        if found:
+            counters["improving_exchanges"] += 1
+            return found[0][2], True
+        counters["ahead_deferrals"] += 1
+        return pairwise.PairOutcome(ri.state, rk.state, ri.held, rk.held, ()), False
+    waited = pair_waits(ctx, ri.state, rk.state, **kw)
+    if waited is not None:
+        found.append((cost(waited), 1, waited, False))
+    out = modify_pair(ctx, ri.state, rk.state, **kw)
+    _tally(out, counters)
+    if out.ok:
+        found.append((cost(out), 2, out, False))
+    if not found:
+        hold = pairwise.hold_pair(ctx, ri.state, rk.state, **kw)
+        if hold is None:
+            return out, False
+        found.append((cost(hold), 3, hold, False))
+    _, order, best, exchanged = min(found, key=lambda f: f[:2])
+    counters[("improving_exchanges", "pair_waits", "alg7_resolved", "holds")[order]] += 1
+    if order in (1, 3):
+        counters["waits"] += best.waits_i + best.waits_k
+    return best, exchanged
 
 
 def _tally(out, counters: dict) -> None:
@@ -541,6 +637,8 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
                                                          removed=out.k.removed)
         if out.k.path != derived.path:
             counter.send("wait_send")
+    if opts.resolution == "local" and ctx.first_collision(out.i, out.k) is not None:
+        ri.deferred.add(rk.index)  # resolved up to the coming move: again at the next step
     ri.state, ri.held = out.i, out.held_i
     ri.waits_left -= out.waits_i
     if out.changed or exchanged:  # p* != 1 (Algorithm 5, line 7), or a new goal

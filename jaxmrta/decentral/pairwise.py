@@ -73,10 +73,13 @@ class StepContext(PathContext):
         self._host = host
         self.charges = None if host is None else host.charges
         self.actor: int | None = None
+        self.t = 0
         self._states: dict = {}
         self._collisions: dict = {}
 
-    def new_step(self) -> None:
+    def new_step(self, t: int = 0) -> None:
+        """Clear the memo at the start of step ``t`` (:attr:`t`)."""
+        self.t = t
         self._states.clear()
         self._collisions.clear()
 
@@ -179,7 +182,8 @@ def postpones(ctx: PathContext, c, col) -> bool:
 
 
 def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
-                       held: tuple[frozenset, frozenset]) -> tuple[RobotState, RobotState] | None:
+                       held: tuple[frozenset, frozenset], *, allow_equal: bool = False
+                       ) -> tuple[RobotState, RobotState] | None:
     """The exchange of ``resolution="swap"`` (beyond the thesis): robots ``i`` and ``k``
     exchange goals when that strictly lowers ``d(x_i, g_(f_i)) + d(x_k, g_(f_k))`` on the
     unmodified roadmap (a 2-opt step of the assignment, decided by robot ``i`` from the state
@@ -188,6 +192,12 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
     a robot without a path, or would return a robot to a state held earlier in this step
     (the exchange monitor, so a step still ends: every exchange lowers the summed distance or
     moves a robot to a state it has not held).
+
+    With ``allow_equal`` (``resolution="local"``, for a pair whose plans collide) an exchange
+    that keeps the summed distance is taken too: TSWAP's target swap (Okumura and Défago,
+    Artificial Intelligence 2023), where a robot whose path runs through a robot parked on
+    its goal takes that goal and sends the parked robot on to its own; the monitor still
+    bounds the exchanges of a step.
     """
     if si.path is None or sk.path is None:
         return None
@@ -195,7 +205,8 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
     def d(s: RobotState, goal: int) -> int:
         return int(ctx.distances(goal, frozenset())[s.vertex])
 
-    if d(si, sk.goal) + d(sk, si.goal) >= d(si, si.goal) + d(sk, sk.goal):
+    after, before = d(si, sk.goal) + d(sk, si.goal), d(si, si.goal) + d(sk, sk.goal)
+    if after > before or (after == before and not allow_equal):
         return None
     if (sk.goal, 0) in held[0] or (si.goal, 0) in held[1]:
         return None
@@ -314,3 +325,40 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
             break
     return PairOutcome(si, sk, frozenset(held_i), frozenset(held_k), tuple(applied), reason,
                        waits[0] - budget[0], waits[1] - budget[1])
+
+
+def hold_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
+              movable: tuple[bool, bool], held: tuple[frozenset, frozenset],
+              waits: tuple[int, int]) -> PairOutcome | None:
+    """The last resort of ``resolution="local"`` (beyond the thesis) for a pair that collides
+    in the coming move: one robot, else both, stays one step on its current vertex (a wait
+    before ``xi^1``), so that the pair's first collision is two or more steps ahead and the
+    pair may be deferred (:func:`deferrable`) to the next step, when the exchange monitor
+    starts afresh.  Of one robot's holds the one with the lower ``J`` (ties to robot ``i``).
+    Both robots stand on distinct vertices, so holding both always makes the pair
+    deferrable; ``None`` only when a robot lacks a path, a movable robot or the wait budget.
+    Each hold spends one wait, so a step still ends.
+    """
+    if si.path is None or sk.path is None:
+        return None
+
+    def hold(s: RobotState) -> RobotState:
+        return RobotState(s.robot, s.vertex, s.goal, s.removed, (s.path[0], *s.path))
+
+    free = [movable[w] and waits[w] > 0 for w in (0, 1)]
+    tries = [((0,), (hold(si), sk)), ((1,), (si, hold(sk))), ((0, 1), (hold(si), hold(sk)))]
+    best = None
+    for who, (a, b) in tries:
+        if not all(free[w] for w in who):
+            continue
+        col = ctx.first_collision(a, b)
+        if col is not None and col.time < 2:
+            continue
+        score = (len(who), a.length + b.length)
+        if best is None or score < best[0]:
+            best = (score, who, a, b)
+    if best is None:
+        return None
+    _, who, a, b = best
+    return PairOutcome(a, b, held[0] | {monitor_key(a)}, held[1] | {monitor_key(b)},
+                       tuple(WAIT_OPTIONS[w] for w in who), "", int(0 in who), int(1 in who))
