@@ -17,6 +17,9 @@ Variants (each one ``jaxmrta.solve`` call under ``semantics="stay"``, ``allow_wa
 * ``auction``: ``assignment="auction"`` (the distributed auction, ``epsilon = 1``);
 * ``swap``: ``resolution="swap"`` (improving goal exchanges between robots that meet);
 * ``auction+swap``: both;
+* ``local``, ``auction+local``: ``resolution="local"`` (resolve only what collides in the
+  coming move, defer the rest; exchanges that keep the summed distance, pair waits,
+  Algorithm 7 or a hold, whichever adds least to the arrival times), with CBAA or the auction;
 * ``mdta+gm``: the centralized method, for reference;
 * ``tswap``: TSWAP (``jaxmrta.paths.tswap``) from the Hungarian assignment, the field's local
   rule, for reference (pymapf's LaCAM and PIBT when ``pymapf`` is installed: ``lacam``,
@@ -50,6 +53,8 @@ VARIANTS = {
     "auction": {"assignment": "auction"},
     "swap": {"resolution": "swap"},
     "auction+swap": {"assignment": "auction", "resolution": "swap"},
+    "local": {"resolution": "local"},
+    "auction+local": {"assignment": "auction", "resolution": "local"},
 }
 REFERENCES = ("mdta+gm", "tswap", "lacam", "pibt")
 

@@ -76,8 +76,11 @@ robot ``i`` resolves now only what collides in the coming move and defers the re
   (:func:`.pairwise.pair_waits`) and Algorithm 7's outcome, the one that adds least to the
   pair's sum of arrival times counted from ``t = 0`` (:func:`_arrival`: a robot parked since
   step ``a`` that is sent on arrives at ``t + |xi|``, not ``a``, so pushing it costs
-  ``t - a``); ties to that order.  If none applies, the hold (:func:`.pairwise.hold_pair`):
-  one robot, else both, stays one step where it is, and the pair is deferred.
+  ``t - a``); ties to that order.  If none applies, or the exchange is refused only by the
+  exchange monitor (the pair would return to goals held earlier in this step, as when a
+  robot pushed off its goal meets the robot that pushed it head-on), the hold
+  (:func:`.pairwise.hold_pair`): one robot, else both, stays one step where it is, and the
+  pair is deferred to the next step, whose monitor starts afresh.
 
 Robot ``i`` decides all of this from the state it received; the ``state_reply`` carries the
 step at which ``k`` arrived with its state, and the outcome travels on the ``graph_send``
@@ -598,12 +601,14 @@ def _resolve_local(ri: Robot, rk: Robot, ctx: StepContext, kw: dict, counters: d
     _tally(out, counters)
     if out.ok:
         found.append((cost(out), 2, out, False))
-    if not found:
+    blocked = (swapped is None and all(kw["movable"]) and improving_exchange(
+        ctx, ri.state, rk.state, (frozenset(), frozenset()), allow_equal=True) is not None)
+    if not found or blocked:  # blocked by the monitor only: hold, exchange at the next step
         hold = pairwise.hold_pair(ctx, ri.state, rk.state, **kw)
         if hold is None:
             return out, False
         found.append((cost(hold), 3, hold, False))
-    _, order, best, exchanged = min(found, key=lambda f: f[:2])
+    _, order, best, exchanged = min(found, key=lambda f: (not (blocked and f[1] == 3), f[:2]))
     counters[("improving_exchanges", "pair_waits", "alg7_resolved", "holds")[order]] += 1
     if order in (1, 3):
         counters["waits"] += best.waits_i + best.waits_k

@@ -194,10 +194,10 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
     moves a robot to a state it has not held).
 
     With ``allow_equal`` (``resolution="local"``, for a pair whose plans collide) an exchange
-    that keeps the summed distance is taken too: TSWAP's target swap (Okumura and Défago,
-    Artificial Intelligence 2023), where a robot whose path runs through a robot parked on
-    its goal takes that goal and sends the parked robot on to its own; the monitor still
-    bounds the exchanges of a step.
+    that keeps the summed distance is taken too when one robot is parked on its goal on the
+    other's path: TSWAP's target swap (Okumura and Défago, Artificial Intelligence 2023),
+    where the moving robot takes that goal and sends the parked robot on to its own; the
+    monitor still bounds the exchanges of a step.
     """
     if si.path is None or sk.path is None:
         return None
@@ -206,7 +206,7 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
         return int(ctx.distances(goal, frozenset())[s.vertex])
 
     after, before = d(si, sk.goal) + d(sk, si.goal), d(si, si.goal) + d(sk, sk.goal)
-    if after > before or (after == before and not allow_equal):
+    if after > before or (after == before and not (allow_equal and _in_the_way(si, sk))):
         return None
     if (sk.goal, 0) in held[0] or (si.goal, 0) in held[1]:
         return None
@@ -215,6 +215,13 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
     if a.path is None or b.path is None:
         return None
     return a, b
+
+
+def _in_the_way(si: RobotState, sk: RobotState) -> bool:
+    """Whether one robot of the pair is parked on its goal on the other's path (TSWAP's
+    target-swap case)."""
+    return ((len(sk.path) == 1 and sk.vertex in si.path)
+            or (len(si.path) == 1 and si.vertex in sk.path))
 
 
 def pair_waits(ctx: PathContext, si: RobotState, sk: RobotState, *,
