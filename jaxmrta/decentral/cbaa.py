@@ -208,37 +208,43 @@ def _auction(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
     z[b, J] = b
 
 
-def _consensus(receivers: np.ndarray, ks: np.ndarray, k_idx: np.ndarray, j_idx: np.ndarray,
-               y: np.ndarray, zkey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _consensus(receivers: np.ndarray, ks: tuple[np.ndarray, np.ndarray], k_idx: np.ndarray,
+               j_idx: np.ndarray, y: np.ndarray, zkey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 11 for the robots marked in ``receivers`` (``bool[N]``), in place, from the
     entries ``(k_idx, j_idx)`` that changed in the lists since the previous round's
     consensus; returns the entries ``(i, j)`` that it changed.
 
     Robot ``i`` sets, per goal, ``(y_ij, z_ij)`` to the lowest over itself and its neighbours
-    ``ks[i]`` (``int[N, K+1]``, padded with itself) of ``(y_kj, z_kj)`` in the lists they hold
-    after this round's auction (``zkey`` holds ``z`` with ``N`` for no robot: the lowest bid,
-    ties to the lower bidder).  Every list only falls in that order, and ``y_i`` is already
-    the lowest of the unchanged entries, so the lowest of ``y_i`` and the changed entries is
-    the same result.  The changed values are read before any is written (synchronous).
+    of ``(y_kj, z_kj)`` in the lists they hold after this round's auction (``zkey`` holds
+    ``z`` with ``N`` for no robot: the lowest bid, ties to the lower bidder).  ``ks`` is the
+    communication graph with self-loops in compressed rows (``indptr int[N+1]``, ``indices``:
+    row ``k`` lists ``k`` and ``N_k``).  Every list only falls in that order, and ``y_i`` is
+    already the lowest of the unchanged entries, so the lowest of ``y_i`` and the changed
+    entries is the same result: each changed entry ``(k, j)`` is offered to every robot in
+    ``k``'s row, and each ``(i, j)`` takes the lowest of the offers that beat its own.
+    The changed values are read before any is written (synchronous).
     """
     N = y.shape[1]
     if not len(k_idx):
         return k_idx, j_idx
-    I = ks[k_idx].ravel()
-    J = np.repeat(j_idx, ks.shape[1])
-    V = np.repeat(y[k_idx, j_idx], ks.shape[1])
-    Z = np.repeat(zkey[k_idx, j_idx], ks.shape[1])
-    keep = receivers[I]
-    I, J, V, Z = I[keep], J[keep], V[keep], Z[keep]
+    indptr, indices = ks
+    counts = indptr[k_idx + 1] - indptr[k_idx]
+    first = np.repeat(indptr[k_idx] - np.cumsum(counts) + counts, counts)
+    I = indices[first + np.arange(int(counts.sum()))]
+    J = np.repeat(j_idx, counts)
+    V = np.repeat(y[k_idx, j_idx], counts)
+    Z = np.repeat(zkey[k_idx, j_idx], counts)
     old_y, old_z = y[I, J], zkey[I, J]
-    np.minimum.at(y, (I, J), V)
-    new = y[I, J]
-    zkey[I[new < old_y], J[new < old_y]] = N  # a lower bid: its bidder replaces the old one
-    hit = V == new
-    np.minimum.at(zkey, (I[hit], J[hit]), Z[hit])
-    moved = (new != old_y) | (zkey[I, J] != old_z)
-    flat = np.unique(I[moved] * N + J[moved])  # each changed entry once
-    return flat // N, flat % N
+    keep = receivers[I] & ((V < old_y) | ((V == old_y) & (Z < old_z)))  # offers that beat
+    flat, V, Z = I[keep] * N + J[keep], V[keep], Z[keep]
+    order = np.lexsort((Z, V, flat))  # per entry (i, j) its lowest offer first
+    flat, V, Z = flat[order], V[order], Z[order]
+    lead = np.ones(len(flat), dtype=bool)
+    lead[1:] = flat[1:] != flat[:-1]
+    flat = flat[lead]
+    I, J = flat // N, flat % N
+    y[I, J], zkey[I, J] = V[lead], Z[lead]
+    return I, J
 
 
 def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
@@ -329,10 +335,10 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
     each robot's work the same ``O(|N_i| N)``); its time is shared equally among them."""
     N = F.shape[0]
     max_rounds = N * (N + 1) + 2 * D + 1 if max_rounds is None else max_rounds
-    K = max((len(k) for k in comm_nbrs), default=0)
-    ks = np.array([[i, *sorted(c), *[i] * (K - len(c))] for i, c in enumerate(comm_nbrs)],
-                  dtype=np.int64).reshape(N, K + 1)
     degree = np.array([len(c) for c in comm_nbrs], dtype=np.int64)
+    indptr = np.concatenate([[0], np.cumsum(degree + 1)]).astype(np.int64)
+    ks = indptr, np.array([v for i, c in enumerate(comm_nbrs) for v in (i, *sorted(c))],
+                          dtype=np.int64)
     held = np.full(N, NO_ROBOT, dtype=np.int64)  # J_i when x_i has a one, else -1
     y = np.full((N, N), y0)  # y_i: lowest bid known per goal
     zkey = np.full((N, N), N, dtype=np.int64)  # z_i: its bidder (N: none, -1 in Algorithm 10)
