@@ -143,11 +143,13 @@ def test_two_robots_meeting_in_a_door():
     """Robot 0 in the left room (v4) assigned the right room's v10, robot 1 in the right room
     (v10) assigned the left room's v4 (execution from this crossing assignment), their paths
     meeting in the door v12, the rooms' other cells held by robots parked on their goals.
-    Each pushes the parked robot on its way (equal exchanges), the pushed ones meet head-on
-    and exchange again, and where the exchange monitor refuses the way back the pair holds
-    and exchanges at the next step: nobody crosses the door, no fallback, collision-free
-    under both semantics, a sum of costs of at most 4 (the optimum is 0: the robots could
-    stay), every pair's messages counted."""
+    Under "stay" each pushes the parked robot on its way (equal exchanges), the pushed ones
+    meet head-on and exchange again, and where the exchange monitor refuses the way back the
+    pair holds and exchanges at the next step: in the end nobody has moved (sum of costs 0,
+    the optimum).  Under "vanish" the parked robots are gone; robots 0 and 1, out of each
+    other's range (6 > R_com = 2), each step towards the door, meet as neighbours and
+    exchange goals, and step back: 4.  No fallback, collision-free, every pair's messages
+    counted."""
     from jaxmrta.decentral import DecentralOptions, MessageCounter, simulate
     from jaxmrta.paths.graphs import collisions
 
@@ -163,7 +165,7 @@ def test_two_robots_meeting_in_a_door():
         goals = [instance.goals[j] for j in ex.assignment]
         assert [p[-1] for p in ex.paths] == goals and sorted(goals) == sorted(instance.goals)
         assert not collisions([tuple(p) for p in ex.paths], semantics)
-        assert sum(len(p) - 1 for p in ex.paths) <= 4
+        assert sum(len(p) - 1 for p in ex.paths) == (0 if semantics == "stay" else 4)
         assert counter.counts["state_request"] == counter.counts["state_reply"] > 0
 
 

@@ -82,10 +82,11 @@ robot ``i`` resolves now only what collides in the coming move and defers the re
   (:func:`.pairwise.hold_pair`): one robot, else both, stays one step where it is, and the
   pair is deferred to the next step, whose monitor starts afresh.
 
-Robot ``i`` decides all of this from the state it received; the ``state_reply`` carries the
-step at which ``k`` arrived with its state, and the outcome travels on the ``graph_send``
-(and ``wait_send``): no new message kind.  A step still ends: exchanges are bounded by the
-monitor and the summed distance, holds and waits by the wait budget.
+A robot's realized trajectory ends at its last arrival (a hold on its goal at the end adds
+no wait).  Robot ``i`` decides all of this from the state it received; the ``state_reply``
+carries the step at which ``k`` arrived with its state, and the outcome travels on the
+``graph_send`` (and ``wait_send``): no new message kind.  A step still ends: exchanges are
+bounded by the monitor and the summed distance, holds and waits by the wait budget.
 
 The complete fallback (``allow_wait=True``, both semantics; :func:`_fallback`).  Where the run
 would stop with ``"no_collision_free_plan"`` (a pair resolved neither now nor by deferral, a
@@ -127,6 +128,7 @@ from ..errors import SolverError
 from ..paths.complete import neighbour_lists, tswap
 from ..paths.graphs import distances_from_goals
 from ..paths.modify import RobotState
+from ..paths.spacetime import trim
 from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
@@ -357,6 +359,8 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
             status, reason, stuck = Status.OK, "", reason
             t = max([t] + [len(r.trajectory) - 1 for r in robots])
     paths = _realized_paths(robots, ctx, t, completed=status != Status.OK)
+    if opts.resolution == "local":  # a hold on the goal at the end is no part of the arrival
+        paths = [trim(p) for p in paths]
     assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
     busy = np.array([r.busy for r in robots]) + (ctx.charges.charges - billed_before)
     return Execution(assignment=assignment, paths=paths, steps=t, status=status, reason=reason,
