@@ -12,7 +12,9 @@ The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
 :func:`solve_decentralized` with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``.  Two
 options go beyond the thesis (:class:`DecentralOptions`): ``assignment="auction"`` (a
 distributed auction instead of CBAA's greedy consensus) and ``resolution="swap"`` (improving
-goal exchanges and pair-chosen waits beside Algorithm 7); the defaults are the thesis's.
+goal exchanges and pair-chosen waits beside Algorithm 7) or ``resolution="local"`` (only what
+collides in the coming move is resolved, by the cheapest of a goal exchange, the pair's
+waits, Algorithm 7 or a hold; the rest is deferred); the defaults are the thesis's.
 """
 
 from ..errors import DisconnectedError as DisconnectedError
