@@ -2,12 +2,12 @@
 options beyond it, beside the centralized mdta+gm and TSWAP, under "stay" with waits.
 
     .venv/bin/python experiments/bench_decentral.py [--cases MAP:N ...] [--variants V ...]
-        [--out rows.jsonl]
+        [--seed S] [--out rows.jsonl]
     .venv/bin/python experiments/bench_decentral.py --report rows.jsonl   # the markdown table
 
 Instances: on each MovingAI map (``/work/shared/maps`` or ``experiments/maps``), ``N``
 distinct random starts and goals in the largest connected component, from ``numpy`` seed 0
-(``bench_scale.random_agents``: the same draw as ``bench_scale.py``).  ``R_com`` = the longest
+or ``--seed`` (``bench_scale.random_agents``: the same draw as ``bench_scale.py``).  ``R_com`` = the longest
 edge of the Euclidean minimum spanning tree of the starts, at least 2
 (``bench_scale.connecting_rcom``).  ``LB`` = the Hungarian optimum of the distances.
 
@@ -141,7 +141,8 @@ def report(rows: list[dict]) -> str:
             return cell(r, key, fmt)
         valid = f"{r['valid']} / {r['check_plan']}" if "valid" in r else "-"
         rounds = f"{r['rounds']} ({r['converged']})" if "rounds" in r else "-"
-        out.append(f"| {r['map']} | {r['N']} | {r['rcom']:.2f} | {r['variant']} | "
+        where = r["map"] if not r.get("seed") else f"{r['map']} (seed {r['seed']})"
+        out.append(f"| {where} | {r['N']} | {r['rcom']:.2f} | {r['variant']} | "
                    f"{f('wall', '%.1f')} | {r['status']} | {f('ratio', '%.3f')} | {valid} | "
                    f"{f('initial_ratio', '%.3f')} | {rounds} | {f('diameter', '%d')} | "
                    f"{f('messages', '%d')} | {f('per_robot', '%.0f')} | "
@@ -153,6 +154,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="*", default=list(CASES))
     ap.add_argument("--variants", nargs="*", default=[*VARIANTS, *REFERENCES])
+    ap.add_argument("--seed", type=int, default=0, help="numpy seed of the starts and goals")
     ap.add_argument("--out")
     ap.add_argument("--report")
     args = ap.parse_args()
@@ -168,13 +170,13 @@ def main() -> None:
         name, N = case.split(":")
         N = int(N)
         roadmap = from_movingai(map_path(name))
-        starts, goals = random_agents(roadmap, N)
+        starts, goals = random_agents(roadmap, N, args.seed)
         phi, lower, _ = hungarian(roadmap, starts, goals)
         rcom = connecting_rcom(roadmap, starts)
         instance = make_instance(roadmap, starts, goals)
         for variant in args.variants:
             r = run_variant(instance, roadmap, starts, goals, phi, lower, variant, rcom)
-            r.update(map=name, N=N, rcom=rcom, variant=variant)
+            r.update(map=name, N=N, rcom=rcom, variant=variant, seed=args.seed)
             if args.out:
                 with open(args.out, "a") as f:
                     f.write(json.dumps(r) + "\n")
