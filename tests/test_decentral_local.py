@@ -9,7 +9,7 @@ import pytest
 
 from jaxmrta import grid
 from jaxmrta.check import check_plan
-from jaxmrta.decentral import CARRIED, MESSAGE_KINDS, solve_decentralized
+from jaxmrta.decentral import CARRIED, MESSAGE_KINDS, diameter, neighbourhoods, solve_decentralized
 from jaxmrta.decentral.pairwise import StepContext, hold_pair, improving_exchange
 from jaxmrta.decentral.planning import OwnPlanning
 from jaxmrta.errors import JaxmrtaError, SolverError
@@ -182,9 +182,12 @@ def instances(seed, count):
 def test_local_plans_are_valid_and_every_message_counted(semantics):
     """Seeded grids and obstacle grids, CBAA and the auction: every plan passes the
     independent check under its semantics, each pair taken from an update list is one
-    request and one reply, and the total is the sum of the kinds."""
-    runs = 0
+    request and one reply, the total is the sum of the kinds, and the assignment's rounds
+    are at least the communication graph's diameter.  The runs defer and exchange."""
+    runs, used = 0, dict.fromkeys(("ahead_deferrals", "improving_exchanges", "waits"), 0)
     for instance in instances(11, 12):
+        nbrs = neighbourhoods(instance.roadmap.coords, instance.starts,
+                              [True] * instance.n_robots, 3.0)
         for assignment in ("cbaa", "auction"):
             opts = dict(LOCAL, semantics=semantics, rcom=3.0, assignment=assignment)
             try:
@@ -193,8 +196,12 @@ def test_local_plans_are_valid_and_every_message_counted(semantics):
                 assert "disconnected" in str(e)
                 break
             assert_valid_and_counted(instance, plan, semantics)
+            assert plan.stats["cbaa_rounds"] >= diameter(nbrs)
             runs += 1
+            for k in used:
+                used[k] += plan.stats[k]
     assert runs >= 10
+    assert all(used.values()), used
 
 
 def test_local_needs_waits():
