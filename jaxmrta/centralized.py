@@ -65,13 +65,18 @@ def _trajectory_conflicts(source: TrajectorySource, semantics: str):
 
 
 def _mcta_given(source: TrajectorySource, options) -> dict:
-    """What MCTA reads: the lazy formulation's ``conflicts(phi)`` (from the conflict graph
-    when held, else from the chosen trajectories), or ``A`` for the full-graph ones."""
-    if options.get("formulation") not in (None, "lazy"):
+    """What MCTA reads: the lazy formulations' ``conflicts(phi)`` (from the conflict graph
+    when held, else from the chosen trajectories; ``"lazy-cliques"`` also every trajectory,
+    ``paths``), or ``A`` for the full-graph ones."""
+    formulation = options.get("formulation")
+    if formulation not in (None, "lazy", "lazy-cliques"):
         return dict(A=np.asarray(source.A, dtype=bool))
+    given = {}
+    if formulation == "lazy-cliques":
+        given["paths"] = source.trajectory_table(range(np.asarray(source.D).shape[0]))
     if source.has_conflict_graph:
-        return dict(conflicts=lambda phi: np.asarray(source.assignment_conflicts(phi)))
-    return dict(conflicts=_trajectory_conflicts(source, options["semantics"]))
+        return dict(given, conflicts=lambda phi: np.asarray(source.assignment_conflicts(phi)))
+    return dict(given, conflicts=_trajectory_conflicts(source, options["semantics"]))
 
 
 def assignment_outcome(mcta: MctaOutcome | None, *, planned: bool) -> Outcome:

@@ -178,9 +178,10 @@ _GM_OPTIONS = ("max_iterations",)
 
 
 def _mcta_needs(options: dict) -> str:
-    """The lazy formulation (the default) builds its conflict rows from the trajectories it
-    uses; the full-graph formulations need ``A``."""
-    return "trajectories" if options.get("formulation") in (None, "lazy") else "conflicts"
+    """The lazy formulations (``"lazy"`` the default, ``"lazy-cliques"``) build their conflict
+    rows from the trajectories they use; the full-graph formulations need ``A``."""
+    lazy = (None, "lazy", "lazy-cliques")
+    return "trajectories" if options.get("formulation") in lazy else "conflicts"
 
 
 register_method("mdta", centralized.assignment_method("mdta"), OBJECTIVE_OPTIONS,
@@ -294,8 +295,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
         :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
         is computed (module docstring).
-      formulation: MCTA formulation (``"lazy"`` default, ``"adjacency"``, ``"incidence"``,
-        ``"product"``, ``"conflict-free"``), for the MCTA methods only.
+      formulation: MCTA formulation (``"lazy"`` default, ``"lazy-cliques"``, ``"adjacency"``,
+        ``"incidence"``, ``"product"``, ``"conflict-free"``), for the MCTA methods only.
       objective, slack (in ``options``): the assignment objective (module docstring).
       **options: method options, e.g. ``max_iterations=`` (graph modification), ``rcom=``
         (decentralized methods).

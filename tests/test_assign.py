@@ -73,7 +73,7 @@ def test_formulations_agree_on_many_instances(semantics, count):
         expected = enumerate_optimum(ev.D, ev.A)
         unavoidable += expected[0] > 0
         for formulation in FORMULATIONS:
-            r = solve_mcta(ev.D, ev.A, formulation=formulation)
+            r = solve_mcta(ev.D, ev.A, formulation=formulation, paths=ev.paths)
             assert sorted(r.phi.tolist()) == list(range(len(r.phi)))
             assert r.collisions == len(conflicting_pairs(ev.A, r.phi))
             assert r.total == total_distance(ev.D, r.phi)

@@ -232,3 +232,22 @@ def test_plan_status_is_a_status_and_stats_are_read_only():
     assert plan.status is Status.COLLISIONS
     with pytest.raises(TypeError):
         plan.stats["wall_time"] = 0.0  # a plan is built once, by make_plan
+
+
+def test_mcta_gm_lazy_cliques_through_solve():
+    """``formulation="lazy-cliques"`` through ``solve``: from the trajectories alone (no
+    conflict graph) and from a given evaluation, the same optimum as the default, checked."""
+    from jaxmrta import evaluate
+
+    rng = np.random.default_rng(19)  # MDTA collides: five programs solved
+    rm = grid(6, 6)
+    inst = make_instance(rm, rng.permutation(36)[:12].tolist(), rng.permutation(36)[:12].tolist())
+    default = solve(inst, "mcta+gm")
+    ev = evaluate(rm, inst.starts, inst.goals)
+    for source in (None, ev):
+        plan = solve(inst, "mcta+gm", formulation="lazy-cliques", evaluation=source)
+        assert plan.stats["formulation"] == "lazy-cliques"
+        assert plan.stats["mcta_status"] == "optimal" and plan.stats["ilp_rounds"] >= 1
+        assert (plan.stats["initial_collisions"], plan.stats["initial_total_distance"]) == \
+            (default.stats["initial_collisions"], default.stats["initial_total_distance"])
+        assert check_plan(inst, plan) == (True, "")

@@ -5,7 +5,7 @@ import pytest
 
 from jaxmrta import SolverError, make_instance
 from jaxmrta.assign import solve_mcta, solve_mdta
-from jaxmrta.assign.mcta import PRODUCT_MAX_N
+from jaxmrta.assign.mcta import FORMULATIONS, PRODUCT_MAX_N, occupancy_cliques
 from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
@@ -22,10 +22,11 @@ def figure_b1_instance():
     return make_instance(grid(2, 3), [4, 2], [1, 0])
 
 
-@pytest.mark.parametrize("formulation", ["lazy", "adjacency", "incidence", "product"])
+@pytest.mark.parametrize("formulation",
+                         ["lazy", "lazy-cliques", "adjacency", "incidence", "product"])
 def test_unavoidable_collision_is_minimized_not_refused(formulation):
     ev = reference_evaluation(star_instance())
-    r = solve_mcta(ev.D, ev.A, formulation=formulation)
+    r = solve_mcta(ev.D, ev.A, formulation=formulation, paths=ev.paths)
     assert r.outcome == MctaOutcome.OPTIMAL and r.collisions == 1
     # Among the 1-collision assignments (both), the shorter total: 1 + 2 = 3 either way.
     assert r.total == 3
@@ -75,8 +76,8 @@ def test_time_limit_returns_an_assignment_with_status():
     inst = make_instance(grid(6, 6), rng.permutation(36)[:14].tolist(),
                          rng.permutation(36)[:14].tolist())
     ev = reference_evaluation(inst)
-    for formulation in ("adjacency", "lazy"):
-        r = solve_mcta(ev.D, ev.A, formulation=formulation, time_limit=0.01)
+    for formulation in ("adjacency", "lazy", "lazy-cliques"):
+        r = solve_mcta(ev.D, ev.A, formulation=formulation, time_limit=0.01, paths=ev.paths)
         assert r.outcome in (MctaOutcome.TIME_LIMIT, MctaOutcome.OPTIMAL)
         assert sorted(r.phi.tolist()) == list(range(14))
         if r.outcome == "time_limit":
@@ -89,6 +90,62 @@ def test_unreachable_goals_are_never_assigned():
     rm = from_edges(4, [(0, 1), (2, 3)])
     inst = make_instance(rm, [0, 2], [1, 3])
     ev = reference_evaluation(inst)
-    for formulation in ("lazy", "adjacency", "incidence", "product", "conflict-free"):
-        r = solve_mcta(ev.D, ev.A, formulation=formulation)
+    for formulation in FORMULATIONS:
+        r = solve_mcta(ev.D, ev.A, formulation=formulation, paths=ev.paths)
         assert r.phi.tolist() == [0, 1] and r.total == 2
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_occupancy_cliques_are_cliques(semantics):
+    """Every two trajectories of a clique of "lazy-cliques" collide (A) or share a robot or
+    a goal, so the row sum <= 1 holds for every collision-free assignment; and every pair
+    of trajectories at one vertex at one time is in some clique."""
+    for seed in range(30):
+        rng = np.random.default_rng(seed)
+        inst = make_instance(grid(4, 5), rng.permutation(20)[:6].tolist(),
+                             rng.permutation(20)[:6].tolist())
+        ev = reference_evaluation(inst, semantics)
+        N = ev.D.shape[0]
+        A = np.asarray(ev.A).reshape(N * N, N * N)
+        members, starts = occupancy_cliques(ev.paths)
+        assert len(starts) > 1
+        together = np.zeros_like(A)
+        for c in range(len(starts) - 1):
+            q = members[starts[c]:starts[c + 1]]
+            assert len(q) == len(np.unique(q)) >= 2
+            i, j = np.divmod(q, N)
+            same = (i[:, None] == i[None, :]) | (j[:, None] == j[None, :])
+            assert (A[q[:, None], q[None, :]] | same).all(), (seed, c)
+            together[q[:, None], q[None, :]] = True
+        P = ev.paths.reshape(N * N, -1)
+        for t in range(P.shape[1]):
+            for v in np.unique(P[:, t][P[:, t] >= 0]):
+                q = np.flatnonzero(P[:, t] == v)
+                assert together[q[:, None], q[None, :]].all()
+
+
+def test_lazy_cliques_same_optimum_as_lazy():
+    """On 10x10, N = 30 deployments (the kernels' evaluation), both lazy formulations reach
+    the same (collisions, distance), from the conflict graph or from ``conflicts``."""
+    from jaxmrta import evaluate, sample_deployments
+
+    rm = grid(10, 10)
+    S, G = sample_deployments(3, rm, 30, 6)
+    ev = evaluate(rm, S, G)
+    for b in range(6):
+        e = ev[b]
+        lazy = solve_mcta(e.D, e.A)
+        fast = solve_mcta(e.D, formulation="lazy-cliques", paths=e.paths,
+                          conflicts=e.assignment_conflicts)
+        assert fast.outcome == lazy.outcome == MctaOutcome.OPTIMAL
+        assert fast.formulation == "lazy-cliques" and lazy.formulation == "lazy"
+        assert (fast.collisions, fast.total) == (lazy.collisions, lazy.total), b
+        assert fast.collisions == len(np.nonzero(np.triu(e.assignment_conflicts(fast.phi), 1))[0])
+
+
+def test_lazy_cliques_needs_paths():
+    ev = reference_evaluation(star_instance())
+    with pytest.raises(SolverError, match="paths"):
+        solve_mcta(ev.D, ev.A, formulation="lazy-cliques")
+    with pytest.raises(SolverError, match="paths"):
+        solve_mcta(ev.D, ev.A, formulation="lazy-cliques", paths=ev.paths[0])

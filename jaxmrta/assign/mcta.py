@@ -47,6 +47,24 @@ Formulations (``formulation=``):
        the true one: optimal.  Otherwise add them and re-solve.
 
     ``S`` grows every round and is finite, so both phases end.
+
+    Which optimum HiGHS returns where several assignments tie depends on the exact sequence
+    of programs and bases above; the study stores (makespan, rounds) hold it, so this
+    sequence is kept as it is.
+``"lazy-cliques"``
+    ``"lazy"`` with stronger phase-1 rows, read from the trajectories ``paths`` the conflict
+    graph was built from: every trajectory at vertex ``v`` at time ``t`` (Definition 1(a)),
+    and every trajectory moving along the undirected edge ``{u, v}`` during ``t -> t+1`` (in
+    opposite directions a swap, Definition 1(b); in the same one a shared vertex at ``t``),
+    pairwise collide or share a robot or a goal, so at most one of them is chosen by a
+    collision-free assignment: ``sum_{q in C} phi_q <= 1`` (a clique of the conflict graph
+    with the assignment constraints).  These rows are valid for every collision-free
+    assignment, so the restricted program stays a relaxation of (B.6) and the phase-1
+    argument is unchanged.  After each LP solve the cliques it violates
+    (``sum_{q in C} x_q > 1``) are added and the LP re-solved, before the integrality test:
+    the odd cycles of edge rows that make ``"lazy"``'s LP fractional are cut, so most rounds
+    end integral without a MIP.  Same optimum as ``"lazy"``; where optima tie it may return
+    another assignment.  Phase 2 (a collision unavoidable) is ``"lazy"``'s.
 """
 
 from __future__ import annotations
@@ -66,7 +84,8 @@ from .highs import run as run_program
 from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
 
 #: Formulation names; ``None`` selects :data:`DEFAULT_FORMULATION`.
-FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "conflict-free")
+FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "conflict-free",
+                                 "lazy-cliques")
 DEFAULT_FORMULATION = "lazy"
 #: The product linearization has ``N^4`` binaries and ``3 N^4`` rows; refused above this.
 PRODUCT_MAX_N = 16
@@ -285,9 +304,80 @@ def _used_edges(conflicts, phi: np.ndarray) -> set[tuple[int, int]]:
     return {(int(min(a, b)), int(max(a, b))) for a, b in zip(q1, q2, strict=True)}
 
 
-def _packing_rounds(D, conflicts, working, deadline):
-    """Phase 1 of ``"lazy"``: ``(phi | None, build, solve, rounds, outcome)``; ``phi`` is None
-    when the conflict-free program is infeasible (at least one collision is unavoidable)."""
+def occupancy_cliques(paths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cliques of ``"lazy-cliques"`` (module docstring) from ``paths: int[N, N, T+1]``
+    (``xi_ij^t``, ``-1`` after arrival): ``(members, starts)``, ``int64``; clique ``c`` is
+    the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``.  Groups of
+    one trajectory (never violated) are left out."""
+    paths = np.asarray(paths)
+    N, T1 = paths.shape[0], paths.shape[-1]
+    P = paths.reshape(N * N, T1).astype(np.int64)
+    q, t = np.nonzero(P >= 0)
+    V = int(P.max()) + 1 if len(q) else 1
+    here = P[q, t] * T1 + t  # vertex-time groups: [0, V T1)
+    more = t + 1 < T1
+    qm, tm = q[more], t[more]
+    a, b = P[qm, tm], P[qm, tm + 1]
+    moves = (b >= 0) & (a != b)
+    qm, tm, a, b = qm[moves], tm[moves], a[moves], b[moves]
+    along = V * T1 + (np.minimum(a, b) * V + np.maximum(a, b)) * T1 + tm  # edge-time groups
+    key = np.concatenate([here, along])
+    order = np.argsort(key, kind="stable")
+    key, members = key[order], np.concatenate([q, qm])[order]
+    bounds = np.flatnonzero(np.diff(key)) + 1
+    starts = np.concatenate([[0], bounds, [len(key)]])
+    big = np.diff(starts) > 1
+    keep = np.repeat(big, np.diff(starts))
+    sizes = np.diff(starts)[big]
+    return members[keep], np.concatenate([[0], np.cumsum(sizes)])
+
+
+class _Cliques:
+    """Separation of the occupancy cliques over one deployment: :meth:`add_violated` adds
+    to the HiGHS model the rows of the cliques that an LP solution violates."""
+
+    def __init__(self, paths: np.ndarray):
+        self.members, self.starts = occupancy_cliques(paths)
+        self.of = np.repeat(np.arange(len(self.starts) - 1), np.diff(self.starts))
+        self.added = np.zeros(len(self.starts) - 1, dtype=bool)
+
+    def add_violated(self, h, x: np.ndarray) -> bool:
+        """Add the cliques with ``sum x > 1`` not yet in the model; whether any was."""
+        load = np.bincount(self.of, weights=x[self.members], minlength=len(self.added))
+        new = np.flatnonzero((load > 1 + 1e-6) & ~self.added)
+        if not len(new):
+            return False
+        self.added[new] = True
+        lo, hi = self.starts[new], self.starts[new + 1]
+        idx = np.concatenate([self.members[a:b] for a, b in zip(lo, hi, strict=True)])
+        n = len(new)
+        h.addRows(n, np.full(n, -np.inf), np.ones(n), len(idx),
+                  np.concatenate([[0], np.cumsum(hi - lo)[:-1]]).astype(np.int32),
+                  idx.astype(np.int32), np.ones(len(idx)))
+        return True
+
+
+def _set_integer(h, Q: int, integer: bool) -> None:
+    """Make the ``Q`` assignment columns integer or continuous (``uint8`` type codes: the
+    same call as a list of ``HighsVarType``, without converting ``Q`` Python objects)."""
+    import highspy
+
+    kind = highspy.HighsVarType.kInteger if integer else highspy.HighsVarType.kContinuous
+    h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32), np.full(Q, int(kind), np.uint8))
+
+
+def _add_edges(h, edges) -> None:
+    """Rows ``phi_a + phi_b <= 1`` for the edges ``(a, b)`` (sorted)."""
+    add = np.array(sorted(edges), dtype=np.int64).reshape(-1, 2)
+    E = len(add)
+    h.addRows(E, np.full(E, -np.inf), np.ones(E), 2 * E, np.arange(0, 2 * E, 2, dtype=np.int32),
+              add.reshape(-1).astype(np.int32), np.ones(2 * E))
+
+
+def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = None):
+    """Phase 1 of ``"lazy"`` (with ``cliques``: of ``"lazy-cliques"``): ``(phi | None, build,
+    solve, rounds, outcome)``; ``phi`` is None when the conflict-free program is infeasible
+    (at least one collision is unavoidable)."""
     import highspy
 
     N = D.shape[0]
@@ -322,30 +412,28 @@ def _packing_rounds(D, conflicts, working, deadline):
         if status != MS.kOptimal:
             raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
         x = np.asarray(h.getSolution().col_value)[:Q]
+        if not is_mip and cliques is not None and cliques.add_violated(h, x):
+            continue
         if not is_mip and np.abs(x - np.round(x)).max() > 1e-6:
-            h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
-                                    np.full(Q, highspy.HighsVarType.kInteger))
+            _set_integer(h, Q, True)
             is_mip = True
             continue
         phi = _decode(x, N)
         if _count(conflicts, phi) == 0:
             return phi, build, solve, rounds, MctaOutcome.OPTIMAL
         if is_mip:  # back to the LP for the next round
-            h.changeColsIntegrality(Q, np.arange(Q, dtype=np.int32),
-                                    np.full(Q, highspy.HighsVarType.kContinuous))
+            _set_integer(h, Q, False)
             is_mip = False
         new = _used_edges(conflicts, phi) - working
         working |= new
         t1 = time.perf_counter()
-        add = np.array(sorted(new), dtype=np.int64).reshape(-1, 2)
-        E = len(add)
-        h.addRows(E, np.full(E, -np.inf), np.ones(E), 2 * E,
-                  np.arange(0, 2 * E, 2, dtype=np.int32), add.reshape(-1).astype(np.int32),
-                  np.ones(2 * E))
+        _add_edges(h, new)
         build += time.perf_counter() - t1
 
 
-def _solve_lazy(D, conflicts, deadline) -> MctaResult:
+def _solve_lazy(D, conflicts, deadline, paths=None) -> MctaResult:
+    """``"lazy"``, or ``"lazy-cliques"`` with the trajectories ``paths`` (module docstring);
+    the result names ``"lazy"`` (:func:`solve_mcta` names the formulation asked for)."""
     N = D.shape[0]
     phi0 = solve_mdta(D)
     h0 = _count(conflicts, phi0)
@@ -361,8 +449,11 @@ def _solve_lazy(D, conflicts, deadline) -> MctaResult:
     # avoids even the working set's conflicts).  Infeasible: at least one collision, phase 2.
     # One HiGHS model throughout: rows are added and the LP re-solved from the last basis; it is
     # made integer only once its LP optimum is fractional.
-    result = _packing_rounds(D, conflicts, working, deadline)
-    build, solve, rounds = result[1:4]
+    t0 = time.perf_counter()
+    cliques = None if paths is None else _Cliques(paths)
+    t_cliques = time.perf_counter() - t0
+    result = _packing_rounds(D, conflicts, working, deadline, cliques)
+    build, solve, rounds = result[1] + t_cliques, result[2], result[3]
     if result[0] is not None:
         phi, outcome = result[0], result[4]
         optimal = outcome == MctaOutcome.OPTIMAL
@@ -404,17 +495,32 @@ def _lazy_result(D, conflicts, phi, outcome, gap, build, solve, rounds) -> MctaR
                       float(gap), build, solve, rounds)
 
 
+def _check_paths(paths, N: int) -> np.ndarray:
+    """``paths`` as an integer ``[N, N, T+1]`` array, or :class:`SolverError`."""
+    if paths is None:
+        raise SolverError("the 'lazy-cliques' formulation needs the trajectories (paths)")
+    paths = np.asarray(paths)
+    if paths.ndim != 3 or paths.shape[:2] != (N, N) or paths.shape[2] < 1 or \
+            not np.issubdtype(paths.dtype, np.integer):
+        raise SolverError(f"paths must be an integer [N, N, T+1] array with N = {N}, got "
+                          f"{paths.dtype}{list(paths.shape)}")
+    return paths
+
+
 def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str | None = None,
-               time_limit: float | None = None, conflicts=None) -> MctaResult:
+               time_limit: float | None = None, conflicts=None, paths=None) -> MctaResult:
     """Solve MCTA (or the conflict-free program) for one deployment.
 
     Args:
       D: ``int[N, N]`` distances (eq. 4.4).
       A: ``bool[N, N, N, N]`` conflict-graph adjacency (eq. 4.19); every formulation but
-        ``"lazy"`` needs it.
-      conflicts: for ``"lazy"`` instead of ``A``: ``conflicts(phi) -> bool[N, N]``, the
-        conflict graph restricted to the pairs ``(i, phi_i)`` (``A[i, phi_i, k, phi_k]``), the
-        only rows that the lazy programs use.
+        the lazy ones needs it.
+      conflicts: for ``"lazy"`` and ``"lazy-cliques"`` instead of ``A``: ``conflicts(phi) ->
+        bool[N, N]``, the conflict graph restricted to the pairs ``(i, phi_i)``
+        (``A[i, phi_i, k, phi_k]``), the only rows that the lazy programs use.
+      paths: for ``"lazy-cliques"`` (and only read by it): ``int[N, N, T+1]`` the
+        trajectories ``xi_ij^t`` (``-1`` after arrival) that ``A`` or ``conflicts`` was built
+        from (the :class:`~jaxmrta.types.Evaluation` layout).
       formulation: one of :data:`FORMULATIONS`; ``None`` is :data:`DEFAULT_FORMULATION`.
       time_limit: seconds for the whole solve (HiGHS's ``time_limit``); ``None`` for none.
 
@@ -423,8 +529,9 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
       HiGHS found none) with :attr:`MctaOutcome.TIME_LIMIT` and its gap.
 
     Raises:
-      SolverError: unknown formulation, a formulation other than ``"lazy"`` without ``A``,
-        or ``"product"`` with more than :data:`PRODUCT_MAX_N` robots.
+      SolverError: unknown formulation, a formulation other than the lazy ones without
+        ``A``, ``"lazy-cliques"`` without ``paths`` (or with another shape than ``[N, N,
+        T+1]``), or ``"product"`` with more than :data:`PRODUCT_MAX_N` robots.
     """
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
     if formulation not in FORMULATIONS:
@@ -432,9 +539,15 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
                           f"{', '.join(FORMULATIONS)}")
     D = np.asarray(D)
     N = D.shape[0]
-    if formulation == "lazy" and conflicts is not None:
-        return _solve_lazy(D, conflicts, None if time_limit is None
-                           else time.perf_counter() + time_limit)
+    lazy = formulation in ("lazy", "lazy-cliques")
+    if formulation == "lazy-cliques":
+        paths = _check_paths(paths, N)
+    else:
+        paths = None
+    if lazy and conflicts is not None:
+        r = _solve_lazy(D, conflicts, None if time_limit is None
+                        else time.perf_counter() + time_limit, paths)
+        return dataclasses.replace(r, formulation=formulation)
     if A is None:
         raise SolverError(f"the {formulation!r} formulation needs the conflict graph A")
     A = np.asarray(A, dtype=bool)
@@ -443,8 +556,9 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
                           f"refused above N = {PRODUCT_MAX_N} robots (got N = {N}); use "
                           "'lazy', 'adjacency' or 'incidence'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
-    if formulation == "lazy":
-        return _solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline)
+    if lazy:
+        r = _solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline, paths)
+        return dataclasses.replace(r, formulation=formulation)
     t0 = time.perf_counter()
     W = penalty_weight(D)
     if formulation == "adjacency":

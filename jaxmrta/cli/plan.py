@@ -64,8 +64,8 @@ def register(sub) -> None:
     p.add_argument("--time-limit", type=positive_float, metavar="S",
                    help="seconds for MCTA and graph modification")
     p.add_argument("--formulation", metavar="F",
-                   help="MCTA formulation: lazy (default), adjacency, incidence, product, "
-                        "conflict-free")
+                   help="MCTA formulation: lazy (default), lazy-cliques, adjacency, incidence, "
+                        "product, conflict-free")
     p.add_argument("--rcom", type=positive_float, metavar="R",
                    help="communication radius (decentralized methods)")
     p.add_argument("--unsafe-rcom", action="store_true",
