@@ -1,6 +1,7 @@
 """Study benchmark: whole ``jaxmrta study`` processes against a bare ``import jax`` start.
 
     python experiments/bench_studies.py [--repeats 2] [--old PATH] [--skip-full] [--keep DIR]
+                                        [--formulation F]
 
 Each repeat runs, in this order and each in a fresh process with a fresh store:
 
@@ -8,7 +9,10 @@ Each repeat runs, in this order and each in a fresh process with a fresh store:
 * ``jaxmrta study experiments/demo.toml --trials 3 --no-figures --no-progress`` (the
   default executor);
 * ``jaxmrta study experiments/fig6_3.toml --no-figures --no-progress`` (500 trials, the
-  default workers: one per CPU), unless ``--skip-full``.
+  default workers: one per CPU), unless ``--skip-full``;
+* with ``--formulation F``, the same study with ``[options."mcta+gm"] formulation = F`` (a
+  copy of ``fig6_3.toml`` in the temporary folder; the options change that run's config
+  hash), with this version only.
 
 With ``--old PATH`` (a checkout of another version of the package) every study row is run
 with that version too, right after this one (``PYTHONPATH=PATH``), so that the two alternate
@@ -17,7 +21,7 @@ repeats, its ratio to the reference's median measured in the same run, and the l
 before each row; then the per-trial CPU split of the last full study (the main process
 and the workers, from ``getrusage`` of the children, against the stored ``solve_time``).
 ``--keep DIR`` keeps the fig6_3 stores of the last repeat (``new.sqlite``, ``old.sqlite``) for
-``experiments/compare_stores.py``.
+``experiments/compare_stores.py`` (and ``F.sqlite`` for ``--formulation F``).
 """
 
 from __future__ import annotations
@@ -63,6 +67,7 @@ def main() -> None:
     ap.add_argument("--old", help="a checkout of another version, run beside this one")
     ap.add_argument("--skip-full", action="store_true", help="no full fig6_3 study")
     ap.add_argument("--keep", help="folder for the last repeat's fig6_3 stores")
+    ap.add_argument("--formulation", help="also fig6_3 with this MCTA formulation (new only)")
     args = ap.parse_args()
     py = sys.executable
     versions = {"new": str(ROOT)}
@@ -78,6 +83,10 @@ def main() -> None:
             rows.append((f"fig6_3, 500 trials ({name})", name,
                          [py, "-m", "jaxmrta", "study", str(ROOT / "experiments" / "fig6_3.toml"),
                           "--no-figures", "--no-progress"]))
+        if args.formulation:
+            rows.append((f"fig6_3, 500 trials, mcta+gm {args.formulation} (new)", "new",
+                         [py, "-m", "jaxmrta", "study", "FORMULATION_TOML",
+                          "--no-figures", "--no-progress"]))
     walls = {label: [] for label, _, _ in rows}
     loads = {label: [] for label, _, _ in rows}
     split = {}
@@ -91,14 +100,20 @@ def main() -> None:
                     env["PYTHONPATH"] = versions[version]
                     db = pathlib.Path(tmp) / "s.sqlite"
                     argv = [*argv, "--db", str(db)]
+                if "FORMULATION_TOML" in argv:
+                    toml = pathlib.Path(tmp) / "fig6_3.toml"
+                    toml.write_text((ROOT / "experiments" / "fig6_3.toml").read_text()
+                                    + f'\n[options."mcta+gm"]\nformulation = "{args.formulation}"\n')
+                    argv = [str(toml) if a == "FORMULATION_TOML" else a for a in argv]
                 loads[label].append(os.getloadavg()[0])
                 wall, cpu = run(argv, env, tmp)
                 walls[label].append(wall)
                 if version is not None and "fig6_3" in label:
-                    split[version] = (wall, cpu, solve_seconds(db))
+                    name = args.formulation if "mcta+gm" in label else version
+                    split[label] = (wall, cpu, solve_seconds(db))
                     if args.keep:
                         os.makedirs(args.keep, exist_ok=True)
-                        shutil.copy(db, os.path.join(args.keep, f"{version}.sqlite"))
+                        shutil.copy(db, os.path.join(args.keep, f"{name}.sqlite"))
                 print(f"#   {label}: {wall:.2f} s (load {loads[label][-1]:.1f})", flush=True)
     ref = statistics.median(walls[rows[0][0]])
     print("| process | wall s median | min | / import jax | load at start |")
@@ -112,8 +127,8 @@ def main() -> None:
         print()
         print("| fig6_3 (last repeat) | wall s | CPU s (all processes) | stored solve_time s |")
         print("|---|---:|---:|---:|")
-        for version, (wall, cpu, solve) in split.items():
-            print(f"| {version} | {wall:.1f} | {cpu:.1f} | {solve:.1f} |")
+        for label, (wall, cpu, solve) in split.items():
+            print(f"| {label} | {wall:.1f} | {cpu:.1f} | {solve:.1f} |")
 
 
 if __name__ == "__main__":

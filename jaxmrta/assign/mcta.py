@@ -63,7 +63,9 @@ Formulations (``formulation=``):
     argument is unchanged.  After each LP solve the cliques it violates
     (``sum_{q in C} x_q > 1``) are added and the LP re-solved, before the integrality test:
     the odd cycles of edge rows that make ``"lazy"``'s LP fractional are cut, so most rounds
-    end integral without a MIP.  Same optimum as ``"lazy"``; where optima tie it may return
+    end integral without a MIP.  HiGHS runs without presolve here (on Figure 6.3's 500
+    deployments its presolve and probing cost more than they saved: 4.1 s of CPU in all
+    without, 6.0 s with).  Same optimum as ``"lazy"``; where optima tie it may return
     another assignment.  Phase 2 (a collision unavoidable) is ``"lazy"``'s.
 """
 
@@ -386,6 +388,8 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
     edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
     prog = _packing(D, edges)
     h = new_highs(None)
+    if cliques is not None:  # small programs re-solved many times: presolve costs more
+        h.setOptionValue("presolve", "off")
     pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
     stopped = [] if deadline is None else hold_deadline(h, deadline)
     build = time.perf_counter() - t0
