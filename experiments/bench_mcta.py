@@ -29,7 +29,7 @@ from jaxmrta.assign.mcta import PRODUCT_MAX_N
 from jaxmrta.study import stats
 
 SIZES = ((10, 30), (13, 40))
-ORDER = ("lazy", "adjacency", "incidence", "product", "conflict-free")
+ORDER = ("lazy", "lazy-cliques", "adjacency", "incidence", "product", "conflict-free")
 
 
 def quartiles(x) -> str:
@@ -64,7 +64,7 @@ def run(instances: int, incidence_instances: int, incidence_limit: float, seed: 
                         continue
                     limit = incidence_limit
                 t0 = time.perf_counter()
-                r = solve_mcta(D, A, formulation=f, time_limit=limit)
+                r = solve_mcta(D, A, formulation=f, time_limit=limit, paths=ev.paths[b])
                 total = time.perf_counter() - t0
                 row = rows[f]
                 row["build"].append(r.build_time)

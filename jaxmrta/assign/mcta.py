@@ -49,8 +49,8 @@ Formulations (``formulation=``):
     ``S`` grows every round and is finite, so both phases end.
 
     Which optimum HiGHS returns where several assignments tie depends on the exact sequence
-    of programs and bases above; the study stores (makespan, rounds) hold it, so this
-    sequence is kept as it is.
+    of programs, bases and options above, and stored study rows (makespan, rounds) depend on
+    it: a change to any of them is a change of results, not only of speed.
 ``"lazy-cliques"``
     ``"lazy"`` with stronger phase-1 rows, read from the trajectories ``paths`` the conflict
     graph was built from: every trajectory at vertex ``v`` at time ``t`` (Definition 1(a)),
