@@ -40,7 +40,7 @@ from .comm import links as links
 from .comm import links_over_time as links_over_time
 from .comm import neighbourhoods as neighbourhoods
 from .comm import required_rcom as required_rcom
-from .execution import DecentralOptions as DecentralOptions
+from .options import DecentralOptions as DecentralOptions
 from .execution import Execution as Execution
 from .execution import simulate as simulate
 from .methods import INITIALS as INITIALS

@@ -48,7 +48,7 @@ Algorithm 7 puts the other back in its update list at the next step (if still a 
 A ``state_reply`` carries the sender's wait schedule with its state, and a ``wait_send`` the
 schedule that robot ``i`` decided for ``k`` (option 8) when ``k`` cannot derive it.
 
-Beyond the thesis, ``resolution="swap"`` (:func:`_resolve`): before Algorithm 7 robot ``i``
+Beyond the thesis, ``resolution="swap"`` (:func:`.resolution.resolve`): before Algorithm 7 robot ``i``
 exchanges goals with ``k`` when that strictly lowers their summed distance on the roadmap
 (:func:`.pairwise.improving_exchange`, a 2-opt step of the assignment; the exchanged pair then
 goes through Algorithm 7, and the exchange is kept only if that resolves it), and where
@@ -59,7 +59,7 @@ finite: an improving exchange lowers the summed distance and is refused by the e
 monitor when it would return a robot to a state held earlier in the step; pair waits spend
 the wait budget.
 
-Beyond the thesis, ``resolution="local"`` (:func:`_resolve_local`, for ``allow_wait``):
+Beyond the thesis, ``resolution="local"`` (:mod:`.resolution`, for ``allow_wait``):
 robot ``i`` resolves now only what collides in the coming move and defers the rest.
 
 * A pair whose plans collide first exchanges goals when that does not lengthen their summed
@@ -74,7 +74,7 @@ robot ``i`` resolves now only what collides in the coming move and defers the re
   exchanges and removals through the crowd that the next steps undo.
 * A collision in the coming move: of the exchange, the pair's waits
   (:func:`.pairwise.pair_waits`) and Algorithm 7's outcome, the one that adds least to the
-  pair's sum of arrival times counted from ``t = 0`` (:func:`_arrival`: a robot parked since
+  pair's sum of arrival times counted from ``t = 0`` (:func:`.resolution.arrival`: a robot parked since
   step ``a`` that is sent on arrives at ``t + |xi|``, not ``a``, so pushing it costs
   ``t - a``); ties to that order.  If none applies, or the exchange is refused only by the
   exchange monitor (the pair would return to goals held earlier in this step, as when a
@@ -118,13 +118,11 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
 
 from ..constants import UNREACHABLE
-from ..errors import SolverError
 from ..paths.complete import neighbour_lists, tswap
 from ..paths.graphs import distances_from_goals
 from ..paths.modify import RobotState
@@ -132,86 +130,10 @@ from ..paths.spacetime import trim
 from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
-from .pairwise import StepContext, improving_exchange, modify_pair, monitor_key, pair_waits
+from .options import DecentralOptions
+from .pairwise import StepContext, monitor_key
 from .planning import OwnPlanning
-
-#: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
-ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
-#: Local resolutions (:class:`DecentralOptions` ``resolution``).
-RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local")
-
-
-@dataclasses.dataclass(frozen=True)
-class DecentralOptions:
-    """Options of the decentralized methods.
-
-    Attributes:
-      rcom: communication radius ``R_com`` (Euclidean, in coordinate units).
-      semantics: ``"vanish"`` or ``"stay"``.
-      allow_wait: a robot may stay on its vertex for a step, and where graph modification
-        gives up the complete fallback (TSWAP) finishes the run (module docstring).
-      unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
-        realized collisions are then reported in the plan).
-      w1, w2: weights of the decentralized MCTA bid (5.6); ``w2=None`` picks
-        :func:`.cbaa.default_w2`.
-      max_steps: a cap on the time steps of graph modification; ``None`` is ``10 V``.
-        Without ``allow_wait`` the run stops there; with it the fallback takes over.
-      diameter_bound: the bound on the communication graph's diameter that the robots share,
-        for CBAA's stopping rule (:mod:`.cbaa`); ``None``: the diameter at ``t = 0``.
-      assignment: the initial assignment's protocol: ``"cbaa"`` (the thesis's, Appendix
-        B.3) or ``"auction"`` (beyond the thesis: the distributed auction of
-        :func:`.cbaa.run_auction`, within ``N * auction_epsilon`` of the optimum of the bids).
-      auction_epsilon: the auction's bid increment ``epsilon``.
-      resolution: how neighbours resolve their plans: ``"thesis"`` (Algorithms 5-7 as
-        written) or ``"swap"`` (beyond the thesis: before Algorithm 7 two robots that meet
-        exchange goals when that shortens their summed distance on the roadmap,
-        :func:`.pairwise.improving_exchange`; where Algorithm 7 gives up, one of the pair
-        waits until the other has passed, :func:`.pairwise.pair_waits`) or ``"local"``
-        (beyond the thesis, needs ``allow_wait``: only what collides in the coming move is
-        resolved now, by the cheapest of an exchange, the pair's waits and Algorithm 7, or a
-        hold; the rest is deferred; the module docstring).
-    """
-
-    rcom: float
-    semantics: str = "vanish"
-    allow_wait: bool = False
-    unsafe_rcom: bool = False
-    w1: float = 1.0
-    w2: float | None = None
-    max_steps: int | None = None
-    diameter_bound: int | None = None
-    assignment: str = "cbaa"
-    auction_epsilon: float = 1.0
-    resolution: str = "thesis"
-
-    def __post_init__(self) -> None:
-        if self.assignment not in ASSIGNMENTS:
-            raise SolverError(f"unknown decentralized assignment {self.assignment!r}: use one "
-                              f"of {', '.join(ASSIGNMENTS)}")
-        if self.resolution not in RESOLUTIONS:
-            raise SolverError(f"unknown local resolution {self.resolution!r}: use one of "
-                              f"{', '.join(RESOLUTIONS)}")
-        if self.resolution == "local" and not self.allow_wait:
-            raise SolverError('resolution="local" needs allow_wait=True: it defers pairs and '
-                              "holds robots with waits")
-
-    @classmethod
-    def from_any(cls, options) -> DecentralOptions:
-        """From a :class:`DecentralOptions`, a mapping, or any object with these attributes.
-
-        Unknown keys are ignored (the registry's options carry other methods' settings too).
-        """
-        if isinstance(options, cls):
-            return options
-        names = [f.name for f in dataclasses.fields(cls)]
-        if isinstance(options, Mapping):
-            values = {n: options[n] for n in names if options.get(n) is not None}
-        else:
-            values = {n: getattr(options, n) for n in names
-                      if getattr(options, n, None) is not None}
-        if "rcom" not in values:
-            raise SolverError("decentralized methods need a communication radius: rcom")
-        return cls(**values)
+from .resolution import resolve
 
 
 @dataclasses.dataclass(eq=False)
@@ -526,107 +448,6 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
     return ""
 
 
-def _resolve(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions, counters: dict):
-    """Robot ``i``'s decision for the pair: Algorithm 7 on the pair's states; under
-    ``resolution="swap"`` after an improving exchange (kept only if Algorithm 7 then resolves
-    the exchanged pair), and where Algorithm 7 gives up, the pair's waits
-    (:func:`.pairwise.pair_waits`).  Returns ``(PairOutcome, exchanged)``."""
-    kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
-              waits=(ri.waits_left, rk.waits_left))
-    if opts.resolution == "local":
-        return _resolve_local(ri, rk, ctx, kw, counters)
-    if opts.resolution == "swap" and all(kw["movable"]):
-        swapped = improving_exchange(ctx, ri.state, rk.state, kw["held"])
-        if swapped is not None:
-            out = modify_pair(ctx, *swapped, **kw)
-            _tally(out, counters)
-            if out.ok:
-                counters["improving_exchanges"] += 1
-                return out, True
-    out = modify_pair(ctx, ri.state, rk.state, **kw)
-    _tally(out, counters)
-    if not out.ok and opts.resolution == "swap":
-        waited = pair_waits(ctx, ri.state, rk.state, **kw)
-        if waited is not None:
-            counters["pair_waits"] += 1
-            counters["waits"] += waited.waits_i + waited.waits_k
-            return waited, False
-    return out, False
-
-
-def _arrival(robot: Robot, state: RobotState, t: int) -> int:
-    """The arrival time, counted from ``t = 0``, of ``robot`` at step ``t`` if it follows
-    ``state``: the step it parked if it stays parked, else ``t + |xi|``."""
-    if robot.arrived and len(state.path) == 1 and state.vertex == robot.x:
-        return len(robot.trajectory) - 1  # parked since then (trajectory filled lazily)
-    return t + len(state.path) - 1
-
-
-def _resolve_local(ri: Robot, rk: Robot, ctx: StepContext, kw: dict, counters: dict):
-    """Robot ``i``'s decision under ``resolution="local"`` (module docstring).  Returns
-    ``(PairOutcome, exchanged)``; a successful outcome may still collide two or more steps
-    ahead (the caller defers the pair)."""
-    col = ctx.first_collision(ri.state, rk.state)
-    if col is None:  # Algorithm 7: option 1, or 2 (a shorter exchange)
-        out = modify_pair(ctx, ri.state, rk.state, **kw)
-        _tally(out, counters)
-        return out, False
-    t, held = ctx.t, kw["held"]
-    base = _arrival(ri, ri.state, t) + _arrival(rk, rk.state, t)
-
-    def cost(o: pairwise.PairOutcome) -> int:
-        return _arrival(ri, o.i, t) + _arrival(rk, o.k, t) - base
-
-    found = []  # (added arrival time, order, outcome, exchanged)
-    swapped = None
-    if all(kw["movable"]):
-        swapped = improving_exchange(ctx, ri.state, rk.state, held, allow_equal=True)
-    if swapped is not None:
-        after = ctx.first_collision(*swapped)
-        if after is None or after.time >= 2:
-            a, b = swapped
-            o = pairwise.PairOutcome(a, b, held[0] | {monitor_key(a)},
-                                     held[1] | {monitor_key(b)}, ())
-        else:
-            o = modify_pair(ctx, *swapped, **kw)
-            _tally(o, counters)
-        if o.ok:
-            found.append((cost(o), 0, o, True))
-    if col.time >= 2:  # not in the coming move: an exchange now, else defer
-        if found:
-            counters["improving_exchanges"] += 1
-            return found[0][2], True
-        counters["ahead_deferrals"] += 1
-        return pairwise.PairOutcome(ri.state, rk.state, ri.held, rk.held, ()), False
-    waited = pair_waits(ctx, ri.state, rk.state, **kw)
-    if waited is not None:
-        found.append((cost(waited), 1, waited, False))
-    out = modify_pair(ctx, ri.state, rk.state, **kw)
-    _tally(out, counters)
-    if out.ok:
-        found.append((cost(out), 2, out, False))
-    blocked = (swapped is None and all(kw["movable"]) and improving_exchange(
-        ctx, ri.state, rk.state, (frozenset(), frozenset()), allow_equal=True) is not None)
-    if not found or blocked:  # blocked by the monitor only: hold, exchange at the next step
-        hold = pairwise.hold_pair(ctx, ri.state, rk.state, **kw)
-        if hold is None:
-            return out, False
-        found.append((cost(hold), 3, hold, False))
-    _, order, best, exchanged = min(found, key=lambda f: (not (blocked and f[1] == 3), f[:2]))
-    counters[("improving_exchanges", "pair_waits", "alg7_resolved", "holds")[order]] += 1
-    if order in (1, 3):
-        counters["waits"] += best.waits_i + best.waits_k
-    return best, exchanged
-
-
-def _tally(out, counters: dict) -> None:
-    counters["alg7_calls"] += 1
-    counters["gm_iterations"] += len(out.applied)
-    counters["goal_exchanges"] += sum(o.swap for o in out.applied)
-    counters["edge_removals"] += sum(o.modify is not None and not o.wait for o in out.applied)
-    counters["waits"] += out.waits_i + out.waits_k
-
-
 def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
           counter: MessageCounter, counters: dict) -> str:
     """Robot ``i`` works on ``k`` from its update list; returns a failure reason or ``""``."""
@@ -634,7 +455,9 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
     ctx.actor = ri.index
     counter.send("state_request")
     counter.send("state_reply")
-    out, exchanged = _resolve(ri, rk, ctx, opts, counters)
+    kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
+              waits=(ri.waits_left, rk.waits_left))
+    out, exchanged = resolve(ri, rk, ctx, opts.resolution, kw, counters)
     if not out.ok:
         ri.busy += time.perf_counter() - t0
         ctx.actor = None

@@ -43,7 +43,8 @@ from .cbaa import (
     run_cbaa,
 )
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
-from .execution import DecentralOptions, simulate
+from .execution import simulate
+from .options import DecentralOptions
 from .planning import OwnPlanning
 
 #: Initial assignments of the decentralized methods (Figure 5.1).

@@ -1,0 +1,87 @@
+"""The options of the decentralized methods (:class:`DecentralOptions`): the thesis's
+Chapter 5 by default, and the protocols beyond it."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+from ..errors import SolverError
+
+#: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
+ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
+#: Local resolutions (:class:`DecentralOptions` ``resolution``).
+RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local")
+
+
+@dataclasses.dataclass(frozen=True)
+class DecentralOptions:
+    """Options of the decentralized methods.
+
+    Attributes:
+      rcom: communication radius ``R_com`` (Euclidean, in coordinate units).
+      semantics: ``"vanish"`` or ``"stay"``.
+      allow_wait: a robot may stay on its vertex for a step, and where graph modification
+        gives up the complete fallback (TSWAP) finishes the run (module docstring).
+      unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
+        realized collisions are then reported in the plan).
+      w1, w2: weights of the decentralized MCTA bid (5.6); ``w2=None`` picks
+        :func:`.cbaa.default_w2`.
+      max_steps: a cap on the time steps of graph modification; ``None`` is ``10 V``.
+        Without ``allow_wait`` the run stops there; with it the fallback takes over.
+      diameter_bound: the bound on the communication graph's diameter that the robots share,
+        for CBAA's stopping rule (:mod:`.cbaa`); ``None``: the diameter at ``t = 0``.
+      assignment: the initial assignment's protocol: ``"cbaa"`` (the thesis's, Appendix
+        B.3) or ``"auction"`` (beyond the thesis: the distributed auction of
+        :func:`.cbaa.run_auction`, within ``N * auction_epsilon`` of the optimum of the bids).
+      auction_epsilon: the auction's bid increment ``epsilon``.
+      resolution: how neighbours resolve their plans: ``"thesis"`` (Algorithms 5-7 as
+        written) or ``"swap"`` (beyond the thesis: before Algorithm 7 two robots that meet
+        exchange goals when that shortens their summed distance on the roadmap,
+        :func:`.pairwise.improving_exchange`; where Algorithm 7 gives up, one of the pair
+        waits until the other has passed, :func:`.pairwise.pair_waits`) or ``"local"``
+        (beyond the thesis, needs ``allow_wait``: only what collides in the coming move is
+        resolved now, by the cheapest of an exchange, the pair's waits and Algorithm 7, or a
+        hold; the rest is deferred; :mod:`.execution`).
+    """
+
+    rcom: float
+    semantics: str = "vanish"
+    allow_wait: bool = False
+    unsafe_rcom: bool = False
+    w1: float = 1.0
+    w2: float | None = None
+    max_steps: int | None = None
+    diameter_bound: int | None = None
+    assignment: str = "cbaa"
+    auction_epsilon: float = 1.0
+    resolution: str = "thesis"
+
+    def __post_init__(self) -> None:
+        if self.assignment not in ASSIGNMENTS:
+            raise SolverError(f"unknown decentralized assignment {self.assignment!r}: use one "
+                              f"of {', '.join(ASSIGNMENTS)}")
+        if self.resolution not in RESOLUTIONS:
+            raise SolverError(f"unknown local resolution {self.resolution!r}: use one of "
+                              f"{', '.join(RESOLUTIONS)}")
+        if self.resolution == "local" and not self.allow_wait:
+            raise SolverError('resolution="local" needs allow_wait=True: it defers pairs and '
+                              "holds robots with waits")
+
+    @classmethod
+    def from_any(cls, options) -> DecentralOptions:
+        """From a :class:`DecentralOptions`, a mapping, or any object with these attributes.
+
+        Unknown keys are ignored (the registry's options carry other methods' settings too).
+        """
+        if isinstance(options, cls):
+            return options
+        names = [f.name for f in dataclasses.fields(cls)]
+        if isinstance(options, Mapping):
+            values = {n: options[n] for n in names if options.get(n) is not None}
+        else:
+            values = {n: getattr(options, n) for n in names
+                      if getattr(options, n, None) is not None}
+        if "rcom" not in values:
+            raise SolverError("decentralized methods need a communication radius: rcom")
+        return cls(**values)
