@@ -40,11 +40,11 @@ from .comm import links as links
 from .comm import links_over_time as links_over_time
 from .comm import neighbourhoods as neighbourhoods
 from .comm import required_rcom as required_rcom
-from .options import DecentralOptions as DecentralOptions
 from .execution import Execution as Execution
 from .execution import simulate as simulate
 from .methods import INITIALS as INITIALS
 from .methods import solve_decentralized as solve_decentralized
+from .options import DecentralOptions as DecentralOptions
 from .pairwise import modify_pair as modify_pair
 from .planning import OwnPlanning as OwnPlanning
 from .planning import PlanningCharges as PlanningCharges
