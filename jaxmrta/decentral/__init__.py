@@ -12,7 +12,9 @@ The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
 :func:`solve_decentralized` with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``.  Two
 options go beyond the thesis (:class:`DecentralOptions`): ``assignment="auction"`` (a
 distributed auction instead of CBAA's greedy consensus) and ``resolution="swap"`` (improving
-goal exchanges and pair-chosen waits beside Algorithm 7); the defaults are the thesis's.
+goal exchanges and pair-chosen waits beside Algorithm 7) or ``resolution="local"`` (only what
+collides in the coming move is resolved, by the cheapest of a goal exchange, the pair's
+waits, Algorithm 7 or a hold; the rest is deferred); the defaults are the thesis's.
 """
 
 from ..errors import DisconnectedError as DisconnectedError
@@ -38,11 +40,11 @@ from .comm import links as links
 from .comm import links_over_time as links_over_time
 from .comm import neighbourhoods as neighbourhoods
 from .comm import required_rcom as required_rcom
-from .execution import DecentralOptions as DecentralOptions
 from .execution import Execution as Execution
 from .execution import simulate as simulate
 from .methods import INITIALS as INITIALS
 from .methods import solve_decentralized as solve_decentralized
+from .options import DecentralOptions as DecentralOptions
 from .pairwise import modify_pair as modify_pair
 from .planning import OwnPlanning as OwnPlanning
 from .planning import PlanningCharges as PlanningCharges

@@ -48,7 +48,7 @@ Algorithm 7 puts the other back in its update list at the next step (if still a 
 A ``state_reply`` carries the sender's wait schedule with its state, and a ``wait_send`` the
 schedule that robot ``i`` decided for ``k`` (option 8) when ``k`` cannot derive it.
 
-Beyond the thesis, ``resolution="swap"`` (:func:`_resolve`): before Algorithm 7 robot ``i``
+Beyond the thesis, ``resolution="swap"`` (:func:`.resolution.resolve`): before Algorithm 7 robot ``i``
 exchanges goals with ``k`` when that strictly lowers their summed distance on the roadmap
 (:func:`.pairwise.improving_exchange`, a 2-opt step of the assignment; the exchanged pair then
 goes through Algorithm 7, and the exchange is kept only if that resolves it), and where
@@ -58,6 +58,35 @@ travel on the same ``graph_send`` (and ``wait_send``): no new message kind.  Bot
 finite: an improving exchange lowers the summed distance and is refused by the exchange
 monitor when it would return a robot to a state held earlier in the step; pair waits spend
 the wait budget.
+
+Beyond the thesis, ``resolution="local"`` (:mod:`.resolution`, for ``allow_wait``):
+robot ``i`` resolves now only what collides in the coming move and defers the rest.
+
+* A pair whose plans collide first exchanges goals when that does not lengthen their summed
+  distance (:func:`.pairwise.improving_exchange` with ``allow_equal``: TSWAP's target swap
+  with a robot parked on the way, and head-on pairs, which an exchange always shortens),
+  at any horizon; the exchange is kept if the exchanged pair then collides two or more steps
+  ahead or not at all, or Algorithm 7 resolves it.
+* A collision two or more steps ahead is otherwise left alone: ``k`` goes back on ``i``'s
+  update list at the next step, as a deferred pair does (the coming move stays
+  collision-free, so Proposition 3's argument holds).  With ``R_com`` of a few hops the
+  neighbourhood changes every step, and resolving far conflicts now sets off chains of
+  exchanges and removals through the crowd that the next steps undo.
+* A collision in the coming move: of the exchange, the pair's waits
+  (:func:`.pairwise.pair_waits`) and Algorithm 7's outcome, the one that adds least to the
+  pair's sum of arrival times counted from ``t = 0`` (:func:`.resolution.arrival`: a robot parked since
+  step ``a`` that is sent on arrives at ``t + |xi|``, not ``a``, so pushing it costs
+  ``t - a``); ties to that order.  If none applies, or the exchange is refused only by the
+  exchange monitor (the pair would return to goals held earlier in this step, as when a
+  robot pushed off its goal meets the robot that pushed it head-on), the hold
+  (:func:`.pairwise.hold_pair`): one robot, else both, stays one step where it is, and the
+  pair is deferred to the next step, whose monitor starts afresh.
+
+A robot's realized trajectory ends at its last arrival (a hold on its goal at the end adds
+no wait).  Robot ``i`` decides all of this from the state it received; the ``state_reply``
+carries the step at which ``k`` arrived with its state, and the outcome travels on the
+``graph_send`` (and ``wait_send``): no new message kind.  A step still ends: exchanges are
+bounded by the monitor and the summed distance, holds and waits by the wait budget.
 
 The complete fallback (``allow_wait=True``, both semantics; :func:`_fallback`).  Where the run
 would stop with ``"no_collision_free_plan"`` (a pair resolved neither now nor by deferral, a
@@ -89,93 +118,22 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
 
 from ..constants import UNREACHABLE
-from ..errors import SolverError
 from ..paths.complete import neighbour_lists, tswap
 from ..paths.graphs import distances_from_goals
 from ..paths.modify import RobotState
+from ..paths.spacetime import trim
 from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
-from .pairwise import StepContext, improving_exchange, modify_pair, monitor_key, pair_waits
+from .options import DecentralOptions
+from .pairwise import StepContext, monitor_key
 from .planning import OwnPlanning
-
-#: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
-ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
-#: Local resolutions (:class:`DecentralOptions` ``resolution``).
-RESOLUTIONS: tuple[str, ...] = ("thesis", "swap")
-
-
-@dataclasses.dataclass(frozen=True)
-class DecentralOptions:
-    """Options of the decentralized methods.
-
-    Attributes:
-      rcom: communication radius ``R_com`` (Euclidean, in coordinate units).
-      semantics: ``"vanish"`` or ``"stay"``.
-      allow_wait: a robot may stay on its vertex for a step, and where graph modification
-        gives up the complete fallback (TSWAP) finishes the run (module docstring).
-      unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
-        realized collisions are then reported in the plan).
-      w1, w2: weights of the decentralized MCTA bid (5.6); ``w2=None`` picks
-        :func:`.cbaa.default_w2`.
-      max_steps: a cap on the time steps of graph modification; ``None`` is ``10 V``.
-        Without ``allow_wait`` the run stops there; with it the fallback takes over.
-      diameter_bound: the bound on the communication graph's diameter that the robots share,
-        for CBAA's stopping rule (:mod:`.cbaa`); ``None``: the diameter at ``t = 0``.
-      assignment: the initial assignment's protocol: ``"cbaa"`` (the thesis's, Appendix
-        B.3) or ``"auction"`` (beyond the thesis: the distributed auction of
-        :func:`.cbaa.run_auction`, within ``N * auction_epsilon`` of the optimum of the bids).
-      auction_epsilon: the auction's bid increment ``epsilon``.
-      resolution: how neighbours resolve their plans: ``"thesis"`` (Algorithms 5-7 as
-        written) or ``"swap"`` (beyond the thesis: before Algorithm 7 two robots that meet
-        exchange goals when that shortens their summed distance on the roadmap,
-        :func:`.pairwise.improving_exchange`; where Algorithm 7 gives up, one of the pair
-        waits until the other has passed, :func:`.pairwise.pair_waits`).
-    """
-
-    rcom: float
-    semantics: str = "vanish"
-    allow_wait: bool = False
-    unsafe_rcom: bool = False
-    w1: float = 1.0
-    w2: float | None = None
-    max_steps: int | None = None
-    diameter_bound: int | None = None
-    assignment: str = "cbaa"
-    auction_epsilon: float = 1.0
-    resolution: str = "thesis"
-
-    def __post_init__(self) -> None:
-        if self.assignment not in ASSIGNMENTS:
-            raise SolverError(f"unknown decentralized assignment {self.assignment!r}: use one "
-                              f"of {', '.join(ASSIGNMENTS)}")
-        if self.resolution not in RESOLUTIONS:
-            raise SolverError(f"unknown local resolution {self.resolution!r}: use one of "
-                              f"{', '.join(RESOLUTIONS)}")
-
-    @classmethod
-    def from_any(cls, options) -> DecentralOptions:
-        """From a :class:`DecentralOptions`, a mapping, or any object with these attributes.
-
-        Unknown keys are ignored (the registry's options carry other methods' settings too).
-        """
-        if isinstance(options, cls):
-            return options
-        names = [f.name for f in dataclasses.fields(cls)]
-        if isinstance(options, Mapping):
-            values = {n: options[n] for n in names if options.get(n) is not None}
-        else:
-            values = {n: getattr(options, n) for n in names
-                      if getattr(options, n, None) is not None}
-        if "rcom" not in values:
-            raise SolverError("decentralized methods need a communication radius: rcom")
-        return cls(**values)
+from .resolution import resolve
 
 
 @dataclasses.dataclass(eq=False)
@@ -323,6 +281,8 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
             status, reason, stuck = Status.OK, "", reason
             t = max([t] + [len(r.trajectory) - 1 for r in robots])
     paths = _realized_paths(robots, ctx, t, completed=status != Status.OK)
+    if opts.resolution == "local":  # a hold on the goal at the end is no part of the arrival
+        paths = [trim(p) for p in paths]
     assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
     busy = np.array([r.busy for r in robots]) + (ctx.charges.charges - billed_before)
     return Execution(assignment=assignment, paths=paths, steps=t, status=status, reason=reason,
@@ -331,9 +291,9 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
 
 #: The counters of :attr:`Execution.counters`.
 COUNTERS: tuple[str, ...] = (
-    "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations", "alg7_calls",
-    "waits", "deferrals", "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations",
-    "tswap_moves",
+    "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations",
+    "alg7_calls", "waits", "deferrals", "ahead_deferrals", "holds", "alg7_resolved",
+    "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations", "tswap_moves",
 )
 
 
@@ -354,7 +314,7 @@ def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralO
         if t >= max_steps:
             return t, Status.NO_COLLISION_FREE_PLAN, (
                 f"not every robot arrived within {max_steps} steps")
-        ctx.new_step()
+        ctx.new_step(t)
         _sense(robots, instance.roadmap, opts)
         key = tuple((r.state.path, r.state.goal, len(r.state.removed), r.arrived, r.comm_nbrs,
                      frozenset(r.update)) for r in robots)
@@ -488,40 +448,6 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
     return ""
 
 
-def _resolve(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions, counters: dict):
-    """Robot ``i``'s decision for the pair: Algorithm 7 on the pair's states; under
-    ``resolution="swap"`` after an improving exchange (kept only if Algorithm 7 then resolves
-    the exchanged pair), and where Algorithm 7 gives up, the pair's waits
-    (:func:`.pairwise.pair_waits`).  Returns ``(PairOutcome, exchanged)``."""
-    kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
-              waits=(ri.waits_left, rk.waits_left))
-    if opts.resolution == "swap" and all(kw["movable"]):
-        swapped = improving_exchange(ctx, ri.state, rk.state, kw["held"])
-        if swapped is not None:
-            out = modify_pair(ctx, *swapped, **kw)
-            _tally(out, counters)
-            if out.ok:
-                counters["improving_exchanges"] += 1
-                return out, True
-    out = modify_pair(ctx, ri.state, rk.state, **kw)
-    _tally(out, counters)
-    if not out.ok and opts.resolution == "swap":
-        waited = pair_waits(ctx, ri.state, rk.state, **kw)
-        if waited is not None:
-            counters["pair_waits"] += 1
-            counters["waits"] += waited.waits_i + waited.waits_k
-            return waited, False
-    return out, False
-
-
-def _tally(out, counters: dict) -> None:
-    counters["alg7_calls"] += 1
-    counters["gm_iterations"] += len(out.applied)
-    counters["goal_exchanges"] += sum(o.swap for o in out.applied)
-    counters["edge_removals"] += sum(o.modify is not None and not o.wait for o in out.applied)
-    counters["waits"] += out.waits_i + out.waits_k
-
-
 def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
           counter: MessageCounter, counters: dict) -> str:
     """Robot ``i`` works on ``k`` from its update list; returns a failure reason or ``""``."""
@@ -529,7 +455,9 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
     ctx.actor = ri.index
     counter.send("state_request")
     counter.send("state_reply")
-    out, exchanged = _resolve(ri, rk, ctx, opts, counters)
+    kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
+              waits=(ri.waits_left, rk.waits_left))
+    out, exchanged = resolve(ri, rk, ctx, opts.resolution, kw, counters)
     if not out.ok:
         ri.busy += time.perf_counter() - t0
         ctx.actor = None
@@ -541,6 +469,8 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
                                                          removed=out.k.removed)
         if out.k.path != derived.path:
             counter.send("wait_send")
+    if opts.resolution == "local" and ctx.first_collision(out.i, out.k) is not None:
+        ri.deferred.add(rk.index)  # resolved up to the coming move: again at the next step
     ri.state, ri.held = out.i, out.held_i
     ri.waits_left -= out.waits_i
     if out.changed or exchanged:  # p* != 1 (Algorithm 5, line 7), or a new goal
