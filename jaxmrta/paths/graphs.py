@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import heapq
+import mmap
 from typing import NamedTuple
 
 import numpy as np
@@ -58,11 +59,26 @@ def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
     """
     V = roadmap.n_vertices
     goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
-    out = np.empty((len(goals), V), dtype=np.int32)
+    out = large_empty((len(goals), V), np.int32)
     graph = _csr_graph(np.asarray(roadmap.indptr), np.asarray(roadmap.indices))
     for j, g in enumerate(goals):
         _fill_depths(graph, g, out[j])
     return out
+
+
+def large_empty(shape: tuple[int, ...], dtype) -> np.ndarray:
+    """An uninitialised array on an anonymous memory map, for the tables of many robots.
+
+    numpy's allocator asks the kernel for transparent huge pages on large arrays; where the
+    kernel then compacts memory to find them at first touch (``transparent_hugepage/defrag``
+    ``madvise``), writing a table of a gigabyte or more stalls for seconds (on the
+    development VM the 10,000 x 38,756 distance table took 19-21 s to fill against 16 s on a
+    plain map).  A plain anonymous map gets the kernel's default pages."""
+    dtype = np.dtype(dtype)
+    nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+    if nbytes < 64 << 20:
+        return np.empty(shape, dtype=dtype)
+    return np.frombuffer(mmap.mmap(-1, nbytes), dtype=dtype).reshape(shape)
 
 
 def _csr_graph(indptr: np.ndarray, indices: np.ndarray) -> csr_matrix:
@@ -266,7 +282,7 @@ class GoalTables:
         blocks of 64 goals (a transposed copy of ``dist[:, starts]`` in one piece writes
         ``D`` a column at a time, twice as slow at ``N = 10,000``)."""
         starts = self.starts.astype(np.intp)
-        D = np.empty((len(starts), self.dist.shape[0]), dtype=self.dist.dtype)
+        D = large_empty((len(starts), self.dist.shape[0]), self.dist.dtype)
         for j in range(0, self.dist.shape[0], 64):
             D[:, j:j + 64] = self.dist[j:j + 64][:, starts].T
         return D
