@@ -22,6 +22,7 @@ _EXPORTS: dict[str, str] = {
     "JaxmrtaError": "errors", "RoadmapError": "errors", "InstanceError": "errors",
     "PlanError": "errors", "SolverError": "errors", "SemanticsError": "errors",
     "RcomError": "errors", "DisconnectedError": "errors", "ConfigError": "errors",
+    "TimeLimitError": "errors",
     # constants and core types
     "SEMANTICS": "constants", "UNREACHABLE": "constants", "NO_VERTEX": "constants",
     "Status": "status",

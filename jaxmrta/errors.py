@@ -28,6 +28,11 @@ class SolverError(JaxmrtaError):
     """A method or option that cannot be applied to this instance (unknown method, too large...)."""
 
 
+class TimeLimitError(SolverError):
+    """The time limit passed before a method had what it plans from (the distance tables):
+    there is no plan to return.  The command line answers it with exit code 3."""
+
+
 class SemanticsError(JaxmrtaError):
     """A collision semantics other than ``"vanish"`` and ``"stay"``."""
 

@@ -273,8 +273,8 @@ def _compute(instance: Instance, method: str, needs: str, semantics: str,
     has not finished by ``deadline`` (:func:`jaxmrta.deadline.before`)."""
     if needs == "nothing":
         return None
-    if needs == "trajectories":
-        return goal_tables(instance.roadmap, instance.starts, instance.goals)
+    if needs == "trajectories":  # TimeLimitError past the deadline: nothing to plan from
+        return goal_tables(instance.roadmap, instance.starts, instance.goals, deadline)
     limits.check_conflict_graph(instance.n_robots, needed_by=method)
 
     def work() -> TrajectorySource:
@@ -298,7 +298,10 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         and graph modification get what computing the evaluation left, at least
         :data:`MIN_TIME_LEFT`).  When the kernels' conflict graph is not ready by then, the
         plan is MDTA's canonical trajectories with status ``"time_limit"``
-        (:func:`jaxmrta.centralized.evaluation_timed_out`).  ``None``: no limit.
+        (:func:`jaxmrta.centralized.evaluation_timed_out`); when the distance tables are not,
+        there is nothing to plan from: :class:`~jaxmrta.errors.TimeLimitError`.  The
+        assignment itself (the Hungarian, the bottleneck search, the flow) is not
+        interrupted.  ``None``: no limit.
       evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
         :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
@@ -316,6 +319,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       ``wall_time``: each robot's share is part of the thesis's execution time).
 
     Raises:
+      TimeLimitError: the time limit passed before the distance tables were computed.
       SolverError: unknown method (the message lists them), unknown option, unknown
         objective (the message lists them), bad evaluation, a conflict graph above
         :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.

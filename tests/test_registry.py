@@ -289,3 +289,28 @@ def test_mcta_gets_its_share_of_the_limit_when_graph_modification_follows(monkey
     solve(inst, "mcta+gm", evaluation=ev, time_limit=8.0)
     solve(inst, "mcta", evaluation=ev, time_limit=8.0)
     assert given_limits == [MCTA_SHARE * 8.0, 8.0]
+
+
+def test_a_time_limit_spent_on_the_distance_tables_raises_time_limit_error():
+    """No plan can be made without the distance tables: past the limit while they are
+    computed, solve() raises TimeLimitError (a SolverError) and the CLI exits 3."""
+    rng = np.random.default_rng(5)
+    inst = make_instance(grid(6, 6), rng.permutation(36)[:10].tolist(),
+                         rng.permutation(36)[:10].tolist())
+    with pytest.raises(jaxmrta.TimeLimitError, match="distance tables of 0 of 10 goals"):
+        solve(inst, "mdta+gm", time_limit=1e-9)
+    assert issubclass(jaxmrta.TimeLimitError, SolverError)
+    assert solve(inst, "mdta+gm", time_limit=60).status == "ok"
+
+
+def test_the_cli_answers_a_time_limit_without_a_plan_with_exit_3(tmp_path, capsys):
+    from jaxmrta.cli import main
+
+    inst = tmp_path / "i.json"
+    assert main(["instance", "--roadmap", "grid:6x6", "--robots", "10", "-o", str(inst)]) == 0
+    capsys.readouterr()
+    assert main(["solve", str(inst), "--method", "mdta", "--time-limit", "1e-9",
+                 "-o", str(tmp_path / "p.json")]) == 3
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("jaxmrta: the time limit passed") and "\n" not in err
+    assert not (tmp_path / "p.json").exists()

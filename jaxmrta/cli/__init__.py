@@ -14,8 +14,8 @@ import importlib
 import os
 import sys
 
-from ..errors import JaxmrtaError
-from .common import EXIT_BAD_INPUT, EXIT_OK
+from ..errors import JaxmrtaError, TimeLimitError
+from .common import EXIT_BAD_INPUT, EXIT_NO_PLAN, EXIT_OK
 
 #: Modules that contribute subcommands, in help order.
 COMMAND_MODULES = ("jaxmrta.cli.core", "jaxmrta.cli.study", "jaxmrta.cli.plan", "jaxmrta.cli.export")
@@ -57,6 +57,9 @@ def _main(argv) -> int:
     try:
         args = build_parser().parse_args(argv)
         return int(args.func(args))
+    except TimeLimitError as err:  # not bad input: no plan within the limit
+        print(f"jaxmrta: {err}", file=sys.stderr)
+        return EXIT_NO_PLAN
     except JaxmrtaError as err:
         print(f"jaxmrta: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from ..assign.objectives import bounds
+from ..assign.transshipment import Network
 from ..errors import SolverError, check_semantics
 from ..paths.graphs import collisions
 from ..plan import Plan, default_stats, make_plan
@@ -179,7 +180,7 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
         return (f"realized trajectories collide ({len(pairs)} pairs): R_com {opts.rcom:g} is "
                 f"below the guarantee {need:g}")
 
-    lower, b = bounds(D)
+    lower, b = bounds(D, Network.of(instance))
     return make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
                      lower_bound=lower, makespan_lower_bound=b, status=ex.status, reason=ex.reason,
                      stats=stats, allow_wait=opts.allow_wait, require_collision_free=True,

@@ -27,6 +27,7 @@ import dataclasses
 import functools
 import heapq
 import mmap
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -34,7 +35,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
 from ..constants import UNREACHABLE
-from ..errors import JaxmrtaError
+from ..errors import JaxmrtaError, TimeLimitError
 from ..source import table_from_paths
 
 Edge = tuple[int, int]
@@ -49,19 +50,28 @@ def edge_key(u: int, v: int) -> Edge:
 # Distances and canonical paths
 
 
-def distances_from_goals(roadmap, goal_vertices) -> np.ndarray:
+#: Searches of :func:`distances_from_goals` between two looks at its deadline.
+_DEADLINE_STRIDE = 64
+
+
+def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None) -> np.ndarray:
     """``int32[N, V]``: ``dist[j, v] = d(v, g_j)``, ``UNREACHABLE`` where there is no path.
 
     One breadth-first search per goal (``scipy.sparse.csgraph.breadth_first_order`` on the
     roadmap's CSR arrays; with unit weights this is Algorithm 8 with the same result), each
     turned into depths by :func:`_fill_depths`.  Memory ``O(N V)`` for the table and
-    ``O(V + E)`` per search; no ``V x V`` table is built.
+    ``O(V + E)`` per search; no ``V x V`` table is built.  Past the wall-clock ``deadline``
+    (``time.perf_counter()``, looked at every :data:`_DEADLINE_STRIDE` searches) it stops with
+    :class:`~jaxmrta.errors.TimeLimitError`.
     """
     V = roadmap.n_vertices
     goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
     out = large_empty((len(goals), V), np.int32)
     graph = _csr_graph(np.asarray(roadmap.indptr), np.asarray(roadmap.indices))
     for j, g in enumerate(goals):
+        if deadline is not None and j % _DEADLINE_STRIDE == 0 and time.perf_counter() > deadline:
+            raise TimeLimitError(f"the time limit passed after the distance tables of {j} of "
+                                 f"{len(goals)} goals: no plan")
         _fill_depths(graph, g, out[j])
     return out
 
@@ -312,11 +322,13 @@ class GoalTables:
         raise JaxmrtaError("these goal tables hold no conflict graph")
 
 
-def goal_tables(roadmap, starts, goals) -> GoalTables:
-    """:class:`GoalTables` of ``starts`` and ``goals`` on ``roadmap``."""
+def goal_tables(roadmap, starts, goals, deadline: float | None = None) -> GoalTables:
+    """:class:`GoalTables` of ``starts`` and ``goals`` on ``roadmap`` (``deadline``: as
+    :func:`distances_from_goals`)."""
     starts = np.asarray(starts, dtype=np.int32).reshape(-1)
     goals = np.asarray(goals, dtype=np.int32).reshape(-1)
-    return GoalTables(roadmap.neighbours, starts, goals, distances_from_goals(roadmap, goals))
+    return GoalTables(roadmap.neighbours, starts, goals,
+                      distances_from_goals(roadmap, goals, deadline))
 
 
 # ---------------------------------------------------------------------------------------------
