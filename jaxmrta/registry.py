@@ -325,6 +325,33 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
       SemanticsError: unknown semantics.
     """
+    entry = _check_call(method, semantics, time_limit, formulation, options)
+    opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
+    needs = entry.needs_for(opts)
+    extra = {}
+    t0 = time.perf_counter()
+    if evaluation is None:
+        deadline = None if time_limit is None else t0 + time_limit
+        evaluation = _compute(instance, f"method {method!r}", needs, semantics, deadline)
+        extra["evaluation_time"] = time.perf_counter() - t0
+        if time_limit is not None:  # the limit bounds the whole call, evaluation included
+            opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
+        if evaluation is None and needs == "conflicts":
+            plan = centralized.evaluation_timed_out(instance, method, opts, time_limit)
+            stats = dict(plan.stats, **extra, wall_time=time.perf_counter() - t0)
+            return dataclasses.replace(plan, stats=stats)
+    else:
+        evaluation = _check_evaluation(instance, evaluation, needs)
+    t0 = time.perf_counter()
+    plan = entry.fn(instance, evaluation, opts)
+    stats = dict(plan.stats, **extra)
+    stats["wall_time"] = time.perf_counter() - t0
+    return dataclasses.replace(plan, stats=stats)
+
+
+def _check_call(method: str, semantics: str, time_limit, formulation, options) -> Method:
+    """The :class:`Method` of a :func:`solve` call whose arguments it takes; else
+    :class:`SolverError` (or :class:`SemanticsError`) naming what is wrong."""
     if method not in METHODS:
         raise SolverError(f"unknown method {method!r}: use one of {', '.join(METHODS)}")
     check_semantics(semantics)
@@ -348,27 +375,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
                                    or not isinstance(time_limit, int | float | np.number)
                                    or not 0 < time_limit < float("inf")):
         raise SolverError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
-    opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
-    needs = entry.needs_for(opts)
-    extra = {}
-    t0 = time.perf_counter()
-    if evaluation is None:
-        deadline = None if time_limit is None else t0 + time_limit
-        evaluation = _compute(instance, f"method {method!r}", needs, semantics, deadline)
-        extra["evaluation_time"] = time.perf_counter() - t0
-        if time_limit is not None:  # the limit bounds the whole call, evaluation included
-            opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
-        if evaluation is None and needs == "conflicts":
-            plan = centralized.evaluation_timed_out(instance, method, opts, time_limit)
-            stats = dict(plan.stats, **extra, wall_time=time.perf_counter() - t0)
-            return dataclasses.replace(plan, stats=stats)
-    else:
-        evaluation = _check_evaluation(instance, evaluation, needs)
-    t0 = time.perf_counter()
-    plan = entry.fn(instance, evaluation, opts)
-    stats = dict(plan.stats, **extra)
-    stats["wall_time"] = time.perf_counter() - t0
-    return dataclasses.replace(plan, stats=stats)
+    return entry
 
 
 def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict, list]:

@@ -61,7 +61,8 @@ def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None) 
     roadmap's CSR arrays; with unit weights this is Algorithm 8 with the same result), each
     turned into depths by :func:`_fill_depths`.  Memory ``O(N V)`` for the table and
     ``O(V + E)`` per search; no ``V x V`` table is built.  Past the wall-clock ``deadline``
-    (``time.perf_counter()``, looked at every :data:`_DEADLINE_STRIDE` searches) it stops with
+    (``time.perf_counter()``, looked at after every :data:`_DEADLINE_STRIDE` searches, so a
+    deployment of at most that many goals always gets its tables) it stops with
     :class:`~jaxmrta.errors.TimeLimitError`.
     """
     V = roadmap.n_vertices
@@ -69,7 +70,8 @@ def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None) 
     out = large_empty((len(goals), V), np.int32)
     graph = _csr_graph(np.asarray(roadmap.indptr), np.asarray(roadmap.indices))
     for j, g in enumerate(goals):
-        if deadline is not None and j % _DEADLINE_STRIDE == 0 and time.perf_counter() > deadline:
+        if deadline is not None and j and j % _DEADLINE_STRIDE == 0 \
+                and time.perf_counter() > deadline:
             raise TimeLimitError(f"the time limit passed after the distance tables of {j} of "
                                  f"{len(goals)} goals: no plan")
         _fill_depths(graph, g, out[j])
