@@ -4,7 +4,7 @@ methods): a star roadmap, a small maze, random instances and the plan check both
 import random
 
 from jaxmrta import check_plan, make_instance
-from jaxmrta.roadmap import from_edges
+from jaxmrta.roadmap import from_edges, grid, obstacle_grid
 
 STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
 
@@ -36,3 +36,17 @@ def assert_valid(instance, plan):
     assert ok, problem
     ok, problem = check_plan(instance, plan.to_json())  # the JSON route too
     assert ok, problem
+
+
+def grid_instances(seed, count, *, density, max_robots, share):
+    """``count`` seeded instances, alternately on the 6x6 grid and on a 7x7 obstacle grid of
+    ``density``: ``N`` in ``[3, min(max_robots, V // share)]`` distinct starts and distinct
+    goals, disjoint."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    for trial in range(count):
+        r = obstacle_grid(7, 7, density, rng) if trial % 2 else grid(6, 6)
+        N = int(rng.integers(3, min(max_robots, r.n_vertices // share) + 1))
+        v = rng.permutation(r.n_vertices)
+        yield make_instance(r, v[:N].tolist(), v[N:2 * N].tolist())

@@ -3,6 +3,7 @@ the robots' own planning charges, and CBAA's stopping rule seen through solve().
 
 import numpy as np
 import pytest
+from cases import grid_instances
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
@@ -16,7 +17,6 @@ from jaxmrta.decentral.planning import OwnPlanning, PlanningCharges, field_key
 from jaxmrta.errors import JaxmrtaError, SolverError
 from jaxmrta.instance import make_instance
 from jaxmrta.paths.modify import RobotState
-from jaxmrta.roadmap import obstacle_grid
 
 
 @st.composite
@@ -166,12 +166,7 @@ def test_pair_waits_hand_worked():
 
 
 def field_instances(seed, count):
-    rng = np.random.default_rng(seed)
-    for trial in range(count):
-        r = obstacle_grid(7, 7, 0.15, rng) if trial % 2 else grid(6, 6)
-        N = int(rng.integers(3, min(12, r.n_vertices // 3) + 1))
-        v = rng.permutation(r.n_vertices)
-        yield make_instance(r, v[:N].tolist(), v[N:2 * N].tolist())
+    return grid_instances(seed, count, density=0.15, max_robots=12, share=3)
 
 
 @pytest.mark.parametrize("semantics", ["vanish", "stay"])

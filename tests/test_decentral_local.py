@@ -6,6 +6,7 @@ import importlib
 
 import numpy as np
 import pytest
+from cases import grid_instances
 
 from jaxmrta import grid
 from jaxmrta.check import check_plan
@@ -15,7 +16,7 @@ from jaxmrta.decentral.planning import OwnPlanning
 from jaxmrta.errors import JaxmrtaError, SolverError
 from jaxmrta.instance import make_instance
 from jaxmrta.paths.modify import RobotState
-from jaxmrta.roadmap import from_edges, obstacle_grid
+from jaxmrta.roadmap import from_edges
 
 execution_module = importlib.import_module("jaxmrta.decentral.execution")
 
@@ -170,12 +171,7 @@ def test_two_robots_meeting_in_a_door():
 
 
 def instances(seed, count):
-    rng = np.random.default_rng(seed)
-    for trial in range(count):
-        r = obstacle_grid(7, 7, 0.2, rng) if trial % 2 else grid(6, 6)
-        N = int(rng.integers(3, min(14, r.n_vertices // 2) + 1))
-        v = rng.permutation(r.n_vertices)
-        yield make_instance(r, v[:N].tolist(), v[N:2 * N].tolist())
+    return grid_instances(seed, count, density=0.2, max_robots=14, share=2)
 
 
 @pytest.mark.parametrize("semantics", ["vanish", "stay"])
