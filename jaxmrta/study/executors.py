@@ -96,10 +96,17 @@ class LocalExecutor:
         self._start()
 
     def close(self, terminate: bool = False):
+        """Shut the pool down; ``terminate``: kill its workers first and do not wait.  The
+        pool's task queue is then not joined at exit: its feeder thread may be blocked writing
+        to workers that are gone (the pipe's read end is held by this process too), which
+        would keep the interpreter from exiting."""
         if terminate:
             for p in list(getattr(self.pool, "_processes", {}).values()):
                 if p.is_alive():
                     p.terminate()
+            queue = getattr(self.pool, "_call_queue", None)
+            if queue is not None:
+                queue.cancel_join_thread()
         self.pool.shutdown(wait=not terminate, cancel_futures=True)
 
 
