@@ -29,11 +29,20 @@ import numpy as np
 from .assign.hungarian import solve_mdta, total_distance
 from .assign.objectives import assign, bounds, restrict
 from .assign.transshipment import Network
-from .paths.graphs import collisions, goal_tables
+from .paths.graphs import GoalTables, collisions, distances_from_goals, goal_tables
 from .paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs
 from .plan import Plan, default_stats, make_plan
 from .source import TrajectorySource
 from .status import MctaOutcome, Outcome, Status
+
+
+def _goal_table(instance, source: TrajectorySource | None) -> np.ndarray:
+    """``int32[N, V]`` distances rooted at the goals for the space-time layer: the table that
+    ``source`` holds when it is :class:`~jaxmrta.paths.graphs.GoalTables` (widened when it is
+    narrow), else one breadth-first search per goal."""
+    if isinstance(source, GoalTables):
+        return source.dist.astype(np.int32, copy=False)
+    return distances_from_goals(instance.roadmap, instance.goals)
 
 
 def _canonical_paths(source: TrajectorySource, phi) -> list[tuple[int, ...]]:
@@ -219,8 +228,8 @@ def gm_method(name: str, initial: str):
         if allow_wait:
             stats["fallback"] = "none"
             if not planned.ok:  # the fallback retries what graph modification could not
-                phi, paths, planned = _fallback(instance, phi, paths, res.reason, semantics,
-                                                stats, objective, deadline)
+                phi, paths, planned = _fallback(instance, evaluation, phi, paths, res.reason,
+                                                semantics, stats, objective, deadline)
         outcome = assignment_outcome(mcta, planned=True).then(planned)
         return make_plan(name, semantics, phi, paths, lower_bound=lower,
                          makespan_lower_bound=b, status=outcome.status, reason=outcome.reason,
@@ -229,17 +238,17 @@ def gm_method(name: str, initial: str):
     return run
 
 
-def _fallback(instance, phi, paths, stuck: str, semantics: str, stats: dict,
-              objective: str = "sum", deadline: float | None = None):
+def _fallback(instance, source: TrajectorySource, phi, paths, stuck: str, semantics: str,
+              stats: dict, objective: str = "sum", deadline: float | None = None):
     """The complete fallback after graph modification stopped (``stuck`` says why), keeping
-    ``objective`` and the method's ``deadline``: returns ``(phi, paths, outcome)`` and records
-    ``fallback`` (``"failed"`` when it failed), ``fallback_time``, ``stuck``."""
+    ``objective`` and the method's ``deadline``, on the goal distances of ``source``
+    (:func:`_goal_table`): returns ``(phi, paths, outcome)`` and records ``fallback``
+    (``"failed"`` when it failed), ``fallback_time``, ``stuck``."""
     from .paths.complete import neighbour_lists, plan_complete
-    from .paths.graphs import distances_from_goals
 
     t1 = time.perf_counter()
     gv = instance.goals.tolist()
-    dist = distances_from_goals(instance.roadmap, gv)
+    dist = _goal_table(instance, source)
     done = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(), gv, phi,
                          dist, semantics, initial=paths, objective=objective, deadline=deadline)
     if done.status != Status.OK:
@@ -261,7 +270,6 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
     ``evaluation`` needs ``D`` and ``path(i, j)`` only (``None``: computed here from the
     distances rooted at the goals)."""
     from .paths.complete import neighbour_lists, plan_complete
-    from .paths.graphs import distances_from_goals
 
     semantics = options.get("semantics", "stay")
     t0 = time.perf_counter()
@@ -273,7 +281,7 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
     initial = _canonical_paths(evaluation, phi)
     t1 = time.perf_counter()
     gv, starts = instance.goals.tolist(), instance.starts.tolist()
-    dist = distances_from_goals(instance.roadmap, gv)
+    dist = _goal_table(instance, evaluation)
     time_limit = options.get("time_limit")
     deadline = None if time_limit is None else t0 + time_limit
     done = plan_complete(neighbour_lists(instance.roadmap), starts, gv, phi, dist, semantics,

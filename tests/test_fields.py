@@ -9,7 +9,8 @@ import pytest
 from jaxmrta.paths.complete import (
     neighbour_lists,
 )
-from jaxmrta.paths.graphs import distances_from_goals, distances_to
+from jaxmrta.constants import UNREACHABLE
+from jaxmrta.paths.graphs import distances_from_goals, distances_to, goal_tables
 from jaxmrta.roadmap import from_edges
 
 
@@ -27,3 +28,35 @@ def test_distances_from_goals_and_neighbour_lists_agree_with_breadth_first_searc
     for j, g in enumerate(goals):
         assert dist[j].tolist() == distances_to(rm.neighbours, g).tolist()
     assert neighbour_lists(rm) == [a.tolist() for a in rm.neighbours]
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_narrow_table_holds_the_same_distances(seed):
+    """``narrow=True``: the same entries as the int32 table; int16 exactly when the roadmap
+    is connected (a random graph of several components keeps int32 and its UNREACHABLE)."""
+    rng = random.Random(seed)
+    V = rng.randint(2, 40)
+    edges = {(rng.randrange(V), rng.randrange(V)) for _ in range(rng.randint(0, 2 * V))}
+    if seed % 2:  # a spanning path makes it connected
+        edges |= {(v, v + 1) for v in range(V - 1)}
+    rm = from_edges(V, sorted((u, v) for u, v in edges if u != v))
+    goals = rng.sample(range(V), min(V, 6))
+    wide, narrow = distances_from_goals(rm, goals), distances_from_goals(rm, goals, narrow=True)
+    connected = bool((wide < UNREACHABLE).all())
+    assert narrow.dtype == (np.int16 if connected else np.int32)
+    assert narrow.tolist() == wide.tolist()
+    tables = goal_tables(rm, goals[::-1], goals)
+    assert tables.dist.dtype == narrow.dtype and tables.D.dtype == np.int32
+    for j in range(len(goals)):
+        row = tables.goal_distances(j)
+        assert row.dtype == np.int32 and row.tolist() == wide[j].tolist()
+
+
+def test_the_narrow_table_is_int32_when_twice_a_distance_would_not_fit_int16():
+    """A path of 8,200 vertices from its end: four times the first search's depth is 32,796 >=
+    2**15, so the table stays int32 (every entry exact); one of 8,000 (31,996) is int16."""
+    for V, dtype in ((8200, np.int32), (8000, np.int16)):
+        rm = from_edges(V, [(v, v + 1) for v in range(V - 1)])
+        dist = distances_from_goals(rm, [0, V - 1], narrow=True)
+        assert dist.dtype == dtype
+        assert dist[0, -1] == dist[1, 0] == V - 1

@@ -6,8 +6,9 @@ a set of removed undirected edges.  Distances and the canonical shortest path on
 follow exactly the rule of the kernels: from ``u`` toward ``g`` step to the lowest-index
 neighbour ``w`` with ``d(w, g) = d(u, g) - 1``.
 
-Distances are rooted at the goals: ``dist[j, v] = d(v, g_j)``, an ``int32[N, V]`` table from
-one breadth-first search per goal (:func:`distances_from_goals`), never a ``V x V`` table.
+Distances are rooted at the goals: ``dist[j, v] = d(v, g_j)``, an ``int32[N, V]`` table
+(``int16`` where it fits) from one breadth-first search per goal (:func:`distances_from_goals`),
+never a ``V x V`` table.
 :class:`GoalTables` serves a deployment from it: ``D`` (eq. 4.4) and the canonical trajectory
 ``xi_ij`` on demand, which is all that a method using only the chosen trajectories needs (a
 :class:`~jaxmrta.source.TrajectorySource` without the conflict graph).
@@ -54,8 +55,10 @@ def edge_key(u: int, v: int) -> Edge:
 _DEADLINE_STRIDE = 64
 
 
-def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None) -> np.ndarray:
-    """``int32[N, V]``: ``dist[j, v] = d(v, g_j)``, ``UNREACHABLE`` where there is no path.
+def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None,
+                         narrow: bool = False) -> np.ndarray:
+    """``int32[N, V]`` (``narrow``: ``int16[N, V]`` where it fits): ``dist[j, v] = d(v,
+    g_j)``, ``UNREACHABLE`` where there is no path.
 
     One breadth-first search per goal (``scipy.sparse.csgraph.breadth_first_order`` on the
     roadmap's CSR arrays; with unit weights this is Algorithm 8 with the same result), each
@@ -64,18 +67,39 @@ def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None) 
     (``time.perf_counter()``, looked at after every :data:`_DEADLINE_STRIDE` searches, so a
     deployment of at most that many goals always gets its tables) it stops with
     :class:`~jaxmrta.errors.TimeLimitError`.
+
+    With ``narrow`` the table is ``int16`` when the first goal's search reaches every vertex
+    (the roadmap is connected, so no entry is ``UNREACHABLE``) and four times that search's
+    depth ``e`` is below ``2**15``: every distance is at most ``2 e`` (``d(u, v) <= d(u, g_0)
+    + d(g_0, v)``), so a distance and the sum of two fit; ``int32`` otherwise.  Half the
+    memory written and read.
     """
     V = roadmap.n_vertices
     goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
-    out = large_empty((len(goals), V), np.int32)
     graph = _csr_graph(np.asarray(roadmap.indptr), np.asarray(roadmap.indices))
+    first = np.empty(V, dtype=np.int32)
+    if goals:
+        _fill_depths(graph, goals[0], first)
+    out = large_empty((len(goals), V), _table_dtype(first) if narrow else np.int32)
     for j, g in enumerate(goals):
         if deadline is not None and j and j % _DEADLINE_STRIDE == 0 \
                 and time.perf_counter() > deadline:
             raise TimeLimitError(f"the time limit passed after the distance tables of {j} of "
                                  f"{len(goals)} goals: no plan")
-        _fill_depths(graph, g, out[j])
+        if j:
+            _fill_depths(graph, g, out[j])
+        else:
+            out[0] = first
     return out
+
+
+def _table_dtype(first: np.ndarray) -> type:
+    """``int16`` when the distances ``first`` from one vertex reach every vertex and four
+    times their largest value is below ``2**15`` (the rule of :func:`distances_from_goals`),
+    else ``int32``."""
+    if first.size == 0 or int(first.max()) >= UNREACHABLE or 4 * int(first.max()) >= 1 << 15:
+        return np.int32
+    return np.int16
 
 
 def large_empty(shape: tuple[int, ...], dtype) -> np.ndarray:
@@ -127,11 +151,12 @@ def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
     # scipy's "no predecessor" (negative), at the source and at every unreached vertex
     none = int(pred[source])
     children = np.bincount(pred - none, minlength=V - none)[-none:]
-    C = np.cumsum(children[order])
+    C = np.cumsum(children[order]).data  # a memoryview: its items are Python ints
     n = order.shape[0]
-    bounds = [0, 1]  # level l holds order[bounds[l]:bounds[l + 1]]
-    while bounds[-1] < n:
-        bounds.append(1 + int(C[bounds[-1] - 1]))
+    bounds, b = [0, 1], 1  # level l holds order[bounds[l]:bounds[l + 1]]
+    while b < n:
+        b = 1 + C[b - 1]
+        bounds.append(b)
     if n < V:
         out.fill(UNREACHABLE)
     out[order] = np.repeat(np.arange(len(bounds) - 1, dtype=out.dtype), np.diff(bounds))
@@ -277,7 +302,9 @@ class GoalTables:
       adjacent: :attr:`Roadmap.neighbours` (sorted neighbour arrays).
       starts: ``int32[N]`` robot start vertices ``x_i(0)``.
       goals: ``int32[N]`` goal vertices ``g_j``.
-      dist: ``int32[N, V]`` ``dist[j, v] = d(v, g_j)`` (:func:`distances_from_goals`).
+      dist: ``int16[N, V]`` or ``int32[N, V]``, ``dist[j, v] = d(v, g_j)``
+        (:func:`distances_from_goals`; :func:`goal_tables` takes the narrow type where it
+        fits).  ``D`` and :meth:`goal_distances` are ``int32`` either way.
     """
 
     adjacent: tuple
@@ -294,7 +321,7 @@ class GoalTables:
         blocks of 64 goals (a transposed copy of ``dist[:, starts]`` in one piece writes
         ``D`` a column at a time, twice as slow at ``N = 10,000``)."""
         starts = self.starts.astype(np.intp)
-        D = large_empty((len(starts), self.dist.shape[0]), self.dist.dtype)
+        D = large_empty((len(starts), self.dist.shape[0]), np.int32)
         for j in range(0, self.dist.shape[0], 64):
             D[:, j:j + 64] = self.dist[j:j + 64][:, starts].T
         return D
@@ -313,8 +340,9 @@ class GoalTables:
         return table_from_paths(self, robots)
 
     def goal_distances(self, j: int) -> np.ndarray:
-        """``int32[V]`` ``dist[j]``, the distances to goal ``j``."""
-        return self.dist[j]
+        """``int32[V]`` ``dist[j]``, the distances to goal ``j`` (a view of an ``int32``
+        table's row, a copy of a narrow one's)."""
+        return self.dist[j].astype(np.int32, copy=False)
 
     def assignment_conflicts(self, phi) -> np.ndarray:
         raise JaxmrtaError("these goal tables hold no conflict graph")
@@ -330,7 +358,7 @@ def goal_tables(roadmap, starts, goals, deadline: float | None = None) -> GoalTa
     starts = np.asarray(starts, dtype=np.int32).reshape(-1)
     goals = np.asarray(goals, dtype=np.int32).reshape(-1)
     return GoalTables(roadmap.neighbours, starts, goals,
-                      distances_from_goals(roadmap, goals, deadline))
+                      distances_from_goals(roadmap, goals, deadline, narrow=True))
 
 
 # ---------------------------------------------------------------------------------------------

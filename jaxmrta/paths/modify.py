@@ -162,11 +162,6 @@ class PathContext:
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
         self._tables = tables
-        self._base: dict[int, np.ndarray] = {}  # goal -> the unmodified graph's distances
-        for j in range(len(self.goals) if tables is not None else 0):
-            d = tables.goal_distances(j)  # views of the tables' rows, when held
-            if d is not None:
-                self._base[j] = d
         self._dist: OrderedDict = OrderedDict()  # (goal, removed) -> distances, LRU order
         self._capacity = max(16, DISTANCE_CACHE_BYTES // (4 * max(1, len(adjacent))))
 
@@ -176,8 +171,8 @@ class PathContext:
         (:func:`~jaxmrta.paths.graphs.distances_after_removal`) when there is one and few
         vertices are affected, else by a breadth-first search.  Modified graphs' distances
         are kept in a least-recently-used cache of :data:`DISTANCE_CACHE_BYTES`."""
-        if not removed and goal in self._base:
-            return self._base[goal]
+        if not removed and (d := self._base(goal)) is not None:
+            return d
         key = (goal, removed)
         d = self._dist.get(key)
         if d is not None:
@@ -195,9 +190,14 @@ class PathContext:
             self._dist.popitem(last=False)
         return d
 
+    def _base(self, goal: int) -> np.ndarray | None:
+        """The unmodified graph's distances to ``goal`` from ``tables`` (their
+        ``goal_distances``), or ``None`` where they hold none."""
+        return None if self._tables is None else self._tables.goal_distances(goal)
+
     def _cached(self, goal: int, removed: frozenset) -> np.ndarray | None:
-        if not removed and goal in self._base:
-            return self._base[goal]
+        if not removed and (d := self._base(goal)) is not None:
+            return d
         return self._dist.get((goal, removed))
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
