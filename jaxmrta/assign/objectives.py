@@ -165,7 +165,8 @@ def _bottleneck(D: np.ndarray, slack: int = 0
     entry (a threshold between two distance values allows what the lower one does, so the
     least feasible integer is a distance value).  One scan of ``D`` collects the entries up to
     ``max(t, min(2 lo, lo + 8))`` (:data:`_SCAN_AHEAD`) and every probe (and ``b + slack``) up
-    to there filters them; a walk past it scans again.  The matching returned is the one found
+    to there filters them; a walk past it first finds the largest finite entry (the walk's
+    end), then scans again.  The matching returned is the one found
     on the entries ``D_ij <= b`` in row-major order, whichever thresholds were probed before."""
     N = D.shape[0]
     lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
@@ -181,11 +182,12 @@ def _bottleneck(D: np.ndarray, slack: int = 0
         phi = _matching(N, R[keep], C[keep])
         if phi is not None:
             break
-        hi = _finite_max(D) if hi is None else hi
-        if t >= hi:
+        if hi is None and t + step > scanned:  # the walk leaves the scan: bound it first
+            hi = _finite_max(D)
+        if hi is not None and t >= hi:
             raise SolverError("no assignment reaches every goal: D has no finite perfect "
                               "matching")
-        bad, t, step = t, min(t + step, hi), 2 * step
+        bad, t, step = t, t + step if hi is None else min(t + step, hi), 2 * step
     good = t
     r, c, d = R[keep], C[keep], E[keep]
     while good - bad > 1:
