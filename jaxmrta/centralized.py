@@ -251,14 +251,14 @@ def _fallback(instance, source: TrajectorySource, phi, paths, stuck: str, semant
     dist = _goal_table(instance, source)
     done = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(), gv, phi,
                          dist, semantics, initial=paths, objective=objective, deadline=deadline)
-    if done.status != Status.OK:
+    if done.paths is None:
         stats["fallback"] = "failed"
         return (done.phi, paths,
                 Outcome(done.status, f"{stuck}; the space-time fallback failed"))
     stats["fallback"] = done.how
     stats["fallback_time"] = time.perf_counter() - t1
     stats["stuck"] = stuck
-    return done.phi, done.paths, Outcome()
+    return done.phi, done.paths, Outcome(done.status, done.reason)
 
 
 def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> Plan:
@@ -288,7 +288,7 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
                          initial=initial, restarts=options.get("restarts", 8),
                          lns_iterations=options.get("lns_iterations", 60), deadline=deadline,
                          objective=_objective(options)[0])
-    ok = done.status == Status.OK
+    ok = done.paths is not None
     stats = default_stats(assign_time=t1 - t0, initial_total_distance=total_distance(D, a.phi),
                           planner=done.how if ok else "failed",
                           plan_time=time.perf_counter() - t1)

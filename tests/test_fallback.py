@@ -1,12 +1,14 @@
 """paths/fallback.py: the space-time repair of given trajectories and the complete fallback
 plan_complete (layers 2 and 3 of planning with waits); every plan checked by jaxmrta.check_plan."""
 
+import itertools
 import random
+import time
 
 import pytest
-from cases import STAR, random_instance
+from cases import STAR, assert_valid, random_instance
 
-from jaxmrta import reference
+from jaxmrta import reference, solve
 from jaxmrta.paths.complete import (
     _colliding_robots,
     colliding,
@@ -45,8 +47,8 @@ def test_repair_replans_only_the_colliding_robots():
 
 
 def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
-    """The second search phase (patience and time budget) starts from the first phase's
-    plan, which is deterministic: the default never ends above ``lns_time=0``."""
+    """The second search phase (patience and iteration budget) starts from the first phase's
+    plan, which is deterministic: the default never ends above ``lns_budget=0``."""
     rm = grid(7, 7)
     nbrs = neighbour_lists(rm)
     inst = random_instance(rm, 24, 2, disjoint=True)
@@ -55,7 +57,7 @@ def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
     from jaxmrta.assign.hungarian import solve_mdta
 
     phi = solve_mdta(dist[:, starts].T).tolist()
-    runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_time=0) for _ in range(2)]
+    runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_budget=0) for _ in range(2)]
     assert runs[0] == runs[1]
     events = {}
     phi2, paths, *_ = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
@@ -63,6 +65,64 @@ def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
     assert events["lns_iterations"] >= 60 or all(
         len(p) - 1 == dist[phi2[i]][starts[i]] for i, p in enumerate(paths))
     assert reference.count_collisions([list(p) for p in paths], "stay") == 0
+
+
+def _racing_clock(monkeypatch):
+    """``time.perf_counter`` that advances 10 ms at every reading."""
+    ticks = itertools.count()
+    monkeypatch.setattr(time, "perf_counter", lambda: next(ticks) * 0.01)
+
+
+@pytest.mark.parametrize("objective", ["sum", "makespan"])
+def test_plan_complete_is_a_function_of_its_input(monkeypatch, objective):
+    """The second search phase stops on its iteration budget or its patience, never on a
+    clock: it runs past the first phase's 60 iterations here, and a clock racing 10 ms a
+    reading (a time budget of 2 ms per robot would stop it at once) gives the same plan."""
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    rm = grid(8, 8)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 28, 3, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    events = {}
+    first = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events,
+                          objective=objective)
+    assert events["lns_iterations"] > 60 and first.status == "ok"
+    _racing_clock(monkeypatch)
+    assert plan_complete(nbrs, starts, gv, phi, dist, "stay", objective=objective) == first
+
+
+def test_plan_complete_past_its_deadline_says_time_limit():
+    """A deadline already passed stops the searches: the completion says ``time_limit`` and
+    its trajectories are still collision-free."""
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    rm = grid(8, 8)
+    inst = random_instance(rm, 28, 3, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    phi = solve_mdta(dist[:, starts].T).tolist()
+    done = plan_complete(neighbour_lists(rm), starts, gv, phi, dist, "stay",
+                         deadline=time.perf_counter() - 1.0)
+    assert done.status == "time_limit" and done.reason
+    assert reference.count_collisions([list(p) for p in done.paths], "stay") == 0
+
+
+def test_mdta_gm_falling_back_gives_the_same_plan_twice(monkeypatch):
+    """mdta+gm stopped at once (``max_iterations=0``) falls back to the space-time layer:
+    its plan is the same in two runs, the second under a racing clock."""
+    inst = random_instance(grid(8, 8), 28, 3, disjoint=True)
+    runs = []
+    for racing in (False, True):
+        if racing:
+            _racing_clock(monkeypatch)
+        plan = solve(inst, "mdta+gm", semantics="stay", allow_wait=True, max_iterations=0)
+        assert plan.status == "ok" and plan.stats["fallback"] != "none"
+        runs.append((plan.assignment, [tuple(p) for p in plan.paths]))
+    assert runs[0] == runs[1]
+    assert_valid(inst, plan)
 
 
 def test_plan_complete_on_a_benchmark_map_is_valid():

@@ -6,10 +6,10 @@ import random
 import numpy as np
 import pytest
 
+from jaxmrta.constants import UNREACHABLE
 from jaxmrta.paths.complete import (
     neighbour_lists,
 )
-from jaxmrta.constants import UNREACHABLE
 from jaxmrta.paths.graphs import distances_from_goals, distances_to, goal_tables
 from jaxmrta.roadmap import from_edges
 

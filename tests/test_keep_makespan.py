@@ -169,7 +169,7 @@ def test_the_space_time_layer_keeps_the_makespan(semantics):
         new = untangle(nbrs, starts, goals, phi, dist, "makespan")
         assert max(int(D[i, j]) for i, j in enumerate(new)) <= b
         done = plan_complete(nbrs, starts, goals, phi, dist, semantics, lns_iterations=0,
-                             lns_time=0, objective="makespan")
+                             lns_budget=0, objective="makespan")
         assert done.paths is not None
         assert_valid(done.paths, starts, goals, done.phi, rm, semantics)
         before = (max(len(p) - 1 for p in done.paths), sum(len(p) - 1 for p in done.paths))

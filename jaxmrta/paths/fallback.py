@@ -17,8 +17,8 @@ from .prioritized import prioritized, untangle
 from .spacetime import Reservations, plan_path
 from .tswap import tswap
 
-#: The default LNS time budget of :func:`plan_complete`, per robot (seconds).
-LNS_SECONDS_PER_ROBOT = 0.002
+#: The default iteration budget of :func:`plan_complete`'s second search phase, per robot.
+LNS_ITERATIONS_PER_ROBOT = 4
 
 
 class Completion(NamedTuple):
@@ -29,8 +29,10 @@ class Completion(NamedTuple):
       paths: one trajectory per robot (with waits); ``None`` when ``status`` is not ``OK``.
       how: the layer that produced ``paths``: ``"repair"``, ``"prioritized"`` or
         ``"tswap"`` (the last one tried when none did).
-      status: :attr:`Status.OK`, or :attr:`Status.NO_COLLISION_FREE_PLAN` when TSWAP ran out
-        of ``max_steps`` (which its completeness rules out).
+      status: :attr:`Status.OK`; :attr:`Status.TIME_LIMIT` when the deadline had passed by
+        the end (``paths`` collision-free, but the search may have been cut short); or
+        :attr:`Status.NO_COLLISION_FREE_PLAN` when TSWAP ran out of ``max_steps`` (which its
+        completeness rules out).
       reason: why not ``OK`` (empty when it is).
     """
 
@@ -44,7 +46,7 @@ class Completion(NamedTuple):
 def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, initial=None,
                   restarts: int = 8, lns_iterations: int = 60, deadline: float | None = None,
                   exchange: bool = True, max_expansions: int | None = None,
-                  lns_time: float | None = None, lns_patience: int | None = None,
+                  lns_budget: int | None = None, lns_patience: int | None = None,
                   events: dict | None = None, objective: str = "sum"):
     """Layer 3: goal exchanges (:func:`untangle`, with ``exchange``); from ``initial``
     trajectories (if given; robots whose goal was exchanged start from their canonical path)
@@ -53,10 +55,12 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
 
     The search :func:`improve` runs ``lns_iterations`` iterations (seed 0), then goes on
     (seed 1) while it keeps finding better plans: until ``lns_patience`` consecutive
-    iterations (default ``N``) have not lowered the sum of costs, or ``lns_time`` seconds
-    (default :data:`LNS_SECONDS_PER_ROBOT` ``* N``; ``0``: no second phase) have passed since
-    it started, or ``deadline``.  The first phase is deterministic; the second stops on a
-    clock only when its patience lasts longer than ``lns_time``.
+    iterations (default ``N``) have not lowered the sum of costs, or it has run
+    ``lns_budget`` iterations (default :data:`LNS_ITERATIONS_PER_ROBOT` ``* N``; ``0``: no
+    second phase).  Both phases count iterations, never seconds, so the result is a function
+    of the input.  The clock only guards ``deadline`` (the method's time limit): prioritized
+    planning's restarts and both search phases stop there, and a completion that ends past
+    it has status :attr:`Status.TIME_LIMIT` (its trajectories are still collision-free).
 
     ``objective`` (``"sum"`` or ``"makespan"``) goes to every layer: :func:`untangle`,
     :func:`repair`, :func:`~jaxmrta.paths.prioritized.prioritized` and :func:`improve` each
@@ -93,18 +97,19 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
             return Completion(list(phi), None, "tswap", Status.NO_COLLISION_FREE_PLAN,
                               "TSWAP exceeded its step bound")
         (phi, paths), how = out, "tswap"
-    t0 = time.perf_counter()
     if lns_iterations:
         phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
                              iterations=lns_iterations, deadline=deadline, events=events,
                              objective=objective)
-    lns_time = LNS_SECONDS_PER_ROBOT * N if lns_time is None else lns_time
-    if lns_time > 0:
-        stop = t0 + lns_time if deadline is None else min(t0 + lns_time, deadline)
+    budget = LNS_ITERATIONS_PER_ROBOT * N if lns_budget is None else lns_budget
+    if budget > 0:
         phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
-                             iterations=None, seed=1, deadline=stop, events=events,
+                             iterations=budget, seed=1, deadline=deadline, events=events,
                              patience=N if lns_patience is None else lns_patience,
                              objective=objective)
+    if deadline is not None and time.perf_counter() > deadline:
+        return Completion(list(phi), paths, how, Status.TIME_LIMIT,
+                          "the time limit passed during the space-time fallback")
     return Completion(list(phi), paths, how)
 
 
