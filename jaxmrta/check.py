@@ -14,9 +14,9 @@ tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
 4. every figure the plan states is right: ``total_distance`` the edges travelled,
    ``lower_bound`` the MDTA total (eq. B.1), ``loss`` their difference, ``sum_of_costs`` and
    ``makespan``, and ``makespan_lower_bound`` (when stated) the least longest distance ``b``
-   of any assignment: verified, not searched for, by two feasibility tests of
-   ``linear_sum_assignment`` with the entries above a threshold forbidden: an assignment
-   within ``b`` exists, and none within ``b - 1``;
+   of any assignment: verified, not searched for, by two feasibility tests (:func:`within`, a
+   maximum flow on the entries up to a threshold): an assignment within ``b`` exists, and
+   none within ``b - 1``;
 5. ``collisions`` and ``collision_free`` are exactly what Definition 1 gives under the
    semantics, and ``status`` agrees with them (``"no_collision_free_plan"`` and
    ``"collisions"`` only for a plan that collides);
@@ -33,7 +33,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order
+from scipy.sparse.csgraph import breadth_first_order, maximum_flow
 
 from .errors import PlanError, check_semantics
 from .instance import Instance
@@ -190,40 +190,45 @@ def mdta_total(instance: Instance) -> int:
     ``linear_sum_assignment``."""
     D = goal_distances(instance)
     rows, cols = linear_sum_assignment(D)
-    return int(D[rows, cols].sum())
+    return int(D[rows, cols].sum(dtype=np.int64))
 
 
 def within(D: np.ndarray, t: int) -> bool:
-    """Whether some assignment has every distance ``D_{i, phi_i} <= t``: scipy's
-    ``linear_sum_assignment`` on ``D`` with the other entries ``inf`` (it refuses an
-    infeasible matrix)."""
-    cost = np.where(D <= t, 0.0, np.inf)
-    try:
-        linear_sum_assignment(cost)
-    except ValueError:
-        return False
-    return True
+    """Whether some assignment has every distance ``D_{i, phi_i} <= t``: a perfect matching
+    exists on the entries ``D_ij <= t`` exactly when the unit-capacity network source ->
+    robot ``i`` -> goal ``j`` (for those entries) -> sink carries ``N`` units (Konig; scipy's
+    ``maximum_flow``).  Memory ``O(N + E)`` for the ``E`` entries within ``t``."""
+    N = D.shape[0]
+    i, j = np.nonzero(D <= t)
+    if len(np.unique(i)) < N or len(np.unique(j)) < N:
+        return False  # a robot or a goal without an entry
+    s, z = 2 * N, 2 * N + 1
+    tail = np.concatenate([np.full(N, s), i, np.arange(N, 2 * N)])
+    head = np.concatenate([np.arange(N), N + j, np.full(N, z)])
+    net = csr_matrix((np.ones(len(tail), dtype=np.int32), (tail, head)), shape=(2 * N + 2,) * 2)
+    return maximum_flow(net, s, z).flow_value == N
 
 
 def goal_distances(instance: Instance) -> np.ndarray:
-    """``float64[N, N]``: ``d(x_i, g_j)`` from one breadth-first search per goal (``N x V`` at
+    """``int32[N, N]``: ``d(x_i, g_j)`` from one breadth-first search per goal (``N x V`` at
     most one row at a time, never ``V x V``); ``2^20`` where there is no path.
 
     Each search is scipy's ``breadth_first_order`` on the graph of the edge list, both
-    directions; the depths of its tree come from :func:`_tree_depths`."""
+    directions; the depths of its tree come from :func:`_tree_depths`.  Each goal's
+    distances fill a row of the transpose (one contiguous write per goal)."""
     R = instance.roadmap
     V = R.n_vertices
     e = np.asarray(R.edges, dtype=np.int64).reshape(-1, 2)
     both = np.concatenate([e, e[:, ::-1]])
-    graph = csr_matrix((np.ones(len(both), dtype=np.int8), (both[:, 0], both[:, 1])),
-                       shape=(V, V))
+    graph = csr_matrix((np.ones(len(both)), (both[:, 0], both[:, 1])), shape=(V, V))
+    graph.sum_duplicates()  # canonical, float64: scipy's searches take it without a copy
     goals, starts = instance.goals, instance.starts
-    D = np.empty((len(starts), len(goals)), dtype=np.float64)
+    Dt = np.empty((len(goals), len(starts)), dtype=np.int32)
     for j, g in enumerate(goals.tolist()):
         _, pred = breadth_first_order(graph, g, directed=True, return_predecessors=True)
-        D[:, j] = _tree_depths(pred, g)[starts]
-    D[~np.isfinite(D)] = 1 << 20
-    return D
+        d = _tree_depths(pred, g)[starts]
+        Dt[j] = np.where(np.isfinite(d), d, 1 << 20)
+    return Dt.T
 
 
 def _tree_depths(pred: np.ndarray, root: int) -> np.ndarray:
@@ -256,7 +261,7 @@ def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
         return f"total_distance is {plan.total_distance} but the paths travel {travelled} edges"
     D = goal_distances(instance)
     rows, cols = linear_sum_assignment(D)
-    mdta = int(D[rows, cols].sum())
+    mdta = int(D[rows, cols].sum(dtype=np.int64))
     if plan.lower_bound != mdta:
         return f"lower_bound is {plan.lower_bound} but the MDTA total is {mdta}"
     b = plan.makespan_lower_bound

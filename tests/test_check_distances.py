@@ -30,3 +30,20 @@ def test_goal_distances_of_an_instance():
     instance = make_instance(roadmap, [0, 2], [3, 5])
     D = goal_distances(instance)
     assert D.tolist() == [[3.0, 1.0], [1.0, 3.0]]
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_within_agrees_with_brute_force(seed):
+    """check.within (a maximum flow on the entries up to t) against every permutation."""
+    import itertools
+
+    from jaxmrta.check import within
+
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(1, 6))
+    D = rng.integers(0, 6, size=(N, N)).astype(np.int32)
+    D[rng.random((N, N)) < 0.2] = 1 << 20  # unreachable entries
+    for t in range(7):
+        brute = any(all(D[i, p[i]] <= t for i in range(N))
+                    for p in itertools.permutations(range(N)))
+        assert within(D, t) == brute
