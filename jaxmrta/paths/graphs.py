@@ -207,9 +207,10 @@ def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge
     """``int32[V]`` distances to the same goal as ``dist`` once ``edge`` is removed too, or
     ``None`` when more than ``limit`` vertices are affected (the caller searches afresh).
 
-    ``dist`` holds the distances on the roadmap less ``removed - {edge}`` (``removed``
-    contains ``edge``).  Decremental breadth-first search: removing an edge can only raise
-    distances, and only at the vertices all of whose shortest paths used it.  If the edge
+    ``dist`` (``int16`` or ``int32``; returned itself when nothing changes) holds the
+    distances on the roadmap less ``removed - {edge}`` (``removed`` contains ``edge``).
+    Decremental breadth-first search: removing an edge can only raise distances, and only at
+    the vertices all of whose shortest paths used it.  If the edge
     joins two vertices of equal distance, or its farther end ``a`` keeps another neighbour one
     step closer, nothing changes and ``dist`` itself is returned.  Otherwise the *affected*
     vertices are found level by level from ``a``: a vertex one level further than an affected
@@ -245,7 +246,7 @@ def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge
         affected.update(level)
         if len(affected) > limit:
             return None
-    out = dist.copy()
+    out = dist.astype(np.int32)  # a copy, wide enough for UNREACHABLE
     heap = []
     for v in affected:
         best = min((int(dist[w]) + 1 for w in adjacent[v]
@@ -274,20 +275,28 @@ def canonical_path(adjacent, dist_to_goal: np.ndarray, start: int, removed=froze
     when nothing is removed) with the same ``removed`` set.  ``None`` when the goal is
     unreachable (Assumption 1 fails on this modified graph).
     """
-    d = int(dist_to_goal[start])
+    dist = _items(dist_to_goal)
+    d = int(dist[start])
     if d >= UNREACHABLE:
         return None
     path = [start]
     u = start
     while d > 0:
         for w in adjacent[u]:
-            w = int(w)
-            if dist_to_goal[w] == d - 1 and (not removed or edge_key(u, w) not in removed):
-                u = w
+            if dist[w] == d - 1 and (not removed or edge_key(u, int(w)) not in removed):
+                u = int(w)
                 break
         path.append(u)
         d -= 1
     return path
+
+
+def _items(row):
+    """``row`` read as Python ints: a memoryview of a contiguous NumPy row (its items are
+    Python ints, faster to compare than NumPy scalars), else ``row`` itself."""
+    if isinstance(row, np.ndarray) and row.ndim == 1 and row.flags.c_contiguous:
+        return memoryview(row)
+    return row
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -93,6 +93,7 @@ from ..status import Status
 from .graphs import (
     Collision,
     Edge,
+    GoalTables,
     canonical_path,
     collides_at,
     collisions,
@@ -166,7 +167,7 @@ class PathContext:
         self._capacity = max(16, DISTANCE_CACHE_BYTES // (4 * max(1, len(adjacent))))
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
-        """``int32[V]`` distances to goal ``goal`` on the roadmap less ``removed``: from a
+        """``int[V]`` distances to goal ``goal`` on the roadmap less ``removed``: from a
         cached graph with one removed edge fewer by the decremental search
         (:func:`~jaxmrta.paths.graphs.distances_after_removal`) when there is one and few
         vertices are affected, else by a breadth-first search.  Modified graphs' distances
@@ -191,8 +192,12 @@ class PathContext:
         return d
 
     def _base(self, goal: int) -> np.ndarray | None:
-        """The unmodified graph's distances to ``goal`` from ``tables`` (their
-        ``goal_distances``), or ``None`` where they hold none."""
+        """The unmodified graph's distances to ``goal`` from ``tables``, or ``None`` where they
+        hold none: a view of :class:`~jaxmrta.paths.graphs.GoalTables`' row as stored
+        (``int16`` or ``int32``; its readers here only compare distances, and the
+        decremental search writes an ``int32`` copy), else their ``goal_distances``."""
+        if isinstance(self._tables, GoalTables):
+            return self._tables.dist[goal]
         return None if self._tables is None else self._tables.goal_distances(goal)
 
     def _cached(self, goal: int, removed: frozenset) -> np.ndarray | None:
