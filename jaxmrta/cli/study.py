@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import os
-import signal
 import sys
 
 from ..errors import JaxmrtaError
+from ..study.interrupts import Guard
 from .common import check_not_input, check_writable, store_files, write_text
 from .common import positive_int as _positive_int
 
@@ -71,35 +71,6 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_demo, config=None)
 
 
-class _Interrupt:
-    """SIGTERM and SIGINT during a run: the first raises ``KeyboardInterrupt`` in the main
-    thread and makes the process ignore both from then on, so that the clean-up (workers
-    terminated, claims released, the store closed) is not itself interrupted; whatever the
-    clean-up then raises, the run ends with the one "interrupted" line."""
-
-    SIGNALS = (signal.SIGTERM, signal.SIGINT)
-
-    def __init__(self):
-        self.caught = False
-        self.previous = {}
-
-    def handler(self, signum, frame):
-        if self.caught:
-            return
-        self.caught = True
-        for s in self.SIGNALS:
-            signal.signal(s, signal.SIG_IGN)
-        raise KeyboardInterrupt
-
-    def __enter__(self):
-        self.previous = {s: signal.signal(s, self.handler) for s in self.SIGNALS}
-        return self
-
-    def __exit__(self, *exc):
-        for s, h in self.previous.items():
-            signal.signal(s, h)
-
-
 def _check_outputs_apart(config, args, out: str, db: str) -> None:
     """Refuse a store that is the config file, the report or one of the figures, before
     anything is written: the report and figures must never be written over the store."""
@@ -117,15 +88,19 @@ def _check_outputs_apart(config, args, out: str, db: str) -> None:
 
 def run_and_show(config, args) -> int:
     """Run the study, then print its table and write the report and figures; a SIGTERM or
-    SIGINT at any moment of it ends with the one "interrupted" line (:class:`_Interrupt`)."""
+    SIGINT at any moment of it ends with the one "interrupted" line
+    (:class:`jaxmrta.study.interrupts.Guard`)."""
     db = args.db or os.path.join(args.out or os.path.join("results", config.name),
                                  f"{config.name}.sqlite")
-    with _Interrupt() as interrupt:
+    with Guard() as interrupt:
         try:
-            return _run_and_show(config, args)
+            code = _run_and_show(config, args)
         except BaseException:
             if not interrupt.caught:
                 raise
+        else:
+            if not interrupt.caught:
+                return code
     print(f"jaxmrta: interrupted; finished trials are stored in {db}: run the same "
           "command to resume", file=sys.stderr)
     return 130
@@ -183,7 +158,7 @@ def _run_and_show(config, args) -> int:
 
 
 def cmd_study(args) -> int:
-    with _Interrupt() as interrupt:  # from the first moment: loading the config included
+    with Guard() as interrupt:  # from the first moment: loading the config included
         try:
             from ..study.config import load_config
 
@@ -191,6 +166,7 @@ def cmd_study(args) -> int:
         except KeyboardInterrupt:
             if not interrupt.caught:
                 raise
+        if interrupt.caught:
             print("jaxmrta: interrupted", file=sys.stderr)
             return 130
     return run_and_show(config, args)

@@ -38,6 +38,7 @@ from ..errors import ConfigError, JaxmrtaError
 from .config import StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor
+from .interrupts import checkpoint, interruptible
 from .store import Store, owner_id
 from .trial import Task, error_rows, one_line, resolve_solver, run_trial, warm_up
 
@@ -161,6 +162,8 @@ def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped):
                     pending.append((batch, runs, fut))
                 while pending and (len(pending) >= lookahead or lo + size >= len(trials)):
                     batch, runs, fut = pending.popleft()
+                    with interruptible():
+                        cf.wait([fut])
                     ev, seconds = fut.result()
                     for b, t in enumerate(batch):
                         yield Task(
@@ -238,6 +241,7 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             warm = (warm_up, (config.solver, tuple(r for g in groups for r in g.runs)))
             pool = make_executor(kind, workers, scheduler, warm)
         planned = plan_study(config, store)
+        checkpoint()
         hashes = [r.config_hash for g, *_ in planned for r in g.runs]
         store.register_study(config.name, config.to_json(), hashes)
         result = StudyResult(study=config.name, db=os.fspath(db))
@@ -276,6 +280,7 @@ def _take_over(config, store, result, owner):
     trials counted in ``result.trials_skipped`` are then those the other study stored."""
     while True:
         planned = plan_study(config, store)
+        checkpoint()
         left = sum(len(todo) for *_, todo in planned)
         if not left:
             return None
@@ -285,7 +290,8 @@ def _take_over(config, store, result, owner):
             result.trials_skipped = max(result.trials_skipped - left, 0)
             result.trials_run += left
             return planned
-        time.sleep(CLAIM_POLL)
+        with interruptible():
+            time.sleep(CLAIM_POLL)
 
 
 def _rows_of(fut, task, isolated: bool, pool) -> tuple[list | None, bool]:
@@ -337,7 +343,8 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
         first = next(tasks, None)
         if first is not None:
             unsent.append(first)
-        pool.ready()
+        with interruptible():
+            pool.ready()
         bar.unpause()
         while True:
             if not broken:
@@ -359,7 +366,9 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                 if exhausted and not suspects and not unsent:
                     break
                 continue
-            for fut in pool.wait_any(inflight):
+            with interruptible():
+                done = pool.wait_any(inflight)
+            for fut in done:
                 task, isolated = inflight.pop(fut)
                 rows, died = _rows_of(fut, task, isolated, pool)
                 broken = broken or died
