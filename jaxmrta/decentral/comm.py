@@ -55,14 +55,22 @@ from ..errors import DisconnectedError, RcomError, SolverError
 #: * ``tswap_chain``: one per hop of deadlock detection (a query passed to the robot on the
 #:   vertex that the chain's last robot wants);
 #: * ``tswap_move``: a robot that moves tells each robot then on a vertex adjacent to the
-#:   vertex it moved to (its new neighbours learn its position and target state).
+#:   vertex it moved to (its new neighbours learn its position and target state);
+#:
+#: and those of the relay (``resolution="relay"``, :mod:`.relay`):
+#:
+#: * ``relay``: a robot forwards to a neighbour the intentions (index, vertex, plan) it
+#:   learned in the previous relay round, once per neighbour per round; and one forward per
+#:   extra hop of a relayed meeting's request, reply and ``graph_send``;
+#: * ``relay_path``: one intention, carried by a ``relay`` message.
 MESSAGE_KINDS: tuple[str, ...] = (
     "cbaa_bid", "cbaa_winner", "position", "state_request", "state_reply", "graph_send",
-    "wait_send", "fallback", "tswap_swap", "tswap_chain", "tswap_move",
+    "wait_send", "fallback", "tswap_swap", "tswap_chain", "tswap_move", "relay", "relay_path",
 )
 
 #: Kinds carried by another kind's message: ``{carried: carrier}``.
-CARRIED: dict[str, str] = {"cbaa_winner": "cbaa_bid", "wait_send": "graph_send"}
+CARRIED: dict[str, str] = {"cbaa_winner": "cbaa_bid", "wait_send": "graph_send",
+                           "relay_path": "relay"}
 
 #: Relative slack on ``d_E <= R_com`` so that float32 coordinates do not drop a neighbour
 #: that sits exactly on the radius (a hexagonal lattice's ``sqrt(3)``, say).

@@ -133,6 +133,7 @@ from .comm import MessageCounter, neighbourhoods
 from .options import DecentralOptions
 from .pairwise import StepContext, monitor_key
 from .planning import OwnPlanning
+from .relay import relay_pairs
 from .resolution import resolve
 
 
@@ -152,6 +153,8 @@ class Robot:
       waits_left: waits it may still take during this step (``allow_wait``).
       deferred: neighbours with which Algorithm 7 failed this step on a collision two or more
         steps ahead (``allow_wait``): checked again at the next step.
+      remote: robots in ``update`` that are no neighbours, with their hop distance: relayed
+        meetings (``resolution="relay"``, :mod:`.relay`).
       busy: processing time so far, seconds.
     """
 
@@ -164,6 +167,7 @@ class Robot:
     held: frozenset = frozenset()
     waits_left: int = 0
     deferred: set = dataclasses.field(default_factory=set)
+    remote: dict = dataclasses.field(default_factory=dict)
     busy: float = 0.0
 
     @property
@@ -281,7 +285,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
             status, reason, stuck = Status.OK, "", reason
             t = max([t] + [len(r.trajectory) - 1 for r in robots])
     paths = _realized_paths(robots, ctx, t, completed=status != Status.OK)
-    if opts.resolution == "local":  # a hold on the goal at the end is no part of the arrival
+    if opts.local:  # a hold on the goal at the end is no part of the arrival
         paths = [trim(p) for p in paths]
     assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
     busy = np.array([r.busy for r in robots]) + (ctx.charges.charges - billed_before)
@@ -293,6 +297,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
 COUNTERS: tuple[str, ...] = (
     "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations",
     "alg7_calls", "waits", "deferrals", "ahead_deferrals", "holds", "alg7_resolved",
+    "relayed_meetings",
     "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations", "tswap_moves",
 )
 
@@ -322,6 +327,8 @@ def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralO
             return t, Status.NO_COLLISION_FREE_PLAN, (
                 f"livelock: at step {t} the system is back in its state of step {seen[key]}")
         seen[key] = t
+        if opts.resolution == "relay":
+            _relay(robots, opts, counter, counters)
         failure = _work_update_lists(robots, ctx, opts, counter, counters)
         if failure:
             return t, Status.NO_COLLISION_FREE_PLAN, f"{failure[0]} at step {t}: {failure[1]}"
@@ -349,6 +356,7 @@ def _sense(robots: list[Robot], roadmap, opts: DecentralOptions) -> None:
         r.update = (set((r.comm_nbrs - r.prev_comm_nbrs) | (r.deferred & r.comm_nbrs))
                     if _movable(r, opts) else set())
         r.deferred = set()
+        r.remote = {}
         r.busy += time.perf_counter() - t0
 
 
@@ -362,7 +370,10 @@ def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOpt
                 continue
             k = min(r.update)
             r.update.discard(k)
-            failure = _meet(r, robots[k], ctx, opts, counter, counters)
+            hops = r.remote.pop(k, 1)
+            failure = _meet(r, robots[k], ctx, opts, counter, counters, hops)
+            if failure and hops > 1:  # no neighbours: nothing to resolve now
+                continue
             if failure and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
                                                                     ctx):
                 r.deferred.add(k)
@@ -370,6 +381,28 @@ def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOpt
             elif failure:
                 return (f"robots {r.index} and {k}", failure)
     return None
+
+
+def _relay(robots: list[Robot], opts: DecentralOptions, counter: MessageCounter,
+           counters: dict) -> None:
+    """The relay of ``resolution="relay"`` (:mod:`.relay`): each parked robot on the path of
+    a robot a few hops away takes it into its update list as a relayed meeting; the flood's
+    messages are counted and its time shared equally among the robots on the roadmap."""
+    t0 = time.perf_counter()
+    present = [r for r in robots if _present(r, opts)]
+    out = relay_pairs([r.comm_nbrs for r in robots], [r.x for r in robots],
+                      [r.state.path for r in robots],
+                      [_present(r, opts) and not r.arrived for r in robots],
+                      [r.arrived and r.at_goal() and _movable(r, opts) for r in robots])
+    counter.send("relay", out.messages)
+    counter.send("relay_path", out.parts)
+    for p, a, hops in out.pairs:
+        robots[p].update.add(a)
+        robots[p].remote[a] = hops
+    counters["relayed_meetings"] += len(out.pairs)
+    share = (time.perf_counter() - t0) / max(1, len(present))
+    for r in present:
+        r.busy += share
 
 
 def _move(robots: list[Robot], t: int) -> None:
@@ -449,12 +482,15 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
 
 
 def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
-          counter: MessageCounter, counters: dict) -> str:
-    """Robot ``i`` works on ``k`` from its update list; returns a failure reason or ``""``."""
+          counter: MessageCounter, counters: dict, hops: int = 1) -> str:
+    """Robot ``i`` works on ``k`` from its update list, ``hops`` away over the communication
+    graph (1: a neighbour; more: a relayed meeting, each send forwarded ``hops - 1`` times);
+    returns a failure reason or ``""``."""
     t0 = time.perf_counter()
     ctx.actor = ri.index
     counter.send("state_request")
     counter.send("state_reply")
+    counter.send("relay", 2 * (hops - 1))
     kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
               waits=(ri.waits_left, rk.waits_left))
     out, exchanged = resolve(ri, rk, ctx, opts.resolution, kw, counters)
@@ -463,13 +499,14 @@ def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
         ctx.actor = None
         return out.reason
     counter.send("graph_send")
+    counter.send("relay", hops - 1)
     if out.waits_k:  # k cannot derive its waits from f_k, gamma_k: tell it
         same_graph = (out.k.goal, out.k.removed) == (rk.state.goal, rk.state.removed)
         derived = rk.state if same_graph else ctx.replan(rk.state, goal=out.k.goal,
                                                          removed=out.k.removed)
         if out.k.path != derived.path:
             counter.send("wait_send")
-    if opts.resolution == "local" and ctx.first_collision(out.i, out.k) is not None:
+    if opts.local and ctx.first_collision(out.i, out.k) is not None:
         ri.deferred.add(rk.index)  # resolved up to the coming move: again at the next step
     ri.state, ri.held = out.i, out.held_i
     ri.waits_left -= out.waits_i

@@ -11,7 +11,7 @@ from ..errors import SolverError
 #: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
 ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
 #: Local resolutions (:class:`DecentralOptions` ``resolution``).
-RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local")
+RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local", "relay")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,7 +42,10 @@ class DecentralOptions:
         waits until the other has passed, :func:`.pairwise.pair_waits`) or ``"local"``
         (beyond the thesis, needs ``allow_wait``: only what collides in the coming move is
         resolved now, by the cheapest of an exchange, the pair's waits and Algorithm 7, or a
-        hold; the rest is deferred; :mod:`.execution`).
+        hold; the rest is deferred; :mod:`.execution`) or ``"relay"`` (beyond the thesis,
+        needs ``allow_wait``: ``"local"``, and every step each moving robot's plan is relayed
+        a few hops over the communication graph, so that a robot parked on it is sent on
+        before that robot comes near; :mod:`.relay`).
     """
 
     rcom: float
@@ -64,9 +67,14 @@ class DecentralOptions:
         if self.resolution not in RESOLUTIONS:
             raise SolverError(f"unknown local resolution {self.resolution!r}: use one of "
                               f"{', '.join(RESOLUTIONS)}")
-        if self.resolution == "local" and not self.allow_wait:
-            raise SolverError('resolution="local" needs allow_wait=True: it defers pairs and '
-                              "holds robots with waits")
+        if self.local and not self.allow_wait:
+            raise SolverError(f"resolution={self.resolution!r} needs allow_wait=True: it "
+                              "defers pairs and holds robots with waits")
+
+    @property
+    def local(self) -> bool:
+        """Whether the resolution is ``"local"``'s (``"local"`` or ``"relay"``)."""
+        return self.resolution in ("local", "relay")
 
     @classmethod
     def from_any(cls, options) -> DecentralOptions:

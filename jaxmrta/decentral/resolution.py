@@ -18,7 +18,7 @@ def resolve(ri, rk, ctx: StepContext, resolution: str, kw: dict, counters: dict)
     ``resolution="swap"`` after an improving exchange (kept only if Algorithm 7 then resolves
     the exchanged pair), and where Algorithm 7 gives up, the pair's waits
     (:func:`.pairwise.pair_waits`).  Returns ``(PairOutcome, exchanged)``."""
-    if resolution == "local":
+    if resolution in ("local", "relay"):
         return _resolve_local(ri, rk, ctx, kw, counters)
     if resolution == "swap" and all(kw["movable"]):
         swapped = improving_exchange(ctx, ri.state, rk.state, kw["held"])
