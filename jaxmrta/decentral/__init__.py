@@ -3,9 +3,10 @@ and per-step local graph modification (Algorithms 5, 6, 7).
 
 Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
 (Algorithms 10, 11 and the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
-robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.planning`
-(the robots' own distances and trajectories, and what each pays for them) and
-:mod:`.methods` (the methods of Figure 5.1).  The candidate trajectories the methods read come from a
+robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.relay` (the
+relay of plans beyond ``R_com``), :mod:`.planning` (the robots' own distances and
+trajectories, and what each pays for them) and :mod:`.methods` (the methods of Figure 5.1).
+The candidate trajectories the methods read come from a
 :class:`~jaxmrta.source.TrajectorySource`.
 
 The methods ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are
@@ -14,7 +15,9 @@ options go beyond the thesis (:class:`DecentralOptions`): ``assignment="auction"
 distributed auction instead of CBAA's greedy consensus) and ``resolution="swap"`` (improving
 goal exchanges and pair-chosen waits beside Algorithm 7) or ``resolution="local"`` (only what
 collides in the coming move is resolved, by the cheapest of a goal exchange, the pair's
-waits, Algorithm 7 or a hold; the rest is deferred); the defaults are the thesis's.
+waits, Algorithm 7 or a hold; the rest is deferred) or ``resolution="relay"`` (``"local"``
+with each moving robot's plan relayed a few hops, so that the robots parked on it are sent
+on early, :mod:`.relay`); the defaults are the thesis's.
 """
 
 from ..errors import DisconnectedError as DisconnectedError

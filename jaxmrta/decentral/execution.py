@@ -88,6 +88,14 @@ carries the step at which ``k`` arrived with its state, and the outcome travels 
 ``graph_send`` (and ``wait_send``): no new message kind.  A step still ends: exchanges are
 bounded by the monitor and the summed distance, holds and waits by the wait budget.
 
+Beyond the thesis, ``resolution="relay"`` (``"stay"`` with waits; :mod:`.relay`,
+:func:`_relay`): ``"local"``, and at the start of every step (after sensing) each moving
+robot's plan is relayed :data:`.relay.RELAY_HOPS` hops over the communication graph; a robot
+parked on the plan of a robot that is no neighbour takes it into its update list as a relayed
+meeting (``Robot.remote``, its sends forwarded along the hops) and sends itself on by the
+target swap.  A relayed meeting that resolves nothing ends nothing: the pair is not within
+``R_com``, so it cannot collide in the coming move.
+
 The complete fallback (``allow_wait=True``, both semantics; :func:`_fallback`).  Where the run
 would stop with ``"no_collision_free_plan"`` (a pair resolved neither now nor by deferral, a
 livelock, or ``max_steps``) it switches, at that step ``t``, to TSWAP

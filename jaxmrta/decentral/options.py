@@ -43,9 +43,9 @@ class DecentralOptions:
         (beyond the thesis, needs ``allow_wait``: only what collides in the coming move is
         resolved now, by the cheapest of an exchange, the pair's waits and Algorithm 7, or a
         hold; the rest is deferred; :mod:`.execution`) or ``"relay"`` (beyond the thesis,
-        needs ``allow_wait``: ``"local"``, and every step each moving robot's plan is relayed
-        a few hops over the communication graph, so that a robot parked on it is sent on
-        before that robot comes near; :mod:`.relay`).
+        needs ``allow_wait`` and ``"stay"``: ``"local"``, and every step each moving robot's
+        plan is relayed :data:`.relay.RELAY_HOPS` hops over the communication graph, so
+        that a robot parked on it is sent on before that robot comes near; :mod:`.relay`).
     """
 
     rcom: float
@@ -70,6 +70,9 @@ class DecentralOptions:
         if self.local and not self.allow_wait:
             raise SolverError(f"resolution={self.resolution!r} needs allow_wait=True: it "
                               "defers pairs and holds robots with waits")
+        if self.resolution == "relay" and self.semantics == "vanish":
+            raise SolverError('resolution="relay" needs semantics="stay": it relays plans to '
+                              "the robots parked on them, and under \"vanish\" none parks")
 
     @property
     def local(self) -> bool:

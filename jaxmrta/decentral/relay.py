@@ -1,16 +1,22 @@
 """Multi-hop relay of intended paths (beyond the thesis; ``resolution="relay"``).
 
-Under ``resolution="local"`` a robot learns of another only once it is within ``R_com``
-(Section 5.1).  A robot parked on its goal (``"stay"``) that lies on the path of a robot
-three or more cells away is then sent on (TSWAP's target swap,
-:func:`.pairwise.improving_exchange` with ``allow_equal``) only when that robot comes near,
-and it has stood there since it arrived: each step it stood adds one to its arrival time.
-With the relay, at the start of every step each robot that has not arrived floods its
-*intention* (its index, its vertex and its planned path ``xi_i``) over the communication
-graph for :data:`RELAY_HOPS` hops; a parked robot whose vertex lies on the path of a robot
-it then knows of, and that is not its neighbour, meets that robot as a neighbour would
-(Algorithm 5, line 4, the request, reply and ``graph_send`` relayed along the hops): the
-exchange sends it on at once, ahead of the robot that wanted its vertex.
+Under ``resolution="local"`` (:mod:`.execution`) a robot learns of another only once it is
+within ``R_com`` (Section 5.1).  A robot ``p`` parked on its goal (``"stay"``) on the path of
+a robot ``a`` farther away is sent on (TSWAP's target swap: ``a`` takes ``p``'s goal, ``p``
+goes on to ``a``'s, :func:`.pairwise.improving_exchange` with ``allow_equal``) only when
+``a`` comes near.  The swap keeps the pair's summed distance (``p`` lies on ``a``'s shortest
+path), so what it costs is the steps ``p`` stood on its goal: sent on at step ``t`` after
+parking at step ``s``, ``p`` arrives ``t - s`` steps later than a robot that had walked
+straight on.  Sent on while ``a`` is still far, ``p`` walks ahead of ``a``, and the parked
+robots along one path move off together, each to the next one's goal.
+
+The relay: at the start of every step each robot that has not arrived floods its
+*intention* (its index, its vertex and its plan ``xi_i``) over the communication graph for
+:data:`RELAY_HOPS` hops.  A parked robot whose vertex lies on the plan of a robot it then
+knows of, and that is not its neighbour, meets that robot as a neighbour would (Algorithm 5,
+line 4; the request, reply and ``graph_send`` relayed along the hops; both robots then
+recheck their neighbours, Algorithm 5 line 7 and Algorithm 6, so Proposition 3's argument
+holds): the earliest such robot on its plan, ties to the lower index.
 
 Messages (the rule at :data:`.comm.MESSAGE_KINDS`): in relay round ``r = 1 .. hops`` every
 robot that learned an intention in round ``r - 1`` (its own in round 1) sends one ``relay``
@@ -30,8 +36,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.sparse import csr_matrix
 
-#: Hops an intention travels over the communication graph.
-RELAY_HOPS = 3
+#: Hops an intention travels over the communication graph: on the room and random maps
+#: with 400 robots (``R_com`` 2 to 2.3) a plan passes parked robots up to about a dozen hops
+#: away; the flood's messages grow linearly in the hops (``experiments/DECENTRAL.md``).
+RELAY_HOPS = 12
 
 
 class Relay(NamedTuple):
@@ -51,7 +59,7 @@ class Relay(NamedTuple):
 
 
 def adjacency(comm_nbrs: Sequence[frozenset]) -> csr_matrix:
-    """``bool[N, N]`` sparse adjacency of the communication graph."""
+    """``int8[N, N]`` sparse adjacency of the communication graph."""
     rows = [i for i, ks in enumerate(comm_nbrs) for _ in ks]
     cols = [k for ks in comm_nbrs for k in ks]
     n = len(comm_nbrs)
@@ -59,33 +67,32 @@ def adjacency(comm_nbrs: Sequence[frozenset]) -> csr_matrix:
 
 
 def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
-                  hops: int) -> tuple[np.ndarray, int, int]:
+                  hops: int) -> tuple[csr_matrix, int, int]:
     """Hop distances from each source over the communication graph, up to ``hops``.
 
-    Returns ``(H, messages, parts)``: ``H`` ``int16[S, N]``, the hop distance from
-    ``sources[s]`` to each robot (``-1``: farther than ``hops`` or unreachable); the flood's
-    ``relay`` messages and ``relay_path`` parts (module docstring).
+    Returns ``(H, messages, parts)``: ``H`` sparse ``int16[S, N]`` holding ``1 + `` the hop
+    distance from ``sources[s]`` to each robot it reaches within ``hops`` (no entry:
+    farther, or another component); the flood's ``relay`` messages and ``relay_path`` parts
+    (module docstring).  Sparse throughout: ``O(S * reach)`` memory.
     """
     n, S = len(comm_nbrs), len(sources)
-    H = np.full((S, n), -1, dtype=np.int16)
-    if not S:
-        return H, 0, 0
     adj = adjacency(comm_nbrs)
-    degree = np.asarray(adj.sum(axis=1)).ravel()
-    frontier = np.zeros((S, n), dtype=bool)
-    frontier[np.arange(S), np.asarray(sources)] = True
-    H[frontier] = 0
+    degree = np.asarray(adj.sum(axis=1), dtype=np.int64).ravel()
+    frontier = csr_matrix((np.ones(S, dtype=np.int8), (np.arange(S), np.asarray(sources,
+                          dtype=np.int64))), shape=(S, n))
+    H = frontier.astype(np.int16)
     messages = parts = 0
     for r in range(1, hops + 1):
-        senders = frontier.any(axis=0)
-        messages += int(degree[senders].sum())
-        parts += int((frontier.astype(np.int64) @ degree).sum())
-        reached = (adj @ frontier.T.astype(np.int8)).T > 0
-        frontier = reached & (H < 0)
-        H[frontier] = r
-        if not frontier.any():
+        if not frontier.nnz:
             break
-    return H, messages, parts
+        holders = np.bincount(frontier.indices, minlength=n)  # intentions each robot forwards
+        messages += int(degree[holders > 0].sum())
+        parts += int(holders @ degree)
+        reached = (frontier @ adj).astype(bool).astype(np.int8)
+        frontier = (reached - reached.multiply(H.astype(bool))).astype(np.int8)
+        frontier.eliminate_zeros()
+        H = H + frontier.astype(np.int16) * (r + 1)
+    return H.tocsc(), messages, parts
 
 
 def relay_pairs(comm_nbrs: Sequence[frozenset], vertices: Sequence[int],
@@ -106,12 +113,13 @@ def relay_pairs(comm_nbrs: Sequence[frozenset], vertices: Sequence[int],
     pairs = []
     for p in np.flatnonzero(np.asarray(parked, dtype=bool)).tolist():
         v, best = vertices[p], None
-        for s in np.flatnonzero(H[:, p] >= 2).tolist():
+        lo, hi = H.indptr[p], H.indptr[p + 1]
+        for s, h in zip(H.indices[lo:hi].tolist(), (H.data[lo:hi] - 1).tolist(), strict=True):
             path = paths[sources[s]]
-            if v in path:
+            if h >= 2 and v in path:
                 key = (path.index(v), sources[s])
                 if best is None or key < best[0]:
-                    best = (key, sources[s], int(H[s, p]))
+                    best = (key, sources[s], h)
         if best is not None:
             pairs.append((p, best[1], best[2]))
     return Relay(pairs, messages, parts)
