@@ -20,6 +20,9 @@ Variants (each one ``jaxmrta.solve`` call under ``semantics="stay"``, ``allow_wa
 * ``local``, ``auction+local``: ``resolution="local"`` (resolve only what collides in the
   coming move, defer the rest; exchanges that keep the summed distance, pair waits,
   Algorithm 7 or a hold, whichever adds least to the arrival times), with CBAA or the auction;
+* ``relay``, ``auction+relay``: ``resolution="relay"`` (``"local"``, and each moving robot's
+  plan relayed ``jaxmrta.decentral.relay.RELAY_HOPS`` hops, so that a robot parked on it is
+  sent on before that robot comes near), with CBAA or the auction;
 * ``mdta+gm``: the centralized method, for reference;
 * ``tswap``: TSWAP (``jaxmrta.paths.tswap``) from the Hungarian assignment, the field's local
   rule, for reference (pymapf's LaCAM and PIBT when ``pymapf`` is installed: ``lacam``,
@@ -28,7 +31,8 @@ Variants (each one ``jaxmrta.solve`` call under ``semantics="stay"``, ``allow_wa
 Columns: wall time of the call, status, SoC/LB (sum over robots of the arrival time, waits
 included, over LB), validity by ``jaxmrta.check_plan`` and by ``bench_scale.check`` (the
 scripts' own Definition 1 check), CBAA (or auction) rounds and the communication graph's
-diameter at ``t = 0``, messages in all and per robot, whether the complete fallback ran.
+diameter at ``t = 0``, messages in all and per robot (``relay``: of them the relay's, its
+flood and the relayed meetings' forwards), whether the complete fallback ran.
 Each solve runs in this process, one after another; the load average is printed.
 """
 
@@ -55,6 +59,8 @@ VARIANTS = {
     "auction+swap": {"assignment": "auction", "resolution": "swap"},
     "local": {"resolution": "local"},
     "auction+local": {"assignment": "auction", "resolution": "local"},
+    "relay": {"resolution": "relay"},
+    "auction+relay": {"assignment": "auction", "resolution": "relay"},
 }
 REFERENCES = ("mdta+gm", "tswap", "lacam", "pibt")
 
@@ -96,7 +102,9 @@ def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom
                    per_robot=s["messages"] / N, fallback=s["fallback_step"] >= 0,
                    execution_time=s["execution_time"],
                    initial_ratio=s["initial_total_distance"] / lower,
-                   improving_exchanges=s.get("improving_exchanges", 0))
+                   improving_exchanges=s.get("improving_exchanges", 0),
+                   relay_messages=s["messages_relay"], relayed_meetings=s["relayed_meetings"],
+                   soc=soc, lower=lower)
     return row
 
 
@@ -131,8 +139,8 @@ def run_peer(instance, roadmap, starts, goals, phi, lower, variant: str) -> dict
 
 def report(rows: list[dict]) -> str:
     out = ["| map | N | R_com | method | time s | status | SoC/LB | valid (own / check_plan) | "
-           "initial/LB | rounds (converged) | diameter | messages | per robot | fallback |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "initial/LB | rounds (converged) | diameter | messages | per robot | relay | fallback |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     def cell(r, key, fmt):
         return fmt % r[key] if r.get(key) is not None else "-"
 
@@ -146,6 +154,7 @@ def report(rows: list[dict]) -> str:
                    f"{f('wall', '%.1f')} | {r['status']} | {f('ratio', '%.3f')} | {valid} | "
                    f"{f('initial_ratio', '%.3f')} | {rounds} | {f('diameter', '%d')} | "
                    f"{f('messages', '%d')} | {f('per_robot', '%.0f')} | "
+                   f"{f('relay_messages', '%d')} | "
                    f"{r['fallback'] if 'fallback' in r else '-'} |")
     return "\n".join(out)
 
