@@ -112,6 +112,11 @@ def test_parked_robot_is_sent_on_before_the_robot_comes_near():
             assert counter.counts["relay"] == 0 == ex.counters["relayed_meetings"]
         assert counter.total == sum(n for k, n in counter.counts.items() if k not in CARRIED)
     assert socs == {"local": 12, "relay": 8}
+    # over 3 hops robot 1 hears of robot 0 at t = 2, when robot 0 on v2 has robot 3 (on
+    # v10) as a neighbour: 0 - 3 - 4 - 1
+    opts = DecentralOptions(rcom=2.0, relay_hops=3, **RELAY)
+    ex = simulate(inst, np.arange(5), opts)
+    assert list(ex.paths[1]) == [6, 6, 6, 7, 8]
 
 
 def test_relay_plans_are_valid_and_every_message_counted():
@@ -148,3 +153,6 @@ def test_relay_refusals():
                                              "allow_wait": True}, "mdta")
     with pytest.raises(SolverError, match="use one of thesis, swap, local, relay"):
         solve_decentralized(instance, None, {"rcom": 2.0, "resolution": "relays"}, "mdta")
+    for bad in (0, -1, 2.5, True, "3"):
+        with pytest.raises(SolverError, match="relay_hops must be a positive whole number"):
+            DecentralOptions(rcom=2.0, relay_hops=bad, **RELAY)

@@ -90,7 +90,7 @@ bounded by the monitor and the summed distance, holds and waits by the wait budg
 
 Beyond the thesis, ``resolution="relay"`` (``"stay"`` with waits; :mod:`.relay`,
 :func:`_relay`): ``"local"``, and at the start of every step (after sensing) each moving
-robot's plan is relayed :data:`.relay.RELAY_HOPS` hops over the communication graph; a robot
+robot's plan is relayed ``relay_hops`` hops over the communication graph; a robot
 parked on the plan of a robot that is no neighbour takes it into its update list as a relayed
 meeting (``Robot.remote``, its sends forwarded along the hops) and sends itself on by the
 target swap.  A relayed meeting that resolves nothing ends nothing: the pair is not within
@@ -401,7 +401,8 @@ def _relay(robots: list[Robot], opts: DecentralOptions, counter: MessageCounter,
     out = relay_pairs([r.comm_nbrs for r in robots], [r.x for r in robots],
                       [r.state.path for r in robots],
                       [_present(r, opts) and not r.arrived for r in robots],
-                      [r.arrived and r.at_goal() and _movable(r, opts) for r in robots])
+                      [r.arrived and r.at_goal() and _movable(r, opts) for r in robots],
+                      opts.relay_hops)
     counter.send("relay", out.messages)
     counter.send("relay_path", out.parts)
     for p, a, hops in out.pairs:

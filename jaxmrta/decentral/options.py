@@ -7,6 +7,7 @@ import dataclasses
 from collections.abc import Mapping
 
 from ..errors import SolverError
+from .relay import RELAY_HOPS
 
 #: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
 ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
@@ -44,8 +45,9 @@ class DecentralOptions:
         resolved now, by the cheapest of an exchange, the pair's waits and Algorithm 7, or a
         hold; the rest is deferred; :mod:`.execution`) or ``"relay"`` (beyond the thesis,
         needs ``allow_wait`` and ``"stay"``: ``"local"``, and every step each moving robot's
-        plan is relayed :data:`.relay.RELAY_HOPS` hops over the communication graph, so
+        plan is relayed ``relay_hops`` hops over the communication graph, so
         that a robot parked on it is sent on before that robot comes near; :mod:`.relay`).
+      relay_hops: the hops of ``"relay"``'s flood (a positive integer).
     """
 
     rcom: float
@@ -59,6 +61,7 @@ class DecentralOptions:
     assignment: str = "cbaa"
     auction_epsilon: float = 1.0
     resolution: str = "thesis"
+    relay_hops: int = RELAY_HOPS
 
     def __post_init__(self) -> None:
         if self.assignment not in ASSIGNMENTS:
@@ -70,6 +73,10 @@ class DecentralOptions:
         if self.local and not self.allow_wait:
             raise SolverError(f"resolution={self.resolution!r} needs allow_wait=True: it "
                               "defers pairs and holds robots with waits")
+        if (isinstance(self.relay_hops, bool) or not isinstance(self.relay_hops, int)
+                or self.relay_hops < 1):
+            raise SolverError(f"relay_hops must be a positive whole number of hops, got "
+                              f"{self.relay_hops!r}")
         if self.resolution == "relay" and self.semantics == "vanish":
             raise SolverError('resolution="relay" needs semantics="stay": it relays plans to '
                               "the robots parked on them, and under \"vanish\" none parks")

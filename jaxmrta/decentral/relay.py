@@ -12,11 +12,12 @@ robots along one path move off together, each to the next one's goal.
 
 The relay: at the start of every step each robot that has not arrived floods its
 *intention* (its index, its vertex and its plan ``xi_i``) over the communication graph for
-:data:`RELAY_HOPS` hops.  A parked robot whose vertex lies on the plan of a robot it then
-knows of, and that is not its neighbour, meets that robot as a neighbour would (Algorithm 5,
-line 4; the request, reply and ``graph_send`` relayed along the hops; both robots then
-recheck their neighbours, Algorithm 5 line 7 and Algorithm 6, so Proposition 3's argument
-holds): the earliest such robot on its plan, ties to the lower index.
+``relay_hops`` hops (:class:`.options.DecentralOptions`, :data:`RELAY_HOPS` by default).  A
+parked robot whose vertex lies on the plan of a robot it then knows of, and that is not its
+neighbour, meets that robot as a neighbour would (Algorithm 5, line 4; the request, reply and
+``graph_send`` relayed along the hops; both robots then recheck their neighbours, Algorithm 5
+line 7 and Algorithm 6, so Proposition 3's argument holds): the earliest such robot on its
+plan, ties to the lower index.
 
 Messages (the rule at :data:`.comm.MESSAGE_KINDS`): in relay round ``r = 1 .. hops`` every
 robot that learned an intention in round ``r - 1`` (its own in round 1) sends one ``relay``
@@ -36,9 +37,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.sparse import csr_matrix
 
-#: Hops an intention travels over the communication graph: on the room and random maps
-#: with 400 robots (``R_com`` 2 to 2.3) a plan passes parked robots up to about a dozen hops
-#: away; the flood's messages grow linearly in the hops (``experiments/DECENTRAL.md``).
+#: Hops an intention travels over the communication graph by default: on the room and random
+#: maps with 400 robots (``R_com`` 2 to 2.3) a plan passes parked robots up to about a dozen
+#: hops away; the flood's messages grow linearly in the hops (``experiments/DECENTRAL.md``).
 RELAY_HOPS = 12
 
 
