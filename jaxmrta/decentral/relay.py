@@ -38,7 +38,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 
 #: Hops an intention travels over the communication graph by default: on the room and random
-#: maps with 400 robots (``R_com`` 2 to 2.3) a plan passes parked robots up to about a dozen
+#: maps with 400 robots (``R_com`` 2 to 2.8) a plan passes parked robots up to about a dozen
 #: hops away; the flood's messages grow linearly in the hops (``experiments/DECENTRAL.md``).
 RELAY_HOPS = 12
 
@@ -71,17 +71,18 @@ def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
                   hops: int) -> tuple[csr_matrix, int, int]:
     """Hop distances from each source over the communication graph, up to ``hops``.
 
-    Returns ``(H, messages, parts)``: ``H`` sparse ``int16[S, N]`` holding ``1 + `` the hop
-    distance from ``sources[s]`` to each robot it reaches within ``hops`` (no entry:
-    farther, or another component); the flood's ``relay`` messages and ``relay_path`` parts
-    (module docstring).  Sparse throughout: ``O(S * reach)`` memory.
+    Returns ``(H, messages, parts)``: ``H`` sparse ``int32[S, N]`` (compressed columns: one
+    robot's sources together) holding ``1 +`` the hop distance from ``sources[s]`` to each
+    robot it reaches within ``hops`` (no entry: farther, or another component); the flood's
+    ``relay`` messages and ``relay_path`` parts (module docstring).  Sparse throughout:
+    ``O(S * reach)`` memory.
     """
     n, S = len(comm_nbrs), len(sources)
     adj = adjacency(comm_nbrs)
     degree = np.asarray(adj.sum(axis=1), dtype=np.int64).ravel()
     frontier = csr_matrix((np.ones(S, dtype=np.int8), (np.arange(S), np.asarray(sources,
                           dtype=np.int64))), shape=(S, n))
-    H = frontier.astype(np.int16)
+    H = frontier.astype(np.int32)
     messages = parts = 0
     for r in range(1, hops + 1):
         if not frontier.nnz:
@@ -92,7 +93,7 @@ def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
         reached = (frontier @ adj).astype(bool).astype(np.int8)
         frontier = (reached - reached.multiply(H.astype(bool))).astype(np.int8)
         frontier.eliminate_zeros()
-        H = H + frontier.astype(np.int16) * (r + 1)
+        H = H + frontier.astype(np.int32) * (r + 1)
     return H.tocsc(), messages, parts
 
 
