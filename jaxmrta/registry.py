@@ -213,7 +213,8 @@ register_method("brute-force", centralized.brute_force_method, label="brute forc
 
 #: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
 DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective",
-                     "diameter_bound", "assignment", "auction_epsilon", "resolution")
+                     "diameter_bound", "assignment", "auction_epsilon", "resolution",
+                     "relay_hops")
 
 
 def _decentralized(initial: str) -> MethodFn:

@@ -156,3 +156,18 @@ def test_relay_refusals():
     for bad in (0, -1, 2.5, True, "3"):
         with pytest.raises(SolverError, match="relay_hops must be a positive whole number"):
             DecentralOptions(rcom=2.0, relay_hops=bad, **RELAY)
+
+
+def test_relay_hops_reach_the_method_through_solve():
+    """``jaxmrta.solve`` passes ``relay_hops`` on: on the comb (the test above) one hop
+    relays nothing beyond the neighbours, and robot 1 hears of robot 0 only when it is near;
+    the default hops give the bound.  A bad count is refused."""
+    import jaxmrta
+
+    inst = comb_instance()
+    plans = {hops: jaxmrta.solve(inst, "dec-mdta+gm", rcom=2.0, relay_hops=hops, **RELAY)
+             for hops in (1, RELAY_HOPS)}
+    socs = {hops: sum(len(p) - 1 for p in plan.paths[:2]) for hops, plan in plans.items()}
+    assert socs[RELAY_HOPS] == 8 < socs[1], socs
+    with pytest.raises(SolverError, match="relay_hops must be a positive whole number"):
+        jaxmrta.solve(inst, "dec-mdta+gm", rcom=2.0, relay_hops=0, **RELAY)
