@@ -50,8 +50,8 @@ def main() -> None:
     args = ap.parse_args()
     import jaxmrta.decentral.cbaa as new
     from jaxmrta.decentral import neighbourhoods
+    from jaxmrta.gridmap import from_movingai
     from jaxmrta.paths.graphs import distances_from_goals
-    from jaxmrta.roadmap import from_movingai
 
     old = old_module(args.rev)
     print(f"# load average {os.getloadavg()}")

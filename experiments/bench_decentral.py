@@ -172,7 +172,7 @@ def main() -> None:
             print(report([json.loads(line) for line in f if line.strip()]))
         return
     from jaxmrta import make_instance
-    from jaxmrta.roadmap import from_movingai
+    from jaxmrta.gridmap import from_movingai
 
     print(f"# load average {os.getloadavg()}", flush=True)
     for case in args.cases:

@@ -90,7 +90,7 @@ def scale_case(map_path: str, N: int, semantics: str, wait: bool, method: str, s
     import jaxmrta as jm
     from jaxmrta.check import check_plan
     from jaxmrta.decentral import DisconnectedError, required_rcom, solve_decentralized
-    from jaxmrta.roadmap import from_movingai
+    from jaxmrta.gridmap import from_movingai
 
     r = from_movingai(map_path)
     v = np.random.default_rng(seed).permutation(r.n_vertices)

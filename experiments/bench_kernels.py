@@ -244,7 +244,9 @@ def scale_case(name: str, n: str) -> None:
         rows, cols = (int(x) for x in name[4:].split("x"))
         R = rm.grid(rows, cols)
     else:
-        R = rm.from_movingai(os.path.join(MAPS, f"{name}.map"))
+        from jaxmrta import gridmap
+
+        R = gridmap.from_movingai(os.path.join(MAPS, f"{name}.map"))
     R.neighbour_table  # noqa: B018 - built here, timed with the roadmap
     t_roadmap = time.perf_counter() - t
     cells = ["-"] * 5

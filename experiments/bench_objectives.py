@@ -43,8 +43,8 @@ STEPS = ("sum", "b", "makespan s=0", "makespan s=2", "assign(sum)", "assign(make
 def build_D(name: str, n: int, path: str) -> None:
     from bench_scale import MAPS, random_agents
 
+    from jaxmrta.gridmap import from_movingai
     from jaxmrta.paths.graphs import distances_from_goals
-    from jaxmrta.roadmap import from_movingai
 
     R = from_movingai(os.path.join(MAPS, f"{name}.map"))
     starts, goals = random_agents(R, n, 0)

@@ -70,7 +70,7 @@ def main() -> None:
     ap.add_argument("--seeds", nargs="*", type=int, default=list(range(10)))
     ap.add_argument("--hops", nargs="*", type=int, default=[3, 6, 12, 24])
     args = ap.parse_args()
-    from jaxmrta.roadmap import from_movingai
+    from jaxmrta.gridmap import from_movingai
 
     name, N = args.case.split(":")
     roadmap = from_movingai(map_path(name))

@@ -29,8 +29,8 @@ _EXPORTS: dict[str, str] = {
     "Evaluation": "types",
     # roadmaps, grid maps and scenarios
     "Roadmap": "roadmap", "grid": "roadmap", "hexagonal": "roadmap", "obstacle_grid": "roadmap",
-    "from_networkx": "roadmap", "from_movingai": "roadmap", "read_movingai": "roadmap",
-    "GridMap": "roadmap",
+    "from_networkx": "roadmap", "from_movingai": "gridmap", "read_movingai": "gridmap",
+    "GridMap": "gridmap",
     "parse_spec": "specs", "read_scenario": "scenario", "parse_cells": "scenario",
     # instances
     "Instance": "instance", "make_instance": "instance", "instance_from_json": "instance",

@@ -10,7 +10,7 @@ Solution text (one line per time step, the configuration of every agent at ``t``
 empty or a header line ``key=value`` or ``key:value`` (LaCAM's and TSWAP's output files:
 ``agents=``, ``solution=``, ``elapsed_assignment:0``, ...), which are skipped; any other
 line is an error naming its line number.  Cells map to vertices through the roadmap's
-coordinates, which for :func:`jaxmrta.roadmap.grid` and :func:`jaxmrta.roadmap.from_movingai`
+coordinates, which for :func:`jaxmrta.roadmap.grid` and :func:`jaxmrta.gridmap.from_movingai`
 are exactly the cells ``(x, y)``.
 """
 
@@ -22,7 +22,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .errors import PlanError, RoadmapError
-from .roadmap import GridMap, Roadmap
+from .gridmap import GridMap
+from .roadmap import Roadmap
 
 _STEP = re.compile(r"^\s*([+-]?\d+)\s*:(.*)$")
 _CELL = re.compile(r"\(\s*(-?\d+)\s*,\s*(-?\d+)\s*\)")

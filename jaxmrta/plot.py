@@ -57,7 +57,7 @@ def draw_roadmap(ax, roadmap) -> None:
     from matplotlib.collections import LineCollection
 
     from .errors import RoadmapError
-    from .roadmap import GridMap
+    from .gridmap import GridMap
 
     xy = roadmap.coords
     segs = xy[roadmap.edges] if roadmap.n_edges else np.zeros((0, 2, 2))

@@ -10,8 +10,9 @@ says width 3, height 4 (MovingAI writes width first).  Sizes above
 from __future__ import annotations
 
 from .errors import RoadmapError
+from .gridmap import GridMap, read_movingai
 from .io import read_json
-from .roadmap import GridMap, Roadmap, from_json, grid, hexagonal, read_movingai
+from .roadmap import Roadmap, from_json, grid, hexagonal
 
 #: The spec forms, for messages.
 SPEC_FORMS = "grid:ROWSxCOLS, hex:ROWSxCOLS, movingai:PATH or json:PATH"

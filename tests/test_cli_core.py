@@ -73,7 +73,7 @@ G4 = ["instance", "--roadmap", "grid:4x4"]
 
 
 def test_instance_from_scenario_takes_the_first_agents(tmp_path, capsys):
-    from jaxmrta.roadmap import read_movingai
+    from jaxmrta.gridmap import read_movingai
     from jaxmrta.scenario import read_scenario
 
     path = tmp_path / "s.json"

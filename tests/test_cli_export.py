@@ -8,7 +8,7 @@ import pytest
 
 from jaxmrta import formats
 from jaxmrta.cli import main
-from jaxmrta.roadmap import from_movingai
+from jaxmrta.gridmap import from_movingai
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,7 @@ import pytest
 from cases import STAR, random_instance
 
 from jaxmrta import reference
+from jaxmrta.gridmap import from_movingai
 from jaxmrta.paths.complete import (
     _colliding_robots,
     colliding,
@@ -15,7 +16,7 @@ from jaxmrta.paths.complete import (
     repair,
 )
 from jaxmrta.paths.graphs import distances_from_goals, first_collision
-from jaxmrta.roadmap import from_movingai, grid
+from jaxmrta.roadmap import grid
 
 
 def test_star_under_stay_the_centre_robot_must_arrive_last():

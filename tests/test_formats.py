@@ -2,7 +2,7 @@
 
 import pytest
 
-from jaxmrta import formats
+from jaxmrta import formats, gridmap
 from jaxmrta import roadmap as rm
 from jaxmrta.errors import PlanError, RoadmapError
 
@@ -43,10 +43,10 @@ def test_solution_text_errors():
 def test_movingai_map_round_trip(tmp_path):
     text = "type octile\nheight 3\nwidth 4\nmap\n..@.\n....\n@...\n"
     (tmp_path / "a.map").write_text(text)
-    R = rm.from_movingai(tmp_path / "a.map")
+    R = gridmap.from_movingai(tmp_path / "a.map")
     assert formats.write_movingai_map(R) == text
     (tmp_path / "b.map").write_text(formats.write_movingai_map(rm.grid(2, 3)))
-    assert rm.from_movingai(tmp_path / "b.map") == rm.grid(2, 3)
+    assert gridmap.from_movingai(tmp_path / "b.map") == rm.grid(2, 3)
 
 
 def test_not_a_grid_is_refused():

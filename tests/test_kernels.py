@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from jaxmrta import reference
+from jaxmrta import gridmap, reference
 from jaxmrta import roadmap as rm
 from jaxmrta.kernels import (
     assignment_collisions,
@@ -45,7 +45,7 @@ def movingai_roadmap(tmp_path_factory=None):
 
     with tempfile.NamedTemporaryFile("w", suffix=".map", delete=False) as f:
         f.write(MAP_WITH_OBSTACLES)
-    return rm.from_movingai(f.name)
+    return gridmap.from_movingai(f.name)
 
 
 ROADMAPS = {

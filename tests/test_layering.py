@@ -44,9 +44,10 @@ def test_layering(pattern, forbidden):
 
 # The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
-JAX_FREE = ["constants.py", "errors.py", "status.py", "io.py", "roadmap.py", "instance.py",
-            "plan.py", "check.py", "formats.py", "scenario.py", "specs.py", "centralized.py",
-            "registry.py", "source.py", "paths/**/*.py", "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
+JAX_FREE = ["constants.py", "errors.py", "status.py", "io.py", "roadmap.py", "gridmap.py",
+            "instance.py", "plan.py", "check.py", "formats.py", "scenario.py", "specs.py",
+            "centralized.py", "registry.py", "source.py", "study/interrupts.py", "paths/**/*.py",
+            "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
 
 def module_name(path: pathlib.Path) -> str:

@@ -69,8 +69,9 @@ def test_grid_maps_are_drawn_with_row_0_at_the_top(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from jaxmrta.gridmap import from_movingai
     from jaxmrta.plot import draw_roadmap
-    from jaxmrta.roadmap import from_movingai, hexagonal
+    from jaxmrta.roadmap import hexagonal
 
     (tmp_path / "a.map").write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.@.\n")
     for roadmap, top_down in ((from_movingai(tmp_path / "a.map"), True), (hexagonal(3, 3), False)):

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 import jaxmrta
+from jaxmrta import gridmap, specs
 from jaxmrta import roadmap as rm
-from jaxmrta import specs
 from jaxmrta.errors import RoadmapError
 
 
@@ -37,7 +37,7 @@ def test_movingai_map(tmp_path):
     text = "type octile\nheight 3\nwidth 4\nmap\n..@.\n.TG.\nS..W\n"
     path = tmp_path / "m.map"
     path.write_text(text)
-    R = rm.from_movingai(path)
+    R = gridmap.from_movingai(path)
     # passable: (0,0) (1,0) (3,0) | (0,1) (2,1) (3,1) | (0,2) (1,2) (2,2)
     assert R.n_vertices == 9
     G = R.to_networkx()

@@ -1,4 +1,4 @@
-"""MovingAI scenarios and cell lists (jaxmrta.scenario, roadmap.GridMap): the shipped
+"""MovingAI scenarios and cell lists (jaxmrta.scenario, gridmap.GridMap): the shipped
 random-32-32-10 scenario against a direct parse of the files, and every error case."""
 
 import pathlib
@@ -8,7 +8,8 @@ import pytest
 
 import jaxmrta
 from jaxmrta.errors import InstanceError, RoadmapError
-from jaxmrta.roadmap import GridMap, grid, hexagonal, read_movingai
+from jaxmrta.gridmap import GridMap, read_movingai
+from jaxmrta.roadmap import grid, hexagonal
 from jaxmrta.scenario import parse_cells, read_scenario
 
 MAPS = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "maps"

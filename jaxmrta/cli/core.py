@@ -107,10 +107,10 @@ def cmd_instance(args) -> int:
 
 
 def cells_of(roadmap):
-    """The :class:`~jaxmrta.roadmap.GridMap` of a roadmap whose vertices are cells, else
+    """The :class:`~jaxmrta.gridmap.GridMap` of a roadmap whose vertices are cells, else
     ``None``."""
     from ..errors import RoadmapError
-    from ..roadmap import GridMap
+    from ..gridmap import GridMap
 
     try:
         return GridMap.from_roadmap(roadmap)

@@ -254,7 +254,7 @@ def cmd_check(args) -> int:
 def in_text_terms(message: str, roadmap) -> str:
     """A checker's message about a plan read from solution text, in the text's terms: its
     agents (``robot 3`` -> ``agent 3``) and cells (``vertex 12`` -> ``cell (2,1)``)."""
-    from ..roadmap import GridMap
+    from ..gridmap import GridMap
 
     grid = GridMap.from_roadmap(roadmap)
     message = re.sub(r"\brobot(s?) (\d+)", r"agent\1 \2", message)

@@ -6,7 +6,6 @@ import os
 import sys
 
 from ..errors import JaxmrtaError
-from ..study.interrupts import Guard
 from .common import check_not_input, check_writable, store_files, write_text
 from .common import positive_int as _positive_int
 
@@ -90,6 +89,8 @@ def run_and_show(config, args) -> int:
     """Run the study, then print its table and write the report and figures; a SIGTERM or
     SIGINT at any moment of it ends with the one "interrupted" line
     (:class:`jaxmrta.study.interrupts.Guard`)."""
+    from ..study.interrupts import Guard  # JAX-free, as is the package's __init__
+
     db = args.db or os.path.join(args.out or os.path.join("results", config.name),
                                  f"{config.name}.sqlite")
     with Guard() as interrupt:
@@ -158,6 +159,8 @@ def _run_and_show(config, args) -> int:
 
 
 def cmd_study(args) -> int:
+    from ..study.interrupts import Guard
+
     with Guard() as interrupt:  # from the first moment: loading the config included
         try:
             from ..study.config import load_config
