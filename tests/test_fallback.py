@@ -9,6 +9,7 @@ import pytest
 from cases import STAR, assert_valid, random_instance
 
 from jaxmrta import reference, solve
+from jaxmrta.gridmap import from_movingai
 from jaxmrta.paths.complete import (
     _colliding_robots,
     colliding,
@@ -17,7 +18,7 @@ from jaxmrta.paths.complete import (
     repair,
 )
 from jaxmrta.paths.graphs import distances_from_goals, first_collision
-from jaxmrta.roadmap import from_movingai, grid
+from jaxmrta.roadmap import grid
 
 
 def test_star_under_stay_the_centre_robot_must_arrive_last():

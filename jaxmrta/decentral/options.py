@@ -7,11 +7,12 @@ import dataclasses
 from collections.abc import Mapping
 
 from ..errors import SolverError
+from .relay import RELAY_HOPS
 
 #: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
 ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
 #: Local resolutions (:class:`DecentralOptions` ``resolution``).
-RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local")
+RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local", "relay")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,7 +43,11 @@ class DecentralOptions:
         waits until the other has passed, :func:`.pairwise.pair_waits`) or ``"local"``
         (beyond the thesis, needs ``allow_wait``: only what collides in the coming move is
         resolved now, by the cheapest of an exchange, the pair's waits and Algorithm 7, or a
-        hold; the rest is deferred; :mod:`.execution`).
+        hold; the rest is deferred; :mod:`.execution`) or ``"relay"`` (beyond the thesis,
+        needs ``allow_wait`` and ``"stay"``: ``"local"``, and every step each moving robot's
+        plan is relayed ``relay_hops`` hops over the communication graph, so
+        that a robot parked on it is sent on before that robot comes near; :mod:`.relay`).
+      relay_hops: the hops of ``"relay"``'s flood (a positive integer).
     """
 
     rcom: float
@@ -56,6 +61,7 @@ class DecentralOptions:
     assignment: str = "cbaa"
     auction_epsilon: float = 1.0
     resolution: str = "thesis"
+    relay_hops: int = RELAY_HOPS
 
     def __post_init__(self) -> None:
         if self.assignment not in ASSIGNMENTS:
@@ -64,9 +70,21 @@ class DecentralOptions:
         if self.resolution not in RESOLUTIONS:
             raise SolverError(f"unknown local resolution {self.resolution!r}: use one of "
                               f"{', '.join(RESOLUTIONS)}")
-        if self.resolution == "local" and not self.allow_wait:
-            raise SolverError('resolution="local" needs allow_wait=True: it defers pairs and '
-                              "holds robots with waits")
+        if self.local and not self.allow_wait:
+            raise SolverError(f"resolution={self.resolution!r} needs allow_wait=True: it "
+                              "defers pairs and holds robots with waits")
+        if (isinstance(self.relay_hops, bool) or not isinstance(self.relay_hops, int)
+                or self.relay_hops < 1):
+            raise SolverError(f"relay_hops must be a positive whole number of hops, got "
+                              f"{self.relay_hops!r}")
+        if self.resolution == "relay" and self.semantics == "vanish":
+            raise SolverError('resolution="relay" needs semantics="stay": it relays plans to '
+                              "the robots parked on them, and under \"vanish\" none parks")
+
+    @property
+    def local(self) -> bool:
+        """Whether the resolution is ``"local"``'s (``"local"`` or ``"relay"``)."""
+        return self.resolution in ("local", "relay")
 
     @classmethod
     def from_any(cls, options) -> DecentralOptions:
