@@ -30,7 +30,8 @@ from .assign.hungarian import solve_mdta, total_distance
 from .assign.objectives import assign, bounds, restrict
 from .assign.transshipment import Network
 from .paths.graphs import GoalTables, collisions, distances_from_goals, goal_tables
-from .paths.modify import TABLE_4_1, WAIT_OPTIONS, PathContext, modify_graphs
+from .paths.modify import modify_graphs
+from .paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext
 from .plan import Plan, default_stats, make_plan
 from .source import TrajectorySource
 from .status import MctaOutcome, Outcome, Status

@@ -20,7 +20,7 @@ from jaxmrta.paths.graphs import (
     first_collision,
     goal_tables,
 )
-from jaxmrta.paths.modify import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
+from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
 from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.testing import reference_evaluation
 

@@ -16,7 +16,7 @@ from jaxmrta.decentral.pairwise import StepContext, improving_exchange, pair_wai
 from jaxmrta.decentral.planning import OwnPlanning, PlanningCharges, field_key
 from jaxmrta.errors import JaxmrtaError, SolverError
 from jaxmrta.instance import make_instance
-from jaxmrta.paths.modify import RobotState
+from jaxmrta.paths.pair import RobotState
 
 
 @st.composite

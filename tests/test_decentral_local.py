@@ -15,7 +15,7 @@ from jaxmrta.decentral.pairwise import StepContext, hold_pair, improving_exchang
 from jaxmrta.decentral.planning import OwnPlanning
 from jaxmrta.errors import JaxmrtaError, SolverError
 from jaxmrta.instance import make_instance
-from jaxmrta.paths.modify import RobotState
+from jaxmrta.paths.pair import RobotState
 from jaxmrta.roadmap import from_edges
 
 execution_module = importlib.import_module("jaxmrta.decentral.execution")

@@ -20,7 +20,7 @@ from jaxmrta.decentral import (
 )
 from jaxmrta.errors import SolverError
 from jaxmrta.instance import make_instance
-from jaxmrta.paths.modify import PathContext
+from jaxmrta.paths.pair import PathContext
 from jaxmrta.registry import solve
 from jaxmrta.roadmap import from_edges
 from jaxmrta.testing import reference_evaluation

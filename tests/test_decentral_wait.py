@@ -26,7 +26,7 @@ from jaxmrta.decentral import (
     solve_decentralized,
 )
 from jaxmrta.instance import make_instance
-from jaxmrta.paths.modify import PathContext
+from jaxmrta.paths.pair import PathContext
 from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
 from jaxmrta.registry import solve
 from jaxmrta.roadmap import from_edges

@@ -7,14 +7,8 @@ import pytest
 
 from jaxmrta.errors import SolverError
 from jaxmrta.paths.graphs import collisions
-from jaxmrta.paths.modify import (
-    TABLE_4_1,
-    WAIT_OPTIONS,
-    PathContext,
-    best_candidate,
-    modify_graphs,
-    score_options,
-)
+from jaxmrta.paths.modify import modify_graphs
+from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext, best_candidate, score_options
 from jaxmrta.roadmap import from_edges
 
 # A plus-shaped tree: centre 0; arms 1-2-3 (left), 4-5-6 (right), 7-8-9 (top), 10 (bottom).

@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import conflicting_pairs, solve_mdta
 from jaxmrta.paths.graphs import Collision, canonical_path, distances_to, first_collision
-from jaxmrta.paths.modify import (
+from jaxmrta.paths.modify import modify_graphs
+from jaxmrta.paths.pair import (
     TABLE_4_1,
     WAIT_OPTIONS,
     PathContext,
@@ -16,7 +17,6 @@ from jaxmrta.paths.modify import (
     apply_option,
     best_candidate,
     edge_before_or_on,
-    modify_graphs,
     score_options,
     wait_before,
 )

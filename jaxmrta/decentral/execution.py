@@ -133,7 +133,7 @@ import numpy as np
 from ..constants import UNREACHABLE
 from ..paths.complete import neighbour_lists, tswap
 from ..paths.graphs import distances_from_goals
-from ..paths.modify import RobotState
+from ..paths.pair import RobotState
 from ..paths.spacetime import trim
 from ..status import Status
 from . import pairwise
@@ -150,7 +150,7 @@ class Robot:
     """The state that robot ``i`` holds during execution.
 
     Attributes:
-      state: its :class:`~jaxmrta.paths.modify.RobotState`: current vertex ``x_i(t)`` (``start``),
+      state: its :class:`~jaxmrta.paths.pair.RobotState`: current vertex ``x_i(t)`` (``start``),
         goal ``f_i``, modified graph ``gamma_i`` (cumulative removed edges) and the canonical
         path ``xi_i(gamma_i)`` from ``x_i(t)``.
       trajectory: realized vertices ``x_i(0), ..., x_i(t)``.

@@ -1,10 +1,10 @@
 """Pairwise resolution: Algorithm 7, local graph modification of two neighbours (Section 5.3).
 
 Robot ``i`` runs :func:`modify_pair` on itself and a neighbour ``k``: the options of Table 4.1
-(:data:`jaxmrta.paths.modify.TABLE_4_1`), evaluated by the centralized Algorithm 4's core
-(:func:`jaxmrta.paths.modify.score_options`), so both algorithms share one reading of
+(:data:`jaxmrta.paths.pair.TABLE_4_1`), evaluated by the centralized Algorithm 4's core
+(:func:`jaxmrta.paths.pair.score_options`), so both algorithms share one reading of
 Table 4.1 and of "the edge before or on ``p_col``".  Pure logic on two
-:class:`~jaxmrta.paths.modify.RobotState`: no messages, no timing (the execution loop,
+:class:`~jaxmrta.paths.pair.RobotState`: no messages, no timing (the execution loop,
 :mod:`.execution`, does those).
 
 Rules beside the listing, each where the thesis leaves a choice:
@@ -16,8 +16,8 @@ Rules beside the listing, each where the thesis leaves a choice:
   graph only grows, so ``(goal, |gamma_i|)``, :func:`monitor_key`, names that state).  Every
   change then moves a robot to a state it has not held this step, so a step always ends.
 * **Waits** (``allow_wait``): the wait options of the centralized method
-  (:data:`jaxmrta.paths.modify.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
-  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.modify.score_options` over them: a candidate
+  (:data:`jaxmrta.paths.pair.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
+  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.pair.score_options` over them: a candidate
   when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times, ties to the
   lower option number), for a movable robot with wait budget left, each use spending one.
   A wait that only *postpones* the conflict (:func:`postpones`: the pair then first collides
@@ -35,20 +35,12 @@ import time
 from typing import NamedTuple
 
 from ..paths.graphs import describe
-from ..paths.modify import (
-    TABLE_4_1,
-    WAIT_OPTIONS,
-    Option,
-    PathContext,
-    RobotState,
-    best_candidate,
-    score_options,
-)
+from ..paths.pair import TABLE_4_1, WAIT_OPTIONS, Option, PathContext, RobotState, best_candidate, score_options
 from .planning import field_key
 
 
 class StepContext(PathContext):
-    """A :class:`~jaxmrta.paths.modify.PathContext` that memoises paths and collision checks
+    """A :class:`~jaxmrta.paths.pair.PathContext` that memoises paths and collision checks
     within one step, reads the unmodified graphs' trajectories from a host evaluation, and
     bills the robots for the planning they use.
 
@@ -62,7 +54,7 @@ class StepContext(PathContext):
     robot is charged at the piece's measured cost.
 
     Args:
-      neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.modify.PathContext`.
+      neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.pair.PathContext`.
       host: a :class:`~jaxmrta.decentral.planning.OwnPlanning` of the instance (the
         unmodified roadmap's fields and trajectories, and the charges), or ``None``: every
         path by breadth-first search, nobody billed.
@@ -142,9 +134,9 @@ class PairOutcome(NamedTuple):
     """Result of :func:`modify_pair`.
 
     Attributes:
-      i, k: the pair's new :class:`~jaxmrta.paths.modify.RobotState`.
+      i, k: the pair's new :class:`~jaxmrta.paths.pair.RobotState`.
       held_i, held_k: the monitor's ``(goal, |gamma|)`` states of each, updated.
-      applied: the :class:`~jaxmrta.paths.modify.Option` ``p*`` of every iteration of
+      applied: the :class:`~jaxmrta.paths.pair.Option` ``p*`` of every iteration of
         Algorithm 7's loop, in order.
       reason: why no option could be applied ("" on success).
       waits_i, waits_k: wait options (7, 8) applied to each.
@@ -285,7 +277,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
     monitor and the waits follow the module docstring.
 
     Args:
-      ctx: a :class:`~jaxmrta.paths.modify.PathContext`.
+      ctx: a :class:`~jaxmrta.paths.pair.PathContext`.
       si, sk: the pair's states (``start`` is the robot's current vertex).
       movable: whether robot ``i``, ``k`` may change goal or graph.
       held: the monitor's sets of each; their current states are added.
