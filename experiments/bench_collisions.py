@@ -1,4 +1,4 @@
-"""The host collision check: the space-time occupancy table (jaxmrta.paths.graphs.collisions)
+"""The host collision check: the space-time occupancy table (jaxmrta.paths.collisions.collisions)
 against the pairwise loop over first_collision it replaced, in one run.
 
 Trajectories are random walks on a 64 x 64 grid with 10 % waits, lengths drawn from 50..300,
@@ -14,7 +14,7 @@ import argparse
 import random
 import time
 
-from jaxmrta.paths.graphs import collisions, first_collision
+from jaxmrta.paths.collisions import collisions, first_collision
 from jaxmrta.roadmap import grid
 
 

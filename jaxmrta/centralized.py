@@ -29,7 +29,8 @@ import numpy as np
 from .assign.hungarian import solve_mdta, total_distance
 from .assign.objectives import assign, bounds, restrict
 from .assign.transshipment import Network
-from .paths.graphs import GoalTables, collisions, distances_from_goals, goal_tables
+from .paths.collisions import collisions
+from .paths.graphs import GoalTables, distances_from_goals, goal_tables
 from .paths.modify import modify_graphs
 from .paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext
 from .plan import Plan, default_stats, make_plan
@@ -302,7 +303,7 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
 def brute_force_method(instance, evaluation: TrajectorySource, options) -> Plan:
     """``"brute-force"``: exact Problem 2 by exhaustive search (tiny instances)."""
     from .assign.brute_force import solve_brute_force
-    from .paths.graphs import first_collision
+    from .paths.collisions import first_collision
 
     semantics = options["semantics"]
     D = np.asarray(evaluation.D)

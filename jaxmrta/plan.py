@@ -261,7 +261,7 @@ def make_plan(method: str, semantics: str, assignment, paths, *, D=None,
         the colliding ``pairs`` in a plan it ended ``"ok"`` (default: their count and the
         first pair).
     """
-    from .paths.graphs import collisions
+    from .paths.collisions import collisions
     from .paths.spacetime import makespan, sum_of_costs, travelled
 
     if lower_bound is None or (makespan_lower_bound is None and D is not None):

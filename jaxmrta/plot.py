@@ -78,7 +78,7 @@ def plot_plan(instance, plan=None, ax=None, *, title: str | None = None):
     """Figure 6.1: roadmap, starts (green crosses), goals (blue stars), trajectories.
 
     The default title counts the colliding pairs of the plan's paths (Definition 1 under its
-    semantics, :func:`jaxmrta.paths.graphs.collisions`), not the pairs the plan states.
+    semantics, :func:`jaxmrta.paths.collisions.collisions`), not the pairs the plan states.
     Returns the matplotlib ``Axes``.
     """
     plt = _pyplot()
@@ -97,7 +97,7 @@ def plot_plan(instance, plan=None, ax=None, *, title: str | None = None):
     ax.scatter(s[:, 0], s[:, 1], marker="x", c="green", s=60, zorder=4, label="robots")
     ax.scatter(g[:, 0], g[:, 1], marker="*", c="blue", s=90, zorder=4, label="goals")
     if title is None and plan is not None:
-        from .paths.graphs import collisions
+        from .paths.collisions import collisions
 
         title = (f"{plan.method}: total {plan.total_distance}, "
                  f"{len(collisions(plan.paths, plan.semantics))} colliding pairs")
@@ -132,8 +132,8 @@ def positions(plan: Plan, t: int, semantics: str | None = None) -> list[int]:
 def collisions_at(plan: Plan, t: int, semantics: str | None = None):
     """``(vertices, edges)`` where robots collide at step ``t``: shared vertices at ``t`` and
     edges swapped during ``(t-1, t)`` (Definition 1, by the host collision check
-    :func:`jaxmrta.paths.graphs.collisions_at`)."""
-    from .paths.graphs import collisions_at as _collisions_at
+    :func:`jaxmrta.paths.collisions.collisions_at`)."""
+    from .paths.collisions import collisions_at as _collisions_at
 
     semantics = plan.semantics if semantics is None else semantics
     return _collisions_at(plan.paths, t, semantics)

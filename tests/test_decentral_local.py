@@ -152,7 +152,7 @@ def test_two_robots_meeting_in_a_door():
     exchange goals, and step back: 4.  No fallback, collision-free, every pair's messages
     counted."""
     from jaxmrta.decentral import DecentralOptions, MessageCounter, simulate
-    from jaxmrta.paths.graphs import collisions
+    from jaxmrta.paths.collisions import collisions
 
     r = door_roadmap()
     parked = [0, 1, 2, 3, 5, 6, 7, 8, 9, 11]

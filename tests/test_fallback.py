@@ -10,6 +10,7 @@ from cases import STAR, assert_valid, random_instance
 
 from jaxmrta import reference, solve
 from jaxmrta.gridmap import from_movingai
+from jaxmrta.paths.collisions import first_collision
 from jaxmrta.paths.complete import (
     _colliding_robots,
     colliding,
@@ -17,7 +18,7 @@ from jaxmrta.paths.complete import (
     plan_complete,
     repair,
 )
-from jaxmrta.paths.graphs import distances_from_goals, first_collision
+from jaxmrta.paths.graphs import distances_from_goals
 from jaxmrta.roadmap import grid
 
 

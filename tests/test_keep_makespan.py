@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxmrta.errors import SolverError
-from jaxmrta.paths.graphs import collisions
+from jaxmrta.paths.collisions import collisions
 from jaxmrta.paths.modify import modify_graphs
 from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext, best_candidate, score_options
 from jaxmrta.roadmap import from_edges

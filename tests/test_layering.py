@@ -96,7 +96,7 @@ def test_no_import_cycle():
         for dep in internal_imports(path):
             if dep in MODULES and not name.startswith(dep + ".") and dep != "jaxmrta":
                 G.add_edge(name, dep)
-    assert G.number_of_edges() > 100 and G.has_edge("jaxmrta.plan", "jaxmrta.paths.graphs")
+    assert G.number_of_edges() > 100 and G.has_edge("jaxmrta.plan", "jaxmrta.paths.collisions")
     cycles = list(nx.simple_cycles(G))
     assert not cycles, f"import cycles: {sorted(cycles, key=len)[:3]}"
 

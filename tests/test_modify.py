@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import conflicting_pairs, solve_mdta
-from jaxmrta.paths.graphs import Collision, canonical_path, distances_to, first_collision
+from jaxmrta.paths.collisions import Collision, first_collision
+from jaxmrta.paths.graphs import canonical_path, distances_to
 from jaxmrta.paths.modify import modify_graphs
 from jaxmrta.paths.pair import (
     TABLE_4_1,

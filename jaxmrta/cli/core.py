@@ -124,10 +124,10 @@ def name_vertex(v: int, cells) -> str:
 
 
 def describe_collisions(paths, pairs, semantics: str, cells) -> list[str]:
-    """:func:`jaxmrta.paths.graphs.describe_pair` for each colliding pair ``(i, k)`` of
+    """:func:`jaxmrta.paths.collisions.describe_pair` for each colliding pair ``(i, k)`` of
     ``paths`` (vertex lists), at its first collision
-    (:func:`jaxmrta.paths.graphs.first_collision`), vertices named with their cells."""
-    from ..paths.graphs import describe_pair, first_collision
+    (:func:`jaxmrta.paths.collisions.first_collision`), vertices named with their cells."""
+    from ..paths.collisions import describe_pair, first_collision
 
     return [describe_pair(i, k, first_collision(paths[i], paths[k], semantics),
                           lambda v: name_vertex(v, cells)) for i, k in pairs]

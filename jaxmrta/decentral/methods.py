@@ -31,7 +31,7 @@ import numpy as np
 from ..assign.objectives import bounds
 from ..assign.transshipment import Network
 from ..errors import SolverError, check_semantics
-from ..paths.graphs import collisions
+from ..paths.collisions import collisions
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
 from .cbaa import (

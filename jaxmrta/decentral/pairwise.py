@@ -34,7 +34,7 @@ from __future__ import annotations
 import time
 from typing import NamedTuple
 
-from ..paths.graphs import describe
+from ..paths.collisions import describe
 from ..paths.pair import TABLE_4_1, WAIT_OPTIONS, Option, PathContext, RobotState, best_candidate, score_options
 from .planning import field_key
 

@@ -1,3 +1,4 @@
-"""The host path layer (NumPy, no JAX): canonical paths and the one host collision check
-(:mod:`.graphs`), local graph modification (:mod:`.modify`, Algorithms 3, 4), space-time search
-with waits (:mod:`.spacetime`), and completion to a collision-free plan (:mod:`.complete`)."""
+"""The host path layer (NumPy, no JAX): distances and canonical paths (:mod:`.graphs`), the
+one host collision check (:mod:`.collisions`), local graph modification (:mod:`.pair`,
+Algorithm 4 and Table 4.1; :mod:`.modify`, Algorithm 3), space-time search with waits
+(:mod:`.spacetime`), and completion to a collision-free plan (:mod:`.complete`)."""

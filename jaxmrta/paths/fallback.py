@@ -10,8 +10,8 @@ import time
 from typing import NamedTuple
 
 from ..status import Status
+from .collisions import collisions
 from .fields import shortest_path
-from .graphs import collisions
 from .lns import improve
 from .prioritized import prioritized, untangle
 from .spacetime import Reservations, plan_path
@@ -115,7 +115,7 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
 
 def colliding(paths, semantics: str) -> list[tuple[int, int]]:
     """Every colliding pair ``(i, k)``, ``i < k``, sorted (Definition 1 under ``semantics``),
-    by the one host collision check (:func:`jaxmrta.paths.graphs.collisions`, an occupancy
+    by the one host collision check (:func:`jaxmrta.paths.collisions.collisions`, an occupancy
     table in ``O(N T)``)."""
     return [(i, k) for i, k, _ in collisions(paths, semantics)]
 

@@ -22,7 +22,7 @@ the last removal (at most ``N!`` in a row).  So the loop ends after finitely man
 ``max_iterations`` and ``deadline`` only bound the time in practice.  Waits (options 7, 8) do
 not make the loop monotone, so with them it is bounded by ``max_iterations`` (default
 ``10 N``).  The final trajectories
-are checked again (:func:`jaxmrta.paths.graphs.collisions`), so a result is never declared
+are checked again (:func:`jaxmrta.paths.collisions.collisions`), so a result is never declared
 collision-free when it is not.
 """
 
@@ -36,7 +36,7 @@ from collections.abc import Sequence
 from ..assign.objectives import OBJECTIVES
 from ..errors import SolverError
 from ..status import Status
-from .graphs import Collision, collisions, describe
+from .collisions import Collision, collisions, describe
 from .pair import (
     TABLE_4_1,
     Option,

@@ -23,10 +23,10 @@ exchange replans a robot canonically on its modified graph, dropping its waits.
 
 Choices where the thesis is silent or vague
 -------------------------------------------
-* **p_col** is the *first* collision of the pair (:func:`jaxmrta.paths.graphs.first_collision`): a
+* **p_col** is the *first* collision of the pair (:func:`jaxmrta.paths.collisions.first_collision`): a
   vertex at a time ``t`` or an edge crossed during ``(t-1, t)``; "collide at p_col"
   (Algorithm 4, line 8) means the same place at the same time
-  (:func:`jaxmrta.paths.graphs.collides_at`).
+  (:func:`jaxmrta.paths.collisions.collides_at`).
 * **"Remove the edge before or on p_col"**: for a collision at time ``t`` the edge
   ``(xi^{t-1}, xi^t)`` of the robot's path: the edge entering the collision vertex, or the
   swapped edge itself.  Under ``"stay"`` a robot already parked at its goal at ``t`` has no
@@ -73,18 +73,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..source import TrajectorySource
-from .graphs import (
-    Collision,
-    Edge,
-    GoalTables,
-    canonical_path,
-    collides_at,
-    csr_arrays,
-    distances_after_removal,
-    distances_to,
-    edge_key,
-    first_collision,
-)
+from .collisions import Collision, collides_at, first_collision
+from .graphs import Edge, GoalTables, canonical_path, csr_arrays, distances_after_removal, distances_to, edge_key
 
 #: Bytes of modified graphs' distance arrays (``int32[V]`` each) that a :class:`PathContext`
 #: keeps (least recently used first out); the unmodified graphs' come from the tables.
