@@ -35,7 +35,15 @@ import time
 from typing import NamedTuple
 
 from ..paths.collisions import describe
-from ..paths.pair import TABLE_4_1, WAIT_OPTIONS, Option, PathContext, RobotState, best_candidate, score_options
+from ..paths.pair import (
+    TABLE_4_1,
+    WAIT_OPTIONS,
+    Option,
+    PathContext,
+    RobotState,
+    best_candidate,
+    score_options,
+)
 from .planning import field_key
 
 

@@ -61,9 +61,6 @@ as possible) ``J`` decides as in the thesis.  Without a bound (``objective="sum"
 default) it is the thesis's score unchanged.
 """
 
-
-
-
 from __future__ import annotations
 
 import dataclasses
@@ -74,7 +71,15 @@ import numpy as np
 
 from ..source import TrajectorySource
 from .collisions import Collision, collides_at, first_collision
-from .graphs import Edge, GoalTables, canonical_path, csr_arrays, distances_after_removal, distances_to, edge_key
+from .graphs import (
+    Edge,
+    GoalTables,
+    canonical_path,
+    csr_arrays,
+    distances_after_removal,
+    distances_to,
+    edge_key,
+)
 
 #: Bytes of modified graphs' distance arrays (``int32[V]`` each) that a :class:`PathContext`
 #: keeps (least recently used first out); the unmodified graphs' come from the tables.
