@@ -18,9 +18,9 @@ def adjacency_lists(adjacency) -> list[list[int]]:
     return [[w for w, a in enumerate(row) if a] for row in adjacency]
 
 
-def dijkstra(nbrs: list[list[int]], source: int) -> tuple[list[float], list[int]]:
+def dijkstra(neighbours: list[list[int]], source: int) -> tuple[list[float], list[int]]:
     """Algorithm 8 with unit weights: ``(d(source, u), parent(u))`` for every vertex ``u``."""
-    V = len(nbrs)
+    V = len(neighbours)
     dist = [math.inf] * V
     parent = list(range(V))
     dist[source] = 0
@@ -31,7 +31,7 @@ def dijkstra(nbrs: list[list[int]], source: int) -> tuple[list[float], list[int]
         if done[u]:
             continue
         done[u] = True
-        for w in nbrs[u]:
+        for w in neighbours[u]:
             if dist[w] > du + 1:
                 dist[w] = du + 1
                 parent[w] = u
@@ -39,12 +39,12 @@ def dijkstra(nbrs: list[list[int]], source: int) -> tuple[list[float], list[int]
     return dist, parent
 
 
-def distances(nbrs: list[list[int]]) -> list[list[float]]:
+def distances(neighbours: list[list[int]]) -> list[list[float]]:
     """All-pairs distances ``d(u, v)`` (``math.inf`` if unreachable)."""
-    return [dijkstra(nbrs, s)[0] for s in range(len(nbrs))]
+    return [dijkstra(neighbours, s)[0] for s in range(len(neighbours))]
 
 
-def canonical_path(nbrs: list[list[int]], dist_to_goal: list[float], start: int) -> list[int] | None:
+def canonical_path(neighbours: list[list[int]], dist_to_goal: list[float], start: int) -> list[int] | None:
     """Algorithm 9 with the canonical parent: the path from ``start`` to the goal whose
     distances are ``dist_to_goal``; ``None`` if the goal is unreachable."""
     if math.isinf(dist_to_goal[start]):
@@ -52,15 +52,15 @@ def canonical_path(nbrs: list[list[int]], dist_to_goal: list[float], start: int)
     path = [start]
     u = start
     while dist_to_goal[u] > 0:
-        u = min(w for w in nbrs[u] if dist_to_goal[w] == dist_to_goal[u] - 1)
+        u = min(w for w in neighbours[u] if dist_to_goal[w] == dist_to_goal[u] - 1)
         path.append(u)
     return path
 
 
-def trajectories(nbrs, starts, goals) -> list[list[list[int]]]:
+def trajectories(neighbours, starts, goals) -> list[list[list[int]]]:
     """``xi[i][j]``, the canonical trajectory of robot ``i`` to goal ``j``."""
-    to_goal = [dijkstra(nbrs, g)[0] for g in goals]
-    return [[canonical_path(nbrs, to_goal[j], s) for j in range(len(goals))] for s in starts]
+    to_goal = [dijkstra(neighbours, g)[0] for g in goals]
+    return [[canonical_path(neighbours, to_goal[j], s) for j in range(len(goals))] for s in starts]
 
 
 def collide(p: list[int], q: list[int], semantics: str = "vanish") -> bool:

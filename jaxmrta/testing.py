@@ -50,9 +50,9 @@ def reference_evaluation(instance: Instance, semantics: str = "vanish"):
     """
     from .types import UNREACHABLE, Evaluation
 
-    nbrs = reference.adjacency_lists(instance.roadmap.adjacency)
+    neighbours = reference.adjacency_lists(instance.roadmap.adjacency)
     starts, goals = instance.starts.tolist(), instance.goals.tolist()
-    xi = reference.trajectories(nbrs, starts, goals)
+    xi = reference.trajectories(neighbours, starts, goals)
     N = len(starts)
     T = max((len(p) - 1 for row in xi for p in row if p is not None), default=0)
     D = np.full((N, N), UNREACHABLE, dtype=np.int32)

@@ -43,7 +43,7 @@ class Completion(NamedTuple):
     reason: str = ""
 
 
-def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, initial=None,
+def plan_complete(neighbours, starts, goal_vertices, phi, dist, semantics: str, *, initial=None,
                   restarts: int = 8, lns_iterations: int = 60, deadline: float | None = None,
                   exchange: bool = True, max_expansions: int | None = None,
                   lns_budget: int | None = None, lns_patience: int | None = None,
@@ -77,33 +77,33 @@ def plan_complete(nbrs, starts, goal_vertices, phi, dist, semantics: str, *, ini
     phi = [int(j) for j in phi]
     N = len(phi)
     if exchange:
-        new = untangle(nbrs, starts, goal_vertices, phi, dist, objective)
+        new = untangle(neighbours, starts, goal_vertices, phi, dist, objective)
         if initial is not None:
-            initial = [p if new[i] == phi[i] else shortest_path(nbrs, dist[new[i]], starts[i])
+            initial = [p if new[i] == phi[i] else shortest_path(neighbours, dist[new[i]], starts[i])
                        for i, p in enumerate(initial)]
         phi = new
     paths, how = None, "repair"
     if initial is not None:
-        paths = repair(nbrs, goal_vertices, phi, dist, initial, semantics,
+        paths = repair(neighbours, goal_vertices, phi, dist, initial, semantics,
                        max_expansions=max_expansions, objective=objective)
     if paths is None:
-        paths, _ = prioritized(nbrs, starts, goal_vertices, phi, dist, semantics,
+        paths, _ = prioritized(neighbours, starts, goal_vertices, phi, dist, semantics,
                                restarts=restarts, deadline=deadline,
                                max_expansions=max_expansions, objective=objective)
         how = "prioritized"
     if paths is None:
-        out = tswap(nbrs, starts, goal_vertices, phi, dist)
+        out = tswap(neighbours, starts, goal_vertices, phi, dist)
         if out is None:
             return Completion(list(phi), None, "tswap", Status.NO_COLLISION_FREE_PLAN,
                               "TSWAP exceeded its step bound")
         (phi, paths), how = out, "tswap"
     if lns_iterations:
-        phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
+        phi, paths = improve(neighbours, starts, goal_vertices, phi, dist, paths, semantics,
                              iterations=lns_iterations, deadline=deadline, events=events,
                              objective=objective)
     budget = LNS_ITERATIONS_PER_ROBOT * N if lns_budget is None else lns_budget
     if budget > 0:
-        phi, paths = improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics,
+        phi, paths = improve(neighbours, starts, goal_vertices, phi, dist, paths, semantics,
                              iterations=budget, seed=1, deadline=deadline, events=events,
                              patience=N if lns_patience is None else lns_patience,
                              objective=objective)
@@ -125,7 +125,7 @@ def _colliding_robots(paths, semantics: str) -> set[int]:
     return {r for pair in colliding(paths, semantics) for r in pair}
 
 
-def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str, *,
+def repair(neighbours, goal_vertices, phi, dist, paths, semantics: str, *,
            max_expansions: int | None = None, objective: str = "sum"):
     """Layer 2: release every robot in a colliding pair and replan them one by one in
     space-time against the others' fixed trajectories: longest trajectory first
@@ -152,7 +152,7 @@ def repair(nbrs, goal_vertices, phi, dist, paths, semantics: str, *,
             res.add(i, p)
     out = list(paths)
     for i in involved:
-        p = plan_path(nbrs, paths[i][0], goal_vertices[phi[i]], res, dist[phi[i]],
+        p = plan_path(neighbours, paths[i][0], goal_vertices[phi[i]], res, dist[phi[i]],
                       max_expansions=max_expansions)
         if p is None:
             return None

@@ -11,26 +11,26 @@ from collections.abc import Sequence
 
 
 def neighbour_lists(roadmap) -> list[list[int]]:
-    """``nbrs[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
+    """``neighbours[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
     to iterate): the roadmap's cached :attr:`~jaxmrta.roadmap.Roadmap.neighbour_lists`."""
     return roadmap.neighbour_lists
 
 
-def next_vertex(nbrs, dist: Sequence[int], v: int) -> int:
+def next_vertex(neighbours, dist: Sequence[int], v: int) -> int:
     """The canonical next hop from ``v`` toward the goal of ``dist``: the lowest-index
     neighbour one step closer (``v`` itself on the goal)."""
     d = dist[v] - 1
-    for w in nbrs[v]:
+    for w in neighbours[v]:
         if dist[w] == d:
             return w
     return v
 
 
-def shortest_path(nbrs, dist: Sequence[int], v: int) -> list[int]:
+def shortest_path(neighbours, dist: Sequence[int], v: int) -> list[int]:
     """The canonical shortest path from ``v`` to the goal of ``dist`` (:func:`next_vertex`
     at every step)."""
     out = [v]
     while dist[v] > 0:
-        v = next_vertex(nbrs, dist, v)
+        v = next_vertex(neighbours, dist, v)
         out.append(v)
     return out

@@ -153,28 +153,28 @@ def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
     out[order] = np.repeat(np.arange(len(bounds) - 1, dtype=out.dtype), np.diff(bounds))
 
 
-def csr_arrays(adjacent) -> tuple[np.ndarray, np.ndarray]:
+def csr_arrays(neighbours) -> tuple[np.ndarray, np.ndarray]:
     """``(indptr, indices)`` (``int32``, scipy's index type) of the sorted neighbour lists
-    ``adjacent`` (arrays or lists)."""
-    lengths = np.fromiter((len(a) for a in adjacent), dtype=np.int64, count=len(adjacent))
-    indptr = np.zeros(len(adjacent) + 1, dtype=np.int32)
+    ``neighbours`` (arrays or lists)."""
+    lengths = np.fromiter((len(a) for a in neighbours), dtype=np.int64, count=len(neighbours))
+    indptr = np.zeros(len(neighbours) + 1, dtype=np.int32)
     np.cumsum(lengths, out=indptr[1:])
-    indices = (np.concatenate([np.asarray(a, dtype=np.int32) for a in adjacent])
+    indices = (np.concatenate([np.asarray(a, dtype=np.int32) for a in neighbours])
                if indptr[-1] else np.zeros(0, dtype=np.int32))
     return indptr, indices
 
 
-def distances_to(adjacent, target: int, removed=frozenset(), csr=None) -> np.ndarray:
+def distances_to(neighbours, target: int, removed=frozenset(), csr=None) -> np.ndarray:
     """``int32[V]``: hop distance from every vertex to ``target`` on the roadmap less ``removed``.
 
-    ``adjacent`` is :attr:`Roadmap.neighbours` (or the same as lists); ``csr`` its
+    ``neighbours`` is :attr:`Roadmap.neighbours` (or the same as lists); ``csr`` its
     :func:`csr_arrays`, computed here when not given; ``removed`` a set of :func:`edge_key`
     edges.  Unreachable vertices get ``UNREACHABLE``.  Breadth-first search (scipy, as
     :func:`distances_from_goals`): with unit weights this is Algorithm 8 (Dijkstra) with the
     same result.  A removed edge's two arcs become self-loops in a copy of ``indices`` (a
     self-loop never reaches a new vertex), so the search runs on the roadmap's own ``indptr``.
     """
-    indptr, indices = csr_arrays(adjacent) if csr is None else csr
+    indptr, indices = csr_arrays(neighbours) if csr is None else csr
     if removed:
         sorted_indices, indices = indices, np.array(indices, dtype=np.int32)
         for u, v in removed:
@@ -193,7 +193,7 @@ def distances_to(adjacent, target: int, removed=frozenset(), csr=None) -> np.nda
 DECREMENTAL_LIMIT: int = 32
 
 
-def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge: Edge,
+def distances_after_removal(neighbours, dist: np.ndarray, removed: frozenset, edge: Edge,
                             limit: int = DECREMENTAL_LIMIT) -> np.ndarray | None:
     """``int32[V]`` distances to the same goal as ``dist`` once ``edge`` is removed too, or
     ``None`` when more than ``limit`` vertices are affected (the caller searches afresh).
@@ -224,13 +224,13 @@ def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge
 
     def keeps_parent(v: int, dv: int, affected) -> bool:
         return any(dist[w] == dv - 1 and w not in affected and valid(v, w)
-                   for w in adjacent[v])
+                   for w in neighbours[v])
 
     if keeps_parent(a, da, ()):
         return dist
     affected, level, d = {a}, [a], da
     while level:
-        children = sorted({int(x) for v in level for x in adjacent[v]
+        children = sorted({int(x) for v in level for x in neighbours[v]
                            if dist[x] == d + 1 and x not in affected and valid(v, int(x))})
         d += 1
         level = [x for x in children if not keeps_parent(x, d, affected)]
@@ -240,7 +240,7 @@ def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge
     out = dist.astype(np.int32)  # a copy, wide enough for UNREACHABLE
     heap = []
     for v in affected:
-        best = min((int(dist[w]) + 1 for w in adjacent[v]
+        best = min((int(dist[w]) + 1 for w in neighbours[v]
                     if w not in affected and valid(v, int(w)) and dist[w] < UNREACHABLE),
                    default=UNREACHABLE)
         out[v] = best
@@ -251,7 +251,7 @@ def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge
         dv, v = heapq.heappop(heap)
         if dv > out[v]:
             continue
-        for w in adjacent[v]:
+        for w in neighbours[v]:
             w = int(w)
             if w in affected and dv + 1 < out[w] and valid(v, w):
                 out[w] = dv + 1
@@ -259,7 +259,7 @@ def distances_after_removal(adjacent, dist: np.ndarray, removed: frozenset, edge
     return out
 
 
-def canonical_path(adjacent, dist_to_goal: np.ndarray, start: int, removed=frozenset()):
+def canonical_path(neighbours, dist_to_goal: np.ndarray, start: int, removed=frozenset()):
     """The canonical shortest path from ``start`` as a list of vertices, or ``None``.
 
     ``dist_to_goal`` must come from :func:`distances_to` (or :func:`distances_from_goals`
@@ -273,7 +273,7 @@ def canonical_path(adjacent, dist_to_goal: np.ndarray, start: int, removed=froze
     path = [start]
     u = start
     while d > 0:
-        for w in adjacent[u]:
+        for w in neighbours[u]:
             if dist[w] == d - 1 and (not removed or edge_key(u, int(w)) not in removed):
                 u = int(w)
                 break
@@ -299,7 +299,7 @@ class GoalTables:
     canonical trajectory of any (robot, goal) pair, computed when first asked for.
 
     Attributes:
-      adjacent: :attr:`Roadmap.neighbours` (sorted neighbour arrays).
+      neighbours: :attr:`Roadmap.neighbours` (sorted neighbour arrays).
       starts: ``int32[N]`` robot start vertices ``x_i(0)``.
       goals: ``int32[N]`` goal vertices ``g_j``.
       dist: ``int16[N, V]`` or ``int32[N, V]``, ``dist[j, v] = d(v, g_j)``
@@ -307,7 +307,7 @@ class GoalTables:
         fits).  ``D`` and :meth:`goal_distances` are ``int32`` either way.
     """
 
-    adjacent: tuple
+    neighbours: tuple
     starts: np.ndarray
     goals: np.ndarray
     dist: np.ndarray
@@ -331,7 +331,7 @@ class GoalTables:
         goal is unreachable."""
         key = (int(i), int(j))
         if key not in self._paths:
-            p = canonical_path(self.adjacent, self.dist[key[1]], int(self.starts[key[0]]))
+            p = canonical_path(self.neighbours, self.dist[key[1]], int(self.starts[key[0]]))
             self._paths[key] = None if p is None else tuple(p)
         return self._paths[key]
 

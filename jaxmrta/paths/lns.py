@@ -17,8 +17,8 @@ class _Search:
     """The state of one :func:`improve` run: the plan, its reservations, the vertex -> robots
     index, the delayed robots (arrival later than the distance) and the robots by arrival."""
 
-    def __init__(self, nbrs, starts, goal_vertices, phi, dist, paths, semantics: str):
-        self.nbrs, self.starts, self.goal_vertices, self.dist = nbrs, starts, goal_vertices, dist
+    def __init__(self, neighbours, starts, goal_vertices, phi, dist, paths, semantics: str):
+        self.neighbours, self.starts, self.goal_vertices, self.dist = neighbours, starts, goal_vertices, dist
         self.paths, self.phi = list(paths), list(phi)
         self.res = Reservations(semantics)
         self.visitors: dict[int, set[int]] = {}  # v -> the robots whose trajectory visits v
@@ -63,7 +63,7 @@ class _Search:
         phi, starts, dist = self.phi, self.starts, self.dist
         first = sorted(self.visitors.get(self.goal_vertices[phi[s]], set()) - {s})
         touching = set()
-        for v in shortest_path(self.nbrs, dist[phi[s]], starts[s]):
+        for v in shortest_path(self.neighbours, dist[phi[s]], starts[s]):
             touching |= self.visitors.get(v, set())
         touching = sorted(touching - set(first) - {s})
         rng.shuffle(first)
@@ -91,7 +91,7 @@ class _Search:
         new = {}
         for k in members:
             rest -= self.dist[goals[k]][self.starts[k]]
-            p = plan_path(self.nbrs, self.starts[k], self.goal_vertices[goals[k]], self.res,
+            p = plan_path(self.neighbours, self.starts[k], self.goal_vertices[goals[k]], self.res,
                           self.dist[goals[k]], max_cost=budget - rest, max_time=latest)
             if p is None:
                 break
@@ -118,7 +118,7 @@ class _Search:
         return before - budget
 
 
-def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,
+def improve(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str, *,
             iterations: int | None = 60, group: int = 6, reassign: bool = True, seed: int = 0,
             deadline: float | None = None, patience: int | None = None,
             events: dict | None = None, objective: str = "sum") -> tuple[list[int], list]:
@@ -155,7 +155,7 @@ def improve(nbrs, starts, goal_vertices, phi, dist, paths, semantics: str, *,
       ``(phi, paths)``.
     """
     rng = random.Random(seed)
-    search = _Search(nbrs, starts, goal_vertices, phi, dist, paths, semantics)
+    search = _Search(neighbours, starts, goal_vertices, phi, dist, paths, semantics)
     keep_makespan = objective == "makespan"
     done = accepted = idle = 0
     while search.delay and (iterations is None or done < iterations):

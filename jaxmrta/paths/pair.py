@@ -122,7 +122,7 @@ class PathContext:
     breadth-first search per (goal, removed set).
 
     Args:
-      adjacent: :attr:`Roadmap.neighbours`.
+      neighbours: :attr:`Roadmap.neighbours`.
       starts: ``int[N]`` robot start vertices.
       goals: ``int[N]`` goal vertices.
       tables: the instance's :class:`~jaxmrta.source.TrajectorySource` (a
@@ -131,16 +131,16 @@ class PathContext:
       semantics: ``"vanish"`` or ``"stay"``.
     """
 
-    def __init__(self, adjacent, starts, goals, tables: TrajectorySource | None = None,
+    def __init__(self, neighbours, starts, goals, tables: TrajectorySource | None = None,
                  semantics: str = "vanish"):
-        self.adjacent = adjacent
-        self._csr = csr_arrays(adjacent)
+        self.neighbours = neighbours
+        self._csr = csr_arrays(neighbours)
         self.starts = [int(s) for s in starts]
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
         self._tables = tables
         self._dist: OrderedDict = OrderedDict()  # (goal, removed) -> distances, LRU order
-        self._capacity = max(16, DISTANCE_CACHE_BYTES // (4 * max(1, len(adjacent))))
+        self._capacity = max(16, DISTANCE_CACHE_BYTES // (4 * max(1, len(neighbours))))
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
         """``int[V]`` distances to goal ``goal`` on the roadmap less ``removed``: from a
@@ -158,10 +158,10 @@ class PathContext:
         for e in removed:
             parent = self._cached(goal, removed - {e})
             if parent is not None:
-                d = distances_after_removal(self.adjacent, parent, removed, e)
+                d = distances_after_removal(self.neighbours, parent, removed, e)
                 break
         if d is None:
-            d = distances_to(self.adjacent, self.goals[goal], removed, self._csr)
+            d = distances_to(self.neighbours, self.goals[goal], removed, self._csr)
         self._dist[key] = d
         if len(self._dist) > self._capacity:
             self._dist.popitem(last=False)
@@ -189,7 +189,7 @@ class PathContext:
         if not removed and self._tables is not None and vertex == self.starts[robot]:
             path = self._tables.path(robot, goal)
         else:
-            p = canonical_path(self.adjacent, self.distances(goal, removed), vertex, removed)
+            p = canonical_path(self.neighbours, self.distances(goal, removed), vertex, removed)
             path = None if p is None else tuple(p)
         return RobotState(robot, vertex, goal, frozenset(removed), path)
 

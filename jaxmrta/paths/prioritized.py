@@ -14,7 +14,7 @@ from .fields import shortest_path
 from .spacetime import Reservations, plan_path
 
 
-def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
+def prioritized(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
                 dist: Sequence[Sequence[int]], semantics: str, order: Sequence[int] | None = None,
                 *, restarts: int = 8, deadline: float | None = None,
                 max_expansions: int | None = None, objective: str = "sum"):
@@ -34,14 +34,14 @@ def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
     """
     N = len(starts)
     if order is None:
-        order = _priority_order(nbrs, starts, goal_vertices, phi, dist, objective)
+        order = _priority_order(neighbours, starts, goal_vertices, phi, dist, objective)
     order = list(order)
     for attempt in range(restarts + 1):
         res = Reservations(semantics)
         paths: list = [None] * N
         failed = None
         for i in order:
-            p = plan_path(nbrs, starts[i], goal_vertices[phi[i]], res, dist[phi[i]],
+            p = plan_path(neighbours, starts[i], goal_vertices[phi[i]], res, dist[phi[i]],
                           max_expansions=max_expansions)
             if p is None:
                 failed = i
@@ -57,7 +57,7 @@ def prioritized(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
     return None, attempt + 1
 
 
-def _priority_order(nbrs, starts, goal_vertices, phi, dist, objective: str = "sum"
+def _priority_order(neighbours, starts, goal_vertices, phi, dist, objective: str = "sum"
                     ) -> list[int]:
     """Robots sorted by how many other robots' canonical paths cross their goal (after their
     start), then by distance (``"makespan"``: by slack, longest distance first), then by
@@ -71,7 +71,7 @@ def _priority_order(nbrs, starts, goal_vertices, phi, dist, objective: str = "su
     goal_at = {int(g): j for j, g in enumerate(goal_vertices)}
     crossed = [0] * len(goal_vertices)
     for i, s in enumerate(starts):
-        for v in shortest_path(nbrs, dist[phi[i]], s)[1:-1]:
+        for v in shortest_path(neighbours, dist[phi[i]], s)[1:-1]:
             j = goal_at.get(v)
             if j is not None:
                 crossed[j] += 1
@@ -80,7 +80,7 @@ def _priority_order(nbrs, starts, goal_vertices, phi, dist, objective: str = "su
                   key=lambda i: (crossed[phi[i]], sign * int(dist[phi[i]][starts[i]]), i))
 
 
-def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
+def untangle(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
              dist, objective: str = "sum") -> list[int]:
     """Goal exchanges after which no robot's canonical shortest path crosses another robot's
     goal, as far as exchanges that never raise the total distance allow.
@@ -107,7 +107,7 @@ def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Seq
     phi = [int(j) for j in phi]
     goal_at = {int(g): j for j, g in enumerate(goal_vertices)}
     owner = {j: i for i, j in enumerate(phi)}
-    paths = [shortest_path(nbrs, dist[phi[i]], starts[i]) for i in range(N)]
+    paths = [shortest_path(neighbours, dist[phi[i]], starts[i]) for i in range(N)]
     longest = max((len(p) for p in paths), default=0) if objective == "makespan" else None
 
     def crossings(path) -> int:
@@ -124,7 +124,7 @@ def untangle(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Seq
                 continue
             i = owner[j]
             new_k = paths[k][: t + 1]
-            new_i = shortest_path(nbrs, dist[phi[k]], starts[i])
+            new_i = shortest_path(neighbours, dist[phi[k]], starts[i])
             if longest is not None and len(new_i) > longest:
                 continue
             before = (len(paths[i]) + len(paths[k]), crossings(paths[i]) + crossings(paths[k]))

@@ -29,7 +29,7 @@ from .fields import next_vertex
 from .spacetime import trim
 
 
-def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
+def tswap(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequence[int],
           dist: Sequence[Sequence[int]], *, max_steps: int | None = None,
           events: dict | None = None):
     """TSWAP (module docstring): target swapping for unlabeled path finding with waits.
@@ -46,7 +46,7 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
       ``(phi, paths)`` with trailing waits trimmed, or ``None`` if ``max_steps`` (default
       ``10 V N + V``) pass first.
     """
-    N, V = len(starts), len(nbrs)
+    N, V = len(starts), len(neighbours)
     pos = [int(s) for s in starts]
     tgt = [int(j) for j in phi]
     where = {v: i for i, v in enumerate(pos)}
@@ -55,7 +55,7 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
     max_steps = 10 * V * N + V if max_steps is None else max_steps
 
     def wanted(i: int) -> int:
-        return next_vertex(nbrs, dist[tgt[i]], pos[i])
+        return next_vertex(neighbours, dist[tgt[i]], pos[i])
 
     n = dict.fromkeys(("steps", "swaps", "rotations", "rotated", "chain_hops", "moves",
                        "move_notices"), 0)
@@ -66,7 +66,7 @@ def tswap(nbrs, starts: Sequence[int], goal_vertices: Sequence[int], phi: Sequen
             break
         n["steps"] += 1
         _exchange_targets(pos, tgt, gv, where, wanted, n)
-        _move(nbrs, pos, tgt, gv, where, wanted, n, events is not None)
+        _move(neighbours, pos, tgt, gv, where, wanted, n, events is not None)
         for i in range(N):
             traj[i].append(pos[i])
     if events is not None:
@@ -114,7 +114,7 @@ def _deadlock_cycle(i: int, pos, tgt, gv, where, wanted, n: dict) -> list[int] |
         seen.add(nxt)
 
 
-def _move(nbrs, pos, tgt, gv, where, wanted, n: dict, notices: bool) -> None:
+def _move(neighbours, pos, tgt, gv, where, wanted, n: dict, notices: bool) -> None:
     """The second half of a TSWAP step: each robot not on its target moves to its next
     vertex when that is free (in robot order); with ``notices``, count the robots adjacent to
     each vertex moved to."""
@@ -128,4 +128,4 @@ def _move(nbrs, pos, tgt, gv, where, wanted, n: dict, notices: bool) -> None:
             pos[i] = u
             n["moves"] += 1
             if notices:
-                n["move_notices"] += sum(w in where for w in nbrs[u])
+                n["move_notices"] += sum(w in where for w in neighbours[u])

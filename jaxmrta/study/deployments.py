@@ -43,8 +43,8 @@ def communication_connected(coords: np.ndarray, starts: np.ndarray, rcom: float)
     from ..decentral.comm import components, neighbourhoods
 
     starts = np.asarray(starts)
-    nbrs = neighbourhoods(coords, starts, np.ones(len(starts), dtype=bool), rcom)
-    return len(components(nbrs)) == 1
+    neighbours = neighbourhoods(coords, starts, np.ones(len(starts), dtype=bool), rcom)
+    return len(components(neighbours)) == 1
 
 
 @functools.cache
