@@ -1,9 +1,11 @@
 """Where trials run: a process pool on this machine, a Dask cluster, or the main process.
 
 Every executor has the same small interface: ``workers`` (how many trials run at once),
-``submit(fn, task) -> future``, ``wait_any(futures) -> done``, ``died(err)`` (whether an
-exception means the worker process died), ``ready()`` (wait until the workers have started),
-``restart()`` and ``close(terminate)``.
+``submit(fn, task) -> future``, ``wait_any(futures, timeout) -> done`` (the finished ones,
+empty when ``timeout`` seconds passed first), ``died(err)`` (whether an exception means the
+worker process died), ``ready(timeout) -> bool`` (whether a worker has started),
+``restart()`` and ``close(terminate)``.  The runner waits in short steps, so that it can end
+at a signal between them (:mod:`jaxmrta.study.interrupts`).
 
 Warm workers.  An executor takes ``warm = (fn, args)``, run once in every worker as it starts
 (:func:`jaxmrta.study.trial.warm_up`: the imports the study's solvers would otherwise make in
@@ -76,15 +78,17 @@ class LocalExecutor:
         # The pool starts a process per submission while none is idle: one each.
         self._started = [self.pool.submit(_started) for _ in range(self.workers)]
 
-    def ready(self) -> None:
-        """Wait until a worker has started and warmed up (the others follow)."""
-        cf.wait(self._started, return_when=cf.FIRST_COMPLETED)
+    def ready(self, timeout: float | None = None) -> bool:
+        """Whether a worker has started and warmed up (the others follow), waiting up to
+        ``timeout`` seconds for one."""
+        done, _ = cf.wait(self._started, timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        return bool(done)
 
     def submit(self, fn, task):
         return self.pool.submit(fn, task)
 
-    def wait_any(self, futures):
-        done, _ = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
+    def wait_any(self, futures, timeout: float | None = None):
+        done, _ = cf.wait(list(futures), timeout=timeout, return_when=cf.FIRST_COMPLETED)
         return done
 
     @staticmethod
@@ -96,14 +100,15 @@ class LocalExecutor:
         self._start()
 
     def close(self, terminate: bool = False):
-        """Shut the pool down; ``terminate``: kill its workers first and do not wait.  The
-        pool's task queue is then not joined at exit: its feeder thread may be blocked writing
-        to workers that are gone (the pipe's read end is held by this process too), which
-        would keep the interpreter from exiting."""
+        """Shut the pool down; ``terminate``: kill its workers first (SIGKILL, which no worker
+        can ignore or outlive) and do not wait.  The pool's task queue is then not joined at
+        exit: its feeder thread may be blocked writing to workers that are gone (the pipe's
+        read end is held by this process too), which would keep the interpreter from
+        exiting."""
         if terminate:
             for p in list(getattr(self.pool, "_processes", {}).values()):
                 if p.is_alive():
-                    p.terminate()
+                    p.kill()
             queue = getattr(self.pool, "_call_queue", None)
             if queue is not None:
                 queue.cancel_join_thread()
@@ -119,8 +124,8 @@ class InlineExecutor:
         if warm is not None:
             warm[0](*warm[1])
 
-    def ready(self) -> None:
-        pass
+    def ready(self, timeout: float | None = None) -> bool:
+        return True
 
     def submit(self, fn, task):
         fut = cf.Future()
@@ -130,7 +135,7 @@ class InlineExecutor:
             fut.set_exception(err)
         return fut
 
-    def wait_any(self, futures):
+    def wait_any(self, futures, timeout: float | None = None):
         return set(futures)
 
     @staticmethod
@@ -177,16 +182,19 @@ class DaskExecutor:
         if warm is not None:
             self.client.run(warm[0], *warm[1])  # the workers present now
 
-    def ready(self) -> None:
-        pass
+    def ready(self, timeout: float | None = None) -> bool:
+        return True
 
     def submit(self, fn, task):
         return self.client.submit(fn, task, pure=False)
 
-    def wait_any(self, futures):
+    def wait_any(self, futures, timeout: float | None = None):
         from distributed import wait
 
-        done, _ = wait(list(futures), return_when="FIRST_COMPLETED")
+        try:
+            done, _ = wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED")
+        except TimeoutError:  # distributed's wait raises where concurrent.futures returns
+            return set()
         return done
 
     @staticmethod

@@ -38,7 +38,7 @@ from ..errors import ConfigError, JaxmrtaError
 from .config import StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor
-from .interrupts import checkpoint, interruptible
+from .interrupts import POLL, checkpoint
 from .store import Store, owner_id
 from .trial import Task, error_rows, one_line, resolve_solver, run_trial, warm_up
 
@@ -162,8 +162,8 @@ def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped):
                     pending.append((batch, runs, fut))
                 while pending and (len(pending) >= lookahead or lo + size >= len(trials)):
                     batch, runs, fut = pending.popleft()
-                    with interruptible():
-                        cf.wait([fut])
+                    while not cf.wait([fut], timeout=POLL).done:
+                        checkpoint()
                     ev, seconds = fut.result()
                     for b, t in enumerate(batch):
                         yield Task(
@@ -290,8 +290,9 @@ def _take_over(config, store, result, owner):
             result.trials_skipped = max(result.trials_skipped - left, 0)
             result.trials_run += left
             return planned
-        with interruptible():
-            time.sleep(CLAIM_POLL)
+        for _ in range(max(1, round(CLAIM_POLL / POLL))):
+            checkpoint()
+            time.sleep(POLL)
 
 
 def _rows_of(fut, task, isolated: bool, pool) -> tuple[list | None, bool]:
@@ -343,8 +344,8 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
         first = next(tasks, None)
         if first is not None:
             unsent.append(first)
-        with interruptible():
-            pool.ready()
+        while not pool.ready(POLL):
+            checkpoint()
         bar.unpause()
         while True:
             if not broken:
@@ -366,9 +367,7 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                 if exhausted and not suspects and not unsent:
                     break
                 continue
-            with interruptible():
-                done = pool.wait_any(inflight)
-            for fut in done:
+            for fut in pool.wait_any(inflight, POLL):
                 task, isolated = inflight.pop(fut)
                 rows, died = _rows_of(fut, task, isolated, pool)
                 broken = broken or died
@@ -380,6 +379,7 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                 bar.update(1)
                 if result.errors:
                     bar.set_postfix(errors=result.errors, refresh=False)
+            checkpoint()  # after the finished trials are stored
     except BaseException:
         result.interrupted = True
         bar.close()
