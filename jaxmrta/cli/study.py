@@ -162,17 +162,13 @@ def cmd_study(args) -> int:
     from ..study.interrupts import Guard
 
     with Guard() as interrupt:  # from the first moment: loading the config included
-        try:
-            from ..study.config import load_config
+        from ..study.config import load_config
 
-            config = load_config(args.config)
-        except KeyboardInterrupt:
-            if not interrupt.caught:
-                raise
+        config = load_config(args.config)
         if interrupt.caught:
             print("jaxmrta: interrupted", file=sys.stderr)
             return 130
-    return run_and_show(config, args)
+        return run_and_show(config, args)  # its own guard, inside this one: no gap
 
 
 def cmd_demo(args) -> int:
