@@ -39,6 +39,7 @@ SEMANTICS = ("vanish", "stay")
 #: The modules whose private helpers the tests replace (the package re-exports functions of
 #: the same names).
 execution_module = importlib.import_module("jaxmrta.decentral.execution")
+fallback_module = importlib.import_module("jaxmrta.decentral.fallback")
 pairwise_module = importlib.import_module("jaxmrta.decentral.pairwise")
 
 #: Issue 3's star: centre 0, leaves 1, 2, 3 (unit edges).
@@ -451,7 +452,7 @@ def test_fallback_messages_follow_the_tswap_tallies(monkeypatch):
         seen.append((len(args[1]), dict(kwargs["events"])))
         return out
 
-    monkeypatch.setattr(execution_module, "tswap", spy)
+    monkeypatch.setattr(fallback_module, "tswap", spy)
     checked = 0
     for semantics in SEMANTICS:
         for initial, (starts, goals, rcom) in CORRIDOR_CASES.items():
