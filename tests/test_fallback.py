@@ -48,17 +48,21 @@ def test_repair_replans_only_the_colliding_robots():
             assert not reference.collide(fixed[i], fixed[k], "vanish")
 
 
+def _mdta_start(rm, n: int, seed: int):
+    """A seeded disjoint instance on ``rm`` and its MDTA assignment, as plan_complete takes
+    them: ``(neighbours, starts, goal vertices, dist, phi)``."""
+    from jaxmrta.assign.hungarian import solve_mdta
+
+    inst = random_instance(rm, n, seed, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    return neighbour_lists(rm), starts, gv, dist, solve_mdta(dist[:, starts].T).tolist()
+
+
 def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
     """The second search phase (patience and iteration budget) starts from the first phase's
     plan, which is deterministic: the default never ends above ``lns_budget=0``."""
-    rm = grid(7, 7)
-    nbrs = neighbour_lists(rm)
-    inst = random_instance(rm, 24, 2, disjoint=True)
-    starts, gv = inst.starts.tolist(), inst.goals.tolist()
-    dist = distances_from_goals(rm, gv)
-    from jaxmrta.assign.hungarian import solve_mdta
-
-    phi = solve_mdta(dist[:, starts].T).tolist()
+    nbrs, starts, gv, dist, phi = _mdta_start(grid(7, 7), 24, 2)
     runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_budget=0) for _ in range(2)]
     assert runs[0] == runs[1]
     events = {}
@@ -80,14 +84,7 @@ def test_plan_complete_is_a_function_of_its_input(monkeypatch, objective):
     """The second search phase stops on its iteration budget or its patience, never on a
     clock: it runs past the first phase's 60 iterations here, and a clock racing 10 ms a
     reading (a time budget of 2 ms per robot would stop it at once) gives the same plan."""
-    from jaxmrta.assign.hungarian import solve_mdta
-
-    rm = grid(8, 8)
-    nbrs = neighbour_lists(rm)
-    inst = random_instance(rm, 28, 3, disjoint=True)
-    starts, gv = inst.starts.tolist(), inst.goals.tolist()
-    dist = distances_from_goals(rm, gv)
-    phi = solve_mdta(dist[:, starts].T).tolist()
+    nbrs, starts, gv, dist, phi = _mdta_start(grid(8, 8), 28, 3)
     events = {}
     first = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events,
                           objective=objective)
