@@ -1,10 +1,8 @@
 """A study's SIGTERM/SIGINT is raised only at the runner's checkpoints (jaxmrta.study.interrupts)."""
 
-import os
 import signal
 import subprocess
 import sys
-import time
 import types
 
 import pytest
@@ -14,14 +12,12 @@ from jaxmrta.study.interrupts import Guard, checkpoint
 
 
 def _signal(sig=signal.SIGTERM):
-    os.kill(os.getpid(), sig)
-    time.sleep(0.01)  # the handler runs at the next bytecode after delivery
+    signal.raise_signal(sig)  # the Python-level handler has run when this returns
 
 
 def test_a_signal_is_raised_at_the_next_checkpoint_only():
     with Guard() as guard:
         _signal()  # compiled work, spawning, a wait's locks: nothing is raised here
-        time.sleep(0.05)
         assert guard.caught
         with pytest.raises(KeyboardInterrupt):
             checkpoint()
@@ -29,6 +25,7 @@ def test_a_signal_is_raised_at_the_next_checkpoint_only():
 
 
 def test_later_signals_do_nothing_during_the_clean_up():
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN where pytest started in the background
     with Guard() as guard:
         _signal(signal.SIGINT)
         with pytest.raises(KeyboardInterrupt):
@@ -37,7 +34,7 @@ def test_later_signals_do_nothing_during_the_clean_up():
         _signal(signal.SIGINT)
         checkpoint()
         assert guard.caught
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_a_worker_spawned_after_the_signal_can_still_be_terminated():

@@ -1,6 +1,5 @@
 """The method registry and the properties every plan must have."""
 
-import time
 
 import networkx as nx
 import numpy as np
@@ -65,12 +64,18 @@ def test_unknown_options_are_rejected_and_known_passed_through():
 
 
 def test_given_evaluation_is_used_not_recomputed(monkeypatch):
+    """Neither the kernels' evaluation nor the host's goal tables run when an evaluation is
+    given: both are replaced by a function that fails the test."""
     import jaxmrta.kernels as kernels
+    import jaxmrta.paths.graphs as graphs
+    import jaxmrta.registry as registry
 
     def boom(*args, **kwargs):
-        raise AssertionError("evaluate must not be called when an evaluation is given")
+        raise AssertionError("nothing may be computed when an evaluation is given")
 
     monkeypatch.setattr(kernels, "evaluate", boom)
+    monkeypatch.setattr(graphs, "goal_tables", boom)
+    monkeypatch.setattr(registry, "goal_tables", boom)
     inst = tiny_instance(0)
     ev = reference_evaluation(inst)
     for method in CENTRAL:
@@ -93,14 +98,16 @@ def test_solve_computes_the_evaluation_with_the_kernels():
         assert a.to_json()["paths"] == b.to_json()["paths"]
 
 
-def test_star_ends_without_plan_quickly():
+def test_star_ends_without_plan_at_once():
+    """The star's collision is unavoidable: graph modification gives up without an iteration
+    and the exhaustive search visits each of its few assignments once (counts, not time)."""
     inst = star_instance()
     for semantics in ("vanish", "stay"):
         ev = reference_evaluation(inst, semantics)
         for method in ("mdta+gm", "mcta+gm", "brute-force"):
-            t0 = time.perf_counter()
             plan = solve(inst, method, semantics=semantics, evaluation=ev)
-            assert time.perf_counter() - t0 < 1.0
+            assert plan.stats["gm_iterations"] == 0 and plan.stats["edge_removals"] == 0
+            assert plan.stats.get("search_nodes", 0) <= 4
             assert plan.status == "no_collision_free_plan" and plan.reason
             assert not plan.collision_free
             assert check_plan(inst, plan.to_json())[0] is False

@@ -3,7 +3,9 @@ subprocess with ``tests/`` on ``PYTHONPATH``), and a check of it.
 
 It returns plans built from the MDTA assignment on the evaluation's D, and misbehaves on
 demand, deterministically per deployment (``sum(starts) % k == 0``): ``fail_mod=k`` raises,
-``die_mod=k`` kills its worker process; ``sleep=s`` waits ``s`` seconds.
+``die_mod=k`` kills its worker process; ``sleep=s`` waits ``s`` seconds.  Where the
+environment names a file in ``JAXMRTA_FAKE_LOG``, each call first appends a line
+``<pid> <sum of starts>`` to it, so a test can wait for, or count, the calls that began.
 """
 
 import dataclasses
@@ -37,6 +39,10 @@ def fake_solve(instance, method, *, semantics="vanish", time_limit=None, evaluat
     from scipy.optimize import linear_sum_assignment
 
     key = int(np.sum(instance.starts))
+    log = os.environ.get("JAXMRTA_FAKE_LOG")
+    if log:
+        with open(log, "a") as f:
+            f.write(f"{os.getpid()} {key}\n")
     if fail_mod and key % fail_mod == 0:
         raise RuntimeError(f"fake failure on starts summing to {key}")
     if die_mod and key % die_mod == 0:

@@ -44,6 +44,24 @@ def _cli(args, **kw):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120, **kw)
 
 
+def _calls(log) -> list[tuple[int, int]]:
+    """The fake solver's calls that began, as ``(pid, key)`` (``JAXMRTA_FAKE_LOG``)."""
+    try:
+        with open(log) as f:
+            return [tuple(map(int, line.split())) for line in f if line.endswith("\n")]
+    except FileNotFoundError:
+        return []
+
+
+def _wait_for(condition, what: str, within: float = 120.0):
+    """Poll ``condition()`` until it holds; fail naming ``what`` after ``within`` seconds (a
+    bound on a hang, not a timing assertion)."""
+    deadline = time.monotonic() + within
+    while not condition():
+        assert time.monotonic() < deadline, f"never happened: {what}"
+        time.sleep(0.05)
+
+
 def _one_line_exit_2(done):
     assert done.returncode == 2, (done.stdout, done.stderr)
     lines = done.stderr.strip().splitlines()
@@ -107,13 +125,14 @@ def _tiny_config(tmp_path):
     return config
 
 
-def test_read_only_db_folder_db_file_and_out_are_refused_before_any_trial(tmp_path):
+def test_read_only_db_folder_db_file_and_out_are_refused_before_any_trial(tmp_path, monkeypatch):
     config = _tiny_config(tmp_path)
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
     tmp_path.chmod(0o755)
-    t0 = time.perf_counter()
+    log = tmp_path / "calls.log"
+    monkeypatch.setenv("JAXMRTA_FAKE_LOG", str(log))
     # --db in a read-only folder
     done = _cli(["study", str(config), "--db", str(ro / "x.sqlite"), "--out", str(tmp_path / "o1"),
                  "--executor", "inline", "--no-progress"], cwd=tmp_path)
@@ -127,11 +146,11 @@ def test_read_only_db_folder_db_file_and_out_are_refused_before_any_trial(tmp_pa
                  "--executor", "inline", "--no-progress"], cwd=tmp_path)
     assert "ro.sqlite" in _one_line_exit_2(done)
     assert db.read_bytes() == before
-    # --out read-only (the trials would sleep 5 s each: none ran)
+    # --out read-only
     done = _cli(["study", str(config), "--db", str(tmp_path / "w.sqlite"), "--out", str(ro),
                  "--executor", "inline", "--no-progress"], cwd=tmp_path)
     assert "output folder" in _one_line_exit_2(done)
-    assert time.perf_counter() - t0 < 60
+    assert _calls(log) == []  # no trial began
     with Store(tmp_path / "w.sqlite") as store:
         assert store.count() == 0
 
@@ -222,7 +241,9 @@ def _alive(pid):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_kill_9_of_the_main_process_leaves_no_worker(tmp_path):
+def test_kill_9_of_the_main_process_leaves_no_worker(tmp_path, monkeypatch):
+    log = tmp_path / "calls.log"
+    monkeypatch.setenv("JAXMRTA_FAKE_LOG", str(log))
     config = tmp_path / "slow.toml"
     config.write_text(f'name = "slow"\nchunk = 2\ntrials = 8\nroadmaps = ["grid:5x5"]\n'
                       f'robots = [3]\nmethods = ["mdta"]\nsolver = "{FAKE}"\n'
@@ -248,7 +269,8 @@ def test_kill_9_of_the_main_process_leaves_no_worker(tmp_path):
                 break
             time.sleep(0.2)
         assert len(workers) >= 3, "the pool never started"
-        time.sleep(1.0)  # the workers are now inside their 30 s trials
+        _wait_for(lambda: len({pid for pid, _ in _calls(log)}) == 2,
+                  "both workers inside their 30 s trials")
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         t0 = time.time()
@@ -319,11 +341,18 @@ def test_two_studies_on_one_store_run_each_trial_once(tmp_path):
         assert store.conn.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
 
 
-def _stored(db) -> int:
+def _count(db, table: str) -> int:
+    """Rows in ``table`` of the study's store, 0 before the study made it (opened read-only,
+    so that looking never creates the file)."""
     try:
-        return sqlite3.connect(db).execute("SELECT COUNT(*) FROM rows").fetchone()[0]
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as conn:
+            return conn.execute(f"SELECT COUNT(*) FROM {table}").fetchone()[0]
     except sqlite3.OperationalError:
         return 0
+
+
+def _stored(db) -> int:
+    return _count(db, "rows")
 
 
 def test_a_study_takes_over_the_claims_of_a_killed_one(tmp_path):
@@ -365,13 +394,26 @@ def test_a_study_takes_over_the_claims_of_a_killed_one(tmp_path):
 
 # -- a bad Dask scheduler fails fast ---------------------------------------------------------
 
-def test_a_bad_scheduler_address_fails_within_seconds(tmp_path):
+def test_a_bad_scheduler_address_fails_within_seconds(tmp_path, monkeypatch):
+    """The client is asked to give up after SCHEDULER_TIMEOUT seconds (a few), and the
+    refusal is one ConfigError; no wall clock is read."""
+    import distributed
+
+    from jaxmrta.study.executors import SCHEDULER_TIMEOUT
+
+    asked = []
+    real = distributed.Client
+
+    def client(*args, **kwargs):
+        asked.append(kwargs.get("timeout"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(distributed, "Client", client)
     cfg = config_from_dict({**BASE, "solver": FAKE})
-    t0 = time.perf_counter()
     with pytest.raises(ConfigError, match="cannot reach the Dask scheduler"):
         run_study(cfg, tmp_path / "d.sqlite", executor="dask", scheduler="tcp://127.0.0.1:9",
                   progress=False)
-    assert time.perf_counter() - t0 < 15
+    assert asked == [SCHEDULER_TIMEOUT] and 0 < SCHEDULER_TIMEOUT <= 10
 
 
 def test_sigterm_always_ends_with_the_interrupted_line(tmp_path):
@@ -391,8 +433,8 @@ def test_sigterm_always_ends_with_the_interrupted_line(tmp_path):
         start = _stored(db)
         while time.time() < deadline and _stored(db) < start + rows_before_term:
             time.sleep(0.05)
-        if rows_before_term == 0:
-            time.sleep(3.0)  # inside the imports or the first claims
+        if rows_before_term == 0:  # the first claims are made: before any trial is stored
+            _wait_for(lambda: _count(db, "claims") or _stored(db), "the study's first claims")
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=120)
         if proc.returncode == 0:
