@@ -10,14 +10,9 @@ from cases import STAR, assert_valid, random_instance
 
 from jaxmrta import reference, solve
 from jaxmrta.gridmap import from_movingai
+from jaxmrta.paths import fallback
 from jaxmrta.paths.collisions import first_collision
-from jaxmrta.paths.complete import (
-    _colliding_robots,
-    colliding,
-    neighbour_lists,
-    plan_complete,
-    repair,
-)
+from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import distances_from_goals
 from jaxmrta.roadmap import grid
 
@@ -28,7 +23,7 @@ def test_star_under_stay_the_centre_robot_must_arrive_last():
     nbrs = neighbour_lists(STAR)
     dist = distances_from_goals(STAR, [0, 3])
     for phi in ([0, 1], [1, 0]):
-        phi, paths, how, _, _ = plan_complete(nbrs, [1, 2], [0, 3], phi, dist, "stay")
+        phi, paths, how, _, _ = fallback.plan_complete(nbrs, [1, 2], [0, 3], phi, dist, "stay")
         centre = phi.index(0)
         assert paths[centre][-1] == 0
         assert len(paths[centre]) - 1 > paths[1 - centre].index(0)
@@ -41,7 +36,7 @@ def test_repair_replans_only_the_colliding_robots():
     gv = [5, 7, 0]
     dist = distances_from_goals(rm, gv)
     paths = [[3, 4, 5], [1, 4, 7], [2, 1, 0]]  # robots 0 and 1 meet on 4 at t = 1
-    fixed = repair(nbrs, gv, [0, 1, 2], dist, paths, "vanish")
+    fixed = fallback.repair(nbrs, gv, [0, 1, 2], dist, paths, "vanish")
     assert fixed[2] == paths[2]  # robot 2 was not involved: kept
     for i in range(3):
         for k in range(i + 1, 3):
@@ -63,10 +58,10 @@ def test_plan_complete_budgeted_search_only_lowers_the_sum_of_costs():
     """The second search phase (patience and iteration budget) starts from the first phase's
     plan, which is deterministic: the default never ends above ``lns_budget=0``."""
     nbrs, starts, gv, dist, phi = _mdta_start(grid(7, 7), 24, 2)
-    runs = [plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_budget=0) for _ in range(2)]
+    runs = [fallback.plan_complete(nbrs, starts, gv, phi, dist, "stay", lns_budget=0) for _ in range(2)]
     assert runs[0] == runs[1]
     events = {}
-    phi2, paths, *_ = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
+    phi2, paths, *_ = fallback.plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events)
     assert sum(len(p) - 1 for p in paths) <= sum(len(p) - 1 for p in runs[0][1])
     assert events["lns_iterations"] >= 60 or all(
         len(p) - 1 == dist[phi2[i]][starts[i]] for i, p in enumerate(paths))
@@ -86,11 +81,11 @@ def test_plan_complete_is_a_function_of_its_input(monkeypatch, objective):
     reading (a time budget of 2 ms per robot would stop it at once) gives the same plan."""
     nbrs, starts, gv, dist, phi = _mdta_start(grid(8, 8), 28, 3)
     events = {}
-    first = plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events,
-                          objective=objective)
+    first = fallback.plan_complete(nbrs, starts, gv, phi, dist, "stay", events=events,
+                                   objective=objective)
     assert events["lns_iterations"] > 60 and first.status == "ok"
     _racing_clock(monkeypatch)
-    assert plan_complete(nbrs, starts, gv, phi, dist, "stay", objective=objective) == first
+    assert fallback.plan_complete(nbrs, starts, gv, phi, dist, "stay", objective=objective) == first
 
 
 def test_plan_complete_past_its_deadline_says_time_limit():
@@ -103,8 +98,8 @@ def test_plan_complete_past_its_deadline_says_time_limit():
     starts, gv = inst.starts.tolist(), inst.goals.tolist()
     dist = distances_from_goals(rm, gv)
     phi = solve_mdta(dist[:, starts].T).tolist()
-    done = plan_complete(neighbour_lists(rm), starts, gv, phi, dist, "stay",
-                         deadline=time.perf_counter() - 1.0)
+    done = fallback.plan_complete(neighbour_lists(rm), starts, gv, phi, dist, "stay",
+                                  deadline=time.perf_counter() - 1.0)
     assert done.status == "time_limit" and done.reason
     assert reference.count_collisions([list(p) for p in done.paths], "stay") == 0
 
@@ -137,7 +132,7 @@ def test_plan_complete_on_a_benchmark_map_is_valid():
     from jaxmrta.assign.hungarian import solve_mdta
 
     phi = solve_mdta(dist[:, starts].T).tolist()
-    phi, paths, how, _, _ = plan_complete(nbrs, starts, gv, phi, dist, "stay",
+    phi, paths, how, _, _ = fallback.plan_complete(nbrs, starts, gv, phi, dist, "stay",
                                           max_expansions=5000)
     assert paths is not None and sorted(phi) == list(range(150))
     for i, p in enumerate(paths):
@@ -162,5 +157,5 @@ def test_occupancy_collision_check_agrees_with_the_pairwise_check(seed):
     for semantics in ("vanish", "stay"):
         pairs = [(i, k) for i in range(len(paths)) for k in range(i + 1, len(paths))
                  if first_collision(paths[i], paths[k], semantics) is not None]
-        assert colliding(paths, semantics) == pairs
-        assert _colliding_robots(paths, semantics) == {r for pair in pairs for r in pair}
+        assert fallback.colliding(paths, semantics) == pairs
+        assert fallback._colliding_robots(paths, semantics) == {r for pair in pairs for r in pair}

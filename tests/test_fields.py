@@ -7,9 +7,7 @@ import numpy as np
 import pytest
 
 from jaxmrta.constants import UNREACHABLE
-from jaxmrta.paths.complete import (
-    neighbour_lists,
-)
+from jaxmrta.paths import fields
 from jaxmrta.paths.graphs import distances_from_goals, distances_to, goal_tables
 from jaxmrta.roadmap import from_edges
 
@@ -27,7 +25,7 @@ def test_distances_from_goals_and_neighbour_lists_agree_with_breadth_first_searc
     assert dist.dtype == np.int32 and dist.shape == (len(goals), V)
     for j, g in enumerate(goals):
         assert dist[j].tolist() == distances_to(rm.neighbours, g).tolist()
-    assert neighbour_lists(rm) == [a.tolist() for a in rm.neighbours]
+    assert fields.neighbour_lists(rm) == [a.tolist() for a in rm.neighbours]
 
 
 @pytest.mark.parametrize("seed", range(20))

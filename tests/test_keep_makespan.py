@@ -152,8 +152,11 @@ def test_graph_modification_from_the_bottleneck_assignment_is_valid(semantics):
 def test_the_space_time_layer_keeps_the_makespan(semantics):
     """plan_complete and improve under "makespan": valid plans; LNS never raises the makespan
     nor the sum of costs of the plan it is given; untangle keeps the longest distance."""
-    from jaxmrta.paths.complete import improve, neighbour_lists, plan_complete, untangle
+    from jaxmrta.paths.fallback import plan_complete
+    from jaxmrta.paths.fields import neighbour_lists
     from jaxmrta.paths.graphs import GoalTables
+    from jaxmrta.paths.lns import improve
+    from jaxmrta.paths.prioritized import untangle
 
     for rm, starts, goals, dist in seeded_instances(8):
         nbrs = neighbour_lists(rm)
@@ -177,7 +180,7 @@ def test_the_space_time_layer_keeps_the_makespan(semantics):
 def test_prioritized_order_by_slack():
     """Among robots whose goals no canonical path crosses, "sum" plans the shortest distance
     first and "makespan" the least slack (longest distance) first."""
-    from jaxmrta.paths.complete import neighbour_lists
+    from jaxmrta.paths.fields import neighbour_lists
     from jaxmrta.paths.graphs import distances_from_goals
     from jaxmrta.paths.prioritized import _priority_order
     from jaxmrta.roadmap import grid

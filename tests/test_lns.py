@@ -5,12 +5,10 @@ plan valid."""
 from cases import random_instance
 
 from jaxmrta import reference
-from jaxmrta.paths.complete import (
-    improve,
-    neighbour_lists,
-    tswap,
-)
+from jaxmrta.paths import lns
+from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import distances_from_goals
+from jaxmrta.paths.tswap import tswap
 from jaxmrta.roadmap import grid
 
 
@@ -24,7 +22,7 @@ def test_improve_never_raises_the_sum_of_costs():
     phi, paths = out
     before = sum(len(p) - 1 for p in paths)
     for reassign in (False, True):
-        phi2, better = improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=40,
+        phi2, better = lns.improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=40,
                                reassign=reassign)
         assert sum(len(p) - 1 for p in better) <= before
         assert sorted(phi2) == list(range(14)) and (reassign or phi2 == list(phi))
@@ -44,7 +42,7 @@ def test_improve_with_patience_stops_and_keeps_the_plan_valid():
     phi, paths = tswap(nbrs, starts, gv, list(range(16)), dist)
     before = sum(len(p) - 1 for p in paths)
     events = {}
-    phi2, better = improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=None,
+    phi2, better = lns.improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=None,
                            patience=10, events=events)
     after = sum(len(p) - 1 for p in better)
     assert after <= before and events["lns_iterations"] >= 1

@@ -4,11 +4,9 @@
 import pytest
 from cases import random_instance
 
-from jaxmrta.paths.complete import (
-    neighbour_lists,
-    untangle,
-)
+from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import canonical_path, distances_from_goals
+from jaxmrta.paths.prioritized import untangle
 from jaxmrta.roadmap import from_edges, grid
 
 

@@ -5,10 +5,8 @@ import random
 import pytest
 
 from jaxmrta import reference
-from jaxmrta.paths.complete import (
-    neighbour_lists,
-    tswap,
-)
+from jaxmrta.paths import tswap
+from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import distances_from_goals
 from jaxmrta.roadmap import from_edges, grid
 
@@ -31,7 +29,7 @@ def test_tswap_is_complete_on_dense_instances(seed):
     n = rng.randint(1, V)
     starts, gv = rng.sample(range(V), n), rng.sample(range(V), n)
     phi = rng.sample(range(n), n)
-    out = tswap(neighbour_lists(rm), starts, gv, phi, distances_from_goals(rm, gv))
+    out = tswap.tswap(neighbour_lists(rm), starts, gv, phi, distances_from_goals(rm, gv))
     assert out is not None
     phi, paths = out
     assert sorted(phi) == list(range(n))

@@ -42,7 +42,6 @@ canonical paths).
 """
 
 from .fallback import Completion as Completion
-from .fallback import _colliding_robots as _colliding_robots
 from .fallback import colliding as colliding
 from .fallback import plan_complete as plan_complete
 from .fallback import repair as repair
