@@ -1,0 +1,172 @@
+"""assign/lazy.py: the lazy MCTA formulations reach the optimum of an exhaustive search over
+the assignments, with collisions counted by the plain-Python reference (never by the conflict
+graph), and their helpers count and cover collisions exactly."""
+
+import functools
+import itertools
+import time
+
+import numpy as np
+import pytest
+from cases import STAR
+
+from jaxmrta import make_instance, reference
+from jaxmrta.assign import lazy
+from jaxmrta.assign.hungarian import solve_mdta
+from jaxmrta.errors import SolverError
+from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.status import MctaOutcome
+from jaxmrta.testing import reference_evaluation
+
+
+def reference_conflicts(ev, semantics):
+    """``conflicts(phi) -> bool[N, N]`` by Definition 1 on the chosen trajectories."""
+    P = np.asarray(ev.paths)
+    N = P.shape[0]
+
+    def conflicts(phi):
+        xi = [[int(v) for v in P[i, j] if v >= 0] for i, j in enumerate(phi)]
+        out = np.zeros((N, N), bool)
+        for i, k in itertools.combinations(range(N), 2):
+            out[i, k] = out[k, i] = reference.collide(xi[i], xi[k], semantics)
+        return out
+
+    return conflicts
+
+
+def small(seed: int):
+    """Four robots on a 3x3 grid, a 2x4 grid or a 6-vertex corridor with one chord."""
+    rng = np.random.default_rng(seed)
+    rm = [grid(3, 3), grid(2, 4), from_edges(6, [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (1, 4)])][seed % 3]
+    return make_instance(rm, rng.permutation(rm.n_vertices)[:4].tolist(),
+                         rng.permutation(rm.n_vertices)[:4].tolist())
+
+
+@functools.cache
+def instances(semantics: str) -> tuple:
+    """``(evaluation, conflicts)`` of six seeded instances: the first four where MDTA collides
+    (so that the programs run) and two more."""
+    out, colliding = [], 0
+    for seed in range(200):
+        ev = reference_evaluation(small(seed), semantics)
+        conflicts = reference_conflicts(ev, semantics)
+        if lazy.count_hits(conflicts, solve_mdta(ev.D)) > 0 and colliding < 4:
+            colliding += 1
+        elif len(out) - colliding >= 2:
+            continue
+        out.append((ev, conflicts))
+        if len(out) == 6 and colliding == 4:
+            return tuple(out)
+    raise AssertionError("too few seeded instances where MDTA collides")
+
+
+def exhaustive(D, conflicts):
+    """The least ``(h, f)`` over every assignment: MCTA's optimum (``w2`` above any ``f``)."""
+    N = D.shape[0]
+    return min((lazy.count_hits(conflicts, np.array(p)), int(D[np.arange(N), p].sum()))
+               for p in itertools.permutations(range(N)))
+
+
+@pytest.mark.parametrize("cliques", [False, True], ids=["lazy", "lazy-cliques"])
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_solve_lazy_reaches_the_exhaustive_optimum(semantics, cliques):
+    for ev, conflicts in instances(semantics):
+        D = np.asarray(ev.D)
+        res = lazy.solve_lazy(D, conflicts, None, ev.paths if cliques else None)
+        assert res.outcome == MctaOutcome.OPTIMAL and res.mip_gap == 0.0
+        assert sorted(res.phi.tolist()) == list(range(len(D)))
+        assert (res.collisions, res.total) == exhaustive(D, conflicts)
+        assert res.collisions == lazy.count_hits(conflicts, res.phi)
+        assert res.total == D[np.arange(len(D)), res.phi].sum()
+        assert res.formulation == "lazy"
+
+
+def test_a_collision_free_mdta_is_returned_without_a_program():
+    inst = make_instance(grid(3, 3), [0, 2], [6, 8])
+    ev = reference_evaluation(inst)
+    res = lazy.solve_lazy(np.asarray(ev.D), reference_conflicts(ev, "vanish"), None)
+    assert res.rounds == 0 and res.collisions == 0
+    assert res.phi.tolist() == solve_mdta(ev.D).tolist() and res.total == 4
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_an_unavoidable_collision_is_minimised(semantics):
+    """On the star every assignment collides (phase 2: the penalty program)."""
+    ev = reference_evaluation(make_instance(STAR, [1, 2], [0, 3]), semantics)
+    conflicts = reference_conflicts(ev, semantics)
+    for paths in (None, ev.paths):
+        res = lazy.solve_lazy(np.asarray(ev.D), conflicts, None, paths)
+        assert res.outcome == MctaOutcome.OPTIMAL
+        assert (res.collisions, res.total) == exhaustive(np.asarray(ev.D), conflicts) == (1, 3)
+
+
+def test_one_robot():
+    ev = reference_evaluation(make_instance(grid(2, 2), [0], [3]))
+    res = lazy.solve_lazy(np.asarray(ev.D), reference_conflicts(ev, "vanish"), None, ev.paths)
+    assert res.phi.tolist() == [0] and (res.total, res.collisions, res.rounds) == (2, 0, 0)
+
+
+def test_a_passed_deadline_keeps_the_best_assignment_so_far():
+    ev, conflicts = next((ev, c) for ev, c in instances("stay")
+                         if lazy.count_hits(c, solve_mdta(ev.D)) > 0)
+    phi0 = solve_mdta(ev.D)
+    res = lazy.solve_lazy(np.asarray(ev.D), conflicts, time.perf_counter() - 1.0)
+    assert res.outcome == MctaOutcome.TIME_LIMIT and res.mip_gap > 0
+    assert res.phi.tolist() == phi0.tolist()
+    assert res.collisions == lazy.count_hits(conflicts, phi0) > 0
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_count_hits_and_used_edges_agree_with_the_reference(semantics):
+    ev, conflicts = next((ev, c) for ev, c in instances(semantics)
+                         if lazy.count_hits(c, solve_mdta(ev.D)) > 0)
+    P = np.asarray(ev.paths)
+    N = P.shape[0]
+    for phi in itertools.permutations(range(N)):
+        phi = np.array(phi)
+        xi = [[int(v) for v in P[i, j] if v >= 0] for i, j in enumerate(phi)]
+        assert lazy.count_hits(conflicts, phi) == reference.count_collisions(xi, semantics)
+        edges = lazy.used_edges(conflicts, phi)
+        pairs = {(i, k) for i, k in itertools.combinations(range(N), 2)
+                 if reference.collide(xi[i], xi[k], semantics)}
+        assert edges == {(i * N + phi[i], k * N + phi[k]) for i, k in pairs}
+        assert all(q < r for q, r in edges)
+
+
+def test_occupancy_cliques_cover_every_swap_and_drop_singletons():
+    """Under "vanish" two trajectories that swap along an edge share a clique (the edge-time
+    group), and no clique has fewer than two members."""
+    ev = reference_evaluation(make_instance(from_edges(5, [(v, v + 1) for v in range(4)]),
+                                            [0, 3, 4], [3, 0, 1]))
+    members, starts = lazy.occupancy_cliques(ev.paths)
+    P = np.asarray(ev.paths)
+    N = P.shape[0]
+    groups = [set(members[a:b].tolist()) for a, b in itertools.pairwise(starts)]
+    assert groups and all(len(g) >= 2 for g in groups)
+    swaps = 0
+    for q, r in itertools.combinations(range(N * N), 2):
+        p1, p2 = P.reshape(N * N, -1)[q], P.reshape(N * N, -1)[r]
+        for t in range(P.shape[-1] - 1):
+            if min(p1[t], p1[t + 1], p2[t], p2[t + 1]) >= 0 and p1[t] != p1[t + 1] \
+                    and (p1[t], p1[t + 1]) == (p2[t + 1], p2[t]):
+                swaps += 1
+                assert any({q, r} <= g for g in groups), (q, r, t)
+    assert swaps > 0
+
+
+def test_occupancy_cliques_of_lone_trajectories_are_empty():
+    paths = np.full((2, 2, 3), -1, np.int32)
+    paths[0, 0] = [0, 1, 2]
+    paths[1, 1] = [5, 4, 3]
+    members, starts = lazy.occupancy_cliques(paths)
+    assert len(members) == 0 and starts.tolist() == [0]
+
+
+def test_check_paths_refuses_what_is_not_an_integer_n_n_t_array():
+    good = np.zeros((3, 3, 4), np.int32)
+    assert lazy.check_paths(good, 3) is not None
+    for bad in (None, np.zeros((3, 3)), np.zeros((2, 3, 4), np.int32), np.zeros((3, 3, 0), np.int32),
+                np.zeros((3, 3, 4), np.float32)):
+        with pytest.raises(SolverError) as err:
+            lazy.check_paths(bad, 3)
+        assert "paths" in str(err.value) and "\n" not in str(err.value)
