@@ -14,7 +14,7 @@ from jaxmrta.paths import fallback
 from jaxmrta.paths.collisions import first_collision
 from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import distances_from_goals
-from jaxmrta.roadmap import grid
+from jaxmrta.roadmap import from_edges, grid
 
 
 def test_star_under_stay_the_centre_robot_must_arrive_last():
@@ -159,3 +159,49 @@ def test_occupancy_collision_check_agrees_with_the_pairwise_check(seed):
                  if first_collision(paths[i], paths[k], semantics) is not None]
         assert fallback.colliding(paths, semantics) == pairs
         assert fallback._colliding_robots(paths, semantics) == {r for pair in pairs for r in pair}
+
+
+def test_one_robot_gets_its_shortest_path():
+    rm = grid(3, 4)
+    nbrs = neighbour_lists(rm)
+    dist = distances_from_goals(rm, [11])
+    done = fallback.plan_complete(nbrs, [0], [11], [0], dist, "stay")
+    assert done.status == "ok" and done.reason == "" and done.phi == [0]
+    assert len(done.paths) == 1 and len(done.paths[0]) - 1 == dist[0][0] == 5
+    assert done.paths[0][0] == 0 and done.paths[0][-1] == 11
+
+
+def test_repair_keeps_collision_free_trajectories():
+    rm = grid(3, 3)
+    gv = [2, 8]
+    paths = [[0, 1, 2], [6, 7, 8]]
+    assert fallback.repair(neighbour_lists(rm), gv, [0, 1], distances_from_goals(rm, gv), paths,
+                           "stay") == paths
+
+
+def test_repair_gives_none_when_a_robot_finds_no_trajectory():
+    """Under "stay" robot 1 parked on the line's middle vertex for ever blocks robot 0, whose
+    goal lies beyond it: the repair cannot replan it."""
+    rm = from_edges(5, [(v, v + 1) for v in range(4)])
+    gv = [4, 2]
+    dist = distances_from_goals(rm, gv)
+    paths = [[0, 1, 2, 3, 4], [2]]
+    assert fallback.repair(neighbour_lists(rm), gv, [0, 1], dist, paths, "stay",
+                           max_expansions=2000) is None
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_plan_complete_from_colliding_trajectories_repairs_them(semantics):
+    rm = grid(3, 3)
+    nbrs = neighbour_lists(rm)
+    gv = [5, 7, 0]
+    dist = distances_from_goals(rm, gv)
+    initial = [[3, 4, 5], [1, 4, 7], [2, 1, 0]]  # robots 0 and 1 meet on 4 at t = 1
+    done = fallback.plan_complete(nbrs, [3, 1, 2], gv, [0, 1, 2], dist, semantics,
+                                  initial=initial, exchange=False)
+    assert done.how == "repair" and done.status == "ok"
+    assert reference.count_collisions([list(p) for p in done.paths], semantics) == 0
+    assert all(p[0] == s and p[-1] == gv[j] for p, s, j in zip(done.paths, [3, 1, 2], done.phi,
+                                                                  strict=True))
+    assert sum(len(p) - 1 for p in done.paths) >= sum(int(dist[j][s]) for s, j in zip(
+        [3, 1, 2], done.phi, strict=True))

@@ -58,3 +58,46 @@ def test_the_narrow_table_is_int32_when_twice_a_distance_would_not_fit_int16():
         dist = distances_from_goals(rm, [0, V - 1], narrow=True)
         assert dist.dtype == dtype
         assert dist[0, -1] == dist[1, 0] == V - 1
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_next_vertex_and_shortest_path_are_the_canonical_rule(seed):
+    """Against the plain-Python reference (Algorithm 9 with the lowest-index neighbour) and
+    :func:`jaxmrta.paths.graphs.canonical_path`, from every vertex that reaches the goal, on
+    random connected roadmaps and on goal-rooted tables."""
+    from jaxmrta import reference
+    from jaxmrta.paths.graphs import canonical_path
+
+    rng = random.Random(seed)
+    V = rng.randint(1, 30)
+    edges = {(rng.randrange(v), v) for v in range(1, V)}  # a spanning tree, then chords
+    edges |= {tuple(sorted(rng.sample(range(V), 2))) for _ in range(rng.randint(0, V)) if V > 1}
+    rm = from_edges(V, sorted(edges))
+    nbrs = fields.neighbour_lists(rm)
+    ref_nbrs = reference.adjacency_lists(rm.adjacency.tolist())
+    goals = rng.sample(range(V), min(V, 3))
+    dist = distances_from_goals(rm, goals)
+    for j, g in enumerate(goals):
+        ref_dist = reference.dijkstra(ref_nbrs, g)[0]
+        for v in range(V):
+            path = fields.shortest_path(nbrs, dist[j], v)
+            assert path == reference.canonical_path(ref_nbrs, ref_dist, v)
+            assert path == canonical_path(nbrs, dist[j], v)
+            step = fields.next_vertex(nbrs, dist[j], v)
+            assert step == (path[1] if len(path) > 1 else v)
+
+
+def test_on_the_goal_the_path_is_the_goal_alone():
+    rm = from_edges(3, [(0, 1), (1, 2)])
+    dist = distances_from_goals(rm, [1])[0]
+    nbrs = fields.neighbour_lists(rm)
+    assert fields.shortest_path(nbrs, dist, 1) == [1]
+    assert fields.next_vertex(nbrs, dist, 1) == 1
+    assert fields.shortest_path(nbrs, [1, 0], 0) == [0, 1]  # any sequence of distances
+
+
+def test_ties_go_to_the_lowest_index_neighbour():
+    """On a 4-cycle 0-1-3-2-0 both ways from 0 to 3 are shortest: via 1, the lower index."""
+    rm = from_edges(4, [(0, 1), (1, 3), (0, 2), (2, 3)])
+    dist = distances_from_goals(rm, [3])[0]
+    assert fields.shortest_path(fields.neighbour_lists(rm), dist, 0) == [0, 1, 3]

@@ -2,11 +2,12 @@
 plan valid."""
 
 
+import pytest
 from cases import random_instance
 
 from jaxmrta import reference
 from jaxmrta.paths import lns
-from jaxmrta.paths.fields import neighbour_lists
+from jaxmrta.paths.fields import neighbour_lists, shortest_path
 from jaxmrta.paths.graphs import distances_from_goals
 from jaxmrta.paths.tswap import tswap
 from jaxmrta.roadmap import grid
@@ -51,3 +52,49 @@ def test_improve_with_patience_stops_and_keeps_the_plan_valid():
     assert not delayed or events["lns_iterations"] >= 10
     assert all(p[-1] == gv[phi2[i]] for i, p in enumerate(better))
     assert reference.count_collisions([list(p) for p in better], "stay") == 0
+
+
+def _tswap_start(n, seed, size=6):
+    rm = grid(size, size)
+    inst = random_instance(rm, n, seed, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    phi, paths = tswap(neighbour_lists(rm), starts, gv, list(range(n)), dist)
+    return neighbour_lists(rm), starts, gv, phi, dist, paths
+
+
+def test_improve_is_seeded():
+    args = _tswap_start(12, 7)
+    runs = [lns.improve(*args, "stay", iterations=30, seed=s) for s in (4, 4, 5)]
+    assert runs[0] == runs[1]
+    for _, paths in runs:
+        assert reference.count_collisions([list(p) for p in paths], "stay") == 0
+
+
+def test_improve_with_no_delayed_robot_or_no_iteration_changes_nothing():
+    """Shortest paths that do not collide leave nothing to improve; ``iterations=0`` runs
+    none."""
+    rm = grid(4, 4)
+    nbrs = neighbour_lists(rm)
+    starts, gv = [0, 15], [3, 12]
+    dist = distances_from_goals(rm, gv)
+    paths = [shortest_path(nbrs, dist[j], s) for j, s in enumerate(starts)]
+    events = {}
+    assert lns.improve(nbrs, starts, gv, [0, 1], dist, paths, "vanish", events=events) == ([0, 1], paths)
+    assert events == {"lns_iterations": 0, "lns_accepted": 0}
+    args = _tswap_start(12, 7)
+    events = {}
+    assert lns.improve(*args, "stay", iterations=0, events=events) == (args[3], args[5])
+    assert events["lns_iterations"] == 0
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_improve_for_the_makespan_never_raises_either_figure(semantics):
+    nbrs, starts, gv, phi, dist, paths = _tswap_start(14, 2)
+    before = (max(len(p) - 1 for p in paths), sum(len(p) - 1 for p in paths))
+    phi2, better = lns.improve(nbrs, starts, gv, phi, dist, paths, semantics, iterations=40,
+                               objective="makespan")
+    assert max(len(p) - 1 for p in better) <= before[0]
+    assert sum(len(p) - 1 for p in better) <= before[1]
+    assert all(p[0] == starts[i] and p[-1] == gv[phi2[i]] for i, p in enumerate(better))
+    assert reference.count_collisions([list(p) for p in better], semantics) == 0
