@@ -126,7 +126,8 @@ def test_a_passed_deadline_stops_every_run_as_a_time_limit():
     if x is None:
         assert obj == gap == np.inf
     else:  # a solution found before the stop: feasible, with its gap
-        assert_feasible(prog, x) and gap >= 0
+        assert_feasible(prog, x)
+        assert gap >= 0
 
 
 def option(h, name: str):
