@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from jaxmrta.constants import UNREACHABLE
+from jaxmrta.errors import SolverError
 from jaxmrta.paths import fields
 from jaxmrta.paths.graphs import distances_from_goals, distances_to, goal_tables
 from jaxmrta.roadmap import from_edges
@@ -94,6 +95,14 @@ def test_on_the_goal_the_path_is_the_goal_alone():
     assert fields.shortest_path(nbrs, dist, 1) == [1]
     assert fields.next_vertex(nbrs, dist, 1) == 1
     assert fields.shortest_path(nbrs, [1, 0], 0) == [0, 1]  # any sequence of distances
+
+
+def test_an_unreachable_goal_is_refused_not_looped_on():
+    rm = from_edges(4, [(0, 1), (2, 3)])  # two components
+    dist = distances_from_goals(rm, [3])[0]
+    with pytest.raises(SolverError, match="no path from vertex 0"):
+        fields.shortest_path(fields.neighbour_lists(rm), dist, 0)
+    assert fields.shortest_path(fields.neighbour_lists(rm), dist, 2) == [2, 3]
 
 
 def test_ties_go_to_the_lowest_index_neighbour():

@@ -63,7 +63,13 @@ def test_robots_on_their_targets_do_nothing():
 
 def test_the_step_bound_is_reported_as_none():
     assert run(grid(3, 3), [0], [8], [0], max_steps=3) is None  # needs 4
+    assert run(grid(3, 3), [0], [8], [0], max_steps=4) == ([0], [[0, 1, 2, 5, 8]])  # exactly 4
     assert run(grid(3, 3), [0], [8], [0], max_steps=8) is not None
+
+
+def test_a_zero_step_bound_checks_the_starts():
+    assert run(grid(3, 3), [0, 4], [4, 0], [1, 0], max_steps=0) == ([1, 0], [[0], [4]])
+    assert run(grid(3, 3), [0], [8], [0], max_steps=0) is None
 
 
 def test_a_robot_in_the_way_on_its_target_swaps_targets():

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ..errors import SolverError
+from .graphs import canonical_path
+
 
 def neighbour_lists(roadmap) -> list[list[int]]:
     """``neighbours[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
@@ -27,10 +30,10 @@ def next_vertex(neighbours, dist: Sequence[int], v: int) -> int:
 
 
 def shortest_path(neighbours, dist: Sequence[int], v: int) -> list[int]:
-    """The canonical shortest path from ``v`` to the goal of ``dist`` (:func:`next_vertex`
-    at every step)."""
-    out = [v]
-    while dist[v] > 0:
-        v = next_vertex(neighbours, dist, v)
-        out.append(v)
-    return out
+    """The canonical shortest path from ``v`` to the goal of ``dist``
+    (:func:`jaxmrta.paths.graphs.canonical_path` on the unmodified roadmap); a
+    :class:`~jaxmrta.errors.SolverError` when the goal is unreachable from ``v``."""
+    path = canonical_path(neighbours, dist, v)
+    if path is None:
+        raise SolverError(f"no path from vertex {v} to its goal: they lie in different components")
+    return path

@@ -43,8 +43,9 @@ def tswap(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
         vertex moved to).  The decentralized fallback counts its messages from these.
 
     Returns:
-      ``(phi, paths)`` with trailing waits trimmed, or ``None`` if ``max_steps`` (default
-      ``10 V N + V``) pass first.
+      ``(phi, paths)`` with trailing waits trimmed, or ``None`` if the robots are not all on
+      their targets after ``max_steps`` steps (default ``10 V N + V``; ``0`` checks the
+      starts only).
     """
     N, V = len(starts), len(neighbours)
     pos = [int(s) for s in starts]
@@ -60,9 +61,11 @@ def tswap(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
     n = dict.fromkeys(("steps", "swaps", "rotations", "rotated", "chain_hops", "moves",
                        "move_notices"), 0)
     out = None
-    for _ in range(max_steps):
+    for step in range(max_steps + 1):  # arrival is checked after the last step too
         if all(pos[i] == gv[tgt[i]] for i in range(N)):
             out = tgt, [trim(p) for p in traj]
+            break
+        if step == max_steps:
             break
         n["steps"] += 1
         _exchange_targets(pos, tgt, gv, where, wanted, n)
