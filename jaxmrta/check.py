@@ -11,14 +11,17 @@ tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
 2. there is one path per robot, starting at the robot's start and ending at its goal;
 3. consecutive vertices are roadmap edges (a repeated vertex is a wait, allowed only in a plan
    that declares ``"allow_wait": true``, or in a partial plan);
-4. every figure the plan states is right: ``total_distance`` the edges travelled,
+4. every figure the plan states (:data:`FIGURES`, in any format: a partial plan or solution
+   text that states one has it checked as our plan JSON has) is an integer and right:
+   ``total_distance`` the edges travelled,
    ``lower_bound`` the MDTA total (eq. B.1), ``loss`` their difference, ``sum_of_costs`` and
    ``makespan``, and ``makespan_lower_bound`` (when stated) the least longest distance ``b``
    of any assignment: verified, not searched for, by two feasibility tests (:func:`within`, a
    maximum flow on the entries up to a threshold): an assignment within ``b`` exists, and
    none within ``b - 1``;
-5. ``collisions`` and ``collision_free`` are exactly what Definition 1 gives under the
-   semantics, and ``status`` agrees with them (``"no_collision_free_plan"`` and
+5. ``collisions`` (distinct pairs of distinct robots, each named once in either order) and
+   ``collision_free`` are exactly what Definition 1 gives under the semantics, and
+   ``status`` is a plan status that agrees with them (``"no_collision_free_plan"`` and
    ``"collisions"`` only for a plan that collides);
 6. the plan is collision-free.
 
@@ -37,11 +40,24 @@ from scipy.sparse.csgraph import breadth_first_order, maximum_flow
 
 from .errors import PlanError, check_semantics
 from .instance import Instance
-from .plan import Plan
+from .plan import STATUSES, Plan
+
+
+#: The figures a plan may state, in every format (plan JSON, a partial plan, the solution
+#: text's ``soc=`` and ``makespan=`` headers): :func:`check_plan` verifies each one stated.
+FIGURES: tuple[str, ...] = ("total_distance", "lower_bound", "makespan_lower_bound", "loss",
+                            "sum_of_costs", "makespan", "collisions", "collision_free", "status")
+
+#: The figures that are integers.
+_INTEGER_FIGURES = ("total_distance", "lower_bound", "makespan_lower_bound", "loss",
+                    "sum_of_costs", "makespan")
 
 
 def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None = None):
     """Validate ``plan`` (a :class:`Plan`, plan JSON, or a partial plan) for ``instance``.
+
+    Every figure of :data:`FIGURES` the plan states is verified, whatever its format: a
+    partial plan that states a ``makespan`` has it checked as a full plan has.
 
     Args:
       semantics: the collision semantics to check under; default: the plan's own, and
@@ -51,23 +67,24 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
       ``(ok, first_problem)``: ``first_problem`` is ``""`` when ``ok``.
 
     Raises:
-      PlanError: malformed plan JSON, or an unknown semantics.
+      PlanError: malformed plan JSON, an unknown semantics, or ``instance`` not an
+        :class:`Instance`.
     """
-    claimed = {}
+    if not isinstance(instance, Instance):
+        raise PlanError(f"check_plan takes an Instance, got {type(instance).__name__}")
     if isinstance(plan, Plan):
-        claimed = {"collision_free": plan.collision_free, "loss": plan.loss,
-                   "status": plan.status, **plan.extras}
+        claimed = {k: v for k, v in plan.to_json().items() if k in FIGURES}
         allow_wait = plan.allow_wait
     elif not isinstance(plan, Mapping):
-        raise PlanError("plan JSON must be an object")
+        raise PlanError(f"plan JSON must be an object, got {type(plan).__name__}")
     elif is_partial(plan):
         ends = "" if "assignment" in plan else _unassigned_ends(instance, plan.get("paths"))
         if ends:
             return False, ends
+        claimed = {k: plan[k] for k in FIGURES if k in plan}
         plan, allow_wait = _partial_plan(instance, plan), True
     else:
-        claimed = {k: plan[k] for k in ("collision_free", "loss", "status", "sum_of_costs",
-                                        "makespan") if k in plan}
+        claimed = {k: plan[k] for k in FIGURES if k in plan}
         plan = Plan.from_json(plan)
         allow_wait = plan.allow_wait
     semantics = plan.semantics if semantics is None else semantics
@@ -111,8 +128,10 @@ def _unassigned_ends(instance: Instance, paths) -> str:
     goal_of = {int(g): j for j, g in enumerate(instance.goals.tolist())}
     owner: dict[int, int] = {}
     for i, p in enumerate(paths):
-        if not isinstance(p, list) or not p:
+        if not isinstance(p, list):
             return ""
+        if not p:
+            return f"path of robot {i} is empty"
         v = p[-1]
         if v not in goal_of:
             return f"robot {i} ends at vertex {v} at t = {len(p) - 1}, which is no goal"
@@ -251,27 +270,31 @@ def _tree_depths(pred: np.ndarray, root: int) -> np.ndarray:
 
 
 def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
-    """Item 4: every figure the plan states (a partial plan states none)."""
+    """Item 4: every integer figure the plan states, against what its paths give."""
+    for key in _INTEGER_FIGURES:
+        value = claimed.get(key, 0)
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"{key} is {value!r}, not an integer"
     travelled = sum(1 for p in plan.paths for a, b in zip(p, p[1:], strict=False) if a != b)
     soc = sum(len(p) - 1 for p in plan.paths)
     makespan = max((len(p) - 1 for p in plan.paths), default=0)
-    if not claimed:
-        return ""
-    if plan.total_distance != travelled:
-        return f"total_distance is {plan.total_distance} but the paths travel {travelled} edges"
-    D = goal_distances(instance)
-    rows, cols = linear_sum_assignment(D)
-    mdta = int(D[rows, cols].sum(dtype=np.int64))
-    if plan.lower_bound != mdta:
-        return f"lower_bound is {plan.lower_bound} but the MDTA total is {mdta}"
-    b = plan.makespan_lower_bound
-    if b is not None and not within(D, b):
-        return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
-    if b is not None and within(D, b - 1):
-        return (f"makespan_lower_bound is {b} but an assignment has every distance "
-                f"<= {b - 1}")
-    if claimed.get("loss", travelled - mdta) != travelled - mdta:
-        return f"loss is {claimed['loss']} but total_distance - lower_bound is {travelled - mdta}"
+    if claimed.get("total_distance", travelled) != travelled:
+        return f"total_distance is {claimed['total_distance']!r} but the paths travel {travelled} edges"
+    if any(k in claimed for k in ("lower_bound", "makespan_lower_bound", "loss")):
+        D = goal_distances(instance)
+        rows, cols = linear_sum_assignment(D)
+        mdta = int(D[rows, cols].sum(dtype=np.int64))
+        if claimed.get("lower_bound", mdta) != mdta:
+            return f"lower_bound is {claimed['lower_bound']!r} but the MDTA total is {mdta}"
+        b = claimed.get("makespan_lower_bound")
+        if b is not None and not within(D, b):
+            return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
+        if b is not None and within(D, b - 1):
+            return (f"makespan_lower_bound is {b} but an assignment has every distance "
+                    f"<= {b - 1}")
+        if claimed.get("loss", travelled - mdta) != travelled - mdta:
+            return (f"loss is {claimed['loss']!r} but the edges travelled ({travelled}) less the "
+                    f"MDTA total ({mdta}) are {travelled - mdta}")
     if claimed.get("sum_of_costs", soc) != soc:
         return f"sum_of_costs is {claimed['sum_of_costs']!r} but the paths' arrival times sum to {soc}"
     if claimed.get("makespan", makespan) != makespan:
@@ -311,26 +334,51 @@ def colliding_pairs(paths, semantics: str) -> list[tuple[int, int]]:
     return sorted(pairs)
 
 
+def _stated_pairs(collisions, n_robots: int) -> tuple[list[tuple[int, int]], str]:
+    """The stated ``collisions`` as sorted pairs ``(i, k)``, ``i < k``, and ``""``; or
+    ``[]`` and the first reason they are no list of distinct pairs of distinct robots."""
+    if not isinstance(collisions, list | tuple):
+        return [], f"collisions is {collisions!r:.60}, not a list of robot pairs"
+    seen: dict[tuple[int, int], object] = {}
+    for pair in collisions:
+        if (not isinstance(pair, list | tuple) or len(pair) != 2
+                or not all(isinstance(r, int) and not isinstance(r, bool) for r in pair)):
+            return [], f"collisions names {pair!r:.60}, not a pair [i, k] of robots"
+        i, k = pair
+        if i == k or not (0 <= i < n_robots and 0 <= k < n_robots):
+            return [], (f"collisions names the pair {[i, k]}: not two robots of 0..{n_robots - 1}")
+        key = (min(i, k), max(i, k))
+        if key in seen:
+            return [], (f"collisions names robots {key[0]} and {key[1]} twice "
+                        f"({list(seen[key])} and {list(pair)})")
+        seen[key] = pair
+    return sorted(seen), ""
+
+
 def _check_collisions(plan: Plan, claimed: Mapping, semantics: str) -> str:
+    """Item 5: the stated ``collisions``, ``collision_free`` and ``status``, then item 6."""
     actual = colliding_pairs([list(p) for p in plan.paths], semantics)
-    if claimed:
-        stated = sorted((min(i, k), max(i, k)) for i, k in plan.collisions)
-        if stated != actual:
-            missing = sorted(set(actual) - set(stated))
-            extra = sorted(set(stated) - set(actual))
-            if missing:
-                i, k = missing[0]
-                return (f"robots {i} and {k} collide (Definition 1, {semantics!r}) but the plan "
-                        "does not list them")
+    if "collisions" in claimed:
+        stated, problem = _stated_pairs(claimed["collisions"], len(plan.paths))
+        if problem:
+            return problem
+        missing = sorted(set(actual) - set(stated))
+        extra = sorted(set(stated) - set(actual))
+        if missing:
+            i, k = missing[0]
+            return (f"robots {i} and {k} collide (Definition 1, {semantics!r}) but the plan "
+                    "does not list them")
+        if extra:
             i, k = extra[0]
             return f"the plan lists robots {i} and {k} as colliding, but they do not"
-        if "collision_free" in claimed and claimed["collision_free"] != (not actual):
-            return f"collision_free is {claimed['collision_free']!r} but {len(actual)} pairs collide"
+    if "collision_free" in claimed and claimed["collision_free"] is not (not actual):
+        return f"collision_free is {claimed['collision_free']!r} but {len(actual)} pairs collide"
+    status = claimed.get("status", "ok")
+    if status not in STATUSES:
+        return f"status is {status!r:.60}, not one of {', '.join(STATUSES)}"
     if actual:
         i, k = actual[0]
         return f"robots {i} and {k} collide (Definition 1, {semantics!r})"
-    status = claimed.get("status", "ok")
     if status in ("no_collision_free_plan", "collisions"):
         return f"status is {status!r} but the plan is collision-free"
     return ""
-

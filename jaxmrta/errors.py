@@ -45,6 +45,11 @@ class DisconnectedError(SolverError):
     """The communication network is disconnected, so CBAA cannot reach consensus (Section 5.1)."""
 
 
+class OutputError(JaxmrtaError):
+    """An output file that a command was not asked to write and did not write itself
+    (:mod:`jaxmrta.outputs`)."""
+
+
 class ConfigError(JaxmrtaError):
     """A study configuration that cannot be run."""
 

@@ -77,6 +77,31 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
     return [list(p) for p in zip(*configs, strict=True)]
 
 
+#: Header keys of solution text (LaCAM's result files) that state a figure of the plan, and
+#: the figure (:data:`jaxmrta.check.FIGURES`) :func:`jaxmrta.check.check_plan` verifies them as.
+#: The other headers (``agents``, ``solver``, ``comp_time``, the tools' own bounds for a fixed
+#: assignment ``soc_lb`` and ``makespan_lb``, ...) state nothing about the plan checked here.
+TEXT_FIGURES = {"soc": "sum_of_costs", "makespan": "makespan"}
+
+
+def solution_figures(text: str) -> dict:
+    """The figures that solution text's headers state (:data:`TEXT_FIGURES`), by figure
+    name: an integer, or the header's text when it is none (which the check then names)."""
+    from .limits import parse_int
+
+    out = {}
+    for line in text.splitlines():
+        if _STEP.match(line) or not _HEADER.match(line):
+            continue
+        key, value = re.split(r"\s*[=:]\s*", line.strip(), maxsplit=1)
+        if key in TEXT_FIGURES:
+            try:
+                out[TEXT_FIGURES[key]] = parse_int(value, key, PlanError)
+            except PlanError:
+                out[TEXT_FIGURES[key]] = value.strip()[:40]
+    return out
+
+
 def write_solution(paths: Sequence[Sequence[int]], roadmap: Roadmap) -> str:
     """Solution text for ``paths`` (a robot that has arrived stays at its goal, as the
     visualizer and the MAPF tools expect)."""

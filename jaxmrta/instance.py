@@ -118,9 +118,12 @@ def instance_from_json(data) -> Instance:
 
 
 def load_instance(path: str | os.PathLike) -> Instance:
-    """Read and validate an instance JSON file."""
+    """Read and validate an instance JSON file (at most
+    :data:`jaxmrta.limits.MAX_INPUT_BYTES`); :class:`InstanceError` with one line otherwise."""
+    if not isinstance(path, str | os.PathLike):
+        raise InstanceError(f"load_instance takes a file path, got {type(path).__name__}")
     try:
-        return instance_from_json(read_json(path, InstanceError))
+        return instance_from_json(read_json(path, InstanceError, "instance JSON"))
     except JaxmrtaError as err:
         msg = str(err)
         prefix = f"{os.fspath(path)}: "

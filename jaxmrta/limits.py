@@ -11,6 +11,11 @@ oversized request without loading NumPy's or JAX's allocators.
 :data:`SEED_RANGE`          seeds: 64-bit signed integers
 :data:`MAX_DIGITS`          digits of one integer in a text file
 :data:`CONFLICT_GRAPH_BUDGET`  bytes of the conflict graph and the kernels' tables behind it
+:data:`MAX_INPUT_BYTES`     bytes of one input file: instance, roadmap or plan JSON, solution
+                            text, MovingAI map or scenario
+:data:`MAX_CONFIG_BYTES`    bytes of one study TOML file
+:data:`MAX_WORKERS_PER_CPU` ``--workers`` per CPU of the machine
+:data:`MAX_ANIMATED_FRAMES` robots x time steps of one ``plot --animate``
 ==========================  ===================================================================
 """
 
@@ -42,8 +47,32 @@ MAX_DIGITS: int = 18
 #: ``N = 212`` robots.
 CONFLICT_GRAPH_BUDGET: int = 2 * 10**9
 
+#: Bytes of one input file (instance, roadmap or plan JSON, solution text, MovingAI map or
+#: scenario), read by :func:`jaxmrta.io.read_bytes`: 256 MiB, above the instance JSON of a
+#: roadmap at :data:`MAX_CELLS` (about 210 MB for a 2048 x 2048 grid).
+MAX_INPUT_BYTES: int = 1 << 28
+
+#: Bytes of one study TOML file: 1 MiB (the thesis's configs take under 2 kB).
+MAX_CONFIG_BYTES: int = 1 << 20
+
+#: ``--workers`` of a study, per CPU of the machine (``os.cpu_count()``): more processes than
+#: this only queue for the CPUs, each with its own copy of JAX.
+MAX_WORKERS_PER_CPU: int = 4
+
+#: Robot positions drawn by ``plot --animate`` (robots x frames): 200,000, about a minute
+#: of drawing; a larger plan is refused with this limit, a smaller one shows progress.
+MAX_ANIMATED_FRAMES: int = 200_000
+
 #: Elements of one kernel table: indices are ``int32``.
 _INT32_ELEMENTS: int = (1 << 31) - 1
+
+
+def format_bytes(n: int) -> str:
+    """``n`` bytes in KiB, MiB or GiB (``"256 MiB"``)."""
+    for unit, size in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:g} {unit}"
+    return f"{n} bytes"
 
 
 def _shown(value) -> str:

@@ -35,7 +35,7 @@ def _read(spec: str) -> Roadmap | GridMap:
     if kind == "movingai":
         return read_movingai(arg)
     if kind == "json":
-        data = read_json(arg, RoadmapError)
+        data = read_json(arg, RoadmapError, "roadmap JSON")
         try:
             return from_json(data.get("roadmap", data) if isinstance(data, dict) else data)
         except RoadmapError as err:

@@ -63,6 +63,18 @@ def folder(tmp_path_factory):
                                          '"starts": [' + "1" * 5000 + '], "goals": [0]}')
         (tmp / "bool.json").write_text(json.dumps(dict(inst, starts=[0, True])))
         (tmp / "m.map").write_text("type octile\nheight 1\nwidth 3\nmap\n...\n")
+        # a map with trees: its instance's .map (every blocked cell '@') is another text
+        (tmp / "t.map").write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.T.\n")
+        assert main(["instance", "--roadmap", "movingai:t.map", "--starts", "0,0", "--goals",
+                     "2,1", "-o", "t.json"]) == 0
+        assert main(["solve", "t.json", "--method", "mdta", "-o", "tplan.json"]) == 0
+        (tmp / "mine.map").write_text("my notes, not a map\n")
+        for folder in ("user", "user2"):  # a report and a figure the user keeps
+            os.mkdir(folder)
+        (tmp / "user" / "report.md").write_text("# my own report\n")
+        (tmp / "user2" / "fig6_3.pdf").write_bytes(b"%PDF-1.4 mine\n")
+        os.makedirs("figs/x")
+        (tmp / "figs" / "x" / "fig6_3.png").write_bytes(b"\x89PNG mine\n")
         yield tmp
     finally:
         os.chdir(old)
@@ -101,6 +113,20 @@ HOSTILE = [
     ["solve", "bool.json", "--method", "mdta", "-o", "p.json"],
     ["report", "notes.txt", "-o", "r.md"],
     ["report", "s.sqlite", "--study", "nosuch", "-o", "r.md"],
+    # files nobody named are jaxmrta's to replace only with its marker (jaxmrta.outputs)
+    ["export", "t.json", "tplan.json", "--format", "mapf-visualizer", "-o", "t.txt"],
+    ["export", "t.json", "tplan.json", "--format", "mapf-visualizer", "-o", "mine.txt"],
+    ["export", "t.json", "tplan.json", "--format", "mapf-visualizer", "-o", "t.map"],
+    ["study", "x.toml", "--db", "user/new.sqlite", "--executor", "inline"],
+    ["study", "x.toml", "--db", "user2/new.sqlite", "--executor", "inline"],
+    ["report", "s.sqlite", "--figures", "figs"],
+    # every input is read with a size limit (jaxmrta.io.read_bytes, jaxmrta.limits)
+    ["solve", "/dev/zero", "--method", "mdta"],
+    ["check", "inst.json", "/dev/zero"],
+    ["instance", "--roadmap", "movingai:/dev/zero", "--robots", "1", "-o", "z.json"],
+    ["instance", "--roadmap", "json:/dev/zero", "--robots", "1", "-o", "z.json"],
+    ["instance", "--roadmap", "grid:4x4", "--scen", "/dev/zero", "--robots", "1", "-o", "z.json"],
+    ["study", "/dev/zero", "--db", "new.sqlite"],
 ]
 
 

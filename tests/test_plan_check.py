@@ -184,3 +184,85 @@ def test_plan_json_declares_waits_and_check_refuses_undeclared_waits():
     del data["allow_wait"]
     ok, problem = check_plan(inst, data)
     assert not ok and "allow_wait" in problem
+
+
+#: The README's cells.json: two robots down the sides of the 4x4 grid.
+CELLS = make_instance(grid(4, 4), [0, 3], [12, 15])
+CELLS_PATHS = [[0, 4, 8, 12], [3, 7, 11, 15]]
+
+
+@pytest.mark.parametrize("claims, words", [
+    # the hostile partial plan: every figure false, and a status of a colliding plan
+    ({"makespan": 99, "sum_of_costs": 1, "makespan_lower_bound": 99, "status": "collisions"},
+     "makespan_lower_bound is 99"),
+    ({"makespan": 99}, "makespan is 99"),
+    ({"sum_of_costs": 1}, "sum_of_costs is 1"),
+    ({"status": "collisions"}, "status is 'collisions'"),
+    ({"status": "banana"}, "status is 'banana', not one of"),
+    ({"loss": 3}, "loss is 3"),
+    ({"lower_bound": 5}, None),  # a lower_bound makes it a full plan: malformed then
+    ({"makespan": "3"}, "makespan is '3', not an integer"),
+    ({"makespan_lower_bound": True}, "makespan_lower_bound is True, not an integer"),
+])
+def test_a_partial_plan_has_every_stated_figure_verified(claims, words):
+    data = {"paths": CELLS_PATHS, **claims}
+    if words is None:
+        with pytest.raises(PlanError):
+            check_plan(CELLS, data)
+        return
+    ok, problem = check_plan(CELLS, data)
+    assert not ok and words in problem, problem
+    right = {"paths": CELLS_PATHS, "makespan": 3, "sum_of_costs": 6, "loss": 0,
+             "makespan_lower_bound": 3, "status": "ok"}
+    assert check_plan(CELLS, right) == (True, "")
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("loss", "0", "loss is '0', not an integer"),
+    ("loss", 1, "loss is 1 but the edges travelled (6) less the MDTA total (6) are 0"),
+    ("sum_of_costs", 6.0, "sum_of_costs is 6.0, not an integer"),
+    ("total_distance", 7, "total_distance is 7"),
+])
+def test_a_full_plan_names_a_false_or_mistyped_figure(key, value, words):
+    data = solve(CELLS, "mdta").to_json()
+    assert check_plan(CELLS, data) == (True, "")
+    ok, problem = check_plan(CELLS, {**data, key: value})
+    assert not ok and words in problem, problem
+
+
+def _crossing():
+    """Two robots that cross the centre of a star at t = 1 (a vertex collision)."""
+    inst = make_instance(from_edges(5, [(0, 1), (0, 2), (0, 3), (0, 4)]), [1, 2], [3, 4])
+    return inst, solve(inst, "mdta").to_json()
+
+
+@pytest.mark.parametrize("pairs, words", [
+    ([[0, 1], [0, 1]], "names robots 0 and 1 twice"),
+    ([[0, 1], [1, 0]], "names robots 0 and 1 twice ([0, 1] and [1, 0])"),
+    ([[1, 0], [1, 0]], "twice"),
+    ([[0, 0]], "not two robots"),
+    ([[0, 5]], "not two robots"),
+])
+def test_collisions_naming_a_pair_twice_or_a_bad_pair_fail_without_a_traceback(pairs, words):
+    inst, data = _crossing()
+    assert data["collisions"] == [[0, 1]]
+    ok, problem = check_plan(inst, data)
+    assert not ok and "collide" in problem  # the plan is honest but collides
+    ok, problem = check_plan(inst, {**data, "collisions": pairs})
+    assert not ok and words in problem, problem
+
+
+def test_a_plan_object_and_an_empty_path():
+    plan = solve(CELLS, "mdta")
+    assert check_plan(CELLS, plan) == (True, "")
+    ok, problem = check_plan(CELLS, {"paths": [[], CELLS_PATHS[1]]})
+    assert (ok, problem) == (False, "path of robot 0 is empty")
+    ok, problem = check_plan(CELLS, {"assignment": [0, 1], "paths": [CELLS_PATHS[0], []]})
+    assert (ok, problem) == (False, "path of robot 1 is empty")
+
+
+@pytest.mark.parametrize("instance, plan", [(None, {"paths": CELLS_PATHS}), ("x.json", {}),
+                                            (CELLS, None), (CELLS, "plan.json"), (CELLS, 5)])
+def test_check_plan_refuses_what_is_no_instance_or_plan(instance, plan):
+    with pytest.raises(PlanError):
+        check_plan(instance, plan)

@@ -68,6 +68,13 @@ def add_semantics(parser, default: str | None = "vanish", help: str | None = Non
                         help=help or "collision semantics: 'vanish' (thesis, default) or 'stay'")
 
 
+def add_force(parser, what: str) -> None:
+    """The ``--force`` option: replace ``what`` even when jaxmrta did not write it
+    (:mod:`jaxmrta.outputs`)."""
+    parser.add_argument("--force", action="store_true",
+                        help=f"replace {what} even when jaxmrta did not write them")
+
+
 def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
     """Whether ``a`` and ``b`` name one file: the same resolved path (symbolic links and
     ``..`` followed), or, both existing, the same device and inode (a hard link)."""

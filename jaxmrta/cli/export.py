@@ -18,7 +18,7 @@ import json
 import os
 
 from ..errors import PlanError, RoadmapError
-from .common import check_writable, write_text
+from .common import add_force, check_not_input, check_writable, write_text
 
 FORMATS = ("mapf-visualizer", "json", "csv")
 
@@ -30,18 +30,21 @@ def register(sub) -> None:
     p.add_argument("--format", choices=FORMATS, default="mapf-visualizer",
                    help="mapf-visualizer (solution text and .map), json, csv (default: %(default)s)")
     p.add_argument("-o", "--output", required=True, help="output file")
+    add_force(p, "the .map beside -o")
     p.set_defaults(func=cmd_export)
 
 
 def cmd_export(args) -> int:
     from .. import formats
     from ..instance import load_instance
+    from ..outputs import claim
     from .plan import stated_plan
 
     inputs = {"instance": args.instance, "plan": args.plan}
     check_writable(args.output, inputs=inputs)
     beside = os.path.splitext(args.output)[0] + ".map"
     if args.format == "mapf-visualizer":
+        check_not_input(beside, "the .map beside -o", {"-o output": args.output})
         check_writable(beside, "the .map beside -o", inputs=inputs)
     instance = load_instance(args.instance)
     data = stated_plan(args.plan, instance)
@@ -61,9 +64,12 @@ def cmd_export(args) -> int:
             grid_map = formats.write_movingai_map(instance.roadmap)
         except RoadmapError:
             grid_map = None
+        else:
+            grid_map = grid_map.rstrip("\n")
+            claim(beside, "the .map beside -o", force=args.force, content=grid_map + "\n")
         write_text(args.output, text.rstrip("\n"))
         if grid_map is not None:
-            write_text(beside, grid_map.rstrip("\n"))
+            write_text(beside, grid_map)
     return 0
 
 

@@ -6,7 +6,7 @@ import os
 import sys
 
 from ..errors import JaxmrtaError
-from .common import check_not_input, check_writable, store_files, write_text
+from .common import add_force, check_not_input, check_writable, store_files, write_text
 from .common import positive_int as _positive_int
 
 #: The demo: Figure 6.3's study (N = 30 on the 10x10 grid, MDTA, MDTA+GM, MCTA+GM), 50 trials.
@@ -41,6 +41,7 @@ def _add_run_options(p, default_trials: str = "the config's") -> None:
     _add_figure_time(p)
     p.add_argument("--retry-errors", action="store_true",
                    help="run again the trials stored with an error")
+    add_force(p, "the report and figures beside the store")
 
 
 def _add_figure_time(p) -> None:
@@ -63,6 +64,7 @@ def register(sub) -> None:
     p.add_argument("--parquet", help="also export the rows to this Parquet file")
     p.add_argument("--figures", metavar="DIR", help="also draw the studies' figures into DIR")
     _add_figure_time(p)
+    add_force(p, "the figures in --figures DIR")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="a small study (Figure 6.3, 50 trials): table and figure")
@@ -81,8 +83,11 @@ def _check_outputs_apart(config, args, out: str, db: str) -> None:
     outputs = [("the report", os.path.join(out, "report.md"))]
     if not args.no_figures:
         outputs += [("a figure", p) for p in figure_paths(config.to_json(), out)]
+    from ..outputs import claim
+
     for what, path in outputs:
         check_not_input(path, what, {"study database (--db)": store, **config_file})
+        claim(path, f"{what} beside the store", force=args.force)
 
 
 def run_and_show(config, args) -> int:
@@ -142,8 +147,9 @@ def _run_and_show(config, args) -> int:
         print(hist)
     os.makedirs(out, exist_ok=True)
     report_path = os.path.join(out, "report.md")
-    with open(report_path, "w", encoding="utf-8") as f:
-        f.write(report.report(db, config.name) + "\n")
+    from ..outputs import REPORT_MARKER
+
+    write_text(report_path, report.report(db, config.name) + "\n\n" + REPORT_MARKER, "report")
     print()
     print(f"report: {report_path}")
     if not args.no_figures:
@@ -198,9 +204,12 @@ def cmd_report(args) -> int:
     text = report(args.db, args.study)  # a file that is no study store, an unknown study fail
     with Store(args.db, readonly=True) as store:
         studies = {k: v for k, v in store.studies().items() if args.study in (None, k)}
+    from ..outputs import claim
+
     for name, config in studies.items() if args.figures else ():
         for path in figure_paths(config, os.path.join(args.figures, name)):
             check_not_input(path, "--figures", protected)
+            claim(path, "a figure in --figures", force=args.force)
     from ..study import figures
     try:
         if args.output:

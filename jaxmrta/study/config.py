@@ -444,16 +444,19 @@ def _check_options(method: str, opts: dict, where: str) -> None:
 def load_config(path: str | os.PathLike) -> StudyConfig:
     """Read and validate a study TOML file; errors are one-line :class:`ConfigError`."""
     where = os.fspath(path)
+    from ..io import read_bytes
+    from ..limits import MAX_CONFIG_BYTES
+
+    raw = read_bytes(path, "study config", ConfigError, MAX_CONFIG_BYTES)
     try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
+        data = tomllib.loads(raw.decode("utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{where}: malformed TOML: {err}") from None
     except UnicodeDecodeError as err:
         raise ConfigError(f"{where}: not UTF-8 text (byte {err.start}): a TOML file is "
                           "UTF-8") from None
+    except RecursionError:
+        raise ConfigError(f"{where}: malformed TOML: nested too deeply") from None
     except ValueError as err:  # an integer past the interpreter's digit limit
         raise ConfigError(f"{where}: malformed TOML: {' '.join(str(err).split()[:8])}") from None
-    except OSError as err:
-        raise ConfigError(f"cannot read study config {where!r}: {err.strerror}") from None
     return config_from_dict(data, where, base_dir=os.path.dirname(os.path.abspath(where)))

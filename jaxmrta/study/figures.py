@@ -21,6 +21,7 @@ import os
 import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
+from ..outputs import FIGURE_METADATA
 from ..registry import METHODS, is_decentralized, method_label
 from . import stats
 
@@ -292,7 +293,7 @@ def draw(rows, layout: str, out_dir: str | os.PathLike, *, formats=("png", "pdf"
     paths = []
     for fmt in formats:
         path = os.path.join(os.fspath(out_dir), f"{layout}.{fmt}")
-        fig.savefig(path, dpi=dpi)
+        fig.savefig(path, dpi=dpi, metadata=FIGURE_METADATA)
         paths.append(path)
     plt.close(fig)
     return paths
