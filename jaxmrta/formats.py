@@ -65,9 +65,12 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
         config = []
         for x, y in _CELL.findall(m.group(2)):
             x, y = (parse_int(c, f"{where}: cell", PlanError) for c in (x, y))
-            v = int(grid.vertex[y, x]) if 0 <= x < grid.width and 0 <= y < grid.height else -1
+            inside = 0 <= x < grid.width and 0 <= y < grid.height
+            v = int(grid.vertex[y, x]) if inside else -1
             if v < 0:
-                raise PlanError(f"solution line {n}: cell ({x},{y}) is not a free cell of the roadmap")
+                where = "blocked" if inside else f"outside the {grid.width}x{grid.height} grid"
+                raise PlanError(f"solution line {n}: cell ({x},{y}) is {where}: not a free cell "
+                                "of the roadmap")
             config.append(v)
         if configs and len(config) != len(configs[0]):
             raise PlanError(f"solution line {n}: {len(config)} agents where line 1 has {len(configs[0])}")

@@ -96,6 +96,10 @@ class GridMap:
 def read_movingai(path: str | os.PathLike) -> GridMap:
     """Read a MovingAI ``.map`` grid (``type``, ``height``, ``width``, ``map``, then rows).
 
+    The header must agree with the rows: ``type octile`` (the type may be left out), exactly
+    ``height`` rows (trailing empty lines aside) of exactly ``width`` cells each; any other
+    map is refused (:class:`RoadmapError`, one line), never read truncated.
+
     ``.``, ``G`` and ``S`` are passable; ``@``, ``O``, ``T`` and ``W`` blocked; passable cells
     are 4-connected (no diagonal moves, as the MAPF tools read these maps).  Passable cells
     are numbered row by row; cell ``(x, y)`` (column x, row y from the top) is the vertex with
@@ -115,18 +119,31 @@ def read_movingai(path: str | os.PathLike) -> GridMap:
             body_at = at + 1
             break
         header[words[0].lower()] = words[1] if len(words) > 1 else ""
+    from .limits import check_cells, parse_int
+
+    if header.get("type", "octile") != "octile":
+        raise RoadmapError(f"MovingAI map {name!r} is of type {header['type'][:20]!r}: only "
+                           "'type octile' grids are read")
     try:
-        height, width = int(header["height"]), int(header["width"])
-    except (KeyError, ValueError):
+        height, width = (parse_int(header[k], k, RoadmapError) for k in ("height", "width"))
+    except (KeyError, RoadmapError):
         raise RoadmapError(f"MovingAI map {name!r} lacks a valid height/width header") from None
+    if height < 1 or width < 1:
+        raise RoadmapError(f"MovingAI map {name!r}: height {height} and width {width} must be "
+                           "positive")
     if body_at is None:
         raise RoadmapError(f"MovingAI map {name!r} has no 'map' line")
-    from .limits import check_cells
-
     check_cells(height * width, f"MovingAI map {name!r}", RoadmapError)
-    rows = [line.rstrip("\r") for line in lines[body_at : body_at + height]]
-    if height < 1 or width < 1 or len(rows) != height or any(len(r) < width for r in rows):
-        raise RoadmapError(f"MovingAI map {name!r} is shorter than {height}x{width}")
+    rows = [line.rstrip("\r") for line in lines[body_at:]]
+    while rows and not rows[-1].strip():
+        rows.pop()  # trailing empty lines
+    if len(rows) != height:
+        raise RoadmapError(f"MovingAI map {name!r} has {len(rows)} rows, its header says "
+                           f"height {height}")
+    short = next((y for y, r in enumerate(rows) if len(r) != width), None)
+    if short is not None:
+        raise RoadmapError(f"MovingAI map {name!r}: row {short} has {len(rows[short])} cells, "
+                           f"its header says width {width}")
     cells = {}
     for y, row in enumerate(rows):
         for x, ch in enumerate(row[:width]):

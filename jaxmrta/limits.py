@@ -114,6 +114,16 @@ def parse_int(text: str, what: str, error: type[JaxmrtaError] = JaxmrtaError) ->
     return int(text)
 
 
+def check_workers(n, error: type[JaxmrtaError] = JaxmrtaError) -> int:
+    """``n`` when it is a number of worker processes from 1 to :data:`MAX_WORKERS_PER_CPU`
+    times the machine's CPU count; ``error`` with one line otherwise."""
+    import os
+
+    cpus = os.cpu_count() or 1
+    return check_int(n, f"workers (at most {MAX_WORKERS_PER_CPU} per CPU, {cpus} CPUs here)",
+                     1, MAX_WORKERS_PER_CPU * cpus, error)
+
+
 def check_cells(n: int, what: str, error: type[JaxmrtaError] = JaxmrtaError) -> None:
     """Refuse a roadmap of more than :data:`MAX_CELLS` vertices or cells, before building it."""
     if n > MAX_CELLS:

@@ -220,11 +220,16 @@ def from_edges(n_vertices: int, edges: Iterable, coords=None) -> Roadmap:
         coords = np.asarray(coords, dtype=np.float64)
     except (TypeError, ValueError):
         raise RoadmapError("roadmap coords must be a list of [x, y] number pairs") from None
+    except OverflowError:  # an integer beyond float64
+        raise RoadmapError("roadmap coords are not finite float32 numbers: a coordinate is an "
+                           "integer beyond float64") from None
     if coords.shape != (V, 2):
         raise RoadmapError(f"roadmap coords must have shape [{V}, 2], got {list(coords.shape)}")
-    if not np.all(np.isfinite(coords)):
-        bad = int(np.flatnonzero(~np.isfinite(coords).all(axis=1))[0])
-        raise RoadmapError(f"roadmap coords of vertex {bad} are not finite")
+    big = np.finfo(np.float32).max
+    if not np.all(np.isfinite(coords) & (np.abs(coords) <= big)):
+        bad = int(np.flatnonzero(~(np.isfinite(coords) & (np.abs(coords) <= big)).all(axis=1))[0])
+        raise RoadmapError(f"roadmap coords of vertex {bad} are {coords[bad].tolist()}: not "
+                           f"finite float32 numbers (|x| <= {big:.4g})")
     arr = _edge_array(edges)
     out = (arr < 0) | (arr >= V)
     loop = arr[:, 0] == arr[:, 1]

@@ -74,6 +74,15 @@ def folder(tmp_path_factory):
         (tmp / "user" / "report.md").write_text("# my own report\n")
         (tmp / "user2" / "fig6_3.pdf").write_bytes(b"%PDF-1.4 mine\n")
         os.makedirs("figs/x")
+        for name, x in (("huge.json", 10**400), ("f32.json", 1e308)):  # beyond float32
+            (tmp / name).write_text(json.dumps(dict(inst, roadmap=dict(
+                inst["roadmap"], coords=[[x, 0]] + inst["roadmap"]["coords"][1:]))))
+        (tmp / "huge.toml").write_text(CONFIG.replace('"grid:4x4"', '"json:huge.json"'))
+        (tmp / "crowd.toml").write_text(CONFIG.replace("robots = [2]", "robots = [9]"))
+        os.mkdir("adir")
+        # cells outside the map: bad input (exit 2) in a scenario and in solution text alike
+        (tmp / "out.scen").write_text("version 1\n0\tm.map\t3\t1\t0\t0\t3\t0\t3\n")
+        (tmp / "out.txt").write_text("0:(0,0),(0,1)\n1:(1,0),(0,1)\n2:(1,0),(9,0)\n")
         (tmp / "figs" / "x" / "fig6_3.png").write_bytes(b"\x89PNG mine\n")
         yield tmp
     finally:
@@ -127,6 +136,21 @@ HOSTILE = [
     ["instance", "--roadmap", "json:/dev/zero", "--robots", "1", "-o", "z.json"],
     ["instance", "--roadmap", "grid:4x4", "--scen", "/dev/zero", "--robots", "1", "-o", "z.json"],
     ["study", "/dev/zero", "--db", "new.sqlite"],
+    # coordinates beyond float32 (jaxmrta.roadmap.from_edges)
+    ["solve", "huge.json", "--method", "mdta"],
+    ["solve", "f32.json", "--method", "mdta"],
+    ["instance", "--roadmap", "json:huge.json", "--robots", "1", "-o", "z.json"],
+    ["study", "huge.toml", "--db", "new.sqlite", "--executor", "inline"],
+    # a study refused late leaves no store (cli.study); a store is a file, --out a folder
+    ["study", "crowd.toml", "--db", "new.sqlite", "--executor", "inline"],
+    ["study", "crowd.toml", "--out", "newdir", "--executor", "inline"],
+    ["study", "x.toml", "--db", "new.sqlite", "--out", "new.sqlite", "--executor", "inline"],
+    ["study", "x.toml", "--db", "adir", "--executor", "inline"],
+    ["study", "x.toml", "--db", "new.sqlite", "--workers", "100000"],
+    ["report", "s.sqlite", "--figures", "s.sqlite"],
+    # the one rule for cells outside the map
+    ["instance", "--roadmap", "movingai:m.map", "--scen", "out.scen", "--robots", "1", "-o", "z.json"],
+    ["check", "inst.json", "out.txt"],
 ]
 
 
@@ -139,6 +163,7 @@ def test_hostile_commands_change_no_file(folder, argv, capsys):
     assert code == 2, (argv, err)
     assert err.startswith("jaxmrta: error: ") and err.count("\n") == 1, err
     assert _hashes(folder) == before, argv
+    assert not os.path.exists(folder / "newdir") and not os.path.exists(folder / "new.sqlite")
 
 
 def test_the_store_still_reports_and_the_old_store_resumes(folder, tmp_path, capsys):
@@ -153,3 +178,31 @@ def test_the_store_still_reports_and_the_old_store_resumes(folder, tmp_path, cap
     with Store(old) as store:  # a store from before the marker is ours: it gets the marker
         assert store.conn.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
         assert store.count() > 0
+
+
+@pytest.mark.parametrize("argv", [
+    ["solve", "inst.json", "--method", "mdta"],
+    ["check", "inst.json", "vanish.json"],  # a valid plan: never "invalid" for a full disk
+    ["report", "s.sqlite"],
+    ["instance", "--roadmap", "grid:4x4", "--robots", "2"],
+], ids=lambda a: a[0])
+def test_a_full_stdout_is_one_line_and_exit_2(folder, argv, capsys, monkeypatch):
+    full = open("/dev/full", "w")  # noqa: SIM115
+    monkeypatch.setattr("sys.stdout", full)
+    try:
+        code = main(argv)
+    finally:
+        monkeypatch.undo()
+        try:
+            full.close()
+        except OSError:
+            pass
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err == "jaxmrta: error: cannot write to standard output: No space left on device\n"
+
+
+def test_report_refuses_figures_into_a_file_before_printing(folder, capsys):
+    assert main(["report", "s.sqlite", "--figures", "s.sqlite"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "--figures 's.sqlite' is a file" in err

@@ -53,6 +53,10 @@ def test_movingai_map(tmp_path):
         ([(0, 5)], None, "out of range"),
         ([(0, 1)], [[0, 0], [float("nan"), 1], [2, 2]], "not finite"),
         ([(0, 1)], [[0, 0]], "shape"),
+        # coordinates beyond float32: refused, never turned into infinities
+        ([(0, 1)], [[0, 0], [1e308, 1], [2, 2]], r"vertex 1 are \[1e\+308, 1.0\]: not finite float32"),
+        ([(0, 1)], [[0, 0], [1, -4e38], [2, 2]], "not finite float32"),
+        ([(0, 1)], [[0, 0], [10**400, 1], [2, 2]], "an integer beyond float64"),
     ],
 )
 def test_bad_roadmaps_raise_clear_errors(edges, coords, message):
@@ -145,3 +149,27 @@ def test_components_and_largest_component_match_networkx(seed):
         assert len({int(labels[v]) for v in c}) == 1
     best = max(comps, key=lambda c: (len(c), -min(c)))
     assert largest_component(R).tolist() == sorted(best)
+
+
+@pytest.mark.parametrize("text, message", [
+    # the header must agree with the rows: never read truncated
+    ("type octile\nheight 2\nwidth 4\nmap\n....\n....\n....\n....\n", "has 4 rows, its header says height 2"),
+    ("type octile\nheight 4\nwidth 2\nmap\n....\n....\n....\n....\n", "row 0 has 4 cells, its header says width 2"),
+    ("type octile\nheight 2\nwidth 4\nmap\n....\n...\n", "row 1 has 3 cells"),
+    ("type octile\nheight 3\nwidth 4\nmap\n....\n....\n", "has 2 rows, its header says height 3"),
+    ("type hexagon\nheight 2\nwidth 2\nmap\n..\n..\n", "of type 'hexagon': only 'type octile'"),
+    ("type octile\nheight -2\nwidth 2\nmap\n..\n..\n", "height -2 and width 2 must be positive"),
+    ("type octile\nheight 2\nwidth 0\nmap\n\n\n", "must be positive"),
+    ("type octile\nheight 99999999999999999999\nwidth 2\nmap\n..\n", "valid height/width"),
+])
+def test_a_map_whose_header_disagrees_with_its_rows_is_refused(tmp_path, text, message):
+    path = tmp_path / "m.map"
+    path.write_text(text)
+    with pytest.raises(RoadmapError, match=message):
+        gridmap.read_movingai(path)
+
+
+def test_a_map_may_end_in_empty_lines_and_crlf(tmp_path):
+    path = tmp_path / "m.map"
+    path.write_bytes(b"type octile\r\nheight 2\r\nwidth 3\r\nmap\r\n...\r\n.@.\r\n\r\n\n")
+    assert gridmap.read_movingai(path).roadmap.n_vertices == 5

@@ -103,3 +103,27 @@ def test_every_figure_layout_draws_solve_plus_evaluation_time(layout, tmp_path):
     assert os.path.getsize(paths[0]) > 1000
     with pytest.raises(figures.ConfigError, match="unknown figure time"):
         figures.draw(rows, layout, tmp_path, time="bogus")
+
+
+def test_workers_are_capped_and_never_more_than_the_runs(tmp_path, capsys, monkeypatch):
+    from jaxmrta.study import executors, runner
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 16)
+    started = []
+
+    def recording(name, workers, scheduler=None, warm=None):
+        started.append((name, workers))
+        return executors.make_executor("inline", 1, None, warm)
+
+    monkeypatch.setattr(runner, "make_executor", recording)
+    config = tmp_path / "c.toml"
+    config.write_text('name = "c"\ntrials = 3\nroadmaps = ["grid:5x5"]\nrobots = [3]\n'
+                      'methods = ["mdta", "mdta+gm", "mcta+gm"]\n'
+                      'solver = "test_study_fake:fake_solve"\n')
+    db = tmp_path / "c.sqlite"
+    argv = ["study", str(config), "--db", str(db), "--no-progress", "--no-figures"]
+    assert main(argv + ["--workers", "65"]) == 2  # 4 per CPU: 64
+    assert "workers (at most 4 per CPU, 16 CPUs here)" in capsys.readouterr().err
+    assert not db.exists() and started == []
+    assert main(argv + ["--workers", "50"]) == 0  # 9 runs: 9 workers, not 50
+    assert started == [("local", 9)]

@@ -147,3 +147,28 @@ def test_new_rows_record_the_trials_share_of_the_batch_evaluation(tmp_path):
     assert by_trial[0] == by_trial[1] and by_trial[2] == by_trial[3]
     text = report(str(tmp_path / "e.sqlite"))
     assert "time + evaluation [s]" in text and "median time + evaluation MDTA" not in text
+
+
+@pytest.mark.parametrize("writes_fail", ["claims", "rows"])
+def test_a_store_refused_for_writing_leaves_no_wal_or_shm(tmp_path, writes_fail):
+    """A store that cannot be written (here: a trigger aborts the open's test write, as a
+    read-only file does) is refused in one line and leaves no -wal or -shm beside it."""
+    import sqlite3
+
+    from jaxmrta.errors import JaxmrtaError
+
+    db = tmp_path / "s.sqlite"
+    Store(db).close()
+    conn = sqlite3.connect(db)
+    table = "claims" if writes_fail == "claims" else "rows"
+    conn.execute(f"CREATE TRIGGER no_writes BEFORE INSERT ON {table} "
+                 "BEGIN SELECT RAISE(ABORT, 'attempt to write a readonly database'); END")
+    conn.commit()
+    conn.close()
+    before = sorted(os.listdir(tmp_path))
+    if writes_fail == "claims":
+        with pytest.raises(JaxmrtaError, match="cannot write the study database"):
+            Store(db)
+    else:  # the open's test write passes: the store opens, and closes cleanly
+        Store(db).close()
+    assert sorted(os.listdir(tmp_path)) == before == ["s.sqlite"]

@@ -10,6 +10,7 @@ argument errors answer without loading JAX.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
@@ -30,8 +31,19 @@ class _Parser(argparse.ArgumentParser):
         raise JaxmrtaError(f"{command}: {message}" if command else message)
 
 
+#: What ``jaxmrta --help`` says above the commands, and below them.
+DESCRIPTION = ("jaxmrta: collision-free task assignment and trajectory planning for "
+               "multi-robot systems on a roadmap.")
+EPILOG = ("exit codes: 0 ok, 1 'check' found an invalid or colliding plan, 2 bad input (one "
+          "line on stderr), 3 no collision-free plan. 'jaxmrta COMMAND --help' describes a "
+          "command.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="jaxmrta", description=__doc__.splitlines()[0])
+    from .. import __version__
+
+    parser = _Parser(prog="jaxmrta", description=DESCRIPTION, epilog=EPILOG)
+    parser.add_argument("--version", action="version", version=f"jaxmrta {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
@@ -56,7 +68,9 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     try:
         args = build_parser().parse_args(argv)
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()  # a full disk fails here, with the command's own message below
+        return code
     except TimeLimitError as err:  # not bad input: no plan within the limit
         print(f"jaxmrta: {err}", file=sys.stderr)
         return EXIT_NO_PLAN
@@ -69,6 +83,18 @@ def _main(argv) -> int:
     except BrokenPipeError:
         _silence_stdout()
         return EXIT_OK
+    except OSError as err:
+        if err.filename is not None or err.errno not in _WRITE_ERRORS:
+            raise
+        # a write without a file name: standard output (every file is written by name)
+        print(f"jaxmrta: error: cannot write to standard output: {err.strerror}", file=sys.stderr)
+        _silence_stdout()
+        return EXIT_BAD_INPUT
+
+
+#: The errors of a write that cannot be done (a full disk, ``> /dev/full``, a quota, an I/O
+#: error): the commands report them as one line, exit 2.
+_WRITE_ERRORS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO})
 
 
 def _silence_stdout() -> None:

@@ -62,7 +62,9 @@ def register(sub) -> None:
                    help="one of %(choices)s")
     add_semantics(p)
     p.add_argument("--time-limit", type=positive_float, metavar="S",
-                   help="seconds for MCTA and graph modification")
+                   help="seconds for the whole solve from its start: the kernels' "
+                        "evaluation, MCTA (HiGHS) and graph modification included "
+                        "(mcta+gm gives MCTA half of it)")
     p.add_argument("--formulation", metavar="F",
                    help="MCTA formulation: lazy (default), lazy-cliques, adjacency, incidence, "
                         "product, conflict-free")

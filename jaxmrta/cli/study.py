@@ -6,6 +6,7 @@ import os
 import sys
 
 from ..errors import JaxmrtaError
+from ..limits import MAX_WORKERS_PER_CPU
 from .common import add_force, check_not_input, check_writable, store_files, write_text
 from .common import positive_int as _positive_int
 
@@ -26,7 +27,8 @@ DEMO = {
 def _add_run_options(p, default_trials: str = "the config's") -> None:
     p.add_argument("--trials", type=_positive_int, help=f"trials per group (default: {default_trials})")
     p.add_argument("--workers", type=_positive_int,
-                   help="worker processes (default: the number of CPUs)")
+                   help=f"worker processes (default: the number of CPUs; at most {MAX_WORKERS_PER_CPU} per CPU, "
+                        "and no more than the runs missing)")
     p.add_argument("--executor", choices=("auto", "local", "dask", "inline"), default="auto",
                    help="auto (default: inline when at most 24 runs are missing and --workers "
                         "is not given, else local), "
@@ -77,6 +79,12 @@ def _check_outputs_apart(config, args, out: str, db: str) -> None:
     anything is written: the report and figures must never be written over the store."""
     from ..study.figures import figure_paths
 
+    if os.path.isdir(db):
+        raise JaxmrtaError(f"--db {db!r} is a directory, not a study database file")
+    db_abs = os.path.realpath(db)
+    if os.path.commonpath([os.path.realpath(out), db_abs]) == db_abs:
+        raise JaxmrtaError(f"--out {out!r} is the --db {db!r} or inside it: the report and "
+                           "figures go into a folder, the store is a file")
     store = store_files(db)
     config_file = {"study config": getattr(args, "config", None) or ()}
     check_not_input(db, "--db", config_file)
@@ -88,6 +96,28 @@ def _check_outputs_apart(config, args, out: str, db: str) -> None:
     for what, path in outputs:
         check_not_input(path, what, {"study database (--db)": store, **config_file})
         claim(path, f"{what} beside the store", force=args.force)
+
+
+def _remove_unused(created: list[str], db: str) -> None:
+    """Remove what this run created (``created``: the store, the output folder) when the
+    study failed before storing a row: the store without rows and the files SQLite keeps
+    beside it, then the folder if it is empty."""
+    from ..study.store import Store
+
+    if db in created:
+        try:
+            with Store(db, readonly=True) as store:
+                empty = store.count() == 0
+        except JaxmrtaError:
+            empty = True  # not even the tables
+        for path in store_files(db) if empty else ():
+            try:
+                os.remove(path)
+            except OSError:
+                pass
+    for folder in created:
+        if folder != db and os.path.isdir(folder) and not os.listdir(folder):
+            os.rmdir(folder)
 
 
 def run_and_show(config, args) -> int:
@@ -113,6 +143,10 @@ def run_and_show(config, args) -> int:
 
 
 def _run_and_show(config, args) -> int:
+    from ..limits import check_workers
+
+    if args.workers is not None:
+        check_workers(args.workers)
     if args.trials:
         config = config.with_trials(args.trials, "--trials")
     if args.scheduler and args.executor != "dask":
@@ -124,10 +158,15 @@ def _run_and_show(config, args) -> int:
     from ..study import check_outputs, figures, report, run_study
     from ..study.store import Store
 
+    created = [p for p in (out, db) if not os.path.lexists(p)]
     check_outputs(out, db)
-    result = run_study(config, db, workers=args.workers, executor=args.executor,
-                       scheduler=args.scheduler, progress=not args.no_progress,
-                       retry_errors=args.retry_errors)
+    try:
+        result = run_study(config, db, workers=args.workers, executor=args.executor,
+                           scheduler=args.scheduler, progress=not args.no_progress,
+                           retry_errors=args.retry_errors)
+    except JaxmrtaError:  # bad input found late (80 robots on 100 vertices): leave nothing
+        _remove_unused(created, db)
+        raise
     with Store(db) as store:
         rows = store.rows(config.name, config_hashes=result.config_hashes)
     skipped = (f", {result.trials_skipped} left to another study on this store"
@@ -197,6 +236,9 @@ def _report_outputs(args) -> dict:
 
 def cmd_report(args) -> int:
     protected = _report_outputs(args)
+    if args.figures and os.path.lexists(args.figures) and not os.path.isdir(args.figures):
+        raise JaxmrtaError(f"--figures {args.figures!r} is a file: it names the folder the "
+                           "figures go into")
     from ..study.figures import figure_paths
     from ..study.report import report
     from ..study.store import Store
@@ -229,5 +271,7 @@ def cmd_report(args) -> int:
     except BrokenPipeError:
         raise
     except OSError as err:
+        if err.filename is None:
+            raise  # standard output: the command line's own message
         raise JaxmrtaError(f"cannot write {err.filename!r}: {err.strerror}") from None
     return 0

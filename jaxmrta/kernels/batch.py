@@ -85,9 +85,9 @@ def sample_deployments(key, roadmap: Roadmap, n_robots: int, batch: int, *,
         from ..errors import InstanceError
 
         raise InstanceError(
-            f"cannot place {n_robots} robots and {n_robots} goals"
-            f"{' on distinct vertices' if disjoint else ''}: the roadmap's largest connected "
-            f"component has {len(candidates)} vertices"
+            f"cannot place {n_robots} starts and {n_robots} goals"
+            f"{' on distinct vertices: they need' if disjoint else ': they need'} {need} "
+            f"vertices, the roadmap's largest connected component has {len(candidates)}"
         )
     if isinstance(key, int):
         from ..limits import check_seed

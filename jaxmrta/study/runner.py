@@ -35,6 +35,7 @@ import time
 import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
+from ..limits import check_workers
 from .config import StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor
@@ -208,7 +209,9 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
     Args:
       config: the study.
       db: the database path (created if needed).
-      workers: worker processes (default: the machine's CPU count).
+      workers: worker processes (default: the machine's CPU count; at most
+        :data:`~jaxmrta.limits.MAX_WORKERS_PER_CPU` per CPU), and never more than the runs
+        missing.
       executor: ``"auto"`` (the default, :func:`choose_executor`: inline for a study of at
         most :data:`AUTO_INLINE_RUNS` missing runs when ``workers`` is not given, else
         local), ``"local"`` (a process pool), ``"dask"``, or ``"inline"`` (the main process).
@@ -219,6 +222,8 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
       trial_fn: the per-trial function (picklable; :func:`run_trial` by default).
     """
     t_start = time.perf_counter()
+    if workers is not None:
+        check_workers(workers, ConfigError)
     asked, workers = workers, workers or os.cpu_count() or 1
     if executor not in ("auto", "local", "dask", "inline"):
         raise ConfigError(f"unknown executor {executor!r}: use 'auto', 'local', 'dask' or 'inline'")
@@ -239,7 +244,7 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
         # fast; pool workers start now and import while the deployments are drawn.
         if missing or kind == "dask":
             warm = (warm_up, (config.solver, tuple(r for g in groups for r in g.runs)))
-            pool = make_executor(kind, workers, scheduler, warm)
+            pool = make_executor(kind, max(1, min(workers, missing)), scheduler, warm)
         planned = plan_study(config, store)
         checkpoint()
         hashes = [r.config_hash for g, *_ in planned for r in g.runs]

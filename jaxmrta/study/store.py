@@ -193,6 +193,8 @@ class Store:
         if readonly:
             self.conn = self._open_readonly()
             return
+        beside = [self.path + suffix for suffix in ("-wal", "-shm", "-journal")]
+        there = {p for p in beside if os.path.lexists(p)}
         try:
             folder = os.path.dirname(os.path.abspath(self.path))
             os.makedirs(folder, exist_ok=True)
@@ -231,7 +233,24 @@ class Store:
             finally:
                 self.conn.execute("ROLLBACK")
         except (sqlite3.Error, OSError) as err:
+            self._abandon([p for p in beside if p not in there])
             raise _fail(self.path, err, "write") from None
+
+    def _abandon(self, made: list[str]) -> None:
+        """After a failed open for writing: close the connection and remove the files SQLite
+        made beside the store for it (``made``; an empty ``-wal`` only: nothing is lost)."""
+        conn = getattr(self, "conn", None)
+        if conn is not None:
+            try:
+                conn.close()
+            except sqlite3.Error:
+                pass
+        for p in made:
+            try:
+                if not p.endswith("-wal") or os.path.getsize(p) == 0:
+                    os.remove(p)
+            except OSError:
+                pass
 
     def _open_readonly(self) -> sqlite3.Connection:
         if not os.path.isfile(self.path):
