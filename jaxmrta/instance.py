@@ -72,8 +72,12 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
     Raises:
       InstanceError: naming the offending robot, goal or vertex, for a vertex id out of range,
         duplicate starts, duplicate goals, unequal numbers of robots and goals, no robot, or no
-        assignment whose distances are all finite (robots and goals in different components).
+        assignment whose distances are all finite (robots and goals in different components),
+        or a ``roadmap`` that is no :class:`~jaxmrta.roadmap.Roadmap`.
     """
+    if not isinstance(roadmap, Roadmap):
+        raise InstanceError(f"make_instance takes a Roadmap (jaxmrta.grid, from_networkx, ...), "
+                            f"got {type(roadmap).__name__}")
     V = roadmap.n_vertices
     starts = _vertex_ids(starts, "robot", V)
     goals = _vertex_ids(goals, "goal", V)

@@ -122,6 +122,17 @@ class Plan:
         return self.total_distance - self.lower_bound
 
     @property
+    def makespan(self) -> int:
+        """``max_i (len(xi_i) - 1)``: the last arrival time (the plan JSON's ``makespan``)."""
+        return max((len(p) - 1 for p in self.paths), default=0)
+
+    @property
+    def sum_of_costs(self) -> int:
+        """``sum_i (len(xi_i) - 1)``: the arrival times, waits included (the plan JSON's
+        ``sum_of_costs``)."""
+        return sum(len(p) - 1 for p in self.paths)
+
+    @property
     def n_robots(self) -> int:
         return len(self.assignment)
 

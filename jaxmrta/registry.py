@@ -138,13 +138,28 @@ def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = 
                     needs: str | Callable[[dict], str] = "conflicts",
                     kind: str = "centralized", waits: bool = False, label: str | None = None,
                     colour: str | None = None, initial: str = "",
-                    planning: str = "none") -> Method:
-    """Add (or replace) a method of the registry and return its :class:`Method`.
+                    planning: str = "none", replace: bool = False) -> Method:
+    """Add a method to the registry (or, with ``replace=True``, replace one) and return its
+    :class:`Method`.
 
-    ``needs`` is one of :data:`NEEDS` or a function of the options dict that returns one;
-    ``kind`` one of :data:`KINDS`; ``planning`` one of :data:`PLANNING`; ``waits`` adds
+    ``name`` is a non-empty string, ``fn`` a callable ``(instance, evaluation, options) ->
+    Plan``; ``needs`` is one of :data:`NEEDS` or a function of the options dict that returns
+    one; ``kind`` one of :data:`KINDS`; ``planning`` one of :data:`PLANNING`; ``waits`` adds
     ``allow_wait`` to the accepted options; ``initial`` defaults to ``name``.
+
+    Raises:
+      SolverError: one line: an empty or non-string name, a name already registered without
+        ``replace=True``, an ``fn`` that is not callable, an unknown need, kind or planning.
     """
+    if not isinstance(name, str) or not name.strip() or name != name.strip():
+        raise SolverError(f"a method name must be a non-empty string without surrounding "
+                          f"spaces, got {name!r:.40}")
+    if not callable(fn):
+        raise SolverError(f"method {name!r}: fn must be callable (instance, evaluation, "
+                          f"options) -> Plan, got {type(fn).__name__}")
+    if name in METHODS and not replace:
+        raise SolverError(f"method {name!r} is already registered: pass replace=True to "
+                          "replace it")
     if isinstance(needs, str) and needs not in NEEDS:
         raise SolverError(f"unknown need {needs!r}: use one of {', '.join(NEEDS)}")
     if kind not in KINDS:
@@ -326,6 +341,9 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
       SemanticsError: unknown semantics.
     """
+    if not isinstance(instance, Instance):
+        raise SolverError(f"solve takes an Instance (jaxmrta.make_instance, load_instance), "
+                          f"got {type(instance).__name__}")
     entry = _check_call(method, semantics, time_limit, formulation, options)
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
@@ -363,6 +381,9 @@ def _check_call(method: str, semantics: str, time_limit, formulation, options) -
     if options.get("allow_wait") and not entry.waits:
         takers = ", ".join(m for m, e in METHODS.items() if e.waits and not e.decentralized)
         raise SolverError(f"allow_wait is not implemented for {method!r} (use {takers})")
+    for flag in ("allow_wait", "unsafe_rcom"):
+        if flag in options and not isinstance(options[flag], bool | np.bool_):
+            raise SolverError(f"{flag} must be True or False, got {options[flag]!r:.40}")
     if "objective" in options or "slack" in options:
         check_objective(options.get("objective", "sum"), options.get("slack"))
     unknown = [k for k in unknown if not ((k == "allow_wait" and not options[k])

@@ -356,7 +356,23 @@ def mdta_batch(D: jax.Array, A: jax.Array):
     Returns:
       ``(phi, total, collisions)``: ``int32[B, N]`` goal of each robot, ``int32[B]`` total
       distance ``f(phi)`` (eq. 4.4), ``int32[B]`` colliding robot pairs ``h_A(phi)`` (4.20).
+
+    Raises:
+      SolverError: one line, when ``D`` or ``A`` has another shape.
     """
+    from ..errors import SolverError
+
+    shape = getattr(D, "shape", None)
+    if shape is None or len(shape) != 3 or shape[1] != shape[2]:
+        raise SolverError(f"mdta_batch: D must be int32[B, N, N], got "
+                          f"{'shape ' + str(list(shape)) if shape is not None else type(D).__name__}")
+    B, N = shape[0], shape[1]
+    W = -(-N * N // 32)
+    a_shape = getattr(A, "shape", None)
+    if a_shape is None or tuple(a_shape) not in ((B, N, N, W), (B, N, N, N, N)):
+        raise SolverError(f"mdta_batch: A must be the batch's conflict graphs, uint32[{B}, {N}, "
+                          f"{N}, {W}] (packed) or bool[{B}, {N}, {N}, {N}, {N}], got "
+                          f"{'shape ' + str(list(a_shape)) if a_shape is not None else type(A).__name__}")
 
     def one(D, A):
         rows, cols = optax.assignment.hungarian_algorithm(D.astype(jnp.float32))
