@@ -15,7 +15,7 @@ oversized request without loading NumPy's or JAX's allocators.
                             text, MovingAI map or scenario
 :data:`MAX_CONFIG_BYTES`    bytes of one study TOML file
 :data:`MAX_WORKERS_PER_CPU` ``--workers`` per CPU of the machine
-:data:`MAX_ANIMATED_FRAMES` robots x time steps of one ``plot --animate``
+:data:`MAX_ANIMATED_POSITIONS`  robots x time steps of one ``plot --animate``
 ==========================  ===================================================================
 """
 
@@ -59,9 +59,11 @@ MAX_CONFIG_BYTES: int = 1 << 20
 #: this only queue for the CPUs, each with its own copy of JAX.
 MAX_WORKERS_PER_CPU: int = 4
 
-#: Robot positions drawn by ``plot --animate`` (robots x frames): 200,000, about a minute
-#: of drawing; a larger plan is refused with this limit, a smaller one shows progress.
-MAX_ANIMATED_FRAMES: int = 200_000
+#: Robot positions drawn by ``plot --animate`` (robots x frames), above which the animation
+#: is refused with this limit (a still figure has none); below it ``plot --animate`` shows
+#: its progress on a terminal.  A frame costs about 36 us per robot (2,000 robots on
+#: den520d: 268 frames in 19.5 s of CPU), so the limit is about 40 s of drawing.
+MAX_ANIMATED_POSITIONS: int = 1_000_000
 
 #: Elements of one kernel table: indices are ``int32``.
 _INT32_ELEMENTS: int = (1 << 31) - 1

@@ -143,3 +143,74 @@ def test_no_command_writes_over_its_input(tmp_path_factory, data, which):
     code = run(argv)
     assert code == 2 or which == "plot"
     assert {p: p.read_bytes() for p in files} == files
+
+
+# Shapes close to the MAPF tools' files, so that their readers go deep.
+cell = st.tuples(st.integers(-2, 4), st.integers(-2, 4)).map(lambda c: "({},{})".format(*c))
+solution_text = st.lists(
+    st.one_of(
+        st.tuples(st.integers(-1, 6), st.lists(cell, max_size=3)).map(
+            lambda t: f"{t[0]}:" + ",".join(t[1]) + ","),
+        st.sampled_from(["agents=2", "soc=6", "soc=x", "makespan=3", "makespan=-1",
+                         "solution=", "", "garbage"]),
+    ), max_size=8).map(lambda lines: "\n".join(lines).encode())
+map_text = st.tuples(
+    st.sampled_from(["octile", "hexagon", "", "octile extra"]),
+    st.sampled_from(["1", "2", "3", "-2", "0", "x", "99999999999999999999"]),
+    st.sampled_from(["1", "2", "3", "-1", "0", ""]),
+    st.lists(st.text(".@TGSW\r", max_size=4), max_size=4),
+).map(lambda m: (f"type {m[0]}\nheight {m[1]}\nwidth {m[2]}\nmap\n" + "\n".join(m[3])).encode())
+scenario_text = st.lists(
+    st.lists(st.sampled_from(["0", "x.map", "3", "2", "-1", "9", "1.5", "x", ""]),
+             min_size=8, max_size=10).map("\t".join),
+    max_size=3).map(lambda lines: ("version 1\n" + "\n".join(lines)).encode())
+
+
+def grid_map(tmp_path):
+    path = tmp_path / "good.map"
+    path.write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.@.\n")
+    return path
+
+
+@fuzz
+@given(data=st.one_of(contents, solution_text, map_text, scenario_text),
+       which=st.sampled_from(["solution text", "map", "scenario"]))
+def test_solution_text_maps_and_scenarios_never_crash(tmp_path_factory, data, which):
+    tmp = tmp_path_factory.mktemp("t")
+    bad = tmp / "bad"
+    bad.write_bytes(data)
+    good = valid_instance(tmp)
+    if which == "solution text":
+        run(["check", good, bad])
+        run(["export", good, bad, "--format", "json", "-o", tmp / "x.json"])
+    elif which == "map":
+        run(["instance", "--roadmap", f"movingai:{bad}", "--robots", "1", "-o", tmp / "x.json"])
+    else:
+        run(["instance", "--roadmap", f"movingai:{grid_map(tmp)}", "--scen", bad, "--robots", "1",
+             "-o", tmp / "x.json"])
+
+
+@fuzz
+@given(claims=st.dictionaries(
+    st.sampled_from(["makespan", "sum_of_costs", "makespan_lower_bound", "loss", "status",
+                     "collisions", "assignment", "semantics"]),
+    json_values | st.sampled_from(["ok", "collisions", "stay", 3, 6])
+    | st.lists(st.lists(st.integers(-1, 3), max_size=3), max_size=3)))
+def test_partial_plans_with_any_stated_figure_never_crash_nor_vouch_for_a_false_one(
+        tmp_path_factory, claims):
+    """A partial plan on the README's cells.json: whatever it states, check ends in 0, 1 or
+    2, and says "ok" only when every stated figure is the true one."""
+    tmp = tmp_path_factory.mktemp("p")
+    inst = tmp / "cells.json"
+    run(["instance", "--roadmap", "grid:4x4", "--starts", "0,0;3,0", "--goals", "3,3;0,3",
+         "-o", inst])
+    plan = tmp / "p.json"
+    plan.write_text(json.dumps({"paths": [[0, 4, 8, 12], [3, 7, 11, 15]], **claims}))
+    code = run(["check", inst, plan])
+    truth = {"makespan": 3, "sum_of_costs": 6, "makespan_lower_bound": 3, "loss": 0}
+    if code == 0:
+        for key, value in claims.items():
+            if key in truth:
+                assert value == truth[key] and type(value) is int, (key, value)
+            elif key == "status":
+                assert value in ("ok", "time_limit"), value

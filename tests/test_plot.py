@@ -5,6 +5,8 @@ import pathlib
 import subprocess
 import sys
 
+import numpy as np
+
 from jaxmrta import make_instance
 from jaxmrta.plot import animate_plan, collisions_at, plot_plan, positions, rcom_links, save_plot
 from jaxmrta.registry import solve
@@ -79,3 +81,46 @@ def test_grid_maps_are_drawn_with_row_0_at_the_top(tmp_path):
         draw_roadmap(ax, roadmap)
         assert ax.yaxis_inverted() == top_down
         plt.close(fig)
+
+
+def test_an_animation_draws_one_frame_per_step_with_the_collisions_in_red(tmp_path):
+    from PIL import Image
+
+    inst, ev = b1()
+    plan = solve(inst, "mdta", evaluation=ev)
+    steps = max(len(p) for p in plan.paths)
+    animate_plan(inst, plan, tmp_path / "a.gif", progress=True)
+    with Image.open(tmp_path / "a.gif") as gif:
+        assert gif.n_frames == steps
+        reds = []
+        for t in range(steps):
+            gif.seek(t)
+            rgb = np.asarray(gif.convert("RGB")).astype(int)
+            reds.append(int(((rgb[..., 0] > 200) & (rgb[..., 1] < 60) & (rgb[..., 2] < 60)).sum()))
+    hit = [bool(v or e) for v, e in (collisions_at(plan, t) for t in range(steps))]
+    assert any(hit)
+    assert all((r > 0) == h for r, h in zip(reds, hit, strict=True)), (reds, hit)
+
+
+def test_a_large_animation_is_refused_with_its_limit(tmp_path, monkeypatch):
+    import pytest
+
+    from jaxmrta import limits
+    from jaxmrta.errors import JaxmrtaError
+
+    inst, ev = b1()
+    plan = solve(inst, "mdta", evaluation=ev)
+    positions_drawn = plan.n_robots * max(len(p) for p in plan.paths)
+    monkeypatch.setattr(limits, "MAX_ANIMATED_POSITIONS", positions_drawn - 1)
+    with pytest.raises(JaxmrtaError, match="MAX_ANIMATED_POSITIONS"):
+        animate_plan(inst, plan, tmp_path / "a.gif")
+    assert not (tmp_path / "a.gif").exists()
+
+
+def test_markers_shrink_with_the_robots_and_the_roadmap():
+    from jaxmrta.plot import marks
+
+    small, big = marks(30, 100), marks(2000, 65_000)
+    assert small["start"] == 60 and small["path"] == 2
+    for key in ("start", "goal", "robot", "path", "vertex"):
+        assert big[key] < small[key] / 4, key

@@ -299,7 +299,7 @@ def cmd_plot(args) -> int:
     if args.animate:
         from ..plot import animate_plan
 
-        animate_plan(instance, plan, args.output, rcom=args.rcom)
+        animate_plan(instance, plan, args.output, rcom=args.rcom, progress=sys.stderr.isatty())
     else:
         from ..plot import save_plot
 
