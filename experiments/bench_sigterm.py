@@ -3,7 +3,10 @@ of its process (the README's promise: within POLL = 0.2 s while it waits on its 
 
 Runs ``jaxmrta study`` (the local pool, 2 workers, real methods on grid:10x10, N = 30) in a
 subprocess, waits until ``--rows`` rows are stored, sends SIGTERM, and times the line on
-stderr and the process's exit; repeated ``--runs`` times on one store (each run resumes).
+stderr and the process's exit; repeated ``--runs`` times on one store (each run resumes),
+alternating the command line as installed (``python -m jaxmrta``: it ends with ``os._exit``
+after the line) with the same command ended by the interpreter's own finalization
+(``sys.exit(_main())``: the baseline).
 
     python experiments/bench_sigterm.py [--runs 5] [--rows 3]
 """
@@ -70,20 +73,28 @@ def main() -> None:
         with open(config, "w") as f:
             f.write(CONFIG)
         db = os.path.join(tmp, "term.sqlite")
-        cmd = [sys.executable, "-m", "jaxmrta", "study", config, "--db", db, "--workers", "2",
-               "--executor", "local", "--no-progress", "--no-figures"]
+        study = ["study", config, "--db", db, "--workers", "2", "--executor", "local",
+                 "--no-progress", "--no-figures"]
+        commands = {
+            "finalize": [sys.executable, "-c",
+                         "import sys; from jaxmrta.cli import _main; sys.exit(_main(None))", *study],
+            "os._exit": [sys.executable, "-m", "jaxmrta", *study],
+        }
         print(f"load average {os.getloadavg()[0]:.1f}")
-        print("run  line [s]  exit [s]")
-        lines, exits = [], []
+        print("run  command   line [s]  exit [s]")
+        times = {k: ([], []) for k in commands}
         for n in range(args.runs):
-            line, done = one_run(cmd, db, args.rows)
-            lines.append(line)
-            exits.append(done)
-            print(f"{n:3d}  {line:8.3f}  {done:8.3f}")
-        lines.sort()
-        exits.sort()
-        print(f"median: line {lines[len(lines) // 2]:.3f} s, exit {exits[len(exits) // 2]:.3f} s; "
-              f"load average {os.getloadavg()[0]:.1f}")
+            for name, cmd in commands.items():
+                line, done = one_run(cmd, db, args.rows)
+                times[name][0].append(line)
+                times[name][1].append(done)
+                print(f"{n:3d}  {name:8s}  {line:8.3f}  {done:8.3f}")
+        for name, (lines, exits) in times.items():
+            lines.sort()
+            exits.sort()
+            print(f"{name:8s} median: line {lines[len(lines) // 2]:.3f} s, exit "
+                  f"{exits[len(exits) // 2]:.3f} s")
+        print(f"load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,9 @@ import sys
 from ..errors import JaxmrtaError, TimeLimitError
 from .common import EXIT_BAD_INPUT, EXIT_NO_PLAN, EXIT_OK
 
+#: The exit code after SIGINT or SIGTERM (128 + SIGINT, as shells report Ctrl-C).
+EXIT_INTERRUPTED = 130
+
 #: Modules that contribute subcommands, in help order.
 COMMAND_MODULES = ("jaxmrta.cli.core", "jaxmrta.cli.study", "jaxmrta.cli.plan", "jaxmrta.cli.export")
 
@@ -53,16 +56,32 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run the command line; as the program (``argv`` None), end at once after the command
     when a time limit left work running in the background (:mod:`jaxmrta.deadline`): its
-    output is written, and waiting for the work would overrun the limit."""
+    output is written, and waiting for the work would overrun the limit; and likewise after
+    an interrupt (exit 130): the study has stored its trials, closed its store and ended its
+    workers, and the interpreter's finalization (JAX's and XLA's teardown, 0.3-2 s on a
+    loaded machine) would keep the process alive well after its "interrupted" line."""
     code = _main(argv)
     if argv is None:
         from .. import deadline
 
-        if deadline.pending():
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
+        if deadline.pending() or code == EXIT_INTERRUPTED:
+            _end_now(code)
     return code
+
+
+def _end_now(code: int) -> None:
+    """End the process with ``code`` at once (``os._exit``), after what must not be skipped:
+    multiprocessing's own exit (the pool's semaphores are released, else its resource tracker
+    warns of them on stderr after the last line) and the flush of stdout and stderr."""
+    util = sys.modules.get("multiprocessing.util")
+    if util is not None:
+        util._exit_function()
+    try:
+        sys.stdout.flush()
+    except OSError:
+        pass
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _main(argv) -> int:
@@ -79,7 +98,7 @@ def _main(argv) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("jaxmrta: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         _silence_stdout()
         return EXIT_OK
