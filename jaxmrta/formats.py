@@ -65,9 +65,12 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
         config = []
         for x, y in _CELL.findall(m.group(2)):
             x, y = (parse_int(c, f"{where}: cell", PlanError) for c in (x, y))
-            v = int(grid.vertex[y, x]) if 0 <= x < grid.width and 0 <= y < grid.height else -1
+            inside = 0 <= x < grid.width and 0 <= y < grid.height
+            v = int(grid.vertex[y, x]) if inside else -1
             if v < 0:
-                raise PlanError(f"solution line {n}: cell ({x},{y}) is not a free cell of the roadmap")
+                where = "blocked" if inside else f"outside the {grid.width}x{grid.height} grid"
+                raise PlanError(f"solution line {n}: cell ({x},{y}) is {where}: not a free cell "
+                                "of the roadmap")
             config.append(v)
         if configs and len(config) != len(configs[0]):
             raise PlanError(f"solution line {n}: {len(config)} agents where line 1 has {len(configs[0])}")
@@ -75,6 +78,31 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
     if not configs or not configs[0]:
         raise PlanError("solution text has no 't:(x,y),...' line")
     return [list(p) for p in zip(*configs, strict=True)]
+
+
+#: Header keys of solution text (LaCAM's result files) that state a figure of the plan, and
+#: the figure (:data:`jaxmrta.check.FIGURES`) :func:`jaxmrta.check.check_plan` verifies them as.
+#: The other headers (``agents``, ``solver``, ``comp_time``, the tools' own bounds for a fixed
+#: assignment ``soc_lb`` and ``makespan_lb``, ...) state nothing about the plan checked here.
+TEXT_FIGURES = {"soc": "sum_of_costs", "makespan": "makespan"}
+
+
+def solution_figures(text: str) -> dict:
+    """The figures that solution text's headers state (:data:`TEXT_FIGURES`), by figure
+    name: an integer, or the header's text when it is none (which the check then names)."""
+    from .limits import parse_int
+
+    out = {}
+    for line in text.splitlines():
+        if _STEP.match(line) or not _HEADER.match(line):
+            continue
+        key, value = re.split(r"\s*[=:]\s*", line.strip(), maxsplit=1)
+        if key in TEXT_FIGURES:
+            try:
+                out[TEXT_FIGURES[key]] = parse_int(value, key, PlanError)
+            except PlanError:
+                out[TEXT_FIGURES[key]] = value.strip()[:40]
+    return out
 
 
 def write_solution(paths: Sequence[Sequence[int]], roadmap: Roadmap) -> str:

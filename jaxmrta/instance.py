@@ -72,8 +72,12 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
     Raises:
       InstanceError: naming the offending robot, goal or vertex, for a vertex id out of range,
         duplicate starts, duplicate goals, unequal numbers of robots and goals, no robot, or no
-        assignment whose distances are all finite (robots and goals in different components).
+        assignment whose distances are all finite (robots and goals in different components),
+        or a ``roadmap`` that is no :class:`~jaxmrta.roadmap.Roadmap`.
     """
+    if not isinstance(roadmap, Roadmap):
+        raise InstanceError(f"make_instance takes a Roadmap (jaxmrta.grid, from_networkx, ...), "
+                            f"got {type(roadmap).__name__}")
     V = roadmap.n_vertices
     starts = _vertex_ids(starts, "robot", V)
     goals = _vertex_ids(goals, "goal", V)
@@ -118,9 +122,12 @@ def instance_from_json(data) -> Instance:
 
 
 def load_instance(path: str | os.PathLike) -> Instance:
-    """Read and validate an instance JSON file."""
+    """Read and validate an instance JSON file (at most
+    :data:`jaxmrta.limits.MAX_INPUT_BYTES`); :class:`InstanceError` with one line otherwise."""
+    if not isinstance(path, str | os.PathLike):
+        raise InstanceError(f"load_instance takes a file path, got {type(path).__name__}")
     try:
-        return instance_from_json(read_json(path, InstanceError))
+        return instance_from_json(read_json(path, InstanceError, "instance JSON"))
     except JaxmrtaError as err:
         msg = str(err)
         prefix = f"{os.fspath(path)}: "

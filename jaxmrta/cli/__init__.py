@@ -10,12 +10,16 @@ argument errors answer without loading JAX.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
 
 from ..errors import JaxmrtaError, TimeLimitError
 from .common import EXIT_BAD_INPUT, EXIT_NO_PLAN, EXIT_OK
+
+#: The exit code after SIGINT or SIGTERM (128 + SIGINT, as shells report Ctrl-C).
+EXIT_INTERRUPTED = 130
 
 #: Modules that contribute subcommands, in help order.
 COMMAND_MODULES = ("jaxmrta.cli.core", "jaxmrta.cli.study", "jaxmrta.cli.plan", "jaxmrta.cli.export")
@@ -30,8 +34,19 @@ class _Parser(argparse.ArgumentParser):
         raise JaxmrtaError(f"{command}: {message}" if command else message)
 
 
+#: What ``jaxmrta --help`` says above the commands, and below them.
+DESCRIPTION = ("jaxmrta: collision-free task assignment and trajectory planning for "
+               "multi-robot systems on a roadmap.")
+EPILOG = ("exit codes: 0 ok, 1 'check' found an invalid or colliding plan, 2 bad input (one "
+          "line on stderr), 3 no collision-free plan. 'jaxmrta COMMAND --help' describes a "
+          "command.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="jaxmrta", description=__doc__.splitlines()[0])
+    from .. import __version__
+
+    parser = _Parser(prog="jaxmrta", description=DESCRIPTION, epilog=EPILOG)
+    parser.add_argument("--version", action="version", version=f"jaxmrta {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
@@ -41,22 +56,40 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run the command line; as the program (``argv`` None), end at once after the command
     when a time limit left work running in the background (:mod:`jaxmrta.deadline`): its
-    output is written, and waiting for the work would overrun the limit."""
+    output is written, and waiting for the work would overrun the limit; and likewise after
+    an interrupt (exit 130): the study has stored its trials, closed its store and ended its
+    workers, and the interpreter's finalization (JAX's and XLA's teardown, 0.3-2 s on a
+    loaded machine) would keep the process alive well after its "interrupted" line."""
     code = _main(argv)
     if argv is None:
         from .. import deadline
 
-        if deadline.pending():
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
+        if deadline.pending() or code == EXIT_INTERRUPTED:
+            _end_now(code)
     return code
+
+
+def _end_now(code: int) -> None:
+    """End the process with ``code`` at once (``os._exit``), after what must not be skipped:
+    multiprocessing's own exit (the pool's semaphores are released, else its resource tracker
+    warns of them on stderr after the last line) and the flush of stdout and stderr."""
+    util = sys.modules.get("multiprocessing.util")
+    if util is not None:
+        util._exit_function()
+    try:
+        sys.stdout.flush()
+    except OSError:
+        pass
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _main(argv) -> int:
     try:
         args = build_parser().parse_args(argv)
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()  # a full disk fails here, with the command's own message below
+        return code
     except TimeLimitError as err:  # not bad input: no plan within the limit
         print(f"jaxmrta: {err}", file=sys.stderr)
         return EXIT_NO_PLAN
@@ -65,10 +98,22 @@ def _main(argv) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("jaxmrta: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         _silence_stdout()
         return EXIT_OK
+    except OSError as err:
+        if err.filename is not None or err.errno not in _WRITE_ERRORS:
+            raise
+        # a write without a file name: standard output (every file is written by name)
+        print(f"jaxmrta: error: cannot write to standard output: {err.strerror}", file=sys.stderr)
+        _silence_stdout()
+        return EXIT_BAD_INPUT
+
+
+#: The errors of a write that cannot be done (a full disk, ``> /dev/full``, a quota, an I/O
+#: error): the commands report them as one line, exit 2.
+_WRITE_ERRORS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO})
 
 
 def _silence_stdout() -> None:
