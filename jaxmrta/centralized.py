@@ -77,13 +77,16 @@ def _trajectory_conflicts(source: TrajectorySource, semantics: str):
 
 
 def _mcta_given(source: TrajectorySource, options) -> dict:
-    """What MCTA reads: the lazy formulations' ``conflicts(phi)`` (from the conflict graph
-    when held, else from the chosen trajectories; ``"lazy-cliques"`` also every trajectory,
-    ``paths``), or ``A`` for the full-graph ones."""
-    formulation = options.get("formulation")
-    if formulation not in (None, "lazy", "lazy-cliques"):
-        return dict(A=np.asarray(source.A, dtype=bool))
-    given = {}
+    """What MCTA reads, with the ``formulation`` that runs
+    (:func:`jaxmrta.assign.mcta.default_formulation`): the lazy formulations'
+    ``conflicts(phi)`` (from the conflict graph when held, else from the chosen trajectories;
+    ``"lazy-cliques"`` also every trajectory, ``paths``), or ``A`` for the full-graph ones."""
+    from .assign.mcta import default_formulation
+
+    formulation = default_formulation(source.D, options.get("formulation"))
+    if formulation not in ("lazy", "lazy-cliques"):
+        return dict(A=np.asarray(source.A, dtype=bool), formulation=formulation)
+    given = {"formulation": formulation}
     if formulation == "lazy-cliques":
         given["paths"] = source.trajectory_table(range(np.asarray(source.D).shape[0]))
     if source.has_conflict_graph:
@@ -141,7 +144,6 @@ def _initial(method: str, source: TrajectorySource, options,
 
         plan_bounds = bounds(D, network)
         r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
-                       formulation=options.get("formulation"),
                        time_limit=options.get("time_limit"), **_mcta_given(source, options))
         phi, mcta = r.phi, r.outcome
         stats.update(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,

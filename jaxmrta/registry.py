@@ -179,7 +179,7 @@ _GM_OPTIONS = ("max_iterations",)
 
 
 def _mcta_needs(options: dict) -> str:
-    """The lazy formulations (``"lazy"`` the default, ``"lazy-cliques"``) build their conflict
+    """The lazy formulations (``"lazy-cliques"`` the default, ``"lazy"``) build their conflict
     rows from the trajectories they use; the full-graph formulations need ``A``."""
     lazy = (None, "lazy", "lazy-cliques")
     return "trajectories" if options.get("formulation") in lazy else "conflicts"
@@ -307,7 +307,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
         :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
         is computed (module docstring).
-      formulation: MCTA formulation (``"lazy"`` default, ``"lazy-cliques"``, ``"adjacency"``,
+      formulation: MCTA formulation (``"lazy-cliques"`` default, ``"lazy"``, ``"adjacency"``,
         ``"incidence"``, ``"product"``, ``"conflict-free"``), for the MCTA methods only.
       objective, slack (in ``options``): the assignment objective (module docstring).
       **options: method options, e.g. ``max_iterations=`` (graph modification), ``rcom=``

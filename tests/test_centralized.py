@@ -252,3 +252,20 @@ def test_mcta_gm_lazy_cliques_through_solve():
         assert (plan.stats["initial_collisions"], plan.stats["initial_total_distance"]) == \
             (default.stats["initial_collisions"], default.stats["initial_total_distance"])
         assert check_plan(inst, plan) == (True, "")
+    assert default.stats["formulation"] == "lazy-cliques"  # the default
+
+
+def test_mcta_gm_runs_lazy_above_the_clique_table_budget(monkeypatch):
+    """Above :data:`CLIQUE_TABLE_BUDGET` the default runs ``"lazy"`` and says so; the same
+    optimum."""
+    import jaxmrta.assign.mcta as mcta
+
+    rng = np.random.default_rng(19)
+    inst = make_instance(grid(6, 6), rng.permutation(36)[:12].tolist(),
+                         rng.permutation(36)[:12].tolist())
+    fast = solve(inst, "mcta+gm")
+    monkeypatch.setattr(mcta, "CLIQUE_TABLE_BUDGET", 0)
+    lazy = solve(inst, "mcta+gm")
+    assert (fast.stats["formulation"], lazy.stats["formulation"]) == ("lazy-cliques", "lazy")
+    assert (lazy.stats["initial_collisions"], lazy.stats["initial_total_distance"]) == \
+        (fast.stats["initial_collisions"], fast.stats["initial_total_distance"])

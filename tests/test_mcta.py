@@ -149,3 +149,22 @@ def test_lazy_cliques_needs_paths():
         solve_mcta(ev.D, ev.A, formulation="lazy-cliques")
     with pytest.raises(SolverError, match="paths"):
         solve_mcta(ev.D, ev.A, formulation="lazy-cliques", paths=ev.paths[0])
+
+
+def test_default_formulation_is_lazy_cliques_and_lazy_above_the_table_budget(monkeypatch):
+    """``None`` runs ``"lazy-cliques"`` given the trajectories (``"lazy"`` without them), and
+    ``"lazy-cliques"`` runs as ``"lazy"`` above the trajectory table's budget."""
+    import jaxmrta.assign.mcta as mcta
+
+    ev = reference_evaluation(star_instance())
+    assert mcta.DEFAULT_FORMULATION == "lazy-cliques"
+    assert solve_mcta(ev.D, ev.A, paths=ev.paths).formulation == "lazy-cliques"
+    assert solve_mcta(ev.D, ev.A).formulation == "lazy"
+    assert mcta.default_formulation(ev.D) == "lazy-cliques"
+    assert mcta.default_formulation(ev.D, "adjacency") == "adjacency"
+    N, T1 = ev.D.shape[0], int(ev.D.max()) + 1
+    monkeypatch.setattr(mcta, "CLIQUE_TABLE_BUDGET", 4 * N * N * T1)
+    assert mcta.default_formulation(ev.D) == "lazy-cliques"
+    monkeypatch.setattr(mcta, "CLIQUE_TABLE_BUDGET", 4 * N * N * T1 - 1)
+    assert mcta.default_formulation(ev.D) == mcta.default_formulation(ev.D, "lazy-cliques") \
+        == "lazy"

@@ -175,3 +175,22 @@ def test_full_program_configs_share_the_default_configs_deployments(name):
                                                                      full.groups()[0])]
     assert by_method[0]["mdta+gm"] == by_method[1]["mdta+gm"]  # same deployments, same runs
     assert by_method[0]["mcta+gm"] != by_method[1]["mcta+gm"]  # another MCTA program
+
+
+def test_mcta_rows_name_the_default_formulation_and_lazy_keeps_its_old_hash():
+    """The MCTA runs' config hash names the default formulation (``"lazy-cliques"``), so its
+    rows are not mixed with those written when ``"lazy"`` was the default; ``formulation =
+    "lazy"`` gives the hash those rows have (the hash of a run with no options), and the
+    trials receive the formulation."""
+    import dataclasses
+
+    cfg = load_config(os.path.join(EXPERIMENTS, "fig6_3.toml"))
+    lazy = dataclasses.replace(cfg, options={"mcta+gm": {"formulation": "lazy"}})
+    cliques = dataclasses.replace(cfg, options={"mcta+gm": {"formulation": "lazy-cliques"}})
+    runs = [{r.method: r for r in c.groups()[0].runs} for c in (cfg, lazy, cliques)]
+    assert runs[0]["mcta+gm"].options == (("formulation", "lazy-cliques"),)
+    assert runs[1]["mcta+gm"].options == (("formulation", "lazy"),)
+    assert runs[0]["mcta+gm"].config_hash == runs[2]["mcta+gm"].config_hash
+    assert runs[0]["mcta+gm"].config_hash != runs[1]["mcta+gm"].config_hash
+    assert runs[1]["mcta+gm"].config_hash == runs[1]["mdta+gm"].config_hash  # no options
+    assert runs[0]["mdta+gm"] == runs[1]["mdta+gm"]  # the other methods are unchanged

@@ -25,7 +25,7 @@ Formulations (``formulation=``):
     (B.6)-(B.10) of the thesis's reference [10]: minimum distance subject to
     ``I(S)^T phi <= 1``; outcome :attr:`MctaOutcome.INFEASIBLE` when every assignment
     collides (Figure B.1, the program is infeasible).
-``"lazy"`` (the default, :data:`DEFAULT_FORMULATION`)
+``"lazy"``
     Exact, same optimum as the others, and much faster (see ``experiments/BENCHMARKS.md``).
     Conflict constraints are generated lazily, from the conflict edges among the pairs that a
     solution uses (the *working set* ``S``):
@@ -51,7 +51,7 @@ Formulations (``formulation=``):
     Which optimum HiGHS returns where several assignments tie depends on the exact sequence
     of programs, bases and options above, and stored study rows (makespan, rounds) depend on
     it: a change to any of them is a change of results, not only of speed.
-``"lazy-cliques"``
+``"lazy-cliques"`` (the default, :data:`DEFAULT_FORMULATION`)
     ``"lazy"`` with stronger phase-1 rows, read from the trajectories ``paths`` the conflict
     graph was built from: every trajectory at vertex ``v`` at time ``t`` (Definition 1(a)),
     and every trajectory moving along the undirected edge ``{u, v}`` during ``t -> t+1`` (in
@@ -67,6 +67,12 @@ Formulations (``formulation=``):
     deployments its presolve and probing cost more than they saved: 4.1 s of CPU in all
     without, 6.0 s with).  Same optimum as ``"lazy"``; where optima tie it may return
     another assignment.  Phase 2 (a collision unavoidable) is ``"lazy"``'s.
+
+    The cliques are read from every trajectory, ``int32[N, N, T+1]``: above
+    :data:`CLIQUE_TABLE_BUDGET` bytes of that table (``N^2 (T+1)`` entries, ``T`` the longest
+    distance of ``D``) the methods (:mod:`jaxmrta.centralized`) run ``"lazy"`` instead and
+    name it in the plan's ``formulation`` stat.  :func:`solve_mcta` called without ``paths``
+    and without a formulation runs ``"lazy"`` (its rows need only ``A`` or ``conflicts``).
 """
 
 from __future__ import annotations
@@ -77,6 +83,7 @@ import time
 
 import numpy as np
 
+from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..status import MctaOutcome
 from .highs import run as run_program
@@ -93,15 +100,34 @@ from .programs import (
     penalty_weight,
 )
 
-__all__ = ["DEFAULT_FORMULATION", "FORMULATIONS", "PRODUCT_MAX_N", "MctaResult",
-           "conflict_edges", "occupancy_cliques", "penalty_weight", "solve_mcta"]
+__all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "PRODUCT_MAX_N", "MctaResult",
+           "conflict_edges", "default_formulation", "occupancy_cliques", "penalty_weight",
+           "solve_mcta"]
 
 #: Formulation names; ``None`` selects :data:`DEFAULT_FORMULATION`.
 FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "conflict-free",
                                  "lazy-cliques")
-DEFAULT_FORMULATION = "lazy"
+DEFAULT_FORMULATION = "lazy-cliques"
+#: Bytes of the trajectory table (``int32[N, N, T+1]``) above which ``"lazy-cliques"`` runs
+#: as ``"lazy"`` (its clique index holds a few ``int64`` copies of the table's entries).
+CLIQUE_TABLE_BUDGET: int = 256 * 2**20
 #: The product linearization has ``N^4`` binaries and ``3 N^4`` rows; refused above this.
 PRODUCT_MAX_N = 16
+
+
+def default_formulation(D: np.ndarray, formulation: str | None = None) -> str:
+    """The formulation that runs for ``formulation`` on distances ``D: int[N, N]``:
+    :data:`DEFAULT_FORMULATION` for ``None``; ``"lazy"`` for ``"lazy-cliques"`` when its
+    trajectory table (``N^2 (T+1)`` ``int32`` entries, ``T = max D`` over the reachable
+    entries) exceeds :data:`CLIQUE_TABLE_BUDGET`; else ``formulation``."""
+    formulation = DEFAULT_FORMULATION if formulation is None else formulation
+    if formulation != "lazy-cliques":
+        return formulation
+    D = np.asarray(D)
+    N = D.shape[0]
+    finite = D[D < UNREACHABLE]
+    T1 = int(finite.max()) + 1 if finite.size else 1
+    return "lazy" if 4 * N * N * T1 > CLIQUE_TABLE_BUDGET else formulation
 
 
 def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str | None = None,
@@ -118,7 +144,8 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
       paths: for ``"lazy-cliques"`` (and only read by it): ``int[N, N, T+1]`` the
         trajectories ``xi_ij^t`` (``-1`` after arrival) that ``A`` or ``conflicts`` was built
         from (the :class:`~jaxmrta.types.Evaluation` layout).
-      formulation: one of :data:`FORMULATIONS`; ``None`` is :data:`DEFAULT_FORMULATION`.
+      formulation: one of :data:`FORMULATIONS`; ``None`` is :data:`DEFAULT_FORMULATION` when
+        ``paths`` is given, else ``"lazy"``.
       time_limit: seconds for the whole solve (HiGHS's ``time_limit``); ``None`` for none.
 
     Returns:
@@ -130,7 +157,8 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
         ``A``, ``"lazy-cliques"`` without ``paths`` (or with another shape than ``[N, N,
         T+1]``), or ``"product"`` with more than :data:`PRODUCT_MAX_N` robots.
     """
-    formulation = DEFAULT_FORMULATION if formulation is None else formulation
+    if formulation is None:
+        formulation = DEFAULT_FORMULATION if paths is not None else "lazy"
     if formulation not in FORMULATIONS:
         raise SolverError(f"unknown MCTA formulation {formulation!r}: use one of "
                           f"{', '.join(FORMULATIONS)}")

@@ -64,7 +64,7 @@ def register(sub) -> None:
     p.add_argument("--time-limit", type=positive_float, metavar="S",
                    help="seconds for MCTA and graph modification")
     p.add_argument("--formulation", metavar="F",
-                   help="MCTA formulation: lazy (default), lazy-cliques, adjacency, incidence, "
+                   help="MCTA formulation: lazy-cliques (default), lazy, adjacency, incidence, "
                         "product, conflict-free")
     p.add_argument("--rcom", type=positive_float, metavar="R",
                    help="communication radius (decentralized methods)")

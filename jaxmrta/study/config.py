@@ -43,7 +43,7 @@ import math
 import os
 import tomllib
 
-from ..assign.mcta import FORMULATIONS
+from ..assign.mcta import DEFAULT_FORMULATION, FORMULATIONS
 from ..assign.objectives import check_objective
 from ..errors import ConfigError, JaxmrtaError, SemanticsError, SolverError, check_semantics
 from ..limits import MAX_PLACEMENTS, MAX_TRIALS, SEED_RANGE, check_int
@@ -163,13 +163,14 @@ class StudyConfig:
                 runs = []
                 for method in self.methods:
                     radii = self.rcom if is_decentralized(method) else (None,)
-                    opts = tuple(sorted(_effective(self.options.get(method, {})).items()))
+                    opts = tuple(sorted(_effective(method, self.options.get(method, {}))
+                                        .items()))
                     for R in radii:
                         key = {
                             "v": SCHEMA_VERSION, "roadmap": geometry, "n_robots": N,
                             "seed": self.seed, "semantics": self.semantics,
                             "disjoint": self.disjoint, "connect_rcom": self.resample_rcom,
-                            "rcom": R, "options": [list(o) for o in opts],
+                            "rcom": R, "options": _hashed(opts),
                             "time_limit": self.time_limit, "solver": self.solver,
                         }
                         if self.resample_rcom is not None:
@@ -411,12 +412,23 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     return cfg
 
 
-def _effective(opts: dict) -> dict:
-    """A method's options with the slack of the ``"makespan"`` objective made explicit, so
-    that the config hash names the slack the trials ran with (not a default that may move)."""
+def _effective(method: str, opts: dict) -> dict:
+    """A method's options with the defaults that may move made explicit, so that the config
+    hash names what the trials ran with: the slack of the ``"makespan"`` objective, and an
+    MCTA method's formulation (:data:`~jaxmrta.assign.mcta.DEFAULT_FORMULATION`).  The
+    formulation ``"lazy"`` is named by its absence: stores written when it was the default
+    keep their config hashes under ``formulation = "lazy"`` (:func:`_hashed`)."""
     if opts.get("objective") == "makespan" and "slack" not in opts:
-        return dict(opts, slack=check_objective("makespan")[1])
+        opts = dict(opts, slack=check_objective("makespan")[1])
+    if METHODS[method].formulation:
+        opts = dict(opts, formulation=opts.get("formulation", DEFAULT_FORMULATION))
     return opts
+
+
+def _hashed(opts: tuple) -> list:
+    """The effective options as the config hash names them: all but ``formulation =
+    "lazy"`` (see :func:`_effective`)."""
+    return [list(o) for o in opts if o != ("formulation", "lazy")]
 
 
 def _check_options(method: str, opts: dict, where: str) -> None:
