@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 
+from .deadline import offer, stage
 from .assign.hungarian import solve_mdta, total_distance
 from .assign.objectives import assign, bounds, restrict
 from .assign.transshipment import Network
@@ -116,11 +117,33 @@ def _objective(options) -> tuple[str, int | None]:
     return options.get("objective") or "sum", options.get("slack")
 
 
-def _initial(method: str, source: TrajectorySource, options,
-             network: Network) -> tuple[np.ndarray, dict, MctaOutcome | None, tuple[int, int]]:
+def offer_trajectories(name: str, source: TrajectorySource, phi, plan_bounds: tuple[int, int],
+                       options, reason: str) -> None:
+    """Offer (:func:`jaxmrta.deadline.offer`) the canonical trajectories of ``phi`` as
+    ``name``'s plan should the time limit pass before the method returns: status
+    ``"time_limit"`` with ``reason``.  The plan is built only then."""
+    phi = np.array(phi, dtype=np.int64)
+    semantics = options["semantics"]
+
+    def build() -> Plan:
+        D = np.asarray(source.D)
+        stats = default_stats(initial_total_distance=total_distance(D, phi))
+        return make_plan(name, semantics, phi, _canonical_paths(source, phi),
+                         lower_bound=plan_bounds[0], makespan_lower_bound=plan_bounds[1],
+                         status=Status.TIME_LIMIT, reason=reason, stats=stats)
+
+    offer(build)
+
+
+def _initial(method: str, source: TrajectorySource, options, network: Network,
+             name: str | None = None) -> tuple[np.ndarray, dict, MctaOutcome | None,
+                                              tuple[int, int]]:
     """The initial assignment: ``(phi, stats, mcta, (lower_bound, makespan_lower_bound))``
     (``mcta`` the program's outcome, for the MCTA methods); ``network`` the instance's, for
-    the size rule of :func:`jaxmrta.assign.objectives.mdta`."""
+    the size rule of :func:`jaxmrta.assign.objectives.mdta`.  Before MCTA's program, the
+    trajectories of the objective's assignment (MDTA for ``"sum"``; for ``"makespan"`` one
+    within ``b + slack``, as MCTA's) are offered as the plan of ``name``
+    (:func:`offer_trajectories`)."""
     D = np.asarray(source.D)
     t0 = time.perf_counter()
     stats = {}
@@ -142,7 +165,12 @@ def _initial(method: str, source: TrajectorySource, options,
     else:
         from .assign.mcta import solve_mcta
 
-        plan_bounds = bounds(D, network)
+        first = assign(D, objective, slack, network)  # where MCTA's programs start
+        plan_bounds = (first.lower_bound, first.makespan_lower_bound)
+        offer_trajectories(name or method, source, first.phi, plan_bounds, options,
+                           "the time limit passed while MCTA's program was solved: the "
+                           f"trajectories of the {objective} assignment")
+        stage("while MCTA's program was solved")
         r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
                        time_limit=options.get("time_limit"), **_mcta_given(source, options))
         phi, mcta = r.phi, r.outcome
@@ -180,7 +208,7 @@ def assignment_method(name: str):
     def run(instance, evaluation: TrajectorySource, options) -> Plan:
         D = np.asarray(evaluation.D)
         phi, stats, mcta, (lower, b) = _initial(name, evaluation, options,
-                                                Network.of(instance))
+                                                Network.of(instance), name)
         paths = _canonical_paths(evaluation, phi)
         pairs = _initial_pairs(evaluation, phi, paths, options["semantics"])
         stats = default_stats(initial_total_distance=total_distance(D, phi),
@@ -206,7 +234,11 @@ def gm_method(name: str, initial: str):
         given = options if time_limit is None else dict(options,
                                                         time_limit=MCTA_SHARE * time_limit)
         phi, stats, mcta, (lower, b) = _initial(initial, evaluation, given,
-                                                Network.of(instance))
+                                                Network.of(instance), name)
+        offer_trajectories(name, evaluation, phi, (lower, b), options,
+                           "the time limit passed during graph modification: the initial "
+                           "assignment's trajectories")
+        stage("during graph modification")
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
@@ -282,6 +314,9 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
     D = np.asarray(evaluation.D)
     a = assign(D, *_objective(options), Network.of(instance))
     phi, lower, b = a.phi.tolist(), a.lower_bound, a.makespan_lower_bound
+    offer_trajectories("mdta+st", evaluation, phi, (lower, b), options,
+                       "the time limit passed during space-time planning: the assignment's "
+                       "trajectories")
     initial = _canonical_paths(evaluation, phi)
     t1 = time.perf_counter()
     gv, starts = instance.goals.tolist(), instance.starts.tolist()

@@ -63,8 +63,9 @@ import numpy as np
 
 from . import centralized, limits
 from .assign.objectives import check_objective
+from . import deadline
 from .deadline import before
-from .errors import SolverError, check_semantics
+from .errors import SolverError, TimeLimitError, check_semantics
 from .instance import Instance
 from .paths.graphs import goal_tables
 from .plan import Plan
@@ -88,6 +89,11 @@ PLANNING: tuple[str, ...] = ("none", "gm", "st")
 #: Seconds a method still gets under ``time_limit`` when computing the evaluation used it up:
 #: enough for MCTA to return its best incumbent or for graph modification to stop cleanly.
 MIN_TIME_LEFT: float = 0.05
+
+#: Seconds past ``time_limit`` that :func:`solve` waits for a method that has not returned
+#: (its stages stop at the limit and build their plan) before it answers with the method's
+#: best plan so far (:func:`jaxmrta.deadline.offer`), built in the remaining time.
+GRACE: float = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -297,12 +303,18 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       semantics: ``"vanish"`` (Algorithm 1 as written) or ``"stay"``.
       time_limit: seconds for the whole call, evaluation included (MCTA's integer program
         and graph modification get what computing the evaluation left, at least
-        :data:`MIN_TIME_LEFT`).  When the kernels' conflict graph is not ready by then, the
-        plan is MDTA's canonical trajectories with status ``"time_limit"``
-        (:func:`jaxmrta.centralized.evaluation_timed_out`); when the distance tables are not,
-        there is nothing to plan from: :class:`~jaxmrta.errors.TimeLimitError`.  The
-        assignment itself (the Hungarian, the bottleneck search, the flow) is not
-        interrupted.  ``None``: no limit.
+        :data:`MIN_TIME_LEFT`).  Each stage that looks at the clock stops at the limit: the
+        distance tables, HiGHS, graph modification, the fallback.  The call itself runs in a
+        worker thread (:func:`jaxmrta.deadline.within`) and returns by the limit plus
+        :data:`GRACE` and the time to build a plan, whatever stage it is in (compiling the
+        kernels, a dense assignment, HiGHS between its checks, passing a large model): with
+        the method's plan when it has ended, else with its best plan so far, status
+        ``"time_limit"`` (the trajectories of the assignment it had: MDTA's while MCTA ran,
+        the initial assignment's while graph modification ran), else
+        :class:`~jaxmrta.errors.TimeLimitError` naming the stage.  When the kernels'
+        conflict graph is not ready by the limit, the plan is MDTA's canonical trajectories
+        (:func:`jaxmrta.centralized.evaluation_timed_out`).  Abandoned work finishes in the
+        background (:mod:`jaxmrta.deadline`).  ``None``: no limit, no thread.
       evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
         :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
@@ -320,7 +332,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       ``wall_time``: each robot's share is part of the thesis's execution time).
 
     Raises:
-      TimeLimitError: the time limit passed before the distance tables were computed.
+      TimeLimitError: the time limit passed before the method had a plan (the distance
+        tables or the first assignment not computed yet).
       SolverError: unknown method (the message lists them), unknown option, unknown
         objective (the message lists them), bad evaluation, a conflict graph above
         :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
@@ -329,11 +342,36 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     entry = _check_call(method, semantics, time_limit, formulation, options)
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
-    extra = {}
+    if evaluation is not None:
+        evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()
+    extra: dict = {}
+    if time_limit is None:
+        return _run(instance, method, entry, evaluation, opts, needs, t0, extra)
+    call = deadline.within(t0 + time_limit + GRACE, lambda: _run(
+        instance, method, entry, evaluation, opts, needs, t0, extra))
+    if call.finished:
+        return call.result()
+    if call.best is None:
+        raise TimeLimitError(f"the time limit passed {call.stage} (limit {time_limit:g} s): "
+                             "no plan")
+    plan = call.best()
+    stats = dict(plan.stats, **extra)
+    stats["wall_time"] = time.perf_counter() - t0 - stats.get("evaluation_time", 0.0)
+    return dataclasses.replace(plan, stats=stats)
+
+
+def _run(instance: Instance, method: str, entry: Method, evaluation, opts: dict, needs: str,
+         t0: float, extra: dict) -> Plan:
+    """:func:`solve` from its checked arguments; ``t0`` the call's start, from which
+    ``opts["time_limit"]`` counts; ``extra`` receives the ``evaluation_time`` stat."""
+    time_limit = opts["time_limit"]
     if evaluation is None:
-        deadline = None if time_limit is None else t0 + time_limit
-        evaluation = _compute(instance, f"method {method!r}", needs, semantics, deadline)
+        deadline.stage("while the distance tables were computed" if needs == "trajectories"
+                       else "while the kernels computed the conflict graph")
+        limit_at = None if time_limit is None else t0 + time_limit
+        evaluation = _compute(instance, f"method {method!r}", needs, opts["semantics"],
+                              limit_at)
         extra["evaluation_time"] = time.perf_counter() - t0
         if time_limit is not None:  # the limit bounds the whole call, evaluation included
             opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
@@ -341,12 +379,11 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
             plan = centralized.evaluation_timed_out(instance, method, opts, time_limit)
             stats = dict(plan.stats, **extra, wall_time=time.perf_counter() - t0)
             return dataclasses.replace(plan, stats=stats)
-    else:
-        evaluation = _check_evaluation(instance, evaluation, needs)
-    t0 = time.perf_counter()
+    t1 = time.perf_counter()
+    deadline.stage("while the initial assignment was computed")
     plan = entry.fn(instance, evaluation, opts)
     stats = dict(plan.stats, **extra)
-    stats["wall_time"] = time.perf_counter() - t0
+    stats["wall_time"] = time.perf_counter() - t1
     return dataclasses.replace(plan, stats=stats)
 
 

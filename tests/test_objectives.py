@@ -230,3 +230,33 @@ def test_study_configs_take_the_objective_and_keep_default_hashes(tmp_path):
     assert hashes["default"] == hashes["makespan"] != hashes["slack0"]
     run = load_config(paths["default"]).groups()[0].runs[0]
     assert dict(run.options) == {"objective": "makespan", "slack": DEFAULT_SLACK}
+
+
+def test_assign_is_computed_once_per_distance_table_and_objective(monkeypatch):
+    """The methods of a trial share :func:`assign`'s answer: the same ``D`` (another array
+    with the same entries included) and objective are computed once; another ``D`` or
+    objective again; the answer's ``phi`` is the caller's own copy."""
+    import jaxmrta.assign.objectives as objectives
+
+    calls = []
+    real = objectives._assign
+
+    def counted(*args):
+        calls.append(args[1:3])
+        return real(*args)
+
+    monkeypatch.setattr(objectives, "_assign", counted)
+    monkeypatch.setattr(objectives, "_MEMO", {})
+    D = np.random.default_rng(0).integers(1, 9, size=(7, 7)).astype(np.int32)
+    first = objectives.assign(D)
+    first.phi[:] = 0
+    again = objectives.assign(D.copy())
+    assert calls == [("sum", 1)] and again.phi.tolist() != [0] * 7
+    fresh = real(D, "sum", 1, None)
+    assert np.array_equal(again.phi, fresh.phi) and again[1:] == fresh[1:]
+    objectives.assign(D, "makespan")
+    objectives.assign(D + 1)
+    assert calls == [("sum", 1), ("makespan", 1), ("sum", 1)]
+    for k in range(objectives.MEMO_SIZE + 1):
+        objectives.assign(D + 2 + k)
+    assert len(objectives._MEMO) == objectives.MEMO_SIZE

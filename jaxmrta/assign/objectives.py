@@ -51,6 +51,7 @@ CPU only; imports no JAX.
 
 from __future__ import annotations
 
+import hashlib
 from typing import NamedTuple
 
 import numpy as np
@@ -278,11 +279,35 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None 
     """The assignment of ``objective`` (module docstring) with both bounds, each computed
     once: for ``"sum"`` the MDTA total is ``lower_bound``; for ``"makespan"`` its ``b`` is
     ``makespan_lower_bound``.  ``network``: the roadmap, starts and goals that ``D`` measures,
-    for the size rule of :func:`mdta`."""
+    for the size rule of :func:`mdta`.
+
+    Up to :data:`DENSE_LIMIT` robots (where ``network`` changes nothing) the last
+    :data:`MEMO_SIZE` answers are kept, keyed by the bytes of ``D`` and the objective: the
+    methods of one trial, each of which states both bounds, share one computation."""
     objective, slack = check_objective(objective, slack)
     D = np.asarray(D)
     if D.shape[0] == 0:
         return Assignment(np.zeros(0, dtype=np.int64), 0, 0)
+    if D.shape[0] > DENSE_LIMIT:
+        return _assign(D, objective, slack, network)
+    key = (D.shape, D.dtype.str, objective, slack,
+           hashlib.blake2b(np.ascontiguousarray(D).data, digest_size=16).digest())
+    if key not in _MEMO:
+        if len(_MEMO) >= MEMO_SIZE:
+            del _MEMO[next(iter(_MEMO))]
+        _MEMO[key] = _assign(D, objective, slack, network)
+    a = _MEMO[key]
+    return a._replace(phi=a.phi.copy())
+
+
+#: Answers of :func:`assign` kept (oldest first).
+MEMO_SIZE: int = 4
+_MEMO: dict[tuple, Assignment] = {}
+
+
+def _assign(D: np.ndarray, objective: str, slack: int,
+            network: Network | None) -> Assignment:
+    """:func:`assign` of a checked objective, computed."""
     b, phi_b, entries = _bottleneck(D, slack)
     if objective == "sum":
         phi, lower = mdta(D, network)

@@ -1,0 +1,156 @@
+"""Bounded calls: ``within`` answers at its deadline with the work's last offer, and
+``solve(..., time_limit=)`` returns while a stage that never looks at the clock is still
+running (each slow stage here blocks on an event that the test sets only afterwards: solve
+cannot have waited for it)."""
+
+import threading
+
+import numpy as np
+import pytest
+
+import jaxmrta
+import jaxmrta.centralized as centralized
+import jaxmrta.registry as registry
+from jaxmrta import check_plan, deadline, make_instance, solve
+from jaxmrta.roadmap import grid
+from jaxmrta.status import Status
+
+
+def test_within_returns_the_value_or_the_error_of_work_that_ends():
+    call = deadline.within(float("inf"), lambda: 7)
+    assert call.finished and call.result() == 7
+
+    def fails():
+        raise ValueError("inside")
+
+    call = deadline.within(float("inf"), fails)
+    with pytest.raises(ValueError, match="inside"):
+        call.result()
+
+
+def test_within_answers_with_the_last_offer_and_stage_of_work_that_blocks():
+    release, offered = threading.Event(), threading.Event()
+
+    def work():
+        deadline.stage("in the first stage")
+        deadline.offer(lambda: "first")
+        deadline.offer(lambda: "second")
+        deadline.stage("in the second stage")
+        offered.set()
+        release.wait(30)
+        return "late"
+
+    blocked = deadline.within(0.0, work)  # a deadline already passed: answers at once
+    try:
+        assert not blocked.finished
+        assert offered.wait(30)
+        assert blocked.best() == "second" and blocked.stage == "in the second stage"
+        assert deadline.pending()
+    finally:
+        release.set()
+    deadline.wait_pending()
+    assert not deadline.pending()
+
+
+def test_offer_and_stage_outside_a_bounded_call_do_nothing():
+    deadline.offer(lambda: 1)
+    deadline.stage("nowhere")
+
+
+def _colliding_instance():
+    rng = np.random.default_rng(19)  # MDTA collides: MCTA solves programs
+    return make_instance(grid(6, 6), rng.permutation(36)[:12].tolist(),
+                         rng.permutation(36)[:12].tolist())
+
+
+def _blocking(release: threading.Event, entered: list):
+    def stage(*args, **kwargs):
+        entered.append(True)
+        release.wait(30)
+        raise AssertionError("solve waited for the abandoned stage")
+
+    return stage
+
+
+@pytest.mark.parametrize("method", ["mcta", "mcta+gm"])
+def test_a_blocked_mcta_program_gives_mdtas_trajectories(monkeypatch, method):
+    import jaxmrta.assign.mcta as mcta
+
+    release, entered = threading.Event(), []
+    monkeypatch.setattr(mcta, "solve_mcta", _blocking(release, entered))
+    inst = _colliding_instance()
+    try:
+        plan = solve(inst, method, time_limit=0.05)
+    finally:
+        release.set()
+    mdta = solve(inst, "mdta")
+    assert entered and plan.status is Status.TIME_LIMIT and "MCTA's program" in plan.reason
+    assert plan.method == method
+    assert (plan.assignment, plan.paths) == (mdta.assignment, mdta.paths)
+    assert (plan.lower_bound, plan.makespan_lower_bound) == \
+        (mdta.lower_bound, mdta.makespan_lower_bound)
+    assert check_plan(inst, plan)[0] == plan.collision_free
+    assert plan.stats["wall_time"] > 0 and "evaluation_time" in plan.stats
+
+
+def test_a_blocked_graph_modification_gives_the_initial_trajectories(monkeypatch):
+    release, entered = threading.Event(), []
+    monkeypatch.setattr(centralized, "modify_graphs", _blocking(release, entered))
+    inst = _colliding_instance()
+    try:
+        plan = solve(inst, "mdta+gm", time_limit=0.05)
+    finally:
+        release.set()
+    mdta = solve(inst, "mdta")
+    assert entered and plan.status is Status.TIME_LIMIT
+    assert "graph modification" in plan.reason
+    assert (plan.assignment, plan.paths) == (mdta.assignment, mdta.paths)
+
+
+@pytest.mark.parametrize(("module", "name", "stage"), [
+    (registry, "goal_tables", "while the distance tables were computed"),
+    (centralized, "assign", "while the initial assignment was computed"),
+])
+def test_a_blocked_stage_before_any_assignment_is_a_time_limit_error(monkeypatch, module, name,
+                                                                      stage):
+    release, entered = threading.Event(), []
+    monkeypatch.setattr(module, name, _blocking(release, entered))
+    try:
+        with pytest.raises(jaxmrta.TimeLimitError) as err:
+            solve(_colliding_instance(), "mdta+gm", time_limit=0.05)
+    finally:
+        release.set()
+    assert entered
+    assert str(err.value) == f"the time limit passed {stage} (limit 0.05 s): no plan"
+
+
+def test_without_a_time_limit_the_call_runs_in_the_callers_thread(monkeypatch):
+    threads = []
+    real = centralized.modify_graphs
+
+    def spy(*args, **kwargs):
+        threads.append(threading.current_thread())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(centralized, "modify_graphs", spy)
+    solve(_colliding_instance(), "mdta+gm")
+    solve(_colliding_instance(), "mdta+gm", time_limit=1e300)  # beyond a thread's wait
+    assert threads[0] is threading.main_thread() and threads[1] is not threading.main_thread()
+
+
+def test_under_the_makespan_objective_the_offered_assignment_keeps_its_bound(monkeypatch):
+    """MCTA blocked under ``objective="makespan"``: the plan is the bottleneck assignment's
+    (every distance within ``b + slack``), not MDTA's."""
+    import jaxmrta.assign.mcta as mcta
+
+    release, entered = threading.Event(), []
+    monkeypatch.setattr(mcta, "solve_mcta", _blocking(release, entered))
+    inst = _colliding_instance()
+    try:
+        plan = solve(inst, "mcta+gm", time_limit=0.05, objective="makespan", slack=0)
+    finally:
+        release.set()
+    expected = solve(inst, "mdta", objective="makespan", slack=0)
+    assert entered and plan.status is Status.TIME_LIMIT and "makespan" in plan.reason
+    assert plan.assignment == expected.assignment
+    assert max(len(p) - 1 for p in plan.paths) == plan.makespan_lower_bound
