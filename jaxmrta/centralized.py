@@ -26,10 +26,10 @@ import time
 
 import numpy as np
 
-from .deadline import offer, stage
 from .assign.hungarian import solve_mdta, total_distance
 from .assign.objectives import assign, bounds, restrict
 from .assign.transshipment import Network
+from .deadline import offer, stage
 from .paths.collisions import collisions
 from .paths.graphs import GoalTables, distances_from_goals, goal_tables
 from .paths.modify import modify_graphs

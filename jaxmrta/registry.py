@@ -61,9 +61,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import centralized, limits
+from . import centralized, deadline, limits
 from .assign.objectives import check_objective
-from . import deadline
 from .deadline import before
 from .errors import SolverError, TimeLimitError, check_semantics
 from .instance import Instance
