@@ -28,7 +28,6 @@ from scipy.sparse.csgraph import breadth_first_order
 
 from ..constants import UNREACHABLE
 from ..errors import JaxmrtaError, TimeLimitError
-from ..source import table_from_paths
 
 Edge = tuple[int, int]
 
@@ -336,8 +335,12 @@ class GoalTables:
         return self._paths[key]
 
     def trajectory_table(self, robots) -> np.ndarray:
-        """``int32[len(robots), N, T+1]`` (:meth:`TrajectorySource.trajectory_table`)."""
-        return table_from_paths(self, robots)
+        """``int32[len(robots), N, T+1]`` (:meth:`TrajectorySource.trajectory_table`), all
+        at once (:func:`jaxmrta.paths.trajectories.canonical_table`)."""
+        from .trajectories import canonical_table
+
+        return canonical_table(self.neighbours, self.dist,
+                               self.starts[np.asarray(list(robots), dtype=np.intp)])
 
     def goal_distances(self, j: int) -> np.ndarray:
         """``int32[V]`` ``dist[j]``, the distances to goal ``j`` (a view of an ``int32``

@@ -1,0 +1,117 @@
+"""Benchmark: how far the exact MCTA reaches on the MovingAI benchmark maps.
+
+    python experiments/bench_mcta_reach.py [--maps random-32-32-10 ...] [--robots 100 200]
+        [--seeds 0 1 2 3 4] [--semantics vanish stay] [--method mcta+gm] [--time-limit 60]
+        [--formulation F] [--maps-dir /work/shared/maps]
+
+Each case is `jaxmrta instance --roadmap movingai:MAP --robots N --seed S` (random distinct
+starts and goals, no goal on a start) solved by `solve(inst, METHOD, semantics=...,
+time_limit=...)` in a fresh process (so that its peak resident set is its own and nothing
+abandoned by a time limit runs on into the next case).  One line per case: the plan's
+status, MCTA's own status (`mcta_status`: "optimal" means MCTA proved its assignment optimal,
+which is also `mcta` alone's answer), the formulation that ran, the program's rounds, the
+times (the distance tables, the bounds and MDTA, building and solving the programs, graph
+modification, the whole call), the gap at a time limit, and the peak RSS.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+CHILD = r"""
+import json, resource, sys, time
+t0 = time.perf_counter()
+import jaxmrta
+from jaxmrta.errors import JaxmrtaError
+args = json.loads(sys.argv[1])
+inst = jaxmrta.load_instance(args["instance"])
+opts = {} if args["formulation"] is None else {"formulation": args["formulation"]}
+out = {}
+try:
+    plan = jaxmrta.solve(inst, args["method"], semantics=args["semantics"],
+                         time_limit=args["time_limit"], **opts)
+    out.update(status=str(plan.status), stats={k: v for k, v in plan.stats.items()
+                                               if isinstance(v, (int, float, str))})
+except JaxmrtaError as err:
+    out.update(status="error", error=str(err))
+out["call"] = time.perf_counter() - t0
+out["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps(out))
+sys.stdout.flush()
+import os
+os._exit(0)
+"""
+
+
+def make_instance_file(path: str, map_path: str, N: int, seed: int) -> None:
+    from jaxmrta import make_instance, parse_spec, sample_deployments, save_instance
+
+    rm = parse_spec(f"movingai:{map_path}")
+    S, G = sample_deployments(seed, rm, N, 1)
+    save_instance(make_instance(rm, S[0].tolist(), G[0].tolist()), path)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--maps", nargs="+",
+                    default=["random-32-32-10", "room-32-32-4", "warehouse-10-20-10-2-1"])
+    ap.add_argument("--maps-dir", default="/work/shared/maps")
+    ap.add_argument("--robots", nargs="+", type=int, default=[100, 200])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0])
+    ap.add_argument("--semantics", nargs="+", default=["vanish", "stay"])
+    ap.add_argument("--method", default="mcta+gm")
+    ap.add_argument("--formulation", default=None)
+    ap.add_argument("--time-limit", type=float, default=60.0)
+    args = ap.parse_args()
+    print(f"# {args.method}, time limit {args.time_limit:g} s, formulation "
+          f"{args.formulation or 'default'}; load {os.getloadavg()[0]:.1f} at start")
+    print("| map | N | seed | semantics | status | MCTA | formulation | rounds | tables s | "
+          "assign s | ILP build s | ILP solve s | GM s | call s | gap | RSS MB | load |")
+    print("|---|---:|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.maps:
+            for N in args.robots:
+                for seed in args.seeds:
+                    path = os.path.join(tmp, f"{name}-{N}-{seed}.json")
+                    make_instance_file(path, os.path.join(args.maps_dir, f"{name}.map"), N, seed)
+                    for semantics in args.semantics:
+                        spec = dict(instance=path, method=args.method, semantics=semantics,
+                                    time_limit=args.time_limit, formulation=args.formulation)
+                        load = os.getloadavg()[0]
+                        done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(spec)],
+                                              capture_output=True, text=True)
+                        try:
+                            r = json.loads(done.stdout.strip().splitlines()[-1])
+                        except (IndexError, json.JSONDecodeError):
+                            print(f"| {name} | {N} | {seed} | {semantics} | crashed "
+                                  f"({done.returncode}): {done.stderr.strip()[-200:]} |")
+                            continue
+                        if r["status"] == "error":
+                            print(f"| {name} | {N} | {seed} | {semantics} | {r['error']} | "
+                                  f"| | | | | | | | {r['call']:.1f} | | {r['rss_mb']:.0f} | "
+                                  f"{load:.1f} |")
+                            continue
+                        s = r["stats"]
+
+                        def f(key, s=s):
+                            v = s.get(key)
+                            return "-" if v is None else f"{v:.2f}"
+
+                        gap = s.get("mip_gap")
+                        total = s.get("wall_time", 0.0) + s.get("evaluation_time", 0.0)
+                        print(f"| {name} | {N} | {seed} | {semantics} | {r['status']} | "
+                              f"{s.get('mcta_status', '-')} | {s.get('formulation', '-')} | "
+                              f"{s.get('ilp_rounds', '-')} | {f('evaluation_time')} | "
+                              f"{f('assign_time')} | {f('ilp_build_time')} | "
+                              f"{f('ilp_solve_time')} | {f('gm_time')} | {total:.2f} | "
+                              f"{'-' if gap is None else f'{gap:.3g}'} | {r['rss_mb']:.0f} | "
+                              f"{load:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
