@@ -22,6 +22,7 @@ restricts the program to the assignments whose every distance is at most ``b + s
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -127,10 +128,12 @@ def offer_trajectories(name: str, source: TrajectorySource, phi, plan_bounds: tu
 
     def build() -> Plan:
         D = np.asarray(source.D)
-        stats = default_stats(initial_total_distance=total_distance(D, phi))
-        return make_plan(name, semantics, phi, _canonical_paths(source, phi),
+        plan = make_plan(name, semantics, phi, _canonical_paths(source, phi),
                          lower_bound=plan_bounds[0], makespan_lower_bound=plan_bounds[1],
-                         status=Status.TIME_LIMIT, reason=reason, stats=stats)
+                         status=Status.TIME_LIMIT, reason=reason)
+        stats = default_stats(initial_total_distance=total_distance(D, phi),
+                              initial_collisions=len(plan.collisions))
+        return dataclasses.replace(plan, stats=stats)
 
     offer(build)
 

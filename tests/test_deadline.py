@@ -91,6 +91,7 @@ def test_a_blocked_mcta_program_gives_mdtas_trajectories(monkeypatch, method):
         (mdta.lower_bound, mdta.makespan_lower_bound)
     assert check_plan(inst, plan)[0] == plan.collision_free
     assert plan.stats["wall_time"] > 0 and "evaluation_time" in plan.stats
+    assert plan.stats["initial_collisions"] == len(plan.collisions) > 0
 
 
 def test_a_blocked_graph_modification_gives_the_initial_trajectories(monkeypatch):

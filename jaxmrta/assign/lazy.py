@@ -129,10 +129,11 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
             # exceeds the last LP round's.
             if remaining <= 0 or (is_mip and remaining <= last_lp):
                 return np.zeros(0), build, solve, rounds, MctaOutcome.TIME_LIMIT
-            # HiGHS compares this with its run clock, which adds up over the rounds on this
-            # model: a conservative limit (a large MIP checks it only now and then, so the
-            # deadline callbacks stop it at the deadline too).
-            h.setOptionValue("time_limit", float(remaining))
+            # HiGHS compares its limit with its run clock, which adds up the runs of this
+            # model (and only them): the limit is that clock now plus the time left (a large
+            # MIP checks it only now and then, so the deadline callbacks stop it at the
+            # deadline too).
+            h.setOptionValue("time_limit", float(h.getRunTime() + remaining))
         t1 = time.perf_counter()
         h.run()
         solve += time.perf_counter() - t1
