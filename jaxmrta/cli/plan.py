@@ -62,7 +62,8 @@ def register(sub) -> None:
                    help="one of %(choices)s")
     add_semantics(p)
     p.add_argument("--time-limit", type=positive_float, metavar="S",
-                   help="seconds for MCTA and graph modification")
+                   help="seconds for the whole solve (distance tables, kernels, MCTA, graph "
+                        "modification); the best plan so far when it passes")
     p.add_argument("--formulation", metavar="F",
                    help="MCTA formulation: lazy-cliques (default), lazy, adjacency, incidence, "
                         "product, conflict-free")
