@@ -333,12 +333,17 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     Raises:
       TimeLimitError: the time limit passed before the method had a plan (the distance
         tables or the first assignment not computed yet).
-      SolverError: unknown method (the message lists them), unknown option, unknown
+      SolverError: unknown method (the message lists them), an MCTA method above
+        :data:`jaxmrta.assign.mcta.MAX_N` robots, unknown option, unknown
         objective (the message lists them), bad evaluation, a conflict graph above
         :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
       SemanticsError: unknown semantics.
     """
     entry = _check_call(method, semantics, time_limit, formulation, options)
+    if entry.formulation:  # the MCTA methods: refused above their size before any work
+        from .assign.mcta import check_size
+
+        check_size(instance.n_robots)
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
     if evaluation is not None:

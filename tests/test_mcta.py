@@ -168,3 +168,24 @@ def test_default_formulation_is_lazy_cliques_and_lazy_above_the_table_budget(mon
     monkeypatch.setattr(mcta, "CLIQUE_TABLE_BUDGET", 4 * N * N * T1 - 1)
     assert mcta.default_formulation(ev.D) == mcta.default_formulation(ev.D, "lazy-cliques") \
         == "lazy"
+
+
+def test_mcta_above_its_size_is_refused_in_one_line_before_any_work(monkeypatch):
+    """Above ``MAX_N`` robots the MCTA methods say so at once (no distance table is
+    computed), in one line; the CLI exits 2 with it."""
+    import jaxmrta.assign.mcta as mcta
+    import jaxmrta.registry as registry
+    from jaxmrta import solve
+
+    computed = []
+    monkeypatch.setattr(registry, "goal_tables", lambda *a, **k: computed.append(1))
+    monkeypatch.setattr(mcta, "MAX_N", 1)
+    inst = star_instance()
+    for method in ("mcta", "mcta+gm"):
+        with pytest.raises(SolverError, match=r"MCTA takes at most 1 robots \(got N = 2") as err:
+            solve(inst, method, time_limit=5)
+        assert "\n" not in str(err.value) and "mdta+gm" in str(err.value)
+    ev = reference_evaluation(inst)
+    with pytest.raises(SolverError, match="at most 1 robots"):
+        solve_mcta(ev.D, ev.A)
+    assert not computed

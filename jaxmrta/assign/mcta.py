@@ -100,7 +100,8 @@ from .programs import (
     penalty_weight,
 )
 
-__all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "PRODUCT_MAX_N", "MctaResult",
+__all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "MAX_N", "PRODUCT_MAX_N",
+           "MctaResult", "check_size",
            "conflict_edges", "default_formulation", "occupancy_cliques", "penalty_weight",
            "solve_mcta"]
 
@@ -109,10 +110,24 @@ FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "c
                                  "lazy-cliques")
 DEFAULT_FORMULATION = "lazy-cliques"
 #: Bytes of the trajectory table (``int32[N, N, T+1]``) above which ``"lazy-cliques"`` runs
-#: as ``"lazy"`` (its clique index holds a few ``int64`` copies of the table's entries).
-CLIQUE_TABLE_BUDGET: int = 256 * 2**20
+#: as ``"lazy"``: its clique index holds several ``int64`` copies of the table's entries (a
+#: 96 MB table, warehouse-10-20-10-2-1 with N = 400, peaked at 2.3 GB).
+CLIQUE_TABLE_BUDGET: int = 64 * 2**20
 #: The product linearization has ``N^4`` binaries and ``3 N^4`` rows; refused above this.
 PRODUCT_MAX_N = 16
+#: The most robots any formulation takes (:func:`check_size`): every program has ``N^2``
+#: assignment columns, and above this size the exact MCTA does not prove its optimum within
+#: a minute on the benchmark maps (measured in ``experiments/BENCHMARKS.md``, "MCTA at
+#: field sizes"), while building and passing the program alone takes seconds.
+MAX_N = 1000
+
+
+def check_size(N: int) -> None:
+    """:class:`SolverError` (one line) for ``N`` above :data:`MAX_N` robots."""
+    if N > MAX_N:
+        raise SolverError(f"MCTA takes at most {MAX_N} robots (got N = {N}: its programs would "
+                          f"have N^2 = {N * N:,} assignment columns, beyond what it solves "
+                          "exactly within a minute); use mdta+gm, mdta+st or dec-mcta+gm")
 
 
 def default_formulation(D: np.ndarray, formulation: str | None = None) -> str:
@@ -153,7 +168,8 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
       HiGHS found none) with :attr:`MctaOutcome.TIME_LIMIT` and its gap.
 
     Raises:
-      SolverError: unknown formulation, a formulation other than the lazy ones without
+      SolverError: more than :data:`MAX_N` robots, unknown formulation, a formulation other
+        than the lazy ones without
         ``A``, ``"lazy-cliques"`` without ``paths`` (or with another shape than ``[N, N,
         T+1]``), or ``"product"`` with more than :data:`PRODUCT_MAX_N` robots.
     """
@@ -164,6 +180,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
                           f"{', '.join(FORMULATIONS)}")
     D = np.asarray(D)
     N = D.shape[0]
+    check_size(N)
     lazy = formulation in ("lazy", "lazy-cliques")
     if formulation == "lazy-cliques":
         paths = check_paths(paths, N)
