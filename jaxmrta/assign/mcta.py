@@ -110,8 +110,8 @@ FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "c
                                  "lazy-cliques")
 DEFAULT_FORMULATION = "lazy-cliques"
 #: Bytes of the trajectory table (``int32[N, N, T+1]``) above which ``"lazy-cliques"`` runs
-#: as ``"lazy"``: its clique index holds several ``int64`` copies of the table's entries (a
-#: 96 MB table, warehouse-10-20-10-2-1 with N = 400, peaked at 2.3 GB).
+#: as ``"lazy"``: its clique index holds several ``int64`` copies of the table's entries
+#: (``experiments/BENCHMARKS.md``, "MCTA at field sizes").
 CLIQUE_TABLE_BUDGET: int = 64 * 2**20
 #: The product linearization has ``N^4`` binaries and ``3 N^4`` rows; refused above this.
 PRODUCT_MAX_N = 16
