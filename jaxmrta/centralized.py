@@ -119,18 +119,22 @@ def _objective(options) -> tuple[str, int | None]:
 
 
 def offer_trajectories(name: str, source: TrajectorySource, phi, plan_bounds: tuple[int, int],
-                       options, reason: str) -> None:
-    """Offer (:func:`jaxmrta.deadline.offer`) the canonical trajectories of ``phi`` as
+                       options, reason: str, paths=None) -> None:
+    """Offer (:func:`jaxmrta.deadline.offer`) the canonical trajectories of ``phi`` (or the
+    given ``paths``, vertex tuples, waits allowed where ``options`` allow them) as
     ``name``'s plan should the time limit pass before the method returns: status
     ``"time_limit"`` with ``reason``.  The plan is built only then."""
     phi = np.array(phi, dtype=np.int64)
     semantics = options["semantics"]
+    paths = None if paths is None else list(paths)
 
     def build() -> Plan:
         D = np.asarray(source.D)
-        plan = make_plan(name, semantics, phi, _canonical_paths(source, phi),
+        plan = make_plan(name, semantics, phi,
+                         _canonical_paths(source, phi) if paths is None else paths,
                          lower_bound=plan_bounds[0], makespan_lower_bound=plan_bounds[1],
-                         status=Status.TIME_LIMIT, reason=reason)
+                         status=Status.TIME_LIMIT, reason=reason,
+                         allow_wait=paths is not None and bool(options.get("allow_wait")))
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(plan.collisions))
         return dataclasses.replace(plan, stats=stats)
@@ -267,6 +271,10 @@ def gm_method(name: str, initial: str):
         if allow_wait:
             stats["fallback"] = "none"
             if not planned.ok:  # the fallback retries what graph modification could not
+                offer_trajectories(name, evaluation, phi, (lower, b), options,
+                                   "the time limit passed during the space-time fallback: "
+                                   "graph modification's trajectories", paths)
+                stage("during the space-time fallback")
                 phi, paths, planned = _fallback(instance, evaluation, phi, paths, res.reason,
                                                 semantics, stats, objective, deadline)
         outcome = assignment_outcome(mcta, planned=True).then(planned)

@@ -155,3 +155,19 @@ def test_under_the_makespan_objective_the_offered_assignment_keeps_its_bound(mon
     assert entered and plan.status is Status.TIME_LIMIT and "makespan" in plan.reason
     assert plan.assignment == expected.assignment
     assert max(len(p) - 1 for p in plan.paths) == plan.makespan_lower_bound
+
+
+def test_a_blocked_fallback_gives_graph_modifications_trajectories(monkeypatch):
+    """Graph modification stopped short (here: after no iteration), the fallback blocked:
+    the plan is graph modification's own trajectories, with waits allowed."""
+    import jaxmrta.paths.complete as complete
+
+    release, entered = threading.Event(), []
+    monkeypatch.setattr(complete, "plan_complete", _blocking(release, entered))
+    inst = _colliding_instance()
+    try:
+        plan = solve(inst, "mdta+gm", time_limit=0.05, allow_wait=True, max_iterations=0)
+    finally:
+        release.set()
+    assert entered and plan.status is Status.TIME_LIMIT and "fallback" in plan.reason
+    assert plan.allow_wait and check_plan(inst, plan)[0] == plan.collision_free
