@@ -52,6 +52,7 @@ CPU only; imports no JAX.
 from __future__ import annotations
 
 import hashlib
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -292,17 +293,21 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None 
         return _assign(D, objective, slack, network)
     key = (D.shape, D.dtype.str, objective, slack,
            hashlib.blake2b(np.ascontiguousarray(D).data, digest_size=16).digest())
-    if key not in _MEMO:
-        if len(_MEMO) >= MEMO_SIZE:
-            del _MEMO[next(iter(_MEMO))]
-        _MEMO[key] = _assign(D, objective, slack, network)
-    a = _MEMO[key]
+    with _MEMO_LOCK:  # a call abandoned at a time limit may still be running beside this one
+        a = _MEMO.get(key)
+    if a is None:
+        a = _assign(D, objective, slack, network)
+        with _MEMO_LOCK:
+            while len(_MEMO) >= MEMO_SIZE:
+                del _MEMO[next(iter(_MEMO))]
+            _MEMO[key] = a
     return a._replace(phi=a.phi.copy())
 
 
 #: Answers of :func:`assign` kept (oldest first).
 MEMO_SIZE: int = 4
 _MEMO: dict[tuple, Assignment] = {}
+_MEMO_LOCK = threading.Lock()
 
 
 def _assign(D: np.ndarray, objective: str, slack: int,
