@@ -2,6 +2,7 @@
 evaluation time; the decentralized studies re-draw only the starts, and the centralized
 studies' deployments are those stored before."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -41,10 +42,22 @@ def test_an_old_store_reports_read_only(v1):
     assert set(rows[0]) == set(COLUMN_NAMES)
 
 
+def _lazy(cfg):
+    """The config with MCTA's formulation of the time the store was written (``"lazy"``, then
+    the default): its runs keep the stored config hashes."""
+    return dataclasses.replace(cfg, options={"mcta+gm": {"formulation": "lazy"}})
+
+
 def test_an_old_centralized_study_resumes_on_the_stored_deployments(v1):
-    cfg = load_config(os.path.join(DATA, "study_v1_oldc.toml"))
+    default = load_config(os.path.join(DATA, "study_v1_oldc.toml"))
+    cfg = _lazy(default)
     with Store(v1) as store:  # opening it for writing adds the new column, keeps the rows
         old = {(r["config_hash"], r["method"], r["trial"]): r for r in store.rows("oldc")}
+    stored = {(m, h) for h, m, _ in old}
+    runs = [{r.method: r.config_hash for r in g.runs} for g in default.groups()]
+    for hashes in runs:  # the default formulation's MCTA runs are new runs, the others not
+        assert ("mcta+gm", hashes["mcta+gm"]) not in stored
+        assert ("mdta+gm", hashes["mdta+gm"]) in stored and ("mdta", hashes["mdta"]) in stored
     res = run_study(cfg, v1, executor="inline", progress=False)
     assert res.trials_run == 0 and res.trials_done_before == 8  # same hashes: nothing to do
     res = run_study(cfg.with_trials(6), v1, executor="inline", progress=False)
@@ -74,7 +87,7 @@ def test_the_centralized_rows_of_an_old_study_are_rebuilt_identically(v1, tmp_pa
     """Deterministic columns of a centralized study, re-run from scratch, equal the stored ones."""
     from jaxmrta.study.store import NONDETERMINISTIC
 
-    cfg = load_config(os.path.join(DATA, "study_v1_oldc.toml"))
+    cfg = _lazy(load_config(os.path.join(DATA, "study_v1_oldc.toml")))
     run_study(cfg, tmp_path / "new.sqlite", executor="inline", progress=False)
     # Columns added after the store was written read NULL in its rows; the new rows fill them.
     added = ("sum_of_costs", "makespan", "makespan_lower_bound")
