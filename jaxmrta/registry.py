@@ -266,17 +266,35 @@ def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
     return evaluation
 
 
-def _compute(instance: Instance, method: str, needs: str, semantics: str,
-             deadline: float | None = None) -> TrajectorySource | None:
-    """What a method needs, computed: :class:`~jaxmrta.paths.graphs.GoalTables` on the host,
-    or the kernels' Evaluation (refused above :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`;
-    ``method`` names the asker in the refusal).  The kernels' evaluation is ``None`` when it
-    has not finished by ``deadline`` (:func:`jaxmrta.deadline.before`)."""
+def method_needs(method: str, options: dict | None = None) -> str:
+    """What ``method`` needs (one of :data:`NEEDS`) with these options (``formulation`` among
+    them for MCTA); :class:`SolverError` for an unknown method."""
+    if method not in METHODS:
+        raise SolverError(f"unknown method {method!r}: use one of {', '.join(METHODS)}")
+    return METHODS[method].needs_for(dict(options or {}))
+
+
+def trajectory_source(instance: Instance, needs: str, semantics: str = "vanish",
+                      deadline: float | None = None, *,
+                      needed_by: str = "this computation") -> TrajectorySource | None:
+    """What a method that needs ``needs`` (one of :data:`NEEDS`) reads, computed: nothing
+    (``None``) for ``"nothing"``; :class:`~jaxmrta.paths.graphs.GoalTables` on the host for
+    ``"trajectories"``; the kernels' host :class:`~jaxmrta.types.Evaluation` (``D``, paths,
+    packed ``A``) for ``"conflicts"``, refused above
+    :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET` (``needed_by`` names the asker in the
+    refusal).  :func:`solve` and the study runner compute every source here.
+
+    ``deadline`` (``time.perf_counter()``): the goal tables stop with
+    :class:`~jaxmrta.errors.TimeLimitError` past it (nothing to plan from); the kernels'
+    evaluation is ``None`` when it has not finished by then (:func:`jaxmrta.deadline.before`).
+    """
     if needs == "nothing":
         return None
-    if needs == "trajectories":  # TimeLimitError past the deadline: nothing to plan from
+    if needs == "trajectories":
         return goal_tables(instance.roadmap, instance.starts, instance.goals, deadline)
-    limits.check_conflict_graph(instance.n_robots, needed_by=method)
+    if needs != "conflicts":
+        raise SolverError(f"unknown need {needs!r}: use one of {', '.join(NEEDS)}")
+    limits.check_conflict_graph(instance.n_robots, needed_by=needed_by)
 
     def work() -> TrajectorySource:
         from .kernels import evaluate  # imports JAX: part of the evaluation's time
@@ -333,7 +351,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     t0 = time.perf_counter()
     if evaluation is None:
         deadline = None if time_limit is None else t0 + time_limit
-        evaluation = _compute(instance, f"method {method!r}", needs, semantics, deadline)
+        evaluation = trajectory_source(instance, needs, semantics, deadline,
+                                       needed_by=f"method {method!r}")
         extra["evaluation_time"] = time.perf_counter() - t0
         if time_limit is not None:  # the limit bounds the whole call, evaluation included
             opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
@@ -395,7 +414,7 @@ def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict,
     from .assign.hungarian import solve_mdta, total_distance
 
     check_semantics(semantics)
-    ev = _compute(instance, "the conflict summary", "conflicts", semantics)
+    ev = trajectory_source(instance, "conflicts", semantics, needed_by="the conflict summary")
     D = np.asarray(ev.D)
     phi = solve_mdta(D)
     hits = np.asarray(ev.assignment_conflicts(phi))

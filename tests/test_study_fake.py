@@ -1,7 +1,8 @@
 """A fake solver for the study runner's tests (importable by spawned workers and by a CLI
 subprocess with ``tests/`` on ``PYTHONPATH``), and a check of it.
 
-It returns plans built from the MDTA assignment on the evaluation's D, and misbehaves on
+It returns plans built from the MDTA assignment on the evaluation's D (its own goal tables
+when given none), and misbehaves on
 demand, deterministically per deployment (``sum(starts) % k == 0``): ``fail_mod=k`` raises,
 ``die_mod=k`` kills its worker process; ``sleep=s`` waits ``s`` seconds.
 """
@@ -43,6 +44,10 @@ def fake_solve(instance, method, *, semantics="vanish", time_limit=None, evaluat
         os._exit(3)
     if sleep:
         time.sleep(sleep)
+    if evaluation is None:  # a method that needs nothing (decentralized): its own tables
+        from jaxmrta.paths.graphs import goal_tables
+
+        evaluation = goal_tables(instance.roadmap, instance.starts, instance.goals)
     D = np.asarray(evaluation.D)
     r, c = linear_sum_assignment(D)
     total = int(D[r, c].sum())

@@ -72,7 +72,7 @@ def test_warm_up_imports_what_the_first_trial_would(tmp_path):
                             "robots": [6], "methods": ALL_METHODS, "rcom": [4],
                             "semantics": "stay", "options": {"mdta+gm": {"allow_wait": True}}})
     with Store(tmp_path / "w.sqlite") as store:
-        tasks = list(_tasks(cfg, plan_study(cfg, store), store, owner_id(), lambda n: None))
+        tasks = list(_tasks(cfg, plan_study(cfg, store), store, owner_id(), lambda n: None, 4))
     with open(tmp_path / "tasks.pkl", "wb") as f:
         pickle.dump(tasks, f)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([ROOT, os.environ.get("PYTHONPATH", "")]))

@@ -132,7 +132,7 @@ def test_redraw_keeps_the_goals_and_moves_only_the_starts():
     assert r3.any() and all(len(set(s)) == 8 for s in s3)
 
 
-def test_new_rows_record_the_trials_share_of_the_batch_evaluation(tmp_path):
+def test_new_rows_record_the_evaluation_of_the_source_each_method_read(tmp_path):
     cfg = config_from_dict(dict(name="e", trials=5, chunk=2, roadmaps=["grid:5x5"], robots=[3],
                                 methods=["mdta", "mdta+gm"]))
     run_study(cfg, tmp_path / "e.sqlite", executor="inline", progress=False)
@@ -142,8 +142,7 @@ def test_new_rows_record_the_trials_share_of_the_batch_evaluation(tmp_path):
     for r in rows:
         assert r["evaluation_time"] > 0
         by_trial.setdefault(r["trial"], set()).add(r["evaluation_time"])
-    assert all(len(v) == 1 for v in by_trial.values())  # one evaluation per trial
-    # Trials of one batch share it: (0, 1), (2, 3), (4 padded).
-    assert by_trial[0] == by_trial[1] and by_trial[2] == by_trial[3]
+    # Both methods read the trial's one set of goal tables.
+    assert len(by_trial) == 5 and all(len(v) == 1 for v in by_trial.values())
     text = report(str(tmp_path / "e.sqlite"))
     assert "time + evaluation [s]" in text and "median time + evaluation MDTA" not in text

@@ -14,7 +14,7 @@ decentralized methods (the registry's ``kind``) once per communication radius ``
     rcom = [4]                   # needed iff a dec- method is listed
     time_limit = 60              # seconds per solve (optional)
     disjoint = true              # no goal on a start vertex (sample_deployments' default)
-    chunk = 8                    # deployments per device batch (optional; default ~8 MB of A)
+    chunk = 8                    # trials claimed at once (optional; default 2 x workers)
     solver = "jaxmrta.solve:solve"     # a registered solve function (optional, see below)
     connect_rcom = 4             # radius the deployments must be connected at (optional)
     [options."mcta+gm"]          # keyword options of one method (optional), as solve() takes

@@ -1,17 +1,20 @@
-"""The study pipeline: deployments -> device kernels -> per-trial CPU solvers -> store.
+"""The study pipeline: deployments -> per-trial tasks -> workers -> store.
 
 1. For each group (roadmap, N) every trial's deployment is drawn
    (:func:`jaxmrta.study.deployments.sample_group`: goals once, robots re-deployed until
    their communication graph is connected for a decentralized study).
-2. The trials that still miss a row are taken in batches of ``chunk`` deployments; each batch
-   is first claimed in the store (:meth:`Store.claim`: trials another study on the same
-   database has stored or holds are skipped), then evaluated on the device
-   (:func:`jaxmrta.kernels.iter_evaluate`: D, paths, A).  A batch's wall time over the
-   deployments it evaluated is each of its trials' ``evaluation_time``; the group's first
-   batch is evaluated once before it is timed, so that no trial is charged for compiling.
-3. Each trial, with its host copy of the evaluation, goes to a worker
-   (:mod:`jaxmrta.study.executors`) that runs every missing method on it
-   (:func:`jaxmrta.study.trial.run_trial`).
+2. The trials that still miss a row are claimed in the store a few at a time
+   (:meth:`Store.claim`: trials another study on the same database has stored or holds are
+   skipped, ``chunk`` trials per claim, default twice the workers) and each becomes a
+   :class:`~jaxmrta.study.trial.Task`: the deployment and its missing runs, nothing computed
+   from them.
+3. Each task goes to a worker (:mod:`jaxmrta.study.executors`), which computes what the
+   task's methods need, each need once (:class:`~jaxmrta.study.trial.TrialSources`: the
+   kernels' Evaluation for a method that needs the conflict graph, one breadth-first search
+   per goal for the methods that need only trajectories, nothing for the decentralized
+   methods; the code :func:`jaxmrta.solve` runs) and runs every missing method on it
+   (:func:`jaxmrta.study.trial.run_trial`).  Memory therefore grows with one trial per
+   worker, and a Dask worker builds its trial's tables where it runs.
 4. The main process writes each finished trial's rows in one transaction (:class:`Store`).
 5. Trials skipped because another study on the store held them are looked at again until
    each is stored: every :data:`CLAIM_POLL` seconds the runner claims them anew, which takes
@@ -27,12 +30,9 @@ with its error; the study goes on.
 from __future__ import annotations
 
 import collections
-import concurrent.futures as cf
 import dataclasses
 import os
 import time
-
-import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
 from .config import StudyConfig, check_solver
@@ -107,74 +107,29 @@ def choose_executor(executor: str, missing_runs: int, workers: int | None = None
     return "inline" if small else "local"
 
 
-def _evaluate(roadmap, starts, goals, semantics, size):
-    """``(host Evaluation, seconds per deployment)`` of one batch, padded to ``size``
-    deployments (one compiled kernel per group) by repeating the first."""
-    import jax
-
-    from ..kernels import iter_evaluate
-
-    n = len(starts)
-    if n < size:
-        starts = np.concatenate([starts, np.repeat(starts[:1], size - n, axis=0)])
-        goals = np.concatenate([goals, np.repeat(goals[:1], size - n, axis=0)])
-    t0 = time.perf_counter()
-    parts = [ev.to_numpy() for _, ev in iter_evaluate(roadmap, starts, goals, semantics, size,
-                                                     workers=1)]
-    seconds = (time.perf_counter() - t0) / size
-    ev = parts[0] if len(parts) == 1 else jax.tree_util.tree_map(
-        lambda *xs: np.concatenate(xs), *parts)
-    return ev, seconds
-
-
-def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped):
-    """Tasks in trial order: batch by batch, each claimed, then evaluated (a thread pool
-    keeps up to one batch per CPU in flight while the workers solve).  ``skipped(n)`` hears
-    of trials left out because another study stored or holds all their runs."""
-    import jax
-
-    from ..kernels.batch import default_chunk
-
-    lookahead = max(os.cpu_count() or 1, 1)
-    with cf.ThreadPoolExecutor(lookahead) as threads:
-        for group, starts, goals, resamples, todo in planned:
-            trials = sorted(todo)
-            if not trials:
-                continue
-            roadmap = config.roadmap(group.roadmap_spec)
-            # config.chunk None: the kernels' default_chunk (about 8 MB of A per chunk).
-            size = min(config.chunk or default_chunk(group.n_robots), len(trials))
-            _evaluate(roadmap, starts[trials[:size]], goals[trials[:size]], config.semantics,
-                      size)  # compile outside the timed batches
-            pending: collections.deque = collections.deque()
-            for lo in range(0, len(trials), size):
-                batch = trials[lo:lo + size]
-                keys = [(r.config_hash, r.method, t) for t in batch for r in todo[t]]
-                mine = store.claim(config.name, keys, owner)
-                runs = {t: tuple(r for r in todo[t] if (r.config_hash, r.method, t) in mine)
-                        for t in batch}
-                if any(not runs[t] for t in batch):
-                    skipped(sum(not runs[t] for t in batch))
-                batch = [t for t in batch if runs[t]]
-                if batch:
-                    fut = threads.submit(_evaluate, roadmap, starts[batch], goals[batch],
-                                         config.semantics, size)
-                    pending.append((batch, runs, fut))
-                while pending and (len(pending) >= lookahead or lo + size >= len(trials)):
-                    batch, runs, fut = pending.popleft()
-                    while not cf.wait([fut], timeout=POLL).done:
-                        checkpoint()
-                    ev, seconds = fut.result()
-                    for b, t in enumerate(batch):
-                        yield Task(
-                            study=config.name, trial=t, roadmap_spec=group.roadmap_spec,
-                            roadmap=roadmap, starts=starts[t], goals=goals[t],
-                            resamples=int(resamples[t]),
-                            evaluation=jax.tree_util.tree_map(np.copy, ev[b]), runs=runs[t],
-                            semantics=config.semantics, seed=config.seed,
-                            time_limit=config.time_limit, solver=config.solver,
-                            evaluation_time=seconds,
-                        )
+def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped, size: int):
+    """Tasks in trial order, claimed in the store ``size`` trials at a time.  ``skipped(n)``
+    hears of trials left out because another study stored or holds all their runs.  A task
+    holds the deployment only: each worker computes what its methods need."""
+    for group, starts, goals, resamples, todo in planned:
+        trials = sorted(todo)
+        roadmap = config.roadmap(group.roadmap_spec)
+        for lo in range(0, len(trials), size):
+            batch = trials[lo:lo + size]
+            keys = [(r.config_hash, r.method, t) for t in batch for r in todo[t]]
+            mine = store.claim(config.name, keys, owner)
+            runs = {t: tuple(r for r in todo[t] if (r.config_hash, r.method, t) in mine)
+                    for t in batch}
+            if any(not runs[t] for t in batch):
+                skipped(sum(not runs[t] for t in batch))
+            for t in batch:
+                if runs[t]:
+                    yield Task(
+                        study=config.name, trial=t, roadmap_spec=group.roadmap_spec,
+                        roadmap=roadmap, starts=starts[t], goals=goals[t],
+                        resamples=int(resamples[t]), runs=runs[t], semantics=config.semantics,
+                        seed=config.seed, time_limit=config.time_limit, solver=config.solver,
+                    )
 
 
 def check_outputs(out: str | os.PathLike, db: str | os.PathLike) -> None:
@@ -202,7 +157,7 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
 
     The executor starts before the deployments are drawn: pool workers start once, import
     what the study's methods need (:func:`~jaxmrta.study.trial.warm_up`) while the main
-    process draws and evaluates the first batch, and serve every trial; the progress bar's
+    process draws the deployments, and serve every trial; the progress bar's
     clock starts with the first trial.
 
     Args:
@@ -319,8 +274,8 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
         result.trials_run -= n
         bar.update(n)
 
-    tasks = _tasks(config, planned, store, owner, skipped)
     limit = max(2 * pool.workers, 2)
+    tasks = _tasks(config, planned, store, owner, skipped, config.chunk or limit)
     inflight: dict = {}
     suspects: collections.deque = collections.deque()  # in flight when a worker died
     unsent: collections.deque = collections.deque()  # drawn, not sent: the first, or refused
@@ -339,8 +294,8 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                desc=config.name, disable=not progress, dynamic_ncols=True, smoothing=0.05)
     exhausted = broken = False
     try:
-        # The first batch is drawn and evaluated (compiled) while the workers start; the
-        # bar's clock then restarts, so that its rate and time left count trials only.
+        # The first trials are claimed while the workers start; the bar's clock then
+        # restarts, so that its rate and time left count trials only.
         first = next(tasks, None)
         if first is not None:
             unsent.append(first)

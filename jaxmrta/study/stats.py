@@ -6,8 +6,9 @@ Rows are the store's dicts.  ``time`` is the derived measure the figures and the
 robots of processing time) for the decentralized methods, the wall time of the solve for the
 centralized ones (their whole run is one process's processing time).  It leaves out the
 kernels' evaluation (D, trajectories, conflict graph: the problem the solver is handed);
-``time_with_evaluation`` adds the trial's ``evaluation_time`` (its share of its batch's kernel
-time), as the thesis times MCTA including setting up the problem (Section 4.2).  Rows stored
+``time_with_evaluation`` adds the row's ``evaluation_time`` (computing the distances,
+trajectories or conflict graph its method read), as the thesis times MCTA including setting up
+the problem (Section 4.2).  Rows stored
 without ``evaluation_time`` have no ``time_with_evaluation``.  ``soc_ratio`` is the sum of
 costs over the MDTA bound (``lower_bound``) and ``makespan_ratio`` the makespan over
 ``makespan_lower_bound``; rows stored without those figures have neither.

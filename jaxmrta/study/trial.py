@@ -1,13 +1,16 @@
 """One trial of a study: every missing method on one deployment, in a worker process.
 
-A :class:`Task` carries the deployment, its host copy of the kernels' evaluation and the runs;
-:func:`run_trial` turns it into one store row per run, a method that raises included (its
-row has ``status = 'error'`` and the exception in ``error``).
+A :class:`Task` carries the deployment and the runs, nothing computed from them; the worker
+computes what the runs' methods need (:class:`TrialSources`, through
+:func:`jaxmrta.registry.trajectory_source`, the code :func:`jaxmrta.solve` runs) and
+:func:`run_trial` turns the trial into one store row per run, a method that raises included
+(its row has ``status = 'error'`` and the exception in ``error``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import importlib
 import os
 import socket
@@ -17,19 +20,19 @@ import traceback
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, TimeLimitError
 from ..roadmap import Roadmap
-from ..types import Evaluation
+from ..status import Status
 from .config import Run
 from .store import MEASURES
 
 
 @dataclasses.dataclass(frozen=True)
 class Task:
-    """Everything a worker needs for one trial: the deployment, its evaluation, the runs.
+    """Everything a worker needs for one trial: the deployment and the runs.
 
-    ``evaluation_time``: this trial's share of the kernel evaluation of its batch (the
-    batch's wall time over the deployments the batch evaluated).
+    The distance tables, trajectories and conflict graph are computed by the worker
+    (:class:`TrialSources`), never sent: a task is a few ``N``-vectors and the roadmap.
     """
 
     study: str
@@ -39,24 +42,100 @@ class Task:
     starts: np.ndarray
     goals: np.ndarray
     resamples: int
-    evaluation: Evaluation  # host numpy arrays, no batch axis
     runs: tuple[Run, ...]
     semantics: str
     seed: int
     time_limit: float | None
     solver: str
-    evaluation_time: float | None = None
 
 
-def mdta_collisions(evaluation: Evaluation) -> int:
-    """Colliding robot pairs ``h_A(phi)`` (4.20) of the MDTA assignment (eq. B.1) on D.
+#: This process's roadmaps by geometry (:func:`local_roadmap`).
+_ROADMAPS: dict[tuple, Roadmap] = {}
+#: ``(roadmap geometry, bucketed N, semantics)`` whose kernels this process has compiled.
+_COMPILED: set[tuple] = set()
+
+
+def local_roadmap(roadmap: Roadmap) -> Roadmap:
+    """The roadmap of this process equal to ``roadmap`` (the first one seen with its
+    geometry), so that the tables cached per roadmap object (the kernels' all-pairs tables,
+    the neighbour lists) are built once per worker, not once per trial."""
+    key = (roadmap.n_vertices, hashlib.sha256(roadmap.edges.tobytes()).hexdigest())
+    return _ROADMAPS.setdefault(key, roadmap)
+
+
+class TrialSources:
+    """What the methods of one trial need, each computed once, when first asked for.
+
+    ``needs`` are the needs of the trial's methods (:func:`jaxmrta.registry.method_needs`).
+    When one of them needs the conflict graph and it fits
+    :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`, the kernels' Evaluation serves the methods
+    that need only trajectories too (it holds ``D`` and the canonical trajectories: one
+    evaluation per trial, as :func:`jaxmrta.solve` would compute for the most demanding
+    method); otherwise those get :class:`~jaxmrta.paths.graphs.GoalTables`.  The methods that
+    need nothing get ``None``.  A conflict graph above the budget is refused for each method
+    that needs it (:class:`~jaxmrta.errors.SolverError` naming the method); the others run.
+
+    The kernels compile on a process's first evaluation of a shape: that first evaluation is
+    run once before it is timed, so no trial's ``evaluation_time`` holds a compile.
+    """
+
+    def __init__(self, instance, semantics: str, needs=()):
+        from .. import limits
+
+        self.instance, self.semantics = instance, semantics
+        self._full = "conflicts" in needs and limits.conflict_graph_bytes(
+            instance.n_robots) <= limits.CONFLICT_GRAPH_BUDGET
+        self._done: dict[str, tuple] = {}
+
+    def get(self, needs: str, method: str = "") -> tuple:
+        """``(source, seconds)``: what a method needing ``needs`` reads and the seconds it
+        took to compute (``(None, 0.0)`` for ``"nothing"``)."""
+        if needs == "nothing":
+            return None, 0.0
+        if needs == "trajectories" and self._full:
+            needs = "conflicts"
+        if needs not in self._done:
+            self._done[needs] = self._compute(needs, method)
+        return self._done[needs]
+
+    def _compute(self, needs: str, method: str) -> tuple:
+        from ..kernels.buckets import bucket
+        from ..registry import trajectory_source
+
+        inst = self.instance
+        if needs == "conflicts":
+            key = (id(inst.roadmap), bucket(inst.n_robots), self.semantics)
+            if key not in _COMPILED:
+                trajectory_source(inst, needs, self.semantics, needed_by=f"method {method!r}")
+                _COMPILED.add(key)
+        t0 = time.perf_counter()
+        source = trajectory_source(inst, needs, self.semantics, needed_by=f"method {method!r}")
+        return source, time.perf_counter() - t0
+
+    def any(self) -> tuple:
+        """The source the trial computes for its methods, or :class:`GoalTables` when it
+        computes none (a trial of decentralized methods only)."""
+        for needs in ("conflicts", "trajectories"):
+            if needs in self._done:
+                return self._done[needs]
+        return self.get("trajectories")
+
+
+def mdta_collisions(source, semantics: str) -> int:
+    """Colliding robot pairs ``h_A(phi)`` (4.20) of the MDTA assignment (eq. B.1) on ``D``:
+    from the conflict graph when ``source`` holds it, else by the host collision check of
+    the canonical trajectories (the same pairs, Definition 1).
 
     The x axis of Figure 6.3; computed once per trial, whatever methods the study runs.
     """
     from ..assign.hungarian import solve_mdta
 
-    phi = solve_mdta(evaluation.D)
-    return int(np.triu(np.asarray(evaluation.assignment_conflicts(phi)), 1).sum())
+    phi = solve_mdta(np.asarray(source.D))
+    if source.has_conflict_graph:
+        return int(np.triu(np.asarray(source.assignment_conflicts(phi)), 1).sum())
+    from ..paths.collisions import collisions
+
+    return len(collisions([source.path(i, int(j)) for i, j in enumerate(phi)], semantics))
 
 
 def _lazy_modules(runs) -> list[str]:
@@ -140,37 +219,60 @@ def _base_row(task: Task) -> dict:
         "study": task.study, "trial": task.trial, "roadmap": task.roadmap_spec,
         "n_robots": int(len(task.starts)), "semantics": task.semantics, "seed": task.seed,
         "resamples": task.resamples, "starts": task.starts.tolist(), "goals": task.goals.tolist(),
-        "evaluation_time": task.evaluation_time,
     }
 
 
+def _options(run: Run) -> dict:
+    options = dict(run.options)
+    if run.rcom is not None:
+        options["rcom"] = run.rcom
+    return options
+
+
 def run_trial(task: Task) -> list[dict]:
-    """Run every method of ``task`` on its deployment; one row per run, errors included."""
+    """Run every method of ``task`` on its deployment; one row per run, errors included.
+
+    Each method gets what it needs (:class:`TrialSources`) and ``time_limit`` for its own
+    work.  A plan stopped at its limit is stored with status ``"time_limit"`` and its
+    figures; a :class:`~jaxmrta.errors.TimeLimitError` (the limit passed before there was
+    any plan) with status ``"time_limit"``, its message as the reason and no figures, never
+    as an error.  The row's ``evaluation_time`` is the time of computing the source it read (the
+    same for every method that shares it; ``0`` for a method that needs nothing), its
+    ``solve_time`` the solve call's.
+    """
     from ..instance import make_instance
+    from ..registry import method_needs
 
     solve = resolve_solver(task.solver)
     base = dict(_base_row(task), host=socket.gethostname(), pid=os.getpid())
-    instance = make_instance(task.roadmap, task.starts.tolist(), task.goals.tolist())
-    base["mdta_collisions"] = mdta_collisions(task.evaluation)
+    instance = make_instance(local_roadmap(task.roadmap), task.starts.tolist(),
+                             task.goals.tolist())
+    needs = {run: method_needs(run.method, _options(run)) for run in task.runs}
+    sources = TrialSources(instance, task.semantics, set(needs.values()))
     rows = []
     for run in task.runs:
         row = dict(base, config_hash=run.config_hash, method=run.method, rcom=run.rcom)
-        options = dict(run.options)
-        if run.rcom is not None:
-            options["rcom"] = run.rcom
         t0 = time.perf_counter()
         try:
+            source, row["evaluation_time"] = sources.get(needs[run], run.method)
+            t0 = time.perf_counter()
             plan = solve(instance, run.method, semantics=task.semantics,
-                         time_limit=task.time_limit, evaluation=task.evaluation, **options)
+                         time_limit=task.time_limit, evaluation=source, **_options(run))
             row["solve_time"] = time.perf_counter() - t0
             row.update(_plan_measures(plan))
             row.setdefault("wall_time", row["solve_time"])
+        except TimeLimitError as err:  # the limit passed before there was a plan
+            row["solve_time"] = time.perf_counter() - t0
+            row.update(status=str(Status.TIME_LIMIT), reason=" ".join(str(err).split()))
         except Exception as err:  # noqa: BLE001 - recorded, and the study goes on
             row["solve_time"] = time.perf_counter() - t0
             row.update(status="error", error=one_line(err),
                        stats={"traceback": traceback.format_exc(limit=8)})
         row["finished_at"] = time.time()
         rows.append(row)
+    collided = mdta_collisions(sources.any()[0], task.semantics)
+    for row in rows:
+        row["mdta_collisions"] = collided
     return rows
 
 
