@@ -203,7 +203,8 @@ register_method("rmcta+gm", centralized.gm_method("rmcta+gm", "rmcta"),
 #: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.paths.complete).
 register_method("mdta+st", centralized.spacetime_method,
                 ("restarts", "lns_iterations", *OBJECTIVE_OPTIONS),
-                needs="trajectories", waits=True, initial="mdta", planning="st")
+                needs="trajectories", waits=True, label="MDTA+ST", colour="#17becf",
+                initial="mdta", planning="st")
 register_method("brute-force", centralized.brute_force_method, label="brute force",
                 colour="#7f7f7f")
 

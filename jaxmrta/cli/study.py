@@ -62,6 +62,10 @@ def register(sub) -> None:
     p.add_argument("--csv", help="also export the rows to this CSV file")
     p.add_argument("--parquet", help="also export the rows to this Parquet file")
     p.add_argument("--figures", metavar="DIR", help="also draw the studies' figures into DIR")
+    p.add_argument("--plans", metavar="DIR",
+                   help="also write every kept run's instance and plan JSON into DIR, as "
+                        "STUDY__ROADMAP__N__TRIAL__METHOD.instance.json and .plan.json "
+                        "(studies run with keep_plans = true)")
     _add_figure_time(p)
     p.set_defaults(func=cmd_report)
 
@@ -202,6 +206,14 @@ def cmd_report(args) -> int:
         for path in figure_paths(config, os.path.join(args.figures, name)):
             check_not_input(path, "--figures", protected)
     from ..study import figures
+    if args.plans:
+        from ..study.plans import write_plans
+
+        plans = write_plans(args.db, args.plans, args.study,
+                            lambda path: check_not_input(path, "--plans", protected))
+        print(f"plans: {len(plans) // 2} kept runs written to {args.plans} as instance and "
+              "plan JSON" if plans else "plans: no kept plans (a study keeps them with "
+              "keep_plans = true)", file=sys.stderr)
     try:
         if args.output:
             write_text(args.output, text)

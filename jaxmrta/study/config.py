@@ -17,8 +17,18 @@ decentralized methods (the registry's ``kind``) once per communication radius ``
     chunk = 8                    # deployments per device batch (optional; default ~8 MB of A)
     solver = "jaxmrta.solve:solve"     # a registered solve function (optional, see below)
     connect_rcom = 4             # radius the deployments must be connected at (optional)
+    scenarios = ["maps/random-32-32-10-random-*.scen"]  # MovingAI scenarios as trials (optional)
+    keep_plans = false           # store every run's plan (compressed) for `report --plans`
     [options."mcta+gm"]          # keyword options of one method (optional), as solve() takes
     formulation = "adjacency"    # them: each must be one the method accepts
+
+``scenarios`` replaces the random deployments by MovingAI scenario files: trial ``k`` is the
+``k``-th file (sorted by name) and its first N agents, ``trials`` defaults to the number of
+files and may not exceed it; a list applies to every roadmap, a table ``{roadmap = [globs]}``
+to the roadmaps it names (:mod:`jaxmrta.study.scenarios`).  ``keep_plans = true`` stores each
+run's assignment and paths in the store, compressed (:mod:`jaxmrta.study.plans`), for
+``jaxmrta report DB --plans DIR``; it changes no config hash (rows stored without plans stay
+so: run the study under a new name to keep them).
 
 Everything is checked when the config loads, and a bad value is a one-line
 :class:`~jaxmrta.errors.ConfigError` naming the key: numbers must be finite, ``robots`` and
@@ -29,7 +39,8 @@ or a ``module:attribute`` listed in :data:`SOLVERS_ENV` (comma-separated) or add
 
 Every row of the store carries a *config hash*: a digest of everything that determines it
 apart from the method name and trial index (roadmap geometry, N, seed, semantics, deployment
-rule, the connectivity radius, R_com, the method's options, time limit, solver).  Changing
+rule, the connectivity radius, R_com, the method's options, time limit, solver, and for a
+roadmap with scenarios each file's name and content digest, in trial order).  Changing
 ``trials``, adding N values or methods keeps the finished rows; changing anything else gives
 new hashes, so old rows are never mixed with new ones.
 """
@@ -59,8 +70,9 @@ SCHEMA_VERSION = 1
 CENTRALIZED = tuple(m for m, e in METHODS.items() if not e.decentralized)
 DECENTRALIZED = tuple(m for m, e in METHODS.items() if e.decentralized)
 
-#: Figure layouts (jaxmrta.study.figures), named after the thesis figures they redraw.
-FIGURES = ("fig6_2", "fig6_3", "fig6_4", "fig6_5", "fig6_6", "fig6_7")
+#: Figure layouts (jaxmrta.study.figures): named after the thesis figures they redraw, and
+#: ``"scaling"``, the multi-agent path-finding papers' measures against N.
+FIGURES = ("fig6_2", "fig6_3", "fig6_4", "fig6_5", "fig6_6", "fig6_7", "scaling")
 
 #: The default solve function (its name is part of every config hash).
 DEFAULT_SOLVER = "jaxmrta.solve:solve"
@@ -86,6 +98,7 @@ def check_solver(path: str) -> str:
 _KEYS = {
     "name", "description", "figures", "trials", "seed", "semantics", "roadmaps", "robots",
     "methods", "rcom", "time_limit", "disjoint", "chunk", "solver", "options", "connect_rcom",
+    "scenarios", "keep_plans",
 }
 
 
@@ -128,6 +141,9 @@ class StudyConfig:
     figures: tuple[str, ...] = ()
     description: str = ""
     connect_rcom: float | None = None
+    #: ``{roadmap spec: ((scenario path, content digest), ...)}`` in trial order.
+    scenarios: dict = dataclasses.field(default_factory=dict)
+    keep_plans: bool = False
 
     @property
     def decentralized(self) -> bool:
@@ -148,7 +164,14 @@ class StudyConfig:
 
     def with_trials(self, trials: int, what: str = "trials") -> StudyConfig:
         check_trials(trials, self.robots, what)
+        check_scenario_trials(trials, self.scenarios, what)
         return dataclasses.replace(self, trials=trials)
+
+    def scenario(self, spec: str, trial: int) -> str | None:
+        """The file name of trial ``trial``'s scenario on roadmap ``spec``, or ``None`` for a
+        random deployment."""
+        files = self.scenarios.get(spec)
+        return os.path.basename(files[trial][0]) if files else None
 
     def roadmap(self, spec: str) -> Roadmap:
         return _roadmap(spec)
@@ -157,8 +180,7 @@ class StudyConfig:
         """The study's groups in run order, each with its runs and their config hashes."""
         out = []
         for spec in self.roadmaps:
-            rm = self.roadmap(spec)
-            geometry = hashlib.sha256(rm.coords.tobytes() + rm.edges.tobytes()).hexdigest()[:16]
+            geometry = roadmap_digest(self.roadmap(spec))
             for N in self.robots:
                 runs = []
                 for method in self.methods:
@@ -172,7 +194,10 @@ class StudyConfig:
                             "rcom": R, "options": [list(o) for o in opts],
                             "time_limit": self.time_limit, "solver": self.solver,
                         }
-                        if self.resample_rcom is not None:
+                        if spec in self.scenarios:
+                            key["scenarios"] = [[os.path.basename(p), d]
+                                                for p, d in self.scenarios[spec]]
+                        elif self.resample_rcom is not None:
                             key["redraw"] = "starts"  # jaxmrta.study.deployments
                         digest = hashlib.sha256(
                             json.dumps(key, sort_keys=True, default=str).encode()
@@ -185,10 +210,16 @@ class StudyConfig:
         d = dataclasses.asdict(self)
         for k in ("roadmaps", "robots", "methods", "rcom", "figures"):
             d[k] = list(d[k])
+        d["scenarios"] = {spec: [list(f) for f in files] for spec, files in d["scenarios"].items()}
         return d
 
 
 _ROADMAPS: dict[str, Roadmap] = {}
+
+
+def roadmap_digest(roadmap: Roadmap) -> str:
+    """The first 16 hex digits of the SHA-256 of a roadmap's coordinates and edges."""
+    return hashlib.sha256(roadmap.coords.tobytes() + roadmap.edges.tobytes()).hexdigest()[:16]
 
 
 def _roadmap(spec: str) -> Roadmap:
@@ -206,6 +237,15 @@ def check_trials(trials, robots, what: str = "'trials'") -> int:
         raise ConfigError(f"{what} = {trials:,} with N = {max(robots)} draws "
                           f"{trials * max(robots):,} robot placements per group, above the "
                           f"limit of {MAX_PLACEMENTS:,}: run fewer trials")
+    return trials
+
+
+def check_scenario_trials(trials: int, scenarios: dict, what: str = "'trials'") -> int:
+    """``trials`` when no roadmap has fewer scenario files; :class:`ConfigError` otherwise."""
+    for spec, files in scenarios.items():
+        if trials > len(files):
+            raise ConfigError(f"{what} = {trials} is more than the {len(files)} scenario files "
+                              f"of {spec}")
     return trials
 
 
@@ -287,6 +327,33 @@ def _roadmaps(data, where, got) -> tuple[str, ...]:
             spec = f"{kind}{sep}{os.path.join(base_dir, arg)}"
         fixed.append(spec)
     return tuple(fixed)
+
+
+def _scenarios(data, where, got) -> dict:
+    """``{roadmap spec: matched files}`` (:func:`jaxmrta.study.scenarios.match`); their
+    agents are checked once ``robots`` and the roadmaps are known (:func:`config_from_dict`)."""
+    if "scenarios" not in data:
+        return {}
+    from . import scenarios
+
+    raw = data["roadmaps"] if isinstance(data["roadmaps"], list) else [data["roadmaps"]]
+    by_spec = scenarios.patterns_by_roadmap(data["scenarios"], raw, got["roadmaps"], where)
+    return {spec: scenarios.match(p, got["base_dir"], where) for spec, p in by_spec.items()}
+
+
+def _trials(data, where, got) -> int:
+    """``trials``: default 100, or the number of scenario files (the fewest of any roadmap)."""
+    counts = [len(files) for files in got["scenarios"].values()]
+    trials = check_int(data.get("trials", min(counts, default=100)), f"{where}: 'trials'", 1,
+                       MAX_TRIALS, ConfigError)
+    return check_scenario_trials(trials, got["scenarios"], f"{where}: 'trials'")
+
+
+def _keep_plans(data, where, got) -> bool:
+    keep = data.get("keep_plans", False)
+    if not isinstance(keep, bool):
+        raise ConfigError(f"{where}: 'keep_plans' must be true or false")
+    return keep
 
 
 def _robots(data, where, got) -> tuple[int, ...]:
@@ -371,14 +438,15 @@ def _figures(data, where, got) -> tuple[str, ...]:
 #: The validator of each :class:`StudyConfig` field, in the order the keys are checked (a
 #: validator reads the fields validated before it in ``got``).
 _VALIDATORS = (
-    ("name", _name), ("trials", _integer("trials", 100, 1, MAX_TRIALS)),
+    ("name", _name), ("semantics", _semantics), ("roadmaps", _roadmaps),
+    ("scenarios", _scenarios), ("trials", _trials),
     ("seed", _integer("seed", 0)), ("chunk", _integer("chunk", None, 1, MAX_TRIALS)),
-    ("semantics", _semantics), ("roadmaps", _roadmaps),
     ("robots", _robots), ("methods", _methods), ("rcom", _rcom),
     ("time_limit", _positive("time_limit", "number of seconds")), ("disjoint", _disjoint),
     ("solver", _solver), ("options", _options),
     ("connect_rcom", _positive("connect_rcom", "number")), ("figures", _figures),
     ("description", lambda data, where, got: str(data.get("description", ""))),
+    ("keep_plans", _keep_plans),
 )
 
 
@@ -388,7 +456,7 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     (:data:`_VALIDATORS`), then load every roadmap once.
 
     ``base_dir``: relative ``movingai:`` and ``json:`` roadmap paths are taken from there
-    (the config file's folder).
+    (the config file's folder), and so are ``scenarios`` patterns.
     """
     if not isinstance(data, dict):
         raise ConfigError(f"{where}: expected a table")
@@ -408,6 +476,12 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
             cfg.roadmap(spec)
     except JaxmrtaError as err:
         raise ConfigError(f"{where}: {err}") from None
+    if cfg.scenarios:
+        from . import scenarios
+
+        cfg = dataclasses.replace(cfg, scenarios={
+            spec: scenarios.load(spec, files, cfg.robots, cfg.roadmap(spec), where)
+            for spec, files in cfg.scenarios.items()})
     return cfg
 
 

@@ -13,6 +13,9 @@ trial ``t`` draws new starts only, from ``fold_in(fold_in(fold_in(base, REDRAW),
 the trial (with ``disjoint = false``: any distinct vertices, as the first draw allows).  A
 trial's starts therefore depend only on (seed, N, t, attempt): replayable alone.
 ``resamples`` counts the attempts a trial needed beyond the first.
+
+A roadmap with scenario files (the config's ``scenarios``) takes its trials from them instead
+(:mod:`jaxmrta.study.scenarios`), never re-deployed.
 """
 
 from __future__ import annotations
@@ -72,9 +75,12 @@ def _redraw_fn():
     return redraw
 
 
-def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int
+def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Deployments of one group: ``starts, goals: int32[T, N]`` and ``resamples: int[T]``.
+
+    ``spec``: the roadmap's spec; when the config gives it scenario files, trial ``k`` is the
+    ``k``-th file's first ``N`` agents (:func:`jaxmrta.study.scenarios.deployments`).
 
     Goals (and the first starts) are ``sample_deployments(fold_in(base, 0), ...)[t]``; a decentralized
     study re-draws only the starts of each trial whose communication graph is not connected at
@@ -86,6 +92,11 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int
     from ..roadmap import largest_component
 
     T = config.trials
+    if spec in config.scenarios:
+        from .scenarios import deployments
+
+        starts, goals = deployments(spec, config.scenarios[spec], n_robots, T)
+        return starts, goals, np.zeros(T, np.int64)
     base = jax.random.fold_in(jax.random.key(config.seed), n_robots)
     starts, goals = sample_deployments(jax.random.fold_in(base, 0), roadmap, n_robots, T,
                                        disjoint=config.disjoint)

@@ -12,6 +12,12 @@ Layouts:
             centralized reference (``fig6_6``: the same per R_com).
 ``fig6_5``  the initial assignment: (a) its total distance, (b) goal exchanges, (c) its
             potential collisions, (d) edge removals per N (``fig6_7``: per R_com).
+``scaling`` the multi-agent path-finding papers' measures against N, a row of panels per
+            roadmap: (a) success rate, (b) sum of costs over ``lower_bound``, (c) makespan
+            over ``makespan_lower_bound``, (d) solve time (log scale); one line per method
+            (and R_com) with the registry's label and colour, the median with the 10th-90th
+            percentile band (:func:`jaxmrta.study.stats.scaling_summary`).  The default for
+            a study with several N.
 """
 
 from __future__ import annotations
@@ -261,12 +267,103 @@ def fig6_7(rows, time="time"):
     return _decentralized(rows, "rcom", _initial_panels(time), _subtitle(rows))
 
 
+def _roadmap_title(spec: str) -> str:
+    kind, _, arg = spec.partition(":")
+    return os.path.basename(arg) if kind in ("movingai", "json") and arg else spec
+
+
+#: The scaling layout's panels: (summary key, y label, log scale).
+_SCALING_PANELS = (
+    ("success", "success rate [%]", False),
+    ("soc_ratio", "sum of costs / lower_bound", False),
+    ("makespan_ratio", "makespan / makespan_lower_bound", False),
+    ("solve_time", "solve time [s]", True),
+)
+
+
+def line_colours(methods) -> dict[str, str]:
+    """A colour per method: the registry's, else one of matplotlib's ``tab10`` colours that
+    no other method of ``methods`` has."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_hex
+
+    own = {m: (_entry(m).colour if _entry(m) is not None else None) for m in methods}
+    used = {c.lower() for c in own.values() if c}
+    spare = [c for c in (to_hex(x) for x in plt.get_cmap("tab10").colors) if c not in used]
+    out = {}
+    for m in dict.fromkeys(methods):
+        out[m] = own[m] or (spare.pop(0) if spare else "black")
+    return out
+
+
+def scaling(rows, time="time"):
+    """The ``scaling`` layout (module docstring); ``time`` is unused: the panel shows the
+    solve's wall time (``solve_time``), the figure the multi-agent path-finding papers draw."""
+    plt = _plt()
+    entries = stats.scaling_summary(rows)
+    roadmaps = sorted({e["roadmap"] for e in entries})
+    fig, axes = plt.subplots(len(roadmaps), len(_SCALING_PANELS),
+                             figsize=(4.6 * len(_SCALING_PANELS), 3.9 * len(roadmaps) + 0.8),
+                             squeeze=False)
+    lines = list(dict.fromkeys((e["method"], e["rcom"]) for e in sorted(
+        entries, key=lambda e: (_methods(rows).index(e["method"]), e["rcom"] or 0))))
+    radii = {m: [r for mm, r in lines if mm == m] for m, _ in lines}
+    colours = line_colours([m for m, _ in lines])
+    handles = []
+    for row_axes, rm in zip(axes, roadmaps, strict=True):
+        mine = [e for e in entries if e["roadmap"] == rm]
+        Ns = sorted({e["n_robots"] for e in mine})
+        for n, (method, rcom) in enumerate(lines):
+            es = sorted((e for e in mine if (e["method"], e["rcom"]) == (method, rcom)),
+                        key=lambda e: e["n_robots"])
+            if not es:
+                continue
+            colour, marker = colours[method], "os^DvPX*"[n % 8]
+            style = ("-", "--", ":", "-.")[radii[method].index(rcom) % 4]
+            name = label(method) + (f" (R_com = {rcom:g})" if len(radii[method]) > 1 else "")
+            for ax, (key, _, _) in zip(row_axes, _SCALING_PANELS, strict=True):
+                if key == "success":
+                    pts = [(e["n_robots"], 100 * e["success"]) for e in es if e["success"] is not None]
+                    band = []
+                else:
+                    pts = [(e["n_robots"], e[key][1]) for e in es if e[key] is not None]
+                    band = [(e["n_robots"], e[key][0], e[key][2]) for e in es if e[key] is not None]
+                if not pts:
+                    continue
+                # Thinner lines over thicker ones: equal lines stay visible.
+                (h,) = ax.plot(*zip(*pts, strict=True), style, marker=marker, color=colour,
+                               markersize=max(7 - 1.2 * n, 3), linewidth=max(2.6 - 0.5 * n, 1),
+                               label=name)
+                if band:
+                    x, lo, hi = zip(*band, strict=True)
+                    ax.fill_between(x, lo, hi, color=colour, alpha=0.15, linewidth=0)
+                handles.append((h, name))
+        for ax, (key, ylabel, log) in zip(row_axes, _SCALING_PANELS, strict=True):
+            if log:
+                ax.set_yscale("log")
+            if key == "success":
+                ax.set_ylim(-5, 105)
+            ax.set_xticks(Ns)
+            ax.set_xticklabels([str(N) for N in Ns], rotation=45 if len(Ns) > 6 else 0)
+            ax.set_xlabel("number of robots N")
+            ax.set_ylabel(ylabel)
+            ax.set_title(f"{ylabel.split(' [')[0]}, {_roadmap_title(rm)}", fontsize=10)
+            ax.grid(alpha=0.3, which="both" if log else "major")
+    _legend(fig, handles)
+    top = 1 - 0.55 / fig.get_size_inches()[1]
+    fig.tight_layout(rect=(0, 0, 1, top))
+    return fig
+
+
 LAYOUTS = {"fig6_2": fig6_2, "fig6_3": fig6_3, "fig6_4": fig6_4, "fig6_5": fig6_5,
-           "fig6_6": fig6_6, "fig6_7": fig6_7}
+           "fig6_6": fig6_6, "fig6_7": fig6_7, "scaling": scaling}
 
 
 def default_figures(config: dict) -> list[str]:
-    """Layouts for a study that names none: by its shape (sizes, radii, methods)."""
+    """Layouts for a study that names none: by its shape (sizes, radii, methods):
+    ``scaling`` for several N."""
+    if len(config["robots"]) > 1:
+        return ["scaling"]
     dec = any(is_decentralized(m) for m in config["methods"])
     if dec:
         return ["fig6_6", "fig6_7"] if len(config.get("rcom") or ()) > 1 else ["fig6_4", "fig6_5"]

@@ -29,6 +29,21 @@ def summary_table(rows, measures=stats.REPORT_MEASURES) -> str:
     return "\n".join(lines)
 
 
+def scaling_table(rows) -> str:
+    """A markdown table, one line per (roadmap, N, R_com, method): runs, success rate, and
+    ``median [P10, P90]`` of SoC/LB, makespan/b and the solve time
+    (:func:`jaxmrta.study.stats.scaling_summary`)."""
+    head = ["roadmap", "N", "R_com", "method", "runs", "success"]
+    head += [label for _, label in stats.SCALING_MEASURES]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for e in stats.scaling_summary(rows):
+        cells = [e["roadmap"], str(e["n_robots"]), _rcom(e["rcom"]), e["method"], str(e["runs"]),
+                 "-" if e["success"] is None else f"{100 * e['success']:.0f}%"]
+        cells += [stats.format_q(e[m], digits=4) for m, _ in stats.SCALING_MEASURES]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def histogram_table(rows) -> str:
     hist = stats.mdta_collision_histogram(rows)
     if not hist:
@@ -76,6 +91,17 @@ def collisions_table(rows) -> str:
     return "\n".join(lines)
 
 
+def _scaling(rows, config: dict | None) -> bool:
+    """Whether a study's report shows the scaling table: its figures include the
+    ``"scaling"`` layout (named, or the default), or, without a config, its rows hold
+    several N."""
+    if config:
+        from .figures import default_figures
+
+        return "scaling" in (config.get("figures") or default_figures(config))
+    return len({r["n_robots"] for r in rows}) > 1
+
+
 def study_report(name: str, rows, config: dict | None = None) -> str:
     parts = [f"## Study `{name}`", ""]
     if config:
@@ -90,6 +116,13 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
               "time is the solve's wall time (centralized) or the thesis's execution time "
               "(decentralized), in seconds; time + evaluation adds the trial's share of its "
               "batch's kernel evaluation (D, trajectories, conflict graph).", "", summary_table(rows), ""]
+    if _scaling(rows, config):
+        parts += ["Per roadmap, N and method, as the multi-agent path-finding papers measure a "
+                  "method: runs; success rate (the share of runs whose plan is `ok`: "
+                  "collision-free, within the time limit); median [10th, 90th percentile] of "
+                  "the sum of costs over `lower_bound` and of the makespan over "
+                  "`makespan_lower_bound` (over the successful runs) and of the solve time in "
+                  "seconds (over the runs without error).", "", scaling_table(rows), ""]
     hist = histogram_table(rows)
     if hist:
         parts += ["MDTA colliding robot pairs per trial (number of trials per count):", "",

@@ -92,7 +92,8 @@ def plan_study(config: StudyConfig, store: Store):
     out = []
     for group in config.groups():
         roadmap = config.roadmap(group.roadmap_spec)
-        starts, goals, resamples = sample_group(config, roadmap, group.n_robots)
+        starts, goals, resamples = sample_group(config, roadmap, group.n_robots,
+                                                group.roadmap_spec)
         out.append((group, starts, goals, resamples, _todo(config, group, done)))
     return out
 
@@ -174,6 +175,8 @@ def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped):
                             semantics=config.semantics, seed=config.seed,
                             time_limit=config.time_limit, solver=config.solver,
                             evaluation_time=seconds,
+                            scenario=config.scenario(group.roadmap_spec, t),
+                            keep_plans=config.keep_plans,
                         )
 
 

@@ -116,6 +116,46 @@ def summary(rows, measures=REPORT_MEASURES) -> list[dict]:
     return out
 
 
+#: The scaling table's and figure's measures (:func:`scaling_summary`): ``(measure, label)``.
+SCALING_MEASURES: tuple[tuple[str, str], ...] = (
+    ("soc_ratio", "SoC/LB"),
+    ("makespan_ratio", "makespan/b"),
+    ("solve_time", "solve time [s]"),
+)
+
+#: The percentiles the scaling table and figure show: the 10th, the median, the 90th.
+SCALING_PERCENTILES = (10, 50, 90)
+
+
+def percentiles(x, q=SCALING_PERCENTILES) -> tuple[float, ...] | None:
+    """The percentiles ``q`` of ``x`` (linear interpolation), or ``None`` for no values."""
+    x = np.asarray(x, dtype=np.float64)
+    return None if x.size == 0 else tuple(float(v) for v in np.percentile(x, q))
+
+
+def solved(row: dict) -> bool:
+    """Whether a run succeeded: its plan's status is ``"ok"`` (collision-free, every robot at
+    its goal, within the time limit)."""
+    return row.get("status") == "ok"
+
+
+def scaling_summary(rows) -> list[dict]:
+    """One entry per (roadmap, N, R_com, method), as the multi-agent path-finding papers
+    measure a method: ``runs`` (every stored run, errors included), ``success`` (the share of
+    runs that :func:`solved`), and the 10th, 50th and 90th percentiles of
+    :data:`SCALING_MEASURES`: the two ratios over the solved runs (a failed plan's costs are
+    not a solution's), the solve time over every run that ended without an error."""
+    out = []
+    for (roadmap, N, rcom, method), rs in group_rows(rows).items():
+        ok = [r for r in rs if solved(r)]
+        entry = {"roadmap": roadmap, "n_robots": N, "rcom": rcom, "method": method,
+                 "runs": len(rs), "success": len(ok) / len(rs) if rs else None}
+        for m, _ in SCALING_MEASURES:
+            entry[m] = percentiles(values(rs if m == "solve_time" else ok, m))
+        out.append(entry)
+    return out
+
+
 def trial_level(rows) -> dict[tuple, dict[int, dict]]:
     """``{(roadmap, N): {trial: row}}`` with one row per trial (for trial-level columns)."""
     out: dict[tuple, dict[int, dict]] = collections.defaultdict(dict)

@@ -7,7 +7,8 @@ finished trial.  ``synchronous=NORMAL``: in WAL mode a committed transaction sur
 process being killed; only an operating-system crash or power loss could drop the last ones.
 
 Columns: the keys, the group (roadmap spec, ``n_robots``, ``rcom``), the deployment (starts,
-goals as JSON, ``resamples`` drawn before a connected one), the trial-level ``mdta_collisions``,
+goals as JSON, ``resamples`` drawn before a connected one, ``scenario``: the file name of a
+scenario trial, else ``NULL``), the trial-level ``mdta_collisions``,
 then :data:`MEASURES` from the plan and its stats, the rest of the stats as JSON in
 ``stats``, and ``status``/``reason``/``error``: the plan's status and reason, or, for a trial
 that raised, ``status = 'error'`` and its exception in ``error``.  ``collisions`` is the number
@@ -16,6 +17,10 @@ worker; ``evaluation_time`` the trial's share of its batch's kernel evaluation (
 trajectories, conflict graph: the batch's wall time over the deployments it evaluated);
 stores written before that column existed read ``NULL`` there, and so do they in
 ``sum_of_costs``, ``makespan`` (the plan's arrival-time figures) and ``makespan_lower_bound``.
+Every row of a trial carries its ``lower_bound`` and ``makespan_lower_bound``, a failed run's
+included (:func:`jaxmrta.study.plans.fill_bounds`).  ``plan``: with ``keep_plans``, the run's
+plan, zlib-compressed JSON (:func:`jaxmrta.study.plans.pack`; ``NULL`` otherwise), left out
+of the CSV export.
 """
 
 from __future__ import annotations
@@ -71,6 +76,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("resamples", "INTEGER"),
     ("starts", "TEXT"),
     ("goals", "TEXT"),
+    ("scenario", "TEXT"),
     ("mdta_collisions", "INTEGER"),
     ("status", "TEXT"),
     ("reason", "TEXT"),
@@ -79,6 +85,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("solve_time", "REAL"),
     ("evaluation_time", "REAL"),
     ("stats", "TEXT"),
+    ("plan", "BLOB"),
     ("host", "TEXT"),
     ("pid", "INTEGER"),
     ("finished_at", "REAL"),
@@ -393,8 +400,10 @@ class Store:
         import csv
 
         rows = self.rows(study)
+        for r in rows:
+            r.pop("plan")
         with open(path, "w", newline="", encoding="utf-8") as f:
-            w = csv.DictWriter(f, fieldnames=list(COLUMN_NAMES))
+            w = csv.DictWriter(f, fieldnames=[c for c in COLUMN_NAMES if c != "plan"])
             w.writeheader()
             w.writerows(rows)
         return len(rows)
@@ -407,7 +416,7 @@ class Store:
             from ..errors import JaxmrtaError
 
             raise JaxmrtaError("Parquet export needs pyarrow: pip install 'jaxmrta[parquet]'") from None
-        types = {"INTEGER": pa.int64(), "REAL": pa.float64()}
+        types = {"INTEGER": pa.int64(), "REAL": pa.float64(), "BLOB": pa.binary()}
         schema = pa.schema([(c, types.get(t.split()[0], pa.string())) for c, t in COLUMNS])
         rows = self.rows(study)
         pq.write_table(pa.Table.from_pylist(rows, schema=schema), path)

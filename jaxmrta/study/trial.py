@@ -21,6 +21,7 @@ from ..errors import ConfigError
 from ..roadmap import Roadmap
 from ..types import Evaluation
 from .config import Run
+from .plans import fill_bounds, pack
 from .store import MEASURES
 
 
@@ -29,7 +30,9 @@ class Task:
     """Everything a worker needs for one trial: the deployment, its evaluation, the runs.
 
     ``evaluation_time``: this trial's share of the kernel evaluation of its batch (the
-    batch's wall time over the deployments the batch evaluated).
+    batch's wall time over the deployments the batch evaluated).  ``scenario``: the file
+    name of the trial's scenario (``None`` for a random deployment).  ``keep_plans``: store
+    each run's plan in its row (:func:`jaxmrta.study.plans.pack`).
     """
 
     study: str
@@ -46,6 +49,8 @@ class Task:
     time_limit: float | None
     solver: str
     evaluation_time: float | None = None
+    scenario: str | None = None
+    keep_plans: bool = False
 
 
 def mdta_collisions(evaluation: Evaluation) -> int:
@@ -140,7 +145,7 @@ def _base_row(task: Task) -> dict:
         "study": task.study, "trial": task.trial, "roadmap": task.roadmap_spec,
         "n_robots": int(len(task.starts)), "semantics": task.semantics, "seed": task.seed,
         "resamples": task.resamples, "starts": task.starts.tolist(), "goals": task.goals.tolist(),
-        "evaluation_time": task.evaluation_time,
+        "evaluation_time": task.evaluation_time, "scenario": task.scenario,
     }
 
 
@@ -164,6 +169,8 @@ def run_trial(task: Task) -> list[dict]:
                          time_limit=task.time_limit, evaluation=task.evaluation, **options)
             row["solve_time"] = time.perf_counter() - t0
             row.update(_plan_measures(plan))
+            if task.keep_plans:
+                row["plan"] = pack(plan, task.roadmap)
             row.setdefault("wall_time", row["solve_time"])
         except Exception as err:  # noqa: BLE001 - recorded, and the study goes on
             row["solve_time"] = time.perf_counter() - t0
@@ -171,7 +178,7 @@ def run_trial(task: Task) -> list[dict]:
                        stats={"traceback": traceback.format_exc(limit=8)})
         row["finished_at"] = time.time()
         rows.append(row)
-    return rows
+    return fill_bounds(rows, task.evaluation)
 
 
 def one_line(err: BaseException) -> str:
