@@ -233,3 +233,18 @@ def test_plans_are_off_by_default(maps):
     with Store(db, readonly=True) as store:
         rows = store.rows()
     assert rows and all(r["plan"] is None for r in rows)
+
+
+def test_every_row_of_a_trial_gets_both_bounds():
+    from types import SimpleNamespace
+
+    from jaxmrta.assign.objectives import bounds
+    from jaxmrta.study.plans import fill_bounds
+
+    rows = [{"status": "error"}, {"status": "ok", "lower_bound": 7, "makespan_lower_bound": 3}]
+    assert fill_bounds(rows)[0] == {"status": "error", "lower_bound": 7, "makespan_lower_bound": 3}
+    D = np.array([[1, 4, 2], [3, 1, 5], [2, 2, 1]], np.int32)
+    rows = [{"status": "error"}, {"status": "error"}]
+    fill_bounds(rows, SimpleNamespace(D=D))
+    assert {(r["lower_bound"], r["makespan_lower_bound"]) for r in rows} == {bounds(D)} == {(3, 1)}
+    assert fill_bounds([{"status": "error"}]) == [{"status": "error"}]  # nothing to take them from

@@ -305,8 +305,9 @@ def scaling(rows, time="time"):
     fig, axes = plt.subplots(len(roadmaps), len(_SCALING_PANELS),
                              figsize=(4.6 * len(_SCALING_PANELS), 3.9 * len(roadmaps) + 0.8),
                              squeeze=False)
+    order = _methods(rows)
     lines = list(dict.fromkeys((e["method"], e["rcom"]) for e in sorted(
-        entries, key=lambda e: (_methods(rows).index(e["method"]), e["rcom"] or 0))))
+        entries, key=lambda e: (order.index(e["method"]), e["rcom"] or 0))))
     radii = {m: [r for mm, r in lines if mm == m] for m, _ in lines}
     colours = line_colours([m for m, _ in lines])
     handles = []

@@ -22,8 +22,9 @@ timings and counters.  ``jaxmrta check DIR/X.instance.json DIR/X.plan.json`` ver
 Files of its own.  The command records every file it writes, with the SHA-256 of its content,
 in ``DIR/jaxmrta-plans.json`` (:data:`MANIFEST`).  A file it is about to write that already
 exists is overwritten only when that record lists it with the digest the file still has (it
-wrote the file, and nobody changed it since); any other existing file, or a record that is
-not one of its own, is refused before anything is written, with one line naming it.
+wrote the file, and nobody changed it since); any other existing file (a symbolic link
+included), or a record that is not one of its own, is refused before anything is written,
+with one line naming it.  A study without kept plans writes nothing, not even the folder.
 """
 
 from __future__ import annotations
@@ -198,15 +199,18 @@ def write_plans(db: str, folder: str, study: str | None = None,
                 if seen.setdefault(s, key) != key:
                     raise JaxmrtaError(f"two kept runs of study {name!r} would both be written "
                                        f"as {s}.*.json: refusing to write either")
+        if not seen:
+            return []
         own = _read_manifest(folder) if os.path.isdir(folder) else {}
-        if check_path is not None and seen:
+        if check_path is not None:
             check_path(os.path.join(folder, MANIFEST))
         for s in seen:
             for suffix in (".instance.json", ".plan.json"):
                 path = os.path.join(folder, s + suffix)
                 if check_path is not None:
                     check_path(path)
-                if os.path.lexists(path) and own.get(s + suffix) != _sha(path):
+                if os.path.lexists(path) and (os.path.islink(path) or not os.path.isfile(path)
+                                              or own.get(s + suffix) != _sha(path)):
                     raise JaxmrtaError(f"--plans {path!r} exists and is not a file 'jaxmrta "
                                        f"report --plans' wrote there (or it changed since): "
                                        "refusing to overwrite it")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from ..errors import JaxmrtaError
 from ..registry import METHODS
 from . import stats
@@ -91,6 +93,16 @@ def collisions_table(rows) -> str:
     return "\n".join(lines)
 
 
+def _scenario_note(config: dict) -> str:
+    """`` Trials from scenario files: ...`` for a study with ``scenarios``, else ``""``."""
+    parts = []
+    for spec, files in (config.get("scenarios") or {}).items():
+        names = [os.path.basename(f[0]) for f in files[:config["trials"]]]
+        shown = ", ".join(names) if len(names) <= 3 else f"{names[0]} ... {names[-1]}"
+        parts.append(f"{spec}: {len(names)} files ({shown})")
+    return f" Trials from MovingAI scenario files: {'; '.join(parts)}." if parts else ""
+
+
 def _scaling(rows, config: dict | None) -> bool:
     """Whether a study's report shows the scaling table: its figures include the
     ``"scaling"`` layout (named, or the default), or, without a config, its rows hold
@@ -110,7 +122,7 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
             f"N in {config['robots']}; methods {', '.join(config['methods'])}"
             + (f"; R_com in {config['rcom']}" if config.get("rcom") else "")
             + f"; {config['trials']} trials, seed {config['seed']}, semantics "
-            f"{config['semantics']}.".strip())
+            f"{config['semantics']}.".strip() + _scenario_note(config))
         parts.append("")
     parts += [f"{len(rows)} rows. Each cell: median [Q1, Q3] over the trials without error; "
               "time is the solve's wall time (centralized) or the thesis's execution time "
