@@ -92,7 +92,8 @@ def plan_study(config: StudyConfig, store: Store):
     out = []
     for group in config.groups():
         roadmap = config.roadmap(group.roadmap_spec)
-        starts, goals, resamples = sample_group(config, roadmap, group.n_robots)
+        starts, goals, resamples = sample_group(config, roadmap, group.n_robots,
+                                                group.roadmap_spec)
         out.append((group, starts, goals, resamples, _todo(config, group, done)))
     return out
 
@@ -129,6 +130,8 @@ def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped, size
                         roadmap=roadmap, starts=starts[t], goals=goals[t],
                         resamples=int(resamples[t]), runs=runs[t], semantics=config.semantics,
                         seed=config.seed, time_limit=config.time_limit, solver=config.solver,
+                        scenario=config.scenario(group.roadmap_spec, t),
+                        keep_plans=config.keep_plans,
                     )
 
 

@@ -24,6 +24,7 @@ from ..errors import ConfigError, TimeLimitError
 from ..roadmap import Roadmap
 from ..status import Status
 from .config import Run
+from .plans import fill_bounds, pack
 from .store import MEASURES
 
 
@@ -33,6 +34,8 @@ class Task:
 
     The distance tables, trajectories and conflict graph are computed by the worker
     (:class:`TrialSources`), never sent: a task is a few ``N``-vectors and the roadmap.
+    ``scenario``: the file name of the trial's scenario (``None`` for a random deployment).
+    ``keep_plans``: store each run's plan in its row (:func:`jaxmrta.study.plans.pack`).
     """
 
     study: str
@@ -47,6 +50,8 @@ class Task:
     seed: int
     time_limit: float | None
     solver: str
+    scenario: str | None = None
+    keep_plans: bool = False
 
 
 #: This process's roadmaps by geometry (:func:`local_roadmap`).
@@ -219,6 +224,7 @@ def _base_row(task: Task) -> dict:
         "study": task.study, "trial": task.trial, "roadmap": task.roadmap_spec,
         "n_robots": int(len(task.starts)), "semantics": task.semantics, "seed": task.seed,
         "resamples": task.resamples, "starts": task.starts.tolist(), "goals": task.goals.tolist(),
+        "scenario": task.scenario,
     }
 
 
@@ -260,6 +266,8 @@ def run_trial(task: Task) -> list[dict]:
                          time_limit=task.time_limit, evaluation=source, **_options(run))
             row["solve_time"] = time.perf_counter() - t0
             row.update(_plan_measures(plan))
+            if task.keep_plans:
+                row["plan"] = pack(plan, instance.roadmap)
             row.setdefault("wall_time", row["solve_time"])
         except TimeLimitError as err:  # the limit passed before there was a plan
             row["solve_time"] = time.perf_counter() - t0
@@ -270,10 +278,11 @@ def run_trial(task: Task) -> list[dict]:
                        stats={"traceback": traceback.format_exc(limit=8)})
         row["finished_at"] = time.time()
         rows.append(row)
-    collided = mdta_collisions(sources.any()[0], task.semantics)
+    source = sources.any()[0]
+    collided = mdta_collisions(source, task.semantics)
     for row in rows:
         row["mdta_collisions"] = collided
-    return rows
+    return fill_bounds(rows, source)
 
 
 def one_line(err: BaseException) -> str:
