@@ -11,7 +11,9 @@ waits under the makespan objective and ``mdta+st``, ``keep_plans = true``) into 
    0.1 s the resident memory of the study's processes (the command and all its descendants,
    summed), and its wall time;
 2. counts the rows by status and computes the study's overhead: its wall time minus the sum
-   of its runs' solve times over the workers, as a share of the wall time;
+   of its runs' solve times over the workers, as a share of the wall time, both for the
+   whole command (interpreter start, report and figure included) and for the study proper
+   (``run_study``, whose elapsed time the command prints);
 3. writes every kept plan with ``jaxmrta report DB --plans DIR`` and runs ``jaxmrta check``
    on each (instance and plan JSON, as any other checker would read them);
 4. runs the same study on a Dask ``LocalCluster`` of ``--workers`` workers (the same
@@ -29,6 +31,7 @@ import collections
 import glob
 import json
 import os
+import re
 import sqlite3
 import subprocess
 import sys
@@ -102,7 +105,9 @@ def run_measured(args: list[str], cwd: str) -> dict:
     wall = time.perf_counter() - t0
     done.set()
     watcher.join()
+    study = re.search(r"^study .*?, ([0-9.]+) s; store", out, re.M)
     return {"rc": proc.returncode, "wall": wall, "peak": peak[0], "procs": peak[1],
+            "study": float(study.group(1)) if study else float("nan"),
             "tail": out.strip().splitlines()[-1:] if out.strip() else []}
 
 
@@ -119,7 +124,8 @@ def _median(xs):
     return xs[len(xs) // 2] if xs else float("nan")
 
 
-def summarize(rows: list[dict], wall: float, workers: int) -> dict:
+def table(rows: list[dict]) -> None:
+    """Runs, successes, the two ratios and the solve time by N and method."""
     by = collections.defaultdict(list)
     for r in rows:
         by[(r["n_robots"], r["method"])].append(r)
@@ -133,12 +139,24 @@ def summarize(rows: list[dict], wall: float, workers: int) -> dict:
         st = [r["solve_time"] for r in rs if r.get("solve_time") is not None]
         print(f"| {n} | {m} | {len(rs)} | {sum(r['status'] == 'ok' for r in rs)} | "
               f"{_median(soc):.3f} | {_median(mk):.3f} | {_median(st):.2f} | {max(st):.2f} |")
+
+
+def summarize(rows: list[dict], wall: float, workers: int) -> dict:
     solve = sum(r["solve_time"] or 0 for r in rows)
-    evaluation = sum(r["evaluation_time"] or 0 for r in rows)
     overhead = wall - solve / workers
-    return {"solve": solve, "evaluation": evaluation, "overhead": overhead,
-            "share": overhead / wall, "ok": all(r["status"] == "ok" for r in rows),
+    return {"solve": solve, "overhead": overhead, "share": overhead / wall,
+            "ok": all(r["status"] == "ok" for r in rows),
             "statuses": collections.Counter(r["status"] for r in rows)}
+
+
+def overheads(rows: list[dict], res: dict, workers: int) -> tuple[str, float]:
+    """A line on the overhead of the command and of the study proper; the latter's share."""
+    s = summarize(rows, res["wall"], workers)
+    study = summarize(rows, res["study"], workers)
+    return (f"solve time summed {s['solve']:.1f} s over {workers} workers; overhead of the "
+            f"command {s['overhead']:.1f} s = {100 * s['share']:.1f} % of its {res['wall']:.1f} s, "
+            f"of the study proper {study['overhead']:.1f} s = {100 * study['share']:.1f} % of "
+            f"its {res['study']:.1f} s; statuses {dict(s['statuses'])}"), study["share"]
 
 
 def main() -> int:
@@ -146,7 +164,9 @@ def main() -> int:
     ap.add_argument("--robots", type=int, nargs="+", default=[100, 400, 1000])
     ap.add_argument("--trials", type=int, default=5)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--time-limit", type=float, default=120)
+    ap.add_argument("--time-limit", type=float, default=600,
+                    help="seconds per run (default 600: no run reaches it, so the local and "
+                         "Dask rows can be compared)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--no-dask", action="store_true")
     a = ap.parse_args()
@@ -167,15 +187,17 @@ def main() -> int:
     if res["rc"]:
         print(f"the local study exits {res['rc']}: {res['tail']}")
         return 1
-    print(f"## local pool ({a.workers} workers): wall {res['wall']:.1f} s, peak memory "
+    print(f"## local pool ({a.workers} workers): wall {res['wall']:.1f} s (the study "
+          f"{res['study']:.1f} s), peak memory "
           f"{res['peak'] / GB:.2f} GB over {res['procs']} processes, load "
           f"{os.getloadavg()[0]:.1f}\n")
-    s = summarize(rows_of(local_db), res["wall"], a.workers)
-    print(f"\nsolve time summed {s['solve']:.1f} s (evaluation {s['evaluation']:.1f} s); overhead "
-          f"{s['overhead']:.1f} s = {100 * s['share']:.1f} % of the wall time; statuses "
-          f"{dict(s['statuses'])}\n")
-    verdicts += [("every row ok", s["ok"]), ("peak memory < 3 GB (local)", res["peak"] < 3 * GB),
-                 ("overhead < 20 % of wall time", s["share"] < 0.2)]
+    rows = rows_of(local_db)
+    table(rows)
+    line, share = overheads(rows, res, a.workers)
+    print(f"\n{line}\n")
+    verdicts += [("every row ok", all(r["status"] == "ok" for r in rows)),
+                 ("peak memory < 3 GB (local)", res["peak"] < 3 * GB),
+                 ("overhead of the study < 20 % of its wall time (local)", share < 0.2)]
 
     # 3. the kept plans, checked
     plans = os.path.join(out, "plans")
@@ -200,11 +222,14 @@ def main() -> int:
         if res["rc"]:
             print(f"the Dask study exits {res['rc']}: {res['tail']}")
             return 1
-        print(f"## Dask LocalCluster ({a.workers} workers): wall {res['wall']:.1f} s, peak memory "
+        print(f"## Dask LocalCluster ({a.workers} workers): wall {res['wall']:.1f} s (the study "
+              f"{res['study']:.1f} s), peak memory "
               f"{res['peak'] / GB:.2f} GB over {res['procs']} processes, load "
               f"{os.getloadavg()[0]:.1f}\n")
-        d = summarize(rows_of(dask_db), res["wall"], a.workers)
-        print(f"\noverhead {d['overhead']:.1f} s = {100 * d['share']:.1f} % of the wall time\n")
+        rows = rows_of(dask_db)
+        table(rows)
+        line, share = overheads(rows, res, a.workers)
+        print(f"\n{line}\n")
         cmp = subprocess.run([sys.executable, os.path.join(HERE, "compare_stores.py"), local_db,
                               dask_db], capture_output=True, text=True)
         print("compare_stores.py local dask: " + " / ".join(cmp.stdout.strip().splitlines()[:3])

@@ -6,14 +6,16 @@ Rows are keyed by (method, roadmap, n_robots, rcom, trial): the study name and c
 differ between code versions (a config that gained an option, a store written under another
 name).  Every column is compared except the timings, the bookkeeping (host, pid, finish time)
 and the keys; the ``stats`` JSON is compared key by key, leaving out every key that names a
-time.  Prints, per column, how many rows differ and by which (old -> new) values, and the rows
-present on one side only; exits 1 when anything differs that ``--ignore`` does not name.
+time; a kept plan (stored without its stats) is compared as stored.  Prints, per column, how
+many rows differ and by which (old -> new) values, and the rows present on one side only;
+exits 1 when anything differs that ``--ignore`` does not name.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import hashlib
 import json
 import sqlite3
 import sys
@@ -41,6 +43,8 @@ def _stats(row: dict) -> dict:
 
 
 def _short(v) -> str:
+    if isinstance(v, bytes):  # a kept plan (compressed JSON)
+        return f"<plan of {len(v)} bytes, sha256 {hashlib.sha256(v).hexdigest()[:12]}>"
     s = json.dumps(v) if not isinstance(v, str) else v
     return s if len(s) <= 40 else s[:37] + "..."
 
