@@ -126,8 +126,8 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
         parts.append("")
     parts += [f"{len(rows)} rows. Each cell: median [Q1, Q3] over the trials without error; "
               "time is the solve's wall time (centralized) or the thesis's execution time "
-              "(decentralized), in seconds; time + evaluation adds the trial's share of its "
-              "batch's kernel evaluation (D, trajectories, conflict graph).", "", summary_table(rows), ""]
+              "(decentralized), in seconds; time + evaluation adds the time of computing what "
+              "the method read (D, trajectories, conflict graph).", "", summary_table(rows), ""]
     if _scaling(rows, config):
         parts += ["Per roadmap, N and method, as the multi-agent path-finding papers measure a "
                   "method: runs; success rate (the share of runs whose plan is `ok`: "

@@ -13,8 +13,9 @@ then :data:`MEASURES` from the plan and its stats, the rest of the stats as JSON
 ``stats``, and ``status``/``reason``/``error``: the plan's status and reason, or, for a trial
 that raised, ``status = 'error'`` and its exception in ``error``.  ``collisions`` is the number
 of colliding robot pairs of the final plan.  ``solve_time`` is the solve's wall time in the
-worker; ``evaluation_time`` the trial's share of its batch's kernel evaluation (D,
-trajectories, conflict graph: the batch's wall time over the deployments it evaluated);
+worker; ``evaluation_time`` the worker's time computing what the run's method read (D,
+trajectories, conflict graph; shared by the trial's methods that read the same, ``0`` for a
+method that needs nothing; rows of older stores hold their batch's share of the kernels);
 stores written before that column existed read ``NULL`` there, and so do they in
 ``sum_of_costs``, ``makespan`` (the plan's arrival-time figures) and ``makespan_lower_bound``.
 Every row of a trial carries its ``lower_bound`` and ``makespan_lower_bound``, a failed run's
