@@ -68,6 +68,20 @@ def test_a_conflict_graph_above_the_budget_fails_only_the_methods_that_need_it(m
         sources.get("conflicts", "mcta")
 
 
+def test_kernel_tables_above_the_budget_leave_the_trajectory_methods_their_goal_tables(
+        monkeypatch):
+    import jaxmrta.kernels
+
+    def refuse(*args, **kwargs):
+        raise registry.SolverError("evaluate needs the conflict graph A: ... above the budget")
+
+    monkeypatch.setattr(jaxmrta.kernels, "evaluate", refuse)
+    sources = TrialSources(_instance(), "vanish", {"conflicts", "trajectories"})
+    assert isinstance(sources.get("trajectories", "mdta+gm")[0], GoalTables)
+    with pytest.raises(registry.SolverError, match="above the budget"):
+        sources.get("conflicts", "mcta")
+
+
 @pytest.mark.parametrize("semantics", ["vanish", "stay"])
 def test_mdta_collisions_are_the_same_from_the_conflict_graph_and_the_goal_tables(semantics):
     for seed in range(8):

@@ -20,7 +20,7 @@ import traceback
 
 import numpy as np
 
-from ..errors import ConfigError, TimeLimitError
+from ..errors import ConfigError, SolverError, TimeLimitError
 from ..roadmap import Roadmap
 from ..status import Status
 from .config import Run
@@ -77,8 +77,9 @@ class TrialSources:
     that need only trajectories too (it holds ``D`` and the canonical trajectories: one
     evaluation per trial, as :func:`jaxmrta.solve` would compute for the most demanding
     method); otherwise those get :class:`~jaxmrta.paths.graphs.GoalTables`.  The methods that
-    need nothing get ``None``.  A conflict graph above the budget is refused for each method
-    that needs it (:class:`~jaxmrta.errors.SolverError` naming the method); the others run.
+    need nothing get ``None``.  A conflict graph above the budget (``A`` itself, or the
+    kernels' tables behind it on a large roadmap) is refused for each method that needs it
+    (:class:`~jaxmrta.errors.SolverError` naming the method); the others run.
 
     The kernels compile on a process's first evaluation of a shape: that first evaluation is
     run once before it is timed, so no trial's ``evaluation_time`` holds a compile.
@@ -98,7 +99,10 @@ class TrialSources:
         if needs == "nothing":
             return None, 0.0
         if needs == "trajectories" and self._full:
-            needs = "conflicts"
+            try:
+                return self.get("conflicts", method)
+            except SolverError:  # the kernels' tables above the budget: goal tables serve
+                self._full = False
         if needs not in self._done:
             self._done[needs] = self._compute(needs, method)
         return self._done[needs]
