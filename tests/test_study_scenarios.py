@@ -10,6 +10,7 @@ import pytest
 
 from jaxmrta import ConfigError
 from jaxmrta.cli import main
+from jaxmrta.errors import JaxmrtaError
 from jaxmrta.study import Store, load_config, run_study, sample_group
 from jaxmrta.study.plans import MANIFEST, stem
 
@@ -248,3 +249,20 @@ def test_every_row_of_a_trial_gets_both_bounds():
     fill_bounds(rows, SimpleNamespace(D=D))
     assert {(r["lower_bound"], r["makespan_lower_bound"]) for r in rows} == {bounds(D)} == {(3, 1)}
     assert fill_bounds([{"status": "error"}]) == [{"status": "error"}]  # nothing to take them from
+
+
+def test_a_packed_plan_reads_back_as_its_plan_json():
+    from jaxmrta import grid, make_instance, solve
+    from jaxmrta.study.config import roadmap_digest
+    from jaxmrta.study.plans import pack, unpack
+
+    rm = grid(6, 6)
+    inst = make_instance(rm, [0, 7, 14, 35], [35, 28, 1, 0])
+    plan = solve(inst, "mdta+gm", semantics="stay", allow_wait=True)
+    digest, data = unpack(pack(plan, rm))
+    want = plan.to_json()
+    del want["stats"]
+    assert digest == roadmap_digest(rm) and data == want
+    assert pack(plan, rm) == pack(plan, rm)
+    with pytest.raises(JaxmrtaError, match="unreadable"):
+        unpack(b"jMP1" + pack(plan, rm)[4:-3])

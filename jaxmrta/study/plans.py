@@ -1,9 +1,11 @@
 """Kept plans: each run's plan in its store row, and the instance and plan files written back.
 
-With ``keep_plans = true`` a trial's row holds its run's plan JSON (:meth:`Plan.to_json
-<jaxmrta.plan.Plan.to_json>` without ``stats``, whose timings the row's own columns carry),
-with the digest of the roadmap it was planned on, zlib-compressed (:func:`pack`); no timing is
-in it, so two runs of one study store the same bytes.
+With ``keep_plans = true`` a trial's row holds its run's plan (:func:`pack`): the plan JSON
+(:meth:`Plan.to_json <jaxmrta.plan.Plan.to_json>`) without ``stats``, whose timings the row's
+own columns carry, and the digest of the roadmap it was planned on; the paths apart, as each
+path's first vertex and then its steps (vertex differences, int32), which zlib compresses
+about 8 times better than the JSON digits (1,000 shortest paths on warehouse-10-20-10-2-1:
+11 KB against 92 KB).  No timing is in it, so two runs of one study store the same bytes.
 
 ``jaxmrta report DB --plans DIR`` (:func:`write_plans`) writes, for every kept run of each
 study's latest config, two files that ``jaxmrta check`` (and any checker of the instance and
@@ -48,22 +50,51 @@ _FIGURES = {"total_distance", "collision_free", "collisions", "lower_bound", "lo
             "sum_of_costs", "makespan", "makespan_lower_bound"}
 
 
+#: The first bytes of a stored plan (the format's version).
+MAGIC = b"jMP1"
+
+
 def pack(plan, roadmap) -> bytes:
-    """A plan as a row stores it: zlib-compressed JSON ``{"roadmap": digest, "plan": ...}``."""
+    """A plan as a row stores it: :data:`MAGIC`, the byte length of the header (uint32,
+    little-endian), the header (zlib-compressed JSON ``{"roadmap": digest, "plan": plan JSON
+    without stats and paths}``), then the paths (zlib-compressed int32, little-endian:
+    ``N``, the ``N`` path lengths, and per path its first vertex and its steps)."""
+    import numpy as np
+
     from .config import roadmap_digest
 
     data = plan.to_json()
     data.pop("stats", None)
-    text = json.dumps({"roadmap": roadmap_digest(roadmap), "plan": data}, separators=(",", ":"))
-    return zlib.compress(text.encode(), 9)
+    paths = data.pop("paths")
+    head = zlib.compress(json.dumps({"roadmap": roadmap_digest(roadmap), "plan": data},
+                                    separators=(",", ":")).encode(), 9)
+    steps = [np.diff(np.asarray(p, np.int64), prepend=0) for p in paths]
+    flat = np.concatenate([[len(paths)], [len(p) for p in paths], *steps]).astype("<i4")
+    return MAGIC + len(head).to_bytes(4, "little") + head + zlib.compress(flat.tobytes(), 9)
 
 
 def unpack(blob: bytes) -> tuple[str, dict]:
-    """``(roadmap digest, plan JSON without stats)`` of a stored plan."""
+    """``(roadmap digest, plan JSON without stats)`` of a stored plan (:func:`pack`)."""
+    import numpy as np
+
     try:
-        data = json.loads(zlib.decompress(blob))
-        return data["roadmap"], data["plan"]
-    except (zlib.error, ValueError, KeyError, TypeError) as err:
+        if blob[:4] != MAGIC:
+            raise ValueError("not a stored plan")
+        n = int.from_bytes(blob[4:8], "little")
+        data = json.loads(zlib.decompress(blob[8:8 + n]))
+        flat = np.frombuffer(zlib.decompress(blob[8 + n:]), "<i4").astype(np.int64)
+        N = int(flat[0])
+        lengths = flat[1:1 + N]
+        if N < 0 or lengths.size != N or 1 + N + int(lengths.sum()) != flat.size:
+            raise ValueError("path lengths do not match the paths")
+        ends = np.cumsum(lengths)
+        body = flat[1 + N:]
+        plan = data["plan"]
+        plan["paths"] = [np.cumsum(body[e - k:e]).tolist() for k, e in zip(lengths.tolist(),
+                                                                              ends.tolist(),
+                                                                              strict=True)]
+        return data["roadmap"], plan
+    except (zlib.error, ValueError, KeyError, TypeError, IndexError) as err:
         raise JaxmrtaError(f"a stored plan is unreadable: {err}") from None
 
 

@@ -19,8 +19,8 @@ stores written before that column existed read ``NULL`` there, and so do they in
 ``sum_of_costs``, ``makespan`` (the plan's arrival-time figures) and ``makespan_lower_bound``.
 Every row of a trial carries its ``lower_bound`` and ``makespan_lower_bound``, a failed run's
 included (:func:`jaxmrta.study.plans.fill_bounds`).  ``plan``: with ``keep_plans``, the run's
-plan, zlib-compressed JSON (:func:`jaxmrta.study.plans.pack`; ``NULL`` otherwise), left out
-of the CSV export.
+plan, compressed (:func:`jaxmrta.study.plans.pack`; ``NULL`` otherwise), left out of the
+CSV export.
 """
 
 from __future__ import annotations
