@@ -4,8 +4,8 @@ With ``keep_plans = true`` a trial's row holds its run's plan (:func:`pack`): th
 (:meth:`Plan.to_json <jaxmrta.plan.Plan.to_json>`) without ``stats``, whose timings the row's
 own columns carry, and the digest of the roadmap it was planned on; the paths apart, as each
 path's first vertex and then its steps (vertex differences, int32), which zlib compresses
-about 8 times better than the JSON digits (1,000 shortest paths on warehouse-10-20-10-2-1:
-11 KB against 92 KB).  No timing is in it, so two runs of one study store the same bytes.
+about 7 times better than the plan JSON (1,000 robots on warehouse-10-20-10-2-1: 14 KB against
+105 KB; ``experiments/bench_kept_plans.py``).  No timing is in it, so two runs of one study store the same bytes.
 
 ``jaxmrta report DB --plans DIR`` (:func:`write_plans`) writes, for every kept run of each
 study's latest config, two files that ``jaxmrta check`` (and any checker of the instance and
@@ -59,18 +59,26 @@ def pack(plan, roadmap) -> bytes:
     little-endian), the header (zlib-compressed JSON ``{"roadmap": digest, "plan": plan JSON
     without stats and paths}``), then the paths (zlib-compressed int32, little-endian:
     ``N``, the ``N`` path lengths, and per path its first vertex and its steps)."""
+    import dataclasses
+    import itertools
+
     import numpy as np
 
     from .config import roadmap_digest
 
-    data = plan.to_json()
+    data = dataclasses.replace(plan, paths=()).to_json()  # the paths apart, below
     data.pop("stats", None)
-    paths = data.pop("paths")
+    data.pop("paths")
     head = zlib.compress(json.dumps({"roadmap": roadmap_digest(roadmap), "plan": data},
-                                    separators=(",", ":")).encode(), 9)
-    steps = [np.diff(np.asarray(p, np.int64), prepend=0) for p in paths]
-    flat = np.concatenate([[len(paths)], [len(p) for p in paths], *steps]).astype("<i4")
-    return MAGIC + len(head).to_bytes(4, "little") + head + zlib.compress(flat.tobytes(), 9)
+                                    separators=(",", ":")).encode(), 6)
+    lengths = np.fromiter((len(p) for p in plan.paths), np.int64, len(plan.paths))
+    vertices = np.fromiter(itertools.chain.from_iterable(plan.paths), np.int64, int(lengths.sum()))
+    steps = np.diff(vertices, prepend=0)
+    firsts = np.cumsum(lengths) - lengths
+    firsts = firsts[lengths > 0]
+    steps[firsts] = vertices[firsts]
+    flat = np.concatenate([[len(lengths)], lengths, steps]).astype("<i4")
+    return MAGIC + len(head).to_bytes(4, "little") + head + zlib.compress(flat.tobytes(), 6)
 
 
 def unpack(blob: bytes) -> tuple[str, dict]:
