@@ -266,3 +266,23 @@ def test_a_packed_plan_reads_back_as_its_plan_json():
     assert pack(plan, rm) == pack(plan, rm)
     with pytest.raises(JaxmrtaError, match="unreadable"):
         unpack(b"jMP1" + pack(plan, rm)[4:-3])
+
+
+def test_the_scaling_summary_counts_failures_and_takes_ratios_of_solved_runs():
+    from jaxmrta.study.report import scaling_table
+    from jaxmrta.study.stats import scaling_summary
+
+    base = dict(roadmap="grid:8x8", n_robots=10, rcom=None, method="mdta+st", lower_bound=100,
+                makespan_lower_bound=10)
+    rows = [dict(base, trial=t, status="ok", sum_of_costs=100 + t, makespan=10 + t,
+                 solve_time=0.1 * (t + 1)) for t in range(11)]
+    rows += [dict(base, trial=11, status="time_limit", sum_of_costs=500, makespan=90,
+                  solve_time=5.0),
+             dict(base, trial=12, status="error", solve_time=0.01)]
+    (e,) = scaling_summary(rows)
+    assert e["runs"] == 13 and e["success"] == 11 / 13
+    assert e["soc_ratio"] == pytest.approx((1.01, 1.05, 1.09))  # P10, median, P90 of 11 solved
+    assert e["makespan_ratio"] == pytest.approx((1.1, 1.5, 1.9))
+    times = [0.1 * (t + 1) for t in range(11)] + [5.0]  # the error has no time
+    assert e["solve_time"] == pytest.approx(tuple(np.percentile(times, [10, 50, 90])))
+    assert "| grid:8x8 | 10 | - | mdta+st | 13 | 85% | 1.05 [1.01, 1.09] |" in scaling_table(rows)

@@ -340,6 +340,10 @@ def scaling(rows, time="time"):
                     ax.fill_between(x, lo, hi, color=colour, alpha=0.15, linewidth=0)
                 handles.append((h, name))
         for ax, (key, ylabel, log) in zip(row_axes, _SCALING_PANELS, strict=True):
+            if not ax.lines:
+                ax.text(0.5, 0.5, "no run has this measure", ha="center", va="center",
+                        transform=ax.transAxes, color="gray")
+                log = False
             if log:
                 ax.set_yscale("log")
             if key == "success":
