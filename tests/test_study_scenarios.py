@@ -286,3 +286,13 @@ def test_the_scaling_summary_counts_failures_and_takes_ratios_of_solved_runs():
     times = [0.1 * (t + 1) for t in range(11)] + [5.0]  # the error has no time
     assert e["solve_time"] == pytest.approx(tuple(np.percentile(times, [10, 50, 90])))
     assert "| grid:8x8 | 10 | - | mdta+st | 13 | 85% | 1.05 [1.01, 1.09] |" in scaling_table(rows)
+
+
+def test_files_are_ordered_by_name_with_numbers_as_numbers(maps):
+    tmp, free, rng = maps
+    for k in (10, 2, 1):
+        write_scen(tmp / "maps" / f"test-32-32-random-{k}.scen", free, rng)
+    config = load_config(write_config(tmp, scenarios=["maps/test-32-32-random-*.scen"]))
+    spec = config.roadmaps[0]
+    assert [config.scenario(spec, k) for k in range(3)] == [
+        "test-32-32-random-1.scen", "test-32-32-random-2.scen", "test-32-32-random-10.scen"]

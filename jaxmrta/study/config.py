@@ -23,7 +23,7 @@ decentralized methods (the registry's ``kind``) once per communication radius ``
     formulation = "adjacency"    # them: each must be one the method accepts
 
 ``scenarios`` replaces the random deployments by MovingAI scenario files: trial ``k`` is the
-``k``-th file (sorted by name) and its first N agents, ``trials`` defaults to the number of
+``k``-th file (sorted by name, numbers in names as numbers) and its first N agents, ``trials`` defaults to the number of
 files and may not exceed it; a list applies to every roadmap, a table ``{roadmap = [globs]}``
 to the roadmaps it names (:mod:`jaxmrta.study.scenarios`).  ``keep_plans = true`` stores each
 run's assignment and paths in the store, compressed (:mod:`jaxmrta.study.plans`), for

@@ -8,10 +8,12 @@ the config file's folder::
 
 The list form applies to every roadmap of the study; the table form to the roadmaps it names
 (as ``roadmaps`` writes them), the others keeping random deployments.  The files a roadmap's
-patterns match are sorted by file name; trial ``k`` of a group (roadmap, N) is the ``k``-th
-file's first ``N`` agents, read by :func:`jaxmrta.scenario.read_scenario` on the roadmap's
-cells (:func:`jaxmrta.specs.parse_grid_spec`), exactly as ``jaxmrta instance --roadmap SPEC
---scen FILE --robots N`` reads them.  ``trials`` defaults to the number of files (the fewest,
+patterns match are sorted by file name, the numbers in names compared as numbers
+(``random-2.scen`` before ``random-10.scen``, as the benchmark numbers its 25 files); trial
+``k`` of a group (roadmap, N) is the ``k``-th file's first ``N`` agents, read by
+:func:`jaxmrta.scenario.read_scenario` on the roadmap's cells
+(:func:`jaxmrta.specs.parse_grid_spec`), exactly as ``jaxmrta instance --roadmap SPEC --scen
+FILE --robots N`` reads them.  ``trials`` defaults to the number of files (the fewest,
 when the roadmaps' counts differ) and may not exceed it.
 
 Everything is checked when the config loads, before any work: a pattern that matches no file,
@@ -32,6 +34,7 @@ from __future__ import annotations
 import glob
 import hashlib
 import os
+import re
 
 import numpy as np
 
@@ -49,7 +52,8 @@ def digest(path: str) -> str:
 
 def match(patterns, base_dir: str | None, where: str) -> tuple[str, ...]:
     """The files matched by ``patterns`` (globs, relative ones from ``base_dir``), sorted by
-    file name; :class:`ConfigError` for a pattern matching nothing or two files of one name."""
+    file name (:func:`name_order`); :class:`ConfigError` for a pattern matching nothing or two
+    files of one name."""
     found: dict[str, str] = {}
     for pattern in patterns:
         full = pattern if base_dir is None or os.path.isabs(pattern) else os.path.join(base_dir, pattern)
@@ -64,7 +68,13 @@ def match(patterns, base_dir: str | None, where: str) -> tuple[str, ...]:
                 raise ConfigError(f"{where}: 'scenarios' matches two files named {name!r}: "
                                   f"{found[name]!r} and {p!r} (trials follow file names)")
             found[name] = p
-    return tuple(found[name] for name in sorted(found))
+    return tuple(found[name] for name in sorted(found, key=name_order))
+
+
+def name_order(name: str) -> tuple:
+    """A file name's sort key: its runs of digits compared as numbers, the rest as text
+    (``re.split`` puts text at even and digits at odd positions, so keys compare)."""
+    return tuple(int(t) if k % 2 else t for k, t in enumerate(re.split(r"(\d+)", name))), name
 
 
 def patterns_by_roadmap(value, raw_roadmaps, specs, where: str) -> dict[str, list[str]]:
