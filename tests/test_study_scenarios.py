@@ -215,6 +215,11 @@ def test_kept_plans_are_written_and_pass_check(maps, capsys):
     assert main(["report", str(db), "--plans", str(foreign)]) == 2
     assert (foreign / names[1]).read_text() == "mine\n"
     assert not (foreign / names[0]).exists()  # nothing written before the refusal
+    (foreign / names[1]).unlink()
+    (foreign / MANIFEST).write_text('{"files": {}}\n')  # not the command's own record
+    assert main(["report", str(db), "--plans", str(foreign)]) == 2
+    assert "is not the record" in capsys.readouterr().err
+    assert sorted(os.listdir(foreign)) == [MANIFEST]
     capsys.readouterr()
 
     # The default figure of a study with several N: the scaling layout.
@@ -296,3 +301,13 @@ def test_files_are_ordered_by_name_with_numbers_as_numbers(maps):
     spec = config.roadmaps[0]
     assert [config.scenario(spec, k) for k in range(3)] == [
         "test-32-32-random-1.scen", "test-32-32-random-2.scen", "test-32-32-random-10.scen"]
+
+
+def test_the_study_command_prints_the_scaling_table_and_draws_the_figure(maps, capsys):
+    tmp, _, _ = maps
+    path = write_config(tmp, robots=[10, 20], methods=["mdta"], options={})
+    out = tmp / "out"
+    assert main(["study", str(path), "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "| roadmap | N | R_com | method | runs | success |" in text
+    assert (out / "scaling.png").exists() and not (out / "fig6_2.png").exists()

@@ -140,6 +140,9 @@ def _run_and_show(config, args) -> int:
               + ", ".join(f"{k}: {v}" for k, v in resampled.items()))
     print()
     print(report.summary_table(rows))
+    if report.shows_scaling(rows, config.to_json()):
+        print()
+        print(report.scaling_table(rows))
     hist = report.histogram_table(rows)
     if hist:
         print()

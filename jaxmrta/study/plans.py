@@ -87,14 +87,14 @@ def unpack(blob: bytes) -> tuple[str, dict]:
 
     try:
         if blob[:4] != MAGIC:
-            raise ValueError("not a stored plan")
+            raise JaxmrtaError("not a stored plan")
         n = int.from_bytes(blob[4:8], "little")
         data = json.loads(zlib.decompress(blob[8:8 + n]))
         flat = np.frombuffer(zlib.decompress(blob[8 + n:]), "<i4").astype(np.int64)
         N = int(flat[0])
         lengths = flat[1:1 + N]
         if N < 0 or lengths.size != N or 1 + N + int(lengths.sum()) != flat.size:
-            raise ValueError("path lengths do not match the paths")
+            raise JaxmrtaError("path lengths do not match the paths")
         ends = np.cumsum(lengths)
         body = flat[1 + N:]
         plan = data["plan"]
@@ -168,7 +168,7 @@ def _read_manifest(folder: str) -> dict[str, str]:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
         if data.get("written_by") != _MARK or not isinstance(data.get("files"), dict):
-            raise ValueError
+            raise JaxmrtaError("not its record")
         return {str(k): str(v) for k, v in data["files"].items()}
     except (OSError, ValueError, AttributeError):
         raise JaxmrtaError(f"--plans {path!r} exists and is not the record 'jaxmrta report "

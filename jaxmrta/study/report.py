@@ -103,7 +103,7 @@ def _scenario_note(config: dict) -> str:
     return f" Trials from MovingAI scenario files: {'; '.join(parts)}." if parts else ""
 
 
-def _scaling(rows, config: dict | None) -> bool:
+def shows_scaling(rows, config: dict | None) -> bool:
     """Whether a study's report shows the scaling table: its figures include the
     ``"scaling"`` layout (named, or the default), or, without a config, its rows hold
     several N."""
@@ -128,7 +128,7 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
               "time is the solve's wall time (centralized) or the thesis's execution time "
               "(decentralized), in seconds; time + evaluation adds the trial's share of its "
               "batch's kernel evaluation (D, trajectories, conflict graph).", "", summary_table(rows), ""]
-    if _scaling(rows, config):
+    if shows_scaling(rows, config):
         parts += ["Per roadmap, N and method, as the multi-agent path-finding papers measure a "
                   "method: runs; success rate (the share of runs whose plan is `ok`: "
                   "collision-free, within the time limit); median [10th, 90th percentile] of "
