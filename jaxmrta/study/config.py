@@ -62,6 +62,8 @@ from ..registry import METHODS
 from ..registry import is_decentralized as is_decentralized
 from ..roadmap import Roadmap
 from ..specs import parse_spec
+from . import scenarios
+from .scenarios import check_trials as check_scenario_trials
 
 #: Bump when the meaning of a stored row changes.
 SCHEMA_VERSION = 1
@@ -240,15 +242,6 @@ def check_trials(trials, robots, what: str = "'trials'") -> int:
     return trials
 
 
-def check_scenario_trials(trials: int, scenarios: dict, what: str = "'trials'") -> int:
-    """``trials`` when no roadmap has fewer scenario files; :class:`ConfigError` otherwise."""
-    for spec, files in scenarios.items():
-        if trials > len(files):
-            raise ConfigError(f"{what} = {trials} is more than the {len(files)} scenario files "
-                              f"of {spec}")
-    return trials
-
-
 def _list(data, key, kind, where):
     value = data[key]
     if isinstance(value, kind) and not isinstance(value, bool):
@@ -330,15 +323,12 @@ def _roadmaps(data, where, got) -> tuple[str, ...]:
 
 
 def _scenarios(data, where, got) -> dict:
-    """``{roadmap spec: matched files}`` (:func:`jaxmrta.study.scenarios.match`); their
+    """``{roadmap spec: matched files}`` (:func:`jaxmrta.study.scenarios.match_files`); their
     agents are checked once ``robots`` and the roadmaps are known (:func:`config_from_dict`)."""
     if "scenarios" not in data:
         return {}
-    from . import scenarios
-
-    raw = data["roadmaps"] if isinstance(data["roadmaps"], list) else [data["roadmaps"]]
-    by_spec = scenarios.patterns_by_roadmap(data["scenarios"], raw, got["roadmaps"], where)
-    return {spec: scenarios.match(p, got["base_dir"], where) for spec, p in by_spec.items()}
+    return scenarios.match_files(data["scenarios"], data["roadmaps"], got["roadmaps"],
+                                 got["base_dir"], where)
 
 
 def _trials(data, where, got) -> int:
@@ -477,8 +467,6 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
     except JaxmrtaError as err:
         raise ConfigError(f"{where}: {err}") from None
     if cfg.scenarios:
-        from . import scenarios
-
         cfg = dataclasses.replace(cfg, scenarios={
             spec: scenarios.load(spec, files, cfg.robots, cfg.roadmap(spec), where)
             for spec, files in cfg.scenarios.items()})

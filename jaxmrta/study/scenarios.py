@@ -77,6 +77,24 @@ def name_order(name: str) -> tuple:
     return tuple(int(t) if k % 2 else t for k, t in enumerate(re.split(r"(\d+)", name))), name
 
 
+def check_trials(trials: int, files_by_spec: dict, what: str = "'trials'") -> int:
+    """``trials`` when no roadmap has fewer scenario files; :class:`ConfigError` otherwise."""
+    for spec, files in files_by_spec.items():
+        if trials > len(files):
+            raise ConfigError(f"{what} = {trials} is more than the {len(files)} scenario files "
+                              f"of {spec}")
+    return trials
+
+
+def match_files(value, raw_roadmaps, specs, base_dir: str | None, where: str
+                ) -> dict[str, tuple[str, ...]]:
+    """``{roadmap spec: matched files}`` (:func:`match`) of the ``scenarios`` key ``value``,
+    for the roadmaps ``specs`` that the config wrote as ``raw_roadmaps``."""
+    raw = raw_roadmaps if isinstance(raw_roadmaps, list) else [raw_roadmaps]
+    by_spec = patterns_by_roadmap(value, raw, specs, where)
+    return {spec: match(p, base_dir, where) for spec, p in by_spec.items()}
+
+
 def patterns_by_roadmap(value, raw_roadmaps, specs, where: str) -> dict[str, list[str]]:
     """``{resolved roadmap spec: patterns}`` from the ``scenarios`` key: a list for every
     roadmap, or a table keyed by roadmaps as ``roadmaps`` writes them."""
