@@ -10,6 +10,7 @@ import pytest
 
 from jaxmrta import ConfigError
 from jaxmrta.cli import main
+from jaxmrta.errors import JaxmrtaError
 from jaxmrta.study import Store, load_config, run_study, sample_group
 from jaxmrta.study.plans import MANIFEST, stem
 
@@ -214,6 +215,11 @@ def test_kept_plans_are_written_and_pass_check(maps, capsys):
     assert main(["report", str(db), "--plans", str(foreign)]) == 2
     assert (foreign / names[1]).read_text() == "mine\n"
     assert not (foreign / names[0]).exists()  # nothing written before the refusal
+    (foreign / names[1]).unlink()
+    (foreign / MANIFEST).write_text('{"files": {}}\n')  # not the command's own record
+    assert main(["report", str(db), "--plans", str(foreign)]) == 2
+    assert "is not the record" in capsys.readouterr().err
+    assert sorted(os.listdir(foreign)) == [MANIFEST]
     capsys.readouterr()
 
     # The default figure of a study with several N: the scaling layout.
@@ -248,3 +254,60 @@ def test_every_row_of_a_trial_gets_both_bounds():
     fill_bounds(rows, SimpleNamespace(D=D))
     assert {(r["lower_bound"], r["makespan_lower_bound"]) for r in rows} == {bounds(D)} == {(3, 1)}
     assert fill_bounds([{"status": "error"}]) == [{"status": "error"}]  # nothing to take them from
+
+
+def test_a_packed_plan_reads_back_as_its_plan_json():
+    from jaxmrta import grid, make_instance, solve
+    from jaxmrta.study.config import roadmap_digest
+    from jaxmrta.study.plans import pack, unpack
+
+    rm = grid(6, 6)
+    inst = make_instance(rm, [0, 7, 14, 35], [35, 28, 1, 0])
+    plan = solve(inst, "mdta+gm", semantics="stay", allow_wait=True)
+    digest, data = unpack(pack(plan, rm))
+    want = plan.to_json()
+    del want["stats"]
+    assert digest == roadmap_digest(rm) and data == want
+    assert pack(plan, rm) == pack(plan, rm)
+    with pytest.raises(JaxmrtaError, match="unreadable"):
+        unpack(b"jMP1" + pack(plan, rm)[4:-3])
+
+
+def test_the_scaling_summary_counts_failures_and_takes_ratios_of_solved_runs():
+    from jaxmrta.study.report import scaling_table
+    from jaxmrta.study.stats import scaling_summary
+
+    base = dict(roadmap="grid:8x8", n_robots=10, rcom=None, method="mdta+st", lower_bound=100,
+                makespan_lower_bound=10)
+    rows = [dict(base, trial=t, status="ok", sum_of_costs=100 + t, makespan=10 + t,
+                 solve_time=0.1 * (t + 1)) for t in range(11)]
+    rows += [dict(base, trial=11, status="time_limit", sum_of_costs=500, makespan=90,
+                  solve_time=5.0),
+             dict(base, trial=12, status="error", solve_time=0.01)]
+    (e,) = scaling_summary(rows)
+    assert e["runs"] == 13 and e["success"] == 11 / 13
+    assert e["soc_ratio"] == pytest.approx((1.01, 1.05, 1.09))  # P10, median, P90 of 11 solved
+    assert e["makespan_ratio"] == pytest.approx((1.1, 1.5, 1.9))
+    times = [0.1 * (t + 1) for t in range(11)] + [5.0]  # the error has no time
+    assert e["solve_time"] == pytest.approx(tuple(np.percentile(times, [10, 50, 90])))
+    assert "| grid:8x8 | 10 | - | mdta+st | 13 | 85% | 1.05 [1.01, 1.09] |" in scaling_table(rows)
+
+
+def test_files_are_ordered_by_name_with_numbers_as_numbers(maps):
+    tmp, free, rng = maps
+    for k in (10, 2, 1):
+        write_scen(tmp / "maps" / f"test-32-32-random-{k}.scen", free, rng)
+    config = load_config(write_config(tmp, scenarios=["maps/test-32-32-random-*.scen"]))
+    spec = config.roadmaps[0]
+    assert [config.scenario(spec, k) for k in range(3)] == [
+        "test-32-32-random-1.scen", "test-32-32-random-2.scen", "test-32-32-random-10.scen"]
+
+
+def test_the_study_command_prints_the_scaling_table_and_draws_the_figure(maps, capsys):
+    tmp, _, _ = maps
+    path = write_config(tmp, robots=[10, 20], methods=["mdta"], options={})
+    out = tmp / "out"
+    assert main(["study", str(path), "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "| roadmap | N | R_com | method | runs | success |" in text
+    assert (out / "scaling.png").exists() and not (out / "fig6_2.png").exists()

@@ -1,9 +1,11 @@
 """Kept plans: each run's plan in its store row, and the instance and plan files written back.
 
-With ``keep_plans = true`` a trial's row holds its run's plan JSON (:meth:`Plan.to_json
-<jaxmrta.plan.Plan.to_json>` without ``stats``, whose timings the row's own columns carry),
-with the digest of the roadmap it was planned on, zlib-compressed (:func:`pack`); no timing is
-in it, so two runs of one study store the same bytes.
+With ``keep_plans = true`` a trial's row holds its run's plan (:func:`pack`): the plan JSON
+(:meth:`Plan.to_json <jaxmrta.plan.Plan.to_json>`) without ``stats``, whose timings the row's
+own columns carry, and the digest of the roadmap it was planned on; the paths apart, as each
+path's first vertex and then its steps (vertex differences, int32), which zlib compresses
+about 7 times better than the plan JSON (1,000 robots on warehouse-10-20-10-2-1: 14 KB against
+105 KB; ``experiments/bench_kept_plans.py``).  No timing is in it, so two runs of one study store the same bytes.
 
 ``jaxmrta report DB --plans DIR`` (:func:`write_plans`) writes, for every kept run of each
 study's latest config, two files that ``jaxmrta check`` (and any checker of the instance and
@@ -48,22 +50,59 @@ _FIGURES = {"total_distance", "collision_free", "collisions", "lower_bound", "lo
             "sum_of_costs", "makespan", "makespan_lower_bound"}
 
 
+#: The first bytes of a stored plan (the format's version).
+MAGIC = b"jMP1"
+
+
 def pack(plan, roadmap) -> bytes:
-    """A plan as a row stores it: zlib-compressed JSON ``{"roadmap": digest, "plan": ...}``."""
+    """A plan as a row stores it: :data:`MAGIC`, the byte length of the header (uint32,
+    little-endian), the header (zlib-compressed JSON ``{"roadmap": digest, "plan": plan JSON
+    without stats and paths}``), then the paths (zlib-compressed int32, little-endian:
+    ``N``, the ``N`` path lengths, and per path its first vertex and its steps)."""
+    import dataclasses
+    import itertools
+
+    import numpy as np
+
     from .config import roadmap_digest
 
-    data = plan.to_json()
+    data = dataclasses.replace(plan, paths=()).to_json()  # the paths apart, below
     data.pop("stats", None)
-    text = json.dumps({"roadmap": roadmap_digest(roadmap), "plan": data}, separators=(",", ":"))
-    return zlib.compress(text.encode(), 9)
+    data.pop("paths")
+    head = zlib.compress(json.dumps({"roadmap": roadmap_digest(roadmap), "plan": data},
+                                    separators=(",", ":")).encode(), 6)
+    lengths = np.fromiter((len(p) for p in plan.paths), np.int64, len(plan.paths))
+    vertices = np.fromiter(itertools.chain.from_iterable(plan.paths), np.int64, int(lengths.sum()))
+    steps = np.diff(vertices, prepend=0)
+    firsts = np.cumsum(lengths) - lengths
+    firsts = firsts[lengths > 0]
+    steps[firsts] = vertices[firsts]
+    flat = np.concatenate([[len(lengths)], lengths, steps]).astype("<i4")
+    return MAGIC + len(head).to_bytes(4, "little") + head + zlib.compress(flat.tobytes(), 6)
 
 
 def unpack(blob: bytes) -> tuple[str, dict]:
-    """``(roadmap digest, plan JSON without stats)`` of a stored plan."""
+    """``(roadmap digest, plan JSON without stats)`` of a stored plan (:func:`pack`)."""
+    import numpy as np
+
     try:
-        data = json.loads(zlib.decompress(blob))
-        return data["roadmap"], data["plan"]
-    except (zlib.error, ValueError, KeyError, TypeError) as err:
+        if blob[:4] != MAGIC:
+            raise JaxmrtaError("not a stored plan")
+        n = int.from_bytes(blob[4:8], "little")
+        data = json.loads(zlib.decompress(blob[8:8 + n]))
+        flat = np.frombuffer(zlib.decompress(blob[8 + n:]), "<i4").astype(np.int64)
+        N = int(flat[0])
+        lengths = flat[1:1 + N]
+        if N < 0 or lengths.size != N or 1 + N + int(lengths.sum()) != flat.size:
+            raise JaxmrtaError("path lengths do not match the paths")
+        ends = np.cumsum(lengths)
+        body = flat[1 + N:]
+        plan = data["plan"]
+        plan["paths"] = [np.cumsum(body[e - k:e]).tolist() for k, e in zip(lengths.tolist(),
+                                                                              ends.tolist(),
+                                                                              strict=True)]
+        return data["roadmap"], plan
+    except (zlib.error, ValueError, KeyError, TypeError, IndexError) as err:
         raise JaxmrtaError(f"a stored plan is unreadable: {err}") from None
 
 
@@ -129,7 +168,7 @@ def _read_manifest(folder: str) -> dict[str, str]:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
         if data.get("written_by") != _MARK or not isinstance(data.get("files"), dict):
-            raise ValueError
+            raise JaxmrtaError("not its record")
         return {str(k): str(v) for k, v in data["files"].items()}
     except (OSError, ValueError, AttributeError):
         raise JaxmrtaError(f"--plans {path!r} exists and is not the record 'jaxmrta report "
