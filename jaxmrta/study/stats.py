@@ -6,8 +6,9 @@ Rows are the store's dicts.  ``time`` is the derived measure the figures and the
 robots of processing time) for the decentralized methods, the wall time of the solve for the
 centralized ones (their whole run is one process's processing time).  It leaves out the
 kernels' evaluation (D, trajectories, conflict graph: the problem the solver is handed);
-``time_with_evaluation`` adds the trial's ``evaluation_time`` (its share of its batch's kernel
-time), as the thesis times MCTA including setting up the problem (Section 4.2).  Rows stored
+``time_with_evaluation`` adds the row's ``evaluation_time`` (computing the distances,
+trajectories or conflict graph its method read), as the thesis times MCTA including setting up
+the problem (Section 4.2).  Rows stored
 without ``evaluation_time`` have no ``time_with_evaluation``.  ``soc_ratio`` is the sum of
 costs over the MDTA bound (``lower_bound``) and ``makespan_ratio`` the makespan over
 ``makespan_lower_bound``; rows stored without those figures have neither.
@@ -112,6 +113,46 @@ def summary(rows, measures=REPORT_MEASURES) -> list[dict]:
                  "statuses": dict(collections.Counter(r.get("status") for r in rs))}
         for m, _ in measures:
             entry[m] = quartiles(values(ok, m))
+        out.append(entry)
+    return out
+
+
+#: The scaling table's and figure's measures (:func:`scaling_summary`): ``(measure, label)``.
+SCALING_MEASURES: tuple[tuple[str, str], ...] = (
+    ("soc_ratio", "SoC/LB"),
+    ("makespan_ratio", "makespan/b"),
+    ("solve_time", "solve time [s]"),
+)
+
+#: The percentiles the scaling table and figure show: the 10th, the median, the 90th.
+SCALING_PERCENTILES = (10, 50, 90)
+
+
+def percentiles(x, q=SCALING_PERCENTILES) -> tuple[float, ...] | None:
+    """The percentiles ``q`` of ``x`` (linear interpolation), or ``None`` for no values."""
+    x = np.asarray(x, dtype=np.float64)
+    return None if x.size == 0 else tuple(float(v) for v in np.percentile(x, q))
+
+
+def solved(row: dict) -> bool:
+    """Whether a run succeeded: its plan's status is ``"ok"`` (collision-free, every robot at
+    its goal, within the time limit)."""
+    return row.get("status") == "ok"
+
+
+def scaling_summary(rows) -> list[dict]:
+    """One entry per (roadmap, N, R_com, method), as the multi-agent path-finding papers
+    measure a method: ``runs`` (every stored run, errors included), ``success`` (the share of
+    runs that :func:`solved`), and the 10th, 50th and 90th percentiles of
+    :data:`SCALING_MEASURES`: the two ratios over the solved runs (a failed plan's costs are
+    not a solution's), the solve time over every run that ended without an error."""
+    out = []
+    for (roadmap, N, rcom, method), rs in group_rows(rows).items():
+        ok = [r for r in rs if solved(r)]
+        entry = {"roadmap": roadmap, "n_robots": N, "rcom": rcom, "method": method,
+                 "runs": len(rs), "success": len(ok) / len(rs) if rs else None}
+        for m, _ in SCALING_MEASURES:
+            entry[m] = percentiles(values(rs if m == "solve_time" else ok, m))
         out.append(entry)
     return out
 
