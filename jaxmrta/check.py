@@ -42,7 +42,6 @@ from .errors import PlanError, check_semantics
 from .instance import Instance
 from .plan import STATUSES, Plan
 
-
 #: The figures a plan may state, in every format (plan JSON, a partial plan, the solution
 #: text's ``soc=`` and ``makespan=`` headers): :func:`check_plan` verifies each one stated.
 FIGURES: tuple[str, ...] = ("total_distance", "lower_bound", "makespan_lower_bound", "loss",

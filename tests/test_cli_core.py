@@ -37,8 +37,10 @@ def test_instance_to_stdout_is_deterministic(capsys):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["instance", "--roadmap", "grid:3x3", "--robots", "30"], "cannot place 30 starts and 30 goals on distinct vertices: they need 60 vertices"),
-        (["instance", "--roadmap", "grid:4x4", "--robots", "9"], "they need 18 vertices, the roadmap's largest connected component has 16"),
+        (["instance", "--roadmap", "grid:3x3", "--robots", "30"],
+         "cannot place 30 starts and 30 goals on distinct vertices: they need 60 vertices"),
+        (["instance", "--roadmap", "grid:4x4", "--robots", "9"],
+         "they need 18 vertices, the roadmap's largest connected component has 16"),
         (["instance", "--roadmap", "torus:3", "--robots", "2"], "unknown roadmap spec"),
         (["instance", "--roadmap", "grid:3x3", "--robots", "-1"], "positive integer"),
         (["instance", "--roadmap", "movingai:/nonexistent.map", "--robots", "2"], "cannot read"),
