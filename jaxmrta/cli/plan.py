@@ -107,33 +107,39 @@ def load_plan(path: str, instance):
     mapping :func:`jaxmrta.check.check_plan` reads; the text format is a partial plan under
     ``"stay"``.  Raises :class:`PlanError` with one line."""
     from ..check import is_partial
+    from ..io import parse_json, read_text
     from ..plan import Plan
 
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except (OSError, UnicodeDecodeError) as err:
-        raise PlanError(f"cannot read {path!r}: {err}") from None
-    from ..io import parse_json
+    text = read_text(path, "plan", PlanError)
 
     try:
         data = parse_json(text, path, PlanError)
     except PlanError:
         if not _SOLUTION_LINE.search(text):
             raise
-        from ..formats import read_solution
+        from ..formats import read_solution, solution_figures
 
         try:
-            return {"paths": read_solution(text, instance.roadmap), "semantics": "stay",
-                    TEXT_KEY: True}
+            paths = read_solution(text, instance.roadmap)
         except JaxmrtaError as err:
             raise PlanError(f"{path}: {err}") from None
+        return {"paths": [_arrived(p) for p in paths], "semantics": "stay", TEXT_KEY: True,
+                **solution_figures(text)}
     try:
         if not isinstance(data, dict) or not is_partial(data):
             Plan.from_json(data)
     except PlanError as err:
         raise PlanError(f"{path}: {err}") from None
     return data
+
+
+def _arrived(path: list[int]) -> list[int]:
+    """A path of solution text without its last vertex's trailing repeats (the text keeps an
+    arrived agent on its goal up to the last line): the path up to its arrival."""
+    end = len(path)
+    while end > 1 and path[end - 1] == path[end - 2]:
+        end -= 1
+    return path[:end]
 
 
 def fitting_plan(path: str, instance):
@@ -258,10 +264,20 @@ def in_text_terms(message: str, roadmap) -> str:
     from ..gridmap import GridMap
 
     grid = GridMap.from_roadmap(roadmap)
+
+    def cell(v: str) -> str:
+        return "cell ({},{})".format(*grid.cell(int(v)))
+
     message = re.sub(r"\brobot(s?) (\d+)", r"agent\1 \2", message)
+    message = re.sub(r"\bsum_of_costs\b", "soc", message)
+    message = re.sub(r"\bmoves (\d+) -> (\d+)",
+                     lambda m: f"moves {cell(m.group(1))} -> {cell(m.group(2))}", message)
+    message = re.sub(r"\b(starts|ends) at (\d+), not at its (start|goal)( \d+ \(vertex \d+\)| \d+)",
+                     lambda m: f"{m.group(1)} at {cell(m.group(2))}, not at its {m.group(3)}"
+                               + (m.group(4) if "(" in m.group(4) else f" {cell(m.group(4))}"),
+                     message)
     return re.sub(r"\b(?:goal )?vertex (\d+)",
-                  lambda m: "{}cell ({},{})".format("goal " if m.group(0).startswith("goal")
-                                                   else "", *grid.cell(int(m.group(1)))),
+                  lambda m: ("goal " if m.group(0).startswith("goal") else "") + cell(m.group(1)),
                   message)
 
 
@@ -281,7 +297,7 @@ def cmd_plot(args) -> int:
     if args.animate:
         from ..plot import animate_plan
 
-        animate_plan(instance, plan, args.output, rcom=args.rcom)
+        animate_plan(instance, plan, args.output, rcom=args.rcom, progress=sys.stderr.isatty())
     else:
         from ..plot import save_plot
 
