@@ -16,19 +16,24 @@ never a ``V x V`` table.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import functools
 import heapq
 import mmap
+import os
 import time
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order
 
 from ..constants import UNREACHABLE
 from ..errors import JaxmrtaError, TimeLimitError
 from ..source import table_from_paths
+
+try:  # the C searches (setup.py builds them where a compiler is found)
+    from . import _bfs
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _bfs = None
 
 Edge = tuple[int, int]
 
@@ -42,7 +47,8 @@ def edge_key(u: int, v: int) -> Edge:
 # Distances and canonical paths
 
 
-#: Searches of :func:`distances_from_goals` between two looks at its deadline.
+#: Searches of :func:`distances_from_goals` between two looks at its deadline: the block of
+#: goals one thread searches at a time.
 _DEADLINE_STRIDE = 64
 
 
@@ -51,11 +57,11 @@ def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None,
     """``int32[N, V]`` (``narrow``: ``int16[N, V]`` where it fits): ``dist[j, v] = d(v,
     g_j)``, ``UNREACHABLE`` where there is no path.
 
-    One breadth-first search per goal (``scipy.sparse.csgraph.breadth_first_order`` on the
-    roadmap's CSR arrays; with unit weights this is Algorithm 8 with the same result), each
-    turned into depths by :func:`_fill_depths`.  Memory ``O(N V)`` for the table and
-    ``O(V + E)`` per search; no ``V x V`` table is built.  Past the wall-clock ``deadline``
-    (``time.perf_counter()``, looked at after every :data:`_DEADLINE_STRIDE` searches, so a
+    One breadth-first search per goal on the roadmap's CSR arrays (:func:`fill_depths`; with
+    unit weights this is Algorithm 8 with the same result), blocks of
+    :data:`_DEADLINE_STRIDE` goals on :func:`search_threads` threads at once.  Memory ``O(N
+    V)`` for the table and ``O(V)`` per thread; no ``V x V`` table is built.  Past the
+    wall-clock ``deadline`` (``time.perf_counter()``, looked at before each block, so a
     deployment of at most that many goals always gets its tables) it stops with
     :class:`~jaxmrta.errors.TimeLimitError`.
 
@@ -66,22 +72,68 @@ def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None,
     memory written and read.
     """
     V = roadmap.n_vertices
-    goals = [int(g) for g in np.asarray(goal_vertices).reshape(-1)]
-    graph = _csr_graph(np.asarray(roadmap.indptr), np.asarray(roadmap.indices))
-    first = np.empty(V, dtype=np.int32)
-    if goals:
-        _fill_depths(graph, goals[0], first)
-    out = large_empty((len(goals), V), _table_dtype(first) if narrow else np.int32)
-    for j, g in enumerate(goals):
-        if deadline is not None and j and j % _DEADLINE_STRIDE == 0 \
-                and time.perf_counter() > deadline:
-            raise TimeLimitError(f"the time limit passed after the distance tables of {j} of "
+    goals = np.asarray(goal_vertices, dtype=np.int32).reshape(-1)
+    csr = (np.asarray(roadmap.indptr, dtype=np.int32), np.asarray(roadmap.indices, dtype=np.int32))
+    first = np.empty((1, V), dtype=np.int32)
+    if len(goals):
+        fill_depths(*csr, goals[:1], first)
+    out = large_empty((len(goals), V), _table_dtype(first[0]) if narrow else np.int32)
+    if not len(goals):
+        return out
+    out[0] = first[0]
+    blocks = range(1, len(goals), _DEADLINE_STRIDE)
+
+    def search(lo: int) -> None:
+        if deadline is not None and lo > _DEADLINE_STRIDE and time.perf_counter() > deadline:
+            raise TimeLimitError(f"the time limit passed after the distance tables of {lo} of "
                                  f"{len(goals)} goals: no plan")
-        if j:
-            _fill_depths(graph, g, out[j])
-        else:
-            out[0] = first
+        hi = lo + _DEADLINE_STRIDE
+        fill_depths(*csr, goals[lo:hi], out[lo:hi])
+
+    threads = search_threads() if len(blocks) > 1 else 1
+    if threads == 1:
+        for lo in blocks:
+            search(lo)
+        return out
+    with concurrent.futures.ThreadPoolExecutor(threads) as pool:
+        pending = [pool.submit(search, lo) for lo in blocks]
+        try:
+            for f in pending:
+                f.result()
+        finally:
+            for f in pending:
+                f.cancel()
     return out
+
+
+def search_threads() -> int:
+    """Threads for the breadth-first searches: the cores this process may run on when the C
+    searches (which release the GIL) are built, else 1."""
+    if _bfs is None:
+        return 1
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def fill_depths(indptr: np.ndarray, indices: np.ndarray, sources: np.ndarray,
+                out: np.ndarray) -> None:
+    """``out[s, v] = d(sources[s], v)`` on the directed arcs of the CSR arrays ``indptr``
+    (``int32[V + 1]``) and ``indices`` (``int32[E]``), ``UNREACHABLE`` where no path; ``out``
+    is a C-contiguous ``int16[S, V]`` or ``int32[S, V]`` (``int16`` only where every vertex is
+    reached) and needs no initial value.
+
+    The C search (``jaxmrta.paths._bfs``: first-in first-out, the GIL released) where it is
+    built, else scipy's ``breadth_first_order`` turned into depths (:func:`_fill_depths`):
+    the same numbers."""
+    sources = np.ascontiguousarray(sources, dtype=np.int32).reshape(-1)
+    if _bfs is not None and out.flags.c_contiguous and out.dtype in (np.int16, np.int32):
+        _bfs.fill(indptr, indices, sources, out, UNREACHABLE)
+        return
+    graph = _csr_graph(indptr, indices)
+    for s, row in zip(sources.tolist(), out, strict=True):
+        _fill_depths(graph, s, row)
 
 
 def _table_dtype(first: np.ndarray) -> type:
@@ -108,8 +160,10 @@ def large_empty(shape: tuple[int, ...], dtype) -> np.ndarray:
     return np.frombuffer(mmap.mmap(-1, nbytes), dtype=dtype).reshape(shape)
 
 
-def _csr_graph(indptr: np.ndarray, indices: np.ndarray) -> csr_matrix:
+def _csr_graph(indptr: np.ndarray, indices: np.ndarray):
     """The unweighted graph of CSR arrays for scipy's searches (their weights unread)."""
+    from scipy.sparse import csr_matrix
+
     V = len(indptr) - 1
     graph = csr_matrix((_ones(indices.shape[0]), indices, indptr), shape=(V, V))
     graph.has_canonical_format = True  # no duplicates: scipy need not copy it
@@ -124,7 +178,7 @@ def _ones(n: int) -> np.ndarray:
     return out
 
 
-def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
+def _fill_depths(graph, source: int, out: np.ndarray) -> None:
     """``out[v] = d(v, source)`` for every ``v`` the breadth-first search from ``source``
     reaches, ``UNREACHABLE`` for the others (``out`` needs no initial value).
 
@@ -136,6 +190,8 @@ def _fill_depths(graph: csr_matrix, source: int, out: np.ndarray) -> None:
     one run-length fill of the depths in search order.  ``O(V)`` vectorised work besides the
     search itself.
     """
+    from scipy.sparse.csgraph import breadth_first_order
+
     order, pred = breadth_first_order(graph, source, directed=True, return_predecessors=True)
     V = graph.shape[0]
     order = order.astype(np.intp)
@@ -169,8 +225,8 @@ def distances_to(neighbours, target: int, removed=frozenset(), csr=None) -> np.n
 
     ``neighbours`` is :attr:`Roadmap.neighbours` (or the same as lists); ``csr`` its
     :func:`csr_arrays`, computed here when not given; ``removed`` a set of :func:`edge_key`
-    edges.  Unreachable vertices get ``UNREACHABLE``.  Breadth-first search (scipy, as
-    :func:`distances_from_goals`): with unit weights this is Algorithm 8 (Dijkstra) with the
+    edges.  Unreachable vertices get ``UNREACHABLE``.  Breadth-first search (:func:`fill_depths`,
+    as :func:`distances_from_goals`): with unit weights this is Algorithm 8 (Dijkstra) with the
     same result.  A removed edge's two arcs become self-loops in a copy of ``indices`` (a
     self-loop never reaches a new vertex), so the search runs on the roadmap's own ``indptr``.
     """
@@ -183,13 +239,13 @@ def distances_to(neighbours, target: int, removed=frozenset(), csr=None) -> np.n
                 k = lo + int(np.searchsorted(sorted_indices[lo:hi], b))
                 if k < hi and sorted_indices[k] == b:
                     indices[k] = a
-    dist = np.empty(len(indptr) - 1, dtype=np.int32)
-    _fill_depths(_csr_graph(indptr, indices), int(target), dist)
-    return dist
+    dist = np.empty((1, len(indptr) - 1), dtype=np.int32)
+    fill_depths(indptr, indices, np.array([target], dtype=np.int32), dist)
+    return dist[0]
 
 
 #: The most affected vertices :func:`distances_after_removal` repairs itself; beyond, one
-#: breadth-first search in scipy is faster than the per-vertex Python work.
+#: breadth-first search (:func:`fill_depths`) is faster than the per-vertex Python work.
 DECREMENTAL_LIMIT: int = 32
 
 
