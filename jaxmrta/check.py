@@ -14,16 +14,18 @@ tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
 4. every figure the plan states is right: ``total_distance`` the edges travelled,
    ``lower_bound`` the MDTA total (eq. B.1), ``loss`` their difference, ``sum_of_costs`` and
    ``makespan``, and ``makespan_lower_bound`` (when stated) the least longest distance ``b``
-   of any assignment: verified, not searched for, by two feasibility tests (:func:`within`, a
-   maximum flow on the entries up to a threshold): an assignment within ``b`` exists, and
-   none within ``b - 1``;
+   of any assignment: verified, not searched for, by two feasibility tests (a maximum flow
+   on the pairs within a threshold, :mod:`jaxmrta.certified`): an assignment within ``b``
+   exists, and none within ``b - 1``; the MDTA total comes from the certified
+   minimum-cost flow on the roadmap there (:func:`jaxmrta.certified.least_total`), and from
+   the dense Hungarian (:func:`mdta_total`) only when no assignment has a finite total;
 5. ``collisions`` and ``collision_free`` are exactly what Definition 1 gives under the
    semantics, and ``status`` agrees with them (``"no_collision_free_plan"`` and
    ``"collisions"`` only for a plan that collides);
 6. the plan is collision-free.
 
-``ok`` is true when all hold; otherwise ``first_problem`` names the first that fails.  Its
-cost is ``O(N T + V N)`` time and ``O(N T + V)`` memory: no all-pairs table, no conflict graph.
+``ok`` is true when all hold; otherwise ``first_problem`` names the first that fails.  No
+all-pairs table, no ``N x N`` matrix (but in the fallback above), no conflict graph.
 """
 
 from __future__ import annotations
@@ -31,10 +33,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, maximum_flow
 
+from . import certified
 from .errors import PlanError, check_semantics
 from .instance import Instance
 from .plan import Plan
@@ -188,6 +190,8 @@ def _check_paths(instance: Instance, plan: Plan, allow_wait: bool) -> str:
 def mdta_total(instance: Instance) -> int:
     """The MDTA total distance (eq. B.1), from :func:`goal_distances` and scipy's
     ``linear_sum_assignment``."""
+    from scipy.optimize import linear_sum_assignment
+
     D = goal_distances(instance)
     rows, cols = linear_sum_assignment(D)
     return int(D[rows, cols].sum(dtype=np.int64))
@@ -259,15 +263,18 @@ def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
         return ""
     if plan.total_distance != travelled:
         return f"total_distance is {plan.total_distance} but the paths travel {travelled} edges"
-    D = goal_distances(instance)
-    rows, cols = linear_sum_assignment(D)
-    mdta = int(D[rows, cols].sum(dtype=np.int64))
+    mdta = certified.least_total(instance.roadmap, instance.starts, instance.goals)
+    if mdta is None:  # no assignment of finite total: the dense one, unreachable as 2^20
+        mdta = mdta_total(instance)
     if plan.lower_bound != mdta:
         return f"lower_bound is {plan.lower_bound} but the MDTA total is {mdta}"
     b = plan.makespan_lower_bound
-    if b is not None and not within(D, b):
+    if b is not None:
+        N = instance.n_robots
+        i, j, d = certified.pairs_within(instance.roadmap, instance.starts, instance.goals, b)
+    if b is not None and not certified.within(N, i, j):
         return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
-    if b is not None and within(D, b - 1):
+    if b is not None and certified.within(N, i[d < b], j[d < b]):
         return (f"makespan_lower_bound is {b} but an assignment has every distance "
                 f"<= {b - 1}")
     if claimed.get("loss", travelled - mdta) != travelled - mdta:
