@@ -318,6 +318,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       computing ``evaluation``; when :func:`solve` computed it, ``stats["evaluation_time"]``
       gives that time (the decentralized methods, which compute their own, count it in
       ``wall_time``: each robot's share is part of the thesis's execution time).
+      ``stats["total_time"]`` is the whole call's wall-clock time, ``stats["cpu_time"]`` its
+      processor time (all threads).
 
     Raises:
       TimeLimitError: the time limit passed before the distance tables were computed.
@@ -330,7 +332,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
     extra = {}
-    t0 = time.perf_counter()
+    t0 = start = time.perf_counter()
+    cpu0 = time.process_time()
     if evaluation is None:
         deadline = None if time_limit is None else t0 + time_limit
         evaluation = _compute(instance, f"method {method!r}", needs, semantics, deadline)
@@ -340,14 +343,23 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         if evaluation is None and needs == "conflicts":
             plan = centralized.evaluation_timed_out(instance, method, opts, time_limit)
             stats = dict(plan.stats, **extra, wall_time=time.perf_counter() - t0)
-            return dataclasses.replace(plan, stats=stats)
+            return dataclasses.replace(plan, stats=_with_totals(stats, start, cpu0))
     else:
         evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()
     plan = entry.fn(instance, evaluation, opts)
     stats = dict(plan.stats, **extra)
     stats["wall_time"] = time.perf_counter() - t0
-    return dataclasses.replace(plan, stats=stats)
+    return dataclasses.replace(plan, stats=_with_totals(stats, start, cpu0))
+
+
+def _with_totals(stats: dict, start: float, cpu0: float) -> dict:
+    """``stats`` with the whole call's ``total_time`` (wall clock: the evaluation or distance
+    tables, which ``wall_time`` leaves out, and the method) and ``cpu_time`` (this process's
+    processor seconds over the call, every thread counted: the tables' searches run on several
+    cores at once)."""
+    return dict(stats, total_time=time.perf_counter() - start,
+                cpu_time=time.process_time() - cpu0)
 
 
 def _check_call(method: str, semantics: str, time_limit, formulation, options) -> Method:

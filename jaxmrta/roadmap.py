@@ -14,11 +14,14 @@ import dataclasses
 import functools
 import itertools
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from .errors import RoadmapError
+
+if TYPE_CHECKING:  # networkx is imported where a function needs it (its import takes ~0.3 s)
+    import networkx as nx
 
 #: The most bytes :attr:`Roadmap.adjacency` may allocate (``V^2`` booleans): 1 GiB.
 DENSE_ADJACENCY_BYTES = 1 << 30
@@ -114,6 +117,8 @@ class Roadmap:
 
     def to_networkx(self) -> nx.Graph:
         """An ``nx.Graph`` with integer nodes and a ``pos`` attribute per node."""
+        import networkx as nx
+
         G = nx.Graph()
         for v, (x, y) in enumerate(self.coords.tolist()):
             G.add_node(v, pos=(x, y))
@@ -310,6 +315,8 @@ def obstacle_grid(rows: int, cols: int, density: float, rng) -> Roadmap:
       density: blocking probability in ``[0, 1)``.
       rng: a ``numpy.random.Generator`` or an int seed.
     """
+    import networkx as nx
+
     if not 0 <= density < 1:
         raise RoadmapError(f"obstacle density must be in [0, 1), got {density}")
     full = grid(rows, cols)
@@ -330,6 +337,8 @@ def hexagonal(rows: int, cols: int) -> Roadmap:
     ``hexagonal(8, 8)`` has the thesis's 160 vertices (Figure 6.1).  Vertices are numbered in
     the sorted order of networkx's ``(column, row)`` node labels.
     """
+    import networkx as nx
+
     _check_size(rows, cols, "hexagonal lattice")
     return from_networkx(nx.hexagonal_lattice_graph(rows, cols, with_positions=True))
 
@@ -342,6 +351,8 @@ def from_networkx(G: nx.Graph, pos=None) -> Roadmap:
     attribute, else a spring layout with a fixed seed.  A multigraph's parallel edges are
     collapsed into one (a roadmap is a simple graph).
     """
+    import networkx as nx
+
     if not isinstance(G, nx.Graph):
         raise RoadmapError(f"roadmap must be a networkx graph, got {type(G).__name__}")
     if G.is_directed():

@@ -7,6 +7,7 @@ Exit codes: ``solve`` 0 for a collision-free plan, 3 otherwise (the plan is stil
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -201,6 +202,19 @@ def _in_cli_terms(message: str) -> str:
     return message
 
 
+def process_seconds() -> float | None:
+    """Seconds since this process started (interpreter start and imports included), from
+    ``/proc`` (Linux; 10 ms ticks); ``None`` where that cannot be read."""
+    try:
+        with open("/proc/self/stat") as f:
+            started = int(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - started / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def cmd_solve(args) -> int:
     from ..instance import load_instance
     from ..registry import solve
@@ -214,6 +228,8 @@ def cmd_solve(args) -> int:
                      formulation=args.formulation, **options)
     except JaxmrtaError as err:
         raise type(err)(_in_cli_terms(str(err))) from None
+    if (since_start := process_seconds()) is not None:
+        plan = dataclasses.replace(plan, stats=dict(plan.stats, process_time=since_start))
     text = json.dumps(plan.to_json())
     if not args.output:
         print(text)
