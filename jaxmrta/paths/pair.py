@@ -86,6 +86,12 @@ from .graphs import (
 DISTANCE_CACHE_BYTES: int = 1 << 28
 
 
+#: States on modified graphs that a :class:`PathContext` keeps (least recently used first
+#: out): a state is a function of its robot, goal, removed edges and vertex, and Algorithm 4
+#: asks for the same goal exchange on the same graphs several times per collision.
+STATE_CACHE_SIZE: int = 1 << 15
+
+
 @dataclasses.dataclass(frozen=True)
 class RobotState:
     """One robot's plan state.
@@ -141,6 +147,7 @@ class PathContext:
         self._tables = tables
         self._dist: OrderedDict = OrderedDict()  # (goal, removed) -> distances, LRU order
         self._capacity = max(16, DISTANCE_CACHE_BYTES // (4 * max(1, len(neighbours))))
+        self._states: OrderedDict = OrderedDict()  # (robot, goal, removed, vertex) -> state
 
     def distances(self, goal: int, removed: frozenset) -> np.ndarray:
         """``int[V]`` distances to goal ``goal`` on the roadmap less ``removed``: from a
@@ -187,11 +194,18 @@ class PathContext:
         ``removed``, from ``vertex`` (default: its instance start)."""
         vertex = self.starts[robot] if vertex is None else int(vertex)
         if not removed and self._tables is not None and vertex == self.starts[robot]:
-            path = self._tables.path(robot, goal)
-        else:
-            p = canonical_path(self.neighbours, self.distances(goal, removed), vertex, removed)
-            path = None if p is None else tuple(p)
-        return RobotState(robot, vertex, goal, frozenset(removed), path)
+            return RobotState(robot, vertex, goal, frozenset(), self._tables.path(robot, goal))
+        key = (robot, goal, removed, vertex)
+        s = self._states.get(key)
+        if s is not None:
+            self._states.move_to_end(key)
+            return s
+        p = canonical_path(self.neighbours, self.distances(goal, removed), vertex, removed)
+        s = RobotState(robot, vertex, goal, frozenset(removed), None if p is None else tuple(p))
+        self._states[key] = s
+        if len(self._states) > STATE_CACHE_SIZE:
+            self._states.popitem(last=False)
+        return s
 
     def replan(self, s: RobotState, *, goal: int | None = None,
                removed: frozenset | None = None) -> RobotState:
