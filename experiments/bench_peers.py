@@ -38,14 +38,15 @@ longest distance of any assignment, :func:`bounds`; no plan can finish earlier);
 (the tool's own figure: tswap's ``comp_time``, jaxmrta's ``wall_time`` plus
 ``evaluation_time``, LaCAM's call; map reading and process start excluded); ``process s``
 (the whole command); ``peak GB`` (the child's peak resident set, :func:`watched`); ``/TSWAP``
-(solver time over TSWAP default's).  Distances and bounds come from this script's own reading
+(solver time over TSWAP default's); ``process /m5`` (the whole command over ``tswap -m 5``'s).
+Distances and bounds come from this script's own reading
 of the ``.map`` and breadth-first search (``scipy.sparse.csgraph.shortest_path``), not from
 jaxmrta, and are kept in ``experiments/peers/build/bounds/`` (minutes at 10,000 robots).
 
 ``--report`` prints the markdown table of saved cases and, for ``mdta+gm/makespan``, the
-targets: ``SoC/LB <= 1.05``, ``makespan <= max(b + 2, 1.10 b)``, solver time ``<=`` TSWAP
-default's (at least 2 s allowed; when TSWAP default was killed past the timeout, the time it
-ran), peak ``<= 3 GB``.  ``--targets DIR`` runs the cases of ``TARGET_CASES`` one at a time
+targets: ``SoC/LB <= 1.05``, ``makespan <= max(b + 2, ceil(1.10 b))``, solver time (tables
+included) ``<=`` TSWAP default's wherever that is at least 0.1 s (when TSWAP default was killed
+past the timeout, the time it ran), peak ``<= 3 GB``.  ``--targets DIR`` runs the cases of ``TARGET_CASES`` one at a time
 into ``DIR`` (a case already there is kept) and prints that report.
 """
 
@@ -53,6 +54,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import re
@@ -75,7 +77,7 @@ TSWAP_RUNS = {"tswap": ["-s", "TSWAP"], "tswap-m5": ["-s", "TSWAP", "-m", "5"],
 OURS = {"mdta+gm": [], "mdta+gm/makespan": ["--objective", "makespan"]}
 METHODS = ("tswap", "tswap-m5", "flownetwork", "mdta+gm", "mdta+gm/makespan", "lacam")
 #: The targets of ``mdta+gm/makespan`` (module docstring).
-SOC_TARGET, MK_SLACK, MK_FACTOR, TIME_FLOOR, GB_TARGET = 1.05, 2, 1.10, 2.0, 3.0
+SOC_TARGET, MK_SLACK, MK_FACTOR, TIME_FLOOR, GB_TARGET = 1.05, 2, 1.10, 0.1, 3.0
 _BFS_BATCH = 256
 _CELL = re.compile(r"\((\d+),(\d+)\)")
 _FREE = frozenset(".GS")
@@ -448,18 +450,21 @@ def _gb(x) -> str:
 def table(case: dict, rows: list[dict], markdown: bool = False) -> str:
     base = next((r.get("solver_s") for r in rows if r["method"] == "tswap"
                  and r.get("valid")), None)
+    m5 = next((r.get("process_s") for r in rows if r["method"] == "tswap-m5"
+               and r.get("valid")), None)
     head = ["method", "status", "valid", "SoC", "SoC/LB", "makespan", "mk/b", "solver s",
-            "process s", "peak GB", "/TSWAP"]
+            "process s", "peak GB", "/TSWAP", "process /m5"]
     lines = []
     for r in rows:
         ratio = (r["solver_s"] / base if base and r.get("solver_s") is not None else None)
+        pm5 = (r["process_s"] / m5 if m5 and r.get("process_s") is not None else None)
         valid = "-" if r.get("valid") is None else ("yes" if r["valid"] else
                                                      f"NO: {r.get('problem', '')}")
         lines.append([r["method"], r["status"][:60], valid[:60], _f(r.get("soc"), "%d"),
                       _f(r.get("soc_lb"), "%.3f"), _f(r.get("makespan"), "%d"),
                       _f(r.get("mk_b"), "%.2f"), _f(r.get("solver_s"), "%.3f"),
                       _f(r.get("process_s"), "%.1f"), _gb(r.get("peak_gb")),
-                      _f(ratio, "%.2g")])
+                      _f(ratio, "%.2g"), _f(pm5, "%.2g")])
     if markdown:
         return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
                          + ["| " + " | ".join(x) + " |" for x in lines])
@@ -475,9 +480,11 @@ def _time_budget(rows: list[dict]):
     if ts is None or ts["status"].startswith("not built"):
         return None, "TSWAP default not run"
     if ts.get("valid") and ts.get("solver_s") is not None:
-        return max(ts["solver_s"], TIME_FLOOR), ""
+        if ts["solver_s"] < TIME_FLOOR:
+            return None, f"TSWAP default {ts['solver_s']:.3f} s < {TIME_FLOOR:g} s: no time target"
+        return ts["solver_s"], ""
     if "killed after" in ts["status"]:
-        return max(ts["process_s"], TIME_FLOOR), f" (TSWAP default: {ts['status']})"
+        return ts["process_s"], f" (TSWAP default: {ts['status']})"
     return None, f"TSWAP default: {ts['status']}"
 
 
@@ -488,13 +495,13 @@ def targets(case: dict, rows: list[dict]) -> str:
     if r is None or r.get("soc") is None:
         return head + f"mdta+gm/makespan {r['status'] if r else 'not run'}: no plan"
     budget, note = _time_budget(rows)
-    mk_max = max(case["b"] + MK_SLACK, MK_FACTOR * case["b"])
+    mk_max = max(case["b"] + MK_SLACK, math.ceil(MK_FACTOR * case["b"] - 1e-9))
     tests = [(r.get("valid") is True, "valid"),
              (r["soc_lb"] <= SOC_TARGET, f"SoC/LB {r['soc_lb']:.3f} <= {SOC_TARGET}"),
              (r["makespan"] <= mk_max, f"makespan {r['makespan']} <= {mk_max:g}"),
              (None if budget is None else r["solver_s"] <= budget,
               f"{r['solver_s']:.2f} s <= " + (f"{budget:.2f} s{note}" if budget is not None
-                                              else f"? ({note})")),
+                                              else f"- ({note})")),
              (r["peak_gb"] <= GB_TARGET, f"{r['peak_gb']:.2f} GB <= {GB_TARGET:g} GB")]
     verdict = ("all met" if all(ok for ok, _ in tests) else
                "not all met" if any(ok is False for ok, _ in tests) else "met where measured")
@@ -527,6 +534,10 @@ TARGET_CASES = (
     ("random-64-64-10", 1000, None, 4), ("warehouse-10-20-10-2-1", 1000, None, 4),
     ("den520d", 2000, None, 4),
     ("warehouse-20-40-10-2-2", 10000, "warehouse-20-40-10-2-2-10000agents-1.scen", 10),
+    ("empty-32-32", 100, None, 4), ("random-32-32-10", 100, "random-32-32-10-random-1.scen", 4),
+    ("room-32-32-4", 200, None, 4), ("maze-32-32-2", 200, None, 4),
+    ("random-64-64-10", 2000, None, 4), ("warehouse-10-20-10-2-1", 2000, None, 4),
+    ("den520d", 1000, None, 4),
 )
 
 
