@@ -46,8 +46,9 @@ jaxmrta, and are kept in ``experiments/peers/build/bounds/`` (minutes at 10,000 
 ``--report`` prints the markdown table of saved cases and, for ``mdta+gm/makespan``, the
 targets: ``SoC/LB <= 1.05``, ``makespan <= max(b + 2, ceil(1.10 b))``, solver time (tables
 included) ``<=`` TSWAP default's wherever that is at least 0.1 s (when TSWAP default was killed
-past the timeout, the time it ran), peak ``<= 3 GB``.  ``--targets DIR`` runs the cases of ``TARGET_CASES`` one at a time
-into ``DIR`` (a case already there is kept) and prints that report.
+past the timeout, the time it ran), peak ``<= 3 GB``.  ``--targets DIR`` runs the cases of
+``TARGET_CASES`` one at a time into ``DIR`` (a case already there is kept) and prints that
+report.
 """
 
 from __future__ import annotations

@@ -119,8 +119,9 @@ def test_c_search_refuses_bad_input():
 
 
 def test_deadline_stops_the_table_but_not_the_first_block():
+    """Past the deadline the first block of 64 goals is still searched, the next is not."""
     R = grid(6, 6)
     goals = np.arange(36).repeat(10)
-    assert distances_from_goals(R, goals[:60], deadline=0.0).shape == (60, 36)
-    with pytest.raises(TimeLimitError, match="distance tables"):
+    assert distances_from_goals(R, goals[:64], deadline=0.0).shape == (64, 36)
+    with pytest.raises(TimeLimitError, match="distance tables of 64 of 360 goals"):
         distances_from_goals(R, goals, deadline=0.0)

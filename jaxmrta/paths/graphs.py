@@ -81,13 +81,13 @@ def distances_from_goals(roadmap, goal_vertices, deadline: float | None = None,
     if not len(goals):
         return out
     out[0] = first[0]
-    blocks = range(1, len(goals), _DEADLINE_STRIDE)
+    blocks = range(0, len(goals), _DEADLINE_STRIDE)
 
     def search(lo: int) -> None:
-        if deadline is not None and lo > _DEADLINE_STRIDE and time.perf_counter() > deadline:
+        if deadline is not None and lo and time.perf_counter() > deadline:
             raise TimeLimitError(f"the time limit passed after the distance tables of {lo} of "
                                  f"{len(goals)} goals: no plan")
-        hi = lo + _DEADLINE_STRIDE
+        lo, hi = max(lo, 1), lo + _DEADLINE_STRIDE  # goal 0's row is written
         fill_depths(*csr, goals[lo:hi], out[lo:hi])
 
     threads = search_threads() if len(blocks) > 1 else 1
