@@ -2,7 +2,8 @@
 assignment (the MDTA total, eq. B.1), exact and certified, and the feasibility tests of the
 makespan bound ``b`` on the distances within ``b`` of each goal.
 
-Shares no code with the solvers (the validator, :mod:`jaxmrta.check`, uses it); scipy only.
+Shares no code with the solvers (the validator, :mod:`jaxmrta.check`, uses it): scipy and the
+error types only.
 
 The least total (:func:`least_total`).  With ``D_ij = d(x_i, g_j)`` hop distances on the
 roadmap, the least total of any assignment equals the least cost of the transshipment on the
@@ -25,9 +26,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra, maximum_flow
 
-
-class UncertifiedError(ArithmeticError):
-    """A flow or potentials that fail their certificate (a defect, never a user's input)."""
+from .errors import CertificateError
 
 
 def roadmap_arcs(roadmap) -> tuple[np.ndarray, np.ndarray]:
@@ -46,7 +45,7 @@ def least_total(roadmap, starts, goals) -> int | None:
     ``None`` when some goal has no path from any start with supply left (no assignment of
     finite total).
 
-    Raises :class:`UncertifiedError` when the result fails its certificate."""
+    Raises :class:`CertificateError` when the result fails its certificate."""
     V = roadmap.n_vertices
     tail, head = roadmap_arcs(roadmap)
     key = tail * V + head
@@ -102,14 +101,14 @@ def least_total(roadmap, starts, goals) -> int | None:
 
 def _certify(tail, head, flow, pi, supply) -> None:
     """The certificate of :func:`least_total` (module docstring); raises
-    :class:`UncertifiedError` when it fails."""
+    :class:`CertificateError` when it fails."""
     V = len(supply)
     net = np.bincount(tail, flow, minlength=V) - np.bincount(head, flow, minlength=V)
     if np.any(flow < 0) or not np.array_equal(net.astype(np.int64), supply):
-        raise UncertifiedError("the flow does not route every supply to a demand")
+        raise CertificateError("the flow does not route every supply to a demand")
     rise = pi[head] - pi[tail]
     if np.any(rise > 1) or np.any(rise[flow > 0] != 1):
-        raise UncertifiedError("the potentials do not certify the flow optimal")
+        raise CertificateError("the potentials do not certify the flow optimal")
 
 
 def within(n: int, rows: np.ndarray, cols: np.ndarray) -> bool:

@@ -272,11 +272,11 @@ def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
     if b is not None:
         N = instance.n_robots
         i, j, d = certified.pairs_within(instance.roadmap, instance.starts, instance.goals, b)
-    if b is not None and not certified.within(N, i, j):
-        return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
-    if b is not None and certified.within(N, i[d < b], j[d < b]):
-        return (f"makespan_lower_bound is {b} but an assignment has every distance "
-                f"<= {b - 1}")
+        if not certified.within(N, i, j):
+            return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
+        if certified.within(N, i[d < b], j[d < b]):
+            return (f"makespan_lower_bound is {b} but an assignment has every distance "
+                    f"<= {b - 1}")
     if claimed.get("loss", travelled - mdta) != travelled - mdta:
         return f"loss is {claimed['loss']} but total_distance - lower_bound is {travelled - mdta}"
     if claimed.get("sum_of_costs", soc) != soc:

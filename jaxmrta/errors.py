@@ -49,6 +49,11 @@ class ConfigError(JaxmrtaError):
     """A study configuration that cannot be run."""
 
 
+class CertificateError(JaxmrtaError):
+    """A bound computed by the validator whose certificate fails (a defect of the validator,
+    never of the plan checked)."""
+
+
 def check_semantics(semantics) -> str:
     """``semantics`` itself when it is ``"vanish"`` or ``"stay"``; :class:`SemanticsError`
     otherwise.  The one place the collision semantics is validated."""

@@ -11,6 +11,7 @@ from scipy.optimize import linear_sum_assignment
 
 from jaxmrta import certified
 from jaxmrta.check import goal_distances
+from jaxmrta.errors import CertificateError
 from jaxmrta.instance import make_instance
 from jaxmrta.roadmap import from_edges, grid
 
@@ -104,9 +105,9 @@ def test_the_certificate_refuses_a_wrong_flow_or_potentials():
     tail, head = np.array([0, 1]), np.array([1, 0])
     supply = np.array([1, -1])
     certified._certify(tail, head, np.array([1, 0]), np.array([0, 1]), supply)
-    with pytest.raises(certified.UncertifiedError, match="route"):
+    with pytest.raises(CertificateError, match="route"):
         certified._certify(tail, head, np.array([0, 0]), np.array([0, 1]), supply)
-    with pytest.raises(certified.UncertifiedError, match="potentials"):
+    with pytest.raises(CertificateError, match="potentials"):
         certified._certify(tail, head, np.array([1, 0]), np.array([0, 0]), supply)
 
 

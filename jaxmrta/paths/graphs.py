@@ -129,7 +129,8 @@ def fill_depths(indptr: np.ndarray, indices: np.ndarray, sources: np.ndarray,
     the same numbers."""
     sources = np.ascontiguousarray(sources, dtype=np.int32).reshape(-1)
     if _bfs is not None and out.flags.c_contiguous and out.dtype in (np.int16, np.int32):
-        _bfs.fill(indptr, indices, sources, out, UNREACHABLE)
+        _bfs.fill(np.ascontiguousarray(indptr, dtype=np.int32),
+                  np.ascontiguousarray(indices, dtype=np.int32), sources, out, UNREACHABLE)
         return
     graph = _csr_graph(indptr, indices)
     for s, row in zip(sources.tolist(), out, strict=True):
