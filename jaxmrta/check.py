@@ -16,17 +16,19 @@ tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
    ``total_distance`` the edges travelled,
    ``lower_bound`` the MDTA total (eq. B.1), ``loss`` their difference, ``sum_of_costs`` and
    ``makespan``, and ``makespan_lower_bound`` (when stated) the least longest distance ``b``
-   of any assignment: verified, not searched for, by two feasibility tests (:func:`within`, a
-   maximum flow on the entries up to a threshold): an assignment within ``b`` exists, and
-   none within ``b - 1``;
+   of any assignment: verified, not searched for, by two feasibility tests (a maximum flow
+   on the pairs within a threshold, :mod:`jaxmrta.certified`): an assignment within ``b``
+   exists, and none within ``b - 1``; the MDTA total comes from the certified
+   minimum-cost flow on the roadmap there (:func:`jaxmrta.certified.least_total`), and from
+   the dense Hungarian (:func:`mdta_total`) only when no assignment has a finite total;
 5. ``collisions`` (distinct pairs of distinct robots, each named once in either order) and
    ``collision_free`` are exactly what Definition 1 gives under the semantics, and
    ``status`` is a plan status that agrees with them (``"no_collision_free_plan"`` and
    ``"collisions"`` only for a plan that collides);
 6. the plan is collision-free.
 
-``ok`` is true when all hold; otherwise ``first_problem`` names the first that fails.  Its
-cost is ``O(N T + V N)`` time and ``O(N T + V)`` memory: no all-pairs table, no conflict graph.
+``ok`` is true when all hold; otherwise ``first_problem`` names the first that fails.  No
+all-pairs table, no ``N x N`` matrix (but in the fallback above), no conflict graph.
 """
 
 from __future__ import annotations
@@ -34,10 +36,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, maximum_flow
 
+from . import certified
 from .errors import PlanError, check_semantics
 from .instance import Instance
 from .plan import STATUSES, Plan
@@ -206,6 +208,8 @@ def _check_paths(instance: Instance, plan: Plan, allow_wait: bool) -> str:
 def mdta_total(instance: Instance) -> int:
     """The MDTA total distance (eq. B.1), from :func:`goal_distances` and scipy's
     ``linear_sum_assignment``."""
+    from scipy.optimize import linear_sum_assignment
+
     D = goal_distances(instance)
     rows, cols = linear_sum_assignment(D)
     return int(D[rows, cols].sum(dtype=np.int64))
@@ -279,21 +283,24 @@ def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
     makespan = max((len(p) - 1 for p in plan.paths), default=0)
     if claimed.get("total_distance", travelled) != travelled:
         return f"total_distance is {claimed['total_distance']!r} but the paths travel {travelled} edges"
-    if any(k in claimed for k in ("lower_bound", "makespan_lower_bound", "loss")):
-        D = goal_distances(instance)
-        rows, cols = linear_sum_assignment(D)
-        mdta = int(D[rows, cols].sum(dtype=np.int64))
+    if "lower_bound" in claimed or "loss" in claimed:
+        mdta = certified.least_total(instance.roadmap, instance.starts, instance.goals)
+        if mdta is None:  # no assignment of finite total: the dense one, unreachable as 2^20
+            mdta = mdta_total(instance)
         if claimed.get("lower_bound", mdta) != mdta:
             return f"lower_bound is {claimed['lower_bound']!r} but the MDTA total is {mdta}"
-        b = claimed.get("makespan_lower_bound")
-        if b is not None and not within(D, b):
-            return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
-        if b is not None and within(D, b - 1):
-            return (f"makespan_lower_bound is {b} but an assignment has every distance "
-                    f"<= {b - 1}")
         if claimed.get("loss", travelled - mdta) != travelled - mdta:
             return (f"loss is {claimed['loss']!r} but the edges travelled ({travelled}) less the "
                     f"MDTA total ({mdta}) are {travelled - mdta}")
+    b = claimed.get("makespan_lower_bound")
+    if b is not None:
+        N = instance.n_robots
+        i, j, d = certified.pairs_within(instance.roadmap, instance.starts, instance.goals, b)
+        if not certified.within(N, i, j):
+            return f"makespan_lower_bound is {b} but no assignment has every distance <= {b}"
+        if certified.within(N, i[d < b], j[d < b]):
+            return (f"makespan_lower_bound is {b} but an assignment has every distance "
+                    f"<= {b - 1}")
     if claimed.get("sum_of_costs", soc) != soc:
         return f"sum_of_costs is {claimed['sum_of_costs']!r} but the paths' arrival times sum to {soc}"
     if claimed.get("makespan", makespan) != makespan:

@@ -363,6 +363,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
       computing ``evaluation``; when :func:`solve` computed it, ``stats["evaluation_time"]``
       gives that time (the decentralized methods, which compute their own, count it in
       ``wall_time``: each robot's share is part of the thesis's execution time).
+      ``stats["total_time"]`` is the whole call's wall-clock time, ``stats["cpu_time"]`` its
+      processor time (all threads).
 
     Raises:
       TimeLimitError: the time limit passed before the method had a plan (the distance
@@ -386,11 +388,12 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     if evaluation is not None:
         evaluation = _check_evaluation(instance, evaluation, needs)
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     extra: dict = {}
     if time_limit is None:
-        return _run(instance, method, entry, evaluation, opts, needs, t0, extra)
+        return _run(instance, method, entry, evaluation, opts, needs, t0, cpu0, extra)
     call = deadline.within(t0 + time_limit + GRACE, lambda: _run(
-        instance, method, entry, evaluation, opts, needs, t0, extra))
+        instance, method, entry, evaluation, opts, needs, t0, cpu0, extra))
     if call.finished:
         return call.result()
     if call.best is None:
@@ -399,13 +402,14 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     plan = call.best()
     stats = dict(plan.stats, **extra)
     stats["wall_time"] = time.perf_counter() - t0 - stats.get("evaluation_time", 0.0)
-    return dataclasses.replace(plan, stats=stats)
+    return dataclasses.replace(plan, stats=_with_totals(stats, t0, cpu0))
 
 
 def _run(instance: Instance, method: str, entry: Method, evaluation, opts: dict, needs: str,
-         t0: float, extra: dict) -> Plan:
-    """:func:`solve` from its checked arguments; ``t0`` the call's start, from which
-    ``opts["time_limit"]`` counts; ``extra`` receives the ``evaluation_time`` stat."""
+         t0: float, cpu0: float, extra: dict) -> Plan:
+    """:func:`solve` from its checked arguments; ``t0`` and ``cpu0`` the call's start (wall
+    clock and processor time), from which ``opts["time_limit"]`` counts; ``extra`` receives
+    the ``evaluation_time`` stat."""
     time_limit = opts["time_limit"]
     if evaluation is None:
         deadline.stage("while the distance tables were computed" if needs == "trajectories"
@@ -419,13 +423,22 @@ def _run(instance: Instance, method: str, entry: Method, evaluation, opts: dict,
         if evaluation is None and needs == "conflicts":
             plan = centralized.evaluation_timed_out(instance, method, opts, time_limit)
             stats = dict(plan.stats, **extra, wall_time=time.perf_counter() - t0)
-            return dataclasses.replace(plan, stats=stats)
+            return dataclasses.replace(plan, stats=_with_totals(stats, t0, cpu0))
     t1 = time.perf_counter()
     deadline.stage("while the initial assignment was computed")
     plan = entry.fn(instance, evaluation, opts)
     stats = dict(plan.stats, **extra)
     stats["wall_time"] = time.perf_counter() - t1
-    return dataclasses.replace(plan, stats=stats)
+    return dataclasses.replace(plan, stats=_with_totals(stats, t0, cpu0))
+
+
+def _with_totals(stats: dict, start: float, cpu0: float) -> dict:
+    """``stats`` with the whole call's ``total_time`` (wall clock: the evaluation or distance
+    tables, which ``wall_time`` leaves out, and the method) and ``cpu_time`` (this process's
+    processor seconds over the call, every thread counted: the tables' searches run on several
+    cores at once)."""
+    return dict(stats, total_time=time.perf_counter() - start,
+                cpu_time=time.process_time() - cpu0)
 
 
 def _check_call(method: str, semantics: str, time_limit, formulation, options) -> Method:
