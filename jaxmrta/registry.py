@@ -24,6 +24,10 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ``"dec-random+gm"``
 ==================  =========================================================================
 
+``"dec-auction+relay"`` is the decentralized configuration for large teams (beyond the
+thesis): ``dec-mdta+gm`` with ``assignment="auction"``, ``resolution="relay"`` (``"local"``
+under ``"vanish"``) and waits (:data:`FIELD_PRESET`); options given override it.
+
 ``objective=`` (``"sum"``, the default, or ``"makespan"``; ``slack=`` with the latter, see
 :mod:`jaxmrta.assign.objectives`) picks the initial assignment of ``mdta``, ``mdta+gm``,
 ``mdta+st``, ``mcta`` and ``mcta+gm``; the decentralized methods take only ``"sum"`` (their
@@ -214,20 +218,35 @@ register_method("brute-force", centralized.brute_force_method, label="brute forc
 #: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
 DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective",
                      "diameter_bound", "assignment", "auction_epsilon", "resolution",
-                     "relay_hops")
+                     "relay_hops", "bid", "loss", "loss_seed", "loss_timeout")
+
+#: The decentralized configuration for large teams (beyond the thesis), registered as
+#: ``"dec-auction+relay"``: the distributed auction on the distances (5.7), then
+#: ``resolution="relay"`` with waits under ``"stay"`` (``"local"`` under ``"vanish"``, where
+#: no robot parks on a plan); the measurements behind it are in experiments/DECENTRAL.md.
+FIELD_PRESET = {"assignment": "auction", "resolution": "relay", "allow_wait": True}
 
 
-def _decentralized(initial: str) -> MethodFn:
+def _decentralized(initial: str, name: str | None = None, preset: dict | None = None) -> MethodFn:
+    """``dec-<initial>+gm``, or with ``preset`` the method ``name``: those options where the
+    caller gives none (``resolution="relay"`` becomes ``"local"`` under ``"vanish"``)."""
+    name = name or f"dec-{initial}+gm"
+
     def run(instance, evaluation, options) -> Plan:
         from .decentral import solve_decentralized
 
         if options.get("objective", "sum") != "sum":
             raise SolverError(f"objective {options['objective']!r} is not available for "
-                              f"dec-{initial}+gm: its assignment is CBAA with the thesis's "
+                              f"{name}: its assignment is CBAA with the thesis's "
                               "bids (5.7, 5.6), which minimize the sum; use mdta+gm, mdta+st "
                               "or mcta+gm")
         options = {k: v for k, v in options.items() if k != "objective"}
-        return solve_decentralized(instance, evaluation, options, initial)
+        if preset:
+            given = {k: v for k, v in options.items() if v is not None}
+            options = {**preset, **given}
+            if "resolution" not in given and options.get("semantics") == "vanish":
+                options["resolution"] = "local"
+        return solve_decentralized(instance, evaluation, options, initial, name)
 
     return run
 
@@ -238,6 +257,9 @@ for _initial_name, _label, _colour in (("mdta", "dec. MDTA+GM", "#d62728"),
     register_method(f"dec-{_initial_name}+gm", _decentralized(_initial_name), DECENTRAL_OPTIONS,
                     needs="nothing", kind="decentralized", waits=True, label=_label,
                     colour=_colour, initial=_initial_name, planning="gm")
+register_method("dec-auction+relay", _decentralized("mdta", "dec-auction+relay", FIELD_PRESET),
+                DECENTRAL_OPTIONS, needs="nothing", kind="decentralized", waits=True,
+                label="dec. auction+relay", colour="#17becf", initial="mdta", planning="gm")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -179,3 +179,41 @@ def test_a_time_limit_that_abandons_the_kernels_ends_the_process_cleanly(tmp_pat
 
     ok, problem = check_plan(load_instance(inst), data)
     assert ok == data["collision_free"] and (ok or "collide" in problem), problem
+
+
+def test_every_decentralized_option_is_a_flag_with_its_choices(files, capsys):
+    """solve --help lists the decentralized flags and their choices; the flags give the plan
+    the library gives for the same options; a flag of a method that does not take it is bad
+    input."""
+    from jaxmrta.cli.plan import DECENTRAL_FLAGS
+    from jaxmrta.instance import load_instance
+    from jaxmrta.registry import DECENTRAL_OPTIONS, solve
+
+    assert {o for o, *_ in DECENTRAL_FLAGS.values()} | {"rcom", "allow_wait", "unsafe_rcom",
+                                                        "objective"} == set(DECENTRAL_OPTIONS)
+    with pytest.raises(SystemExit):
+        main(["solve", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for words in ("one of cbaa, auction", "one of thesis, swap, local, relay",
+                  "one of thesis, conditional", "--loss", "--loss-timeout", "--relay-hops"):
+        assert words in text
+    inst = make_instance(grid(6, 6), [0, 1, 2, 7, 8], [35, 34, 33, 28, 27])
+    save_instance(inst, files / "six.json")
+    out = files / "dec.json"
+    code, _, err = run(capsys, "solve", files / "six.json", "--method", "dec-mdta+gm",
+                       "--semantics", "stay", "--rcom", "3", "--allow-wait", "--assignment",
+                       "auction", "--resolution", "relay", "--relay-hops", "3", "--loss",
+                       "0.1", "--loss-seed", "2", "-o", out)
+    assert code == 0, err
+    got = json.loads(out.read_text())
+    want = solve(load_instance(files / "six.json"), "dec-mdta+gm", semantics="stay", rcom=3.0,
+                 allow_wait=True, assignment="auction", resolution="relay", relay_hops=3,
+                 loss=0.1, loss_seed=2)
+    assert got["paths"] == [list(p) for p in want.paths]
+    assert got["stats"]["lost_sends"] == want.stats["lost_sends"] > 0
+    code, _, err = run(capsys, "solve", files / "six.json", "--method", "mdta+gm", "--loss",
+                       "0.1")
+    assert code == 2 and "--loss is not an option of mdta+gm" in err
+    code, _, err = run(capsys, "solve", files / "six.json", "--method", "dec-mdta+gm",
+                       "--rcom", "3", "--loss", "1")
+    assert code == 2 and "probability" in err and err.count("\n") == 1

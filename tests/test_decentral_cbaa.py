@@ -223,3 +223,53 @@ def test_mcta_bids_are_lexicographic():
     bids = [f for _, f in keys]
     assert bids == sorted(bids)
     assert default_w2(D) == (N - 1) ** 3 * (D.max() + 1)
+
+
+def test_conditional_expectation_without_knowledge_is_the_thesis_bid():
+    """With no goal known held (the first round), the conditional expectation is (5.3)."""
+    from jaxmrta.decentral.cbaa import _conditional_expectation
+
+    rng = np.random.default_rng(3)
+    N = 6
+    rows = rng.random((N, 3, N)) < 0.4
+    rows[np.arange(N), :, np.arange(N)] = False
+    z = np.full(N, N)
+    got = _conditional_expectation(rows, np.array([1, 2, 4]), z)
+    assert np.allclose(got, expected_collisions(rows))
+
+
+def test_conditional_expectation_hand_worked():
+    """N = 4, robot 0 with neighbours 1 and 2.  Robot 0's list names robot 1 the holder of
+    goal 3; robot 2 holds nothing known, so it takes goal 0, 1 or 2 but the one robot 0
+    bids on.  Rows: xi_01 meets robot 1's trajectory to goal 3 and robot 2's to goals 0
+    and 2; xi_02 meets robot 1's to goal 0 (which robot 1 does not hold) and robot 2's to
+    goal 1."""
+    from jaxmrta.decentral.cbaa import _conditional_expectation
+
+    N = 4
+    rows = np.zeros((N, 2, N), dtype=bool)
+    rows[1, 0, 3] = rows[1, 1, 0] = rows[1, 1, 2] = True
+    rows[2, 0, 0] = rows[2, 1, 1] = True
+    z = np.array([N, N, N, 1])  # goal 3's winner is robot 1
+    got = _conditional_expectation(rows, np.array([1, 2]), z)
+    # goal 1: robot 1 certain (1), robot 2 on {0, 2} (2 of 2): (1 + 1) / 2
+    # goal 2: robot 1 misses, robot 2 on {0, 1}: 1 of 2 -> (0 + 0.5) / 2
+    assert got.tolist() == [0.0, 1.0, 0.25, 0.0]
+
+
+def test_conditional_bids_keep_cbaa_a_permutation():
+    """CBAA with bids recomputed from each bidder's winner list ends on distinct goals, with
+    the same first-round bids as (5.6)."""
+    from jaxmrta.decentral.cbaa import conditional_bids, local_conflict_rows
+
+    rng = np.random.default_rng(4)
+    N = 7
+    nbrs = path_graph(N)
+    D = rng.integers(1, 9, (N, N))
+    paths = rng.integers(0, 5, (N, N, 6))
+    rows = [local_conflict_rows(paths[i], paths[sorted(nbrs[i])], "vanish") for i in range(N)]
+    rebid = conditional_bids(D, rows, [sorted(k) for k in nbrs])
+    F = mcta_bids(D, lambda i: rows[i])
+    assert np.allclose(rebid(np.arange(N), np.full((N, N), N)), F)
+    res = run_cbaa(F, nbrs, rebid=rebid)
+    assert sorted(res.assignment.tolist()) == list(range(N))

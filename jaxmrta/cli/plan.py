@@ -21,6 +21,7 @@ from .common import (
     check_writable,
     nonnegative_int,
     positive_float,
+    positive_int,
     write_text,
 )
 
@@ -55,6 +56,81 @@ class _MethodNames:
         return iter(self._names())
 
 
+class _DecentralChoices:
+    """The values of a decentralized option (a tuple of :mod:`jaxmrta.decentral.options`),
+    read when argparse first checks or lists them, so that registering the command imports
+    no solver."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def _values(self) -> tuple[str, ...]:
+        from ..decentral import options
+
+        return getattr(options, self.name)
+
+    def __contains__(self, value) -> bool:
+        return value in self._values()
+
+    def __iter__(self):
+        return iter(self._values())
+
+
+def _probability(text: str) -> float:
+    """argparse type: a number in ``[0, 1)``."""
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1), got {text!r}")
+    return value
+
+
+#: The decentralized methods' options as flags (:class:`jaxmrta.decentral.DecentralOptions`):
+#: flag -> (keyword, argparse type, choices or None, help).
+DECENTRAL_FLAGS = {
+    "--assignment": ("assignment", str, _DecentralChoices("ASSIGNMENTS"),
+                     "initial assignment protocol: cbaa (the thesis's, the default), auction "
+                     "(a distributed auction, within N*epsilon of the least total)"),
+    "--auction-epsilon": ("auction_epsilon", positive_float, None,
+                          "the auction's bid increment (default 1)"),
+    "--resolution": ("resolution", str, _DecentralChoices("RESOLUTIONS"),
+                     "how neighbours resolve their plans: thesis (Algorithms 5-7, the "
+                     "default); local needs --allow-wait, relay --allow-wait and --semantics "
+                     "stay"),
+    "--relay-hops": ("relay_hops", positive_int, None, "hops of the relay's flood (default 12)"),
+    "--bid": ("bid", str, _DecentralChoices("BIDS"),
+              "dec-mcta+gm's expected collisions: thesis (eq. 5.3, the default), "
+              "conditional (given the goals the neighbours hold now)"),
+    "--w1": ("w1", positive_float, None, "weight of the distance in dec-mcta+gm's bid (5.6)"),
+    "--w2": ("w2", positive_float, None, "weight of the expected collisions in (5.6)"),
+    "--max-steps": ("max_steps", positive_int, None,
+                    "cap on the time steps of graph modification (default 10 V)"),
+    "--diameter-bound": ("diameter_bound", positive_int, None,
+                         "the network diameter bound of CBAA's stopping rule (default: the "
+                         "diameter at t = 0)"),
+    "--loss": ("loss", _probability, None,
+               "probability that a message is lost, each send independently (default 0)"),
+    "--loss-seed": ("loss_seed", nonnegative_int, None, "seed of the losses (default 0)"),
+    "--loss-timeout": ("loss_timeout", positive_int, None,
+                       "sub-rounds after which an unanswered send times out (default 2)"),
+}
+
+
+def _add_decentral_flags(p) -> None:
+    """The :data:`DECENTRAL_FLAGS` as one argument group."""
+    group = p.add_argument_group("decentralized methods (dec-*)")
+    for flag, (keyword, kind, choices, text) in DECENTRAL_FLAGS.items():
+        metavar = keyword.split("_")[-1].upper()
+        if choices is not None:
+            text += " (one of %(choices)s)"
+        group.add_argument(flag, dest=keyword, type=kind, choices=choices, metavar=metavar,
+                           help=text)
+
+
 def register(sub) -> None:
     p = sub.add_parser("solve", help="plan an instance with a method; write the plan JSON")
     p.add_argument("instance", help="instance JSON")
@@ -79,6 +155,7 @@ def register(sub) -> None:
                    help="steps above b a distance may take with --objective makespan "
                         "(default 1; 0: the lexicographic bottleneck assignment)")
     p.add_argument("-o", "--output", help="plan JSON file (default: stdout)")
+    _add_decentral_flags(p)
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("check", help="validate a plan independently of the solvers")
@@ -178,7 +255,9 @@ def _options(args) -> dict:
     given = {"rcom": args.rcom is not None, "allow_wait": args.allow_wait,
              "unsafe_rcom": args.unsafe_rcom,
              "objective": args.objective not in (None, "sum"), "slack": args.slack is not None}
-    for flag, option in OPTION_FLAGS.items():
+    given.update({option: getattr(args, option) is not None
+                  for option, *_ in DECENTRAL_FLAGS.values()})
+    for flag, option in {**OPTION_FLAGS, **{f: o for f, (o, *_) in DECENTRAL_FLAGS.items()}}.items():
         if given[option] and option not in entry.options:
             takers = [m for m, e in METHODS.items() if option in e.options]
             raise SolverError(f"{flag} is not an option of {args.method}: the methods that take it "
@@ -190,6 +269,8 @@ def _options(args) -> dict:
     options = {"rcom": args.rcom} if args.rcom is not None else {}
     options.update({option: True for option in ("allow_wait", "unsafe_rcom") if given[option]})
     options.update({option: getattr(args, option) for option in ("objective", "slack")
+                    if given[option]})
+    options.update({option: getattr(args, option) for option, *_ in DECENTRAL_FLAGS.values()
                     if given[option]})
     return options
 

@@ -50,6 +50,7 @@ from scipy.sparse.csgraph import shortest_path
 from ..constants import UNREACHABLE
 from ..errors import SolverError
 from .comm import MessageCounter, check_connected
+from .loss import Channel
 
 #: No winner recorded for a goal (``z_ij = -1``, Algorithm 10 line 4).
 NO_ROBOT = -1
@@ -75,6 +76,21 @@ class CBAAResult(NamedTuple):
     converged: int = 0
     stopped: np.ndarray | None = None
     diameter_bound: int = 0
+
+    def disagreement(self) -> str:
+        """``""`` when the robots hold distinct goals, else what they got wrong (possible
+        only under message loss, :mod:`.loss`)."""
+        phi = np.asarray(self.assignment)
+        if (phi < 0).any():
+            return (f"robot {int(np.flatnonzero(phi < 0)[0])} stopped without a goal "
+                    f"after {self.rounds} rounds")
+        goals, count = np.unique(phi, return_counts=True)
+        if (count > 1).any():
+            j = int(goals[count > 1][0])
+            i, k = np.flatnonzero(phi == j)[:2].tolist()
+            return (f"robots {i} and {k} both stopped holding goal {j} "
+                    f"({int((count > 1).sum())} goals held twice or more)")
+        return ""
 
 
 def mdta_bids(D: np.ndarray) -> np.ndarray:
@@ -173,6 +189,64 @@ def mcta_bids(D: np.ndarray, build_rows: Callable[[int], np.ndarray], w1: float 
     return F
 
 
+def conditional_bids(D: np.ndarray, rows: Sequence[np.ndarray], nbrs: Sequence[Sequence[int]],
+                     w1: float = 1.0, w2: float | None = None) -> Callable:
+    """Decentralized MCTA's bids as a conditional expectation (beyond the thesis: its
+    Chapter 7, "each robot keeps updating a conditional expectation as the bid based on the
+    decision of the neighborhood's assignment").
+
+    Robot ``i`` bids ``F_ij = w1 D_ij + w2 b_ij`` as in (5.6), with the expectation (5.3)
+    taken given what its winner list ``z_i`` says now: a neighbour ``k`` that ``z_i`` names
+    as the holder of goal ``h_k`` takes it (``p_kh = 1`` for ``h = h_k``), and one that holds
+    no goal in ``z_i`` takes any goal without a holder in ``z_i`` but ``j`` with equal
+    probability.  With nothing known (the first round) this is (5.3) exactly.  A robot
+    computes the row when it bids (Algorithm 10: it holds no goal), from its own lists:
+    CBAA's lists still only fall, so its convergence and stopping rule hold as for fixed bids.
+
+    Args:
+      D: ``int[N, N]`` distances.
+      rows: robot ``i``'s local rows ``A[i, :, nbrs[i], :]`` (``bool[N, K_i, N]``,
+        :func:`local_conflict_rows`), for every ``i``.
+      nbrs: the neighbours of each robot, in the order of its rows.
+      w1, w2: the weights of (5.6); ``w2=None`` picks :func:`default_w2`.
+
+    Returns:
+      ``rebid(bidders, zkey) -> float64[len(bidders), N]``, the bidders' rows of ``F`` from
+      their winner lists (``zkey int[N, N]``, ``N`` for no robot).
+    """
+    D = np.asarray(D, dtype=np.float64)
+    N = D.shape[0]
+    w2 = default_w2(D) if w2 is None else w2
+    nbrs = [np.asarray(list(ks), dtype=np.int64) for ks in nbrs]
+
+    def rebid(bidders: np.ndarray, zkey: np.ndarray) -> np.ndarray:
+        out = np.empty((len(bidders), N))
+        for row, i in enumerate(np.asarray(bidders).tolist()):
+            out[row] = w1 * D[i] + w2 * _conditional_expectation(rows[i], nbrs[i], zkey[i])
+        return out
+
+    return rebid
+
+
+def _conditional_expectation(rows: np.ndarray, nbrs: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``float64[N]``: :func:`conditional_bids`'s ``b_ij`` of one robot from its rows
+    ``bool[N, K, N]``, its neighbours ``int[K]`` and its winner list ``z`` (``int[N]``)."""
+    N, K = rows.shape[0], len(nbrs)
+    if N < 2 or K == 0:
+        return np.zeros(N)
+    goal_of = np.full(N + 1, -1, dtype=np.int64)  # the goal z names each robot's (N: none)
+    goal_of[z[::-1]] = np.arange(N)[::-1]  # the lowest goal where z names a robot twice
+    held = goal_of[nbrs]
+    known, unknown = np.flatnonzero(held >= 0), np.flatnonzero(held < 0)
+    b = rows[:, known, held[known]].sum(axis=1, dtype=np.int64).astype(np.float64)
+    if len(unknown):
+        free = z == N
+        hits = rows[:, unknown][:, :, free].sum(axis=(1, 2), dtype=np.int64)
+        choices = free.sum() - free  # goals without a holder, j itself excluded
+        b += np.where(choices > 0, hits / np.maximum(choices, 1), 0.0)
+    return b / K
+
+
 def random_assignment(n_robots: int) -> np.ndarray:
     """Random TA (Section 5.4): robot ``i`` takes goal ``i``; goals are deployed at random."""
     return np.arange(n_robots, dtype=np.int32)
@@ -209,7 +283,8 @@ def _auction(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
 
 
 def _consensus(receivers: np.ndarray, ks: tuple[np.ndarray, np.ndarray], k_idx: np.ndarray,
-               j_idx: np.ndarray, y: np.ndarray, zkey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+               j_idx: np.ndarray, y: np.ndarray, zkey: np.ndarray,
+               lossy: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 11 for the robots marked in ``receivers`` (``bool[N]``), in place, from the
     entries ``(k_idx, j_idx)`` that changed in the lists since the previous round's
     consensus; returns the entries ``(i, j)`` that it changed.
@@ -223,19 +298,40 @@ def _consensus(receivers: np.ndarray, ks: tuple[np.ndarray, np.ndarray], k_idx: 
     entries is the same result: each changed entry ``(k, j)`` is offered to every robot in
     ``k``'s row, and each ``(i, j)`` takes the lowest of the offers that beat its own.
     The changed values are read before any is written (synchronous).
+
+    Under message loss (:mod:`.loss`) ``lossy`` is ``(arrives, backlog)``: ``arrives``
+    ``bool[nnz]`` says which link of ``ks`` (a position in ``indices``) delivers this round,
+    and ``backlog`` (``(positions, goals)``, updated in place) holds the offers that a lost
+    message did not deliver: they are offered again, at the sender's current entry, while the
+    sender is active (every round it sends its whole lists), until they arrive or no longer
+    beat the receiver's entry.
     """
     N = y.shape[1]
-    if not len(k_idx):
+    if lossy is None and not len(k_idx):
         return k_idx, j_idx
     indptr, indices = ks
     counts = indptr[k_idx + 1] - indptr[k_idx]
     first = np.repeat(indptr[k_idx] - np.cumsum(counts) + counts, counts)
-    I = indices[first + np.arange(int(counts.sum()))]
+    pos = first + np.arange(int(counts.sum()))
     J = np.repeat(j_idx, counts)
-    V = np.repeat(y[k_idx, j_idx], counts)
-    Z = np.repeat(zkey[k_idx, j_idx], counts)
+    if lossy is not None:
+        arrives, backlog = lossy
+        pos, J = np.concatenate([pos, backlog[0]]), np.concatenate([J, backlog[1]])
+        if len(pos):
+            key = np.unique(pos.astype(np.int64) * N + J)
+            pos, J = key // N, key % N
+    K = np.searchsorted(indptr, pos, side="right") - 1  # the sender of each offer
+    if lossy is not None:
+        live = receivers[K]  # a stopped robot sends nothing more
+        pos, J, K = pos[live], J[live], K[live]
+    I = indices[pos]
+    V, Z = y[K, J], zkey[K, J]
     old_y, old_z = y[I, J], zkey[I, J]
     keep = receivers[I] & ((V < old_y) | ((V == old_y) & (Z < old_z)))  # offers that beat
+    if lossy is not None:
+        missed = keep & ~arrives[pos]
+        backlog[0], backlog[1] = pos[missed], J[missed]
+        keep &= arrives[pos]
     flat, V, Z = I[keep] * N + J[keep], V[keep], Z[keep]
     order = np.lexsort((Z, V, flat))  # per entry (i, j) its lowest offer first
     flat, V, Z = flat[order], V[order], Z[order]
@@ -249,7 +345,8 @@ def _consensus(receivers: np.ndarray, ks: tuple[np.ndarray, np.ndarray], k_idx: 
 
 def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
              counter: MessageCounter | None = None, max_rounds: int | None = None,
-             diameter_bound: int | None = None) -> CBAAResult:
+             diameter_bound: int | None = None, channel: Channel | None = None,
+             rebid: Callable | None = None) -> CBAAResult:
     """CBAA, Algorithms 10 and 11, in synchronous rounds, each robot stopping by itself.
 
     Args:
@@ -262,6 +359,11 @@ def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
         rounds that CBAA needs to converge and the ``2 D`` of the stopping rule.
       diameter_bound: ``D``, the bound on the network's diameter that the robots share (the
         module docstring); must be at least the diameter; ``None``: :func:`diameter`.
+      channel: the sends' :class:`.loss.Channel` (``None``: every message arrives).  Under
+        loss the robots may stop before they agree: the result's assignment may then repeat
+        a goal, or hold ``-1`` for a robot without one (:meth:`CBAAResult.disagreement`).
+      rebid: bids that a robot computes when it bids, from its winner list
+        (:func:`conditional_bids`); ``None``: the fixed bids ``F``.
 
     Returns:
       :class:`CBAAResult`.
@@ -274,7 +376,16 @@ def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
     F = np.asarray(F, dtype=np.float64)
     check_connected(comm_nbrs)
     D = _checked_bound(comm_nbrs, diameter_bound)
-    return _rounds(F, comm_nbrs, counter, max_rounds, D, _auction, np.inf)
+    if rebid is None:
+        bid = _auction
+    else:
+        F = F.copy()
+
+        def bid(bidders, F_, y, z, held):
+            F_[bidders] = rebid(bidders, z)
+            _auction(bidders, F_, y, z, held)
+
+    return _rounds(F, comm_nbrs, counter, max_rounds, D, bid, np.inf, channel)
 
 
 def _price_bid(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
@@ -295,7 +406,8 @@ def _price_bid(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
 
 def run_auction(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
                 counter: MessageCounter | None = None, epsilon: float | None = None,
-                max_rounds: int | None = None, diameter_bound: int | None = None) -> CBAAResult:
+                max_rounds: int | None = None, diameter_bound: int | None = None,
+                channel: Channel | None = None) -> CBAAResult:
     """A distributed auction for the assignment problem: ``min sum_i F_(i, phi_i)`` within
     ``N epsilon`` (beyond the thesis, whose CBAA is greedy).
 
@@ -323,11 +435,11 @@ def run_auction(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
         spread = float(F.max() - F.min()) if F.size else 0.0
         max_rounds = int(N * (spread / eps + 1) * (D + 1)) + 2 * D + 1
     return _rounds(F, comm_nbrs, counter, max_rounds, D,
-                   lambda b, F_, y, z, held: _price_bid(b, F_, y, z, held, eps), 0.0)
+                   lambda b, F_, y, z, held: _price_bid(b, F_, y, z, held, eps), 0.0, channel)
 
 
 def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds: int | None,
-            D: int, bid, y0: float) -> CBAAResult:
+            D: int, bid, y0: float, channel: Channel | None = None) -> CBAAResult:
     """The synchronous rounds shared by CBAA and the auction: every active robot without a
     goal bids (``bid(bidders, F, y, z, held)``, ``z`` with ``N`` for no robot), then every
     active robot takes the consensus; each stops by the rule of the module docstring.  ``y``
@@ -347,6 +459,11 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
     stopped = np.zeros(N, dtype=np.int64)  # 0 while active, else the round it stopped
     converged = 0
     pending = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)  # last consensus's
+    lossy = channel is not None and channel.lossy
+    if lossy:
+        sender = np.repeat(np.arange(N), degree + 1)
+        link = ks[1] != sender  # not a robot's own entry
+        backlog = [np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)]
     for rounds in range(1, max_rounds + 1):
         active = np.flatnonzero(stopped == 0)
         t0 = time.perf_counter()
@@ -362,7 +479,13 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
         # Synchronous: the lists changed since the last consensus (its changes, then the bids).
         k_idx = np.concatenate([pending[0], placed])
         j_idx = np.concatenate([pending[1], held[placed]])
-        pending = _consensus(stopped == 0, ks, k_idx, j_idx, y, zkey)
+        loss = None
+        if lossy:
+            arrives = np.ones(len(link), dtype=bool)
+            sends = link & (stopped[sender] == 0)
+            arrives[sends] = channel.arrive(int(sends.sum()))
+            loss = arrives, backlog
+        pending = _consensus(stopped == 0, ks, k_idx, j_idx, y, zkey, loss)
         h = held[active]
         lost = (h != NO_ROBOT) & (zkey[active, np.maximum(h, 0)] != active)
         held[active[lost]] = NO_ROBOT
@@ -375,10 +498,13 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
         if moved.any():
             converged = rounds
         if (stopped > 0).all():
-            if len(set(held.tolist())) != N:
+            if len(set(held.tolist())) != N and not lossy:
                 raise SolverError("CBAA robots stopped on an assignment that is not a permutation")
             return CBAAResult(assignment=held.astype(np.int32), rounds=rounds, busy=busy,
                               converged=converged, stopped=stopped, diameter_bound=D)
+    if lossy:  # the robots still active give up with what they hold
+        return CBAAResult(assignment=held.astype(np.int32), rounds=max_rounds, busy=busy,
+                          converged=converged, stopped=stopped, diameter_bound=D)
     raise SolverError(f"CBAA did not converge within {max_rounds} rounds")
 
 

@@ -41,6 +41,7 @@ from ..errors import DisconnectedError, RcomError, SolverError
 #:   line 4);
 #: * ``state_reply``: robot ``k``'s answer (with waits: its wait schedule too);
 #: * ``graph_send``: robot ``i`` sends ``f_k`` and ``gamma_k`` back (Algorithm 5, line 9);
+#: * ``graph_ack``: under message loss only (:mod:`.loss`), robot ``k`` acknowledges it;
 #: * ``wait_send``: with ``allow_wait``, the wait schedule that robot ``k`` cannot derive from
 #:   ``f_k, gamma_k`` (option 8 made ``k`` wait), carried by that ``graph_send``;
 #:
@@ -65,7 +66,7 @@ from ..errors import DisconnectedError, RcomError, SolverError
 #: * ``relay_path``: one intention, carried by a ``relay`` message.
 MESSAGE_KINDS: tuple[str, ...] = (
     "cbaa_bid", "cbaa_winner", "position", "state_request", "state_reply", "graph_send",
-    "wait_send", "fallback", "tswap_swap", "tswap_chain", "tswap_move", "relay", "relay_path",
+    "graph_ack", "wait_send", "fallback", "tswap_swap", "tswap_chain", "tswap_move", "relay", "relay_path",
 )
 
 #: Kinds carried by another kind's message: ``{carried: carrier}``.

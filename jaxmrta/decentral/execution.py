@@ -25,7 +25,8 @@ move (Proposition 3).
 Termination.  The exchange monitor (:mod:`.pairwise`) makes every step end.  A step that
 returns the whole system to a state it was in at an earlier step (positions and plans, goals,
 graphs, and the neighbourhoods of this step and the one before, which fix the update lists)
-is a livelock: the run stops and says so, as it does when Algorithm 7 finds no option
+is a livelock (without message loss, whose draws make the next step differ): the run stops
+and says so, as it does when Algorithm 7 finds no option
 (Assumption 1 fails on the modified graphs), and after ``max_steps``.
 
 Messages (the rule at :data:`.comm.MESSAGE_KINDS`): one ``state_request``, one
@@ -38,7 +39,7 @@ shares); the execution time is the sum over steps and robots (Section 6.2).
 Waiting (``allow_wait=True``).  A robot's plan is then a trajectory that may repeat a vertex:
 its canonical path with waits inserted (options 7, 8 of :mod:`.pairwise`).  At a move a
 waiting robot keeps its vertex, and its plan's suffix is again its plan, so Proposition 3's
-argument is unchanged.  Under ``"stay"`` a parked robot may change again (:func:`_movable`):
+argument is unchanged.  Under ``"stay"`` a parked robot may change again (:func:`.meeting.movable`):
 an exchange or a removal can send it off its goal; its realized trajectory records the steps
 it stood there as waits.  Each robot may take at most :func:`wait_budget` waits per step, so
 a step still ends; the livelock test compares plans (waits included).  A pair that
@@ -97,7 +98,15 @@ target swap.  A relayed meeting that resolves nothing ends nothing: the pair is 
 ``R_com``, so it cannot collide in the coming move.
 
 The complete fallback (``allow_wait=True``, both semantics; :mod:`.fallback`): where the run
-would stop with ``"no_collision_free_plan"`` it switches to TSWAP from the state it reached.
+would stop with ``"no_collision_free_plan"`` it switches to TSWAP from the state it reached
+(not under message loss, which needs it to arrive).
+
+Lost messages (``loss > 0``, :mod:`.loss`): a meeting is acknowledged (``graph_ack``); robot
+``k`` applies the ``graph_send`` it received, robot ``i`` its part on the ack; a lost send times
+out after ``loss_timeout`` sub-rounds, in which ``i`` waits (:attr:`Robot.blocked`), and ``i``
+asks again.  A pair left unchecked after :data:`.loss.MAX_ATTEMPTS` attempts ends the run: it
+is never deferred, since whether it may be depends on the state that did not arrive.
+``subrounds`` counts the sub-rounds of every step, time-outs included.
 """
 
 from __future__ import annotations
@@ -115,11 +124,13 @@ from ..status import Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .fallback import complete
+from .loss import Channel
+from .meeting import Unchecked, movable
+from .meeting import meet as _meet
 from .options import DecentralOptions
 from .pairwise import StepContext, monitor_key
 from .planning import OwnPlanning
 from .relay import relay_pairs
-from .resolution import resolve
 
 
 @dataclasses.dataclass(eq=False)
@@ -140,6 +151,11 @@ class Robot:
         steps ahead (``allow_wait``): checked again at the next step.
       remote: robots in ``update`` that are no neighbours, with their hop distance: relayed
         meetings (``resolution="relay"``, :mod:`.relay`).
+      blocked: sub-rounds it still waits for an answer that will not come (message loss).
+      attempts: meetings with each robot this step that timed out (message loss).
+      pending: ``(k, token, outcome, exchanged)``, an outcome sent to ``k`` and not yet
+        acknowledged (message loss, :mod:`.meeting`); applied: the token of the last outcome
+        it applied from each robot.
       busy: processing time so far, seconds.
     """
 
@@ -153,6 +169,10 @@ class Robot:
     waits_left: int = 0
     deferred: set = dataclasses.field(default_factory=set)
     remote: dict = dataclasses.field(default_factory=dict)
+    blocked: int = 0
+    attempts: dict = dataclasses.field(default_factory=dict)
+    pending: tuple | None = None
+    applied: dict = dataclasses.field(default_factory=dict)
     busy: float = 0.0
 
     @property
@@ -209,11 +229,6 @@ class Execution(NamedTuple):
     stuck: str = ""
 
 
-def _movable(robot: Robot, opts: DecentralOptions) -> bool:
-    """Whether a robot's goal, graph and waits may still change: not once it has arrived,
-    unless it is parked (``"stay"``) and may wait (it can then leave and come back)."""
-    return not robot.arrived or (opts.allow_wait and opts.semantics == "stay")
-
 
 def wait_budget(roadmap, opts: DecentralOptions) -> int:
     """Waits a robot may take per step: ``V`` with ``allow_wait``, else 0.
@@ -229,7 +244,7 @@ def _present(robot: Robot, opts: DecentralOptions) -> bool:
 
 
 def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
-             counter: MessageCounter | None = None) -> Execution:
+             counter: MessageCounter | None = None, channel: Channel | None = None) -> Execution:
     """Run the decentralized execution phase (Algorithms 5, 6, 7) from an initial assignment.
 
     Args:
@@ -242,11 +257,15 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
         and trajectories it uses); ``None`` builds one.
       counter: message counter (``state_request``, ``state_reply``, ``graph_send``,
         ``wait_send``; with the fallback ``fallback`` and ``tswap_*``).
+      channel: the sends' :class:`.loss.Channel`; ``None`` makes one from ``opts``
+        (``loss``, ``loss_seed``, ``loss_timeout``).  Its tallies end in the counters.
 
     Returns:
       :class:`Execution`.
     """
     counter = MessageCounter() if counter is None else counter
+    if channel is None:
+        channel = Channel(opts.loss, opts.loss_seed, opts.loss_timeout)
     roadmap = instance.roadmap
     if evaluation is None:
         evaluation = OwnPlanning(roadmap, instance.starts, instance.goals)
@@ -260,9 +279,15 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
     ctx.actor = None
     counters = dict.fromkeys(COUNTERS, 0)
     counters["fallback_step"] = -1
-    t, status, reason = _run_steps(robots, ctx, instance, opts, counter, counters)
+    t, status, reason = _run_steps(robots, ctx, instance, opts, counter, counters, channel)
+    for r in robots:  # a run that gave up under loss: the outcomes the partners applied
+        if r.pending is not None and robots[r.pending[0]].applied.get(r.index) == r.pending[1]:
+            r.state = r.pending[2].i
     stuck = ""
-    if status != Status.OK and opts.allow_wait:
+    if status != Status.OK and opts.allow_wait and channel.lossy:
+        reason = (f"{reason}; the complete fallback did not run: its TSWAP exchanges need "
+                  "every message to arrive (loss > 0)")
+    elif status != Status.OK and opts.allow_wait:
         why = _fallback(robots, t, instance, opts, counter, counters)
         if why:
             reason = f"{reason}; the complete fallback did not run or failed: {why}"
@@ -274,6 +299,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
         paths = [trim(p) for p in paths]
     assignment = np.array([r.state.goal for r in robots], dtype=np.int32)
     busy = np.array([r.busy for r in robots]) + (ctx.charges.charges - billed_before)
+    counters.update(channel.stats())
     return Execution(assignment=assignment, paths=paths, steps=t, status=status, reason=reason,
                      counters=counters, busy=busy, stuck=stuck)
 
@@ -282,13 +308,14 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
 COUNTERS: tuple[str, ...] = (
     "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations",
     "alg7_calls", "waits", "deferrals", "ahead_deferrals", "holds", "alg7_resolved",
-    "relayed_meetings",
+    "relayed_meetings", "subrounds", "lost_sends", "timeouts", "busy_replies",
     "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations", "tswap_moves",
 )
 
 
 def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralOptions,
-               counter: MessageCounter, counters: dict) -> tuple[int, str, str]:
+               counter: MessageCounter, counters: dict,
+               channel: Channel) -> tuple[int, str, str]:
     """The time steps of graph modification (the module docstring's 1-3) until every robot
     has arrived or the run stops; returns ``(t, status, reason)``."""
     max_steps = opts.max_steps if opts.max_steps is not None else 10 * instance.roadmap.n_vertices
@@ -308,13 +335,13 @@ def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralO
         _sense(robots, instance.roadmap, opts)
         key = tuple((r.state.path, r.state.goal, len(r.state.removed), r.arrived, r.comm_nbrs,
                      frozenset(r.update)) for r in robots)
-        if key in seen:
+        if key in seen and not channel.lossy:  # under loss the next step may differ
             return t, Status.NO_COLLISION_FREE_PLAN, (
                 f"livelock: at step {t} the system is back in its state of step {seen[key]}")
         seen[key] = t
         if opts.resolution == "relay":
-            _relay(robots, opts, counter, counters)
-        failure = _work_update_lists(robots, ctx, opts, counter, counters)
+            _relay(robots, opts, counter, counters, channel)
+        failure = _work_update_lists(robots, ctx, opts, counter, counters, channel)
         if failure:
             return t, Status.NO_COLLISION_FREE_PLAN, f"{failure[0]} at step {t}: {failure[1]}"
         _move(robots, t)
@@ -339,24 +366,34 @@ def _sense(robots: list[Robot], roadmap, opts: DecentralOptions) -> None:
         r.held = frozenset({monitor_key(r.state)})
         r.waits_left = budget
         r.update = (set((r.comm_nbrs - r.prev_comm_nbrs) | (r.deferred & r.comm_nbrs))
-                    if _movable(r, opts) else set())
+                    if movable(r, opts) else set())
         r.deferred = set()
         r.remote = {}
+        r.attempts = {}
+        r.applied = {}
         r.busy += time.perf_counter() - t0
 
 
 def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOptions,
-                       counter: MessageCounter, counters: dict) -> tuple | None:
-    """Step 2: synchronous sub-rounds until every update list is empty (Algorithms 5, 6, 7);
-    ``None``, or ``("robots i and k", reason)`` for the pair that ends the run."""
-    while any(r.update for r in robots):
+                       counter: MessageCounter, counters: dict,
+                       channel: Channel) -> tuple | None:
+    """Step 2: synchronous sub-rounds until every update list is empty and no robot waits
+    for an answer (Algorithms 5, 6, 7); ``None``, or ``("robots i and k", reason)`` for the
+    pair that ends the run."""
+    while any(r.update or r.blocked for r in robots):
+        counters["subrounds"] += 1
         for r in robots:
+            if r.blocked:
+                r.blocked -= 1
+                continue
             if not r.update:
                 continue
-            k = min(r.update)
+            k = r.pending[0] if r.pending is not None else min(r.update)
             r.update.discard(k)
             hops = r.remote.pop(k, 1)
-            failure = _meet(r, robots[k], ctx, opts, counter, counters, hops)
+            failure = _meet(r, robots[k], ctx, opts, counter, counters, hops, channel)
+            if isinstance(failure, Unchecked):
+                return (f"robots {r.index} and {k}", failure)
             if failure and hops > 1:  # no neighbours: nothing to resolve now
                 continue
             if failure and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
@@ -369,7 +406,7 @@ def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOpt
 
 
 def _relay(robots: list[Robot], opts: DecentralOptions, counter: MessageCounter,
-           counters: dict) -> None:
+           counters: dict, channel: Channel) -> None:
     """The relay of ``resolution="relay"`` (:mod:`.relay`): each parked robot on the path of
     a robot a few hops away takes it into its update list as a relayed meeting; the flood's
     messages are counted and its time shared equally among the robots on the roadmap."""
@@ -378,14 +415,16 @@ def _relay(robots: list[Robot], opts: DecentralOptions, counter: MessageCounter,
     out = relay_pairs([r.comm_nbrs for r in robots], [r.x for r in robots],
                       [r.state.path for r in robots],
                       [_present(r, opts) and not r.arrived for r in robots],
-                      [r.arrived and r.at_goal() and _movable(r, opts) for r in robots],
-                      opts.relay_hops)
+                      [r.arrived and r.at_goal() and movable(r, opts) for r in robots],
+                      opts.relay_hops, channel)
     counter.send("relay", out.messages)
     counter.send("relay_path", out.parts)
     for p, a, hops in out.pairs:
+        if a in robots[p].comm_nbrs:  # a lost relay message made a neighbour look far
+            continue
         robots[p].update.add(a)
         robots[p].remote[a] = hops
-    counters["relayed_meetings"] += len(out.pairs)
+        counters["relayed_meetings"] += 1
     share = (time.perf_counter() - t0) / max(1, len(present))
     for r in present:
         r.busy += share
@@ -424,53 +463,3 @@ def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
               counter: MessageCounter, counters: dict) -> str:
     """The complete fallback (:func:`.fallback.complete`) for the robots on the roadmap."""
     return complete([r for r in robots if _present(r, opts)], t, instance, counter, counters)
-
-
-def _meet(ri: Robot, rk: Robot, ctx: StepContext, opts: DecentralOptions,
-          counter: MessageCounter, counters: dict, hops: int = 1) -> str:
-    """Robot ``i`` works on ``k`` from its update list, ``hops`` away over the communication
-    graph (1: a neighbour; more: a relayed meeting, each send forwarded ``hops - 1`` times);
-    returns a failure reason or ``""``."""
-    t0 = time.perf_counter()
-    ctx.actor = ri.index
-    counter.send("state_request")
-    counter.send("state_reply")
-    counter.send("relay", 2 * (hops - 1))
-    kw = dict(movable=(_movable(ri, opts), _movable(rk, opts)), held=(ri.held, rk.held),
-              waits=(ri.waits_left, rk.waits_left))
-    out, exchanged = resolve(ri, rk, ctx, opts.resolution, kw, counters)
-    if not out.ok:
-        ri.busy += time.perf_counter() - t0
-        ctx.actor = None
-        return out.reason
-    counter.send("graph_send")
-    counter.send("relay", hops - 1)
-    if out.waits_k:  # k cannot derive its waits from f_k, gamma_k: tell it
-        same_graph = (out.k.goal, out.k.removed) == (rk.state.goal, rk.state.removed)
-        derived = rk.state if same_graph else ctx.replan(rk.state, goal=out.k.goal,
-                                                         removed=out.k.removed)
-        if out.k.path != derived.path:
-            counter.send("wait_send")
-    if opts.local and ctx.first_collision(out.i, out.k) is not None:
-        ri.deferred.add(rk.index)  # resolved up to the coming move: again at the next step
-    ri.state, ri.held = out.i, out.held_i
-    ri.waits_left -= out.waits_i
-    if out.changed or exchanged:  # p* != 1 (Algorithm 5, line 7), or a new goal
-        ri.update = set(ri.comm_nbrs) - {rk.index}
-    t1 = time.perf_counter()
-    ri.busy += t1 - t0
-    # Algorithm 6 at robot k (a change of its waits is a change of its plan): k derives its
-    # plan from f_k, gamma_k (and the schedule), so it pays for that distance field.
-    ctx.actor = rk.index
-    if out.k != rk.state:
-        ctx.state(rk.index, out.k.goal, out.k.removed, rk.x)
-        rk.state = out.k
-        if _movable(rk, opts):
-            rk.update = set(rk.comm_nbrs) - {ri.index}
-    else:
-        rk.update.discard(ri.index)
-    rk.held = out.held_k
-    rk.waits_left -= out.waits_k
-    rk.busy += time.perf_counter() - t1
-    ctx.actor = None
-    return ""

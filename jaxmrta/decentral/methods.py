@@ -34,8 +34,10 @@ from ..errors import SolverError, check_semantics
 from ..paths.collisions import collisions
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
+from ..status import Status
 from .cbaa import (
     CBAAResult,
+    conditional_bids,
     local_conflict_rows,
     mcta_bids,
     mdta_bids,
@@ -44,7 +46,8 @@ from .cbaa import (
     run_cbaa,
 )
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
-from .execution import simulate
+from .execution import Execution, simulate
+from .loss import Channel
 from .options import DecentralOptions
 from .planning import OwnPlanning
 
@@ -53,7 +56,7 @@ INITIALS: tuple[str, ...] = ("mdta", "mcta", "random")
 
 
 def initial_assignment(initial: str, instance, host: OwnPlanning, opts: DecentralOptions,
-                       counter: MessageCounter):
+                       counter: MessageCounter, channel: Channel | None = None):
     """The planning phase (Section 5.2): ``(CBAAResult, busy[N])`` (Random TA: no rounds).
 
     ``"mdta"`` and ``"mcta"`` run CBAA on the neighbourhoods at ``t = 0`` (which must be
@@ -65,42 +68,58 @@ def initial_assignment(initial: str, instance, host: OwnPlanning, opts: Decentra
     fields, which hold ``D_i`` too, and for each trajectory's extraction,
     :class:`.planning.PlanningCharges`) and builds its local
     conflict rows ``A[i, :, N_i, :]`` (:func:`.cbaa.local_conflict_rows`, timed in its busy
-    time).
+    time), over the neighbours whose positions arrived (``channel``, :mod:`.loss`).  With
+    ``bid="conditional"`` it keeps the rows and computes its bids when it bids
+    (:func:`.cbaa.conditional_bids`).  Under loss the result's assignment may repeat a goal
+    (:meth:`.cbaa.CBAAResult.disagreement`).
     """
+    channel = Channel() if channel is None else channel
     N = instance.n_robots
     if initial == "random":
         return CBAAResult(random_assignment(N), 0, np.zeros(N)), np.zeros(N)
     comm_nbrs = neighbourhoods(instance.roadmap.coords, instance.starts, [True] * N, opts.rcom)
     D = np.asarray(host.D)
     busy = np.zeros(N)
+    rebid = None
     if initial == "mdta":
         busy += host.field_cost  # each robot's own row D_i: one search from its start
         F = mdta_bids(D)
     elif initial == "mcta":
+        told = []  # the neighbours whose position reached robot i
         for i in range(N):
             counter.send("position", len(comm_nbrs[i]))
+        for i in range(N):
+            ks = sorted(comm_nbrs[i])
+            told.append([k for k, ok in zip(ks, channel.arrive(len(ks)), strict=True) if ok])
         for i in range(N):  # the shared computation; each robot pays for what it reads
             for j in range(N):
                 host.path(i, j)
         before = host.charges.charges.copy()
+        kept: list[np.ndarray] = []
 
         def build_rows(i: int) -> np.ndarray:
-            robots = [i, *sorted(comm_nbrs[i])]
+            robots = [i, *told[i]]
             for r in robots:
                 for j in range(N):
                     host.bill_path(i, r, j)
             table = host.trajectory_table(robots)
-            return local_conflict_rows(table[0], table[1:], opts.semantics)
+            rows = local_conflict_rows(table[0], table[1:], opts.semantics)
+            if opts.bid == "conditional":
+                kept.append(rows)
+            return rows
 
         F = mcta_bids(D, build_rows, opts.w1, opts.w2, busy)
         busy += host.charges.charges - before
+        if opts.bid == "conditional":
+            rebid = conditional_bids(D, kept, told, opts.w1, opts.w2)
     else:
         raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
     if opts.assignment == "auction":
         res = run_auction(F, comm_nbrs, counter, epsilon=opts.auction_epsilon,
-                          diameter_bound=opts.diameter_bound)
+                          diameter_bound=opts.diameter_bound, channel=channel)
     else:
-        res = run_cbaa(F, comm_nbrs, counter, diameter_bound=opts.diameter_bound)
+        res = run_cbaa(F, comm_nbrs, counter, diameter_bound=opts.diameter_bound,
+                       channel=channel, rebid=rebid)
     return res, busy + res.busy
 
 
@@ -115,7 +134,36 @@ def _initial_collisions(evaluation: TrajectorySource | None, host: OwnPlanning, 
     return len(collisions([p for p in paths if p], semantics))
 
 
-def solve_decentralized(instance, evaluation=None, options=None, initial: str = "mdta") -> Plan:
+def _completed(phi: np.ndarray) -> np.ndarray:
+    """A permutation from an assignment whose goals repeat (or are ``-1``): the first holder
+    of a goal, in index order, keeps it; the others take the lowest goals left."""
+    phi = np.asarray(phi, dtype=np.int32).copy()
+    seen = np.zeros(len(phi), dtype=bool)
+    keep = np.zeros(len(phi), dtype=bool)
+    for i, j in enumerate(phi.tolist()):
+        if j >= 0 and not seen[j]:
+            seen[j] = keep[i] = True
+    phi[~keep] = np.flatnonzero(~seen)
+    return phi
+
+
+def _gave_up(instance, host: OwnPlanning, phi: np.ndarray, channel: Channel,
+             reason: str) -> Execution:
+    """The execution of a method that gives up before it: the canonical trajectories of
+    ``phi``, status ``"no_collision_free_plan"``."""
+    from .execution import COUNTERS
+
+    counters = dict.fromkeys(COUNTERS, 0)
+    counters.update(fallback_step=-1, **channel.stats())
+    paths = [host.path(i, int(j)) or (int(s),)
+             for i, (j, s) in enumerate(zip(phi, instance.starts, strict=True))]
+    return Execution(assignment=phi, paths=[list(p) for p in paths], steps=0,
+                     status=Status.NO_COLLISION_FREE_PLAN, reason=reason, counters=counters,
+                     busy=np.zeros(len(phi)))
+
+
+def solve_decentralized(instance, evaluation=None, options=None, initial: str = "mdta",
+                        name: str | None = None) -> Plan:
     """A decentralized method of Figure 5.1: CBAA (or Random TA), then Algorithms 5-7.
 
     Checks come first and cheap: the options, then (for CBAA) the connectivity of the
@@ -133,12 +181,18 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
         and optionally ``allow_wait``, ``unsafe_rcom``, ``w1``, ``w2``, ``max_steps``.
       initial: ``"mdta"`` (bids 5.7), ``"mcta"`` (bids 5.6) or ``"random"`` (robot ``i`` takes
         goal ``i``).
+      name: the plan's method name; ``None``: ``"dec-<initial>+gm"``.
 
     Returns:
-      A :class:`jaxmrta.plan.Plan` named ``"dec-<initial>+gm"`` whose paths are the realized
+      A :class:`jaxmrta.plan.Plan` named ``name`` whose paths are the realized
       trajectories, with the measures of Figures 6.4 to 6.7 in ``stats`` (``messages``, one
       per send, and ``messages_<kind>`` per part kind, :mod:`.comm`; :class:`Execution`'s
-      counters; ``stuck`` when the fallback ran).
+      counters; ``stuck`` when the fallback ran; ``lost_sends`` and ``timeouts`` under
+      message loss, :mod:`.loss`).  When the robots stopped CBAA on goals that are not
+      distinct (possible only under loss) the method gives up: the plan is the canonical
+      trajectories of the assignment completed in index order (a robot holding a goal
+      another holds too, or none, takes the lowest goal left), status
+      ``"no_collision_free_plan"``, and the reason names the robots.
 
     Raises:
       RcomError: ``rcom`` below the guarantee of Proposition 3 without ``unsafe_rcom``.
@@ -156,13 +210,19 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     host = OwnPlanning(instance.roadmap, instance.starts, instance.goals)
     D = host.D
     counter = MessageCounter()
+    channel = Channel(opts.loss, opts.loss_seed, opts.loss_timeout)
 
-    cbaa, busy_assign = initial_assignment(initial, instance, host, opts, counter)
-    phi0 = cbaa.assignment
+    cbaa, busy_assign = initial_assignment(initial, instance, host, opts, counter, channel)
+    disagreement = cbaa.disagreement()
+    phi0 = _completed(cbaa.assignment) if disagreement else cbaa.assignment
     initial_total = int(D[np.arange(len(phi0)), phi0].sum())
     initial_collisions = _initial_collisions(evaluation, host, phi0, opts.semantics)
 
-    ex = simulate(instance, phi0, opts, host, counter)
+    if disagreement:
+        ex = _gave_up(instance, host, phi0, channel,
+                      f"CBAA under message loss: {disagreement}")
+    else:
+        ex = simulate(instance, phi0, opts, host, counter, channel)
     assign_time, gm_time = float(busy_assign.sum()), float(ex.busy.sum())
     stats = default_stats(
         assign_time=assign_time, gm_time=gm_time, execution_time=assign_time + gm_time,
@@ -181,7 +241,7 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
                 f"below the guarantee {need:g}")
 
     lower, b = bounds(D, Network.of(instance))
-    return make_plan(f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
+    return make_plan(name or f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
                      lower_bound=lower, makespan_lower_bound=b, status=ex.status, reason=ex.reason,
                      stats=stats, allow_wait=opts.allow_wait, require_collision_free=True,
                      collision_reason=unsafe)

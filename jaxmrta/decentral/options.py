@@ -7,12 +7,15 @@ import dataclasses
 from collections.abc import Mapping
 
 from ..errors import SolverError
+from .loss import LOSS_TIMEOUT, check_loss
 from .relay import RELAY_HOPS
 
 #: Initial-assignment protocols (:class:`DecentralOptions` ``assignment``).
 ASSIGNMENTS: tuple[str, ...] = ("cbaa", "auction")
 #: Local resolutions (:class:`DecentralOptions` ``resolution``).
 RESOLUTIONS: tuple[str, ...] = ("thesis", "swap", "local", "relay")
+#: Bids of decentralized MCTA (:class:`DecentralOptions` ``bid``).
+BIDS: tuple[str, ...] = ("thesis", "conditional")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +51,14 @@ class DecentralOptions:
         plan is relayed ``relay_hops`` hops over the communication graph, so
         that a robot parked on it is sent on before that robot comes near; :mod:`.relay`).
       relay_hops: the hops of ``"relay"``'s flood (a positive integer).
+      bid: decentralized MCTA's expected collisions: ``"thesis"`` (eq. 5.3, every neighbour's
+        goal uniform, ``p_kh = 1 / (N - 1)``) or ``"conditional"`` (beyond the thesis, its
+        Chapter 7: given the goals the neighbours currently hold, updated every round,
+        :func:`.cbaa.conditional_bids`).  Only ``dec-mcta+gm`` reads it.
+      loss: the probability that a send is lost (:mod:`.loss`; ``0``: every message
+        arrives, the thesis's assumption).
+      loss_seed: the seed of the losses' draws.
+      loss_timeout: sub-rounds after which an unanswered send of a meeting times out.
     """
 
     rcom: float
@@ -62,6 +73,10 @@ class DecentralOptions:
     auction_epsilon: float = 1.0
     resolution: str = "thesis"
     relay_hops: int = RELAY_HOPS
+    bid: str = "thesis"
+    loss: float = 0.0
+    loss_seed: int = 0
+    loss_timeout: int = LOSS_TIMEOUT
 
     def __post_init__(self) -> None:
         if self.assignment not in ASSIGNMENTS:
@@ -77,6 +92,15 @@ class DecentralOptions:
                 or self.relay_hops < 1):
             raise SolverError(f"relay_hops must be a positive whole number of hops, got "
                               f"{self.relay_hops!r}")
+        if self.bid not in BIDS:
+            raise SolverError(f"unknown bid {self.bid!r}: use one of {', '.join(BIDS)}")
+        if self.bid == "conditional" and self.assignment != "cbaa":
+            raise SolverError('bid="conditional" needs assignment="cbaa": the auction\'s '
+                              "prices assume bids that do not change")
+        check_loss(self.loss, self.loss_timeout)
+        if (isinstance(self.loss_seed, bool) or not isinstance(self.loss_seed, int)
+                or self.loss_seed < 0):
+            raise SolverError(f"loss_seed must be a non-negative whole number, got {self.loss_seed!r}")
         if self.resolution == "relay" and self.semantics == "vanish":
             raise SolverError('resolution="relay" needs semantics="stay": it relays plans to '
                               "the robots parked on them, and under \"vanish\" none parks")

@@ -68,14 +68,15 @@ def adjacency(comm_nbrs: Sequence[frozenset]) -> csr_matrix:
 
 
 def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
-                  hops: int) -> tuple[csr_matrix, int, int]:
+                  hops: int, channel=None) -> tuple[csr_matrix, int, int]:
     """Hop distances from each source over the communication graph, up to ``hops``.
 
     Returns ``(H, messages, parts)``: ``H`` sparse ``int32[S, N]`` (compressed columns: one
     robot's sources together) holding ``1 +`` the hop distance from ``sources[s]`` to each
     robot it reaches within ``hops`` (no entry: farther, or another component); the flood's
     ``relay`` messages and ``relay_path`` parts (module docstring).  Sparse throughout:
-    ``O(S * reach)`` memory.
+    ``O(S * reach)`` memory.  Under loss (``channel``, a :class:`.loss.Channel`) each round's
+    message on a link may be lost, and then carries nothing that round.
     """
     n, S = len(comm_nbrs), len(sources)
     adj = adjacency(comm_nbrs)
@@ -90,7 +91,15 @@ def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
         holders = np.bincount(frontier.indices, minlength=n)  # intentions each robot forwards
         messages += int(degree[holders > 0].sum())
         parts += int(holders @ degree)
-        reached = (frontier @ adj).astype(bool).astype(np.int8)
+        links = adj
+        if channel is not None and channel.lossy:
+            links = adj.copy()
+            sending = np.repeat(holders > 0, degree)  # the links of robots that send
+            arrive = np.ones(links.nnz, dtype=bool)
+            arrive[sending] = channel.arrive(int(sending.sum()))
+            links.data = arrive.astype(np.int8)
+            links.eliminate_zeros()
+        reached = (frontier @ links).astype(bool).astype(np.int8)
         frontier = (reached - reached.multiply(H.astype(bool))).astype(np.int8)
         frontier.eliminate_zeros()
         H = H + frontier.astype(np.int32) * (r + 1)
@@ -99,7 +108,7 @@ def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
 
 def relay_pairs(comm_nbrs: Sequence[frozenset], vertices: Sequence[int],
                 paths: Sequence[tuple | None], moving: Sequence[bool], parked: Sequence[bool],
-                hops: int = RELAY_HOPS) -> Relay:
+                hops: int = RELAY_HOPS, channel=None) -> Relay:
     """The step's relay (module docstring).
 
     Args:
@@ -109,9 +118,10 @@ def relay_pairs(comm_nbrs: Sequence[frozenset], vertices: Sequence[int],
       moving: robots that have not arrived (they send an intention).
       parked: robots parked on their goal that may still change (they look for a path
         through their vertex).
+      channel: the sends' :class:`.loss.Channel` (``None``: every message arrives).
     """
     sources = [i for i, m in enumerate(moving) if m and paths[i] is not None]
-    H, messages, parts = hop_distances(comm_nbrs, sources, hops)
+    H, messages, parts = hop_distances(comm_nbrs, sources, hops, channel)
     pairs = []
     for p in np.flatnonzero(np.asarray(parked, dtype=bool)).tolist():
         v, best = vertices[p], None
