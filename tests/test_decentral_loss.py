@@ -41,14 +41,21 @@ def test_channel_is_seeded_and_loses_about_p():
     assert not np.array_equal(draws, Channel(0.2, seed=8).arrive(20000))
 
 
-def test_relayed_send_stops_at_the_first_lost_forward():
+def test_a_relayed_send_is_lost_only_on_its_first_hop():
+    """The sender's own send may be lost; the forwarders retransmit until a forward arrives,
+    each retransmission counted."""
     ch = Channel(0.5, seed=1)
-    for _ in range(200):
+    lost_first = arrived_all = 0
+    for _ in range(300):
         before = ch.lost
         arrived, sends = ch.relayed(5)
-        assert 1 <= sends <= 5
-        assert arrived == (ch.lost == before) and (arrived or ch.lost == before + 1)
-        assert arrived or sends <= 5
+        if not arrived:
+            lost_first += 1
+            assert sends == 1 and ch.lost == before + 1
+        else:
+            arrived_all += 1
+            assert sends == 5 + (ch.lost - before)  # one send per hop, plus the lost ones
+    assert lost_first > 100 and arrived_all > 100
 
 
 @pytest.mark.parametrize("bad", [{"loss": 1.0}, {"loss": -0.1}, {"loss": "0.1"},

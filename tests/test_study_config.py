@@ -175,3 +175,13 @@ def test_full_program_configs_share_the_default_configs_deployments(name):
                                                                      full.groups()[0])]
     assert by_method[0]["mdta+gm"] == by_method[1]["mdta+gm"]  # same deployments, same runs
     assert by_method[0]["mcta+gm"] != by_method[1]["mcta+gm"]  # another MCTA program
+
+
+def test_the_decentralized_options_config_loads_and_the_thesis_studies_keep_defaults():
+    cfg = load_config(os.path.join(EXPERIMENTS, "decentral.toml"))
+    assert "dec-auction+relay" in cfg.methods
+    assert cfg.options["dec-mcta+gm"]["bid"] == "conditional"
+    assert cfg.options["dec-mdta+gm"]["loss"] == 0.1
+    for name in ("fig6_4", "fig6_5", "fig6_6", "fig6_7"):
+        thesis = load_config(os.path.join(EXPERIMENTS, f"{name}.toml"))
+        assert thesis.options == {} and "dec-auction+relay" not in thesis.methods

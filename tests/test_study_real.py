@@ -54,3 +54,23 @@ def test_demo_runs_and_prints_its_table(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "study demo: 3 trials run" in out and "| grid:10x10 | 30 | - | mcta+gm | 3 |" in out
     assert (tmp_path / "fig6_3.png").exists()
+
+
+def test_decentralized_options_in_a_study_reach_its_rows(tmp_path):
+    """A study passes the decentralized options (the preset, the conditional bid, message
+    loss) to the solves, and each row's stats hold the lost sends and time-outs."""
+    cfg = config_from_dict(dict(
+        name="decopts", trials=3, seed=1, semantics="stay", roadmaps=["grid:5x5"], robots=[6],
+        methods=["dec-mdta+gm", "dec-mcta+gm", "dec-auction+relay"], rcom=[3], time_limit=30,
+        options={"dec-mdta+gm": {"allow_wait": True, "loss": 0.2, "loss_seed": 4},
+                 "dec-mcta+gm": {"bid": "conditional"}}))
+    res = run_study(cfg, tmp_path / "d.sqlite", executor="inline", progress=False)
+    assert res.errors == 0
+    with Store(tmp_path / "d.sqlite") as store:
+        rows = store.rows("decopts")
+    assert len(rows) == 3 * 3
+    stats = {(r["method"], r["trial"]): json.loads(r["stats"]) for r in rows}
+    lossy = [s for (m, _), s in stats.items() if m == "dec-mdta+gm"]
+    assert all(s["lost_sends"] > 0 for s in lossy) and sum(s["timeouts"] for s in lossy) > 0
+    assert all(s["lost_sends"] == 0 for (m, _), s in stats.items() if m != "dec-mdta+gm")
+    assert all(r["status"] == "ok" for r in rows if r["method"] == "dec-auction+relay")

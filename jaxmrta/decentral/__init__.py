@@ -3,7 +3,8 @@ and per-step local graph modification (Algorithms 5, 6, 7).
 
 Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
 (Algorithms 10, 11 and the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
-robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.relay` (the
+robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.meeting` (one
+meeting of Algorithm 5 and Algorithm 6), :mod:`.loss` (lost messages), :mod:`.relay` (the
 relay of plans beyond ``R_com``), :mod:`.planning` (the robots' own distances and
 trajectories, and what each pays for them) and :mod:`.methods` (the methods of Figure 5.1).
 The candidate trajectories the methods read come from a
@@ -17,12 +18,15 @@ goal exchanges and pair-chosen waits beside Algorithm 7) or ``resolution="local"
 collides in the coming move is resolved, by the cheapest of a goal exchange, the pair's
 waits, Algorithm 7 or a hold; the rest is deferred) or ``resolution="relay"`` (``"local"``
 with each moving robot's plan relayed a few hops, so that the robots parked on it are sent
-on early, :mod:`.relay`); the defaults are the thesis's.
+on early, :mod:`.relay`); ``bid="conditional"`` (decentralized MCTA's expected collisions
+given the goals the neighbours hold, :func:`.cbaa.conditional_bids`); ``loss=p`` (each send
+lost with probability ``p``, :mod:`.loss`); the defaults are the thesis's.
 """
 
 from ..errors import DisconnectedError as DisconnectedError
 from ..errors import RcomError as RcomError
 from .cbaa import CBAAResult as CBAAResult
+from .cbaa import conditional_bids as conditional_bids
 from .cbaa import default_w2 as default_w2
 from .cbaa import diameter as diameter
 from .cbaa import expected_collisions as expected_collisions
@@ -45,6 +49,7 @@ from .comm import neighbourhoods as neighbourhoods
 from .comm import required_rcom as required_rcom
 from .execution import Execution as Execution
 from .execution import simulate as simulate
+from .loss import Channel as Channel
 from .methods import INITIALS as INITIALS
 from .methods import solve_decentralized as solve_decentralized
 from .options import DecentralOptions as DecentralOptions

@@ -23,8 +23,11 @@ What a robot does without the message (each uses only what it sensed or was told
   permutation, and no robot moves on a plan that was not checked, within the step, against
   every neighbour's current plan (Proposition 3's argument).  After :data:`MAX_ATTEMPTS`
   attempts on one pair in one step the run gives up.
-* The relay (:mod:`.relay`): a lost ``relay`` message carries no intention that round; a
-  relayed meeting's send over ``h`` hops arrives when every one of its forwards does.
+* The relay (:mod:`.relay`): a lost ``relay`` message carries no intention that round.  A
+  relayed meeting's send over ``h`` hops may be lost on its first hop (it then times out as
+  a neighbour's does); each forwarder retransmits a lost forward until it arrives, each
+  retransmission a send of its own (``Channel.relayed``), since the sender cannot tell which
+  forward failed.
 * The complete fallback (TSWAP) assumes every message arrives, so under loss it does not run:
   where graph modification gives up, the run ends ``"no_collision_free_plan"`` and says why.
 """
@@ -93,12 +96,21 @@ class Channel:
         return bool(self.arrive(1)[0])
 
     def relayed(self, hops: int) -> tuple[bool, int]:
-        """A send forwarded over ``hops`` hops: ``(arrived, sends)``, the forwards stopping
-        at the first that is lost."""
-        for h in range(1, hops + 1):
-            if not self.send():
-                return False, h
-        return True, hops
+        """A send over ``hops`` hops: ``(arrived, sends)``.  The first hop is the sender's
+        own send, which may be lost; each forwarder retransmits a lost forward until it
+        arrives (at most :data:`MAX_ATTEMPTS` times), so a send that left its sender
+        arrives unless one forward fails that often.  ``sends`` counts every send made."""
+        if not self.send():
+            return False, 1
+        sends = 1
+        for _ in range(hops - 1):
+            for _ in range(MAX_ATTEMPTS):
+                sends += 1
+                if self.send():
+                    break
+            else:
+                return False, sends
+        return True, sends
 
     def token(self) -> int:
         """A new transaction token (:mod:`.meeting`)."""

@@ -144,13 +144,15 @@ def _time_out(ri, rk, hops: int, channel: Channel, t0: float, timed_out: bool = 
     """Robot ``i``'s send to ``k`` went unanswered (or ``k`` replied that it awaits an ack
     itself: not ``timed_out``): it waits ``loss_timeout`` sub-rounds and, with ``retry``,
     asks again (``k`` back on its update list, first when an outcome is pending), or gives
-    up after :data:`.loss.MAX_ATTEMPTS`."""
+    up after :data:`.loss.MAX_ATTEMPTS` time-outs (busy replies do not count: a pending robot
+    settles its outcome at its next exchange with its partner, so none waits for ever)."""
     channel.timeouts += int(timed_out)
     ri.blocked = channel.timeout
     if not retry:
         ri.busy += time.perf_counter() - t0
         return ""
-    ri.attempts[rk.index] = n = ri.attempts.get(rk.index, 0) + 1
+    # a busy reply is no failed attempt: k settles its pending outcome at its next reply
+    n = ri.attempts[rk.index] = ri.attempts.get(rk.index, 0) + int(timed_out)
     ri.busy += time.perf_counter() - t0
     if n >= MAX_ATTEMPTS:
         return Unchecked(f"no meeting completed in {n} attempts (messages lost)")
