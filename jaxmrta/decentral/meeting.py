@@ -8,11 +8,12 @@ derive its waits); a relayed meeting over ``h`` hops forwards each ``h - 1`` tim
 
 Under message loss (:mod:`.loss`) a lost request or reply times out: robot ``i`` waits
 ``loss_timeout`` sub-rounds (``Robot.blocked``) and asks again (``k`` back on its update
-list; a relayed meeting, which only sends a parked robot on early, is dropped instead).  An outcome that changes ``k`` is a transaction: ``k`` applies the ``graph_send`` it
-receives, records its token and acknowledges it (``graph_ack``); ``i`` applies its own part
-only on the ack.  When the ``graph_send`` or the ack is lost, ``i`` holds the outcome as
-*pending*, changes nothing, and asks ``k`` again first: the reply carries the token ``k``
-applied last from ``i``, so ``i`` then applies its part (``k`` had it) or drops it (``k``
+list; a relayed meeting, which only sends a parked robot on early, is dropped instead).  An
+outcome that changes ``k`` is a transaction: ``k`` applies the ``graph_send`` it receives,
+records its token and acknowledges it (``graph_ack``); ``i`` applies its own part only on the
+ack.  When the ``graph_send`` or the ack is lost, ``i`` holds the outcome as *pending*,
+changes nothing, and asks ``k`` again first: the reply carries the token ``k`` applied last
+from ``i``, so ``i`` then applies its part (``k`` had it) or drops it (``k``
 never had it) and decides anew.  A robot with a pending outcome applies none from others
 (it sends no ack, and they time out), so its state is the one the pending outcome was
 decided on; its reply says that it waits, and a robot that learns so decides nothing with it
