@@ -39,12 +39,12 @@ shares); the execution time is the sum over steps and robots (Section 6.2).
 Waiting (``allow_wait=True``).  A robot's plan is then a trajectory that may repeat a vertex:
 its canonical path with waits inserted (options 7, 8 of :mod:`.pairwise`).  At a move a
 waiting robot keeps its vertex, and its plan's suffix is again its plan, so Proposition 3's
-argument is unchanged.  Under ``"stay"`` a parked robot may change again (:func:`.meeting.movable`):
-an exchange or a removal can send it off its goal; its realized trajectory records the steps
-it stood there as waits.  Each robot may take at most :func:`wait_budget` waits per step, so
-a step still ends; the livelock test compares plans (waits included).  A pair that
-Algorithm 7 cannot resolve ends graph modification only if its plans collide within the
-coming move; otherwise it is deferred (:func:`.pairwise.deferrable`): the robot that ran
+argument is unchanged.  Under ``"stay"`` a parked robot may change again
+(:func:`.meeting.movable`): an exchange or a removal can send it off its goal; its realized
+trajectory records the steps it stood there as waits.  Each robot may take at most
+:func:`wait_budget` waits per step, so a step still ends; the livelock test compares plans
+(waits included).  A pair that Algorithm 7 cannot resolve ends graph modification only if
+its plans collide within the coming move; otherwise it is deferred (:func:`.pairwise.deferrable`): the robot that ran
 Algorithm 7 puts the other back in its update list at the next step (if still a neighbour).
 A ``state_reply`` carries the sender's wait schedule with its state, and a ``wait_send`` the
 schedule that robot ``i`` decided for ``k`` (option 8) when ``k`` cannot derive it.
@@ -227,7 +227,6 @@ class Execution(NamedTuple):
     counters: dict
     busy: np.ndarray
     stuck: str = ""
-
 
 
 def wait_budget(roadmap, opts: DecentralOptions) -> int:

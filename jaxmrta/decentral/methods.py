@@ -46,7 +46,7 @@ from .cbaa import (
     run_cbaa,
 )
 from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
-from .execution import Execution, simulate
+from .execution import COUNTERS, Execution, simulate
 from .loss import Channel
 from .options import DecentralOptions
 from .planning import OwnPlanning
@@ -151,8 +151,6 @@ def _gave_up(instance, host: OwnPlanning, phi: np.ndarray, channel: Channel,
              reason: str) -> Execution:
     """The execution of a method that gives up before it: the canonical trajectories of
     ``phi``, status ``"no_collision_free_plan"``."""
-    from .execution import COUNTERS
-
     counters = dict.fromkeys(COUNTERS, 0)
     counters.update(fallback_step=-1, **channel.stats())
     paths = [host.path(i, int(j)) or (int(s),)
