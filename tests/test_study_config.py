@@ -194,3 +194,13 @@ def test_mcta_rows_name_the_default_formulation_and_lazy_keeps_its_old_hash():
     assert runs[0]["mcta+gm"].config_hash != runs[1]["mcta+gm"].config_hash
     assert runs[1]["mcta+gm"].config_hash == runs[1]["mdta+gm"].config_hash  # no options
     assert runs[0]["mdta+gm"] == runs[1]["mdta+gm"]  # the other methods are unchanged
+
+
+def test_the_decentralized_options_config_loads_and_the_thesis_studies_keep_defaults():
+    cfg = load_config(os.path.join(EXPERIMENTS, "decentral.toml"))
+    assert "dec-auction+relay" in cfg.methods
+    assert cfg.options["dec-mcta+gm"]["bid"] == "conditional"
+    assert cfg.options["dec-mdta+gm"]["loss"] == 0.1
+    for name in ("fig6_4", "fig6_5", "fig6_6", "fig6_7"):
+        thesis = load_config(os.path.join(EXPERIMENTS, f"{name}.toml"))
+        assert thesis.options == {} and "dec-auction+relay" not in thesis.methods
