@@ -273,3 +273,17 @@ def test_conditional_bids_keep_cbaa_a_permutation():
     assert np.allclose(rebid(np.arange(N), np.full((N, N), N)), F)
     res = run_cbaa(F, nbrs, rebid=rebid)
     assert sorted(res.assignment.tolist()) == list(range(N))
+
+
+@pytest.mark.parametrize("method", ["dec-mdta+gm", "dec-random+gm"])
+def test_the_conditional_bid_is_refused_where_no_mcta_bid_is_made(method):
+    """``bid`` is decentralized MCTA's (5.6 or its conditional form): the methods that bid
+    distances or none refuse another bid in one line instead of ignoring it."""
+    from jaxmrta import grid, make_instance, solve
+    from jaxmrta.errors import SolverError
+
+    inst = make_instance(grid(3, 3), [0, 2], [8, 6])
+    with pytest.raises(SolverError, match="only dec-mcta\\+gm takes it") as err:
+        solve(inst, method, rcom=3.0, bid="conditional")
+    assert "\n" not in str(err.value)
+    assert solve(inst, "dec-mcta+gm", rcom=3.0, bid="conditional").collision_free

@@ -195,13 +195,17 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     Raises:
       RcomError: ``rcom`` below the guarantee of Proposition 3 without ``unsafe_rcom``.
       DisconnectedError: CBAA (``"mdta"``, ``"mcta"``) on a disconnected network at ``t = 0``.
-      SolverError: unknown ``initial``; SemanticsError: unknown semantics.
+      SolverError: unknown ``initial``; a ``bid`` other than the thesis's without
+        ``initial="mcta"``; SemanticsError: unknown semantics.
     """
     wall0 = time.perf_counter()
     opts = DecentralOptions.from_any(options if options is not None else {})
     check_semantics(opts.semantics)
     if initial not in INITIALS:
         raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
+    if opts.bid != "thesis" and initial != "mcta":
+        raise SolverError(f"bid={opts.bid!r} is a bid of decentralized MCTA: only dec-mcta+gm "
+                          f"takes it (this run's initial assignment is {initial!r})")
     need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
     if initial != "random":
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)

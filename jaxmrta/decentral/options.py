@@ -54,7 +54,7 @@ class DecentralOptions:
       bid: decentralized MCTA's expected collisions: ``"thesis"`` (eq. 5.3, every neighbour's
         goal uniform, ``p_kh = 1 / (N - 1)``) or ``"conditional"`` (beyond the thesis, its
         Chapter 7: given the goals the neighbours currently hold, updated every round,
-        :func:`.cbaa.conditional_bids`).  Only ``dec-mcta+gm`` reads it.
+        :func:`.cbaa.conditional_bids`).  Only ``dec-mcta+gm`` takes it (the others refuse another bid).
       loss: the probability that a send is lost (:mod:`.loss`; ``0``: every message
         arrives, the thesis's assumption).
       loss_seed: the seed of the losses' draws.
