@@ -185,7 +185,8 @@ def test_the_store_still_reports_and_the_old_store_resumes(folder, tmp_path, cap
     ["check", "inst.json", "vanish.json"],  # a valid plan: never "invalid" for a full disk
     ["report", "s.sqlite"],
     ["instance", "--roadmap", "grid:4x4", "--robots", "2"],
-], ids=lambda a: a[0])
+    ["--help"], ["--version"], ["solve", "--help"],  # argparse's own writes too
+], ids=" ".join)
 def test_a_full_stdout_is_one_line_and_exit_2(folder, argv, capsys, monkeypatch):
     full = open("/dev/full", "w")  # noqa: SIM115
     monkeypatch.setattr("sys.stdout", full)

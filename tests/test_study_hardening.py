@@ -355,10 +355,12 @@ def _stored(db) -> int:
     return _count(db, "rows")
 
 
-def test_a_study_takes_over_the_claims_of_a_killed_one(tmp_path):
+@pytest.mark.parametrize("executor", [["--executor", "inline"], []])
+def test_a_study_takes_over_the_claims_of_a_killed_one(tmp_path, executor):
     """Another process holds four trials' claims (fresh heartbeat, live pid); the study runs
     the rest, then waits; once the holder is killed (SIGKILL: its claims stay) the study
-    takes them over and stores every trial."""
+    takes them over and stores every trial (with the executor asked for, or the default
+    ``auto``'s choice)."""
     import socket
 
     text = ('name = "dead"\nchunk = 1\ntrials = 12\nroadmaps = ["grid:5x5"]\nrobots = [3]\n'
@@ -374,8 +376,8 @@ def test_a_study_takes_over_the_claims_of_a_killed_one(tmp_path):
             assert len(store.claim("dead", [(run.config_hash, "mdta", t) for t in range(4)],
                                    owner)) == 4
         study = subprocess.Popen([sys.executable, "-m", "jaxmrta", "study", str(config), "--db",
-                                  str(db), "--executor", "inline", "--no-progress",
-                                  "--no-figures"], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
+                                  str(db), *executor, "--no-progress", "--no-figures"],
+                                 cwd=tmp_path, stdout=subprocess.PIPE, text=True)
         deadline = time.time() + 120
         while _stored(db) < 8 and time.time() < deadline:  # all but the held four
             time.sleep(0.1)

@@ -29,6 +29,12 @@ class _Parser(argparse.ArgumentParser):
     """argparse that reports usage errors as one line and exit code 2; a subcommand's
     message names the subcommand (``instance: argument --robots: ...``)."""
 
+    def _print_message(self, message, file=None):
+        """Write ``--help``'s and ``--version``'s text; a write error is raised (argparse's own
+        method ignores it, so ``jaxmrta --help > /dev/full`` would end 0 with nothing written)."""
+        if message:
+            (file or sys.stderr).write(message)
+
     def error(self, message):  # noqa: D102
         command = self.prog.partition(" ")[2]
         raise JaxmrtaError(f"{command}: {message}" if command else message)
@@ -86,7 +92,11 @@ def _end_now(code: int) -> None:
 
 def _main(argv) -> int:
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit as done:  # --help or --version: argparse printed, then exits
+            sys.stdout.flush()  # a full disk fails here, as a command's output would
+            return done.code if isinstance(done.code, int) else EXIT_OK
         code = int(args.func(args))
         sys.stdout.flush()  # a full disk fails here, with the command's own message below
         return code

@@ -221,7 +221,8 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             left = _take_over(config, store, result, owner)
             if left is None:
                 break
-            pool = make_executor(executor, workers, scheduler)
+            runs_left = sum(len(runs) for *_, todo in left for runs in todo.values())
+            pool = make_executor(kind, max(1, min(workers, runs_left)), scheduler)
             pool, handed = None, pool
             _execute(config, store, left, result, handed, progress, trial_fn, owner)
     finally:
