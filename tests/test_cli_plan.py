@@ -191,8 +191,7 @@ def test_every_decentralized_option_is_a_flag_with_its_choices(files, capsys):
 
     assert {o for o, *_ in DECENTRAL_FLAGS.values()} | {"rcom", "allow_wait", "unsafe_rcom",
                                                         "objective"} == set(DECENTRAL_OPTIONS)
-    with pytest.raises(SystemExit):
-        main(["solve", "--help"])
+    assert main(["solve", "--help"]) == 0  # argparse's exit, as the command's code
     text = " ".join(capsys.readouterr().out.split())
     for words in ("one of cbaa, auction", "one of thesis, swap, local, relay",
                   "one of thesis, conditional", "--loss", "--loss-timeout", "--relay-hops"):
