@@ -159,6 +159,31 @@ def report(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def field_case(case: str, seed: int):
+    """``"MAP:N"`` as this benchmark draws it: ``(name, N, roadmap, starts, goals, phi, lower,
+    rcom, instance)`` with the Hungarian assignment and bound and the connecting ``R_com``."""
+    from jaxmrta import make_instance
+    from jaxmrta.gridmap import from_movingai
+
+    name, N = case.split(":")
+    N = int(N)
+    roadmap = from_movingai(map_path(name))
+    starts, goals = random_agents(roadmap, N, seed)
+    phi, lower, _ = hungarian(roadmap, starts, goals)
+    rcom = connecting_rcom(roadmap, starts)
+    return name, N, roadmap, starts, goals, phi, lower, rcom, make_instance(roadmap, starts, goals)
+
+
+def emit(r: dict, out: str | None, drop: tuple = ()) -> None:
+    """Append the record ``r`` to the JSON-lines file ``out`` and print it, rounded, without
+    the keys in ``drop``."""
+    if out:
+        with open(out, "a") as f:
+            f.write(json.dumps(r) + "\n")
+    print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
+                      for k, v in r.items() if k not in drop}), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="*", default=list(CASES))
@@ -171,26 +196,13 @@ def main() -> None:
         with open(args.report) as f:
             print(report([json.loads(line) for line in f if line.strip()]))
         return
-    from jaxmrta import make_instance
-    from jaxmrta.gridmap import from_movingai
-
     print(f"# load average {os.getloadavg()}", flush=True)
     for case in args.cases:
-        name, N = case.split(":")
-        N = int(N)
-        roadmap = from_movingai(map_path(name))
-        starts, goals = random_agents(roadmap, N, args.seed)
-        phi, lower, _ = hungarian(roadmap, starts, goals)
-        rcom = connecting_rcom(roadmap, starts)
-        instance = make_instance(roadmap, starts, goals)
+        name, N, roadmap, starts, goals, phi, lower, rcom, instance = field_case(case, args.seed)
         for variant in args.variants:
             r = run_variant(instance, roadmap, starts, goals, phi, lower, variant, rcom)
             r.update(map=name, N=N, rcom=rcom, variant=variant, seed=args.seed)
-            if args.out:
-                with open(args.out, "a") as f:
-                    f.write(json.dumps(r) + "\n")
-            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
-                              for k, v in r.items()}), flush=True)
+            emit(r, args.out)
     print(f"# load average {os.getloadavg()}", flush=True)
 
 

@@ -30,8 +30,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from bench_decentral import map_path  # noqa: E402
-from bench_scale import check, connecting_rcom, hungarian, random_agents  # noqa: E402
+from bench_decentral import emit, field_case  # noqa: E402
+from bench_scale import check  # noqa: E402
 
 CASES = ("random-32-32-10:200", "room-32-32-4:400", "warehouse-10-20-10-2-1:400")
 VARIANTS = ("thesis", "auction+relay", "auction+relay 2D")
@@ -99,30 +99,18 @@ def main() -> None:
         with open(args.report) as f:
             print(report([json.loads(line) for line in f if line.strip()]))
         return
-    from jaxmrta import make_instance
     from jaxmrta.decentral.cbaa import diameter
     from jaxmrta.decentral.comm import neighbourhoods
-    from jaxmrta.gridmap import from_movingai
 
     print(f"# load average {os.getloadavg()}", flush=True)
     for case in args.cases:
-        name, N = case.split(":")
-        N = int(N)
-        roadmap = from_movingai(map_path(name))
-        starts, goals = random_agents(roadmap, N, args.seed)
-        _, lower, _ = hungarian(roadmap, starts, goals)
-        rcom = connecting_rcom(roadmap, starts)
+        name, N, roadmap, starts, goals, _, lower, rcom, instance = field_case(case, args.seed)
         D = diameter(neighbourhoods(roadmap.coords, starts, [True] * N, rcom))
-        instance = make_instance(roadmap, starts, goals)
         for variant in args.variants:
             for p in args.losses:
                 r = run_one(instance, roadmap, starts, goals, lower, variant, rcom, p, D)
                 r.update(map=name, N=N, rcom=rcom, variant=variant, loss=p, seed=args.seed)
-                if args.out:
-                    with open(args.out, "a") as f:
-                        f.write(json.dumps(r) + "\n")
-                print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
-                                  for k, v in r.items() if k != "reason"}), flush=True)
+                emit(r, args.out, drop=("reason",))
     print(f"# load average {os.getloadavg()}", flush=True)
 
 
