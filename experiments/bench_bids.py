@@ -49,7 +49,7 @@ def run(trials: int, out: str | None) -> None:
 def run_group(config, group, roadmap, starts, goals, rcom: float, trials: int,
               out: str | None) -> None:
     from jaxmrta import solve
-    from jaxmrta.instance import make_instance
+    from jaxmrta.inputs.instance import make_instance
 
     for t in range(min(trials, len(starts))):
         inst = make_instance(roadmap, starts[t], goals[t])

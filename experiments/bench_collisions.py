@@ -14,8 +14,8 @@ import argparse
 import random
 import time
 
+from jaxmrta.inputs.roadmap import grid
 from jaxmrta.paths.collisions import collisions, first_collision
-from jaxmrta.roadmap import grid
 
 
 def walks(rng: random.Random, adjacent, N: int, lo: int = 50, hi: int = 300):

@@ -50,7 +50,7 @@ def main() -> None:
     args = ap.parse_args()
     import jaxmrta.decentral.cbaa as new
     from jaxmrta.decentral import neighbourhoods
-    from jaxmrta.gridmap import from_movingai
+    from jaxmrta.inputs.gridmap import from_movingai
     from jaxmrta.paths.graphs import distances_from_goals
 
     old = old_module(args.rev)

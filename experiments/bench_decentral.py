@@ -163,7 +163,7 @@ def field_case(case: str, seed: int):
     """``"MAP:N"`` as this benchmark draws it: ``(name, N, roadmap, starts, goals, phi, lower,
     rcom, instance)`` with the Hungarian assignment and bound and the connecting ``R_com``."""
     from jaxmrta import make_instance
-    from jaxmrta.gridmap import from_movingai
+    from jaxmrta.inputs.gridmap import from_movingai
 
     name, N = case.split(":")
     N = int(N)

@@ -20,7 +20,7 @@ Two sets, under ``"stay"`` (the semantics of the completeness claim):
 * the 80 seeded 7x7 obstacle maps of ``tests/test_decentral_wait.py``
   (``test_obstacle_maps_waits_deferrals_and_fallback``: a quarter of the cells blocked, the
   component of the first free cell kept, N from V/4 to V/2; the generator is
-  ``jaxmrta.roadmap.obstacle_grid``), at R_com = 2 (dec-random only: CBAA's network is
+  ``jaxmrta.inputs.roadmap.obstacle_grid``), at R_com = 2 (dec-random only: CBAA's network is
   mostly disconnected there) and at R_com = 12 (every initial);
 * ``--trials`` deployments of N = ``--robots`` on the 10x10 grid from
   ``jaxmrta.sample_deployments(seed, grid, N, trials)`` (distinct starts, distinct goals, no
@@ -53,7 +53,8 @@ def median(values) -> str:
 def measure(instances, method: str, rcom: float):
     """One table row: ``(runs, solved without, solved with, fallback, ratios, fb ratios, ms)``."""
     from jaxmrta.check import check_plan
-    from jaxmrta.decentral import DisconnectedError, solve_decentralized
+    from jaxmrta.decentral import DisconnectedError
+    from jaxmrta.methods.decentralized import solve_decentralized
 
     runs = solved0 = solved = fallback = 0
     ratios, fb_ratios, ms = [], [], []
@@ -89,8 +90,9 @@ def scale_case(map_path: str, N: int, semantics: str, wait: bool, method: str, s
 
     import jaxmrta as jm
     from jaxmrta.check import check_plan
-    from jaxmrta.decentral import DisconnectedError, required_rcom, solve_decentralized
-    from jaxmrta.gridmap import from_movingai
+    from jaxmrta.decentral import DisconnectedError, required_rcom
+    from jaxmrta.inputs.gridmap import from_movingai
+    from jaxmrta.methods.decentralized import solve_decentralized
 
     r = from_movingai(map_path)
     v = np.random.default_rng(seed).permutation(r.n_vertices)
@@ -171,7 +173,7 @@ def main() -> None:
     import numpy as np
 
     import jaxmrta as jm
-    from jaxmrta.roadmap import obstacle_grid
+    from jaxmrta.inputs.roadmap import obstacle_grid
     from jaxmrta.testing import reference_evaluation
 
     rng = np.random.default_rng(5)  # the test's seed and drawing order

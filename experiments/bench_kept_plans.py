@@ -19,7 +19,7 @@ import zlib
 import networkx as nx
 import numpy as np
 
-from jaxmrta.gridmap import read_movingai
+from jaxmrta.inputs.gridmap import read_movingai
 from jaxmrta.plan import Plan
 from jaxmrta.study.plans import pack, unpack
 

@@ -72,7 +72,7 @@ def main() -> None:
     import numpy as np
 
     from jaxmrta import reference
-    from jaxmrta import roadmap as rm
+    from jaxmrta.inputs import roadmap as rm
     from jaxmrta.kernels import (
         conflict_bits_batch,
         iter_evaluate,
@@ -237,14 +237,14 @@ def scale_case(name: str, n: str) -> None:
     N = int(n)
     import numpy as np
 
-    from jaxmrta import roadmap as rm
+    from jaxmrta.inputs import roadmap as rm
 
     t = time.perf_counter()
     if name.startswith("grid"):
         rows, cols = (int(x) for x in name[4:].split("x"))
         R = rm.grid(rows, cols)
     else:
-        from jaxmrta import gridmap
+        from jaxmrta.inputs import gridmap
 
         R = gridmap.from_movingai(os.path.join(MAPS, f"{name}.map"))
     R.neighbour_table  # noqa: B018 - built here, timed with the roadmap

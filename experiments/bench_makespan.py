@@ -65,7 +65,7 @@ def run_case(args) -> dict:
     from bench_scale import _peak_gb, _reset_peak, check, random_agents
 
     from jaxmrta import check_plan, make_instance, read_scenario, solve
-    from jaxmrta.gridmap import from_movingai, read_movingai
+    from jaxmrta.inputs.gridmap import from_movingai, read_movingai
 
     path = map_path(args.map)
     roadmap = from_movingai(path)

@@ -43,7 +43,7 @@ STEPS = ("sum", "b", "makespan s=0", "makespan s=2", "assign(sum)", "assign(make
 def build_D(name: str, n: int, path: str) -> None:
     from bench_scale import MAPS, random_agents
 
-    from jaxmrta.gridmap import from_movingai
+    from jaxmrta.inputs.gridmap import from_movingai
     from jaxmrta.paths.graphs import distances_from_goals
 
     R = from_movingai(os.path.join(MAPS, f"{name}.map"))

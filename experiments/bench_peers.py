@@ -373,7 +373,7 @@ def lacam_child(spec_path: str) -> None:
     from bench_scale import _pymapf_plan
 
     from jaxmrta import read_scenario
-    from jaxmrta.gridmap import from_movingai, read_movingai
+    from jaxmrta.inputs.gridmap import from_movingai, read_movingai
 
     with open(spec_path) as f:
         spec = json.load(f)

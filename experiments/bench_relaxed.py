@@ -28,13 +28,13 @@ def main() -> None:
     import jax
     import numpy as np
 
-    from jaxmrta import roadmap as rm
     from jaxmrta.assign.hungarian import solve_mdta, total_distance
     from jaxmrta.assign.mcta import solve_mcta
-    from jaxmrta.instance import make_instance
+    from jaxmrta.inputs import roadmap as rm
+    from jaxmrta.inputs.instance import make_instance
     from jaxmrta.kernels import assignment_collisions, evaluate, sample_deployments
     from jaxmrta.kernels.relaxed import relaxed_mcta_batch
-    from jaxmrta.registry import solve
+    from jaxmrta.methods.registry import solve
     from jaxmrta.types import Evaluation
 
     R = rm.grid(args.grid, args.grid)

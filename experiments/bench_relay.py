@@ -7,7 +7,7 @@ under "stay" with waits.
 
 Instances and ``R_com`` as ``bench_decentral.py`` (``bench_scale.random_agents``, the longest
 edge of the starts' Euclidean spanning tree, at least 2).  Per seed the auction runs once
-(``jaxmrta.decentral.methods.initial_assignment``) and every variant simulates the execution
+(``jaxmrta.methods.decentralized.initial_assignment``) and every variant simulates the execution
 from that assignment (``jaxmrta.decentral.simulate``), so the rows differ only in the
 resolution.  Columns: SoC/LB, waits (the sum of costs less the final assignment's distance),
 the execution's messages and of them the relay's, the wall time of the execution, and
@@ -32,7 +32,7 @@ from bench_scale import check, connecting_rcom, hungarian, random_agents  # noqa
 def run_seed(roadmap, N: int, seed: int, hops: list[int]) -> list[dict]:
     from jaxmrta import check_plan, make_instance
     from jaxmrta.decentral import DecentralOptions, MessageCounter, OwnPlanning, simulate
-    from jaxmrta.decentral.methods import initial_assignment
+    from jaxmrta.methods.decentralized import initial_assignment
 
     starts, goals = random_agents(roadmap, N, seed)
     _, lower, _ = hungarian(roadmap, starts, goals)
@@ -70,7 +70,7 @@ def main() -> None:
     ap.add_argument("--seeds", nargs="*", type=int, default=list(range(10)))
     ap.add_argument("--hops", nargs="*", type=int, default=[3, 6, 12, 24])
     args = ap.parse_args()
-    from jaxmrta.gridmap import from_movingai
+    from jaxmrta.inputs.gridmap import from_movingai
 
     name, N = args.case.split(":")
     roadmap = from_movingai(map_path(name))

@@ -6,7 +6,7 @@ on the same assignments.
         [--methods M ...] [--semantics S ...] [--out rows.jsonl]
     .venv/bin/python experiments/bench_scale.py --report rows.jsonl    # the markdown table
 
-Instances: on each map (``jaxmrta.gridmap.from_movingai``), ``N`` distinct random starts and
+Instances: on each map (``jaxmrta.inputs.gridmap.from_movingai``), ``N`` distinct random starts and
 ``N`` distinct random goals in the largest connected component, from ``numpy`` seed 0; and on
 random-32-32-10 the first ``N`` agents of ``random-32-32-10-random-1.scen``
 (``jaxmrta.read_scenario``).  Every (instance, semantics, method) runs in a child process of
@@ -394,7 +394,7 @@ def main() -> None:
         with open(args.report) as f:
             print(report([json.loads(line) for line in f if line.strip()]))
         return
-    from jaxmrta.gridmap import from_movingai
+    from jaxmrta.inputs.gridmap import from_movingai
 
     print(f"# load average {os.getloadavg()}", flush=True)
     print(f"{'map':24} {'N':>5} {'agents':6} {'sem':6} {'method':11} {'time s':>8} {'GB':>5} "

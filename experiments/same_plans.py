@@ -42,12 +42,12 @@ def plans():
     from cases import random_instance
 
     from jaxmrta import make_instance, solve
-    from jaxmrta.roadmap import grid
+    from jaxmrta.inputs.roadmap import grid
 
     try:
-        from jaxmrta.gridmap import from_movingai
+        from jaxmrta.inputs.gridmap import from_movingai
     except ImportError:  # a tree from before the MovingAI reader left roadmap.py
-        from jaxmrta.roadmap import from_movingai
+        from jaxmrta.inputs.roadmap import from_movingai
 
     for name, N in CASES:
         rm = from_movingai(os.path.join(SHARED, f"{name}.map"))

@@ -6,8 +6,8 @@ conflict graph) -> host arrays -> per-trial CPU solvers -> plans -> statistics.
 The public names below are loaded on first use (PEP 562), so that ``import jaxmrta`` and the
 command line start without importing JAX; ``from jaxmrta import *`` loads them all.
 
-``jaxmrta.solve`` is the function :func:`jaxmrta.registry.solve`; the method registry is
-``jaxmrta.METHODS`` (module :mod:`jaxmrta.registry`).
+``jaxmrta.solve`` is the function :func:`jaxmrta.methods.registry.solve`; the method registry is
+``jaxmrta.METHODS`` (module :mod:`jaxmrta.methods.registry`).
 """
 
 from __future__ import annotations
@@ -28,19 +28,19 @@ _EXPORTS: dict[str, str] = {
     "Status": "status",
     "Evaluation": "types",
     # roadmaps, grid maps and scenarios
-    "Roadmap": "roadmap", "grid": "roadmap", "hexagonal": "roadmap", "obstacle_grid": "roadmap",
-    "from_networkx": "roadmap", "from_movingai": "gridmap", "read_movingai": "gridmap",
-    "GridMap": "gridmap",
-    "parse_spec": "specs", "read_scenario": "scenario", "parse_cells": "scenario",
+    "Roadmap": "inputs.roadmap", "grid": "inputs.roadmap", "hexagonal": "inputs.roadmap",
+    "obstacle_grid": "inputs.roadmap", "from_networkx": "inputs.roadmap",
+    "from_movingai": "inputs.gridmap", "read_movingai": "inputs.gridmap", "GridMap": "inputs.gridmap",
+    "parse_spec": "inputs.specs", "read_scenario": "inputs.scenario", "parse_cells": "inputs.scenario",
     # instances
-    "Instance": "instance", "make_instance": "instance", "instance_from_json": "instance",
-    "load_instance": "instance", "save_instance": "instance",
+    "Instance": "inputs.instance", "make_instance": "inputs.instance", "instance_from_json": "inputs.instance",
+    "load_instance": "inputs.instance", "save_instance": "inputs.instance",
     # kernels
     "evaluate": "kernels", "evaluate_deployment": "kernels", "iter_evaluate": "kernels",
     "mdta_batch": "kernels", "roadmap_tables": "kernels", "sample_deployments": "kernels",
     # methods and plans
-    "solve": "registry", "METHODS": "registry", "register_method": "registry",
-    "Method": "registry",
+    "solve": "methods.registry", "METHODS": "methods.registry", "register_method": "methods.registry",
+    "Method": "methods.registry",
     "Plan": "plan", "check_plan": "check",
     # studies
     "Store": "study", "StudyConfig": "study", "load_config": "study", "run_study": "study",
@@ -48,10 +48,18 @@ _EXPORTS: dict[str, str] = {
 
 #: Subpackages and modules reachable as attributes (``jaxmrta.kernels``) without an import.
 _SUBMODULES = frozenset({
-    "assign", "check", "cli", "constants", "decentral", "errors", "instance", "io", "kernels",
-    "paths", "plan", "plot", "reference", "registry", "roadmap", "scenario", "specs", "status",
-    "study", "types",
+    "assign", "check", "cli", "constants", "decentral", "errors", "inputs", "kernels",
+    "methods", "paths", "plan", "plot", "reference", "status", "study", "types",
 })
+
+#: Where the modules that moved into ``inputs/`` and ``methods/`` live now, so that the
+#: attributes ``jaxmrta.registry``, ``jaxmrta.roadmap`` ... still reach them.
+_MOVED = {
+    "io": "inputs.io", "instance": "inputs.instance", "roadmap": "inputs.roadmap",
+    "scenario": "inputs.scenario", "specs": "inputs.specs", "gridmap": "inputs.gridmap",
+    "formats": "inputs.formats", "registry": "methods.registry",
+    "centralized": "methods.centralized",
+}
 
 __all__ = sorted(_EXPORTS)
 
@@ -62,8 +70,8 @@ def __getattr__(name: str):
         value = getattr(_importlib.import_module(f".{module}", __name__), name)
         globals()[name] = value
         return value
-    if name in _SUBMODULES:
-        return _importlib.import_module(f".{name}", __name__)
+    if name in _SUBMODULES or name in _MOVED:
+        return _importlib.import_module(f".{_MOVED.get(name, name)}", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

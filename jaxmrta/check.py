@@ -5,7 +5,7 @@ occupancy table, checked against the plain-Python oracle :mod:`jaxmrta.reference
 and distances from scipy's breadth-first search.  It reads any plan on our collision model:
 ours (plan JSON), a partial one (only ``paths``, or ``assignment`` and ``paths``: the assignment
 is then read from the final vertices, and waits are allowed), or the solution text of the MAPF
-tools (:func:`jaxmrta.formats.read_solution`).  In order, it checks that
+tools (:func:`jaxmrta.inputs.formats.read_solution`).  In order, it checks that
 
 1. the assignment is a permutation of the goals;
 2. there is one path per robot, starting at the robot's start and ending at its goal;
@@ -41,7 +41,7 @@ from scipy.sparse.csgraph import breadth_first_order, maximum_flow
 
 from . import certified
 from .errors import PlanError, check_semantics
-from .instance import Instance
+from .inputs.instance import Instance
 from .plan import STATUSES, Plan
 
 #: The figures a plan may state, in every format (plan JSON, a partial plan, the solution

@@ -48,7 +48,7 @@ MAX_DIGITS: int = 18
 CONFLICT_GRAPH_BUDGET: int = 2 * 10**9
 
 #: Bytes of one input file (instance, roadmap or plan JSON, solution text, MovingAI map or
-#: scenario), read by :func:`jaxmrta.io.read_bytes`: 256 MiB, above the instance JSON of a
+#: scenario), read by :func:`jaxmrta.inputs.io.read_bytes`: 256 MiB, above the instance JSON of a
 #: roadmap at :data:`MAX_CELLS` (about 210 MB for a 2048 x 2048 grid).
 MAX_INPUT_BYTES: int = 1 << 28
 

@@ -67,12 +67,12 @@ def marks(n_robots: int, n_vertices: int) -> dict:
 
 def draw_roadmap(ax, roadmap) -> None:
     """Edges in light grey, vertices as small dots (both thinner on a large roadmap).  A
-    roadmap of grid cells (a MovingAI map, :func:`~jaxmrta.roadmap.grid`) is drawn with row 0
+    roadmap of grid cells (a MovingAI map, :func:`~jaxmrta.inputs.roadmap.grid`) is drawn with row 0
     at the top, as the ``.map`` file and the MAPF tools show it."""
     from matplotlib.collections import LineCollection
 
     from .errors import RoadmapError
-    from .gridmap import GridMap
+    from .inputs.gridmap import GridMap
 
     xy = roadmap.coords
     size = marks(1, roadmap.n_vertices)

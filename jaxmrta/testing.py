@@ -3,7 +3,7 @@ registered method on seeded small instances and checks the contracts every metho
 :func:`reference_evaluation` is the tests' oracle evaluation.
 
 What :func:`check_method` checks, for each instance, under ``"vanish"`` and ``"stay"``, with
-and without waits where the method takes them (:attr:`jaxmrta.registry.Method.waits`), with
+and without waits where the method takes them (:attr:`jaxmrta.methods.registry.Method.waits`), with
 the evaluation computed by :func:`jaxmrta.solve` and given by the caller:
 
 1. the result is a :class:`~jaxmrta.plan.Plan` of this method and semantics;
@@ -29,9 +29,9 @@ import numpy as np
 from . import reference
 from .check import check_plan
 from .errors import SolverError
-from .instance import Instance, make_instance
+from .inputs.instance import Instance, make_instance
+from .inputs.roadmap import from_edges, grid
 from .plan import Plan
-from .roadmap import from_edges, grid
 from .status import Status
 
 #: The seeds of the instances :func:`check_method` draws by default.
@@ -128,7 +128,7 @@ def _check_plan_agrees(name: str, instance: Instance, plan, semantics: str, what
 
 def _check_refusals(name: str, entry, instance: Instance, base: dict) -> None:
     """Checks 4 and the refusal half of 5."""
-    from .registry import solve
+    from .methods.registry import solve
 
     for bad in ({"no_such_option": 1}, {"time_limit": 0}, {"time_limit": -1.0}):
         try:
@@ -159,7 +159,7 @@ def check_method(name: str, *, seeds=DEFAULT_SEEDS, semantics=("vanish", "stay")
       SolverError: ``name`` is not registered.
       AssertionError: a check failed (the message names it).
     """
-    from .registry import METHODS, solve
+    from .methods.registry import METHODS, solve
 
     if name not in METHODS:
         raise SolverError(f"unknown method {name!r}: use one of {', '.join(METHODS)}")

@@ -4,7 +4,7 @@ methods): a star roadmap, a small maze, random instances and the plan check both
 import random
 
 from jaxmrta import check_plan, make_instance
-from jaxmrta.roadmap import from_edges, grid, obstacle_grid
+from jaxmrta.inputs.roadmap import from_edges, grid, obstacle_grid
 
 STAR = from_edges(4, [(0, 1), (0, 2), (0, 3)])  # centre 0, leaves 1, 2, 3
 

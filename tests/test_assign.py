@@ -9,7 +9,7 @@ import pytest
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import FORMULATIONS, conflicting_pairs, solve_mcta, solve_mdta, total_distance
 from jaxmrta.assign.programs import penalty_weight
-from jaxmrta.roadmap import from_networkx, grid
+from jaxmrta.inputs.roadmap import from_networkx, grid
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
 

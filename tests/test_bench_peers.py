@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jaxmrta import read_scenario
-from jaxmrta.gridmap import from_movingai
+from jaxmrta.inputs.gridmap import from_movingai
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parents[1] / "experiments"
 MAP = EXPERIMENTS / "maps" / "random-32-32-10.map"

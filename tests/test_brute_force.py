@@ -13,8 +13,8 @@ from jaxmrta import reference
 from jaxmrta.assign import brute_force
 from jaxmrta.assign.hungarian import solve_mdta
 from jaxmrta.errors import SolverError
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths.graphs import distances_from_goals
-from jaxmrta.roadmap import from_edges, grid
 
 
 def collide_with(semantics):

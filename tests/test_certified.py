@@ -12,8 +12,8 @@ from scipy.optimize import linear_sum_assignment
 from jaxmrta import certified
 from jaxmrta.check import goal_distances
 from jaxmrta.errors import CertificateError
-from jaxmrta.instance import make_instance
-from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.inputs.roadmap import from_edges, grid
 
 
 def random_case(seed: int, connected: bool = False):

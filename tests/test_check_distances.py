@@ -8,7 +8,7 @@ from scipy.sparse.csgraph import breadth_first_order, shortest_path
 
 from jaxmrta import make_instance
 from jaxmrta.check import _tree_depths, goal_distances
-from jaxmrta.roadmap import from_networkx
+from jaxmrta.inputs.roadmap import from_networkx
 
 
 @pytest.mark.parametrize("seed", range(40))

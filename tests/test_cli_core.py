@@ -76,8 +76,8 @@ G4 = ["instance", "--roadmap", "grid:4x4"]
 
 
 def test_instance_from_scenario_takes_the_first_agents(tmp_path, capsys):
-    from jaxmrta.gridmap import read_movingai
-    from jaxmrta.scenario import read_scenario
+    from jaxmrta.inputs.gridmap import read_movingai
+    from jaxmrta.inputs.scenario import read_scenario
 
     path = tmp_path / "s.json"
     code, _, err = run(["instance", "--roadmap", MOVINGAI, "--scen", SCEN, "--robots", "25", "-o", str(path)],
@@ -103,8 +103,8 @@ def test_instance_from_cells(tmp_path, capsys):
 
 
 def test_conflicts_and_solve_name_cells(tmp_path, capsys):
-    from jaxmrta.instance import make_instance, save_instance
-    from jaxmrta.roadmap import grid
+    from jaxmrta.inputs.instance import make_instance, save_instance
+    from jaxmrta.inputs.roadmap import grid
 
     path = tmp_path / "b1.json"
     save_instance(make_instance(grid(2, 3), [4, 2], [1, 0]), path)
@@ -150,7 +150,7 @@ def test_usage_error_names_the_subcommand_once(capsys):
 
 def test_bad_json_roadmap_is_a_roadmap_error(tmp_path):
     from jaxmrta.errors import RoadmapError
-    from jaxmrta.specs import parse_grid_spec, parse_spec
+    from jaxmrta.inputs.specs import parse_grid_spec, parse_spec
 
     bad = tmp_path / "r.json"
     bad.write_text('{"coords": [[0, 0]], "edges": [[0, 3]]}')

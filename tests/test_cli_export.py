@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from jaxmrta import formats
 from jaxmrta.cli import main
-from jaxmrta.gridmap import from_movingai
+from jaxmrta.inputs import formats
+from jaxmrta.inputs.gridmap import from_movingai
 
 
 @pytest.fixture(scope="module")

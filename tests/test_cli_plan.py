@@ -9,8 +9,8 @@ import sys
 import pytest
 
 from jaxmrta.cli import main
-from jaxmrta.instance import make_instance, save_instance
-from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.inputs.instance import make_instance, save_instance
+from jaxmrta.inputs.roadmap import from_edges, grid
 
 
 @pytest.fixture()
@@ -186,8 +186,8 @@ def test_every_decentralized_option_is_a_flag_with_its_choices(files, capsys):
     the library gives for the same options; a flag of a method that does not take it is bad
     input."""
     from jaxmrta.cli.plan import DECENTRAL_FLAGS
-    from jaxmrta.instance import load_instance
-    from jaxmrta.registry import DECENTRAL_OPTIONS, solve
+    from jaxmrta.inputs.instance import load_instance
+    from jaxmrta.methods.registry import DECENTRAL_OPTIONS, solve
 
     assert {o for o, *_ in DECENTRAL_FLAGS.values()} | {"rcom", "allow_wait", "unsafe_rcom",
                                                         "objective"} == set(DECENTRAL_OPTIONS)

@@ -12,10 +12,10 @@ from hypothesis import strategies as st
 from jaxmrta import make_instance, reference, solve
 from jaxmrta.check import check_plan, colliding_pairs
 from jaxmrta.errors import SolverError
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths.collisions import Collision, collisions, collisions_at, first_collision
 from jaxmrta.paths.graphs import distances_from_goals, goal_tables
 from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
-from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.testing import reference_evaluation
 
 
@@ -179,7 +179,7 @@ def test_conflict_graph_budget_refuses_in_one_line(monkeypatch):
 def test_lazy_mcta_conflict_rows_from_trajectories_equal_the_conflict_graph():
     from jaxmrta.assign.hungarian import assignment_conflicts
     from jaxmrta.assign.mcta import solve_mcta
-    from jaxmrta.centralized import _trajectory_conflicts
+    from jaxmrta.methods.centralized import _trajectory_conflicts
 
     for seed in range(12):
         inst = random_instance(seed)

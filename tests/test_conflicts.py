@@ -19,9 +19,9 @@ import pytest
 
 from jaxmrta import reference
 from jaxmrta.constants import UNREACHABLE
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.kernels import conflicts
 from jaxmrta.kernels.tables import goal_rooted_tables, roadmap_tables
-from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.types import pack_bits
 
 V, T = 12, 11

@@ -129,14 +129,14 @@ HOSTILE = [
     ["study", "x.toml", "--db", "user/new.sqlite", "--executor", "inline"],
     ["study", "x.toml", "--db", "user2/new.sqlite", "--executor", "inline"],
     ["report", "s.sqlite", "--figures", "figs"],
-    # every input is read with a size limit (jaxmrta.io.read_bytes, jaxmrta.limits)
+    # every input is read with a size limit (jaxmrta.inputs.io.read_bytes, jaxmrta.limits)
     ["solve", "/dev/zero", "--method", "mdta"],
     ["check", "inst.json", "/dev/zero"],
     ["instance", "--roadmap", "movingai:/dev/zero", "--robots", "1", "-o", "z.json"],
     ["instance", "--roadmap", "json:/dev/zero", "--robots", "1", "-o", "z.json"],
     ["instance", "--roadmap", "grid:4x4", "--scen", "/dev/zero", "--robots", "1", "-o", "z.json"],
     ["study", "/dev/zero", "--db", "new.sqlite"],
-    # coordinates beyond float32 (jaxmrta.roadmap.from_edges)
+    # coordinates beyond float32 (jaxmrta.inputs.roadmap.from_edges)
     ["solve", "huge.json", "--method", "mdta"],
     ["solve", "f32.json", "--method", "mdta"],
     ["instance", "--roadmap", "json:huge.json", "--robots", "1", "-o", "z.json"],

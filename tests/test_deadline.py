@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import jaxmrta
-import jaxmrta.centralized as centralized
-import jaxmrta.registry as registry
+import jaxmrta.methods.centralized as centralized
+import jaxmrta.methods.registry as registry
 from jaxmrta import check_plan, deadline, make_instance, solve
-from jaxmrta.roadmap import grid
+from jaxmrta.inputs.roadmap import grid
 from jaxmrta.status import Status
 
 

@@ -18,7 +18,7 @@ from jaxmrta.decentral import (
     required_rcom,
 )
 from jaxmrta.errors import SolverError
-from jaxmrta.roadmap import from_edges
+from jaxmrta.inputs.roadmap import from_edges
 
 
 def test_required_rcom_unit_grid_is_two():

@@ -10,12 +10,13 @@ from scipy.optimize import linear_sum_assignment
 
 from jaxmrta import grid
 from jaxmrta.check import check_plan
-from jaxmrta.decentral import MessageCounter, neighbourhoods, solve_decentralized
+from jaxmrta.decentral import MessageCounter, neighbourhoods
 from jaxmrta.decentral.cbaa import diameter, run_auction, run_cbaa
 from jaxmrta.decentral.pairwise import StepContext, improving_exchange, pair_waits
 from jaxmrta.decentral.planning import OwnPlanning, PlanningCharges, field_key
 from jaxmrta.errors import JaxmrtaError, SolverError
-from jaxmrta.instance import make_instance
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.methods.decentralized import solve_decentralized
 from jaxmrta.paths.pair import RobotState
 
 
@@ -148,7 +149,7 @@ def test_pair_waits_hand_worked():
     goes 3, 1, 0 (its goal is robot 0's start): both on vertex 1 at t = 1.  However long robot
     0 waits on vertex 0, robot 1 arrives there; robot 1 waiting one step on vertex 3 lets
     robot 0 through: (3, 3, 1, 0), one wait, no collision left."""
-    from jaxmrta.roadmap import from_edges
+    from jaxmrta.inputs.roadmap import from_edges
 
     r = from_edges(4, [(0, 1), (1, 2), (1, 3)], coords=[[0, 0], [1, 0], [2, 0], [1, 1]])
     ctx = StepContext(r.neighbours, [0, 3], [2, 0], "vanish")

@@ -10,13 +10,14 @@ from cases import grid_instances
 
 from jaxmrta import grid
 from jaxmrta.check import check_plan
-from jaxmrta.decentral import CARRIED, MESSAGE_KINDS, diameter, neighbourhoods, solve_decentralized
+from jaxmrta.decentral import CARRIED, MESSAGE_KINDS, diameter, neighbourhoods
 from jaxmrta.decentral.pairwise import StepContext, hold_pair, improving_exchange
 from jaxmrta.decentral.planning import OwnPlanning
 from jaxmrta.errors import JaxmrtaError, SolverError
-from jaxmrta.instance import make_instance
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.inputs.roadmap import from_edges
+from jaxmrta.methods.decentralized import solve_decentralized
 from jaxmrta.paths.pair import RobotState
-from jaxmrta.roadmap import from_edges
 
 execution_module = importlib.import_module("jaxmrta.decentral.execution")
 
@@ -48,7 +49,7 @@ def count_meetings(monkeypatch):
         return meet(*args, **kwargs)
 
     monkeypatch.setattr(execution_module, "_meet", counting_meet)
-    methods = importlib.import_module("jaxmrta.decentral.methods")
+    methods = importlib.import_module("jaxmrta.methods.decentralized")
 
     def simulate(*args, **kwargs):
         calls[0] = 0

@@ -10,9 +10,9 @@ from jaxmrta import grid
 from jaxmrta.decentral import DecentralOptions, mdta_bids, run_auction, run_cbaa, simulate
 from jaxmrta.decentral.loss import MAX_ATTEMPTS, Channel
 from jaxmrta.errors import SolverError
-from jaxmrta.instance import make_instance
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.methods.registry import solve
 from jaxmrta.paths.collisions import collisions
-from jaxmrta.registry import solve
 
 
 def line_network(n):
@@ -190,7 +190,7 @@ def test_disagreeing_robots_give_up_with_a_plan_of_distinct_goals(monkeypatch):
     gives up: the plan names the robots, and its assignment is still a permutation."""
     import importlib
 
-    methods = importlib.import_module("jaxmrta.decentral.methods")
+    methods = importlib.import_module("jaxmrta.methods.decentralized")
     real = methods.run_cbaa
 
     def stops_early(*args, **kwargs):

@@ -16,12 +16,12 @@ from jaxmrta.decentral import (
     MessageCounter,
     neighbourhoods,
     simulate,
-    solve_decentralized,
 )
 from jaxmrta.decentral.relay import RELAY_HOPS, hop_distances, relay_pairs
 from jaxmrta.errors import JaxmrtaError, SolverError
-from jaxmrta.instance import make_instance
-from jaxmrta.roadmap import from_edges
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.inputs.roadmap import from_edges
+from jaxmrta.methods.decentralized import solve_decentralized
 
 RELAY = {"semantics": "stay", "allow_wait": True, "resolution": "relay"}
 

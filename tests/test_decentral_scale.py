@@ -18,15 +18,15 @@ from jaxmrta.decentral import (
     local_conflict_rows,
     neighbourhoods,
     required_rcom,
-    solve_decentralized,
 )
-from jaxmrta.instance import make_instance
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.inputs.roadmap import obstacle_grid
+from jaxmrta.methods.decentralized import solve_decentralized
 from jaxmrta.paths.graphs import goal_tables
-from jaxmrta.roadmap import obstacle_grid
 from jaxmrta.source import table_from_paths
 from jaxmrta.testing import reference_evaluation
 
-methods_module = importlib.import_module("jaxmrta.decentral.methods")
+methods_module = importlib.import_module("jaxmrta.methods.decentralized")
 
 
 def draw(rng, roadmap, N):

@@ -16,13 +16,13 @@ from jaxmrta.decentral import (
     components,
     modify_pair,
     neighbourhoods,
-    solve_decentralized,
 )
 from jaxmrta.errors import SolverError
-from jaxmrta.instance import make_instance
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.inputs.roadmap import from_edges
+from jaxmrta.methods.decentralized import solve_decentralized
+from jaxmrta.methods.registry import solve
 from jaxmrta.paths.pair import PathContext
-from jaxmrta.registry import solve
-from jaxmrta.roadmap import from_edges
 from jaxmrta.testing import reference_evaluation
 
 INITIALS = ("mdta", "mcta", "random")

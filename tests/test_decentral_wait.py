@@ -17,20 +17,14 @@ from hypothesis import strategies as st
 from jaxmrta import grid
 from jaxmrta.check import check_plan
 from jaxmrta.cli import main
-from jaxmrta.decentral import (
-    CARRIED,
-    MESSAGE_KINDS,
-    DisconnectedError,
-    RcomError,
-    modify_pair,
-    solve_decentralized,
-)
-from jaxmrta.instance import make_instance
+from jaxmrta.decentral import CARRIED, MESSAGE_KINDS, DisconnectedError, RcomError, modify_pair
+from jaxmrta.inputs.instance import make_instance
+from jaxmrta.inputs.roadmap import from_edges
+from jaxmrta.inputs.roadmap import obstacle_grid as roadmap_obstacle_grid
+from jaxmrta.methods.decentralized import solve_decentralized
+from jaxmrta.methods.registry import solve
 from jaxmrta.paths.pair import PathContext
 from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
-from jaxmrta.registry import solve
-from jaxmrta.roadmap import from_edges
-from jaxmrta.roadmap import obstacle_grid as roadmap_obstacle_grid
 from jaxmrta.testing import reference_evaluation
 
 INITIALS = ("mdta", "mcta", "random")
@@ -250,7 +244,7 @@ def test_many_seeded_deployments_pass_check_with_waits():
 
 
 def obstacle_grid(rng, rows, cols, density):
-    """:func:`jaxmrta.roadmap.obstacle_grid` with the generator first, as these tests draw."""
+    """:func:`jaxmrta.inputs.roadmap.obstacle_grid` with the generator first, as these tests draw."""
     return roadmap_obstacle_grid(rows, cols, density, rng)
 
 

@@ -87,7 +87,7 @@ def test_library_calls_with_bad_arguments_raise_one_line(name):
 
 def test_replacing_a_method_takes_replace_true_and_plans_state_makespan_and_soc():
     import jaxmrta
-    from jaxmrta.registry import METHODS
+    from jaxmrta.methods.registry import METHODS
 
     inst = jaxmrta.make_instance(jaxmrta.grid(4, 4), [0, 3], [12, 15])
     builtin = METHODS["mdta"]

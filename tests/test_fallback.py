@@ -9,12 +9,12 @@ import pytest
 from cases import STAR, assert_valid, random_instance
 
 from jaxmrta import reference, solve
-from jaxmrta.gridmap import from_movingai
+from jaxmrta.inputs.gridmap import from_movingai
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths import fallback
 from jaxmrta.paths.collisions import first_collision
 from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import distances_from_goals
-from jaxmrta.roadmap import from_edges, grid
 
 
 def test_star_under_stay_the_centre_robot_must_arrive_last():

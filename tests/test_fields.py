@@ -8,9 +8,9 @@ import pytest
 
 from jaxmrta.constants import UNREACHABLE
 from jaxmrta.errors import SolverError
+from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.paths import fields
 from jaxmrta.paths.graphs import distances_from_goals, distances_to, goal_tables
-from jaxmrta.roadmap import from_edges
 
 
 @pytest.mark.parametrize("seed", range(20))

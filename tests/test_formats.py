@@ -2,9 +2,9 @@
 
 import pytest
 
-from jaxmrta import formats, gridmap
-from jaxmrta import roadmap as rm
 from jaxmrta.errors import PlanError, RoadmapError
+from jaxmrta.inputs import formats, gridmap
+from jaxmrta.inputs import roadmap as rm
 
 
 def test_solution_text_round_trip_and_header():

@@ -11,9 +11,9 @@ import pytest
 from jaxmrta import reference
 from jaxmrta.constants import UNREACHABLE
 from jaxmrta.errors import TimeLimitError
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths import graphs
 from jaxmrta.paths.graphs import csr_arrays, distances_from_goals, distances_to, edge_key, fill_depths
-from jaxmrta.roadmap import from_edges, grid
 
 needs_c = pytest.mark.skipif(graphs._bfs is None, reason="the C searches are not built here")
 

@@ -4,9 +4,9 @@ import jax
 import numpy as np
 import pytest
 
-from jaxmrta import instance as inst
-from jaxmrta import roadmap as rm
 from jaxmrta.errors import InstanceError
+from jaxmrta.inputs import instance as inst
+from jaxmrta.inputs import roadmap as rm
 from jaxmrta.kernels import sample_deployments
 
 

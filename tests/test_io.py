@@ -7,10 +7,11 @@ import json
 
 import pytest
 
-from jaxmrta import io, limits
+from jaxmrta import limits
 from jaxmrta.cli import main
 from jaxmrta.errors import InstanceError, JaxmrtaError
-from jaxmrta.io import read_bytes, read_text
+from jaxmrta.inputs import io
+from jaxmrta.inputs.io import read_bytes, read_text
 
 
 class MyError(JaxmrtaError):

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from jaxmrta.errors import SolverError
+from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.paths.collisions import collisions
 from jaxmrta.paths.modify import modify_graphs
 from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext, best_candidate, score_options
-from jaxmrta.roadmap import from_edges
 
 # A plus-shaped tree: centre 0; arms 1-2-3 (left), 4-5-6 (right), 7-8-9 (top), 10 (bottom).
 PLUS = from_edges(11, [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5), (5, 6), (0, 7), (7, 8), (8, 9),
@@ -57,8 +57,8 @@ def test_an_unknown_objective_is_refused():
 @pytest.mark.parametrize("seed", range(6))
 def test_decremental_distances_match_a_fresh_search(seed):
     """distances_after_removal against distances_to on random removal sequences."""
+    from jaxmrta.inputs.roadmap import obstacle_grid
     from jaxmrta.paths.graphs import distances_after_removal, distances_to, edge_key
-    from jaxmrta.roadmap import obstacle_grid
 
     rng = np.random.default_rng(seed)
     rm = obstacle_grid(9, 9, 0.2, rng)
@@ -93,8 +93,8 @@ def bottleneck_phi(D):
 
 
 def seeded_instances(count=12):
+    from jaxmrta.inputs.roadmap import obstacle_grid
     from jaxmrta.paths.graphs import distances_from_goals
-    from jaxmrta.roadmap import obstacle_grid
 
     out = []
     for seed in range(60):
@@ -180,10 +180,10 @@ def test_the_space_time_layer_keeps_the_makespan(semantics):
 def test_prioritized_order_by_slack():
     """Among robots whose goals no canonical path crosses, "sum" plans the shortest distance
     first and "makespan" the least slack (longest distance) first."""
+    from jaxmrta.inputs.roadmap import grid
     from jaxmrta.paths.fields import neighbour_lists
     from jaxmrta.paths.graphs import distances_from_goals
     from jaxmrta.paths.prioritized import _priority_order
-    from jaxmrta.roadmap import grid
 
     rm = grid(1, 9)  # a line 0 - 8
     starts, goals = [0, 8], [1, 4]  # robot 0: 1 step, robot 1: 4 steps; no goal crossed

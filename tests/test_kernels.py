@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from jaxmrta import gridmap, reference
-from jaxmrta import roadmap as rm
+from jaxmrta import reference
+from jaxmrta.inputs import gridmap
+from jaxmrta.inputs import roadmap as rm
 from jaxmrta.kernels import (
     assignment_collisions,
     conflict_bits_batch,

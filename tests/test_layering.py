@@ -15,7 +15,9 @@ RULES = [
     ("assign/**/*.py", {"jax", "jaxlib", "optax"}),
     ("paths/**/*.py", {"jax", "jaxlib", "optax"}),
     ("decentral/**/*.py", {"jax", "jaxlib", "optax"}),
-    ("centralized.py", {"jax", "jaxlib", "optax"}),
+    ("methods/centralized.py", {"jax", "jaxlib", "optax"}),
+    ("methods/decentralized.py", {"jax", "jaxlib", "optax"}),
+    ("inputs/**/*.py", {"jax", "jaxlib", "optax", "highspy", "matplotlib"}),
     ("check.py", {"jax", "jaxlib", "optax", "highspy"}),
     ("reference.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
 ]
@@ -34,8 +36,8 @@ def imported_roots(path: pathlib.Path) -> set[str]:
 @pytest.mark.parametrize("pattern, forbidden", RULES, ids=[r[0] for r in RULES])
 def test_layering(pattern, forbidden):
     files = sorted(PACKAGE.glob(pattern))
-    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "centralized.py",
-                   "check.py"):
+    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "methods/centralized.py",
+                   "methods/decentralized.py", "inputs/**/*.py", "check.py"):
         assert files, f"no files match {pattern}"
     for path in files:
         bad = imported_roots(path) & forbidden
@@ -44,9 +46,8 @@ def test_layering(pattern, forbidden):
 
 # The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
-JAX_FREE = ["constants.py", "errors.py", "status.py", "io.py", "roadmap.py", "gridmap.py",
-            "instance.py", "plan.py", "check.py", "formats.py", "scenario.py", "specs.py",
-            "centralized.py", "registry.py", "source.py", "study/interrupts.py", "paths/**/*.py",
+JAX_FREE = ["constants.py", "errors.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
+            "methods/**/*.py", "source.py", "study/interrupts.py", "paths/**/*.py",
             "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
 

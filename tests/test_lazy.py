@@ -14,7 +14,7 @@ from jaxmrta import make_instance, reference
 from jaxmrta.assign import lazy
 from jaxmrta.assign.hungarian import solve_mdta
 from jaxmrta.errors import SolverError
-from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
 

@@ -6,11 +6,11 @@ import pytest
 from cases import random_instance
 
 from jaxmrta import reference
+from jaxmrta.inputs.roadmap import grid
 from jaxmrta.paths import lns
 from jaxmrta.paths.fields import neighbour_lists, shortest_path
 from jaxmrta.paths.graphs import distances_from_goals
 from jaxmrta.paths.tswap import tswap
-from jaxmrta.roadmap import grid
 
 
 def test_improve_never_raises_the_sum_of_costs():

@@ -6,7 +6,7 @@ import pytest
 from jaxmrta import SolverError, make_instance
 from jaxmrta.assign import solve_mcta, solve_mdta
 from jaxmrta.assign.mcta import FORMULATIONS, PRODUCT_MAX_N, occupancy_cliques
-from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
 
@@ -174,7 +174,7 @@ def test_mcta_above_its_size_is_refused_in_one_line_before_any_work(monkeypatch)
     """Above ``MAX_N`` robots the MCTA methods say so at once (no distance table is
     computed), in one line; the CLI exits 2 with it."""
     import jaxmrta.assign.mcta as mcta
-    import jaxmrta.registry as registry
+    import jaxmrta.methods.registry as registry
     from jaxmrta import solve
 
     computed = []

@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import conflicting_pairs, solve_mdta
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths.collisions import Collision, first_collision
 from jaxmrta.paths.graphs import canonical_path, distances_to
 from jaxmrta.paths.modify import modify_graphs
@@ -21,7 +22,6 @@ from jaxmrta.paths.pair import (
     score_options,
     wait_before,
 )
-from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.testing import reference_evaluation
 
 
@@ -186,8 +186,8 @@ def test_distances_on_modified_graphs_match_the_oracle(seed):
 
     from jaxmrta import reference
     from jaxmrta.constants import UNREACHABLE
+    from jaxmrta.inputs.roadmap import from_edges
     from jaxmrta.paths.graphs import csr_arrays, distances_to, edge_key
-    from jaxmrta.roadmap import from_edges
 
     rng = random.Random(seed)
     V = rng.randint(1, 30)

@@ -23,8 +23,8 @@ from jaxmrta.assign.objectives import (
 from jaxmrta.check import check_plan
 from jaxmrta.cli import main
 from jaxmrta.constants import UNREACHABLE
+from jaxmrta.inputs.roadmap import grid
 from jaxmrta.plan import Plan
-from jaxmrta.roadmap import grid
 
 
 def brute(D):

@@ -8,9 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from jaxmrta import PlanError, check_plan, make_instance, solve
-from jaxmrta.centralized import spacetime_method as solve_spacetime
+from jaxmrta.inputs.roadmap import from_edges, grid
+from jaxmrta.methods.centralized import spacetime_method as solve_spacetime
 from jaxmrta.plan import Plan
-from jaxmrta.roadmap import from_edges, grid
 from jaxmrta.testing import reference_evaluation
 
 

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 
 from jaxmrta import make_instance
+from jaxmrta.inputs.roadmap import grid
+from jaxmrta.methods.registry import solve
 from jaxmrta.plot import animate_plan, collisions_at, plot_plan, positions, rcom_links, save_plot
-from jaxmrta.registry import solve
-from jaxmrta.roadmap import grid
 from jaxmrta.testing import reference_evaluation
 
 ROOT_ENV = dict(os.environ, PYTHONPATH=str(pathlib.Path(__file__).resolve().parents[1]))
@@ -71,9 +71,9 @@ def test_grid_maps_are_drawn_with_row_0_at_the_top(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from jaxmrta.gridmap import from_movingai
+    from jaxmrta.inputs.gridmap import from_movingai
+    from jaxmrta.inputs.roadmap import hexagonal
     from jaxmrta.plot import draw_roadmap
-    from jaxmrta.roadmap import hexagonal
 
     (tmp_path / "a.map").write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.@.\n")
     for roadmap, top_down in ((from_movingai(tmp_path / "a.map"), True), (hexagonal(3, 3), False)):

@@ -4,10 +4,10 @@
 import pytest
 from cases import random_instance
 
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import canonical_path, distances_from_goals
 from jaxmrta.paths.prioritized import untangle
-from jaxmrta.roadmap import from_edges, grid
 
 
 def crossings(nbrs, starts, gv, phi, dist):

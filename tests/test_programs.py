@@ -14,7 +14,7 @@ from jaxmrta import make_instance, reference
 from jaxmrta.assign import programs
 from jaxmrta.assign.highs import run
 from jaxmrta.constants import UNREACHABLE
-from jaxmrta.roadmap import from_edges, grid
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
 

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 import jaxmrta
 from jaxmrta import Plan, SolverError, check_plan, make_instance, solve
-from jaxmrta.registry import METHODS, register_method
-from jaxmrta.roadmap import from_edges, from_networkx, grid
+from jaxmrta.inputs.roadmap import from_edges, from_networkx, grid
+from jaxmrta.methods.registry import METHODS, register_method
 from jaxmrta.testing import reference_evaluation
 
 CENTRAL = ("mdta", "mcta", "mdta+gm", "mcta+gm")
@@ -67,8 +67,8 @@ def test_given_evaluation_is_used_not_recomputed(monkeypatch):
     """Neither the kernels' evaluation nor the host's goal tables run when an evaluation is
     given: both are replaced by a function that fails the test."""
     import jaxmrta.kernels as kernels
+    import jaxmrta.methods.registry as registry
     import jaxmrta.paths.graphs as graphs
-    import jaxmrta.registry as registry
 
     def boom(*args, **kwargs):
         raise AssertionError("nothing may be computed when an evaluation is given")
@@ -197,7 +197,7 @@ def test_public_api():
 
 def test_unknown_option_lists_every_accepted_one_formulation_included():
     from jaxmrta import SolverError, make_instance, solve
-    from jaxmrta.roadmap import grid
+    from jaxmrta.inputs.roadmap import grid
 
     inst = make_instance(grid(3, 3), [0, 8], [2, 6])
     with pytest.raises(SolverError, match=r"\(accepted: allow_wait, formulation, "
@@ -210,7 +210,7 @@ def test_unknown_option_lists_every_accepted_one_formulation_included():
 
 def test_a_single_solve_reports_its_evaluation_time():
     from jaxmrta import make_instance, solve
-    from jaxmrta.roadmap import grid
+    from jaxmrta.inputs.roadmap import grid
     from jaxmrta.testing import reference_evaluation
 
     inst = make_instance(grid(3, 3), [0, 8], [2, 6])
@@ -223,7 +223,7 @@ def test_mdta_conflicts_counts_the_conflict_graph_and_keeps_the_budget(monkeypat
     import importlib
 
     from jaxmrta.assign.hungarian import conflicting_pairs
-    from jaxmrta.registry import mdta_conflicts
+    from jaxmrta.methods.registry import mdta_conflicts
 
     for seed in range(4):
         inst = tiny_instance(seed)
@@ -281,7 +281,7 @@ def test_an_evaluation_error_is_raised_under_a_time_limit(monkeypatch):
 
 def test_mcta_gets_its_share_of_the_limit_when_graph_modification_follows(monkeypatch):
     import jaxmrta.assign.mcta as mcta
-    from jaxmrta.centralized import MCTA_SHARE
+    from jaxmrta.methods.centralized import MCTA_SHARE
 
     given_limits = []
     real = mcta.solve_mcta

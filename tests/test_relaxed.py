@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxmrta import roadmap as rm
+from jaxmrta.inputs import roadmap as rm
 from jaxmrta.kernels import assignment_collisions, evaluate, mdta_batch, sample_deployments
 from jaxmrta.kernels.relaxed import (
     conflict_pairs,

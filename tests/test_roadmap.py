@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 import jaxmrta
-from jaxmrta import gridmap, specs
-from jaxmrta import roadmap as rm
 from jaxmrta.errors import RoadmapError
+from jaxmrta.inputs import gridmap, specs
+from jaxmrta.inputs import roadmap as rm
 
 
 def test_grid_indexing_and_coordinates():
@@ -83,7 +83,7 @@ def test_spec_parsing():
 
 
 def test_obstacle_grid_connected_reproducible_and_validated():
-    from jaxmrta.roadmap import obstacle_grid
+    from jaxmrta.inputs.roadmap import obstacle_grid
 
     assert obstacle_grid(4, 5, 0.0, 0) == rm.grid(4, 5)  # nothing blocked: the grid itself
     for seed in range(20):
@@ -138,7 +138,7 @@ def test_large_roadmaps_build_without_dense_tables():
 def test_components_and_largest_component_match_networkx(seed):
     import networkx as nx
 
-    from jaxmrta.roadmap import from_networkx, largest_component
+    from jaxmrta.inputs.roadmap import from_networkx, largest_component
 
     G = nx.gnp_random_graph(14, 0.12, seed=seed)
     R = from_networkx(G)

@@ -1,4 +1,4 @@
-"""MovingAI scenarios and cell lists (jaxmrta.scenario, gridmap.GridMap): the shipped
+"""MovingAI scenarios and cell lists (jaxmrta.inputs.scenario, gridmap.GridMap): the shipped
 random-32-32-10 scenario against a direct parse of the files, and every error case."""
 
 import pathlib
@@ -8,9 +8,9 @@ import pytest
 
 import jaxmrta
 from jaxmrta.errors import InstanceError, RoadmapError
-from jaxmrta.gridmap import GridMap, read_movingai
-from jaxmrta.roadmap import grid, hexagonal
-from jaxmrta.scenario import parse_cells, read_scenario
+from jaxmrta.inputs.gridmap import GridMap, read_movingai
+from jaxmrta.inputs.roadmap import grid, hexagonal
+from jaxmrta.inputs.scenario import parse_cells, read_scenario
 
 MAPS = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "maps"
 MAP = MAPS / "random-32-32-10.map"
@@ -129,7 +129,7 @@ def test_parse_cells():
 
 
 def test_far_apart_integer_coordinates_are_not_cells():
-    from jaxmrta.roadmap import from_edges
+    from jaxmrta.inputs.roadmap import from_edges
 
     far = from_edges(2, [(0, 1)], [[0, 0], [100_000, 100_000]])
     with pytest.raises(RoadmapError, match="spread over a 100001x100001 grid"):

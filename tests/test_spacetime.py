@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 
 from jaxmrta import reference
 from jaxmrta.errors import SemanticsError
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths.graphs import distances_to
 from jaxmrta.paths.spacetime import Reservations, makespan, plan_path, sum_of_costs, travelled, trim
-from jaxmrta.roadmap import from_edges, grid
 
 
 def nbrs_of(roadmap):

@@ -12,8 +12,8 @@ import pytest
 
 import jaxmrta
 from jaxmrta import _jaxconfig
-from jaxmrta.instance import make_instance, save_instance
-from jaxmrta.roadmap import grid
+from jaxmrta.inputs.instance import make_instance, save_instance
+from jaxmrta.inputs.roadmap import grid
 
 MAPS = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "maps"
 
@@ -94,14 +94,14 @@ def test_scenario_instance_needs_no_jax(tmp_path):
 
 
 def test_import_jaxmrta_imports_no_jax():
-    code = ("import sys, jaxmrta, jaxmrta.registry, jaxmrta.instance, jaxmrta.check, jaxmrta.specs, "
-            "jaxmrta.scenario; print('jax' in sys.modules)")
+    code = ("import sys, jaxmrta, jaxmrta.methods.registry, jaxmrta.inputs.instance, jaxmrta.check, "
+            "jaxmrta.inputs.specs, jaxmrta.inputs.scenario; print('jax' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "False", out.stderr
 
 
 def test_lazy_api():
-    from jaxmrta.registry import METHODS, solve
+    from jaxmrta.methods.registry import METHODS, solve
 
     assert jaxmrta.solve is solve and jaxmrta.METHODS is METHODS
     assert set(jaxmrta.__all__) <= set(dir(jaxmrta))
@@ -112,11 +112,24 @@ def test_lazy_api():
         jaxmrta.no_such_name  # noqa: B018
     star = subprocess.run([sys.executable, "-c", "from jaxmrta import *; print(solve.__module__, grid(2, 2))"],
                           capture_output=True, text=True, timeout=120)
-    assert star.stdout.split() == ["jaxmrta.registry", "Roadmap(V=4,", "E=4)"], star.stderr
+    assert star.stdout.split() == ["jaxmrta.methods.registry", "Roadmap(V=4,", "E=4)"], star.stderr
     # importing the registry module first keeps jaxmrta.solve the function
-    first = subprocess.run([sys.executable, "-c", "import jaxmrta.registry, jaxmrta; print(callable(jaxmrta.solve))"],
+    first = subprocess.run([sys.executable, "-c",
+                            "import jaxmrta.methods.registry, jaxmrta; print(callable(jaxmrta.solve))"],
                            capture_output=True, text=True, timeout=120)
     assert first.stdout.strip() == "True", first.stderr
+
+
+def test_the_moved_modules_are_still_attributes_of_the_package():
+    """``jaxmrta.registry``, ``jaxmrta.roadmap`` ... reach the modules in ``methods/`` and
+    ``inputs/``."""
+    import jaxmrta
+    from jaxmrta.inputs import roadmap
+    from jaxmrta.methods import registry
+
+    assert jaxmrta.registry is registry and jaxmrta.roadmap is roadmap
+    assert jaxmrta.centralized.__name__ == "jaxmrta.methods.centralized"
+    assert {"inputs", "methods"} <= set(dir(jaxmrta))
 
 
 def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
@@ -158,4 +171,4 @@ def test_solve_can_be_replaced(monkeypatch):
     monkeypatch.setattr(jaxmrta, "solve", len)
     assert jaxmrta.solve is len
     monkeypatch.undo()
-    assert jaxmrta.solve.__module__ == "jaxmrta.registry"
+    assert jaxmrta.solve.__module__ == "jaxmrta.methods.registry"

@@ -7,7 +7,7 @@ import numpy as np
 
 from jaxmrta import check_plan, make_instance, solve
 from jaxmrta.cli import main
-from jaxmrta.roadmap import grid
+from jaxmrta.inputs.roadmap import grid
 from jaxmrta.study import Store, config_from_dict, run_study
 
 

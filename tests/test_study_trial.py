@@ -7,11 +7,11 @@ import pickle
 
 import pytest
 
-import jaxmrta.registry as registry
+import jaxmrta.methods.registry as registry
 from jaxmrta import limits, make_instance
 from jaxmrta.errors import TimeLimitError
+from jaxmrta.inputs.specs import parse_spec
 from jaxmrta.paths.graphs import GoalTables
-from jaxmrta.specs import parse_spec
 from jaxmrta.study import Store, config_from_dict, run_study
 from jaxmrta.study.trial import Task, TrialSources, mdta_collisions, run_trial
 from jaxmrta.testing import reference_evaluation

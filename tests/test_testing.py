@@ -6,7 +6,7 @@ import dataclasses
 import pytest
 
 from jaxmrta.errors import SolverError
-from jaxmrta.registry import METHODS, register_method, solve
+from jaxmrta.methods.registry import METHODS, register_method, solve
 from jaxmrta.testing import check_method, small_instance, star_instance
 
 

@@ -5,9 +5,9 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from jaxmrta.inputs.roadmap import from_networkx, grid
 from jaxmrta.paths.graphs import goal_tables
 from jaxmrta.paths.trajectories import canonical_table
-from jaxmrta.roadmap import from_networkx, grid
 from jaxmrta.source import table_from_paths
 
 

@@ -13,8 +13,8 @@ from jaxmrta.assign import objectives
 from jaxmrta.assign.hungarian import solve_mdta, total_distance
 from jaxmrta.assign.transshipment import Network, min_cost_flow, transshipment_assignment
 from jaxmrta.constants import UNREACHABLE
+from jaxmrta.inputs.roadmap import from_networkx, grid
 from jaxmrta.paths.graphs import _csr_graph, _fill_depths
-from jaxmrta.roadmap import from_networkx, grid
 
 
 def random_graph(rng):

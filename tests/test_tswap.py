@@ -5,10 +5,10 @@ import random
 import pytest
 
 from jaxmrta import reference
+from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths import tswap
 from jaxmrta.paths.fields import neighbour_lists
 from jaxmrta.paths.graphs import distances_from_goals
-from jaxmrta.roadmap import from_edges, grid
 
 
 def random_connected(seed, V):

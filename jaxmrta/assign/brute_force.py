@@ -91,7 +91,7 @@ def solve_brute_force(roadmap, starts, goals, collide) -> BruteForceResult:
     """Exact Problem 2 (see the module docstring).
 
     Args:
-      roadmap: the :class:`~jaxmrta.roadmap.Roadmap`.
+      roadmap: the :class:`~jaxmrta.inputs.roadmap.Roadmap`.
       starts, goals: vertex lists of length ``N``.
       collide: ``collide(p, q) -> bool``, Definition 1 under the chosen semantics.
 

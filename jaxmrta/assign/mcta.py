@@ -70,7 +70,7 @@ Formulations (``formulation=``):
 
     The cliques are read from every trajectory, ``int32[N, N, T+1]``: above
     :data:`CLIQUE_TABLE_BUDGET` bytes of that table (``N^2 (T+1)`` entries, ``T`` the longest
-    distance of ``D``) the methods (:mod:`jaxmrta.centralized`) run ``"lazy"`` instead and
+    distance of ``D``) the methods (:mod:`jaxmrta.methods.centralized`) run ``"lazy"`` instead and
     name it in the plan's ``formulation`` stat.  :func:`solve_mcta` called without ``paths``
     and without a formulation runs ``"lazy"`` (its rows need only ``A`` or ``conflicts``).
 """

@@ -56,7 +56,7 @@ class Network(NamedTuple):
 
     @classmethod
     def of(cls, instance) -> Network:
-        """The network of an :class:`~jaxmrta.instance.Instance`."""
+        """The network of an :class:`~jaxmrta.inputs.instance.Instance`."""
         r = instance.roadmap
         return cls(np.asarray(r.indptr), np.asarray(r.indices), np.asarray(instance.starts),
                    np.asarray(instance.goals))

@@ -66,7 +66,7 @@ def _placement(args) -> str:
 
 def _deployment(args):
     """``(roadmap, starts, goals)`` as the options ask."""
-    from ..specs import parse_grid_spec, parse_spec
+    from ..inputs.specs import parse_grid_spec, parse_spec
 
     placement = _placement(args)
     if placement == "random":
@@ -76,7 +76,7 @@ def _deployment(args):
         starts, goals = sample_deployments(args.seed, roadmap, args.robots, 1,
                                            disjoint=not args.allow_goal_on_start)
         return roadmap, starts[0].tolist(), goals[0].tolist()
-    from ..scenario import parse_cells, read_scenario
+    from ..inputs.scenario import parse_cells, read_scenario
 
     cells = parse_grid_spec(args.roadmap)
     if placement == "scen":
@@ -92,7 +92,7 @@ def _deployment(args):
 
 
 def cmd_instance(args) -> int:
-    from ..instance import make_instance
+    from ..inputs.instance import make_instance
 
     if args.output:
         check_writable(args.output, inputs={"roadmap file": spec_files(args.roadmap),
@@ -107,10 +107,10 @@ def cmd_instance(args) -> int:
 
 
 def cells_of(roadmap):
-    """The :class:`~jaxmrta.gridmap.GridMap` of a roadmap whose vertices are cells, else
+    """The :class:`~jaxmrta.inputs.gridmap.GridMap` of a roadmap whose vertices are cells, else
     ``None``."""
     from ..errors import RoadmapError
-    from ..gridmap import GridMap
+    from ..inputs.gridmap import GridMap
 
     try:
         return GridMap.from_roadmap(roadmap)
@@ -135,17 +135,17 @@ def describe_collisions(paths, pairs, semantics: str, cells) -> list[str]:
 
 def conflict_summary(instance, semantics: str = "vanish") -> dict:
     """Conflict-graph edge count and the MDTA assignment's distance and colliding pairs
-    (:func:`jaxmrta.registry.mdta_conflicts`)."""
-    from ..registry import mdta_conflicts
+    (:func:`jaxmrta.methods.registry.mdta_conflicts`)."""
+    from ..methods.registry import mdta_conflicts
 
     return mdta_conflicts(instance, semantics)[0]
 
 
 def cmd_conflicts(args) -> int:
-    from ..instance import load_instance
+    from ..inputs.instance import load_instance
 
     instance = load_instance(args.instance)
-    from ..registry import mdta_conflicts
+    from ..methods.registry import mdta_conflicts
 
     summary, paths = mdta_conflicts(instance, args.semantics)
     if args.json:

@@ -35,8 +35,8 @@ def register(sub) -> None:
 
 
 def cmd_export(args) -> int:
-    from .. import formats
-    from ..instance import load_instance
+    from ..inputs import formats
+    from ..inputs.instance import load_instance
     from ..outputs import claim
     from .plan import stated_plan
 

@@ -41,12 +41,12 @@ _SOLUTION_LINE = re.compile(r"^\s*\d+\s*:\s*\(", re.M)
 
 
 class _MethodNames:
-    """The method registry's names (:data:`jaxmrta.registry.METHODS`), read when argparse first
+    """The method registry's names (:data:`jaxmrta.methods.registry.METHODS`), read when argparse first
     checks or lists them, so that registering the command imports no solver."""
 
     @staticmethod
     def _names() -> list[str]:
-        from ..registry import METHODS
+        from ..methods.registry import METHODS
 
         return list(METHODS)
 
@@ -181,11 +181,11 @@ def register(sub) -> None:
 
 def load_plan(path: str, instance):
     """Plan JSON (ours, or a partial plan: ``paths``, optionally ``assignment``), or the MAPF
-    tools' solution text (``t:(x,y),(x,y),...`` lines, :mod:`jaxmrta.formats`), as the
+    tools' solution text (``t:(x,y),(x,y),...`` lines, :mod:`jaxmrta.inputs.formats`), as the
     mapping :func:`jaxmrta.check.check_plan` reads; the text format is a partial plan under
     ``"stay"``.  Raises :class:`PlanError` with one line."""
     from ..check import is_partial
-    from ..io import parse_json, read_text
+    from ..inputs.io import parse_json, read_text
     from ..plan import Plan
 
     text = read_text(path, "plan", PlanError)
@@ -195,7 +195,7 @@ def load_plan(path: str, instance):
     except PlanError:
         if not _SOLUTION_LINE.search(text):
             raise
-        from ..formats import read_solution, solution_figures
+        from ..inputs.formats import read_solution, solution_figures
 
         try:
             paths = read_solution(text, instance.roadmap)
@@ -255,7 +255,7 @@ def _options(args) -> dict:
     """The keyword options of :func:`jaxmrta.solve` the flags ask for, refused (in the
     command line's terms) when the method takes no such option."""
     from ..assign.objectives import check_objective
-    from ..registry import METHODS
+    from ..methods.registry import METHODS
 
     entry = METHODS[args.method]
     if args.objective is not None or args.slack is not None:
@@ -304,8 +304,8 @@ def process_seconds() -> float | None:
 
 
 def cmd_solve(args) -> int:
-    from ..instance import load_instance
-    from ..registry import solve
+    from ..inputs.instance import load_instance
+    from ..methods.registry import solve
 
     if args.output:
         check_writable(args.output, inputs={"instance": args.instance})
@@ -341,7 +341,7 @@ def cmd_solve(args) -> int:
 
 def cmd_check(args) -> int:
     from ..check import check_plan
-    from ..instance import load_instance
+    from ..inputs.instance import load_instance
 
     instance = load_instance(args.instance)
     plan = load_plan(args.plan, instance)
@@ -358,7 +358,7 @@ def cmd_check(args) -> int:
 def in_text_terms(message: str, roadmap) -> str:
     """A checker's message about a plan read from solution text, in the text's terms: its
     agents (``robot 3`` -> ``agent 3``) and cells (``vertex 12`` -> ``cell (2,1)``)."""
-    from ..gridmap import GridMap
+    from ..inputs.gridmap import GridMap
 
     grid = GridMap.from_roadmap(roadmap)
 
@@ -379,7 +379,7 @@ def in_text_terms(message: str, roadmap) -> str:
 
 
 def cmd_plot(args) -> int:
-    from ..instance import load_instance
+    from ..inputs.instance import load_instance
 
     ext = os.path.splitext(args.output)[1].lower()
     if args.animate and ext != ".gif":

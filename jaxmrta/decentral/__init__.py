@@ -50,8 +50,6 @@ from .comm import required_rcom as required_rcom
 from .execution import Execution as Execution
 from .execution import simulate as simulate
 from .loss import Channel as Channel
-from .methods import INITIALS as INITIALS
-from .methods import solve_decentralized as solve_decentralized
 from .options import DecentralOptions as DecentralOptions
 from .pairwise import modify_pair as modify_pair
 from .planning import OwnPlanning as OwnPlanning

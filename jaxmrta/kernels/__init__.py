@@ -4,7 +4,7 @@ This package imports no scipy, highspy or matplotlib.
 """
 
 from .._jaxconfig import configure_jax
-from ..roadmap import largest_component as largest_component
+from ..inputs.roadmap import largest_component as largest_component
 from .batch import DEFAULT_CHUNK as DEFAULT_CHUNK
 from .batch import conflict_bits_batch as conflict_bits_batch
 from .batch import evaluate as evaluate

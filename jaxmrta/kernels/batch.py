@@ -34,8 +34,8 @@ import numpy as np
 import optax
 
 from ..errors import InstanceError, JaxmrtaError, check_semantics
+from ..inputs.roadmap import Roadmap, largest_component
 from ..limits import check_conflict_graph
-from ..roadmap import Roadmap, largest_component
 from ..types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
 from .buckets import bucket
 from .conflicts import (

@@ -15,7 +15,7 @@ import functools
 import jax
 import jax.numpy as jnp
 
-from ..roadmap import Roadmap
+from ..inputs.roadmap import Roadmap
 from ..types import NO_VERTEX, UNREACHABLE, GoalRootedTables, RoadmapTables
 
 #: The most bytes of one ``int32[V, V]`` table for the all-pairs form (64 MiB: ``V <= 4096``).
@@ -39,7 +39,7 @@ def rooted_distances(neighbours: jax.Array, goals: jax.Array) -> jax.Array:
 
     Args:
       neighbours: ``int32[V, K]`` each vertex's neighbours, padded with ``-1``
-        (:attr:`jaxmrta.roadmap.Roadmap.neighbour_table`).
+        (:attr:`jaxmrta.inputs.roadmap.Roadmap.neighbour_table`).
       goals: ``int32[N]`` the roots.
     """
     V, K = neighbours.shape

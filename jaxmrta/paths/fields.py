@@ -15,7 +15,7 @@ from .graphs import canonical_path
 
 def neighbour_lists(roadmap) -> list[list[int]]:
     """``neighbours[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
-    to iterate): the roadmap's cached :attr:`~jaxmrta.roadmap.Roadmap.neighbour_lists`."""
+    to iterate): the roadmap's cached :attr:`~jaxmrta.inputs.roadmap.Roadmap.neighbour_lists`."""
     return roadmap.neighbour_lists
 
 

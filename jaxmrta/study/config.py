@@ -8,7 +8,7 @@ decentralized methods (the registry's ``kind``) once per communication radius ``
     trials = 500
     seed = 0
     semantics = "vanish"         # or "stay"
-    roadmaps = ["grid:10x10"]    # jaxmrta.specs.parse_spec strings
+    roadmaps = ["grid:10x10"]    # jaxmrta.inputs.specs.parse_spec strings
     robots = [30]                # N values
     methods = ["mdta", "mdta+gm", "mcta+gm"]
     rcom = [4]                   # needed iff a dec- method is listed
@@ -57,11 +57,11 @@ import tomllib
 from ..assign.mcta import DEFAULT_FORMULATION, FORMULATIONS
 from ..assign.objectives import check_objective
 from ..errors import ConfigError, JaxmrtaError, SemanticsError, SolverError, check_semantics
+from ..inputs.roadmap import Roadmap
+from ..inputs.specs import parse_spec
 from ..limits import MAX_PLACEMENTS, MAX_TRIALS, SEED_RANGE, check_int
-from ..registry import METHODS
-from ..registry import is_decentralized as is_decentralized
-from ..roadmap import Roadmap
-from ..specs import parse_spec
+from ..methods.registry import METHODS
+from ..methods.registry import is_decentralized as is_decentralized
 from . import scenarios
 from .scenarios import check_trials as check_scenario_trials
 
@@ -518,7 +518,7 @@ def _check_options(method: str, opts: dict, where: str) -> None:
 def load_config(path: str | os.PathLike) -> StudyConfig:
     """Read and validate a study TOML file; errors are one-line :class:`ConfigError`."""
     where = os.fspath(path)
-    from ..io import read_bytes
+    from ..inputs.io import read_bytes
     from ..limits import MAX_CONFIG_BYTES
 
     raw = read_bytes(path, "study config", ConfigError, MAX_CONFIG_BYTES)

@@ -25,7 +25,7 @@ import functools
 import numpy as np
 
 from ..errors import ConfigError
-from ..roadmap import Roadmap
+from ..inputs.roadmap import Roadmap
 from .config import StudyConfig
 
 #: Deployments drawn per trial at most before a study gives up on a connected one.
@@ -88,8 +88,8 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
     """
     import jax
 
+    from ..inputs.roadmap import largest_component
     from ..kernels import sample_deployments
-    from ..roadmap import largest_component
 
     T = config.trials
     if spec in config.scenarios:

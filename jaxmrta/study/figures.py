@@ -27,8 +27,8 @@ import os
 import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
+from ..methods.registry import METHODS, is_decentralized, method_label
 from ..outputs import FIGURE_METADATA
-from ..registry import METHODS, is_decentralized, method_label
 from . import stats
 
 #: The prefix of a centralized method drawn as the reference in a decentralized figure.
@@ -36,7 +36,7 @@ REFERENCE = "centralized "
 
 
 def _entry(method: str):
-    """The registry's :class:`~jaxmrta.registry.Method` of a figure's method name (a
+    """The registry's :class:`~jaxmrta.methods.registry.Method` of a figure's method name (a
     reference name ``"centralized <m>"`` is ``<m>``'s), or ``None``."""
     return METHODS.get(method.removeprefix(REFERENCE))
 

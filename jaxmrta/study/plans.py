@@ -214,8 +214,8 @@ def write_plans(db: str, folder: str, study: str | None = None,
         docstring), two runs that would share a name, a roadmap whose file no longer holds
         the roadmap the plans were made on, an unwritable folder.
     """
-    from ..instance import make_instance
-    from ..specs import parse_spec
+    from ..inputs.instance import make_instance
+    from ..inputs.specs import parse_spec
     from .config import roadmap_digest
 
     if os.path.exists(folder) and not os.path.isdir(folder):

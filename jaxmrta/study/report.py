@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import JaxmrtaError
-from ..registry import METHODS
+from ..methods.registry import METHODS
 from . import stats
 from .stats import FIG6_3_GM
 from .store import Store

@@ -11,8 +11,8 @@ The list form applies to every roadmap of the study; the table form to the roadm
 patterns match are sorted by file name, the numbers in names compared as numbers
 (``random-2.scen`` before ``random-10.scen``, as the benchmark numbers its 25 files); trial
 ``k`` of a group (roadmap, N) is the ``k``-th file's first ``N`` agents, read by
-:func:`jaxmrta.scenario.read_scenario` on the roadmap's cells
-(:func:`jaxmrta.specs.parse_grid_spec`), exactly as ``jaxmrta instance --roadmap SPEC --scen
+:func:`jaxmrta.inputs.scenario.read_scenario` on the roadmap's cells
+(:func:`jaxmrta.inputs.specs.parse_grid_spec`), exactly as ``jaxmrta instance --roadmap SPEC --scen
 FILE --robots N`` reads them.  ``trials`` defaults to the number of files (the fewest,
 when the roadmaps' counts differ) and may not exceed it.
 
@@ -20,7 +20,7 @@ Everything is checked when the config loads, before any work: a pattern that mat
 two matched files of one name, a file whose lines name another map (the map column's file name
 against a ``movingai:`` roadmap's; for a ``grid:`` or ``json:`` roadmap only the width and
 height can be compared), a file with fewer agents than the largest N, a cell off the map or
-blocked, an instance :func:`jaxmrta.instance.make_instance` refuses: each is one
+blocked, an instance :func:`jaxmrta.inputs.instance.make_instance` refuses: each is one
 :class:`~jaxmrta.errors.ConfigError` line naming the file.  A file's content digest (SHA-256)
 is taken at load; the config hash of every run of a scenario roadmap includes the ordered
 ``(file name, digest)`` list, so a changed, added or removed file gives new hashes.  The
@@ -121,7 +121,7 @@ def patterns_by_roadmap(value, raw_roadmaps, specs, where: str) -> dict[str, lis
 
 def map_names(path: str) -> set[str]:
     """The file names in the map column of a scenario's agent lines."""
-    from ..scenario import _agents
+    from ..inputs.scenario import _agents
 
     return {os.path.basename(fields[1].strip()) for _, fields in _agents(path)}
 
@@ -129,9 +129,9 @@ def map_names(path: str) -> set[str]:
 def load(spec: str, files, robots, roadmap, where: str) -> tuple[tuple[str, str], ...]:
     """Check the scenario files of one roadmap for every N of ``robots`` and keep their
     agents; returns ``((path, digest), ...)`` in trial order (module docstring)."""
-    from ..instance import make_instance
-    from ..scenario import read_scenario
-    from ..specs import parse_grid_spec
+    from ..inputs.instance import make_instance
+    from ..inputs.scenario import read_scenario
+    from ..inputs.specs import parse_grid_spec
 
     kind, _, arg = spec.partition(":")
     try:
@@ -166,8 +166,8 @@ def deployments(spec: str, files, n_robots: int, trials: int) -> tuple[np.ndarra
     """``starts, goals: int32[T, N]``: trial ``k`` is the ``k``-th file's first ``N`` agents
     (``files``: ``((path, digest), ...)`` of roadmap ``spec`` as :func:`load` gave them).  A
     file no longer holding the content it had at load is a :class:`ConfigError`."""
-    from ..scenario import read_scenario
-    from ..specs import parse_grid_spec
+    from ..inputs.scenario import read_scenario
+    from ..inputs.specs import parse_grid_spec
 
     starts, goals = [], []
     for path, want in files[:trials]:

@@ -20,7 +20,7 @@ import collections
 
 import numpy as np
 
-from ..registry import METHODS, method_label
+from ..methods.registry import METHODS, method_label
 
 #: (measure, label) in report order.
 REPORT_MEASURES: tuple[tuple[str, str], ...] = (

@@ -2,7 +2,7 @@
 
 A :class:`Task` carries the deployment and the runs, nothing computed from them; the worker
 computes what the runs' methods need (:class:`TrialSources`, through
-:func:`jaxmrta.registry.trajectory_source`, the code :func:`jaxmrta.solve` runs) and
+:func:`jaxmrta.methods.registry.trajectory_source`, the code :func:`jaxmrta.solve` runs) and
 :func:`run_trial` turns the trial into one store row per run, a method that raises included
 (its row has ``status = 'error'`` and the exception in ``error``).
 """
@@ -21,7 +21,7 @@ import traceback
 import numpy as np
 
 from ..errors import ConfigError, SolverError, TimeLimitError
-from ..roadmap import Roadmap
+from ..inputs.roadmap import Roadmap
 from ..status import Status
 from .config import Run
 from .plans import fill_bounds, pack
@@ -71,7 +71,7 @@ def local_roadmap(roadmap: Roadmap) -> Roadmap:
 class TrialSources:
     """What the methods of one trial need, each computed once, when first asked for.
 
-    ``needs`` are the needs of the trial's methods (:func:`jaxmrta.registry.method_needs`).
+    ``needs`` are the needs of the trial's methods (:func:`jaxmrta.methods.registry.method_needs`).
     When one of them needs the conflict graph and it fits
     :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`, the kernels' Evaluation serves the methods
     that need only trajectories too (it holds ``D`` and the canonical trajectories: one
@@ -109,7 +109,7 @@ class TrialSources:
 
     def _compute(self, needs: str, method: str) -> tuple:
         from ..kernels.buckets import bucket
-        from ..registry import trajectory_source
+        from ..methods.registry import trajectory_source
 
         inst = self.instance
         if needs == "conflicts":
@@ -148,9 +148,9 @@ def mdta_collisions(source, semantics: str) -> int:
 
 
 def _lazy_modules(runs) -> list[str]:
-    """The modules the solvers of ``runs`` import on first use (:mod:`jaxmrta.registry`
+    """The modules the solvers of ``runs`` import on first use (:mod:`jaxmrta.methods.registry`
     imports each method's code when it is first called), by the method's initial assignment."""
-    modules = ["jaxmrta.instance", "jaxmrta.registry", "jaxmrta.assign.hungarian"]
+    modules = ["jaxmrta.inputs.instance", "jaxmrta.methods.registry", "jaxmrta.assign.hungarian"]
     for run in runs:
         first = run.method.split("+")[0]
         if first == "mcta":
@@ -160,7 +160,7 @@ def _lazy_modules(runs) -> list[str]:
         elif first == "brute-force":
             modules.append("jaxmrta.assign.brute_force")
         elif first.startswith("dec-"):
-            modules.append("jaxmrta.decentral")
+            modules.append("jaxmrta.methods.decentralized")
         if run.method.endswith("+st") or dict(run.options).get("allow_wait"):
             modules.append("jaxmrta.paths.complete")
     return list(dict.fromkeys(modules))
@@ -181,8 +181,8 @@ def warm_up(solver: str, runs=()) -> None:
 
 #: Solver paths that stored configs name (each is part of a config hash) and the function
 #: they resolve to: ``"jaxmrta.solve:solve"`` is :func:`jaxmrta.solve`, whose module is
-#: :mod:`jaxmrta.registry`.
-SOLVER_ALIASES = {"jaxmrta.solve:solve": "jaxmrta.registry:solve"}
+#: :mod:`jaxmrta.methods.registry`.
+SOLVER_ALIASES = {"jaxmrta.solve:solve": "jaxmrta.methods.registry:solve"}
 
 
 def resolve_solver(path: str):
@@ -250,8 +250,8 @@ def run_trial(task: Task) -> list[dict]:
     same for every method that shares it; ``0`` for a method that needs nothing), its
     ``solve_time`` the solve call's.
     """
-    from ..instance import make_instance
-    from ..registry import method_needs
+    from ..inputs.instance import make_instance
+    from ..methods.registry import method_needs
 
     solve = resolve_solver(task.solver)
     base = dict(_base_row(task), host=socket.gethostname(), pid=os.getpid())

@@ -19,7 +19,7 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
                     adds wait options and a complete fallback: space-time planning on the
                     centralized ones, TSWAP from the current state on the decentralized
                     ones.
-``"dec-mdta+gm"``   decentralized methods (Chapter 5), from :mod:`jaxmrta.decentral`;
+``"dec-mdta+gm"``   decentralized methods (Chapter 5), from :mod:`jaxmrta.methods.decentralized`;
 ``"dec-mcta+gm"``   they need ``rcom=``.
 ``"dec-random+gm"``
 ==================  =========================================================================
@@ -65,14 +65,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import centralized, deadline, limits
-from .assign.objectives import check_objective
-from .deadline import before
-from .errors import SolverError, TimeLimitError, check_semantics
-from .instance import Instance
-from .paths.graphs import goal_tables
-from .plan import Plan
-from .source import TrajectorySource
+from .. import deadline, limits
+from ..assign.objectives import check_objective
+from ..deadline import before
+from ..errors import SolverError, TimeLimitError, check_semantics
+from ..inputs.instance import Instance
+from ..paths.graphs import goal_tables
+from ..plan import Plan
+from ..source import TrajectorySource
+from . import centralized
 
 MethodFn = Callable[[Instance, TrajectorySource | None, dict], Plan]
 
@@ -195,7 +196,7 @@ def is_decentralized(name: str) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
-# Centralized methods (jaxmrta.centralized)
+# Centralized methods (jaxmrta.methods.centralized)
 
 #: The assignment-objective options (:mod:`jaxmrta.assign.objectives`).
 OBJECTIVE_OPTIONS = ("objective", "slack")
@@ -234,7 +235,7 @@ register_method("brute-force", centralized.brute_force_method, label="brute forc
 
 
 # ---------------------------------------------------------------------------------------------
-# Decentralized methods (jaxmrta.decentral, imported when called)
+# Decentralized methods (jaxmrta.methods.decentralized, imported when called)
 
 #: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
 DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective",
@@ -254,7 +255,7 @@ def _decentralized(initial: str, name: str | None = None, preset: dict | None = 
     name = name or f"dec-{initial}+gm"
 
     def run(instance, evaluation, options) -> Plan:
-        from .decentral import solve_decentralized
+        from .decentralized import solve_decentralized
 
         if options.get("objective", "sum") != "sum":
             raise SolverError(f"objective {options['objective']!r} is not available for "
@@ -340,7 +341,7 @@ def trajectory_source(instance: Instance, needs: str, semantics: str = "vanish",
     limits.check_conflict_graph(instance.n_robots, needed_by=needed_by)
 
     def work() -> TrajectorySource:
-        from .kernels import evaluate  # imports JAX: part of the evaluation's time
+        from ..kernels import evaluate  # imports JAX: part of the evaluation's time
 
         return evaluate(instance.roadmap, instance.starts, instance.goals, semantics).to_numpy()
 
@@ -353,7 +354,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
     """Plan with ``method`` (see the module docstring) under ``semantics``.
 
     Args:
-      instance: the :class:`~jaxmrta.instance.Instance`.
+      instance: the :class:`~jaxmrta.inputs.instance.Instance`.
       method: a name in :data:`METHODS`.
       semantics: ``"vanish"`` (Algorithm 1 as written) or ``"stay"``.
       time_limit: seconds for the whole call, evaluation included (MCTA's integer program
@@ -368,7 +369,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         the initial assignment's while graph modification ran), else
         :class:`~jaxmrta.errors.TimeLimitError` naming the stage.  When the kernels'
         conflict graph is not ready by the limit, the plan is MDTA's canonical trajectories
-        (:func:`jaxmrta.centralized.evaluation_timed_out`).  Abandoned work finishes in the
+        (:func:`jaxmrta.methods.centralized.evaluation_timed_out`).  Abandoned work finishes in the
         background (:mod:`jaxmrta.deadline`).  ``None``: no limit, no thread.
       evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
@@ -402,7 +403,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
                           f"got {type(instance).__name__}")
     entry = _check_call(method, semantics, time_limit, formulation, options)
     if entry.formulation:  # the MCTA methods: refused above their size before any work
-        from .assign.mcta import check_size
+        from ..assign.mcta import check_size
 
         check_size(instance.n_robots)
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
@@ -508,7 +509,7 @@ def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict,
     Raises:
       SolverError: the conflict graph above the budget; SemanticsError: unknown semantics.
     """
-    from .assign.hungarian import solve_mdta, total_distance
+    from ..assign.hungarian import solve_mdta, total_distance
 
     check_semantics(semantics)
     ev = trajectory_source(instance, "conflicts", semantics, needed_by="the conflict summary")

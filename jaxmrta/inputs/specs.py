@@ -2,14 +2,14 @@
 ``grid:ROWSxCOLS``, ``hex:ROWSxCOLS``, ``movingai:PATH`` (a ``.map`` file) and ``json:PATH``
 (a roadmap or instance JSON file).
 
-``grid:4x3`` is 4 rows by 3 columns (:func:`jaxmrta.roadmap.grid`): the number of rows comes
+``grid:4x3`` is 4 rows by 3 columns (:func:`jaxmrta.inputs.roadmap.grid`): the number of rows comes
 first, so its cells ``(x, y)`` have ``x < 3`` and ``y < 4``, and a MovingAI scenario for it
 says width 3, height 4 (MovingAI writes width first).  Sizes above
 :data:`jaxmrta.limits.MAX_CELLS` cells are refused before anything is allocated."""
 
 from __future__ import annotations
 
-from .errors import RoadmapError
+from ..errors import RoadmapError
 from .gridmap import GridMap, read_movingai
 from .io import read_json
 from .roadmap import Roadmap, from_json, grid, hexagonal
@@ -23,7 +23,7 @@ def _read(spec: str) -> Roadmap | GridMap:
         raise RoadmapError(f"roadmap spec must be a string, got {spec!r}")
     kind, _, arg = spec.partition(":")
     if kind in ("grid", "hex"):
-        from .limits import parse_int
+        from ..limits import parse_int
 
         try:
             a, b = (parse_int(x, f"roadmap spec {spec!r}", RoadmapError)

@@ -16,8 +16,8 @@ import os
 
 import numpy as np
 
+from ..errors import InstanceError, JaxmrtaError
 from . import roadmap as _roadmap
-from .errors import InstanceError, JaxmrtaError
 from .io import read_json
 from .roadmap import Roadmap
 
@@ -73,7 +73,7 @@ def make_instance(roadmap: Roadmap, starts, goals) -> Instance:
       InstanceError: naming the offending robot, goal or vertex, for a vertex id out of range,
         duplicate starts, duplicate goals, unequal numbers of robots and goals, no robot, or no
         assignment whose distances are all finite (robots and goals in different components),
-        or a ``roadmap`` that is no :class:`~jaxmrta.roadmap.Roadmap`.
+        or a ``roadmap`` that is no :class:`~jaxmrta.inputs.roadmap.Roadmap`.
     """
     if not isinstance(roadmap, Roadmap):
         raise InstanceError(f"make_instance takes a Roadmap (jaxmrta.grid, from_networkx, ...), "

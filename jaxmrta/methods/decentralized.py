@@ -30,12 +30,7 @@ import numpy as np
 
 from ..assign.objectives import bounds
 from ..assign.transshipment import Network
-from ..errors import SolverError, check_semantics
-from ..paths.collisions import collisions
-from ..plan import Plan, default_stats, make_plan
-from ..source import TrajectorySource
-from ..status import Status
-from .cbaa import (
+from ..decentral.cbaa import (
     CBAAResult,
     conditional_bids,
     local_conflict_rows,
@@ -45,11 +40,16 @@ from .cbaa import (
     run_auction,
     run_cbaa,
 )
-from .comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
-from .execution import COUNTERS, Execution, simulate
-from .loss import Channel
-from .options import DecentralOptions
-from .planning import OwnPlanning
+from ..decentral.comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
+from ..decentral.execution import COUNTERS, Execution, simulate
+from ..decentral.loss import Channel
+from ..decentral.options import DecentralOptions
+from ..decentral.planning import OwnPlanning
+from ..errors import SolverError, check_semantics
+from ..paths.collisions import collisions
+from ..plan import Plan, default_stats, make_plan
+from ..source import TrajectorySource
+from ..status import Status
 
 #: Initial assignments of the decentralized methods (Figure 5.1).
 INITIALS: tuple[str, ...] = ("mdta", "mcta", "random")

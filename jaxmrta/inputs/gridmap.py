@@ -1,8 +1,8 @@
 """Grid maps: roadmaps whose vertices are the free cells of a grid, and MovingAI ``.map`` files.
 
 A :class:`GridMap` goes between a plan's vertex ids and the cells ``(x, y)`` that the field's
-formats speak of (MovingAI maps and scenarios, :mod:`jaxmrta.scenario`; solution texts,
-:mod:`jaxmrta.formats`).
+formats speak of (MovingAI maps and scenarios, :mod:`jaxmrta.inputs.scenario`; solution texts,
+:mod:`jaxmrta.inputs.formats`).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import os
 
 import numpy as np
 
-from .constants import NO_VERTEX
-from .errors import RoadmapError
+from ..constants import NO_VERTEX
+from ..errors import RoadmapError
 from .roadmap import Roadmap, from_edges
 
 #: MovingAI ``.map`` characters: passable and blocked terrain.
@@ -119,7 +119,7 @@ def read_movingai(path: str | os.PathLike) -> GridMap:
             body_at = at + 1
             break
         header[words[0].lower()] = words[1] if len(words) > 1 else ""
-    from .limits import check_cells, parse_int
+    from ..limits import check_cells, parse_int
 
     if header.get("type", "octile") != "octile":
         raise RoadmapError(f"MovingAI map {name!r} is of type {header['type'][:20]!r}: only "

@@ -3,7 +3,7 @@ or space-time planning; each returns its :class:`~jaxmrta.plan.Plan` through
 :func:`jaxmrta.plan.make_plan`.
 
 A method receives the instance, a :class:`~jaxmrta.source.TrajectorySource` holding what it
-declared it needs (see :mod:`jaxmrta.registry`) and its options:
+declared it needs (see :mod:`jaxmrta.methods.registry`) and its options:
 
 * ``"conflicts"``: a host :class:`~jaxmrta.types.Evaluation` with the conflict graph;
 * ``"trajectories"``: ``D`` and ``path(i, j)``, the canonical trajectory ``xi_ij``
@@ -27,17 +27,17 @@ import time
 
 import numpy as np
 
-from .assign.hungarian import solve_mdta, total_distance
-from .assign.objectives import assign, bounds, restrict
-from .assign.transshipment import Network
-from .deadline import offer, stage
-from .paths.collisions import collisions
-from .paths.graphs import GoalTables, distances_from_goals, goal_tables
-from .paths.modify import modify_graphs
-from .paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext
-from .plan import Plan, default_stats, make_plan
-from .source import TrajectorySource
-from .status import MctaOutcome, Outcome, Status
+from ..assign.hungarian import solve_mdta, total_distance
+from ..assign.objectives import assign, bounds, restrict
+from ..assign.transshipment import Network
+from ..deadline import offer, stage
+from ..paths.collisions import collisions
+from ..paths.graphs import GoalTables, distances_from_goals, goal_tables
+from ..paths.modify import modify_graphs
+from ..paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext
+from ..plan import Plan, default_stats, make_plan
+from ..source import TrajectorySource
+from ..status import MctaOutcome, Outcome, Status
 
 
 def _goal_table(instance, source: TrajectorySource | None) -> np.ndarray:
@@ -83,7 +83,7 @@ def _mcta_given(source: TrajectorySource, options) -> dict:
     (:func:`jaxmrta.assign.mcta.default_formulation`): the lazy formulations'
     ``conflicts(phi)`` (from the conflict graph when held, else from the chosen trajectories;
     ``"lazy-cliques"`` also every trajectory, ``paths``), or ``A`` for the full-graph ones."""
-    from .assign.mcta import default_formulation
+    from ..assign.mcta import default_formulation
 
     formulation = default_formulation(source.D, options.get("formulation"))
     if formulation not in ("lazy", "lazy-cliques"):
@@ -160,7 +160,7 @@ def _initial(method: str, source: TrajectorySource, options, network: Network,
         a = assign(D, objective, slack, network)
         phi, plan_bounds = a.phi, (a.lower_bound, a.makespan_lower_bound)
     elif method == "rmcta":
-        from .kernels.relaxed import max_conflict_pairs, relaxed_mcta
+        from ..kernels.relaxed import max_conflict_pairs, relaxed_mcta
 
         A = np.asarray(source.A, dtype=bool)
         phi0 = solve_mdta(D)
@@ -170,7 +170,7 @@ def _initial(method: str, source: TrajectorySource, options, network: Network,
         phi = np.asarray(phi, dtype=np.int64)
         stats.update(relaxed_collisions=int(n_collisions))
     else:
-        from .assign.mcta import solve_mcta
+        from ..assign.mcta import solve_mcta
 
         first = assign(D, objective, slack, network)  # where MCTA's programs start
         plan_bounds = (first.lower_bound, first.makespan_lower_bound)
@@ -291,7 +291,7 @@ def _fallback(instance, source: TrajectorySource, phi, paths, stuck: str, semant
     ``objective`` and the method's ``deadline``, on the goal distances of ``source``
     (:func:`_goal_table`): returns ``(phi, paths, outcome)`` and records ``fallback``
     (``"failed"`` when it failed), ``fallback_time``, ``stuck``."""
-    from .paths.complete import neighbour_lists, plan_complete
+    from ..paths.complete import neighbour_lists, plan_complete
 
     t1 = time.perf_counter()
     gv = instance.goals.tolist()
@@ -316,7 +316,7 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
 
     ``evaluation`` needs ``D`` and ``path(i, j)`` only (``None``: computed here from the
     distances rooted at the goals)."""
-    from .paths.complete import neighbour_lists, plan_complete
+    from ..paths.complete import neighbour_lists, plan_complete
 
     semantics = options.get("semantics", "stay")
     t0 = time.perf_counter()
@@ -350,8 +350,8 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
 
 def brute_force_method(instance, evaluation: TrajectorySource, options) -> Plan:
     """``"brute-force"``: exact Problem 2 by exhaustive search (tiny instances)."""
-    from .assign.brute_force import solve_brute_force
-    from .paths.collisions import first_collision
+    from ..assign.brute_force import solve_brute_force
+    from ..paths.collisions import first_collision
 
     semantics = options["semantics"]
     D = np.asarray(evaluation.D)

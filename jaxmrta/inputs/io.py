@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import os
 
-from .errors import JaxmrtaError
+from ..errors import JaxmrtaError
 
 
 def read_bytes(path: str | os.PathLike, what: str, error: type[JaxmrtaError] = JaxmrtaError,
@@ -27,7 +27,7 @@ def read_bytes(path: str | os.PathLike, what: str, error: type[JaxmrtaError] = J
     Raises:
       error: one line: the file cannot be read, or it is larger than ``limit``.
     """
-    from .limits import MAX_INPUT_BYTES, format_bytes
+    from ..limits import MAX_INPUT_BYTES, format_bytes
 
     limit = MAX_INPUT_BYTES if limit is None else limit
     if not isinstance(path, str | os.PathLike):

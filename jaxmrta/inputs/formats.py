@@ -10,7 +10,7 @@ Solution text (one line per time step, the configuration of every agent at ``t``
 empty or a header line ``key=value`` or ``key:value`` (LaCAM's and TSWAP's output files:
 ``agents=``, ``solution=``, ``elapsed_assignment:0``, ...), which are skipped; any other
 line is an error naming its line number.  Cells map to vertices through the roadmap's
-coordinates, which for :func:`jaxmrta.roadmap.grid` and :func:`jaxmrta.gridmap.from_movingai`
+coordinates, which for :func:`jaxmrta.inputs.roadmap.grid` and :func:`jaxmrta.inputs.gridmap.from_movingai`
 are exactly the cells ``(x, y)``.
 """
 
@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import PlanError, RoadmapError
+from ..errors import PlanError, RoadmapError
 from .gridmap import GridMap
 from .roadmap import Roadmap
 
@@ -44,7 +44,7 @@ def read_solution(text: str, roadmap: Roadmap) -> list[list[int]]:
         more than :data:`jaxmrta.limits.MAX_DIGITS` digits, or a cell that is not a vertex
         of the roadmap.
     """
-    from .limits import parse_int
+    from ..limits import parse_int
 
     grid = GridMap.from_roadmap(roadmap)
     configs: list[list[int]] = []
@@ -90,7 +90,7 @@ TEXT_FIGURES = {"soc": "sum_of_costs", "makespan": "makespan"}
 def solution_figures(text: str) -> dict:
     """The figures that solution text's headers state (:data:`TEXT_FIGURES`), by figure
     name: an integer, or the header's text when it is none (which the check then names)."""
-    from .limits import parse_int
+    from ..limits import parse_int
 
     out = {}
     for line in text.splitlines():

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .errors import RoadmapError
+from ..errors import RoadmapError
 
 if TYPE_CHECKING:  # networkx is imported where a function needs it (its import takes ~0.3 s)
     import networkx as nx
@@ -279,7 +279,7 @@ def from_adjacency(adjacency, coords=None) -> Roadmap:
 def _check_size(rows, cols, what: str) -> None:
     """Refuse a lattice size that is not two positive integers, or of more than
     :data:`jaxmrta.limits.MAX_CELLS` cells, before anything is allocated."""
-    from .limits import check_cells
+    from ..limits import check_cells
 
     for value in (rows, cols):
         if isinstance(value, bool) or not isinstance(value, int | np.integer):

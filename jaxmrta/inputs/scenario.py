@@ -4,7 +4,7 @@ A ``.scen`` file (MovingAI MAPF benchmark) is a line ``version 1`` and then one 
 tab-separated: ``bucket map width height start_x start_y goal_x goal_y optimal_length``,
 ``x`` the column and ``y`` the row of the map (row 0 its first text line).  The first ``n``
 agents form the ``n``-agent instance.  Cells become vertex ids through
-:class:`~jaxmrta.gridmap.GridMap`.
+:class:`~jaxmrta.inputs.gridmap.GridMap`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from .errors import InstanceError, RoadmapError
+from ..errors import InstanceError, RoadmapError
 from .gridmap import GridMap
 from .io import read_lines
 from .roadmap import Roadmap
@@ -53,7 +53,7 @@ def read_scenario(path: str | os.PathLike, cells: GridMap | Roadmap,
 
     Args:
       path: the ``.scen`` file.
-      cells: the map (:func:`~jaxmrta.gridmap.read_movingai`); a plain grid roadmap is read
+      cells: the map (:func:`~jaxmrta.inputs.gridmap.read_movingai`); a plain grid roadmap is read
         through :meth:`GridMap.from_roadmap`, its size being its cells' extent.
       n: how many agents, at least 1.
 
