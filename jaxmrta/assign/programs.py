@@ -84,6 +84,9 @@ def _phi_bounds(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def decode(x: np.ndarray, N: int) -> np.ndarray:
+    """The assignment ``int[N]`` (goal of each robot) read from a solution vector ``x`` of a
+    program here: the first ``N^2`` entries are ``phi_ij`` (``q = i N + j``), and each robot
+    takes the goal of its largest one (``argmax`` over ``j``; the others' columns are ignored)."""
     return np.argmax(x[: N * N].reshape(N, N), axis=1)
 
 
@@ -202,6 +205,10 @@ def packing(D, edges: np.ndarray) -> Program:
 
 
 def build_lazy(D, W, edges: np.ndarray) -> Program:
+    """Phase 2 of the lazy formulations (:mod:`jaxmrta.assign.mcta`): the penalty program
+    ``min f(phi) + W sum_{e in S} y_e`` with ``y_e >= phi_a + phi_b - 1``, ``0 <= y_e <= 1``
+    (continuous), over the conflict edges ``edges`` (``int[E, 2]``, ``S``).  ``W`` is
+    ``w2`` (:func:`penalty_weight`); columns ``phi`` then one ``y_e`` per edge."""
     N = D.shape[0]
     Q = N * N
     E = len(edges)
@@ -213,6 +220,8 @@ def build_lazy(D, W, edges: np.ndarray) -> Program:
 
 
 def start_vector(phi: np.ndarray, N: int, n_extra: int, extra=None) -> np.ndarray:
+    """A warm start for HiGHS: ``float[N^2 + n_extra]`` with ``phi_{i, phi[i]} = 1`` for each
+    robot, the ``n_extra`` extra columns ``extra`` (zeros when ``None``)."""
     x = np.zeros(N * N + n_extra)
     x[np.arange(N) * N + phi] = 1.0
     if extra is not None:
