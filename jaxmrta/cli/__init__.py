@@ -49,6 +49,9 @@ EPILOG = ("exit codes: 0 ok, 1 'check' found an invalid or colliding plan, 2 bad
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``jaxmrta`` argument parser: ``--version`` and one subcommand per command, registered by
+    each module of :data:`COMMAND_MODULES` (their ``register``); its errors are one line and
+    exit 2."""
     from .. import __version__
 
     parser = _Parser(prog="jaxmrta", description=DESCRIPTION, epilog=EPILOG)

@@ -24,6 +24,7 @@ from .common import (
 
 
 def register(sub) -> None:
+    """Add the ``instance`` and ``conflicts`` commands to the subparsers ``sub``."""
     p = sub.add_parser("instance", help="write an instance JSON: random, from a .scen file, or at cells")
     p.add_argument("--roadmap", required=True,
                    help="grid:ROWSxCOLS (rows first: grid:4x3 is 3 cells wide) | hex:ROWSxCOLS | "
@@ -92,6 +93,8 @@ def _deployment(args):
 
 
 def cmd_instance(args) -> int:
+    """``jaxmrta instance``: write an instance JSON (random deployment, a MovingAI scenario's
+    agents, or given cells) to ``-o`` or standard output; returns the exit code."""
     from ..inputs.instance import make_instance
 
     if args.output:
@@ -142,6 +145,9 @@ def conflict_summary(instance, semantics: str = "vanish") -> dict:
 
 
 def cmd_conflicts(args) -> int:
+    """``jaxmrta conflicts``: print the conflict-graph edge count and the MDTA assignment's total
+    distance and colliding pairs, each pair at its first collision (``--json``: the summary as
+    JSON); returns the exit code."""
     from ..inputs.instance import load_instance
 
     instance = load_instance(args.instance)

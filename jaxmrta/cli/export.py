@@ -24,6 +24,7 @@ FORMATS = ("mapf-visualizer", "json", "csv")
 
 
 def register(sub) -> None:
+    """Add the ``export`` command to the subparsers ``sub``."""
     p = sub.add_parser("export", help="write a plan for the MAPF tools (mapf-visualizer, CSV)")
     p.add_argument("instance", help="instance JSON")
     p.add_argument("plan", help="plan JSON")
@@ -35,6 +36,10 @@ def register(sub) -> None:
 
 
 def cmd_export(args) -> int:
+    """``jaxmrta export``: write a plan in the MAPF tools' formats (``--format``): a
+    mapf-visualizer solution text with the roadmap's ``.map`` beside it (the plan must be
+    collision-free under ``"stay"``, the text's semantics), the plan JSON, or CSV rows
+    ``robot, t, vertex, x, y``; returns the exit code."""
     from ..inputs import formats
     from ..inputs.instance import load_instance
     from ..outputs import claim

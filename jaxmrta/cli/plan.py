@@ -133,6 +133,7 @@ def _add_decentral_flags(p) -> None:
 
 
 def register(sub) -> None:
+    """Add the ``solve``, ``check`` and ``plot`` commands to the subparsers ``sub``."""
     p = sub.add_parser("solve", help="plan an instance with a method; write the plan JSON")
     p.add_argument("instance", help="instance JSON")
     p.add_argument("--method", required=True, choices=_MethodNames(), metavar="M",
@@ -304,6 +305,9 @@ def process_seconds() -> float | None:
 
 
 def cmd_solve(args) -> int:
+    """``jaxmrta solve``: plan an instance with ``--method`` (:func:`jaxmrta.solve`) and write the
+    plan JSON (to standard output, or to ``-o`` with a one-line summary and the first colliding
+    pairs); returns 0 when the plan is collision-free, else 3."""
     from ..inputs.instance import load_instance
     from ..methods.registry import solve
 
@@ -340,6 +344,9 @@ def cmd_solve(args) -> int:
 
 
 def cmd_check(args) -> int:
+    """``jaxmrta check``: validate a plan (JSON or solution text) against an instance with the
+    independent checker (:func:`jaxmrta.check.check_plan`); prints ``ok`` and returns 0, or the
+    first problem (in the text's agents and cells for solution text) and returns 1."""
     from ..check import check_plan
     from ..inputs.instance import load_instance
 
@@ -379,6 +386,8 @@ def in_text_terms(message: str, roadmap) -> str:
 
 
 def cmd_plot(args) -> int:
+    """``jaxmrta plot``: draw an instance and optionally a plan to a ``.png``, ``.pdf`` or
+    ``.svg`` figure, or with ``--animate`` the plan as a ``.gif``; returns the exit code."""
     from ..inputs.instance import load_instance
 
     ext = os.path.splitext(args.output)[1].lower()

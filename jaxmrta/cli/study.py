@@ -53,6 +53,7 @@ def _add_figure_time(p) -> None:
 
 
 def register(sub) -> None:
+    """Add the ``study``, ``report`` and ``demo`` commands to the subparsers ``sub``."""
     p = sub.add_parser("study", help="run (or resume) a Monte-Carlo study from a TOML config")
     p.add_argument("config", help="study TOML, e.g. experiments/fig6_3.toml")
     _add_run_options(p)
@@ -211,6 +212,9 @@ def _run_and_show(config, args) -> int:
 
 
 def cmd_study(args) -> int:
+    """``jaxmrta study``: load a study config and run (or resume) it, then show its table, report
+    and figures (:func:`run_and_show`), under an interrupt guard from the first moment; returns
+    the exit code (130 when interrupted)."""
     from ..study.interrupts import Guard
 
     with Guard() as interrupt:  # from the first moment: loading the config included
@@ -224,6 +228,8 @@ def cmd_study(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    """``jaxmrta demo``: run the small built-in study :data:`DEMO` (Figure 6.3's, shortened) and
+    show it like ``study``; returns the exit code."""
     from ..study.config import config_from_dict
 
     return run_and_show(config_from_dict(DEMO, "demo"), args)
@@ -242,6 +248,10 @@ def _report_outputs(args) -> dict:
 
 
 def cmd_report(args) -> int:
+    """``jaxmrta report``: the markdown summary of a study store (to ``-o`` or standard output),
+    and on request its rows as CSV or Parquet, its figures (``--figures``) and its kept plans
+    (``--plans``), every output checked against the store before anything is written; returns
+    the exit code."""
     protected = _report_outputs(args)
     if args.figures and os.path.lexists(args.figures) and not os.path.isdir(args.figures):
         raise JaxmrtaError(f"--figures {args.figures!r} is a file: it names the folder the "
