@@ -177,13 +177,16 @@ class Robot:
 
     @property
     def index(self) -> int:
+        """``i``, the robot's index (its state's ``robot``)."""
         return self.state.robot
 
     @property
     def x(self) -> int:
+        """``x_i(t)``, the vertex the robot is on now (its state's ``vertex``)."""
         return self.state.vertex
 
     def at_goal(self) -> bool:
+        """Whether the robot's plan has no step left: it stands on its goal ``g_{f_i}``."""
         return len(self.state.path) == 1
 
     def step(self, t: int) -> None:

@@ -84,6 +84,10 @@ class StepContext(PathContext):
         self._collisions.clear()
 
     def distances(self, goal: int, removed: frozenset):
+        """:meth:`PathContext.distances <jaxmrta.paths.pair.PathContext.distances>`, the unmodified
+        roadmap's fields read from ``host``; the field ``field_key(goal, removed)`` is billed to
+        :attr:`actor` (a search timed here when nobody has computed it yet, as done by the actor).
+        """
         key = field_key(goal, removed)
         if not removed and self._host is not None:
             d = self._host.goal_distances(goal)
@@ -103,6 +107,10 @@ class StepContext(PathContext):
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
               vertex: int | None = None) -> RobotState:
+        """:meth:`PathContext.state <jaxmrta.paths.pair.PathContext.state>`, memoised within
+        the step: a robot at its instance start on the unmodified roadmap takes its trajectory
+        from ``host`` (billed to :attr:`actor`); a memoised state on a modified graph bills the
+        actor for the field behind its path."""
         key = (robot, goal, removed, vertex)
         s = self._states.get(key)
         if self._from_host(robot, removed, vertex):
@@ -117,6 +125,8 @@ class StepContext(PathContext):
         return s
 
     def first_collision(self, a: RobotState, b: RobotState):
+        """:meth:`PathContext.first_collision <jaxmrta.paths.pair.PathContext.first_collision>`,
+        memoised within the step by the pair of paths."""
         key = (a.path, b.path)
         if key not in self._collisions:
             self._collisions[key] = super().first_collision(a, b)
@@ -161,6 +171,7 @@ class PairOutcome(NamedTuple):
 
     @property
     def ok(self) -> bool:
+        """Whether Algorithm 7 ended with the pair resolved (``reason`` is empty)."""
         return not self.reason
 
     @property

@@ -39,6 +39,7 @@ class PlanningCharges:
         self._paid: dict = {}
 
     def known(self, key: Hashable) -> bool:
+        """Whether the cost of piece ``key`` has been recorded (:meth:`record`)."""
         return key in self._cost
 
     def record(self, key: Hashable, seconds: float, by: int | None = None) -> None:
@@ -122,8 +123,12 @@ class OwnPlanning:
         return table_from_paths(self, robots)
 
     def assignment_conflicts(self, phi) -> np.ndarray:
+        """Raises :class:`~jaxmrta.errors.JaxmrtaError`: the robots' own planning holds no conflict
+        graph (:attr:`has_conflict_graph` is false; :class:`~jaxmrta.source.TrajectorySource`)."""
         raise JaxmrtaError("the robots' own planning holds no conflict graph")
 
     @property
     def A(self) -> np.ndarray:
+        """Raises :class:`~jaxmrta.errors.JaxmrtaError`: the robots' own planning holds no conflict
+        graph ``A`` (eq. 4.19)."""
         raise JaxmrtaError("the robots' own planning holds no conflict graph")
