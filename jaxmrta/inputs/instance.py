@@ -38,9 +38,12 @@ class Instance:
 
     @property
     def n_robots(self) -> int:
+        """``N``, the number of robots (and of goals)."""
         return int(self.starts.shape[0])
 
     def to_json(self) -> dict:
+        """The instance JSON: ``{"roadmap": ..., "starts": [...], "goals": [...]}``, the roadmap as
+        :meth:`Roadmap.to_json` writes it (:func:`load_instance` reads it back)."""
         return {
             "roadmap": self.roadmap.to_json(),
             "starts": self.starts.tolist(),

@@ -46,10 +46,12 @@ class Roadmap:
 
     @property
     def n_vertices(self) -> int:
+        """``V``, the number of vertices."""
         return self.coords.shape[0]
 
     @property
     def n_edges(self) -> int:
+        """``E``, the number of undirected edges."""
         return self.edges.shape[0]
 
     @functools.cached_property
