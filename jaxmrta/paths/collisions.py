@@ -36,6 +36,7 @@ class Collision(NamedTuple):
 
     @property
     def is_edge(self) -> bool:
+        """Whether this is an edge collision (a swap along :attr:`edge`), not a vertex collision."""
         return self.edge is not None
 
 

@@ -405,10 +405,14 @@ class GoalTables:
         return self.dist[j].astype(np.int32, copy=False)
 
     def assignment_conflicts(self, phi) -> np.ndarray:
+        """Raises :class:`~jaxmrta.errors.JaxmrtaError`: goal tables hold no conflict graph
+        (:attr:`has_conflict_graph` is false; :class:`~jaxmrta.source.TrajectorySource`)."""
         raise JaxmrtaError("these goal tables hold no conflict graph")
 
     @property
     def A(self) -> np.ndarray:
+        """Raises :class:`~jaxmrta.errors.JaxmrtaError`: goal tables hold no conflict graph ``A``
+        (eq. 4.19)."""
         raise JaxmrtaError("these goal tables hold no conflict graph")
 
 

@@ -214,6 +214,8 @@ class PathContext:
                           s.removed if removed is None else removed, s.vertex)
 
     def first_collision(self, a: RobotState, b: RobotState) -> Collision | None:
+        """The first collision ``p_col`` of two states' paths under :attr:`semantics`
+        (:func:`jaxmrta.paths.collisions.first_collision`), ``None`` when they do not collide."""
         return first_collision(a.path, b.path, self.semantics)
 
 
@@ -257,10 +259,12 @@ class Candidate:
 
     @property
     def removes_edge(self) -> bool:
+        """Whether the option removes an edge from a robot's graph (options 3 to 6)."""
         return self.option.modify is not None and not self.option.wait
 
     @property
     def exchanges_goals(self) -> bool:
+        """Whether the option exchanges the pair's goals (options 2, 5 and 6)."""
         return self.option.swap
 
 
