@@ -114,6 +114,7 @@ class Plan:
 
     @property
     def collision_free(self) -> bool:
+        """Whether no pair of trajectories collides (:attr:`collisions` is empty)."""
         return not self.collisions
 
     @property
@@ -134,9 +135,13 @@ class Plan:
 
     @property
     def n_robots(self) -> int:
+        """``N``, the number of robots."""
         return len(self.assignment)
 
     def to_json(self) -> dict:
+        """The plan JSON: the fields above (``collision_free`` and ``loss`` derived; ``reason`` only
+        when the status is not ``"ok"``, ``allow_wait`` only when true, ``makespan_lower_bound``
+        only when stated), then :attr:`extras`; :meth:`from_json` reads it back."""
         out = {
             "method": self.method,
             "semantics": self.semantics,

@@ -33,13 +33,19 @@ class TrajectorySource(Protocol):
     """
 
     @property
-    def D(self) -> np.ndarray: ...
+    def D(self) -> np.ndarray:
+        """``int32[N, N]`` ``D_ij = d(x_i, g_j)`` (eq. 4.4); ``UNREACHABLE`` when no path."""
+        ...
 
     @property
-    def starts(self) -> np.ndarray: ...
+    def starts(self) -> np.ndarray:
+        """``int32[N]`` the robots' start vertices ``x_i(0)``."""
+        ...
 
     @property
-    def has_conflict_graph(self) -> bool: ...
+    def has_conflict_graph(self) -> bool:
+        """Whether :meth:`assignment_conflicts` and :attr:`A` are available."""
+        ...
 
     def path(self, i: int, j: int) -> tuple[int, ...] | None:
         """``xi_ij``, the canonical trajectory of robot ``i`` to goal ``j`` (the lowest-index

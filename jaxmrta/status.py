@@ -27,6 +27,7 @@ class Status(enum.StrEnum):
 
     @property
     def message(self) -> str:
+        """The sentence that says what this status means (the CLI and reports print it)."""
         return _MESSAGES[self]
 
 
@@ -60,6 +61,7 @@ class Outcome:
 
     @property
     def ok(self) -> bool:
+        """Whether the stage ended :attr:`Status.OK`."""
         return self.status == Status.OK
 
     @property
@@ -96,6 +98,7 @@ class MctaOutcome(enum.StrEnum):
 
     @property
     def message(self) -> str:
+        """The sentence that says how the program ended."""
         return _MCTA_MESSAGES[self]
 
 

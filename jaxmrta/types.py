@@ -63,6 +63,7 @@ class RoadmapTables:
 
     @property
     def n_vertices(self) -> int:
+        """``V``, the number of vertices (the last axis of :attr:`dist`)."""
         return self.dist.shape[-1]
 
 
