@@ -149,6 +149,7 @@ class StudyConfig:
 
     @property
     def decentralized(self) -> bool:
+        """Whether any of the study's methods is decentralized (it is then run per ``R_com``)."""
         return any(is_decentralized(m) for m in self.methods)
 
     @property
@@ -165,6 +166,9 @@ class StudyConfig:
         return min(self.rcom) if self.decentralized else None
 
     def with_trials(self, trials: int, what: str = "trials") -> StudyConfig:
+        """This config with ``trials`` trials (the CLI's ``--trials``), checked as the config's own:
+        :class:`ConfigError` naming ``what`` when it is out of range or exceeds a roadmap's
+        scenario files."""
         check_trials(trials, self.robots, what)
         check_scenario_trials(trials, self.scenarios, what)
         return dataclasses.replace(self, trials=trials)
@@ -176,6 +180,7 @@ class StudyConfig:
         return os.path.basename(files[trial][0]) if files else None
 
     def roadmap(self, spec: str) -> Roadmap:
+        """The :class:`Roadmap` of roadmap spec ``spec``, parsed once per process and kept."""
         return _roadmap(spec)
 
     def groups(self) -> list[Group]:
@@ -210,6 +215,7 @@ class StudyConfig:
         return out
 
     def to_json(self) -> dict:
+        """The config as a JSON-ready dict (its fields, tuples as lists), as the store keeps it."""
         d = dataclasses.asdict(self)
         for k in ("roadmaps", "robots", "methods", "rcom", "figures"):
             d[k] = list(d[k])

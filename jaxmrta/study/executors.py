@@ -85,17 +85,22 @@ class LocalExecutor:
         return bool(done)
 
     def submit(self, fn, task):
+        """Run ``fn(task)`` in a pool worker; returns its future."""
         return self.pool.submit(fn, task)
 
     def wait_any(self, futures, timeout: float | None = None):
+        """The futures of ``futures`` that are done, waiting up to ``timeout`` seconds for the first
+        (empty when none finished in time)."""
         done, _ = cf.wait(list(futures), timeout=timeout, return_when=cf.FIRST_COMPLETED)
         return done
 
     @staticmethod
     def died(err: BaseException) -> bool:
+        """Whether ``err`` says a worker process died (a broken pool)."""
         return isinstance(err, cf.process.BrokenProcessPool)
 
     def restart(self):
+        """Kill the workers and start a fresh pool (after a worker died and broke this one)."""
         self.close(terminate=True)
         self._start()
 
@@ -125,9 +130,12 @@ class InlineExecutor:
             warm[0](*warm[1])
 
     def ready(self, timeout: float | None = None) -> bool:
+        """Always true: the main process is the worker."""
         return True
 
     def submit(self, fn, task):
+        """Run ``fn(task)`` now, in the main process; returns a done future holding its result or
+        its exception."""
         fut = cf.Future()
         try:
             fut.set_result(fn(task))
@@ -136,16 +144,20 @@ class InlineExecutor:
         return fut
 
     def wait_any(self, futures, timeout: float | None = None):
+        """All of ``futures``: every inline future is already done."""
         return set(futures)
 
     @staticmethod
     def died(err: BaseException) -> bool:
+        """Always false: no worker process can die."""
         return False
 
     def restart(self):  # pragma: no cover - nothing can die
+        """Nothing to restart."""
         pass
 
     def close(self, terminate: bool = False):
+        """Nothing to close."""
         pass
 
 
@@ -183,12 +195,17 @@ class DaskExecutor:
             self.client.run(warm[0], *warm[1])  # the workers present now
 
     def ready(self, timeout: float | None = None) -> bool:
+        """Always true: the workers that the client sees are running."""
         return True
 
     def submit(self, fn, task):
+        """Submit ``fn(task)`` to the cluster (``pure=False``: every submission runs); returns its
+        future."""
         return self.client.submit(fn, task, pure=False)
 
     def wait_any(self, futures, timeout: float | None = None):
+        """The futures of ``futures`` that are done, waiting up to ``timeout`` seconds for the first
+        (empty when none finished in time)."""
         from distributed import wait
 
         try:
@@ -199,12 +216,16 @@ class DaskExecutor:
 
     @staticmethod
     def died(err: BaseException) -> bool:
+        """Always false: Dask re-runs a dead worker's tasks itself (``KilledWorker`` is a trial's
+        error)."""
         return False
 
     def restart(self):  # pragma: no cover - Dask replaces dead workers itself
+        """Nothing to restart: Dask replaces dead workers itself."""
         pass
 
     def close(self, terminate: bool = False):
+        """Close the client if this executor made it, and the local cluster if it started one."""
         if self.own_client:
             self.client.close()
         if self.cluster is not None:

@@ -133,6 +133,9 @@ _TIME_LABELS = {"time": "execution time [s]",
 
 
 def fig6_2(rows, time="time"):
+    """Figure 6.2 (centralized methods against N), one row of panels per roadmap: (a) the trials
+    per MDTA collision count (a stacked bar per N), (b) box plots of the time measure ``time``
+    (:data:`TIME_MEASURES`, log scale) and (c) of the total travel distance, per N and method."""
     plt = _plt()
     roadmaps = sorted({r["roadmap"] for r in rows})
     fig, axes = plt.subplots(len(roadmaps), 3, figsize=(15, 4.2 * len(roadmaps)), squeeze=False)
@@ -167,6 +170,11 @@ def fig6_2(rows, time="time"):
 
 
 def fig6_3(rows, time="time"):
+    """Figure 6.3 (centralized methods against the MDTA collisions, one roadmap and N): (a) the
+    histogram of MDTA collision counts over trials, then per count (b) box plots of the time
+    measure ``time`` (log scale), (c) the loss against MDTA of the graph-modification methods
+    and (d) the edge removals and goal exchanges of MDTA+GM (:data:`stats.FIG6_3_GM
+    <jaxmrta.study.stats.FIG6_3_GM>`)."""
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
     by_trial = stats.trial_level(rows)
@@ -253,18 +261,25 @@ def _subtitle(rows) -> str:
 
 
 def fig6_4(rows, time="time"):
+    """Figure 6.4: (a) time (``time``, log scale), (b) total travel distance and (c) messages
+    sent per N; the decentralized methods beside the centralized reference."""
     return _decentralized(rows, "n_robots", _main_panels(time), _subtitle(rows))
 
 
 def fig6_5(rows, time="time"):
+    """Figure 6.5: the decentralized methods' initial assignment per N: (a) its total distance,
+    (b) goal exchanges, (c) its potential collisions, (d) graph modifications (edge removals)."""
     return _decentralized(rows, "n_robots", _initial_panels(time), _subtitle(rows))
 
 
 def fig6_6(rows, time="time"):
+    """Figure 6.6: the panels of :func:`fig6_4` per communication radius ``R_com`` (the
+    centralized reference drawn at every radius)."""
     return _decentralized(rows, "rcom", _main_panels(time), _subtitle(rows))
 
 
 def fig6_7(rows, time="time"):
+    """Figure 6.7: the panels of :func:`fig6_5` per communication radius ``R_com``."""
     return _decentralized(rows, "rcom", _initial_panels(time), _subtitle(rows))
 
 

@@ -47,6 +47,9 @@ def scaling_table(rows) -> str:
 
 
 def histogram_table(rows) -> str:
+    """Figures 6.2(a) and 6.3(a) as a markdown table: per (roadmap, N) the trials, the share with
+    an MDTA collision, the largest count, and the trials per MDTA collision count
+    (:func:`jaxmrta.study.stats.mdta_collision_histogram`); ``""`` when no row holds one."""
     hist = stats.mdta_collision_histogram(rows)
     if not hist:
         return ""
@@ -115,6 +118,9 @@ def shows_scaling(rows, config: dict | None) -> bool:
 
 
 def study_report(name: str, rows, config: dict | None = None) -> str:
+    """The markdown section of one study: its config in a sentence (when given), the summary
+    table, the scaling table (:func:`shows_scaling`), the MDTA collision histogram, the table
+    per MDTA collision count, the numbers behind the Chapter 6 claims, and the first error."""
     parts = [f"## Study `{name}`", ""]
     if config:
         parts.append(

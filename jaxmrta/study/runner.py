@@ -276,6 +276,21 @@ def _rows_of(fut, task, isolated: bool, pool) -> tuple[list | None, bool]:
 
 
 def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
+    """Run the tasks of ``planned`` on the executor ``pool`` and store their rows, behind a
+    progress bar (``progress``).
+
+    Tasks are claimed in ``store`` as they are needed (:func:`_tasks`, ``config.chunk`` or
+    twice the workers at a time, under the claim owner ``owner``; trials another study holds
+    count in ``result.trials_skipped``) and kept ``max(2 * pool.workers, 2)`` in flight, each
+    run as ``trial_fn(task) -> rows`` in a worker.  Each finished trial's rows are written in
+    one transaction and counted in ``result`` (``rows_written``, ``errors``).  When a worker
+    dies, the executor is restarted once nothing is in flight; the tasks that were in flight
+    become suspects, re-run one at a time, and a suspect is recorded as an error only when its
+    worker dies in two lone runs (:func:`_rows_of`); a task the broken executor refused is sent
+    again.  Between waits of :data:`~jaxmrta.study.interrupts.POLL` seconds, and after the
+    finished trials are stored, it passes an interrupt checkpoint
+    (:func:`~jaxmrta.study.interrupts.checkpoint`); an interrupt or an error sets
+    ``result.interrupted``, kills the workers and propagates."""
     from tqdm import tqdm
 
     def skipped(n):

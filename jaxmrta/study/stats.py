@@ -70,6 +70,7 @@ def _assignment_only(method) -> bool:
 
 
 def values(rows, measure: str) -> np.ndarray:
+    """``float64[n]``: ``measure`` (:func:`value`) of the rows without error that hold it."""
     out = [value(r, measure) for r in rows if r.get("status") != "error"]
     return np.asarray([v for v in out if v is not None], dtype=np.float64)
 

@@ -410,6 +410,7 @@ class Store:
         return out
 
     def count(self, study: str | None = None) -> int:
+        """The number of stored rows, of one study or of all."""
         if study is None:
             return self.conn.execute("SELECT COUNT(*) FROM rows").fetchone()[0]
         return self.conn.execute("SELECT COUNT(*) FROM rows WHERE study = ?", (study,)).fetchone()[0]
@@ -417,6 +418,8 @@ class Store:
     # -- export ----------------------------------------------------------------------------
 
     def export_csv(self, path: str | os.PathLike, study: str | None = None) -> int:
+        """Write the rows (of one study, or all; :meth:`rows`' order) to a CSV file at
+        ``path``, every column but ``plan``; returns the number of rows written."""
         import csv
 
         rows = self.rows(study)
@@ -429,6 +432,9 @@ class Store:
         return len(rows)
 
     def export_parquet(self, path: str | os.PathLike, study: str | None = None) -> int:
+        """Write the rows (of one study, or all) to a Parquet file at ``path``, every column
+        with its SQL type (``plan`` as binary); returns the number of rows written.  Needs
+        ``pyarrow``."""
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq
