@@ -97,9 +97,9 @@ def _main(argv) -> int:
     try:
         try:
             args = build_parser().parse_args(argv)
-        except SystemExit as done:  # --help or --version: argparse printed, then exits
+        except SystemExit as parser_exit:  # --help or --version: argparse printed, then exits
             sys.stdout.flush()  # a full disk fails here, as a command's output would
-            return done.code if isinstance(done.code, int) else EXIT_OK
+            return parser_exit.code if isinstance(parser_exit.code, int) else EXIT_OK
         code = int(args.func(args))
         sys.stdout.flush()  # a full disk fails here, with the command's own message below
         return code

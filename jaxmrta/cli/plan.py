@@ -261,13 +261,13 @@ def _options(args) -> dict:
     entry = METHODS[args.method]
     if args.objective is not None or args.slack is not None:
         check_objective(args.objective or "sum", args.slack)
-    given = {"rcom": args.rcom is not None, "allow_wait": args.allow_wait,
+    requested = {"rcom": args.rcom is not None, "allow_wait": args.allow_wait,
              "unsafe_rcom": args.unsafe_rcom,
              "objective": args.objective not in (None, "sum"), "slack": args.slack is not None}
-    given.update({option: getattr(args, option) is not None
+    requested.update({option: getattr(args, option) is not None
                   for option, *_ in DECENTRAL_FLAGS.values()})
     for flag, option in {**OPTION_FLAGS, **{f: o for f, (o, *_) in DECENTRAL_FLAGS.items()}}.items():
-        if given[option] and option not in entry.options:
+        if requested[option] and option not in entry.options:
             takers = [m for m, e in METHODS.items() if option in e.options]
             raise SolverError(f"{flag} is not an option of {args.method}: the methods that take it "
                               f"are {', '.join(takers)}")
@@ -276,11 +276,11 @@ def _options(args) -> dict:
         raise SolverError(f"--formulation is not an option of {args.method}: the methods that "
                           f"take it are {', '.join(takers)}")
     options = {"rcom": args.rcom} if args.rcom is not None else {}
-    options.update({option: True for option in ("allow_wait", "unsafe_rcom") if given[option]})
+    options.update({option: True for option in ("allow_wait", "unsafe_rcom") if requested[option]})
     options.update({option: getattr(args, option) for option in ("objective", "slack")
-                    if given[option]})
+                    if requested[option]})
     options.update({option: getattr(args, option) for option, *_ in DECENTRAL_FLAGS.values()
-                    if given[option]})
+                    if requested[option]})
     return options
 
 
