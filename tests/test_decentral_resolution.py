@@ -26,7 +26,7 @@ def pair(roadmap, starts, goals, semantics="vanish"):
     return ctx, robots
 
 
-def kw(movable=(True, True), waits=(0, 0)):
+def limits(movable=(True, True), waits=(0, 0)):
     return dict(movable=movable, held=(frozenset(), frozenset()), waits=waits)
 
 
@@ -37,8 +37,8 @@ def counters():
 def test_thesis_is_algorithm_7_as_written():
     ctx, (ri, rk) = pair(LINE6, [0, 1], [5, 0])  # they swap along (0, 1) at once
     c = counters()
-    out, exchanged = resolution.resolve(ri, rk, ctx, "thesis", kw(), c)
-    assert out == modify_pair(ctx, ri.state, rk.state, **kw())
+    out, exchanged = resolution.resolve(ri, rk, ctx, "thesis", limits(), c)
+    assert out == modify_pair(ctx, ri.state, rk.state, **limits())
     assert not exchanged and out.ok
     assert c["alg7_calls"] == 1 and c["gm_iterations"] == len(out.applied)
     assert c["improving_exchanges"] == c["pair_waits"] == 0
@@ -49,7 +49,7 @@ def test_swap_takes_an_improving_exchange_first():
     to 4, and the exchanged plans do not collide."""
     ctx, (ri, rk) = pair(LINE6, [0, 1], [5, 0])
     c = counters()
-    out, exchanged = resolution.resolve(ri, rk, ctx, "swap", kw(), c)
+    out, exchanged = resolution.resolve(ri, rk, ctx, "swap", limits(), c)
     assert exchanged and out.ok
     assert (out.i.goal, out.k.goal) == (1, 0) and out.i.path == (0,) and out.k.path[-1] == 5
     assert c["improving_exchanges"] == 1 and c["alg7_calls"] == 1
@@ -58,9 +58,9 @@ def test_swap_takes_an_improving_exchange_first():
 def test_swap_exchanges_only_when_every_robot_may_change():
     ctx, (ri, rk) = pair(LINE6, [0, 1], [5, 0])
     c = counters()
-    out, exchanged = resolution.resolve(ri, rk, ctx, "swap", kw(movable=(True, False)), c)
+    out, exchanged = resolution.resolve(ri, rk, ctx, "swap", limits(movable=(True, False)), c)
     assert not exchanged and c["improving_exchanges"] == 0
-    assert out == modify_pair(ctx, ri.state, rk.state, **kw(movable=(True, False)))
+    assert out == modify_pair(ctx, ri.state, rk.state, **limits(movable=(True, False)))
 
 
 @pytest.mark.parametrize("name", ["thesis", "swap"])
@@ -69,10 +69,10 @@ def test_waits_resolve_what_table_4_1_cannot(name):
     the centre whatever they do without waiting (no edge can go, the exchange ties); with a
     wait budget the one for the centre waits and the other passes first."""
     ctx, (ri, rk) = pair(STAR, [1, 2], [0, 3], "stay")
-    thesis = resolution.resolve(ri, rk, ctx, "thesis", kw(waits=(0, 0)), counters())[0]
+    thesis = resolution.resolve(ri, rk, ctx, "thesis", limits(waits=(0, 0)), counters())[0]
     assert not thesis.ok
     c = counters()
-    out, exchanged = resolution.resolve(ri, rk, ctx, name, kw(waits=(3, 3)), c)
+    out, exchanged = resolution.resolve(ri, rk, ctx, name, limits(waits=(3, 3)), c)
     assert out.ok and not exchanged
     assert c["waits"] == out.waits_i + out.waits_k >= 1
     assert set(out.applied) <= set(WAIT_OPTIONS)
@@ -86,11 +86,11 @@ def test_local_defers_a_collision_two_or_more_steps_ahead():
     ctx, (ri, rk) = pair(LINE6, [0, 5], [4, 1])
     assert ctx.first_collision(ri.state, rk.state).time >= 2
     c = counters()
-    out, exchanged = resolution.resolve(ri, rk, ctx, "local", kw(movable=(False, False), waits=(2, 2)), c)
+    out, exchanged = resolution.resolve(ri, rk, ctx, "local", limits(movable=(False, False), waits=(2, 2)), c)
     assert out.ok and not exchanged and c["ahead_deferrals"] == 1
     assert (out.i, out.k) == (ri.state, rk.state)
     c = counters()
-    out, exchanged = resolution.resolve(ri, rk, ctx, "relay", kw(waits=(2, 2)), c)
+    out, exchanged = resolution.resolve(ri, rk, ctx, "relay", limits(waits=(2, 2)), c)
     assert out.ok and exchanged and c["improving_exchanges"] == 1
     assert (out.i.goal, out.k.goal) == (1, 0)
 
@@ -100,7 +100,7 @@ def test_local_resolves_the_coming_move():
     and exactly one decision is counted."""
     ctx, (ri, rk) = pair(STAR, [1, 2], [0, 3], "stay")
     c = counters()
-    out, _ = resolution.resolve(ri, rk, ctx, "local", kw(waits=(3, 3)), c)
+    out, _ = resolution.resolve(ri, rk, ctx, "local", limits(waits=(3, 3)), c)
     assert out.ok
     col = ctx.first_collision(out.i, out.k)
     assert col is None or col.time >= 2
@@ -111,7 +111,7 @@ def test_local_resolves_the_coming_move():
 def test_local_without_a_collision_is_algorithm_7_option_1():
     ctx, (ri, rk) = pair(LINE6, [0, 5], [1, 4])
     c = counters()
-    out, exchanged = resolution.resolve(ri, rk, ctx, "local", kw(waits=(1, 1)), c)
+    out, exchanged = resolution.resolve(ri, rk, ctx, "local", limits(waits=(1, 1)), c)
     assert out.ok and not exchanged and out.numbers == (1,) and c["alg7_calls"] == 1
 
 
@@ -146,6 +146,6 @@ def test_tally_adds_one_run_of_algorithm_7():
 def test_every_resolution_keeps_the_pair_on_its_goals(resolution_name):
     """Whatever it decides, the two robots keep the pair's two goals between them."""
     ctx, (ri, rk) = pair(LINE6, [0, 5], [4, 1], "stay")
-    out, _ = resolution.resolve(ri, rk, ctx, resolution_name, kw(waits=(2, 2)), counters())
+    out, _ = resolution.resolve(ri, rk, ctx, resolution_name, limits(waits=(2, 2)), counters())
     assert {out.i.goal, out.k.goal} == {0, 1}
     assert out.i.path[0] == 0 and out.k.path[0] == 5

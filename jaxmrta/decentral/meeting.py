@@ -71,9 +71,9 @@ def meet(ri, rk, ctx, opts, counter, counters: dict, hops: int = 1,
     if rk.pending is not None:  # the reply says k awaits an ack itself: ask again later
         counters["busy_replies"] += 1
         return _time_out(ri, rk, hops, channel, t0, timed_out=False)
-    kw = dict(movable=(movable(ri, opts), movable(rk, opts)), held=(ri.held, rk.held),
+    limits = dict(movable=(movable(ri, opts), movable(rk, opts)), held=(ri.held, rk.held),
               waits=(ri.waits_left, rk.waits_left))
-    out, exchanged = resolve(ri, rk, ctx, opts.resolution, kw, counters)
+    out, exchanged = resolve(ri, rk, ctx, opts.resolution, limits, counters)
     if not out.ok:
         ri.busy += time.perf_counter() - t0
         ctx.actor = None

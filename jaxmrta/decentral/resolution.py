@@ -2,7 +2,7 @@
 Algorithm 7 as the thesis runs it, or the resolutions beyond it (``resolution="swap"``,
 ``"local"``; :class:`.options.DecentralOptions`, described in :mod:`.execution`).
 
-``ri``, ``rk`` are the pair's :class:`.execution.Robot` records; ``kw`` holds what
+``ri``, ``rk`` are the pair's :class:`.execution.Robot` records; ``limits`` holds what
 :func:`.pairwise.modify_pair` takes besides the states (``movable``, ``held``, ``waits``).
 """
 
@@ -13,25 +13,25 @@ from . import pairwise
 from .pairwise import StepContext, improving_exchange, modify_pair, monitor_key, pair_waits
 
 
-def resolve(ri, rk, ctx: StepContext, resolution: str, kw: dict, counters: dict):
+def resolve(ri, rk, ctx: StepContext, resolution: str, limits: dict, counters: dict):
     """Robot ``i``'s decision for the pair: Algorithm 7 on the pair's states; under
     ``resolution="swap"`` after an improving exchange (kept only if Algorithm 7 then resolves
     the exchanged pair), and where Algorithm 7 gives up, the pair's waits
     (:func:`.pairwise.pair_waits`).  Returns ``(PairOutcome, exchanged)``."""
     if resolution in ("local", "relay"):
-        return _resolve_local(ri, rk, ctx, kw, counters)
-    if resolution == "swap" and all(kw["movable"]):
-        swapped = improving_exchange(ctx, ri.state, rk.state, kw["held"])
+        return _resolve_local(ri, rk, ctx, limits, counters)
+    if resolution == "swap" and all(limits["movable"]):
+        swapped = improving_exchange(ctx, ri.state, rk.state, limits["held"])
         if swapped is not None:
-            out = modify_pair(ctx, *swapped, **kw)
+            out = modify_pair(ctx, *swapped, **limits)
             tally(out, counters)
             if out.ok:
                 counters["improving_exchanges"] += 1
                 return out, True
-    out = modify_pair(ctx, ri.state, rk.state, **kw)
+    out = modify_pair(ctx, ri.state, rk.state, **limits)
     tally(out, counters)
     if not out.ok and resolution == "swap":
-        waited = pair_waits(ctx, ri.state, rk.state, **kw)
+        waited = pair_waits(ctx, ri.state, rk.state, **limits)
         if waited is not None:
             counters["pair_waits"] += 1
             counters["waits"] += waited.waits_i + waited.waits_k
@@ -47,16 +47,16 @@ def arrival(robot, state: RobotState, t: int) -> int:
     return t + len(state.path) - 1
 
 
-def _resolve_local(ri, rk, ctx: StepContext, kw: dict, counters: dict):
+def _resolve_local(ri, rk, ctx: StepContext, limits: dict, counters: dict):
     """Robot ``i``'s decision under ``resolution="local"`` (module docstring).  Returns
     ``(PairOutcome, exchanged)``; a successful outcome may still collide two or more steps
     ahead (the caller defers the pair)."""
     col = ctx.first_collision(ri.state, rk.state)
     if col is None:  # Algorithm 7: option 1, or 2 (a shorter exchange)
-        out = modify_pair(ctx, ri.state, rk.state, **kw)
+        out = modify_pair(ctx, ri.state, rk.state, **limits)
         tally(out, counters)
         return out, False
-    t, held = ctx.t, kw["held"]
+    t, held = ctx.t, limits["held"]
     base = arrival(ri, ri.state, t) + arrival(rk, rk.state, t)
 
     def cost(o: pairwise.PairOutcome) -> int:
@@ -64,7 +64,7 @@ def _resolve_local(ri, rk, ctx: StepContext, kw: dict, counters: dict):
 
     found = []  # (added arrival time, order, outcome, exchanged)
     swapped = None
-    if all(kw["movable"]):
+    if all(limits["movable"]):
         swapped = improving_exchange(ctx, ri.state, rk.state, held, allow_equal=True)
     if swapped is not None:
         after = ctx.first_collision(*swapped)
@@ -73,7 +73,7 @@ def _resolve_local(ri, rk, ctx: StepContext, kw: dict, counters: dict):
             o = pairwise.PairOutcome(a, b, held[0] | {monitor_key(a)},
                                      held[1] | {monitor_key(b)}, ())
         else:
-            o = modify_pair(ctx, *swapped, **kw)
+            o = modify_pair(ctx, *swapped, **limits)
             tally(o, counters)
         if o.ok:
             found.append((cost(o), 0, o, True))
@@ -83,17 +83,17 @@ def _resolve_local(ri, rk, ctx: StepContext, kw: dict, counters: dict):
             return found[0][2], True
         counters["ahead_deferrals"] += 1
         return pairwise.PairOutcome(ri.state, rk.state, ri.held, rk.held, ()), False
-    waited = pair_waits(ctx, ri.state, rk.state, **kw)
+    waited = pair_waits(ctx, ri.state, rk.state, **limits)
     if waited is not None:
         found.append((cost(waited), 1, waited, False))
-    out = modify_pair(ctx, ri.state, rk.state, **kw)
+    out = modify_pair(ctx, ri.state, rk.state, **limits)
     tally(out, counters)
     if out.ok:
         found.append((cost(out), 2, out, False))
-    blocked = (swapped is None and all(kw["movable"]) and improving_exchange(
+    blocked = (swapped is None and all(limits["movable"]) and improving_exchange(
         ctx, ri.state, rk.state, (frozenset(), frozenset()), allow_equal=True) is not None)
     if not found or blocked:  # blocked by the monitor only: hold, exchange at the next step
-        hold = pairwise.hold_pair(ctx, ri.state, rk.state, **kw)
+        hold = pairwise.hold_pair(ctx, ri.state, rk.state, **limits)
         if hold is None:
             return out, False
         found.append((cost(hold), 3, hold, False))
