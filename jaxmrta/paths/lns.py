@@ -157,15 +157,15 @@ def improve(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str,
     rng = random.Random(seed)
     search = _Search(neighbours, starts, goal_vertices, phi, dist, paths, semantics)
     keep_makespan = objective == "makespan"
-    done = accepted = idle = 0
-    while search.delay and (iterations is None or done < iterations):
+    ran = accepted = idle = 0
+    while search.delay and (iterations is None or ran < iterations):
         if deadline is not None and time.perf_counter() > deadline:
             break
         if patience is not None and idle >= patience:
             break
         latest = search.makespan if keep_makespan else None
-        s = search.draw(rng, late_first=keep_makespan and done % 2 == 0)
-        done += 1
+        s = search.draw(rng, late_first=keep_makespan and ran % 2 == 0)
+        ran += 1
         goals = search.group(rng, s, group, reassign)
         saved = search.replan(rng, goals, latest)
         if saved is None:
@@ -175,6 +175,6 @@ def improve(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str,
         improved = saved > 0 or (latest is not None and search.makespan < latest)
         idle = 0 if improved else idle + 1
     if events is not None:
-        events["lns_iterations"] = events.get("lns_iterations", 0) + done
+        events["lns_iterations"] = events.get("lns_iterations", 0) + ran
         events["lns_accepted"] = events.get("lns_accepted", 0) + accepted
     return search.phi, search.paths

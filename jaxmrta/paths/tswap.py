@@ -52,7 +52,7 @@ def tswap(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
     tgt = [int(j) for j in phi]
     where = {v: i for i, v in enumerate(pos)}
     traj = [[v] for v in pos]
-    gv = [int(g) for g in goal_vertices]
+    goal_vertex = [int(g) for g in goal_vertices]
     max_steps = 10 * V * N + V if max_steps is None else max_steps
 
     def wanted(i: int) -> int:
@@ -62,14 +62,14 @@ def tswap(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
                        "move_notices"), 0)
     out = None
     for step in range(max_steps + 1):  # arrival is checked after the last step too
-        if all(pos[i] == gv[tgt[i]] for i in range(N)):
+        if all(pos[i] == goal_vertex[tgt[i]] for i in range(N)):
             out = tgt, [trim(p) for p in traj]
             break
         if step == max_steps:
             break
         n["steps"] += 1
-        _exchange_targets(pos, tgt, gv, where, wanted, n)
-        _move(neighbours, pos, tgt, gv, where, wanted, n, events is not None)
+        _exchange_targets(pos, tgt, goal_vertex, where, wanted, n)
+        _move(neighbours, pos, tgt, goal_vertex, where, wanted, n, events is not None)
         for i in range(N):
             traj[i].append(pos[i])
     if events is not None:
@@ -78,21 +78,21 @@ def tswap(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
     return out
 
 
-def _exchange_targets(pos, tgt, gv, where, wanted, n: dict) -> None:
+def _exchange_targets(pos, tgt, goal_vertex, where, wanted, n: dict) -> None:
     """The first half of a TSWAP step: each robot not on its target whose next vertex holds
     a robot on its own target swaps targets with it; robots in a deadlock cycle (each wanting
     the next one's vertex) rotate their targets."""
     for i in range(len(pos)):
-        if pos[i] == gv[tgt[i]]:
+        if pos[i] == goal_vertex[tgt[i]]:
             continue
         j = where.get(wanted(i))
         if j is None:
             continue
-        if pos[j] == gv[tgt[j]]:
+        if pos[j] == goal_vertex[tgt[j]]:
             tgt[i], tgt[j] = tgt[j], tgt[i]
             n["swaps"] += 1
             continue
-        cycle = _deadlock_cycle(i, pos, tgt, gv, where, wanted, n)
+        cycle = _deadlock_cycle(i, pos, tgt, goal_vertex, where, wanted, n)
         if cycle is not None:  # a_{l+1} takes a_l's target
             old = [tgt[a] for a in cycle]
             for m in range(len(cycle)):
@@ -101,7 +101,7 @@ def _exchange_targets(pos, tgt, gv, where, wanted, n: dict) -> None:
             n["rotated"] += len(cycle)
 
 
-def _deadlock_cycle(i: int, pos, tgt, gv, where, wanted, n: dict) -> list[int] | None:
+def _deadlock_cycle(i: int, pos, tgt, goal_vertex, where, wanted, n: dict) -> list[int] | None:
     """Follow who-wants-whose-vertex from robot ``i``: the robots of the cycle back to ``i``,
     or ``None`` when the chain ends, reaches a robot on its target, or loops elsewhere."""
     cycle, seen = [i], {i}
@@ -109,7 +109,7 @@ def _deadlock_cycle(i: int, pos, tgt, gv, where, wanted, n: dict) -> list[int] |
         nxt = where.get(wanted(cycle[-1]))
         if nxt is not None:
             n["chain_hops"] += 1
-        if nxt is None or pos[nxt] == gv[tgt[nxt]] or (nxt in seen and nxt != i):
+        if nxt is None or pos[nxt] == goal_vertex[tgt[nxt]] or (nxt in seen and nxt != i):
             return None
         if nxt == i:
             return cycle
@@ -117,12 +117,12 @@ def _deadlock_cycle(i: int, pos, tgt, gv, where, wanted, n: dict) -> list[int] |
         seen.add(nxt)
 
 
-def _move(neighbours, pos, tgt, gv, where, wanted, n: dict, notices: bool) -> None:
+def _move(neighbours, pos, tgt, goal_vertex, where, wanted, n: dict, notices: bool) -> None:
     """The second half of a TSWAP step: each robot not on its target moves to its next
     vertex when that is free (in robot order); with ``notices``, count the robots adjacent to
     each vertex moved to."""
     for i in range(len(pos)):
-        if pos[i] == gv[tgt[i]]:
+        if pos[i] == goal_vertex[tgt[i]]:
             continue
         u = wanted(i)
         if u not in where:
