@@ -170,10 +170,10 @@ def check_method(name: str, *, seeds=DEFAULT_SEEDS, semantics=("vanish", "stay")
         if n == 0:
             _check_refusals(name, entry, instance, base)
         for sem in semantics:
-            given = reference_evaluation(instance, sem)
+            oracle = reference_evaluation(instance, sem)
             for waits in (False, True) if entry.waits else (False,):
                 opts = dict(base, semantics=sem, **({"allow_wait": True} if waits else {}))
-                runs = (("computed", {}), ("given evaluation", {"evaluation": given}),
+                runs = (("computed", {}), ("given evaluation", {"evaluation": oracle}),
                         ("tiny time limit", {"time_limit": TINY_TIME_LIMIT}))
                 for what, extra in runs:
                     label = f"instance {n}{', waits' if waits else ''}, {what}"
