@@ -94,6 +94,10 @@ def _end_now(code: int) -> None:
 
 
 def _main(argv) -> int:
+    """Parse ``argv`` and run its command; returns the exit code.  Every error a user can cause
+    ends here as one line on stderr: a time limit without a plan 3, bad input
+    (:class:`~jaxmrta.errors.JaxmrtaError`) 2, an interrupt 130, a closed pipe 0, a failed
+    write to standard output 2; ``--help`` and ``--version`` return argparse's code."""
     try:
         try:
             args = build_parser().parse_args(argv)

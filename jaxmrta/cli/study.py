@@ -25,6 +25,9 @@ DEMO = {
 
 
 def _add_run_options(p, default_trials: str = "the config's") -> None:
+    """The options of ``study`` and ``demo``: ``--trials`` (default ``default_trials``),
+    ``--workers``, ``--executor``, ``--scheduler``, ``--db``, ``--out``, ``--no-progress``,
+    ``--no-figures``, ``--figure-time``, ``--retry-errors`` and ``--force``."""
     p.add_argument("--trials", type=_positive_int, help=f"trials per group (default: {default_trials})")
     p.add_argument("--workers", type=_positive_int,
                    help=f"worker processes (default: the number of CPUs; at most {MAX_WORKERS_PER_CPU} per CPU, "
@@ -148,6 +151,10 @@ def run_and_show(config, args) -> int:
 
 
 def _run_and_show(config, args) -> int:
+    """:func:`run_and_show` inside its guard: check the options and every output against the
+    store, run the study (:func:`jaxmrta.study.run_study`), print its summary, scaling and
+    histogram tables, write ``report.md`` and the figures into ``--out``; returns 0.  Bad input
+    found only once the study runs removes what this run created (:func:`_remove_unused`)."""
     from ..limits import check_workers
 
     if args.workers is not None:

@@ -19,6 +19,9 @@ SPEC_FORMS = "grid:ROWSxCOLS, hex:ROWSxCOLS, movingai:PATH or json:PATH"
 
 
 def _read(spec: str) -> Roadmap | GridMap:
+    """The roadmap (or, for ``movingai:``, the grid map) that a spec names: ``grid:ROWSxCOLS``,
+    ``hex:ROWSxCOLS``, ``movingai:PATH`` or ``json:PATH`` (a roadmap JSON, or an instance JSON's
+    ``roadmap``); :class:`~jaxmrta.errors.RoadmapError` with the spec for anything else."""
     if not isinstance(spec, str):
         raise RoadmapError(f"roadmap spec must be a string, got {spec!r}")
     kind, _, arg = spec.partition(":")

@@ -52,6 +52,8 @@ def communication_connected(coords: np.ndarray, starts: np.ndarray, rcom: float)
 
 @functools.cache
 def _redraw_fn():
+    """The jitted re-draw of a group's starts, built once (JAX imported on first use): see its
+    ``redraw``."""
     import jax
     import jax.numpy as jnp
 

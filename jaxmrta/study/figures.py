@@ -224,6 +224,9 @@ def _by_x(rows, x):
 
 
 def _decentralized(rows, x, panels, title):
+    """A decentralized figure (Figures 6.4 to 6.7): one box-plot panel per ``panels`` entry
+    ``(measure, ylabel, log, decentralized only, tag)`` against ``x`` (``"n_robots"`` or
+    ``"rcom"``), the centralized methods drawn as the reference (:func:`_by_x`), ``title`` below."""
     plt = _plt()
     rows = _by_x(rows, x)
     xs = sorted({r[x] for r in rows if r.get(x) is not None})

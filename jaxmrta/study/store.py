@@ -261,6 +261,8 @@ class Store:
                 pass
 
     def _open_readonly(self) -> sqlite3.Connection:
+        """Open the store read-only (SQLite's ``mode=ro``), after checking it is a file holding the
+        study rows; :class:`~jaxmrta.errors.JaxmrtaError` with the path otherwise."""
         if not os.path.isfile(self.path):
             raise JaxmrtaError(f"no study database at {self.path!r}")
         try:
@@ -277,11 +279,14 @@ class Store:
         return conn
 
     def _columns_of(self, table: str) -> set[str]:
+        """The column names of ``table``."""
         return {r[1] for r in self.conn.execute(f"PRAGMA table_info({table})")}
 
     # -- writing ---------------------------------------------------------------------------
 
     def _transaction(self):
+        """A context manager around one ``BEGIN IMMEDIATE`` transaction: committed when its block
+        ends, rolled back when it raises."""
         conn = self.conn
 
         class _Tx:
