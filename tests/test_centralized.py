@@ -15,7 +15,7 @@ from jaxmrta import check_plan, make_instance, reference, solve
 from jaxmrta.inputs.gridmap import from_movingai
 from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.methods.centralized import assignment_outcome
-from jaxmrta.methods.centralized import spacetime_method as solve_spacetime
+from jaxmrta.methods.planning import spacetime_method as solve_spacetime
 from jaxmrta.paths.graphs import canonical_path, distances_to
 from jaxmrta.status import MctaOutcome, Outcome, Status
 from jaxmrta.types import Evaluation

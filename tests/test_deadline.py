@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import jaxmrta
-import jaxmrta.methods.centralized as centralized
+import jaxmrta.methods.assignment as assignment
+import jaxmrta.methods.planning as planning
 import jaxmrta.methods.registry as registry
 from jaxmrta import check_plan, deadline, make_instance, solve
 from jaxmrta.inputs.roadmap import grid
@@ -97,7 +98,7 @@ def test_a_blocked_mcta_program_gives_mdtas_trajectories(monkeypatch, method):
 
 def test_a_blocked_graph_modification_gives_the_initial_trajectories(monkeypatch):
     release, entered = threading.Event(), []
-    monkeypatch.setattr(centralized, "modify_graphs", _blocking(release, entered))
+    monkeypatch.setattr(planning, "modify_graphs", _blocking(release, entered))
     inst = _colliding_instance()
     try:
         plan = solve(inst, "mdta+gm", time_limit=0.05)
@@ -111,7 +112,7 @@ def test_a_blocked_graph_modification_gives_the_initial_trajectories(monkeypatch
 
 @pytest.mark.parametrize(("module", "name", "stage"), [
     (registry, "goal_tables", "while the distance tables were computed"),
-    (centralized, "assign", "while the initial assignment was computed"),
+    (assignment, "assign", "while the initial assignment was computed"),
 ])
 def test_a_blocked_stage_before_any_assignment_is_a_time_limit_error(monkeypatch, module, name,
                                                                       stage):
@@ -128,13 +129,13 @@ def test_a_blocked_stage_before_any_assignment_is_a_time_limit_error(monkeypatch
 
 def test_without_a_time_limit_the_call_runs_in_the_callers_thread(monkeypatch):
     threads = []
-    real = centralized.modify_graphs
+    real = planning.modify_graphs
 
     def spy(*args, **kwargs):
         threads.append(threading.current_thread())
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(centralized, "modify_graphs", spy)
+    monkeypatch.setattr(planning, "modify_graphs", spy)
     solve(_colliding_instance(), "mdta+gm")
     solve(_colliding_instance(), "mdta+gm", time_limit=1e300)  # beyond a thread's wait
     assert threads[0] is threading.main_thread() and threads[1] is not threading.main_thread()

@@ -15,8 +15,7 @@ RULES = [
     ("assign/**/*.py", {"jax", "jaxlib", "optax"}),
     ("paths/**/*.py", {"jax", "jaxlib", "optax"}),
     ("decentral/**/*.py", {"jax", "jaxlib", "optax"}),
-    ("methods/centralized.py", {"jax", "jaxlib", "optax"}),
-    ("methods/decentralized.py", {"jax", "jaxlib", "optax"}),
+    ("methods/**/*.py", {"jax", "jaxlib", "optax"}),
     ("inputs/**/*.py", {"jax", "jaxlib", "optax", "highspy", "matplotlib"}),
     ("check.py", {"jax", "jaxlib", "optax", "highspy"}),
     ("reference.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
@@ -36,8 +35,8 @@ def imported_roots(path: pathlib.Path) -> set[str]:
 @pytest.mark.parametrize("pattern, forbidden", RULES, ids=[r[0] for r in RULES])
 def test_layering(pattern, forbidden):
     files = sorted(PACKAGE.glob(pattern))
-    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "methods/centralized.py",
-                   "methods/decentralized.py", "inputs/**/*.py", "check.py"):
+    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "methods/**/*.py",
+                   "inputs/**/*.py", "check.py"):
         assert files, f"no files match {pattern}"
     for path in files:
         bad = imported_roots(path) & forbidden

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from jaxmrta import PlanError, check_plan, make_instance, solve
 from jaxmrta.inputs.roadmap import from_edges, grid
-from jaxmrta.methods.centralized import spacetime_method as solve_spacetime
+from jaxmrta.methods.planning import spacetime_method as solve_spacetime
 from jaxmrta.plan import Plan
 from jaxmrta.testing import reference_evaluation
 

@@ -86,6 +86,7 @@ import numpy as np
 from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..status import MctaOutcome
+from .formulations import DEFAULT_FORMULATION, FORMULATIONS, is_lazy
 from .highs import run as run_program
 from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
 from .lazy import check_paths, occupancy_cliques, solve_lazy
@@ -105,10 +106,6 @@ __all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "MAX_N"
            "conflict_edges", "default_formulation", "occupancy_cliques", "penalty_weight",
            "solve_mcta"]
 
-#: Formulation names; ``None`` selects :data:`DEFAULT_FORMULATION`.
-FORMULATIONS: tuple[str, ...] = ("lazy", "adjacency", "incidence", "product", "conflict-free",
-                                 "lazy-cliques")
-DEFAULT_FORMULATION = "lazy-cliques"
 #: Bytes of the trajectory table (``int32[N, N, T+1]``) above which ``"lazy-cliques"`` runs
 #: as ``"lazy"``: its clique index holds several ``int64`` copies of the table's entries
 #: (``experiments/BENCHMARKS.md``, "MCTA at field sizes").
@@ -181,7 +178,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
     D = np.asarray(D)
     N = D.shape[0]
     check_size(N)
-    lazy = formulation in ("lazy", "lazy-cliques")
+    lazy = is_lazy(formulation)
     if formulation == "lazy-cliques":
         paths = check_paths(paths, N)
     else:

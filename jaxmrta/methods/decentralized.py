@@ -30,17 +30,7 @@ import numpy as np
 
 from ..assign.objectives import bounds
 from ..assign.transshipment import Network
-from ..decentral.cbaa import (
-    CBAAResult,
-    conditional_bids,
-    local_conflict_rows,
-    mcta_bids,
-    mdta_bids,
-    random_assignment,
-    run_auction,
-    run_cbaa,
-)
-from ..decentral.comm import MessageCounter, check_connected_at, check_rcom, neighbourhoods
+from ..decentral.comm import MessageCounter, check_connected_at, check_rcom
 from ..decentral.execution import COUNTERS, Execution, simulate
 from ..decentral.loss import Channel
 from ..decentral.options import DecentralOptions
@@ -50,77 +40,39 @@ from ..paths.collisions import collisions
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
 from ..status import Status
+from .assignment import DecentralAssignment, DecentralMCTA, DecentralMDTA, RandomTA
 
-#: Initial assignments of the decentralized methods (Figure 5.1).
-INITIALS: tuple[str, ...] = ("mdta", "mcta", "random")
+#: The decentralized initial assignments (Figure 5.1) by the names that
+#: :func:`solve_decentralized` and :func:`initial_assignment` take for them.
+INITIALS: dict[str, DecentralAssignment] = {"mdta": DecentralMDTA(), "mcta": DecentralMCTA(),
+                                            "random": RandomTA()}
 
 
-def initial_assignment(initial: str, instance, host: OwnPlanning, opts: DecentralOptions,
-                       counter: MessageCounter, channel: Channel | None = None):
-    """The planning phase (Section 5.2): ``(CBAAResult, busy[N])`` (Random TA: no rounds).
+def _stage(initial: str | DecentralAssignment) -> DecentralAssignment:
+    """The stage of ``initial`` (a stage, or one of :data:`INITIALS`)."""
+    if isinstance(initial, DecentralAssignment):
+        return initial
+    if isinstance(initial, str) and initial in INITIALS:
+        return INITIALS[initial]
+    raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
+
+
+def initial_assignment(initial: str | DecentralAssignment, instance, host: OwnPlanning,
+                       opts: DecentralOptions, counter: MessageCounter,
+                       channel: Channel | None = None):
+    """The planning phase (Section 5.2) of ``initial`` (a
+    :class:`~jaxmrta.methods.assignment.DecentralAssignment`, or its name in
+    :data:`INITIALS`): ``(CBAAResult, busy[N])`` (Random TA: no rounds).
 
     ``"mdta"`` and ``"mcta"`` run CBAA on the neighbourhoods at ``t = 0`` (which must be
-    connected: :class:`~jaxmrta.errors.DisconnectedError` otherwise); each robot pays for its
-    row ``D_i`` of the distances: under ``"mdta"`` one breadth-first search from its start,
-    charged at ``host.field_cost``.  ``"random"`` needs no message and no row.  For
-    ``"mcta"`` each robot receives its neighbours' positions (``position`` messages), computes
-    the trajectories of itself and its neighbours to every goal (it pays for the ``N`` goal
-    fields, which hold ``D_i`` too, and for each trajectory's extraction,
-    :class:`.planning.PlanningCharges`) and builds its local
-    conflict rows ``A[i, :, N_i, :]`` (:func:`.cbaa.local_conflict_rows`, timed in its busy
-    time), over the neighbours whose positions arrived (``channel``, :mod:`.loss`).  With
-    ``bid="conditional"`` it keeps the rows and computes its bids when it bids
-    (:func:`.cbaa.conditional_bids`).  Under loss the result's assignment may repeat a goal
+    connected: :class:`~jaxmrta.errors.DisconnectedError` otherwise), each on its bids
+    (:class:`~jaxmrta.methods.assignment.DecentralMDTA`,
+    :class:`~jaxmrta.methods.assignment.DecentralMCTA`); ``"random"`` needs no message and no
+    row.  Under loss the result's assignment may repeat a goal
     (:meth:`.cbaa.CBAAResult.disagreement`).
     """
     channel = Channel() if channel is None else channel
-    N = instance.n_robots
-    if initial == "random":
-        return CBAAResult(random_assignment(N), 0, np.zeros(N)), np.zeros(N)
-    comm_nbrs = neighbourhoods(instance.roadmap.coords, instance.starts, [True] * N, opts.rcom)
-    D = np.asarray(host.D)
-    busy = np.zeros(N)
-    rebid = None
-    if initial == "mdta":
-        busy += host.field_cost  # each robot's own row D_i: one search from its start
-        F = mdta_bids(D)
-    elif initial == "mcta":
-        told = []  # the neighbours whose position reached robot i
-        for i in range(N):
-            counter.send("position", len(comm_nbrs[i]))
-        for i in range(N):
-            ks = sorted(comm_nbrs[i])
-            told.append([k for k, ok in zip(ks, channel.arrive(len(ks)), strict=True) if ok])
-        for i in range(N):  # the shared computation; each robot pays for what it reads
-            for j in range(N):
-                host.path(i, j)
-        before = host.charges.charges.copy()
-        kept: list[np.ndarray] = []
-
-        def build_rows(i: int) -> np.ndarray:
-            robots = [i, *told[i]]
-            for r in robots:
-                for j in range(N):
-                    host.bill_path(i, r, j)
-            table = host.trajectory_table(robots)
-            rows = local_conflict_rows(table[0], table[1:], opts.semantics)
-            if opts.bid == "conditional":
-                kept.append(rows)
-            return rows
-
-        F = mcta_bids(D, build_rows, opts.w1, opts.w2, busy)
-        busy += host.charges.charges - before
-        if opts.bid == "conditional":
-            rebid = conditional_bids(D, kept, told, opts.w1, opts.w2)
-    else:
-        raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
-    if opts.assignment == "auction":
-        res = run_auction(F, comm_nbrs, counter, epsilon=opts.auction_epsilon,
-                          diameter_bound=opts.diameter_bound, channel=channel)
-    else:
-        res = run_cbaa(F, comm_nbrs, counter, diameter_bound=opts.diameter_bound,
-                       channel=channel, rebid=rebid)
-    return res, busy + res.busy
+    return _stage(initial).initial(instance, host, opts, counter, channel)
 
 
 def _initial_collisions(evaluation: TrajectorySource | None, host: OwnPlanning, phi,
@@ -160,7 +112,8 @@ def _gave_up(instance, host: OwnPlanning, phi: np.ndarray, channel: Channel,
                      busy=np.zeros(len(phi)))
 
 
-def solve_decentralized(instance, evaluation=None, options=None, initial: str = "mdta",
+def solve_decentralized(instance, evaluation=None, options=None,
+                        initial: str | DecentralAssignment = "mdta",
                         name: str | None = None) -> Plan:
     """A decentralized method of Figure 5.1: CBAA (or Random TA), then Algorithms 5-7.
 
@@ -177,9 +130,12 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
         (the module docstring).
       options: :class:`DecentralOptions`, or a mapping / object with ``rcom``, ``semantics``
         and optionally ``allow_wait``, ``unsafe_rcom``, ``w1``, ``w2``, ``max_steps``.
-      initial: ``"mdta"`` (bids 5.7), ``"mcta"`` (bids 5.6) or ``"random"`` (robot ``i`` takes
-        goal ``i``).
-      name: the plan's method name; ``None``: ``"dec-<initial>+gm"``.
+      initial: the initial assignment, a
+        :class:`~jaxmrta.methods.assignment.DecentralAssignment` or its name in
+        :data:`INITIALS`: ``"mdta"`` (bids 5.7), ``"mcta"`` (bids 5.6) or ``"random"``
+        (robot ``i`` takes goal ``i``).
+      name: the plan's method name; ``None``: the name the registry gives this initial
+        assignment with the decentralized execution (``"dec-mdta+gm"`` for ``"mdta"``).
 
     Returns:
       A :class:`jaxmrta.plan.Plan` named ``name`` whose paths are the realized
@@ -201,20 +157,19 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     wall0 = time.perf_counter()
     opts = DecentralOptions.from_any(options if options is not None else {})
     check_semantics(opts.semantics)
-    if initial not in INITIALS:
-        raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
-    if opts.bid != "thesis" and initial != "mcta":
+    stage = _stage(initial)
+    if opts.bid != "thesis" and not stage.takes_bid:
         raise SolverError(f"bid={opts.bid!r} is a bid of decentralized MCTA: only dec-mcta+gm "
-                          f"takes it (this run's initial assignment is {initial!r})")
+                          f"takes it (this run's initial assignment is {stage.name!r})")
     need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
-    if initial != "random":
+    if stage.communicates:
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)
     host = OwnPlanning(instance.roadmap, instance.starts, instance.goals)
     D = host.D
     counter = MessageCounter()
     channel = Channel(opts.loss, opts.loss_seed, opts.loss_timeout)
 
-    cbaa, busy_assign = initial_assignment(initial, instance, host, opts, counter, channel)
+    cbaa, busy_assign = stage.initial(instance, host, opts, counter, channel)
     disagreement = cbaa.disagreement()
     phi0 = _completed(cbaa.assignment) if disagreement else cbaa.assignment
     initial_total = int(D[np.arange(len(phi0)), phi0].sum())
@@ -243,7 +198,11 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
                 f"below the guarantee {need:g}")
 
     lower, b = bounds(D, Network.of(instance))
-    return make_plan(name or f"dec-{initial}+gm", opts.semantics, ex.assignment, ex.paths,
+    if name is None:
+        from .catalog import first_alias
+
+        name = first_alias(stage, "decentralized")
+    return make_plan(name, opts.semantics, ex.assignment, ex.paths,
                      lower_bound=lower, makespan_lower_bound=b, status=ex.status, reason=ex.reason,
                      stats=stats, allow_wait=opts.allow_wait, require_collision_free=True,
                      collision_reason=unsafe)

@@ -1,8 +1,14 @@
 """The method registry: ``jaxmrta.solve(instance, "mdta+gm", ...) -> Plan``.
 
-Each is a :class:`Method` that says what callers would otherwise parse from its name: its
-kind (centralized or decentralized), whether it takes waits, its label and colour in figures,
-its initial assignment and what follows it.  A new method is one :func:`register_method`.
+Each name is an alias for a :class:`Method`, a pair of stages: an assignment
+(:mod:`jaxmrta.methods.assignment`: ``MDTA()``, ``MCTA()``, ``DecentralMCTA()``, ...) and a
+planning stage (:mod:`jaxmrta.methods.planning`: ``NoPlanning()``, ``GraphModification()``,
+``SpaceTime()``, ``DecentralExecution()``), with a label and a colour for figures.  What a
+caller would otherwise parse from the name follows from the stages: what the method needs,
+which options it takes, its kind (centralized or decentralized), whether it takes waits and
+what a worker imports to warm up.  The built-in aliases are registered in
+:mod:`jaxmrta.methods.builtin`; a new method is one :func:`register` (a pair of stages) or
+:func:`register_method` (one function).
 
 Methods (Section 4.4, Figure 4.4, Chapter 5):
 
@@ -33,11 +39,11 @@ under ``"vanish"``) and waits (:data:`FIELD_PRESET`); options given override it.
 ``mdta+st``, ``mcta`` and ``mcta+gm``; the decentralized methods take only ``"sum"`` (their
 CBAA bids, 5.7 and 5.6, are the thesis's); ``rmcta`` and ``brute-force`` take none.
 
-A method is a callable ``(instance, evaluation, options) -> Plan`` (``evaluation`` a
+A method runs as ``Method.fn(instance, evaluation, options) -> Plan`` (``evaluation`` a
 :class:`~jaxmrta.source.TrajectorySource`, or ``None``); ``options`` is a dict
 holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options given to
-:func:`solve`.  :func:`register_method` adds one; each declares the extra options it accepts
-(:func:`solve` rejects any other with :class:`SolverError`) and what it needs (:data:`NEEDS`):
+:func:`solve`.  It accepts the options of its stages (:func:`solve` rejects any other with
+:class:`SolverError`) and needs what its stages need (:data:`NEEDS`):
 
 ``"conflicts"``
     (``rmcta``, ``brute-force``, MCTA with a full-graph formulation) the full conflict graph:
@@ -74,21 +80,16 @@ from ..paths.graphs import goal_tables
 from ..plan import Plan
 from ..source import TrajectorySource
 from . import centralized
+from .assignment import NEEDS, OBJECTIVE_OPTIONS, Declared
+from .catalog import METHODS, Method, _check_name, is_decentralized, method_label, register
+from .planning import DECENTRAL_OPTIONS, FIELD_PRESET, KINDS, PLANNING, Function
+
+__all__ = ["DECENTRAL_OPTIONS", "FIELD_PRESET", "GRACE", "KINDS", "METHODS", "MIN_TIME_LEFT", "NEEDS",
+           "OBJECTIVE_OPTIONS", "PLANNING", "Method", "is_decentralized", "mdta_conflicts",
+           "method_label", "method_needs", "register", "register_method", "solve",
+           "trajectory_source"]
 
 MethodFn = Callable[[Instance, TrajectorySource | None, dict], Plan]
-
-#: What a method may need: the full conflict graph, only distances and trajectories, or
-#: nothing (the method computes what it needs itself: the decentralized methods, whose robots
-#: each build their own rows).
-NEEDS: tuple[str, ...] = ("conflicts", "trajectories", "nothing")
-
-#: How a method plans: one planner for all robots (Chapter 4) or each robot on its own with
-#: its neighbours (Chapter 5).
-KINDS: tuple[str, ...] = ("centralized", "decentralized")
-
-#: What follows the initial assignment: nothing, local graph modification (Algorithms 3-7),
-#: or space-time planning with waits (:mod:`jaxmrta.paths.complete`).
-PLANNING: tuple[str, ...] = ("none", "gm", "st")
 
 #: Seconds a method still gets under ``time_limit`` when computing the evaluation used it up:
 #: enough for MCTA to return its best incumbent or for graph modification to stop cleanly.
@@ -100,191 +101,38 @@ MIN_TIME_LEFT: float = 0.05
 GRACE: float = 0.5
 
 
-@dataclasses.dataclass(frozen=True)
-class Method:
-    """A registered method: everything a caller needs to know about it without parsing its
-    name.
-
-    Attributes:
-      fn: the callable ``(instance, evaluation, options) -> Plan``.
-      options: the keyword options it accepts beyond ``semantics`` and ``time_limit``
-        (``allow_wait`` among them when ``waits``).
-      formulation: whether it takes ``formulation=`` (the MCTA methods).
-      needs: one of :data:`NEEDS`, or a function of the options dict that returns one.
-      kind: one of :data:`KINDS`; a decentralized method takes ``rcom=`` and is drawn per
-        communication radius in studies.
-      waits: whether it can plan with waits (``allow_wait=True``).
-      label: its name in figures and tables (default: the method name).
-      colour: its matplotlib colour in figures (``None``: the figure's colour cycle).
-      initial: the initial assignment (``"mdta"``, ``"mcta"``, ``"rmcta"``,
-        ``"brute-force"``, ``"random"``).
-      planning: what follows the assignment, one of :data:`PLANNING`.
-    """
-
-    fn: MethodFn
-    options: frozenset = frozenset()
-    formulation: bool = False
-    needs: str | Callable[[dict], str] = "conflicts"
-    kind: str = "centralized"
-    waits: bool = False
-    label: str | None = None
-    colour: str | None = None
-    initial: str = ""
-    planning: str = "none"
-
-    def needs_for(self, options: dict) -> str:
-        """What the method needs with these options (a callable ``needs`` decides)."""
-        return self.needs if isinstance(self.needs, str) else self.needs(options)
-
-    @property
-    def decentralized(self) -> bool:
-        return self.kind == "decentralized"
-
-
-METHODS: dict[str, Method] = {}
-
-
 def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = False,
                     needs: str | Callable[[dict], str] = "conflicts",
                     kind: str = "centralized", waits: bool = False, label: str | None = None,
                     colour: str | None = None, initial: str = "",
                     planning: str = "none", replace: bool = False) -> Method:
-    """Add a method to the registry (or, with ``replace=True``, replace one) and return its
-    :class:`Method`.
+    """Register a method given as one function (or, with ``replace=True``, replace one) and
+    return its :class:`Method`: a :class:`~jaxmrta.methods.assignment.Declared` assignment
+    and a :class:`~jaxmrta.methods.planning.Function` planner holding what it declares.
 
     ``name`` is a non-empty string, ``fn`` a callable ``(instance, evaluation, options) ->
-    Plan``; ``needs`` is one of :data:`NEEDS` or a function of the options dict that returns
-    one; ``kind`` one of :data:`KINDS`; ``planning`` one of :data:`PLANNING`; ``waits`` adds
-    ``allow_wait`` to the accepted options; ``initial`` defaults to ``name``.
+    Plan``; ``options`` the keyword options it accepts; ``formulation`` whether it takes
+    ``formulation=``; ``needs`` is one of :data:`NEEDS` or a function of the options dict
+    that returns one; ``kind`` one of :data:`KINDS`; ``planning`` one of :data:`PLANNING`;
+    ``waits`` adds ``allow_wait`` to the accepted options; ``initial`` defaults to ``name``.
 
     Raises:
       SolverError: one line: an empty or non-string name, a name already registered without
         ``replace=True``, an ``fn`` that is not callable, an unknown need, kind or planning.
     """
-    if not isinstance(name, str) or not name.strip() or name != name.strip():
-        raise SolverError(f"a method name must be a non-empty string without surrounding "
-                          f"spaces, got {name!r:.40}")
+    _check_name(name, replace)
     if not callable(fn):
         raise SolverError(f"method {name!r}: fn must be callable (instance, evaluation, "
                           f"options) -> Plan, got {type(fn).__name__}")
-    if name in METHODS and not replace:
-        raise SolverError(f"method {name!r} is already registered: pass replace=True to "
-                          "replace it")
     if isinstance(needs, str) and needs not in NEEDS:
         raise SolverError(f"unknown need {needs!r}: use one of {', '.join(NEEDS)}")
     if kind not in KINDS:
         raise SolverError(f"unknown method kind {kind!r}: use one of {', '.join(KINDS)}")
     if planning not in PLANNING:
         raise SolverError(f"unknown planning {planning!r}: use one of {', '.join(PLANNING)}")
-    options = frozenset(options) | ({"allow_wait"} if waits else set())
-    method = Method(fn, options, formulation, needs, kind, waits, label, colour,
-                    initial or name, planning)
-    METHODS[name] = method
-    return method
-
-
-def method_label(name: str) -> str:
-    """The figure label of a method (its name when it is not registered or has none)."""
-    entry = METHODS.get(name)
-    return entry.label if entry is not None and entry.label else name
-
-
-def is_decentralized(name: str) -> bool:
-    """Whether ``name`` is a registered decentralized method."""
-    entry = METHODS.get(name)
-    return entry is not None and entry.decentralized
-
-
-# ---------------------------------------------------------------------------------------------
-# Centralized methods (jaxmrta.methods.centralized)
-
-#: The assignment-objective options (:mod:`jaxmrta.assign.objectives`).
-OBJECTIVE_OPTIONS = ("objective", "slack")
-_GM_OPTIONS = ("max_iterations",)
-
-
-def _mcta_needs(options: dict) -> str:
-    """The lazy formulations (``"lazy-cliques"`` the default, ``"lazy"``) build their conflict
-    rows from the trajectories they use; the full-graph formulations need ``A``."""
-    lazy = (None, "lazy", "lazy-cliques")
-    return "trajectories" if options.get("formulation") in lazy else "conflicts"
-
-
-register_method("mdta", centralized.assignment_method("mdta"), OBJECTIVE_OPTIONS,
-                needs="trajectories", label="MDTA", colour="#1f77b4")
-register_method("mcta", centralized.assignment_method("mcta"), OBJECTIVE_OPTIONS,
-                formulation=True, needs=_mcta_needs, label="MCTA", colour="#9467bd")
-register_method("mdta+gm", centralized.gm_method("mdta+gm", "mdta"),
-                (*_GM_OPTIONS, *OBJECTIVE_OPTIONS),
-                needs="trajectories", waits=True, label="MDTA+GM", colour="#ff7f0e",
-                initial="mdta", planning="gm")
-register_method("mcta+gm", centralized.gm_method("mcta+gm", "mcta"),
-                (*_GM_OPTIONS, *OBJECTIVE_OPTIONS),
-                formulation=True, needs=_mcta_needs, waits=True, label="MCTA+GM",
-                colour="#2ca02c", initial="mcta", planning="gm")
-register_method("rmcta", centralized.assignment_method("rmcta"), ("relaxed_steps",))
-register_method("rmcta+gm", centralized.gm_method("rmcta+gm", "rmcta"),
-                (*_GM_OPTIONS, "relaxed_steps"), waits=True, initial="rmcta", planning="gm")
-#: MDTA, then prioritized space-time planning with waits, LNS, TSWAP (jaxmrta.paths.complete).
-register_method("mdta+st", centralized.spacetime_method,
-                ("restarts", "lns_iterations", *OBJECTIVE_OPTIONS),
-                needs="trajectories", waits=True, label="MDTA+ST", colour="#17becf",
-                initial="mdta", planning="st")
-register_method("brute-force", centralized.brute_force_method, label="brute force",
-                colour="#7f7f7f")
-
-
-# ---------------------------------------------------------------------------------------------
-# Decentralized methods (jaxmrta.methods.decentralized, imported when called)
-
-#: Options of the decentralized methods (see ``jaxmrta.decentral.DecentralOptions``).
-DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective",
-                     "diameter_bound", "assignment", "auction_epsilon", "resolution",
-                     "relay_hops", "bid", "loss", "loss_seed", "loss_timeout")
-
-#: The decentralized configuration for large teams (beyond the thesis), registered as
-#: ``"dec-auction+relay"``: the distributed auction on the distances (5.7), then
-#: ``resolution="relay"`` with waits under ``"stay"`` (``"local"`` under ``"vanish"``, where
-#: no robot parks on a plan); the measurements behind it are in experiments/DECENTRAL.md.
-FIELD_PRESET = {"assignment": "auction", "resolution": "relay", "allow_wait": True}
-
-
-def _decentralized(initial: str, name: str | None = None, preset: dict | None = None) -> MethodFn:
-    """``dec-<initial>+gm``, or with ``preset`` the method ``name``: those options where the
-    caller gives none (``resolution="relay"`` becomes ``"local"`` under ``"vanish"``)."""
-    name = name or f"dec-{initial}+gm"
-
-    def run(instance, evaluation, options) -> Plan:
-        from .decentralized import solve_decentralized
-
-        if options.get("objective", "sum") != "sum":
-            raise SolverError(f"objective {options['objective']!r} is not available for "
-                              f"{name}: its assignment is CBAA with the thesis's "
-                              "bids (5.7, 5.6), which minimize the sum; use mdta+gm, mdta+st "
-                              "or mcta+gm")
-        options = {k: v for k, v in options.items() if k != "objective"}
-        if preset:
-            given = {k: v for k, v in options.items() if v is not None}
-            options = {**preset, **given}
-            if "resolution" not in given and options.get("semantics") == "vanish":
-                options["resolution"] = "local"
-        return solve_decentralized(instance, evaluation, options, initial, name)
-
-    return run
-
-
-for _initial_name, _label, _colour in (("mdta", "dec. MDTA+GM", "#d62728"),
-                                        ("mcta", "dec. MCTA+GM", "#8c564b"),
-                                        ("random", "dec. Random TA+GM", "#e377c2")):
-    register_method(f"dec-{_initial_name}+gm", _decentralized(_initial_name), DECENTRAL_OPTIONS,
-                    needs="nothing", kind="decentralized", waits=True, label=_label,
-                    colour=_colour, initial=_initial_name, planning="gm")
-register_method("dec-auction+relay", _decentralized("mdta", "dec-auction+relay", FIELD_PRESET),
-                DECENTRAL_OPTIONS, needs="nothing", kind="decentralized", waits=True,
-                label="dec. auction+relay", colour="#17becf", initial="mdta", planning="gm")
-
-
-# ---------------------------------------------------------------------------------------------
+    return register(name, Declared(initial or name, needs, formulation),
+                    Function(fn, planning, kind, waits, frozenset(options)),
+                    label=label, colour=colour, replace=replace)
 
 
 def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
@@ -402,10 +250,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         raise SolverError(f"solve takes an Instance (jaxmrta.make_instance, load_instance), "
                           f"got {type(instance).__name__}")
     entry = _check_call(method, semantics, time_limit, formulation, options)
-    if entry.formulation:  # the MCTA methods: refused above their size before any work
-        from ..assign.mcta import check_size
-
-        check_size(instance.n_robots)
+    entry.check(instance)  # MCTA: refused above its size before any work
     opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
     if evaluation is not None:

@@ -31,14 +31,8 @@ from ..methods.registry import METHODS, is_decentralized, method_label
 from ..outputs import FIGURE_METADATA
 from . import stats
 
-#: The prefix of a centralized method drawn as the reference in a decentralized figure.
+#: The label prefix of a centralized method drawn as the reference in a decentralized figure.
 REFERENCE = "centralized "
-
-
-def _entry(method: str):
-    """The registry's :class:`~jaxmrta.methods.registry.Method` of a figure's method name (a
-    reference name ``"centralized <m>"`` is ``<m>``'s), or ``None``."""
-    return METHODS.get(method.removeprefix(REFERENCE))
 
 
 def _plt():
@@ -53,18 +47,19 @@ def _plt():
     return plt
 
 
-def label(method: str) -> str:
-    """The legend label of a method: the registry's, ``"centralized ..."`` for a reference."""
-    if method.startswith(REFERENCE) and method.removeprefix(REFERENCE) in METHODS:
-        return REFERENCE + method_label(method.removeprefix(REFERENCE))
-    return method_label(method)
+def label(method: str, *, reference: bool = False) -> str:
+    """The legend label of a method: the registry's, ``"centralized ..."`` for a
+    ``reference`` (a centralized method in a decentralized figure)."""
+    return REFERENCE + method_label(method) if reference else method_label(method)
 
 
 def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=False,
-                    ylabel: str = "", colours: dict | None = None):
+                    ylabel: str = "", colours: dict | None = None,
+                    labels: dict | None = None):
     """Box plots of ``measure`` per value of ``x`` (a row key, or a function of a row), one
     box per method side by side; outliers as ``+`` like the thesis's figures.  A method's
-    colour is ``colours[m]``, else the registry's, else the colour cycle's."""
+    colour is ``colours[m]``, else the registry's, else the colour cycle's; its legend label
+    ``labels[m]``, else :func:`label`'s."""
     key = (lambda r: r.get(x)) if isinstance(x, str) else x
     ok = [r for r in rows if r.get("status") != "error"]
     if xs is None:
@@ -81,7 +76,7 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
                 pos.append(p - 0.4 + width * (n + 0.5))
         if not data:
             continue
-        entry = _entry(m)
+        entry = METHODS.get(m)
         color = (colours or {}).get(m) or (entry.colour if entry is not None else None)
         color = color or f"C{n}"
         bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True,
@@ -90,7 +85,7 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
                         medianprops=dict(color="black"), whiskerprops=dict(color=color),
                         capprops=dict(color=color), flierprops=dict(markeredgecolor=color,
                                                                     markersize=4))
-        handles.append((bp["boxes"][0], label(m)))
+        handles.append((bp["boxes"][0], (labels or {}).get(m) or label(m)))
     ax.set_xticks(range(len(xs)))
     ax.set_xticklabels([_tick(v) for v in xs])
     if log:
@@ -119,9 +114,8 @@ def _legend(fig, handles):
 
 
 def _methods(rows) -> list[str]:
-    """The methods of ``rows`` in the registry's order (the references after), the unknown
-    ones last, sorted."""
-    order = list(METHODS) + [REFERENCE + m for m in METHODS]
+    """The methods of ``rows`` in the registry's order, the unknown ones last, sorted."""
+    order = list(METHODS)
     present = {r["method"] for r in rows}
     return [m for m in order if m in present] + sorted(present - set(order))
 
@@ -186,7 +180,7 @@ def fig6_3(rows, time="time"):
     handles = grouped_boxplot(axes[0, 1], rows, key, time, methods, xs=xs, log=True,
                               ylabel=_TIME_LABELS[time])
     axes[0, 1].set_title(f"(b) {_TIME_LABELS[time][:-4]}")
-    gm = [m for m in methods if _entry(m) is not None and _entry(m).planning == "gm"]
+    gm = [m for m in methods if m in METHODS and METHODS[m].planning == "gm"]
     handles += grouped_boxplot(axes[1, 0], rows, key, "loss", gm, xs=xs, ylabel="loss")
     axes[1, 0].set_title("(c) loss against MDTA")
     ax = axes[1, 1]
@@ -205,14 +199,10 @@ def fig6_3(rows, time="time"):
 
 
 def _by_x(rows, x):
-    """Rows for a decentralized figure: the centralized methods are named as the reference
-    and, with ``x = "rcom"``, drawn at every radius (their R_com is None)."""
-    out = []
-    for r in rows:
-        if not is_decentralized(r["method"]):
-            r = dict(r, method=REFERENCE + r["method"], _broadcast=x == "rcom")
-        out.append(r)
-    return out
+    """Rows for a decentralized figure: with ``x = "rcom"`` the centralized methods' rows
+    (their R_com is None) are drawn at every radius."""
+    return [r if is_decentralized(r["method"]) else dict(r, _broadcast=x == "rcom")
+            for r in rows]
 
 
 def _decentralized(rows, x, panels, title):
@@ -223,9 +213,13 @@ def _decentralized(rows, x, panels, title):
     rows_n = (len(panels) + cols - 1) // cols
     fig, axes = plt.subplots(rows_n, cols, figsize=(5.5 * cols, 4.2 * rows_n), squeeze=False)
     handles = []
+    # the decentralized methods first, then the centralized ones as the references
+    ordered = sorted(_methods(rows), key=lambda m: not is_decentralized(m))
+    labels = {m: label(m, reference=not is_decentralized(m)) for m in ordered}
     for ax, (measure, ylabel, log, dec_only, tag) in zip(axes.flat, panels, strict=True):
-        methods = [m for m in _methods(rows) if not dec_only or is_decentralized(m)]
-        handles += grouped_boxplot(ax, rows, x, measure, methods, xs=xs, log=log, ylabel=ylabel)
+        methods = [m for m in ordered if not dec_only or is_decentralized(m)]
+        handles += grouped_boxplot(ax, rows, x, measure, methods, xs=xs, log=log, ylabel=ylabel,
+                                   labels=labels)
         ax.set_title(f"({tag}) {ylabel}")
         ax.set_xlabel("number of robots N" if x == "n_robots" else "communication radius R_com")
     _legend(fig, handles)
@@ -288,7 +282,7 @@ def line_colours(methods) -> dict[str, str]:
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_hex
 
-    own = {m: (_entry(m).colour if _entry(m) is not None else None) for m in methods}
+    own = {m: (METHODS[m].colour if m in METHODS else None) for m in methods}
     used = {c.lower() for c in own.values() if c}
     spare = [c for c in (to_hex(x) for x in plt.get_cmap("tab10").colors) if c not in used]
     out = {}

@@ -148,21 +148,15 @@ def mdta_collisions(source, semantics: str) -> int:
 
 
 def _lazy_modules(runs) -> list[str]:
-    """The modules the solvers of ``runs`` import on first use (:mod:`jaxmrta.methods.registry`
-    imports each method's code when it is first called), by the method's initial assignment."""
+    """The modules the solvers of ``runs`` import on first use: each run's method says which
+    (:meth:`jaxmrta.methods.registry.Method.modules`; the registry imports a method's code
+    when it is first called)."""
+    from ..methods.registry import METHODS
+
     modules = ["jaxmrta.inputs.instance", "jaxmrta.methods.registry", "jaxmrta.assign.hungarian"]
     for run in runs:
-        first = run.method.split("+")[0]
-        if first == "mcta":
-            modules += ["jaxmrta.assign.mcta", "highspy"]
-        elif first == "rmcta":
-            modules.append("jaxmrta.kernels.relaxed")
-        elif first == "brute-force":
-            modules.append("jaxmrta.assign.brute_force")
-        elif first.startswith("dec-"):
-            modules.append("jaxmrta.methods.decentralized")
-        if run.method.endswith("+st") or dict(run.options).get("allow_wait"):
-            modules.append("jaxmrta.paths.complete")
+        if run.method in METHODS:
+            modules += METHODS[run.method].modules(dict(run.options))
     return list(dict.fromkeys(modules))
 
 
