@@ -10,9 +10,13 @@ import functools
 from collections.abc import Callable
 
 from ..errors import SolverError
+from ..inputs.instance import Instance
+from ..plan import Plan
+from ..source import TrajectorySource
 from .assignment import Assignment
 
-MethodFn = Callable[..., object]
+#: A method as one callable: ``(instance, evaluation, options) -> Plan``.
+MethodFn = Callable[[Instance, TrajectorySource | None, dict], Plan]
 
 
 @dataclasses.dataclass(frozen=True)

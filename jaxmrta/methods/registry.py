@@ -81,15 +81,21 @@ from ..plan import Plan
 from ..source import TrajectorySource
 from . import centralized
 from .assignment import NEEDS, OBJECTIVE_OPTIONS, Declared
-from .catalog import METHODS, Method, _check_name, is_decentralized, method_label, register
+from .catalog import (
+    METHODS,
+    Method,
+    MethodFn,
+    _check_name,
+    is_decentralized,
+    method_label,
+    register,
+)
 from .planning import DECENTRAL_OPTIONS, FIELD_PRESET, KINDS, PLANNING, Function
 
 __all__ = ["DECENTRAL_OPTIONS", "FIELD_PRESET", "GRACE", "KINDS", "METHODS", "MIN_TIME_LEFT", "NEEDS",
            "OBJECTIVE_OPTIONS", "PLANNING", "Method", "is_decentralized", "mdta_conflicts",
            "method_label", "method_needs", "register", "register_method", "solve",
            "trajectory_source"]
-
-MethodFn = Callable[[Instance, TrajectorySource | None, dict], Plan]
 
 #: Seconds a method still gets under ``time_limit`` when computing the evaluation used it up:
 #: enough for MCTA to return its best incumbent or for graph modification to stop cleanly.
