@@ -85,9 +85,9 @@ class Assignment:
         """Refuse (:class:`~jaxmrta.errors.SolverError`) an instance the stage cannot take."""
 
     def objective_of(self, options: dict) -> tuple[str, int | None]:
-        """``(objective, slack)`` that the stage assigns under (options validated by
-        :func:`jaxmrta.solve`)."""
-        return "sum", None
+        """``(objective, slack)`` that the stage assigns under: those of the options
+        (validated by :func:`jaxmrta.solve`), ``"sum"`` when they name none."""
+        return options.get("objective") or "sum", options.get("slack")
 
     def assign(self, source: TrajectorySource, options: dict, network,
                name: str) -> Assigned:

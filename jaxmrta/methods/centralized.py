@@ -92,11 +92,6 @@ def assignment_outcome(mcta: MctaOutcome | None, *, planned: bool) -> Outcome:
     return Outcome()
 
 
-def _objective(options) -> tuple[str, int | None]:
-    """``(objective, slack)`` of the options (validated by :func:`jaxmrta.solve`)."""
-    return options.get("objective") or "sum", options.get("slack")
-
-
 def offer_trajectories(name: str, source: TrajectorySource, phi, plan_bounds: tuple[int, int],
                        options, reason: str, paths=None) -> None:
     """Offer (:func:`jaxmrta.deadline.offer`) the canonical trajectories of ``phi`` (or the
@@ -121,19 +116,20 @@ def offer_trajectories(name: str, source: TrajectorySource, phi, plan_bounds: tu
     offer(build)
 
 
-def evaluation_timed_out(instance, method: str, options, time_limit: float) -> Plan:
+def evaluation_timed_out(instance, method: str, options, time_limit: float,
+                         objective: tuple[str, int | None] = ("sum", None)) -> Plan:
     """The plan of ``method`` when the time limit passed before the kernels' conflict graph
-    was ready: the canonical trajectories of the assignment of ``objective=`` (MDTA by
-    default: where MCTA and its relatives start, eq. B.1) from the host distance tables, with
-    status ``"time_limit"``; their collisions are the plan's, as for a method stopped at its
-    limit."""
+    was ready: the canonical trajectories of the assignment of ``objective`` (``(objective,
+    slack)``; MDTA for ``"sum"``: where MCTA and its relatives start, eq. B.1) from the host
+    distance tables, with status ``"time_limit"``; their collisions are the plan's, as for a
+    method stopped at its limit."""
     tables = goal_tables(instance.roadmap, instance.starts, instance.goals)
     D = np.asarray(tables.D)
-    a = assign(D, *_objective(options))
+    a = assign(D, *objective)
     paths = _canonical_paths(tables, a.phi)
     stats = default_stats(initial_total_distance=total_distance(D, a.phi))
     return make_plan(method, options["semantics"], a.phi, paths, lower_bound=a.lower_bound,
                      makespan_lower_bound=a.makespan_lower_bound, status=Status.TIME_LIMIT,
                      reason=f"the time limit ({time_limit:g} s) passed while the kernels "
                             "computed the conflict graph: the trajectories of the "
-                            f"{_objective(options)[0]} assignment", stats=stats)
+                            f"{objective[0]} assignment", stats=stats)

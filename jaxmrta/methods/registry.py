@@ -295,7 +295,8 @@ def _run(instance: Instance, method: str, entry: Method, evaluation, opts: dict,
         if time_limit is not None:  # the limit bounds the whole call, evaluation included
             opts["time_limit"] = max(time_limit - extra["evaluation_time"], MIN_TIME_LEFT)
         if evaluation is None and needs == "conflicts":
-            plan = centralized.evaluation_timed_out(instance, method, opts, time_limit)
+            plan = centralized.evaluation_timed_out(instance, method, opts, time_limit,
+                                                    entry.assignment.objective_of(opts))
             stats = dict(plan.stats, **extra, wall_time=time.perf_counter() - t0)
             return dataclasses.replace(plan, stats=_with_totals(stats, t0, cpu0))
     t1 = time.perf_counter()
