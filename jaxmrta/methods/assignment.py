@@ -37,6 +37,7 @@ import numpy as np
 from ..assign.formulations import is_lazy
 from ..assign.hungarian import solve_mdta, total_distance
 from ..assign.objectives import assign, bounds, restrict
+from ..assign.transshipment import Network
 from ..deadline import stage
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
@@ -100,8 +101,6 @@ class Assignment:
     def plan(self, name: str, instance, source: TrajectorySource, options: dict) -> Plan:
         """The plan of the assignment alone, method ``name``: its canonical trajectories,
         which may collide."""
-        from ..assign.transshipment import Network
-
         D = np.asarray(source.D)
         a = self.assign(source, options, Network.of(instance), name)
         paths = _canonical_paths(source, a.phi)
