@@ -190,8 +190,8 @@ def test_disagreeing_robots_give_up_with_a_plan_of_distinct_goals(monkeypatch):
     gives up: the plan names the robots, and its assignment is still a permutation."""
     import importlib
 
-    methods = importlib.import_module("jaxmrta.methods.decentralized")
-    real = methods.run_cbaa
+    cbaa = importlib.import_module("jaxmrta.decentral.cbaa")
+    real = cbaa.run_cbaa
 
     def stops_early(*args, **kwargs):
         res = real(*args, **kwargs)
@@ -199,7 +199,7 @@ def test_disagreeing_robots_give_up_with_a_plan_of_distinct_goals(monkeypatch):
         phi[1] = phi[0]
         return res._replace(assignment=phi)
 
-    monkeypatch.setattr(methods, "run_cbaa", stops_early)
+    monkeypatch.setattr(cbaa, "run_cbaa", stops_early)
     inst = random_instance(6)
     plan = solve(inst, "dec-mdta+gm", semantics="stay", rcom=3.0, allow_wait=True, loss=0.1)
     assert plan.status == "no_collision_free_plan"

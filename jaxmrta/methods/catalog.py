@@ -29,7 +29,7 @@ class Method:
 
     name: str
     assignment: Assignment
-    planner: object
+    planner: object  # a Planning: the catalog imports no planning stage (they import it)
     label: str | None = None
     colour: str | None = None
 
@@ -51,12 +51,13 @@ class Method:
         return self.assignment.takes_formulation
 
     def needs_for(self, options: dict) -> str:
-        """What the method needs with these options, one of :data:`NEEDS`."""
+        """What the method needs with these options, one of
+        :data:`jaxmrta.methods.assignment.NEEDS`."""
         return self.planner.needs(self.assignment, options)
 
     @property
     def kind(self) -> str:
-        """One of :data:`KINDS`; a decentralized method takes ``rcom=`` and is drawn per
+        """One of :data:`jaxmrta.methods.planning.KINDS`; a decentralized method takes ``rcom=`` and is drawn per
         communication radius in studies."""
         return self.planner.kind
 
@@ -77,7 +78,7 @@ class Method:
 
     @property
     def planning(self) -> str:
-        """What follows the assignment, one of :data:`PLANNING`."""
+        """What follows the assignment, one of :data:`jaxmrta.methods.planning.PLANNING`."""
         return self.planner.name
 
     def check(self, instance) -> None:
