@@ -57,8 +57,8 @@ class Method:
 
     @property
     def kind(self) -> str:
-        """One of :data:`jaxmrta.methods.planning.KINDS`; a decentralized method takes ``rcom=`` and is drawn per
-        communication radius in studies."""
+        """One of :data:`jaxmrta.methods.planning.KINDS`; a decentralized method takes
+        ``rcom=`` and is drawn per communication radius in studies."""
         return self.planner.kind
 
     @property

@@ -92,10 +92,10 @@ from .catalog import (
 )
 from .planning import DECENTRAL_OPTIONS, FIELD_PRESET, KINDS, PLANNING, Function
 
-__all__ = ["DECENTRAL_OPTIONS", "FIELD_PRESET", "GRACE", "KINDS", "METHODS", "MIN_TIME_LEFT", "NEEDS",
-           "OBJECTIVE_OPTIONS", "PLANNING", "Method", "is_decentralized", "mdta_conflicts",
-           "method_label", "method_needs", "register", "register_method", "solve",
-           "trajectory_source"]
+__all__ = ["DECENTRAL_OPTIONS", "FIELD_PRESET", "GRACE", "KINDS", "METHODS", "MIN_TIME_LEFT",
+           "NEEDS", "OBJECTIVE_OPTIONS", "PLANNING", "Method", "is_decentralized",
+           "mdta_conflicts", "method_label", "method_needs", "register", "register_method",
+           "solve", "trajectory_source"]
 
 #: Seconds a method still gets under ``time_limit`` when computing the evaluation used it up:
 #: enough for MCTA to return its best incumbent or for graph modification to stop cleanly.
