@@ -1,38 +1,20 @@
 """A fake solver for the study runner's tests (importable by spawned workers and by a CLI
 subprocess with ``tests/`` on ``PYTHONPATH``), and a check of it.
 
-It returns plans built from the MDTA assignment on the evaluation's D (its own goal tables
-when given none), and misbehaves on
-demand, deterministically per deployment (``sum(starts) % k == 0``): ``fail_mod=k`` raises,
+It returns real :class:`jaxmrta.Plan` objects, the MDTA assignment on the evaluation's D (its
+own goal tables when given none) along its canonical paths, and misbehaves on demand,
+deterministically per deployment (``sum(starts) % k == 0``): ``fail_mod=k`` raises,
 ``die_mod=k`` kills its worker process; ``sleep=s`` waits ``s`` seconds.  Where the
 environment names a file in ``JAXMRTA_FAKE_LOG``, each call first appends a line
 ``<pid> <sum of starts>`` to it, so a test can wait for, or count, the calls that began.
 """
 
-import dataclasses
 import os
 import time
 
 import numpy as np
 
-
-@dataclasses.dataclass
-class FakePlan:
-    method: str
-    status: str
-    total_distance: int
-    collisions: tuple
-    lower_bound: int
-    stats: dict
-    reason: str = ""
-
-    @property
-    def collision_free(self):
-        return not self.collisions
-
-    @property
-    def loss(self):
-        return self.total_distance - self.lower_bound
+from jaxmrta import Plan
 
 
 def fake_solve(instance, method, *, semantics="vanish", time_limit=None, evaluation=None,
@@ -63,7 +45,10 @@ def fake_solve(instance, method, *, semantics="vanish", time_limit=None, evaluat
     if rcom is not None:
         stats["messages"] = int(10 * rcom)
         stats["execution_time"] = 2e-3
-    return FakePlan(method, "ok", total + extra, (), total, stats)
+    # A real Plan, its figures the fake's own (the "+gm" total says the fake "modified" it)
+    return Plan(method=method, semantics=semantics, assignment=tuple(int(j) for j in c),
+                paths=tuple(evaluation.path(int(i), int(j)) for i, j in zip(r, c, strict=True)),
+                total_distance=total + extra, collisions=(), lower_bound=total, stats=stats)
 
 
 def test_fake_solve_is_deterministic():

@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import ConfigError, JaxmrtaError
 from ..methods.registry import METHODS, is_decentralized, method_label
 from ..outputs import FIGURE_METADATA
+from ..status import Status
 from . import stats
 
 #: The prefix of a centralized method drawn as the reference in a decentralized figure.
@@ -66,7 +67,7 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
     box per method side by side; outliers as ``+`` like the thesis's figures.  A method's
     colour is ``colours[m]``, else the registry's, else the colour cycle's."""
     key = (lambda r: r.get(x)) if isinstance(x, str) else x
-    ok = [r for r in rows if r.get("status") != "error"]
+    ok = [r for r in rows if r.get("status") != Status.ERROR]
     if xs is None:
         xs = sorted({key(r) for r in ok if key(r) is not None})
     methods = [m for m in methods if any(r["method"] == m for r in ok)]

@@ -6,6 +6,7 @@ import os
 
 from ..errors import JaxmrtaError
 from ..methods.registry import METHODS
+from ..status import Status
 from . import stats
 from .stats import FIG6_3_GM
 from .store import Store
@@ -76,7 +77,7 @@ def collisions_table(rows) -> str:
     head += [f"{FIG6_3_GM} edge removals", f"{FIG6_3_GM} goal exchanges"] if FIG6_3_GM in methods else []
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in counts:
-        rs = [r for r in rows if r.get("mdta_collisions") == c and r.get("status") != "error"]
+        rs = [r for r in rows if r.get("mdta_collisions") == c and r.get("status") != Status.ERROR]
         cells = [str(c), str(len({r["trial"] for r in rs}))]
         for m in methods:
             q = stats.quartiles(stats.values([r for r in rs if r["method"] == m], "time"))
@@ -146,7 +147,7 @@ def study_report(name: str, rows, config: dict | None = None) -> str:
     if claims:
         parts += ["Numbers behind the Chapter 6 claims:", ""]
         parts += [f"- {c}: {v}" for c, v in claims] + [""]
-    errors = [r for r in rows if r.get("status") == "error"]
+    errors = [r for r in rows if r.get("status") == Status.ERROR]
     if errors:
         parts += [f"{len(errors)} rows failed; first: trial {errors[0]['trial']} "
                   f"{errors[0]['method']}: {errors[0]['error']}", ""]

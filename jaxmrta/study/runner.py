@@ -33,10 +33,14 @@ import collections
 import dataclasses
 import os
 import time
+from typing import NamedTuple
+
+import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
 from ..limits import check_workers
-from .config import StudyConfig, check_solver
+from ..status import Status
+from .config import Group, StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor
 from .interrupts import POLL, checkpoint
@@ -84,18 +88,32 @@ def _todo(config: StudyConfig, group, done) -> dict:
     return todo
 
 
-def plan_study(config: StudyConfig, store: Store):
-    """Deployments and missing runs per group: ``[(group, starts, goals, resamples, todo)]``.
+class PlannedGroup(NamedTuple):
+    """One group's deployments and missing runs (:func:`plan_study`).
 
-    ``todo`` maps each trial that misses a row to the runs it misses.
+    Attributes:
+      group: the (roadmap, N) group of the study.
+      starts, goals: ``int32[trials, N]`` every trial's deployment.
+      resamples: ``int[trials]`` the re-deployments each trial's connectivity took.
+      todo: ``{trial: runs}``, each trial that misses a row and the runs it misses.
     """
+
+    group: Group
+    starts: np.ndarray
+    goals: np.ndarray
+    resamples: np.ndarray
+    todo: dict
+
+
+def plan_study(config: StudyConfig, store: Store) -> list[PlannedGroup]:
+    """Deployments and missing runs per group, one :class:`PlannedGroup` each."""
     done = store.done_keys(config.name)
     out = []
     for group in config.groups():
         roadmap = config.roadmap(group.roadmap_spec)
         starts, goals, resamples = sample_group(config, roadmap, group.n_robots,
                                                 group.roadmap_spec)
-        out.append((group, starts, goals, resamples, _todo(config, group, done)))
+        out.append(PlannedGroup(group, starts, goals, resamples, _todo(config, group, done)))
     return out
 
 
@@ -205,14 +223,14 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             pool = make_executor(kind, max(1, min(workers, missing)), scheduler, warm)
         planned = plan_study(config, store)
         checkpoint()
-        hashes = [r.config_hash for g, *_ in planned for r in g.runs]
+        hashes = [r.config_hash for p in planned for r in p.group.runs]
         store.register_study(config.name, config.to_json(), hashes)
         result = StudyResult(study=config.name, db=os.fspath(db))
         result.trials_total = config.trials * len(planned)
-        result.trials_run = sum(len(p[4]) for p in planned)
+        result.trials_run = sum(len(p.todo) for p in planned)
         result.trials_done_before = result.trials_total - result.trials_run
-        result.resamples = {f"{g.roadmap_spec} N={g.n_robots}": int(r.sum())
-                            for g, _, _, r, _ in planned}
+        result.resamples = {f"{p.group.roadmap_spec} N={p.group.n_robots}": int(p.resamples.sum())
+                            for p in planned}
         result.config_hashes = tuple(hashes)
         if result.trials_run:
             pool, handed = None, pool  # _execute closes it
@@ -221,7 +239,7 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             left = _take_over(config, store, result, owner)
             if left is None:
                 break
-            runs_left = sum(len(runs) for *_, todo in left for runs in todo.values())
+            runs_left = sum(len(runs) for p in left for runs in p.todo.values())
             pool = make_executor(kind, max(1, min(workers, runs_left)), scheduler)
             pool, handed = None, pool
             _execute(config, store, left, result, handed, progress, trial_fn, owner)
@@ -245,12 +263,12 @@ def _take_over(config, store, result, owner):
     while True:
         planned = plan_study(config, store)
         checkpoint()
-        left = sum(len(todo) for *_, todo in planned)
+        left = sum(len(p.todo) for p in planned)
         if not left:
             return None
         held = store.held_by_others(config.name, owner)
         if any((r.config_hash, r.method, t) not in held
-               for group, *_, todo in planned for t, runs in todo.items() for r in runs):
+               for p in planned for t, runs in p.todo.items() for r in runs):
             result.trials_skipped = max(result.trials_skipped - left, 0)
             result.trials_run += left
             return planned
@@ -343,7 +361,7 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                     suspects.append(task)
                     continue
                 result.rows_written += store.write(rows)
-                result.errors += sum(r.get("status") == "error" for r in rows)
+                result.errors += sum(r.get("status") == Status.ERROR for r in rows)
                 bar.update(1)
                 if result.errors:
                     bar.set_postfix(errors=result.errors, refresh=False)

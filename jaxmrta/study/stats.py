@@ -21,6 +21,7 @@ import collections
 import numpy as np
 
 from ..methods.registry import METHODS, method_label
+from ..status import Status
 
 #: (measure, label) in report order.
 REPORT_MEASURES: tuple[tuple[str, str], ...] = (
@@ -58,7 +59,7 @@ def value(row: dict, measure: str):
         top, bottom = (row.get(k) for k in _RATIOS[measure])
         return None if top is None or not bottom else top / bottom
     if measure == "initial_collisions" and row.get("initial_collisions") is None \
-            and _assignment_only(row.get("method")) and row.get("status") != "error":
+            and _assignment_only(row.get("method")) and row.get("status") != Status.ERROR:
         return row.get("collisions")  # an assignment alone: its plan is its initial assignment
     return row.get(measure)
 
@@ -70,7 +71,7 @@ def _assignment_only(method) -> bool:
 
 
 def values(rows, measure: str) -> np.ndarray:
-    out = [value(r, measure) for r in rows if r.get("status") != "error"]
+    out = [value(r, measure) for r in rows if r.get("status") != Status.ERROR]
     return np.asarray([v for v in out if v is not None], dtype=np.float64)
 
 
@@ -105,7 +106,7 @@ def summary(rows, measures=REPORT_MEASURES) -> list[dict]:
     collision-free plans, and ``(Q1, median, Q3)`` of each measure that has values."""
     out = []
     for (roadmap, N, rcom, method), rs in group_rows(rows).items():
-        ok = [r for r in rs if r.get("status") != "error"]
+        ok = [r for r in rs if r.get("status") != Status.ERROR]
         entry = {"roadmap": roadmap, "n_robots": N, "rcom": rcom, "method": method,
                  "trials": len(rs), "errors": len(rs) - len(ok),
                  "collision_free": (sum(bool(r.get("collision_free")) for r in ok) / len(ok)
@@ -137,7 +138,7 @@ def percentiles(x, q=SCALING_PERCENTILES) -> tuple[float, ...] | None:
 def solved(row: dict) -> bool:
     """Whether a run succeeded: its plan's status is ``"ok"`` (collision-free, every robot at
     its goal, within the time limit)."""
-    return row.get("status") == "ok"
+    return row.get("status") == Status.OK
 
 
 def scaling_summary(rows) -> list[dict]:
@@ -199,7 +200,7 @@ def claims(rows) -> list[tuple[str, str]]:
                     f"{h['max']} colliding pairs (mean {h['mean']:.2f})"))
     groups = group_rows(rows)
     for (roadmap, N, _rcom, method), rs in groups.items():
-        ok = [r for r in rs if r.get("status") != "error"]
+        ok = [r for r in rs if r.get("status") != Status.ERROR]
         if not ok:
             continue
         entry = METHODS.get(method)

@@ -36,6 +36,7 @@ import urllib.parse
 import uuid
 
 from ..errors import JaxmrtaError
+from ..status import Status
 
 #: Plan fields and stats that get a column of their own, with their SQL type.
 MEASURES: tuple[tuple[str, str], ...] = (
@@ -373,7 +374,8 @@ class Store:
     def delete_errors(self, study: str) -> int:
         """Forget a study's failed rows so that the next run retries them."""
         with self._transaction():
-            cur = self.conn.execute("DELETE FROM rows WHERE study = ? AND status = 'error'", (study,))
+            cur = self.conn.execute("DELETE FROM rows WHERE study = ? AND status = ?",
+                                    (study, str(Status.ERROR)))
             return cur.rowcount
 
     # -- reading ---------------------------------------------------------------------------

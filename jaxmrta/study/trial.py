@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import ConfigError, SolverError, TimeLimitError
 from ..inputs.roadmap import Roadmap
+from ..plan import Plan
 from ..status import Status
 from .config import Run
 from .plans import fill_bounds, pack
@@ -198,23 +199,24 @@ def resolve_solver(path: str):
     return obj
 
 
-def _plan_measures(plan) -> dict:
-    stats = dict(getattr(plan, "stats", {}) or {})
-    collisions = plan.collisions
+def _plan_measures(plan: Plan) -> dict:
+    """The row's figures of a :class:`~jaxmrta.plan.Plan`: its status, reason and totals, the
+    extras ``sum_of_costs`` and ``makespan`` when it states them, the stats the store has a
+    column for (:data:`~jaxmrta.study.store.MEASURES`) and the other scalar stats."""
+    stats = dict(plan.stats)
     row = {
         "status": plan.status,
-        "reason": getattr(plan, "reason", "") or None,
+        "reason": plan.reason or None,
         "total_distance": int(plan.total_distance),
         "collision_free": bool(plan.collision_free),
-        "collisions": collisions if isinstance(collisions, int | np.integer) else len(collisions),
+        "collisions": len(plan.collisions),
         "lower_bound": int(plan.lower_bound),
         "loss": int(plan.loss),
     }
-    extras = getattr(plan, "extras", {}) or {}
     for name in ("sum_of_costs", "makespan"):
-        if extras.get(name) is not None:
-            row[name] = int(extras[name])
-    if getattr(plan, "makespan_lower_bound", None) is not None:
+        if plan.extras.get(name) is not None:
+            row[name] = int(plan.extras[name])
+    if plan.makespan_lower_bound is not None:
         row["makespan_lower_bound"] = int(plan.makespan_lower_bound)
     for name, _ in MEASURES:
         if name not in row and name in stats:
@@ -275,10 +277,10 @@ def run_trial(task: Task) -> list[dict]:
             row.setdefault("wall_time", row["solve_time"])
         except TimeLimitError as err:  # the limit passed before there was a plan
             row["solve_time"] = time.perf_counter() - t0
-            row.update(status=str(Status.TIME_LIMIT), reason=" ".join(str(err).split()))
+            row.update(status=Status.TIME_LIMIT, reason=" ".join(str(err).split()))
         except Exception as err:  # noqa: BLE001 - recorded, and the study goes on
             row["solve_time"] = time.perf_counter() - t0
-            row.update(status="error", error=one_line(err),
+            row.update(status=Status.ERROR, error=one_line(err),
                        stats={"traceback": traceback.format_exc(limit=8)})
         row["finished_at"] = time.time()
         rows.append(row)
@@ -298,5 +300,5 @@ def one_line(err: BaseException) -> str:
 def error_rows(task: Task, message: str) -> list[dict]:
     """Rows recording that a whole trial failed outside the solver (e.g. its worker died)."""
     return [dict(_base_row(task), config_hash=run.config_hash, method=run.method, rcom=run.rcom,
-                 status="error", error=message, finished_at=time.time())
+                 status=Status.ERROR, error=message, finished_at=time.time())
             for run in task.runs]
