@@ -25,6 +25,7 @@ from jaxmrta.methods.decentralized import solve_decentralized
 from jaxmrta.methods.registry import solve
 from jaxmrta.paths.pair import PathContext
 from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
+from jaxmrta.status import Outcome, Status
 from jaxmrta.testing import reference_evaluation
 
 INITIALS = ("mdta", "mcta", "random")
@@ -151,7 +152,7 @@ def test_wait_decided_for_the_neighbour_is_a_message():
     rk = Robot(ctx.state(1, 1), [2], comm_nbrs=frozenset({0}), waits_left=4)
     counter, counters = MessageCounter(), dict.fromkeys(
         ("goal_exchanges", "edge_removals", "gm_iterations", "alg7_calls", "waits"), 0)
-    assert _meet(ri, rk, ctx, opts, counter, counters) == ""
+    assert _meet(ri, rk, ctx, opts, counter, counters) == Outcome()
     assert ri.state.path == (1, 0) and rk.state.path == (2, 2, 0, 3)
     assert (ri.waits_left, rk.waits_left, counters["waits"]) == (0, 3, 1)
     assert {k: v for k, v in counter.as_dict().items() if v} == {
@@ -173,7 +174,7 @@ def test_modify_pair_wait_budget():
         if semantics == "vanish":
             assert out.ok and out.numbers == (8,) and out.k.path == (2, 2, 0, 3)
         else:
-            assert not out.ok and "no option" in out.reason
+            assert not out.ok and "no option" in out.outcome.reason
         out = modify_pair(ctx, si, sk, movable=(False, True), waits=(1, 1))  # i may not wait
         assert out.ok == (semantics == "vanish")
 
@@ -391,7 +392,8 @@ def test_corridor_needs_the_fallback(initial, monkeypatch):
     instance = make_instance(CORRIDOR, starts, goals)
     opts = {"rcom": rcom, "semantics": "stay", "allow_wait": True}
     with monkeypatch.context() as m:
-        m.setattr(execution_module, "_fallback", lambda *args: "disabled")
+        m.setattr(execution_module, "_fallback",
+                  lambda *args: Outcome(Status.NO_COLLISION_FREE_PLAN, "disabled"))
         alone = run(instance, opts, initial)
     assert alone.status == "no_collision_free_plan" and "disabled" in alone.reason
     assert alone.stats["fallback_step"] == -1

@@ -120,7 +120,7 @@ import numpy as np
 from ..paths.complete import neighbour_lists
 from ..paths.pair import RobotState
 from ..paths.spacetime import trim
-from ..status import Status
+from ..status import Outcome, Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
 from .fallback import complete
@@ -222,7 +222,7 @@ class Execution(NamedTuple):
     assignment: np.ndarray
     paths: list
     steps: int
-    status: str
+    status: Status
     reason: str
     counters: dict
     busy: np.ndarray
@@ -278,7 +278,8 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
     ctx.actor = None
     counters = dict.fromkeys(COUNTERS, 0)
     counters["fallback_step"] = -1
-    t, status, reason = _run_steps(robots, ctx, instance, opts, counter, counters, channel)
+    t, outcome = _run_steps(robots, ctx, instance, opts, counter, counters, channel)
+    status, reason = outcome.status, outcome.reason
     for r in robots:  # a run that gave up under loss: the outcomes the partners applied
         if r.pending is not None and robots[r.pending[0]].applied.get(r.index) == r.pending[1]:
             r.state = r.pending[2].i
@@ -287,9 +288,10 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
         reason = (f"{reason}; the complete fallback did not run: its TSWAP exchanges need "
                   "every message to arrive (loss > 0)")
     elif status != Status.OK and opts.allow_wait:
-        why = _fallback(robots, t, instance, opts, counter, counters)
-        if why:
-            reason = f"{reason}; the complete fallback did not run or failed: {why}"
+        fallen_back = _fallback(robots, t, instance, opts, counter, counters)
+        if not fallen_back.ok:
+            reason = (f"{reason}; the complete fallback did not run or failed: "
+                      f"{fallen_back.reason}")
         else:
             status, reason, stuck = Status.OK, "", reason
             t = max([t] + [len(r.trajectory) - 1 for r in robots])
@@ -314,38 +316,41 @@ COUNTERS: tuple[str, ...] = (
 
 def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralOptions,
                counter: MessageCounter, counters: dict,
-               channel: Channel) -> tuple[int, str, str]:
+               channel: Channel) -> tuple[int, Outcome]:
     """The time steps of graph modification (the module docstring's 1-3) until every robot
-    has arrived or the run stops; returns ``(t, status, reason)``."""
+    has arrived or the run stops; returns ``(t, outcome)``, ``outcome`` ``OK`` or
+    ``NO_COLLISION_FREE_PLAN`` with its reason."""
     max_steps = opts.max_steps if opts.max_steps is not None else 10 * instance.roadmap.n_vertices
     seen: dict = {}
     for r in robots:
         r.arrived = r.state.path is not None and r.at_goal()
     for r in robots:
         if r.state.path is None:
-            return 0, Status.NO_COLLISION_FREE_PLAN, (
-                f"robot {r.index} cannot reach its initial goal {r.state.goal}")
+            return 0, Outcome(Status.NO_COLLISION_FREE_PLAN,
+                              f"robot {r.index} cannot reach its initial goal {r.state.goal}")
     t = 0
     while not all(r.arrived for r in robots):
         if t >= max_steps:
-            return t, Status.NO_COLLISION_FREE_PLAN, (
-                f"not every robot arrived within {max_steps} steps")
+            return t, Outcome(Status.NO_COLLISION_FREE_PLAN,
+                              f"not every robot arrived within {max_steps} steps")
         ctx.new_step(t)
         _sense(robots, instance.roadmap, opts)
         key = tuple((r.state.path, r.state.goal, len(r.state.removed), r.arrived, r.comm_nbrs,
                      frozenset(r.update)) for r in robots)
         if key in seen and not channel.lossy:  # under loss the next step may differ
-            return t, Status.NO_COLLISION_FREE_PLAN, (
-                f"livelock: at step {t} the system is back in its state of step {seen[key]}")
+            return t, Outcome(Status.NO_COLLISION_FREE_PLAN, f"livelock: at step {t} the system "
+                              f"is back in its state of step {seen[key]}")
         seen[key] = t
         if opts.resolution == "relay":
             _relay(robots, opts, counter, counters, channel)
         failure = _work_update_lists(robots, ctx, opts, counter, counters, channel)
         if failure:
-            return t, Status.NO_COLLISION_FREE_PLAN, f"{failure[0]} at step {t}: {failure[1]}"
+            pair, failed = failure
+            return t, Outcome(Status.NO_COLLISION_FREE_PLAN,
+                              f"{pair} at step {t}: {failed.reason}")
         _move(robots, t)
         t += 1
-    return t, Status.OK, ""
+    return t, Outcome()
 
 
 def _sense(robots: list[Robot], roadmap, opts: DecentralOptions) -> None:
@@ -377,8 +382,8 @@ def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOpt
                        counter: MessageCounter, counters: dict,
                        channel: Channel) -> tuple | None:
     """Step 2: synchronous sub-rounds until every update list is empty and no robot waits
-    for an answer (Algorithms 5, 6, 7); ``None``, or ``("robots i and k", reason)`` for the
-    pair that ends the run."""
+    for an answer (Algorithms 5, 6, 7); ``None``, or ``("robots i and k", outcome)`` for the
+    pair that ends the run (its :class:`~jaxmrta.status.Outcome` says why)."""
     while any(r.update or r.blocked for r in robots):
         counters["subrounds"] += 1
         for r in robots:
@@ -393,13 +398,13 @@ def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOpt
             failure = _meet(r, robots[k], ctx, opts, counter, counters, hops, channel)
             if isinstance(failure, Unchecked):
                 return (f"robots {r.index} and {k}", failure)
-            if failure and hops > 1:  # no neighbours: nothing to resolve now
+            if not failure.ok and hops > 1:  # no neighbours: nothing to resolve now
                 continue
-            if failure and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
+            if not failure.ok and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
                                                                     ctx):
                 r.deferred.add(k)
                 counters["deferrals"] += 1
-            elif failure:
+            elif not failure.ok:
                 return (f"robots {r.index} and {k}", failure)
     return None
 
@@ -459,6 +464,6 @@ def _realized_paths(robots: list[Robot], ctx: StepContext, t: int, completed: bo
 
 
 def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
-              counter: MessageCounter, counters: dict) -> str:
+              counter: MessageCounter, counters: dict) -> Outcome:
     """The complete fallback (:func:`.fallback.complete`) for the robots on the roadmap."""
     return complete([r for r in robots if _present(r, opts)], t, instance, counter, counters)

@@ -34,10 +34,12 @@ import time
 from ..constants import UNREACHABLE
 from ..paths.complete import neighbour_lists, tswap
 from ..paths.graphs import distances_from_goals
+from ..status import Outcome, Status
 from .comm import MessageCounter
 
 
-def complete(members: list, t: int, instance, counter: MessageCounter, counters: dict) -> str:
+def complete(members: list, t: int, instance, counter: MessageCounter,
+             counters: dict) -> Outcome:
     """The complete fallback (module docstring): TSWAP from the state at step ``t``.
 
     ``members``: the robots on the roadmap (:class:`.execution.Robot`; under ``"vanish"``
@@ -47,9 +49,9 @@ def complete(members: list, t: int, instance, counter: MessageCounter, counters:
     (``fallback``, ``tswap_*``) and charges TSWAP's processing time to its robots evenly.
 
     Returns:
-      ``""`` on success, else why it could not run or failed; the robots' trajectories and
-      states are then unchanged (a TSWAP run that failed still counts its messages and
-      ``fallback_step``).
+      :class:`~jaxmrta.status.Outcome` ``OK``, else ``NO_COLLISION_FREE_PLAN`` with why it
+      could not run or failed; the robots' trajectories and states are then unchanged (a
+      TSWAP run that failed still counts its messages and ``fallback_step``).
     """
     t0 = time.perf_counter()
     starts = [r.x for r in members]
@@ -57,9 +59,10 @@ def complete(members: list, t: int, instance, counter: MessageCounter, counters:
     gv = [int(g) for g in instance.goals]
     dist = distances_from_goals(instance.roadmap, gv)
     if len(set(starts)) < len(starts):
-        return f"two robots share a vertex at step {t}"
+        return Outcome(Status.NO_COLLISION_FREE_PLAN, f"two robots share a vertex at step {t}")
     if any(dist[j][x] >= UNREACHABLE for j, x in zip(phi, starts, strict=True)):
-        return f"a robot's goal is unreachable from its vertex at step {t} (disconnected roadmap)"
+        return Outcome(Status.NO_COLLISION_FREE_PLAN, f"a robot's goal is unreachable from its "
+                       f"vertex at step {t} (disconnected roadmap)")
     counters["fallback_step"] = t
     counter.send("fallback", len(members) - 1)
     events: dict = {}
@@ -73,11 +76,12 @@ def complete(members: list, t: int, instance, counter: MessageCounter, counters:
     for r in members:
         r.busy += share
     if out is None:
-        return f"TSWAP did not finish within its step bound ({events['steps']} steps)"
+        return Outcome(Status.NO_COLLISION_FREE_PLAN,
+                       f"TSWAP did not finish within its step bound ({events['steps']} steps)")
     for r, j, p in zip(members, *out, strict=True):
         if len(p) > 1:  # moved: record the steps it stood still, then its TSWAP moves
             r.trajectory.extend([r.x] * (t + 1 - len(r.trajectory)))
             r.trajectory.extend(p[1:])
         r.state = dataclasses.replace(r.state, vertex=p[-1], goal=int(j), path=(p[-1],))
         r.arrived = True
-    return ""
+    return Outcome()

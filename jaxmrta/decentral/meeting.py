@@ -24,8 +24,10 @@ only ``i`` needs no ack: ``k`` only learns that the pair was checked.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
+from ..status import Outcome, Status
 from .loss import MAX_ATTEMPTS, Channel
 from .resolution import resolve
 
@@ -36,16 +38,20 @@ def movable(robot, opts) -> bool:
     return not robot.arrived or (opts.allow_wait and opts.semantics == "stay")
 
 
-class Unchecked(str):
-    """A failure reason that ends the run: a pair that no meeting checked (message loss)."""
+@dataclasses.dataclass(frozen=True)
+class Unchecked(Outcome):
+    """A failure that ends the run: a pair that no meeting checked (message loss)."""
+
+    status: Status = Status.NO_COLLISION_FREE_PLAN
 
 
 def meet(ri, rk, ctx, opts, counter, counters: dict, hops: int = 1,
-         channel: Channel | None = None) -> str:
+         channel: Channel | None = None) -> Outcome:
     """Robot ``i`` works on ``k`` from its update list, ``hops`` away over the communication
-    graph (1: a neighbour; more: a relayed meeting); returns a failure reason or ``""`` (the
-    module docstring; under loss a time-out returns ``""`` with ``k`` back on ``i``'s update
-    list, and after :data:`.loss.MAX_ATTEMPTS` an :class:`Unchecked` reason)."""
+    graph (1: a neighbour; more: a relayed meeting); returns the meeting's
+    :class:`~jaxmrta.status.Outcome`: ``OK``, or ``NO_COLLISION_FREE_PLAN`` and why the pair
+    was not resolved (the module docstring; under loss a time-out is ``OK`` with ``k`` back on
+    ``i``'s update list, and after :data:`.loss.MAX_ATTEMPTS` an :class:`Unchecked`)."""
     channel = Channel() if channel is None else channel
 
     def deliver(kind: str) -> bool:
@@ -67,7 +73,7 @@ def meet(ri, rk, ctx, opts, counter, counters: dict, hops: int = 1,
             _apply_at_i(ri, rk, out, exchanged, ctx, opts, recheck=True)
             ri.busy += time.perf_counter() - t0
             ctx.actor = None
-            return ""
+            return Outcome()
     if rk.pending is not None:  # the reply says k awaits an ack itself: ask again later
         counters["busy_replies"] += 1
         return _time_out(ri, rk, hops, channel, t0, timed_out=False)
@@ -77,7 +83,7 @@ def meet(ri, rk, ctx, opts, counter, counters: dict, hops: int = 1,
     if not out.ok:
         ri.busy += time.perf_counter() - t0
         ctx.actor = None
-        return out.reason
+        return out.outcome
     arrived = deliver("graph_send")
     if arrived and out.waits_k:  # k cannot derive its waits from f_k, gamma_k: tell it
         same_graph = (out.k.goal, out.k.removed) == (rk.state.goal, rk.state.removed)
@@ -100,7 +106,7 @@ def meet(ri, rk, ctx, opts, counter, counters: dict, hops: int = 1,
     elif arrived:
         _apply_at_k(ri, rk, out, ctx, opts)
     _apply_at_i(ri, rk, out, exchanged, ctx, opts)
-    return ""
+    return Outcome()
 
 
 def _apply_at_i(ri, rk, out, exchanged: bool, ctx, opts, recheck: bool = False) -> None:
@@ -141,7 +147,7 @@ def _apply_at_k(ri, rk, out, ctx, opts) -> None:
 
 
 def _time_out(ri, rk, hops: int, channel: Channel, t0: float, timed_out: bool = True,
-              retry: bool = True) -> str:
+              retry: bool = True) -> Outcome:
     """Robot ``i``'s send to ``k`` went unanswered (or ``k`` replied that it awaits an ack
     itself: not ``timed_out``): it waits ``loss_timeout`` sub-rounds and, with ``retry``,
     asks again (``k`` back on its update list, first when an outcome is pending), or gives
@@ -151,13 +157,13 @@ def _time_out(ri, rk, hops: int, channel: Channel, t0: float, timed_out: bool = 
     ri.blocked = channel.timeout
     if not retry:
         ri.busy += time.perf_counter() - t0
-        return ""
+        return Outcome()
     # a busy reply is no failed attempt: k settles its pending outcome at its next reply
     n = ri.attempts[rk.index] = ri.attempts.get(rk.index, 0) + int(timed_out)
     ri.busy += time.perf_counter() - t0
     if n >= MAX_ATTEMPTS:
-        return Unchecked(f"no meeting completed in {n} attempts (messages lost)")
+        return Unchecked(reason=f"no meeting completed in {n} attempts (messages lost)")
     ri.update.add(rk.index)
     if hops > 1:
         ri.remote[rk.index] = hops
-    return ""
+    return Outcome()

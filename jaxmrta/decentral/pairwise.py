@@ -44,6 +44,7 @@ from ..paths.pair import (
     best_candidate,
     score_options,
 )
+from ..status import Outcome, Status
 from .planning import field_key
 
 
@@ -146,7 +147,8 @@ class PairOutcome(NamedTuple):
       held_i, held_k: the monitor's ``(goal, |gamma|)`` states of each, updated.
       applied: the :class:`~jaxmrta.paths.pair.Option` ``p*`` of every iteration of
         Algorithm 7's loop, in order.
-      reason: why no option could be applied ("" on success).
+      outcome: ``OK``, or ``NO_COLLISION_FREE_PLAN`` with why no option could be applied
+        (:class:`~jaxmrta.status.Outcome`).
       waits_i, waits_k: wait options (7, 8) applied to each.
     """
 
@@ -155,13 +157,13 @@ class PairOutcome(NamedTuple):
     held_i: frozenset
     held_k: frozenset
     applied: tuple[Option, ...]
-    reason: str = ""
+    outcome: Outcome = Outcome()
     waits_i: int = 0
     waits_k: int = 0
 
     @property
     def ok(self) -> bool:
-        return not self.reason
+        return self.outcome.ok
 
     @property
     def numbers(self) -> tuple[int, ...]:
@@ -254,7 +256,7 @@ def pair_waits(ctx: PathContext, si: RobotState, sk: RobotState, *,
         return None
     _, who, w, a, b = best
     return PairOutcome(a, b, held[0] | {monitor_key(a)}, held[1] | {monitor_key(b)},
-                       (WAIT_OPTIONS[who],) * w, "", w if who == 0 else 0, w if who == 1 else 0)
+                       (WAIT_OPTIONS[who],) * w, Outcome(), w if who == 0 else 0, w if who == 1 else 0)
 
 
 def deferrable(si: RobotState, sk: RobotState, ctx: PathContext) -> bool:
@@ -298,10 +300,11 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
     held_i, held_k = set(held[0]) | {monitor_key(si)}, set(held[1]) | {monitor_key(sk)}
     budget = list(waits)
     applied: list[Option] = []
-    reason = ""
+    outcome = Outcome()
     while True:
         if si.path is None or sk.path is None:
-            reason = "a robot has no path to its goal (Assumption 1 fails)"
+            outcome = Outcome(Status.NO_COLLISION_FREE_PLAN,
+                              "a robot has no path to its goal (Assumption 1 fails)")
             break
         col = ctx.first_collision(si, sk)
         candidates = score_options(ctx, si, sk, col, options)
@@ -318,7 +321,8 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
                    "this step (goal-exchange monitor)" if candidates else
                    "every option leaves a robot without a path to its goal (Assumption 1 "
                    "fails) or keeps the collision")
-            reason = f"they collide at {describe(col)} and no option of Algorithm 7 resolves it: {why}"
+            outcome = Outcome(Status.NO_COLLISION_FREE_PLAN, f"they collide at {describe(col)} "
+                              f"and no option of Algorithm 7 resolves it: {why}")
             break
         applied.append(best.option)
         if best.option.number == 1:
@@ -330,7 +334,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
         held_k.add(monitor_key(sk))
         if ctx.first_collision(si, sk) is None:
             break
-    return PairOutcome(si, sk, frozenset(held_i), frozenset(held_k), tuple(applied), reason,
+    return PairOutcome(si, sk, frozenset(held_i), frozenset(held_k), tuple(applied), outcome,
                        waits[0] - budget[0], waits[1] - budget[1])
 
 
@@ -368,4 +372,4 @@ def hold_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
         return None
     _, who, a, b = best
     return PairOutcome(a, b, held[0] | {monitor_key(a)}, held[1] | {monitor_key(b)},
-                       tuple(WAIT_OPTIONS[w] for w in who), "", int(0 in who), int(1 in who))
+                       tuple(WAIT_OPTIONS[w] for w in who), Outcome(), int(0 in who), int(1 in who))
