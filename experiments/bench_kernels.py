@@ -72,14 +72,9 @@ def main() -> None:
     import numpy as np
 
     from jaxmrta import reference
+    from jaxmrta.evaluation import default_chunk, default_workers, iter_evaluate, sample_deployments
     from jaxmrta.inputs import roadmap as rm
-    from jaxmrta.kernels import (
-        conflict_bits_batch,
-        iter_evaluate,
-        roadmap_tables,
-        sample_deployments,
-    )
-    from jaxmrta.kernels.batch import default_chunk, default_workers
+    from jaxmrta.kernels import conflict_bits_batch, roadmap_tables
 
     workers = args.workers or default_workers()
     sizes = [int(x) for x in args.sizes.split(",")]
@@ -149,7 +144,8 @@ def readme_loop(R, name: str, B: int, ref_rate: float) -> str:
     import numpy as np
 
     from jaxmrta import types
-    from jaxmrta.kernels import iter_evaluate, mdta_batch, sample_deployments
+    from jaxmrta.evaluation import iter_evaluate, sample_deployments
+    from jaxmrta.kernels import mdta_batch
 
     s, g = (np.asarray(x) for x in sample_deployments(1, R, 30, B))
     reads_bits = hasattr(types, "assignment_pairs")  # else mdta_batch takes bool A only
@@ -255,8 +251,8 @@ def scale_case(name: str, n: str) -> None:
         import jax.numpy as jnp
         from scipy.optimize import linear_sum_assignment
 
+        from jaxmrta.inputs.roadmap import largest_component
         from jaxmrta.kernels import assigned_trajectories, distance_matrix, goal_rooted_tables
-        from jaxmrta.kernels.batch import largest_component
 
         perm = np.random.default_rng(0).permutation(largest_component(R))
         s, g = jnp.asarray(perm[:N]), jnp.asarray(perm[N : 2 * N])

@@ -28,8 +28,8 @@ v = rng.permutation(rm.n_vertices)
 inst = jm.make_instance(rm, v[:N].tolist(), v[N:2 * N].tolist())
 kw = {"allow_wait": True} if wait else {}
 calls = []
-real = jm.kernels.evaluate
-jm.kernels.evaluate = lambda *a, **k: calls.append(1) or real(*a, **k)
+real = jm.evaluation.evaluate
+jm.evaluation.evaluate = lambda *a, **k: calls.append(1) or real(*a, **k)
 t0 = time.perf_counter()
 plan = jm.solve(inst, method, semantics=semantics, **kw)
 wall = time.perf_counter() - t0

@@ -30,9 +30,10 @@ def main() -> None:
 
     from jaxmrta.assign.hungarian import solve_mdta, total_distance
     from jaxmrta.assign.mcta import solve_mcta
+    from jaxmrta.evaluation import evaluate, sample_deployments
     from jaxmrta.inputs import roadmap as rm
     from jaxmrta.inputs.instance import make_instance
-    from jaxmrta.kernels import assignment_collisions, evaluate, sample_deployments
+    from jaxmrta.kernels import assignment_collisions
     from jaxmrta.kernels.relaxed import relaxed_mcta_batch
     from jaxmrta.methods.registry import solve
     from jaxmrta.types import Evaluation

@@ -35,9 +35,9 @@ _EXPORTS: dict[str, str] = {
     # instances
     "Instance": "inputs.instance", "make_instance": "inputs.instance", "instance_from_json": "inputs.instance",
     "load_instance": "inputs.instance", "save_instance": "inputs.instance",
-    # kernels
-    "evaluate": "kernels", "evaluate_deployment": "kernels", "iter_evaluate": "kernels",
-    "mdta_batch": "kernels", "roadmap_tables": "kernels", "sample_deployments": "kernels",
+    # kernels and the evaluation pipeline
+    "evaluate": "evaluation", "evaluate_deployment": "kernels", "iter_evaluate": "evaluation",
+    "mdta_batch": "kernels", "roadmap_tables": "kernels", "sample_deployments": "evaluation",
     # methods and plans
     "solve": "methods.registry", "METHODS": "methods.registry", "register_method": "methods.registry",
     "Method": "methods.registry",
@@ -48,7 +48,7 @@ _EXPORTS: dict[str, str] = {
 
 #: Subpackages and modules reachable as attributes (``jaxmrta.kernels``) without an import.
 _SUBMODULES = frozenset({
-    "assign", "check", "cli", "constants", "decentral", "errors", "inputs", "kernels",
+    "assign", "check", "cli", "constants", "decentral", "errors", "evaluation", "inputs", "kernels",
     "methods", "paths", "plan", "plot", "reference", "status", "study", "types",
 })
 

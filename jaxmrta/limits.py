@@ -153,7 +153,7 @@ def check_conflict_graph(n_robots: int, n_vertices: int = 0, steps: int = 0,
     (:func:`conflict_graph_bytes`: the dense ``A`` when ``dense``, plus the kernels' tables
     when ``n_vertices`` and ``steps`` are given) or whose kernel tables would overflow
     ``int32`` indices.  Every path that builds ``A`` checks here: :func:`jaxmrta.solve`, the
-    kernels' ``evaluate`` and ``iter_evaluate``, ``jaxmrta conflicts``.
+    pipeline's ``evaluate`` and ``iter_evaluate`` (:mod:`jaxmrta.evaluation`), ``jaxmrta conflicts``.
 
     Raises:
       SolverError: one line naming ``needed_by``, N and the memory it would need.

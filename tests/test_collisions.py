@@ -143,7 +143,7 @@ def test_edge_before_or_on_never_returns_a_loop():
 
 
 def test_trajectory_methods_run_no_kernel_and_build_no_conflict_graph(monkeypatch):
-    import jaxmrta.kernels
+    import jaxmrta.evaluation
 
     inst = make_instance(grid(4, 4), [0, 3, 12, 15, 5], [15, 12, 3, 0, 10])
     ev = {s: reference_evaluation(inst, s) for s in ("vanish", "stay")}
@@ -151,7 +151,7 @@ def test_trajectory_methods_run_no_kernel_and_build_no_conflict_graph(monkeypatc
     def refuse(*args, **kwargs):
         raise AssertionError("the kernels ran")
 
-    monkeypatch.setattr(jaxmrta.kernels, "evaluate", refuse)
+    monkeypatch.setattr(jaxmrta.evaluation, "evaluate", refuse)
     for semantics in ("vanish", "stay"):
         for method, kw in [("mdta", {}), ("mdta+gm", {}), ("mdta+gm", {"allow_wait": True}),
                            ("mdta+st", {})]:

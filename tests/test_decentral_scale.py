@@ -150,7 +150,7 @@ def test_disconnected_refusal_comes_before_any_trajectory(monkeypatch):
         raise AssertionError("computed trajectories before checking the network")
 
     monkeypatch.setattr(methods_module, "OwnPlanning", forbidden)
-    monkeypatch.setattr(importlib.import_module("jaxmrta.kernels"), "evaluate", forbidden)
+    monkeypatch.setattr(importlib.import_module("jaxmrta.evaluation"), "evaluate", forbidden)
     instance = make_instance(grid(1, 9), [0, 8], [4, 5])
     for initial in ("mdta", "mcta"):
         with pytest.raises(DisconnectedError, match="2 components"):

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from jaxmrta.errors import InstanceError
+from jaxmrta.evaluation import sample_deployments
 from jaxmrta.inputs import instance as inst
 from jaxmrta.inputs import roadmap as rm
-from jaxmrta.kernels import sample_deployments
 
 
 def test_round_trip(tmp_path):

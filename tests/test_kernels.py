@@ -12,18 +12,16 @@ from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
 from jaxmrta import reference
+from jaxmrta.evaluation import evaluate, iter_evaluate, sample_deployments
 from jaxmrta.inputs import gridmap
 from jaxmrta.inputs import roadmap as rm
 from jaxmrta.kernels import (
     assignment_collisions,
     conflict_bits_batch,
-    evaluate,
     evaluate_batch,
     evaluate_deployment,
-    iter_evaluate,
     mdta_batch,
     roadmap_tables,
-    sample_deployments,
     unpack_conflicts,
 )
 from jaxmrta.types import UNREACHABLE
@@ -182,7 +180,7 @@ def test_iter_evaluate_chunks_equal_one_batch(workers):
 
 def test_iter_evaluate_default_chunk_and_bad_arguments():
     from jaxmrta.errors import JaxmrtaError
-    from jaxmrta.kernels.batch import CHUNK_BYTES, DEFAULT_CHUNK, default_chunk
+    from jaxmrta.evaluation import CHUNK_BYTES, DEFAULT_CHUNK, default_chunk
 
     assert default_chunk(4) == DEFAULT_CHUNK and default_chunk(1000) == 1
     assert default_chunk(30) == CHUNK_BYTES // 30**4 and default_chunk(40) * 40**4 <= CHUNK_BYTES

@@ -11,7 +11,9 @@ import pytest
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "jaxmrta"
 
 RULES = [
-    ("kernels/**/*.py", {"scipy", "highspy", "matplotlib"}),
+    # kernels are pure: no CPU solvers, and no host scheduling (jaxmrta.evaluation's threads)
+    ("kernels/**/*.py", {"scipy", "highspy", "matplotlib", "concurrent", "threading",
+                         "multiprocessing", "os"}),
     ("assign/**/*.py", {"jax", "jaxlib", "optax"}),
     ("paths/**/*.py", {"jax", "jaxlib", "optax"}),
     ("decentral/**/*.py", {"jax", "jaxlib", "optax"}),
@@ -100,6 +102,19 @@ def test_no_import_cycle():
     assert G.number_of_edges() > 100 and G.has_edge("jaxmrta.plan", "jaxmrta.paths.collisions")
     cycles = list(nx.simple_cycles(G))
     assert not cycles, f"import cycles: {sorted(cycles, key=len)[:3]}"
+
+
+#: What the kernels may import of the package: the types, the errors and the roadmap, below
+#: them; never the evaluation pipeline, the solvers, the methods or the studies above them.
+KERNEL_DEPENDENCIES = ("jaxmrta._jaxconfig", "jaxmrta.errors", "jaxmrta.inputs.roadmap",
+                       "jaxmrta.kernels", "jaxmrta.types")
+
+
+def test_kernels_import_nothing_above_them():
+    for path in sorted(PACKAGE.glob("kernels/**/*.py")):
+        bad = {m for m in internal_imports(path)
+               if not any(m == d or m.startswith(d + ".") for d in KERNEL_DEPENDENCIES)}
+        assert not bad, f"{path.relative_to(PACKAGE)} imports {sorted(bad)}"
 
 
 @pytest.mark.parametrize("pattern", JAX_FREE)

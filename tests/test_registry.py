@@ -66,14 +66,14 @@ def test_unknown_options_are_rejected_and_known_passed_through():
 def test_given_evaluation_is_used_not_recomputed(monkeypatch):
     """Neither the kernels' evaluation nor the host's goal tables run when an evaluation is
     given: both are replaced by a function that fails the test."""
-    import jaxmrta.kernels as kernels
+    import jaxmrta.evaluation as pipeline
     import jaxmrta.methods.registry as registry
     import jaxmrta.paths.graphs as graphs
 
     def boom(*args, **kwargs):
         raise AssertionError("nothing may be computed when an evaluation is given")
 
-    monkeypatch.setattr(kernels, "evaluate", boom)
+    monkeypatch.setattr(pipeline, "evaluate", boom)
     monkeypatch.setattr(graphs, "goal_tables", boom)
     monkeypatch.setattr(registry, "goal_tables", boom)
     inst = tiny_instance(0)
@@ -243,7 +243,7 @@ def test_mdta_conflicts_counts_the_conflict_graph_and_keeps_the_budget(monkeypat
 def test_time_limit_bounds_the_conflict_graph_evaluation(monkeypatch):
     """An evaluation that is not ready by the limit is abandoned: the plan is the MDTA
     trajectories with status time_limit (the fake evaluation would block for 30 s)."""
-    import jaxmrta.kernels
+    import jaxmrta.evaluation
 
     release = __import__("threading").Event()
 
@@ -251,7 +251,7 @@ def test_time_limit_bounds_the_conflict_graph_evaluation(monkeypatch):
         release.wait(30)
         raise AssertionError("solve waited for the abandoned evaluation")
 
-    monkeypatch.setattr(jaxmrta.kernels, "evaluate", slow_evaluate)
+    monkeypatch.setattr(jaxmrta.evaluation, "evaluate", slow_evaluate)
     rng = np.random.default_rng(3)
     inst = make_instance(grid(5, 5), rng.permutation(25)[:8].tolist(),
                          rng.permutation(25)[:8].tolist())
@@ -269,12 +269,12 @@ def test_time_limit_bounds_the_conflict_graph_evaluation(monkeypatch):
 
 
 def test_an_evaluation_error_is_raised_under_a_time_limit(monkeypatch):
-    import jaxmrta.kernels
+    import jaxmrta.evaluation
 
     def failing(*args, **kwargs):
         raise SolverError("kernel refused")
 
-    monkeypatch.setattr(jaxmrta.kernels, "evaluate", failing)
+    monkeypatch.setattr(jaxmrta.evaluation, "evaluate", failing)
     with pytest.raises(SolverError, match="kernel refused"):
         solve(star_instance(), "rmcta", time_limit=30)
 

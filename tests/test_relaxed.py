@@ -4,8 +4,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmrta.evaluation import evaluate, sample_deployments
 from jaxmrta.inputs import roadmap as rm
-from jaxmrta.kernels import assignment_collisions, evaluate, mdta_batch, sample_deployments
+from jaxmrta.kernels import assignment_collisions, mdta_batch
 from jaxmrta.kernels.relaxed import (
     conflict_pairs,
     max_conflict_pairs,

@@ -107,7 +107,7 @@ def test_lazy_api():
     assert set(jaxmrta.__all__) <= set(dir(jaxmrta))
     for name in jaxmrta.__all__:
         assert getattr(jaxmrta, name) is not None
-    assert jaxmrta.kernels.evaluate is jaxmrta.evaluate
+    assert jaxmrta.evaluation.evaluate is jaxmrta.evaluate
     with pytest.raises(AttributeError):
         jaxmrta.no_such_name  # noqa: B018
     star = subprocess.run([sys.executable, "-c", "from jaxmrta import *; print(solve.__module__, grid(2, 2))"],

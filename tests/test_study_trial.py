@@ -36,7 +36,7 @@ def counted(monkeypatch):
 
 
 def _instance(N=12, seed=0, spec="grid:6x6"):
-    from jaxmrta.kernels import sample_deployments
+    from jaxmrta.evaluation import sample_deployments
 
     rm = parse_spec(spec)
     s, g = sample_deployments(seed, rm, N, 1)
@@ -70,12 +70,12 @@ def test_a_conflict_graph_above_the_budget_fails_only_the_methods_that_need_it(m
 
 def test_kernel_tables_above_the_budget_leave_the_trajectory_methods_their_goal_tables(
         monkeypatch):
-    import jaxmrta.kernels
+    import jaxmrta.evaluation
 
     def refuse(*args, **kwargs):
         raise registry.SolverError("evaluate needs the conflict graph A: ... above the budget")
 
-    monkeypatch.setattr(jaxmrta.kernels, "evaluate", refuse)
+    monkeypatch.setattr(jaxmrta.evaluation, "evaluate", refuse)
     sources = TrialSources(_instance(), "vanish", {"conflicts", "trajectories"})
     assert isinstance(sources.get("trajectories", "mdta+gm")[0], GoalTables)
     with pytest.raises(registry.SolverError, match="above the budget"):
@@ -100,9 +100,9 @@ def test_the_field_case_runs_without_the_conflict_graph(tmp_path, monkeypatch):
     def no_kernels(*args, **kwargs):
         raise AssertionError("the kernels ran for methods that need only trajectories")
 
-    import jaxmrta.kernels
+    import jaxmrta.evaluation
 
-    monkeypatch.setattr(jaxmrta.kernels, "evaluate", no_kernels)
+    monkeypatch.setattr(jaxmrta.evaluation, "evaluate", no_kernels)
     cfg = config_from_dict(dict(
         name="field", trials=2, seed=1, semantics="stay", roadmaps=[MAP], robots=[40],
         methods=["mdta+gm", "mdta+st"], time_limit=60,

@@ -71,7 +71,7 @@ def _deployment(args):
     placement = _placement(args)
     if placement == "random":
         roadmap = parse_spec(args.roadmap)
-        from ..kernels import sample_deployments
+        from ..evaluation import sample_deployments
 
         starts, goals = sample_deployments(args.seed, roadmap, args.robots, 1,
                                            disjoint=not args.allow_goal_on_start)

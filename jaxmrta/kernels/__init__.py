@@ -1,17 +1,15 @@
 """Jitted, pure JAX kernels: roadmap tables, trajectories, conflict graphs, batched MDTA.
 
-This package imports no scipy, highspy or matplotlib.
+This package imports no scipy, highspy or matplotlib, and holds no host scheduling: checking,
+sampling and padding deployments and walking a batch in chunks are :mod:`jaxmrta.evaluation`'s.
 """
 
 from .._jaxconfig import configure_jax
 from ..inputs.roadmap import largest_component as largest_component
-from .batch import DEFAULT_CHUNK as DEFAULT_CHUNK
 from .batch import conflict_bits_batch as conflict_bits_batch
-from .batch import evaluate as evaluate
 from .batch import evaluate_batch as evaluate_batch
-from .batch import iter_evaluate as iter_evaluate
 from .batch import mdta_batch as mdta_batch
-from .batch import sample_deployments as sample_deployments
+from .batch import sample_batch as sample_batch
 from .buckets import bucket as bucket
 from .conflicts import assigned_trajectories as assigned_trajectories
 from .conflicts import assignment_collisions as assignment_collisions

@@ -1,7 +1,8 @@
 """Per-deployment kernels: distances D, canonical trajectories xi_ij, the conflict graph A.
 
 Every function here is pure and written for one deployment; batch with ``jax.vmap`` (see
-:mod:`jaxmrta.kernels.batch` for the jitted, chunked batch entry points).
+:mod:`jaxmrta.kernels.batch` for the jitted batch kernels and :mod:`jaxmrta.evaluation` for
+the chunked host entry points).
 
 The conflict graph is built from bit sets, not all-pairs comparisons.  The ``Q = N^2``
 trajectories are numbered ``b = k N + h`` (``xi_kh``), and a set of trajectories is a row of

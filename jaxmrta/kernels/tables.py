@@ -1,7 +1,7 @@
 """Roadmap tables: hop distances by breadth-first search (Algorithm 8 for unit weights) and
 canonical next hops, all-pairs for small roadmaps or rooted at a deployment's goals.
 
-Which form :func:`jaxmrta.kernels.evaluate` uses is decided by size
+Which form :func:`jaxmrta.evaluation.evaluate` uses is decided by size
 (:func:`dense_tables_fit`): the all-pairs :class:`~jaxmrta.types.RoadmapTables` hold ``8 V^2``
 bytes and serve every deployment on the roadmap; the goal-rooted
 :class:`~jaxmrta.types.GoalRootedTables` hold ``8 N V`` bytes for one deployment.  Both come

@@ -341,7 +341,7 @@ def trajectory_source(instance: Instance, needs: str, semantics: str = "vanish",
     limits.check_conflict_graph(instance.n_robots, needed_by=needed_by)
 
     def work() -> TrajectorySource:
-        from ..kernels import evaluate  # imports JAX: part of the evaluation's time
+        from ..evaluation import evaluate  # imports JAX: part of the evaluation's time
 
         return evaluate(instance.roadmap, instance.starts, instance.goals, semantics).to_numpy()
 

@@ -1,7 +1,7 @@
 """Deployments of a study group: goals drawn once, robots re-deployed until they can talk.
 
 Trial ``t`` of a group (roadmap, N) first draws its deployment with
-:func:`jaxmrta.kernels.sample_deployments` from ``fold_in(base, 0)`` at index ``t``, where
+:func:`jaxmrta.evaluation.sample_deployments` from ``fold_in(base, 0)`` at index ``t``, where
 ``base = fold_in(key(seed), N)``: trial ``t`` is the same whatever ``trials``, chunk or executor, and every method
 and radius of the group shares it.  A centralized study keeps attempt 0.
 
@@ -88,8 +88,8 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
     """
     import jax
 
+    from ..evaluation import sample_deployments
     from ..inputs.roadmap import largest_component
-    from ..kernels import sample_deployments
 
     T = config.trials
     if spec in config.scenarios:
