@@ -400,8 +400,8 @@ def _work_update_lists(robots: list[Robot], ctx: StepContext, opts: DecentralOpt
                 return (f"robots {r.index} and {k}", failure)
             if not failure.ok and hops > 1:  # no neighbours: nothing to resolve now
                 continue
-            if not failure.ok and opts.allow_wait and pairwise.deferrable(r.state, robots[k].state,
-                                                                    ctx):
+            if not failure.ok and opts.allow_wait and pairwise.deferrable(
+                    r.state, robots[k].state, ctx):
                 r.deferred.add(k)
                 counters["deferrals"] += 1
             elif not failure.ok:

@@ -171,9 +171,13 @@ def warm_up(solver: str, runs=()) -> None:
     """Make a worker ready for the trials of ``runs``: import the solve function and every
     module its methods import on first use, and construct HiGHS once (its banner), so that no
     trial's ``solve_time`` holds an import (run by every executor before its first trial)."""
+    from ..methods.registry import method_needs
+
     resolve_solver(solver)
     for module in _lazy_modules(runs):
         importlib.import_module(module)
+    if any(method_needs(run.method, _options(run)) == "conflicts" for run in runs):
+        importlib.import_module("jaxmrta.evaluation")  # the kernels' host side (its threads)
     if "highspy" in sys.modules:
         from ..assign.highs import new_highs
 
@@ -245,8 +249,10 @@ def run_trial(task: Task) -> list[dict]:
     """Run every method of ``task`` on its deployment; one row per run, errors included.
 
     Each method gets what it needs (:class:`TrialSources`) and ``time_limit`` for its own
-    work.  A plan stopped at its limit is stored with status ``"time_limit"`` and its
-    figures; a :class:`~jaxmrta.errors.TimeLimitError` (the limit passed before there was
+    work; the task's solve function (:func:`resolve_solver`) returns a
+    :class:`~jaxmrta.plan.Plan`, and the row holds its figures.  A plan stopped at its limit
+    is stored with status ``"time_limit"`` and its figures; a
+    :class:`~jaxmrta.errors.TimeLimitError` (the limit passed before there was
     any plan) with status ``"time_limit"``, its message as the reason and no figures, never
     as an error.  The row's ``evaluation_time`` is the time of computing the source it read (the
     same for every method that shares it; ``0`` for a method that needs nothing), its
