@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import ConfigError, SolverError, TimeLimitError
 from ..inputs.roadmap import Roadmap
+from ..plan import Plan
 from ..status import Status
 from .config import Run
 from .plans import fill_bounds, pack
@@ -164,9 +165,13 @@ def warm_up(solver: str, runs=()) -> None:
     """Make a worker ready for the trials of ``runs``: import the solve function and every
     module its methods import on first use, and construct HiGHS once (its banner), so that no
     trial's ``solve_time`` holds an import (run by every executor before its first trial)."""
+    from ..methods.registry import method_needs
+
     resolve_solver(solver)
     for module in _lazy_modules(runs):
         importlib.import_module(module)
+    if any(method_needs(run.method, _options(run)) == "conflicts" for run in runs):
+        importlib.import_module("jaxmrta.evaluation")  # the kernels' host side (its threads)
     if "highspy" in sys.modules:
         from ..assign.highs import new_highs
 
@@ -192,23 +197,24 @@ def resolve_solver(path: str):
     return obj
 
 
-def _plan_measures(plan) -> dict:
-    stats = dict(getattr(plan, "stats", {}) or {})
-    collisions = plan.collisions
+def _plan_measures(plan: Plan) -> dict:
+    """The row's figures of a :class:`~jaxmrta.plan.Plan`: its status, reason and totals, the
+    extras ``sum_of_costs`` and ``makespan`` when it states them, the stats the store has a
+    column for (:data:`~jaxmrta.study.store.MEASURES`) and the other scalar stats."""
+    stats = dict(plan.stats)
     row = {
         "status": plan.status,
-        "reason": getattr(plan, "reason", "") or None,
+        "reason": plan.reason or None,
         "total_distance": int(plan.total_distance),
         "collision_free": bool(plan.collision_free),
-        "collisions": collisions if isinstance(collisions, int | np.integer) else len(collisions),
+        "collisions": len(plan.collisions),
         "lower_bound": int(plan.lower_bound),
         "loss": int(plan.loss),
     }
-    extras = getattr(plan, "extras", {}) or {}
     for name in ("sum_of_costs", "makespan"):
-        if extras.get(name) is not None:
-            row[name] = int(extras[name])
-    if getattr(plan, "makespan_lower_bound", None) is not None:
+        if plan.extras.get(name) is not None:
+            row[name] = int(plan.extras[name])
+    if plan.makespan_lower_bound is not None:
         row["makespan_lower_bound"] = int(plan.makespan_lower_bound)
     for name, _ in MEASURES:
         if name not in row and name in stats:
@@ -237,8 +243,10 @@ def run_trial(task: Task) -> list[dict]:
     """Run every method of ``task`` on its deployment; one row per run, errors included.
 
     Each method gets what it needs (:class:`TrialSources`) and ``time_limit`` for its own
-    work.  A plan stopped at its limit is stored with status ``"time_limit"`` and its
-    figures; a :class:`~jaxmrta.errors.TimeLimitError` (the limit passed before there was
+    work; the task's solve function (:func:`resolve_solver`) returns a
+    :class:`~jaxmrta.plan.Plan`, and the row holds its figures.  A plan stopped at its limit
+    is stored with status ``"time_limit"`` and its figures; a
+    :class:`~jaxmrta.errors.TimeLimitError` (the limit passed before there was
     any plan) with status ``"time_limit"``, its message as the reason and no figures, never
     as an error.  The row's ``evaluation_time`` is the time of computing the source it read (the
     same for every method that shares it; ``0`` for a method that needs nothing), its
@@ -269,10 +277,10 @@ def run_trial(task: Task) -> list[dict]:
             row.setdefault("wall_time", row["solve_time"])
         except TimeLimitError as err:  # the limit passed before there was a plan
             row["solve_time"] = time.perf_counter() - t0
-            row.update(status=str(Status.TIME_LIMIT), reason=" ".join(str(err).split()))
+            row.update(status=Status.TIME_LIMIT, reason=" ".join(str(err).split()))
         except Exception as err:  # noqa: BLE001 - recorded, and the study goes on
             row["solve_time"] = time.perf_counter() - t0
-            row.update(status="error", error=one_line(err),
+            row.update(status=Status.ERROR, error=one_line(err),
                        stats={"traceback": traceback.format_exc(limit=8)})
         row["finished_at"] = time.time()
         rows.append(row)
@@ -292,5 +300,5 @@ def one_line(err: BaseException) -> str:
 def error_rows(task: Task, message: str) -> list[dict]:
     """Rows recording that a whole trial failed outside the solver (e.g. its worker died)."""
     return [dict(_base_row(task), config_hash=run.config_hash, method=run.method, rcom=run.rcom,
-                 status="error", error=message, finished_at=time.time())
+                 status=Status.ERROR, error=message, finished_at=time.time())
             for run in task.runs]
