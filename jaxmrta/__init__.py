@@ -24,7 +24,7 @@ _EXPORTS: dict[str, str] = {
     "RcomError": "errors", "DisconnectedError": "errors", "ConfigError": "errors",
     "TimeLimitError": "errors",
     # constants and core types
-    "SEMANTICS": "constants", "UNREACHABLE": "constants", "NO_VERTEX": "constants",
+    "SEMANTICS": "semantics", "Semantics": "semantics", "UNREACHABLE": "constants", "NO_VERTEX": "constants",
     "Status": "status",
     "Evaluation": "types",
     # roadmaps, grid maps and scenarios
@@ -49,7 +49,7 @@ _EXPORTS: dict[str, str] = {
 #: Subpackages and modules reachable as attributes (``jaxmrta.kernels``) without an import.
 _SUBMODULES = frozenset({
     "assign", "check", "cli", "constants", "decentral", "errors", "inputs", "kernels",
-    "methods", "paths", "plan", "plot", "reference", "status", "study", "types",
+    "methods", "paths", "plan", "plot", "reference", "semantics", "status", "study", "types",
 })
 
 #: Where the modules that moved into ``inputs/`` and ``methods/`` live now, so that the

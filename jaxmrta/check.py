@@ -40,9 +40,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, maximum_flow
 
 from . import certified
-from .errors import PlanError, check_semantics
+from .errors import PlanError
 from .inputs.instance import Instance
 from .plan import STATUSES, Plan
+from .semantics import Semantics
 
 #: The figures a plan may state, in every format (plan JSON, a partial plan, the solution
 #: text's ``soc=`` and ``makespan=`` headers): :func:`check_plan` verifies each one stated.
@@ -88,9 +89,8 @@ def check_plan(instance: Instance, plan: Plan | Mapping, semantics: str | None =
         claimed = {k: plan[k] for k in FIGURES if k in plan}
         plan = Plan.from_json(plan)
         allow_wait = plan.allow_wait
-    semantics = plan.semantics if semantics is None else semantics
     try:
-        check_semantics(semantics)
+        semantics = Semantics.parse(plan.semantics if semantics is None else semantics)
     except ValueError as err:
         raise PlanError(str(err)) from None
     problem = (_check_paths(instance, plan, allow_wait)
@@ -308,7 +308,7 @@ def _check_figures(instance: Instance, plan: Plan, claimed: Mapping) -> str:
     return ""
 
 
-def colliding_pairs(paths, semantics: str) -> list[tuple[int, int]]:
+def colliding_pairs(paths, semantics: Semantics | str) -> list[tuple[int, int]]:
     """Every colliding robot pair ``(i, k)``, ``i < k``, sorted, by Definition 1 under
     ``semantics``, from a space-time occupancy table (``O(N T)``).
 
@@ -316,6 +316,7 @@ def colliding_pairs(paths, semantics: str) -> list[tuple[int, int]]:
     stays at its last vertex forever.  A vertex collision is two robots on one vertex at one
     time; an edge collision two robots swapping the ends of an edge during ``(t, t + 1)``.
     """
+    parks = Semantics.parse(semantics).parks
     horizon = max((len(p) for p in paths), default=0)
     pairs = set()
     for t in range(horizon):
@@ -324,7 +325,7 @@ def colliding_pairs(paths, semantics: str) -> list[tuple[int, int]]:
         for i, p in enumerate(paths):
             if t < len(p):
                 v = p[t]
-            elif semantics == "stay":
+            elif parks:
                 v = p[-1]
             else:
                 continue
@@ -361,7 +362,7 @@ def _stated_pairs(collisions, n_robots: int) -> tuple[list[tuple[int, int]], str
     return sorted(seen), ""
 
 
-def _check_collisions(plan: Plan, claimed: Mapping, semantics: str) -> str:
+def _check_collisions(plan: Plan, claimed: Mapping, semantics: Semantics) -> str:
     """Item 5: the stated ``collisions``, ``collision_free`` and ``status``, then item 6."""
     actual = colliding_pairs([list(p) for p in plan.paths], semantics)
     if "collisions" in claimed:

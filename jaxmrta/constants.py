@@ -6,17 +6,9 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
 #: Distance value meaning "no path".  Chosen as 2**20 so that a sum of the distances of up to
 #: 2047 robots can never overflow int32, while every real hop distance (< V) stays below it.
 UNREACHABLE: int = 1 << 20
 
 #: Path padding after arrival, and "no next hop" in next-hop tables.
 NO_VERTEX: int = -1
-
-#: Collision semantics.  ``"vanish"``: Algorithm 1 as written, trajectories are compared up to
-#: the shorter one's length, an arrived robot leaves the roadmap.  ``"stay"``: an arrived robot
-#: occupies its goal from then on (the multi-agent path-finding convention).
-Semantics = Literal["vanish", "stay"]
-SEMANTICS: tuple[str, ...] = ("vanish", "stay")

@@ -34,7 +34,8 @@ class TimeLimitError(SolverError):
 
 
 class SemanticsError(JaxmrtaError):
-    """A collision semantics other than ``"vanish"`` and ``"stay"``."""
+    """A collision semantics other than ``"vanish"`` and ``"stay"``
+    (:meth:`jaxmrta.semantics.Semantics.parse`)."""
 
 
 class RcomError(SolverError):
@@ -57,11 +58,3 @@ class ConfigError(JaxmrtaError):
 class CertificateError(JaxmrtaError):
     """A bound computed by the validator whose certificate fails (a defect of the validator,
     never of the plan checked)."""
-
-
-def check_semantics(semantics) -> str:
-    """``semantics`` itself when it is ``"vanish"`` or ``"stay"``; :class:`SemanticsError`
-    otherwise.  The one place the collision semantics is validated."""
-    if semantics not in ("vanish", "stay"):
-        raise SemanticsError(f"unknown semantics {semantics!r}: use 'vanish' or 'stay'")
-    return semantics

@@ -22,6 +22,7 @@ oversized request without loading NumPy's or JAX's allocators.
 from __future__ import annotations
 
 from .errors import JaxmrtaError, SolverError
+from .semantics import Semantics
 
 #: Vertices of a generated roadmap (``grid:``, ``hex:``) or cells of a MovingAI map: 2^22
 #: (a 2048 x 2048 grid), above every MovingAI benchmark map; a grid this size takes about
@@ -134,7 +135,7 @@ def check_cells(n: int, what: str, error: type[JaxmrtaError] = JaxmrtaError) -> 
 
 
 def conflict_graph_bytes(n_robots: int, n_vertices: int = 0, steps: int = 0,
-                         semantics: str = "vanish", *, dense: bool = True) -> int:
+                         semantics: Semantics | str = "vanish", *, dense: bool = True) -> int:
     """Bytes the conflict graph of one deployment takes: the dense ``A`` (``N^4``) when
     ``dense``, else the packed rows (``N^4 / 8``), plus the kernels' occupancy tables
     (``uint32[T+2, V+1, W]``, three of them under ``"stay"``) when ``n_vertices`` and
@@ -142,12 +143,12 @@ def conflict_graph_bytes(n_robots: int, n_vertices: int = 0, steps: int = 0,
     N = n_robots
     words = -(-N * N // 32)
     graph = N ** 4 if dense else N * N * words * 4
-    tables = (steps + 1) * (n_vertices + 1) * words * 4 * (3 if semantics == "stay" else 1)
+    tables = (steps + 1) * (n_vertices + 1) * words * 4 * (3 if Semantics.parse(semantics).parks else 1)
     return graph + (tables if n_vertices and steps else 0)
 
 
 def check_conflict_graph(n_robots: int, n_vertices: int = 0, steps: int = 0,
-                         semantics: str = "vanish", *, dense: bool = True,
+                         semantics: Semantics | str = "vanish", *, dense: bool = True,
                          needed_by: str = "this computation") -> None:
     """Refuse, before allocating, a conflict graph above :data:`CONFLICT_GRAPH_BUDGET`
     (:func:`conflict_graph_bytes`: the dense ``A`` when ``dense``, plus the kernels' tables

@@ -24,8 +24,8 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 
-from .constants import SEMANTICS
 from .errors import PlanError
+from .semantics import SEMANTICS
 from .status import PLAN_STATUSES, Status
 
 #: Plan status values (the plan JSON's ``"status"``).

@@ -15,6 +15,7 @@ import numpy as np
 
 from .errors import JaxmrtaError, PlanError
 from .plan import Plan
+from .semantics import Semantics
 
 #: Frames :func:`animate_plan` draws at most (one per time step): a longer plan is refused
 #: before anything is drawn.
@@ -136,20 +137,15 @@ def save_plot(instance, plan, path: str | os.PathLike, *, title: str | None = No
     plt.close(fig)
 
 
-def positions(plan: Plan, t: int, semantics: str | None = None) -> list[int]:
-    """Each robot's vertex at ``t``; after arrival its goal (``"stay"``) or ``-1``
+def positions(plan: Plan, t: int, semantics: Semantics | str | None = None) -> list[int]:
+    """Each robot's vertex at ``t`` (:meth:`Semantics.position
+    <jaxmrta.semantics.Semantics.position>`); after arrival its goal (``"stay"``) or ``-1``
     (``"vanish"``, it has left the roadmap)."""
-    semantics = plan.semantics if semantics is None else semantics
-    out = []
-    for p in plan.paths:
-        if t < len(p):
-            out.append(p[t])
-        else:
-            out.append(p[-1] if semantics == "stay" else -1)
-    return out
+    position = Semantics.parse(plan.semantics if semantics is None else semantics).position
+    return [position(p, t) for p in plan.paths]
 
 
-def collisions_at(plan: Plan, t: int, semantics: str | None = None):
+def collisions_at(plan: Plan, t: int, semantics: Semantics | str | None = None):
     """``(vertices, edges)`` where robots collide at step ``t``: shared vertices at ``t`` and
     edges swapped during ``(t-1, t)`` (Definition 1, by the host collision check
     :func:`jaxmrta.paths.collisions.collisions_at`)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 import heapq
 import math
 
-from .errors import check_semantics
+from .semantics import Semantics
 
 
 def adjacency_lists(adjacency) -> list[list[int]]:
@@ -63,19 +63,17 @@ def trajectories(neighbours, starts, goals) -> list[list[list[int]]]:
     return [[canonical_path(neighbours, to_goal[j], s) for j in range(len(goals))] for s in starts]
 
 
-def collide(p: list[int], q: list[int], semantics: str = "vanish") -> bool:
+def collide(p: list[int], q: list[int], semantics: Semantics | str = "vanish") -> bool:
     """Definition 1 by Algorithm 1.
 
     ``"vanish"``: ``t_min = min(l(p), l(q))``; (a) ``p^t = q^t`` for some ``t <= t_min``, or
     (b) ``p^{t+1} = q^t`` and ``p^t = q^{t+1}`` for some ``t < t_min``.
     ``"stay"``: each trajectory is extended by waiting at its goal up to the longer length.
     """
-    if semantics == "stay":
+    if Semantics.parse(semantics).parks:
         n = max(len(p), len(q))
         p = p + [p[-1]] * (n - len(p))
         q = q + [q[-1]] * (n - len(q))
-    else:
-        check_semantics(semantics)
     t_min = min(len(p), len(q)) - 1
     for t in range(t_min + 1):
         if p[t] == q[t]:
@@ -86,7 +84,7 @@ def collide(p: list[int], q: list[int], semantics: str = "vanish") -> bool:
     return False
 
 
-def conflict_graph(xi, semantics: str = "vanish") -> dict:
+def conflict_graph(xi, semantics: Semantics | str = "vanish") -> dict:
     """The conflict graph ``S`` as ``{(i, j, k, h): True}`` for every adjacent pair of
     vertices ``v_ij``, ``v_kh`` (``i != k``, ``j != h``, Section 4.2), both orders."""
     N = len(xi)
@@ -100,7 +98,7 @@ def conflict_graph(xi, semantics: str = "vanish") -> dict:
     return edges
 
 
-def count_collisions(paths: list[list[int]], semantics: str = "vanish") -> int:
+def count_collisions(paths: list[list[int]], semantics: Semantics | str = "vanish") -> int:
     """Colliding robot pairs among the given trajectories (one per robot)."""
     return sum(
         collide(paths[i], paths[k], semantics)

@@ -36,9 +36,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .constants import NO_VERTEX as NO_VERTEX
-from .constants import SEMANTICS as SEMANTICS
 from .constants import UNREACHABLE as UNREACHABLE
-from .constants import Semantics as Semantics
+from .semantics import SEMANTICS as SEMANTICS
+from .semantics import Semantics as Semantics
 
 
 @jax.tree_util.register_dataclass

@@ -179,14 +179,18 @@ def test_conflict_graph_budget_refuses_in_one_line(monkeypatch):
 def test_lazy_mcta_conflict_rows_from_trajectories_equal_the_conflict_graph():
     from jaxmrta.assign.hungarian import assignment_conflicts
     from jaxmrta.assign.mcta import solve_mcta
-    from jaxmrta.methods.centralized import _trajectory_conflicts
+    from jaxmrta.paths.collisions import chosen_conflicts
 
     for seed in range(12):
         inst = random_instance(seed)
         for semantics in ("vanish", "stay"):
             ev = reference_evaluation(inst, semantics)
-            conflicts = _trajectory_conflicts(goal_tables(inst.roadmap, inst.starts,
-                                                          inst.goals), semantics)
+            tables = goal_tables(inst.roadmap, inst.starts, inst.goals)
+            assert not tables.has_conflict_graph  # the occupancy check, not the graph
+
+            def conflicts(phi, tables=tables, semantics=semantics):
+                return chosen_conflicts(tables, phi, semantics)
+
             rng = np.random.default_rng(seed)
             for _ in range(5):
                 phi = rng.permutation(inst.n_robots)
@@ -205,3 +209,46 @@ def random_instance(seed, n=4, m=4, N=6):
     rng = np.random.default_rng(seed)
     return make_instance(grid(n, m), rng.permutation(n * m)[:N].tolist(),
                          rng.permutation(n * m)[:N].tolist())
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_cross_conflicts_is_the_oracle_on_every_pair_across_two_lists(semantics):
+    from jaxmrta.paths.collisions import cross_conflicts
+
+    rng = random.Random(11)
+    for _ in range(60):
+        a = random_paths(rng, 6, rng.randint(0, 5), 6)
+        b = random_paths(rng, 6, rng.randint(0, 5), 6)
+        expected = np.array([[reference.collide(p, q, semantics) for q in b] for p in a],
+                            dtype=bool).reshape(len(a), len(b))
+        assert np.array_equal(cross_conflicts(a, b, semantics), expected)
+        # the same trajectories as rows padded with -1 (a trajectory table's layout)
+        width = max((len(p) for p in a + b), default=0) + 2
+        rows = [np.array(p + [-1] * (width - len(p))) for p in a + b]
+        assert np.array_equal(cross_conflicts(rows[:len(a)], rows[len(a):], semantics),
+                              expected)
+    empty = np.full(4, -1)
+    assert not cross_conflicts([empty], [np.array([0, -1, -1, -1])], "stay").any()
+
+
+def test_conflict_pairs_and_chosen_conflicts_from_the_graph_or_the_trajectories():
+    from jaxmrta.paths.collisions import chosen_conflicts, conflict_pairs
+
+    assert conflict_pairs(np.zeros((3, 3), dtype=bool)) == []
+    m = np.zeros((4, 4), dtype=bool)
+    m[0, 3] = m[3, 0] = m[1, 2] = m[2, 1] = True
+    assert conflict_pairs(m) == [(0, 3), (1, 2)]
+    for seed in range(10):
+        inst = random_instance(seed)
+        for semantics in ("vanish", "stay"):
+            ev = reference_evaluation(inst, semantics)
+            tables = goal_tables(inst.roadmap, inst.starts, inst.goals)
+            rng = np.random.default_rng(seed)
+            for _ in range(4):
+                phi = rng.permutation(inst.n_robots)
+                graph = chosen_conflicts(ev, phi, semantics)
+                assert np.array_equal(graph, chosen_conflicts(tables, phi, semantics))
+                paths = [ev.path(i, int(j)) for i, j in enumerate(phi)]
+                assert conflict_pairs(graph) == [
+                    (i, k) for i in range(len(paths)) for k in range(i + 1, len(paths))
+                    if reference.collide(list(paths[i]), list(paths[k]), semantics)]

@@ -20,6 +20,7 @@ RULES = [
     ("inputs/**/*.py", {"jax", "jaxlib", "optax", "highspy", "matplotlib"}),
     ("check.py", {"jax", "jaxlib", "optax", "highspy"}),
     ("reference.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
+    ("semantics.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
 ]
 
 
@@ -37,7 +38,7 @@ def imported_roots(path: pathlib.Path) -> set[str]:
 def test_layering(pattern, forbidden):
     files = sorted(PACKAGE.glob(pattern))
     if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "methods/centralized.py",
-                   "methods/decentralized.py", "inputs/**/*.py", "check.py"):
+                   "methods/decentralized.py", "inputs/**/*.py", "check.py", "semantics.py"):
         assert files, f"no files match {pattern}"
     for path in files:
         bad = imported_roots(path) & forbidden
@@ -46,7 +47,7 @@ def test_layering(pattern, forbidden):
 
 # The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
-JAX_FREE = ["constants.py", "errors.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
+JAX_FREE = ["constants.py", "errors.py", "semantics.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
             "methods/**/*.py", "source.py", "study/interrupts.py", "paths/**/*.py",
             "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..paths.collisions import conflict_pairs
+
 
 def solve_mdta(D: np.ndarray) -> np.ndarray:
     """``int[N]`` the goal of each robot minimizing ``sum_ij phi_ij D_ij`` (eqs. B.1-B.4).
@@ -37,13 +39,12 @@ def assignment_conflicts(A: np.ndarray, phi) -> np.ndarray:
 def conflicting_pairs(A: np.ndarray, phi) -> list[tuple[int, int]]:
     """Robot pairs ``(i, k)``, ``i < k``, whose trajectories conflict under ``phi``:
     ``A[i, phi_i, k, phi_k]``."""
-    i, k = np.nonzero(np.triu(assignment_conflicts(A, phi), 1))
-    return list(zip(i.tolist(), k.tolist(), strict=True))
+    return conflict_pairs(assignment_conflicts(A, phi))
 
 
 def count_conflicts(A: np.ndarray, phi) -> int:
     """``h_A(phi)``, eq. (4.20): the number of conflicting robot pairs."""
-    return int(np.triu(assignment_conflicts(A, phi), 1).sum())
+    return len(conflict_pairs(assignment_conflicts(A, phi)))
 
 
 def lower_bound(D: np.ndarray) -> int:

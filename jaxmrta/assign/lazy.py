@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from ..errors import SolverError
+from ..paths.collisions import conflict_pairs
 from ..status import MctaOutcome
 from .highs import hold_deadline, new_highs, pass_model
 from .highs import run as run_program
@@ -21,7 +22,7 @@ from .programs import MctaResult, build_lazy, decode, packing, penalty_weight, s
 
 def count_hits(conflicts, phi: np.ndarray) -> int:
     """``h(phi)``, eq. (4.20), from ``conflicts(phi)`` (``bool[N, N]``, symmetric)."""
-    return int(np.triu(conflicts(phi), 1).sum())
+    return len(conflict_pairs(conflicts(phi)))
 
 
 def used_edges(conflicts, phi: np.ndarray) -> set[tuple[int, int]]:

@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..constants import SEMANTICS
 from ..errors import JaxmrtaError
 from ..limits import SEED_RANGE
+from ..semantics import SEMANTICS, Semantics
 
 #: Exit codes: 0 ok, 1 ``check`` found an invalid plan, 2 bad input (one line on stderr),
 #: 3 no collision-free plan (the plan is still written).
@@ -62,9 +62,15 @@ def seed(text: str) -> int:
     return value
 
 
+def _semantics(text: str) -> Semantics | str:
+    """``--semantics``'s value parsed into a :class:`~jaxmrta.semantics.Semantics`; any other
+    text as it is, for the option's ``choices`` to refuse with argparse's own line."""
+    return Semantics(text) if text in SEMANTICS else text
+
+
 def add_semantics(parser, default: str | None = "vanish", help: str | None = None) -> None:
-    """The ``--semantics`` option."""
-    parser.add_argument("--semantics", choices=SEMANTICS, default=default,
+    """The ``--semantics`` option: a :class:`~jaxmrta.semantics.Semantics` (its default too)."""
+    parser.add_argument("--semantics", type=_semantics, choices=SEMANTICS, default=default,
                         help=help or "collision semantics: 'vanish' (thesis, default) or 'stay'")
 
 

@@ -77,11 +77,12 @@ def _check_stay(path: str, paths, instance) -> None:
     """Refuse paths that collide under ``"stay"``, the solution text's semantics (Definition 1
     by :func:`jaxmrta.check.colliding_pairs`, the independent validator)."""
     from ..check import colliding_pairs
+    from ..semantics import Semantics
     from .core import cells_of, describe_collisions
 
-    pairs = colliding_pairs([list(p) for p in paths], "stay")
+    pairs = colliding_pairs([list(p) for p in paths], Semantics.STAY)
     if pairs:
-        first = describe_collisions([list(p) for p in paths], pairs[:1], "stay",
+        first = describe_collisions([list(p) for p in paths], pairs[:1], Semantics.STAY,
                                     cells_of(instance.roadmap))[0]
         raise PlanError(f"{path}: the solution text keeps arrived robots on their goals "
                         f"('stay'), and there {first} ({len(pairs)} colliding pairs): solve "

@@ -49,6 +49,8 @@ from scipy.sparse.csgraph import shortest_path
 
 from ..constants import UNREACHABLE
 from ..errors import SolverError
+from ..paths.collisions import cross_conflicts
+from ..semantics import Semantics
 from .comm import MessageCounter, check_connected
 from .loss import Channel
 
@@ -114,40 +116,29 @@ def default_w2(D: np.ndarray) -> float:
 
 
 def local_conflict_rows(paths_i: np.ndarray, paths_nbrs: np.ndarray,
-                        semantics: str) -> np.ndarray:
+                        semantics: Semantics | str) -> np.ndarray:
     """``bool[N, K, N]``: robot ``i``'s local conflict rows ``A[i, :, N_i, :]`` (eq. 4.19).
 
     Robot ``i`` builds them itself from its own candidate trajectories and those of its
     ``K = |N_i|`` neighbours (each computable from a neighbour's position): entry
     ``[j, k, h]`` is whether ``xi_ij`` and ``xi_kh`` collide by Definition 1 under
-    ``semantics`` (the same vertex at the same time, or a swap along an edge), and ``j != h``.
-    Exactly the full graph's entries ``A[i, j, N_i[k], h]``, row by row, ``O(K N^2 T)``.
+    ``semantics`` (the same vertex at the same time, or a swap along an edge), and ``j != h``:
+    the host occupancy check across the two sets of trajectories
+    (:func:`jaxmrta.paths.collisions.cross_conflicts`).  Exactly the full graph's entries
+    ``A[i, j, N_i[k], h]``.
 
     Args:
       paths_i: ``int[N, T+1]`` ``xi_ij`` for every goal ``j``, ``-1`` after arrival.
       paths_nbrs: ``int[K, N, T+1]`` ``xi_kh`` of each neighbour ``k`` (same padding).
-      semantics: ``"vanish"`` (an arrived robot is nowhere) or ``"stay"`` (it stays on its
-        goal, the padding is read as its last vertex).
+      semantics: the :class:`~jaxmrta.semantics.Semantics` (or its name): under ``"vanish"``
+        an arrived robot is nowhere, under ``"stay"`` it stays on its goal.
     """
-    a = _positions(np.asarray(paths_i), semantics)[:, None, None, :]  # [N, 1, 1, T+1]
-    b = _positions(np.asarray(paths_nbrs), semantics)[None]  # [1, K, N, T+1]
-    here = (a >= 0) & (b >= 0)
-    vertex = (here & (a == b)).any(-1)
-    a0, a1, b0, b1 = a[..., :-1], a[..., 1:], b[..., :-1], b[..., 1:]
-    swap = (here[..., :-1] & here[..., 1:] & (a1 == b0) & (a0 == b1) & (a0 != a1)).any(-1)
-    rows = vertex | swap
-    n = rows.shape[0]
-    rows[np.arange(n), :, np.arange(n)] = False  # j == h: two robots never share a goal
+    paths_i, paths_nbrs = np.asarray(paths_i), np.asarray(paths_nbrs)
+    N, K = paths_i.shape[0], paths_nbrs.shape[0]
+    rows = cross_conflicts(list(paths_i), list(paths_nbrs.reshape(K * N, paths_nbrs.shape[-1])),
+                           semantics).reshape(N, K, N)
+    rows[np.arange(N), :, np.arange(N)] = False  # j == h: two robots never share a goal
     return rows
-
-
-def _positions(paths: np.ndarray, semantics: str) -> np.ndarray:
-    """``paths`` with the ``-1`` after arrival replaced by the goal under ``"stay"``."""
-    if semantics == "vanish" or paths.shape[-1] == 0:
-        return paths
-    last = np.maximum((paths >= 0).sum(-1, keepdims=True) - 1, 0)
-    t = np.minimum(np.arange(paths.shape[-1]), last)
-    return np.take_along_axis(paths, t, axis=-1)
 
 
 def expected_collisions(rows: np.ndarray) -> np.ndarray:

@@ -21,7 +21,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from ..constants import NO_VERTEX
 from ..errors import DisconnectedError, RcomError, SolverError
+from ..semantics import Semantics
 
 #: Message kinds.  **The counting rule**: one message is one send from one robot to one other
 #: robot in one round (a broadcast to ``n`` neighbours is ``n`` messages), whatever it carries:
@@ -213,18 +215,19 @@ def links(comm_nbrs: Sequence[Iterable[int]]) -> list[tuple[int, int]]:
 
 
 def links_over_time(roadmap, paths: Sequence[Sequence[int]], rcom: float,
-                    semantics: str = "vanish") -> list[list[tuple[int, int]]]:
+                    semantics: Semantics | str = "vanish") -> list[list[tuple[int, int]]]:
     """Communication links at every step ``t = 0 .. max_i l(xi_i)`` of a realized plan.
 
-    Under ``"vanish"`` a robot leaves the roadmap (and every neighbourhood) after arriving;
+    Each robot is where :meth:`Semantics.position <jaxmrta.semantics.Semantics.position>` puts
+    it: under ``"vanish"`` it leaves the roadmap (and every neighbourhood) after arriving;
     under ``"stay"`` it keeps its goal vertex.  This is what an animation draws at each frame.
     """
+    position = Semantics.parse(semantics).position
     T = max(len(p) for p in paths)
     out = []
     for t in range(T):
-        present = [t < len(p) or semantics == "stay" for p in paths]
-        positions = [p[min(t, len(p) - 1)] for p in paths]
-        out.append(links(neighbourhoods(roadmap.coords, positions, present, rcom)))
+        at = [position(p, t) for p in paths]
+        out.append(links(neighbourhoods(roadmap.coords, at, [v != NO_VERTEX for v in at], rcom)))
     return out
 
 

@@ -239,7 +239,7 @@ def wait_budget(roadmap, opts: DecentralOptions) -> int:
 
 def _present(robot: Robot, opts: DecentralOptions) -> bool:
     """Whether a robot is on the roadmap (in neighbourhoods): a parked one is, under "stay"."""
-    return not robot.arrived or opts.semantics == "stay"
+    return not robot.arrived or opts.semantics.parks
 
 
 def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,

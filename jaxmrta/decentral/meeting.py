@@ -33,7 +33,7 @@ from .resolution import resolve
 def movable(robot, opts) -> bool:
     """Whether a robot's goal, graph and waits may still change: not once it has arrived,
     unless it is parked (``"stay"``) and may wait (it can then leave and come back)."""
-    return not robot.arrived or (opts.allow_wait and opts.semantics == "stay")
+    return not robot.arrived or (opts.allow_wait and opts.semantics.parks)
 
 
 class Unchecked(str):

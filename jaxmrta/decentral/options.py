@@ -7,6 +7,7 @@ import dataclasses
 from collections.abc import Mapping
 
 from ..errors import SolverError
+from ..semantics import Semantics
 from .loss import LOSS_TIMEOUT, check_loss
 from .relay import RELAY_HOPS
 
@@ -24,7 +25,7 @@ class DecentralOptions:
 
     Attributes:
       rcom: communication radius ``R_com`` (Euclidean, in coordinate units).
-      semantics: ``"vanish"`` or ``"stay"``.
+      semantics: the :class:`~jaxmrta.semantics.Semantics` (its name is parsed into it).
       allow_wait: a robot may stay on its vertex for a step, and where graph modification
         gives up the complete fallback (TSWAP) finishes the run (module docstring).
       unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
@@ -62,7 +63,7 @@ class DecentralOptions:
     """
 
     rcom: float
-    semantics: str = "vanish"
+    semantics: Semantics = Semantics.VANISH
     allow_wait: bool = False
     unsafe_rcom: bool = False
     w1: float = 1.0
@@ -101,7 +102,8 @@ class DecentralOptions:
         if (isinstance(self.loss_seed, bool) or not isinstance(self.loss_seed, int)
                 or self.loss_seed < 0):
             raise SolverError(f"loss_seed must be a non-negative whole number, got {self.loss_seed!r}")
-        if self.resolution == "relay" and self.semantics == "vanish":
+        object.__setattr__(self, "semantics", Semantics.parse(self.semantics))
+        if self.resolution == "relay" and not self.semantics.parks:
             raise SolverError('resolution="relay" needs semantics="stay": it relays plans to '
                               "the robots parked on them, and under \"vanish\" none parks")
 

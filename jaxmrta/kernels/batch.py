@@ -33,9 +33,10 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ..errors import InstanceError, JaxmrtaError, check_semantics
+from ..errors import InstanceError, JaxmrtaError
 from ..inputs.roadmap import Roadmap, largest_component
 from ..limits import check_conflict_graph
+from ..semantics import Semantics
 from ..types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
 from .buckets import bucket
 from .conflicts import (
@@ -190,7 +191,7 @@ def _deployments(roadmap: Roadmap, starts, goals) -> tuple[np.ndarray, np.ndarra
 
 
 def _evaluate_single(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray,
-                     semantics: str) -> Evaluation:
+                     semantics: Semantics) -> Evaluation:
     """One deployment at bucketed shapes (module docstring), sliced back; host arrays."""
     N, V = starts.shape[0], roadmap.n_vertices
     pad = np.full(bucket(N) - N, V, np.int32)  # robots and goals at an isolated vertex
@@ -201,7 +202,7 @@ def _evaluate_single(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray,
         tables, horizon = _bucketed_goal_tables(roadmap, g)
     check_conflict_graph(len(s), tables.n_vertices, tables.horizon + 1, semantics, dense=False,
                          needed_by="evaluate")
-    ev = _evaluate_one(tables, jnp.asarray(s), jnp.asarray(g), semantics=semantics).to_numpy()
+    ev = _evaluate_one(tables, jnp.asarray(s), jnp.asarray(g), semantics=semantics.value).to_numpy()
     bits = ev.bits if len(pad) == 0 else pack_bits(unpack_bits(ev.bits)[:N, :N, :N, :N])
     return Evaluation(D=ev.D[:N, :N], paths=ev.paths[:N, :N, : horizon + 1], bits=bits)
 
@@ -217,7 +218,7 @@ def evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish") -> Eval
       InstanceError: starts or goals that are not distinct vertex ids of the roadmap.
       SolverError: a conflict graph above :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
     """
-    check_semantics(semantics)
+    semantics = Semantics.parse(semantics)
     starts, goals = _deployments(roadmap, starts, goals)
     if starts.ndim == 1:
         return _evaluate_single(roadmap, starts, goals, semantics)
@@ -269,7 +270,7 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
     Args:
       roadmap: the roadmap.
       starts, goals: ``int[B, N]``.
-      semantics: ``"vanish"`` or ``"stay"``.
+      semantics: ``"vanish"`` or ``"stay"`` (or the :class:`~jaxmrta.semantics.Semantics`).
       chunk: deployments per chunk (default :func:`default_chunk`).  The last chunk is padded
         to the chunk size so that every call reuses one compiled kernel.
       workers: chunks evaluated at once from a thread pool (default :func:`default_workers`).
@@ -287,7 +288,7 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
       SolverError: a deployment's conflict graph above
         :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`.
     """
-    check_semantics(semantics)
+    semantics = Semantics.parse(semantics)
     starts, goals = _deployments(roadmap, starts, goals)
     if starts.ndim != 2:
         raise InstanceError(f"iter_evaluate takes a batch int[B, N], got shape {list(starts.shape)}")
@@ -298,7 +299,7 @@ def iter_evaluate(roadmap: Roadmap, starts, goals, semantics: str = "vanish",
     return _iter_chunks(roadmap, starts, goals, semantics, chunk, workers)
 
 
-def _iter_chunks(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray, semantics: str,
+def _iter_chunks(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray, semantics: Semantics,
                  chunk: int, workers: int) -> Iterator[tuple[slice, Evaluation]]:
     """:func:`iter_evaluate`'s chunks, its arguments checked."""
     B = starts.shape[0]
@@ -326,7 +327,7 @@ def _iter_chunks(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray, semant
             s, g = jnp.asarray(s), jnp.asarray(g)
         else:
             s, g = jax.device_put(s, sharding), jax.device_put(g, sharding)
-        ev = evaluate_batch(tables, s, g, semantics)
+        ev = evaluate_batch(tables, s, g, semantics.value)  # the jitted kernels key on the name
         return slice(lo, hi), jax.block_until_ready(ev[: hi - lo] if hi - lo < chunk else ev)
 
     starts_at = range(0, B, chunk)

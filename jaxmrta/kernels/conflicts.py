@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import check_semantics
+from ..semantics import Semantics
 from ..types import (
     NO_VERTEX,
     UNREACHABLE,
@@ -130,7 +130,7 @@ def _length_order(length: jax.Array, horizon: int) -> jax.Array:
 
 
 def conflict_bits(
-    tables: Tables, paths: jax.Array, goals: jax.Array, semantics: str = "vanish"
+    tables: Tables, paths: jax.Array, goals: jax.Array, semantics: Semantics | str = "vanish"
 ) -> jax.Array:
     """``uint32[N, N, W]`` bit-packed conflict graph, ``W = ceil(N^2 / 32)``: bit
     ``(k N + h) % 32`` of word ``[i, j, (k N + h) // 32]`` is ``A[i, j, k, h]`` (module
@@ -141,12 +141,13 @@ def conflict_bits(
       paths: ``int32[N, N, T+1]`` trajectories padded with ``-1`` after arrival (from
         :func:`trajectories`).
       goals: ``int32[N]`` goal vertices (where robots park under ``"stay"``).
-      semantics: ``"vanish"`` or ``"stay"`` (static).
+      semantics: :class:`~jaxmrta.semantics.Semantics` or its name (static: the program
+        branches on :attr:`~jaxmrta.semantics.Semantics.parks` when traced).
 
     Bits with ``i == k`` or ``j == h`` are cleared (Section 4.2: no edge between two
     assignments of one robot or of one goal), as are the ``32 W - N^2`` padding bits.
     """
-    check_semantics(semantics)
+    semantics = Semantics.parse(semantics)
     N, _, S = paths.shape
     Q, W, V = N * N, bit_words(N), tables.n_vertices
     # A trajectory toward an unreachable goal (only its start, then -1) conflicts with
@@ -166,7 +167,7 @@ def conflict_bits(
     ).reshape(S + 1, V + 1, W)
     length = valid.reshape(Q, S).sum(axis=-1).astype(jnp.int32)  # D_ij + 1
     here = occ
-    if semantics == "stay":
+    if semantics.parks:
         # Robots park at the N goal vertices only, so arrivals and parked sets are kept per
         # goal slot, [S+1, N+1, W] (slot N empty), not per vertex: slot[v] names the goal at
         # v (one slot for goals sharing a vertex, as bucket padding's do).
@@ -204,7 +205,7 @@ def conflict_bits(
     sorted_rows = jax.lax.fori_loop(0, n_blocks, block, jnp.zeros((Qp, W), jnp.uint32))
     rank = jnp.zeros(Q, jnp.int32).at[order].set(b)  # row q is sorted row rank[q]
     rows = sorted_rows[rank]
-    if semantics == "stay":  # xi_ij parked at g_j from D_ij on
+    if semantics.parks:  # xi_ij parked at g_j from D_ij on
         rows = rows | jnp.where((length > 0)[:, None], late[length, b % N], jnp.uint32(0))
     return rows.reshape(N, N, W) & ~jnp.asarray(_row_masks(N))
 
@@ -219,7 +220,7 @@ def unpack_conflicts(bits: jax.Array) -> jax.Array:
 
 
 def conflict_graph(
-    tables: Tables, paths: jax.Array, goals: jax.Array, semantics: str = "vanish"
+    tables: Tables, paths: jax.Array, goals: jax.Array, semantics: Semantics | str = "vanish"
 ) -> jax.Array:
     """``bool[N, N, N, N]`` conflict-graph adjacency ``A[i, j, k, h]`` (Section 4.2, eq. 4.19)."""
     return unpack_conflicts(conflict_bits(tables, paths, goals, semantics))
@@ -227,7 +228,7 @@ def conflict_graph(
 
 @functools.partial(jax.jit, static_argnames=("semantics",))
 def evaluate_deployment(
-    tables: Tables, starts: jax.Array, goals: jax.Array, semantics: str = "vanish"
+    tables: Tables, starts: jax.Array, goals: jax.Array, semantics: Semantics | str = "vanish"
 ) -> Evaluation:
     """``D``, trajectories and conflict graph of one deployment; ``jax.vmap`` it over a batch.
 
@@ -236,7 +237,7 @@ def evaluate_deployment(
         :func:`jaxmrta.kernels.goal_rooted_tables` of these goals.
       starts: ``int32[N]`` robot vertices.
       goals: ``int32[N]`` goal vertices.
-      semantics: ``"vanish"`` or ``"stay"`` (static).
+      semantics: :class:`~jaxmrta.semantics.Semantics` or its name (static).
 
     Returns:
       :class:`Evaluation` with ``D [N, N]``, ``paths [N, N, T+1]`` and the conflict graph

@@ -31,7 +31,7 @@ from ..assign.hungarian import solve_mdta, total_distance
 from ..assign.objectives import assign, bounds, restrict
 from ..assign.transshipment import Network
 from ..deadline import offer, stage
-from ..paths.collisions import collisions
+from ..paths.collisions import chosen_conflicts, conflict_pairs
 from ..paths.graphs import GoalTables, distances_from_goals, goal_tables
 from ..paths.modify import modify_graphs
 from ..paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext
@@ -54,30 +54,6 @@ def _canonical_paths(source: TrajectorySource, phi) -> list[tuple[int, ...]]:
     return [source.path(i, int(j)) for i, j in enumerate(phi)]
 
 
-def _initial_pairs(source: TrajectorySource, phi, paths, semantics: str) -> list[tuple[int, int]]:
-    """The colliding pairs of the chosen trajectories: from the conflict graph when the
-    source holds it, else by the occupancy check."""
-    if source.has_conflict_graph:
-        i, k = np.nonzero(np.triu(np.asarray(source.assignment_conflicts(phi)), 1))
-        return list(zip(i.tolist(), k.tolist(), strict=True))
-    return [(i, k) for i, k, _ in collisions(paths, semantics)]
-
-
-def _trajectory_conflicts(source: TrajectorySource, semantics: str):
-    """``conflicts(phi) -> bool[N, N]``: ``A[i, phi_i, k, phi_k]`` (eq. 4.19) from the
-    trajectories ``xi_{i, phi_i}`` by the occupancy check, without the conflict graph."""
-
-    def conflicts(phi) -> np.ndarray:
-        phi = np.asarray(phi)
-        out = np.zeros((len(phi), len(phi)), dtype=bool)
-        for i, k, _ in collisions(_canonical_paths(source, phi), semantics):
-            if phi[i] != phi[k]:
-                out[i, k] = out[k, i] = True
-        return out
-
-    return conflicts
-
-
 def _mcta_given(source: TrajectorySource, options) -> dict:
     """What MCTA reads, with the ``formulation`` that runs
     (:func:`jaxmrta.assign.mcta.default_formulation`): the lazy formulations'
@@ -91,9 +67,7 @@ def _mcta_given(source: TrajectorySource, options) -> dict:
     given = {"formulation": formulation}
     if formulation == "lazy-cliques":
         given["paths"] = source.trajectory_table(range(np.asarray(source.D).shape[0]))
-    if source.has_conflict_graph:
-        return dict(given, conflicts=lambda phi: np.asarray(source.assignment_conflicts(phi)))
-    return dict(given, conflicts=_trajectory_conflicts(source, options["semantics"]))
+    return dict(given, conflicts=lambda phi: chosen_conflicts(source, phi, options["semantics"]))
 
 
 #: The share of a time limit that MCTA's program gets when graph modification follows it
@@ -217,7 +191,7 @@ def assignment_method(name: str):
         phi, stats, mcta, (lower, b) = _initial(name, evaluation, options,
                                                 Network.of(instance), name)
         paths = _canonical_paths(evaluation, phi)
-        pairs = _initial_pairs(evaluation, phi, paths, options["semantics"])
+        pairs = conflict_pairs(chosen_conflicts(evaluation, phi, options["semantics"], paths))
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
         outcome = assignment_outcome(mcta, planned=False)
@@ -249,7 +223,7 @@ def gm_method(name: str, initial: str):
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
-        pairs = _initial_pairs(evaluation, phi, [s.path for s in states], semantics)
+        pairs = conflict_pairs(chosen_conflicts(evaluation, phi, semantics, [s.path for s in states]))
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
         deadline = None if time_limit is None else t_start + time_limit
@@ -361,7 +335,7 @@ def brute_force_method(instance, evaluation: TrajectorySource, options) -> Plan:
     r = solve_brute_force(instance.roadmap, instance.starts.tolist(), instance.goals.tolist(),
                           lambda p, q: first_collision(p, q, semantics) is not None)
     paths0 = _canonical_paths(evaluation, phi0)
-    pairs0 = _initial_pairs(evaluation, phi0, paths0, semantics)
+    pairs0 = conflict_pairs(chosen_conflicts(evaluation, phi0, semantics, paths0))
     stats = default_stats(assign_time=time.perf_counter() - t0, initial_total_distance=lower,
                           initial_collisions=len(pairs0), search_nodes=r.nodes,
                           simple_paths=r.n_paths)

@@ -45,8 +45,8 @@ from ..decentral.execution import COUNTERS, Execution, simulate
 from ..decentral.loss import Channel
 from ..decentral.options import DecentralOptions
 from ..decentral.planning import OwnPlanning
-from ..errors import SolverError, check_semantics
-from ..paths.collisions import collisions
+from ..errors import SolverError
+from ..paths.collisions import chosen_conflicts, conflict_pairs
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
 from ..status import Status
@@ -128,10 +128,8 @@ def _initial_collisions(evaluation: TrajectorySource | None, host: OwnPlanning, 
     """Colliding pairs among the initially assigned trajectories (a measurement, billed to no
     robot): ``A[i, phi_i, k, phi_k]`` when ``evaluation`` holds the conflict graph, else the
     host check."""
-    if evaluation is not None and evaluation.has_conflict_graph:
-        return int(np.triu(np.asarray(evaluation.assignment_conflicts(phi)), 1).sum())
-    paths = [host.path(i, int(j)) or () for i, j in enumerate(phi)]
-    return len(collisions([p for p in paths if p], semantics))
+    graph = evaluation is not None and evaluation.has_conflict_graph
+    return len(conflict_pairs(chosen_conflicts(evaluation if graph else host, phi, semantics)))
 
 
 def _completed(phi: np.ndarray) -> np.ndarray:
@@ -200,7 +198,6 @@ def solve_decentralized(instance, evaluation=None, options=None, initial: str = 
     """
     wall0 = time.perf_counter()
     opts = DecentralOptions.from_any(options if options is not None else {})
-    check_semantics(opts.semantics)
     if initial not in INITIALS:
         raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
     if opts.bid != "thesis" and initial != "mcta":

@@ -68,10 +68,11 @@ import numpy as np
 from .. import deadline, limits
 from ..assign.objectives import check_objective
 from ..deadline import before
-from ..errors import SolverError, TimeLimitError, check_semantics
+from ..errors import SolverError, TimeLimitError
 from ..inputs.instance import Instance
 from ..paths.graphs import goal_tables
 from ..plan import Plan
+from ..semantics import Semantics
 from ..source import TrajectorySource
 from . import centralized
 
@@ -266,7 +267,7 @@ def _decentralized(initial: str, name: str | None = None, preset: dict | None = 
         if preset:
             given = {k: v for k, v in options.items() if v is not None}
             options = {**preset, **given}
-            if "resolution" not in given and options.get("semantics") == "vanish":
+            if "resolution" not in given and options.get("semantics") is Semantics.VANISH:
                 options["resolution"] = "local"
         return solve_decentralized(instance, evaluation, options, initial, name)
 
@@ -406,7 +407,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         from ..assign.mcta import check_size
 
         check_size(instance.n_robots)
-    opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
+    opts = dict(options, semantics=Semantics.parse(semantics), time_limit=time_limit, formulation=formulation)
     needs = entry.needs_for(opts)
     if evaluation is not None:
         evaluation = _check_evaluation(instance, evaluation, needs)
@@ -469,7 +470,7 @@ def _check_call(method: str, semantics: str, time_limit, formulation, options) -
     :class:`SolverError` (or :class:`SemanticsError`) naming what is wrong."""
     if method not in METHODS:
         raise SolverError(f"unknown method {method!r}: use one of {', '.join(METHODS)}")
-    check_semantics(semantics)
+    Semantics.parse(semantics)
     entry = METHODS[method]
     if formulation is not None and not entry.formulation:
         raise SolverError(f"method {method!r} takes no formulation (only the MCTA methods do)")
@@ -510,13 +511,13 @@ def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict,
       SolverError: the conflict graph above the budget; SemanticsError: unknown semantics.
     """
     from ..assign.hungarian import solve_mdta, total_distance
+    from ..paths.collisions import chosen_conflicts, conflict_pairs
 
-    check_semantics(semantics)
+    semantics = Semantics.parse(semantics)
     ev = trajectory_source(instance, "conflicts", semantics, needed_by="the conflict summary")
     D = np.asarray(ev.D)
     phi = solve_mdta(D)
-    hits = np.asarray(ev.assignment_conflicts(phi))
-    pairs = [(int(i), int(k)) for i, k in zip(*np.nonzero(np.triu(hits, 1)), strict=True)]
+    pairs = conflict_pairs(chosen_conflicts(ev, phi, semantics))
     summary = {
         "robots": instance.n_robots,
         "semantics": semantics,

@@ -42,7 +42,8 @@ import heapq
 from collections.abc import Sequence
 
 from ..constants import UNREACHABLE
-from ..errors import SolverError, check_semantics
+from ..errors import SolverError
+from ..semantics import Semantics
 
 
 class Reservations:
@@ -52,11 +53,11 @@ class Reservations:
     ``O(sum_i |xi_i|)`` whatever ``V``.
 
     Attributes:
-      semantics: ``"vanish"`` or ``"stay"``.
+      semantics: the :class:`~jaxmrta.semantics.Semantics` (its name accepted).
     """
 
-    def __init__(self, semantics: str = "stay"):
-        self.semantics = check_semantics(semantics)
+    def __init__(self, semantics: Semantics | str = "stay"):
+        self.semantics = Semantics.parse(semantics)
         self._vertex: dict[tuple[int, int], int] = {}  # (v, t) -> robot
         self._edge: dict[tuple[int, int, int], int] = {}  # (u, w, t): moves u -> w in (t, t+1)
         self._parked: dict[int, tuple[int, int]] = {}  # v -> (arrival time, robot)  ("stay")
@@ -89,7 +90,7 @@ class Reservations:
             times.setdefault(v, {})[t] = robot
             if t + 1 < len(path) and path[t + 1] != v:
                 edge[(v, path[t + 1], t)] = robot
-        if self.semantics == "stay":
+        if self.semantics.parks:
             self._parked[path[-1]] = (len(path) - 1, robot)
         L = len(path) - 1
         self._ends[L] = self._ends.get(L, 0) + 1
@@ -106,7 +107,7 @@ class Reservations:
                 del self._times[v]
             if t + 1 < len(path) and path[t + 1] != v:
                 del self._edge[(v, path[t + 1], t)]
-        if self.semantics == "stay":
+        if self.semantics.parks:
             del self._parked[path[-1]]
         L = len(path) - 1
         self._ends[L] -= 1
@@ -132,7 +133,7 @@ class Reservations:
     def can_end(self, v: int, t: int) -> bool:
         """Whether a trajectory may end on ``v`` at ``t``: under ``"stay"`` nobody reserved
         visits ``v`` at any time ``>= t``; under ``"vanish"`` always."""
-        if self.semantics == "vanish":
+        if not self.semantics.parks:
             return True
         if v in self._parked:
             return False
@@ -168,7 +169,7 @@ def plan_path(neighbours, start: int, goal: int, reservations: Reservations,
     static = reservations.last_time + 1  # from here on the obstacles no longer change
     # The earliest time the trajectory may end on the goal (under "stay" after the last visit
     # of a reserved robot): ``max(h(v), ready - t)`` is a consistent heuristic too.
-    visits = reservations._times.get(goal) if reservations.semantics == "stay" else None
+    visits = reservations._times.get(goal) if reservations.semantics.parks else None
     ready = max(visits) + 1 if visits else 0
     vertex, edge, parked = reservations._vertex, reservations._edge, reservations._parked
     parent: dict[tuple[int, int], tuple[int, int] | None] = {(start, 0): None}

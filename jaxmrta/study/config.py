@@ -56,12 +56,13 @@ import tomllib
 
 from ..assign.mcta import DEFAULT_FORMULATION, FORMULATIONS
 from ..assign.objectives import check_objective
-from ..errors import ConfigError, JaxmrtaError, SemanticsError, SolverError, check_semantics
+from ..errors import ConfigError, JaxmrtaError, SemanticsError, SolverError
 from ..inputs.roadmap import Roadmap
 from ..inputs.specs import parse_spec
 from ..limits import MAX_PLACEMENTS, MAX_TRIALS, SEED_RANGE, check_int
 from ..methods.registry import METHODS
 from ..methods.registry import is_decentralized as is_decentralized
+from ..semantics import Semantics
 from . import scenarios
 from .scenarios import check_trials as check_scenario_trials
 
@@ -130,7 +131,7 @@ class StudyConfig:
     name: str
     trials: int
     seed: int
-    semantics: str
+    semantics: Semantics
     roadmaps: tuple[str, ...]
     robots: tuple[int, ...]
     methods: tuple[str, ...]
@@ -299,13 +300,11 @@ def _name(data, where, got) -> str:
     return name
 
 
-def _semantics(data, where, got) -> str:
-    semantics = data.get("semantics", "vanish")
+def _semantics(data, where, got) -> Semantics:
     try:
-        check_semantics(semantics)
+        return Semantics.parse(data.get("semantics", "vanish"))
     except SemanticsError as err:
         raise ConfigError(f"{where}: 'semantics': {err}") from None
-    return semantics
 
 
 def _roadmaps(data, where, got) -> tuple[str, ...]:

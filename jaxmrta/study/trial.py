@@ -138,13 +138,9 @@ def mdta_collisions(source, semantics: str) -> int:
     The x axis of Figure 6.3; computed once per trial, whatever methods the study runs.
     """
     from ..assign.hungarian import solve_mdta
+    from ..paths.collisions import chosen_conflicts, conflict_pairs
 
-    phi = solve_mdta(np.asarray(source.D))
-    if source.has_conflict_graph:
-        return int(np.triu(np.asarray(source.assignment_conflicts(phi)), 1).sum())
-    from ..paths.collisions import collisions
-
-    return len(collisions([source.path(i, int(j)) for i, j in enumerate(phi)], semantics))
+    return len(conflict_pairs(chosen_conflicts(source, solve_mdta(np.asarray(source.D)), semantics)))
 
 
 def _lazy_modules(runs) -> list[str]:
