@@ -44,11 +44,12 @@ class Semantics(enum.StrEnum):
         :class:`~jaxmrta.errors.SemanticsError` for anything else."""
         if type(value) is cls:
             return value
-        if isinstance(value, str):
-            try:
-                return cls(value)
-            except ValueError:
-                pass
+        try:
+            member = _MEMBERS.get(value) if isinstance(value, str) else None
+        except TypeError:  # an unhashable str subclass
+            member = None
+        if member is not None:
+            return member
         raise SemanticsError(f"unknown semantics {value!r}: use 'vanish' or 'stay'")
 
     @property
@@ -71,6 +72,9 @@ class Semantics(enum.StrEnum):
         ``"vanish"``) or the longer (``"stay"``, the shorter one waiting on its goal)."""
         return max(length_p, length_q) if self.parks else min(length_p, length_q)
 
+
+#: Each member by its name (what :meth:`Semantics.parse` looks up).
+_MEMBERS: dict[str, Semantics] = {s.value: s for s in Semantics}
 
 #: The names, in the order the command line lists them.
 SEMANTICS: tuple[str, ...] = tuple(s.value for s in Semantics)
