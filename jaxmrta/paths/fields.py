@@ -1,6 +1,7 @@
 """Neighbour lists and canonical shortest paths on the goal-rooted distance tables
 (:func:`jaxmrta.paths.graphs.distances_from_goals`, ``N x V``; never ``V x V``), for the
-planners on large roadmaps.
+planners on large roadmaps: the canonical rule is :mod:`jaxmrta.paths.graphs`'s
+(:func:`~jaxmrta.paths.graphs.next_vertex`, :func:`~jaxmrta.paths.graphs.canonical_path`).
 
 Host code only: no JAX.
 """
@@ -11,22 +12,13 @@ from collections.abc import Sequence
 
 from ..errors import SolverError
 from .graphs import canonical_path
+from .graphs import next_vertex as next_vertex
 
 
 def neighbour_lists(roadmap) -> list[list[int]]:
     """``neighbours[u]``: the neighbours of ``u`` in increasing index order, as Python lists (fast
     to iterate): the roadmap's cached :attr:`~jaxmrta.inputs.roadmap.Roadmap.neighbour_lists`."""
     return roadmap.neighbour_lists
-
-
-def next_vertex(neighbours, dist: Sequence[int], v: int) -> int:
-    """The canonical next hop from ``v`` toward the goal of ``dist``: the lowest-index
-    neighbour one step closer (``v`` itself on the goal)."""
-    d = dist[v] - 1
-    for w in neighbours[v]:
-        if dist[w] == d:
-            return w
-    return v
 
 
 def shortest_path(neighbours, dist: Sequence[int], v: int) -> list[int]:

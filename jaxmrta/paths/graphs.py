@@ -315,8 +315,20 @@ def distances_after_removal(neighbours, dist: np.ndarray, removed: frozenset, ed
     return out
 
 
+def next_vertex(neighbours, dist_to_goal, v: int, removed=frozenset()) -> int:
+    """The canonical next hop from ``v`` toward the goal of ``dist_to_goal``: the lowest-index
+    neighbour one step closer, along no edge of ``removed`` (``v`` itself on the goal).  The
+    project's tie-break rule, the one place it is written on the host."""
+    d = dist_to_goal[v] - 1
+    for w in neighbours[v]:
+        if dist_to_goal[w] == d and (not removed or edge_key(v, int(w)) not in removed):
+            return int(w)
+    return v
+
+
 def canonical_path(neighbours, dist_to_goal: np.ndarray, start: int, removed=frozenset()):
-    """The canonical shortest path from ``start`` as a list of vertices, or ``None``.
+    """The canonical shortest path from ``start`` as a list of vertices (:func:`next_vertex`
+    at every step), or ``None``.
 
     ``dist_to_goal`` must come from :func:`distances_to` (or :func:`distances_from_goals`
     when nothing is removed) with the same ``removed`` set.  ``None`` when the goal is
@@ -327,14 +339,8 @@ def canonical_path(neighbours, dist_to_goal: np.ndarray, start: int, removed=fro
     if d >= UNREACHABLE:
         return None
     path = [start]
-    u = start
-    while d > 0:
-        for w in neighbours[u]:
-            if dist[w] == d - 1 and (not removed or edge_key(u, int(w)) not in removed):
-                u = int(w)
-                break
-        path.append(u)
-        d -= 1
+    for _ in range(d):
+        path.append(next_vertex(neighbours, dist, path[-1], removed))
     return path
 
 
