@@ -65,7 +65,7 @@ def seed(text: str) -> int:
 def _semantics(text: str) -> Semantics | str:
     """``--semantics``'s value parsed into a :class:`~jaxmrta.semantics.Semantics`; any other
     text as it is, for the option's ``choices`` to refuse with argparse's own line."""
-    return Semantics(text) if text in SEMANTICS else text
+    return Semantics.parse(text) if text in SEMANTICS else text
 
 
 def add_semantics(parser, default: str | None = "vanish", help: str | None = None) -> None:
