@@ -21,6 +21,7 @@ RULES = [
     ("inputs/**/*.py", {"jax", "jaxlib", "optax", "highspy", "matplotlib"}),
     ("check.py", {"jax", "jaxlib", "optax", "highspy"}),
     ("reference.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
+    ("semantics.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
 ]
 
 
@@ -38,7 +39,7 @@ def imported_roots(path: pathlib.Path) -> set[str]:
 def test_layering(pattern, forbidden):
     files = sorted(PACKAGE.glob(pattern))
     if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "methods/**/*.py",
-                   "inputs/**/*.py", "check.py"):
+                   "inputs/**/*.py", "check.py", "semantics.py"):
         assert files, f"no files match {pattern}"
     for path in files:
         bad = imported_roots(path) & forbidden
@@ -47,7 +48,7 @@ def test_layering(pattern, forbidden):
 
 # The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
-JAX_FREE = ["constants.py", "errors.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
+JAX_FREE = ["constants.py", "errors.py", "semantics.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
             "methods/**/*.py", "source.py", "study/interrupts.py", "paths/**/*.py",
             "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
@@ -106,7 +107,7 @@ def test_no_import_cycle():
 #: What the kernels may import of the package: the types, the errors and the roadmap, below
 #: them; never the evaluation pipeline, the solvers, the methods or the studies above them.
 KERNEL_DEPENDENCIES = ("jaxmrta._jaxconfig", "jaxmrta.errors", "jaxmrta.inputs.roadmap",
-                       "jaxmrta.kernels", "jaxmrta.types")
+                       "jaxmrta.kernels", "jaxmrta.semantics", "jaxmrta.types")
 
 
 def test_kernels_import_nothing_above_them():

@@ -39,13 +39,12 @@ from ..assign.hungarian import solve_mdta, total_distance
 from ..assign.objectives import assign, bounds, restrict
 from ..assign.transshipment import Network
 from ..deadline import stage
+from ..paths.collisions import chosen_conflicts, conflict_pairs
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
 from ..status import MctaOutcome, Status
 from .centralized import (
     _canonical_paths,
-    _initial_pairs,
-    _trajectory_conflicts,
     assignment_outcome,
     offer_trajectories,
 )
@@ -104,7 +103,7 @@ class Assignment:
         D = np.asarray(source.D)
         a = self.assign(source, options, Network.of(instance), name)
         paths = _canonical_paths(source, a.phi)
-        pairs = _initial_pairs(source, a.phi, paths, options["semantics"])
+        pairs = conflict_pairs(chosen_conflicts(source, a.phi, options["semantics"], paths))
         stats = default_stats(initial_total_distance=total_distance(D, a.phi),
                               initial_collisions=len(pairs), **a.stats)
         outcome = assignment_outcome(a.mcta, planned=False)
@@ -189,9 +188,8 @@ class MCTA(_Objective, Assignment):
         given = {"formulation": formulation}
         if formulation == "lazy-cliques":
             given["paths"] = source.trajectory_table(range(np.asarray(source.D).shape[0]))
-        if source.has_conflict_graph:
-            return dict(given, conflicts=lambda phi: np.asarray(source.assignment_conflicts(phi)))
-        return dict(given, conflicts=_trajectory_conflicts(source, options["semantics"]))
+        return dict(given,
+                    conflicts=lambda phi: chosen_conflicts(source, phi, options["semantics"]))
 
     def assign(self, source, options, network, name) -> Assigned:
         """Before the program, the trajectories of the objective's assignment (MDTA for
@@ -271,7 +269,7 @@ class BruteForce(Assignment):
         t0 = time.perf_counter()
         r = self._search(instance, semantics)
         paths0 = _canonical_paths(source, phi0)
-        pairs0 = _initial_pairs(source, phi0, paths0, semantics)
+        pairs0 = conflict_pairs(chosen_conflicts(source, phi0, semantics, paths0))
         stats = default_stats(assign_time=time.perf_counter() - t0,
                               initial_total_distance=lower, initial_collisions=len(pairs0),
                               search_nodes=r.nodes, simple_paths=r.n_paths)

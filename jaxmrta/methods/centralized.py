@@ -30,7 +30,6 @@ import numpy as np
 from ..assign.hungarian import total_distance
 from ..assign.objectives import assign
 from ..deadline import offer
-from ..paths.collisions import collisions
 from ..paths.graphs import GoalTables, distances_from_goals, goal_tables
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
@@ -49,30 +48,6 @@ def _goal_table(instance, source: TrajectorySource | None) -> np.ndarray:
 def _canonical_paths(source: TrajectorySource, phi) -> list[tuple[int, ...]]:
     """``xi_{i, phi_i}`` for every robot."""
     return [source.path(i, int(j)) for i, j in enumerate(phi)]
-
-
-def _initial_pairs(source: TrajectorySource, phi, paths, semantics: str) -> list[tuple[int, int]]:
-    """The colliding pairs of the chosen trajectories: from the conflict graph when the
-    source holds it, else by the occupancy check."""
-    if source.has_conflict_graph:
-        i, k = np.nonzero(np.triu(np.asarray(source.assignment_conflicts(phi)), 1))
-        return list(zip(i.tolist(), k.tolist(), strict=True))
-    return [(i, k) for i, k, _ in collisions(paths, semantics)]
-
-
-def _trajectory_conflicts(source: TrajectorySource, semantics: str):
-    """``conflicts(phi) -> bool[N, N]``: ``A[i, phi_i, k, phi_k]`` (eq. 4.19) from the
-    trajectories ``xi_{i, phi_i}`` by the occupancy check, without the conflict graph."""
-
-    def conflicts(phi) -> np.ndarray:
-        phi = np.asarray(phi)
-        out = np.zeros((len(phi), len(phi)), dtype=bool)
-        for i, k, _ in collisions(_canonical_paths(source, phi), semantics):
-            if phi[i] != phi[k]:
-                out[i, k] = out[k, i] = True
-        return out
-
-    return conflicts
 
 
 #: The share of a time limit that MCTA's program gets when graph modification follows it

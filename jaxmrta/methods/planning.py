@@ -33,10 +33,12 @@ from ..assign.hungarian import total_distance
 from ..assign.transshipment import Network
 from ..deadline import stage
 from ..errors import SolverError
+from ..paths.collisions import chosen_conflicts, conflict_pairs
 from ..paths.graphs import goal_tables
 from ..paths.modify import modify_graphs
 from ..paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext
 from ..plan import Plan, default_stats, make_plan
+from ..semantics import Semantics
 from ..source import TrajectorySource
 from ..status import Outcome
 from .assignment import MDTA
@@ -44,7 +46,6 @@ from .centralized import (
     MCTA_SHARE,
     _canonical_paths,
     _goal_table,
-    _initial_pairs,
     assignment_outcome,
     offer_trajectories,
 )
@@ -136,7 +137,8 @@ class GraphModification(Planning):
         ctx = PathContext(instance.roadmap.neighbours, instance.starts, instance.goals,
                           evaluation, semantics)
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
-        pairs = _initial_pairs(evaluation, phi, [s.path for s in states], semantics)
+        pairs = conflict_pairs(chosen_conflicts(evaluation, phi, semantics,
+                                               [s.path for s in states]))
         stats = default_stats(initial_total_distance=total_distance(D, phi),
                               initial_collisions=len(pairs), **stats)
         deadline = None if time_limit is None else t_start + time_limit
@@ -286,7 +288,7 @@ class DecentralExecution(Planning):
         if self.preset:
             given = {k: v for k, v in options.items() if v is not None}
             options = {**dict(self.preset), **given}
-            if "resolution" not in given and options.get("semantics") == "vanish":
+            if "resolution" not in given and options.get("semantics") is Semantics.VANISH:
                 options["resolution"] = "local"
         return solve_decentralized(instance, evaluation, options, assignment, name)
 

@@ -74,10 +74,11 @@ import numpy as np
 from .. import deadline, limits
 from ..assign.objectives import check_objective
 from ..deadline import before
-from ..errors import SolverError, TimeLimitError, check_semantics
+from ..errors import SolverError, TimeLimitError
 from ..inputs.instance import Instance
 from ..paths.graphs import goal_tables
 from ..plan import Plan
+from ..semantics import Semantics
 from ..source import TrajectorySource
 from . import centralized
 from .assignment import NEEDS, OBJECTIVE_OPTIONS, Declared
@@ -257,7 +258,8 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
                           f"got {type(instance).__name__}")
     entry = _check_call(method, semantics, time_limit, formulation, options)
     entry.check(instance)  # MCTA: refused above its size before any work
-    opts = dict(options, semantics=semantics, time_limit=time_limit, formulation=formulation)
+    opts = dict(options, semantics=Semantics.parse(semantics), time_limit=time_limit,
+                formulation=formulation)
     needs = entry.needs_for(opts)
     if evaluation is not None:
         evaluation = _check_evaluation(instance, evaluation, needs)
@@ -321,7 +323,7 @@ def _check_call(method: str, semantics: str, time_limit, formulation, options) -
     :class:`SolverError` (or :class:`SemanticsError`) naming what is wrong."""
     if method not in METHODS:
         raise SolverError(f"unknown method {method!r}: use one of {', '.join(METHODS)}")
-    check_semantics(semantics)
+    Semantics.parse(semantics)
     entry = METHODS[method]
     if formulation is not None and not entry.formulation:
         raise SolverError(f"method {method!r} takes no formulation (only the MCTA methods do)")
@@ -362,13 +364,13 @@ def mdta_conflicts(instance: Instance, semantics: str = "vanish") -> tuple[dict,
       SolverError: the conflict graph above the budget; SemanticsError: unknown semantics.
     """
     from ..assign.hungarian import solve_mdta, total_distance
+    from ..paths.collisions import chosen_conflicts, conflict_pairs
 
-    check_semantics(semantics)
+    semantics = Semantics.parse(semantics)
     ev = trajectory_source(instance, "conflicts", semantics, needed_by="the conflict summary")
     D = np.asarray(ev.D)
     phi = solve_mdta(D)
-    hits = np.asarray(ev.assignment_conflicts(phi))
-    pairs = [(int(i), int(k)) for i, k in zip(*np.nonzero(np.triu(hits, 1)), strict=True)]
+    pairs = conflict_pairs(chosen_conflicts(ev, phi, semantics))
     summary = {
         "robots": instance.n_robots,
         "semantics": semantics,
