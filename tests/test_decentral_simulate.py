@@ -107,6 +107,25 @@ def test_many_seeded_deployments_pass_check():
     assert outcomes["disconnected"] > 0
 
 
+def test_a_step_whose_path_cache_fills_evicts_its_oldest_state(monkeypatch):
+    """Graph modification's state cache (``paths.pair.STATE_CACHE_SIZE``) is an LRU in the
+    decentralized execution too: when a step fills it, its oldest entry goes (the per-step
+    memo used to be a plain dict, whose ``popitem(last=False)`` raised TypeError)."""
+    from jaxmrta.paths import pair
+
+    monkeypatch.setattr(pair, "STATE_CACHE_SIZE", 2)
+    rng = np.random.default_rng(7)
+    planned = 0
+    for _ in range(6):
+        instance = deployment(rng, 4, 4, 6)
+        ev = reference_evaluation(instance, "stay")
+        plan = solve_decentralized(instance, ev, {"rcom": 20.0, "semantics": "stay",
+                                                  "allow_wait": True}, "mdta")
+        assert_valid(instance, plan, ev, "stay")
+        planned += plan.stats["gm_iterations"] > 0
+    assert planned > 0  # graph modification ran, so states were cached past the size
+
+
 @st.composite
 def cases(draw):
     rows, cols = draw(st.sampled_from([(2, 3), (3, 3), (3, 4), (4, 4)]))

@@ -32,6 +32,7 @@ Rules beside the listing, each where the thesis leaves a choice:
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from typing import NamedTuple
 
 from ..paths.collisions import describe
@@ -75,7 +76,7 @@ class StepContext(PathContext):
         self.charges = None if host is None else host.charges
         self.actor: int | None = None
         self.t = 0
-        self._states: dict = {}
+        self._states: OrderedDict = OrderedDict()  # the base class's LRU, cleared each step
         self._collisions: dict = {}
 
     def new_step(self, t: int = 0) -> None:
