@@ -22,6 +22,10 @@ decentralized methods (the registry's ``kind``) once per communication radius ``
     [options."mcta+gm"]          # keyword options of one method (optional), as solve() takes
     formulation = "adjacency"    # them: each must be one the method accepts
 
+A method may be listed several times under labels ``METHOD@TAG``, each with its own options
+table (``methods = ["mdta+gm", "mdta+gm@makespan"]`` and ``[options."mdta+gm@makespan"]``):
+the label is the rows' ``method`` (:mod:`jaxmrta.study.variants`).
+
 ``scenarios`` replaces the random deployments by MovingAI scenario files: trial ``k`` is the
 ``k``-th file (sorted by name, numbers in names as numbers) and its first N agents, ``trials`` defaults to the number of
 files and may not exceed it; a list applies to every roadmap, a table ``{roadmap = [globs]}``
@@ -38,9 +42,9 @@ or a ``module:attribute`` listed in :data:`SOLVERS_ENV` (comma-separated) or add
 :func:`register_solver` -- a config file alone never makes the runner import other code.
 
 Every row of the store carries a *config hash*: a digest of everything that determines it
-apart from the method name and trial index (roadmap geometry, N, seed, semantics, deployment
-rule, the connectivity radius, R_com, the method's options, time limit, solver, and for a
-roadmap with scenarios each file's name and content digest, in trial order).  Changing
+apart from the method's name or label and the trial index (roadmap geometry, N, seed,
+semantics, deployment rule, the connectivity radius, R_com, the method's options, time limit,
+solver, and for a roadmap with scenarios each file's name and content digest, in trial order).  Changing
 ``trials``, adding N values or methods keeps the finished rows; changing anything else gives
 new hashes, so old rows are never mixed with new ones.
 """
@@ -54,16 +58,14 @@ import math
 import os
 import tomllib
 
-from ..assign.mcta import DEFAULT_FORMULATION, FORMULATIONS
-from ..assign.objectives import check_objective
-from ..errors import ConfigError, JaxmrtaError, SemanticsError, SolverError, check_semantics
+from ..errors import ConfigError, JaxmrtaError, SemanticsError, check_semantics
 from ..inputs.roadmap import Roadmap
 from ..inputs.specs import parse_spec
 from ..limits import MAX_PLACEMENTS, MAX_TRIALS, SEED_RANGE, check_int
 from ..methods.registry import METHODS
-from ..methods.registry import is_decentralized as is_decentralized
-from . import scenarios
+from . import scenarios, variants
 from .scenarios import check_trials as check_scenario_trials
+from .variants import is_decentralized as is_decentralized
 
 #: Bump when the meaning of a stored row changes.
 SCHEMA_VERSION = 1
@@ -108,10 +110,16 @@ _KEYS = {
 class Run:
     """One method at one radius within a group: the unit a config hash names."""
 
+    #: The label the rows carry: a registered method, or a variant ``METHOD@TAG`` of one.
     method: str
     rcom: float | None
     config_hash: str
     options: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def base(self) -> str:
+        """The registered method the run solves with (:func:`jaxmrta.study.variants.registered`)."""
+        return variants.registered(self.method)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -187,14 +195,14 @@ class StudyConfig:
                 runs = []
                 for method in self.methods:
                     radii = self.rcom if is_decentralized(method) else (None,)
-                    opts = tuple(sorted(_effective(method, self.options.get(method, {}))
+                    opts = tuple(sorted(variants.effective(method, self.options.get(method, {}))
                                         .items()))
                     for R in radii:
                         key = {
                             "v": SCHEMA_VERSION, "roadmap": geometry, "n_robots": N,
                             "seed": self.seed, "semantics": self.semantics,
                             "disjoint": self.disjoint, "connect_rcom": self.resample_rcom,
-                            "rcom": R, "options": _hashed(opts),
+                            "rcom": R, "options": variants.hashed(opts),
                             "time_limit": self.time_limit, "solver": self.solver,
                         }
                         if spec in self.scenarios:
@@ -358,16 +366,12 @@ def _robots(data, where, got) -> tuple[int, ...]:
 
 
 def _methods(data, where, got) -> tuple[str, ...]:
-    """Registered method names (the registry, read now: a method registered after import
-    counts)."""
-    methods = _list(data, "methods", str, where)
-    known = tuple(METHODS)
-    for m in methods:
-        if m not in known:
-            raise ConfigError(f"{where}: unknown method {m!r} (known: {', '.join(known)})")
-    if len(set(methods)) != len(methods):
-        raise ConfigError(f"{where}: 'methods' lists a method twice")
-    return tuple(methods)
+    return variants.check_methods(_list(data, "methods", str, where), where)
+
+
+def _options(data, where, got) -> dict:
+    return variants.check_options(data.get("options", {}), got["methods"],
+                                  got["solver"] == DEFAULT_SOLVER, where)
 
 
 def _rcom(data, where, got) -> tuple[float, ...]:
@@ -403,19 +407,6 @@ def _solver(data, where, got) -> str:
     except ConfigError as err:
         raise ConfigError(f"{where}: {err}") from None
     return solver
-
-
-def _options(data, where, got) -> dict:
-    """Per-method keyword options, checked against the registry for the default solver."""
-    options = data.get("options", {})
-    if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
-        raise ConfigError(f"{where}: 'options' must be a table of tables, one per method")
-    for m in options:
-        if m not in got["methods"]:
-            raise ConfigError(f"{where}: options given for {m!r}, which 'methods' does not list")
-        if got["solver"] == DEFAULT_SOLVER:
-            _check_options(m, options[m], where)
-    return {k: dict(v) for k, v in options.items()}
 
 
 def _figures(data, where, got) -> tuple[str, ...]:
@@ -472,47 +463,6 @@ def config_from_dict(data: dict, where: str = "study config", base_dir: str | No
             spec: scenarios.load(spec, files, cfg.robots, cfg.roadmap(spec), where)
             for spec, files in cfg.scenarios.items()})
     return cfg
-
-
-def _effective(method: str, opts: dict) -> dict:
-    """A method's options with the defaults that may move made explicit, so that the config
-    hash names what the trials ran with: the slack of the ``"makespan"`` objective, and an
-    MCTA method's formulation (:data:`~jaxmrta.assign.mcta.DEFAULT_FORMULATION`).  The
-    formulation ``"lazy"`` is named by its absence: stores written when it was the default
-    keep their config hashes under ``formulation = "lazy"`` (:func:`_hashed`)."""
-    if opts.get("objective") == "makespan" and "slack" not in opts:
-        opts = dict(opts, slack=check_objective("makespan")[1])
-    if METHODS[method].formulation:
-        opts = dict(opts, formulation=opts.get("formulation", DEFAULT_FORMULATION))
-    return opts
-
-
-def _hashed(opts: tuple) -> list:
-    """The effective options as the config hash names them: all but ``formulation =
-    "lazy"`` (see :func:`_effective`)."""
-    return [list(o) for o in opts if o != ("formulation", "lazy")]
-
-
-def _check_options(method: str, opts: dict, where: str) -> None:
-    """Each option of ``[options."METHOD"]`` must be one that ``solve(..., method)`` takes."""
-    entry = METHODS[method]
-    accepted = set(entry.options) - {"rcom"} | ({"formulation"} if entry.formulation else set())
-    for key, value in opts.items():
-        at = f"{where}: [options.{json.dumps(method)}] {key!r}"
-        if key == "rcom":
-            raise ConfigError(f"{at}: give radii in the top-level 'rcom' list")
-        if key not in accepted:
-            raise ConfigError(f"{at}: unknown option of {method!r} (accepted: "
-                              f"{', '.join(sorted(accepted)) or 'none'})")
-        if key == "formulation" and value not in FORMULATIONS:
-            raise ConfigError(f"{at}: must be one of {', '.join(FORMULATIONS)}, got {value!r}")
-        if key in ("objective", "slack"):
-            try:
-                check_objective(opts.get("objective", "sum"), opts.get("slack"))
-            except SolverError as err:
-                raise ConfigError(f"{at}: {err}") from None
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ConfigError(f"{at}: must be finite, got {value!r}")
 
 
 def load_config(path: str | os.PathLike) -> StudyConfig:

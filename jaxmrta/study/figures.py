@@ -27,18 +27,18 @@ import os
 import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
-from ..methods.registry import METHODS, is_decentralized, method_label
 from ..outputs import FIGURE_METADATA
-from . import stats
+from . import stats, variants
+from .variants import is_decentralized, method_label
 
 #: The prefix of a centralized method drawn as the reference in a decentralized figure.
 REFERENCE = "centralized "
 
 
 def _entry(method: str):
-    """The registry's :class:`~jaxmrta.methods.registry.Method` of a figure's method name (a
-    reference name ``"centralized <m>"`` is ``<m>``'s), or ``None``."""
-    return METHODS.get(method.removeprefix(REFERENCE))
+    """The registry's :class:`~jaxmrta.methods.registry.Method` of a figure's method name or
+    variant label (a reference name ``"centralized <m>"`` is ``<m>``'s), or ``None``."""
+    return variants.entry(method.removeprefix(REFERENCE))
 
 
 def _plt():
@@ -54,8 +54,9 @@ def _plt():
 
 
 def label(method: str) -> str:
-    """The legend label of a method: the registry's, ``"centralized ..."`` for a reference."""
-    if method.startswith(REFERENCE) and method.removeprefix(REFERENCE) in METHODS:
+    """The legend label of a method: the registry's (a variant's with its tag,
+    :func:`jaxmrta.study.variants.method_label`), ``"centralized ..."`` for a reference."""
+    if method.startswith(REFERENCE) and _entry(method) is not None:
         return REFERENCE + method_label(method.removeprefix(REFERENCE))
     return method_label(method)
 
@@ -71,6 +72,7 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
         xs = sorted({key(r) for r in ok if key(r) is not None})
     methods = [m for m in methods if any(r["method"] == m for r in ok)]
     width = 0.8 / max(len(methods), 1)
+    own = _own_colours(methods)
     handles = []
     for n, m in enumerate(methods):
         data, pos = [], []
@@ -81,9 +83,7 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
                 pos.append(p - 0.4 + width * (n + 0.5))
         if not data:
             continue
-        entry = _entry(m)
-        color = (colours or {}).get(m) or (entry.colour if entry is not None else None)
-        color = color or f"C{n}"
+        color = (colours or {}).get(m) or own[m] or f"C{n}"
         bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True,
                         manage_ticks=False, sym="+",
                         boxprops=dict(facecolor=color, alpha=0.5, edgecolor=color),
@@ -119,11 +119,14 @@ def _legend(fig, handles):
 
 
 def _methods(rows) -> list[str]:
-    """The methods of ``rows`` in the registry's order (the references after), the unknown
-    ones last, sorted."""
-    order = list(METHODS) + [REFERENCE + m for m in METHODS]
-    present = {r["method"] for r in rows}
-    return [m for m in order if m in present] + sorted(present - set(order))
+    """The methods of ``rows`` in the registry's order, each method's variants after it
+    (the references after them all), the unknown ones last, sorted."""
+
+    def key(m):
+        known, *rest = variants.order(m.removeprefix(REFERENCE))
+        return known, m.startswith(REFERENCE), *rest
+
+    return sorted({r["method"] for r in rows}, key=key)
 
 
 #: What the time panels show: the solve alone, or the solve and the kernels' evaluation.
@@ -288,13 +291,24 @@ def line_colours(methods) -> dict[str, str]:
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_hex
 
-    own = {m: (_entry(m).colour if _entry(m) is not None else None) for m in methods}
+    own = _own_colours(methods)
     used = {c.lower() for c in own.values() if c}
     spare = [c for c in (to_hex(x) for x in plt.get_cmap("tab10").colors) if c not in used]
     out = {}
     for m in dict.fromkeys(methods):
         out[m] = own[m] or (spare.pop(0) if spare else "black")
     return out
+
+
+def _own_colours(methods) -> dict:
+    """The registry's colour of each of ``methods`` that is the first of its registered method
+    (a variant listed after its method, or after another variant, gets ``None``)."""
+    own, taken = {}, set()
+    for m in dict.fromkeys(methods):
+        entry, method = _entry(m), variants.registered(m.removeprefix(REFERENCE))
+        own[m] = entry.colour if entry is not None and method not in taken else None
+        taken.add(method)
+    return own
 
 
 def scaling(rows, time="time"):

@@ -17,8 +17,9 @@ plan JSON formats) reads::
 ``ROADMAP`` is the map's file name without its extension for ``movingai:`` and ``json:``
 roadmaps (``warehouse-10-20-10-2-1``), the spec with ``:`` as ``-`` otherwise (``grid-10x10``);
 ``N`` the number of robots; ``TRIAL`` the trial index from 0; ``METHOD`` the method's name,
-with ``-rcomR`` appended for a decentralized run at radius ``R``.  Characters other than
-letters, digits and ``.+_-`` become ``-``.  The plan file's ``stats`` are the row's stored
+or its label ``METHOD@TAG`` for a variant (:mod:`jaxmrta.study.variants`), with ``-rcomR``
+appended for a decentralized run at radius ``R``.  Characters other than letters, digits and
+``.+@_-`` become ``-``.  The plan file's ``stats`` are the row's stored
 timings and counters.  ``jaxmrta check DIR/X.instance.json DIR/X.plan.json`` verifies one.
 
 Files of its own.  The command records every file it writes, with the SHA-256 of its content,
@@ -133,7 +134,7 @@ def fill_bounds(rows: list[dict], evaluation=None) -> list[dict]:
 
 
 def _part(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9.+_-]", "-", text)
+    return re.sub(r"[^A-Za-z0-9.+@_-]", "-", text)
 
 
 def roadmap_name(spec: str) -> str:

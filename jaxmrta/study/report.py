@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 
 from ..errors import JaxmrtaError
-from ..methods.registry import METHODS
 from . import stats
 from .stats import FIG6_3_GM
 from .store import Store
+from .variants import entry
 
 
 def _rcom(v) -> str:
@@ -71,7 +71,7 @@ def collisions_table(rows) -> str:
     if not counts:
         return ""
     head = ["MDTA collisions", "trials"] + [f"{m} time [ms]" for m in methods]
-    gm_methods = [m for m in methods if m in METHODS and METHODS[m].planning == "gm"]
+    gm_methods = [m for m in methods if entry(m) is not None and entry(m).planning == "gm"]
     head += [f"{m} trials with loss" for m in gm_methods]
     head += [f"{FIG6_3_GM} edge removals", f"{FIG6_3_GM} goal exchanges"] if FIG6_3_GM in methods else []
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

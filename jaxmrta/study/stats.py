@@ -20,7 +20,8 @@ import collections
 
 import numpy as np
 
-from ..methods.registry import METHODS, method_label
+from .variants import entry as _registered_entry
+from .variants import method_label
 
 #: (measure, label) in report order.
 REPORT_MEASURES: tuple[tuple[str, str], ...] = (
@@ -65,7 +66,7 @@ def value(row: dict, measure: str):
 
 def _assignment_only(method) -> bool:
     """Whether ``method`` is a registered assignment with nothing after it (MDTA, MCTA)."""
-    entry = METHODS.get(method)
+    entry = _registered_entry(method) if isinstance(method, str) else None
     return entry is not None and entry.planning == "none"
 
 
@@ -93,10 +94,12 @@ def group_rows(rows, key=GROUP_KEY) -> dict[tuple, list[dict]]:
 
 def _sortable(v):
     from .config import CENTRALIZED, DECENTRALIZED
+    from .variants import split
 
     order = DECENTRALIZED + CENTRALIZED  # decentralized first, the centralized reference after
-    if isinstance(v, str) and v in order:
-        return (True, order.index(v))
+    if isinstance(v, str) and split(v)[0] in order:
+        method, tag = split(v)
+        return (True, order.index(method), tag)  # a variant after its method
     return (v is not None, v if v is not None else 0)
 
 
@@ -202,7 +205,7 @@ def claims(rows) -> list[tuple[str, str]]:
         ok = [r for r in rs if r.get("status") != "error"]
         if not ok:
             continue
-        entry = METHODS.get(method)
+        entry = _registered_entry(method)
         if entry is None or entry.decentralized:
             continue
         if entry.initial == "mcta" and entry.planning in ("none", "gm"):

@@ -152,7 +152,7 @@ def _lazy_modules(runs) -> list[str]:
     imports each method's code when it is first called), by the method's initial assignment."""
     modules = ["jaxmrta.inputs.instance", "jaxmrta.methods.registry", "jaxmrta.assign.hungarian"]
     for run in runs:
-        first = run.method.split("+")[0]
+        first = run.base.split("+")[0]
         if first == "mcta":
             modules += ["jaxmrta.assign.mcta", "highspy"]
         elif first == "rmcta":
@@ -161,7 +161,7 @@ def _lazy_modules(runs) -> list[str]:
             modules.append("jaxmrta.assign.brute_force")
         elif first.startswith("dec-"):
             modules.append("jaxmrta.methods.decentralized")
-        if run.method.endswith("+st") or dict(run.options).get("allow_wait"):
+        if run.base.endswith("+st") or dict(run.options).get("allow_wait"):
             modules.append("jaxmrta.paths.complete")
     return list(dict.fromkeys(modules))
 
@@ -257,7 +257,7 @@ def run_trial(task: Task) -> list[dict]:
     base = dict(_base_row(task), host=socket.gethostname(), pid=os.getpid())
     instance = make_instance(local_roadmap(task.roadmap), task.starts.tolist(),
                              task.goals.tolist())
-    needs = {run: method_needs(run.method, _options(run)) for run in task.runs}
+    needs = {run: method_needs(run.base, _options(run)) for run in task.runs}
     sources = TrialSources(instance, task.semantics, set(needs.values()))
     rows = []
     for run in task.runs:
@@ -266,7 +266,7 @@ def run_trial(task: Task) -> list[dict]:
         try:
             source, row["evaluation_time"] = sources.get(needs[run], run.method)
             t0 = time.perf_counter()
-            plan = solve(instance, run.method, semantics=task.semantics,
+            plan = solve(instance, run.base, semantics=task.semantics,
                          time_limit=task.time_limit, evaluation=source, **_options(run))
             row["solve_time"] = time.perf_counter() - t0
             row.update(_plan_measures(plan))
