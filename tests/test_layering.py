@@ -47,7 +47,7 @@ def test_layering(pattern, forbidden):
 # The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
 JAX_FREE = ["constants.py", "errors.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
-            "methods/**/*.py", "source.py", "study/interrupts.py", "paths/**/*.py",
+            "methods/**/*.py", "source.py", "study/interrupts.py", "study/draws.py", "paths/**/*.py",
             "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
 

@@ -16,11 +16,12 @@ trial's starts therefore depend only on (seed, N, t, attempt): replayable alone.
 
 A roadmap with scenario files (the config's ``scenarios``) takes its trials from them instead
 (:mod:`jaxmrta.study.scenarios`), never re-deployed.
+
+The draws are ``jax.random``'s, computed in NumPy bit for bit (:mod:`jaxmrta.study.draws`):
+drawing a study's deployments imports no JAX.
 """
 
 from __future__ import annotations
-
-import functools
 
 import numpy as np
 
@@ -50,31 +51,6 @@ def communication_connected(coords: np.ndarray, starts: np.ndarray, rcom: float)
     return len(components(neighbours)) == 1
 
 
-@functools.cache
-def _redraw_fn():
-    import jax
-    import jax.numpy as jnp
-
-    @functools.partial(jax.jit, static_argnames=("n_robots", "disjoint"))
-    def redraw(key, candidates, goals, *, n_robots: int, disjoint: bool):
-        """``int32[T, N]`` new starts for every trial of a group at one attempt.
-
-        ``goals: int32[T, N]``; trial ``t`` uses ``fold_in(key, t)``; a permutation of the
-        candidates with the trial's goals moved behind (stable), first ``N`` kept.
-        """
-
-        def one(t, g):
-            perm = jax.random.permutation(jax.random.fold_in(key, t), candidates)
-            if disjoint:
-                taken = (perm[:, None] == g[None, :]).any(axis=1)
-                perm = perm[jnp.argsort(taken, stable=True)]
-            return perm[:n_robots].astype(jnp.int32)
-
-        return jax.vmap(one)(jnp.arange(goals.shape[0]), goals)
-
-    return redraw
-
-
 def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Deployments of one group: ``starts, goals: int32[T, N]`` and ``resamples: int[T]``.
@@ -84,12 +60,12 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
 
     Goals (and the first starts) are ``sample_deployments(fold_in(base, 0), ...)[t]``; a decentralized
     study re-draws only the starts of each trial whose communication graph is not connected at
-    :attr:`StudyConfig.resample_rcom` (see the module docstring).
+    :attr:`StudyConfig.resample_rcom` (see the module docstring).  Computed by
+    :mod:`jaxmrta.study.draws`, without JAX.
     """
-    import jax
-
+    from ..errors import InstanceError
     from ..inputs.roadmap import largest_component
-    from ..kernels import sample_deployments
+    from . import draws
 
     T = config.trials
     if spec in config.scenarios:
@@ -97,22 +73,26 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
 
         starts, goals = deployments(spec, config.scenarios[spec], n_robots, T)
         return starts, goals, np.zeros(T, np.int64)
-    base = jax.random.fold_in(jax.random.key(config.seed), n_robots)
-    starts, goals = sample_deployments(jax.random.fold_in(base, 0), roadmap, n_robots, T,
-                                       disjoint=config.disjoint)
-    starts, goals = np.asarray(starts, np.int32).copy(), np.asarray(goals, np.int32)
+    candidates = largest_component(roadmap)
+    need = 2 * n_robots if config.disjoint else n_robots
+    if need > len(candidates):
+        raise InstanceError(
+            f"cannot place {n_robots} starts and {n_robots} goals"
+            f"{' on distinct vertices: they need' if config.disjoint else ': they need'} {need} "
+            f"vertices, the roadmap's largest connected component has {len(candidates)}")
+    base = draws.fold_in(draws.key(config.seed), n_robots)
+    starts, goals = draws.draw_deployments(draws.fold_in(base, 0), candidates, n_robots, T,
+                                           disjoint=config.disjoint)
     resamples = np.zeros(T, np.int64)
     R = config.resample_rcom
     if R is None:
         return starts, goals, resamples
-    candidates = largest_component(roadmap)
-    redraw_key = jax.random.fold_in(base, REDRAW)
+    redraw_key = draws.fold_in(base, REDRAW)
     todo = np.arange(T)
     for attempt in range(MAX_ATTEMPTS):
         if attempt:
-            s = np.asarray(_redraw_fn()(jax.random.fold_in(redraw_key, attempt), candidates,
-                                        goals, n_robots=n_robots, disjoint=config.disjoint))
-            starts[todo] = s[todo]
+            starts[todo] = draws.redraw_starts(draws.fold_in(redraw_key, attempt), candidates,
+                                               goals, n_robots, todo, disjoint=config.disjoint)
             resamples[todo] = attempt
         ok = np.array([communication_connected(roadmap.coords, starts[t], R) for t in todo], bool)
         todo = todo[~ok]
