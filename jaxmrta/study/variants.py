@@ -91,7 +91,7 @@ def check_methods(methods: list[str], where: str) -> tuple[str, ...]:
     for m in methods:
         method, tag = split(m)
         if method not in known:
-            what = f"method {method!r} in variant {m!r}" if tag or SEPARATOR in m else f"method {m!r}"
+            what = f"method {method!r} in variant {m!r}" if SEPARATOR in m else f"method {m!r}"
             raise ConfigError(f"{where}: unknown {what} (known: {', '.join(known)})")
         if SEPARATOR in m and m not in known and not _TAG.fullmatch(tag):
             raise ConfigError(f"{where}: variant {m!r}: the tag after {SEPARATOR!r} must be "
