@@ -48,8 +48,9 @@ def test_layering(pattern, forbidden):
 
 # The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
-JAX_FREE = ["constants.py", "errors.py", "semantics.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
-            "methods/**/*.py", "source.py", "study/interrupts.py", "paths/**/*.py",
+JAX_FREE = ["constants.py", "errors.py", "semantics.py", "status.py", "inputs/**/*.py", "plan.py",
+            "check.py", "methods/**/*.py", "source.py", "study/interrupts.py", "study/draws.py",
+            "paths/**/*.py",
             "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
 

@@ -118,8 +118,8 @@ def test_the_kernels_branch_when_traced_and_compile_once_for_a_name_and_its_memb
     import jax.numpy as jnp
     import numpy as np
 
-    from jaxmrta.inputs.roadmap import grid
     from jaxmrta.evaluation import evaluate
+    from jaxmrta.inputs.roadmap import grid
     from jaxmrta.kernels import batch, evaluate_deployment, roadmap_tables
 
     rm = grid(3, 4)

@@ -27,13 +27,19 @@ import os
 import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
-from ..methods.registry import METHODS, is_decentralized, method_label
 from ..outputs import FIGURE_METADATA
 from ..status import Status
-from . import stats
+from . import stats, variants
+from .variants import is_decentralized, method_label
 
 #: The label prefix of a centralized method drawn as the reference in a decentralized figure.
 REFERENCE = "centralized "
+
+
+def _entry(method: str):
+    """The registry's :class:`~jaxmrta.methods.registry.Method` of a figure's method name or
+    variant label, or ``None``."""
+    return variants.entry(method)
 
 
 def _plt():
@@ -67,6 +73,7 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
         xs = sorted({key(r) for r in ok if key(r) is not None})
     methods = [m for m in methods if any(r["method"] == m for r in ok)]
     width = 0.8 / max(len(methods), 1)
+    own = _own_colours(methods)
     handles = []
     for n, m in enumerate(methods):
         data, pos = [], []
@@ -77,9 +84,7 @@ def grouped_boxplot(ax, rows, x: str, measure: str, methods, *, xs=None, log=Fal
                 pos.append(p - 0.4 + width * (n + 0.5))
         if not data:
             continue
-        entry = METHODS.get(m)
-        color = (colours or {}).get(m) or (entry.colour if entry is not None else None)
-        color = color or f"C{n}"
+        color = (colours or {}).get(m) or own[m] or f"C{n}"
         bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True,
                         manage_ticks=False, sym="+",
                         boxprops=dict(facecolor=color, alpha=0.5, edgecolor=color),
@@ -115,10 +120,9 @@ def _legend(fig, handles):
 
 
 def _methods(rows) -> list[str]:
-    """The methods of ``rows`` in the registry's order, the unknown ones last, sorted."""
-    order = list(METHODS)
-    present = {r["method"] for r in rows}
-    return [m for m in order if m in present] + sorted(present - set(order))
+    """The methods of ``rows`` in the registry's order, each method's variants after it, the
+    unknown ones last, sorted."""
+    return sorted({r["method"] for r in rows}, key=variants.order)
 
 
 #: What the time panels show: the solve alone, or the solve and the kernels' evaluation.
@@ -181,7 +185,7 @@ def fig6_3(rows, time="time"):
     handles = grouped_boxplot(axes[0, 1], rows, key, time, methods, xs=xs, log=True,
                               ylabel=_TIME_LABELS[time])
     axes[0, 1].set_title(f"(b) {_TIME_LABELS[time][:-4]}")
-    gm = [m for m in methods if m in METHODS and METHODS[m].planning == "gm"]
+    gm = [m for m in methods if _entry(m) is not None and _entry(m).planning == "gm"]
     handles += grouped_boxplot(axes[1, 0], rows, key, "loss", gm, xs=xs, ylabel="loss")
     axes[1, 0].set_title("(c) loss against MDTA")
     ax = axes[1, 1]
@@ -283,13 +287,24 @@ def line_colours(methods) -> dict[str, str]:
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_hex
 
-    own = {m: (METHODS[m].colour if m in METHODS else None) for m in methods}
+    own = _own_colours(methods)
     used = {c.lower() for c in own.values() if c}
     spare = [c for c in (to_hex(x) for x in plt.get_cmap("tab10").colors) if c not in used]
     out = {}
     for m in dict.fromkeys(methods):
         out[m] = own[m] or (spare.pop(0) if spare else "black")
     return out
+
+
+def _own_colours(methods) -> dict:
+    """The registry's colour of each of ``methods`` that is the first of its registered method
+    (a variant listed after its method, or after another variant, gets ``None``)."""
+    own, taken = {}, set()
+    for m in dict.fromkeys(methods):
+        entry, method = _entry(m), variants.registered(m)
+        own[m] = entry.colour if entry is not None and method not in taken else None
+        taken.add(method)
+    return own
 
 
 def scaling(rows, time="time"):

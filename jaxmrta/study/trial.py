@@ -152,8 +152,8 @@ def _lazy_modules(runs) -> list[str]:
 
     modules = ["jaxmrta.inputs.instance", "jaxmrta.methods.registry", "jaxmrta.assign.hungarian"]
     for run in runs:
-        if run.method in METHODS:
-            modules += METHODS[run.method].modules(dict(run.options))
+        if run.base in METHODS:
+            modules += METHODS[run.base].modules(dict(run.options))
     return list(dict.fromkeys(modules))
 
 
@@ -166,7 +166,7 @@ def warm_up(solver: str, runs=()) -> None:
     resolve_solver(solver)
     for module in _lazy_modules(runs):
         importlib.import_module(module)
-    if any(method_needs(run.method, _options(run)) == "conflicts" for run in runs):
+    if any(method_needs(run.base, _options(run)) == "conflicts" for run in runs):
         importlib.import_module("jaxmrta.evaluation")  # the kernels' host side (its threads)
     if "highspy" in sys.modules:
         from ..assign.highs import new_highs
@@ -255,7 +255,7 @@ def run_trial(task: Task) -> list[dict]:
     base = dict(_base_row(task), host=socket.gethostname(), pid=os.getpid())
     instance = make_instance(local_roadmap(task.roadmap), task.starts.tolist(),
                              task.goals.tolist())
-    needs = {run: method_needs(run.method, _options(run)) for run in task.runs}
+    needs = {run: method_needs(run.base, _options(run)) for run in task.runs}
     sources = TrialSources(instance, task.semantics, set(needs.values()))
     rows = []
     for run in task.runs:
@@ -264,7 +264,7 @@ def run_trial(task: Task) -> list[dict]:
         try:
             source, row["evaluation_time"] = sources.get(needs[run], run.method)
             t0 = time.perf_counter()
-            plan = solve(instance, run.method, semantics=task.semantics,
+            plan = solve(instance, run.base, semantics=task.semantics,
                          time_limit=task.time_limit, evaluation=source, **_options(run))
             row["solve_time"] = time.perf_counter() - t0
             row.update(_plan_measures(plan))
