@@ -2,6 +2,7 @@
 the same deployments, resume without duplicates, errors recorded, a dying worker, kill -9
 mid-run, and the Dask executor's rows equal to the local ones."""
 
+import concurrent.futures
 import json
 import os
 import signal
@@ -9,9 +10,11 @@ import sqlite3
 import subprocess
 import sys
 import time
+from concurrent.futures.process import BrokenProcessPool
 
 import pytest
 
+import jaxmrta.study.runner as runner
 from jaxmrta.study import Store, config_from_dict, run_study
 from jaxmrta.study.store import COLUMN_NAMES, NONDETERMINISTIC
 
@@ -107,6 +110,73 @@ def test_a_trial_that_kills_its_worker_is_recorded_and_the_rest_finish(tmp_path)
     assert {r["trial"] for r in died} == {r["trial"] for r in killers}
     assert died and all("worker process died" in r["error"] for r in died)
     assert res.errors == len(died)
+
+
+class _DeathBreaksThePool:
+    """A process pool stand-in, run in this process, in the order that is worst for the
+    runner: a trial of ``killers`` kills "its worker" at the first wait it is in flight at
+    and, as in a ``ProcessPoolExecutor``, every trial in flight with it fails with
+    ``BrokenProcessPool``; any other trial is still running at that first wait and ends at
+    the next one.  ``waits`` records the trials in flight at each wait."""
+
+    def __init__(self, workers, killers):
+        self.workers, self.killers = workers, set(killers)
+        self.inflight, self.running, self.waits, self.restarts = {}, set(), [], 0
+
+    def ready(self, timeout=None):
+        return True
+
+    def submit(self, fn, task):
+        fut = concurrent.futures.Future()
+        self.inflight[fut] = (fn, task)
+        return fut
+
+    def wait_any(self, futures, timeout=None):
+        self.waits.append([task.trial for _, task in self.inflight.values()])
+        if any(task.trial in self.killers for _, task in self.inflight.values()):
+            done = list(self.inflight)
+            for fut in done:
+                fut.set_exception(BrokenProcessPool("a worker died"))
+        else:
+            done = [fut for fut in self.inflight if fut in self.running]
+            for fut in done:
+                fn, task = self.inflight[fut]
+                fut.set_result(fn(task))
+        for fut in done:
+            del self.inflight[fut]
+        self.running = set(self.inflight)
+        return done
+
+    @staticmethod
+    def died(err):
+        return isinstance(err, BrokenProcessPool)
+
+    def restart(self):
+        self.restarts += 1
+
+    def close(self, terminate=False):
+        pass
+
+
+def test_a_trial_re_run_alone_after_a_worker_death_runs_alone(tmp_path, monkeypatch):
+    # Trials 0-3 are in flight when trial 1 kills its worker; each is then re-run alone, the
+    # last of them (trial 3, innocent) too, with no new trial sent beside it: had trial 4
+    # (a killer) run beside it, trial 3 would have lost its worker and been recorded as a
+    # killer.
+    pool = _DeathBreaksThePool(2, killers={1, 4})
+    monkeypatch.setattr(runner, "make_executor", lambda *args, **kwargs: pool)
+    base = {k: v for k, v in CFG.items() if k != "rcom"}
+    cfg = config_from_dict({**base, "robots": [4], "methods": ["mdta"]})
+    res = run_study(cfg, tmp_path / "d.sqlite", executor="local", workers=2, progress=False)
+    in_flight = [w for i, w in enumerate(pool.waits) if i == 0 or w != pool.waits[i - 1]]
+    assert in_flight == [[0, 1, 2, 3], [0], [1], [2], [3], [4, 5], [4], [5]]
+    assert pool.restarts == 4  # the two breaks and the two killers' lone deaths
+    with Store(tmp_path / "d.sqlite") as store:
+        rows = store.rows("mech")
+    assert sorted(r["trial"] for r in rows) == list(range(6))
+    died = {r["trial"] for r in rows if r["status"] == "error"}
+    assert died == {1, 4} and res.errors == 2
+    assert all("worker process died" in r["error"] for r in rows if r["status"] == "error")
 
 
 def test_kill_9_mid_run_then_resume_completes_without_duplicates(tmp_path):

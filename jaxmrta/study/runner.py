@@ -22,9 +22,10 @@
    older than :data:`~jaxmrta.study.store.CLAIM_TTL`), and runs what it got.  A study thus
    ends with all its rows stored, by itself or by the other study.
 
-A worker that dies takes its in-flight trials with it; they are re-run one at a time, and a
-trial whose worker dies twice while it runs alone is recorded as an error.  A method that
-raises is recorded with its error; the study goes on.
+A worker that dies takes its in-flight trials with it (a process pool fails every trial in
+flight when any of its workers dies); they are re-run one at a time, each alone in the pool
+with nothing sent beside it, and a trial whose worker dies while it runs alone is recorded as
+an error.  A method that raises is recorded with its error; the study goes on.
 """
 
 from __future__ import annotations
@@ -287,7 +288,6 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
     tasks = _tasks(config, planned, store, owner, skipped, config.chunk or limit)
     inflight: dict = {}
     suspects: collections.deque = collections.deque()  # in flight when a worker died
-    died_alone: set = set()  # suspects whose worker died once while they ran alone
     unsent: collections.deque = collections.deque()  # drawn, not sent: the first, or refused
 
     def submit(task, isolated):
@@ -314,8 +314,9 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
         bar.unpause()
         while True:
             if not broken:
-                if suspects:
-                    if not inflight:
+                if suspects or any(isolated for _, isolated in inflight.values()):
+                    # A suspect runs alone, the last one too: nothing is sent beside it.
+                    if suspects and not inflight:
                         submit(suspects.popleft(), True)
                 else:
                     while not broken and len(inflight) < limit:
@@ -336,9 +337,6 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                 task, isolated = inflight.pop(fut)
                 rows, died = _rows_of(fut, task, isolated, pool)
                 broken = broken or died
-                if died and isolated and id(task) not in died_alone:
-                    died_alone.add(id(task))  # a second run alone decides: a worker can die
-                    rows = None               # of a cause beside the trial (a restart's race)
                 if rows is None:
                     suspects.append(task)
                     continue
