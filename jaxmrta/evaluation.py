@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import InstanceError, JaxmrtaError
-from .inputs.roadmap import Roadmap, largest_component
+from .inputs.roadmap import Roadmap, placement_candidates
 from .kernels.batch import evaluate_batch, evaluate_one, sample_batch
 from .kernels.buckets import bucket
 from .kernels.tables import dense_tables_fit, roadmap_tables, rooted_tables
@@ -59,14 +59,7 @@ def sample_deployments(key, roadmap: Roadmap, n_robots: int, batch: int, *,
     has a finite assignment.  Deployment ``b`` uses ``fold_in(key, first + b)``: trial ``t``
     is the same whatever the batch or chunk it is drawn in.
     """
-    candidates = largest_component(roadmap)
-    need = 2 * n_robots if disjoint else n_robots
-    if n_robots < 1 or need > len(candidates):
-        raise InstanceError(
-            f"cannot place {n_robots} starts and {n_robots} goals"
-            f"{' on distinct vertices: they need' if disjoint else ': they need'} {need} "
-            f"vertices, the roadmap's largest connected component has {len(candidates)}"
-        )
+    candidates = placement_candidates(roadmap, n_robots, disjoint)
     if isinstance(key, int):
         key = jax.random.key(check_seed(key))
     starts, goals = sample_batch(key, jnp.asarray(candidates), jnp.int32(first),

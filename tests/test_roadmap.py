@@ -173,3 +173,17 @@ def test_a_map_may_end_in_empty_lines_and_crlf(tmp_path):
     path = tmp_path / "m.map"
     path.write_bytes(b"type octile\r\nheight 2\r\nwidth 3\r\nmap\r\n...\r\n.@.\r\n\r\n\n")
     assert gridmap.read_movingai(path).roadmap.n_vertices == 5
+
+
+def test_placement_candidates_are_the_largest_component_or_one_line():
+    """Random deployments are drawn from the largest component; one that cannot hold N
+    distinct starts and N distinct goals (2N vertices when disjoint) is refused in one line."""
+    from jaxmrta.errors import InstanceError
+
+    R = rm.from_edges(7, [(0, 1), (1, 2), (2, 3), (4, 5)], np.zeros((7, 2)))
+    assert rm.placement_candidates(R, 2).tolist() == [0, 1, 2, 3]
+    assert rm.placement_candidates(R, 4, disjoint=False).tolist() == [0, 1, 2, 3]
+    for n, disjoint in ((3, True), (5, False), (0, True)):
+        with pytest.raises(InstanceError) as err:
+            rm.placement_candidates(R, n, disjoint)
+        assert "\n" not in str(err.value) and "largest connected component has 4" in str(err.value)

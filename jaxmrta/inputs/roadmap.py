@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import RoadmapError
+from ..errors import InstanceError, RoadmapError
 
 if TYPE_CHECKING:  # networkx is imported where a function needs it (its import takes ~0.3 s)
     import networkx as nx
@@ -154,6 +154,25 @@ def largest_component(roadmap: Roadmap) -> np.ndarray:
     biggest = np.flatnonzero(sizes == sizes.max())
     best = biggest[np.argmin(lowest[biggest])]
     return np.flatnonzero(labels == best).astype(np.int32)
+
+
+def placement_candidates(roadmap: Roadmap, n_robots: int, disjoint: bool = True) -> np.ndarray:
+    """``int32[C]`` the vertices random deployments of ``n_robots`` robots are drawn from:
+    :func:`largest_component`, so that every deployment has a finite assignment.
+
+    Raises:
+      InstanceError: one line, when the component cannot hold ``n_robots`` distinct starts
+        and as many distinct goals (``2 N`` vertices with ``disjoint``, else ``N``), or
+        ``n_robots < 1``.
+    """
+    candidates = largest_component(roadmap)
+    need = 2 * n_robots if disjoint else n_robots
+    if n_robots < 1 or need > len(candidates):
+        raise InstanceError(
+            f"cannot place {n_robots} starts and {n_robots} goals"
+            f"{' on distinct vertices: they need' if disjoint else ': they need'} {need} "
+            f"vertices, the roadmap's largest connected component has {len(candidates)}")
+    return candidates
 
 
 def _first_bad_edge(edge_list: list) -> str:

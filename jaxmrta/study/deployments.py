@@ -63,8 +63,7 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
     :attr:`StudyConfig.resample_rcom` (see the module docstring).  Computed by
     :mod:`jaxmrta.study.draws`, without JAX.
     """
-    from ..errors import InstanceError
-    from ..inputs.roadmap import largest_component
+    from ..inputs.roadmap import placement_candidates
     from . import draws
 
     T = config.trials
@@ -73,13 +72,7 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
 
         starts, goals = deployments(spec, config.scenarios[spec], n_robots, T)
         return starts, goals, np.zeros(T, np.int64)
-    candidates = largest_component(roadmap)
-    need = 2 * n_robots if config.disjoint else n_robots
-    if need > len(candidates):
-        raise InstanceError(
-            f"cannot place {n_robots} starts and {n_robots} goals"
-            f"{' on distinct vertices: they need' if config.disjoint else ': they need'} {need} "
-            f"vertices, the roadmap's largest connected component has {len(candidates)}")
+    candidates = placement_candidates(roadmap, n_robots, config.disjoint)
     base = draws.fold_in(draws.key(config.seed), n_robots)
     starts, goals = draws.draw_deployments(draws.fold_in(base, 0), candidates, n_robots, T,
                                            disjoint=config.disjoint)
