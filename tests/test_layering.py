@@ -11,15 +11,17 @@ import pytest
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "jaxmrta"
 
 RULES = [
-    ("kernels/**/*.py", {"scipy", "highspy", "matplotlib"}),
+    # kernels are pure: no CPU solvers, and no host scheduling (jaxmrta.evaluation's threads)
+    ("kernels/**/*.py", {"scipy", "highspy", "matplotlib", "concurrent", "threading",
+                         "multiprocessing", "os"}),
     ("assign/**/*.py", {"jax", "jaxlib", "optax"}),
     ("paths/**/*.py", {"jax", "jaxlib", "optax"}),
     ("decentral/**/*.py", {"jax", "jaxlib", "optax"}),
-    ("methods/centralized.py", {"jax", "jaxlib", "optax"}),
-    ("methods/decentralized.py", {"jax", "jaxlib", "optax"}),
+    ("methods/**/*.py", {"jax", "jaxlib", "optax"}),
     ("inputs/**/*.py", {"jax", "jaxlib", "optax", "highspy", "matplotlib"}),
     ("check.py", {"jax", "jaxlib", "optax", "highspy"}),
     ("reference.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
+    ("semantics.py", {"jax", "jaxlib", "optax", "numpy", "scipy"}),
 ]
 
 
@@ -36,8 +38,8 @@ def imported_roots(path: pathlib.Path) -> set[str]:
 @pytest.mark.parametrize("pattern, forbidden", RULES, ids=[r[0] for r in RULES])
 def test_layering(pattern, forbidden):
     files = sorted(PACKAGE.glob(pattern))
-    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "methods/centralized.py",
-                   "methods/decentralized.py", "inputs/**/*.py", "check.py"):
+    if pattern in ("kernels/**/*.py", "paths/**/*.py", "reference.py", "methods/**/*.py",
+                   "inputs/**/*.py", "check.py", "semantics.py"):
         assert files, f"no files match {pattern}"
     for path in files:
         bad = imported_roots(path) & forbidden
@@ -46,8 +48,9 @@ def test_layering(pattern, forbidden):
 
 # The jax-free layers import no jaxmrta module that imports jax (types.py, kernels/) either,
 # so that the methods that need no kernel, --help and every bad-input error run without JAX.
-JAX_FREE = ["constants.py", "errors.py", "status.py", "inputs/**/*.py", "plan.py", "check.py",
-            "methods/**/*.py", "source.py", "study/interrupts.py", "paths/**/*.py",
+JAX_FREE = ["constants.py", "errors.py", "semantics.py", "status.py", "inputs/**/*.py", "plan.py",
+            "check.py", "methods/**/*.py", "source.py", "study/interrupts.py", "study/draws.py",
+            "paths/**/*.py",
             "assign/**/*.py", "decentral/**/*.py", "cli/**/*.py"]
 
 
@@ -100,6 +103,19 @@ def test_no_import_cycle():
     assert G.number_of_edges() > 100 and G.has_edge("jaxmrta.plan", "jaxmrta.paths.collisions")
     cycles = list(nx.simple_cycles(G))
     assert not cycles, f"import cycles: {sorted(cycles, key=len)[:3]}"
+
+
+#: What the kernels may import of the package: the types, the errors and the roadmap, below
+#: them; never the evaluation pipeline, the solvers, the methods or the studies above them.
+KERNEL_DEPENDENCIES = ("jaxmrta._jaxconfig", "jaxmrta.errors", "jaxmrta.inputs.roadmap",
+                       "jaxmrta.kernels", "jaxmrta.semantics", "jaxmrta.types")
+
+
+def test_kernels_import_nothing_above_them():
+    for path in sorted(PACKAGE.glob("kernels/**/*.py")):
+        bad = {m for m in internal_imports(path)
+               if not any(m == d or m.startswith(d + ".") for d in KERNEL_DEPENDENCIES)}
+        assert not bad, f"{path.relative_to(PACKAGE)} imports {sorted(bad)}"
 
 
 @pytest.mark.parametrize("pattern", JAX_FREE)

@@ -1,7 +1,7 @@
 """Deployments of a study group: goals drawn once, robots re-deployed until they can talk.
 
 Trial ``t`` of a group (roadmap, N) first draws its deployment with
-:func:`jaxmrta.kernels.sample_deployments` from ``fold_in(base, 0)`` at index ``t``, where
+:func:`jaxmrta.evaluation.sample_deployments` from ``fold_in(base, 0)`` at index ``t``, where
 ``base = fold_in(key(seed), N)``: trial ``t`` is the same whatever ``trials``, chunk or executor, and every method
 and radius of the group shares it.  A centralized study keeps attempt 0.
 
@@ -16,11 +16,12 @@ trial's starts therefore depend only on (seed, N, t, attempt): replayable alone.
 
 A roadmap with scenario files (the config's ``scenarios``) takes its trials from them instead
 (:mod:`jaxmrta.study.scenarios`), never re-deployed.
+
+The draws are ``jax.random``'s, computed in NumPy bit for bit (:mod:`jaxmrta.study.draws`):
+drawing a study's deployments imports no JAX.
 """
 
 from __future__ import annotations
-
-import functools
 
 import numpy as np
 
@@ -50,33 +51,6 @@ def communication_connected(coords: np.ndarray, starts: np.ndarray, rcom: float)
     return len(components(neighbours)) == 1
 
 
-@functools.cache
-def _redraw_fn():
-    """The jitted re-draw of a group's starts, built once (JAX imported on first use): see its
-    ``redraw``."""
-    import jax
-    import jax.numpy as jnp
-
-    @functools.partial(jax.jit, static_argnames=("n_robots", "disjoint"))
-    def redraw(key, candidates, goals, *, n_robots: int, disjoint: bool):
-        """``int32[T, N]`` new starts for every trial of a group at one attempt.
-
-        ``goals: int32[T, N]``; trial ``t`` uses ``fold_in(key, t)``; a permutation of the
-        candidates with the trial's goals moved behind (stable), first ``N`` kept.
-        """
-
-        def one(t, g):
-            perm = jax.random.permutation(jax.random.fold_in(key, t), candidates)
-            if disjoint:
-                taken = (perm[:, None] == g[None, :]).any(axis=1)
-                perm = perm[jnp.argsort(taken, stable=True)]
-            return perm[:n_robots].astype(jnp.int32)
-
-        return jax.vmap(one)(jnp.arange(goals.shape[0]), goals)
-
-    return redraw
-
-
 def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Deployments of one group: ``starts, goals: int32[T, N]`` and ``resamples: int[T]``.
@@ -86,12 +60,11 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
 
     Goals (and the first starts) are ``sample_deployments(fold_in(base, 0), ...)[t]``; a decentralized
     study re-draws only the starts of each trial whose communication graph is not connected at
-    :attr:`StudyConfig.resample_rcom` (see the module docstring).
+    :attr:`StudyConfig.resample_rcom` (see the module docstring).  Computed by
+    :mod:`jaxmrta.study.draws`, without JAX.
     """
-    import jax
-
-    from ..inputs.roadmap import largest_component
-    from ..kernels import sample_deployments
+    from ..inputs.roadmap import placement_candidates
+    from . import draws
 
     T = config.trials
     if spec in config.scenarios:
@@ -99,22 +72,20 @@ def sample_group(config: StudyConfig, roadmap: Roadmap, n_robots: int, spec: str
 
         starts, goals = deployments(spec, config.scenarios[spec], n_robots, T)
         return starts, goals, np.zeros(T, np.int64)
-    base = jax.random.fold_in(jax.random.key(config.seed), n_robots)
-    starts, goals = sample_deployments(jax.random.fold_in(base, 0), roadmap, n_robots, T,
-                                       disjoint=config.disjoint)
-    starts, goals = np.asarray(starts, np.int32).copy(), np.asarray(goals, np.int32)
+    candidates = placement_candidates(roadmap, n_robots, config.disjoint)
+    base = draws.fold_in(draws.key(config.seed), n_robots)
+    starts, goals = draws.draw_deployments(draws.fold_in(base, 0), candidates, n_robots, T,
+                                           disjoint=config.disjoint)
     resamples = np.zeros(T, np.int64)
     R = config.resample_rcom
     if R is None:
         return starts, goals, resamples
-    candidates = largest_component(roadmap)
-    redraw_key = jax.random.fold_in(base, REDRAW)
+    redraw_key = draws.fold_in(base, REDRAW)
     todo = np.arange(T)
     for attempt in range(MAX_ATTEMPTS):
         if attempt:
-            s = np.asarray(_redraw_fn()(jax.random.fold_in(redraw_key, attempt), candidates,
-                                        goals, n_robots=n_robots, disjoint=config.disjoint))
-            starts[todo] = s[todo]
+            starts[todo] = draws.redraw_starts(draws.fold_in(redraw_key, attempt), candidates,
+                                               goals, n_robots, todo, disjoint=config.disjoint)
             resamples[todo] = attempt
         ok = np.array([communication_connected(roadmap.coords, starts[t], R) for t in todo], bool)
         todo = todo[~ok]

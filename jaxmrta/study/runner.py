@@ -22,9 +22,10 @@
    older than :data:`~jaxmrta.study.store.CLAIM_TTL`), and runs what it got.  A study thus
    ends with all its rows stored, by itself or by the other study.
 
-A worker that dies takes its in-flight trials with it; they are re-run one at a time, and a
-trial whose worker dies twice while it runs alone is recorded as an error.  A method that
-raises is recorded with its error; the study goes on.
+A worker that dies takes its in-flight trials with it (a process pool fails every trial in
+flight when any of its workers dies); they are re-run one at a time, each alone in the pool
+with nothing sent beside it, and a trial whose worker dies while it runs alone is recorded as
+an error.  A method that raises is recorded with its error; the study goes on.
 """
 
 from __future__ import annotations
@@ -33,10 +34,14 @@ import collections
 import dataclasses
 import os
 import time
+from typing import NamedTuple
+
+import numpy as np
 
 from ..errors import ConfigError, JaxmrtaError
 from ..limits import check_workers
-from .config import StudyConfig, check_solver
+from ..status import Status
+from .config import Group, StudyConfig, check_solver
 from .deployments import sample_group
 from .executors import make_executor
 from .interrupts import POLL, checkpoint
@@ -84,18 +89,32 @@ def _todo(config: StudyConfig, group, done) -> dict:
     return todo
 
 
-def plan_study(config: StudyConfig, store: Store):
-    """Deployments and missing runs per group: ``[(group, starts, goals, resamples, todo)]``.
+class PlannedGroup(NamedTuple):
+    """One group's deployments and missing runs (:func:`plan_study`).
 
-    ``todo`` maps each trial that misses a row to the runs it misses.
+    Attributes:
+      group: the (roadmap, N) group of the study.
+      starts, goals: ``int32[trials, N]`` every trial's deployment.
+      resamples: ``int[trials]`` the re-deployments each trial's connectivity took.
+      todo: ``{trial: runs}``, each trial that misses a row and the runs it misses.
     """
+
+    group: Group
+    starts: np.ndarray
+    goals: np.ndarray
+    resamples: np.ndarray
+    todo: dict
+
+
+def plan_study(config: StudyConfig, store: Store) -> list[PlannedGroup]:
+    """Deployments and missing runs per group, one :class:`PlannedGroup` each."""
     done = store.done_keys(config.name)
     out = []
     for group in config.groups():
         roadmap = config.roadmap(group.roadmap_spec)
         starts, goals, resamples = sample_group(config, roadmap, group.n_robots,
                                                 group.roadmap_spec)
-        out.append((group, starts, goals, resamples, _todo(config, group, done)))
+        out.append(PlannedGroup(group, starts, goals, resamples, _todo(config, group, done)))
     return out
 
 
@@ -205,14 +224,14 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             pool = make_executor(kind, max(1, min(workers, missing)), scheduler, warm)
         planned = plan_study(config, store)
         checkpoint()
-        hashes = [r.config_hash for g, *_ in planned for r in g.runs]
+        hashes = [r.config_hash for p in planned for r in p.group.runs]
         store.register_study(config.name, config.to_json(), hashes)
         result = StudyResult(study=config.name, db=os.fspath(db))
         result.trials_total = config.trials * len(planned)
-        result.trials_run = sum(len(p[4]) for p in planned)
+        result.trials_run = sum(len(p.todo) for p in planned)
         result.trials_done_before = result.trials_total - result.trials_run
-        result.resamples = {f"{g.roadmap_spec} N={g.n_robots}": int(r.sum())
-                            for g, _, _, r, _ in planned}
+        result.resamples = {f"{p.group.roadmap_spec} N={p.group.n_robots}": int(p.resamples.sum())
+                            for p in planned}
         result.config_hashes = tuple(hashes)
         if result.trials_run:
             pool, handed = None, pool  # _execute closes it
@@ -221,7 +240,7 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
             left = _take_over(config, store, result, owner)
             if left is None:
                 break
-            runs_left = sum(len(runs) for *_, todo in left for runs in todo.values())
+            runs_left = sum(len(runs) for p in left for runs in p.todo.values())
             pool = make_executor(kind, max(1, min(workers, runs_left)), scheduler)
             pool, handed = None, pool
             _execute(config, store, left, result, handed, progress, trial_fn, owner)
@@ -245,12 +264,12 @@ def _take_over(config, store, result, owner):
     while True:
         planned = plan_study(config, store)
         checkpoint()
-        left = sum(len(todo) for *_, todo in planned)
+        left = sum(len(p.todo) for p in planned)
         if not left:
             return None
         held = store.held_by_others(config.name, owner)
         if any((r.config_hash, r.method, t) not in held
-               for group, *_, todo in planned for t, runs in todo.items() for r in runs):
+               for p in planned for t, runs in p.todo.items() for r in runs):
             result.trials_skipped = max(result.trials_skipped - left, 0)
             result.trials_run += left
             return planned
@@ -302,7 +321,6 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
     tasks = _tasks(config, planned, store, owner, skipped, config.chunk or limit)
     inflight: dict = {}
     suspects: collections.deque = collections.deque()  # in flight when a worker died
-    died_alone: set = set()  # suspects whose worker died once while they ran alone
     unsent: collections.deque = collections.deque()  # drawn, not sent: the first, or refused
 
     def submit(task, isolated):
@@ -329,8 +347,9 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
         bar.unpause()
         while True:
             if not broken:
-                if suspects:
-                    if not inflight:
+                if suspects or any(isolated for _, isolated in inflight.values()):
+                    # A suspect runs alone, the last one too: nothing is sent beside it.
+                    if suspects and not inflight:
                         submit(suspects.popleft(), True)
                 else:
                     while not broken and len(inflight) < limit:
@@ -351,14 +370,11 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
                 task, isolated = inflight.pop(fut)
                 rows, died = _rows_of(fut, task, isolated, pool)
                 broken = broken or died
-                if died and isolated and id(task) not in died_alone:
-                    died_alone.add(id(task))  # a second run alone decides: a worker can die
-                    rows = None               # of a cause beside the trial (a restart's race)
                 if rows is None:
                     suspects.append(task)
                     continue
                 result.rows_written += store.write(rows)
-                result.errors += sum(r.get("status") == "error" for r in rows)
+                result.errors += sum(r.get("status") == Status.ERROR for r in rows)
                 bar.update(1)
                 if result.errors:
                     bar.set_postfix(errors=result.errors, refresh=False)

@@ -20,7 +20,9 @@ import collections
 
 import numpy as np
 
-from ..methods.registry import METHODS, method_label
+from ..status import Status
+from .variants import entry as _registered_entry
+from .variants import method_label
 
 #: (measure, label) in report order.
 REPORT_MEASURES: tuple[tuple[str, str], ...] = (
@@ -58,20 +60,20 @@ def value(row: dict, measure: str):
         top, bottom = (row.get(k) for k in _RATIOS[measure])
         return None if top is None or not bottom else top / bottom
     if measure == "initial_collisions" and row.get("initial_collisions") is None \
-            and _assignment_only(row.get("method")) and row.get("status") != "error":
+            and _assignment_only(row.get("method")) and row.get("status") != Status.ERROR:
         return row.get("collisions")  # an assignment alone: its plan is its initial assignment
     return row.get(measure)
 
 
 def _assignment_only(method) -> bool:
     """Whether ``method`` is a registered assignment with nothing after it (MDTA, MCTA)."""
-    entry = METHODS.get(method)
+    entry = _registered_entry(method) if isinstance(method, str) else None
     return entry is not None and entry.planning == "none"
 
 
 def values(rows, measure: str) -> np.ndarray:
     """``float64[n]``: ``measure`` (:func:`value`) of the rows without error that hold it."""
-    out = [value(r, measure) for r in rows if r.get("status") != "error"]
+    out = [value(r, measure) for r in rows if r.get("status") != Status.ERROR]
     return np.asarray([v for v in out if v is not None], dtype=np.float64)
 
 
@@ -94,10 +96,12 @@ def group_rows(rows, key=GROUP_KEY) -> dict[tuple, list[dict]]:
 
 def _sortable(v):
     from .config import CENTRALIZED, DECENTRALIZED
+    from .variants import split
 
     order = DECENTRALIZED + CENTRALIZED  # decentralized first, the centralized reference after
-    if isinstance(v, str) and v in order:
-        return (True, order.index(v))
+    if isinstance(v, str) and split(v)[0] in order:
+        method, tag = split(v)
+        return (True, order.index(method), tag)  # a variant after its method
     return (v is not None, v if v is not None else 0)
 
 
@@ -106,7 +110,7 @@ def summary(rows, measures=REPORT_MEASURES) -> list[dict]:
     collision-free plans, and ``(Q1, median, Q3)`` of each measure that has values."""
     out = []
     for (roadmap, N, rcom, method), rs in group_rows(rows).items():
-        ok = [r for r in rs if r.get("status") != "error"]
+        ok = [r for r in rs if r.get("status") != Status.ERROR]
         entry = {"roadmap": roadmap, "n_robots": N, "rcom": rcom, "method": method,
                  "trials": len(rs), "errors": len(rs) - len(ok),
                  "collision_free": (sum(bool(r.get("collision_free")) for r in ok) / len(ok)
@@ -138,7 +142,7 @@ def percentiles(x, q=SCALING_PERCENTILES) -> tuple[float, ...] | None:
 def solved(row: dict) -> bool:
     """Whether a run succeeded: its plan's status is ``"ok"`` (collision-free, every robot at
     its goal, within the time limit)."""
-    return row.get("status") == "ok"
+    return row.get("status") == Status.OK
 
 
 def scaling_summary(rows) -> list[dict]:
@@ -200,10 +204,10 @@ def claims(rows) -> list[tuple[str, str]]:
                     f"{h['max']} colliding pairs (mean {h['mean']:.2f})"))
     groups = group_rows(rows)
     for (roadmap, N, _rcom, method), rs in groups.items():
-        ok = [r for r in rs if r.get("status") != "error"]
+        ok = [r for r in rs if r.get("status") != Status.ERROR]
         if not ok:
             continue
-        entry = METHODS.get(method)
+        entry = _registered_entry(method)
         if entry is None or entry.decentralized:
             continue
         if entry.initial == "mcta" and entry.planning in ("none", "gm"):
