@@ -134,9 +134,13 @@ class MDTA(_Objective, Assignment):
     options: ClassVar[tuple[str, ...]] = OBJECTIVE_OPTIONS
 
     def needs(self, options: dict) -> str:
+        """``"trajectories"``: MDTA reads only ``D`` and the canonical trajectories."""
         return "trajectories"
 
     def assign(self, source, options, network, name) -> Assigned:
+        """The objective's assignment on ``D`` (:func:`jaxmrta.assign.objectives.assign`: Hungarian
+        for ``"sum"``, eq. B.1; the lexicographic bottleneck assignment within ``b + slack`` for
+        ``"makespan"``), with its lower bounds and ``assign_time``."""
         t0 = time.perf_counter()
         a = assign(np.asarray(source.D), *self.objective_of(options), network)
         return Assigned(a.phi, (a.lower_bound, a.makespan_lower_bound),
@@ -167,9 +171,13 @@ class MCTA(_Objective, Assignment):
         return is_lazy(self.formulation_of(options))
 
     def needs(self, options: dict) -> str:
+        """``"trajectories"`` for a lazy formulation (its rows come from the trajectories it uses),
+        else ``"conflicts"`` (the full conflict graph ``A``, eq. 4.19)."""
         return "trajectories" if self.lazy(options) else "conflicts"
 
     def check(self, instance) -> None:
+        """Refuse (:class:`~jaxmrta.errors.SolverError`) more robots than MCTA's programs take
+        (:func:`jaxmrta.assign.mcta.check_size`)."""
         from ..assign.mcta import check_size
 
         check_size(instance.n_robots)
@@ -225,6 +233,9 @@ class RelaxedMCTA(Assignment):
     modules: ClassVar[tuple[str, ...]] = ("jaxmrta.kernels.relaxed",)
 
     def assign(self, source, options, network, name) -> Assigned:
+        """Relaxed MCTA from MDTA (:func:`jaxmrta.kernels.relaxed.relaxed_mcta`, ``relaxed_steps``
+        steps, on ``D`` and the conflict graph ``A``), with the MDTA bounds, its remaining
+        collisions ``relaxed_collisions`` and ``assign_time``."""
         from ..kernels.relaxed import max_conflict_pairs, relaxed_mcta
 
         D = np.asarray(source.D)
@@ -259,10 +270,15 @@ class BruteForce(Assignment):
                                  lambda p, q: first_collision(p, q, semantics) is not None)
 
     def assign(self, source, options, network, name) -> Assigned:
+        """Raises ``NotImplementedError``: the exhaustive search plans its own paths (pair it with
+        :class:`~jaxmrta.methods.planning.NoPlanning`)."""
         raise NotImplementedError("the exhaustive search plans its own paths: pair BruteForce "
                                   "with NoPlanning")
 
     def plan(self, name: str, instance, source: TrajectorySource, options: dict) -> Plan:
+        """The exhaustive search's plan (:func:`jaxmrta.assign.brute_force.solve_brute_force`): a
+        collision-free assignment with simple paths, or MDTA's canonical trajectories with status
+        ``NO_COLLISION_FREE_PLAN`` when none exists; bounds from MDTA."""
         semantics = options["semantics"]
         a = assign(np.asarray(source.D))
         phi0, lower, b = a.phi, a.lower_bound, a.makespan_lower_bound
@@ -295,17 +311,21 @@ class Declared(Assignment):
 
     @property
     def name(self) -> str:
+        """The declared ``initial`` name."""
         return self.initial
 
     @property
     def takes_formulation(self) -> bool:
+        """Whether the method was declared with ``formulation=True``."""
         return self.formulation
 
     def needs(self, options: dict) -> str:
+        """The declared needs: the string, or the declared function of the options."""
         needs = self.declared_needs
         return needs if isinstance(needs, str) else needs(options)
 
     def check(self, instance) -> None:
+        """With ``formulation``, MCTA's size check (:meth:`MCTA.check`); else nothing to refuse."""
         if self.formulation:
             MCTA().check(instance)
 
@@ -326,6 +346,7 @@ class DecentralAssignment(Assignment):
     takes_bid: ClassVar[bool] = False
 
     def needs(self, options: dict) -> str:
+        """``"nothing"``: the robots compute their own distances and trajectories."""
         return "nothing"
 
     def bids(self, instance, host, opts, counter, channel, comm_nbrs, busy) -> tuple:
@@ -362,6 +383,8 @@ class DecentralMDTA(DecentralAssignment):
     name: ClassVar[str] = "mdta"
 
     def bids(self, instance, host, opts, counter, channel, comm_nbrs, busy) -> tuple:
+        """The distance bids (5.7) on every goal (:func:`jaxmrta.decentral.cbaa.mdta_bids`), each
+        robot charged one breadth-first search for its row ``D_i``; no rebid."""
         from ..decentral.cbaa import mdta_bids
 
         busy += host.field_cost  # each robot's own row D_i: one search from its start
@@ -384,6 +407,9 @@ class DecentralMCTA(DecentralAssignment):
     takes_bid: ClassVar[bool] = True
 
     def bids(self, instance, host, opts, counter, channel, comm_nbrs, busy) -> tuple:
+        """The expected-collision bids (5.6) from each robot's local conflict rows (class
+        docstring): ``(F, rebid)``, ``rebid`` the conditional bids with ``bid="conditional"``,
+        else ``None``."""
         from ..decentral.cbaa import conditional_bids, local_conflict_rows, mcta_bids
 
         N = instance.n_robots
@@ -427,6 +453,8 @@ class RandomTA(DecentralAssignment):
     communicates: ClassVar[bool] = False
 
     def initial(self, instance, host, opts, counter, channel):
+        """Robot ``i`` takes goal ``i`` (:func:`jaxmrta.decentral.cbaa.random_assignment`): no
+        round, no message, no work."""
         from ..decentral.cbaa import CBAAResult, random_assignment
 
         N = instance.n_robots

@@ -63,6 +63,7 @@ class Method:
 
     @property
     def decentralized(self) -> bool:
+        """Whether :attr:`kind` is ``"decentralized"`` (the method takes ``rcom=``)."""
         return self.kind == "decentralized"
 
     @property

@@ -102,6 +102,7 @@ class NoPlanning(Planning):
     :class:`~jaxmrta.methods.assignment.BruteForce`)."""
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
+        """The assignment's own plan (:meth:`~jaxmrta.methods.assignment.Assignment.plan`)."""
         return assignment.plan(name, instance, evaluation, options)
 
 
@@ -119,9 +120,15 @@ class GraphModification(Planning):
     options: ClassVar[tuple[str, ...]] = ("max_iterations",)
 
     def modules(self, options: dict) -> tuple[str, ...]:
+        """The space-time planner's module when ``allow_wait`` (for the fallback), else none."""
         return (_COMPLETE,) if options.get("allow_wait") else ()
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
+        """The initial assignment (with its share of the time limit), then Algorithm 3
+        (:func:`~jaxmrta.paths.modify.modify_graphs`) from its canonical trajectories with Table
+        4.1's options (and the wait options 7, 8 with ``allow_wait``); with ``allow_wait``,
+        planning with waits from where graph modification stopped short.  The plan must be
+        collision-free unless its status says otherwise."""
         D = np.asarray(evaluation.D)
         t_start = time.perf_counter()
         semantics = options["semantics"]
@@ -210,9 +217,13 @@ class SpaceTime(Planning):
     options: ClassVar[tuple[str, ...]] = ("restarts", "lns_iterations")
 
     def modules(self, options: dict) -> tuple[str, ...]:
+        """The space-time planner's module."""
         return (_COMPLETE,)
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
+        """The initial assignment, then planning with waits from its canonical trajectories (class
+        docstring), within the method's time limit; the plan must be collision-free unless its
+        status says otherwise."""
         from ..paths.complete import neighbour_lists, plan_complete
 
         semantics = options.get("semantics", "stay")
@@ -270,13 +281,18 @@ class DecentralExecution(Planning):
     options: ClassVar[tuple[str, ...]] = DECENTRAL_OPTIONS
 
     def needs(self, assignment, options: dict) -> str:
+        """``"nothing"``: the robots compute their own distances, trajectories and rows."""
         return "nothing"
 
     def modules(self, options: dict) -> tuple[str, ...]:
+        """The decentralized methods' module, and the space-time planner's with ``allow_wait``."""
         return ("jaxmrta.methods.decentralized",
                 *((_COMPLETE,) if options.get("allow_wait") else ()))
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
+        """Refuse an objective other than ``"sum"`` (CBAA's bids minimize the sum), apply the
+        ``preset`` where the options give nothing, then
+        :func:`~jaxmrta.methods.decentralized.solve_decentralized`."""
         from .decentralized import solve_decentralized
 
         if options.get("objective", "sum") != "sum":
@@ -308,19 +324,24 @@ class Function(Planning):
 
     @property
     def name(self) -> str:
+        """The declared ``planning``."""
         return self.planning
 
     @property
     def kind(self) -> str:
+        """The declared ``method_kind``."""
         return self.method_kind
 
     @property
     def waits(self) -> bool:
+        """Whether the method was declared to plan waits."""
         return self.plans_waits
 
     @property
     def options(self) -> tuple[str, ...]:
+        """The declared ``accepted`` options, sorted."""
         return tuple(sorted(self.accepted))
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
+        """``fn(instance, evaluation, options)``: the registered function's plan."""
         return self.fn(instance, evaluation, options)
