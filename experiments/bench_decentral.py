@@ -110,8 +110,9 @@ def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom
 
 def run_peer(instance, roadmap, starts, goals, phi, lower, variant: str) -> dict:
     from jaxmrta import check_plan
-    from jaxmrta.paths.complete import neighbour_lists, tswap
+    from jaxmrta.paths.fields import neighbour_lists
     from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.paths.tswap import tswap
 
     t0 = time.perf_counter()
     if variant == "tswap":

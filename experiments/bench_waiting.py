@@ -19,7 +19,7 @@ distinct goals, no goal on a start).  For each method, in one run on the same de
 Methods: ``mdta+gm`` and ``mcta+gm`` without waits (issue 3, for the solved rate), the same with
 ``allow_wait=True`` (wait options, space-time repair, complete fallback), ``mdta+st``
 (prioritized space-time planning + LNS, TSWAP fallback) and plain TSWAP from the MDTA
-assignment (this package's implementation, :func:`jaxmrta.paths.complete.tswap`).
+assignment (this package's implementation, :func:`jaxmrta.paths.tswap.tswap`).
 """
 
 from __future__ import annotations
@@ -55,8 +55,9 @@ def main() -> None:
     import numpy as np
 
     import jaxmrta as jm
-    from jaxmrta.paths.complete import neighbour_lists, tswap
+    from jaxmrta.paths.fields import neighbour_lists
     from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.paths.tswap import tswap
     from jaxmrta.plan import make_plan
 
     rm = jm.from_movingai(args.map) if args.map else jm.grid(args.size, args.size)

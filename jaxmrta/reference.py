@@ -25,12 +25,12 @@ def dijkstra(neighbours: list[list[int]], source: int) -> tuple[list[float], lis
     parent = list(range(V))
     dist[source] = 0
     heap = [(0, source)]
-    done = [False] * V
+    settled = [False] * V
     while heap:
         du, u = heapq.heappop(heap)
-        if done[u]:
+        if settled[u]:
             continue
-        done[u] = True
+        settled[u] = True
         for w in neighbours[u]:
             if dist[w] > du + 1:
                 dist[w] = du + 1

@@ -13,9 +13,9 @@ from jaxmrta import make_instance, reference, solve
 from jaxmrta.check import check_plan, colliding_pairs
 from jaxmrta.errors import SolverError
 from jaxmrta.inputs.roadmap import from_edges, grid
+from jaxmrta.paths.avoidance import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
 from jaxmrta.paths.collisions import Collision, collisions, collisions_at, first_collision
 from jaxmrta.paths.graphs import distances_from_goals, goal_tables
-from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
 from jaxmrta.testing import reference_evaluation
 
 

@@ -162,10 +162,10 @@ def test_under_the_makespan_objective_the_offered_assignment_keeps_its_bound(mon
 def test_a_blocked_fallback_gives_graph_modifications_trajectories(monkeypatch):
     """Graph modification stopped short (here: after no iteration), the fallback blocked:
     the plan is graph modification's own trajectories, with waits allowed."""
-    import jaxmrta.paths.complete as complete
+    import jaxmrta.paths.waiting as waiting
 
     release, entered = threading.Event(), []
-    monkeypatch.setattr(complete, "plan_complete", _blocking(release, entered))
+    monkeypatch.setattr(waiting, "plan_with_waits", _blocking(release, entered))
     inst = _colliding_instance()
     try:
         plan = solve(inst, "mdta+gm", time_limit=0.05, allow_wait=True, max_iterations=0)

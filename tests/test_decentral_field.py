@@ -17,7 +17,7 @@ from jaxmrta.decentral.planning import OwnPlanning, PlanningCharges, field_key
 from jaxmrta.errors import JaxmrtaError, SolverError
 from jaxmrta.inputs.instance import make_instance
 from jaxmrta.methods.decentralized import solve_decentralized
-from jaxmrta.paths.pair import RobotState
+from jaxmrta.paths.avoidance import RobotState
 
 
 @st.composite

@@ -17,7 +17,7 @@ from jaxmrta.errors import JaxmrtaError, SolverError
 from jaxmrta.inputs.instance import make_instance
 from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.methods.decentralized import solve_decentralized
-from jaxmrta.paths.pair import RobotState
+from jaxmrta.paths.avoidance import RobotState
 
 execution_module = importlib.import_module("jaxmrta.decentral.execution")
 

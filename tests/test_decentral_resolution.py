@@ -12,7 +12,7 @@ from jaxmrta.decentral import resolution
 from jaxmrta.decentral.execution import COUNTERS, Robot
 from jaxmrta.decentral.pairwise import PairOutcome, StepContext, modify_pair
 from jaxmrta.inputs.roadmap import from_edges
-from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, RobotState
+from jaxmrta.paths.avoidance import TABLE_4_1, WAIT_OPTIONS, RobotState
 
 LINE6 = from_edges(6, [(v, v + 1) for v in range(5)])
 

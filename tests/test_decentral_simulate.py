@@ -22,7 +22,7 @@ from jaxmrta.inputs.instance import make_instance
 from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.methods.decentralized import solve_decentralized
 from jaxmrta.methods.registry import solve
-from jaxmrta.paths.pair import PathContext
+from jaxmrta.paths.avoidance import PathContext
 from jaxmrta.testing import reference_evaluation
 
 INITIALS = ("mdta", "mcta", "random")
@@ -108,7 +108,7 @@ def test_many_seeded_deployments_pass_check():
 
 
 def test_a_step_whose_path_cache_fills_evicts_its_oldest_state(monkeypatch):
-    """Graph modification's state cache (``paths.pair.STATE_CACHE_SIZE``) is an LRU in the
+    """Graph modification's state cache (``paths.avoidance.STATE_CACHE_SIZE``) is an LRU in the
     decentralized execution too: when a step fills it, its oldest entry goes (the per-step
     memo used to be a plain dict, whose ``popitem(last=False)`` raised TypeError)."""
     from jaxmrta.paths import pair

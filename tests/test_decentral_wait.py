@@ -23,7 +23,7 @@ from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.inputs.roadmap import obstacle_grid as roadmap_obstacle_grid
 from jaxmrta.methods.decentralized import solve_decentralized
 from jaxmrta.methods.registry import solve
-from jaxmrta.paths.pair import PathContext
+from jaxmrta.paths.avoidance import PathContext
 from jaxmrta.paths.spacetime import makespan, sum_of_costs, travelled
 from jaxmrta.status import Outcome, Status
 from jaxmrta.testing import reference_evaluation
@@ -34,7 +34,7 @@ SEMANTICS = ("vanish", "stay")
 #: The modules whose private helpers the tests replace (the package re-exports functions of
 #: the same names).
 execution_module = importlib.import_module("jaxmrta.decentral.execution")
-fallback_module = importlib.import_module("jaxmrta.decentral.fallback")
+handover_module = importlib.import_module("jaxmrta.decentral.handover")
 pairwise_module = importlib.import_module("jaxmrta.decentral.pairwise")
 
 #: Issue 3's star: centre 0, leaves 1, 2, 3 (unit edges).
@@ -416,8 +416,9 @@ def test_tswap_events_by_hand():
     targets with it (1 swap); robot 1 moves to v2 (no robot next to v2 then), robot 0 to v1
     one step later (robot 1 on v2 is next to it: 1 notice).  Triangle, each robot wanting the
     next one's vertex: a deadlock found in 3 chain hops and one rotation of 3; no move."""
-    from jaxmrta.paths.complete import neighbour_lists, tswap
+    from jaxmrta.paths.fields import neighbour_lists
     from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.paths.tswap import tswap
 
     r = line(3)
     events = {}
@@ -439,16 +440,16 @@ def test_fallback_messages_follow_the_tswap_tallies(monkeypatch):
     """The fallback's message kinds are the TSWAP tallies as comm.MESSAGE_KINDS defines them
     (captured from the run), the total is the sum of the kinds, and under "vanish" only the
     robots still on the roadmap take part and hear of the switch."""
-    from jaxmrta.paths import complete as waiting
+    import jaxmrta.paths.tswap as tswap_module
 
     seen = []
 
     def spy(*args, **kwargs):
-        out = waiting.tswap(*args, **kwargs)
+        out = tswap_module.tswap(*args, **kwargs)
         seen.append((len(args[1]), dict(kwargs["events"])))
         return out
 
-    monkeypatch.setattr(fallback_module, "tswap", spy)
+    monkeypatch.setattr(handover_module, "tswap", spy)
     checked = 0
     for semantics in SEMANTICS:
         for initial, (starts, goals, rcom) in CORRIDOR_CASES.items():

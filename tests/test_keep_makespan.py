@@ -7,9 +7,9 @@ import pytest
 
 from jaxmrta.errors import SolverError
 from jaxmrta.inputs.roadmap import from_edges
+from jaxmrta.paths.avoidance import TABLE_4_1, WAIT_OPTIONS, PathContext, best_candidate, score_options
 from jaxmrta.paths.collisions import collisions
 from jaxmrta.paths.modify import modify_graphs
-from jaxmrta.paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext, best_candidate, score_options
 
 # A plus-shaped tree: centre 0; arms 1-2-3 (left), 4-5-6 (right), 7-8-9 (top), 10 (bottom).
 PLUS = from_edges(11, [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5), (5, 6), (0, 7), (7, 8), (8, 9),
@@ -150,13 +150,13 @@ def test_graph_modification_from_the_bottleneck_assignment_is_valid(semantics):
 
 @pytest.mark.parametrize("semantics", ["stay", "vanish"])
 def test_the_space_time_layer_keeps_the_makespan(semantics):
-    """plan_complete and improve under "makespan": valid plans; LNS never raises the makespan
+    """plan_with_waits and improve under "makespan": valid plans; LNS never raises the makespan
     nor the sum of costs of the plan it is given; untangle keeps the longest distance."""
-    from jaxmrta.paths.fallback import plan_complete
     from jaxmrta.paths.fields import neighbour_lists
     from jaxmrta.paths.graphs import GoalTables
     from jaxmrta.paths.lns import improve
     from jaxmrta.paths.prioritized import untangle
+    from jaxmrta.paths.waiting import plan_with_waits
 
     for rm, starts, goals, dist in seeded_instances(8):
         nbrs = neighbour_lists(rm)
@@ -165,8 +165,8 @@ def test_the_space_time_layer_keeps_the_makespan(semantics):
         phi, b = bottleneck_phi(D)
         new = untangle(nbrs, starts, goals, phi, dist, "makespan")
         assert max(int(D[i, j]) for i, j in enumerate(new)) <= b
-        done = plan_complete(nbrs, starts, goals, phi, dist, semantics, lns_iterations=0,
-                             lns_budget=0, objective="makespan")
+        done = plan_with_waits(nbrs, starts, goals, phi, dist, semantics, lns_iterations=0,
+                               lns_budget=0, objective="makespan")
         assert done.paths is not None
         assert_valid(done.paths, starts, goals, done.phi, rm, semantics)
         before = (max(len(p) - 1 for p in done.paths), sum(len(p) - 1 for p in done.paths))

@@ -8,10 +8,7 @@ from hypothesis import strategies as st
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import conflicting_pairs, solve_mdta
 from jaxmrta.inputs.roadmap import from_edges, grid
-from jaxmrta.paths.collisions import Collision, first_collision
-from jaxmrta.paths.graphs import canonical_path, distances_to
-from jaxmrta.paths.modify import modify_graphs
-from jaxmrta.paths.pair import (
+from jaxmrta.paths.avoidance import (
     TABLE_4_1,
     WAIT_OPTIONS,
     PathContext,
@@ -22,6 +19,9 @@ from jaxmrta.paths.pair import (
     score_options,
     wait_before,
 )
+from jaxmrta.paths.collisions import Collision, first_collision
+from jaxmrta.paths.graphs import canonical_path, distances_to
+from jaxmrta.paths.modify import modify_graphs
 from jaxmrta.testing import reference_evaluation
 
 

@@ -3,7 +3,7 @@ and per-step local graph modification (Algorithms 5, 6, 7).
 
 Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
 (Algorithms 10, 11 and the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
-robots), :mod:`.execution` (Algorithms 5, 6 and the complete fallback), :mod:`.meeting` (one
+robots), :mod:`.execution` (Algorithms 5, 6), :mod:`.handover` (TSWAP), :mod:`.meeting` (one
 meeting of Algorithm 5 and Algorithm 6), :mod:`.loss` (lost messages), :mod:`.relay` (the
 relay of plans beyond ``R_com``), :mod:`.planning` (the robots' own distances and
 trajectories, and what each pays for them) and :mod:`.methods` (the methods of Figure 5.1).

@@ -47,7 +47,7 @@ from ..semantics import Semantics
 #: * ``wait_send``: with ``allow_wait``, the wait schedule that robot ``k`` cannot derive from
 #:   ``f_k, gamma_k`` (option 8 made ``k`` wait), carried by that ``graph_send``;
 #:
-#: and those of the complete fallback (``allow_wait``, :mod:`.execution`: TSWAP from the
+#: and those of the TSWAP handover (``allow_wait``, :mod:`.handover`: TSWAP from the
 #: state at which graph modification gives up):
 #:
 #: * ``fallback``: the robot that gives up announces the switch to every other robot on the

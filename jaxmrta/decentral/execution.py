@@ -1,4 +1,4 @@
-"""Decentralized execution: Algorithms 5 and 6 and the complete fallback (Section 5.3).
+"""Decentralized execution: Algorithms 5 and 6 (Section 5.3) and the TSWAP handover.
 
 A time-stepped, synchronous simulation.  At each step ``t``:
 
@@ -97,7 +97,7 @@ meeting (``Robot.remote``, its sends forwarded along the hops) and sends itself 
 target swap.  A relayed meeting that resolves nothing ends nothing: the pair is not within
 ``R_com``, so it cannot collide in the coming move.
 
-The complete fallback (``allow_wait=True``, both semantics; :mod:`.fallback`): where the run
+The TSWAP handover (``allow_wait=True``, both semantics; :mod:`.handover`): where the run
 would stop with ``"no_collision_free_plan"`` it switches to TSWAP from the state it reached
 (not under message loss, which needs it to arrive).
 
@@ -117,13 +117,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..paths.complete import neighbour_lists
-from ..paths.pair import RobotState
+from ..paths.avoidance import RobotState
+from ..paths.fields import neighbour_lists
 from ..paths.spacetime import trim
 from ..status import Outcome, Status
 from . import pairwise
 from .comm import MessageCounter, neighbourhoods
-from .fallback import complete
+from .handover import hand_over_to_tswap
 from .loss import Channel
 from .meeting import Unchecked, movable
 from .meeting import meet as _meet
@@ -138,7 +138,7 @@ class Robot:
     """The state that robot ``i`` holds during execution.
 
     Attributes:
-      state: its :class:`~jaxmrta.paths.pair.RobotState`: current vertex ``x_i(t)`` (``start``),
+      state: its :class:`~jaxmrta.paths.avoidance.RobotState`: current vertex ``x_i(t)`` (``start``),
         goal ``f_i``, modified graph ``gamma_i`` (cumulative removed edges) and the canonical
         path ``xi_i(gamma_i)`` from ``x_i(t)``.
       trajectory: realized vertices ``x_i(0), ..., x_i(t)``.
@@ -215,7 +215,7 @@ class Execution(NamedTuple):
       reason: why not ``OK``.
       counters: goal_exchanges, edge_removals, gm_iterations, alg7_calls, waits (the wait
         options applied; a later exchange or removal may drop a wait again), deferrals;
-        fallback_step (the step at which the complete fallback took over, ``-1`` if it did
+        fallback_step (the step at which the TSWAP handover took over, ``-1`` if it did
         not run), tswap_steps, tswap_swaps, tswap_rotations, tswap_moves (its run).
       busy: ``float[N]`` per-robot processing time of the execution phase, seconds.
       stuck: why graph modification gave up when the fallback ran (``reason`` is then empty
@@ -468,5 +468,6 @@ def _realized_paths(robots: list[Robot], ctx: StepContext, t: int, completed: bo
 
 def _fallback(robots: list[Robot], t: int, instance, opts: DecentralOptions,
               counter: MessageCounter, counters: dict) -> Outcome:
-    """The complete fallback (:func:`.fallback.complete`) for the robots on the roadmap."""
-    return complete([r for r in robots if _present(r, opts)], t, instance, counter, counters)
+    """The TSWAP handover (:func:`.handover.hand_over_to_tswap`) of the robots on the roadmap."""
+    return hand_over_to_tswap([r for r in robots if _present(r, opts)], t, instance, counter,
+                              counters)

@@ -28,7 +28,7 @@ What a robot does without the message (each uses only what it sensed or was told
   a neighbour's does); each forwarder retransmits a lost forward until it arrives, each
   retransmission a send of its own (``Channel.relayed``), since the sender cannot tell which
   forward failed.
-* The complete fallback (TSWAP) assumes every message arrives, so under loss it does not run:
+* The TSWAP handover assumes every message arrives, so under loss it does not run:
   where graph modification gives up, the run ends ``"no_collision_free_plan"`` and says why.
 """
 

@@ -27,7 +27,7 @@ class DecentralOptions:
       rcom: communication radius ``R_com`` (Euclidean, in coordinate units).
       semantics: the :class:`~jaxmrta.semantics.Semantics` (its name is parsed into it).
       allow_wait: a robot may stay on its vertex for a step, and where graph modification
-        gives up the complete fallback (TSWAP) finishes the run (module docstring).
+        gives up the TSWAP handover finishes the run (module docstring).
       unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
         realized collisions are then reported in the plan).
       w1, w2: weights of the decentralized MCTA bid (5.6); ``w2=None`` picks

@@ -1,10 +1,10 @@
 """Pairwise resolution: Algorithm 7, local graph modification of two neighbours (Section 5.3).
 
 Robot ``i`` runs :func:`modify_pair` on itself and a neighbour ``k``: the options of Table 4.1
-(:data:`jaxmrta.paths.pair.TABLE_4_1`), evaluated by the centralized Algorithm 4's core
-(:func:`jaxmrta.paths.pair.score_options`), so both algorithms share one reading of
+(:data:`jaxmrta.paths.avoidance.TABLE_4_1`), evaluated by the centralized Algorithm 4's core
+(:func:`jaxmrta.paths.avoidance.score_options`), so both algorithms share one reading of
 Table 4.1 and of "the edge before or on ``p_col``".  Pure logic on two
-:class:`~jaxmrta.paths.pair.RobotState`: no messages, no timing (the execution loop,
+:class:`~jaxmrta.paths.avoidance.RobotState`: no messages, no timing (the execution loop,
 :mod:`.execution`, does those).
 
 Rules beside the listing, each where the thesis leaves a choice:
@@ -16,8 +16,8 @@ Rules beside the listing, each where the thesis leaves a choice:
   graph only grows, so ``(goal, |gamma_i|)``, :func:`monitor_key`, names that state).  Every
   change then moves a robot to a state it has not held this step, so a step always ends.
 * **Waits** (``allow_wait``): the wait options of the centralized method
-  (:data:`jaxmrta.paths.pair.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
-  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.pair.score_options` over them: a candidate
+  (:data:`jaxmrta.paths.avoidance.WAIT_OPTIONS`): 7, robot ``i`` waits one step before
+  ``p_col``; 8, robot ``k`` does (:func:`jaxmrta.paths.avoidance.score_options` over them: a candidate
   when the pair no longer collides at ``p_col``, ``J`` the sum of arrival times, ties to the
   lower option number), for a movable robot with wait budget left, each use spending one.
   A wait that only *postpones* the conflict (:func:`postpones`: the pair then first collides
@@ -35,45 +35,46 @@ import time
 from collections import OrderedDict
 from typing import NamedTuple
 
-from ..paths.collisions import describe
-from ..paths.pair import (
+from ..paths.avoidance import (
     TABLE_4_1,
     WAIT_OPTIONS,
     Option,
+    PairRobot,
     PathContext,
     RobotState,
     best_candidate,
     score_options,
 )
+from ..paths.collisions import describe
 from ..status import Outcome, Status
 from .planning import field_key
 
 
 class StepContext(PathContext):
-    """A :class:`~jaxmrta.paths.pair.PathContext` that memoises paths and collision checks
-    within one step, reads the unmodified graphs' trajectories from a host evaluation, and
+    """A :class:`~jaxmrta.paths.avoidance.PathContext` that memoises paths and collision checks
+    within one step, reads the unmodified graphs' trajectories from the robots' own planning, and
     bills the robots for the planning they use.
 
     Within one step the robots' vertices are fixed and Algorithm 7 re-derives the same paths
     many times (every option replans both robots); :meth:`new_step` clears the memo.  The
     robot doing the work is :attr:`actor` (``None``: nobody is billed); every distance field
     (a breadth-first search, on the roadmap or a modified graph) and every trajectory it uses
-    is billed to it once through ``host.charges``
+    is billed to it once through ``own.charges``
     (:class:`~jaxmrta.decentral.planning.PlanningCharges`): a piece first computed while
     it was the actor is already in its timed work; one computed by the simulator or another
     robot is charged at the piece's measured cost.
 
     Args:
-      neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.pair.PathContext`.
-      host: a :class:`~jaxmrta.decentral.planning.OwnPlanning` of the instance (the
+      neighbours, starts, goals, semantics: as :class:`~jaxmrta.paths.avoidance.PathContext`.
+      own: a :class:`~jaxmrta.decentral.planning.OwnPlanning` of the instance (the
         unmodified roadmap's fields and trajectories, and the charges), or ``None``: every
         path by breadth-first search, nobody billed.
     """
 
-    def __init__(self, neighbours, starts, goals, semantics: str = "vanish", host=None):
+    def __init__(self, neighbours, starts, goals, semantics: str = "vanish", own=None):
         super().__init__(neighbours, starts, goals, None, semantics)
-        self._host = host
-        self.charges = None if host is None else host.charges
+        self._own = own
+        self.charges = None if own is None else own.charges
         self.actor: int | None = None
         self.t = 0
         self._states: OrderedDict = OrderedDict()  # the base class's LRU, cleared each step
@@ -86,13 +87,13 @@ class StepContext(PathContext):
         self._collisions.clear()
 
     def distances(self, goal: int, removed: frozenset):
-        """:meth:`PathContext.distances <jaxmrta.paths.pair.PathContext.distances>`, the unmodified
-        roadmap's fields read from ``host``; the field ``field_key(goal, removed)`` is billed to
+        """:meth:`PathContext.distances <jaxmrta.paths.avoidance.PathContext.distances>`, the unmodified
+        roadmap's fields read from ``own``; the field ``field_key(goal, removed)`` is billed to
         :attr:`actor` (a search timed here when nobody has computed it yet, as done by the actor).
         """
         key = field_key(goal, removed)
-        if not removed and self._host is not None:
-            d = self._host.goal_distances(goal)
+        if not removed and self._own is not None:
+            d = self._own.goal_distances(goal)
         elif self.charges is None or self.charges.known(key):
             d = super().distances(goal, removed)
         else:
@@ -103,20 +104,20 @@ class StepContext(PathContext):
             self.charges.bill(self.actor, key)
         return d
 
-    def _from_host(self, robot: int, removed: frozenset, vertex: int | None) -> bool:
-        return (self._host is not None and not removed
+    def _from_own(self, robot: int, removed: frozenset, vertex: int | None) -> bool:
+        return (self._own is not None and not removed
                 and (vertex is None or int(vertex) == self.starts[robot]))
 
     def state(self, robot: int, goal: int, removed: frozenset = frozenset(),
               vertex: int | None = None) -> RobotState:
-        """:meth:`PathContext.state <jaxmrta.paths.pair.PathContext.state>`, memoised within
+        """:meth:`PathContext.state <jaxmrta.paths.avoidance.PathContext.state>`, memoised within
         the step: a robot at its instance start on the unmodified roadmap takes its trajectory
-        from ``host`` (billed to :attr:`actor`); a memoised state on a modified graph bills the
+        from ``own`` (billed to :attr:`actor`); a memoised state on a modified graph bills the
         actor for the field behind its path."""
         key = (robot, goal, removed, vertex)
         s = self._states.get(key)
-        if self._from_host(robot, removed, vertex):
-            path = self._host.bill_path(self.actor, robot, goal)
+        if self._from_own(robot, removed, vertex):
+            path = self._own.bill_path(self.actor, robot, goal)
             if s is None:
                 s = RobotState(robot, self.starts[robot], goal, frozenset(), path)
         elif s is None:
@@ -127,7 +128,7 @@ class StepContext(PathContext):
         return s
 
     def first_collision(self, a: RobotState, b: RobotState):
-        """:meth:`PathContext.first_collision <jaxmrta.paths.pair.PathContext.first_collision>`,
+        """:meth:`PathContext.first_collision <jaxmrta.paths.avoidance.PathContext.first_collision>`,
         memoised within the step by the pair of paths."""
         key = (a.path, b.path)
         if key not in self._collisions:
@@ -140,8 +141,8 @@ def allowed_options(movable_i: bool, movable_k: bool) -> tuple[Option, ...]:
     return tuple(
         o for o in TABLE_4_1
         if not (o.swap and not (movable_i and movable_k))
-        and not (o.modify == 0 and not movable_i)
-        and not (o.modify == 1 and not movable_k)
+        and not (o.modify == PairRobot.I and not movable_i)
+        and not (o.modify == PairRobot.K and not movable_k)
     )
 
 
@@ -154,9 +155,9 @@ class PairOutcome(NamedTuple):
     """Result of :func:`modify_pair`.
 
     Attributes:
-      i, k: the pair's new :class:`~jaxmrta.paths.pair.RobotState`.
+      i, k: the pair's new :class:`~jaxmrta.paths.avoidance.RobotState`.
       held_i, held_k: the monitor's ``(goal, |gamma|)`` states of each, updated.
-      applied: the :class:`~jaxmrta.paths.pair.Option` ``p*`` of every iteration of
+      applied: the :class:`~jaxmrta.paths.avoidance.Option` ``p*`` of every iteration of
         Algorithm 7's loop, in order.
       outcome: ``OK``, or ``NO_COLLISION_FREE_PLAN`` with why no option could be applied
         (:class:`~jaxmrta.status.Outcome`).
@@ -299,7 +300,7 @@ def modify_pair(ctx: PathContext, si: RobotState, sk: RobotState, *,
     monitor and the waits follow the module docstring.
 
     Args:
-      ctx: a :class:`~jaxmrta.paths.pair.PathContext`.
+      ctx: a :class:`~jaxmrta.paths.avoidance.PathContext`.
       si, sk: the pair's states (``start`` is the robot's current vertex).
       movable: whether robot ``i``, ``k`` may change goal or graph.
       held: the monitor's sets of each; their current states are added.

@@ -8,7 +8,7 @@ Algorithm 7 as the thesis runs it, or the resolutions beyond it (``resolution="s
 
 from __future__ import annotations
 
-from ..paths.pair import RobotState
+from ..paths.avoidance import RobotState
 from . import pairwise
 from .pairwise import StepContext, improving_exchange, modify_pair, monitor_key, pair_waits
 

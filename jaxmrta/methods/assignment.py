@@ -17,7 +17,7 @@ The centralized stages (:class:`MDTA`, :class:`MCTA`, :class:`RelaxedMCTA`,
 on a :class:`~jaxmrta.source.TrajectorySource`, and ``plan(...)``, the plan of the assignment
 alone.  The decentralized ones (:class:`DecentralMDTA`, :class:`DecentralMCTA`,
 :class:`RandomTA`) run the planning phase of Figure 5.1 among the robots,
-``initial(instance, host, opts, counter, channel)``.
+``initial(instance, own, opts, counter, channel)``.
 
 ``objective=`` (``"sum"`` or ``"makespan"``, ``slack=`` with the latter,
 :mod:`jaxmrta.assign.objectives`) overrides the ``objective`` and ``slack`` of :class:`MDTA`
@@ -163,8 +163,8 @@ class MCTA(_Objective, Assignment):
 
     def formulation_of(self, options: dict) -> str | None:
         """The formulation asked for (``None``: the default)."""
-        given = options.get("formulation")
-        return self.formulation if given is None else given
+        asked = options.get("formulation")
+        return self.formulation if asked is None else asked
 
     def lazy(self, options: dict) -> bool:
         """Whether the formulation asked for builds its rows from the trajectories it uses."""
@@ -182,7 +182,7 @@ class MCTA(_Objective, Assignment):
 
         check_size(instance.n_robots)
 
-    def given(self, source: TrajectorySource, options: dict) -> dict:
+    def program_inputs(self, source: TrajectorySource, options: dict) -> dict:
         """What MCTA reads, with the ``formulation`` that runs
         (:func:`jaxmrta.assign.mcta.default_formulation`): the lazy formulations'
         ``conflicts(phi)`` (from the conflict graph when held, else from the chosen
@@ -193,10 +193,10 @@ class MCTA(_Objective, Assignment):
         formulation = default_formulation(source.D, self.formulation_of(options))
         if not is_lazy(formulation):
             return dict(A=np.asarray(source.A, dtype=bool), formulation=formulation)
-        given = {"formulation": formulation}
+        inputs = {"formulation": formulation}
         if formulation == "lazy-cliques":
-            given["paths"] = source.trajectory_table(range(np.asarray(source.D).shape[0]))
-        return dict(given,
+            inputs["paths"] = source.trajectory_table(range(np.asarray(source.D).shape[0]))
+        return dict(inputs,
                     conflicts=lambda phi: chosen_conflicts(source, phi, options["semantics"]))
 
     def assign(self, source, options, network, name) -> Assigned:
@@ -215,7 +215,7 @@ class MCTA(_Objective, Assignment):
                            f"trajectories of the {objective} assignment")
         stage("while MCTA's program was solved")
         r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
-                       time_limit=options.get("time_limit"), **self.given(source, options))
+                       time_limit=options.get("time_limit"), **self.program_inputs(source, options))
         stats = dict(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,
                      mip_gap=r.mip_gap, ilp_rounds=r.rounds, mcta_status=str(r.outcome),
                      formulation=r.formulation, assign_time=time.perf_counter() - t0)
@@ -335,8 +335,8 @@ class Declared(Assignment):
 
 
 class DecentralAssignment(Assignment):
-    """The base of the decentralized initial assignments: ``initial(instance, host, opts,
-    counter, channel) -> (CBAAResult, busy[N])`` (``host`` a
+    """The base of the decentralized initial assignments: ``initial(instance, own, opts,
+    counter, channel) -> (CBAAResult, busy[N])`` (``own`` a
     :class:`~jaxmrta.decentral.planning.OwnPlanning`, ``opts`` a
     :class:`~jaxmrta.decentral.options.DecentralOptions`); ``communicates``: whether it runs
     CBAA on the communication graph at ``t = 0`` (which must then be connected);
@@ -349,13 +349,13 @@ class DecentralAssignment(Assignment):
         """``"nothing"``: the robots compute their own distances and trajectories."""
         return "nothing"
 
-    def bids(self, instance, host, opts, counter, channel, comm_nbrs, busy) -> tuple:
+    def bids(self, instance, own, opts, counter, channel, comm_nbrs, busy) -> tuple:
         """``(F, rebid)``: every robot's bid on every goal (``float[N, N]``) and, for the
         conditional bids, what CBAA rebids with (else ``None``); each robot's work is added to
         ``busy`` (``float[N]``), ``comm_nbrs`` are the neighbourhoods at ``t = 0``."""
         raise NotImplementedError
 
-    def initial(self, instance, host, opts, counter, channel):
+    def initial(self, instance, own, opts, counter, channel):
         """CBAA (Algorithms 10, 11) on the neighbourhoods at ``t = 0``, or the distributed
         auction with ``assignment="auction"``, on the stage's bids."""
         from ..decentral.cbaa import run_auction, run_cbaa
@@ -365,7 +365,7 @@ class DecentralAssignment(Assignment):
         comm_nbrs = neighbourhoods(instance.roadmap.coords, instance.starts, [True] * N,
                                    opts.rcom)
         busy = np.zeros(N)
-        F, rebid = self.bids(instance, host, opts, counter, channel, comm_nbrs, busy)
+        F, rebid = self.bids(instance, own, opts, counter, channel, comm_nbrs, busy)
         if opts.assignment == "auction":
             res = run_auction(F, comm_nbrs, counter, epsilon=opts.auction_epsilon,
                               diameter_bound=opts.diameter_bound, channel=channel)
@@ -378,17 +378,17 @@ class DecentralAssignment(Assignment):
 @dataclasses.dataclass(frozen=True)
 class DecentralMDTA(DecentralAssignment):
     """Decentralized MDTA: CBAA with the distance bids (5.7); each robot pays for its row
-    ``D_i`` of the distances, one breadth-first search from its start (``host.field_cost``)."""
+    ``D_i`` of the distances, one breadth-first search from its start (``own.field_cost``)."""
 
     name: ClassVar[str] = "mdta"
 
-    def bids(self, instance, host, opts, counter, channel, comm_nbrs, busy) -> tuple:
+    def bids(self, instance, own, opts, counter, channel, comm_nbrs, busy) -> tuple:
         """The distance bids (5.7) on every goal (:func:`jaxmrta.decentral.cbaa.mdta_bids`), each
         robot charged one breadth-first search for its row ``D_i``; no rebid."""
         from ..decentral.cbaa import mdta_bids
 
-        busy += host.field_cost  # each robot's own row D_i: one search from its start
-        return mdta_bids(np.asarray(host.D)), None
+        busy += own.field_cost  # each robot's own row D_i: one search from its start
+        return mdta_bids(np.asarray(own.D)), None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -406,14 +406,14 @@ class DecentralMCTA(DecentralAssignment):
     name: ClassVar[str] = "mcta"
     takes_bid: ClassVar[bool] = True
 
-    def bids(self, instance, host, opts, counter, channel, comm_nbrs, busy) -> tuple:
+    def bids(self, instance, own, opts, counter, channel, comm_nbrs, busy) -> tuple:
         """The expected-collision bids (5.6) from each robot's local conflict rows (class
         docstring): ``(F, rebid)``, ``rebid`` the conditional bids with ``bid="conditional"``,
         else ``None``."""
         from ..decentral.cbaa import conditional_bids, local_conflict_rows, mcta_bids
 
         N = instance.n_robots
-        D = np.asarray(host.D)
+        D = np.asarray(own.D)
         told = []  # the neighbours whose position reached robot i
         for i in range(N):
             counter.send("position", len(comm_nbrs[i]))
@@ -422,23 +422,23 @@ class DecentralMCTA(DecentralAssignment):
             told.append([k for k, ok in zip(ks, channel.arrive(len(ks)), strict=True) if ok])
         for i in range(N):  # the shared computation; each robot pays for what it reads
             for j in range(N):
-                host.path(i, j)
-        before = host.charges.charges.copy()
+                own.path(i, j)
+        before = own.charges.charges.copy()
         kept: list[np.ndarray] = []
 
         def build_rows(i: int) -> np.ndarray:
             robots = [i, *told[i]]
             for r in robots:
                 for j in range(N):
-                    host.bill_path(i, r, j)
-            table = host.trajectory_table(robots)
+                    own.bill_path(i, r, j)
+            table = own.trajectory_table(robots)
             rows = local_conflict_rows(table[0], table[1:], opts.semantics)
             if opts.bid == "conditional":
                 kept.append(rows)
             return rows
 
         F = mcta_bids(D, build_rows, opts.w1, opts.w2, busy)
-        busy += host.charges.charges - before
+        busy += own.charges.charges - before
         rebid = conditional_bids(D, kept, told, opts.w1, opts.w2) \
             if opts.bid == "conditional" else None
         return F, rebid
@@ -452,7 +452,7 @@ class RandomTA(DecentralAssignment):
     name: ClassVar[str] = "random"
     communicates: ClassVar[bool] = False
 
-    def initial(self, instance, host, opts, counter, channel):
+    def initial(self, instance, own, opts, counter, channel):
         """Robot ``i`` takes goal ``i`` (:func:`jaxmrta.decentral.cbaa.random_assignment`): no
         round, no message, no work."""
         from ..decentral.cbaa import CBAAResult, random_assignment

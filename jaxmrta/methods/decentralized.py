@@ -3,7 +3,8 @@
 ``"dec-mdta+gm"``, ``"dec-mcta+gm"`` and ``"dec-random+gm"`` are :func:`solve_decentralized`
 with ``initial`` ``"mdta"``, ``"mcta"`` and ``"random"``: the planning phase (Section 5.2:
 CBAA with the bids 5.7 or 5.6, or Random TA, :mod:`.cbaa`), then Algorithms 5-7 with the
-complete fallback (:mod:`.execution`, :mod:`.pairwise`), then the one plan builder
+TSWAP handover (:mod:`jaxmrta.decentral.execution`, :mod:`jaxmrta.decentral.pairwise`,
+:mod:`jaxmrta.decentral.handover`), then the one plan builder
 (:func:`jaxmrta.plan.make_plan`).
 
 What each method reads: ``D`` and the chosen canonical trajectories (:mod:`.planning`);
@@ -57,7 +58,7 @@ def _stage(initial: str | DecentralAssignment) -> DecentralAssignment:
     raise SolverError(f"unknown initial assignment {initial!r}: use one of {', '.join(INITIALS)}")
 
 
-def initial_assignment(initial: str | DecentralAssignment, instance, host: OwnPlanning,
+def initial_assignment(initial: str | DecentralAssignment, instance, own: OwnPlanning,
                        opts: DecentralOptions, counter: MessageCounter,
                        channel: Channel | None = None):
     """The planning phase (Section 5.2) of ``initial`` (a
@@ -72,16 +73,16 @@ def initial_assignment(initial: str | DecentralAssignment, instance, host: OwnPl
     (:meth:`.cbaa.CBAAResult.disagreement`).
     """
     channel = Channel() if channel is None else channel
-    return _stage(initial).initial(instance, host, opts, counter, channel)
+    return _stage(initial).initial(instance, own, opts, counter, channel)
 
 
-def _initial_collisions(evaluation: TrajectorySource | None, host: OwnPlanning, phi,
+def _initial_collisions(evaluation: TrajectorySource | None, own: OwnPlanning, phi,
                         semantics: str) -> int:
     """Colliding pairs among the initially assigned trajectories (a measurement, billed to no
     robot): ``A[i, phi_i, k, phi_k]`` when ``evaluation`` holds the conflict graph, else the
     host check."""
     graph = evaluation is not None and evaluation.has_conflict_graph
-    return len(conflict_pairs(chosen_conflicts(evaluation if graph else host, phi, semantics)))
+    return len(conflict_pairs(chosen_conflicts(evaluation if graph else own, phi, semantics)))
 
 
 def _completed(phi: np.ndarray) -> np.ndarray:
@@ -97,13 +98,13 @@ def _completed(phi: np.ndarray) -> np.ndarray:
     return phi
 
 
-def _gave_up(instance, host: OwnPlanning, phi: np.ndarray, channel: Channel,
+def _gave_up(instance, own: OwnPlanning, phi: np.ndarray, channel: Channel,
              reason: str) -> Execution:
     """The execution of a method that gives up before it: the canonical trajectories of
     ``phi``, status ``"no_collision_free_plan"``."""
     counters = dict.fromkeys(COUNTERS, 0)
     counters.update(fallback_step=-1, **channel.stats())
-    paths = [host.path(i, int(j)) or (int(s),)
+    paths = [own.path(i, int(j)) or (int(s),)
              for i, (j, s) in enumerate(zip(phi, instance.starts, strict=True))]
     return Execution(assignment=phi, paths=[list(p) for p in paths], steps=0,
                      status=Status.NO_COLLISION_FREE_PLAN, reason=reason, counters=counters,
@@ -161,22 +162,22 @@ def solve_decentralized(instance, evaluation=None, options=None,
     need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
     if stage.communicates:
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)
-    host = OwnPlanning(instance.roadmap, instance.starts, instance.goals)
-    D = host.D
+    own = OwnPlanning(instance.roadmap, instance.starts, instance.goals)
+    D = own.D
     counter = MessageCounter()
     channel = Channel(opts.loss, opts.loss_seed, opts.loss_timeout)
 
-    cbaa, busy_assign = stage.initial(instance, host, opts, counter, channel)
+    cbaa, busy_assign = stage.initial(instance, own, opts, counter, channel)
     disagreement = cbaa.disagreement()
     phi0 = _completed(cbaa.assignment) if disagreement else cbaa.assignment
     initial_total = int(D[np.arange(len(phi0)), phi0].sum())
-    initial_collisions = _initial_collisions(evaluation, host, phi0, opts.semantics)
+    initial_collisions = _initial_collisions(evaluation, own, phi0, opts.semantics)
 
     if disagreement:
-        ex = _gave_up(instance, host, phi0, channel,
+        ex = _gave_up(instance, own, phi0, channel,
                       f"CBAA under message loss: {disagreement}")
     else:
-        ex = simulate(instance, phi0, opts, host, counter, channel)
+        ex = simulate(instance, phi0, opts, own, counter, channel)
     assign_time, gm_time = float(busy_assign.sum()), float(ex.busy.sum())
     stats = default_stats(
         assign_time=assign_time, gm_time=gm_time, execution_time=assign_time + gm_time,

@@ -15,7 +15,7 @@ assignment stage (:mod:`jaxmrta.methods.assignment`).  Each has
   ``name``, whose initial assignment the stage ``assignment`` computes.
 
 :class:`NoPlanning`, :class:`GraphModification` (Algorithms 3, 4; with ``allow_wait`` options
-7 and 8 and the complete fallback), :class:`SpaceTime` (:mod:`jaxmrta.paths.complete`),
+7 and 8 and planning with waits), :class:`SpaceTime` (:mod:`jaxmrta.paths.waiting`),
 :class:`DecentralExecution` (Algorithms 5-7, :mod:`jaxmrta.methods.decentralized`), and
 :class:`Function`, a method registered as one function.
 """
@@ -33,10 +33,10 @@ from ..assign.hungarian import total_distance
 from ..assign.transshipment import Network
 from ..deadline import stage
 from ..errors import SolverError
+from ..paths.avoidance import TABLE_4_1, WAIT_OPTIONS, PathContext
 from ..paths.collisions import chosen_conflicts, conflict_pairs
 from ..paths.graphs import goal_tables
 from ..paths.modify import modify_graphs
-from ..paths.pair import TABLE_4_1, WAIT_OPTIONS, PathContext
 from ..plan import Plan, default_stats, make_plan
 from ..semantics import Semantics
 from ..source import TrajectorySource
@@ -55,7 +55,7 @@ from .centralized import (
 KINDS: tuple[str, ...] = ("centralized", "decentralized")
 
 #: What follows the initial assignment: nothing, local graph modification (Algorithms 3-7),
-#: or space-time planning with waits (:mod:`jaxmrta.paths.complete`).
+#: or space-time planning with waits (:mod:`jaxmrta.paths.waiting`).
 PLANNING: tuple[str, ...] = ("none", "gm", "st")
 
 #: Options of the decentralized execution (see ``jaxmrta.decentral.DecentralOptions``).
@@ -69,8 +69,8 @@ DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps
 #: no robot parks on a plan); the measurements behind it are in experiments/DECENTRAL.md.
 FIELD_PRESET = {"assignment": "auction", "resolution": "relay", "allow_wait": True}
 
-#: The complete fallback and the space-time planner.
-_COMPLETE = "jaxmrta.paths.complete"
+#: Planning with waits: the space-time planner and the fallback of graph modification.
+_WAITING = "jaxmrta.paths.waiting"
 
 
 class Planning:
@@ -110,8 +110,8 @@ class NoPlanning(Planning):
 class GraphModification(Planning):
     """Local graph modification (Algorithm 3, :func:`~jaxmrta.paths.modify.modify_graphs`)
     from the initial assignment's trajectories, ``max_iterations=`` at most; with
-    ``allow_wait`` options 7 and 8 too, and the complete fallback
-    (:func:`jaxmrta.paths.complete.plan_complete`) when graph modification stops short.
+    ``allow_wait`` options 7 and 8 too, and planning with waits
+    (:func:`jaxmrta.paths.waiting.plan_with_waits`) when graph modification stops short.
     Under a time limit the assignment gets :data:`~jaxmrta.methods.centralized.MCTA_SHARE`
     of it."""
 
@@ -121,7 +121,7 @@ class GraphModification(Planning):
 
     def modules(self, options: dict) -> tuple[str, ...]:
         """The space-time planner's module when ``allow_wait`` (for the fallback), else none."""
-        return (_COMPLETE,) if options.get("allow_wait") else ()
+        return (_WAITING,) if options.get("allow_wait") else ()
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
         """The initial assignment (with its share of the time limit), then Algorithm 3
@@ -133,9 +133,9 @@ class GraphModification(Planning):
         t_start = time.perf_counter()
         semantics = options["semantics"]
         time_limit = options.get("time_limit")
-        given = options if time_limit is None else dict(options,
-                                                        time_limit=MCTA_SHARE * time_limit)
-        a = assignment.assign(evaluation, given, Network.of(instance), name)
+        initial_options = (options if time_limit is None
+                           else dict(options, time_limit=MCTA_SHARE * time_limit))
+        a = assignment.assign(evaluation, initial_options, Network.of(instance), name)
         phi, stats, (lower, b) = a.phi, dict(a.stats), a.bounds
         offer_trajectories(name, evaluation, phi, (lower, b), options,
                            "the time limit passed during graph modification: the initial "
@@ -181,30 +181,32 @@ class GraphModification(Planning):
 
 def _fallback(instance, source: TrajectorySource, phi, paths, stuck: str, semantics: str,
               stats: dict, objective: str = "sum", deadline: float | None = None):
-    """The complete fallback after graph modification stopped (``stuck`` says why), keeping
+    """Planning with waits after graph modification stopped (``stuck`` says why), keeping
     ``objective`` and the method's ``deadline``, on the goal distances of ``source``
     (:func:`~jaxmrta.methods.centralized._goal_table`): returns ``(phi, paths, outcome)`` and
     records ``fallback`` (``"failed"`` when it failed), ``fallback_time``, ``stuck``."""
-    from ..paths.complete import neighbour_lists, plan_complete
+    from ..paths.fields import neighbour_lists
+    from ..paths.waiting import plan_with_waits
 
     t1 = time.perf_counter()
-    gv = instance.goals.tolist()
+    goal_vertices = instance.goals.tolist()
     dist = _goal_table(instance, source)
-    done = plan_complete(neighbour_lists(instance.roadmap), instance.starts.tolist(), gv, phi,
-                         dist, semantics, initial=paths, objective=objective, deadline=deadline)
-    if done.paths is None:
+    completion = plan_with_waits(neighbour_lists(instance.roadmap), instance.starts.tolist(),
+                                 goal_vertices, phi, dist, semantics, initial=paths,
+                                 objective=objective, deadline=deadline)
+    if completion.paths is None:
         stats["fallback"] = "failed"
-        return (done.phi, paths,
-                Outcome(done.status, f"{stuck}; the space-time fallback failed"))
-    stats["fallback"] = done.how
+        return (completion.phi, paths,
+                Outcome(completion.status, f"{stuck}; the space-time fallback failed"))
+    stats["fallback"] = completion.planner
     stats["fallback_time"] = time.perf_counter() - t1
     stats["stuck"] = stuck
-    return done.phi, done.paths, Outcome(done.status, done.reason)
+    return completion.phi, completion.paths, Outcome(completion.status, completion.reason)
 
 
 @dataclasses.dataclass(frozen=True)
 class SpaceTime(Planning):
-    """Layer 3 of :mod:`jaxmrta.paths.complete` from the assignment's canonical trajectories
+    """Layer 3 of :mod:`jaxmrta.paths.waiting` from the assignment's canonical trajectories
     (space-time repair, else prioritized planning with ``restarts=`` restarts, else TSWAP;
     then ``lns_iterations=`` of LNS with goal exchanges), with waits.  Complete under
     ``"stay"`` on a connected roadmap.  Reads ``D`` and ``path(i, j)`` only (``evaluation``
@@ -218,13 +220,14 @@ class SpaceTime(Planning):
 
     def modules(self, options: dict) -> tuple[str, ...]:
         """The space-time planner's module."""
-        return (_COMPLETE,)
+        return (_WAITING,)
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
         """The initial assignment, then planning with waits from its canonical trajectories (class
         docstring), within the method's time limit; the plan must be collision-free unless its
         status says otherwise."""
-        from ..paths.complete import neighbour_lists, plan_complete
+        from ..paths.fields import neighbour_lists
+        from ..paths.waiting import plan_with_waits
 
         semantics = options.get("semantics", "stay")
         t0 = time.perf_counter()
@@ -238,22 +241,24 @@ class SpaceTime(Planning):
                            "assignment's trajectories")
         initial = _canonical_paths(evaluation, phi)
         t1 = time.perf_counter()
-        gv, starts = instance.goals.tolist(), instance.starts.tolist()
+        goal_vertices, starts = instance.goals.tolist(), instance.starts.tolist()
         dist = _goal_table(instance, evaluation)
         time_limit = options.get("time_limit")
         deadline = None if time_limit is None else t0 + time_limit
-        done = plan_complete(neighbour_lists(instance.roadmap), starts, gv, phi, dist, semantics,
-                             initial=initial, restarts=options.get("restarts", self.restarts),
-                             lns_iterations=options.get("lns_iterations", self.lns_iterations),
-                             deadline=deadline, objective=assignment.objective_of(options)[0])
-        ok = done.paths is not None
+        completion = plan_with_waits(neighbour_lists(instance.roadmap), starts, goal_vertices, phi,
+                                     dist, semantics, initial=initial,
+                                     restarts=options.get("restarts", self.restarts),
+                                     lns_iterations=options.get("lns_iterations", self.lns_iterations),
+                                     deadline=deadline,
+                                     objective=assignment.objective_of(options)[0])
+        ok = completion.paths is not None
         stats = default_stats(assign_time=t1 - t0,
                               initial_total_distance=total_distance(D, a.phi),
-                              planner=done.how if ok else "failed",
+                              planner=completion.planner if ok else "failed",
                               plan_time=time.perf_counter() - t1)
-        paths = done.paths if ok else [[s] for s in starts]
-        return make_plan(name, semantics, done.phi, paths, lower_bound=lower,
-                         makespan_lower_bound=b, status=done.status, reason=done.reason,
+        paths = completion.paths if ok else [[s] for s in starts]
+        return make_plan(name, semantics, completion.phi, paths, lower_bound=lower,
+                         makespan_lower_bound=b, status=completion.status, reason=completion.reason,
                          stats=stats, allow_wait=True, require_collision_free=True)
 
 
@@ -266,7 +271,7 @@ def spacetime_method(instance, evaluation: TrajectorySource | None, options) -> 
 @dataclasses.dataclass(frozen=True)
 class DecentralExecution(Planning):
     """The decentralized execution (Figure 5.1): Algorithms 5-7 per time step with the
-    complete fallback (:func:`jaxmrta.methods.decentralized.solve_decentralized`), after the
+    TSWAP handover (:func:`jaxmrta.methods.decentralized.solve_decentralized`), after the
     robots' initial assignment (a
     :class:`~jaxmrta.methods.assignment.DecentralAssignment`); the robots compute their own
     distances, trajectories and conflict rows.  Options of
@@ -287,7 +292,7 @@ class DecentralExecution(Planning):
     def modules(self, options: dict) -> tuple[str, ...]:
         """The decentralized methods' module, and the space-time planner's with ``allow_wait``."""
         return ("jaxmrta.methods.decentralized",
-                *((_COMPLETE,) if options.get("allow_wait") else ()))
+                *((_WAITING,) if options.get("allow_wait") else ()))
 
     def run(self, name, assignment, instance, evaluation, options) -> Plan:
         """Refuse an objective other than ``"sum"`` (CBAA's bids minimize the sum), apply the
@@ -302,9 +307,9 @@ class DecentralExecution(Planning):
                               "or mcta+gm")
         options = {k: v for k, v in options.items() if k != "objective"}
         if self.preset:
-            given = {k: v for k, v in options.items() if v is not None}
-            options = {**dict(self.preset), **given}
-            if "resolution" not in given and options.get("semantics") is Semantics.VANISH:
+            stated = {k: v for k, v in options.items() if v is not None}
+            options = {**dict(self.preset), **stated}
+            if "resolution" not in stated and options.get("semantics") is Semantics.VANISH:
                 options["resolution"] = "local"
         return solve_decentralized(instance, evaluation, options, assignment, name)
 

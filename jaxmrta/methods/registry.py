@@ -20,7 +20,7 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ``"brute-force"``   exact Problem 2 for tiny instances (Algorithm 2's goal).
 ``"rmcta"``         relaxed MCTA (:mod:`jaxmrta.kernels.relaxed`); ``"rmcta+gm"`` then
                     graph modification.
-``"mdta+st"``       MDTA, then space-time planning with waits (:mod:`jaxmrta.paths.complete`);
+``"mdta+st"``       MDTA, then space-time planning with waits (:mod:`jaxmrta.paths.waiting`);
                     complete under ``"stay"``.  ``allow_wait=True`` on the ``+gm`` methods
                     adds wait options and a complete fallback: space-time planning on the
                     centralized ones, TSWAP from the current state on the decentralized

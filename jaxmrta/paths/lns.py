@@ -1,5 +1,5 @@
 """Large-neighbourhood search on the plan's objective, with goal exchanges inside each group:
-the last step of :func:`jaxmrta.paths.fallback.plan_complete`.
+the last step of :func:`jaxmrta.paths.waiting.plan_with_waits`.
 
 Host code only: no JAX.
 """

@@ -1,8 +1,8 @@
 """Centralized local graph modification: Algorithm 3 (Section 4.3).
 
 :func:`modify_graphs` resolves the colliding pairs one at a time with Algorithm 4
-(:func:`jaxmrta.paths.pair.choose_option`: Table 4.1's options, the wait options, the
-goal-exchange monitor) until none is left, on the robots' :class:`~jaxmrta.paths.pair.RobotState`.
+(:func:`jaxmrta.paths.avoidance.choose_option`: Table 4.1's options, the wait options, the
+goal-exchange monitor) until none is left, on the robots' :class:`~jaxmrta.paths.avoidance.RobotState`.
 
 Choices where the thesis is silent or vague
 -------------------------------------------
@@ -11,7 +11,7 @@ Choices where the thesis is silent or vague
 * **No option left**: stop with :attr:`Status.NO_COLLISION_FREE_PLAN` and the reason, keeping
   the current (colliding) trajectories.
 * **The objective** ``"makespan"`` (beyond the thesis): each choice is scored against the
-  plan's makespan as it stands (:func:`~jaxmrta.paths.pair.best_candidate`; the bound grows
+  plan's makespan as it stands (:func:`~jaxmrta.paths.avoidance.best_candidate`; the bound grows
   only when no candidate stays within it).  ``"sum"`` (the default) is the thesis's score
   unchanged, and every plan it gives is the same.
 
@@ -36,8 +36,7 @@ from collections.abc import Sequence
 from ..assign.objectives import OBJECTIVES
 from ..errors import SolverError
 from ..status import Status
-from .collisions import Collision, collisions, describe
-from .pair import (
+from .avoidance import (
     TABLE_4_1,
     Option,
     PathContext,
@@ -45,6 +44,7 @@ from .pair import (
     VisitedAssignments,
     choose_option,
 )
+from .collisions import Collision, collisions, describe
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,7 +150,7 @@ class _Conflicts:
 
 class _Arrivals:
     """The multiset of the robots' arrival times, for the current latest arrival (the bound
-    of :func:`~jaxmrta.paths.pair.best_candidate` under the objective ``"makespan"``); a robot without a path
+    of :func:`~jaxmrta.paths.avoidance.best_candidate` under the objective ``"makespan"``); a robot without a path
     (``inf``) counts for none."""
 
     def __init__(self, states: Sequence[RobotState]):
@@ -197,14 +197,14 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
       states: initial state of every robot (goal, removed edges, path).
       initial_pairs: the colliding pairs of ``states`` if known (for example from the
         conflict graph ``A``); found with the occupancy check when ``None``.
-      options: the candidate moves: :data:`~jaxmrta.paths.pair.TABLE_4_1` (the default), or
+      options: the candidate moves: :data:`~jaxmrta.paths.avoidance.TABLE_4_1` (the default), or
         ``TABLE_4_1 + WAIT_OPTIONS`` to allow waits.
       max_iterations: a bound on iterations; ``None``: none for Table 4.1 alone (the loop
         ends anyway, see the module docstring), ``10 N`` with a wait option.
       deadline: ``time.perf_counter()`` value after which it stops with ``TIME_LIMIT``.
       objective: ``"sum"`` (the thesis's ``J``) or ``"makespan"``: each choice first keeps
         the pair within the current latest arrival of all robots, then minimizes ``J``
-        (:func:`~jaxmrta.paths.pair.best_candidate`).  The loop, its options and its termination are the same.
+        (:func:`~jaxmrta.paths.avoidance.best_candidate`).  The loop, its options and its termination are the same.
     """
     if objective not in OBJECTIVES:
         raise SolverError(f"unknown objective {objective!r}: use one of {', '.join(OBJECTIVES)}")

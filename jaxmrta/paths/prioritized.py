@@ -1,6 +1,6 @@
 """Prioritized planning in space-time with restarts, its robot order, and the goal exchanges
 (:func:`untangle`) made before it: the first planners of
-:func:`jaxmrta.paths.fallback.plan_complete`.
+:func:`jaxmrta.paths.waiting.plan_with_waits`.
 
 Host code only: no JAX.
 """

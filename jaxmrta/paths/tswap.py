@@ -1,7 +1,7 @@
 """TSWAP: target swapping for unlabeled path finding with waits (Okumura and Défago, "Solving
 simultaneously target assignment and path planning efficiently with time-independent
 execution", ICAPS 2022 / Artificial Intelligence 2023, 103946), the complete layer of
-:func:`jaxmrta.paths.fallback.plan_complete`.
+:func:`jaxmrta.paths.waiting.plan_with_waits`.
 
 TSWAP keeps one target per robot (a permutation, changed only by exchanges) and repeats, per
 time step: (a) for each robot ``i`` not on its target, let ``u`` be the next vertex of its
@@ -40,7 +40,7 @@ def tswap(neighbours, starts: Sequence[int], goal_vertices: Sequence[int], phi: 
         ``rotations`` and ``rotated`` (deadlock rotations, and their members in all),
         ``chain_hops`` (robots reached while following a chain of who-wants-whose-vertex),
         ``moves``, and ``move_notices`` (per move, the robots then on vertices adjacent to the
-        vertex moved to).  The decentralized fallback counts its messages from these.
+        vertex moved to).  The decentralized handover counts its messages from these.
 
     Returns:
       ``(phi, paths)`` with trailing waits trimmed, or ``None`` if the robots are not all on

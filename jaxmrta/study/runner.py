@@ -79,11 +79,11 @@ class StudyResult:
 AUTO_INLINE_RUNS = 24
 
 
-def _todo(config: StudyConfig, group, done) -> dict:
-    """``{trial: runs}``: the runs of ``group`` that miss a row in ``done``."""
+def _todo(config: StudyConfig, group, stored) -> dict:
+    """``{trial: runs}``: the runs of ``group`` that miss a row in ``stored``."""
     todo = {}
     for t in range(config.trials):
-        missing = tuple(r for r in group.runs if (r.config_hash, r.method, t) not in done)
+        missing = tuple(r for r in group.runs if (r.config_hash, r.method, t) not in stored)
         if missing:
             todo[t] = missing
     return todo
@@ -108,13 +108,13 @@ class PlannedGroup(NamedTuple):
 
 def plan_study(config: StudyConfig, store: Store) -> list[PlannedGroup]:
     """Deployments and missing runs per group, one :class:`PlannedGroup` each."""
-    done = store.done_keys(config.name)
+    stored = store.done_keys(config.name)
     out = []
     for group in config.groups():
         roadmap = config.roadmap(group.roadmap_spec)
         starts, goals, resamples = sample_group(config, roadmap, group.n_robots,
                                                 group.roadmap_spec)
-        out.append(PlannedGroup(group, starts, goals, resamples, _todo(config, group, done)))
+        out.append(PlannedGroup(group, starts, goals, resamples, _todo(config, group, stored)))
     return out
 
 
@@ -214,8 +214,8 @@ def run_study(config: StudyConfig, db: str | os.PathLike, *, workers: int | None
         if retry_errors:
             store.delete_errors(config.name)
         groups = config.groups()
-        done = store.done_keys(config.name)
-        missing = sum(len(runs) for g in groups for runs in _todo(config, g, done).values())
+        stored = store.done_keys(config.name)
+        missing = sum(len(runs) for g in groups for runs in _todo(config, g, stored).values())
         kind = choose_executor(executor, missing, asked)
         # A Dask scheduler is reached before the deployments are drawn: a bad address fails
         # fast; pool workers start now and import while the deployments are drawn.

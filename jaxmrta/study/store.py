@@ -348,8 +348,8 @@ class Store:
                       if o != owner and (beat < now - CLAIM_TTL or not _owner_alive(o))}
             for o in lapsed:
                 self.conn.execute("DELETE FROM claims WHERE owner = ?", (o,))
-            done = self.done_keys(study)
-            mine = {k for k in keys if k not in done
+            stored = self.done_keys(study)
+            mine = {k for k in keys if k not in stored
                     and (k not in held or held[k][0] == owner or held[k][0] in lapsed)}
             self.conn.executemany(
                 "INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?)",

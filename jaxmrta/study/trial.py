@@ -92,7 +92,7 @@ class TrialSources:
         self.instance, self.semantics = instance, semantics
         self._full = "conflicts" in needs and limits.conflict_graph_bytes(
             instance.n_robots) <= limits.CONFLICT_GRAPH_BUDGET
-        self._done: dict[str, tuple] = {}
+        self._computed: dict[str, tuple] = {}
 
     def get(self, needs: str, method: str = "") -> tuple:
         """``(source, seconds)``: what a method needing ``needs`` reads and the seconds it
@@ -104,9 +104,9 @@ class TrialSources:
                 return self.get("conflicts", method)
             except SolverError:  # the kernels' tables above the budget: goal tables serve
                 self._full = False
-        if needs not in self._done:
-            self._done[needs] = self._compute(needs, method)
-        return self._done[needs]
+        if needs not in self._computed:
+            self._computed[needs] = self._compute(needs, method)
+        return self._computed[needs]
 
     def _compute(self, needs: str, method: str) -> tuple:
         from ..kernels.buckets import bucket
@@ -126,8 +126,8 @@ class TrialSources:
         """The source the trial computes for its methods, or :class:`GoalTables` when it
         computes none (a trial of decentralized methods only)."""
         for needs in ("conflicts", "trajectories"):
-            if needs in self._done:
-                return self._done[needs]
+            if needs in self._computed:
+                return self._computed[needs]
         return self.get("trajectories")
 
 

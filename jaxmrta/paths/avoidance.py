@@ -1,4 +1,5 @@
-"""Resolving one colliding pair: Table 4.1's options and Algorithm 4's choice (Section 4.3).
+"""Collision avoidance with graph modification between ``xi_i`` and ``xi_k`` (Algorithm 4,
+Section 4.3): Table 4.1's options for one colliding pair and Algorithm 4's choice.
 
 Each robot keeps a :class:`RobotState`: its goal ``f_i``, its modified graph ``gamma_i`` (the
 roadmap less a set of removed undirected edges) and its canonical path on ``gamma_i`` (the
@@ -64,6 +65,7 @@ default) it is the thesis's score unchanged.
 from __future__ import annotations
 
 import dataclasses
+import enum
 from collections import OrderedDict
 from collections.abc import Sequence
 
@@ -219,15 +221,24 @@ class PathContext:
         return first_collision(a.path, b.path, self.semantics)
 
 
+class PairRobot(enum.IntEnum):
+    """Which robot of the colliding pair an option changes: ``I`` (robot ``i``, the first of
+    the pair) or ``K`` (robot ``k``).  Its value indexes the pair's ``(i, k)`` tuples."""
+
+    I = 0  # noqa: E741
+    K = 1
+
+
 @dataclasses.dataclass(frozen=True)
 class Option:
     """One row of Table 4.1 (or a wait option): exchange the goals or not, then change robot
-    ``i`` (``modify = 0``), robot ``k`` (``1``) or neither (``None``); the change is the
-    removal of an edge from its graph, or with ``wait`` one wait before ``p_col``."""
+    ``i`` (``modify = PairRobot.I``), robot ``k`` (``PairRobot.K``) or neither (``None``); the
+    change is the removal of an edge from its graph, or with ``wait`` one wait before
+    ``p_col``."""
 
     number: int
     swap: bool
-    modify: int | None
+    modify: PairRobot | None
     wait: bool = False
 
 
@@ -235,16 +246,16 @@ class Option:
 TABLE_4_1: tuple[Option, ...] = (
     Option(1, swap=False, modify=None),
     Option(2, swap=True, modify=None),
-    Option(3, swap=False, modify=0),
-    Option(4, swap=False, modify=1),
-    Option(5, swap=True, modify=0),
-    Option(6, swap=True, modify=1),
+    Option(3, swap=False, modify=PairRobot.I),
+    Option(4, swap=False, modify=PairRobot.K),
+    Option(5, swap=True, modify=PairRobot.I),
+    Option(6, swap=True, modify=PairRobot.K),
 )
 
 #: The wait options beside Table 4.1: robot ``i`` (7) or ``k`` (8) waits one step before p_col.
 WAIT_OPTIONS: tuple[Option, ...] = (
-    Option(7, swap=False, modify=0, wait=True),
-    Option(8, swap=False, modify=1, wait=True),
+    Option(7, swap=False, modify=PairRobot.I, wait=True),
+    Option(8, swap=False, modify=PairRobot.K, wait=True),
 )
 
 
@@ -306,12 +317,12 @@ def apply_option(ctx: PathContext, option: Option, si: RobotState, sk: RobotStat
     if option.wait:
         if col is None or si.path is None or sk.path is None:
             return None
-        target = si if option.modify == 0 else sk
+        target = si if option.modify == PairRobot.I else sk
         p = wait_before(target.path, col.time)
         if p is None:
             return None
         new = dataclasses.replace(target, path=p)
-        a, b = (new, sk) if option.modify == 0 else (si, new)
+        a, b = (new, sk) if option.modify == PairRobot.I else (si, new)
         if collides_at(a.path, b.path, col, ctx.semantics):
             return None
         return Candidate(option, a.length + b.length, a, b)
@@ -328,14 +339,14 @@ def apply_option(ctx: PathContext, option: Option, si: RobotState, sk: RobotStat
     else:
         if col is None or not blocked:
             return None
-        target = a if option.modify == 0 else b
+        target = a if option.modify == PairRobot.I else b
         e = edge_before_or_on(target.path, col)
         if e is None:
             return None
         new = ctx.replan(target, removed=target.removed | {e})
         if new.path is None:
             return None
-        a, b = (new, b) if option.modify == 0 else (a, new)
+        a, b = (new, b) if option.modify == PairRobot.I else (a, new)
     return Candidate(option, a.length + b.length, a, b)
 
 

@@ -1,9 +1,9 @@
-"""The complete fallback of the decentralized execution (beyond the thesis).
+"""The TSWAP handover: the decentralized execution's fallback (beyond the thesis).
 
 With ``allow_wait=True`` (both semantics), where the run of :mod:`.execution`
 would stop with ``"no_collision_free_plan"`` (a pair resolved neither now nor by deferral, a
 livelock, or ``max_steps``) it switches, at that step ``t``, to TSWAP
-(:func:`jaxmrta.paths.complete.tswap`; Okumura and Défago, "Solving simultaneously target
+(:func:`jaxmrta.paths.tswap.tswap`; Okumura and Défago, "Solving simultaneously target
 assignment and path planning efficiently with time-independent execution", Artificial
 Intelligence 2023, 103946) for the rest of the run: from the positions ``x_i(t)`` and the
 current goals ``f_i`` (a permutation: exchanges only permute them) of the robots on the
@@ -15,7 +15,7 @@ result is collision-free, and the run complete under ``"stay"`` on a connected r
 prefix up to ``t`` was executed collision-free (Proposition 3; the plan builder re-checks it),
 so the positions at ``t`` are distinct, and TSWAP from distinct positions and a permutation of
 targets on a connected graph moves robots only into empty vertices, one at a time, and reaches
-all targets (Okumura and Défago's completeness theorem; :mod:`jaxmrta.paths.complete`).
+all targets (Okumura and Défago's completeness theorem; :mod:`jaxmrta.paths.tswap`).
 Should TSWAP's step bound pass, or the fallback not apply (two robots on one vertex, possible
 only below the ``R_com`` guarantee, or a goal unreachable on a disconnected roadmap), the run
 ends ``"no_collision_free_plan"`` with both reasons.  TSWAP's rules are local (a robot
@@ -32,15 +32,16 @@ import dataclasses
 import time
 
 from ..constants import UNREACHABLE
-from ..paths.complete import neighbour_lists, tswap
+from ..paths.fields import neighbour_lists
 from ..paths.graphs import distances_from_goals
+from ..paths.tswap import tswap
 from ..status import Outcome, Status
 from .comm import MessageCounter
 
 
-def complete(members: list, t: int, instance, counter: MessageCounter,
-             counters: dict) -> Outcome:
-    """The complete fallback (module docstring): TSWAP from the state at step ``t``.
+def hand_over_to_tswap(members: list, t: int, instance, counter: MessageCounter,
+                       counters: dict) -> Outcome:
+    """The handover (module docstring): TSWAP from the state at step ``t``.
 
     ``members``: the robots on the roadmap (:class:`.execution.Robot`; under ``"vanish"``
     those that have not arrived); they start from
@@ -56,8 +57,8 @@ def complete(members: list, t: int, instance, counter: MessageCounter,
     t0 = time.perf_counter()
     starts = [r.x for r in members]
     phi = [r.state.goal for r in members]
-    gv = [int(g) for g in instance.goals]
-    dist = distances_from_goals(instance.roadmap, gv)
+    goal_vertices = [int(g) for g in instance.goals]
+    dist = distances_from_goals(instance.roadmap, goal_vertices)
     if len(set(starts)) < len(starts):
         return Outcome(Status.NO_COLLISION_FREE_PLAN, f"two robots share a vertex at step {t}")
     if any(dist[j][x] >= UNREACHABLE for j, x in zip(phi, starts, strict=True)):
@@ -66,7 +67,7 @@ def complete(members: list, t: int, instance, counter: MessageCounter,
     counters["fallback_step"] = t
     counter.send("fallback", len(members) - 1)
     events: dict = {}
-    out = tswap(neighbour_lists(instance.roadmap), starts, gv, phi, dist, events=events)
+    out = tswap(neighbour_lists(instance.roadmap), starts, goal_vertices, phi, dist, events=events)
     counter.send("tswap_swap", 2 * events["swaps"] + events["rotated"])
     counter.send("tswap_chain", events["chain_hops"])
     counter.send("tswap_move", events["move_notices"])
