@@ -111,9 +111,9 @@ def test_a_step_whose_path_cache_fills_evicts_its_oldest_state(monkeypatch):
     """Graph modification's state cache (``paths.avoidance.STATE_CACHE_SIZE``) is an LRU in the
     decentralized execution too: when a step fills it, its oldest entry goes (the per-step
     memo used to be a plain dict, whose ``popitem(last=False)`` raised TypeError)."""
-    from jaxmrta.paths import pair
+    from jaxmrta.paths import avoidance
 
-    monkeypatch.setattr(pair, "STATE_CACHE_SIZE", 2)
+    monkeypatch.setattr(avoidance, "STATE_CACHE_SIZE", 2)
     rng = np.random.default_rng(7)
     planned = 0
     for _ in range(6):
