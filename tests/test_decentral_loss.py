@@ -13,6 +13,7 @@ from jaxmrta.errors import SolverError
 from jaxmrta.inputs.instance import make_instance
 from jaxmrta.methods.registry import solve
 from jaxmrta.paths.collisions import collisions
+from jaxmrta.status import Status
 
 
 def line_network(n):
@@ -85,11 +86,12 @@ def test_lost_bids_delay_but_do_not_spoil_an_agreed_assignment(protocol):
         ch = Channel(0.3, seed)
         res = protocol(F, nbrs, channel=ch)
         assert ch.lost > 0
-        patient += not protocol(F, nbrs, channel=Channel(0.3, seed),
-                                diameter_bound=14).disagreement()
-        why = res.disagreement()
-        if why:
-            assert "stopped" in why
+        patient += protocol(F, nbrs, channel=Channel(0.3, seed),
+                            diameter_bound=14).agreement().ok
+        agreement = res.agreement()
+        if not agreement.ok:
+            assert agreement.status == Status.NO_COLLISION_FREE_PLAN
+            assert "stopped" in agreement.reason
             continue
         agreed += 1
         if protocol is run_cbaa:

@@ -51,6 +51,7 @@ from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..paths.collisions import cross_conflicts
 from ..semantics import Semantics
+from ..status import Outcome, Status
 from .comm import MessageCounter, check_connected
 from .loss import Channel
 
@@ -79,20 +80,22 @@ class CBAAResult(NamedTuple):
     stopped: np.ndarray | None = None
     diameter_bound: int = 0
 
-    def disagreement(self) -> str:
-        """``""`` when the robots hold distinct goals, else what they got wrong (possible
-        only under message loss, :mod:`.loss`)."""
+    def agreement(self) -> Outcome:
+        """``OK`` when the robots hold distinct goals, else ``NO_COLLISION_FREE_PLAN`` with what
+        they got wrong (possible only under message loss, :mod:`.loss`)."""
         phi = np.asarray(self.assignment)
         if (phi < 0).any():
-            return (f"robot {int(np.flatnonzero(phi < 0)[0])} stopped without a goal "
-                    f"after {self.rounds} rounds")
+            return Outcome(Status.NO_COLLISION_FREE_PLAN,
+                           f"robot {int(np.flatnonzero(phi < 0)[0])} stopped without a goal "
+                           f"after {self.rounds} rounds")
         goals, count = np.unique(phi, return_counts=True)
         if (count > 1).any():
             j = int(goals[count > 1][0])
             i, k = np.flatnonzero(phi == j)[:2].tolist()
-            return (f"robots {i} and {k} both stopped holding goal {j} "
-                    f"({int((count > 1).sum())} goals held twice or more)")
-        return ""
+            return Outcome(Status.NO_COLLISION_FREE_PLAN,
+                           f"robots {i} and {k} both stopped holding goal {j} "
+                           f"({int((count > 1).sum())} goals held twice or more)")
+        return Outcome()
 
 
 def mdta_bids(D: np.ndarray) -> np.ndarray:
@@ -352,7 +355,7 @@ def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
         module docstring); must be at least the diameter; ``None``: :func:`diameter`.
       channel: the sends' :class:`.loss.Channel` (``None``: every message arrives).  Under
         loss the robots may stop before they agree: the result's assignment may then repeat
-        a goal, or hold ``-1`` for a robot without one (:meth:`CBAAResult.disagreement`).
+        a goal, or hold ``-1`` for a robot without one (:meth:`CBAAResult.agreement`).
       rebid: bids that a robot computes when it bids, from its winner list
         (:func:`conditional_bids`); ``None``: the fixed bids ``F``.
 

@@ -76,6 +76,9 @@ class Assignment:
     options: ClassVar[tuple[str, ...]] = ()
     takes_formulation: ClassVar[bool] = False
     modules: ClassVar[tuple[str, ...]] = ()
+    #: Whether the assignment minimizes the colliding pairs h(phi) exactly (eq. 4.20), so that
+    #: a study's claims may say how often it is collision-free (Figure 6.3).
+    minimizes_collisions: ClassVar[bool] = False
 
     def needs(self, options: dict) -> str:
         """What the stage reads with these options, one of :data:`NEEDS`."""
@@ -159,6 +162,7 @@ class MCTA(_Objective, Assignment):
     name: ClassVar[str] = "mcta"
     options: ClassVar[tuple[str, ...]] = OBJECTIVE_OPTIONS
     takes_formulation: ClassVar[bool] = True
+    minimizes_collisions: ClassVar[bool] = True
     modules: ClassVar[tuple[str, ...]] = ("jaxmrta.assign.mcta", "highspy")
 
     def formulation_of(self, options: dict) -> str | None:

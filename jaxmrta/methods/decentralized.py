@@ -70,7 +70,7 @@ def initial_assignment(initial: str | DecentralAssignment, instance, own: OwnPla
     (:class:`~jaxmrta.methods.assignment.DecentralMDTA`,
     :class:`~jaxmrta.methods.assignment.DecentralMCTA`); ``"random"`` needs no message and no
     row.  Under loss the result's assignment may repeat a goal
-    (:meth:`.cbaa.CBAAResult.disagreement`).
+    (:meth:`.cbaa.CBAAResult.agreement`).
     """
     channel = Channel() if channel is None else channel
     return _stage(initial).initial(instance, own, opts, counter, channel)
@@ -168,14 +168,14 @@ def solve_decentralized(instance, evaluation=None, options=None,
     channel = Channel(opts.loss, opts.loss_seed, opts.loss_timeout)
 
     cbaa, busy_assign = stage.initial(instance, own, opts, counter, channel)
-    disagreement = cbaa.disagreement()
-    phi0 = _completed(cbaa.assignment) if disagreement else cbaa.assignment
+    agreement = cbaa.agreement()
+    phi0 = cbaa.assignment if agreement.ok else _completed(cbaa.assignment)
     initial_total = int(D[np.arange(len(phi0)), phi0].sum())
     initial_collisions = _initial_collisions(evaluation, own, phi0, opts.semantics)
 
-    if disagreement:
+    if not agreement.ok:
         ex = _gave_up(instance, own, phi0, channel,
-                      f"CBAA under message loss: {disagreement}")
+                      f"CBAA under message loss: {agreement.reason}")
     else:
         ex = simulate(instance, phi0, opts, own, counter, channel)
     assign_time, gm_time = float(busy_assign.sum()), float(ex.busy.sum())

@@ -210,7 +210,7 @@ def claims(rows) -> list[tuple[str, str]]:
         entry = _registered_entry(method)
         if entry is None or entry.decentralized:
             continue
-        if entry.initial == "mcta" and entry.planning in ("none", "gm"):
+        if entry.assignment.minimizes_collisions and entry.planning in ("none", "gm"):
             init = [value(r, "initial_collisions") if entry.planning == "gm" else r.get("collisions")
                     for r in ok]
             init = [v for v in init if v is not None]
