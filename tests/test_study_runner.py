@@ -217,3 +217,17 @@ def test_kill_9_mid_run_then_resume_completes_without_duplicates(tmp_path):
     keys = [(r["method"], r["trial"]) for r in rows]
     assert len(keys) == len(set(keys)) == 32
     assert all(r["status"] == "ok" for r in rows)
+
+
+def test_the_groups_with_the_most_robots_are_sent_first(tmp_path):
+    """Longest first: the largest groups' trials go out before the smaller ones (config order
+    among equal sizes, trial order within a group), and every trial goes out once."""
+    cfg = config_from_dict({"name": "order", "trials": 2, "seed": 0,
+                            "roadmaps": ["grid:6x6", "grid:7x7"], "robots": [4, 8, 6],
+                            "methods": ["mdta"], "semantics": "stay"})
+    with Store(tmp_path / "o.sqlite") as store:
+        tasks = list(runner._tasks(cfg, runner.plan_study(cfg, store), store,
+                                   "owner", lambda n: None, 3))
+    sent = [(len(t.starts), t.roadmap_spec, t.trial) for t in tasks]
+    assert sent == [(n, spec, t) for n in (8, 6, 4) for spec in ("grid:6x6", "grid:7x7")
+                    for t in (0, 1)]

@@ -129,10 +129,15 @@ def choose_executor(executor: str, missing_runs: int, workers: int | None = None
 
 
 def _tasks(config: StudyConfig, planned, store: Store, owner: str, skipped, size: int):
-    """Tasks in trial order, claimed in the store ``size`` trials at a time.  ``skipped(n)``
-    hears of trials left out because another study stored or holds all their runs.  A task
-    holds the deployment only: each worker computes what its methods need."""
-    for group, starts, goals, resamples, todo in planned:
+    """Tasks claimed in the store ``size`` trials at a time, the groups with the most robots
+    first (a stable sort: config order among equal sizes), each group's in trial order.  The
+    largest trials take longest; sent first, they leave the short ones to fill the workers'
+    last minutes, instead of one long trial running alone at the end (the longest-first rule
+    of list scheduling).  ``skipped(n)`` hears of trials left out because another study
+    stored or holds all their runs.  A task holds the deployment only: each worker computes
+    what its methods need."""
+    for group, starts, goals, resamples, todo in sorted(planned,
+                                                        key=lambda p: -p.group.n_robots):
         trials = sorted(todo)
         roadmap = config.roadmap(group.roadmap_spec)
         for lo in range(0, len(trials), size):
@@ -304,8 +309,8 @@ def _execute(config, store, planned, result, pool, progress, trial_fn, owner):
     run as ``trial_fn(task) -> rows`` in a worker.  Each finished trial's rows are written in
     one transaction and counted in ``result`` (``rows_written``, ``errors``).  When a worker
     dies, the executor is restarted once nothing is in flight; the tasks that were in flight
-    become suspects, re-run one at a time, and a suspect is recorded as an error only when its
-    worker dies in two lone runs (:func:`_rows_of`); a task the broken executor refused is sent
+    become suspects, re-run one at a time, and a suspect is recorded as an error when its
+    worker dies while it runs alone (:func:`_rows_of`); a task the broken executor refused is sent
     again.  Between waits of :data:`~jaxmrta.study.interrupts.POLL` seconds, and after the
     finished trials are stored, it passes an interrupt checkpoint
     (:func:`~jaxmrta.study.interrupts.checkpoint`); an interrupt or an error sets
