@@ -22,9 +22,9 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
                     graph modification.
 ``"mdta+st"``       MDTA, then space-time planning with waits (:mod:`jaxmrta.paths.waiting`);
                     complete under ``"stay"``.  ``allow_wait=True`` on the ``+gm`` methods
-                    adds wait options and a complete fallback: space-time planning on the
-                    centralized ones, TSWAP from the current state on the decentralized
-                    ones.
+                    adds wait options and, where graph modification gives up, a fallback
+                    that is complete under ``"stay"``: planning with waits on the
+                    centralized ones, the TSWAP handover on the decentralized ones.
 ``"dec-mdta+gm"``   decentralized methods (Chapter 5), from :mod:`jaxmrta.methods.decentralized`;
 ``"dec-mcta+gm"``   they need ``rcom=``.
 ``"dec-random+gm"``
