@@ -161,10 +161,12 @@ def conflict_bits(
     bit = jnp.left_shift(jnp.uint32(1), (b % 32).astype(jnp.uint32))  # [Q]
     # occ[t, v]: trajectories at v at time t.  One trajectory is at one vertex at a time, so
     # each (t, v, word) gets each bit at most once and the scatter's add is an OR; the
-    # dummy row V only receives zeros.  A flat index scatters faster than a 3-d one.
-    cell = (jnp.arange(S, dtype=jnp.int32)[None, :] * (V + 1) + at) * W + word[:, None]
+    # dummy row V only receives zeros.  A flat index scatters faster than a 3-d one, and
+    # time-major updates ([S, Q]: one time step's (V+1) W words at a time, which stay in
+    # cache) 1.6-2.5x faster than trajectory-major ones.
+    cell = (jnp.arange(S, dtype=jnp.int32)[:, None] * (V + 1) + at.T) * W + word[None, :]
     occ = jnp.zeros(((S + 1) * (V + 1) * W,), jnp.uint32).at[cell.reshape(-1)].add(
-        jnp.where(valid.reshape(Q, S), bit[:, None], jnp.uint32(0)).reshape(-1)
+        jnp.where(valid.reshape(Q, S).T, bit[None, :], jnp.uint32(0)).reshape(-1)
     ).reshape(S + 1, V + 1, W)
     length = valid.reshape(Q, S).sum(axis=-1).astype(jnp.int32)  # D_ij + 1
     here = occ
