@@ -19,6 +19,15 @@ boolean graph runs it as its README wrote it, with ``ev.A``), deployments/s and 
 the reference's rate measured in this run; the same loop with ``ev.A``; and ``ev.A`` alone
 (unpacking the device evaluations that the loop yields, deployments/s).
 
+``--targets`` prints instead the issue's figures, each run in a fresh process: the plain-Python
+reference's deployments/s at (10x10 grid, N = 30); ``iter_evaluate`` at (10x10, N = 30) with its
+defaults (D, trajectories and the packed graph, as a study gets them), deployments/s and its
+ratio to the reference; the README's batch loop (as above) and its ratio; ``ev.A`` alone; and
+``iter_evaluate`` at (13x13 grid, N = 40) with one thread.  ``--compare PATH`` runs the same
+figures for the tree at PATH (``PYTHONPATH=PATH``, this script), alternating with this tree run
+by run (A B, B A, ...), and prints each run, the medians and the ratios of this tree's medians
+to the other's.  ``--repeats R`` runs per tree (default 2), ``--batch B`` deployments per figure.
+
 ``--memory`` prints instead the memory of the README's ``jax.vmap(evaluate_deployment)`` at
 (10x10 grid, N = 30), each row in a fresh process: the peak resident memory the call adds
 (over the process after imports, tables and deployments; compile included) for B = 50 and
@@ -53,6 +62,11 @@ def main() -> None:
     ap.add_argument("--reference", type=int, default=2, help="deployments for the reference")
     ap.add_argument("--scale", action="store_true", help="the field-scale table instead")
     ap.add_argument("--scale-case", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--targets", action="store_true", help="the issue's figures, one process a run")
+    ap.add_argument("--targets-case", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--compare", default=None, help="with --targets: another tree, interleaved")
+    ap.add_argument("--repeats", type=int, default=2, help="with --targets: runs per tree")
+    ap.add_argument("--batch", type=int, default=2000, help="with --targets: deployments a figure")
     ap.add_argument("--memory", action="store_true", help="the vmap memory table instead")
     ap.add_argument("--memory-case", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -60,6 +74,10 @@ def main() -> None:
         return scale_case(*args.scale_case.split(","))
     if args.scale:
         return scale_table()
+    if args.targets_case:
+        return targets_case(args.batch, args.reference)
+    if args.targets:
+        return targets_table(args.compare, args.repeats, args.batch, args.reference)
     if args.memory_case:
         return memory_case(*args.memory_case.split(","))
     if args.memory:
@@ -144,8 +162,12 @@ def readme_loop(R, name: str, B: int, ref_rate: float) -> str:
     import numpy as np
 
     from jaxmrta import types
-    from jaxmrta.evaluation import iter_evaluate, sample_deployments
     from jaxmrta.kernels import mdta_batch
+
+    try:
+        from jaxmrta.evaluation import iter_evaluate, sample_deployments
+    except ImportError:  # trees before jaxmrta/evaluation.py (--targets --compare)
+        from jaxmrta.kernels import iter_evaluate, sample_deployments
 
     s, g = (np.asarray(x) for x in sample_deployments(1, R, 30, B))
     reads_bits = hasattr(types, "assignment_pairs")  # else mdta_batch takes bool A only
@@ -168,6 +190,104 @@ def readme_loop(R, name: str, B: int, ref_rate: float) -> str:
     unpack = B / (time.perf_counter() - t)
     return (f"| {name} | 30 | {B} | {rate:,.0f} | {rate / ref_rate:,.0f}x | "
             f"{with_A:,.0f} | {unpack:,.0f} | {ref_rate:.2f} |")
+
+
+TARGET_FIGURES = [
+    ("packed", "iter_evaluate 10x10 N=30 /s"), ("packed_x", "/ reference"),
+    ("readme", "README loop /s"), ("readme_x", "/ reference"), ("ev_A", "ev.A alone /s"),
+    ("single13", "13x13 N=40 1 thread /s"), ("reference", "reference /s"),
+]
+
+
+def targets_table(compare: str | None, repeats: int, batch: int, reference: int) -> None:
+    """The issue's figures (module docstring, ``--targets``), one fresh process a run, this
+    tree alternating with ``compare``'s."""
+    import json
+    import statistics
+    import subprocess
+
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    trees = [("this", here)] + ([("compare", os.path.abspath(compare))] if compare else [])
+    print(f"# kernel targets: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"load {os.getloadavg()[0]:.2f}; this = {here}"
+          + (f", compare = {trees[1][1]}" if compare else "") + f"; B = {batch}")
+    print("| run | tree | load | " + " | ".join(name for _, name in TARGET_FIGURES) + " |")
+    print("|---|---|---:|" + "---:|" * len(TARGET_FIGURES))
+    got: dict[str, list[dict]] = {name: [] for name, _ in trees}
+    for r in range(repeats):
+        for name, path in (trees if r % 2 == 0 else trees[::-1]):
+            env = dict(os.environ, PYTHONPATH=path, JAX_PLATFORMS="cpu")
+            out = subprocess.run([sys.executable, os.path.abspath(__file__), "--targets-case",
+                                  "--batch", str(batch), "--reference", str(reference)],
+                                 check=True, capture_output=True, text=True, env=env, cwd=path)
+            row = json.loads(out.stdout.strip().splitlines()[-1])
+            got[name].append(row)
+            print(f"| {r + 1} | {name} | {row['load']:.1f} | " + " | ".join(
+                _figure(key, row[key]) for key, _ in TARGET_FIGURES) + " |", flush=True)
+    print()
+    print("| tree | median of | " + " | ".join(name for _, name in TARGET_FIGURES) + " |")
+    print("|---|---:|" + "---:|" * len(TARGET_FIGURES))
+    medians = {name: {key: statistics.median(row[key] for row in rows) for key, _ in TARGET_FIGURES}
+               for name, rows in got.items()}
+    for name, med in medians.items():
+        print(f"| {name} | {len(got[name])} | " + " | ".join(
+            _figure(key, med[key]) for key, _ in TARGET_FIGURES) + " |")
+    if compare:
+        print("| this / compare | | " + " | ".join(
+            f"{medians['this'][key] / medians['compare'][key]:.2f}" for key, _ in TARGET_FIGURES)
+            + " |")
+        ref = medians["compare"]["reference"]
+        print(f"\nThis tree against the compare tree's reference ({ref:.2f}/s): iter_evaluate "
+              f"{medians['this']['packed'] / ref:,.0f}x, README loop {medians['this']['readme'] / ref:,.0f}x.")
+
+
+def _figure(key: str, value: float) -> str:
+    return f"{value:,.0f}x" if key.endswith("_x") else (
+        f"{value:.2f}" if key == "reference" else f"{value:,.0f}")
+
+
+def targets_case(batch: int, n_reference: int) -> None:
+    """One run of the issue's figures in this process: a JSON line (``--targets``)."""
+    import json
+
+    os.environ.setdefault("JAX_PLATFORMS", "cpu")
+    load = os.getloadavg()[0]
+    import jax
+    import numpy as np
+
+    import jaxmrta
+    from jaxmrta import reference
+
+    try:
+        from jaxmrta.evaluation import iter_evaluate, sample_deployments
+    except ImportError:  # trees before jaxmrta/evaluation.py
+        from jaxmrta.kernels import iter_evaluate, sample_deployments
+
+    def rate(R, s, g, **kw):
+        t = time.perf_counter()
+        for _, ev in iter_evaluate(R, s, g, **kw):
+            jax.block_until_ready(ev)  # D, trajectories and the packed graph, as studies get it
+        return s.shape[0] / (time.perf_counter() - t)
+
+    R = jaxmrta.grid(10, 10)
+    s, g = (np.asarray(x) for x in sample_deployments(0, R, 30, max(batch, n_reference)))
+    nbrs = reference.adjacency_lists(R.adjacency.tolist())
+    t = time.perf_counter()
+    for b in range(n_reference):
+        xi = reference.trajectories(nbrs, s[b].tolist(), g[b].tolist())
+        reference.conflict_graph(xi)
+    ref_rate = n_reference / (time.perf_counter() - t)
+    rate(R, s[:100], g[:100])  # compile
+    packed = rate(R, s[:batch], g[:batch])
+    R13 = jaxmrta.grid(13, 13)
+    s13, g13 = (np.asarray(x) for x in sample_deployments(0, R13, 40, batch // 2))
+    rate(R13, s13[:20], g13[:20], workers=1)  # compile
+    single13 = rate(R13, s13, g13, workers=1)
+    cells = readme_loop(R, "", batch, ref_rate).split("|")
+    readme, ev_A = (float(cells[i].replace(",", "")) for i in (4, 7))
+    print(json.dumps(dict(load=load, reference=ref_rate, packed=packed, packed_x=packed / ref_rate,
+                          readme=readme, readme_x=readme / ref_rate, ev_A=ev_A,
+                          single13=single13, jaxmrta=jaxmrta.__file__)))
 
 
 def memory_table() -> None:

@@ -44,9 +44,10 @@ from .semantics import Semantics
 from .types import UNREACHABLE, Evaluation, GoalRootedTables, RoadmapTables, pack_bits, unpack_bits
 
 #: The most deployments per chunk of :func:`iter_evaluate` (see :func:`default_chunk`).
-DEFAULT_CHUNK = 128
-#: Bytes of boolean ``A`` per chunk that :func:`default_chunk` aims at.
-CHUNK_BYTES = 8 << 20
+DEFAULT_CHUNK = 32
+#: Bytes of bit-packed conflict graphs (``uint32[chunk, N, N, W]``) per chunk that
+#: :func:`default_chunk` stays within.
+CHUNK_BYTES = 16 << 20
 
 
 def sample_deployments(key, roadmap: Roadmap, n_robots: int, batch: int, *,
@@ -177,15 +178,19 @@ def _batch_sharding():
 
 
 def default_chunk(n_robots: int) -> int:
-    """Deployments per chunk of :func:`iter_evaluate`: about :data:`CHUNK_BYTES` of work
-    (measured as ``N^4`` bytes a deployment, the boolean ``A``), at most :data:`DEFAULT_CHUNK`.
+    """Deployments per chunk of :func:`iter_evaluate`: :data:`DEFAULT_CHUNK`, fewer where the
+    chunk's bit-packed conflict graphs (``4 N^2 W`` bytes a deployment, ``W = ceil(N^2 / 32)``)
+    would exceed :data:`CHUNK_BYTES`; at least 1.
 
-    Small chunks are faster on the CPU: a chunk's ``A`` of more than a few tens of MB is a
-    fresh memory mapping each time (the C allocator maps large blocks anew), and touching new
-    pages costs more than unpacking the bits.  Measured in ``experiments/BENCHMARKS.md``
-    ("Kernels"): chunks of 4 to 8 beat 128 by up to 1.8x at (13x13, N = 40).
+    Each call of the batch kernel costs a fixed few hundred microseconds of host and runtime
+    work besides its deployments, so chunks of a handful of deployments spend 10-25% on it.
+    Measured in ``experiments/BENCHMARKS.md`` ("Kernels"), CPU time per deployment with two
+    workers: chunks of 32 against 10 at (10x10, N = 30) 0.88x, against 3 at (13x13, N = 40)
+    0.78x; 64 and more page-fault on their fresh output buffers.
     """
-    return int(np.clip(CHUNK_BYTES // max(n_robots, 1) ** 4, 1, DEFAULT_CHUNK))
+    n = max(n_robots, 1)
+    words = -(-n * n // 32)
+    return int(np.clip(CHUNK_BYTES // (4 * n * n * words), 1, DEFAULT_CHUNK))
 
 
 def default_workers() -> int:

@@ -183,7 +183,11 @@ def test_iter_evaluate_default_chunk_and_bad_arguments():
     from jaxmrta.evaluation import CHUNK_BYTES, DEFAULT_CHUNK, default_chunk
 
     assert default_chunk(4) == DEFAULT_CHUNK and default_chunk(1000) == 1
-    assert default_chunk(30) == CHUNK_BYTES // 30**4 and default_chunk(40) * 40**4 <= CHUNK_BYTES
+    assert default_chunk(30) == default_chunk(40) == DEFAULT_CHUNK
+    for n in (50, 60, 100, 200):  # the chunk's packed graphs, 4 N^2 ceil(N^2 / 32) bytes each
+        packed = 4 * n * n * -(-n * n // 32)
+        assert 1 <= default_chunk(n) < DEFAULT_CHUNK
+        assert default_chunk(n) == 1 or default_chunk(n) * packed <= CHUNK_BYTES < (default_chunk(n) + 1) * packed
     R = rm.grid(3, 3)
     s, g = sample_deployments(0, R, 2, 3)
     for bad in ({"chunk": 0}, {"workers": 0}):
