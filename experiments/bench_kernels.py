@@ -277,11 +277,11 @@ def targets_case(batch: int, n_reference: int) -> None:
         xi = reference.trajectories(nbrs, s[b].tolist(), g[b].tolist())
         reference.conflict_graph(xi)
     ref_rate = n_reference / (time.perf_counter() - t)
-    rate(R, s[:100], g[:100])  # compile
+    rate(R, s[:100], g[:100])  # compile (more than a chunk: its shape)
     packed = rate(R, s[:batch], g[:batch])
     R13 = jaxmrta.grid(13, 13)
     s13, g13 = (np.asarray(x) for x in sample_deployments(0, R13, 40, batch // 2))
-    rate(R13, s13[:20], g13[:20], workers=1)  # compile
+    rate(R13, s13[:100], g13[:100], workers=1)  # compile (more than a chunk: its shape)
     single13 = rate(R13, s13, g13, workers=1)
     cells = readme_loop(R, "", batch, ref_rate).split("|")
     readme, ev_A = (float(cells[i].replace(",", "")) for i in (4, 7))
