@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import hashlib
 import threading
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -62,7 +62,7 @@ from scipy.sparse.csgraph import maximum_flow, min_weight_full_bipartite_matchin
 from ..constants import UNREACHABLE
 from ..errors import SolverError
 from .hungarian import solve_mdta, total_distance
-from .transshipment import Network, transshipment_assignment
+from .transshipment import Network, transshipment_assignment, transshipment_walks
 
 #: The assignment objectives, in the order the command line lists them.
 OBJECTIVES: tuple[str, ...] = ("sum", "makespan")
@@ -229,13 +229,18 @@ def sparse_assignment(D: np.ndarray, r: np.ndarray, c: np.ndarray,
     these entries, is put first in each robot's row: scipy's feasibility test
     (``maximum_bipartite_matching``) then finds a perfect matching in its first phase instead
     of searching the layered threshold graph."""
-    N = D.shape[0]
+    return _sparse_assignment(D.shape[0], r, c, np.asarray(D)[r, c], phi)
+
+
+def _sparse_assignment(N: int, r: np.ndarray, c: np.ndarray, values: np.ndarray,
+                       phi: np.ndarray) -> np.ndarray:
+    """:func:`sparse_assignment` on the entries ``(r, c)`` of values ``values``."""
     first = np.where(c == phi[r], -1, c)
     order = np.lexsort((first, r))
-    r, c = r[order], c[order]
+    r, c, values = r[order], c[order], values[order]
     indptr = np.zeros(N + 1, dtype=np.int64)
     np.cumsum(np.bincount(r, minlength=N), out=indptr[1:])
-    graph = csr_matrix((D[r, c].astype(np.float64) + 1.0, c, indptr), shape=(N, N))
+    graph = csr_matrix((values.astype(np.float64) + 1.0, c, indptr), shape=(N, N))
     rows, cols = min_weight_full_bipartite_matching(graph)
     out = np.empty(N, dtype=np.int64)
     out[rows] = cols
@@ -286,6 +291,10 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None 
     :data:`MEMO_SIZE` answers are kept, keyed by the bytes of ``D`` and the objective: the
     methods of one trial, each of which states both bounds, share one computation."""
     objective, slack = check_objective(objective, slack)
+    if hasattr(D, "entries_within"):  # NearDistances
+        if network is not None and D.n_robots > DENSE_LIMIT:
+            return _assign_near(D, objective, slack, network)
+        D = D.D
     D = np.asarray(D)
     if D.shape[0] == 0:
         return Assignment(np.zeros(0, dtype=np.int64), 0, 0)
@@ -308,6 +317,93 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None 
 MEMO_SIZE: int = 4
 _MEMO: dict[tuple, Assignment] = {}
 _MEMO_LOCK = threading.Lock()
+
+
+class NearDistances(Protocol):
+    """Distances served near the goals instead of a dense ``D``
+    (:class:`jaxmrta.paths.graphs.LazyGoalTables`): the number of robots, the dense ``D`` on
+    demand, and the entries within a radius."""
+
+    @property
+    def n_robots(self) -> int:
+        """``N``."""
+        ...
+
+    @property
+    def D(self) -> np.ndarray:
+        """``int32[N, N]`` (eq. 4.4), computed when asked for."""
+        ...
+
+    def entries_within(self, radius: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, cols, values)``: every entry ``D_ij <= radius``, row-major."""
+        ...
+
+
+#: The first radius :func:`_assign_near` asks its distances for.
+_NEAR_RADIUS = 8
+
+
+def _bottleneck_near(near: NearDistances, slack: int, hi: int
+                     ) -> tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`_bottleneck` on the entries of ``near`` within growing radii, given ``hi``, a
+    threshold known to be feasible (the longest distance of an MDTA assignment): ``(b``, the
+    perfect matching on the entries ``D_ij <= b`` in row-major order, the entries ``D_ij <= b
+    + slack)``, the same three as :func:`_bottleneck` on the dense ``D``, whose matching
+    depends on ``b`` alone.  The radius starts at :data:`_NEAR_RADIUS` and doubles (at most
+    ``hi``) while some robot or goal has no entry within it, or no perfect matching does;
+    then the thresholds between the last failed one and the first feasible one are bisected
+    on the entries kept."""
+    N = near.n_robots
+    bad, radius = -1, min(_NEAR_RADIUS, hi)
+    while True:
+        R, C, E = near.entries_within(radius)
+        covered = len(np.unique(R)) == N and len(np.unique(C)) == N
+        if covered:
+            lo = max(int(np.minimum.reduceat(E, np.flatnonzero(np.r_[True, R[1:] != R[:-1]]))
+                         .max()), int(_column_min(N, C, E).max()))
+            bad = max(bad, lo - 1)
+        phi = _matching(N, R, C) if covered and radius > bad else None
+        if phi is not None:
+            break
+        if radius >= hi:
+            raise SolverError("no assignment reaches every goal within the longest distance "
+                              "of the flow's assignment")
+        bad, radius = max(bad, radius), min(2 * radius, hi)
+    good, r, c, d = radius, R, C, E
+    while good - bad > 1:
+        mid = (bad + good) // 2
+        keep = d <= mid
+        found = _matching(N, r[keep], c[keep])
+        if found is None:
+            bad = mid
+        else:
+            good, phi, r, c, d = mid, found, r[keep], c[keep], d[keep]
+    if good + slack <= radius:
+        keep = E <= good + slack
+        return int(good), phi, (R[keep], C[keep], E[keep])
+    return int(good), phi, near.entries_within(good + slack)
+
+
+def _column_min(N: int, C: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """``min_i D_ij`` per goal ``j`` over the entries ``(C, E)`` (every goal has one)."""
+    out = np.full(N, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(out, C, E)
+    return out
+
+
+def _assign_near(near: NearDistances, objective: str, slack: int,
+                 network: Network) -> Assignment:
+    """:func:`assign` above :data:`DENSE_LIMIT` on distances served near the goals: the
+    minimum-cost flow first (the MDTA total, and for ``"sum"`` the assignment), whose longest
+    walk bounds ``b``; then ``b`` and for ``"makespan"`` the least-total assignment within
+    ``b + slack`` from the entries within a radius (:func:`_bottleneck_near`).  The same
+    assignment and bounds as on the dense ``D``."""
+    phi_f, lengths = transshipment_walks(*network)
+    b, phi_b, (r, c, e) = _bottleneck_near(near, slack if objective == "makespan" else 0,
+                                           int(lengths.max()))
+    if objective == "sum":
+        return Assignment(phi_f, int(lengths.sum()), b)
+    return Assignment(_sparse_assignment(near.n_robots, r, c, e, phi_b), int(lengths.sum()), b)
 
 
 def _assign(D: np.ndarray, objective: str, slack: int,

@@ -149,6 +149,15 @@ def transshipment_assignment(indptr, indices, starts, goals) -> tuple[np.ndarray
     """``(phi, total)``: an MDTA-optimal assignment (``int64[N]``, robot -> goal index) and
     its total ``min_phi sum_i D_{i, phi_i}`` (eq. B.1), from :func:`min_cost_flow` split
     into walks (module docstring).  ``starts`` and ``goals`` are distinct vertices each."""
+    phi, lengths = transshipment_walks(indptr, indices, starts, goals)
+    return phi, int(lengths.sum())
+
+
+def transshipment_walks(indptr, indices, starts, goals) -> tuple[np.ndarray, np.ndarray]:
+    """``(phi, lengths)``: the assignment of :func:`transshipment_assignment` and the length
+    of each robot's walk (``int64[N]``), which is ``D_{i, phi_i}``: every walk of the optimal
+    flow is a shortest path (a shorter path would give a cheaper flow), so the lengths add up to
+    the MDTA total."""
     indptr = np.asarray(indptr, dtype=np.int64)
     indices = np.asarray(indices, dtype=np.int64)
     starts = np.asarray(starts, dtype=np.int64).reshape(-1)
@@ -163,15 +172,20 @@ def transshipment_assignment(indptr, indices, starts, goals) -> tuple[np.ndarray
     open_goal = demand.tolist()
     ptr, nbr = indptr.tolist(), indices.tolist()
     phi = np.empty(len(starts), dtype=np.int64)
+    lengths = np.zeros(len(starts), dtype=np.int64)
     for i, s in enumerate(starts.tolist()):
         if goal_at[s] >= 0:
             phi[i] = goal_at[s]
             continue
-        v = s
+        v, n = s, 0
         while not open_goal[v]:
             k = next(k for k in range(ptr[v], ptr[v + 1]) if left[k] > 0)
             left[k] -= 1
             v = nbr[k]
+            n += 1
         open_goal[v] = False
         phi[i] = goal_at[v]
-    return phi, int(flow.sum())
+        lengths[i] = n
+    if int(lengths.sum()) != int(flow.sum()):  # cannot happen: the walks carry the flow
+        raise SolverError("the flow's walks do not add up to its cost")
+    return phi, lengths

@@ -142,7 +142,9 @@ class MDTA(_Objective, Assignment):
         for ``"sum"``, eq. B.1; the lexicographic bottleneck assignment within ``b + slack`` for
         ``"makespan"``), with its lower bounds and ``assign_time``."""
         t0 = time.perf_counter()
-        a = assign(np.asarray(source.D), *self.objective_of(options), network)
+        # distances served near the goals (LazyGoalTables) go as they are: no dense D
+        a = assign(source if hasattr(source, "entries_within") else np.asarray(source.D),
+                   *self.objective_of(options), network)
         return Assigned(a.phi, (a.lower_bound, a.makespan_lower_bound),
                         {"assign_time": time.perf_counter() - t0})
 

@@ -129,7 +129,6 @@ class GraphModification(Planning):
         4.1's options (and the wait options 7, 8 with ``allow_wait``); with ``allow_wait``,
         planning with waits from where graph modification stopped short.  The plan must be
         collision-free unless its status says otherwise."""
-        D = np.asarray(evaluation.D)
         t_start = time.perf_counter()
         semantics = options["semantics"]
         time_limit = options.get("time_limit")
@@ -146,8 +145,11 @@ class GraphModification(Planning):
         states = [ctx.state(i, int(j)) for i, j in enumerate(phi)]
         pairs = conflict_pairs(chosen_conflicts(evaluation, phi, semantics,
                                                [s.path for s in states]))
-        stats = default_stats(initial_total_distance=total_distance(D, phi),
-                              initial_collisions=len(pairs), **stats)
+        # sum_i D_{i, phi_i}: the canonical trajectories are shortest paths
+        initial = (sum(len(s.path) - 1 for s in states) if all(s.path for s in states)
+                   else total_distance(np.asarray(evaluation.D), phi))
+        stats = default_stats(initial_total_distance=initial, initial_collisions=len(pairs),
+                              **stats)
         deadline = None if time_limit is None else t_start + time_limit
         allow_wait = bool(options.get("allow_wait"))
         objective = assignment.objective_of(options)[0]

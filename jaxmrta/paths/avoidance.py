@@ -76,6 +76,8 @@ from .collisions import Collision, collides_at, first_collision
 from .graphs import (
     Edge,
     GoalTables,
+    LazyGoalTables,
+    PathSearch,
     canonical_path,
     csr_arrays,
     distances_after_removal,
@@ -126,8 +128,11 @@ class PathContext:
     """Computes paths on modified graphs for one instance, with caches.
 
     Unmodified graphs (no removed edge) from the robot's instance start take their canonical
-    trajectory from ``tables`` (never re-derived); distances on modified graphs come from a
-    breadth-first search per (goal, removed set).
+    trajectory from ``tables`` (never re-derived).  The canonical path on a modified graph
+    comes from the bounded C search (:class:`~jaxmrta.paths.graphs.PathSearch`: the ball
+    around the goal that the walk reads) where it is built and :meth:`distances` is this
+    class's own; else, and for :meth:`distances` itself, from the distances of a breadth-first
+    search per (goal, removed set).  Both give the same path.
 
     Args:
       neighbours: :attr:`Roadmap.neighbours`.
@@ -143,6 +148,7 @@ class PathContext:
                  semantics: str = "vanish"):
         self.neighbours = neighbours
         self._csr = csr_arrays(neighbours)
+        self._search = PathSearch(*self._csr)
         self.starts = [int(s) for s in starts]
         self.goals = [int(g) for g in goals]
         self.semantics = semantics
@@ -178,11 +184,12 @@ class PathContext:
 
     def _base(self, goal: int) -> np.ndarray | None:
         """The unmodified graph's distances to ``goal`` from ``tables``, or ``None`` where they
-        hold none: a view of :class:`~jaxmrta.paths.graphs.GoalTables`' row as stored
-        (``int16`` or ``int32``; its readers here only compare distances, and the
-        decremental search writes an ``int32`` copy), else their ``goal_distances``."""
-        if isinstance(self._tables, GoalTables):
-            return self._tables.dist[goal]
+        hold none: the row of :class:`~jaxmrta.paths.graphs.GoalTables` or
+        :class:`~jaxmrta.paths.graphs.LazyGoalTables` as stored (``int16`` or ``int32``;
+        its readers here only compare distances, and the decremental search writes an
+        ``int32`` copy), else their ``goal_distances``."""
+        if isinstance(self._tables, GoalTables | LazyGoalTables):
+            return self._tables.row(goal)
         return None if self._tables is None else self._tables.goal_distances(goal)
 
     def _cached(self, goal: int, removed: frozenset) -> np.ndarray | None:
@@ -202,7 +209,10 @@ class PathContext:
         if s is not None:
             self._states.move_to_end(key)
             return s
-        p = canonical_path(self.neighbours, self.distances(goal, removed), vertex, removed)
+        if PathSearch.built() and type(self).distances is PathContext.distances:
+            p = self._search(self.goals[goal], vertex, removed)
+        else:
+            p = canonical_path(self.neighbours, self.distances(goal, removed), vertex, removed)
         s = RobotState(robot, vertex, goal, frozenset(removed), None if p is None else tuple(p))
         self._states[key] = s
         if len(self._states) > STATE_CACHE_SIZE:

@@ -22,6 +22,7 @@ import functools
 import heapq
 import mmap
 import os
+import threading
 import time
 
 import numpy as np
@@ -344,6 +345,39 @@ def canonical_path(neighbours, dist_to_goal: np.ndarray, start: int, removed=fro
     return path
 
 
+_NO_EDGES = np.zeros(0, dtype=np.int32)
+
+
+class PathSearch:
+    """Canonical paths on a roadmap less removed edges by the bounded C search
+    (``jaxmrta.paths._bfs.path``): from the goal, breadth first, until every vertex within
+    ``d(start, goal)`` is labelled, then the walk of :func:`canonical_path` on those labels.
+    The same path as :func:`canonical_path` on :func:`distances_to` with the same removed
+    edges, in time proportional to the ball of radius ``d(start, goal)`` around the goal
+    rather than to ``V``.  Its scratch row is per thread.  Needs the C searches
+    (:meth:`built`)."""
+
+    @staticmethod
+    def built() -> bool:
+        """Whether the C searches are built (``jaxmrta.paths._bfs`` imported)."""
+        return _bfs is not None
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray):
+        self.indptr = np.ascontiguousarray(indptr, dtype=np.int32)
+        self.indices = np.ascontiguousarray(indices, dtype=np.int32)
+        self._local = threading.local()
+
+    def __call__(self, goal: int, start: int, removed=frozenset()) -> tuple[int, ...] | None:
+        """The canonical path from vertex ``start`` to vertex ``goal`` on the roadmap less
+        ``removed`` (:func:`edge_key` pairs), or ``None`` when there is none."""
+        scratch = getattr(self._local, "scratch", None)
+        if scratch is None:
+            scratch = self._local.scratch = np.full(len(self.indptr) - 1, -1, dtype=np.int32)
+        rm = (np.array([x for e in removed for x in e], dtype=np.int32) if removed
+              else _NO_EDGES)
+        return _bfs.path(self.indptr, self.indices, int(goal), int(start), scratch, rm)
+
+
 def _items(row):
     """``row`` read as Python ints: a memoryview of a contiguous NumPy row (its items are
     Python ints, faster to compare than NumPy scalars), else ``row`` itself."""
@@ -410,6 +444,11 @@ class GoalTables:
         table's row, a copy of a narrow one's)."""
         return self.dist[j].astype(np.int32, copy=False)
 
+    def row(self, j: int) -> np.ndarray:
+        """``dist[j]`` as stored (``int16`` or ``int32``, a view): the distances to goal
+        ``j`` for readers that only compare them."""
+        return self.dist[j]
+
     def assignment_conflicts(self, phi) -> np.ndarray:
         """Raises :class:`~jaxmrta.errors.JaxmrtaError`: goal tables hold no conflict graph
         (:attr:`has_conflict_graph` is false; :class:`~jaxmrta.source.TrajectorySource`)."""
@@ -422,10 +461,162 @@ class GoalTables:
         raise JaxmrtaError("these goal tables hold no conflict graph")
 
 
-def goal_tables(roadmap, starts, goals, deadline: float | None = None) -> GoalTables:
-    """:class:`GoalTables` of ``starts`` and ``goals`` on ``roadmap`` (``deadline``: as
-    :func:`distances_from_goals`)."""
+class LazyGoalTables:
+    """The trajectory source of a large deployment with no ``N x V`` table computed up front:
+    what :class:`GoalTables` answers, each answer computed when first asked for, from
+    searches that stop where the question is answered (the C searches of
+    ``jaxmrta.paths._bfs``).
+
+    * :meth:`entries_within` ``(r)``: the entries ``D_ij <= r`` of ``D`` (eq. 4.4), from one
+      search per goal stopped at depth ``r`` (a ball of the roadmap, not all of it): what the
+      bottleneck assignment reads (:func:`jaxmrta.assign.objectives.assign`).
+    * :meth:`path` ``(i, j)``: ``xi_ij`` from a search from ``g_j`` stopped once every vertex
+      within ``d(x_i, g_j)`` is labelled (all that the canonical walk reads), the same
+      trajectory as :class:`GoalTables`' (the lowest-index neighbour one step closer).
+    * :meth:`row` ``(j)`` and :meth:`goal_distances`: one whole search, kept.
+    * :attr:`dist` and :attr:`D`: the whole table and ``D``, computed once when asked for
+      (:func:`distances_from_goals`), equal to :class:`GoalTables`'.
+
+    Memory: the rows and trajectories asked for, and the entries of one radius; the methods of
+    ``mdta+gm`` ask for neither :attr:`dist` nor :attr:`D`.  :func:`goal_tables` returns it
+    above :data:`LAZY_ABOVE` robots where the C searches are built.
+    """
+
+    has_conflict_graph = False
+
+    def __init__(self, roadmap, starts, goals, deadline: float | None = None):
+        self.neighbours = roadmap.neighbours
+        self.starts = np.asarray(starts, dtype=np.int32).reshape(-1)
+        self.goals = np.asarray(goals, dtype=np.int32).reshape(-1)
+        self._roadmap = roadmap
+        self._deadline = deadline
+        self._csr = (np.ascontiguousarray(roadmap.indptr, dtype=np.int32),
+                     np.ascontiguousarray(roadmap.indices, dtype=np.int32))
+        V = len(self._csr[0]) - 1
+        self._start_at = np.full(V, -1, dtype=np.int32)
+        self._start_at[self.starts] = np.arange(len(self.starts), dtype=np.int32)
+        self._search = PathSearch(*self._csr)
+        self._paths: dict = {}
+        self._rows: dict = {}
+        self._near: tuple | None = None  # (radius, rows, cols, values)
+
+    @property
+    def n_robots(self) -> int:
+        """``N``."""
+        return len(self.starts)
+
+    def entries_within(self, radius: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, cols, values)`` (``int32``): every entry ``D_ij <= radius`` of ``D``,
+        row-major (robot, then goal), as :func:`np.nonzero` of ``D <= radius`` lists them.
+        One search per goal stopped at depth ``radius``, blocks of goals on
+        :func:`search_threads` threads; the last radius's entries are kept, and a smaller radius
+        filters them."""
+        radius = int(radius)
+        if self._near is not None and self._near[0] >= radius:
+            r0, rows, cols, vals = self._near
+            if r0 == radius:
+                return rows, cols, vals
+            keep = vals <= radius
+            return rows[keep], cols[keep], vals[keep]
+        blocks = list(range(0, len(self.goals), _DEADLINE_STRIDE))
+
+        def search(lo: int):
+            if self._deadline is not None and lo and time.perf_counter() > self._deadline:
+                raise TimeLimitError(f"the time limit passed after the searches of {lo} of "
+                                     f"{len(self.goals)} goals: no plan")
+            r, c, d = _bfs.near(*self._csr, self.goals[lo:lo + _DEADLINE_STRIDE],
+                                self._start_at, radius)
+            return (np.frombuffer(r, dtype=np.int32),
+                    np.frombuffer(c, dtype=np.int32) + np.int32(lo),
+                    np.frombuffer(d, dtype=np.int32))
+
+        threads = search_threads() if len(blocks) > 1 else 1
+        if threads == 1:
+            parts = [search(lo) for lo in blocks]
+        else:
+            with concurrent.futures.ThreadPoolExecutor(threads) as pool:
+                parts = list(pool.map(search, blocks))
+        rows, cols, vals = (np.concatenate([p[k] for p in parts]) if parts
+                            else np.zeros(0, np.int32) for k in range(3))
+        order = np.lexsort((cols, rows))
+        rows, cols, vals = rows[order], cols[order], vals[order]
+        self._near = (radius, rows, cols, vals)
+        return rows, cols, vals
+
+    def path(self, i: int, j: int) -> tuple[int, ...] | None:
+        """``xi_ij``, the canonical trajectory of robot ``i`` to goal ``j``; ``None`` if the
+        goal is unreachable."""
+        key = (int(i), int(j))
+        p = self._paths.get(key, False)
+        if p is False:
+            start, goal = int(self.starts[key[0]]), int(self.goals[key[1]])
+            if key[1] in self._rows:
+                q = canonical_path(self.neighbours, self._rows[key[1]], start)
+                p = None if q is None else tuple(q)
+            else:
+                p = self._search(goal, start)
+            self._paths[key] = p
+        return p
+
+    def row(self, j: int) -> np.ndarray:
+        """``int16[V]`` or ``int32[V]``: the distances to goal ``j`` (one whole search, kept;
+        the narrow type where :func:`distances_from_goals` would take it)."""
+        j = int(j)
+        r = self._rows.get(j)
+        if r is None:
+            out = np.empty((1, len(self._csr[0]) - 1), dtype=np.int32)
+            fill_depths(*self._csr, self.goals[j:j + 1], out)
+            r = out[0].astype(_table_dtype(out[0]), copy=False)
+            self._rows[j] = r
+        return r
+
+    def goal_distances(self, j: int) -> np.ndarray:
+        """``int32[V]``, the distances to goal ``j`` (:meth:`row`, widened)."""
+        return self.row(j).astype(np.int32, copy=False)
+
+    @functools.cached_property
+    def dist(self) -> np.ndarray:
+        """The whole ``int16[N, V]`` or ``int32[N, V]`` table of :class:`GoalTables`
+        (:func:`distances_from_goals`, narrow), computed when first asked for (without a
+        deadline: the readers that ask for it hold a plan to finish)."""
+        return distances_from_goals(self._roadmap, self.goals, narrow=True)
+
+    @functools.cached_property
+    def D(self) -> np.ndarray:
+        """``int32[N, N]``: ``D_ij = d(x_i, g_j)`` (eq. 4.4), from :attr:`dist`."""
+        return GoalTables(self.neighbours, self.starts, self.goals, self.dist).D
+
+    def trajectory_table(self, robots) -> np.ndarray:
+        """``int32[len(robots), N, T+1]`` (:meth:`GoalTables.trajectory_table`, from
+        :attr:`dist`)."""
+        return GoalTables(self.neighbours, self.starts, self.goals,
+                          self.dist).trajectory_table(robots)
+
+    def assignment_conflicts(self, phi) -> np.ndarray:
+        """Raises :class:`~jaxmrta.errors.JaxmrtaError`: these tables hold no conflict graph."""
+        raise JaxmrtaError("these goal tables hold no conflict graph")
+
+    @property
+    def A(self) -> np.ndarray:
+        """Raises :class:`~jaxmrta.errors.JaxmrtaError`: these tables hold no conflict graph
+        ``A`` (eq. 4.19)."""
+        raise JaxmrtaError("these goal tables hold no conflict graph")
+
+
+#: Above this many robots (the size from which ``"sum"`` assignments come from the flow on the
+#: roadmap, :data:`jaxmrta.assign.objectives.DENSE_LIMIT`) :func:`goal_tables` serves
+#: :class:`LazyGoalTables` where the C searches are built.
+LAZY_ABOVE: int = 2048
+
+
+def goal_tables(roadmap, starts, goals, deadline: float | None = None
+                ) -> GoalTables | LazyGoalTables:
+    """The trajectory source of ``starts`` and ``goals`` on ``roadmap`` (``deadline``: as
+    :func:`distances_from_goals`): :class:`GoalTables` up to :data:`LAZY_ABOVE` robots (or
+    without the C searches), :class:`LazyGoalTables` above."""
     starts = np.asarray(starts, dtype=np.int32).reshape(-1)
     goals = np.asarray(goals, dtype=np.int32).reshape(-1)
+    if PathSearch.built() and len(goals) > LAZY_ABOVE:
+        return LazyGoalTables(roadmap, starts, goals, deadline)
     return GoalTables(roadmap.neighbours, starts, goals,
                       distances_from_goals(roadmap, goals, deadline, narrow=True))
