@@ -168,3 +168,24 @@ def test_no_assignment_on_lazy_tables_is_a_solver_error(monkeypatch):
     for objective in ("sum", "makespan"):
         with pytest.raises(SolverError, match="no assignment reaches every goal"):
             assign(LazyGoalTables(R, starts, goals), objective, None, net)
+
+
+def test_a_small_solve_runs_without_the_scipy_optimize_package():
+    """mdta+gm on a small instance in a fresh interpreter: the Hungarian is scipy's compiled
+    linear_sum_assignment (hungarian.lsap), loaded without scipy.optimize's package init; the
+    same function scipy.optimize exports."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np, jaxmrta\n"
+            "inst = jaxmrta.make_instance(jaxmrta.grid(5, 5), [0, 1, 2, 3], [24, 23, 22, 21])\n"
+            "plan = jaxmrta.solve(inst, 'mdta+gm', semantics='stay', allow_wait=True)\n"
+            "print(plan.status, 'scipy.optimize' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.stdout.split() == ["ok", "False"], out.stderr
+    import scipy.optimize
+
+    from jaxmrta.assign.hungarian import lsap
+    D = np.array([[4.0, 1.0, 3.0], [2.0, 0.0, 5.0], [3.0, 2.0, 2.0]])
+    assert [a.tolist() for a in lsap()(D)] == [
+        a.tolist() for a in scipy.optimize.linear_sum_assignment(D)]

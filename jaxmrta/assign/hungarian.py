@@ -2,10 +2,41 @@
 
 from __future__ import annotations
 
+import functools
+import importlib.machinery
+import importlib.util
+import os
+import sys
+
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from ..paths.collisions import conflict_pairs
+
+
+@functools.cache
+def lsap():
+    """scipy's ``linear_sum_assignment`` (the compiled ``scipy.optimize._lsap``, which is what
+    ``scipy.optimize`` exports), loaded from its file without running the package
+    ``scipy.optimize``'s ``__init__``, which imports ``scipy.linalg``, ``fft`` and ``special``
+    (most of the start-up of a small solve); from ``scipy.optimize`` itself where the file is
+    not found."""
+    mod = sys.modules.get("scipy.optimize._lsap")
+    if mod is None:
+        import scipy
+
+        folder = os.path.join(os.path.dirname(scipy.__file__), "optimize")
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            path = os.path.join(folder, "_lsap" + suffix)
+            if os.path.exists(path):
+                spec = importlib.util.spec_from_file_location("scipy.optimize._lsap", path)
+                mod = importlib.util.module_from_spec(spec)
+                spec.loader.exec_module(mod)
+                break
+    if mod is not None and hasattr(mod, "linear_sum_assignment"):
+        return mod.linear_sum_assignment
+    from scipy.optimize import linear_sum_assignment  # pragma: no cover - another layout
+
+    return linear_sum_assignment  # pragma: no cover
 
 
 def solve_mdta(D: np.ndarray) -> np.ndarray:
@@ -16,7 +47,7 @@ def solve_mdta(D: np.ndarray) -> np.ndarray:
     ``linear_sum_assignment`` (deterministic for a given ``D``).  It solves on ``float64``
     (exact for integers below ``2^53``); ``D`` is converted once, straight to it.
     """
-    rows, cols = linear_sum_assignment(np.asarray(D, dtype=np.float64))
+    rows, cols = lsap()(np.asarray(D, dtype=np.float64))
     phi = np.empty(len(rows), dtype=np.int64)
     phi[rows] = cols
     return phi

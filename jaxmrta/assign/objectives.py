@@ -350,26 +350,35 @@ def _bottleneck_near(near: NearDistances, slack: int, hi: int
     perfect matching on the entries ``D_ij <= b`` in row-major order, the entries ``D_ij <= b
     + slack)``, the same three as :func:`_bottleneck` on the dense ``D``, whose matching
     depends on ``b`` alone.  The radius starts at :data:`_NEAR_RADIUS` and doubles (at most
-    ``hi``) while some robot or goal has no entry within it, or no perfect matching does;
-    then the thresholds between the last failed one and the first feasible one are bisected
-    on the entries kept."""
+    ``hi``) while some robot or goal has no entry within it; then the probes of
+    :func:`_bottleneck` from its start value (upward in doubling steps, then bisecting), the
+    radius growing to the next probe where one passes it."""
     N = near.n_robots
-    bad, radius = -1, min(_NEAR_RADIUS, hi)
+    radius = min(_NEAR_RADIUS, hi)
     while True:
         R, C, E = near.entries_within(radius)
-        covered = len(np.unique(R)) == N and len(np.unique(C)) == N
-        if covered:
-            lo = max(int(np.minimum.reduceat(E, np.flatnonzero(np.r_[True, R[1:] != R[:-1]]))
-                         .max()), int(_column_min(N, C, E).max()))
-            bad = max(bad, lo - 1)
-        phi = _matching(N, R, C) if covered and radius > bad else None
-        if phi is not None:
+        if len(np.unique(R)) == N and len(np.unique(C)) == N:
             break
         if radius >= hi:
             raise SolverError("no assignment reaches every goal within the longest distance "
                               "of the flow's assignment")
-        bad, radius = max(bad, radius), min(2 * radius, hi)
-    good, r, c, d = radius, R, C, E
+        radius = min(2 * radius, hi)
+    heads = np.flatnonzero(np.r_[True, R[1:] != R[:-1]])  # each robot's first entry
+    lo = max(int(np.minimum.reduceat(E, heads).max()), int(_column_min(N, C, E).max()))
+    bad, t, step = lo - 1, lo, 1
+    while True:
+        if t > radius:
+            radius = min(max(t, 2 * radius), hi)
+            R, C, E = near.entries_within(radius)
+        keep = E <= t
+        phi = _matching(N, R[keep], C[keep])
+        if phi is not None:
+            break
+        if t >= hi:
+            raise SolverError("no assignment reaches every goal within the longest distance "
+                              "of the flow's assignment")
+        bad, t, step = t, min(t + step, hi), 2 * step
+    good, r, c, d = t, R[keep], C[keep], E[keep]
     while good - bad > 1:
         mid = (bad + good) // 2
         keep = d <= mid
