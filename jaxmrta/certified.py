@@ -79,8 +79,9 @@ def least_total(roadmap, starts, goals) -> int | None:
         pi += m
         adm = np.flatnonzero((w + m[tail] - m[head] == 0) & (d[head] <= delta)
                              & (d[tail] <= delta))
-        cap = np.where(back[adm], flow[rev[adm]], big)
         near = sinks[d[sinks] == delta]
+        adm = adm[_useful(V, tail[adm], head[adm], sources, near)]
+        cap = np.where(back[adm], flow[rev[adm]], big)
         rows = np.concatenate([tail[adm], np.full(len(sources), S), near])
         cols = np.concatenate([head[adm], sources, np.full(len(near), T)])
         caps = np.concatenate([cap, excess[sources], -excess[near]]).astype(np.int32)
@@ -97,6 +98,26 @@ def least_total(roadmap, starts, goals) -> int | None:
         np.add.at(excess, u[v == T], x[v == T])
     _certify(tail, head, flow, pi, supply)
     return int(flow.sum())
+
+
+def _useful(V: int, tail: np.ndarray, head: np.ndarray, sources: np.ndarray,
+            sinks: np.ndarray) -> np.ndarray:
+    """``bool`` per arc ``tail -> head``: on some path from ``sources`` to ``sinks`` over these
+    arcs (reached from a source, and reaching a sink); the other arcs carry no flow."""
+    from scipy.sparse.csgraph import breadth_first_order
+
+    S, T = V, V + 1
+    rows = np.concatenate([tail, np.full(len(sources), S)])
+    cols = np.concatenate([head, sources])
+    fwd = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(V + 2, V + 2))
+    seen_f = np.zeros(V + 2, dtype=bool)
+    seen_f[breadth_first_order(fwd, S, directed=True, return_predecessors=False)] = True
+    rows = np.concatenate([head, np.full(len(sinks), T)])
+    cols = np.concatenate([tail, sinks])
+    bwd = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(V + 2, V + 2))
+    seen_b = np.zeros(V + 2, dtype=bool)
+    seen_b[breadth_first_order(bwd, T, directed=True, return_predecessors=False)] = True
+    return seen_f[tail] & seen_b[head]
 
 
 def _certify(tail, head, flow, pi, supply) -> None:

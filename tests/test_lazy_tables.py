@@ -189,3 +189,21 @@ def test_a_small_solve_runs_without_the_scipy_optimize_package():
     D = np.array([[4.0, 1.0, 3.0], [2.0, 0.0, 5.0], [3.0, 2.0, 2.0]])
     assert [a.tolist() for a in lsap()(D)] == [
         a.tolist() for a in scipy.optimize.linear_sum_assignment(D)]
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_flow_is_the_same_on_the_arcs_of_source_sink_paths_only(seed, monkeypatch):
+    """min_cost_flow's phases on the admissible arcs that lie on a source-sink path give the
+    same flow, arc for arc, as on every admissible arc (Dinic backs out of the others)."""
+    from jaxmrta.assign import transshipment
+
+    R = grid(10 + seed % 4, 12) if seed % 2 else random_roadmap(random.Random(seed), 120)[0]
+    if not seed % 2:  # connect it
+        R = from_edges(120, sorted({edge_key(int(u), int(v)) for u, v in R.edges.tolist()}
+                                   | {(v, v + 1) for v in range(119)}))
+    starts, goals = deployment(R, 40, seed)
+    args = (np.asarray(R.indptr), np.asarray(R.indices), starts, goals)
+    pruned = transshipment.min_cost_flow(*args)
+    monkeypatch.setattr(transshipment, "_on_paths",
+                        lambda V, tail, head, s, t: np.ones(len(tail), dtype=bool))
+    np.testing.assert_array_equal(transshipment.min_cost_flow(*args), pruned)

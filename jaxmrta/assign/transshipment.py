@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra, maximum_flow
+from scipy.sparse.csgraph import breadth_first_order, dijkstra, maximum_flow
 
 from ..errors import SolverError
 
@@ -79,6 +79,27 @@ def _arcs(indptr: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return tail, head, rev
 
 
+def _on_paths(V: int, tail: np.ndarray, head: np.ndarray, sources: np.ndarray,
+              sinks: np.ndarray) -> np.ndarray:
+    """``bool`` per arc ``tail -> head``: whether it lies on a path over these arcs from a
+    vertex of ``sources`` to one of ``sinks`` (its tail reached from a source, its head
+    reaching a sink).  The maximum flow of a phase uses no other arc, and Dinic's search finds
+    the same augmenting paths without them (a vertex off every such path is a dead end it
+    backs out of, or one it never reaches), on a graph a fraction of the size."""
+    ones = np.ones(len(tail) + max(len(sources), len(sinks)), dtype=np.int8)
+
+    def reached(a, b, roots):
+        # breadth first from an extra vertex V joined to the roots
+        g = csr_matrix((ones[:len(a) + len(roots)], (np.concatenate([a, np.full(len(roots), V)]),
+                                                     np.concatenate([b, roots]))),
+                       shape=(V + 1, V + 1))
+        seen = np.zeros(V + 1, dtype=bool)
+        seen[breadth_first_order(g, V, directed=True, return_predecessors=False)] = True
+        return seen
+
+    return reached(tail, head, sources)[tail] & reached(head, tail, sinks)[head]
+
+
 def min_cost_flow(indptr, indices, starts, goals) -> np.ndarray:
     """``int64[2E]``: a least-cost integral flow on the roadmap's arcs (CSR order of
     ``indptr``, ``indices``) from one unit at each of ``starts`` to one unit at each of
@@ -116,8 +137,9 @@ def min_cost_flow(indptr, indices, starts, goals) -> np.ndarray:
         pi += m
         # zero reduced cost after the update, on a shortest path (d <= delta at both ends)
         admissible = np.flatnonzero((w + m[tail] - m[head] == 0) & (d[head] <= delta))
-        cap = np.where(backward[admissible], flow[rev[admissible]], big)
         sinks = sinks[d[sinks] == delta]
+        admissible = admissible[_on_paths(V, tail[admissible], head[admissible], sources, sinks)]
+        cap = np.where(backward[admissible], flow[rev[admissible]], big)
         # the maximum flow on the vertices it can use, renumbered 0..n-1, then S = n, T = n + 1
         ends = np.concatenate([tail[admissible], head[admissible], sources, sinks])
         mark = np.zeros(V, dtype=bool)
