@@ -207,3 +207,17 @@ def test_the_flow_is_the_same_on_the_arcs_of_source_sink_paths_only(seed, monkey
     monkeypatch.setattr(transshipment, "_on_paths",
                         lambda V, tail, head, s, t: np.ones(len(tail), dtype=bool))
     np.testing.assert_array_equal(transshipment.min_cost_flow(*args), pruned)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_c_matching_decides_as_the_maximum_flow(seed):
+    """has_perfect_matching (Hopcroft-Karp in C) against objectives._matching (scipy's Dinic)
+    on random bipartite graphs around the perfect-matching threshold, duplicates included."""
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        n = int(rng.integers(1, 30))
+        m = int(rng.integers(0, 3 * n))
+        r = np.concatenate([rng.integers(0, n, m), rng.permutation(n)[:int(rng.integers(0, n + 1))]])
+        c = np.concatenate([rng.integers(0, n, m), rng.permutation(n)[:len(r) - m]])
+        want = objectives._matching(n, r.astype(np.int32), c.astype(np.int32)) is not None
+        assert graphs.has_perfect_matching(n, r, c) == want

@@ -338,6 +338,17 @@ class NearDistances(Protocol):
         """``(rows, cols, values)``: every entry ``D_ij <= radius``, row-major."""
         ...
 
+    @property
+    def perfect(self):
+        """``None``, or a faster test ``perfect(N, rows, cols) -> bool`` of whether the
+        entries hold a perfect matching (compiled Hopcroft-Karp)."""
+        ...
+
+
+def _perfect(N: int, r: np.ndarray, c: np.ndarray) -> bool:
+    """Whether the entries ``(r, c)`` hold a perfect matching (:func:`_matching`)."""
+    return _matching(N, r, c) is not None
+
 
 #: The first radius :func:`_assign_near` asks its distances for.
 _NEAR_RADIUS = 8
@@ -352,7 +363,8 @@ def _bottleneck_near(near: NearDistances, slack: int, hi: int
     depends on ``b`` alone.  The radius starts at :data:`_NEAR_RADIUS` and doubles (at most
     ``hi``) while some robot or goal has no entry within it; then the probes of
     :func:`_bottleneck` from its start value (upward in doubling steps, then bisecting), the
-    radius growing to the next probe where one passes it."""
+    radius growing to the next probe where one passes it, each probe by ``near.perfect``
+    where it has one; the matching at ``b`` is then :func:`_matching`'s."""
     N = near.n_robots
     radius = min(_NEAR_RADIUS, hi)
     while True:
@@ -365,14 +377,14 @@ def _bottleneck_near(near: NearDistances, slack: int, hi: int
         radius = min(2 * radius, hi)
     heads = np.flatnonzero(np.r_[True, R[1:] != R[:-1]])  # each robot's first entry
     lo = max(int(np.minimum.reduceat(E, heads).max()), int(_column_min(N, C, E).max()))
+    perfect = _perfect if near.perfect is None else near.perfect
     bad, t, step = lo - 1, lo, 1
     while True:
         if t > radius:
             radius = min(max(t, 2 * radius), hi)
             R, C, E = near.entries_within(radius)
         keep = E <= t
-        phi = _matching(N, R[keep], C[keep])
-        if phi is not None:
+        if perfect(N, R[keep], C[keep]):
             break
         if t >= hi:
             raise SolverError("no assignment reaches every goal within the longest distance "
@@ -382,11 +394,13 @@ def _bottleneck_near(near: NearDistances, slack: int, hi: int
     while good - bad > 1:
         mid = (bad + good) // 2
         keep = d <= mid
-        found = _matching(N, r[keep], c[keep])
-        if found is None:
-            bad = mid
+        if perfect(N, r[keep], c[keep]):
+            good, r, c, d = mid, r[keep], c[keep], d[keep]
         else:
-            good, phi, r, c, d = mid, found, r[keep], c[keep], d[keep]
+            bad = mid
+    phi = _matching(N, r, c)  # the matching _bottleneck returns: scipy's, on these entries
+    if phi is None:  # cannot happen: ``perfect`` found one
+        raise SolverError("the matching within the bottleneck disagrees with its test")
     if good + slack <= radius:
         keep = E <= good + slack
         return int(good), phi, (R[keep], C[keep], E[keep])

@@ -27,6 +27,12 @@
  *   one step closer to `goal`.  The search from `goal` stops once every vertex within
  *   d(start, goal) is labelled, which is all the walk reads.  scratch int32[V] must hold -1
  *   everywhere and is left so.
+ *
+ * matching_size(n, indptr, indices) -> int
+ *   the size of a maximum matching of the bipartite graph whose row r (0..n-1) is adjacent
+ *   to the columns indices[indptr[r]:indptr[r+1]] (0..n-1): Hopcroft-Karp (a greedy start,
+ *   then phases of a breadth-first layering from the free rows and depth-first augmentations
+ *   along it, the depth-first search iterative).  The GIL is released.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -354,6 +360,113 @@ done:
     return result;
 }
 
+static PyObject *matching_size(PyObject *self, PyObject *args) {
+    Py_buffer indptr, indices;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "ny*y*", &n, &indptr, &indices)) return NULL;
+    PyObject *result = NULL;
+    int32_t *mr = NULL, *mc = NULL, *dist = NULL, *queue = NULL, *it = NULL, *stack = NULL;
+    if (check_buffer(&indptr, 4, "indptr") || check_buffer(&indices, 4, "indices")) goto done;
+    Py_ssize_t E = indices.len / 4;
+    const int32_t *ip = indptr.buf, *ix = indices.buf;
+    if (n < 0 || indptr.len / 4 != n + 1 || ip[0] != 0 || ip[n] != E) {
+        PyErr_SetString(PyExc_ValueError, "indptr: expected int32[n + 1] spanning indices");
+        goto done;
+    }
+    for (Py_ssize_t r = 0; r < n; r++)
+        if (ip[r] > ip[r + 1]) {
+            PyErr_SetString(PyExc_ValueError, "indptr is not increasing");
+            goto done;
+        }
+    for (Py_ssize_t k = 0; k < E; k++)
+        if (ix[k] < 0 || ix[k] >= n) {
+            PyErr_SetString(PyExc_ValueError, "a column is out of range");
+            goto done;
+        }
+    size_t m = (size_t)(n > 0 ? n : 1);
+    mr = malloc(4 * m), mc = malloc(4 * m), dist = malloc(4 * m), queue = malloc(4 * m);
+    it = malloc(4 * m), stack = malloc(4 * m);
+    if (!mr || !mc || !dist || !queue || !it || !stack) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    Py_ssize_t size = 0;
+    const int32_t INF = INT32_MAX;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t v = 0; v < n; v++) mr[v] = mc[v] = -1;
+    for (Py_ssize_t r = 0; r < n; r++)  /* greedy start */
+        for (int32_t k = ip[r]; k < ip[r + 1]; k++)
+            if (mc[ix[k]] < 0) {
+                mc[ix[k]] = (int32_t)r;
+                mr[r] = ix[k];
+                size++;
+                break;
+            }
+    while (size < n) {
+        Py_ssize_t head = 0, tail = 0;
+        for (Py_ssize_t r = 0; r < n; r++) {
+            if (mr[r] < 0) {
+                dist[r] = 0;
+                queue[tail++] = (int32_t)r;
+            } else {
+                dist[r] = INF;
+            }
+        }
+        int found = 0;
+        while (head < tail) {
+            int32_t r = queue[head++];
+            for (int32_t k = ip[r]; k < ip[r + 1]; k++) {
+                int32_t r2 = mc[ix[k]];
+                if (r2 < 0) {
+                    found = 1;
+                } else if (dist[r2] == INF) {
+                    dist[r2] = dist[r] + 1;
+                    queue[tail++] = r2;
+                }
+            }
+        }
+        if (!found) break;
+        for (Py_ssize_t r = 0; r < n; r++) it[r] = ip[r];
+        for (Py_ssize_t root = 0; root < n; root++) {
+            if (mr[root] >= 0) continue;
+            Py_ssize_t top = 0;
+            stack[top++] = (int32_t)root;
+            while (top > 0) {
+                int32_t r = stack[top - 1];
+                if (it[r] == ip[r + 1]) {
+                    dist[r] = INF;  /* a dead end for this phase */
+                    top--;
+                    continue;
+                }
+                int32_t c = ix[it[r]++];
+                int32_t r2 = mc[c];
+                if (r2 < 0) {  /* augment along the stack */
+                    for (Py_ssize_t q = top - 1; q >= 0; q--) {
+                        int32_t rr = stack[q], cc = ix[it[rr] - 1];
+                        mr[rr] = cc;
+                        mc[cc] = rr;
+                    }
+                    size++;
+                    break;
+                }
+                if (dist[r2] == dist[r] + 1) stack[top++] = r2;
+            }
+        }
+    }
+    Py_END_ALLOW_THREADS
+    result = PyLong_FromSsize_t(size);
+done:
+    free(mr);
+    free(mc);
+    free(dist);
+    free(queue);
+    free(it);
+    free(stack);
+    PyBuffer_Release(&indptr);
+    PyBuffer_Release(&indices);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"fill", fill, METH_VARARGS,
      "fill(indptr, indices, sources, out, unreachable): breadth-first depths from each source "
@@ -361,6 +474,9 @@ static PyMethodDef methods[] = {
     {"near", near, METH_VARARGS,
      "near(indptr, indices, sources, start_at, radius): (robots, columns, depths) int32 bytes "
      "of the starts within radius of each source, without the GIL."},
+    {"matching_size", matching_size, METH_VARARGS,
+     "matching_size(n, indptr, indices): the size of a maximum bipartite matching (rows to "
+     "columns 0..n-1, CSR), without the GIL."},
     {"path", path, METH_VARARGS,
      "path(indptr, indices, goal, start, scratch, removed): the canonical shortest path from "
      "start to goal on the graph less the removed edges, as a tuple, or None."},

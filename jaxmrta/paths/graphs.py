@@ -505,6 +505,12 @@ class LazyGoalTables:
         """``N``."""
         return len(self.starts)
 
+    @property
+    def perfect(self):
+        """:func:`has_perfect_matching`: the assignment's feasibility tests on these tables'
+        entries."""
+        return has_perfect_matching
+
     def entries_within(self, radius: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(rows, cols, values)`` (``int32``): every entry ``D_ij <= radius`` of ``D``,
         row-major (robot, then goal), as :func:`np.nonzero` of ``D <= radius`` lists them.
@@ -601,6 +607,20 @@ class LazyGoalTables:
         """Raises :class:`~jaxmrta.errors.JaxmrtaError`: these tables hold no conflict graph
         ``A`` (eq. 4.19)."""
         raise JaxmrtaError("these goal tables hold no conflict graph")
+
+
+def has_perfect_matching(n: int, rows: np.ndarray, cols: np.ndarray) -> bool:
+    """Whether the entries ``(rows[k], cols[k])`` (robots and goals ``0..n-1``) hold a perfect
+    matching: the C Hopcroft-Karp's maximum matching (``jaxmrta.paths._bfs.matching_size``,
+    the GIL released) has ``n`` pairs."""
+    rows = np.asarray(rows, dtype=np.int64)
+    if len(np.unique(rows)) < n or len(np.unique(cols)) < n:
+        return False
+    order = np.argsort(rows, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return _bfs.matching_size(n, indptr, np.ascontiguousarray(
+        np.asarray(cols)[order], dtype=np.int32)) == n
 
 
 #: Above this many robots (the size from which ``"sum"`` assignments come from the flow on the
