@@ -577,6 +577,8 @@ def run_targets(a) -> None:
     saved = []
     for name, n, scen, cap in TARGET_CASES:
         path = os.path.join(a.targets, f"{name}-{n}.json")
+        if a.cases and f"{name}-{n}" not in a.cases:
+            continue
         if not os.path.exists(path):
             a.map, a.robots, a.seed, a.cap_gb = name, n, 0, cap
             a.scen = os.path.join(HERE, "maps", scen) if scen else None
@@ -602,6 +604,8 @@ def main() -> None:
     ap.add_argument("--out", help="write the case and its rows as JSON")
     ap.add_argument("--report", nargs="*", help="print the markdown of saved --out files")
     ap.add_argument("--targets", metavar="DIR", help="run the targets' cases into DIR")
+    ap.add_argument("--cases", nargs="*", metavar="MAP-N",
+                    help="with --targets: only these cases of TARGET_CASES (e.g. den520d-1000)")
     ap.add_argument("--lacam-child", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.lacam_child:

@@ -13,7 +13,8 @@ an integral flow splits into start-to-goal walks whose lengths add up to its cos
 bound needs ``V`` potentials and ``2E`` arc flows, not ``N^2`` distances.  The flow comes
 from the primal-dual method (each phase: reduced distances from the supplies by scipy's
 ``dijkstra``, potentials raised by ``min(d, delta)``, a maximum flow, Dinic, on the arcs of
-zero reduced cost), and the answer is checked by its certificate, not trusted
+zero reduced cost that lie on a path from a supply to a demand of the phase), and the answer
+is checked by its certificate, not trusted
 (:func:`_certify`): the flow conserves (supply 1 at each start, demand 1 at each goal), and the
 integer potentials ``pi`` have ``pi(v) - pi(u) <= 1`` on every arc ``u -> v`` and ``= 1`` on
 every arc with flow, so that no residual cycle is negative (linear programming duality): the

@@ -37,6 +37,13 @@ such graphs: see ``experiments/OBJECTIVES.md``.)  The least total within the thr
 scipy's ``min_weight_full_bipartite_matching`` on the allowed entries, exact, given the
 perfect matching the search found first in each row (:func:`sparse_assignment`).
 
+Above :data:`DENSE_LIMIT` robots, on distances served near the goals (:class:`NearDistances`,
+:class:`jaxmrta.paths.graphs.LazyGoalTables`), no dense ``D`` is made: the minimum-cost flow
+runs first, and its longest walk bounds ``b`` from above; the search reads the entries within
+a radius that grows as its probes need (:func:`_bottleneck_near`), its probes tested by a
+compiled Hopcroft-Karp; the matching at ``b``, and with it the assignment, is the one the
+dense search gives (it depends on the entries within ``b`` alone).
+
 How the ``"sum"`` optimum is found: the dense Hungarian on ``D`` for ``N <=``
 :data:`DENSE_LIMIT` robots, or whenever no roadmap is given; above, with the roadmap given
 (``network=``, a :class:`~jaxmrta.assign.transshipment.Network`), the minimum-cost flow on

@@ -17,7 +17,8 @@ start with supply left (``scipy.sparse.csgraph.dijkstra``, ``min_only``, within 
 last phase's ``delta`` and searched again without bound when no goal lies within), raises
 ``pi`` by ``min(d, delta)`` (``delta`` the distance of the nearest goal with demand left), and
 sends a maximum flow (``scipy.sparse.csgraph.maximum_flow``, Dinic) along the arcs of zero
-reduced cost that lie on shortest paths, on those arcs' vertices only.  Every augmenting
+reduced cost that lie on shortest paths and on some path from a source to a sink
+(:func:`_on_paths`), on those arcs' vertices only.  Every augmenting
 path of a phase is a cheapest one, and the next phase's are dearer, so there are at most as
 many phases as distinct augmenting-path costs; the flow stays integral, and it is optimal
 when every supply is routed (a flow with potentials of non-negative reduced cost on every

@@ -11,7 +11,11 @@ Distances are rooted at the goals: ``dist[j, v] = d(v, g_j)``, an ``int32[N, V]`
 never a ``V x V`` table.
 :class:`GoalTables` serves a deployment from it: ``D`` (eq. 4.4) and the canonical trajectory
 ``xi_ij`` on demand, which is all that a method using only the chosen trajectories needs (a
-:class:`~jaxmrta.source.TrajectorySource` without the conflict graph).
+:class:`~jaxmrta.source.TrajectorySource` without the conflict graph).  Above
+:data:`LAZY_ABOVE` robots :class:`LazyGoalTables` answers the same questions from searches
+that stop where each answer is complete (the entries of ``D`` within a radius, one
+trajectory, one row), without the table; :class:`PathSearch` is the bounded search of one
+canonical path, also on a modified graph.
 """
 
 from __future__ import annotations
