@@ -86,11 +86,12 @@ def test_lazy_tables_answer_as_the_whole_tables(seed, monkeypatch):
 def test_goal_tables_are_lazy_above_the_limit(monkeypatch):
     R = grid(6, 6)
     starts, goals = deployment(R, 10, 0)
-    assert isinstance(goal_tables(R, starts, goals), GoalTables)
+    assert isinstance(goal_tables(R, starts, goals, lazy=True), GoalTables)
     monkeypatch.setattr(graphs, "LAZY_ABOVE", 9)
-    assert isinstance(goal_tables(R, starts, goals), LazyGoalTables)
+    assert isinstance(goal_tables(R, starts, goals, lazy=True), LazyGoalTables)
+    assert isinstance(goal_tables(R, starts, goals), GoalTables)  # not asked for
     monkeypatch.setattr(graphs, "_bfs", None)  # no C searches: the whole tables
-    assert isinstance(goal_tables(R, starts, goals), GoalTables)
+    assert isinstance(goal_tables(R, starts, goals, lazy=True), GoalTables)
 
 
 def test_lazy_above_is_the_flow_limit():
@@ -221,3 +222,27 @@ def test_the_c_matching_decides_as_the_maximum_flow(seed):
         c = np.concatenate([rng.integers(0, n, m), rng.permutation(n)[:len(r) - m]])
         want = objectives._matching(n, r.astype(np.int32), c.astype(np.int32)) is not None
         assert graphs.has_perfect_matching(n, r, c) == want
+
+
+@pytest.mark.parametrize("objective", ["sum", "makespan"])
+def test_solve_on_lazy_tables_gives_the_plan_of_the_whole_tables(objective, monkeypatch):
+    """jaxmrta.solve above LAZY_ABOVE (lowered, with DENSE_LIMIT) computes LazyGoalTables and
+    gives the plan that the whole tables give, stats and bounds included."""
+    import jaxmrta
+    from jaxmrta.methods import registry
+
+    monkeypatch.setattr(objectives, "DENSE_LIMIT", 20)
+    R = grid(9, 9)
+    starts, goals = deployment(R, 30, 5)
+    inst = jaxmrta.make_instance(R, starts.tolist(), goals.tolist())
+    opts = dict(semantics="stay", allow_wait=True, objective=objective)
+    whole = jaxmrta.solve(inst, "mdta+gm", **opts)
+    monkeypatch.setattr(graphs, "LAZY_ABOVE", 20)
+    assert isinstance(registry.trajectory_source(inst, "trajectories"), LazyGoalTables)
+    lazy = jaxmrta.solve(inst, "mdta+gm", **opts)
+    assert lazy.assignment == whole.assignment and lazy.paths == whole.paths
+    keep = ("initial_total_distance", "initial_collisions", "gm_iterations", "edge_removals")
+    assert [lazy.stats[k] for k in keep] == [whole.stats[k] for k in keep]
+    assert (lazy.lower_bound, lazy.makespan_lower_bound) == (whole.lower_bound,
+                                                             whole.makespan_lower_bound)
+    assert jaxmrta.check_plan(inst, lazy)[0]

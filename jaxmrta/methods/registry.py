@@ -190,7 +190,7 @@ def trajectory_source(instance: Instance, needs: str, semantics: str = "vanish",
     if needs == "nothing":
         return None
     if needs == "trajectories":
-        return goal_tables(instance.roadmap, instance.starts, instance.goals, deadline)
+        return goal_tables(instance.roadmap, instance.starts, instance.goals, deadline, lazy=True)
     if needs != "conflicts":
         raise SolverError(f"unknown need {needs!r}: use one of {', '.join(NEEDS)}")
     limits.check_conflict_graph(instance.n_robots, needed_by=needed_by)

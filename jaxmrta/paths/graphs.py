@@ -482,8 +482,8 @@ class LazyGoalTables:
       (:func:`distances_from_goals`), equal to :class:`GoalTables`'.
 
     Memory: the rows and trajectories asked for, and the entries of one radius; the methods of
-    ``mdta+gm`` ask for neither :attr:`dist` nor :attr:`D`.  :func:`goal_tables` returns it
-    above :data:`LAZY_ABOVE` robots where the C searches are built.
+    ``mdta+gm`` ask for neither :attr:`dist` nor :attr:`D`.  :func:`goal_tables` returns it,
+    when asked (``lazy``), above :data:`LAZY_ABOVE` robots where the C searches are built.
     """
 
     has_conflict_graph = False
@@ -633,14 +633,15 @@ def has_perfect_matching(n: int, rows: np.ndarray, cols: np.ndarray) -> bool:
 LAZY_ABOVE: int = 2048
 
 
-def goal_tables(roadmap, starts, goals, deadline: float | None = None
-                ) -> GoalTables | LazyGoalTables:
+def goal_tables(roadmap, starts, goals, deadline: float | None = None, *,
+                lazy: bool = False) -> GoalTables | LazyGoalTables:
     """The trajectory source of ``starts`` and ``goals`` on ``roadmap`` (``deadline``: as
-    :func:`distances_from_goals`): :class:`GoalTables` up to :data:`LAZY_ABOVE` robots (or
-    without the C searches), :class:`LazyGoalTables` above."""
+    :func:`distances_from_goals`): :class:`GoalTables`; with ``lazy``, :class:`LazyGoalTables`
+    above :data:`LAZY_ABOVE` robots where the C searches are built (what :func:`jaxmrta.solve`
+    computes for the methods that need the trajectories)."""
     starts = np.asarray(starts, dtype=np.int32).reshape(-1)
     goals = np.asarray(goals, dtype=np.int32).reshape(-1)
-    if PathSearch.built() and len(goals) > LAZY_ABOVE:
+    if lazy and PathSearch.built() and len(goals) > LAZY_ABOVE:
         return LazyGoalTables(roadmap, starts, goals, deadline)
     return GoalTables(roadmap.neighbours, starts, goals,
                       distances_from_goals(roadmap, goals, deadline, narrow=True))
