@@ -42,10 +42,12 @@ def main(argv=None) -> int:
     from jaxmrta import make_instance
     from jaxmrta.inputs.gridmap import from_movingai
 
+    from bench_peers import find_map
+
     out = tempfile.mkdtemp(prefix="bench_imports-")
     files = {}
     for name, n in CASES:
-        rm = from_movingai(os.path.join(HERE, "maps", f"{name}.map"))
+        rm = from_movingai(find_map(name))
         path = os.path.join(out, f"{name}-{n}.json")
         with open(path, "w") as f:
             json.dump(make_instance(rm, *random_agents(rm, n, 0)).to_json(), f)

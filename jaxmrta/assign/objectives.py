@@ -175,21 +175,22 @@ def _bottleneck(D: np.ndarray, slack: int = 0
     least feasible integer is a distance value).  One scan of ``D`` collects the entries up to
     ``max(t, min(2 lo, lo + 8))`` (:data:`_SCAN_AHEAD`) and every probe (and ``b + slack``) up
     to there filters them; a walk past it first finds the largest finite entry (the walk's
-    end), then scans again.  The matching returned is the one found
-    on the entries ``D_ij <= b`` in row-major order, whichever thresholds were probed before."""
+    end), then scans again.  The probes are tested by :func:`_fast_perfect`; the matching
+    returned is :func:`_matching`'s on the entries ``D_ij <= b`` in row-major order, whichever
+    thresholds were probed before."""
     N = D.shape[0]
     lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
     hi = None  # the largest finite entry, found once a probe fails
     bad, t, step = lo - 1, lo, 1  # bad: a threshold known to fail; t: the next probe
     scanned = -1  # R, C, E: the entries D_ij <= scanned, row-major, and their values
+    perfect = _fast_perfect()
     while True:
         if t > scanned:
             scanned = max(t, min(2 * lo, lo + _SCAN_AHEAD))
             R, C = _entries(D, scanned)
             E = D[R, C]
         keep = E <= t
-        phi = _matching(N, R[keep], C[keep])
-        if phi is not None:
+        if perfect(N, R[keep], C[keep]):
             break
         if hi is None and t + step > scanned:  # the walk leaves the scan: bound it first
             hi = _finite_max(D)
@@ -202,11 +203,13 @@ def _bottleneck(D: np.ndarray, slack: int = 0
     while good - bad > 1:
         mid = (bad + good) // 2
         keep = d <= mid
-        found = _matching(N, r[keep], c[keep])
-        if found is None:
-            bad = mid
+        if perfect(N, r[keep], c[keep]):
+            good, r, c, d = mid, r[keep], c[keep], d[keep]
         else:
-            good, phi, r, c, d = mid, found, r[keep], c[keep], d[keep]
+            bad = mid
+    phi = _matching(N, r, c)  # the matching on the entries within b, row-major
+    if phi is None:  # cannot happen: ``perfect`` found one
+        raise SolverError("the matching within the bottleneck disagrees with its test")
     if slack == 0:
         return int(good), phi, (r, c)
     if good + slack <= scanned:
@@ -357,6 +360,16 @@ def _perfect(N: int, r: np.ndarray, c: np.ndarray) -> bool:
     return _matching(N, r, c) is not None
 
 
+def _fast_perfect():
+    """The test of the searches' probes: the compiled Hopcroft-Karp
+    (:func:`jaxmrta.paths.graphs.has_perfect_matching`) where it is built, else
+    :func:`_perfect`.  Either decides the same; the matching returned at ``b`` is always
+    :func:`_matching`'s."""
+    from ..paths.graphs import PathSearch, has_perfect_matching
+
+    return has_perfect_matching if PathSearch.built() else _perfect
+
+
 #: The first radius :func:`_assign_near` asks its distances for.
 _NEAR_RADIUS = 8
 
@@ -384,7 +397,7 @@ def _bottleneck_near(near: NearDistances, slack: int, hi: int
         radius = min(2 * radius, hi)
     heads = np.flatnonzero(np.r_[True, R[1:] != R[:-1]])  # each robot's first entry
     lo = max(int(np.minimum.reduceat(E, heads).max()), int(_column_min(N, C, E).max()))
-    perfect = _perfect if near.perfect is None else near.perfect
+    perfect = _fast_perfect() if near.perfect is None else near.perfect
     bad, t, step = lo - 1, lo, 1
     while True:
         if t > radius:
