@@ -37,6 +37,13 @@ such graphs: see ``experiments/OBJECTIVES.md``.)  The least total within the thr
 scipy's ``min_weight_full_bipartite_matching`` on the allowed entries, exact, given the
 perfect matching the search found first in each row (:func:`sparse_assignment`).
 
+Above :data:`DENSE_LIMIT` robots, on distances served near the goals (:class:`NearDistances`,
+:class:`jaxmrta.paths.graphs.LazyGoalTables`), no dense ``D`` is made: the minimum-cost flow
+runs first, and its longest walk bounds ``b`` from above; the search reads the entries within
+a radius that grows as its probes need (:func:`_bottleneck_near`), its probes tested by a
+compiled Hopcroft-Karp; the matching at ``b``, and with it the assignment, is the one the
+dense search gives (it depends on the entries within ``b`` alone).
+
 How the ``"sum"`` optimum is found: the dense Hungarian on ``D`` for ``N <=``
 :data:`DENSE_LIMIT` robots, or whenever no roadmap is given; above, with the roadmap given
 (``network=``, a :class:`~jaxmrta.assign.transshipment.Network`), the minimum-cost flow on
@@ -53,7 +60,7 @@ from __future__ import annotations
 
 import hashlib
 import threading
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -62,7 +69,7 @@ from scipy.sparse.csgraph import maximum_flow, min_weight_full_bipartite_matchin
 from ..constants import UNREACHABLE
 from ..errors import SolverError
 from .hungarian import solve_mdta, total_distance
-from .transshipment import Network, transshipment_assignment
+from .transshipment import Network, transshipment_assignment, transshipment_walks
 
 #: The assignment objectives, in the order the command line lists them.
 OBJECTIVES: tuple[str, ...] = ("sum", "makespan")
@@ -168,21 +175,22 @@ def _bottleneck(D: np.ndarray, slack: int = 0
     least feasible integer is a distance value).  One scan of ``D`` collects the entries up to
     ``max(t, min(2 lo, lo + 8))`` (:data:`_SCAN_AHEAD`) and every probe (and ``b + slack``) up
     to there filters them; a walk past it first finds the largest finite entry (the walk's
-    end), then scans again.  The matching returned is the one found
-    on the entries ``D_ij <= b`` in row-major order, whichever thresholds were probed before."""
+    end), then scans again.  The probes are tested by :func:`_fast_perfect`; the matching
+    returned is :func:`_matching`'s on the entries ``D_ij <= b`` in row-major order, whichever
+    thresholds were probed before."""
     N = D.shape[0]
     lo = max(int(D.min(axis=1).max()), int(D.min(axis=0).max()))
     hi = None  # the largest finite entry, found once a probe fails
     bad, t, step = lo - 1, lo, 1  # bad: a threshold known to fail; t: the next probe
     scanned = -1  # R, C, E: the entries D_ij <= scanned, row-major, and their values
+    perfect = _fast_perfect()
     while True:
         if t > scanned:
             scanned = max(t, min(2 * lo, lo + _SCAN_AHEAD))
             R, C = _entries(D, scanned)
             E = D[R, C]
         keep = E <= t
-        phi = _matching(N, R[keep], C[keep])
-        if phi is not None:
+        if perfect(N, R[keep], C[keep]):
             break
         if hi is None and t + step > scanned:  # the walk leaves the scan: bound it first
             hi = _finite_max(D)
@@ -195,11 +203,13 @@ def _bottleneck(D: np.ndarray, slack: int = 0
     while good - bad > 1:
         mid = (bad + good) // 2
         keep = d <= mid
-        found = _matching(N, r[keep], c[keep])
-        if found is None:
-            bad = mid
+        if perfect(N, r[keep], c[keep]):
+            good, r, c, d = mid, r[keep], c[keep], d[keep]
         else:
-            good, phi, r, c, d = mid, found, r[keep], c[keep], d[keep]
+            bad = mid
+    phi = _matching(N, r, c)  # the matching on the entries within b, row-major
+    if phi is None:  # cannot happen: ``perfect`` found one
+        raise SolverError("the matching within the bottleneck disagrees with its test")
     if slack == 0:
         return int(good), phi, (r, c)
     if good + slack <= scanned:
@@ -229,13 +239,18 @@ def sparse_assignment(D: np.ndarray, r: np.ndarray, c: np.ndarray,
     these entries, is put first in each robot's row: scipy's feasibility test
     (``maximum_bipartite_matching``) then finds a perfect matching in its first phase instead
     of searching the layered threshold graph."""
-    N = D.shape[0]
+    return _sparse_assignment(D.shape[0], r, c, np.asarray(D)[r, c], phi)
+
+
+def _sparse_assignment(N: int, r: np.ndarray, c: np.ndarray, values: np.ndarray,
+                       phi: np.ndarray) -> np.ndarray:
+    """:func:`sparse_assignment` on the entries ``(r, c)`` of values ``values``."""
     first = np.where(c == phi[r], -1, c)
     order = np.lexsort((first, r))
-    r, c = r[order], c[order]
+    r, c, values = r[order], c[order], values[order]
     indptr = np.zeros(N + 1, dtype=np.int64)
     np.cumsum(np.bincount(r, minlength=N), out=indptr[1:])
-    graph = csr_matrix((D[r, c].astype(np.float64) + 1.0, c, indptr), shape=(N, N))
+    graph = csr_matrix((values.astype(np.float64) + 1.0, c, indptr), shape=(N, N))
     rows, cols = min_weight_full_bipartite_matching(graph)
     out = np.empty(N, dtype=np.int64)
     out[rows] = cols
@@ -286,6 +301,10 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None 
     :data:`MEMO_SIZE` answers are kept, keyed by the bytes of ``D`` and the objective: the
     methods of one trial, each of which states both bounds, share one computation."""
     objective, slack = check_objective(objective, slack)
+    if hasattr(D, "entries_within"):  # NearDistances
+        if network is not None and D.n_robots > DENSE_LIMIT:
+            return _assign_near(D, objective, slack, network)
+        D = D.D
     D = np.asarray(D)
     if D.shape[0] == 0:
         return Assignment(np.zeros(0, dtype=np.int64), 0, 0)
@@ -308,6 +327,126 @@ def assign(D: np.ndarray, objective: str = DEFAULT_OBJECTIVE, slack: int | None 
 MEMO_SIZE: int = 4
 _MEMO: dict[tuple, Assignment] = {}
 _MEMO_LOCK = threading.Lock()
+
+
+class NearDistances(Protocol):
+    """Distances served near the goals instead of a dense ``D``
+    (:class:`jaxmrta.paths.graphs.LazyGoalTables`): the number of robots, the dense ``D`` on
+    demand, and the entries within a radius."""
+
+    @property
+    def n_robots(self) -> int:
+        """``N``."""
+        ...
+
+    @property
+    def D(self) -> np.ndarray:
+        """``int32[N, N]`` (eq. 4.4), computed when asked for."""
+        ...
+
+    def entries_within(self, radius: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, cols, values)``: every entry ``D_ij <= radius``, row-major."""
+        ...
+
+    @property
+    def perfect(self):
+        """``None``, or a faster test ``perfect(N, rows, cols) -> bool`` of whether the
+        entries hold a perfect matching (compiled Hopcroft-Karp)."""
+        ...
+
+
+def _perfect(N: int, r: np.ndarray, c: np.ndarray) -> bool:
+    """Whether the entries ``(r, c)`` hold a perfect matching (:func:`_matching`)."""
+    return _matching(N, r, c) is not None
+
+
+def _fast_perfect():
+    """The test of the searches' probes: the compiled Hopcroft-Karp
+    (:func:`jaxmrta.paths.graphs.has_perfect_matching`) where it is built, else
+    :func:`_perfect`.  Either decides the same; the matching returned at ``b`` is always
+    :func:`_matching`'s."""
+    from ..paths.graphs import PathSearch, has_perfect_matching
+
+    return has_perfect_matching if PathSearch.built() else _perfect
+
+
+#: The first radius :func:`_assign_near` asks its distances for.
+_NEAR_RADIUS = 8
+
+
+def _bottleneck_near(near: NearDistances, slack: int, hi: int
+                     ) -> tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`_bottleneck` on the entries of ``near`` within growing radii, given ``hi``, a
+    threshold known to be feasible (the longest distance of an MDTA assignment): ``(b``, the
+    perfect matching on the entries ``D_ij <= b`` in row-major order, the entries ``D_ij <= b
+    + slack)``, the same three as :func:`_bottleneck` on the dense ``D``, whose matching
+    depends on ``b`` alone.  The radius starts at :data:`_NEAR_RADIUS` and doubles (at most
+    ``hi``) while some robot or goal has no entry within it; then the probes of
+    :func:`_bottleneck` from its start value (upward in doubling steps, then bisecting), the
+    radius growing to the next probe where one passes it, each probe by ``near.perfect``
+    where it has one; the matching at ``b`` is then :func:`_matching`'s."""
+    N = near.n_robots
+    radius = min(_NEAR_RADIUS, hi)
+    while True:
+        R, C, E = near.entries_within(radius)
+        if len(np.unique(R)) == N and len(np.unique(C)) == N:
+            break
+        if radius >= hi:
+            raise SolverError("no assignment reaches every goal within the longest distance "
+                              "of the flow's assignment")
+        radius = min(2 * radius, hi)
+    heads = np.flatnonzero(np.r_[True, R[1:] != R[:-1]])  # each robot's first entry
+    lo = max(int(np.minimum.reduceat(E, heads).max()), int(_column_min(N, C, E).max()))
+    perfect = _fast_perfect() if near.perfect is None else near.perfect
+    bad, t, step = lo - 1, lo, 1
+    while True:
+        if t > radius:
+            radius = min(max(t, 2 * radius), hi)
+            R, C, E = near.entries_within(radius)
+        keep = E <= t
+        if perfect(N, R[keep], C[keep]):
+            break
+        if t >= hi:
+            raise SolverError("no assignment reaches every goal within the longest distance "
+                              "of the flow's assignment")
+        bad, t, step = t, min(t + step, hi), 2 * step
+    good, r, c, d = t, R[keep], C[keep], E[keep]
+    while good - bad > 1:
+        mid = (bad + good) // 2
+        keep = d <= mid
+        if perfect(N, r[keep], c[keep]):
+            good, r, c, d = mid, r[keep], c[keep], d[keep]
+        else:
+            bad = mid
+    phi = _matching(N, r, c)  # the matching _bottleneck returns: scipy's, on these entries
+    if phi is None:  # cannot happen: ``perfect`` found one
+        raise SolverError("the matching within the bottleneck disagrees with its test")
+    if good + slack <= radius:
+        keep = E <= good + slack
+        return int(good), phi, (R[keep], C[keep], E[keep])
+    return int(good), phi, near.entries_within(good + slack)
+
+
+def _column_min(N: int, C: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """``min_i D_ij`` per goal ``j`` over the entries ``(C, E)`` (every goal has one)."""
+    out = np.full(N, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(out, C, E)
+    return out
+
+
+def _assign_near(near: NearDistances, objective: str, slack: int,
+                 network: Network) -> Assignment:
+    """:func:`assign` above :data:`DENSE_LIMIT` on distances served near the goals: the
+    minimum-cost flow first (the MDTA total, and for ``"sum"`` the assignment), whose longest
+    walk bounds ``b``; then ``b`` and for ``"makespan"`` the least-total assignment within
+    ``b + slack`` from the entries within a radius (:func:`_bottleneck_near`).  The same
+    assignment and bounds as on the dense ``D``."""
+    phi_f, lengths = transshipment_walks(*network)
+    b, phi_b, (r, c, e) = _bottleneck_near(near, slack if objective == "makespan" else 0,
+                                           int(lengths.max()))
+    if objective == "sum":
+        return Assignment(phi_f, int(lengths.sum()), b)
+    return Assignment(_sparse_assignment(near.n_robots, r, c, e, phi_b), int(lengths.sum()), b)
 
 
 def _assign(D: np.ndarray, objective: str, slack: int,

@@ -17,7 +17,8 @@ start with supply left (``scipy.sparse.csgraph.dijkstra``, ``min_only``, within 
 last phase's ``delta`` and searched again without bound when no goal lies within), raises
 ``pi`` by ``min(d, delta)`` (``delta`` the distance of the nearest goal with demand left), and
 sends a maximum flow (``scipy.sparse.csgraph.maximum_flow``, Dinic) along the arcs of zero
-reduced cost that lie on shortest paths, on those arcs' vertices only.  Every augmenting
+reduced cost that lie on shortest paths and on some path from a source to a sink
+(:func:`_on_paths`), on those arcs' vertices only.  Every augmenting
 path of a phase is a cheapest one, and the next phase's are dearer, so there are at most as
 many phases as distinct augmenting-path costs; the flow stays integral, and it is optimal
 when every supply is routed (a flow with potentials of non-negative reduced cost on every
@@ -39,7 +40,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra, maximum_flow
+from scipy.sparse.csgraph import breadth_first_order, dijkstra, maximum_flow
 
 from ..errors import SolverError
 
@@ -79,6 +80,27 @@ def _arcs(indptr: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return tail, head, rev
 
 
+def _on_paths(V: int, tail: np.ndarray, head: np.ndarray, sources: np.ndarray,
+              sinks: np.ndarray) -> np.ndarray:
+    """``bool`` per arc ``tail -> head``: whether it lies on a path over these arcs from a
+    vertex of ``sources`` to one of ``sinks`` (its tail reached from a source, its head
+    reaching a sink).  The maximum flow of a phase uses no other arc, and Dinic's search finds
+    the same augmenting paths without them (a vertex off every such path is a dead end it
+    backs out of, or one it never reaches), on a graph a fraction of the size."""
+    ones = np.ones(len(tail) + max(len(sources), len(sinks)), dtype=np.int8)
+
+    def reached(a, b, roots):
+        # breadth first from an extra vertex V joined to the roots
+        g = csr_matrix((ones[:len(a) + len(roots)], (np.concatenate([a, np.full(len(roots), V)]),
+                                                     np.concatenate([b, roots]))),
+                       shape=(V + 1, V + 1))
+        seen = np.zeros(V + 1, dtype=bool)
+        seen[breadth_first_order(g, V, directed=True, return_predecessors=False)] = True
+        return seen
+
+    return reached(tail, head, sources)[tail] & reached(head, tail, sinks)[head]
+
+
 def min_cost_flow(indptr, indices, starts, goals) -> np.ndarray:
     """``int64[2E]``: a least-cost integral flow on the roadmap's arcs (CSR order of
     ``indptr``, ``indices``) from one unit at each of ``starts`` to one unit at each of
@@ -116,8 +138,9 @@ def min_cost_flow(indptr, indices, starts, goals) -> np.ndarray:
         pi += m
         # zero reduced cost after the update, on a shortest path (d <= delta at both ends)
         admissible = np.flatnonzero((w + m[tail] - m[head] == 0) & (d[head] <= delta))
-        cap = np.where(backward[admissible], flow[rev[admissible]], big)
         sinks = sinks[d[sinks] == delta]
+        admissible = admissible[_on_paths(V, tail[admissible], head[admissible], sources, sinks)]
+        cap = np.where(backward[admissible], flow[rev[admissible]], big)
         # the maximum flow on the vertices it can use, renumbered 0..n-1, then S = n, T = n + 1
         ends = np.concatenate([tail[admissible], head[admissible], sources, sinks])
         mark = np.zeros(V, dtype=bool)
@@ -149,6 +172,15 @@ def transshipment_assignment(indptr, indices, starts, goals) -> tuple[np.ndarray
     """``(phi, total)``: an MDTA-optimal assignment (``int64[N]``, robot -> goal index) and
     its total ``min_phi sum_i D_{i, phi_i}`` (eq. B.1), from :func:`min_cost_flow` split
     into walks (module docstring).  ``starts`` and ``goals`` are distinct vertices each."""
+    phi, lengths = transshipment_walks(indptr, indices, starts, goals)
+    return phi, int(lengths.sum())
+
+
+def transshipment_walks(indptr, indices, starts, goals) -> tuple[np.ndarray, np.ndarray]:
+    """``(phi, lengths)``: the assignment of :func:`transshipment_assignment` and the length
+    of each robot's walk (``int64[N]``), which is ``D_{i, phi_i}``: every walk of the optimal
+    flow is a shortest path (a shorter path would give a cheaper flow), so the lengths add up to
+    the MDTA total."""
     indptr = np.asarray(indptr, dtype=np.int64)
     indices = np.asarray(indices, dtype=np.int64)
     starts = np.asarray(starts, dtype=np.int64).reshape(-1)
@@ -163,15 +195,20 @@ def transshipment_assignment(indptr, indices, starts, goals) -> tuple[np.ndarray
     open_goal = demand.tolist()
     ptr, nbr = indptr.tolist(), indices.tolist()
     phi = np.empty(len(starts), dtype=np.int64)
+    lengths = np.zeros(len(starts), dtype=np.int64)
     for i, s in enumerate(starts.tolist()):
         if goal_at[s] >= 0:
             phi[i] = goal_at[s]
             continue
-        v = s
+        v, n = s, 0
         while not open_goal[v]:
             k = next(k for k in range(ptr[v], ptr[v + 1]) if left[k] > 0)
             left[k] -= 1
             v = nbr[k]
+            n += 1
         open_goal[v] = False
         phi[i] = goal_at[v]
-    return phi, int(flow.sum())
+        lengths[i] = n
+    if int(lengths.sum()) != int(flow.sum()):  # cannot happen: the walks carry the flow
+        raise SolverError("the flow's walks do not add up to its cost")
+    return phi, lengths
