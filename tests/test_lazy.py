@@ -2,10 +2,12 @@
 the assignments, with collisions counted by the plain-Python reference (never by the conflict
 graph), and their helpers count and cover collisions exactly."""
 
+import dataclasses
 import functools
 import itertools
 import time
 
+import highspy
 import numpy as np
 import pytest
 from cases import STAR
@@ -72,7 +74,8 @@ def exhaustive(D, conflicts):
 def test_solve_lazy_reaches_the_exhaustive_optimum(semantics, cliques):
     for ev, conflicts in instances(semantics):
         D = np.asarray(ev.D)
-        res = lazy.solve_lazy(D, conflicts, None, ev.paths if cliques else None)
+        res = lazy.solve_lazy(D, conflicts, None, ev.paths if cliques else None,
+                              parks=cliques and semantics == "stay")
         assert res.outcome == MctaOutcome.OPTIMAL and res.mip_gap == 0.0
         assert sorted(res.phi.tolist()) == list(range(len(D)))
         assert (res.collisions, res.total) == exhaustive(D, conflicts)
@@ -170,3 +173,118 @@ def test_check_paths_refuses_what_is_not_an_integer_n_n_t_array():
         with pytest.raises(SolverError) as err:
             lazy.check_paths(bad, 3)
         assert "paths" in str(err.value) and "\n" not in str(err.value)
+
+
+def grid_instance(rows: int, cols: int, N: int, seed: int):
+    """``N`` robots with random distinct starts and goals on a ``rows`` x ``cols`` grid."""
+    rng = np.random.default_rng(seed)
+    V = rows * cols
+    return make_instance(grid(rows, cols), rng.permutation(V)[:N].tolist(),
+                         rng.permutation(V)[:N].tolist())
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_reduced_cost_fixing_keeps_the_optimum(semantics, monkeypatch):
+    """"lazy-cliques" (its LP, then the restricted program after reduced-cost fixing) reaches
+    "lazy"'s optimum (edge rows and MIP rounds over every column) on seeded instances, with
+    one allowance or several, and with the rounds of MIPs where the restricted program is
+    refused (no budget); on the six-robot ones also the exhaustive optimum.  The restricted
+    program runs on some of them (counted)."""
+    ran = []
+    search = lazy._fixed_search
+
+    def counted(*args):
+        out = search(*args)
+        ran.append(out[1])
+        return out
+
+    monkeypatch.setattr(lazy, "_fixed_search", counted)
+    cases = [(3, 4, 6, seed) for seed in range(12)] + [(4, 4, 8, seed) for seed in range(25)] + \
+        [(5, 5, 10, seed) for seed in range(25)]
+    for rows, cols, N, seed in cases:
+        ev = reference_evaluation(grid_instance(rows, cols, N, seed), semantics)
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        want = lazy.solve_lazy(D, conflicts, None)
+        assert want.outcome == MctaOutcome.OPTIMAL
+        for allowances, budget in (((0, 2, 6, 14, 30), 4_000_000), ((0,), 4_000_000), ((0,), 0)):
+            monkeypatch.setattr(lazy, "ALLOWANCES", allowances)
+            monkeypatch.setattr(lazy, "FIXED_ENTRIES_BUDGET", budget)
+            got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+            assert got.outcome == MctaOutcome.OPTIMAL, (rows, cols, N, seed)
+            assert (got.collisions, got.total) == (want.collisions, want.total), (N, seed)
+            assert got.collisions == lazy.count_hits(conflicts, got.phi)
+            assert sorted(got.phi.tolist()) == list(range(N))
+        if N == 6:
+            assert (want.collisions, want.total) == exhaustive(D, reference_conflicts(ev, semantics))
+    assert semantics == "vanish" or ran.count(MctaOutcome.OPTIMAL) >= 2, ran
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_the_restricted_program_after_any_lp_is_the_optimum(semantics, monkeypatch):
+    """:func:`lazy._fixed_search` from the LP of (B.6) with every clique (integral or not),
+    with one allowance and with several, returns "lazy"'s collision-free optimum, or
+    ``INFEASIBLE`` where "lazy" finds every assignment colliding (phase 2)."""
+    from jaxmrta.assign.highs import new_highs, pass_model
+
+    seen = set()
+    cases = [grid_instance(3, 4, 6, s) for s in range(10)] + \
+        [grid_instance(4, 4, 8, s) for s in range(15)] + \
+        [make_instance(STAR, [1, 2], [0, 3]), make_instance(grid(2, 3), [4, 2], [1, 0])]
+    for seed, inst in enumerate(cases):
+        ev = reference_evaluation(inst, semantics)
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        N = D.shape[0]
+        want = lazy.solve_lazy(D, conflicts, None)
+        cliques = lazy._Cliques(ev.paths, semantics == "stay")
+        reachable = D.reshape(-1) < 2**20
+        for allowances in ((0, 2, 6, 14, 30), (0,)):
+            monkeypatch.setattr(lazy, "ALLOWANCES", allowances)
+            prog = lazy._restricted(D, np.flatnonzero(reachable), cliques, reachable)
+            h = new_highs(None)
+            pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
+            h.run()
+            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                assert want.collisions > 0  # the LP proves a collision unavoidable
+                seen.add("lp infeasible")
+                continue
+            phi, outcome, *_ = lazy._fixed_search(h, D, cliques, None, reachable)
+            if want.collisions:
+                assert outcome == MctaOutcome.INFEASIBLE and phi is None, (N, seed)
+                seen.add("infeasible")
+            else:
+                assert outcome == MctaOutcome.OPTIMAL, (N, seed)
+                assert lazy.count_hits(conflicts, phi) == 0
+                assert D[np.arange(N), phi].sum() == want.total, (N, seed)
+                seen.add("optimal")
+    assert "optimal" in seen and seen & {"infeasible", "lp infeasible"}, seen
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_the_cliques_are_the_conflict_graph(semantics):
+    """With ``parks`` under "stay", two trajectories of different robots and goals collide
+    exactly when they share a clique (so the restricted program needs no other row); under
+    "stay" without it the cliques miss the robots waiting on their goals."""
+    missed = 0
+    for seed in range(20):
+        ev = reference_evaluation(grid_instance(4, 4, 6, seed), semantics)
+        N = ev.D.shape[0]
+        A = np.asarray(ev.A).reshape(N * N, N * N)
+        for parks in {semantics == "stay", False}:
+            members, starts = lazy.occupancy_cliques(ev.paths, parks)
+            together = np.zeros_like(A)
+            for a, b in itertools.pairwise(starts):
+                q = members[a:b]
+                together[q[:, None], q[None, :]] = True
+            i, j = np.divmod(np.arange(N * N), N)
+            apart = (i[:, None] != i[None, :]) & (j[:, None] != j[None, :])
+            if parks == (semantics == "stay"):
+                assert (A == (together & apart)).all(), seed
+            else:
+                assert not (together & apart & ~A).any()
+                missed += int((A & ~together).any())
+    assert semantics == "vanish" or missed > 0
+
+
+def test_parked_repeats_the_last_vertex():
+    paths = np.array([[[3, 4, -1, -1], [5, -1, -1, -1]]], np.int32)
+    assert lazy.parked(paths).tolist() == [[[3, 4, 4, 4], [5, 5, 5, 5]]]

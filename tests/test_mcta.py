@@ -189,3 +189,19 @@ def test_mcta_above_its_size_is_refused_in_one_line_before_any_work(monkeypatch)
     with pytest.raises(SolverError, match="at most 1 robots"):
         solve_mcta(ev.D, ev.A)
     assert not computed
+
+
+def test_lazy_cliques_under_stay_reads_the_semantics():
+    """``semantics="stay"`` gives "lazy-cliques" the cliques of robots waiting on their goals;
+    its optimum is "lazy"'s and "adjacency"'s on the "stay" conflict graph."""
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        inst = make_instance(grid(4, 4), rng.permutation(16)[:8].tolist(),
+                             rng.permutation(16)[:8].tolist())
+        ev = reference_evaluation(inst, "stay")
+        want = solve_mcta(ev.D, ev.A, formulation="adjacency")
+        for semantics in ("stay", "vanish"):  # "vanish"'s cliques: valid under "stay", weaker
+            got = solve_mcta(ev.D, ev.A, formulation="lazy-cliques", paths=ev.paths,
+                             semantics=semantics)
+            assert got.outcome == want.outcome == MctaOutcome.OPTIMAL
+            assert (got.collisions, got.total) == (want.collisions, want.total), seed

@@ -10,11 +10,12 @@ import math
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..errors import SolverError
 from ..paths.collisions import conflict_pairs
 from ..status import MctaOutcome
-from .highs import hold_deadline, new_highs, pass_model
+from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import solve_mdta, total_distance
 from .programs import MctaResult, build_lazy, decode, packing, penalty_weight, start_vector
@@ -33,12 +34,22 @@ def used_edges(conflicts, phi: np.ndarray) -> set[tuple[int, int]]:
     return {(int(min(a, b)), int(max(a, b))) for a, b in zip(q1, q2, strict=True)}
 
 
-def occupancy_cliques(paths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def parked(paths: np.ndarray) -> np.ndarray:
+    """``paths: int[N, N, T+1]`` with each trajectory's last vertex repeated after its arrival
+    in place of the ``-1`` padding: where a robot is under ``"stay"`` (it waits on its goal)."""
+    P = np.asarray(paths)
+    steps = np.arange(P.shape[-1])
+    last = np.maximum.accumulate(np.where(P >= 0, steps, 0), axis=-1)
+    return np.where(P >= 0, P, np.take_along_axis(P, last, axis=-1))
+
+
+def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The cliques of ``"lazy-cliques"`` (module docstring) from ``paths: int[N, N, T+1]``
     (``xi_ij^t``, ``-1`` after arrival): ``(members, starts)``, ``int64``; clique ``c`` is
-    the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``.  Groups of
-    one trajectory (never violated) are left out."""
-    paths = np.asarray(paths)
+    the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``.  With ``parks``
+    (``"stay"``) a trajectory is also at its goal at every time after its arrival
+    (:func:`parked`).  Groups of one trajectory (never violated) are left out."""
+    paths = parked(paths) if parks else np.asarray(paths)
     N, T1 = paths.shape[0], paths.shape[-1]
     P = paths.reshape(N * N, T1).astype(np.int64)
     q, t = np.nonzero(P >= 0)
@@ -62,11 +73,12 @@ def occupancy_cliques(paths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Cliques:
-    """Separation of the occupancy cliques over one deployment: :meth:`add_violated` adds
-    to the HiGHS model the rows of the cliques that an LP solution violates."""
+    """The occupancy cliques of one deployment: :meth:`add_violated` adds to the HiGHS model
+    the rows of the cliques that an LP solution violates; :meth:`among` gives every clique
+    restricted to a set of trajectories."""
 
-    def __init__(self, paths: np.ndarray):
-        self.members, self.starts = occupancy_cliques(paths)
+    def __init__(self, paths: np.ndarray, parks: bool = False):
+        self.members, self.starts = occupancy_cliques(paths, parks)
         self.of = np.repeat(np.arange(len(self.starts) - 1), np.diff(self.starts))
         self.added = np.zeros(len(self.starts) - 1, dtype=bool)
 
@@ -86,6 +98,19 @@ class _Cliques:
         return True
 
 
+    def among(self, free: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """``(members, starts, entries)``: the cliques restricted to the trajectories marked in
+        ``free`` (``bool[N^2]``) that keep at least two, as :func:`occupancy_cliques` lays them
+        out; ``entries`` is ``len(members)``."""
+        keep = free[self.members]
+        of = self.of[keep]
+        size = np.bincount(of, minlength=len(self.added))
+        big = size[of] >= 2
+        members = self.members[keep][big]
+        sizes = size[size >= 2]
+        return members, np.concatenate([[0], np.cumsum(sizes)]), len(members)
+
+
 def _set_integer(h, Q: int, integer: bool) -> None:
     """Make the ``Q`` assignment columns integer or continuous (``uint8`` type codes: the
     same call as a list of ``HighsVarType``, without converting ``Q`` Python objects)."""
@@ -101,6 +126,89 @@ def _add_edges(h, edges) -> None:
     E = len(add)
     h.addRows(E, np.full(E, -np.inf), np.ones(E), 2 * E, np.arange(0, 2 * E, 2, dtype=np.int32),
               add.reshape(-1).astype(np.int32), np.ones(2 * E))
+
+
+#: The reduced-cost search (:func:`_fixed_search`) hands over to the MIP on every column
+#: once its restricted program would hold more clique entries than this (``"lazy-cliques"``).
+FIXED_ENTRIES_BUDGET = 4_000_000
+#: The allowances above the LP bound that :func:`_fixed_search` tries in turn, before the
+#: last one: every column.
+ALLOWANCES = (0, 2, 6, 14, 30)
+
+
+def _restricted(D, cols: np.ndarray, cliques: _Cliques, free: np.ndarray) -> Program:
+    """(B.6) over the columns ``cols`` (``q = i N + j``, sorted; the others fixed at 0) with
+    every occupancy clique among them: ``min f`` subject to the assignment rows and
+    ``sum_{q in C} phi_q <= 1``, binaries."""
+    N = D.shape[0]
+    n = len(cols)
+    members, starts, _ = cliques.among(free)
+    where = np.full(N * N, -1, dtype=np.int64)
+    where[cols] = np.arange(n)
+    K = len(starts) - 1
+    i, j = np.divmod(cols, N)
+    rows = np.concatenate([np.repeat(np.arange(K), np.diff(starts)), K + i, K + N + j])
+    index = np.concatenate([where[members], np.arange(n), np.arange(n)])
+    M = sp.csc_matrix((np.ones(len(rows)), (rows, index)), shape=(K + 2 * N, n))
+    return Program(
+        c=np.asarray(D, dtype=np.float64).reshape(-1)[cols], offset=0.0, M=M,
+        row_lo=np.concatenate([np.full(K, -np.inf), np.ones(2 * N)]),
+        row_hi=np.ones(K + 2 * N), col_lo=np.zeros(n), col_hi=np.ones(n),
+        integer=np.ones(n, dtype=bool))
+
+
+def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
+    """Reduced-cost fixing from the optimal LP in ``h`` (bound ``z``, reduced costs ``d``),
+    then the exact program over what is left (:func:`_restricted`).
+
+    Every assignment satisfying the LP's rows with ``f <= z + a`` has ``phi_q = 0`` where
+    ``d_q > a`` (``f(phi) >= z + d_q phi_q`` for every nonbasic column at its lower bound).
+    The restricted program holds every clique among the other columns, and every
+    conflict of two trajectories lies in a clique (module :mod:`jaxmrta.assign.mcta`), so
+    its optimum ``v`` is collision-free; ``v <= z + a`` makes it the optimum of (B.6).
+    ``v > z + a`` is tried once more with ``a = v - z``; an infeasible one with the next
+    allowance of :data:`ALLOWANCES`, then with every reachable column (``reachable``):
+    infeasible there, (B.6) is.  Returns ``(phi | None, outcome | None, build, solve, runs)``:
+    ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(None, TIME_LIMIT)``, or ``(None, None)`` where
+    the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`."""
+    Q = len(reachable)
+    z = float(h.getInfo().objective_function_value)
+    d = np.asarray(h.getSolution().col_dual)[:Q]
+    x = np.asarray(h.getSolution().col_value)[:Q]
+    base = math.ceil(z - 1e-6)
+    steps = [base + a for a in ALLOWANCES] + [math.inf]
+    build = solve = 0.0
+    runs = 0
+    k = 0
+    target = steps[0]
+    while True:
+        free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
+        if cliques.among(free)[2] > FIXED_ENTRIES_BUDGET:
+            return None, None, build, solve, runs
+        remaining = None if deadline is None else deadline - time.perf_counter()
+        if remaining is not None and remaining <= 0:
+            return None, MctaOutcome.TIME_LIMIT, build, solve, runs
+        t0 = time.perf_counter()
+        cols = np.flatnonzero(free)
+        prog = _restricted(D, cols, cliques, free)
+        build += time.perf_counter() - t0
+        y, code, obj, _, tb, ts = run_program(prog, remaining)
+        build, solve, runs = build + tb, solve + ts, runs + 1
+        if code == MctaOutcome.TIME_LIMIT:
+            return None, code, build, solve, runs
+        if code == MctaOutcome.OPTIMAL:
+            v = round(obj)
+            if v <= target or not (reachable & ~free).any():
+                phi = np.zeros(D.shape[0], dtype=np.int64)
+                chosen = cols[y > 0.5]
+                phi[chosen // D.shape[0]] = chosen % D.shape[0]
+                return phi, MctaOutcome.OPTIMAL, build, solve, runs
+            target = v
+            continue
+        if not (reachable & ~free).any():  # infeasible over every reachable column
+            return None, MctaOutcome.INFEASIBLE, build, solve, runs
+        k += 1
+        target = max(target, steps[min(k, len(steps) - 1)])
 
 
 def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = None):
@@ -121,6 +229,8 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
     stopped = [] if deadline is None else hold_deadline(h, deadline)
     build = time.perf_counter() - t0
     solve, rounds, is_mip, last_lp = 0.0, 0, False, 0.0
+    reachable = prog.col_hi[:Q] > 0
+    fixed_failed = False
     MS = highspy.HighsModelStatus
     while True:
         if deadline is not None:
@@ -151,6 +261,16 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
         if not is_mip and cliques is not None and cliques.add_violated(h, x):
             continue
         if not is_mip and np.abs(x - np.round(x)).max() > 1e-6:
+            if cliques is not None and not fixed_failed:
+                phi, outcome, tb, ts, runs = _fixed_search(h, D, cliques, deadline, reachable)
+                build, solve, rounds = build + tb, solve + ts, rounds + runs
+                if outcome == MctaOutcome.OPTIMAL and count_hits(conflicts, phi) == 0:
+                    return phi, build, solve, rounds, outcome
+                if outcome == MctaOutcome.INFEASIBLE:
+                    return None, build, solve, rounds, outcome
+                if outcome == MctaOutcome.TIME_LIMIT:
+                    return np.zeros(0), build, solve, rounds, outcome
+                fixed_failed = True  # too large (or a collision the cliques missed): the MIP
             _set_integer(h, Q, True)
             is_mip = True
             continue
@@ -167,9 +287,10 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
         build += time.perf_counter() - t1
 
 
-def solve_lazy(D, conflicts, deadline, paths=None) -> MctaResult:
-    """``"lazy"``, or ``"lazy-cliques"`` with the trajectories ``paths`` (module docstring);
-    the result names ``"lazy"`` (:func:`solve_mcta` names the formulation asked for)."""
+def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaResult:
+    """``"lazy"``, or ``"lazy-cliques"`` with the trajectories ``paths`` (module docstring),
+    their cliques read with ``parks`` (:func:`occupancy_cliques`: ``"stay"``'s); the result
+    names ``"lazy"`` (:func:`solve_mcta` names the formulation asked for)."""
     N = D.shape[0]
     phi0 = solve_mdta(D)
     h0 = count_hits(conflicts, phi0)
@@ -186,7 +307,7 @@ def solve_lazy(D, conflicts, deadline, paths=None) -> MctaResult:
     # One HiGHS model throughout: rows are added and the LP re-solved from the last basis; it is
     # made integer only once its LP optimum is fractional.
     t0 = time.perf_counter()
-    cliques = None if paths is None else _Cliques(paths)
+    cliques = None if paths is None else _Cliques(paths, parks)
     t_cliques = time.perf_counter() - t0
     result = _packing_rounds(D, conflicts, working, deadline, cliques)
     build, solve, rounds = result[1] + t_cliques, result[2], result[3]

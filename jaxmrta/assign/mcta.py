@@ -65,7 +65,19 @@ Formulations (``formulation=``):
     the odd cycles of edge rows that make ``"lazy"``'s LP fractional are cut, so most rounds
     end integral without a MIP.  HiGHS runs without presolve here (on Figure 6.3's 500
     deployments its presolve and probing cost more than they saved: 4.1 s of CPU in all
-    without, 6.0 s with).  Same optimum as ``"lazy"``; where optima tie it may return
+    without, 6.0 s with).  Under ``"stay"`` a trajectory is also at its goal at every time
+    after its arrival (the robot waits there), so the vertex-time cliques hold the robots
+    parked there too.  Two trajectories collide exactly when they share a clique and
+    neither a robot nor a goal: the cliques *are* the conflict graph.
+
+    Where the LP optimum (bound ``z``) is fractional, reduced-cost fixing replaces the MIP
+    over all ``N^2`` columns: an assignment with ``f <= z + a`` uses no column whose reduced
+    cost exceeds ``a``, so the binary program over the other columns with *every* clique
+    among them (no round: its optimum is collision-free) is solved; an optimum within
+    ``z + a`` is (B.6)'s.  Above it the program is solved once more with ``a`` up to that
+    optimum; infeasible, with larger allowances, then with every column (infeasible there:
+    phase 2).  Past a size (``lazy.FIXED_ENTRIES_BUDGET`` clique entries) the rounds of MIPs
+    over all columns take over.  Same optimum as ``"lazy"``; where optima tie it may return
     another assignment.  Phase 2 (a collision unavoidable) is ``"lazy"``'s.
 
     The cliques are read from every trajectory, ``int32[N, N, T+1]``: above
@@ -85,6 +97,7 @@ import numpy as np
 
 from ..constants import UNREACHABLE
 from ..errors import SolverError
+from ..semantics import Semantics
 from ..status import MctaOutcome
 from .formulations import DEFAULT_FORMULATION, FORMULATIONS, is_lazy
 from .highs import run as run_program
@@ -143,7 +156,8 @@ def default_formulation(D: np.ndarray, formulation: str | None = None) -> str:
 
 
 def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str | None = None,
-               time_limit: float | None = None, conflicts=None, paths=None) -> MctaResult:
+               time_limit: float | None = None, conflicts=None, paths=None,
+               semantics: Semantics | str = "vanish") -> MctaResult:
     """Solve MCTA (or the conflict-free program) for one deployment.
 
     Args:
@@ -156,6 +170,9 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
       paths: for ``"lazy-cliques"`` (and only read by it): ``int[N, N, T+1]`` the
         trajectories ``xi_ij^t`` (``-1`` after arrival) that ``A`` or ``conflicts`` was built
         from (the :class:`~jaxmrta.types.Evaluation` layout).
+      semantics: the semantics ``A``, ``conflicts`` and ``paths`` were built under; only
+        ``"lazy-cliques"`` reads it (under ``"stay"`` its cliques hold the robots waiting on
+        their goals).
       formulation: one of :data:`FORMULATIONS`; ``None`` is :data:`DEFAULT_FORMULATION` when
         ``paths`` is given, else ``"lazy"``.
       time_limit: seconds for the whole solve (HiGHS's ``time_limit``); ``None`` for none.
@@ -179,13 +196,14 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
     N = D.shape[0]
     check_size(N)
     lazy = is_lazy(formulation)
+    parks = Semantics.parse(semantics).parks
     if formulation == "lazy-cliques":
         paths = check_paths(paths, N)
     else:
         paths = None
     if lazy and conflicts is not None:
         r = solve_lazy(D, conflicts, None if time_limit is None
-                        else time.perf_counter() + time_limit, paths)
+                        else time.perf_counter() + time_limit, paths, parks)
         return dataclasses.replace(r, formulation=formulation)
     if A is None:
         raise SolverError(f"the {formulation!r} formulation needs the conflict graph A")
@@ -196,7 +214,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
                           "'lazy', 'adjacency' or 'incidence'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if lazy:
-        r = solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline, paths)
+        r = solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline, paths, parks)
         return dataclasses.replace(r, formulation=formulation)
     t0 = time.perf_counter()
     W = penalty_weight(D)

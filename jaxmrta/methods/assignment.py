@@ -196,6 +196,7 @@ class MCTA(_Objective, Assignment):
         inputs = {"formulation": formulation}
         if formulation == "lazy-cliques":
             inputs["paths"] = source.trajectory_table(range(np.asarray(source.D).shape[0]))
+            inputs["semantics"] = options["semantics"]
         return dict(inputs,
                     conflicts=lambda phi: chosen_conflicts(source, phi, options["semantics"]))
 
