@@ -2,7 +2,7 @@
 
     python experiments/bench_mcta_reach.py [--maps random-32-32-10 ...] [--robots 100 200]
         [--seeds 0 1 2 3 4] [--semantics vanish stay] [--method mcta+gm] [--time-limit 60]
-        [--formulation F] [--maps-dir /work/shared/maps]
+        [--formulation F] [--maps-dir /work/shared/maps] [--escalate 60]
 
 Each case is `jaxmrta instance --roadmap movingai:MAP --robots N --seed S` (random distinct
 starts and goals, no goal on a start) solved by `solve(inst, METHOD, semantics=...,
@@ -11,7 +11,10 @@ abandoned by a time limit runs on into the next case).  One line per case: the p
 status, MCTA's own status (`mcta_status`: "optimal" means MCTA proved its assignment optimal,
 which is also `mcta` alone's answer), the formulation that ran, the program's rounds, the
 times (the distance tables, the bounds and MDTA, building and solving the programs, graph
-modification, the whole call), the gap at a time limit, and the peak RSS.
+modification, the whole call), the gap at a time limit, the peak RSS, and the largest program
+passed whole to HiGHS (`lazy-cliques`' restricted program after reduced-cost fixing, or phase
+2's penalty program: columns x rows; the LP rounds grow one model and are not counted).  With
+`--escalate S` a case whose MCTA did not prove its optimum is run again with the limit `S`.
 """
 
 from __future__ import annotations
@@ -30,6 +33,13 @@ import jaxmrta
 from jaxmrta.errors import JaxmrtaError
 args = json.loads(sys.argv[1])
 inst = jaxmrta.load_instance(args["instance"])
+import jaxmrta.assign.lazy as lazy
+sizes = []  # (columns, rows) of each restricted or penalty program that HiGHS solved
+solve_program = lazy.run_program
+def sized(prog, *rest):
+    sizes.append((len(prog.c), len(prog.row_lo)))
+    return solve_program(prog, *rest)
+lazy.run_program = sized
 opts = {} if args["formulation"] is None else {"formulation": args["formulation"]}
 out = {}
 try:
@@ -39,6 +49,7 @@ try:
                                                if isinstance(v, (int, float, str))})
 except JaxmrtaError as err:
     out.update(status="error", error=str(err))
+out["programs"] = sizes
 out["call"] = time.perf_counter() - t0
 out["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps(out))
@@ -67,12 +78,15 @@ def main() -> None:
     ap.add_argument("--method", default="mcta+gm")
     ap.add_argument("--formulation", default=None)
     ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--escalate", type=float, default=None)
     args = ap.parse_args()
     print(f"# {args.method}, time limit {args.time_limit:g} s, formulation "
           f"{args.formulation or 'default'}; load {os.getloadavg()[0]:.1f} at start")
-    print("| map | N | seed | semantics | status | MCTA | formulation | rounds | tables s | "
-          "assign s | ILP build s | ILP solve s | GM s | call s | gap | RSS MB | load |")
-    print("|---|---:|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| map | N | seed | semantics | limit s | status | MCTA | formulation | rounds | "
+          "tables s | assign s | ILP build s | ILP solve s | GM s | call s | gap | largest "
+          "program | RSS MB | load |")
+    print("|---|---:|---:|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|"
+          "---:|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.maps:
             for N in args.robots:
@@ -80,37 +94,45 @@ def main() -> None:
                     path = os.path.join(tmp, f"{name}-{N}-{seed}.json")
                     make_instance_file(path, os.path.join(args.maps_dir, f"{name}.map"), N, seed)
                     for semantics in args.semantics:
-                        spec = dict(instance=path, method=args.method, semantics=semantics,
-                                    time_limit=args.time_limit, formulation=args.formulation)
-                        load = os.getloadavg()[0]
-                        done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(spec)],
-                                              capture_output=True, text=True)
-                        try:
-                            r = json.loads(done.stdout.strip().splitlines()[-1])
-                        except (IndexError, json.JSONDecodeError):
-                            print(f"| {name} | {N} | {seed} | {semantics} | crashed "
-                                  f"({done.returncode}): {done.stderr.strip()[-200:]} |")
-                            continue
-                        if r["status"] == "error":
-                            print(f"| {name} | {N} | {seed} | {semantics} | {r['error']} | "
-                                  f"| | | | | | | | {r['call']:.1f} | | {r['rss_mb']:.0f} | "
-                                  f"{load:.1f} |")
-                            continue
-                        s = r["stats"]
+                        limits = [args.time_limit] + ([args.escalate] if args.escalate else [])
+                        for limit in limits:
+                            if run_case(args, name, N, seed, semantics, path, limit):
+                                break
 
-                        def f(key, s=s):
-                            v = s.get(key)
-                            return "-" if v is None else f"{v:.2f}"
 
-                        gap = s.get("mip_gap")
-                        total = s.get("wall_time", 0.0) + s.get("evaluation_time", 0.0)
-                        print(f"| {name} | {N} | {seed} | {semantics} | {r['status']} | "
-                              f"{s.get('mcta_status', '-')} | {s.get('formulation', '-')} | "
-                              f"{s.get('ilp_rounds', '-')} | {f('evaluation_time')} | "
-                              f"{f('assign_time')} | {f('ilp_build_time')} | "
-                              f"{f('ilp_solve_time')} | {f('gm_time')} | {total:.2f} | "
-                              f"{'-' if gap is None else f'{gap:.3g}'} | {r['rss_mb']:.0f} | "
-                              f"{load:.1f} |", flush=True)
+def run_case(args, name, N, seed, semantics, path, limit) -> bool:
+    """Run one case in a fresh process and print its line; whether MCTA proved its optimum."""
+    spec = dict(instance=path, method=args.method, semantics=semantics, time_limit=limit,
+                formulation=args.formulation)
+    load = os.getloadavg()[0]
+    done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(spec)],
+                          capture_output=True, text=True)
+    head = f"| {name} | {N} | {seed} | {semantics} | {limit:g} |"
+    try:
+        r = json.loads(done.stdout.strip().splitlines()[-1])
+    except (IndexError, json.JSONDecodeError):
+        print(f"{head} crashed ({done.returncode}): {done.stderr.strip()[-200:]} |", flush=True)
+        return True
+    if r["status"] == "error":
+        print(f"{head} {r['error']} | | | | | | | | | {r['call']:.1f} | | | {r['rss_mb']:.0f} | "
+              f"{load:.1f} |", flush=True)
+        return True
+    s = r["stats"]
+
+    def f(key):
+        v = s.get(key)
+        return "-" if v is None else f"{v:.2f}"
+
+    gap = s.get("mip_gap")
+    total = s.get("wall_time", 0.0) + s.get("evaluation_time", 0.0)
+    big = max(r["programs"], default=None, key=lambda p: p[0] * p[1])
+    print(f"{head} {r['status']} | {s.get('mcta_status', '-')} | {s.get('formulation', '-')} | "
+          f"{s.get('ilp_rounds', '-')} | {f('evaluation_time')} | {f('assign_time')} | "
+          f"{f('ilp_build_time')} | {f('ilp_solve_time')} | {f('gm_time')} | {total:.2f} | "
+          f"{'-' if gap is None else f'{gap:.3g}'} | "
+          f"{'-' if big is None else f'{big[0]:,} x {big[1]:,}'} | {r['rss_mb']:.0f} | "
+          f"{load:.1f} |", flush=True)
+    return s.get("mcta_status") == "optimal"
 
 
 if __name__ == "__main__":

@@ -12,9 +12,11 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..paths.collisions import conflict_pairs
 from ..status import MctaOutcome
+from . import unavoidable
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import solve_mdta, total_distance
@@ -316,8 +318,23 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaR
         optimal = outcome == MctaOutcome.OPTIMAL
         return _lazy_result(D, conflicts, phi if optimal else best_phi, outcome,
                             0.0 if optimal else math.inf, build, solve, rounds)
-    # Phase 2: the penalty program over the working set (at least one collision is unavoidable).
+    # Phase 2 (at least one collision is unavoidable): with the cliques, the unavoidable sets
+    # and the exact program over the columns left by reduced-cost fixing (jaxmrta.assign.
+    # unavoidable); then (or without the cliques) the penalty program over the working set.
     lower = -math.inf
+    if cliques is not None:
+        reachable = np.asarray(D).reshape(-1) < UNREACHABLE
+        s = unavoidable.search(D, cliques, reachable, lambda phi: count_hits(conflicts, phi), W,
+                               deadline)
+        build, solve, rounds = build + s.build, solve + s.solve, rounds + s.runs
+        if s.proven:
+            return _lazy_result(D, conflicts, s.phi, MctaOutcome.OPTIMAL, 0.0, build, solve, rounds)
+        lower = W * s.bound + total_distance(D, phi0) if s.bound else lower
+        if s.phi is not None:
+            obj = total_distance(D, s.phi) + W * count_hits(conflicts, s.phi)
+            if obj < best_obj:
+                best_phi, best_obj = s.phi, obj
+            working |= used_edges(conflicts, s.phi)
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:

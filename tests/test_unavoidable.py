@@ -1,0 +1,114 @@
+"""assign/unavoidable.py: the unavoidable sets collide under every assignment, the penalty
+program counts exactly the colliding pairs, and phase 2 of "lazy-cliques" reaches the
+exhaustive optimum (fewest collisions, then least distance) where a collision is unavoidable."""
+
+import dataclasses
+import functools
+import itertools
+
+import numpy as np
+import pytest
+from test_lazy import exhaustive, reference_conflicts
+
+from jaxmrta import make_instance
+from jaxmrta.assign import lazy, unavoidable
+from jaxmrta.assign.highs import new_highs, pass_model
+from jaxmrta.assign.hungarian import solve_mdta
+from jaxmrta.assign.programs import penalty_weight
+from jaxmrta.inputs.roadmap import from_edges
+from jaxmrta.status import MctaOutcome
+from jaxmrta.testing import reference_evaluation
+
+
+def dense(seed: int):
+    """Four or five robots on a random tree of eight vertices (one path between any two
+    vertices: collisions are often unavoidable)."""
+    rng = np.random.default_rng(seed)
+    V, N = 8, 4 + seed % 2
+    edges = [(int(rng.integers(v)), v) for v in range(1, V)]
+    return make_instance(from_edges(V, edges), rng.permutation(V)[:N].tolist(),
+                         rng.permutation(V)[:N].tolist())
+
+
+@functools.cache
+def unavoidable_cases(semantics: str) -> tuple:
+    """``(evaluation, conflicts, optimum)`` of seeded dense instances where every assignment
+    collides (the exhaustive optimum has a collision)."""
+    out = []
+    for seed in range(60):
+        ev = reference_evaluation(dense(seed), semantics)
+        conflicts = reference_conflicts(ev, semantics)
+        best = exhaustive(np.asarray(ev.D), conflicts)
+        if best[0] > 0:
+            out.append((ev, conflicts, best))
+        if len(out) == 8:
+            break
+    assert len(out) >= 4
+    return tuple(out)
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_phase_2_reaches_the_exhaustive_optimum(semantics, monkeypatch):
+    proven = []
+    search = unavoidable.search
+
+    def counted(*args):
+        out = search(*args)
+        proven.append(out.proven)
+        return out
+
+    monkeypatch.setattr(unavoidable, "search", counted)
+    for ev, conflicts, best in unavoidable_cases(semantics):
+        D = np.asarray(ev.D)
+        res = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+        assert res.outcome == MctaOutcome.OPTIMAL
+        assert (res.collisions, res.total) == best
+        assert res.collisions == lazy.count_hits(conflicts, res.phi)
+        assert sorted(res.phi.tolist()) == list(range(len(D)))
+        plain = lazy.solve_lazy(D, conflicts, None)  # "lazy": edge rows, its own phase 2
+        assert (plain.collisions, plain.total) == best
+    assert any(proven), proven
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_each_unavoidable_set_collides_under_every_assignment(semantics):
+    seen = 0
+    for ev, conflicts, best in unavoidable_cases(semantics):
+        D = np.asarray(ev.D)
+        N = D.shape[0]
+        cliques = lazy._Cliques(ev.paths, semantics == "stay")
+        sets = unavoidable.unavoidable_sets(D, cliques, D.reshape(-1) < 2**20, None)
+        assert len(sets) <= best[0]
+        members = [int(i) for S in sets for i in S]
+        assert len(members) == len(set(members))  # disjoint
+        for S in sets:
+            seen += 1
+            for goals in itertools.permutations(range(N), len(S)):
+                phi = np.arange(N)  # the other robots do not matter: only pairs inside S
+                phi[S] = goals
+                inside = conflicts(phi)[np.ix_(S, S)]
+                assert inside.any(), (S.tolist(), goals)
+    assert seen > 0
+
+
+def test_the_penalty_program_counts_the_colliding_pairs():
+    """With ``phi`` fixed, the program's optimum is ``f(phi) + w2 h(phi)``."""
+    for semantics in ("vanish", "stay"):
+        ev, conflicts, _ = unavoidable_cases(semantics)[0]
+        D = np.asarray(ev.D)
+        N = D.shape[0]
+        W = penalty_weight(D)
+        cliques = lazy._Cliques(ev.paths, semantics == "stay")
+        free = D.reshape(-1) < 2**20
+        cols = np.flatnonzero(free)
+        prog = unavoidable.penalty_program(D, cols, cliques, free, W)
+        rng = np.random.default_rng(0)
+        for phi in [solve_mdta(D)] + [rng.permutation(N) for _ in range(15)]:
+            fixed = np.isin(cols, np.arange(N) * N + phi).astype(np.float64)
+            lo, hi = prog.col_lo.copy(), prog.col_hi.copy()
+            lo[:len(cols)] = hi[:len(cols)] = fixed
+            h = new_highs(None)
+            pass_model(h, dataclasses.replace(prog, col_lo=lo, col_hi=hi))
+            h.run()
+            want = D[np.arange(N), phi].sum() + W * lazy.count_hits(conflicts, phi)
+            assert round(h.getInfo().objective_function_value) == want
