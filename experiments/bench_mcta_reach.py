@@ -13,7 +13,7 @@ which is also `mcta` alone's answer), the formulation that ran, the program's ro
 times (the distance tables, the bounds and MDTA, building and solving the programs, graph
 modification, the whole call), the gap at a time limit, the peak RSS, and the largest program
 passed whole to HiGHS (`lazy-cliques`' restricted program after reduced-cost fixing, or phase
-2's penalty program: columns x rows; the LP rounds grow one model and are not counted).  With
+2's programs: columns x rows; the LP rounds grow one model and are not counted).  With
 `--escalate S` a case whose MCTA did not prove its optimum is run again with the limit `S`.
 """
 
@@ -40,6 +40,8 @@ def sized(prog, *rest):
     sizes.append((len(prog.c), len(prog.row_lo)))
     return solve_program(prog, *rest)
 lazy.run_program = sized
+import jaxmrta.assign.unavoidable as unavoidable
+unavoidable.run_program = sized
 opts = {} if args["formulation"] is None else {"formulation": args["formulation"]}
 out = {}
 try:

@@ -77,8 +77,15 @@ Formulations (``formulation=``):
     ``z + a`` is (B.6)'s.  Above it the program is solved once more with ``a`` up to that
     optimum; infeasible, with larger allowances, then with every column (infeasible there:
     phase 2).  Past a size (``lazy.FIXED_ENTRIES_BUDGET`` clique entries) the rounds of MIPs
-    over all columns take over.  Same optimum as ``"lazy"``; where optima tie it may return
-    another assignment.  Phase 2 (a collision unavoidable) is ``"lazy"``'s.
+    over all columns take over.
+
+    Phase 2 (a collision unavoidable) first bounds the collisions from below by disjoint sets
+    of robots that collide among themselves under every assignment (read from the dual rays of
+    the infeasible clique LP), then solves the exact penalty program over the columns that
+    reduced-cost fixing leaves in the LP of the assignments meeting that bound; an optimum
+    meeting the bound within the allowance is MCTA's (:mod:`jaxmrta.assign.unavoidable`).
+    Otherwise ``"lazy"``'s phase 2 goes on from the best assignment found.  Same optimum as
+    ``"lazy"``; where optima tie it may return another assignment.
 
     The cliques are read from every trajectory, ``int32[N, N, T+1]``: above
     :data:`CLIQUE_TABLE_BUDGET` bytes of that table (``N^2 (T+1)`` entries, ``T`` the longest
