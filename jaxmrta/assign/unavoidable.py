@@ -44,6 +44,8 @@ from .highs import run as run_program
 
 #: The allowances above the relaxed LP's bound that :func:`search` tries.
 PENALTY_ALLOWANCES = (0, 2, 6, 14)
+#: :func:`search` gives up (to the caller's rounds) before a penalty program of more rows.
+PENALTY_ROWS_BUDGET = 1_000_000
 
 
 @dataclasses.dataclass
@@ -112,9 +114,10 @@ def _separate(h, cliques, weight: np.ndarray, added: np.ndarray, deadline, stopp
                   cliques.members[idx].astype(np.int32), w[idx])
 
 
-def _collides_alone(D, cliques, reachable: np.ndarray, S: np.ndarray) -> bool:
+def _collides_alone(D, cliques, reachable: np.ndarray, S: np.ndarray, deadline) -> bool:
     """Whether the LP of (B.6) over the robots ``S`` alone (goals at most once) with every
-    clique among their columns is infeasible: then ``S`` collides under every assignment."""
+    clique among their columns is infeasible: then ``S`` collides under every assignment
+    (``False`` also when the deadline passes)."""
     N = D.shape[0]
     own = reachable & np.isin(np.arange(N * N) // N, S)
     h = _lp(D, own)
@@ -123,7 +126,8 @@ def _collides_alone(D, cliques, reachable: np.ndarray, S: np.ndarray) -> bool:
                        np.zeros(len(others)))
     h.changeRowsBounds(N, np.arange(N, 2 * N, dtype=np.int32), np.zeros(N), np.ones(N))
     added = np.zeros(len(cliques.added), dtype=bool)
-    return _separate(h, cliques, own.astype(np.float64), added, None) == "infeasible"
+    stopped = [] if deadline is None else hold_deadline(h, deadline)
+    return _separate(h, cliques, own.astype(np.float64), added, deadline, stopped) == "infeasible"
 
 
 def unavoidable_sets(D, cliques, reachable: np.ndarray, deadline) -> list[np.ndarray] | None:
@@ -145,7 +149,7 @@ def unavoidable_sets(D, cliques, reachable: np.ndarray, deadline) -> list[np.nda
         if not has_ray:
             return sets
         S = np.flatnonzero(np.abs(np.asarray(ray)[:N]) > 1e-9)
-        if not len(S) or not _collides_alone(D, cliques, reachable, S):
+        if not len(S) or not _collides_alone(D, cliques, reachable, S, deadline):
             return sets
         sets.append(S)
         cols = (S[:, None] * N + np.arange(N)[None, :]).reshape(-1).astype(np.int32)
@@ -153,6 +157,16 @@ def unavoidable_sets(D, cliques, reachable: np.ndarray, deadline) -> list[np.nda
         h.changeRowsBounds(len(S), S.astype(np.int32), np.zeros(len(S)), np.zeros(len(S)))
         if len(sets) == 1:  # fewer robots than goals from now on
             h.changeRowsBounds(N, np.arange(N, 2 * N, dtype=np.int32), np.zeros(N), np.ones(N))
+
+
+def penalty_rows(D, cliques, free: np.ndarray) -> int:
+    """How many rows :func:`penalty_program` would have over the columns ``free``."""
+    N = D.shape[0]
+    members, starts, _ = cliques.among(free)
+    clique = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    groups = np.unique(clique * N + members // N) // N
+    per = np.bincount(groups, minlength=len(starts) - 1)
+    return int((per * (per - 1) // 2).sum()) + 2 * N
 
 
 def penalty_program(D, cols: np.ndarray, cliques, free: np.ndarray, W: int) -> Program:
@@ -246,6 +260,10 @@ def search(D, cliques, reachable: np.ndarray, count_hits, W: int, deadline) -> S
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         cols = np.flatnonzero(free)
         t1 = time.perf_counter()
+        too_big = penalty_rows(D, cliques, free) > PENALTY_ROWS_BUDGET
+        if too_big or (deadline is not None and time.perf_counter() > deadline):
+            return Searched(best, False, L, build + time.perf_counter() - t1, solve, runs,
+                            timed_out=not too_big)
         prog = penalty_program(D, cols, cliques, free, W)
         build += time.perf_counter() - t1
         y, code, _, _, tb, ts = run_program(prog, remaining)
