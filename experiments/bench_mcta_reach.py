@@ -40,8 +40,11 @@ def sized(prog, *rest):
     sizes.append((len(prog.c), len(prog.row_lo)))
     return solve_program(prog, *rest)
 lazy.run_program = sized
-import jaxmrta.assign.unavoidable as unavoidable
-unavoidable.run_program = sized
+try:
+    import jaxmrta.assign.unavoidable as unavoidable
+    unavoidable.run_program = sized
+except ImportError:  # a baseline tree without it
+    pass
 opts = {} if args["formulation"] is None else {"formulation": args["formulation"]}
 out = {}
 try:
@@ -81,6 +84,9 @@ def main() -> None:
     ap.add_argument("--formulation", default=None)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--escalate", type=float, default=None)
+    ap.add_argument("--baseline", default=None,
+                    help="a source tree (e.g. `git archive main | tar -x -C DIR`): each case is "
+                         "run first with it on PYTHONPATH, its line marked (base)")
     args = ap.parse_args()
     print(f"# {args.method}, time limit {args.time_limit:g} s, formulation "
           f"{args.formulation or 'default'}; load {os.getloadavg()[0]:.1f} at start")
@@ -98,18 +104,23 @@ def main() -> None:
                     for semantics in args.semantics:
                         limits = [args.time_limit] + ([args.escalate] if args.escalate else [])
                         for limit in limits:
+                            if args.baseline:
+                                run_case(args, name, N, seed, semantics, path, limit,
+                                         args.baseline)
                             if run_case(args, name, N, seed, semantics, path, limit):
                                 break
 
 
-def run_case(args, name, N, seed, semantics, path, limit) -> bool:
-    """Run one case in a fresh process and print its line; whether MCTA proved its optimum."""
+def run_case(args, name, N, seed, semantics, path, limit, tree=None) -> bool:
+    """Run one case in a fresh process (with the source ``tree`` first on its path when
+    given) and print its line; whether MCTA proved its optimum."""
     spec = dict(instance=path, method=args.method, semantics=semantics, time_limit=limit,
                 formulation=args.formulation)
     load = os.getloadavg()[0]
+    env = dict(os.environ, PYTHONPATH=tree) if tree else None
     done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(spec)],
-                          capture_output=True, text=True)
-    head = f"| {name} | {N} | {seed} | {semantics} | {limit:g} |"
+                          capture_output=True, text=True, env=env)
+    head = f"| {name} | {N} | {seed} | {semantics} | {limit:g}{' (base)' if tree else ''} |"
     try:
         r = json.loads(done.stdout.strip().splitlines()[-1])
     except (IndexError, json.JSONDecodeError):
