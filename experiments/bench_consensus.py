@@ -3,13 +3,13 @@
 
     .venv/bin/python experiments/bench_consensus.py [--rev REV] [--cases MAP:N ...]
 
-Loads ``cbaa.py`` as of git revision ``REV`` (default: the one before the consensus over
-compressed rows) beside the working tree's, and runs ``run_auction`` (``epsilon = 1``) and
+Loads ``cbaa.py`` as of git revision ``REV`` (default: the one before the flooded consensus;
+``3c1d84d~1`` is the one before the consensus over compressed rows) beside the working tree's, and runs ``run_auction`` (``epsilon = 1``) and
 ``run_cbaa`` of both on the instances of ``bench_decentral.py`` (``N`` random starts and
 goals, numpy seed 0, ``R_com`` the longest spanning-tree edge of the starts, bids the hop
 distances), one after the other in this process; prints the wall time of each, their ratio,
-and whether rounds, converged round, every robot's stopping round and the assignment are
-identical.  The load average is printed.
+and whether rounds, converged round, every robot's stopping round, the assignment and the
+messages are identical.  The load average is printed.
 """
 
 from __future__ import annotations
@@ -45,11 +45,11 @@ def old_module(rev: str):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rev", default="3c1d84d~1")
+    ap.add_argument("--rev", default="44c3de1")
     ap.add_argument("--cases", nargs="*", default=list(CASES))
     args = ap.parse_args()
     import jaxmrta.decentral.cbaa as new
-    from jaxmrta.decentral import neighbourhoods
+    from jaxmrta.decentral import MessageCounter, neighbourhoods
     from jaxmrta.inputs.gridmap import from_movingai
     from jaxmrta.paths.graphs import distances_from_goals
 
@@ -67,11 +67,12 @@ def main() -> None:
         for fn, kw in (("run_auction", {"epsilon": 1.0}), ("run_cbaa", {})):
             runs = []
             for module in (old, new):
+                counter = MessageCounter()
                 t0 = time.perf_counter()
-                res = getattr(module, fn)(F, nbrs, **kw)
-                runs.append((time.perf_counter() - t0, res))
-            (ta, a), (tb, b) = runs
-            same = (a.rounds == b.rounds and a.converged == b.converged
+                res = getattr(module, fn)(F, nbrs, counter, **kw)
+                runs.append((time.perf_counter() - t0, res, counter.as_dict()))
+            (ta, a, ma), (tb, b, mb) = runs
+            same = (a.rounds == b.rounds and a.converged == b.converged and ma == mb
                     and (a.stopped == b.stopped).all() and (a.assignment == b.assignment).all())
             print(f"| {name} | {N} | {fn[4:]} | {b.rounds} | {ta:.2f} | {tb:.2f} | "
                   f"{ta / tb:.2f} | {same} |", flush=True)

@@ -287,3 +287,64 @@ def test_the_conditional_bid_is_refused_where_no_mcta_bid_is_made(method):
         solve(inst, method, rcom=3.0, bid="conditional")
     assert "\n" not in str(err.value)
     assert solve(inst, "dec-mcta+gm", rcom=3.0, bid="conditional").collision_free
+
+
+def random_connected(rng, N, p):
+    """Neighbourhoods of a connected random graph: a random spanning tree plus each other
+    pair with probability ``p``."""
+    nbrs = [set() for _ in range(N)]
+    order = rng.permutation(N)
+    for a, b in enumerate(order[1:], start=1):
+        u, v = int(order[rng.integers(a)]), int(b)
+        nbrs[u].add(v), nbrs[v].add(u)
+    for u in range(N):
+        for v in range(u + 1, N):
+            if rng.random() < p:
+                nbrs[u].add(v), nbrs[v].add(u)
+    return [frozenset(s) for s in nbrs]
+
+
+def _same(a, b):
+    return (a.rounds == b.rounds and a.converged == b.converged and a.diameter_bound
+            == b.diameter_bound and (a.stopped == b.stopped).all()
+            and (a.assignment == b.assignment).all())
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_flooded_consensus_gives_the_same_rounds_stops_and_assignment(seed):
+    """The consensus simulated bid by bid (C and NumPy) and neighbour by neighbour: the same
+    rounds, converged round, stopping round of every robot, assignment and messages, for
+    CBAA, the auction (two increments) and CBAA with the conditional bids, ties included
+    (integer bids from a small range)."""
+    from jaxmrta.decentral import run_auction
+    from jaxmrta.decentral.cbaa import conditional_bids, local_conflict_rows
+
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(2, 25))
+    nbrs = random_connected(rng, N, float(rng.choice([0.0, 0.1, 0.4])))
+    F = rng.integers(0, 6 if seed % 2 else 40, (N, N)).astype(float)
+    paths = rng.integers(0, 6, (N, N, 5))
+    rows = [local_conflict_rows(paths[i], paths[sorted(nbrs[i])], "stay") for i in range(N)]
+    rebid = conditional_bids(F, rows, [sorted(k) for k in nbrs])
+    runs = {"cbaa": lambda sim, c: run_cbaa(F, nbrs, c, simulation=sim),
+            "cbaa2D": lambda sim, c: run_cbaa(F, nbrs, c, diameter_bound=2 * diameter(nbrs),
+                                              simulation=sim),
+            "auction": lambda sim, c: run_auction(F, nbrs, c, epsilon=1.0, simulation=sim),
+            "auction-small": lambda sim, c: run_auction(F, nbrs, c, simulation=sim),
+            "conditional": lambda sim, c: run_cbaa(mcta_bids(F, lambda i: rows[i]), nbrs, c,
+                                                   rebid=rebid, simulation=sim)}
+    for name, run in runs.items():
+        results = {}
+        for sim in ("offers", "numpy", "flood"):
+            counter = MessageCounter()
+            results[sim] = run(sim, counter), counter.as_dict()
+        (ref, ref_msgs) = results["offers"]
+        assert sorted(ref.assignment.tolist()) == list(range(N)), name
+        for sim in ("numpy", "flood"):
+            assert _same(ref, results[sim][0]), (name, sim)
+            assert results[sim][1] == ref_msgs, (name, sim)
+
+
+def test_an_unknown_consensus_simulation_is_refused():
+    with pytest.raises(SolverError, match="unknown consensus simulation"):
+        run_cbaa(np.zeros((2, 2)), path_graph(2), simulation="fast")

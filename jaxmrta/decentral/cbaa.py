@@ -54,6 +54,11 @@ from ..semantics import Semantics
 from .comm import MessageCounter, check_connected
 from .loss import Channel
 
+try:  # the C consensus (setup.py builds it where a compiler is found)
+    from . import _flood
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _flood = None
+
 #: No winner recorded for a goal (``z_ij = -1``, Algorithm 10 line 4).
 NO_ROBOT = -1
 
@@ -334,10 +339,119 @@ def _consensus(receivers: np.ndarray, ks: tuple[np.ndarray, np.ndarray], k_idx: 
     return I, J
 
 
+class _Rings:
+    """The communication graph's rings for :class:`_Flood`: ``order[k*N : (k+1)*N]`` lists
+    the robots by hop distance from robot ``k`` (ties by index), and ``start[k*(E+2) + d]``
+    (a position in ``order``) is where its ring ``d`` (the robots exactly ``d`` hops away)
+    begins, ``E`` the diameter.  Breadth-first searches from every robot, in chunks of rows
+    (``scipy.sparse.csgraph.shortest_path``, unweighted), as :func:`diameter`."""
+
+    def __init__(self, comm_nbrs: Sequence[Iterable[int]]) -> None:
+        N = len(comm_nbrs)
+        rows = [i for i, ks in enumerate(comm_nbrs) for _ in ks]
+        cols = [k for ks in comm_nbrs for k in ks]
+        graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(N, N))
+        hops = np.empty((N, N), dtype=np.int32)
+        for a in range(0, N, 256):
+            d = shortest_path(graph, unweighted=True, indices=np.arange(a, min(N, a + 256)))
+            hops[a:a + len(d)] = np.where(np.isfinite(d), d, N)
+        self.width = int(hops.max(initial=0)) + 2
+        order = np.argsort(hops, axis=1, kind="stable")
+        ring = np.take_along_axis(hops, order, axis=1)
+        start = np.stack([np.searchsorted(r, np.arange(self.width)) for r in ring]) \
+            if N else np.zeros((0, self.width), dtype=np.int64)
+        self.order = order.astype(np.int64).ravel()
+        self.start = (start + (np.arange(N) * N)[:, None]).astype(np.int64).ravel()
+
+
+class _Flood:
+    """Algorithm 11 on every robot at once, simulated bid by bid (lossless only): the same
+    lists as :func:`_consensus`, round by round, for less work.
+
+    Under synchronous min-consensus a robot's entry ``(y_ij, z_ij)`` after round ``r``'s
+    consensus is the lowest of the bids on ``j`` placed in rounds ``s`` by robots ``k`` with
+    ``s + hops(k, i) - 1 <= r`` (each relay takes the lowest of what it hears, and a lower
+    bid it holds travels as fast).  So a bid placed by ``k`` in round ``s`` is offered, in
+    round ``s + d - 1``, to the robots exactly ``d`` hops away (its *wave* at ring ``d``),
+    and each takes the lowest offer that beats its entry, read before any is written.  A wave
+    whose offer no robot of its ring took is beaten on every robot of the next ring (each has
+    a neighbour in this ring holding a lower entry) and is dropped.  :func:`_consensus` offers
+    every changed entry to every neighbour instead, ``|N_k| + 1`` offers for each.
+
+    Robots that stopped take no offer; a stopped robot would also stop relaying, which this
+    does not model: by the stopping rule (module docstring) the lists have converged when the
+    first robot stops, and an offer that beats a stopped robot's entry raises
+    :class:`SolverError` (a bug, never expected)."""
+
+    def __init__(self, comm_nbrs: Sequence[Iterable[int]], N: int, native: bool = True) -> None:
+        self.rings = _Rings(comm_nbrs)
+        self.N = N
+        self.native = native  # the C loop where it is built
+        self.k = np.zeros(0, dtype=np.int64)  # the bidder of each live wave
+        self.j = np.zeros(0, dtype=np.int64)  # its goal
+        self.v = np.zeros(0)  # its bid (y)
+        self.d = np.zeros(0, dtype=np.int64)  # the ring it reaches this round
+
+    def consensus(self, receivers: np.ndarray, placed: np.ndarray, goals: np.ndarray,
+                  y: np.ndarray, zkey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One round's consensus after the bids ``(placed, goals)`` of its auction (each
+        bidder's own entry already written); returns the entries ``(i, j)`` it changed (an
+        entry may repeat).  The C loop (``jaxmrta.decentral._flood``) where it is built, else
+        NumPy: the same lists."""
+        k = np.concatenate([self.k, placed])
+        j = np.concatenate([self.j, goals])
+        v = np.concatenate([self.v, y[placed, goals]])
+        d = np.concatenate([self.d, np.ones(len(placed), dtype=np.int64)])
+        inside = d < self.rings.width - 1  # ring width - 1 and beyond hold no robot
+        k, j, v, d = k[inside], j[inside], v[inside], d[inside]
+        if not len(k):
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty
+        if self.native and _flood is not None:
+            try:
+                changed, took = _flood.flood(self.rings.order, self.rings.start, self.rings.width,
+                                             k, j, v, d, receivers, y.reshape(-1),
+                                             zkey.reshape(-1))
+            except RuntimeError as e:
+                raise SolverError(f"{e} (the stopping rule failed)") from None
+            flat = np.frombuffer(changed, dtype=np.int64)
+            live = np.frombuffer(took, dtype=bool)
+        else:
+            flat, live = self._numpy(receivers, k, j, v, d, y, zkey)
+        self.k, self.j, self.v, self.d = k[live], j[live], v[live], d[live] + 1
+        return flat // self.N, flat % self.N
+
+    def _numpy(self, receivers, k, j, v, d, y, zkey) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`consensus`'s offers in NumPy: ``(flat entries i*N + j changed, bool[W]
+        the waves that some robot of their ring took)``."""
+        N, rings = self.N, self.rings
+        at = k * rings.width + d
+        lo, counts = rings.start[at], rings.start[at + 1] - rings.start[at]
+        total = int(counts.sum())
+        W = np.repeat(np.arange(len(k)), counts)
+        I = rings.order[np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(total)]
+        J, V, Z = j[W], v[W], k[W]
+        old_y, old_z = y[I, J], zkey[I, J]
+        beats = (V < old_y) | ((V == old_y) & (Z < old_z))
+        if (beats & ~receivers[I]).any():
+            raise SolverError("a bid reached a robot that had stopped (the stopping rule failed)")
+        W, I, J, V, Z = W[beats], I[beats], J[beats], V[beats], Z[beats]
+        flat = I * N + J
+        order = np.lexsort((Z, V, flat))  # per entry (i, j) its lowest offer first
+        flat, W, V, Z = flat[order], W[order], V[order], Z[order]
+        lead = np.ones(len(flat), dtype=bool)
+        lead[1:] = flat[1:] != flat[:-1]
+        flat, W = flat[lead], W[lead]
+        y.reshape(-1)[flat], zkey.reshape(-1)[flat] = V[lead], Z[lead]
+        live = np.zeros(len(k), dtype=bool)
+        live[W] = True
+        return flat, live
+
+
 def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
              counter: MessageCounter | None = None, max_rounds: int | None = None,
              diameter_bound: int | None = None, channel: Channel | None = None,
-             rebid: Callable | None = None) -> CBAAResult:
+             rebid: Callable | None = None, simulation: str = "flood") -> CBAAResult:
     """CBAA, Algorithms 10 and 11, in synchronous rounds, each robot stopping by itself.
 
     Args:
@@ -355,6 +469,10 @@ def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
         a goal, or hold ``-1`` for a robot without one (:meth:`CBAAResult.disagreement`).
       rebid: bids that a robot computes when it bids, from its winner list
         (:func:`conditional_bids`); ``None``: the fixed bids ``F``.
+      simulation: how the simulator computes the lossless consensus, the same lists each
+        way: ``"flood"`` bid by bid (:class:`_Flood`, in C where built), ``"numpy"`` the same
+        in NumPy, ``"offers"`` each changed entry offered to every neighbour
+        (:func:`_consensus`, which is what runs under loss).
 
     Returns:
       :class:`CBAAResult`.
@@ -376,7 +494,8 @@ def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
             F_[bidders] = rebid(bidders, z)
             _auction(bidders, F_, y, z, held)
 
-    return _rounds(F, comm_nbrs, counter, max_rounds, D, bid, np.inf, channel)
+    return _rounds(F, comm_nbrs, counter, max_rounds, D, bid, np.inf, channel,
+                   _checked_simulation(simulation))
 
 
 def _price_bid(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
@@ -398,7 +517,7 @@ def _price_bid(bidders: np.ndarray, F: np.ndarray, y: np.ndarray, z: np.ndarray,
 def run_auction(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
                 counter: MessageCounter | None = None, epsilon: float | None = None,
                 max_rounds: int | None = None, diameter_bound: int | None = None,
-                channel: Channel | None = None) -> CBAAResult:
+                channel: Channel | None = None, simulation: str = "flood") -> CBAAResult:
     """A distributed auction for the assignment problem: ``min sum_i F_(i, phi_i)`` within
     ``N epsilon`` (beyond the thesis, whose CBAA is greedy).
 
@@ -413,7 +532,7 @@ def run_auction(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
     prices, ``cbaa_winner`` the bidders).  With integer ``F`` and ``epsilon < 1 / N`` the
     assignment is optimal; the default ``epsilon = 1 / (N + 1)``.
 
-    Args, Returns, Raises: as :func:`run_cbaa` (``epsilon`` must be positive).
+    Args, Returns, Raises: as :func:`run_cbaa` (``epsilon`` must be positive; no ``rebid``).
     """
     F = np.asarray(F, dtype=np.float64)
     N = F.shape[0]
@@ -426,11 +545,13 @@ def run_auction(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
         spread = float(F.max() - F.min()) if F.size else 0.0
         max_rounds = int(N * (spread / eps + 1) * (D + 1)) + 2 * D + 1
     return _rounds(F, comm_nbrs, counter, max_rounds, D,
-                   lambda b, F_, y, z, held: _price_bid(b, F_, y, z, held, eps), 0.0, channel)
+                   lambda b, F_, y, z, held: _price_bid(b, F_, y, z, held, eps), 0.0, channel,
+                   _checked_simulation(simulation))
 
 
 def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds: int | None,
-            D: int, bid, y0: float, channel: Channel | None = None) -> CBAAResult:
+            D: int, bid, y0: float, channel: Channel | None = None,
+            simulation: str = "flood") -> CBAAResult:
     """The synchronous rounds shared by CBAA and the auction: every active robot without a
     goal bids (``bid(bidders, F, y, z, held)``, ``z`` with ``N`` for no robot), then every
     active robot takes the consensus; each stops by the rule of the module docstring.  ``y``
@@ -446,57 +567,82 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
     y = np.full((N, N), y0)  # y_i: lowest bid known per goal
     zkey = np.full((N, N), N, dtype=np.int64)  # z_i: its bidder (N: none, -1 in Algorithm 10)
     busy = np.zeros(N)
-    unchanged = np.zeros(N, dtype=np.int64)  # rounds since robot i's lists last changed
+    last = np.zeros(N, dtype=np.int64)  # the round robot i's lists last changed (0: none yet)
     stopped = np.zeros(N, dtype=np.int64)  # 0 while active, else the round it stopped
+    active = np.ones(N, dtype=bool)
+    n_active = N
+    sending = int(degree.sum())  # the active robots' links: each sends on each, every round
+    share = 0.0  # consensus time per active robot, summed over the rounds so far
     converged = 0
     pending = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)  # last consensus's
     lossy = channel is not None and channel.lossy
+    flood = _Flood(comm_nbrs, N, simulation == "flood") \
+        if simulation in ("flood", "numpy") and not lossy else None
     if lossy:
         sender = np.repeat(np.arange(N), degree + 1)
         link = ks[1] != sender  # not a robot's own entry
         backlog = [np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)]
     for rounds in range(1, max_rounds + 1):
-        active = np.flatnonzero(stopped == 0)
         t0 = time.perf_counter()
-        bidders = active[held[active] == NO_ROBOT]
+        bidders = np.flatnonzero(active & (held == NO_ROBOT))
         if len(bidders):
             bid(bidders, F, y, zkey, held)
         placed = bidders[held[bidders] != NO_ROBOT]
         t1 = time.perf_counter()
         busy[bidders] += (t1 - t0) / max(1, len(bidders))
         if counter is not None:
-            counter.send("cbaa_bid", int(degree[active].sum()))
-            counter.send("cbaa_winner", int(degree[active].sum()))
-        # Synchronous: the lists changed since the last consensus (its changes, then the bids).
-        k_idx = np.concatenate([pending[0], placed])
-        j_idx = np.concatenate([pending[1], held[placed]])
-        loss = None
-        if lossy:
-            arrives = np.ones(len(link), dtype=bool)
-            sends = link & (stopped[sender] == 0)
-            arrives[sends] = channel.arrive(int(sends.sum()))
-            loss = arrives, backlog
-        pending = _consensus(stopped == 0, ks, k_idx, j_idx, y, zkey, loss)
-        h = held[active]
-        lost = (h != NO_ROBOT) & (zkey[active, np.maximum(h, 0)] != active)
-        held[active[lost]] = NO_ROBOT
-        moved = np.zeros(N, dtype=bool)
-        moved[placed] = True
-        moved[pending[0]] = True
-        unchanged[active] = np.where(moved[active], 0, unchanged[active] + 1)
-        stopped[active[(unchanged[active] >= 2 * D) & (held[active] != NO_ROBOT)]] = rounds
-        busy[active] += (time.perf_counter() - t1) / len(active)
-        if moved.any():
+            counter.send("cbaa_bid", sending)
+            counter.send("cbaa_winner", sending)
+        if flood is not None:
+            pending = flood.consensus(active, placed, held[placed], y, zkey)
+        else:
+            # Synchronous: the lists changed since the last consensus (its changes, the bids).
+            k_idx = np.concatenate([pending[0], placed])
+            j_idx = np.concatenate([pending[1], held[placed]])
+            loss = None
+            if lossy:
+                arrives = np.ones(len(link), dtype=bool)
+                sends = link & (stopped[sender] == 0)
+                arrives[sends] = channel.arrive(int(sends.sum()))
+                loss = arrives, backlog
+            pending = _consensus(active, ks, k_idx, j_idx, y, zkey, loss)
+        # Only a robot whose lists changed can have been outbid on the goal it holds.
+        changed = np.zeros(N, dtype=bool)
+        changed[placed] = True
+        changed[pending[0]] = True
+        moved = np.flatnonzero(changed)
+        h = held[moved]
+        lost = (h != NO_ROBOT) & (zkey[moved, np.maximum(h, 0)] != moved)
+        held[moved[lost]] = NO_ROBOT
+        last[moved] = rounds
+        if len(moved):
             converged = rounds
-        if (stopped > 0).all():
-            if len(set(held.tolist())) != N and not lossy:
-                raise SolverError("CBAA robots stopped on an assignment that is not a permutation")
-            return CBAAResult(assignment=held.astype(np.int32), rounds=rounds, busy=busy,
-                              converged=converged, stopped=stopped, diameter_bound=D)
+        done = np.flatnonzero(active & (last <= rounds - 2 * D) & (held != NO_ROBOT))
+        share += (time.perf_counter() - t1) / n_active
+        if len(done):
+            stopped[done], active[done] = rounds, False
+            n_active -= len(done)
+            busy[done] += share
+            sending -= int(degree[done].sum())
+            if not n_active:
+                if len(set(held.tolist())) != N and not lossy:
+                    raise SolverError("CBAA robots stopped on an assignment that is not a "
+                                      "permutation")
+                return CBAAResult(assignment=held.astype(np.int32), rounds=rounds, busy=busy,
+                                  converged=converged, stopped=stopped, diameter_bound=D)
+    busy[active] += share
     if lossy:  # the robots still active give up with what they hold
         return CBAAResult(assignment=held.astype(np.int32), rounds=max_rounds, busy=busy,
                           converged=converged, stopped=stopped, diameter_bound=D)
     raise SolverError(f"CBAA did not converge within {max_rounds} rounds")
+
+
+def _checked_simulation(simulation: str) -> str:
+    """``simulation`` if it names one of :func:`run_cbaa`'s consensus simulations, else raise."""
+    if simulation not in ("flood", "numpy", "offers"):
+        raise SolverError(f"unknown consensus simulation {simulation!r}: use 'flood', 'numpy' "
+                          "or 'offers'")
+    return simulation
 
 
 def _checked_bound(comm_nbrs, diameter_bound: int | None) -> int:
