@@ -3,13 +3,14 @@
 
     .venv/bin/python experiments/bench_consensus.py [--rev REV] [--cases MAP:N ...]
 
-Loads ``cbaa.py`` as of git revision ``REV`` (default: the one before the flooded consensus;
-``3c1d84d~1`` is the one before the consensus over compressed rows) beside the working tree's, and runs ``run_auction`` (``epsilon = 1``) and
-``run_cbaa`` of both on the instances of ``bench_decentral.py`` (``N`` random starts and
-goals, numpy seed 0, ``R_com`` the longest spanning-tree edge of the starts, bids the hop
-distances), one after the other in this process; prints the wall time of each, their ratio,
-and whether rounds, converged round, every robot's stopping round, the assignment and the
-messages are identical.  The load average is printed.
+Loads ``cbaa.py`` as of git revision ``REV`` (default: the one before the flooded
+consensus; ``3c1d84d~1`` is the one before the consensus over compressed rows) beside the
+working tree's, and runs ``run_auction`` (``epsilon = 1``) and ``run_cbaa`` of both on the
+instances of ``bench_decentral.py`` (``N`` random starts and goals, numpy seed 0, ``R_com``
+the longest spanning-tree edge of the starts, bids the hop distances), one after the other
+in this process; prints the wall time of each, their ratio, and whether rounds, converged
+round, every robot's stopping round, the assignment and the messages are identical.  The
+load average is printed.
 """
 
 from __future__ import annotations
