@@ -171,3 +171,49 @@ def test_relay_hops_reach_the_method_through_solve():
     assert socs[RELAY_HOPS] == 8 < socs[1], socs
     with pytest.raises(SolverError, match="relay_hops must be a positive whole number"):
         jaxmrta.solve(inst, "dec-mdta+gm", rcom=2.0, relay_hops=0, **RELAY)
+
+
+def _relay_pairs_by_sources(nbrs, vertices, paths, moving, parked, hops):
+    """The relay's pairs as the module docstring states them, source by source from
+    :func:`hop_distances` (the reference for the table and the vertex index)."""
+    sources = [i for i, m in enumerate(moving) if m and paths[i] is not None]
+    H, messages, parts = hop_distances(nbrs, sources, hops)
+    H = H.toarray() - 1
+    pairs = []
+    for p in [i for i, q in enumerate(parked) if q]:
+        best = None
+        for si, a in enumerate(sources):
+            h = int(H[si, p])
+            if h >= 2 and vertices[p] in paths[a]:
+                key = (paths[a].index(vertices[p]), a)
+                if best is None or key < best[0]:
+                    best = (key, a, h)
+        if best is not None:
+            pairs.append((p, best[1], best[2]))
+    return pairs, messages, parts
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_hop_table_and_pairs_agree_with_the_flood_source_by_source(seed):
+    """Random communication graphs and plans: :func:`hop_table`'s distances, messages and parts
+    are :func:`hop_distances`'s, and :func:`relay_pairs` (lossless: the table and an index of
+    the plans' vertices) gives the reference's pairs."""
+    from jaxmrta.decentral.relay import hop_table
+
+    rng = np.random.default_rng(seed)
+    N, V = int(rng.integers(2, 30)), int(rng.integers(3, 15))
+    xy = rng.uniform(0, 6, (N, 2))
+    nbrs = neighbourhoods(xy, list(range(N)), [True] * N, float(rng.uniform(0.8, 2.5)))
+    hops = int(rng.integers(1, 8))
+    moving = rng.random(N) < 0.6
+    sources = np.flatnonzero(moving).tolist()
+    H, messages, parts = hop_distances(nbrs, sources, hops)
+    dist, m2, p2 = hop_table(nbrs, sources, hops)
+    assert np.array_equal(dist, H.toarray() - 1) and (m2, p2) == (messages, parts)
+    vertices = rng.integers(0, V, N).tolist()
+    paths = [tuple(rng.integers(0, V, int(rng.integers(1, 8))).tolist()) if m else (v,)
+             for m, v in zip(moving, vertices, strict=True)]
+    parked = (~moving) & (rng.random(N) < 0.8)
+    out = relay_pairs(nbrs, vertices, paths, moving.tolist(), parked.tolist(), hops)
+    assert (out.pairs, out.messages, out.parts) == _relay_pairs_by_sources(
+        nbrs, vertices, paths, moving.tolist(), parked.tolist(), hops)

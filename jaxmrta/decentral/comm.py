@@ -116,12 +116,15 @@ def required_rcom(roadmap) -> float:
     edges = np.asarray(roadmap.edges, dtype=np.int64).reshape(-1, 2)
     if not len(edges):
         return 0.0
+    indptr = np.asarray(roadmap.indptr, dtype=np.int64)
+    indices = np.asarray(roadmap.indices, dtype=np.int64)
+    degree = np.diff(indptr)
     us, vs = [edges[:, 0]], [edges[:, 1]]
-    for nb in roadmap.neighbours:
-        if len(nb) > 1:
-            a, b = np.triu_indices(len(nb), k=1)
-            us.append(nb[a])
-            vs.append(nb[b])
+    for d in np.unique(degree[degree > 1]).tolist():  # the vertices of one degree together
+        nb = indices[indptr[np.flatnonzero(degree == d)][:, None] + np.arange(d)]
+        a, b = np.triu_indices(d, k=1)
+        us.append(nb[:, a].ravel())
+        vs.append(nb[:, b].ravel())
     us, vs = np.concatenate(us), np.concatenate(vs)
     return float(np.max(np.linalg.norm(coords[us] - coords[vs], axis=1)))
 
@@ -172,11 +175,14 @@ def neighbourhoods(coords, positions: Sequence[int], present: Sequence[bool],
     """
     live = np.flatnonzero(np.asarray(present, dtype=bool))
     xy = np.asarray(coords, dtype=np.float64)[np.asarray(positions, dtype=np.int64)[live]]
-    out: list[set[int]] = [set() for _ in range(len(positions))]
-    for a, b in live[_pairs_within(xy, rcom)].tolist():
-        out[a].add(b)
-        out[b].add(a)
-    return [frozenset(ks) for ks in out]
+    pairs = live[_pairs_within(xy, rcom)].reshape(-1, 2)
+    a = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    b = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.argsort(a, kind="stable")
+    ends = np.searchsorted(a[order], np.arange(len(positions) + 1))
+    ks = b[order].tolist()
+    return [frozenset(ks[lo:hi]) for lo, hi in zip(ends[:-1].tolist(), ends[1:].tolist(),
+                                                   strict=True)]
 
 
 def check_connected(comm_nbrs: Sequence[Iterable[int]]) -> None:

@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 #: Hops an intention travels over the communication graph by default: on the room and random
 #: maps with 400 robots (``R_com`` 2 to 2.8) a plan passes parked robots up to about a dozen
@@ -106,6 +107,28 @@ def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
     return H.tocsc(), messages, parts
 
 
+def hop_table(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
+              hops: int) -> tuple[np.ndarray, int, int]:
+    """:func:`hop_distances` of a lossless flood as a table: ``(dist, messages, parts)``,
+    ``dist`` ``int32[S, N]`` the hop distance from ``sources[s]`` to each robot within
+    ``hops``, ``-1`` beyond (one breadth-first search per source, cut at ``hops``:
+    ``scipy.sparse.csgraph.dijkstra`` with ``limit``); the same messages and parts."""
+    n, S = len(comm_nbrs), len(sources)
+    if not S:
+        return np.zeros((0, n), dtype=np.int32), 0, 0
+    adj = adjacency(comm_nbrs)
+    degree = np.asarray(adj.sum(axis=1), dtype=np.int64).ravel()
+    d = dijkstra(adj, unweighted=True, indices=np.asarray(sources, dtype=np.int64),
+                 limit=hops)
+    dist = np.where(np.isfinite(d), d, -1).astype(np.int32)
+    # robot v forwards in round r the intentions it learned in round r - 1 (at r - 1 hops)
+    s_idx, v_idx = np.nonzero((dist >= 0) & (dist < hops))
+    held = np.bincount(v_idx * hops + dist[s_idx, v_idx], minlength=n * hops).reshape(n, hops)
+    messages = int(((held > 0) * degree[:, None]).sum())
+    parts = int(held.sum(axis=1) @ degree)
+    return dist, messages, parts
+
+
 def relay_pairs(comm_nbrs: Sequence[frozenset], vertices: Sequence[int],
                 paths: Sequence[tuple | None], moving: Sequence[bool], parked: Sequence[bool],
                 hops: int = RELAY_HOPS, channel=None) -> Relay:
@@ -121,17 +144,25 @@ def relay_pairs(comm_nbrs: Sequence[frozenset], vertices: Sequence[int],
       channel: the sends' :class:`.loss.Channel` (``None``: every message arrives).
     """
     sources = [i for i, m in enumerate(moving) if m and paths[i] is not None]
-    H, messages, parts = hop_distances(comm_nbrs, sources, hops, channel)
+    if channel is not None and channel.lossy:
+        H, messages, parts = hop_distances(comm_nbrs, sources, hops, channel)
+        dist = H.toarray() - 1  # -1: not reached
+    else:
+        dist, messages, parts = hop_table(comm_nbrs, sources, hops)
+    on_path: dict[int, list[tuple[int, int, int]]] = {}  # vertex -> (position, robot, source)
+    for si, a in enumerate(sources):
+        first: dict[int, int] = {}
+        for pos, v in enumerate(paths[a]):
+            first.setdefault(v, pos)
+        for v, pos in first.items():
+            on_path.setdefault(v, []).append((pos, a, si))
     pairs = []
     for p in np.flatnonzero(np.asarray(parked, dtype=bool)).tolist():
-        v, best = vertices[p], None
-        lo, hi = H.indptr[p], H.indptr[p + 1]
-        for s, h in zip(H.indices[lo:hi].tolist(), (H.data[lo:hi] - 1).tolist(), strict=True):
-            path = paths[sources[s]]
-            if h >= 2 and v in path:
-                key = (path.index(v), sources[s])
-                if best is None or key < best[0]:
-                    best = (key, sources[s], h)
+        best = None
+        for pos, a, si in on_path.get(vertices[p], ()):
+            h = int(dist[si, p])
+            if h >= 2 and (best is None or (pos, a) < best[0]):
+                best = ((pos, a), a, h)
         if best is not None:
             pairs.append((p, best[1], best[2]))
     return Relay(pairs, messages, parts)
