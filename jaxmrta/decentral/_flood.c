@@ -1,6 +1,6 @@
 /* One round of CBAA's lossless consensus (Algorithm 11), simulated bid by bid.
  *
- * flood(order, start, width, wk, wj, wv, wd, receivers, y, zkey) -> (changed, live)
+ * flood(order, start, width, wk, wj, wv, wd, receivers, y, zkey) -> (rows, k, j, v, d)
  *   order     int64[N * N]: order[k*N : (k+1)*N] lists the robots by hop distance from k;
  *   start     int64[N * width]: start[k*width + d] is where k's ring d begins in order
  *             (start[k*width + d + 1] where it ends), as jaxmrta.decentral.cbaa._Rings;
@@ -13,9 +13,10 @@
  * Each wave offers (wv, wk) to every robot i of its ring; i takes it when it beats its entry
  * (y[i, j], zkey[i, j]) in that order (lower bid, ties to the lower bidder).  Lists only fall,
  * so writing in place, wave after wave, leaves every entry at the lowest of its old value and
- * its offers: what the synchronous consensus writes.  Returns `changed`, the bytes of an
- * int64 array of the flat entries i*N + j written (an entry once per write), and `live`, one
- * byte per wave: 1 when it wrote some entry.  Raises RuntimeError when an offer beats the
+ * its offers: what the synchronous consensus writes.  Returns, as the bytes of int64 (v:
+ * float64) arrays, `rows`, the robot of each entry written (once per write), and the waves
+ * that go on (k, j, v, d + 1): those that wrote some entry and whose next ring holds robots.
+ * Raises RuntimeError when an offer beats the
  * entry of a robot that is not a receiver (the stopping rule's guarantee failed), ValueError
  * on inconsistent sizes or indices out of range (checked before the loop).
  */
@@ -40,6 +41,7 @@ static PyObject *flood(PyObject *self, PyObject *args) {
                           &receivers, &y, &zkey))
         return NULL;
     PyObject *result = NULL, *changed_obj = NULL, *live_obj = NULL;
+    PyObject *nk = NULL, *nj = NULL, *nv = NULL, *nd = NULL;
     int64_t *changed = NULL;
     int stopped_beaten = 0;
     Py_ssize_t N = receivers.len, W = wk.len / 8;
@@ -68,12 +70,20 @@ static PyObject *flood(PyObject *self, PyObject *args) {
         cap += st[a + 1] - st[a];
     }
     live_obj = PyBytes_FromStringAndSize(NULL, W);
+    nk = PyBytes_FromStringAndSize(NULL, W * 8);
+    nj = PyBytes_FromStringAndSize(NULL, W * 8);
+    nv = PyBytes_FromStringAndSize(NULL, W * 8);
+    nd = PyBytes_FromStringAndSize(NULL, W * 8);
     changed = malloc(sizeof(int64_t) * (size_t)(cap > 0 ? cap : 1));
-    if (!live_obj || !changed) {
+    if (!live_obj || !nk || !nj || !nv || !nd || !changed) {
         PyErr_NoMemory();
         goto done;
     }
     char *live = PyBytes_AS_STRING(live_obj);
+    int64_t *ok = (int64_t *)PyBytes_AS_STRING(nk), *oj = (int64_t *)PyBytes_AS_STRING(nj);
+    int64_t *od = (int64_t *)PyBytes_AS_STRING(nd);
+    double *ov = (double *)PyBytes_AS_STRING(nv);
+    Py_ssize_t kept = 0;
     Py_ssize_t n = 0;
     Py_BEGIN_ALLOW_THREADS
     for (Py_ssize_t w = 0; w < W; w++) {
@@ -90,11 +100,18 @@ static PyObject *flood(PyObject *self, PyObject *args) {
                 }
                 yy[e] = v;
                 zz[e] = k;
-                changed[n++] = e;
+                changed[n++] = *p;
                 took = 1;
             }
         }
         live[w] = took;
+        if (took && d_p[w] + 2 < width) { /* ring d + 1 holds robots: the wave goes on */
+            ok[kept] = k;
+            oj[kept] = j;
+            ov[kept] = v;
+            od[kept] = d_p[w] + 1;
+            kept++;
+        }
     }
     Py_END_ALLOW_THREADS
     if (stopped_beaten) {
@@ -102,12 +119,17 @@ static PyObject *flood(PyObject *self, PyObject *args) {
         goto done;
     }
     changed_obj = PyBytes_FromStringAndSize((const char *)changed, n * 8);
-    if (!changed_obj)
+    if (!changed_obj || _PyBytes_Resize(&nk, kept * 8) || _PyBytes_Resize(&nj, kept * 8)
+        || _PyBytes_Resize(&nv, kept * 8) || _PyBytes_Resize(&nd, kept * 8))
         goto done;
-    result = PyTuple_Pack(2, changed_obj, live_obj);
+    result = PyTuple_Pack(5, changed_obj, nk, nj, nv, nd);
 done:
     Py_XDECREF(changed_obj);
     Py_XDECREF(live_obj);
+    Py_XDECREF(nk);
+    Py_XDECREF(nj);
+    Py_XDECREF(nv);
+    Py_XDECREF(nd);
     free(changed);
     PyBuffer_Release(&order);
     PyBuffer_Release(&start);
@@ -123,8 +145,8 @@ done:
 
 static PyMethodDef methods[] = {
     {"flood", flood, METH_VARARGS,
-     "flood(order, start, width, wk, wj, wv, wd, receivers, y, zkey) -> (changed, live): one "
-     "round of the lossless consensus, wave by wave, in place (C)."},
+     "flood(order, start, width, wk, wj, wv, wd, receivers, y, zkey) -> (rows, k, j, v, d): "
+     "one round of the lossless consensus, wave by wave, in place (C)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_flood",

@@ -396,33 +396,33 @@ class _Flood:
         self.d = np.zeros(0, dtype=np.int64)  # the ring it reaches this round
 
     def consensus(self, receivers: np.ndarray, placed: np.ndarray, goals: np.ndarray,
-                  y: np.ndarray, zkey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                  y: np.ndarray, zkey: np.ndarray) -> np.ndarray:
         """One round's consensus after the bids ``(placed, goals)`` of its auction (each
-        bidder's own entry already written); returns the entries ``(i, j)`` it changed (an
-        entry may repeat).  The C loop (``jaxmrta.decentral._flood``) where it is built, else
+        bidder's own entry already written); returns the robots whose lists it changed (a
+        robot may repeat).  The C loop (``jaxmrta.decentral._flood``) where it is built, else
         NumPy: the same lists."""
-        k = np.concatenate([self.k, placed])
-        j = np.concatenate([self.j, goals])
-        v = np.concatenate([self.v, y[placed, goals]])
-        d = np.concatenate([self.d, np.ones(len(placed), dtype=np.int64)])
-        inside = d < self.rings.width - 1  # ring width - 1 and beyond hold no robot
-        k, j, v, d = k[inside], j[inside], v[inside], d[inside]
+        k, j, v, d = self.k, self.j, self.v, self.d
+        if len(placed) and self.rings.width > 2:  # (one robot alone: no ring 1)
+            k, j = np.concatenate([k, placed]), np.concatenate([j, goals])
+            v = np.concatenate([v, y[placed, goals]])
+            d = np.concatenate([d, np.ones(len(placed), dtype=np.int64)])
         if not len(k):
-            empty = np.zeros(0, dtype=np.int64)
-            return empty, empty
+            return k
         if self.native and _flood is not None:
             try:
-                changed, took = _flood.flood(self.rings.order, self.rings.start, self.rings.width,
-                                             k, j, v, d, receivers, y.reshape(-1),
-                                             zkey.reshape(-1))
+                rows, *waves = _flood.flood(self.rings.order, self.rings.start,
+                                            self.rings.width, k, j, v, d, receivers,
+                                            y.reshape(-1), zkey.reshape(-1))
             except RuntimeError as e:
                 raise SolverError(f"{e} (the stopping rule failed)") from None
-            flat = np.frombuffer(changed, dtype=np.int64)
-            live = np.frombuffer(took, dtype=bool)
-        else:
-            flat, live = self._numpy(receivers, k, j, v, d, y, zkey)
+            wk, wj, wv, wd = waves
+            self.k, self.j = np.frombuffer(wk, dtype=np.int64), np.frombuffer(wj, dtype=np.int64)
+            self.v, self.d = np.frombuffer(wv, dtype=np.float64), np.frombuffer(wd, dtype=np.int64)
+            return np.frombuffer(rows, dtype=np.int64)
+        flat, live = self._numpy(receivers, k, j, v, d, y, zkey)
+        live &= d + 2 < self.rings.width  # ring d + 1 holds robots
         self.k, self.j, self.v, self.d = k[live], j[live], v[live], d[live] + 1
-        return flat // self.N, flat % self.N
+        return flat // self.N
 
     def _numpy(self, receivers, k, j, v, d, y, zkey) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`consensus`'s offers in NumPy: ``(flat entries i*N + j changed, bool[W]
@@ -576,6 +576,7 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
     n_active = N
     sending = int(degree.sum())  # the active robots' links: each sends on each, every round
     share = 0.0  # consensus time per active robot, summed over the rounds so far
+    earliest = 2 * D  # no robot stops before this round (a bound: lists only stay unchanged)
     converged = 0
     pending = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)  # last consensus's
     lossy = channel is not None and channel.lossy
@@ -597,7 +598,7 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
             counter.send("cbaa_bid", sending)
             counter.send("cbaa_winner", sending)
         if flood is not None:
-            pending = flood.consensus(active, placed, held[placed], y, zkey)
+            rows = flood.consensus(active, placed, held[placed], y, zkey)
         else:
             # Synchronous: the lists changed since the last consensus (its changes, the bids).
             k_idx = np.concatenate([pending[0], placed])
@@ -609,10 +610,11 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
                 arrives[sends] = channel.arrive(int(sends.sum()))
                 loss = arrives, backlog
             pending = _consensus(active, ks, k_idx, j_idx, y, zkey, loss)
+            rows = pending[0]
         # Only a robot whose lists changed can have been outbid on the goal it holds.
         changed = np.zeros(N, dtype=bool)
         changed[placed] = True
-        changed[pending[0]] = True
+        changed[rows] = True
         moved = np.flatnonzero(changed)
         h = held[moved]
         lost = (h != NO_ROBOT) & (zkey[moved, np.maximum(h, 0)] != moved)
@@ -620,8 +622,10 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
         last[moved] = rounds
         if len(moved):
             converged = rounds
-        done = np.flatnonzero(active & (last <= rounds - 2 * D) & (held != NO_ROBOT))
         share += (time.perf_counter() - t1) / n_active
+        if rounds < earliest:  # no active robot's lists have been unchanged for 2 D rounds
+            continue
+        done = np.flatnonzero(active & (last <= rounds - 2 * D) & (held != NO_ROBOT))
         if len(done):
             stopped[done], active[done] = rounds, False
             n_active -= len(done)
@@ -633,6 +637,7 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
                                       "permutation")
                 return CBAAResult(assignment=held.astype(np.int32), rounds=rounds, busy=busy,
                                   converged=converged, stopped=stopped, diameter_bound=D)
+        earliest = int(last[active].min()) + 2 * D
     busy[active] += share
     if lossy:  # the robots still active give up with what they hold
         return CBAAResult(assignment=held.astype(np.int32), rounds=max_rounds, busy=busy,
