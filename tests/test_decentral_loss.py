@@ -207,3 +207,27 @@ def test_disagreeing_robots_give_up_with_a_plan_of_distinct_goals(monkeypatch):
     assert plan.status == "no_collision_free_plan"
     assert "robots 0 and 1 both stopped holding goal" in plan.reason
     assert sorted(plan.assignment) == list(range(8))
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_lossy_consensus_in_c_gives_the_numpy_rounds_and_lists(seed):
+    """Under loss the consensus in C (``simulation="flood"``) and in NumPy (``"offers"``),
+    from the same channel seed: the same rounds, stops, assignment (agreed or not), lost
+    sends and messages, for CBAA and the auction, on random connected graphs."""
+    from test_decentral_cbaa import random_connected
+
+    from jaxmrta.decentral import MessageCounter
+
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(3, 20))
+    nbrs = random_connected(rng, N, float(rng.choice([0.0, 0.2])))
+    F = mdta_bids(rng.integers(0, 8, (N, N)))
+    p = float(rng.choice([0.1, 0.3, 0.5]))
+    for protocol, kw in ((run_cbaa, {}), (run_auction, {"epsilon": 1.0}), (run_auction, {})):
+        out = []
+        for sim in ("offers", "flood"):
+            counter, ch = MessageCounter(), Channel(p, seed)
+            res = protocol(F, nbrs, counter, channel=ch, simulation=sim, **kw)
+            out.append((res.rounds, res.converged, res.stopped.tolist(),
+                        res.assignment.tolist(), ch.lost, counter.as_dict()))
+        assert out[0] == out[1], (protocol.__name__, kw)

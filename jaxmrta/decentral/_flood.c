@@ -143,13 +143,202 @@ done:
     return result;
 }
 
+/* lossy(indptr, indices, k_idx, j_idx, back_pos, back_j, arrives, receivers, y, zkey, mark)
+ *       -> (rows, cols, back_pos, back_j)
+ *
+ * One round of the consensus under message loss, neighbour by neighbour, as
+ * jaxmrta.decentral.cbaa._consensus with `lossy`: the offers are the entries (k, j) changed
+ * since the last consensus (k_idx, j_idx int64, an entry possibly twice), to every position p
+ * of k's row of the compressed rows (indptr int64[N+1], indices int64[nnz]: k's row lists k
+ * and its neighbours), and the backlog (back_pos, back_j int64: distinct offers (p, j)), each
+ * (p, j) once; an offer of a stopped sender (receivers[k] false) is dropped.  Robot
+ * i = indices[p] takes (y[k, j], zkey[k, j]), both read before any write, when it is a
+ * receiver and the offer beats its entry; an offer that beats it but whose link does not
+ * deliver this round (arrives bool[nnz] false at p) goes to the new backlog.  Every entry ends
+ * at the lowest of its old value and its delivered offers.  `mark` (uint8[N * N]) is
+ * all-zero scratch, left all-zero.  Returns the entries written (rows, cols), each once, and
+ * the new backlog, as bytes of int64 arrays.
+ */
+static PyObject *lossy(PyObject *self, PyObject *args) {
+    Py_buffer indptr, indices, kb, jb, bp, bj, arrives, receivers, y, zkey, mark;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*y*w*w*w*", &indptr, &indices, &kb, &jb, &bp, &bj,
+                          &arrives, &receivers, &y, &zkey, &mark))
+        return NULL;
+    PyObject *result = NULL, *o_rows = NULL, *o_cols = NULL, *o_bp = NULL, *o_bj = NULL;
+    int64_t *ck = NULL, *cj = NULL, *op = NULL, *oj = NULL, *ok_ = NULL, *oz = NULL, *oi = NULL;
+    double *ov = NULL;
+    char *st = NULL;
+    Py_ssize_t N = receivers.len, nnz = indices.len / 8, C = kb.len / 8, B = bp.len / 8;
+    if (check(&indptr, 8, N + 1, "indptr") || check(&indices, 8, nnz, "indices")
+        || check(&kb, 8, C, "k_idx") || check(&jb, 8, C, "j_idx") || check(&bp, 8, B, "back_pos")
+        || check(&bj, 8, B, "back_j") || check(&arrives, 1, nnz, "arrives")
+        || check(&receivers, 1, N, "receivers") || check(&y, 8, N * N, "y")
+        || check(&zkey, 8, N * N, "zkey") || check(&mark, 1, N * N, "mark"))
+        goto done;
+    const int64_t *ip = indptr.buf, *ix = indices.buf, *k_p = kb.buf, *j_p = jb.buf;
+    const int64_t *bp_p = bp.buf, *bj_p = bj.buf;
+    const char *arr = arrives.buf, *recv = receivers.buf;
+    double *yy = y.buf;
+    int64_t *zz = zkey.buf;
+    unsigned char *mk = mark.buf;
+    if (ip[0] != 0 || ip[N] != nnz) {
+        PyErr_SetString(PyExc_ValueError, "indptr does not span indices");
+        goto done;
+    }
+    for (Py_ssize_t c = 0; c < C; c++)
+        if (k_p[c] < 0 || k_p[c] >= N || j_p[c] < 0 || j_p[c] >= N) {
+            PyErr_SetString(PyExc_ValueError, "a changed entry is out of range");
+            goto done;
+        }
+    for (Py_ssize_t b = 0; b < B; b++)
+        if (bp_p[b] < 0 || bp_p[b] >= nnz || bj_p[b] < 0 || bj_p[b] >= N) {
+            PyErr_SetString(PyExc_ValueError, "a backlog entry is out of range");
+            goto done;
+        }
+    ck = malloc(sizeof(int64_t) * (size_t)(C > 0 ? C : 1));
+    cj = malloc(sizeof(int64_t) * (size_t)(C > 0 ? C : 1));
+    if (!ck || !cj) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    /* the changed entries, each once */
+    Py_ssize_t nc = 0, cap = B;
+    for (Py_ssize_t c = 0; c < C; c++) {
+        size_t e = (size_t)k_p[c] * (size_t)N + (size_t)j_p[c];
+        if (!mk[e]) {
+            mk[e] = 1;
+            ck[nc] = k_p[c];
+            cj[nc++] = j_p[c];
+            cap += ip[k_p[c] + 1] - ip[k_p[c]];
+        }
+    }
+    size_t m = (size_t)(cap > 0 ? cap : 1);
+    op = malloc(sizeof(int64_t) * m);
+    oj = malloc(sizeof(int64_t) * m);
+    ok_ = malloc(sizeof(int64_t) * m); /* the sender */
+    oi = malloc(sizeof(int64_t) * m);
+    oz = malloc(sizeof(int64_t) * m);
+    ov = malloc(sizeof(double) * m);
+    st = malloc(m);
+    if (!op || !oj || !ok_ || !oi || !oz || !ov || !st) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    Py_ssize_t n = 0;
+    for (Py_ssize_t c = 0; c < nc; c++)
+        for (int64_t q = ip[ck[c]]; q < ip[ck[c] + 1]; q++) {
+            op[n] = q;
+            oj[n] = cj[c];
+            ok_[n++] = ck[c];
+        }
+    for (Py_ssize_t b = 0; b < B; b++) { /* a backlog offer not offered again already */
+        Py_ssize_t lo = 0, hi = N; /* the sender: ip[lo] <= p < ip[hi] */
+        while (hi - lo > 1) {
+            Py_ssize_t mid = (lo + hi) / 2;
+            if (ip[mid] <= bp_p[b]) lo = mid; else hi = mid;
+        }
+        if (mk[(size_t)lo * (size_t)N + (size_t)bj_p[b]]) continue;
+        op[n] = bp_p[b];
+        oj[n] = bj_p[b];
+        ok_[n++] = lo;
+    }
+    for (Py_ssize_t c = 0; c < nc; c++)
+        mk[(size_t)ck[c] * (size_t)N + (size_t)cj[c]] = 0;
+    /* read every offer and the entry it is offered to before any write */
+    Py_ssize_t nb = 0, kept = 0;
+    for (Py_ssize_t o = 0; o < n; o++) {
+        int64_t k = ok_[o], i = ix[op[o]], j = oj[o];
+        st[o] = 0;
+        if (i < 0 || i >= N) {
+            PyErr_SetString(PyExc_ValueError, "an index is out of range");
+            goto done;
+        }
+        if (!recv[k]) continue; /* a stopped robot sends nothing more */
+        double v = yy[k * N + j], old_y = yy[i * N + j];
+        int64_t z = zz[k * N + j], old_z = zz[i * N + j];
+        if (!recv[i] || !(v < old_y || (v == old_y && z < old_z))) continue;
+        if (!arr[op[o]]) { /* missed: to the backlog */
+            st[o] = 2;
+            nb++;
+            continue;
+        }
+        st[o] = 1;
+        oi[o] = i;
+        ov[o] = v;
+        oz[o] = z;
+        kept++;
+    }
+    o_rows = PyBytes_FromStringAndSize(NULL, kept * 8);
+    o_cols = PyBytes_FromStringAndSize(NULL, kept * 8);
+    o_bp = PyBytes_FromStringAndSize(NULL, nb * 8);
+    o_bj = PyBytes_FromStringAndSize(NULL, nb * 8);
+    if (!o_rows || !o_cols || !o_bp || !o_bj)
+        goto done;
+    int64_t *rows = (int64_t *)PyBytes_AS_STRING(o_rows);
+    int64_t *cols = (int64_t *)PyBytes_AS_STRING(o_cols);
+    int64_t *nbp = (int64_t *)PyBytes_AS_STRING(o_bp), *nbj = (int64_t *)PyBytes_AS_STRING(o_bj);
+    Py_ssize_t w = 0, u = 0;
+    for (Py_ssize_t o = 0; o < n; o++) {
+        if (st[o] == 2) {
+            nbp[u] = op[o];
+            nbj[u++] = oj[o];
+        } else if (st[o] == 1) {
+            size_t e = (size_t)oi[o] * (size_t)N + (size_t)oj[o];
+            if (ov[o] < yy[e] || (ov[o] == yy[e] && oz[o] < zz[e])) {
+                yy[e] = ov[o];
+                zz[e] = oz[o];
+            }
+            if (!mk[e]) {
+                mk[e] = 1;
+                rows[w] = oi[o];
+                cols[w++] = oj[o];
+            }
+        }
+    }
+    for (Py_ssize_t q = 0; q < w; q++)
+        mk[(size_t)rows[q] * (size_t)N + (size_t)cols[q]] = 0;
+    if (_PyBytes_Resize(&o_rows, w * 8) || _PyBytes_Resize(&o_cols, w * 8))
+        goto done;
+    result = PyTuple_Pack(4, o_rows, o_cols, o_bp, o_bj);
+done:
+    Py_XDECREF(o_rows);
+    Py_XDECREF(o_cols);
+    Py_XDECREF(o_bp);
+    Py_XDECREF(o_bj);
+    free(ck);
+    free(cj);
+    free(op);
+    free(oj);
+    free(ok_);
+    free(oi);
+    free(oz);
+    free(ov);
+    free(st);
+    PyBuffer_Release(&indptr);
+    PyBuffer_Release(&indices);
+    PyBuffer_Release(&kb);
+    PyBuffer_Release(&jb);
+    PyBuffer_Release(&bp);
+    PyBuffer_Release(&bj);
+    PyBuffer_Release(&arrives);
+    PyBuffer_Release(&receivers);
+    PyBuffer_Release(&y);
+    PyBuffer_Release(&zkey);
+    PyBuffer_Release(&mark);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"flood", flood, METH_VARARGS,
      "flood(order, start, width, wk, wj, wv, wd, receivers, y, zkey) -> (rows, k, j, v, d): "
      "one round of the lossless consensus, wave by wave, in place (C)."},
+    {"lossy", lossy, METH_VARARGS,
+     "lossy(indptr, indices, k_idx, j_idx, back_pos, back_j, arrives, receivers, y, zkey, mark) "
+     "-> (rows, cols, back_pos, back_j): one round of the consensus under message "
+     "loss, neighbour by neighbour, in place (C)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_flood",
-                                    "CBAA's lossless consensus, bid by bid (C).", -1, methods};
+                                    "CBAA's consensus: lossless bid by bid, lossy neighbour by neighbour (C).", -1, methods};
 
 PyMODINIT_FUNC PyInit__flood(void) { return PyModule_Create(&module); }

@@ -451,6 +451,18 @@ class _Flood:
         return flat, live
 
 
+def _lossy_native(ks, k_idx, j_idx, backlog, arrives, receivers, y, zkey, scratch):
+    """:func:`_consensus` under loss in C (``jaxmrta.decentral._flood.lossy``): the same lists
+    and backlog (as sets); returns the entries ``(i, j)`` it changed, each once."""
+    rows, cols, back_pos, back_j = _flood.lossy(
+        ks[0], ks[1], np.ascontiguousarray(k_idx, dtype=np.int64),
+        np.ascontiguousarray(j_idx, dtype=np.int64), backlog[0], backlog[1], arrives, receivers,
+        y.reshape(-1), zkey.reshape(-1), scratch)
+    backlog[0], backlog[1] = (np.frombuffer(back_pos, dtype=np.int64),
+                              np.frombuffer(back_j, dtype=np.int64))
+    return np.frombuffer(rows, dtype=np.int64), np.frombuffer(cols, dtype=np.int64)
+
+
 def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
              counter: MessageCounter | None = None, max_rounds: int | None = None,
              diameter_bound: int | None = None, channel: Channel | None = None,
@@ -472,10 +484,11 @@ def run_cbaa(F: np.ndarray, comm_nbrs: Sequence[frozenset[int]],
         a goal, or hold ``-1`` for a robot without one (:meth:`CBAAResult.agreement`).
       rebid: bids that a robot computes when it bids, from its winner list
         (:func:`conditional_bids`); ``None``: the fixed bids ``F``.
-      simulation: how the simulator computes the lossless consensus, the same lists each
-        way: ``"flood"`` bid by bid (:class:`_Flood`, in C where built), ``"numpy"`` the same
-        in NumPy, ``"offers"`` each changed entry offered to every neighbour
-        (:func:`_consensus`, which is what runs under loss).
+      simulation: how the simulator computes the consensus, the same lists each way:
+        ``"flood"`` (the default) bid by bid (:class:`_Flood`) without loss, neighbour by
+        neighbour under loss, both in C where built (``jaxmrta.decentral._flood``);
+        ``"numpy"`` the same in NumPy; ``"offers"`` each changed entry offered to every
+        neighbour, in NumPy, with or without loss (:func:`_consensus`).
 
     Returns:
       :class:`CBAAResult`.
@@ -586,6 +599,9 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
         sender = np.repeat(np.arange(N), degree + 1)
         link = ks[1] != sender  # not a robot's own entry
         backlog = [np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)]
+    native_loss = lossy and simulation == "flood" and _flood is not None
+    if native_loss:  # the C loop's scratch, all-zero between rounds
+        scratch = np.zeros(N * N, dtype=np.uint8)
     for rounds in range(1, max_rounds + 1):
         t0 = time.perf_counter()
         bidders = np.flatnonzero(active & (held == NO_ROBOT))
@@ -609,7 +625,11 @@ def _rounds(F: np.ndarray, comm_nbrs, counter: MessageCounter | None, max_rounds
                 sends = link & (stopped[sender] == 0)
                 arrives[sends] = channel.arrive(int(sends.sum()))
                 loss = arrives, backlog
-            pending = _consensus(active, ks, k_idx, j_idx, y, zkey, loss)
+            if native_loss:
+                pending = _lossy_native(ks, k_idx, j_idx, backlog, arrives, active, y, zkey,
+                                        scratch)
+            else:
+                pending = _consensus(active, ks, k_idx, j_idx, y, zkey, loss)
             rows = pending[0]
         # Only a robot whose lists changed can have been outbid on the goal it holds.
         changed = np.zeros(N, dtype=bool)
