@@ -33,7 +33,9 @@ included, over LB), validity by ``jaxmrta.check_plan`` and by ``bench_scale.chec
 scripts' own Definition 1 check), CBAA (or auction) rounds and the communication graph's
 diameter at ``t = 0``, messages in all and per robot (``relay``: of them the relay's, its
 flood and the relayed meetings' forwards), whether the complete fallback ran.
-Each solve runs in this process, one after another; the load average is printed.
+``sha``: a digest of the plan (assignment and paths), to compare source trees run on the same
+instance (``PYTHONPATH=TREE`` runs another tree's ``jaxmrta``).  Each solve runs in this
+process, one after another; the load average is printed.
 """
 
 from __future__ import annotations
@@ -73,6 +75,16 @@ def map_path(name: str) -> str:
     raise SystemExit(f"no map {name}.map in {', '.join(MAP_DIRS)}")
 
 
+def plan_digest(plan) -> str:
+    """A SHA-256 (16 hex digits) of a plan's assignment and paths: two source trees give the
+    same plan where the digests agree (as ``same_plans.py``)."""
+    import hashlib
+
+    blob = json.dumps([[int(j) for j in plan.assignment],
+                       [[int(v) for v in p] for p in plan.paths]]).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
 def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom: float) -> dict:
     from jaxmrta import check_plan, solve
     from jaxmrta.decentral.cbaa import diameter
@@ -93,7 +105,7 @@ def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom
     own = check(roadmap, starts, goals, list(plan.assignment), paths, "stay")
     s = plan.stats
     row = {"wall": wall, "status": str(plan.status), "ratio": soc / lower, "check_plan": bool(ok),
-           "valid": own == "", "problem": own or problem}
+           "valid": own == "", "problem": own or problem, "sha": plan_digest(plan)}
     if variant in VARIANTS:
         N = len(starts)
         nbrs = neighbourhoods(roadmap.coords, starts, [True] * N, rcom)

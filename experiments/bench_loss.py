@@ -30,7 +30,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from bench_decentral import emit, field_case  # noqa: E402
+from bench_decentral import emit, field_case, plan_digest  # noqa: E402
 from bench_scale import check  # noqa: E402
 
 CASES = ("random-32-32-10:200", "room-32-32-4:400", "warehouse-10-20-10-2-1:400")
@@ -58,7 +58,8 @@ def run_one(instance, roadmap, starts, goals, lower, variant: str, rcom: float, 
     s = plan.stats
     row = {"wall": wall, "status": str(plan.status), "reason": plan.reason,
            "rounds": s["cbaa_rounds"], "subrounds": s["subrounds"], "messages": s["messages"],
-           "lost": s["lost_sends"], "timeouts": s["timeouts"], "steps": s["steps"]}
+           "lost": s["lost_sends"], "timeouts": s["timeouts"], "steps": s["steps"],
+           "sha": plan_digest(plan)}
     if plan.status == "ok":
         ok, problem = check_plan(instance, plan)
         own = check(roadmap, starts, goals, list(plan.assignment), paths, "stay")

@@ -62,10 +62,12 @@ class Relay(NamedTuple):
 
 def adjacency(comm_nbrs: Sequence[frozenset]) -> csr_matrix:
     """``int8[N, N]`` sparse adjacency of the communication graph."""
-    rows = [i for i, ks in enumerate(comm_nbrs) for _ in ks]
-    cols = [k for ks in comm_nbrs for k in ks]
     n = len(comm_nbrs)
-    return csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
+    degree = np.fromiter((len(ks) for ks in comm_nbrs), dtype=np.int64, count=n)
+    indptr = np.concatenate([[0], np.cumsum(degree)])
+    cols = np.fromiter((k for ks in comm_nbrs for k in sorted(ks)), dtype=np.int64,
+                       count=int(indptr[-1]))
+    return csr_matrix((np.ones(len(cols), dtype=np.int8), cols, indptr), shape=(n, n))
 
 
 def hop_distances(comm_nbrs: Sequence[frozenset], sources: Sequence[int],
