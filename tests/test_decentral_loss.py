@@ -231,3 +231,37 @@ def test_the_lossy_consensus_in_c_gives_the_numpy_rounds_and_lists(seed):
             out.append((res.rounds, res.converged, res.stopped.tolist(),
                         res.assignment.tolist(), ch.lost, counter.as_dict()))
         assert out[0] == out[1], (protocol.__name__, kw)
+
+
+@pytest.mark.parametrize("loss", [0.0, 0.2])
+def test_the_compiled_consensus_and_relay_give_the_plans_of_numpy(monkeypatch, loss):
+    """dec-auction+relay (and the thesis's CBAA) on seeded grids, with and without loss: the
+    same plan, status, rounds and messages with the C consensus as with the NumPy one
+    (``cbaa._flood`` absent), and, without loss, as the neighbour-by-neighbour offers."""
+    from jaxmrta.decentral import DisconnectedError, cbaa
+
+    def run():
+        out = []
+        for seed in range(12):
+            inst = random_instance(seed, 6, 7, 10)
+            for method in ("dec-auction+relay", "dec-mdta+gm"):
+                try:
+                    plan = solve(inst, method, semantics="stay", allow_wait=True, rcom=3.0,
+                                 loss=loss, loss_seed=seed)
+                except DisconnectedError:
+                    out.append("disconnected")
+                    continue
+                out.append((str(plan.status), list(plan.assignment),
+                            [list(p) for p in plan.paths], plan.stats["cbaa_rounds"],
+                            plan.stats["messages"], plan.stats["lost_sends"]))
+        return out
+
+    compiled = run()
+    assert compiled.count("disconnected") < len(compiled) // 2
+    assert cbaa._flood is not None  # the C loop is built here
+    monkeypatch.setattr(cbaa, "_flood", None)
+    assert run() == compiled
+    if loss == 0.0:
+        rounds = cbaa._rounds
+        monkeypatch.setattr(cbaa, "_rounds", lambda *a, **k: rounds(*a[:8], "offers"))
+        assert run() == compiled
