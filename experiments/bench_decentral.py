@@ -28,7 +28,8 @@ Variants (each one ``jaxmrta.solve`` call under ``semantics="stay"``, ``allow_wa
   rule, for reference (pymapf's LaCAM and PIBT when ``pymapf`` is installed: ``lacam``,
   ``pibt``).
 
-Columns: wall time of the call, status, SoC/LB (sum over robots of the arrival time, waits
+Columns: wall time of the call (and ``cpu``, the process's CPU time over the call, which the
+other processes on a shared machine inflate less), status, SoC/LB (sum over robots of the arrival time, waits
 included, over LB), validity by ``jaxmrta.check_plan`` and by ``bench_scale.check`` (the
 scripts' own Definition 1 check), CBAA (or auction) rounds and the communication graph's
 diameter at ``t = 0``, messages in all and per robot (``relay``: of them the relay's, its
@@ -90,7 +91,7 @@ def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom
     from jaxmrta.decentral.cbaa import diameter
     from jaxmrta.decentral.comm import neighbourhoods
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if variant in VARIANTS:
         plan = solve(instance, "dec-mdta+gm", semantics="stay", allow_wait=True, rcom=rcom,
                      **VARIANTS[variant])
@@ -98,13 +99,14 @@ def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom
         plan = solve(instance, "mdta+gm", semantics="stay", allow_wait=True)
     else:
         return run_peer(instance, roadmap, starts, goals, phi, lower, variant)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     paths = [list(p) for p in plan.paths]
     soc = sum(len(p) - 1 for p in paths)
     ok, problem = check_plan(instance, plan)
     own = check(roadmap, starts, goals, list(plan.assignment), paths, "stay")
     s = plan.stats
-    row = {"wall": wall, "status": str(plan.status), "ratio": soc / lower, "check_plan": bool(ok),
+    row = {"wall": wall, "cpu": cpu, "status": str(plan.status), "ratio": soc / lower,
+           "check_plan": bool(ok),
            "valid": own == "", "problem": own or problem, "sha": plan_digest(plan)}
     if variant in VARIANTS:
         N = len(starts)
