@@ -207,3 +207,61 @@ def test_disagreeing_robots_give_up_with_a_plan_of_distinct_goals(monkeypatch):
     assert plan.status == "no_collision_free_plan"
     assert "robots 0 and 1 both stopped holding goal" in plan.reason
     assert sorted(plan.assignment) == list(range(8))
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_lossy_consensus_in_c_gives_the_numpy_rounds_and_lists(seed):
+    """Under loss the consensus in C (``simulation="flood"``) and in NumPy (``"offers"``),
+    from the same channel seed: the same rounds, stops, assignment (agreed or not), lost
+    sends and messages, for CBAA and the auction, on random connected graphs."""
+    from test_decentral_cbaa import random_connected
+
+    from jaxmrta.decentral import MessageCounter
+
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(3, 20))
+    nbrs = random_connected(rng, N, float(rng.choice([0.0, 0.2])))
+    F = mdta_bids(rng.integers(0, 8, (N, N)))
+    p = float(rng.choice([0.1, 0.3, 0.5]))
+    for protocol, kw in ((run_cbaa, {}), (run_auction, {"epsilon": 1.0}), (run_auction, {})):
+        out = []
+        for sim in ("offers", "flood"):
+            counter, ch = MessageCounter(), Channel(p, seed)
+            res = protocol(F, nbrs, counter, channel=ch, simulation=sim, **kw)
+            out.append((res.rounds, res.converged, res.stopped.tolist(),
+                        res.assignment.tolist(), ch.lost, counter.as_dict()))
+        assert out[0] == out[1], (protocol.__name__, kw)
+
+
+@pytest.mark.parametrize("loss", [0.0, 0.2])
+def test_the_compiled_consensus_and_relay_give_the_plans_of_numpy(monkeypatch, loss):
+    """dec-auction+relay (and the thesis's CBAA) on seeded grids, with and without loss: the
+    same plan, status, rounds and messages with the C consensus as with the NumPy one
+    (``cbaa._flood`` absent), and, without loss, as the neighbour-by-neighbour offers."""
+    from jaxmrta.decentral import DisconnectedError, cbaa
+
+    def run():
+        out = []
+        for seed in range(12):
+            inst = random_instance(seed, 6, 7, 10)
+            for method in ("dec-auction+relay", "dec-mdta+gm"):
+                try:
+                    plan = solve(inst, method, semantics="stay", allow_wait=True, rcom=3.0,
+                                 loss=loss, loss_seed=seed)
+                except DisconnectedError:
+                    out.append("disconnected")
+                    continue
+                out.append((str(plan.status), list(plan.assignment),
+                            [list(p) for p in plan.paths], plan.stats["cbaa_rounds"],
+                            plan.stats["messages"], plan.stats["lost_sends"]))
+        return out
+
+    compiled = run()
+    assert compiled.count("disconnected") < len(compiled) // 2
+    assert cbaa._flood is not None  # the C loop is built here
+    monkeypatch.setattr(cbaa, "_flood", None)
+    assert run() == compiled
+    if loss == 0.0:
+        rounds = cbaa._rounds
+        monkeypatch.setattr(cbaa, "_rounds", lambda *a, **k: rounds(*a[:8], "offers"))
+        assert run() == compiled
