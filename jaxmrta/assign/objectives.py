@@ -198,8 +198,21 @@ def _bottleneck(D: np.ndarray, slack: int = 0
             raise SolverError("no assignment reaches every goal: D has no finite perfect "
                               "matching")
         bad, t, step = t, t + step if hi is None else min(t + step, hi), 2 * step
-    good = t
-    r, c, d = R[keep], C[keep], E[keep]
+    good, phi, r, c = _bisect(N, perfect, bad, t, R[keep], C[keep], E[keep])
+    if slack == 0:
+        return int(good), phi, (r, c)
+    if good + slack <= scanned:
+        keep = E <= good + slack
+        return int(good), phi, (R[keep], C[keep])
+    return int(good), phi, _entries(D, good + slack)
+
+
+def _bisect(N: int, perfect, bad: int, good: int, r: np.ndarray, c: np.ndarray,
+            d: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """The bisection of the bottleneck searches between a failing threshold ``bad`` and a
+    passing one ``good`` whose entries ``(r, c)`` (row-major, values ``d``) are given:
+    ``(b``, :func:`_matching`'s perfect matching on the entries ``D_ij <= b``, those entries'
+    rows and columns``)``.  ``perfect`` tests each probe."""
     while good - bad > 1:
         mid = (bad + good) // 2
         keep = d <= mid
@@ -207,15 +220,10 @@ def _bottleneck(D: np.ndarray, slack: int = 0
             good, r, c, d = mid, r[keep], c[keep], d[keep]
         else:
             bad = mid
-    phi = _matching(N, r, c)  # the matching on the entries within b, row-major
+    phi = _matching(N, r, c)
     if phi is None:  # cannot happen: ``perfect`` found one
         raise SolverError("the matching within the bottleneck disagrees with its test")
-    if slack == 0:
-        return int(good), phi, (r, c)
-    if good + slack <= scanned:
-        keep = E <= good + slack
-        return int(good), phi, (R[keep], C[keep])
-    return int(good), phi, _entries(D, good + slack)
+    return good, phi, r, c
 
 
 def bottleneck(D: np.ndarray) -> int:
@@ -410,17 +418,7 @@ def _bottleneck_near(near: NearDistances, slack: int, hi: int
             raise SolverError("no assignment reaches every goal within the longest distance "
                               "of the flow's assignment")
         bad, t, step = t, min(t + step, hi), 2 * step
-    good, r, c, d = t, R[keep], C[keep], E[keep]
-    while good - bad > 1:
-        mid = (bad + good) // 2
-        keep = d <= mid
-        if perfect(N, r[keep], c[keep]):
-            good, r, c, d = mid, r[keep], c[keep], d[keep]
-        else:
-            bad = mid
-    phi = _matching(N, r, c)  # the matching _bottleneck returns: scipy's, on these entries
-    if phi is None:  # cannot happen: ``perfect`` found one
-        raise SolverError("the matching within the bottleneck disagrees with its test")
+    good, phi, _, _ = _bisect(N, perfect, bad, t, R[keep], C[keep], E[keep])
     if good + slack <= radius:
         keep = E <= good + slack
         return int(good), phi, (R[keep], C[keep], E[keep])
