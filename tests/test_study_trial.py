@@ -156,3 +156,30 @@ def test_a_plan_at_its_time_limit_is_stored_with_its_figures():
     (row,) = rows
     assert row["status"] == "time_limit", (row.get("error"), row.get("reason"))
     assert row["total_distance"] >= row["lower_bound"] and row["makespan"] is not None
+
+
+def test_a_trial_on_lazy_tables_builds_no_dense_distances(tmp_path, monkeypatch):
+    """Above LAZY_ABOVE (lowered with DENSE_LIMIT) a trial of mdta+gm passes its
+    LazyGoalTables to the solve and counts MDTA's collisions on them without building the
+    N x N ``D``: the solve's check and the trial's MDTA count read no ``D``, and the count is
+    the one of the assignment mdta+gm starts from (the flow's, its ``initial_collisions``
+    without graph modification's waits)."""
+    pytest.importorskip("jaxmrta.paths._bfs")
+    from jaxmrta.assign import objectives
+    from jaxmrta.paths import graphs
+
+    monkeypatch.setattr(objectives, "DENSE_LIMIT", 20)
+    monkeypatch.setattr(graphs, "LAZY_ABOVE", 20)
+
+    def no_dense(self):
+        raise AssertionError("the trial built the dense D of its lazy tables")
+
+    monkeypatch.setattr(graphs.LazyGoalTables, "D", property(no_dense))
+    cfg = config_from_dict(dict(name="lazy", trials=2, seed=3, semantics="vanish",
+                                roadmaps=["grid:9x9"], robots=[30], methods=["mdta+gm"]))
+    res = run_study(cfg, tmp_path / "l.sqlite", executor="inline", progress=False)
+    assert res.errors == 0
+    with Store(tmp_path / "l.sqlite", readonly=True) as store:
+        rows = store.rows("lazy")
+    assert len(rows) == 2 and all(r["status"] == "ok" for r in rows)
+    assert all(r["mdta_collisions"] == r["initial_collisions"] for r in rows)

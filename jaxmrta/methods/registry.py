@@ -146,17 +146,22 @@ def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
                       needs: str) -> TrajectorySource:
     """A caller's trajectory source (a host :class:`~jaxmrta.types.Evaluation` or
     :class:`~jaxmrta.paths.graphs.GoalTables`), checked against the instance: ``D`` of
-    ``N x N``, the robots' starts, and the conflict graph when the method needs it."""
+    ``N x N`` (of :class:`~jaxmrta.paths.graphs.LazyGoalTables`, its robots and goals,
+    without building ``D``), the robots' starts, and the conflict graph when the method needs
+    it."""
     N = instance.n_robots
     try:
-        D = np.asarray(evaluation.D)
+        if hasattr(evaluation, "entries_within"):  # distances served near the goals
+            shape = (evaluation.n_robots, len(evaluation.goals))  # (its D stays unbuilt)
+        else:
+            shape = np.shape(evaluation.D)
         starts, full = np.asarray(evaluation.starts), evaluation.has_conflict_graph
     except AttributeError:
         raise SolverError("evaluation must be a TrajectorySource of this instance (an "
                           "Evaluation or GoalTables), got "
                           f"{type(evaluation).__name__}") from None
-    if D.shape != (N, N):
-        raise SolverError(f"evaluation D {list(D.shape)} does not fit an instance of {N} robots "
+    if tuple(shape) != (N, N):
+        raise SolverError(f"evaluation D {list(shape)} does not fit an instance of {N} robots "
                           "(pass one deployment, not a batch)")
     if needs == "conflicts" and not full:
         raise SolverError("this method needs the conflict graph: the evaluation has no A")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from ..errors import JaxmrtaError
 from ..status import Status
 from . import stats
@@ -47,19 +49,32 @@ def scaling_table(rows) -> str:
     return "\n".join(lines)
 
 
+#: The most MDTA collision counts :func:`histogram_table` gives a column each.
+HISTOGRAM_COLUMNS = 20
+
+
 def histogram_table(rows) -> str:
     """Figures 6.2(a) and 6.3(a) as a markdown table: per (roadmap, N) the trials, the share with
     an MDTA collision, the largest count, and the trials per MDTA collision count
-    (:func:`jaxmrta.study.stats.mdta_collision_histogram`); ``""`` when no row holds one."""
+    (:func:`jaxmrta.study.stats.mdta_collision_histogram`); ``""`` when no row holds one.
+    Where some count passes :data:`HISTOGRAM_COLUMNS` (field-size deployments: thousands of
+    colliding pairs) one column gives the counts' ``median [P10, P90]`` instead."""
     hist = stats.mdta_collision_histogram(rows)
     if not hist:
         return ""
     top = max(max(h["counts"]) for h in hist.values())
-    head = ["roadmap", "N", "trials", "with collisions", "max"] + [str(c) for c in range(top + 1)]
+    wide = top > HISTOGRAM_COLUMNS
+    head = ["roadmap", "N", "trials", "with collisions", "max"]
+    head += ["MDTA colliding pairs median [P10, P90]"] if wide else [str(c) for c in range(top + 1)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for (roadmap, N), h in hist.items():
         cells = [roadmap, str(N), str(h["trials"]), f"{100 * h['share_colliding']:.1f}%",
-                 str(h["max"])] + [str(h["counts"].get(c, 0)) for c in range(top + 1)]
+                 str(h["max"])]
+        if wide:
+            counts = np.repeat(list(h["counts"]), list(h["counts"].values()))
+            cells.append(stats.format_q(stats.percentiles(counts)))
+        else:
+            cells += [str(h["counts"].get(c, 0)) for c in range(top + 1)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

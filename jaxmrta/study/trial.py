@@ -131,17 +131,23 @@ class TrialSources:
         return self.get("trajectories")
 
 
-def mdta_collisions(source, semantics: str) -> int:
-    """Colliding robot pairs ``h_A(phi)`` (4.20) of the MDTA assignment (eq. B.1) on ``D``:
-    from the conflict graph when ``source`` holds it, else by the host collision check of
-    the canonical trajectories (the same pairs, Definition 1).
+def mdta_collisions(source, semantics: str, network=None) -> int:
+    """Colliding robot pairs ``h_A(phi)`` (4.20) of the MDTA assignment (eq. B.1) that the
+    methods start from (:func:`jaxmrta.assign.objectives.assign`: the Hungarian on ``D`` up
+    to :data:`~jaxmrta.assign.objectives.DENSE_LIMIT` robots, the minimum-cost flow on
+    ``network`` above; distances served near the goals stay as they are): from the conflict
+    graph when ``source`` holds it, else by the host collision check of the canonical
+    trajectories (the same pairs, Definition 1).
 
-    The x axis of Figure 6.3; computed once per trial, whatever methods the study runs.
+    The x axis of Figure 6.3; computed once per trial, whatever methods the study runs (up to
+    ``DENSE_LIMIT`` robots the methods' own assignment, from the memo of ``assign``).
     """
-    from ..assign.hungarian import solve_mdta
+    from ..assign.objectives import assign
     from ..paths.collisions import chosen_conflicts, conflict_pairs
 
-    return len(conflict_pairs(chosen_conflicts(source, solve_mdta(np.asarray(source.D)), semantics)))
+    D = source if hasattr(source, "entries_within") else np.asarray(source.D)
+    phi = assign(D, "sum", None, network).phi
+    return len(conflict_pairs(chosen_conflicts(source, phi, semantics)))
 
 
 def _lazy_modules(runs) -> list[str]:
@@ -280,8 +286,10 @@ def run_trial(task: Task) -> list[dict]:
                        stats={"traceback": traceback.format_exc(limit=8)})
         row["finished_at"] = time.time()
         rows.append(row)
+    from ..assign.transshipment import Network
+
     source = sources.any()[0]
-    collided = mdta_collisions(source, task.semantics)
+    collided = mdta_collisions(source, task.semantics, Network.of(instance))
     for row in rows:
         row["mdta_collisions"] = collided
     return fill_bounds(rows, source)
