@@ -172,6 +172,9 @@ def warm_up(solver: str, runs=()) -> None:
     resolve_solver(solver)
     for module in _lazy_modules(runs):
         importlib.import_module(module)
+    from ..assign.hungarian import lsap
+
+    lsap()  # scipy's compiled assignment, loaded on its first call
     if any(method_needs(run.base, _options(run)) == "conflicts" for run in runs):
         importlib.import_module("jaxmrta.evaluation")  # the kernels' host side (its threads)
     if "highspy" in sys.modules:
