@@ -231,3 +231,26 @@ def test_the_groups_with_the_most_robots_are_sent_first(tmp_path):
     sent = [(len(t.starts), t.roadmap_spec, t.trial) for t in tasks]
     assert sent == [(n, spec, t) for n in (8, 6, 4) for spec in ("grid:6x6", "grid:7x7")
                     for t in (0, 1)]
+
+
+def test_the_local_dask_cluster_s_workers_run_without_dask_s_trim_threshold(monkeypatch):
+    """The LocalCluster that the dask executor starts keeps Dask's worker environment but for
+    MALLOC_TRIM_THRESHOLD_ (worker_environ), which a variable of the parent does not bring
+    back either; the parent's own environment and Dask's config are left as they were."""
+    import dask
+
+    from jaxmrta.study.executors import DaskExecutor, worker_environ
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    configured = dict(dask.config.get("distributed.nanny.pre-spawn-environ"))
+    assert "MALLOC_TRIM_THRESHOLD_" not in worker_environ()
+    assert worker_environ() == {k: v for k, v in configured.items()
+                                if k != "MALLOC_TRIM_THRESHOLD_"}
+    ex = DaskExecutor(workers=1)
+    try:
+        seen = ex.client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                      os.environ.get("OMP_NUM_THREADS")))
+    finally:
+        ex.close()
+    assert list(seen.values()) == [(None, str(configured.get("OMP_NUM_THREADS")))]
+    assert dict(dask.config.get("distributed.nanny.pre-spawn-environ")) == configured

@@ -161,11 +161,26 @@ class InlineExecutor:
         pass
 
 
+def worker_environ() -> dict:
+    """The environment of the worker processes of the ``LocalCluster`` that
+    :class:`DaskExecutor` starts: Dask's ``distributed.nanny.pre-spawn-environ`` without
+    ``MALLOC_TRIM_THRESHOLD_``.  Dask sets that glibc variable (to 64 KiB) so that freed memory
+    goes back to the system at once; a large trial allocates and frees large arrays all the
+    time, and each of them would be returned and faulted in again.  A cluster the user starts
+    keeps the environment the user gives it."""
+    import dask
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {})
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return environ
+
+
 class DaskExecutor:
     """Trials on a Dask cluster: ``distributed.Client(scheduler)``.
 
     ``scheduler``: an address (``tcp://host:8786``), a ``distributed.Client``, or ``None`` for a
-    ``LocalCluster`` of ``workers`` single-threaded worker processes on this machine.  Dask
+    ``LocalCluster`` of ``workers`` single-threaded worker processes on this machine (their
+    environment: :func:`worker_environ`).  Dask
     re-runs the tasks of a dead worker itself; a task that keeps killing workers raises
     ``KilledWorker``, which is recorded as that trial's error.
     """
@@ -178,8 +193,11 @@ class DaskExecutor:
         self.cluster = None
         self.own_client = True
         if scheduler is None:
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None)
+            import dask
+
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                            processes=True, dashboard_address=None)
             self.client = Client(self.cluster)
         elif isinstance(scheduler, str):
             try:
