@@ -183,10 +183,8 @@ def default_chunk(n_robots: int) -> int:
     would exceed :data:`CHUNK_BYTES`; at least 1.
 
     Each call of the batch kernel costs a fixed few hundred microseconds of host and runtime
-    work besides its deployments, so chunks of a handful of deployments spend 10-25% on it.
-    Measured in ``experiments/BENCHMARKS.md`` ("Kernels"), CPU time per deployment with two
-    workers: chunks of 32 against 10 at (10x10, N = 30) 0.88x, against 3 at (13x13, N = 40)
-    0.78x; 64 and more page-fault on their fresh output buffers.
+    work besides its deployments, which small chunks pay often; much larger chunks page-fault
+    on their fresh output buffers (experiments/BENCHMARKS.md, "Kernels").
     """
     n = max(n_robots, 1)
     words = -(-n * n // 32)
