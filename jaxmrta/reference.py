@@ -88,6 +88,7 @@ def conflict_graph(xi, semantics: Semantics | str = "vanish") -> dict:
     """The conflict graph ``S`` as ``{(i, j, k, h): True}`` for every adjacent pair of
     vertices ``v_ij``, ``v_kh`` (``i != k``, ``j != h``, Section 4.2), both orders."""
     N = len(xi)
+    semantics = Semantics.parse(semantics)  # once, not per pair
     edges = {}
     for i in range(N):
         for j in range(N):
@@ -100,6 +101,7 @@ def conflict_graph(xi, semantics: Semantics | str = "vanish") -> dict:
 
 def count_collisions(paths: list[list[int]], semantics: Semantics | str = "vanish") -> int:
     """Colliding robot pairs among the given trajectories (one per robot)."""
+    semantics = Semantics.parse(semantics)
     return sum(
         collide(paths[i], paths[k], semantics)
         for i in range(len(paths))
