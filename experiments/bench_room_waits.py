@@ -3,13 +3,16 @@ assignment's distance and the waits, the waits by step and by cause, and how man
 different choice of which robot yields at a merge could have saved (in hindsight).
 
     .venv/bin/python experiments/bench_room_waits.py [--case room-32-32-4:400] [--seeds 0 1 ...]
-        [--optimal]
+        [--assignment auction|optimal|balanced]
 
 Instances and ``R_com`` as ``bench_decentral.py``.  Per seed the auction runs once
 (``jaxmrta.methods.decentralized.initial_assignment``, ``epsilon = 1``) and the execution is
 simulated from its assignment under ``resolution="relay"`` (``jaxmrta.decentral.simulate``),
-the pair of stages of ``dec-auction+relay``; ``--optimal`` simulates it from the Hungarian
-assignment instead (what an exact auction would hand over).
+the pair of stages of ``dec-auction+relay``.  ``--assignment optimal`` simulates it from the
+Hungarian assignment instead (``scipy.optimize.linear_sum_assignment`` on the distances:
+what an exact auction would hand over), ``balanced`` from the Hungarian assignment of
+``D + 1e-4 D^1.5``: an optimal one (on these instances) whose ties go to the assignment with
+the shorter moves (the convex term's sum is below 1 here, so it only breaks ties).
 
 Columns: SoC/LB; ``LB``; ``assign``: the final assignment's distance less LB; ``waits``: the
 sum of costs less that distance (every realized step that is not a move; no run here makes a
@@ -33,6 +36,7 @@ import sys
 import time
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -80,20 +84,23 @@ def yield_bound(paths: list[list[int]], waits) -> int:
                if cause == "entered")
 
 
-def run_seed(roadmap, N: int, seed: int, optimal: bool) -> dict:
+def run_seed(roadmap, N: int, seed: int, assignment: str = "auction") -> dict:
     from jaxmrta import check_plan, make_instance
     from jaxmrta.decentral import DecentralOptions, MessageCounter, OwnPlanning, simulate
     from jaxmrta.methods.decentralized import initial_assignment
 
     starts, goals = random_agents(roadmap, N, seed)
-    phi, lower, _ = hungarian(roadmap, starts, goals)
+    _, lower, _ = hungarian(roadmap, starts, goals)
     rcom = connecting_rcom(roadmap, starts)
     instance = make_instance(roadmap, starts, goals)
     opts = DecentralOptions(rcom=rcom, semantics="stay", allow_wait=True, assignment="auction",
                             resolution="relay")
     host = OwnPlanning(roadmap, instance.starts, instance.goals)
-    if optimal:
-        a0 = np.asarray(phi)
+    if assignment == "optimal":
+        a0 = linear_sum_assignment(np.asarray(host.D, dtype=np.float64))[1]
+    elif assignment == "balanced":
+        D = np.asarray(host.D, dtype=np.float64)
+        a0 = linear_sum_assignment(D + 1e-4 * D**1.5)[1]
     else:
         a0 = initial_assignment("mdta", instance, host, opts, MessageCounter())[0].assignment
     t0 = time.perf_counter()
@@ -119,20 +126,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default="room-32-32-4:400")
     ap.add_argument("--seeds", nargs="*", type=int, default=list(range(10)))
-    ap.add_argument("--optimal", action="store_true",
-                    help="simulate from the Hungarian assignment instead of the auction's")
+    ap.add_argument("--assignment", choices=("auction", "optimal", "balanced"),
+                    default="auction", help="the assignment the execution starts from")
     args = ap.parse_args()
     from jaxmrta.inputs.gridmap import from_movingai
 
     name, N = args.case.split(":")
     roadmap = from_movingai(map_path(name))
-    print(f"# {args.case}{' (optimal assignment)' if args.optimal else ''}, load average "
+    print(f"# {args.case}{'' if args.assignment == 'auction' else f' ({args.assignment} assignment)'}, load average "
           f"{os.getloadavg()}", flush=True)
     print("| seed | SoC/LB | LB | assign | waits | t = 0 | t = 1 | t >= 2 | entered | queued | "
           "free | pushed | swap | valid |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
           flush=True)
     for seed in args.seeds:
-        r = run_seed(roadmap, int(N), seed, args.optimal)
+        r = run_seed(roadmap, int(N), seed, args.assignment)
         print(f"| {r['seed']} | {r['ratio']:.3f} | {r['lower']} | {r['assign']} | {r['waits']} | "
               f"{r['t0']} | {r['t1']} | {r['later']} | {r['entered']} | {r['queued']} | "
               f"{r['free']} | {r['pushed']} | {r['swap']} | {r['valid']} |", flush=True)
