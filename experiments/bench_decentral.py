@@ -20,9 +20,11 @@ Variants (each one ``jaxmrta.solve`` call under ``semantics="stay"``, ``allow_wa
 * ``local``, ``auction+local``: ``resolution="local"`` (resolve only what collides in the
   coming move, defer the rest; exchanges that keep the summed distance, pair waits,
   Algorithm 7 or a hold, whichever adds least to the arrival times), with CBAA or the auction;
-* ``relay``, ``auction+relay``: ``resolution="relay"`` (``"local"``, and each moving robot's
-  plan relayed ``jaxmrta.decentral.relay.RELAY_HOPS`` hops, so that a robot parked on it is
-  sent on before that robot comes near), with CBAA or the auction;
+* ``relay``, ``auction+relay-plain``: ``resolution="relay"`` (``"local"``, and each moving
+  robot's plan relayed ``jaxmrta.decentral.relay.RELAY_HOPS`` hops, so that a robot parked on
+  it is sent on before that robot comes near), with CBAA or the auction (``epsilon = 1``);
+* ``auction+relay``: the method ``dec-auction+relay`` (its preset, ``FIELD_PRESET``: the
+  auction with ``balance`` at ``epsilon = 0.25``, the balancing exchanges, the relay);
 * ``mdta+gm``: the centralized method, for reference;
 * ``tswap``: TSWAP (``jaxmrta.paths.tswap``) from the Hungarian assignment, the field's local
   rule, for reference (pymapf's LaCAM and PIBT when ``pymapf`` is installed: ``lacam``,
@@ -63,7 +65,8 @@ VARIANTS = {
     "local": {"resolution": "local"},
     "auction+local": {"assignment": "auction", "resolution": "local"},
     "relay": {"resolution": "relay"},
-    "auction+relay": {"assignment": "auction", "resolution": "relay"},
+    "auction+relay": None,  # dec-auction+relay's preset (jaxmrta.methods.planning.FIELD_PRESET)
+    "auction+relay-plain": {"assignment": "auction", "resolution": "relay"},
 }
 REFERENCES = ("mdta+gm", "tswap", "lacam", "pibt")
 
@@ -93,8 +96,11 @@ def run_variant(instance, roadmap, starts, goals, phi, lower, variant: str, rcom
 
     t0, c0 = time.perf_counter(), time.process_time()
     if variant in VARIANTS:
-        plan = solve(instance, "dec-mdta+gm", semantics="stay", allow_wait=True, rcom=rcom,
-                     **VARIANTS[variant])
+        if VARIANTS[variant] is None:
+            plan = solve(instance, "dec-auction+relay", semantics="stay", rcom=rcom)
+        else:
+            plan = solve(instance, "dec-mdta+gm", semantics="stay", allow_wait=True, rcom=rcom,
+                         **VARIANTS[variant])
     elif variant == "mdta+gm":
         plan = solve(instance, "mdta+gm", semantics="stay", allow_wait=True)
     else:

@@ -108,6 +108,15 @@ def mdta_bids(D: np.ndarray) -> np.ndarray:
     return np.asarray(D, dtype=np.float64)
 
 
+def balanced_bids(D: np.ndarray, balance: float) -> np.ndarray:
+    """``float64[N, N]`` bids ``F_ij = D_ij + balance * D_ij^1.5`` (beyond the thesis,
+    :class:`.options.DecentralOptions` ``balance``): a convex term on the distance bids (5.7),
+    so that of assignments of about the same total distance the auction prefers the one with
+    the shorter moves; ``balance = 0`` gives :func:`mdta_bids`."""
+    F = mdta_bids(D)
+    return F + balance * F**1.5 if balance else F
+
+
 def default_w2(D: np.ndarray) -> float:
     """A weight ``w2`` with ``w1 = 1`` that makes (5.6) exactly lexicographic.
 

@@ -97,6 +97,11 @@ meeting (``Robot.remote``, its sends forwarded along the hops) and sends itself 
 target swap.  A relayed meeting that resolves nothing ends nothing: the pair is not within
 ``R_com``, so it cannot collide in the coming move.
 
+Beyond the thesis, ``balance_exchanges`` (:func:`_balance`): before the first move, neighbours
+exchange goals where that shortens their summed distance, or keeps it and shortens the longer
+move (:func:`.pairwise.balancing_exchange`); lossless runs only (it would need each exchange
+acknowledged).
+
 The TSWAP handover (``allow_wait=True``, both semantics; :mod:`.handover`): where the run
 would stop with ``"no_collision_free_plan"`` it switches to TSWAP from the state it reached
 (not under message loss, which needs it to arrive).
@@ -281,6 +286,8 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
     ctx.actor = None
     counters = dict.fromkeys(COUNTERS, 0)
     counters["fallback_step"] = -1
+    if opts.balance_exchanges and not channel.lossy:
+        _balance(robots, ctx, instance, opts, counter, counters)
     t, outcome = _run_steps(robots, ctx, instance, opts, counter, counters, channel)
     status, reason = outcome.status, outcome.reason
     for r in robots:  # a run that gave up under loss: the outcomes the partners applied
@@ -312,7 +319,7 @@ def simulate(instance, assignment, opts: DecentralOptions, evaluation=None,
 COUNTERS: tuple[str, ...] = (
     "goal_exchanges", "improving_exchanges", "pair_waits", "edge_removals", "gm_iterations",
     "alg7_calls", "waits", "deferrals", "ahead_deferrals", "holds", "alg7_resolved",
-    "relayed_meetings", "subrounds", "lost_sends", "timeouts", "busy_replies",
+    "relayed_meetings", "balancing_exchanges", "subrounds", "lost_sends", "timeouts", "busy_replies",
     "fallback_step", "tswap_steps", "tswap_swaps", "tswap_rotations", "tswap_moves",
 )
 
@@ -354,6 +361,37 @@ def _run_steps(robots: list[Robot], ctx: StepContext, instance, opts: DecentralO
         _move(robots, t)
         t += 1
     return t, Outcome()
+
+
+def _balance(robots: list[Robot], ctx: StepContext, instance, opts: DecentralOptions,
+             counter: MessageCounter, counters: dict) -> None:
+    """``balance_exchanges`` (beyond the thesis): before the first move, passes over the
+    robots in index order, each asking its neighbours of higher index (``N_i(0)``) for their
+    goal (``state_request``, ``state_reply``) and exchanging with one when
+    :func:`.pairwise.balancing_exchange` says so (``graph_send``), until a pass changes
+    nothing.  Each exchange is billed to the robot that decides it."""
+    sensed = neighbourhoods(instance.roadmap.coords, [r.x for r in robots],
+                            [True] * len(robots), opts.rcom)
+    changed = True
+    while changed:
+        changed = False
+        for r in robots:
+            t0 = time.perf_counter()
+            ctx.actor = r.index
+            for k in sorted(sensed[r.index]):
+                if k <= r.index:
+                    continue
+                counter.send("state_request")
+                counter.send("state_reply")
+                swapped = pairwise.balancing_exchange(ctx, r.state, robots[k].state)
+                if swapped is None:
+                    continue
+                counter.send("graph_send")
+                r.state, robots[k].state = swapped
+                counters["balancing_exchanges"] += 1
+                changed = True
+            ctx.actor = None
+            r.busy += time.perf_counter() - t0
 
 
 def _sense(robots: list[Robot], roadmap, opts: DecentralOptions) -> None:

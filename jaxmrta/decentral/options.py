@@ -4,6 +4,7 @@ Chapter 5 by default, and the protocols beyond it."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 
 from ..errors import SolverError
@@ -52,6 +53,14 @@ class DecentralOptions:
         plan is relayed ``relay_hops`` hops over the communication graph, so
         that a robot parked on it is sent on before that robot comes near; :mod:`.relay`).
       relay_hops: the hops of ``"relay"``'s flood (a positive integer).
+      balance: beyond the thesis, with ``assignment="auction"``: the auction's bids are
+        ``F_ij = D_ij + balance * D_ij^1.5`` (:func:`.cbaa.balanced_bids`, each robot's own
+        row), so that of assignments of about the same total distance it prefers the one with
+        the shorter moves; ``0``: the distance bids (5.7).
+      balance_exchanges: beyond the thesis, before the first move every pair of neighbours
+        exchanges goals when that keeps or lowers the pair's summed distance and lowers its
+        summed squared distance (:func:`.pairwise.balancing_exchange`, in
+        :func:`.execution.simulate`); needs every message (skipped under loss).
       bid: decentralized MCTA's expected collisions: ``"thesis"`` (eq. 5.3, every neighbour's
         goal uniform, ``p_kh = 1 / (N - 1)``) or ``"conditional"`` (beyond the thesis, its
         Chapter 7: given the goals the neighbours currently hold, updated every round,
@@ -74,6 +83,8 @@ class DecentralOptions:
     auction_epsilon: float = 1.0
     resolution: str = "thesis"
     relay_hops: int = RELAY_HOPS
+    balance: float = 0.0
+    balance_exchanges: bool = False
     bid: str = "thesis"
     loss: float = 0.0
     loss_seed: int = 0
@@ -93,6 +104,11 @@ class DecentralOptions:
                 or self.relay_hops < 1):
             raise SolverError(f"relay_hops must be a positive whole number of hops, got "
                               f"{self.relay_hops!r}")
+        if (isinstance(self.balance, bool) or not isinstance(self.balance, int | float)
+                or not math.isfinite(self.balance) or self.balance < 0):
+            raise SolverError(f"balance must be a non-negative number, got {self.balance!r}")
+        if self.balance and self.assignment != "auction":
+            raise SolverError('balance needs assignment="auction": it shapes the auction\'s bids')
         if self.bid not in BIDS:
             raise SolverError(f"unknown bid {self.bid!r}: use one of {', '.join(BIDS)}")
         if self.bid == "conditional" and self.assignment != "cbaa":

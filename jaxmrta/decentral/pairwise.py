@@ -232,6 +232,32 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
     return a, b
 
 
+def balancing_exchange(ctx: PathContext, si: RobotState, sk: RobotState
+                       ) -> tuple[RobotState, RobotState] | None:
+    """The exchange of ``balance_exchanges`` (beyond the thesis; before the first move):
+    robots ``i`` and ``k`` exchange goals when that lowers ``d(x_i, g_(f_i)) + d(x_k,
+    g_(f_k))`` on the unmodified roadmap, or keeps it and lowers the sum of the squared
+    distances (the longer move shortened).  Each lowers ``(sum d, sum d^2)`` over all robots,
+    so a sequence of them ends.  Returns the exchanged states (canonical paths on the
+    roadmap), or ``None``."""
+    if si.path is None or sk.path is None:
+        return None
+
+    def d(s: RobotState, goal: int) -> int:
+        return int(ctx.distances(goal, frozenset())[s.vertex])
+
+    before, after = (d(si, si.goal), d(sk, sk.goal)), (d(si, sk.goal), d(sk, si.goal))
+    if sum(after) > sum(before) or (sum(after) == sum(before)
+                                    and after[0] ** 2 + after[1] ** 2
+                                    >= before[0] ** 2 + before[1] ** 2):
+        return None
+    a = ctx.state(si.robot, sk.goal, frozenset(), si.vertex)
+    b = ctx.state(sk.robot, si.goal, frozenset(), sk.vertex)
+    if a.path is None or b.path is None:
+        return None
+    return a, b
+
+
 def _in_the_way(si: RobotState, sk: RobotState) -> bool:
     """Whether one robot of the pair is parked on its goal on the other's path (TSWAP's
     target-swap case)."""

@@ -390,12 +390,13 @@ class DecentralMDTA(DecentralAssignment):
     name: ClassVar[str] = "mdta"
 
     def bids(self, instance, own, opts, counter, channel, comm_nbrs, busy) -> tuple:
-        """The distance bids (5.7) on every goal (:func:`jaxmrta.decentral.cbaa.mdta_bids`), each
-        robot charged one breadth-first search for its row ``D_i``; no rebid."""
-        from ..decentral.cbaa import mdta_bids
+        """The distance bids (5.7) on every goal (:func:`jaxmrta.decentral.cbaa.mdta_bids`;
+        with ``balance``, :func:`jaxmrta.decentral.cbaa.balanced_bids`), each robot charged one
+        breadth-first search for its row ``D_i``; no rebid."""
+        from ..decentral.cbaa import balanced_bids
 
         busy += own.field_cost  # each robot's own row D_i: one search from its start
-        return mdta_bids(np.asarray(own.D)), None
+        return balanced_bids(np.asarray(own.D), opts.balance), None
 
 
 @dataclasses.dataclass(frozen=True)

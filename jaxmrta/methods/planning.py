@@ -61,13 +61,17 @@ PLANNING: tuple[str, ...] = ("none", "gm", "st")
 #: Options of the decentralized execution (see ``jaxmrta.decentral.DecentralOptions``).
 DECENTRAL_OPTIONS = ("rcom", "allow_wait", "unsafe_rcom", "w1", "w2", "max_steps", "objective",
                      "diameter_bound", "assignment", "auction_epsilon", "resolution",
-                     "relay_hops", "bid", "loss", "loss_seed", "loss_timeout")
+                     "relay_hops", "balance", "balance_exchanges", "bid", "loss", "loss_seed",
+                     "loss_timeout")
 
 #: The decentralized configuration for large teams (beyond the thesis), registered as
-#: ``"dec-auction+relay"``: the distributed auction on the distances (5.7), then
-#: ``resolution="relay"`` with waits under ``"stay"`` (``"local"`` under ``"vanish"``, where
-#: no robot parks on a plan); the measurements behind it are in experiments/DECENTRAL.md.
-FIELD_PRESET = {"assignment": "auction", "resolution": "relay", "allow_wait": True}
+#: ``"dec-auction+relay"``: the distributed auction on the distances (5.7) with a convex term
+#: that prefers short moves (``balance``, ``epsilon = 0.25``), the neighbours' balancing
+#: exchanges before the first move, then ``resolution="relay"`` with waits under ``"stay"``
+#: (``"local"`` under ``"vanish"``, where no robot parks on a plan); the measurements behind
+#: it are in experiments/DECENTRAL.md.
+FIELD_PRESET = {"assignment": "auction", "auction_epsilon": 0.25, "balance": 0.05,
+                "balance_exchanges": True, "resolution": "relay", "allow_wait": True}
 
 #: Planning with waits: the space-time planner and the fallback of graph modification.
 _WAITING = "jaxmrta.paths.waiting"
