@@ -326,17 +326,19 @@ def test_the_cli_answers_a_time_limit_without_a_plan_with_exit_3(tmp_path, capsy
 
 
 def test_the_field_preset_is_dec_mdta_with_its_options():
-    """dec-auction+relay is dec-mdta+gm with the auction, the relay and waits (the local
-    resolution under "vanish"); a caller's option overrides the preset's."""
+    """dec-auction+relay is dec-mdta+gm with the balanced auction, the balancing exchanges,
+    the relay and waits (the local resolution under "vanish"); a caller's option overrides
+    the preset's."""
     inst = make_instance(grid(6, 6), [0, 1, 2, 6, 7, 8], [35, 34, 33, 29, 28, 27])
+    balanced = dict(assignment="auction", auction_epsilon=0.25, balance=0.05,
+                    balance_exchanges=True)
     for semantics, resolution in (("stay", "relay"), ("vanish", "local")):
         got = solve(inst, "dec-auction+relay", semantics=semantics, rcom=3.0)
         want = solve(inst, "dec-mdta+gm", semantics=semantics, rcom=3.0, allow_wait=True,
-                     assignment="auction", resolution=resolution)
+                     resolution=resolution, **balanced)
         assert got.method == "dec-auction+relay" and got.paths == want.paths
         assert got.stats["messages"] == want.stats["messages"]
     mine = solve(inst, "dec-auction+relay", semantics="stay", rcom=3.0, resolution="local")
     assert mine.paths == solve(inst, "dec-mdta+gm", semantics="stay", rcom=3.0,
-                               allow_wait=True, assignment="auction",
-                               resolution="local").paths
+                               allow_wait=True, resolution="local", **balanced).paths
     assert METHODS["dec-auction+relay"].decentralized
