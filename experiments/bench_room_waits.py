@@ -1,4 +1,4 @@
-"""Where dec-auction+relay loses against LB: the excess of its plan split into the
+"""Where the relay execution loses against LB: the excess of its plan split into the
 assignment's distance and the waits, the waits by step and by cause, and how many of them a
 different choice of which robot yields at a merge could have saved (in hindsight).
 
@@ -6,9 +6,10 @@ different choice of which robot yields at a merge could have saved (in hindsight
         [--assignment auction|optimal|balanced]
 
 Instances and ``R_com`` as ``bench_decentral.py``.  Per seed the auction runs once
-(``jaxmrta.methods.decentralized.initial_assignment``, ``epsilon = 1``) and the execution is
-simulated from its assignment under ``resolution="relay"`` (``jaxmrta.decentral.simulate``),
-the pair of stages of ``dec-auction+relay``.  ``--assignment optimal`` simulates it from the
+(``jaxmrta.methods.decentralized.initial_assignment``: the distance bids, ``epsilon = 1``) and
+the execution is simulated from its assignment under ``resolution="relay"``
+(``jaxmrta.decentral.simulate``): the stages of ``dec-auction+relay`` before its balanced
+auction (``experiments/DECENTRAL.md``, "room-32-32-4 at N = 400, every seed").  ``--assignment optimal`` simulates it from the
 Hungarian assignment instead (``scipy.optimize.linear_sum_assignment`` on the distances:
 what an exact auction would hand over), ``balanced`` from the Hungarian assignment of
 ``D + 1e-4 D^1.5``: an optimal one (on these instances) whose ties go to the assignment with
