@@ -9,8 +9,8 @@ Instances and ``R_com`` as ``bench_decentral.py``.  Per seed the auction runs on
 (``jaxmrta.methods.decentralized.initial_assignment``: the distance bids, ``epsilon = 1``) and
 the execution is simulated from its assignment under ``resolution="relay"``
 (``jaxmrta.decentral.simulate``): the stages of ``dec-auction+relay`` before its balanced
-auction (``experiments/DECENTRAL.md``, "room-32-32-4 at N = 400, every seed").  ``--assignment optimal`` simulates it from the
-Hungarian assignment instead (``scipy.optimize.linear_sum_assignment`` on the distances:
+auction (``experiments/DECENTRAL.md``, "room-32-32-4 at N = 400, every seed").
+``--assignment optimal`` simulates it from the Hungarian assignment instead (``scipy.optimize.linear_sum_assignment`` on the distances:
 what an exact auction would hand over), ``balanced`` from the Hungarian assignment of
 ``D + 1e-4 D^1.5``: an optimal one (on these instances) whose ties go to the assignment with
 the shorter moves (the convex term's sum is below 1 here, so it only breaks ties).
