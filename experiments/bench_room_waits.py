@@ -5,15 +5,16 @@ different choice of which robot yields at a merge could have saved (in hindsight
     .venv/bin/python experiments/bench_room_waits.py [--case room-32-32-4:400] [--seeds 0 1 ...]
         [--assignment auction|optimal|balanced]
 
-Instances and ``R_com`` as ``bench_decentral.py``.  Per seed the auction runs once
-(``jaxmrta.methods.decentralized.initial_assignment``: the distance bids, ``epsilon = 1``) and
-the execution is simulated from its assignment under ``resolution="relay"``
+Instances and ``R_com`` as ``bench_decentral.py``. Per seed the auction runs once
+(``jaxmrta.methods.decentralized.initial_assignment``: the distance bids, ``epsilon = 1``)
+and the execution is simulated from its assignment under ``resolution="relay"``
 (``jaxmrta.decentral.simulate``): the stages of ``dec-auction+relay`` before its balanced
 auction (``experiments/DECENTRAL.md``, "room-32-32-4 at N = 400, every seed").
-``--assignment optimal`` simulates it from the Hungarian assignment instead (``scipy.optimize.linear_sum_assignment`` on the distances:
-what an exact auction would hand over), ``balanced`` from the Hungarian assignment of
-``D + 1e-4 D^1.5``: an optimal one (on these instances) whose ties go to the assignment with
-the shorter moves (the convex term's sum is below 1 here, so it only breaks ties).
+``--assignment optimal`` simulates it from the Hungarian assignment instead
+(``scipy.optimize.linear_sum_assignment`` on the distances: what an exact auction would hand
+over), ``balanced`` from the Hungarian assignment of ``D + 1e-4 D^1.5``: an optimal one (on
+these instances) whose ties go to the assignment with the shorter moves (the convex term's
+sum is below 1 here, so it only breaks ties).
 
 Columns: SoC/LB; ``LB``; ``assign``: the final assignment's distance less LB; ``waits``: the
 sum of costs less that distance (every realized step that is not a move; no run here makes a
