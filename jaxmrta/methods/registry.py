@@ -31,8 +31,9 @@ Methods (Section 4.4, Figure 4.4, Chapter 5):
 ==================  =========================================================================
 
 ``"dec-auction+relay"`` is the decentralized configuration for large teams (beyond the
-thesis): ``dec-mdta+gm`` with ``assignment="auction"``, ``resolution="relay"`` (``"local"``
-under ``"vanish"``) and waits (:data:`FIELD_PRESET`); options given override it.
+thesis): ``dec-mdta+gm`` with ``assignment="auction"`` (``auction_epsilon=0.25``,
+``balance=0.05``), ``balance_exchanges=True``, ``resolution="relay"`` (``"local"`` under
+``"vanish"``) and waits (:data:`FIELD_PRESET`); options given override it.
 
 ``objective=`` (``"sum"``, the default, or ``"makespan"``; ``slack=`` with the latter, see
 :mod:`jaxmrta.assign.objectives`) picks the initial assignment of ``mdta``, ``mdta+gm``,
