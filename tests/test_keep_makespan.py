@@ -177,6 +177,72 @@ def test_the_space_time_layer_keeps_the_makespan(semantics):
         assert sum(len(p) - 1 for p in paths2) <= before[1]
 
 
+def dense_instance(seed):
+    """A 7 x 7 obstacle grid with robots on two fifths of its cells (tests only)."""
+    from jaxmrta.inputs.roadmap import obstacle_grid
+    from jaxmrta.paths.graphs import GoalTables, distances_from_goals
+
+    rng = np.random.default_rng(seed)
+    rm = obstacle_grid(7, 7, 0.25, rng)
+    N = rm.n_vertices * 2 // 5
+    starts = rng.choice(rm.n_vertices, N, replace=False).tolist()
+    goals = rng.choice(rm.n_vertices, N, replace=False).tolist()
+    dist = distances_from_goals(rm, goals)
+    return rm, starts, goals, GoalTables(rm.neighbours, np.asarray(starts), np.asarray(goals),
+                                         dist)
+
+
+@pytest.mark.parametrize(("seed", "without", "with_"), [(102, 10, 8), (129, 5, 4)])
+def test_space_time_options_keep_arrivals_near_the_assignment(seed, without, with_,
+                                                                monkeypatch):
+    """Under "makespan" with waits, when Table 4.1 and the waits would push a robot past the
+    assignment's longest distance, options 9-12 replan one or both robots in space-time
+    against all others: on these dense grids the makespan falls (10 -> 8, 5 -> 4), the
+    plan valid; "sum" never uses them."""
+    from jaxmrta.paths import modify
+
+    rm, starts, goals, tables = dense_instance(seed)
+    phi, _ = bottleneck_phi(tables.D)
+    found = {}
+    for use in (False, True):
+        if not use:
+            monkeypatch.setattr(modify._Replanner, "candidates", lambda *a: [])
+        else:
+            monkeypatch.undo()
+        ctx = PathContext(rm.neighbours, starts, goals, tables, "stay")
+        res = modify_graphs(ctx, [ctx.state(i, j) for i, j in enumerate(phi)],
+                            options=TABLE_4_1 + WAIT_OPTIONS, objective="makespan")
+        assert res.status == "ok"
+        paths = [s.path for s in res.states]
+        assert_valid(paths, starts, goals, [s.goal for s in res.states], rm, "stay")
+        found[use] = max(len(p) - 1 for p in paths)
+    assert (found[False], found[True]) == (without, with_)
+    calls = []
+    monkeypatch.setattr(modify._Replanner, "candidates", lambda *a: calls.append(a) or [])
+    ctx = PathContext(rm.neighbours, starts, goals, tables, "stay")
+    modify_graphs(ctx, [ctx.state(i, j) for i, j in enumerate(phi)],
+                  options=TABLE_4_1 + WAIT_OPTIONS, objective="sum")
+    assert not calls
+
+
+def test_shared_reservations_keep_what_another_robot_holds():
+    """Graph modification's trajectories may collide: releasing one keeps the other's
+    entries (vertex, move, goal visits)."""
+    from jaxmrta.paths.modify import _SharedReservations
+
+    res = _SharedReservations("stay")
+    res.add(0, (1, 2, 3))
+    res.add(1, (5, 2, 3, 4))  # shares (2, 1) and the move 2 -> 3 at t = 1
+    res.remove(0)
+    assert not res.vertex_free(2, 1) and not res.move_free(3, 2, 1)
+    assert not res.can_end(3, 2) and res.vertex_free(3, 0)
+    res.add(0, (1, 2, 3))
+    res.remove(1)
+    assert not res.vertex_free(2, 1) and res.vertex_free(4, 3)
+    res.remove(0)
+    assert res.vertex_free(2, 1) and res.can_end(3, 0)
+
+
 def test_prioritized_order_by_slack():
     """Among robots whose goals no canonical path crosses, "sum" plans the shortest distance
     first and "makespan" the least slack (longest distance) first."""
@@ -191,3 +257,27 @@ def test_prioritized_order_by_slack():
     dist = distances_from_goals(rm, goals)
     assert _priority_order(nbrs, starts, goals, [0, 1], dist) == [0, 1]
     assert _priority_order(nbrs, starts, goals, [0, 1], dist, "makespan") == [1, 0]
+
+
+def test_the_last_pass_lowers_the_latest_arrival(monkeypatch):
+    """mdta+gm under "makespan" with waits: where graph modification leaves a robot after the
+    assignment's longest distance, the last pass (lns.shorten) brings the makespan down
+    (7 -> 6 on this dense grid) in a valid plan; without waits, or under "sum", it does
+    not run."""
+    import jaxmrta
+    from jaxmrta.inputs.instance import make_instance
+    from jaxmrta.methods import planning
+
+    rm, starts, goals, _ = dense_instance(17)
+    inst = make_instance(rm, starts, goals)
+    found = {}
+    for budget in (planning.SHORTEN_ITERATIONS_PER_LATE_ROBOT, 0):
+        monkeypatch.setattr(planning, "SHORTEN_ITERATIONS_PER_LATE_ROBOT", budget)
+        plan = jaxmrta.solve(inst, "mdta+gm", semantics="stay", allow_wait=True,
+                             objective="makespan")
+        assert plan.status == "ok" and jaxmrta.check_plan(inst, plan) == (True, "")
+        found[budget] = (plan.extras["makespan"], plan.stats["shorten_accepted"])
+    assert found == {32: (6, 1), 0: (7, 0)}
+    for options in ({"allow_wait": True}, {"objective": "makespan"}):
+        plan = jaxmrta.solve(inst, "mdta+gm", semantics="stay", **options)
+        assert "shorten_iterations" not in plan.stats

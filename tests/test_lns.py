@@ -98,3 +98,43 @@ def test_improve_for_the_makespan_never_raises_either_figure(semantics):
     assert sum(len(p) - 1 for p in better) <= before[1]
     assert all(p[0] == starts[i] and p[-1] == gv[phi2[i]] for i, p in enumerate(better))
     assert reference.count_collisions([list(p) for p in better], semantics) == 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_shorten_lowers_the_makespan_and_keeps_the_plan_valid(seed):
+    """shorten on TSWAP's plans: every goal held once and reached, collision-free, the
+    makespan never above the start's and here always lower; seeded."""
+    rm = grid(6, 6)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 14, seed, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    phi, paths = tswap(nbrs, starts, gv, list(range(14)), dist)
+    before = max(len(p) - 1 for p in paths)
+    events = {}
+    phi2, shorter = lns.shorten(nbrs, starts, gv, phi, dist, paths, "stay", target=0,
+                                iterations=60, events=events)
+    assert sorted(phi2) == list(range(14))
+    assert all(p[0] == starts[i] and p[-1] == gv[phi2[i]] for i, p in enumerate(shorter))
+    assert reference.count_collisions([list(p) for p in shorter], "stay") == 0
+    assert max(len(p) - 1 for p in shorter) < before
+    assert events["shorten_iterations"] <= 60 and events["shorten_accepted"] >= 1
+    again = lns.shorten(nbrs, starts, gv, phi, dist, paths, "stay", target=0, iterations=60)
+    assert again == (phi2, shorter)
+
+
+def test_shorten_stops_at_its_target():
+    rm = grid(6, 6)
+    nbrs = neighbour_lists(rm)
+    inst = random_instance(rm, 14, 1, disjoint=True)
+    starts, gv = inst.starts.tolist(), inst.goals.tolist()
+    dist = distances_from_goals(rm, gv)
+    phi, paths = tswap(nbrs, starts, gv, list(range(14)), dist)
+    makespan = max(len(p) - 1 for p in paths)
+    events = {}
+    assert lns.shorten(nbrs, starts, gv, phi, dist, paths, "stay", target=makespan,
+                       iterations=60, events=events) == (list(phi), list(paths))
+    assert events["shorten_iterations"] == 0
+    _, shorter = lns.shorten(nbrs, starts, gv, phi, dist, paths, "stay", target=makespan - 1,
+                             iterations=60)
+    assert max(len(p) - 1 for p in shorter) == makespan - 1

@@ -112,8 +112,11 @@ class GraphModification(Planning):
     from the initial assignment's trajectories, ``max_iterations=`` at most; with
     ``allow_wait`` options 7 and 8 too, and planning with waits
     (:func:`jaxmrta.paths.waiting.plan_with_waits`) when graph modification stops short.
-    Under a time limit the assignment gets :data:`~jaxmrta.methods.centralized.MCTA_SHARE`
-    of it."""
+    With ``allow_wait`` and the objective ``"makespan"``, when a robot of the collision-free
+    plan arrives after the initial assignment's longest distance, a last pass
+    (:func:`jaxmrta.paths.lns.shorten`, :data:`SHORTEN_ITERATIONS_PER_LATE_ROBOT`) lowers the
+    latest arrivals towards it.  Under a time limit the assignment gets
+    :data:`~jaxmrta.methods.centralized.MCTA_SHARE` of it."""
 
     name: ClassVar[str] = "gm"
     waits: ClassVar[bool] = True
@@ -162,6 +165,8 @@ class GraphModification(Planning):
                      edge_removals=res.edge_removals, goal_exchanges=res.goal_exchanges)
         if allow_wait:
             stats["waits"] = res.waits
+            if objective == "makespan":
+                stats["space_time_replans"] = res.replans
         stats["removed_edges"] = sum(len(s.removed) for s in res.states)
         phi = [s.goal for s in res.states]
         paths = [s.path for s in res.states]
@@ -175,10 +180,50 @@ class GraphModification(Planning):
                 stage("during the space-time fallback")
                 phi, paths, planned = _fallback(instance, evaluation, phi, paths, res.reason,
                                                 semantics, stats, objective, deadline)
+        if allow_wait and objective == "makespan" and planned.ok:
+            phi, paths = _shorten(instance, ctx, phi, paths, max(s.length for s in states),
+                                  semantics, stats, deadline)
         outcome = assignment_outcome(a.mcta, planned=True).then(planned)
         return make_plan(name, semantics, phi, paths, lower_bound=lower,
                          makespan_lower_bound=b, status=outcome.status, reason=outcome.reason,
                          stats=stats, allow_wait=allow_wait, require_collision_free=True)
+
+
+#: The iteration budget of the last pass under the objective "makespan"
+#: (:func:`jaxmrta.paths.lns.shorten`), per robot arriving after the assignment's longest
+#: distance.
+SHORTEN_ITERATIONS_PER_LATE_ROBOT = 32
+
+
+class _GoalRows:
+    """``rows[j]``: the distances to goal ``j`` on the roadmap, read on demand from a
+    :class:`~jaxmrta.paths.avoidance.PathContext` (its tables' rows, no copy)."""
+
+    def __init__(self, ctx: PathContext):
+        self.ctx = ctx
+
+    def __getitem__(self, j) -> np.ndarray:
+        return self.ctx.distances(int(j), frozenset())
+
+
+def _shorten(instance, ctx: PathContext, phi, paths, target: int, semantics: str,
+             stats: dict, deadline: float | None = None):
+    """The last pass of graph modification under the objective "makespan" with waits: when
+    a robot arrives after ``target`` (the initial assignment's longest distance),
+    :func:`jaxmrta.paths.lns.shorten` lowers the latest arrivals towards it; records
+    ``shorten_time`` and its counters."""
+    late = sum(1 for p in paths if len(p) - 1 > target)
+    if not late:
+        return phi, paths
+    from ..paths.lns import shorten
+
+    t0 = time.perf_counter()
+    phi, paths = shorten(instance.roadmap.neighbour_lists, instance.starts.tolist(),
+                         instance.goals.tolist(), phi, _GoalRows(ctx), paths, semantics,
+                         target=target, iterations=SHORTEN_ITERATIONS_PER_LATE_ROBOT * late,
+                         deadline=deadline, events=stats)
+    stats["shorten_time"] = time.perf_counter() - t0
+    return phi, paths
 
 
 def _fallback(instance, source: TrajectorySource, phi, paths, stuck: str, semantics: str,

@@ -104,6 +104,11 @@ class _Search:
             for k, p in old.items():
                 self.res.add(k, p)
             return None
+        self.accept(new, goals)
+        return before - budget
+
+    def accept(self, new: dict[int, list[int]], goals: dict[int, int]) -> None:
+        """Keep a group's new trajectories ``new`` (already reserved) and goals ``goals``."""
         for k, p in new.items():
             for v in self.paths[k]:
                 self.visitors[v].discard(k)
@@ -115,7 +120,6 @@ class _Search:
                 del self.arriving[L]
             self.paths[k], self.phi[k] = p, goals[k]
             self._note(k)
-        return before - budget
 
 
 def improve(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str, *,
@@ -177,4 +181,99 @@ def improve(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str,
     if events is not None:
         events["lns_iterations"] = events.get("lns_iterations", 0) + ran
         events["lns_accepted"] = events.get("lns_accepted", 0) + accepted
+    return search.phi, search.paths
+
+
+def _blocking_group(search: _Search, rng: random.Random, s: int, size: int) -> list[int]:
+    """``s`` and up to ``size - 1`` robots that may hold it up, breadth first: those whose
+    trajectories visit a member's canonical shortest path (a robot waiting on that path,
+    then the robots holding that one up, ...), each member's in a random order."""
+    members, seen, q = [s], {s}, 0
+    while q < len(members) and len(members) < size:
+        m = members[q]
+        q += 1
+        near = set()
+        for v in shortest_path(search.neighbours, search.dist[search.phi[m]], search.starts[m]):
+            near |= search.visitors.get(v, set())
+        near = sorted(near - seen)
+        rng.shuffle(near)
+        for r in near[:size - len(members)]:
+            members.append(r)
+            seen.add(r)
+    return members
+
+
+def shorten(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str, *,
+            target: int, iterations: int, group: int = 8, seed: int = 0,
+            deadline: float | None = None, events: dict | None = None
+            ) -> tuple[list[int], list]:
+    """Large-neighbourhood search on the latest arrivals: lower the makespan towards
+    ``target``, whatever it costs the sum of costs.
+
+    Each iteration draws a robot ``s`` arriving at the makespan ``L`` and releases it with
+    the robots that may hold it up (:func:`_blocking_group`: those on its shortest path,
+    then those on theirs).  Every other iteration the group's goals are redistributed
+    first: a minimum-distance assignment among the goals each robot reaches by ``L - 1``
+    (random tie-breaking), kept only when every robot of the group gets such a goal.  The
+    group is replanned with :func:`~jaxmrta.paths.spacetime.plan_path` against the rest,
+    every search bounded by ``L - 1``: ``s`` first and the others in a random order, or
+    (half of the iterations) in the reverse of the order they were found in, the robots
+    furthest down the chain first.  The new goals and trajectories are kept when all are
+    found, so the plan stays collision-free and the number of robots arriving at ``L``
+    falls by at least one; otherwise the old ones stay.  It stops at ``target``, after
+    ``iterations`` iterations, or at ``deadline`` (a ``time.perf_counter()`` value).  Seeded
+    (``random.Random(seed)``): the result is a function of the input unless ``deadline``
+    stops it.
+
+    Args:
+      dist: the goal distances, ``dist[j][v] = d(v, g_j)`` (rows read on demand).
+      events: if given, a dict in which it adds ``shorten_iterations`` and
+        ``shorten_accepted``.
+
+    Returns:
+      ``(phi, paths)``.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    rng = random.Random(seed)
+    search = _Search(neighbours, starts, goal_vertices, phi, dist, paths, semantics)
+    ran = accepted = 0
+    while ran < iterations and search.makespan > target:
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+        L = search.makespan
+        s = rng.choice(sorted(search.arriving[L]))
+        members = _blocking_group(search, rng, s, group)
+        goals = {k: search.phi[k] for k in members}
+        if ran % 2 == 1 and len(members) > 1:
+            js = [goals[k] for k in members]
+            far = len(members) * (L + 1)
+            cost = [[(dist[j][starts[k]] if dist[j][starts[k]] < L else far)
+                     + rng.random() / len(members) for j in js] for k in members]
+            rows, cols = linear_sum_assignment(cost)
+            if all(dist[js[c]][starts[members[r]]] < L for r, c in zip(rows, cols, strict=True)):
+                goals = {members[r]: js[c] for r, c in zip(rows, cols, strict=True)}
+        order = (members[::-1] if ran % 4 >= 2
+                 else [s, *rng.sample(members[1:], len(members) - 1)])
+        ran += 1
+        old = {k: search.res.remove(k) for k in members}
+        new = {}
+        for k in order:
+            p = plan_path(neighbours, starts[k], goal_vertices[goals[k]], search.res,
+                          dist[goals[k]], max_time=L - 1)
+            if p is None:
+                break
+            search.res.add(k, p)
+            new[k] = p
+        if len(new) < len(members):
+            for k in new:
+                search.res.remove(k)
+            for k, p in old.items():
+                search.res.add(k, p)
+            continue
+        accepted += 1
+        search.accept(new, goals)
+    if events is not None:
+        events["shorten_iterations"] = events.get("shorten_iterations", 0) + ran
+        events["shorten_accepted"] = events.get("shorten_accepted", 0) + accepted
     return search.phi, search.paths

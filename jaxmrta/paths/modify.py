@@ -12,8 +12,15 @@ Choices where the thesis is silent or vague
   the current (colliding) trajectories.
 * **The objective** ``"makespan"`` (beyond the thesis): each choice is scored against the
   plan's makespan as it stands (:func:`~jaxmrta.paths.avoidance.best_candidate`; the bound grows
-  only when no candidate stays within it).  ``"sum"`` (the default) is the thesis's score
-  unchanged, and every plan it gives is the same.
+  only when no candidate stays within it).  With waits, when the best option would still push
+  one of the pair past the initial assignment's longest distance (the *target*), options
+  9-12 (:data:`SPACE_TIME_OPTIONS`) compete too: one robot of the pair, or both in turn,
+  replanned by a space-time search with waits against every other robot's current
+  trajectory, arriving earlier than that best option's later robot; the choice among all is
+  then scored against the target.  In the dense cases the waits of options 7 and 8 alone
+  only postpone a head-on meeting step by step (``experiments/BENCHMARKS.md``, "Makespan on
+  the dense cases").  ``"sum"`` (the default) is the thesis's score unchanged, and every
+  plan it gives is the same.
 
 Termination.  Every iteration applies an option that either removes an edge that is on the
 modified robot's current path, hence not yet removed (monotone: at most ``N |E|`` removals in
@@ -38,13 +45,28 @@ from ..errors import SolverError
 from ..status import Status
 from .avoidance import (
     TABLE_4_1,
+    Candidate,
     Option,
+    PairRobot,
     PathContext,
     RobotState,
     VisitedAssignments,
+    best_candidate,
     choose_option,
 )
 from .collisions import Collision, collisions, describe
+from .spacetime import Reservations, plan_path
+
+#: Under the objective ``"makespan"`` with waits: robot ``i`` (9) or ``k`` (10) replanned by
+#: a space-time search against every other robot's current trajectory, or both, ``i`` first
+#: (11) or ``k`` first (12); ``modify`` names the robot planned first (:class:`_Replanner`).
+SPACE_TIME_OPTIONS: tuple[Option, ...] = (
+    Option(9, swap=False, modify=PairRobot.I, wait=True),
+    Option(10, swap=False, modify=PairRobot.K, wait=True),
+    Option(11, swap=False, modify=PairRobot.I, wait=True),
+    Option(12, swap=False, modify=PairRobot.K, wait=True),
+)
+_BOTH = frozenset({11, 12})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +81,8 @@ class ModifyResult:
       collisions: colliding pairs ``(i, k)`` of the final trajectories.
       iterations, edge_removals, goal_exchanges, waits: counters (Figure 6.3(d); ``waits``
         counts options 7 and 8).
+      replans: how many times options 9-12 were chosen (objective ``"makespan"`` with
+        waits).
       stuck: ``(i, k, p_col)`` of the collision that could not be resolved, or ``None``.
     """
 
@@ -71,6 +95,7 @@ class ModifyResult:
     goal_exchanges: int
     waits: int = 0
     stuck: tuple | None = None
+    replans: int = 0
 
 
 class _Conflicts:
@@ -174,6 +199,121 @@ class _Arrivals:
             self.latest = self._max()
 
 
+class _SharedReservations(Reservations):
+    """A :class:`~jaxmrta.paths.spacetime.Reservations` of trajectories that may still collide
+    with each other (graph modification's current ones): each vertex-time and move entry
+    counts its holders, so releasing one robot keeps the entries another one holds."""
+
+    def __init__(self, semantics):
+        super().__init__(semantics)
+        self._holders: dict[tuple, int] = {}
+
+    def add(self, robot, path) -> None:
+        path = tuple(int(v) for v in path)
+        holders = self._holders
+        keys = [(v, t) for t, v in enumerate(path)]
+        keys += [(v, path[t + 1], t) for t, v in enumerate(path[:-1]) if path[t + 1] != v]
+        for key in keys:
+            holders[key] = holders.get(key, 0) + 1
+        super().add(robot, path)
+
+    def remove(self, robot):
+        path = self._paths[robot]
+        holders = self._holders
+        keep = {}
+        keys = [(v, t) for t, v in enumerate(path)]
+        keys += [(v, path[t + 1], t) for t, v in enumerate(path[:-1]) if path[t + 1] != v]
+        for key in keys:
+            holders[key] -= 1
+            if holders[key]:
+                keep[key] = (self._vertex if len(key) == 2 else self._edge)[key]
+            else:
+                del holders[key]
+        super().remove(robot)
+        for key, r in keep.items():
+            if len(key) == 2:
+                self._vertex[key] = r
+                self._times.setdefault(key[0], {})[key[1]] = r
+            else:
+                self._edge[key] = r
+        return path
+
+
+class _Replanner:
+    """Options 9-12 (:data:`SPACE_TIME_OPTIONS`): one robot of the colliding pair, or both one
+    after the other, take the earliest-arrival trajectory with waits on the roadmap
+    (:func:`~jaxmrta.paths.spacetime.plan_path`) that collides with no other robot's current
+    trajectory (nor with the one planned first), their modified graphs reset.  The
+    reservations of every robot's trajectory are built on first use and kept up to date by
+    :meth:`update`."""
+
+    def __init__(self, ctx: PathContext, states: Sequence[RobotState]):
+        self.ctx, self.states = ctx, states
+        self.res: _SharedReservations | None = None
+        self.neighbours: list[list[int]] | None = None
+
+    def _reservations(self) -> _SharedReservations:
+        if self.res is None:
+            self.neighbours = [[int(w) for w in n] for n in self.ctx.neighbours]
+            self.res = _SharedReservations(self.ctx.semantics)
+            for s in self.states:
+                if s.path is not None:
+                    self.res.add(s.robot, s.path)
+        return self.res
+
+    def _plan(self, s: RobotState, horizon: int | None) -> RobotState | None:
+        p = plan_path(self.neighbours, s.vertex, self.ctx.goals[s.goal], self.res,
+                      self.ctx.distances(s.goal, frozenset()), max_time=horizon)
+        return None if p is None else RobotState(s.robot, s.vertex, s.goal, frozenset(), tuple(p))
+
+    def candidates(self, si: RobotState, sk: RobotState, horizon: int | None
+                   ) -> list[Candidate]:
+        """The candidates of options 9-12 arriving by ``horizon``: robot ``i`` (9) or ``k``
+        (10) replanned against every other robot, or both, ``i`` first (11) or ``k`` first
+        (12)."""
+        if si.path is None or sk.path is None:
+            return []
+        res = self._reservations()
+        out = []
+        for option in SPACE_TIME_OPTIONS:
+            first, second = (si, sk) if option.modify == PairRobot.I else (sk, si)
+            both = option.number in _BOTH
+            res.remove(first.robot)
+            if both:
+                res.remove(second.robot)
+            a = b = None
+            try:
+                a = self._plan(first, horizon)
+                if a is not None and both:
+                    res.add(a.robot, a.path)
+                    try:
+                        b = self._plan(second, horizon)
+                    finally:
+                        res.remove(a.robot)
+            finally:
+                res.add(first.robot, first.path)
+                if both:
+                    res.add(second.robot, second.path)
+            if a is None or (both and b is None):
+                continue
+            b = b if both else second
+            pair = (a, b) if option.modify == PairRobot.I else (b, a)
+            out.append(Candidate(option, a.length + b.length, *pair))
+        return out
+
+    def update(self, old: Sequence[RobotState], new: Sequence[RobotState]) -> None:
+        """Robots' trajectories changed from ``old`` to ``new``."""
+        if self.res is None:
+            return
+        changed = [(o, n) for o, n in zip(old, new, strict=True) if o.path != n.path]
+        for o, _ in changed:  # all out first: an exchange moves the goals' parked robots
+            if o.path is not None:
+                self.res.remove(o.robot)
+        for _, n in changed:
+            if n.path is not None:
+                self.res.add(n.robot, n.path)
+
+
 def _stuck_reason(i: int, k: int, col: Collision, candidates, waits_allowed: bool) -> str:
     """Why graph modification stops at the pair ``(i, k)`` colliding at ``col``."""
     if waits_allowed:
@@ -214,8 +354,10 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
         max_iterations = 10 * len(states)
     conflicts = _Conflicts(ctx, states, initial_pairs)
     arrivals = _Arrivals(states) if objective == "makespan" else None
+    target = None if arrivals is None else arrivals.latest
+    replanner = _Replanner(ctx, states) if arrivals is not None and waits_allowed else None
     visited = VisitedAssignments([s.goal for s in states])
-    n = dict(iterations=0, edge_removals=0, goal_exchanges=0, waits=0)
+    n = dict(iterations=0, edge_removals=0, goal_exchanges=0, waits=0, replans=0)
     status, reason, stuck = Status.OK, "", None
     while conflicts:
         if deadline is not None and time.perf_counter() > deadline:
@@ -228,17 +370,27 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
         (i, k), col = conflicts.first()
         best, candidates = choose_option(ctx, states[i], states[k], col, options, visited,
                                          None if arrivals is None else arrivals.latest)
+        if replanner is not None:
+            later = None if best is None else max(best.state_i.length, best.state_k.length)
+            if later is None or later > target:
+                alts = replanner.candidates(states[i], states[k],
+                                            None if later is None else later - 1)
+                best = best_candidate([c for c in (best, *alts) if c is not None], target)
         if best is None:
             status, stuck = Status.NO_COLLISION_FREE_PLAN, (i, k, col)
             reason = _stuck_reason(i, k, col, candidates, waits_allowed)
             break
         n["iterations"] += 1
-        n["waits"] += best.option.wait
+        replan = best.option in SPACE_TIME_OPTIONS
+        n["replans"] += replan
+        n["waits"] += best.option.wait and not replan
         n["goal_exchanges"] += best.exchanges_goals
         n["edge_removals"] += best.removes_edge
         if arrivals is not None:
             arrivals.move(states[i].length, best.state_i.length)
             arrivals.move(states[k].length, best.state_k.length)
+        if replanner is not None:
+            replanner.update((states[i], states[k]), (best.state_i, best.state_k))
         states[i], states[k] = best.state_i, best.state_k
         visited.move(i, best.state_i.goal, k, best.state_k.goal, best.removes_edge)
         conflicts.update(states, (i, k))
