@@ -260,15 +260,20 @@ def test_prioritized_order_by_slack():
 
 
 def test_the_last_pass_lowers_the_latest_arrival(monkeypatch):
-    """mdta+gm under "makespan" with waits: where graph modification leaves a robot after the
-    assignment's longest distance, the last pass (lns.shorten) brings the makespan down
-    (7 -> 6 on this dense grid) in a valid plan; without waits, or under "sum", it does
-    not run."""
+    """mdta+gm under "makespan" with waits: where graph modification leaves the makespan
+    more than a step past the assignment's longest distance, the last pass (lns.shorten)
+    brings it down (13 -> 10 on this dense grid, b = 7) in a valid plan; without waits, or
+    under "sum", it does not run."""
     import jaxmrta
     from jaxmrta.inputs.instance import make_instance
+    from jaxmrta.inputs.roadmap import obstacle_grid
     from jaxmrta.methods import planning
 
-    rm, starts, goals, _ = dense_instance(17)
+    rng = np.random.default_rng(116)
+    rm = obstacle_grid(12, 12, 0.25, rng)
+    N = int(rm.n_vertices * 0.5)
+    starts = rng.choice(rm.n_vertices, N, replace=False).tolist()
+    goals = rng.choice(rm.n_vertices, N, replace=False).tolist()
     inst = make_instance(rm, starts, goals)
     found = {}
     for budget in (planning.SHORTEN_ITERATIONS_PER_LATE_ROBOT, 0):
@@ -276,8 +281,9 @@ def test_the_last_pass_lowers_the_latest_arrival(monkeypatch):
         plan = jaxmrta.solve(inst, "mdta+gm", semantics="stay", allow_wait=True,
                              objective="makespan")
         assert plan.status == "ok" and jaxmrta.check_plan(inst, plan) == (True, "")
-        found[budget] = (plan.extras["makespan"], plan.stats["shorten_accepted"])
-    assert found == {32: (6, 1), 0: (7, 0)}
+        found[budget] = (plan.extras["makespan"], plan.stats["shorten_accepted"] > 0)
+    assert plan.makespan_lower_bound == 7
+    assert found == {32: (10, True), 0: (13, False)}
     for options in ({"allow_wait": True}, {"objective": "makespan"}):
         plan = jaxmrta.solve(inst, "mdta+gm", semantics="stay", **options)
         assert "shorten_iterations" not in plan.stats

@@ -112,9 +112,11 @@ class GraphModification(Planning):
     from the initial assignment's trajectories, ``max_iterations=`` at most; with
     ``allow_wait`` options 7 and 8 too, and planning with waits
     (:func:`jaxmrta.paths.waiting.plan_with_waits`) when graph modification stops short.
-    With ``allow_wait`` and the objective ``"makespan"``, when a robot of the collision-free
-    plan arrives after the initial assignment's longest distance, a last pass
-    (:func:`jaxmrta.paths.lns.shorten`, :data:`SHORTEN_ITERATIONS_PER_LATE_ROBOT`) lowers the
+    With ``allow_wait`` and the objective ``"makespan"``, when the collision-free plan's
+    makespan passes the initial assignment's longest distance by more than
+    :data:`SHORTEN_MARGIN`, a last pass
+    (:func:`jaxmrta.paths.lns.shorten`, :data:`SHORTEN_ITERATIONS_PER_LATE_ROBOT`,
+    :data:`SHORTEN_PATIENCE`) lowers the
     latest arrivals towards it.  Under a time limit the assignment gets
     :data:`~jaxmrta.methods.centralized.MCTA_SHARE` of it."""
 
@@ -191,8 +193,13 @@ class GraphModification(Planning):
 
 #: The iteration budget of the last pass under the objective "makespan"
 #: (:func:`jaxmrta.paths.lns.shorten`), per robot arriving after the assignment's longest
-#: distance.
+#: distance, and the consecutive fruitless iterations after which it stops.
 SHORTEN_ITERATIONS_PER_LATE_ROBOT = 32
+SHORTEN_PATIENCE = 128
+
+#: The last pass runs when the makespan passes the assignment's longest distance by more than
+#: this many steps (one step past it is what a single wait costs).
+SHORTEN_MARGIN = 1
 
 
 class _GoalRows:
@@ -209,19 +216,19 @@ class _GoalRows:
 def _shorten(instance, ctx: PathContext, phi, paths, target: int, semantics: str,
              stats: dict, deadline: float | None = None):
     """The last pass of graph modification under the objective "makespan" with waits: when
-    a robot arrives after ``target`` (the initial assignment's longest distance),
-    :func:`jaxmrta.paths.lns.shorten` lowers the latest arrivals towards it; records
-    ``shorten_time`` and its counters."""
-    late = sum(1 for p in paths if len(p) - 1 > target)
-    if not late:
+    the makespan passes ``target`` (the initial assignment's longest distance) by more than
+    :data:`SHORTEN_MARGIN`, :func:`jaxmrta.paths.lns.shorten` lowers the latest arrivals
+    towards it; records ``shorten_time`` and its counters."""
+    if max(len(p) - 1 for p in paths) <= target + SHORTEN_MARGIN:
         return phi, paths
+    late = sum(1 for p in paths if len(p) - 1 > target)
     from ..paths.lns import shorten
 
     t0 = time.perf_counter()
     phi, paths = shorten(instance.roadmap.neighbour_lists, instance.starts.tolist(),
                          instance.goals.tolist(), phi, _GoalRows(ctx), paths, semantics,
                          target=target, iterations=SHORTEN_ITERATIONS_PER_LATE_ROBOT * late,
-                         deadline=deadline, events=stats)
+                         patience=SHORTEN_PATIENCE, deadline=deadline, events=stats)
     stats["shorten_time"] = time.perf_counter() - t0
     return phi, paths
 

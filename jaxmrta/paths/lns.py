@@ -17,8 +17,10 @@ class _Search:
     """The state of one :func:`improve` run: the plan, its reservations, the vertex -> robots
     index, the delayed robots (arrival later than the distance) and the robots by arrival."""
 
-    def __init__(self, neighbours, starts, goal_vertices, phi, dist, paths, semantics: str):
+    def __init__(self, neighbours, starts, goal_vertices, phi, dist, paths, semantics: str,
+                 delays: bool = True):
         self.neighbours, self.starts, self.goal_vertices, self.dist = neighbours, starts, goal_vertices, dist
+        self.delays = delays  # without: no robot's distance is read until it is replanned
         self.paths, self.phi = list(paths), list(phi)
         self.res = Reservations(semantics)
         self.visitors: dict[int, set[int]] = {}  # v -> the robots whose trajectory visits v
@@ -39,6 +41,8 @@ class _Search:
         """Record robot ``k``'s delay and arrival from its current path."""
         L = len(self.paths[k]) - 1
         self.arriving.setdefault(L, set()).add(k)
+        if not self.delays:
+            return
         d = L - int(self.dist[self.phi[k]][self.starts[k]])
         if d > 0:
             self.delay[k] = d
@@ -204,8 +208,8 @@ def _blocking_group(search: _Search, rng: random.Random, s: int, size: int) -> l
 
 
 def shorten(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str, *,
-            target: int, iterations: int, group: int = 8, seed: int = 0,
-            deadline: float | None = None, events: dict | None = None
+            target: int, iterations: int, patience: int | None = None, group: int = 8,
+            seed: int = 0, deadline: float | None = None, events: dict | None = None
             ) -> tuple[list[int], list]:
     """Large-neighbourhood search on the latest arrivals: lower the makespan towards
     ``target``, whatever it costs the sum of costs.
@@ -221,7 +225,9 @@ def shorten(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str,
     furthest down the chain first.  The new goals and trajectories are kept when all are
     found, so the plan stays collision-free and the number of robots arriving at ``L``
     falls by at least one; otherwise the old ones stay.  It stops at ``target``, after
-    ``iterations`` iterations, or at ``deadline`` (a ``time.perf_counter()`` value).  Seeded
+    ``iterations`` iterations, after ``patience`` consecutive iterations kept nothing
+    (``None``: never), or at ``deadline`` (a ``time.perf_counter()`` value).  Only the
+    released robots' distances are read (``dist`` may compute its rows on demand).  Seeded
     (``random.Random(seed)``): the result is a function of the input unless ``deadline``
     stops it.
 
@@ -236,9 +242,11 @@ def shorten(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str,
     from scipy.optimize import linear_sum_assignment
 
     rng = random.Random(seed)
-    search = _Search(neighbours, starts, goal_vertices, phi, dist, paths, semantics)
-    ran = accepted = 0
-    while ran < iterations and search.makespan > target:
+    patience = iterations if patience is None else patience
+    search = _Search(neighbours, starts, goal_vertices, phi, dist, paths, semantics,
+                     delays=False)
+    ran = accepted = idle = 0
+    while ran < iterations and idle < patience and search.makespan > target:
         if deadline is not None and time.perf_counter() > deadline:
             break
         L = search.makespan
@@ -270,8 +278,10 @@ def shorten(neighbours, starts, goal_vertices, phi, dist, paths, semantics: str,
                 search.res.remove(k)
             for k, p in old.items():
                 search.res.add(k, p)
+            idle += 1
             continue
         accepted += 1
+        idle = 0
         search.accept(new, goals)
     if events is not None:
         events["shorten_iterations"] = events.get("shorten_iterations", 0) + ran

@@ -239,30 +239,56 @@ class _SharedReservations(Reservations):
         return path
 
 
+class _NeighbourLists:
+    """``lists[v]``: the neighbours of ``v`` as a Python list of ints, converted from the
+    roadmap's arrays on first use (the searches read a few hundred vertices of a large map)."""
+
+    def __init__(self, neighbours):
+        self._arrays, self._lists = neighbours, {}
+
+    def __getitem__(self, v: int) -> list[int]:
+        out = self._lists.get(v)
+        if out is None:
+            out = self._lists[v] = [int(w) for w in self._arrays[v]]
+        return out
+
+
 class _Replanner:
     """Options 9-12 (:data:`SPACE_TIME_OPTIONS`): one robot of the colliding pair, or both one
     after the other, take the earliest-arrival trajectory with waits on the roadmap
     (:func:`~jaxmrta.paths.spacetime.plan_path`) that collides with no other robot's current
-    trajectory (nor with the one planned first), their modified graphs reset.  The
-    reservations of every robot's trajectory are built on first use and kept up to date by
-    :meth:`update`."""
+    trajectory (nor with the one planned first), their modified graphs reset.
 
-    def __init__(self, ctx: PathContext, states: Sequence[RobotState]):
-        self.ctx, self.states = ctx, states
-        self.res: _SharedReservations | None = None
-        self.neighbours: list[list[int]] | None = None
+    A search bounded by ``horizon`` steps meets only the robots whose trajectories visit a
+    vertex within ``horizon`` of the pair's vertices, so only those are reserved, found from
+    the conflicts' vertex -> robots index (``visitors``); without a bound, every robot."""
 
-    def _reservations(self) -> _SharedReservations:
-        if self.res is None:
-            self.neighbours = [[int(w) for w in n] for n in self.ctx.neighbours]
-            self.res = _SharedReservations(self.ctx.semantics)
-            for s in self.states:
-                if s.path is not None:
-                    self.res.add(s.robot, s.path)
-        return self.res
+    def __init__(self, ctx: PathContext, states: Sequence[RobotState],
+                 visitors: dict[int, set[int]]):
+        self.ctx, self.states, self.visitors = ctx, states, visitors
+        self.neighbours = _NeighbourLists(ctx.neighbours)
 
-    def _plan(self, s: RobotState, horizon: int | None) -> RobotState | None:
-        p = plan_path(self.neighbours, s.vertex, self.ctx.goals[s.goal], self.res,
+    def _near(self, sources: Sequence[int], horizon: int | None) -> set[int]:
+        """The robots whose trajectories visit a vertex within ``horizon`` of ``sources``."""
+        if horizon is None:
+            return {s.robot for s in self.states if s.path is not None}
+        seen, frontier = set(sources), list(sources)
+        for _ in range(horizon):
+            nxt = []
+            for v in frontier:
+                for w in self.neighbours[v]:
+                    if w not in seen:
+                        seen.add(w)
+                        nxt.append(w)
+            frontier = nxt
+        near: set[int] = set()
+        for v in seen:
+            near |= self.visitors.get(v, set())
+        return near
+
+    def _plan(self, res: Reservations, s: RobotState, horizon: int | None
+              ) -> RobotState | None:
+        p = plan_path(self.neighbours, s.vertex, self.ctx.goals[s.goal], res,
                       self.ctx.distances(s.goal, frozenset()), max_time=horizon)
         return None if p is None else RobotState(s.robot, s.vertex, s.goal, frozenset(), tuple(p))
 
@@ -273,45 +299,29 @@ class _Replanner:
         (12)."""
         if si.path is None or sk.path is None:
             return []
-        res = self._reservations()
+        others = self._near((si.vertex, sk.vertex), horizon) - {si.robot, sk.robot}
+        res = _SharedReservations(self.ctx.semantics)
+        for r in sorted(others):
+            res.add(r, self.states[r].path)
         out = []
         for option in SPACE_TIME_OPTIONS:
             first, second = (si, sk) if option.modify == PairRobot.I else (sk, si)
             both = option.number in _BOTH
-            res.remove(first.robot)
-            if both:
+            if not both:
+                res.add(second.robot, second.path)
+            a = self._plan(res, first, horizon)
+            b = second
+            if a is not None and both:
+                res.add(a.robot, a.path)
+                b = self._plan(res, second, horizon)
+                res.remove(a.robot)
+            if not both:
                 res.remove(second.robot)
-            a = b = None
-            try:
-                a = self._plan(first, horizon)
-                if a is not None and both:
-                    res.add(a.robot, a.path)
-                    try:
-                        b = self._plan(second, horizon)
-                    finally:
-                        res.remove(a.robot)
-            finally:
-                res.add(first.robot, first.path)
-                if both:
-                    res.add(second.robot, second.path)
-            if a is None or (both and b is None):
+            if a is None or b is None:
                 continue
-            b = b if both else second
             pair = (a, b) if option.modify == PairRobot.I else (b, a)
             out.append(Candidate(option, a.length + b.length, *pair))
         return out
-
-    def update(self, old: Sequence[RobotState], new: Sequence[RobotState]) -> None:
-        """Robots' trajectories changed from ``old`` to ``new``."""
-        if self.res is None:
-            return
-        changed = [(o, n) for o, n in zip(old, new, strict=True) if o.path != n.path]
-        for o, _ in changed:  # all out first: an exchange moves the goals' parked robots
-            if o.path is not None:
-                self.res.remove(o.robot)
-        for _, n in changed:
-            if n.path is not None:
-                self.res.add(n.robot, n.path)
 
 
 def _stuck_reason(i: int, k: int, col: Collision, candidates, waits_allowed: bool) -> str:
@@ -355,7 +365,8 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
     conflicts = _Conflicts(ctx, states, initial_pairs)
     arrivals = _Arrivals(states) if objective == "makespan" else None
     target = None if arrivals is None else arrivals.latest
-    replanner = _Replanner(ctx, states) if arrivals is not None and waits_allowed else None
+    replanner = (_Replanner(ctx, states, conflicts.visitors)
+                 if arrivals is not None and waits_allowed else None)
     visited = VisitedAssignments([s.goal for s in states])
     n = dict(iterations=0, edge_removals=0, goal_exchanges=0, waits=0, replans=0)
     status, reason, stuck = Status.OK, "", None
@@ -389,8 +400,6 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
         if arrivals is not None:
             arrivals.move(states[i].length, best.state_i.length)
             arrivals.move(states[k].length, best.state_k.length)
-        if replanner is not None:
-            replanner.update((states[i], states[k]), (best.state_i, best.state_k))
         states[i], states[k] = best.state_i, best.state_k
         visited.move(i, best.state_i.goal, k, best.state_k.goal, best.removes_edge)
         conflicts.update(states, (i, k))
