@@ -287,3 +287,27 @@ def test_the_last_pass_lowers_the_latest_arrival(monkeypatch):
     for options in ({"allow_wait": True}, {"objective": "makespan"}):
         plan = jaxmrta.solve(inst, "mdta+gm", semantics="stay", **options)
         assert "shorten_iterations" not in plan.stats
+
+
+@pytest.mark.parametrize("semantics", ["stay", "vanish"])
+def test_dense_plans_with_the_new_options_are_valid(semantics):
+    """mdta+gm under "makespan" with waits on dense grids (options 9-12 and the last pass
+    at work): every plan passes check_plan and the independent checker, and none ends
+    before b."""
+    import jaxmrta
+    from jaxmrta.inputs.instance import make_instance
+
+    replanned = 0
+    for seed in range(100, 130):
+        rm, starts, goals, _ = dense_instance(seed)
+        if len(starts) < 2:  # an obstacle grid left with too few cells
+            continue
+        inst = make_instance(rm, starts, goals)
+        plan = jaxmrta.solve(inst, "mdta+gm", semantics=semantics, allow_wait=True,
+                             objective="makespan")
+        assert plan.status == "ok"
+        assert jaxmrta.check_plan(inst, plan) == (True, "")
+        assert_valid(plan.paths, starts, goals, list(plan.assignment), rm, semantics)
+        assert plan.extras["makespan"] >= plan.makespan_lower_bound
+        replanned += plan.stats["space_time_replans"]
+    assert semantics == "vanish" or replanned > 0  # under "vanish" the waits suffice here
