@@ -217,6 +217,12 @@ def test_space_time_options_keep_arrivals_near_the_assignment(seed, without, wit
         assert_valid(paths, starts, goals, [s.goal for s in res.states], rm, "stay")
         found[use] = max(len(p) - 1 for p in paths)
     assert (found[False], found[True]) == (without, with_)
+    monkeypatch.setattr(modify, "REPLANS_PER_ROBOT", 0)  # no robot may be replanned
+    ctx = PathContext(rm.neighbours, starts, goals, tables, "stay")
+    res = modify_graphs(ctx, [ctx.state(i, j) for i, j in enumerate(phi)],
+                        options=TABLE_4_1 + WAIT_OPTIONS, objective="makespan")
+    assert res.replans == 0 and max(s.length for s in res.states) == without
+    monkeypatch.undo()
     calls = []
     monkeypatch.setattr(modify._Replanner, "candidates", lambda *a: calls.append(a) or [])
     ctx = PathContext(rm.neighbours, starts, goals, tables, "stay")

@@ -68,6 +68,10 @@ SPACE_TIME_OPTIONS: tuple[Option, ...] = (
 )
 _BOTH = frozenset({11, 12})
 
+#: How many times options 9-12 may replan one robot; with waits the loop is bounded by its
+#: iterations anyway, this keeps the replans from chasing each other.
+REPLANS_PER_ROBOT: int = 2
+
 
 @dataclasses.dataclass(frozen=True)
 class ModifyResult:
@@ -261,12 +265,27 @@ class _Replanner:
 
     A search bounded by ``horizon`` steps meets only the robots whose trajectories visit a
     vertex within ``horizon`` of the pair's vertices, so only those are reserved, found from
-    the conflicts' vertex -> robots index (``visitors``); without a bound, every robot."""
+    the conflicts' vertex -> robots index (``visitors``); without a bound, every robot.
+    :func:`modify_graphs` bounds each search by the earlier of one step before the best
+    option's later arrival and one step past the current makespan (or the target)."""
 
     def __init__(self, ctx: PathContext, states: Sequence[RobotState],
                  visitors: dict[int, set[int]]):
         self.ctx, self.states, self.visitors = ctx, states, visitors
         self.neighbours = _NeighbourLists(ctx.neighbours)
+        self.count: dict[int, int] = {}  # robot -> how often options 9-12 replanned it
+
+    def allowed(self, i: int, k: int) -> bool:
+        """Whether options 9-12 may still be offered for the pair: each robot is replanned
+        by them at most :data:`REPLANS_PER_ROBOT` times (a replanned robot avoids the
+        others' trajectories of the moment, which may change again)."""
+        return max(self.count.get(i, 0), self.count.get(k, 0)) < REPLANS_PER_ROBOT
+
+    def chosen(self, c: Candidate, si: RobotState, sk: RobotState) -> None:
+        """Count the robots whose trajectories the chosen option ``c`` replanned."""
+        for old, new in ((si, c.state_i), (sk, c.state_k)):
+            if new.path != old.path:
+                self.count[old.robot] = self.count.get(old.robot, 0) + 1
 
     def _near(self, sources: Sequence[int], horizon: int | None) -> set[int]:
         """The robots whose trajectories visit a vertex within ``horizon`` of ``sources``."""
@@ -381,11 +400,12 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
         (i, k), col = conflicts.first()
         best, candidates = choose_option(ctx, states[i], states[k], col, options, visited,
                                          None if arrivals is None else arrivals.latest)
-        if replanner is not None:
+        if replanner is not None and replanner.allowed(i, k):
             later = None if best is None else max(best.state_i.length, best.state_k.length)
             if later is None or later > target:
+                reach = max(target, arrivals.latest) + 1
                 alts = replanner.candidates(states[i], states[k],
-                                            None if later is None else later - 1)
+                                            reach if later is None else min(later - 1, reach))
                 best = best_candidate([c for c in (best, *alts) if c is not None], target)
         if best is None:
             status, stuck = Status.NO_COLLISION_FREE_PLAN, (i, k, col)
@@ -393,6 +413,8 @@ def modify_graphs(ctx: PathContext, states: Sequence[RobotState], *,
             break
         n["iterations"] += 1
         replan = best.option in SPACE_TIME_OPTIONS
+        if replan:
+            replanner.chosen(best, states[i], states[k])
         n["replans"] += replan
         n["waits"] += best.option.wait and not replan
         n["goal_exchanges"] += best.exchanges_goals
