@@ -16,8 +16,9 @@ Choices where the thesis is silent or vague
   one of the pair past the initial assignment's longest distance (the *target*), options
   9-12 (:data:`SPACE_TIME_OPTIONS`) compete too: one robot of the pair, or both in turn,
   replanned by a space-time search with waits against every other robot's current
-  trajectory, arriving earlier than that best option's later robot; the choice among all is
-  then scored against the target.  In the dense cases the waits of options 7 and 8 alone
+  trajectory, arriving earlier than that best option's later robot and at most one step past
+  the current makespan (each robot at most :data:`REPLANS_PER_ROBOT` times); the choice among
+  all is then scored against the target.  In the dense cases the waits of options 7 and 8 alone
   only postpone a head-on meeting step by step (``experiments/BENCHMARKS.md``, "Makespan on
   the dense cases").  ``"sum"`` (the default) is the thesis's score unchanged, and every
   plan it gives is the same.
