@@ -98,8 +98,9 @@ def test_unreachable_goals_are_never_assigned():
 @pytest.mark.parametrize("semantics", ["vanish", "stay"])
 def test_occupancy_cliques_are_cliques(semantics):
     """Every two trajectories of a clique of "lazy-cliques" collide (A) or share a robot or
-    a goal, so the row sum <= 1 holds for every collision-free assignment; and every pair
-    of trajectories at one vertex at one time is in some clique."""
+    a goal, so the row sum <= 1 holds for every collision-free assignment; every pair of
+    trajectories of different robots and goals at one vertex at one time is in some clique,
+    and no clique is of one robot or one goal alone."""
     for seed in range(30):
         rng = np.random.default_rng(seed)
         inst = make_instance(grid(4, 5), rng.permutation(20)[:6].tolist(),
@@ -116,12 +117,15 @@ def test_occupancy_cliques_are_cliques(semantics):
             i, j = np.divmod(q, N)
             same = (i[:, None] == i[None, :]) | (j[:, None] == j[None, :])
             assert (A[q[:, None], q[None, :]] | same).all(), (seed, c)
+            assert len(np.unique(i)) > 1 and len(np.unique(j)) > 1
             together[q[:, None], q[None, :]] = True
         P = ev.paths.reshape(N * N, -1)
         for t in range(P.shape[1]):
             for v in np.unique(P[:, t][P[:, t] >= 0]):
                 q = np.flatnonzero(P[:, t] == v)
-                assert together[q[:, None], q[None, :]].all()
+                i, j = np.divmod(q, N)
+                apart = (i[:, None] != i[None, :]) & (j[:, None] != j[None, :])
+                assert together[q[:, None], q[None, :]][apart].all()
 
 
 def test_lazy_cliques_same_optimum_as_lazy():

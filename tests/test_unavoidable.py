@@ -1,11 +1,13 @@
-"""assign/unavoidable.py: the unavoidable sets collide under every assignment, the penalty
-program counts exactly the colliding pairs, and phase 2 of "lazy-cliques" reaches the
-exhaustive optimum (fewest collisions, then least distance) where a collision is unavoidable."""
+"""assign/unavoidable.py: the unavoidable sets collide under every assignment, the program of
+step 3 admits exactly the assignments meeting their bound, and phase 2 of "lazy-cliques"
+reaches the exhaustive optimum (fewest collisions, then least distance) where a collision is
+unavoidable."""
 
 import dataclasses
 import functools
 import itertools
 
+import highspy
 import numpy as np
 import pytest
 from test_lazy import exhaustive, reference_conflicts
@@ -13,8 +15,6 @@ from test_lazy import exhaustive, reference_conflicts
 from jaxmrta import make_instance
 from jaxmrta.assign import lazy, unavoidable
 from jaxmrta.assign.highs import new_highs, pass_model
-from jaxmrta.assign.hungarian import solve_mdta
-from jaxmrta.assign.programs import penalty_weight
 from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
@@ -91,24 +91,37 @@ def test_each_unavoidable_set_collides_under_every_assignment(semantics):
     assert seen > 0
 
 
-def test_the_penalty_program_counts_the_colliding_pairs():
-    """With ``phi`` fixed, the program's optimum is ``f(phi) + w2 h(phi)``."""
+def test_the_tight_program_admits_exactly_the_assignments_meeting_the_bound():
+    """With ``phi`` fixed, the program of step 3 is feasible exactly when ``h(phi)`` equals
+    the number of unavoidable sets, and its objective is then ``f(phi)``."""
+    seen = set()
     for semantics in ("vanish", "stay"):
-        ev, conflicts, _ = unavoidable_cases(semantics)[0]
-        D = np.asarray(ev.D)
-        N = D.shape[0]
-        W = penalty_weight(D)
-        cliques = lazy._Cliques(ev.paths, semantics == "stay")
-        free = D.reshape(-1) < 2**20
-        cols = np.flatnonzero(free)
-        prog = unavoidable.penalty_program(D, cols, cliques, free, W)
-        rng = np.random.default_rng(0)
-        for phi in [solve_mdta(D)] + [rng.permutation(N) for _ in range(15)]:
-            fixed = np.isin(cols, np.arange(N) * N + phi).astype(np.float64)
-            lo, hi = prog.col_lo.copy(), prog.col_hi.copy()
-            lo[:len(cols)] = hi[:len(cols)] = fixed
-            h = new_highs(None)
-            pass_model(h, dataclasses.replace(prog, col_lo=lo, col_hi=hi))
-            h.run()
-            want = D[np.arange(N), phi].sum() + W * lazy.count_hits(conflicts, phi)
-            assert round(h.getInfo().objective_function_value) == want
+        for ev, conflicts, _ in unavoidable_cases(semantics):
+            D = np.asarray(ev.D)
+            N = D.shape[0]
+            cliques = lazy._Cliques(ev.paths, semantics == "stay")
+            free = D.reshape(-1) < 2**20
+            sets = unavoidable.unavoidable_sets(D, cliques, free, None)
+            if not sets:
+                continue
+            cols = np.flatnonzero(free)
+            prog = unavoidable.tight_program(D, cols, cliques, free, sets)
+            for phi in itertools.permutations(range(N)):
+                phi = np.array(phi)
+                fixed = np.isin(cols, np.arange(N) * N + phi).astype(np.float64)
+                lo, hi = prog.col_lo.copy(), prog.col_hi.copy()
+                lo[:len(cols)] = hi[:len(cols)] = fixed
+                h = new_highs(None)
+                pass_model(h, dataclasses.replace(prog, col_lo=lo, col_hi=hi))
+                h.run()
+                meets = lazy.count_hits(conflicts, phi) == len(sets)
+                seen.add(meets)
+                if meets:
+                    assert h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+                    assert round(h.getInfo().objective_function_value) == D[np.arange(N), phi].sum()
+                    x = unavoidable._start(prog, cols, phi)  # the start is feasible
+                    lhs = prog.M @ x
+                    assert (lhs <= prog.row_hi + 1e-9).all() and (lhs >= prog.row_lo - 1e-9).all()
+                else:
+                    assert h.getModelStatus() == highspy.HighsModelStatus.kInfeasible
+    assert seen == {True, False}

@@ -50,7 +50,8 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarra
     (``xi_ij^t``, ``-1`` after arrival): ``(members, starts)``, ``int64``; clique ``c`` is
     the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``.  With ``parks``
     (``"stay"``) a trajectory is also at its goal at every time after its arrival
-    (:func:`parked`).  Groups of one trajectory (never violated) are left out."""
+    (:func:`parked`).  Groups whose trajectories are all of one robot or all to one goal
+    (singletons among them) are left out: the assignment rows choose at most one of them."""
     paths = parked(paths) if parks else np.asarray(paths)
     N, T1 = paths.shape[0], paths.shape[-1]
     P = paths.reshape(N * N, T1).astype(np.int64)
@@ -66,9 +67,14 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarra
     key = np.concatenate([here, along])
     order = np.argsort(key, kind="stable")
     key, members = key[order], np.concatenate([q, qm])[order]
+    if not len(key):
+        return members, np.zeros(1, dtype=np.int64)
     bounds = np.flatnonzero(np.diff(key)) + 1
     starts = np.concatenate([[0], bounds, [len(key)]])
-    big = np.diff(starts) > 1
+    i, j = np.divmod(members, N)
+    head = starts[:-1]
+    big = (np.minimum.reduceat(i, head) < np.maximum.reduceat(i, head)) & \
+        (np.minimum.reduceat(j, head) < np.maximum.reduceat(j, head))
     keep = np.repeat(big, np.diff(starts))
     sizes = np.diff(starts)[big]
     return members[keep], np.concatenate([[0], np.cumsum(sizes)])
@@ -168,7 +174,8 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     The restricted program holds every clique among the other columns, and every
     conflict of two trajectories lies in a clique (module :mod:`jaxmrta.assign.mcta`), so
     its optimum ``v`` is collision-free; ``v <= z + a`` makes it the optimum of (B.6).
-    ``v > z + a`` is tried once more with ``a = v - z``; an infeasible one with the next
+    ``v > z + a`` is tried once more with ``a = v - z``, HiGHS starting from that optimum
+    (the columns only grow, so it stays feasible); an infeasible one with the next
     allowance of :data:`ALLOWANCES`, then with every reachable column (``reachable``):
     infeasible there, (B.6) is.  Returns ``(phi | None, outcome | None, build, solve, runs)``:
     ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(None, TIME_LIMIT)``, or ``(None, None)`` where
@@ -183,6 +190,7 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     runs = 0
     k = 0
     target = steps[0]
+    chosen = np.zeros(0, dtype=np.int64)  # the last optimum's columns (a start for the next)
     while True:
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         if cliques.among(free)[2] > FIXED_ENTRIES_BUDGET:
@@ -194,15 +202,16 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
         cols = np.flatnonzero(free)
         prog = _restricted(D, cols, cliques, free)
         build += time.perf_counter() - t0
-        y, code, obj, _, tb, ts = run_program(prog, remaining)
+        start = np.isin(cols, chosen).astype(np.float64) if len(chosen) else None
+        y, code, obj, _, tb, ts = run_program(prog, remaining, start)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
             return None, code, build, solve, runs
         if code == MctaOutcome.OPTIMAL:
             v = round(obj)
+            chosen = cols[y > 0.5]
             if v <= target or not (reachable & ~free).any():
                 phi = np.zeros(D.shape[0], dtype=np.int64)
-                chosen = cols[y > 0.5]
                 phi[chosen // D.shape[0]] = chosen % D.shape[0]
                 return phi, MctaOutcome.OPTIMAL, build, solve, runs
             target = v
@@ -324,7 +333,7 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaR
     lower = -math.inf
     if cliques is not None:
         reachable = np.asarray(D).reshape(-1) < UNREACHABLE
-        s = unavoidable.search(D, cliques, reachable, lambda phi: count_hits(conflicts, phi), W,
+        s = unavoidable.search(D, cliques, reachable, lambda phi: count_hits(conflicts, phi),
                                deadline)
         build, solve, rounds = build + s.build, solve + s.solve, rounds + s.runs
         if s.proven:

@@ -81,9 +81,10 @@ Formulations (``formulation=``):
 
     Phase 2 (a collision unavoidable) first bounds the collisions from below by disjoint sets
     of robots that collide among themselves under every assignment (read from the dual rays of
-    the infeasible clique LP), then solves the exact penalty program over the columns that
-    reduced-cost fixing leaves in the LP of the assignments meeting that bound; an optimum
-    meeting the bound within the allowance is MCTA's (:mod:`jaxmrta.assign.unavoidable`).
+    the infeasible clique LP), then solves the program of the assignments meeting that bound
+    (collisions only inside the sets, one in each) over the columns that reduced-cost fixing
+    leaves in their LP; an optimum within the allowance is MCTA's
+    (:mod:`jaxmrta.assign.unavoidable`).
     Otherwise ``"lazy"``'s phase 2 goes on from the best assignment found.  Same optimum as
     ``"lazy"``; where optima tie it may return another assignment.
 

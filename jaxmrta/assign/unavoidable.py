@@ -17,16 +17,23 @@ one.  Three programs, all on HiGHS:
 2. *The relaxed LP* of the assignments with ``h = L``: those collide only inside the sets,
    one pair in each, so a clique holds either at most one chosen trajectory or two of one
    set; ``sum_{q in C} w_q phi_q <= 1`` with ``w_q = 1/2`` on the sets' robots, ``1``
-   elsewhere, is valid for them.  Its optimum ``z`` bounds their distance from below.
-3. *The penalty program over the free columns* ``F`` (reduced cost at most ``t - z`` in that
-   LP, or in its support): ``min f(phi) + w2 sum_{(i,k)} y_ik`` with ``y_ik >= sum_{q in C,
-   robot i} phi_q + sum_{r in C, robot k} phi_r - 1`` for every clique ``C`` and pair of
-   robots in it (``y_ik`` continuous: at an optimum the indicator that ``i`` and ``k``
-   collide, so ``sum y = h``).  Exact over ``F``.  An assignment outside ``F`` with ``h = L``
-   has ``f > t``; with ``h > L`` it is worse anyway.  So an optimum with ``h = L`` and
-   ``f <= t`` is MCTA's.  With ``h = L`` and ``f > t`` it is solved once more with ``t = f``;
-   with ``h > L`` with the next allowance, up to :data:`PENALTY_ALLOWANCES`, after which
-   the caller's rounds go on from the best assignment found.
+   elsewhere, is valid for them.  Its optimum ``z`` bounds their distance from below;
+   infeasible, it proves ``h >= L + 1``.
+3. *The program of the assignments with* ``h = L`` *over the free columns* ``F`` (reduced
+   cost at most ``t - z`` in that LP, or in its support), binary ``phi`` over ``F``:
+   ``min f(phi)`` subject to the assignment rows, step 2's clique rows, and for two robots
+   ``i, k`` of sets with members in a clique ``C`` (``s_Ci = sum_{q in C, robot i} phi_q``):
+   ``s_Ci + s_Ck <= 1`` where they are of different sets, ``s_Ci + s_Ck - y_ik <= 1`` where
+   they are of one set, with ``sum y <= 1`` over each set's pairs (``y_ik`` continuous).  A
+   solution collides only inside the sets (every conflict lies in a clique: two chosen
+   trajectories in one are of one set) and at most once in each, so ``h = L``; every
+   assignment over ``F`` with ``h = L`` satisfies the rows.  An assignment outside ``F`` with
+   ``h = L`` has ``f > t``, and every assignment has ``h >= L``: an optimum with ``f <= t``
+   is MCTA's.  One with ``f > t`` is solved once more with ``t = f``, HiGHS starting from it;
+   an infeasible one with the next allowance, up to :data:`ALLOWANCES`, after which the
+   caller's rounds go on from the best assignment found.  The program has rows for the pairs
+   of the sets' robots only, not for every pair of robots in a clique (under ``"stay"`` the
+   robots parked on a goal make cliques of hundreds of robots).
 """
 
 from __future__ import annotations
@@ -38,14 +45,16 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import SolverError
 from ..status import MctaOutcome
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 
 #: The allowances above the relaxed LP's bound that :func:`search` tries.
-PENALTY_ALLOWANCES = (0, 2, 6, 14)
-#: :func:`search` gives up (to the caller's rounds) before a penalty program of more rows.
-PENALTY_ROWS_BUDGET = 1_000_000
+ALLOWANCES = (0, 2, 6, 14)
+#: :func:`search` gives up (to the caller's rounds) before a program holding more clique
+#: entries than this.
+ENTRIES_BUDGET = 4_000_000
 
 
 @dataclasses.dataclass
@@ -159,33 +168,33 @@ def unavoidable_sets(D, cliques, reachable: np.ndarray, deadline) -> list[np.nda
             h.changeRowsBounds(N, np.arange(N, 2 * N, dtype=np.int32), np.zeros(N), np.ones(N))
 
 
-def penalty_rows(D, cliques, free: np.ndarray) -> int:
-    """How many rows :func:`penalty_program` would have over the columns ``free``."""
-    N = D.shape[0]
-    members, starts, _ = cliques.among(free)
-    clique = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
-    groups = np.unique(clique * N + members // N) // N
-    per = np.bincount(groups, minlength=len(starts) - 1)
-    return int((per * (per - 1) // 2).sum()) + 2 * N
-
-
-def penalty_program(D, cols: np.ndarray, cliques, free: np.ndarray, W: int) -> Program:
-    """Step 3's program (module docstring) over the columns ``cols`` (``free`` marks them):
-    ``phi`` over ``cols``, then one continuous ``y`` per pair of robots that share a clique
-    there; ``W`` is ``w2``."""
+def tight_program(D, cols: np.ndarray, cliques, free: np.ndarray,
+                  sets: list[np.ndarray]) -> Program:
+    """Step 3's program (module docstring) over the columns ``cols`` (``free`` marks them) for
+    the disjoint unavoidable ``sets``: ``phi`` over ``cols``, then one continuous ``y_ik`` per
+    pair of robots of one set that share a clique there.  Rows: each clique's
+    ``sum_{q in C} w_q phi_q <= 1``; for two robots ``i, k`` of sets with members in a clique,
+    ``s_Ci + s_Ck <= 1`` (different sets) or ``s_Ci + s_Ck - y_ik <= 1`` (one set); each set's
+    ``sum y <= 1``; the assignment rows."""
     N = D.shape[0]
     n = len(cols)
     members, starts, _ = cliques.among(free)
     where = np.full(N * N, -1, dtype=np.int64)
     where[cols] = np.arange(n)
-    clique = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
-    # Groups: the members of one robot in one clique (members are sorted by clique).
-    key = clique * N + members // N
-    order = np.lexsort((key,))
-    key, members = key[order], members[order]
+    K = len(starts) - 1
+    set_of = np.full(N, -1, dtype=np.int64)
+    for index, S in enumerate(sets):
+        set_of[S] = index
+    clique = np.repeat(np.arange(K), np.diff(starts))
+    in_set = set_of[members // N] >= 0
+    # Groups: the members of one set robot in one clique (members are sorted by clique).
+    key = (clique * N + members // N)[in_set]
+    grouped = members[in_set]
+    order = np.argsort(key, kind="stable")
+    key, grouped = key[order], grouped[order]
     first = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
     group_clique, group_robot = key[first] // N, key[first] % N
-    # Pairs of groups in one clique: one row each.
+    sizes = np.diff(np.append(first, len(key)))
     bounds = np.flatnonzero(np.concatenate([[True], group_clique[1:] != group_clique[:-1],
                                             [True]]))
     ga, gb = [], []
@@ -197,36 +206,57 @@ def penalty_program(D, cols: np.ndarray, cliques, free: np.ndarray, W: int) -> P
     ga = np.concatenate(ga) if ga else np.zeros(0, dtype=np.int64)
     gb = np.concatenate(gb) if gb else np.zeros(0, dtype=np.int64)
     E = len(ga)
-    pair_key = np.minimum(group_robot[ga], group_robot[gb]) * N + \
-        np.maximum(group_robot[ga], group_robot[gb])
-    pairs, pair_of = np.unique(pair_key, return_inverse=True)
+    ra, rb = group_robot[ga], group_robot[gb]
+    same = set_of[ra] == set_of[rb]
+    pairs, pair_of = np.unique((np.minimum(ra, rb) * N + np.maximum(ra, rb))[same],
+                               return_inverse=True)
     P = len(pairs)
-    sizes = np.diff(np.append(first, len(key)))
 
     def spread(groups):
         reps = sizes[groups]
         rows = np.repeat(np.arange(len(groups)), reps)
         offset = np.arange(reps.sum()) - np.repeat(np.cumsum(reps) - reps, reps)
-        return rows, where[members[np.repeat(first[groups], reps) + offset]]
+        return rows, where[grouped[np.repeat(first[groups], reps) + offset]]
 
-    ra, ca = spread(ga)
-    rb, cb = spread(gb)
+    r1, c1 = spread(ga)
+    r2, c2 = spread(gb)
     i, j = np.divmod(cols, N)
-    rows = np.concatenate([ra, rb, np.arange(E), E + i, E + N + j])
-    index = np.concatenate([ca, cb, n + pair_of, np.arange(n), np.arange(n)])
-    vals = np.concatenate([np.ones(len(ra) + len(rb)), -np.ones(E), np.ones(2 * n)])
+    row_y = K + np.flatnonzero(same)
+    row_sets = K + E + set_of[pairs // N]
+    A = K + E + len(sets)  # the assignment rows follow
+    rows = np.concatenate([clique, K + r1, K + r2, row_y, row_sets, A + i, A + N + j])
+    index = np.concatenate([where[members], c1, c2, n + pair_of, n + np.arange(P),
+                            np.arange(n), np.arange(n)])
+    vals = np.concatenate([np.where(in_set, 0.5, 1.0), np.ones(len(c1) + len(c2)),
+                           -np.ones(len(row_y)), np.ones(P), np.ones(2 * n)])
+    m = A + 2 * N
     return Program(
-        c=np.concatenate([np.asarray(D, dtype=np.float64).reshape(-1)[cols], np.full(P, float(W))]),
-        offset=0.0, M=sp.csc_matrix((vals, (rows, index)), shape=(E + 2 * N, n + P)),
-        row_lo=np.concatenate([np.full(E, -np.inf), np.ones(2 * N)]), row_hi=np.ones(E + 2 * N),
+        c=np.concatenate([np.asarray(D, dtype=np.float64).reshape(-1)[cols], np.zeros(P)]),
+        offset=0.0, M=sp.csc_matrix((vals, (rows, index)), shape=(m, n + P)),
+        row_lo=np.concatenate([np.full(A, -np.inf), np.ones(2 * N)]), row_hi=np.ones(m),
         col_lo=np.zeros(n + P), col_hi=np.ones(n + P),
         integer=np.concatenate([np.ones(n, dtype=bool), np.zeros(P, dtype=bool)]))
 
 
-def search(D, cliques, reachable: np.ndarray, count_hits, W: int, deadline) -> Searched:
+def _start(prog: Program, cols: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """A start for :func:`tight_program`'s ``prog`` from the assignment ``phi`` (using only
+    ``cols``): its columns at 1, each ``y`` at the largest ``s_Ci + s_Ck - 1`` of its rows."""
+    N = len(phi)
+    n = len(cols)
+    x = np.zeros(len(prog.c))
+    x[:n] = np.isin(cols, np.arange(N) * N + phi)
+    M = prog.M.tocsc()
+    lhs = M[:, :n] @ x[:n]
+    for p in range(len(prog.c) - n):
+        a, b = M.indptr[n + p], M.indptr[n + p + 1]
+        rows = M.indices[a:b][M.data[a:b] < 0]
+        x[n + p] = max(0.0, float(lhs[rows].max()) - 1.0) if len(rows) else 0.0
+    return x
+
+
+def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
     """Steps 1 to 3 (module docstring) on distances ``D`` (``reachable``: ``bool[N^2]``, the
-    columns a program may use), ``count_hits(phi)`` the true ``h``, ``W`` the penalty
-    weight: :class:`Searched`."""
+    columns a program may use), ``count_hits(phi)`` the true ``h``: :class:`Searched`."""
     N = D.shape[0]
     t0 = time.perf_counter()
     sets = unavoidable_sets(D, cliques, reachable, deadline)
@@ -245,45 +275,43 @@ def search(D, cliques, reachable: np.ndarray, count_hits, W: int, deadline) -> S
     status = _separate(h, cliques, np.repeat(weight, N), np.zeros(len(cliques.added), dtype=bool),
                        deadline, stopped)
     solve += time.perf_counter() - t1
-    if status != "optimal":  # infeasible: no assignment has h = L (then L is not tight)
-        return Searched(None, False, L, 0.0, solve, 0, timed_out=status == "time_limit")
+    if status != "optimal":  # infeasible: no assignment has h = L, so h >= L + 1
+        return Searched(None, False, L + (status == "infeasible"), 0.0, solve, 0,
+                        timed_out=status == "time_limit")
     z = float(h.getInfo().objective_function_value)
     d = np.asarray(h.getSolution().col_dual)
     x = np.asarray(h.getSolution().col_value)
     base = math.ceil(z - 1e-6)
     build, runs, k, target = 0.0, 0, 0, base
-    best, best_key = None, (math.inf, math.inf)
+    best = None  # the last optimum (h = L), a start for the next program
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
             return Searched(best, False, L, build, solve, runs, timed_out=True)
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         cols = np.flatnonzero(free)
+        if cliques.among(free)[2] > ENTRIES_BUDGET:
+            return Searched(best, False, L, build, solve, runs)
         t1 = time.perf_counter()
-        too_big = penalty_rows(D, cliques, free) > PENALTY_ROWS_BUDGET
-        if too_big or (deadline is not None and time.perf_counter() > deadline):
-            return Searched(best, False, L, build + time.perf_counter() - t1, solve, runs,
-                            timed_out=not too_big)
-        prog = penalty_program(D, cols, cliques, free, W)
+        prog = tight_program(D, cols, cliques, free, sets)
+        start = None if best is None else _start(prog, cols, best)
         build += time.perf_counter() - t1
-        y, code, _, _, tb, ts = run_program(prog, remaining)
+        y, code, _, _, tb, ts = run_program(prog, remaining, start)
         build, solve, runs = build + tb, solve + ts, runs + 1
-        if y is None:
+        if code == MctaOutcome.TIME_LIMIT:
             return Searched(best, False, L, build, solve, runs, timed_out=True)
+        if code == MctaOutcome.INFEASIBLE:  # no assignment with h = L and f <= target
+            k += 1
+            if k >= len(ALLOWANCES):
+                return Searched(best, False, L, build, solve, runs)
+            target = base + ALLOWANCES[k]
+            continue
         phi = np.zeros(N, dtype=np.int64)
         chosen = cols[y[:len(cols)] > 0.5]
         phi[chosen // N] = chosen % N
-        hits, f = count_hits(phi), int(np.asarray(D).reshape(-1)[N * np.arange(N) + phi].sum())
-        if (hits, f) < best_key:
-            best, best_key = phi, (hits, f)
-        if code != MctaOutcome.OPTIMAL:
-            return Searched(best, False, L, build, solve, runs, timed_out=True)
-        if hits == L and f <= target:
+        if count_hits(phi) != L:  # cannot happen: the program admits only h = L
+            raise SolverError(f"the program of h = {L} collisions returned h = {count_hits(phi)}")
+        best, f = phi, int(np.asarray(D).reshape(-1)[N * np.arange(N) + phi].sum())
+        if f <= target:
             return Searched(phi, True, L, build, solve, runs)
-        if hits == L:
-            target = f
-            continue
-        k += 1
-        if k >= len(PENALTY_ALLOWANCES):
-            return Searched(best, False, L, build, solve, runs)
-        target = base + PENALTY_ALLOWANCES[k]
+        target = f
