@@ -288,3 +288,30 @@ def test_the_cliques_are_the_conflict_graph(semantics):
 def test_parked_repeats_the_last_vertex():
     paths = np.array([[[3, 4, -1, -1], [5, -1, -1, -1]]], np.int32)
     assert lazy.parked(paths).tolist() == [[[3, 4, 4, 4], [5, 5, 5, 5]]]
+
+
+def test_a_restricted_optimum_above_its_target_is_proven_by_the_larger_program(monkeypatch):
+    """A first target below the LP bound (only the LP's support free) makes the restricted
+    optimum ``v`` exceed it on some instances: the program over the columns of ``f <= v``
+    then looks for a shorter assignment with a new column
+    (:func:`~jaxmrta.assign.programs.beyond`), and the result is still "lazy"'s optimum."""
+    from jaxmrta.assign import programs
+
+    calls = []
+
+    def counted(*args):
+        calls.append(args[2])
+        return programs.beyond(*args)
+
+    monkeypatch.setattr(lazy, "beyond", counted)
+    monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
+    for semantics in ("vanish", "stay"):
+        for seed in range(25):
+            ev = reference_evaluation(grid_instance(4, 4, 8, seed), semantics)
+            D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+            want = lazy.solve_lazy(D, conflicts, None)
+            got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+            assert got.outcome == MctaOutcome.OPTIMAL
+            assert (got.collisions, got.total) == (want.collisions, want.total), seed
+            assert got.collisions == lazy.count_hits(conflicts, got.phi)
+    assert calls

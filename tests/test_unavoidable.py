@@ -119,9 +119,28 @@ def test_the_tight_program_admits_exactly_the_assignments_meeting_the_bound():
                 if meets:
                     assert h.getModelStatus() == highspy.HighsModelStatus.kOptimal
                     assert round(h.getInfo().objective_function_value) == D[np.arange(N), phi].sum()
-                    x = unavoidable._start(prog, cols, phi)  # the start is feasible
-                    lhs = prog.M @ x
-                    assert (lhs <= prog.row_hi + 1e-9).all() and (lhs >= prog.row_lo - 1e-9).all()
                 else:
                     assert h.getModelStatus() == highspy.HighsModelStatus.kInfeasible
     assert seen == {True, False}
+
+
+def test_beyond_keeps_the_solutions_with_a_new_column_within_the_bound():
+    """``beyond``'s optimum over a 3 x 3 assignment program is the least cost of the
+    assignments that use a marked column and cost at most the bound (infeasible: none)."""
+    from jaxmrta.assign.highs import run
+    from jaxmrta.assign.programs import beyond, packing
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        D = rng.integers(1, 9, (3, 3))
+        prog = packing(D, np.zeros((0, 2), dtype=np.int64))
+        new = rng.random(9) < 0.3
+        bound = int(rng.integers(6, 20))
+        costs = [int(D[np.arange(3), p].sum()) for p in itertools.permutations(range(3))
+                 if new[np.arange(3) * 3 + np.array(p)].any()]
+        costs = [c for c in costs if c <= bound]
+        _, code, obj, *_ = run(beyond(prog, new, bound), None)
+        if costs:
+            assert code == MctaOutcome.OPTIMAL and round(obj) == min(costs)
+        else:
+            assert code == MctaOutcome.INFEASIBLE

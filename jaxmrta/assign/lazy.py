@@ -20,7 +20,7 @@ from . import unavoidable
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import solve_mdta, total_distance
-from .programs import MctaResult, build_lazy, decode, packing, penalty_weight, start_vector
+from .programs import MctaResult, beyond, build_lazy, decode, packing, penalty_weight, start_vector
 
 
 def count_hits(conflicts, phi: np.ndarray) -> int:
@@ -174,8 +174,9 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     The restricted program holds every clique among the other columns, and every
     conflict of two trajectories lies in a clique (module :mod:`jaxmrta.assign.mcta`), so
     its optimum ``v`` is collision-free; ``v <= z + a`` makes it the optimum of (B.6).
-    ``v > z + a`` is tried once more with ``a = v - z``, HiGHS starting from that optimum
-    (the columns only grow, so it stays feasible); an infeasible one with the next
+    ``v > z + a`` is tried once more with ``a = v - z``, for a solution of ``f < v`` using a
+    column that the last program had not (:func:`~jaxmrta.assign.programs.beyond`; none:
+    ``v`` is the optimum); an infeasible one with the next
     allowance of :data:`ALLOWANCES`, then with every reachable column (``reachable``):
     infeasible there, (B.6) is.  Returns ``(phi | None, outcome | None, build, solve, runs)``:
     ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(None, TIME_LIMIT)``, or ``(None, None)`` where
@@ -190,7 +191,8 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     runs = 0
     k = 0
     target = steps[0]
-    chosen = np.zeros(0, dtype=np.int64)  # the last optimum's columns (a start for the next)
+    chosen, last = None, None  # the last optimum's columns, and its program's (``free``)
+    N = D.shape[0]
     while True:
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         if cliques.among(free)[2] > FIXED_ENTRIES_BUDGET:
@@ -201,21 +203,25 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
         t0 = time.perf_counter()
         cols = np.flatnonzero(free)
         prog = _restricted(D, cols, cliques, free)
+        if last is not None:  # better than the last optimum, with a column it had not
+            prog = beyond(prog, ~last[cols], target - 1)
         build += time.perf_counter() - t0
-        start = np.isin(cols, chosen).astype(np.float64) if len(chosen) else None
-        y, code, obj, _, tb, ts = run_program(prog, remaining, start)
+        y, code, obj, _, tb, ts = run_program(prog, remaining)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
             return None, code, build, solve, runs
         if code == MctaOutcome.OPTIMAL:
-            v = round(obj)
-            chosen = cols[y > 0.5]
-            if v <= target or not (reachable & ~free).any():
-                phi = np.zeros(D.shape[0], dtype=np.int64)
-                phi[chosen // D.shape[0]] = chosen % D.shape[0]
+            found = cols[y > 0.5]
+            if last is not None or round(obj) <= target or not (reachable & ~free).any():
+                phi = np.zeros(N, dtype=np.int64)
+                phi[found // N] = found % N
                 return phi, MctaOutcome.OPTIMAL, build, solve, runs
-            target = v
+            chosen, target, last = found, round(obj), free
             continue
+        if last is not None:  # nothing better: the last optimum is (B.6)'s
+            phi = np.zeros(N, dtype=np.int64)
+            phi[chosen // N] = chosen % N
+            return phi, MctaOutcome.OPTIMAL, build, solve, runs
         if not (reachable & ~free).any():  # infeasible over every reachable column
             return None, MctaOutcome.INFEASIBLE, build, solve, runs
         k += 1

@@ -227,3 +227,17 @@ def start_vector(phi: np.ndarray, N: int, n_extra: int, extra=None) -> np.ndarra
     if extra is not None:
         x[N * N:] = extra
     return x
+
+
+def beyond(prog: Program, new: np.ndarray, bound: float) -> Program:
+    """``prog`` restricted to the solutions that use a column marked in ``new`` (``bool`` over
+    its first ``len(new)`` columns) and cost at most ``bound``: the rows ``sum_{new} x >= 1``
+    and ``c x <= bound`` appended."""
+    n = len(prog.c)
+    lead = np.zeros(n)
+    lead[:len(new)] = new
+    rows = sp.csr_matrix(np.vstack([lead, prog.c]))
+    return dataclasses.replace(
+        prog, M=sp.vstack([prog.M, rows], format="csc"),
+        row_lo=np.concatenate([prog.row_lo, [1.0, -np.inf]]),
+        row_hi=np.concatenate([prog.row_hi, [np.inf, bound - prog.offset]]))

@@ -29,8 +29,9 @@ one.  Three programs, all on HiGHS:
    trajectories in one are of one set) and at most once in each, so ``h = L``; every
    assignment over ``F`` with ``h = L`` satisfies the rows.  An assignment outside ``F`` with
    ``h = L`` has ``f > t``, and every assignment has ``h >= L``: an optimum with ``f <= t``
-   is MCTA's.  One with ``f > t`` is solved once more with ``t = f``, HiGHS starting from it;
-   an infeasible one with the next allowance, up to :data:`ALLOWANCES`, after which the
+   is MCTA's.  One with ``f > t`` is solved once more with ``t = f``, for an assignment of
+   smaller ``f`` using a column that the last program had not (none: it is MCTA's); an
+   infeasible one with the next allowance, up to :data:`ALLOWANCES`, after which the
    caller's rounds go on from the best assignment found.  The program has rows for the pairs
    of the sets' robots only, not for every pair of robots in a clique (under ``"stay"`` the
    robots parked on a goal make cliques of hundreds of robots).
@@ -49,6 +50,7 @@ from ..errors import SolverError
 from ..status import MctaOutcome
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
+from .programs import beyond
 
 #: The allowances above the relaxed LP's bound that :func:`search` tries.
 ALLOWANCES = (0, 2, 6, 14)
@@ -238,22 +240,6 @@ def tight_program(D, cols: np.ndarray, cliques, free: np.ndarray,
         integer=np.concatenate([np.ones(n, dtype=bool), np.zeros(P, dtype=bool)]))
 
 
-def _start(prog: Program, cols: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """A start for :func:`tight_program`'s ``prog`` from the assignment ``phi`` (using only
-    ``cols``): its columns at 1, each ``y`` at the largest ``s_Ci + s_Ck - 1`` of its rows."""
-    N = len(phi)
-    n = len(cols)
-    x = np.zeros(len(prog.c))
-    x[:n] = np.isin(cols, np.arange(N) * N + phi)
-    M = prog.M.tocsc()
-    lhs = M[:, :n] @ x[:n]
-    for p in range(len(prog.c) - n):
-        a, b = M.indptr[n + p], M.indptr[n + p + 1]
-        rows = M.indices[a:b][M.data[a:b] < 0]
-        x[n + p] = max(0.0, float(lhs[rows].max()) - 1.0) if len(rows) else 0.0
-    return x
-
-
 def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
     """Steps 1 to 3 (module docstring) on distances ``D`` (``reachable``: ``bool[N^2]``, the
     columns a program may use), ``count_hits(phi)`` the true ``h``: :class:`Searched`."""
@@ -283,7 +269,7 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
     x = np.asarray(h.getSolution().col_value)
     base = math.ceil(z - 1e-6)
     build, runs, k, target = 0.0, 0, 0, base
-    best = None  # the last optimum (h = L), a start for the next program
+    best, last = None, None  # the last optimum (h = L), and its program's columns (``free``)
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
@@ -294,14 +280,17 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
             return Searched(best, False, L, build, solve, runs)
         t1 = time.perf_counter()
         prog = tight_program(D, cols, cliques, free, sets)
-        start = None if best is None else _start(prog, cols, best)
+        if last is not None:  # better than the last optimum, with a column it had not
+            prog = beyond(prog, ~last[cols], target - 1)
         build += time.perf_counter() - t1
-        y, code, _, _, tb, ts = run_program(prog, remaining, start)
+        y, code, _, _, tb, ts = run_program(prog, remaining)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
             return Searched(best, False, L, build, solve, runs, timed_out=True)
-        if code == MctaOutcome.INFEASIBLE:  # no assignment with h = L and f <= target
-            k += 1
+        if code == MctaOutcome.INFEASIBLE:
+            if last is not None:  # nothing better: the last optimum is MCTA's
+                return Searched(best, True, L, build, solve, runs)
+            k += 1  # no assignment with h = L and f <= target
             if k >= len(ALLOWANCES):
                 return Searched(best, False, L, build, solve, runs)
             target = base + ALLOWANCES[k]
@@ -314,4 +303,4 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
         best, f = phi, int(np.asarray(D).reshape(-1)[N * np.arange(N) + phi].sum())
         if f <= target:
             return Searched(phi, True, L, build, solve, runs)
-        target = f
+        target, last = f, free
