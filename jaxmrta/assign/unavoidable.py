@@ -50,6 +50,7 @@ from ..errors import SolverError
 from ..status import MctaOutcome
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
+from .hungarian import total_distance
 from .programs import beyond
 
 #: The allowances above the relaxed LP's bound that :func:`search` tries.
@@ -240,6 +241,14 @@ def tight_program(D, cols: np.ndarray, cliques, free: np.ndarray,
         integer=np.concatenate([np.ones(n, dtype=bool), np.zeros(P, dtype=bool)]))
 
 
+def _decode(y: np.ndarray, cols: np.ndarray, N: int) -> np.ndarray:
+    """The assignment ``int[N]`` of a solution ``y`` of a program over the columns ``cols``."""
+    phi = np.zeros(N, dtype=np.int64)
+    chosen = cols[y[:len(cols)] > 0.5]
+    phi[chosen // N] = chosen % N
+    return phi
+
+
 def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
     """Steps 1 to 3 (module docstring) on distances ``D`` (``reachable``: ``bool[N^2]``, the
     columns a program may use), ``count_hits(phi)`` the true ``h``: :class:`Searched`."""
@@ -285,7 +294,12 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
         build += time.perf_counter() - t1
         y, code, _, _, tb, ts = run_program(prog, remaining)
         build, solve, runs = build + tb, solve + ts, runs + 1
-        if code == MctaOutcome.TIME_LIMIT:
+        if code == MctaOutcome.TIME_LIMIT:  # HiGHS's best (h = L) where it is shorter
+            if y is not None:
+                phi = _decode(y, cols, N)
+                if count_hits(phi) == L and (best is None or
+                                             total_distance(D, phi) < total_distance(D, best)):
+                    best = phi
             return Searched(best, False, L, build, solve, runs, timed_out=True)
         if code == MctaOutcome.INFEASIBLE:
             if last is not None:  # nothing better: the last optimum is MCTA's
@@ -295,12 +309,10 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
                 return Searched(best, False, L, build, solve, runs)
             target = base + ALLOWANCES[k]
             continue
-        phi = np.zeros(N, dtype=np.int64)
-        chosen = cols[y[:len(cols)] > 0.5]
-        phi[chosen // N] = chosen % N
+        phi = _decode(y, cols, N)
         if count_hits(phi) != L:  # cannot happen: the program admits only h = L
             raise SolverError(f"the program of h = {L} collisions returned h = {count_hits(phi)}")
-        best, f = phi, int(np.asarray(D).reshape(-1)[N * np.arange(N) + phi].sum())
+        best, f = phi, total_distance(D, phi)
         if f <= target:
             return Searched(phi, True, L, build, solve, runs)
         target, last = f, free
