@@ -46,7 +46,6 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import SolverError
 from ..status import MctaOutcome
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
@@ -310,8 +309,8 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
             target = base + ALLOWANCES[k]
             continue
         phi = _decode(y, cols, N)
-        if count_hits(phi) != L:  # cannot happen: the program admits only h = L
-            raise SolverError(f"the program of h = {L} collisions returned h = {count_hits(phi)}")
+        if count_hits(phi) != L:  # the program admits only h = L: HiGHS's tolerances failed
+            return Searched(best, False, L, build, solve, runs)
         best, f = phi, total_distance(D, phi)
         if f <= target:
             return Searched(phi, True, L, build, solve, runs)
