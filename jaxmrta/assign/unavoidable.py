@@ -1,8 +1,8 @@
 """Phase 2 of ``"lazy-cliques"`` where a collision is unavoidable (:mod:`jaxmrta.assign.mcta`):
 a lower bound on the collisions from disjoint sets of robots that collide among themselves
-under every assignment, and the exact program over the columns that reduced-cost fixing
-leaves, whose optimum is MCTA's (eq. 4.20, fewest colliding pairs, then least distance) when
-it meets that bound.
+under every assignment, and the program of the assignments meeting that bound over the
+columns that reduced-cost fixing leaves, whose optimum is MCTA's (eq. 4.20, fewest colliding
+pairs, then least distance) when it lies within the allowance.
 
 The cliques (``cliques``, the occupancy cliques of :mod:`jaxmrta.assign.lazy`) are the
 conflict graph: two trajectories of different robots and goals collide exactly when they share
