@@ -2,7 +2,7 @@
 
     python experiments/bench_mcta_reach.py [--maps random-32-32-10 ...] [--robots 100 200]
         [--seeds 0 1 2 3 4] [--semantics vanish stay] [--method mcta+gm] [--time-limit 60]
-        [--formulation F] [--maps-dir /work/shared/maps] [--escalate 60]
+        [--formulation F] [--maps-dir /work/shared/maps] [--escalate 60] [--trace]
 
 Each case is `jaxmrta instance --roadmap movingai:MAP --robots N --seed S` (random distinct
 starts and goals, no goal on a start) solved by `solve(inst, METHOD, semantics=...,
@@ -14,7 +14,8 @@ times (the distance tables, the bounds and MDTA, building and solving the progra
 modification, the whole call), the gap at a time limit, the peak RSS, and the largest program
 passed whole to HiGHS (`lazy-cliques`' restricted program after reduced-cost fixing, or phase
 2's programs: columns x rows; the LP rounds grow one model and are not counted).  With
-`--escalate S` a case whose MCTA did not prove its optimum is run again with the limit `S`.
+`--escalate S` a case whose MCTA did not prove its optimum is run again with the limit `S`;
+with `--trace` each program follows its case's line (size, how it ended, seconds).
 """
 
 from __future__ import annotations
@@ -34,11 +35,13 @@ from jaxmrta.errors import JaxmrtaError
 args = json.loads(sys.argv[1])
 inst = jaxmrta.load_instance(args["instance"])
 import jaxmrta.assign.lazy as lazy
-sizes = []  # (columns, rows) of each restricted or penalty program that HiGHS solved
+sizes = []  # (columns, rows, outcome, seconds) of each program passed whole to HiGHS
 solve_program = lazy.run_program
 def sized(prog, *rest):
-    sizes.append((len(prog.c), len(prog.row_lo)))
-    return solve_program(prog, *rest)
+    t = time.perf_counter()
+    out = solve_program(prog, *rest)
+    sizes.append((len(prog.c), len(prog.row_lo), str(out[1]), time.perf_counter() - t))
+    return out
 lazy.run_program = sized
 try:
     import jaxmrta.assign.unavoidable as unavoidable
@@ -84,6 +87,9 @@ def main() -> None:
     ap.add_argument("--formulation", default=None)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--escalate", type=float, default=None)
+    ap.add_argument("--trace", action="store_true",
+                    help="after each case's line, one line per program passed whole to HiGHS "
+                         "(columns x rows, how it ended, seconds), in the order solved")
     ap.add_argument("--baseline", default=None,
                     help="a source tree (e.g. `git archive main | tar -x -C DIR`): each case is "
                          "run first with it on PYTHONPATH, its line marked (base)")
@@ -145,6 +151,9 @@ def run_case(args, name, N, seed, semantics, path, limit, tree=None) -> bool:
           f"{'-' if gap is None else f'{gap:.3g}'} | "
           f"{'-' if big is None else f'{big[0]:,} x {big[1]:,}'} | {r['rss_mb']:.0f} | "
           f"{load:.1f} |", flush=True)
+    if args.trace:
+        for cols, rows, outcome, seconds in r["programs"]:
+            print(f"|   program {cols:,} x {rows:,}: {outcome} in {seconds:.2f} s |", flush=True)
     return s.get("mcta_status") == "optimal"
 
 
