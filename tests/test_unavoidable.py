@@ -144,3 +144,39 @@ def test_beyond_keeps_the_solutions_with_a_new_column_within_the_bound():
             assert code == MctaOutcome.OPTIMAL and round(obj) == min(costs)
         else:
             assert code == MctaOutcome.INFEASIBLE
+
+
+def cyclic(seed: int):
+    """Six to eight robots on a random tree of 14 vertices with up to three chords."""
+    rng = np.random.default_rng(1000 + seed)
+    V, N = 14, 6 + seed % 3
+    edges = [(int(rng.integers(v)), v) for v in range(1, V)] + \
+        [(int(rng.integers(V)), int(rng.integers(V))) for _ in range(3)]
+    edges = sorted({(min(a, b), max(a, b)) for a, b in edges if a != b})
+    return make_instance(from_edges(V, edges), rng.permutation(V)[:N].tolist(),
+                         rng.permutation(V)[:N].tolist())
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_phase_2_reaches_lazys_optimum_on_larger_instances(semantics, monkeypatch):
+    """"lazy-cliques" (the unavoidable sets and the program of the assignments meeting their
+    bound) and "lazy" (edge rows, its own penalty rounds) reach the same (collisions,
+    distance) on 25 seeded instances of six to eight robots; phase 2's program proves some."""
+    proven = []
+    search = unavoidable.search
+
+    def counted(*args):
+        out = search(*args)
+        proven.append(out.proven)
+        return out
+
+    monkeypatch.setattr(unavoidable, "search", counted)
+    for seed in range(25):
+        ev = reference_evaluation(cyclic(seed), semantics)
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        want = lazy.solve_lazy(D, conflicts, None)
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+        assert got.outcome == want.outcome == MctaOutcome.OPTIMAL
+        assert (got.collisions, got.total) == (want.collisions, want.total), seed
+        assert got.collisions == lazy.count_hits(conflicts, got.phi)
+    assert any(proven), proven
