@@ -1,11 +1,13 @@
-"""assign/unavoidable.py: the unavoidable sets collide under every assignment, the penalty
-program counts exactly the colliding pairs, and phase 2 of "lazy-cliques" reaches the
-exhaustive optimum (fewest collisions, then least distance) where a collision is unavoidable."""
+"""assign/unavoidable.py: the unavoidable sets collide under every assignment, the program of
+step 3 admits exactly the assignments meeting their bound, and phase 2 of "lazy-cliques"
+reaches the exhaustive optimum (fewest collisions, then least distance) where a collision is
+unavoidable."""
 
 import dataclasses
 import functools
 import itertools
 
+import highspy
 import numpy as np
 import pytest
 from test_lazy import exhaustive, reference_conflicts
@@ -13,8 +15,6 @@ from test_lazy import exhaustive, reference_conflicts
 from jaxmrta import make_instance
 from jaxmrta.assign import lazy, unavoidable
 from jaxmrta.assign.highs import new_highs, pass_model
-from jaxmrta.assign.hungarian import solve_mdta
-from jaxmrta.assign.programs import penalty_weight
 from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
@@ -91,24 +91,92 @@ def test_each_unavoidable_set_collides_under_every_assignment(semantics):
     assert seen > 0
 
 
-def test_the_penalty_program_counts_the_colliding_pairs():
-    """With ``phi`` fixed, the program's optimum is ``f(phi) + w2 h(phi)``."""
+def test_the_tight_program_admits_exactly_the_assignments_meeting_the_bound():
+    """With ``phi`` fixed, the program of step 3 is feasible exactly when ``h(phi)`` equals
+    the number of unavoidable sets, and its objective is then ``f(phi)``."""
+    seen = set()
     for semantics in ("vanish", "stay"):
-        ev, conflicts, _ = unavoidable_cases(semantics)[0]
-        D = np.asarray(ev.D)
-        N = D.shape[0]
-        W = penalty_weight(D)
-        cliques = lazy._Cliques(ev.paths, semantics == "stay")
-        free = D.reshape(-1) < 2**20
-        cols = np.flatnonzero(free)
-        prog = unavoidable.penalty_program(D, cols, cliques, free, W)
-        rng = np.random.default_rng(0)
-        for phi in [solve_mdta(D)] + [rng.permutation(N) for _ in range(15)]:
-            fixed = np.isin(cols, np.arange(N) * N + phi).astype(np.float64)
-            lo, hi = prog.col_lo.copy(), prog.col_hi.copy()
-            lo[:len(cols)] = hi[:len(cols)] = fixed
-            h = new_highs(None)
-            pass_model(h, dataclasses.replace(prog, col_lo=lo, col_hi=hi))
-            h.run()
-            want = D[np.arange(N), phi].sum() + W * lazy.count_hits(conflicts, phi)
-            assert round(h.getInfo().objective_function_value) == want
+        for ev, conflicts, _ in unavoidable_cases(semantics):
+            D = np.asarray(ev.D)
+            N = D.shape[0]
+            cliques = lazy._Cliques(ev.paths, semantics == "stay")
+            free = D.reshape(-1) < 2**20
+            sets = unavoidable.unavoidable_sets(D, cliques, free, None)
+            if not sets:
+                continue
+            cols = np.flatnonzero(free)
+            prog = unavoidable.tight_program(D, cols, cliques, free, sets)
+            for phi in itertools.permutations(range(N)):
+                phi = np.array(phi)
+                fixed = np.isin(cols, np.arange(N) * N + phi).astype(np.float64)
+                lo, hi = prog.col_lo.copy(), prog.col_hi.copy()
+                lo[:len(cols)] = hi[:len(cols)] = fixed
+                h = new_highs(None)
+                pass_model(h, dataclasses.replace(prog, col_lo=lo, col_hi=hi))
+                h.run()
+                meets = lazy.count_hits(conflicts, phi) == len(sets)
+                seen.add(meets)
+                if meets:
+                    assert h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+                    assert round(h.getInfo().objective_function_value) == D[np.arange(N), phi].sum()
+                else:
+                    assert h.getModelStatus() == highspy.HighsModelStatus.kInfeasible
+    assert seen == {True, False}
+
+
+def test_beyond_keeps_the_solutions_with_a_new_column_within_the_bound():
+    """``beyond``'s optimum over a 3 x 3 assignment program is the least cost of the
+    assignments that use a marked column and cost at most the bound (infeasible: none)."""
+    from jaxmrta.assign.highs import run
+    from jaxmrta.assign.programs import beyond, packing
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        D = rng.integers(1, 9, (3, 3))
+        prog = packing(D, np.zeros((0, 2), dtype=np.int64))
+        new = rng.random(9) < 0.3
+        bound = int(rng.integers(6, 20))
+        costs = [int(D[np.arange(3), p].sum()) for p in itertools.permutations(range(3))
+                 if new[np.arange(3) * 3 + np.array(p)].any()]
+        costs = [c for c in costs if c <= bound]
+        _, code, obj, *_ = run(beyond(prog, new, bound), None)
+        if costs:
+            assert code == MctaOutcome.OPTIMAL and round(obj) == min(costs)
+        else:
+            assert code == MctaOutcome.INFEASIBLE
+
+
+def cyclic(seed: int):
+    """Six to eight robots on a random tree of 14 vertices with up to three chords."""
+    rng = np.random.default_rng(1000 + seed)
+    V, N = 14, 6 + seed % 3
+    edges = [(int(rng.integers(v)), v) for v in range(1, V)] + \
+        [(int(rng.integers(V)), int(rng.integers(V))) for _ in range(3)]
+    edges = sorted({(min(a, b), max(a, b)) for a, b in edges if a != b})
+    return make_instance(from_edges(V, edges), rng.permutation(V)[:N].tolist(),
+                         rng.permutation(V)[:N].tolist())
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_phase_2_reaches_lazys_optimum_on_larger_instances(semantics, monkeypatch):
+    """"lazy-cliques" (the unavoidable sets and the program of the assignments meeting their
+    bound) and "lazy" (edge rows, its own penalty rounds) reach the same (collisions,
+    distance) on 25 seeded instances of six to eight robots; phase 2's program proves some."""
+    proven = []
+    search = unavoidable.search
+
+    def counted(*args):
+        out = search(*args)
+        proven.append(out.proven)
+        return out
+
+    monkeypatch.setattr(unavoidable, "search", counted)
+    for seed in range(25):
+        ev = reference_evaluation(cyclic(seed), semantics)
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        want = lazy.solve_lazy(D, conflicts, None)
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+        assert got.outcome == want.outcome == MctaOutcome.OPTIMAL
+        assert (got.collisions, got.total) == (want.collisions, want.total), seed
+        assert got.collisions == lazy.count_hits(conflicts, got.phi)
+    assert any(proven), proven

@@ -20,7 +20,7 @@ from . import unavoidable
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import solve_mdta, total_distance
-from .programs import MctaResult, build_lazy, decode, packing, penalty_weight, start_vector
+from .programs import MctaResult, beyond, build_lazy, decode, packing, penalty_weight, start_vector
 
 
 def count_hits(conflicts, phi: np.ndarray) -> int:
@@ -50,7 +50,8 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarra
     (``xi_ij^t``, ``-1`` after arrival): ``(members, starts)``, ``int64``; clique ``c`` is
     the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``.  With ``parks``
     (``"stay"``) a trajectory is also at its goal at every time after its arrival
-    (:func:`parked`).  Groups of one trajectory (never violated) are left out."""
+    (:func:`parked`).  Groups whose trajectories are all of one robot or all to one goal
+    (singletons among them) are left out: the assignment rows choose at most one of them."""
     paths = parked(paths) if parks else np.asarray(paths)
     N, T1 = paths.shape[0], paths.shape[-1]
     P = paths.reshape(N * N, T1).astype(np.int64)
@@ -66,9 +67,14 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarra
     key = np.concatenate([here, along])
     order = np.argsort(key, kind="stable")
     key, members = key[order], np.concatenate([q, qm])[order]
+    if not len(key):
+        return members, np.zeros(1, dtype=np.int64)
     bounds = np.flatnonzero(np.diff(key)) + 1
     starts = np.concatenate([[0], bounds, [len(key)]])
-    big = np.diff(starts) > 1
+    i, j = np.divmod(members, N)
+    head = starts[:-1]
+    big = (np.minimum.reduceat(i, head) < np.maximum.reduceat(i, head)) & \
+        (np.minimum.reduceat(j, head) < np.maximum.reduceat(j, head))
     keep = np.repeat(big, np.diff(starts))
     sizes = np.diff(starts)[big]
     return members[keep], np.concatenate([[0], np.cumsum(sizes)])
@@ -168,7 +174,9 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     The restricted program holds every clique among the other columns, and every
     conflict of two trajectories lies in a clique (module :mod:`jaxmrta.assign.mcta`), so
     its optimum ``v`` is collision-free; ``v <= z + a`` makes it the optimum of (B.6).
-    ``v > z + a`` is tried once more with ``a = v - z``; an infeasible one with the next
+    ``v > z + a`` is tried once more with ``a = v - z``, for a solution of ``f < v`` using a
+    column that the last program had not (:func:`~jaxmrta.assign.programs.beyond`; none:
+    ``v`` is the optimum); an infeasible one with the next
     allowance of :data:`ALLOWANCES`, then with every reachable column (``reachable``):
     infeasible there, (B.6) is.  Returns ``(phi | None, outcome | None, build, solve, runs)``:
     ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(None, TIME_LIMIT)``, or ``(None, None)`` where
@@ -183,6 +191,8 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     runs = 0
     k = 0
     target = steps[0]
+    chosen, last = None, None  # the last optimum's columns, and its program's (``free``)
+    N = D.shape[0]
     while True:
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         if cliques.among(free)[2] > FIXED_ENTRIES_BUDGET:
@@ -193,20 +203,25 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
         t0 = time.perf_counter()
         cols = np.flatnonzero(free)
         prog = _restricted(D, cols, cliques, free)
+        if last is not None:  # better than the last optimum, with a column it had not
+            prog = beyond(prog, ~last[cols], target - 1)
         build += time.perf_counter() - t0
         y, code, obj, _, tb, ts = run_program(prog, remaining)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
             return None, code, build, solve, runs
         if code == MctaOutcome.OPTIMAL:
-            v = round(obj)
-            if v <= target or not (reachable & ~free).any():
-                phi = np.zeros(D.shape[0], dtype=np.int64)
-                chosen = cols[y > 0.5]
-                phi[chosen // D.shape[0]] = chosen % D.shape[0]
+            found = cols[y > 0.5]
+            if last is not None or round(obj) <= target or not (reachable & ~free).any():
+                phi = np.zeros(N, dtype=np.int64)
+                phi[found // N] = found % N
                 return phi, MctaOutcome.OPTIMAL, build, solve, runs
-            target = v
+            chosen, target, last = found, round(obj), free
             continue
+        if last is not None:  # nothing better: the last optimum is (B.6)'s
+            phi = np.zeros(N, dtype=np.int64)
+            phi[chosen // N] = chosen % N
+            return phi, MctaOutcome.OPTIMAL, build, solve, runs
         if not (reachable & ~free).any():  # infeasible over every reachable column
             return None, MctaOutcome.INFEASIBLE, build, solve, runs
         k += 1
@@ -324,7 +339,7 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaR
     lower = -math.inf
     if cliques is not None:
         reachable = np.asarray(D).reshape(-1) < UNREACHABLE
-        s = unavoidable.search(D, cliques, reachable, lambda phi: count_hits(conflicts, phi), W,
+        s = unavoidable.search(D, cliques, reachable, lambda phi: count_hits(conflicts, phi),
                                deadline)
         build, solve, rounds = build + s.build, solve + s.solve, rounds + s.runs
         if s.proven:
