@@ -216,3 +216,34 @@ def test_every_decentralized_option_is_a_flag_with_its_choices(files, capsys):
     code, _, err = run(capsys, "solve", files / "six.json", "--method", "dec-mdta+gm",
                        "--rcom", "3", "--loss", "1")
     assert code == 2 and "probability" in err and err.count("\n") == 1
+
+
+def test_the_balance_flags_give_the_library_s_plan_and_refuse_in_the_command_s_terms(files,
+                                                                                   capsys):
+    """--balance and --balance-exchanges pass the options dec-auction+relay turns on; a
+    combination the options refuse is one line naming the flags, exit 2."""
+    from jaxmrta.inputs.instance import load_instance
+    from jaxmrta.methods.registry import solve
+
+    inst = make_instance(grid(7, 7), [0, 1, 2, 8, 9, 10], [48, 47, 46, 40, 39, 38])
+    save_instance(inst, files / "seven.json")
+    out = files / "bal.json"
+    code, _, err = run(capsys, "solve", files / "seven.json", "--method", "dec-mdta+gm",
+                       "--semantics", "stay", "--rcom", "3", "--allow-wait", "--assignment",
+                       "auction", "--balance", "0.05", "--balance-exchanges", "on", "-o", out)
+    assert code == 0, err
+    want = solve(load_instance(files / "seven.json"), "dec-mdta+gm", semantics="stay",
+                 rcom=3.0, allow_wait=True, assignment="auction", balance=0.05,
+                 balance_exchanges=True)
+    assert json.loads(out.read_text())["paths"] == [list(p) for p in want.paths]
+    code, _, err = run(capsys, "solve", files / "seven.json", "--method", "dec-mdta+gm",
+                       "--rcom", "3", "--balance", "0.05")
+    assert code == 2 and err.count("\n") == 1
+    assert "--balance needs --assignment auction" in err
+    for bad in ("maybe", "2"):
+        code, _, err = run(capsys, "solve", files / "seven.json", "--method", "dec-mdta+gm",
+                           "--rcom", "3", "--balance-exchanges", bad)
+        assert code == 2 and "expected on or off" in err and err.count("\n") == 1
+    code, _, err = run(capsys, "solve", files / "seven.json", "--method", "dec-mdta+gm",
+                       "--rcom", "3", "--balance", "-1")
+    assert code == 2 and "expected a number >= 0" in err

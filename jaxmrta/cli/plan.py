@@ -90,6 +90,30 @@ def _probability(text: str) -> float:
     return value
 
 
+def _nonnegative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return value
+
+
+def _on_off(text: str) -> bool:
+    """argparse type: ``on`` or ``off`` (also ``true``/``false``, ``yes``/``no``, ``1``/``0``)."""
+    import argparse
+
+    value = {"on": True, "true": True, "yes": True, "1": True,
+             "off": False, "false": False, "no": False, "0": False}.get(text.strip().lower())
+    if value is None:
+        raise argparse.ArgumentTypeError(f"expected on or off, got {text!r}")
+    return value
+
+
 #: The decentralized methods' options as flags (:class:`jaxmrta.decentral.DecentralOptions`):
 #: flag -> (keyword, argparse type, choices or None, help).
 DECENTRAL_FLAGS = {
@@ -103,6 +127,14 @@ DECENTRAL_FLAGS = {
                      "default); local needs --allow-wait, relay --allow-wait and --semantics "
                      "stay"),
     "--relay-hops": ("relay_hops", positive_int, None, "hops of the relay's flood (default 12)"),
+    "--balance": ("balance", _nonnegative_float, None,
+                  "with --assignment auction: bids D + BALANCE * D^1.5, which prefer short "
+                  "moves among assignments of about the same total (default 0; "
+                  "dec-auction+relay: 0.05)"),
+    "--balance-exchanges": ("balance_exchanges", _on_off, None,
+                            "on or off: neighbours exchange goals before the first move where "
+                            "that shortens or evens out their moves (lossless runs only; "
+                            "default off; dec-auction+relay: on)"),
     "--bid": ("bid", str, _DecentralChoices("BIDS"),
               "dec-mcta+gm's expected collisions: thesis (eq. 5.3, the default), "
               "conditional (given the goals the neighbours hold now)"),
@@ -288,6 +320,10 @@ def _in_cli_terms(message: str) -> str:
     """A library message with its keyword options spelled as this command's flags."""
     for flag, option in OPTION_FLAGS.items():
         message = re.sub(rf"\b{option}=True\b", flag, message)
+    for flag, (option, *_) in DECENTRAL_FLAGS.items():
+        # assignment="auction" -> --assignment auction; a message opening "balance needs ..."
+        message = re.sub(rf"\b{option}=['\"]?([\w.+-]+)['\"]?", rf"{flag} \1", message)
+        message = re.sub(rf"^{option} needs\b", f"{flag} needs", message)
     return message
 
 
