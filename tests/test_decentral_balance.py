@@ -126,3 +126,15 @@ def test_bad_balance_is_refused_with_one_line(kw):
     with pytest.raises(SolverError) as err:
         DecentralOptions(rcom=2.0, **kw)
     assert "balance" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_balance_is_refused_where_the_bids_are_not_the_distances():
+    """dec-mcta+gm bids expected collisions (5.6): its auction has no distance bids to
+    balance, so balance there is a one-line SolverError, not an option without effect."""
+    inst = make_instance(from_edges(6, [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)]), [0, 1], [4, 5])
+    opts = dict(semantics="stay", allow_wait=True, rcom=6.0, assignment="auction")
+    with pytest.raises(SolverError) as err:
+        solve(inst, "dec-mcta+gm", balance=0.05, **opts)
+    assert "only dec-mdta+gm and dec-auction+relay take it" in str(err.value)
+    assert "\n" not in str(err.value)
+    assert check_plan(inst, solve(inst, "dec-mdta+gm", balance=0.05, **opts))[0]

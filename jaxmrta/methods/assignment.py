@@ -347,10 +347,12 @@ class DecentralAssignment(Assignment):
     :class:`~jaxmrta.decentral.planning.OwnPlanning`, ``opts`` a
     :class:`~jaxmrta.decentral.options.DecentralOptions`); ``communicates``: whether it runs
     CBAA on the communication graph at ``t = 0`` (which must then be connected);
-    ``takes_bid``: whether it takes ``bid=`` (decentralized MCTA's bid variants)."""
+    ``takes_bid``: whether it takes ``bid=`` (decentralized MCTA's bid variants);
+    ``takes_balance``: whether it takes ``balance=`` (the distance bids' convex term)."""
 
     communicates: ClassVar[bool] = True
     takes_bid: ClassVar[bool] = False
+    takes_balance: ClassVar[bool] = False
 
     def needs(self, options: dict) -> str:
         """``"nothing"``: the robots compute their own distances and trajectories."""
@@ -388,6 +390,7 @@ class DecentralMDTA(DecentralAssignment):
     ``D_i`` of the distances, one breadth-first search from its start (``own.field_cost``)."""
 
     name: ClassVar[str] = "mdta"
+    takes_balance: ClassVar[bool] = True
 
     def bids(self, instance, own, opts, counter, channel, comm_nbrs, busy) -> tuple:
         """The distance bids (5.7) on every goal (:func:`jaxmrta.decentral.cbaa.mdta_bids`;

@@ -151,7 +151,8 @@ def solve_decentralized(instance, evaluation=None, options=None,
       RcomError: ``rcom`` below the guarantee of Proposition 3 without ``unsafe_rcom``.
       DisconnectedError: CBAA (``"mdta"``, ``"mcta"``) on a disconnected network at ``t = 0``.
       SolverError: unknown ``initial``; a ``bid`` other than the thesis's without
-        ``initial="mcta"``; SemanticsError: unknown semantics.
+        ``initial="mcta"``; ``balance`` without ``initial="mdta"``; SemanticsError: unknown
+        semantics.
     """
     wall0 = time.perf_counter()
     opts = DecentralOptions.from_any(options if options is not None else {})
@@ -159,6 +160,10 @@ def solve_decentralized(instance, evaluation=None, options=None,
     if opts.bid != "thesis" and not stage.takes_bid:
         raise SolverError(f"bid={opts.bid!r} is a bid of decentralized MCTA: only dec-mcta+gm "
                           f"takes it (this run's initial assignment is {stage.name!r})")
+    if opts.balance and not stage.takes_balance:
+        raise SolverError(f"balance shapes the distance bids (5.7) of decentralized MDTA: only "
+                          f"dec-mdta+gm and dec-auction+relay take it (this run's initial "
+                          f"assignment is {stage.name!r})")
     need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
     if stage.communicates:
         check_connected_at(instance.roadmap.coords, instance.starts, opts.rcom)
