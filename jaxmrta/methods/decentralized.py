@@ -161,7 +161,7 @@ def solve_decentralized(instance, evaluation=None, options=None,
         raise SolverError(f"bid={opts.bid!r} is a bid of decentralized MCTA: only dec-mcta+gm "
                           f"takes it (this run's initial assignment is {stage.name!r})")
     if opts.balance and not stage.takes_balance:
-        raise SolverError(f"balance shapes the distance bids (5.7) of decentralized MDTA: only "
+        raise SolverError(f"balance needs the distance bids (5.7) of decentralized MDTA: only "
                           f"dec-mdta+gm and dec-auction+relay take it (this run's initial "
                           f"assignment is {stage.name!r})")
     need = check_rcom(instance.roadmap, opts.rcom, opts.unsafe_rcom)
