@@ -150,9 +150,7 @@ def _restricted(D, cols: np.ndarray, cliques: _Cliques, free: np.ndarray) -> Pro
     ``sum_{q in C} phi_q <= 1``, binaries."""
     N = D.shape[0]
     n = len(cols)
-    members, starts, _ = cliques.among(free)
-    where = np.full(N * N, -1, dtype=np.int64)
-    where[cols] = np.arange(n)
+    members, starts, where = unavoidable.clique_columns(N, cols, cliques, free)
     K = len(starts) - 1
     i, j = np.divmod(cols, N)
     rows = np.concatenate([np.repeat(np.arange(K), np.diff(starts)), K + i, K + N + j])

@@ -170,6 +170,19 @@ def unavoidable_sets(D, cliques, reachable: np.ndarray, deadline) -> list[np.nda
             h.changeRowsBounds(N, np.arange(N, 2 * N, dtype=np.int32), np.zeros(N), np.ones(N))
 
 
+def clique_columns(N: int, cols: np.ndarray, cliques, free: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The occupancy cliques among the columns ``cols`` (``free`` marks them), set up for a
+    program over those columns: ``(members, starts, where)``, the cliques' member columns
+    ``q = i N + j`` grouped by clique (``starts`` their offsets; ``cliques.among``) and
+    ``where[q]`` the program column of ``q`` (``-1`` outside ``cols``).  Shared by this
+    module's :func:`tight_program` and :mod:`jaxmrta.assign.lazy`'s restricted program."""
+    members, starts, _ = cliques.among(free)
+    where = np.full(N * N, -1, dtype=np.int64)
+    where[cols] = np.arange(len(cols))
+    return members, starts, where
+
+
 def tight_program(D, cols: np.ndarray, cliques, free: np.ndarray,
                   sets: list[np.ndarray]) -> Program:
     """Step 3's program (module docstring) over the columns ``cols`` (``free`` marks them) for
@@ -180,9 +193,7 @@ def tight_program(D, cols: np.ndarray, cliques, free: np.ndarray,
     ``sum y <= 1``; the assignment rows."""
     N = D.shape[0]
     n = len(cols)
-    members, starts, _ = cliques.among(free)
-    where = np.full(N * N, -1, dtype=np.int64)
-    where[cols] = np.arange(n)
+    members, starts, where = clique_columns(N, cols, cliques, free)
     K = len(starts) - 1
     set_of = np.full(N, -1, dtype=np.int64)
     for index, S in enumerate(sets):

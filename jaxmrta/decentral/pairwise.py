@@ -216,20 +216,13 @@ def improving_exchange(ctx: PathContext, si: RobotState, sk: RobotState,
     """
     if si.path is None or sk.path is None:
         return None
-
-    def d(s: RobotState, goal: int) -> int:
-        return int(ctx.distances(goal, frozenset())[s.vertex])
-
+    d = _roadmap_distance(ctx)
     after, before = d(si, sk.goal) + d(sk, si.goal), d(si, si.goal) + d(sk, sk.goal)
     if after > before or (after == before and not (allow_equal and _in_the_way(si, sk))):
         return None
     if (sk.goal, 0) in held[0] or (si.goal, 0) in held[1]:
         return None
-    a = ctx.state(si.robot, sk.goal, frozenset(), si.vertex)
-    b = ctx.state(sk.robot, si.goal, frozenset(), sk.vertex)
-    if a.path is None or b.path is None:
-        return None
-    return a, b
+    return _exchanged(ctx, si, sk)
 
 
 def balancing_exchange(ctx: PathContext, si: RobotState, sk: RobotState
@@ -242,15 +235,28 @@ def balancing_exchange(ctx: PathContext, si: RobotState, sk: RobotState
     roadmap), or ``None``."""
     if si.path is None or sk.path is None:
         return None
-
-    def d(s: RobotState, goal: int) -> int:
-        return int(ctx.distances(goal, frozenset())[s.vertex])
-
+    d = _roadmap_distance(ctx)
     before, after = (d(si, si.goal), d(sk, sk.goal)), (d(si, sk.goal), d(sk, si.goal))
     if sum(after) > sum(before) or (sum(after) == sum(before)
                                     and after[0] ** 2 + after[1] ** 2
                                     >= before[0] ** 2 + before[1] ** 2):
         return None
+    return _exchanged(ctx, si, sk)
+
+
+def _roadmap_distance(ctx: PathContext):
+    """``d(state, goal)``: the robot's hop distance from its vertex to ``goal`` on the
+    unmodified roadmap (what both goal exchanges compare)."""
+    def d(s: RobotState, goal: int) -> int:
+        return int(ctx.distances(goal, frozenset())[s.vertex])
+
+    return d
+
+
+def _exchanged(ctx: PathContext, si: RobotState, sk: RobotState
+               ) -> tuple[RobotState, RobotState] | None:
+    """Robots ``i`` and ``k`` with their goals exchanged, each replanned canonically on the
+    unmodified roadmap from its vertex; ``None`` when either has no path."""
     a = ctx.state(si.robot, sk.goal, frozenset(), si.vertex)
     b = ctx.state(sk.robot, si.goal, frozenset(), sk.vertex)
     if a.path is None or b.path is None:
