@@ -315,3 +315,45 @@ def test_a_restricted_optimum_above_its_target_is_proven_by_the_larger_program(m
             assert (got.collisions, got.total) == (want.collisions, want.total), seed
             assert got.collisions == lazy.count_hits(conflicts, got.phi)
     assert calls
+
+
+@pytest.mark.parametrize("stop_at", [1, 2], ids=["first program", "after an optimum"])
+def test_a_restricted_program_stopped_at_its_limit_keeps_its_collision_free_solution(
+        stop_at, monkeypatch):
+    """Phase 1 stopped by the time limit in the ``stop_at``-th restricted program (the first,
+    with the incumbent it had; or the larger one after a restricted optimum above its target,
+    with none) returns ``TIME_LIMIT`` with a collision-free assignment, not MDTA's, and a
+    finite gap whose bound holds: ``total - gap * total`` (the rounded-up LP value) is at most
+    the proven optimum."""
+    from jaxmrta.assign import highs
+
+    monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
+    stopped = 0
+    for semantics in ("vanish", "stay"):
+        for rows, N, seed in [(4, 8, s) for s in range(25)] + [(5, 10, s) for s in range(25)]:
+            ev = reference_evaluation(grid_instance(rows, rows, N, seed), semantics)
+            D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+            want = lazy.solve_lazy(D, conflicts, None)
+            calls = []
+
+            def run(prog, remaining, start=None):
+                out = highs.run(prog, remaining, start)
+                calls.append(out[1])
+                if len(calls) < stop_at:
+                    return out
+                y = out[0] if stop_at == 1 else None
+                return (y, MctaOutcome.TIME_LIMIT, *out[2:])
+
+            monkeypatch.setattr(lazy, "run_program", run)
+            got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+            monkeypatch.setattr(lazy, "run_program", highs.run)
+            if want.collisions or len(calls) < stop_at or calls[0] != MctaOutcome.OPTIMAL:
+                continue  # no restricted program, phase 2, or too few to stop the second
+            stopped += 1
+            assert got.outcome == MctaOutcome.TIME_LIMIT, seed
+            assert got.collisions == lazy.count_hits(conflicts, got.phi) == 0, seed
+            assert sorted(got.phi.tolist()) == list(range(N))
+            assert got.total >= want.total
+            assert 0 <= got.mip_gap < 1
+            assert got.total - got.mip_gap * got.total <= want.total + 1e-6, seed
+    assert stopped >= 2, stopped

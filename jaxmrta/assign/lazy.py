@@ -177,8 +177,11 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     ``v`` is the optimum); an infeasible one with the next
     allowance of :data:`ALLOWANCES`, then with every reachable column (``reachable``):
     infeasible there, (B.6) is.  Returns ``(phi | None, outcome | None, build, solve, runs)``:
-    ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(None, TIME_LIMIT)``, or ``(None, None)`` where
-    the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`."""
+    ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(phi | None, TIME_LIMIT)``, or ``(None,
+    None)`` where the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`.  At the time
+    limit ``phi`` is the least-distance solution that a restricted program gave (an optimum
+    not yet proven, or the program's incumbent when it stopped), collision-free like every
+    solution of those programs; ``None`` when none gave one."""
     Q = len(reachable)
     z = float(h.getInfo().objective_function_value)
     d = np.asarray(h.getSolution().col_dual)[:Q]
@@ -191,13 +194,21 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     target = steps[0]
     chosen, last = None, None  # the last optimum's columns, and its program's (``free``)
     N = D.shape[0]
+
+    def assignment(found: np.ndarray | None) -> np.ndarray | None:
+        if found is None:
+            return None
+        phi = np.zeros(N, dtype=np.int64)
+        phi[found // N] = found % N
+        return phi
+
     while True:
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         if cliques.among(free)[2] > FIXED_ENTRIES_BUDGET:
             return None, None, build, solve, runs
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
-            return None, MctaOutcome.TIME_LIMIT, build, solve, runs
+            return assignment(chosen), MctaOutcome.TIME_LIMIT, build, solve, runs
         t0 = time.perf_counter()
         cols = np.flatnonzero(free)
         prog = _restricted(D, cols, cliques, free)
@@ -207,19 +218,17 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
         y, code, obj, _, tb, ts = run_program(prog, remaining)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
-            return None, code, build, solve, runs
+            # ``beyond`` keeps only solutions below ``chosen``'s: the incumbent is better.
+            found = chosen if y is None else cols[y > 0.5]
+            return assignment(found), code, build, solve, runs
         if code == MctaOutcome.OPTIMAL:
             found = cols[y > 0.5]
             if last is not None or round(obj) <= target or not (reachable & ~free).any():
-                phi = np.zeros(N, dtype=np.int64)
-                phi[found // N] = found % N
-                return phi, MctaOutcome.OPTIMAL, build, solve, runs
+                return assignment(found), MctaOutcome.OPTIMAL, build, solve, runs
             chosen, target, last = found, round(obj), free
             continue
         if last is not None:  # nothing better: the last optimum is (B.6)'s
-            phi = np.zeros(N, dtype=np.int64)
-            phi[chosen // N] = chosen % N
-            return phi, MctaOutcome.OPTIMAL, build, solve, runs
+            return assignment(chosen), MctaOutcome.OPTIMAL, build, solve, runs
         if not (reachable & ~free).any():  # infeasible over every reachable column
             return None, MctaOutcome.INFEASIBLE, build, solve, runs
         k += 1
@@ -228,8 +237,10 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
 
 def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = None):
     """Phase 1 of ``"lazy"`` (with ``cliques``: of ``"lazy-cliques"``): ``(phi | None, build,
-    solve, rounds, outcome)``; ``phi`` is None when the conflict-free program is infeasible
-    (at least one collision is unavoidable)."""
+    solve, rounds, outcome, bound)``; ``phi`` is None when the conflict-free program is
+    infeasible (at least one collision is unavoidable).  At the time limit ``phi`` is the best
+    collision-free assignment found (empty: none), and ``bound`` the last optimal LP's value,
+    a lower bound on every collision-free assignment's distance (``-inf``: none solved)."""
     import highspy
 
     N = D.shape[0]
@@ -246,7 +257,13 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
     solve, rounds, is_mip, last_lp = 0.0, 0, False, 0.0
     reachable = prog.col_hi[:Q] > 0
     fixed_failed = False
+    bound = -math.inf
     MS = highspy.HighsModelStatus
+
+    def stopped_at_limit(phi=None):
+        found = np.zeros(0, dtype=np.int64) if phi is None else phi
+        return found, build, solve, rounds, MctaOutcome.TIME_LIMIT, bound
+
     while True:
         if deadline is not None:
             remaining = deadline - time.perf_counter()
@@ -254,7 +271,7 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
             # its time limit nor the deadline callbacks: start one only when the time left
             # exceeds the last LP round's.
             if remaining <= 0 or (is_mip and remaining <= last_lp):
-                return np.zeros(0), build, solve, rounds, MctaOutcome.TIME_LIMIT
+                return stopped_at_limit()
             # HiGHS compares its limit with its run clock, which adds up the runs of this
             # model (and only them): the limit is that clock now plus the time left (a large
             # MIP checks it only now and then, so the deadline callbacks stop it at the
@@ -267,11 +284,17 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
         rounds += 1
         status = h.getModelStatus()
         if status in (MS.kInfeasible, MS.kUnboundedOrInfeasible):
-            return None, build, solve, rounds, MctaOutcome.INFEASIBLE
+            return None, build, solve, rounds, MctaOutcome.INFEASIBLE, bound
         if status == MS.kTimeLimit or (status == MS.kInterrupt and stopped):
-            return np.zeros(0), build, solve, rounds, MctaOutcome.TIME_LIMIT
+            if is_mip and h.getInfo().primal_solution_status == 2:  # the MIP's incumbent
+                phi = decode(np.asarray(h.getSolution().col_value), N)
+                if count_hits(conflicts, phi) == 0:
+                    return stopped_at_limit(phi)
+            return stopped_at_limit()
         if status != MS.kOptimal:
             raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)!r}")
+        if not is_mip:
+            bound = max(bound, float(h.getInfo().objective_function_value))
         x = np.asarray(h.getSolution().col_value)[:Q]
         if not is_mip and cliques is not None and cliques.add_violated(h, x):
             continue
@@ -280,18 +303,19 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
                 phi, outcome, tb, ts, runs = _fixed_search(h, D, cliques, deadline, reachable)
                 build, solve, rounds = build + tb, solve + ts, rounds + runs
                 if outcome == MctaOutcome.OPTIMAL and count_hits(conflicts, phi) == 0:
-                    return phi, build, solve, rounds, outcome
+                    return phi, build, solve, rounds, outcome, bound
                 if outcome == MctaOutcome.INFEASIBLE:
-                    return None, build, solve, rounds, outcome
+                    return None, build, solve, rounds, outcome, bound
                 if outcome == MctaOutcome.TIME_LIMIT:
-                    return np.zeros(0), build, solve, rounds, outcome
+                    return stopped_at_limit(
+                        phi if phi is not None and count_hits(conflicts, phi) == 0 else None)
                 fixed_failed = True  # too large (or a collision the cliques missed): the MIP
             _set_integer(h, Q, True)
             is_mip = True
             continue
         phi = decode(x, N)
         if count_hits(conflicts, phi) == 0:
-            return phi, build, solve, rounds, MctaOutcome.OPTIMAL
+            return phi, build, solve, rounds, MctaOutcome.OPTIMAL, bound
         if is_mip:  # back to the LP for the next round
             _set_integer(h, Q, False)
             is_mip = False
@@ -324,13 +348,18 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaR
     t0 = time.perf_counter()
     cliques = None if paths is None else _Cliques(paths, parks)
     t_cliques = time.perf_counter() - t0
-    result = _packing_rounds(D, conflicts, working, deadline, cliques)
-    build, solve, rounds = result[1] + t_cliques, result[2], result[3]
-    if result[0] is not None:
-        phi, outcome = result[0], result[4]
-        optimal = outcome == MctaOutcome.OPTIMAL
-        return _lazy_result(D, conflicts, phi if optimal else best_phi, outcome,
-                            0.0 if optimal else math.inf, build, solve, rounds)
+    phi, build, solve, rounds, outcome, bound = _packing_rounds(D, conflicts, working, deadline,
+                                                                cliques)
+    build += t_cliques
+    if outcome == MctaOutcome.OPTIMAL:
+        return _lazy_result(D, conflicts, phi, outcome, 0.0, build, solve, rounds)
+    if outcome == MctaOutcome.TIME_LIMIT:
+        # The LP bound holds for every assignment: a collision costs more than any distance.
+        gap = math.inf
+        if len(phi):
+            best_phi, best_obj = phi, total_distance(D, phi)
+            gap = (best_obj - math.ceil(bound - 1e-6)) / max(best_obj, 1.0)
+        return _lazy_result(D, conflicts, best_phi, outcome, gap, build, solve, rounds)
     # Phase 2 (at least one collision is unavoidable): with the cliques, the unavoidable sets
     # and the exact program over the columns left by reduced-cost fixing (jaxmrta.assign.
     # unavoidable); then (or without the cliques) the penalty program over the working set.
