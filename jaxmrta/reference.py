@@ -70,7 +70,12 @@ def collide(p: list[int], q: list[int], semantics: Semantics | str = "vanish") -
     (b) ``p^{t+1} = q^t`` and ``p^t = q^{t+1}`` for some ``t < t_min``.
     ``"stay"``: each trajectory is extended by waiting at its goal up to the longer length.
     """
-    if Semantics.parse(semantics).parks:
+    return _collide(p, q, Semantics.parse(semantics).parks)
+
+
+def _collide(p: list[int], q: list[int], parks: bool) -> bool:
+    """:func:`collide` with the semantics read once by the caller (``parks``: ``"stay"``)."""
+    if parks:
         n = max(len(p), len(q))
         p = p + [p[-1]] * (n - len(p))
         q = q + [q[-1]] * (n - len(q))
@@ -88,22 +93,22 @@ def conflict_graph(xi, semantics: Semantics | str = "vanish") -> dict:
     """The conflict graph ``S`` as ``{(i, j, k, h): True}`` for every adjacent pair of
     vertices ``v_ij``, ``v_kh`` (``i != k``, ``j != h``, Section 4.2), both orders."""
     N = len(xi)
-    semantics = Semantics.parse(semantics)  # once, not per pair
+    parks = Semantics.parse(semantics).parks  # once, not per pair
     edges = {}
     for i in range(N):
         for j in range(N):
             for k in range(N):
                 for h in range(N):
-                    if i != k and j != h and collide(xi[i][j], xi[k][h], semantics):
+                    if i != k and j != h and _collide(xi[i][j], xi[k][h], parks):
                         edges[(i, j, k, h)] = True
     return edges
 
 
 def count_collisions(paths: list[list[int]], semantics: Semantics | str = "vanish") -> int:
     """Colliding robot pairs among the given trajectories (one per robot)."""
-    semantics = Semantics.parse(semantics)
+    parks = Semantics.parse(semantics).parks
     return sum(
-        collide(paths[i], paths[k], semantics)
+        _collide(paths[i], paths[k], parks)
         for i in range(len(paths))
         for k in range(i + 1, len(paths))
     )
