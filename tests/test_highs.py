@@ -139,6 +139,7 @@ def test_new_highs_is_quiet_exact_and_single_threaded(capfd):
     h = highs.new_highs(5.0)
     assert option(h, "output_flag") is False
     assert option(h, "threads") == 1
+    assert option(h, "presolve_rule_off") == 1 << 16  # Enumeration, which overruns its limit
     assert option(h, "mip_rel_gap") == 0.0
     assert option(h, "time_limit") == 5.0
     assert option(highs.new_highs(None), "time_limit") == np.inf

@@ -18,6 +18,12 @@ from ..status import MctaOutcome
 
 _BANNER_SHOWN = False
 
+#: HiGHS's presolve rule *Enumeration* (``kPresolveRuleEnumeration``, bit 16 of
+#: ``presolve_rule_off``, HiGHS 1.13 and later) is switched off: on the restricted programs of
+#: several thousand binaries it runs on past the time limit, which HiGHS does not check while
+#: it enumerates (a 20,569-column program given 3 s ran 12.6-14 s with it, 3.6 s without).
+PRESOLVE_RULES_OFF: int = 1 << 16
+
 
 @contextlib.contextmanager
 def _quiet_fd1():
@@ -37,10 +43,11 @@ def _quiet_fd1():
 
 
 def new_highs(time_limit: float | None):
-    """A quiet HiGHS object: exact MIP gaps, the time limit, and one thread (``threads = 1``:
+    """A quiet HiGHS object: exact MIP gaps, the time limit, one thread (``threads = 1``:
     these programs are small and solved one per process at a time; HiGHS's default pool
     of worker threads spins beside the solve, which on a machine whose cores the study's
-    other workers hold costs CPU and gives nothing)."""
+    other workers hold costs CPU and gives nothing), and the presolve rules of
+    :data:`PRESOLVE_RULES_OFF` off."""
     global _BANNER_SHOWN
     import highspy
 
@@ -57,6 +64,7 @@ def new_highs(time_limit: float | None):
     h.setOptionValue("threads", 1)
     h.setOptionValue("mip_rel_gap", 0.0)
     h.setOptionValue("mip_abs_gap", 0.5)  # objectives are integers
+    h.setOptionValue("presolve_rule_off", PRESOLVE_RULES_OFF)
     if time_limit is not None:
         h.setOptionValue("time_limit", float(max(time_limit, 1e-3)))
     return h
