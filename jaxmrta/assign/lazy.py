@@ -235,6 +235,13 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
         target = max(target, steps[min(k, len(steps) - 1)])
 
 
+#: A MIP round of phase 1 over every column starts only with this many times the last LP
+#: round's time left: its set-up (presolve, the root LP again) answers no time limit, and it
+#: takes about three LP rounds of the same model (1,000 robots on a 50x50 grid: LP 5.1 s,
+#: the MIP round 14.8 s).
+MIP_ROUND_LPS: float = 3.0
+
+
 def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = None):
     """Phase 1 of ``"lazy"`` (with ``cliques``: of ``"lazy-cliques"``): ``(phi | None, build,
     solve, rounds, outcome, bound)``; ``phi`` is None when the conflict-free program is
@@ -269,8 +276,8 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
             remaining = deadline - time.perf_counter()
             # A MIP round solves the root LP again, and HiGHS's MIP set-up answers neither
             # its time limit nor the deadline callbacks: start one only when the time left
-            # exceeds the last LP round's.
-            if remaining <= 0 or (is_mip and remaining <= last_lp):
+            # exceeds MIP_ROUND_LPS times the last LP round's.
+            if remaining <= 0 or (is_mip and remaining <= MIP_ROUND_LPS * last_lp):
                 return stopped_at_limit()
             # HiGHS compares its limit with its run clock, which adds up the runs of this
             # model (and only them): the limit is that clock now plus the time left (a large

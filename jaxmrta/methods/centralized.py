@@ -52,8 +52,9 @@ def _canonical_paths(source: TrajectorySource, phi) -> list[tuple[int, ...]]:
 
 #: The share of a time limit that MCTA's program gets when graph modification follows it
 #: (``mcta+gm``): the rest is graph modification's, so that a program stopped at its limit
-#: leaves time to resolve the collisions of its best assignment.
-MCTA_SHARE: float = 0.5
+#: leaves time to resolve the collisions of its best assignment (graph modification takes
+#: 0.01-0.1 s on the MovingAI maps at N = 200 and on a 50x50 grid at N = 1,000).
+MCTA_SHARE: float = 0.75
 
 
 def assignment_outcome(mcta: MctaOutcome | None, *, planned: bool) -> Outcome:
