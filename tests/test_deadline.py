@@ -96,6 +96,33 @@ def test_a_blocked_mcta_program_gives_mdtas_trajectories(monkeypatch, method):
     assert plan.stats["initial_collisions"] == len(plan.collisions) > 0
 
 
+@pytest.mark.parametrize("method", ["mcta", "mcta+gm"])
+def test_a_blocked_mcta_program_gives_the_best_assignment_it_had_found(monkeypatch, method):
+    """MCTA blocked after telling ``on_better`` of a collision-free assignment (MCTA's own
+    optimum): the plan at the time limit is that assignment's, not MDTA's."""
+    import jaxmrta.assign.mcta as mcta
+
+    inst = _colliding_instance()
+    best = solve(inst, "mcta")  # also compiles what the bounded calls below evaluate
+    assert best.collision_free and best.assignment != solve(inst, "mdta").assignment
+    release, entered = threading.Event(), []
+
+    def tells_then_blocks(*args, on_better=None, **kwargs):
+        on_better(np.array(best.assignment))
+        entered.append(True)
+        release.wait(30)
+        raise AssertionError("solve waited for the abandoned stage")
+
+    monkeypatch.setattr(mcta, "solve_mcta", tells_then_blocks)
+    try:
+        plan = solve(inst, method, time_limit=1.0)
+    finally:
+        release.set()
+    assert entered and plan.status is Status.TIME_LIMIT and "best assignment" in plan.reason
+    assert (plan.assignment, plan.paths) == (best.assignment, best.paths)
+    assert plan.collision_free and check_plan(inst, plan) == (True, "")
+
+
 def test_a_blocked_graph_modification_gives_the_initial_trajectories(monkeypatch):
     release, entered = threading.Event(), []
     monkeypatch.setattr(planning, "modify_graphs", _blocking(release, entered))

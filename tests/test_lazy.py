@@ -357,3 +357,26 @@ def test_a_restricted_program_stopped_at_its_limit_keeps_its_collision_free_solu
             assert 0 <= got.mip_gap < 1
             assert got.total - got.mip_gap * got.total <= want.total + 1e-6, seed
     assert stopped >= 2, stopped
+
+
+def test_on_better_hears_each_better_assignment_before_the_end(monkeypatch):
+    """``on_better`` hears a restricted optimum not yet proven (a first target below the LP
+    bound makes some) at once: each assignment it hears is a collision-free permutation,
+    shorter than the one before, and none shorter than the optimum returned."""
+    monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
+    heard_on = 0
+    for semantics in ("vanish", "stay"):
+        for rows, N, seed in [(4, 8, s) for s in range(25)] + [(5, 10, s) for s in range(25)]:
+            ev = reference_evaluation(grid_instance(rows, rows, N, seed), semantics)
+            D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+            heard = []
+            got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay",
+                                  on_better=lambda phi: heard.append(phi.copy()))
+            assert got.outcome == MctaOutcome.OPTIMAL
+            totals = [int(D[np.arange(N), phi].sum()) for phi in heard]
+            assert all(lazy.count_hits(conflicts, phi) == 0 for phi in heard), seed
+            assert all(sorted(phi.tolist()) == list(range(N)) for phi in heard)
+            assert totals == sorted(set(totals), reverse=True)
+            assert all(t >= got.total for t in totals)
+            heard_on += bool(heard)
+    assert heard_on >= 2, heard_on

@@ -163,7 +163,7 @@ def _restricted(D, cols: np.ndarray, cliques: _Cliques, free: np.ndarray) -> Pro
         integer=np.ones(n, dtype=bool))
 
 
-def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
+def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray, report=None):
     """Reduced-cost fixing from the optimal LP in ``h`` (bound ``z``, reduced costs ``d``),
     then the exact program over what is left (:func:`_restricted`).
 
@@ -181,7 +181,8 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
     None)`` where the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`.  At the time
     limit ``phi`` is the least-distance solution that a restricted program gave (an optimum
     not yet proven, or the program's incumbent when it stopped), collision-free like every
-    solution of those programs; ``None`` when none gave one."""
+    solution of those programs; ``None`` when none gave one.  ``report(phi)``, when given,
+    is called with each restricted optimum not yet proven as soon as it is solved."""
     Q = len(reachable)
     z = float(h.getInfo().objective_function_value)
     d = np.asarray(h.getSolution().col_dual)[:Q]
@@ -226,6 +227,8 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
             if last is not None or round(obj) <= target or not (reachable & ~free).any():
                 return assignment(found), MctaOutcome.OPTIMAL, build, solve, runs
             chosen, target, last = found, round(obj), free
+            if report is not None:
+                report(assignment(chosen))
             continue
         if last is not None:  # nothing better: the last optimum is (B.6)'s
             return assignment(chosen), MctaOutcome.OPTIMAL, build, solve, runs
@@ -242,12 +245,15 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray):
 MIP_ROUND_LPS: float = 3.0
 
 
-def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = None):
+def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = None,
+                    report=None):
     """Phase 1 of ``"lazy"`` (with ``cliques``: of ``"lazy-cliques"``): ``(phi | None, build,
     solve, rounds, outcome, bound)``; ``phi`` is None when the conflict-free program is
     infeasible (at least one collision is unavoidable).  At the time limit ``phi`` is the best
     collision-free assignment found (empty: none), and ``bound`` the last optimal LP's value,
-    a lower bound on every collision-free assignment's distance (``-inf``: none solved)."""
+    a lower bound on every collision-free assignment's distance (``-inf``: none solved).
+    ``report(phi)`` is called with each collision-free assignment found before the end
+    (:func:`_fixed_search`)."""
     import highspy
 
     N = D.shape[0]
@@ -307,7 +313,8 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
             continue
         if not is_mip and np.abs(x - np.round(x)).max() > 1e-6:
             if cliques is not None and not fixed_failed:
-                phi, outcome, tb, ts, runs = _fixed_search(h, D, cliques, deadline, reachable)
+                phi, outcome, tb, ts, runs = _fixed_search(h, D, cliques, deadline, reachable,
+                                                           report)
                 build, solve, rounds = build + tb, solve + ts, rounds + runs
                 if outcome == MctaOutcome.OPTIMAL and count_hits(conflicts, phi) == 0:
                     return phi, build, solve, rounds, outcome, bound
@@ -333,10 +340,13 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: _Cliques | None = 
         build += time.perf_counter() - t1
 
 
-def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaResult:
+def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False,
+               on_better=None) -> MctaResult:
     """``"lazy"``, or ``"lazy-cliques"`` with the trajectories ``paths`` (module docstring),
     their cliques read with ``parks`` (:func:`occupancy_cliques`: ``"stay"``'s); the result
-    names ``"lazy"`` (:func:`solve_mcta` names the formulation asked for)."""
+    names ``"lazy"`` (:func:`solve_mcta` names the formulation asked for).  ``on_better(phi)``,
+    when given, is called with each assignment found before the end that is better than MDTA's
+    and every one before it (fewer collisions, then less distance)."""
     N = D.shape[0]
     phi0 = solve_mdta(D)
     h0 = count_hits(conflicts, phi0)
@@ -356,7 +366,7 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaR
     cliques = None if paths is None else _Cliques(paths, parks)
     t_cliques = time.perf_counter() - t0
     phi, build, solve, rounds, outcome, bound = _packing_rounds(D, conflicts, working, deadline,
-                                                                cliques)
+                                                                cliques, on_better)
     build += t_cliques
     if outcome == MctaOutcome.OPTIMAL:
         return _lazy_result(D, conflicts, phi, outcome, 0.0, build, solve, rounds)
@@ -383,6 +393,8 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaR
             obj = total_distance(D, s.phi) + W * count_hits(conflicts, s.phi)
             if obj < best_obj:
                 best_phi, best_obj = s.phi, obj
+                if on_better is not None:
+                    on_better(best_phi)
             working |= used_edges(conflicts, s.phi)
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
@@ -402,6 +414,8 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False) -> MctaR
         true_obj = total_distance(D, phi) + W * count_hits(conflicts, phi)
         if true_obj < best_obj:
             best_phi, best_obj = phi, true_obj
+            if on_better is not None:
+                on_better(best_phi)
         if code == MctaOutcome.OPTIMAL:
             lower = max(lower, round(obj))
         if code != MctaOutcome.OPTIMAL:

@@ -165,7 +165,7 @@ def default_formulation(D: np.ndarray, formulation: str | None = None) -> str:
 
 def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str | None = None,
                time_limit: float | None = None, conflicts=None, paths=None,
-               semantics: Semantics | str = "vanish") -> MctaResult:
+               semantics: Semantics | str = "vanish", on_better=None) -> MctaResult:
     """Solve MCTA (or the conflict-free program) for one deployment.
 
     Args:
@@ -184,6 +184,10 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
       formulation: one of :data:`FORMULATIONS`; ``None`` is :data:`DEFAULT_FORMULATION` when
         ``paths`` is given, else ``"lazy"``.
       time_limit: seconds for the whole solve (HiGHS's ``time_limit``); ``None`` for none.
+      on_better: for the lazy formulations, ``on_better(phi)`` is called with each
+        assignment found before the end that is better than MDTA's and every one before it
+        (fewer collisions, then less distance): what a caller stopped by its own deadline
+        can keep.
 
     Returns:
       :class:`MctaResult`.  At a time limit, ``phi`` is the best assignment found (MDTA if
@@ -211,7 +215,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
         paths = None
     if lazy and conflicts is not None:
         r = solve_lazy(D, conflicts, None if time_limit is None
-                        else time.perf_counter() + time_limit, paths, parks)
+                        else time.perf_counter() + time_limit, paths, parks, on_better)
         return dataclasses.replace(r, formulation=formulation)
     if A is None:
         raise SolverError(f"the {formulation!r} formulation needs the conflict graph A")
@@ -222,7 +226,8 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
                           "'lazy', 'adjacency' or 'incidence'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if lazy:
-        r = solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline, paths, parks)
+        r = solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline, paths, parks,
+                       on_better)
         return dataclasses.replace(r, formulation=formulation)
     t0 = time.perf_counter()
     W = penalty_weight(D)

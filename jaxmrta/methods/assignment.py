@@ -209,7 +209,7 @@ class MCTA(_Objective, Assignment):
     def assign(self, source, options, network, name) -> Assigned:
         """Before the program, the trajectories of the objective's assignment (MDTA for
         ``"sum"``; for ``"makespan"`` one within ``b + slack``) are offered as the plan of
-        ``name``."""
+        ``name``, then those of each better assignment the program finds before its end."""
         from ..assign.mcta import solve_mcta
 
         D = np.asarray(source.D)
@@ -221,8 +221,15 @@ class MCTA(_Objective, Assignment):
                            "the time limit passed while MCTA's program was solved: the "
                            f"trajectories of the {objective} assignment")
         stage("while MCTA's program was solved")
+
+        def offer_better(phi) -> None:
+            offer_trajectories(name, source, phi, plan_bounds, options,
+                               "the time limit passed while MCTA's program was solved: the "
+                               "trajectories of the best assignment it had found")
+
         r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
-                       time_limit=options.get("time_limit"), **self.program_inputs(source, options))
+                       time_limit=options.get("time_limit"), on_better=offer_better,
+                       **self.program_inputs(source, options))
         stats = dict(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,
                      mip_gap=r.mip_gap, ilp_rounds=r.rounds, mcta_status=str(r.outcome),
                      formulation=r.formulation, assign_time=time.perf_counter() - t0)
