@@ -76,6 +76,8 @@ def make_instance_file(path: str, map_path: str, N: int, seed: int) -> None:
 
 
 def main() -> None:
+    from jaxmrta.errors import JaxmrtaError
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--maps", nargs="+",
                     default=["random-32-32-10", "room-32-32-4", "warehouse-10-20-10-2-1"])
@@ -106,7 +108,12 @@ def main() -> None:
             for N in args.robots:
                 for seed in args.seeds:
                     path = os.path.join(tmp, f"{name}-{N}-{seed}.json")
-                    make_instance_file(path, os.path.join(args.maps_dir, f"{name}.map"), N, seed)
+                    try:
+                        make_instance_file(path, os.path.join(args.maps_dir, f"{name}.map"), N,
+                                           seed)
+                    except JaxmrtaError as err:  # more robots than the map holds apart
+                        print(f"| {name} | {N} | {seed} | | | {err} |", flush=True)
+                        continue
                     for semantics in args.semantics:
                         limits = [args.time_limit] + ([args.escalate] if args.escalate else [])
                         for limit in limits:
