@@ -380,3 +380,30 @@ def test_on_better_hears_each_better_assignment_before_the_end(monkeypatch):
             assert all(t >= got.total for t in totals)
             heard_on += bool(heard)
     assert heard_on >= 2, heard_on
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_occupancy_cliques_are_the_same_in_blocks_of_any_size(semantics, monkeypatch):
+    """:func:`lazy.occupancy_cliques` built one time step per block, or a few, gives the
+    cliques of one block for the whole table, in the same order, each in increasing ``q``;
+    and they are still the conflict graph (one step per block)."""
+    parks = semantics == "stay"
+    for seed in range(12):
+        ev = reference_evaluation(grid_instance(4, 4, 6, seed), semantics)
+        monkeypatch.setattr(lazy, "CLIQUE_BLOCK_ENTRIES", 1 << 30)
+        whole = lazy.occupancy_cliques(ev.paths, parks)
+        N = ev.D.shape[0]
+        for block in (1, 2 * N * N + 1, 7):
+            monkeypatch.setattr(lazy, "CLIQUE_BLOCK_ENTRIES", block)
+            members, starts = lazy.occupancy_cliques(ev.paths, parks)
+            assert members.dtype == starts.dtype == np.int64
+            assert np.array_equal(members, whole[0]) and np.array_equal(starts, whole[1])
+        assert all((np.diff(members[a:b]) > 0).all() for a, b in itertools.pairwise(starts))
+        A = np.asarray(ev.A).reshape(N * N, N * N)
+        together = np.zeros_like(A)
+        for a, b in itertools.pairwise(starts):
+            q = members[a:b]
+            together[q[:, None], q[None, :]] = True
+        i, j = np.divmod(np.arange(N * N), N)
+        apart = (i[:, None] != i[None, :]) & (j[:, None] != j[None, :])
+        assert (A == (together & apart)).all(), seed

@@ -45,39 +45,62 @@ def parked(paths: np.ndarray) -> np.ndarray:
     return np.where(P >= 0, P, np.take_along_axis(P, last, axis=-1))
 
 
+#: Trajectory steps per block of :func:`occupancy_cliques` (``N^2`` trajectories times as
+#: many time steps as fit): its sort and its groups are built one block of time steps at a
+#: time, so that its memory is that of a block and of the cliques kept, not several
+#: ``int64`` copies of the whole table (3.9 GB at N = 400 on warehouse-10-20-10-2-1).
+CLIQUE_BLOCK_ENTRIES: int = 1 << 22
+
+
 def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The cliques of ``"lazy-cliques"`` (module docstring) from ``paths: int[N, N, T+1]``
     (``xi_ij^t``, ``-1`` after arrival): ``(members, starts)``, ``int64``; clique ``c`` is
-    the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``.  With ``parks``
-    (``"stay"``) a trajectory is also at its goal at every time after its arrival
-    (:func:`parked`).  Groups whose trajectories are all of one robot or all to one goal
-    (singletons among them) are left out: the assignment rows choose at most one of them."""
+    the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``, in increasing
+    ``q``.  With ``parks`` (``"stay"``) a trajectory is also at its goal at every time after
+    its arrival (:func:`parked`).  Groups whose trajectories are all of one robot or all to
+    one goal (singletons among them) are left out: the assignment rows choose at most one of
+    them.  The cliques are ordered by their key: the vertex-time groups ``v (T+1) + t``
+    first, then the edge-time groups ``V (T+1) + (min(u, v) V + max(u, v)) (T+1) + t``.
+    Every group has one time step, so the groups are found one block of
+    :data:`CLIQUE_BLOCK_ENTRIES` entries' time steps at a time, then ordered."""
     paths = parked(paths) if parks else np.asarray(paths)
     N, T1 = paths.shape[0], paths.shape[-1]
-    P = paths.reshape(N * N, T1).astype(np.int64)
-    q, t = np.nonzero(P >= 0)
-    V = int(P.max()) + 1 if len(q) else 1
-    here = P[q, t] * T1 + t  # vertex-time groups: [0, V T1)
-    more = t + 1 < T1
-    qm, tm = q[more], t[more]
-    a, b = P[qm, tm], P[qm, tm + 1]
-    moves = (b >= 0) & (a != b)
-    qm, tm, a, b = qm[moves], tm[moves], a[moves], b[moves]
-    along = V * T1 + (np.minimum(a, b) * V + np.maximum(a, b)) * T1 + tm  # edge-time groups
-    key = np.concatenate([here, along])
-    order = np.argsort(key, kind="stable")
-    key, members = key[order], np.concatenate([q, qm])[order]
-    if not len(key):
-        return members, np.zeros(1, dtype=np.int64)
-    bounds = np.flatnonzero(np.diff(key)) + 1
-    starts = np.concatenate([[0], bounds, [len(key)]])
-    i, j = np.divmod(members, N)
-    head = starts[:-1]
-    big = (np.minimum.reduceat(i, head) < np.maximum.reduceat(i, head)) & \
-        (np.minimum.reduceat(j, head) < np.maximum.reduceat(j, head))
-    keep = np.repeat(big, np.diff(starts))
-    sizes = np.diff(starts)[big]
-    return members[keep], np.concatenate([[0], np.cumsum(sizes)])
+    P = paths.reshape(N * N, T1)
+    top = int(P.max()) if P.size else -1
+    V = top + 1 if top >= 0 else 1
+    step = max(1, CLIQUE_BLOCK_ENTRIES // max(N * N, 1))
+    keys, members, sizes = [], [], []
+    for t0 in range(0, T1, step):
+        t1 = min(t0 + step, T1)
+        block = P[:, t0:min(t1 + 1, T1)].astype(np.int64)  # with the step after, for moves
+        q, t = np.nonzero(block[:, :t1 - t0] >= 0)
+        here = block[q, t] * T1 + (t + t0)  # vertex-time groups: [0, V T1)
+        a, b = block[:, :-1], block[:, 1:]
+        qm, tm = np.nonzero((a >= 0) & (b >= 0) & (a != b))
+        a, b = a[qm, tm], b[qm, tm]
+        along = V * T1 + (np.minimum(a, b) * V + np.maximum(a, b)) * T1 + (tm + t0)
+        key = np.concatenate([here, along])
+        order = np.argsort(key, kind="stable")  # a group's members stay in increasing q
+        key, member = key[order], np.concatenate([q, qm])[order]
+        if not len(key):
+            continue
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(key)) + 1, [len(key)]])
+        i, j = np.divmod(member, N)
+        head = starts[:-1]
+        big = (np.minimum.reduceat(i, head) < np.maximum.reduceat(i, head)) & \
+            (np.minimum.reduceat(j, head) < np.maximum.reduceat(j, head))
+        keys.append(key[head[big]])
+        sizes.append(np.diff(starts)[big])
+        members.append(member[np.repeat(big, np.diff(starts))])
+    if not keys:
+        return np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    keys, sizes, members = np.concatenate(keys), np.concatenate(sizes), np.concatenate(members)
+    first = np.concatenate([[0], np.cumsum(sizes)[:-1]])  # each clique's place, block order
+    order = np.argsort(keys)
+    sizes = sizes[order]
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    at = np.repeat(first[order] - starts[:-1], sizes) + np.arange(starts[-1])
+    return members[at], starts
 
 
 class _Cliques:
@@ -87,7 +110,8 @@ class _Cliques:
 
     def __init__(self, paths: np.ndarray, parks: bool = False):
         self.members, self.starts = occupancy_cliques(paths, parks)
-        self.of = np.repeat(np.arange(len(self.starts) - 1), np.diff(self.starts))
+        self.of = np.repeat(np.arange(len(self.starts) - 1, dtype=np.int32),
+                            np.diff(self.starts))
         self.added = np.zeros(len(self.starts) - 1, dtype=bool)
 
     def add_violated(self, h, x: np.ndarray) -> bool:
