@@ -131,8 +131,10 @@ def run_case(args, name, N, seed, semantics, path, limit, tree=None) -> bool:
                 formulation=args.formulation)
     load = os.getloadavg()[0]
     env = dict(os.environ, PYTHONPATH=tree) if tree else None
+    # Not from this checkout's directory: ``python -c`` puts the working directory first on
+    # the path, before PYTHONPATH, so the baseline tree would not be the one imported.
     done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(spec)],
-                          capture_output=True, text=True, env=env)
+                          capture_output=True, text=True, env=env, cwd=os.path.dirname(path))
     head = f"| {name} | {N} | {seed} | {semantics} | {limit:g}{' (base)' if tree else ''} |"
     try:
         r = json.loads(done.stdout.strip().splitlines()[-1])

@@ -407,3 +407,42 @@ def test_occupancy_cliques_are_the_same_in_blocks_of_any_size(semantics, monkeyp
         i, j = np.divmod(np.arange(N * N), N)
         apart = (i[:, None] != i[None, :]) & (j[:, None] != j[None, :])
         assert (A == (together & apart)).all(), seed
+
+
+def test_first_of_each_marks_the_first_of_every_set_of_equal_groups():
+    """:func:`lazy._first_of_each` against a dictionary of tuples, on random groups with
+    repeats (also of equal size and equal sums of members)."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        pool = [np.sort(rng.choice(12, size=rng.integers(1, 5), replace=False))
+                for _ in range(rng.integers(1, 6))]
+        pool += [np.array([0, 5]), np.array([1, 4]), np.array([2, 3])]  # equal sums
+        groups = [pool[k] for k in rng.integers(0, len(pool), rng.integers(1, 30))]
+        members = np.concatenate(groups).astype(np.int64)
+        starts = np.concatenate([[0], np.cumsum([len(g) for g in groups])])
+        seen, want = set(), []
+        for g in groups:
+            want.append(tuple(g) not in seen)
+            seen.add(tuple(g))
+        assert lazy._first_of_each(members, starts).tolist() == want
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_among_gives_each_restricted_clique_once(semantics):
+    """``_Cliques.among(free)``: every occupancy clique restricted to ``free`` with two
+    members or more, each set of members once, in the order of its first clique."""
+    rng = np.random.default_rng(5)
+    parks = semantics == "stay"
+    repeats = 0
+    for seed in range(10):
+        ev = reference_evaluation(grid_instance(4, 4, 6, seed), semantics)
+        cliques = lazy._Cliques(ev.paths, parks)
+        free = rng.random(36) < 0.6
+        members, starts, entries = cliques.among(free)
+        got = [tuple(members[a:b]) for a, b in itertools.pairwise(starts)]
+        every = [tuple(q for q in cliques.members[a:b] if free[q])
+                 for a, b in itertools.pairwise(cliques.starts)]
+        every = [g for g in every if len(g) >= 2]
+        assert got == list(dict.fromkeys(every)) and entries == len(members)
+        repeats += len(every) - len(got)
+    assert repeats > 0

@@ -132,15 +132,48 @@ class _Cliques:
 
     def among(self, free: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
         """``(members, starts, entries)``: the cliques restricted to the trajectories marked in
-        ``free`` (``bool[N^2]``) that keep at least two, as :func:`occupancy_cliques` lays them
-        out; ``entries`` is ``len(members)``."""
+        ``free`` (``bool[N^2]``) that keep at least two, each once (restricted, cliques of
+        different groups often hold the same trajectories: under ``"stay"`` half of them on
+        room-32-32-4), as :func:`occupancy_cliques` lays them out; ``entries`` is
+        ``len(members)``."""
         keep = free[self.members]
         of = self.of[keep]
         size = np.bincount(of, minlength=len(self.added))
         big = size[of] >= 2
         members = self.members[keep][big]
         sizes = size[size >= 2]
-        return members, np.concatenate([[0], np.cumsum(sizes)]), len(members)
+        starts = np.concatenate([[0], np.cumsum(sizes)])
+        first = _first_of_each(members, starts)
+        members = members[np.repeat(first, sizes)]
+        starts = np.concatenate([[0], np.cumsum(sizes[first])])
+        return members, starts, len(members)
+
+
+def _first_of_each(members: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``bool[K]``: which of the ``K`` groups ``members[starts[c]:starts[c + 1]]`` (each in
+    increasing order) is the first with its members; a later equal one is a repeat.  Groups
+    are compared by size and two random 64-bit sums, then member by member."""
+    K = len(starts) - 1
+    first = np.ones(K, dtype=bool)
+    if K < 2:
+        return first
+    size, head = np.diff(starts), starts[:-1]
+    rng = np.random.default_rng(0)
+    top = int(members.max()) + 1
+    h1 = np.add.reduceat(rng.integers(0, 2**62, top)[members], head)
+    h2 = np.add.reduceat(rng.integers(0, 2**62, top)[members], head)
+    order = np.lexsort((np.arange(K), h2, h1, size))  # ties: the earlier group first
+    a, b = order[:-1], order[1:]
+    same = (size[a] == size[b]) & (h1[a] == h1[b]) & (h2[a] == h2[b])
+    a, b = a[same], b[same]
+    if len(a):
+        n = size[a]
+        step = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+        equal = members[np.repeat(head[a], n) + step] == members[np.repeat(head[b], n) + step]
+        pair = np.repeat(np.arange(len(a)), n)
+        differs = np.bincount(pair[~equal], minlength=len(a)) > 0
+        first[b[~differs]] = False
+    return first
 
 
 def _set_integer(h, Q: int, integer: bool) -> None:
