@@ -259,6 +259,17 @@ def test_the_restricted_program_after_any_lp_is_the_optimum(semantics, monkeypat
     assert "optimal" in seen and seen & {"infeasible", "lp infeasible"}, seen
 
 
+def sharing(members, starts, N: int):
+    """``(together, apart)``, ``bool[N^2, N^2]``: trajectories ``q = i N + j`` that share a
+    clique, and pairs of different robots and different goals."""
+    together = np.zeros((N * N, N * N), dtype=bool)
+    for a, b in itertools.pairwise(starts):
+        q = members[a:b]
+        together[q[:, None], q[None, :]] = True
+    i, j = np.divmod(np.arange(N * N), N)
+    return together, (i[:, None] != i[None, :]) & (j[:, None] != j[None, :])
+
+
 @pytest.mark.parametrize("semantics", ["vanish", "stay"])
 def test_the_cliques_are_the_conflict_graph(semantics):
     """With ``parks`` under "stay", two trajectories of different robots and goals collide
@@ -270,13 +281,7 @@ def test_the_cliques_are_the_conflict_graph(semantics):
         N = ev.D.shape[0]
         A = np.asarray(ev.A).reshape(N * N, N * N)
         for parks in {semantics == "stay", False}:
-            members, starts = lazy.occupancy_cliques(ev.paths, parks)
-            together = np.zeros_like(A)
-            for a, b in itertools.pairwise(starts):
-                q = members[a:b]
-                together[q[:, None], q[None, :]] = True
-            i, j = np.divmod(np.arange(N * N), N)
-            apart = (i[:, None] != i[None, :]) & (j[:, None] != j[None, :])
+            together, apart = sharing(*lazy.occupancy_cliques(ev.paths, parks), N)
             if parks == (semantics == "stay"):
                 assert (A == (together & apart)).all(), seed
             else:
@@ -317,6 +322,15 @@ def test_a_restricted_optimum_above_its_target_is_proven_by_the_larger_program(m
     assert calls
 
 
+def grid_cases():
+    """``(semantics, N, seed, evaluation)`` of 25 seeded instances of 8 robots on a 4x4 grid
+    and 25 of 10 on a 5x5 grid, under both semantics."""
+    for semantics in ("vanish", "stay"):
+        for rows, N, seed in [(4, 8, s) for s in range(25)] + [(5, 10, s) for s in range(25)]:
+            yield semantics, N, seed, reference_evaluation(grid_instance(rows, rows, N, seed),
+                                                           semantics)
+
+
 @pytest.mark.parametrize("stop_at", [1, 2], ids=["first program", "after an optimum"])
 def test_a_restricted_program_stopped_at_its_limit_keeps_its_collision_free_solution(
         stop_at, monkeypatch):
@@ -329,33 +343,31 @@ def test_a_restricted_program_stopped_at_its_limit_keeps_its_collision_free_solu
 
     monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
     stopped = 0
-    for semantics in ("vanish", "stay"):
-        for rows, N, seed in [(4, 8, s) for s in range(25)] + [(5, 10, s) for s in range(25)]:
-            ev = reference_evaluation(grid_instance(rows, rows, N, seed), semantics)
-            D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
-            want = lazy.solve_lazy(D, conflicts, None)
-            calls = []
+    for semantics, N, seed, ev in grid_cases():
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        want = lazy.solve_lazy(D, conflicts, None)
+        calls = []
 
-            def run(prog, remaining, start=None):
-                out = highs.run(prog, remaining, start)
-                calls.append(out[1])
-                if len(calls) < stop_at:
-                    return out
-                y = out[0] if stop_at == 1 else None
-                return (y, MctaOutcome.TIME_LIMIT, *out[2:])
+        def run(prog, remaining, start=None, calls=calls):
+            out = highs.run(prog, remaining, start)
+            calls.append(out[1])
+            if len(calls) < stop_at:
+                return out
+            y = out[0] if stop_at == 1 else None
+            return (y, MctaOutcome.TIME_LIMIT, *out[2:])
 
-            monkeypatch.setattr(lazy, "run_program", run)
-            got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
-            monkeypatch.setattr(lazy, "run_program", highs.run)
-            if want.collisions or len(calls) < stop_at or calls[0] != MctaOutcome.OPTIMAL:
-                continue  # no restricted program, phase 2, or too few to stop the second
-            stopped += 1
-            assert got.outcome == MctaOutcome.TIME_LIMIT, seed
-            assert got.collisions == lazy.count_hits(conflicts, got.phi) == 0, seed
-            assert sorted(got.phi.tolist()) == list(range(N))
-            assert got.total >= want.total
-            assert 0 <= got.mip_gap < 1
-            assert got.total - got.mip_gap * got.total <= want.total + 1e-6, seed
+        monkeypatch.setattr(lazy, "run_program", run)
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+        monkeypatch.setattr(lazy, "run_program", highs.run)
+        if want.collisions or len(calls) < stop_at or calls[0] != MctaOutcome.OPTIMAL:
+            continue  # no restricted program, phase 2, or too few to stop the second
+        stopped += 1
+        assert got.outcome == MctaOutcome.TIME_LIMIT, seed
+        assert got.collisions == lazy.count_hits(conflicts, got.phi) == 0, seed
+        assert sorted(got.phi.tolist()) == list(range(N))
+        assert got.total >= want.total
+        assert 0 <= got.mip_gap < 1
+        assert got.total - got.mip_gap * got.total <= want.total + 1e-6, seed
     assert stopped >= 2, stopped
 
 
@@ -365,20 +377,18 @@ def test_on_better_hears_each_better_assignment_before_the_end(monkeypatch):
     shorter than the one before, and none shorter than the optimum returned."""
     monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
     heard_on = 0
-    for semantics in ("vanish", "stay"):
-        for rows, N, seed in [(4, 8, s) for s in range(25)] + [(5, 10, s) for s in range(25)]:
-            ev = reference_evaluation(grid_instance(rows, rows, N, seed), semantics)
-            D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
-            heard = []
-            got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay",
-                                  on_better=lambda phi: heard.append(phi.copy()))
-            assert got.outcome == MctaOutcome.OPTIMAL
-            totals = [int(D[np.arange(N), phi].sum()) for phi in heard]
-            assert all(lazy.count_hits(conflicts, phi) == 0 for phi in heard), seed
-            assert all(sorted(phi.tolist()) == list(range(N)) for phi in heard)
-            assert totals == sorted(set(totals), reverse=True)
-            assert all(t >= got.total for t in totals)
-            heard_on += bool(heard)
+    for semantics, N, seed, ev in grid_cases():
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        heard = []
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay",
+                              on_better=lambda phi, heard=heard: heard.append(phi.copy()))
+        assert got.outcome == MctaOutcome.OPTIMAL
+        totals = [int(D[np.arange(N), phi].sum()) for phi in heard]
+        assert all(lazy.count_hits(conflicts, phi) == 0 for phi in heard), seed
+        assert all(sorted(phi.tolist()) == list(range(N)) for phi in heard)
+        assert totals == sorted(set(totals), reverse=True)
+        assert all(t >= got.total for t in totals)
+        heard_on += bool(heard)
     assert heard_on >= 2, heard_on
 
 
@@ -400,12 +410,7 @@ def test_occupancy_cliques_are_the_same_in_blocks_of_any_size(semantics, monkeyp
             assert np.array_equal(members, whole[0]) and np.array_equal(starts, whole[1])
         assert all((np.diff(members[a:b]) > 0).all() for a, b in itertools.pairwise(starts))
         A = np.asarray(ev.A).reshape(N * N, N * N)
-        together = np.zeros_like(A)
-        for a, b in itertools.pairwise(starts):
-            q = members[a:b]
-            together[q[:, None], q[None, :]] = True
-        i, j = np.divmod(np.arange(N * N), N)
-        apart = (i[:, None] != i[None, :]) & (j[:, None] != j[None, :])
+        together, apart = sharing(members, starts, N)
         assert (A == (together & apart)).all(), seed
 
 
