@@ -37,12 +37,11 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--tree", action="append", default=[], metavar="NAME=PYTHONPATH")
     a = ap.parse_args(argv)
+    from bench_peers import find_map
     from bench_scale import random_agents
 
     from jaxmrta import make_instance
     from jaxmrta.inputs.gridmap import from_movingai
-
-    from bench_peers import find_map
 
     out = tempfile.mkdtemp(prefix="bench_imports-")
     files = {}
