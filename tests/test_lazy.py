@@ -109,14 +109,31 @@ def test_one_robot():
     assert res.phi.tolist() == [0] and (res.total, res.collisions, res.rounds) == (2, 0, 0)
 
 
-def test_a_passed_deadline_keeps_the_best_assignment_so_far():
+@pytest.mark.parametrize("cliques", [False, True], ids=["lazy", "lazy-cliques"])
+def test_a_passed_deadline_keeps_the_best_assignment_so_far(cliques):
+    """With the deadline passed before the programs (for "lazy-cliques" already while its
+    cliques are read), MDTA's assignment at the time limit."""
     ev, conflicts = next((ev, c) for ev, c in instances("stay")
                          if lazy.count_hits(c, solve_mdta(ev.D)) > 0)
     phi0 = solve_mdta(ev.D)
-    res = lazy.solve_lazy(np.asarray(ev.D), conflicts, time.perf_counter() - 1.0)
+    res = lazy.solve_lazy(np.asarray(ev.D), conflicts, time.perf_counter() - 1.0,
+                          ev.paths if cliques else None, parks=True)
     assert res.outcome == MctaOutcome.TIME_LIMIT and res.mip_gap > 0
     assert res.phi.tolist() == phi0.tolist()
     assert res.collisions == lazy.count_hits(conflicts, phi0) > 0
+    assert res.solve_time == 0.0 or not cliques  # no program ran
+
+
+def test_occupancy_cliques_stop_at_their_deadline(monkeypatch):
+    """Past its deadline, checked before each block of time steps, the clique reader raises
+    (one step a block: it stops at the first); with a far deadline it reads them all."""
+    ev = reference_evaluation(grid_instance(4, 4, 6, 0), "stay")
+    monkeypatch.setattr(lazy, "CLIQUE_BLOCK_ENTRIES", 1)
+    with pytest.raises(lazy._PastDeadline):
+        lazy.occupancy_cliques(ev.paths, True, time.perf_counter() - 1.0)
+    far = lazy.occupancy_cliques(ev.paths, True, time.perf_counter() + 1e6)
+    assert all(np.array_equal(a, b) for a, b in zip(far, lazy.occupancy_cliques(ev.paths, True),
+                                                     strict=True))
 
 
 @pytest.mark.parametrize("semantics", ["vanish", "stay"])

@@ -295,7 +295,9 @@ def test_mcta_gets_its_share_of_the_limit_when_graph_modification_follows(monkey
     ev = reference_evaluation(inst)
     solve(inst, "mcta+gm", evaluation=ev, time_limit=8.0)
     solve(inst, "mcta", evaluation=ev, time_limit=8.0)
-    assert given_limits == [MCTA_SHARE * 8.0, 8.0]
+    # the stage's limit, less what it spent before the program (bounds, MDTA: milliseconds)
+    share, whole = given_limits
+    assert 0 < share <= MCTA_SHARE * 8.0 < whole <= 8.0
 
 
 def test_a_time_limit_spent_on_the_distance_tables_raises_time_limit_error():

@@ -52,7 +52,12 @@ def parked(paths: np.ndarray) -> np.ndarray:
 CLIQUE_BLOCK_ENTRIES: int = 1 << 22
 
 
-def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarray, np.ndarray]:
+class _PastDeadline(Exception):
+    """The deadline passed while :func:`occupancy_cliques` read the cliques."""
+
+
+def occupancy_cliques(paths: np.ndarray, parks: bool = False,
+                      deadline: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The cliques of ``"lazy-cliques"`` (module docstring) from ``paths: int[N, N, T+1]``
     (``xi_ij^t``, ``-1`` after arrival): ``(members, starts)``, ``int64``; clique ``c`` is
     the trajectories ``q = i N + j`` in ``members[starts[c]:starts[c + 1]]``, in increasing
@@ -62,7 +67,9 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarra
     them.  The cliques are ordered by their key: the vertex-time groups ``v (T+1) + t``
     first, then the edge-time groups ``V (T+1) + (min(u, v) V + max(u, v)) (T+1) + t``.
     Every group has one time step, so the groups are found one block of
-    :data:`CLIQUE_BLOCK_ENTRIES` entries' time steps at a time, then ordered."""
+    :data:`CLIQUE_BLOCK_ENTRIES` entries' time steps at a time, then ordered; past the
+    wall-clock ``deadline`` (``time.perf_counter()``), checked before each block, it raises
+    ``_PastDeadline``."""
     paths = parked(paths) if parks else np.asarray(paths)
     N, T1 = paths.shape[0], paths.shape[-1]
     P = paths.reshape(N * N, T1)
@@ -71,6 +78,8 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False) -> tuple[np.ndarra
     step = max(1, CLIQUE_BLOCK_ENTRIES // max(N * N, 1))
     keys, members, sizes = [], [], []
     for t0 in range(0, T1, step):
+        if deadline is not None and time.perf_counter() > deadline:
+            raise _PastDeadline
         t1 = min(t0 + step, T1)
         block = P[:, t0:min(t1 + 1, T1)].astype(np.int64)  # with the step after, for moves
         q, t = np.nonzero(block[:, :t1 - t0] >= 0)
@@ -108,8 +117,8 @@ class _Cliques:
     the rows of the cliques that an LP solution violates; :meth:`among` gives every clique
     restricted to a set of trajectories."""
 
-    def __init__(self, paths: np.ndarray, parks: bool = False):
-        self.members, self.starts = occupancy_cliques(paths, parks)
+    def __init__(self, paths: np.ndarray, parks: bool = False, deadline: float | None = None):
+        self.members, self.starts = occupancy_cliques(paths, parks, deadline)
         self.of = np.repeat(np.arange(len(self.starts) - 1, dtype=np.int32),
                             np.diff(self.starts))
         self.added = np.zeros(len(self.starts) - 1, dtype=bool)
@@ -420,7 +429,11 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False,
     # One HiGHS model throughout: rows are added and the LP re-solved from the last basis; it is
     # made integer only once its LP optimum is fractional.
     t0 = time.perf_counter()
-    cliques = None if paths is None else _Cliques(paths, parks)
+    try:
+        cliques = None if paths is None else _Cliques(paths, parks, deadline)
+    except _PastDeadline:  # MDTA's, as when no program ended
+        return _lazy_result(D, conflicts, phi0, MctaOutcome.TIME_LIMIT, math.inf,
+                            time.perf_counter() - t0, 0.0, 0)
     t_cliques = time.perf_counter() - t0
     phi, build, solve, rounds, outcome, bound = _packing_rounds(D, conflicts, working, deadline,
                                                                 cliques, on_better)

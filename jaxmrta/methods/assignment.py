@@ -209,7 +209,9 @@ class MCTA(_Objective, Assignment):
     def assign(self, source, options, network, name) -> Assigned:
         """Before the program, the trajectories of the objective's assignment (MDTA for
         ``"sum"``; for ``"makespan"`` one within ``b + slack``) are offered as the plan of
-        ``name``, then those of each better assignment the program finds before its end."""
+        ``name``, then those of each better assignment the program finds before its end.  The
+        time limit is the stage's: MCTA's programs get what the bounds, MDTA and the program's
+        inputs left of it."""
         from ..assign.mcta import solve_mcta
 
         D = np.asarray(source.D)
@@ -227,9 +229,12 @@ class MCTA(_Objective, Assignment):
                                "the time limit passed while MCTA's program was solved: the "
                                "trajectories of the best assignment it had found")
 
+        inputs = self.program_inputs(source, options)  # with the bounds, MDTA: 1.8 s at N = 700
+        limit = options.get("time_limit")  # the stage's: what it spent so far counts
         r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
-                       time_limit=options.get("time_limit"), on_better=offer_better,
-                       **self.program_inputs(source, options))
+                       time_limit=None if limit is None else
+                       max(limit - (time.perf_counter() - t0), 1e-3),
+                       on_better=offer_better, **inputs)
         stats = dict(ilp_build_time=r.build_time, ilp_solve_time=r.solve_time,
                      mip_gap=r.mip_gap, ilp_rounds=r.rounds, mcta_status=str(r.outcome),
                      formulation=r.formulation, assign_time=time.perf_counter() - t0)
