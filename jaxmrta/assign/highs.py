@@ -21,7 +21,7 @@ _BANNER_SHOWN = False
 #: HiGHS's presolve rule *Enumeration* (``kPresolveRuleEnumeration``, bit 16 of
 #: ``presolve_rule_off``, HiGHS 1.13 and later) is switched off: on the restricted programs of
 #: several thousand binaries it runs on past the time limit, which HiGHS does not check while
-#: it enumerates (a 20,569-column program given 3 s ran 12.6-14 s with it, 3.6 s without).
+#: it enumerates (``experiments/BENCHMARKS.md``, "MCTA on room-32-32-4: limits that hold").
 PRESOLVE_RULES_OFF: int = 1 << 16
 
 

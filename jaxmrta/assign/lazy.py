@@ -47,8 +47,8 @@ def parked(paths: np.ndarray) -> np.ndarray:
 
 #: Trajectory steps per block of :func:`occupancy_cliques` (``N^2`` trajectories times as
 #: many time steps as fit): its sort and its groups are built one block of time steps at a
-#: time, so that its memory is that of a block and of the cliques kept, not several
-#: ``int64`` copies of the whole table (3.9 GB at N = 400 on warehouse-10-20-10-2-1).
+#: time, so that its memory is that of one block and of the cliques kept, not that of
+#: several ``int64`` copies of the whole table.
 CLIQUE_BLOCK_ENTRIES: int = 1 << 22
 
 
@@ -141,10 +141,9 @@ class _Cliques:
 
     def among(self, free: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
         """``(members, starts, entries)``: the cliques restricted to the trajectories marked in
-        ``free`` (``bool[N^2]``) that keep at least two, each once (restricted, cliques of
-        different groups often hold the same trajectories: under ``"stay"`` half of them on
-        room-32-32-4), as :func:`occupancy_cliques` lays them out; ``entries`` is
-        ``len(members)``."""
+        ``free`` (``bool[N^2]``) that keep at least two, each set of members once (restricted,
+        cliques of different groups often hold the same trajectories), as
+        :func:`occupancy_cliques` lays them out; ``entries`` is ``len(members)``."""
         keep = free[self.members]
         of = self.of[keep]
         size = np.bincount(of, minlength=len(self.added))
@@ -306,8 +305,8 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray, repo
 
 #: A MIP round of phase 1 over every column starts only with this many times the last LP
 #: round's time left: its set-up (presolve, the root LP again) answers no time limit, and it
-#: takes about three LP rounds of the same model (1,000 robots on a 50x50 grid: LP 5.1 s,
-#: the MIP round 14.8 s).
+#: takes about three LP rounds of the same model (``experiments/BENCHMARKS.md``, "MCTA on
+#: room-32-32-4: limits that hold").
 MIP_ROUND_LPS: float = 3.0
 
 

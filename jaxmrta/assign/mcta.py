@@ -129,9 +129,8 @@ __all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "MAX_N"
 
 #: Bytes of the trajectory table (``int32[N, N, T+1]``) above which ``"lazy-cliques"`` runs
 #: as ``"lazy"``: its cliques hold up to as many ``int64`` entries as the table (and an
-#: ``int32`` clique number for each), so the process holds about seven times the table (3.8 GB
-#: at 700 robots on warehouse-10-20-10-2-1 under ``"stay"``, a table of about 400 MiB;
-#: ``experiments/BENCHMARKS.md``, "MCTA at field sizes").
+#: ``int32`` clique number for each), so the process holds several times the table
+#: (``experiments/BENCHMARKS.md``, "How far the exact MCTA goes").
 CLIQUE_TABLE_BUDGET: int = 512 * 2**20
 #: The product linearization has ``N^4`` binaries and ``3 N^4`` rows; refused above this.
 PRODUCT_MAX_N = 16

@@ -229,7 +229,7 @@ class MCTA(_Objective, Assignment):
                                "the time limit passed while MCTA's program was solved: the "
                                "trajectories of the best assignment it had found")
 
-        inputs = self.program_inputs(source, options)  # with the bounds, MDTA: 1.8 s at N = 700
+        inputs = self.program_inputs(source, options)  # the trajectory table, for the cliques
         limit = options.get("time_limit")  # the stage's: what it spent so far counts
         r = solve_mcta(restrict(D, objective, slack, plan_bounds[1]),
                        time_limit=None if limit is None else

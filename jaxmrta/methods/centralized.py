@@ -52,8 +52,8 @@ def _canonical_paths(source: TrajectorySource, phi) -> list[tuple[int, ...]]:
 
 #: The share of a time limit that MCTA's program gets when graph modification follows it
 #: (``mcta+gm``): the rest is graph modification's, so that a program stopped at its limit
-#: leaves time to resolve the collisions of its best assignment (graph modification takes
-#: 0.01-0.1 s on the MovingAI maps at N = 200 and on a 50x50 grid at N = 1,000).
+#: leaves time to resolve the collisions of its best assignment (graph modification needs
+#: little of it: ``experiments/BENCHMARKS.md``, "MCTA on room-32-32-4: limits that hold").
 MCTA_SHARE: float = 0.75
 
 
