@@ -15,7 +15,7 @@ from cases import STAR
 from jaxmrta import make_instance, reference
 from jaxmrta.assign import lazy
 from jaxmrta.assign.hungarian import solve_mdta
-from jaxmrta.errors import SolverError
+from jaxmrta.errors import SolverError, TimeLimitError
 from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
@@ -129,7 +129,7 @@ def test_occupancy_cliques_stop_at_their_deadline(monkeypatch):
     (one step a block: it stops at the first); with a far deadline it reads them all."""
     ev = reference_evaluation(grid_instance(4, 4, 6, 0), "stay")
     monkeypatch.setattr(lazy, "CLIQUE_BLOCK_ENTRIES", 1)
-    with pytest.raises(lazy._PastDeadline):
+    with pytest.raises(TimeLimitError, match="occupancy cliques"):
         lazy.occupancy_cliques(ev.paths, True, time.perf_counter() - 1.0)
     far = lazy.occupancy_cliques(ev.paths, True, time.perf_counter() + 1e6)
     assert all(np.array_equal(a, b) for a, b in zip(far, lazy.occupancy_cliques(ev.paths, True),

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..constants import UNREACHABLE
-from ..errors import SolverError
+from ..errors import SolverError, TimeLimitError
 from ..paths.collisions import conflict_pairs
 from ..status import MctaOutcome
 from . import unavoidable
@@ -52,10 +52,6 @@ def parked(paths: np.ndarray) -> np.ndarray:
 CLIQUE_BLOCK_ENTRIES: int = 1 << 22
 
 
-class _PastDeadline(Exception):
-    """The deadline passed while :func:`occupancy_cliques` read the cliques."""
-
-
 def occupancy_cliques(paths: np.ndarray, parks: bool = False,
                       deadline: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The cliques of ``"lazy-cliques"`` (module docstring) from ``paths: int[N, N, T+1]``
@@ -69,7 +65,7 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False,
     Every group has one time step, so the groups are found one block of
     :data:`CLIQUE_BLOCK_ENTRIES` entries' time steps at a time, then ordered; past the
     wall-clock ``deadline`` (``time.perf_counter()``), checked before each block, it raises
-    ``_PastDeadline``."""
+    :class:`~jaxmrta.errors.TimeLimitError`."""
     paths = parked(paths) if parks else np.asarray(paths)
     N, T1 = paths.shape[0], paths.shape[-1]
     P = paths.reshape(N * N, T1)
@@ -79,7 +75,7 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False,
     keys, members, sizes = [], [], []
     for t0 in range(0, T1, step):
         if deadline is not None and time.perf_counter() > deadline:
-            raise _PastDeadline
+            raise TimeLimitError("the time limit passed while the occupancy cliques were read")
         t1 = min(t0 + step, T1)
         block = P[:, t0:min(t1 + 1, T1)].astype(np.int64)  # with the step after, for moves
         q, t = np.nonzero(block[:, :t1 - t0] >= 0)
@@ -430,7 +426,7 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False,
     t0 = time.perf_counter()
     try:
         cliques = None if paths is None else _Cliques(paths, parks, deadline)
-    except _PastDeadline:  # MDTA's, as when no program ended
+    except TimeLimitError:  # MDTA's, as when no program ended
         return _lazy_result(D, conflicts, phi0, MctaOutcome.TIME_LIMIT, math.inf,
                             time.perf_counter() - t0, 0.0, 0)
     t_cliques = time.perf_counter() - t0
