@@ -50,3 +50,17 @@ def grid_instances(seed, count, *, density, max_robots, share):
         N = int(rng.integers(3, min(max_robots, r.n_vertices // share) + 1))
         v = rng.permutation(r.n_vertices)
         yield make_instance(r, v[:N].tolist(), v[N:2 * N].tolist())
+
+
+def assert_counted_stay_plan(instance, plan) -> dict:
+    """A decentralized plan with status ``"ok"``, valid under ``"stay"``, whose message total
+    is the sum of the kinds not carried on another and whose state requests are all replied;
+    its stats."""
+    from jaxmrta.decentral import CARRIED, MESSAGE_KINDS
+
+    ok, problem = check_plan(instance, plan, "stay")
+    assert plan.status == "ok" and ok, problem
+    s = plan.stats
+    assert s["messages"] == sum(s[f"messages_{k}"] for k in MESSAGE_KINDS if k not in CARRIED)
+    assert s["messages_state_request"] == s["messages_state_reply"]
+    return s

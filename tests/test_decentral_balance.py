@@ -6,11 +6,11 @@ message counted, skipped under loss, off by default and on in ``dec-auction+rela
 
 import numpy as np
 import pytest
-from cases import grid_instances
+from cases import assert_counted_stay_plan, grid_instances
 
 from jaxmrta import solve
 from jaxmrta.check import check_plan
-from jaxmrta.decentral import CARRIED, MESSAGE_KINDS, DecentralOptions, MessageCounter, simulate
+from jaxmrta.decentral import DecentralOptions, MessageCounter, simulate
 from jaxmrta.decentral.cbaa import balanced_bids, mdta_bids, run_auction
 from jaxmrta.decentral.pairwise import StepContext, balancing_exchange
 from jaxmrta.errors import JaxmrtaError, SolverError
@@ -100,12 +100,7 @@ def test_balanced_plans_are_valid_and_every_message_counted():
         except JaxmrtaError as e:
             assert "disconnected" in str(e)
             continue
-        ok, problem = check_plan(instance, plan, "stay")
-        assert plan.status == "ok" and ok, problem
-        s = plan.stats
-        assert s["messages"] == sum(s[f"messages_{k}"] for k in MESSAGE_KINDS
-                                    if k not in CARRIED)
-        assert s["messages_state_request"] == s["messages_state_reply"]
+        s = assert_counted_stay_plan(instance, plan)
         runs += 1
         exchanges += s["balancing_exchanges"]
     assert runs >= 4 and exchanges > 0

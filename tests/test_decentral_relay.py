@@ -5,13 +5,11 @@ refusals."""
 
 import numpy as np
 import pytest
-from cases import grid_instances
+from cases import assert_counted_stay_plan, grid_instances
 
 from jaxmrta import grid
-from jaxmrta.check import check_plan
 from jaxmrta.decentral import (
     CARRIED,
-    MESSAGE_KINDS,
     DecentralOptions,
     MessageCounter,
     neighbourhoods,
@@ -132,12 +130,7 @@ def test_relay_plans_are_valid_and_every_message_counted():
             except JaxmrtaError as e:
                 assert "disconnected" in str(e)
                 break
-            ok, problem = check_plan(instance, plan, "stay")
-            assert plan.status == "ok" and ok, problem
-            s = plan.stats
-            assert s["messages"] == sum(s[f"messages_{k}"] for k in MESSAGE_KINDS
-                                        if k not in CARRIED)
-            assert s["messages_state_request"] == s["messages_state_reply"]
+            s = assert_counted_stay_plan(instance, plan)
             assert (s["messages_relay"] > 0) == (s["messages_relay_path"] > 0)
             runs += 1
             relayed += s["relayed_meetings"]

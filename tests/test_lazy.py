@@ -256,7 +256,7 @@ def test_the_restricted_program_after_any_lp_is_the_optimum(semantics, monkeypat
         reachable = D.reshape(-1) < 2**20
         for allowances in ((0, 2, 6, 14, 30), (0,)):
             monkeypatch.setattr(lazy, "ALLOWANCES", allowances)
-            prog = lazy._restricted(D, np.flatnonzero(reachable), cliques, reachable)
+            prog = lazy._restricted(D, np.flatnonzero(reachable), cliques.among(reachable))
             h = new_highs(None)
             pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
             h.run()

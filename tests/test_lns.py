@@ -13,14 +13,20 @@ from jaxmrta.paths.graphs import distances_from_goals
 from jaxmrta.paths.tswap import tswap
 
 
-def test_improve_never_raises_the_sum_of_costs():
+def tswap_start(n: int, seed: int):
+    """``(nbrs, starts, goals, dist, phi, paths)``: TSWAP's plan for ``n`` robots on a 6x6
+    grid, seeded (distinct starts and goals), where the searches start."""
     rm = grid(6, 6)
     nbrs = neighbour_lists(rm)
-    inst = random_instance(rm, 14, 3, disjoint=True)
+    inst = random_instance(rm, n, seed, disjoint=True)
     starts, gv = inst.starts.tolist(), inst.goals.tolist()
     dist = distances_from_goals(rm, gv)
-    out = tswap(nbrs, starts, gv, list(range(14)), dist)
-    phi, paths = out
+    phi, paths = tswap(nbrs, starts, gv, list(range(n)), dist)
+    return nbrs, starts, gv, dist, phi, paths
+
+
+def test_improve_never_raises_the_sum_of_costs():
+    nbrs, starts, gv, dist, phi, paths = tswap_start(14, 3)
     before = sum(len(p) - 1 for p in paths)
     for reassign in (False, True):
         phi2, better = lns.improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=40,
@@ -35,12 +41,7 @@ def test_improve_never_raises_the_sum_of_costs():
 def test_improve_with_patience_stops_and_keeps_the_plan_valid():
     """With no iteration bound the search stops after ``patience`` idle iterations (or when
     no robot is delayed), never raises the sum of costs, and tallies its iterations."""
-    rm = grid(6, 6)
-    nbrs = neighbour_lists(rm)
-    inst = random_instance(rm, 16, 5, disjoint=True)
-    starts, gv = inst.starts.tolist(), inst.goals.tolist()
-    dist = distances_from_goals(rm, gv)
-    phi, paths = tswap(nbrs, starts, gv, list(range(16)), dist)
+    nbrs, starts, gv, dist, phi, paths = tswap_start(16, 5)
     before = sum(len(p) - 1 for p in paths)
     events = {}
     phi2, better = lns.improve(nbrs, starts, gv, phi, dist, paths, "stay", iterations=None,
@@ -104,12 +105,7 @@ def test_improve_for_the_makespan_never_raises_either_figure(semantics):
 def test_shorten_lowers_the_makespan_and_keeps_the_plan_valid(seed):
     """shorten on TSWAP's plans: every goal held once and reached, collision-free, the
     makespan never above the start's and here always lower; seeded."""
-    rm = grid(6, 6)
-    nbrs = neighbour_lists(rm)
-    inst = random_instance(rm, 14, seed, disjoint=True)
-    starts, gv = inst.starts.tolist(), inst.goals.tolist()
-    dist = distances_from_goals(rm, gv)
-    phi, paths = tswap(nbrs, starts, gv, list(range(14)), dist)
+    nbrs, starts, gv, dist, phi, paths = tswap_start(14, seed)
     before = max(len(p) - 1 for p in paths)
     events = {}
     phi2, shorter = lns.shorten(nbrs, starts, gv, phi, dist, paths, "stay", target=0,
@@ -124,12 +120,7 @@ def test_shorten_lowers_the_makespan_and_keeps_the_plan_valid(seed):
 
 
 def test_shorten_stops_at_its_target():
-    rm = grid(6, 6)
-    nbrs = neighbour_lists(rm)
-    inst = random_instance(rm, 14, 1, disjoint=True)
-    starts, gv = inst.starts.tolist(), inst.goals.tolist()
-    dist = distances_from_goals(rm, gv)
-    phi, paths = tswap(nbrs, starts, gv, list(range(14)), dist)
+    nbrs, starts, gv, dist, phi, paths = tswap_start(14, 1)
     makespan = max(len(p) - 1 for p in paths)
     events = {}
     assert lns.shorten(nbrs, starts, gv, phi, dist, paths, "stay", target=makespan,

@@ -47,8 +47,9 @@ def unavoidable_cases(semantics: str) -> tuple:
     return tuple(out)
 
 
-@pytest.mark.parametrize("semantics", ["vanish", "stay"])
-def test_phase_2_reaches_the_exhaustive_optimum(semantics, monkeypatch):
+def proofs_of_search(monkeypatch) -> list:
+    """A list that collects, from now on, whether each :func:`unavoidable.search` proved its
+    optimum."""
     proven = []
     search = unavoidable.search
 
@@ -58,6 +59,12 @@ def test_phase_2_reaches_the_exhaustive_optimum(semantics, monkeypatch):
         return out
 
     monkeypatch.setattr(unavoidable, "search", counted)
+    return proven
+
+
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_phase_2_reaches_the_exhaustive_optimum(semantics, monkeypatch):
+    proven = proofs_of_search(monkeypatch)
     for ev, conflicts, best in unavoidable_cases(semantics):
         D = np.asarray(ev.D)
         res = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
@@ -105,7 +112,7 @@ def test_the_tight_program_admits_exactly_the_assignments_meeting_the_bound():
             if not sets:
                 continue
             cols = np.flatnonzero(free)
-            prog = unavoidable.tight_program(D, cols, cliques, free, sets)
+            prog = unavoidable.tight_program(D, cols, cliques.among(free), sets)
             for phi in itertools.permutations(range(N)):
                 phi = np.array(phi)
                 fixed = np.isin(cols, np.arange(N) * N + phi).astype(np.float64)
@@ -162,15 +169,7 @@ def test_phase_2_reaches_lazys_optimum_on_larger_instances(semantics, monkeypatc
     """"lazy-cliques" (the unavoidable sets and the program of the assignments meeting their
     bound) and "lazy" (edge rows, its own penalty rounds) reach the same (collisions,
     distance) on 25 seeded instances of six to eight robots; phase 2's program proves some."""
-    proven = []
-    search = unavoidable.search
-
-    def counted(*args):
-        out = search(*args)
-        proven.append(out.proven)
-        return out
-
-    monkeypatch.setattr(unavoidable, "search", counted)
+    proven = proofs_of_search(monkeypatch)
     for seed in range(25):
         ev = reference_evaluation(cyclic(seed), semantics)
         D, conflicts = np.asarray(ev.D), ev.assignment_conflicts

@@ -20,7 +20,17 @@ from . import unavoidable
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import solve_mdta, total_distance
-from .programs import MctaResult, beyond, build_lazy, decode, packing, penalty_weight, start_vector
+from .programs import (
+    MctaResult,
+    beyond,
+    build_lazy,
+    column_of,
+    decode,
+    decode_columns,
+    packing,
+    penalty_weight,
+    start_vector,
+)
 
 
 def count_hits(conflicts, phi: np.ndarray) -> int:
@@ -205,13 +215,14 @@ FIXED_ENTRIES_BUDGET = 4_000_000
 ALLOWANCES = (0, 2, 6, 14, 30)
 
 
-def _restricted(D, cols: np.ndarray, cliques: _Cliques, free: np.ndarray) -> Program:
+def _restricted(D, cols: np.ndarray, restricted) -> Program:
     """(B.6) over the columns ``cols`` (``q = i N + j``, sorted; the others fixed at 0) with
-    every occupancy clique among them: ``min f`` subject to the assignment rows and
-    ``sum_{q in C} phi_q <= 1``, binaries."""
+    every occupancy clique among them (``restricted``: ``_Cliques.among`` of the columns):
+    ``min f`` subject to the assignment rows and ``sum_{q in C} phi_q <= 1``, binaries."""
     N = D.shape[0]
     n = len(cols)
-    members, starts, where = unavoidable.clique_columns(N, cols, cliques, free)
+    members, starts, _ = restricted
+    where = column_of(N, cols)
     K = len(starts) - 1
     i, j = np.divmod(cols, N)
     rows = np.concatenate([np.repeat(np.arange(K), np.diff(starts)), K + i, K + N + j])
@@ -254,26 +265,19 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray, repo
     runs = 0
     k = 0
     target = steps[0]
-    chosen, last = None, None  # the last optimum's columns, and its program's (``free``)
+    chosen, last = None, None  # the last optimum, and its program's columns (``free``)
     N = D.shape[0]
-
-    def assignment(found: np.ndarray | None) -> np.ndarray | None:
-        if found is None:
-            return None
-        phi = np.zeros(N, dtype=np.int64)
-        phi[found // N] = found % N
-        return phi
-
     while True:
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
-        if cliques.among(free)[2] > FIXED_ENTRIES_BUDGET:
+        restricted = cliques.among(free)
+        if restricted[2] > FIXED_ENTRIES_BUDGET:
             return None, None, build, solve, runs
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
-            return assignment(chosen), MctaOutcome.TIME_LIMIT, build, solve, runs
+            return chosen, MctaOutcome.TIME_LIMIT, build, solve, runs
         t0 = time.perf_counter()
         cols = np.flatnonzero(free)
-        prog = _restricted(D, cols, cliques, free)
+        prog = _restricted(D, cols, restricted)
         if last is not None:  # better than the last optimum, with a column it had not
             prog = beyond(prog, ~last[cols], target - 1)
         build += time.perf_counter() - t0
@@ -281,18 +285,18 @@ def _fixed_search(h, D, cliques: _Cliques, deadline, reachable: np.ndarray, repo
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
             # ``beyond`` keeps only solutions below ``chosen``'s: the incumbent is better.
-            found = chosen if y is None else cols[y > 0.5]
-            return assignment(found), code, build, solve, runs
+            found = chosen if y is None else decode_columns(y, cols, N)
+            return found, code, build, solve, runs
         if code == MctaOutcome.OPTIMAL:
-            found = cols[y > 0.5]
+            found = decode_columns(y, cols, N)
             if last is not None or round(obj) <= target or not (reachable & ~free).any():
-                return assignment(found), MctaOutcome.OPTIMAL, build, solve, runs
+                return found, MctaOutcome.OPTIMAL, build, solve, runs
             chosen, target, last = found, round(obj), free
             if report is not None:
-                report(assignment(chosen))
+                report(chosen)
             continue
         if last is not None:  # nothing better: the last optimum is (B.6)'s
-            return assignment(chosen), MctaOutcome.OPTIMAL, build, solve, runs
+            return chosen, MctaOutcome.OPTIMAL, build, solve, runs
         if not (reachable & ~free).any():  # infeasible over every reachable column
             return None, MctaOutcome.INFEASIBLE, build, solve, runs
         k += 1

@@ -241,3 +241,20 @@ def beyond(prog: Program, new: np.ndarray, bound: float) -> Program:
         prog, M=sp.vstack([prog.M, rows], format="csc"),
         row_lo=np.concatenate([prog.row_lo, [1.0, -np.inf]]),
         row_hi=np.concatenate([prog.row_hi, [np.inf, bound - prog.offset]]))
+
+
+def column_of(N: int, cols: np.ndarray) -> np.ndarray:
+    """``int64[N^2]``: the column of a program over the columns ``cols`` (``q = i N + j``) that
+    holds ``q``, ``-1`` outside ``cols``."""
+    where = np.full(N * N, -1, dtype=np.int64)
+    where[cols] = np.arange(len(cols))
+    return where
+
+
+def decode_columns(y: np.ndarray, cols: np.ndarray, N: int) -> np.ndarray:
+    """The assignment ``int[N]`` of a solution ``y`` of a program whose first columns are
+    ``cols`` (``q = i N + j``)."""
+    phi = np.zeros(N, dtype=np.int64)
+    chosen = cols[y[:len(cols)] > 0.5]
+    phi[chosen // N] = chosen % N
+    return phi

@@ -50,7 +50,7 @@ from ..status import MctaOutcome
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import total_distance
-from .programs import beyond
+from .programs import beyond, column_of, decode_columns
 
 #: The allowances above the relaxed LP's bound that :func:`search` tries.
 ALLOWANCES = (0, 2, 6, 14)
@@ -170,30 +170,18 @@ def unavoidable_sets(D, cliques, reachable: np.ndarray, deadline) -> list[np.nda
             h.changeRowsBounds(N, np.arange(N, 2 * N, dtype=np.int32), np.zeros(N), np.ones(N))
 
 
-def clique_columns(N: int, cols: np.ndarray, cliques, free: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The occupancy cliques among the columns ``cols`` (``free`` marks them), set up for a
-    program over those columns: ``(members, starts, where)``, the cliques' member columns
-    ``q = i N + j`` grouped by clique (``starts`` their offsets; ``cliques.among``) and
-    ``where[q]`` the program column of ``q`` (``-1`` outside ``cols``).  Shared by this
-    module's :func:`tight_program` and :mod:`jaxmrta.assign.lazy`'s restricted program."""
-    members, starts, _ = cliques.among(free)
-    where = np.full(N * N, -1, dtype=np.int64)
-    where[cols] = np.arange(len(cols))
-    return members, starts, where
-
-
-def tight_program(D, cols: np.ndarray, cliques, free: np.ndarray,
-                  sets: list[np.ndarray]) -> Program:
-    """Step 3's program (module docstring) over the columns ``cols`` (``free`` marks them) for
-    the disjoint unavoidable ``sets``: ``phi`` over ``cols``, then one continuous ``y_ik`` per
+def tight_program(D, cols: np.ndarray, restricted, sets: list[np.ndarray]) -> Program:
+    """Step 3's program (module docstring) over the columns ``cols`` with the cliques among
+    them (``restricted``: ``cliques.among`` of the columns) for the disjoint unavoidable
+    ``sets``: ``phi`` over ``cols``, then one continuous ``y_ik`` per
     pair of robots of one set that share a clique there.  Rows: each clique's
     ``sum_{q in C} w_q phi_q <= 1``; for two robots ``i, k`` of sets with members in a clique,
     ``s_Ci + s_Ck <= 1`` (different sets) or ``s_Ci + s_Ck - y_ik <= 1`` (one set); each set's
     ``sum y <= 1``; the assignment rows."""
     N = D.shape[0]
     n = len(cols)
-    members, starts, where = clique_columns(N, cols, cliques, free)
+    members, starts, _ = restricted
+    where = column_of(N, cols)
     K = len(starts) - 1
     set_of = np.full(N, -1, dtype=np.int64)
     for index, S in enumerate(sets):
@@ -251,14 +239,6 @@ def tight_program(D, cols: np.ndarray, cliques, free: np.ndarray,
         integer=np.concatenate([np.ones(n, dtype=bool), np.zeros(P, dtype=bool)]))
 
 
-def _decode(y: np.ndarray, cols: np.ndarray, N: int) -> np.ndarray:
-    """The assignment ``int[N]`` of a solution ``y`` of a program over the columns ``cols``."""
-    phi = np.zeros(N, dtype=np.int64)
-    chosen = cols[y[:len(cols)] > 0.5]
-    phi[chosen // N] = chosen % N
-    return phi
-
-
 def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
     """Steps 1 to 3 (module docstring) on distances ``D`` (``reachable``: ``bool[N^2]``, the
     columns a program may use), ``count_hits(phi)`` the true ``h``: :class:`Searched`."""
@@ -295,10 +275,11 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
             return Searched(best, False, L, build, solve, runs, timed_out=True)
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         cols = np.flatnonzero(free)
-        if cliques.among(free)[2] > ENTRIES_BUDGET:
+        restricted = cliques.among(free)
+        if restricted[2] > ENTRIES_BUDGET:
             return Searched(best, False, L, build, solve, runs)
         t1 = time.perf_counter()
-        prog = tight_program(D, cols, cliques, free, sets)
+        prog = tight_program(D, cols, restricted, sets)
         if last is not None:  # better than the last optimum, with a column it had not
             prog = beyond(prog, ~last[cols], target - 1)
         build += time.perf_counter() - t1
@@ -306,7 +287,7 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:  # HiGHS's best (h = L) where it is shorter
             if y is not None:
-                phi = _decode(y, cols, N)
+                phi = decode_columns(y, cols, N)
                 if count_hits(phi) == L and (best is None or
                                              total_distance(D, phi) < total_distance(D, best)):
                     best = phi
@@ -319,7 +300,7 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
                 return Searched(best, False, L, build, solve, runs)
             target = base + ALLOWANCES[k]
             continue
-        phi = _decode(y, cols, N)
+        phi = decode_columns(y, cols, N)
         if count_hits(phi) != L:  # the program admits only h = L: HiGHS's tolerances failed
             return Searched(best, False, L, build, solve, runs)
         best, f = phi, total_distance(D, phi)
