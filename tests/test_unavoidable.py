@@ -14,6 +14,7 @@ from test_lazy import exhaustive, reference_conflicts
 
 from jaxmrta import make_instance
 from jaxmrta.assign import lazy, unavoidable
+from jaxmrta.assign.cliques import Cliques
 from jaxmrta.assign.highs import new_highs, pass_model
 from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.status import MctaOutcome
@@ -83,7 +84,7 @@ def test_each_unavoidable_set_collides_under_every_assignment(semantics):
     for ev, conflicts, best in unavoidable_cases(semantics):
         D = np.asarray(ev.D)
         N = D.shape[0]
-        cliques = lazy._Cliques(ev.paths, semantics == "stay")
+        cliques = Cliques(ev.paths, semantics == "stay")
         sets = unavoidable.unavoidable_sets(D, cliques, D.reshape(-1) < 2**20, None)
         assert len(sets) <= best[0]
         members = [int(i) for S in sets for i in S]
@@ -106,7 +107,7 @@ def test_the_tight_program_admits_exactly_the_assignments_meeting_the_bound():
         for ev, conflicts, _ in unavoidable_cases(semantics):
             D = np.asarray(ev.D)
             N = D.shape[0]
-            cliques = lazy._Cliques(ev.paths, semantics == "stay")
+            cliques = Cliques(ev.paths, semantics == "stay")
             free = D.reshape(-1) < 2**20
             sets = unavoidable.unavoidable_sets(D, cliques, free, None)
             if not sets:

@@ -107,10 +107,11 @@ from ..constants import UNREACHABLE
 from ..errors import SolverError
 from ..semantics import Semantics
 from ..status import MctaOutcome
+from .cliques import occupancy_cliques
 from .formulations import DEFAULT_FORMULATION, FORMULATIONS, is_lazy
 from .highs import run as run_program
 from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
-from .lazy import check_paths, occupancy_cliques, solve_lazy
+from .lazy import check_paths, solve_lazy
 from .programs import (
     MctaResult,
     build_adjacency,

@@ -4,7 +4,7 @@ under every assignment, and the program of the assignments meeting that bound ov
 columns that reduced-cost fixing leaves, whose optimum is MCTA's (eq. 4.20, fewest colliding
 pairs, then least distance) when it lies within the allowance.
 
-The cliques (``cliques``, the occupancy cliques of :mod:`jaxmrta.assign.lazy`) are the
+The cliques (``cliques``, the occupancy cliques of :mod:`jaxmrta.assign.cliques`) are the
 conflict graph: two trajectories of different robots and goals collide exactly when they share
 one.  Three programs, all on HiGHS:
 
