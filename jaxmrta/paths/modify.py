@@ -213,12 +213,17 @@ class _SharedReservations(Reservations):
         super().__init__(semantics)
         self._holders: dict[tuple, int] = {}
 
+    @staticmethod
+    def _entries(path) -> list[tuple]:
+        """The vertex-time ``(v, t)`` and move ``(v, w, t)`` entries of ``path``."""
+        keys = [(v, t) for t, v in enumerate(path)]
+        keys += [(v, path[t + 1], t) for t, v in enumerate(path[:-1]) if path[t + 1] != v]
+        return keys
+
     def add(self, robot, path) -> None:
         path = tuple(int(v) for v in path)
         holders = self._holders
-        keys = [(v, t) for t, v in enumerate(path)]
-        keys += [(v, path[t + 1], t) for t, v in enumerate(path[:-1]) if path[t + 1] != v]
-        for key in keys:
+        for key in self._entries(path):
             holders[key] = holders.get(key, 0) + 1
         super().add(robot, path)
 
@@ -226,9 +231,7 @@ class _SharedReservations(Reservations):
         path = self._paths[robot]
         holders = self._holders
         keep = {}
-        keys = [(v, t) for t, v in enumerate(path)]
-        keys += [(v, path[t + 1], t) for t, v in enumerate(path[:-1]) if path[t + 1] != v]
-        for key in keys:
+        for key in self._entries(path):
             holders[key] -= 1
             if holders[key]:
                 keep[key] = (self._vertex if len(key) == 2 else self._edge)[key]
