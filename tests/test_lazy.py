@@ -5,6 +5,7 @@ graph), and their helpers count and cover collisions exactly."""
 import dataclasses
 import functools
 import itertools
+import math
 import time
 
 import highspy
@@ -331,3 +332,110 @@ def test_on_better_hears_each_better_assignment_before_the_end(monkeypatch):
         assert all(t >= got.total for t in totals)
         heard_on += bool(heard)
     assert heard_on >= 2, heard_on
+
+
+def test_the_programs_that_end_raise_the_bound_a_time_limit_reports(monkeypatch):
+    """Stopped at a later program, :func:`lazy._fixed_search` still proves what the programs
+    before it did: its ``floor`` is one more than the target of the last program that ended
+    infeasible or with an optimum above the target plus one (the first program's, ``ceil(z)
+    - 3``, when stopped at the second), at most the optimum; an optimum of the target plus
+    one is proven by its own program; and ``solve_lazy``'s gap at a time limit counts from
+    the floor where it exceeds the rounded-up LP bound."""
+    from jaxmrta.assign import highs
+    from jaxmrta.assign.highs import new_highs, pass_model
+
+    def search(D, cliques, reachable, stop_at=None):
+        """``(outcome, floor, programs, ceil z)`` of a search from the LP with every clique,
+        its ``stop_at``-th program stopped at the time limit with no solution."""
+        prog = lazy._restricted(D, np.flatnonzero(reachable), cliques.among(reachable))
+        h = new_highs(None)
+        pass_model(h, dataclasses.replace(prog, integer=np.zeros_like(prog.integer)))
+        h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            return None, None, 0, None
+        calls = []
+
+        def run(prog, remaining, start=None):
+            calls.append(prog)
+            if len(calls) == stop_at:
+                return None, MctaOutcome.TIME_LIMIT, math.inf, math.inf, 0.0, 0.0
+            return highs.run(prog, remaining, start)
+
+        monkeypatch.setattr(lazy, "run_program", run)
+        _, outcome, *_, floor = lazy._fixed_search(h, D, cliques, None, reachable)
+        monkeypatch.setattr(lazy, "run_program", highs.run)
+        return outcome, floor, len(calls), math.ceil(h.getInfo().objective_function_value - 1e-6)
+
+    monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
+    later = 0
+    for semantics, N, seed, ev in grid_cases():
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        want = lazy.solve_lazy(D, conflicts, None)
+        if want.collisions:
+            continue
+        cliques = Cliques(ev.paths, semantics == "stay")
+        reachable = D.reshape(-1) < 2**20
+        outcome, floor, n, z = search(D, cliques, reachable)
+        assert outcome in (None, MctaOutcome.OPTIMAL)
+        if n < 2:
+            continue
+        later += 1
+        assert floor <= want.total, (semantics, N, seed)
+        outcome, floor, _, _ = search(D, cliques, reachable, stop_at=2)
+        assert (outcome, floor) == (MctaOutcome.TIME_LIMIT, z - 2), (semantics, N, seed)
+        outcome, floor, _, _ = search(D, cliques, reachable, stop_at=n)
+        assert outcome == MctaOutcome.TIME_LIMIT and floor <= want.total, (semantics, N, seed)
+    assert later >= 5, later
+
+    # The one of 400 seeded grid instances whose optimum (27) exceeds the rounded-up LP bound.
+    monkeypatch.setattr(lazy, "ALLOWANCES", (0, 2, 6, 14, 30))
+    ev = reference_evaluation(grid_instance(7, 7, 20, 21), "stay")
+    D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+    want = lazy.solve_lazy(D, conflicts, None)
+    assert (want.collisions, want.total) == (0, 27)
+    cliques = Cliques(ev.paths, parks=True)
+    reachable = D.reshape(-1) < 2**20
+    outcome, floor, n, z = search(D, cliques, reachable)
+    # The first program (target 26) gives 27: proven at once, no program of f <= 26.
+    assert (outcome, floor, n, z) == (MctaOutcome.OPTIMAL, -math.inf, 1, 26)
+    search_fixed = lazy._fixed_search
+    for floor in (-math.inf, 27):
+        def stopped(*args, floor=floor):
+            phi, _, *times, _ = search_fixed(*args)
+            return phi, MctaOutcome.TIME_LIMIT, *times, floor
+
+        monkeypatch.setattr(lazy, "_fixed_search", stopped)
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=True)
+        assert (got.outcome, got.collisions, got.total) == (MctaOutcome.TIME_LIMIT, 0, 27)
+        assert got.mip_gap == pytest.approx(0.0 if floor == 27 else 1 / 27)
+
+
+def test_an_incumbent_at_the_floor_is_the_optimum(monkeypatch):
+    """A program stopped at its limit with an incumbent whose distance meets the floor proven
+    by the programs before it (the first target, ``ceil(z) - 1``, ended infeasible) is the
+    optimum: ``OPTIMAL``, "lazy"'s distance, collision-free."""
+    from jaxmrta.assign import highs
+
+    monkeypatch.setattr(lazy, "ALLOWANCES", (-1, 0, 2, 6))
+    proven = 0
+    for semantics, N, seed, ev in grid_cases():
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        want = lazy.solve_lazy(D, conflicts, None)
+        calls = []
+
+        def run(prog, remaining, start=None, calls=calls):
+            out = highs.run(prog, remaining, start)
+            calls.append(out[1])
+            if len(calls) == 2 and calls[0] == MctaOutcome.INFEASIBLE and out[0] is not None:
+                return (out[0], MctaOutcome.TIME_LIMIT, *out[2:])
+            return out
+
+        monkeypatch.setattr(lazy, "run_program", run)
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+        monkeypatch.setattr(lazy, "run_program", highs.run)
+        if want.collisions or calls[:1] != [MctaOutcome.INFEASIBLE] or len(calls) < 2:
+            continue
+        proven += 1
+        assert got.outcome == MctaOutcome.OPTIMAL, (semantics, N, seed)
+        assert (got.collisions, got.total) == (0, want.total), (semantics, N, seed)
+    assert proven >= 2, proven

@@ -96,22 +96,27 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
     """Reduced-cost fixing from the optimal LP in ``h`` (bound ``z``, reduced costs ``d``),
     then the exact program over what is left (:func:`_restricted`).
 
-    Every assignment satisfying the LP's rows with ``f <= z + a`` has ``phi_q = 0`` where
-    ``d_q > a`` (``f(phi) >= z + d_q phi_q`` for every nonbasic column at its lower bound).
-    The restricted program holds every clique among the other columns, and every
-    conflict of two trajectories lies in a clique (module :mod:`jaxmrta.assign.mcta`), so
-    its optimum ``v`` is collision-free; ``v <= z + a`` makes it the optimum of (B.6).
-    ``v > z + a`` is tried once more with ``a = v - z``, for a solution of ``f < v`` using a
-    column that the last program had not (:func:`~jaxmrta.assign.programs.beyond`; none:
-    ``v`` is the optimum); an infeasible one with the next
-    allowance of :data:`ALLOWANCES`, then with every reachable column (``reachable``):
-    infeasible there, (B.6) is.  Returns ``(phi | None, outcome | None, build, solve, runs)``:
-    ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(phi | None, TIME_LIMIT)``, or ``(None,
-    None)`` where the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`.  At the time
-    limit ``phi`` is the least-distance solution that a restricted program gave (an optimum
-    not yet proven, or the program's incumbent when it stopped), collision-free like every
-    solution of those programs; ``None`` when none gave one.  ``report(phi)``, when given,
-    is called with each restricted optimum not yet proven as soon as it is solved."""
+    Every assignment satisfying the LP's rows with ``f <= t`` has ``phi_q = 0`` where
+    ``d_q > t - z`` (``f(phi) >= z + d_q phi_q`` for every nonbasic column at its lower
+    bound), so the program over the other columns holds every assignment with ``f <= t``.
+    It holds every clique among its columns, and every conflict of two trajectories lies in a
+    clique (module :mod:`jaxmrta.assign.mcta`), so its optimum ``v`` is collision-free.
+    Distances are integers: ``v <= t + 1`` makes ``v`` the optimum of (B.6), and an
+    infeasible program or ``v > t + 1`` proves ``f >= t + 1`` for every collision-free
+    assignment.  The targets are ``t = ceil(z) + a`` for the allowances ``a`` of
+    :data:`ALLOWANCES`, then every reachable column (``reachable``: infeasible there, (B.6)
+    is); after an optimum ``v > t + 1``, the program for ``t = v - 1`` with a column that the
+    last program had not (:func:`~jaxmrta.assign.programs.beyond`): its optimum is (B.6)'s,
+    and infeasible it leaves ``v``.  Returns ``(phi | None, outcome | None, build, solve,
+    runs, floor)``: ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(phi | None, TIME_LIMIT)``,
+    or ``(None, None)`` where the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`;
+    ``floor`` is the largest ``t + 1`` proven as above (``-inf``: none), a lower bound on
+    every collision-free assignment's distance beside ``z``.  At the time limit ``phi`` is the
+    least-distance solution that a restricted program gave (an optimum not yet proven, or the
+    program's incumbent when it stopped), collision-free like every solution of those
+    programs; ``None`` when none gave one; one whose distance is at most ``floor`` is (B.6)'s
+    optimum, returned ``OPTIMAL``.  ``report(phi)``, when given, is called with each
+    restricted optimum not yet proven as soon as it is solved."""
     Q = len(reachable)
     z = float(h.getInfo().objective_function_value)
     d = np.asarray(h.getSolution().col_dual)[:Q]
@@ -123,39 +128,44 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
     k = 0
     target = steps[0]
     chosen, last = None, None  # the last optimum, and its program's columns (``free``)
+    floor = -math.inf
     N = D.shape[0]
     while True:
         free = reachable & ((d <= target - z + 1e-6) | (x > 1e-9))
         restricted = cliques.among(free)
         if restricted[2] > FIXED_ENTRIES_BUDGET:
-            return None, None, build, solve, runs
+            return None, None, build, solve, runs, floor
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
-            return chosen, MctaOutcome.TIME_LIMIT, build, solve, runs
+            return chosen, MctaOutcome.TIME_LIMIT, build, solve, runs, floor
         t0 = time.perf_counter()
         cols = np.flatnonzero(free)
         prog = _restricted(D, cols, restricted)
         if last is not None:  # better than the last optimum, with a column it had not
-            prog = beyond(prog, ~last[cols], target - 1)
+            prog = beyond(prog, ~last[cols], target)
         build += time.perf_counter() - t0
         y, code, obj, _, tb, ts = run_program(prog, remaining)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
             # ``beyond`` keeps only solutions below ``chosen``'s: the incumbent is better.
             found = chosen if y is None else decode_columns(y, cols, N)
-            return found, code, build, solve, runs
+            if found is not None and total_distance(D, found) <= floor:  # none is shorter
+                code = MctaOutcome.OPTIMAL
+            return found, code, build, solve, runs, floor
         if code == MctaOutcome.OPTIMAL:
             found = decode_columns(y, cols, N)
-            if last is not None or round(obj) <= target or not (reachable & ~free).any():
-                return found, MctaOutcome.OPTIMAL, build, solve, runs
-            chosen, target, last = found, round(obj), free
+            if last is not None or round(obj) <= target + 1 or not (reachable & ~free).any():
+                return found, MctaOutcome.OPTIMAL, build, solve, runs, floor
+            floor = max(floor, target + 1)
+            chosen, target, last = found, round(obj) - 1, free
             if report is not None:
                 report(chosen)
             continue
         if last is not None:  # nothing better: the last optimum is (B.6)'s
-            return chosen, MctaOutcome.OPTIMAL, build, solve, runs
+            return chosen, MctaOutcome.OPTIMAL, build, solve, runs, floor
         if not (reachable & ~free).any():  # infeasible over every reachable column
-            return None, MctaOutcome.INFEASIBLE, build, solve, runs
+            return None, MctaOutcome.INFEASIBLE, build, solve, runs, floor
+        floor = max(floor, target + 1)  # no assignment with f <= target
         k += 1
         target = max(target, steps[min(k, len(steps) - 1)])
 
@@ -172,8 +182,9 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: Cliques | None = N
     """Phase 1 of ``"lazy"`` (with ``cliques``: of ``"lazy-cliques"``): ``(phi | None, build,
     solve, rounds, outcome, bound)``; ``phi`` is None when the conflict-free program is
     infeasible (at least one collision is unavoidable).  At the time limit ``phi`` is the best
-    collision-free assignment found (empty: none), and ``bound`` the last optimal LP's value,
-    a lower bound on every collision-free assignment's distance (``-inf``: none solved).
+    collision-free assignment found (empty: none), and ``bound`` a lower bound on every
+    collision-free assignment's distance: the largest optimal LP value, or the restricted
+    programs' ``floor`` (:func:`_fixed_search`) where larger (``-inf``: none solved).
     ``report(phi)`` is called with each collision-free assignment found before the end
     (:func:`_fixed_search`)."""
     import highspy
@@ -235,9 +246,10 @@ def _packing_rounds(D, conflicts, working, deadline, cliques: Cliques | None = N
             continue
         if not is_mip and np.abs(x - np.round(x)).max() > 1e-6:
             if cliques is not None and not fixed_failed:
-                phi, outcome, tb, ts, runs = _fixed_search(h, D, cliques, deadline, reachable,
-                                                           report)
+                phi, outcome, tb, ts, runs, floor = _fixed_search(h, D, cliques, deadline,
+                                                                  reachable, report)
                 build, solve, rounds = build + tb, solve + ts, rounds + runs
+                bound = max(bound, floor)
                 if outcome == MctaOutcome.OPTIMAL and count_hits(conflicts, phi) == 0:
                     return phi, build, solve, rounds, outcome, bound
                 if outcome == MctaOutcome.INFEASIBLE:
@@ -298,7 +310,7 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False,
     if outcome == MctaOutcome.OPTIMAL:
         return _lazy_result(D, conflicts, phi, outcome, 0.0, build, solve, rounds)
     if outcome == MctaOutcome.TIME_LIMIT:
-        # The LP bound holds for every assignment: a collision costs more than any distance.
+        # The bound holds for every assignment: a collision costs more than any distance.
         gap = math.inf
         if len(phi):
             best_phi, best_obj = phi, total_distance(D, phi)

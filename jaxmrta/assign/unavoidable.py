@@ -28,11 +28,12 @@ one.  Three programs, all on HiGHS:
    solution collides only inside the sets (every conflict lies in a clique: two chosen
    trajectories in one are of one set) and at most once in each, so ``h = L``; every
    assignment over ``F`` with ``h = L`` satisfies the rows.  An assignment outside ``F`` with
-   ``h = L`` has ``f > t``, and every assignment has ``h >= L``: an optimum with ``f <= t``
-   is MCTA's.  One with ``f > t`` is solved once more with ``t = f``, for an assignment of
-   smaller ``f`` using a column that the last program had not (none: it is MCTA's); an
-   infeasible one with the next allowance, up to :data:`ALLOWANCES`, after which the
-   caller's rounds go on from the best assignment found.  The program has rows for the pairs
+   ``h = L`` has ``f > t``, so ``f >= t + 1`` (distances are integers), and every assignment
+   has ``h >= L``: an optimum with ``f <= t + 1`` is MCTA's.  After one with ``f > t + 1``
+   the program for ``t = f - 1`` is solved, for an assignment of smaller ``f`` using a column
+   that the last program had not (none: the last optimum is MCTA's); after an infeasible one
+   the program for the next allowance, up to :data:`ALLOWANCES`, after which the caller's
+   rounds go on from the best assignment found.  The program has rows for the pairs
    of the sets' robots only, not for every pair of robots in a clique (under ``"stay"`` the
    robots parked on a goal make cliques of hundreds of robots).
 """
@@ -281,7 +282,7 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
         t1 = time.perf_counter()
         prog = tight_program(D, cols, restricted, sets)
         if last is not None:  # better than the last optimum, with a column it had not
-            prog = beyond(prog, ~last[cols], target - 1)
+            prog = beyond(prog, ~last[cols], target)
         build += time.perf_counter() - t1
         y, code, _, _, tb, ts = run_program(prog, remaining)
         build, solve, runs = build + tb, solve + ts, runs + 1
@@ -304,6 +305,6 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
         if count_hits(phi) != L:  # the program admits only h = L: HiGHS's tolerances failed
             return Searched(best, False, L, build, solve, runs)
         best, f = phi, total_distance(D, phi)
-        if f <= target:
+        if f <= target + 1:  # distances are integers: outside F, f >= target + 1
             return Searched(phi, True, L, build, solve, runs)
-        target, last = f, free
+        target, last = f - 1, free
