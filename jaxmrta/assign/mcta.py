@@ -74,9 +74,10 @@ Formulations (``formulation=``):
     over all ``N^2`` columns: an assignment with ``f <= z + a`` uses no column whose reduced
     cost exceeds ``a``, so the binary program over the other columns with *every* clique
     among them (no round: its optimum is collision-free) is solved; an optimum within
-    ``z + a`` is (B.6)'s.  Above it the program is solved once more with ``a`` up to that
-    optimum; infeasible, with larger allowances, then with every column (infeasible there:
-    phase 2).  Past a size (``lazy.FIXED_ENTRIES_BUDGET`` clique entries) the rounds of MIPs
+    ``z + a + 1`` is (B.6)'s (distances are integers).  Above it the program of a shorter
+    assignment is solved, over the columns of the allowance up to that optimum less one;
+    infeasible, with larger allowances, then with every column (infeasible there: phase 2).
+    Past a size (``lazy.FIXED_ENTRIES_BUDGET`` clique entries) the rounds of MIPs
     over all columns take over.
 
     Phase 2 (a collision unavoidable) first bounds the collisions from below by disjoint sets
