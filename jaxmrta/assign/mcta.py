@@ -71,12 +71,13 @@ Formulations (``formulation=``):
     neither a robot nor a goal: the cliques *are* the conflict graph.
 
     Where the LP optimum (bound ``z``) is fractional, reduced-cost fixing replaces the MIP
-    over all ``N^2`` columns: an assignment with ``f <= z + a`` uses no column whose reduced
-    cost exceeds ``a``, so the binary program over the other columns with *every* clique
-    among them (no round: its optimum is collision-free) is solved; an optimum within
-    ``z + a + 1`` is (B.6)'s (distances are integers).  Above it the program of a shorter
-    assignment is solved, over the columns of the allowance up to that optimum less one;
-    infeasible, with larger allowances, then with every column (infeasible there: phase 2).
+    over all ``N^2`` columns: an assignment with ``f <= t`` uses no column whose reduced
+    cost exceeds ``t - z``, so for the targets ``t = ceil(z) + a`` (allowances ``a``) the
+    binary program over the other columns with *every* clique among them (no round: its
+    optimum is collision-free) is solved; an optimum ``v <= t + 1`` is (B.6)'s (distances are
+    integers).  Above it the program of a shorter assignment is solved, over the columns of
+    ``f <= v - 1``; after an infeasible one, the next allowance, then every column
+    (infeasible there: phase 2).
     Past a size (``lazy.FIXED_ENTRIES_BUDGET`` clique entries) the rounds of MIPs
     over all columns take over.
 
