@@ -273,6 +273,23 @@ def grid_cases():
                                                            semantics)
 
 
+def stopping(when):
+    """``(run, calls)``: ``run`` solves each program with HiGHS (as ``lazy.run_program``) and
+    appends how it ended to ``calls``; where ``when(calls, solution)`` gives a solution or
+    ``None`` instead of ``False`` it answers ``TIME_LIMIT`` with that."""
+    from jaxmrta.assign import highs
+
+    calls = []
+
+    def run(prog, remaining, start=None):
+        out = highs.run(prog, remaining, start)
+        calls.append(out[1])
+        y = when(calls, out[0])
+        return out if y is False else (y, MctaOutcome.TIME_LIMIT, *out[2:])
+
+    return run, calls
+
+
 @pytest.mark.parametrize("stop_at", [1, 2], ids=["first program", "after an optimum"])
 def test_a_restricted_program_stopped_at_its_limit_keeps_its_collision_free_solution(
         stop_at, monkeypatch):
@@ -288,16 +305,8 @@ def test_a_restricted_program_stopped_at_its_limit_keeps_its_collision_free_solu
     for semantics, N, seed, ev in grid_cases():
         D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
         want = lazy.solve_lazy(D, conflicts, None)
-        calls = []
-
-        def run(prog, remaining, start=None, calls=calls):
-            out = highs.run(prog, remaining, start)
-            calls.append(out[1])
-            if len(calls) < stop_at:
-                return out
-            y = out[0] if stop_at == 1 else None
-            return (y, MctaOutcome.TIME_LIMIT, *out[2:])
-
+        run, calls = stopping(lambda calls, y: len(calls) >= stop_at and
+                              (y if stop_at == 1 else None))
         monkeypatch.setattr(lazy, "run_program", run)
         got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
         monkeypatch.setattr(lazy, "run_program", highs.run)
@@ -421,15 +430,8 @@ def test_an_incumbent_at_the_floor_is_the_optimum(monkeypatch):
     for semantics, N, seed, ev in grid_cases():
         D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
         want = lazy.solve_lazy(D, conflicts, None)
-        calls = []
-
-        def run(prog, remaining, start=None, calls=calls):
-            out = highs.run(prog, remaining, start)
-            calls.append(out[1])
-            if len(calls) == 2 and calls[0] == MctaOutcome.INFEASIBLE and out[0] is not None:
-                return (out[0], MctaOutcome.TIME_LIMIT, *out[2:])
-            return out
-
+        run, calls = stopping(lambda calls, y: len(calls) == 2 and y is not None and
+                              calls[0] == MctaOutcome.INFEASIBLE and y)
         monkeypatch.setattr(lazy, "run_program", run)
         got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
         monkeypatch.setattr(lazy, "run_program", highs.run)
