@@ -1,5 +1,5 @@
 """The balancing options of the decentralized methods (beyond the thesis): the auction's
-convex bids (``balance``, :func:`jaxmrta.decentral.cbaa.balanced_bids`) and the neighbours'
+convex bids (``balance``, :func:`jaxmrta.decentral.bids.balanced_bids`) and the neighbours'
 balancing exchanges before the first move (``balance_exchanges``,
 :func:`jaxmrta.decentral.pairwise.balancing_exchange`): worked by hand, valid plans with every
 message counted, skipped under loss, off by default and on in ``dec-auction+relay``."""
@@ -11,7 +11,8 @@ from cases import assert_counted_stay_plan, grid_instances
 from jaxmrta import solve
 from jaxmrta.check import check_plan
 from jaxmrta.decentral import DecentralOptions, MessageCounter, simulate
-from jaxmrta.decentral.cbaa import balanced_bids, mdta_bids, run_auction
+from jaxmrta.decentral.bids import balanced_bids, mdta_bids
+from jaxmrta.decentral.cbaa import run_auction
 from jaxmrta.decentral.pairwise import StepContext, balancing_exchange
 from jaxmrta.errors import JaxmrtaError, SolverError
 from jaxmrta.inputs.instance import make_instance

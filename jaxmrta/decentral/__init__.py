@@ -2,7 +2,7 @@
 and per-step local graph modification (Algorithms 5, 6, 7).
 
 Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
-(Algorithms 10, 11 and the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
+(Algorithms 10, 11), :mod:`.bids` (the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
 robots), :mod:`.execution` (Algorithms 5, 6), :mod:`.handover` (TSWAP), :mod:`.meeting` (one
 meeting of Algorithm 5 and Algorithm 6), :mod:`.loss` (lost messages), :mod:`.relay` (the
 relay of plans beyond ``R_com``), :mod:`.planning` (the robots' own distances and
@@ -19,20 +19,20 @@ collides in the coming move is resolved, by the cheapest of a goal exchange, the
 waits, Algorithm 7 or a hold; the rest is deferred) or ``resolution="relay"`` (``"local"``
 with each moving robot's plan relayed a few hops, so that the robots parked on it are sent
 on early, :mod:`.relay`); ``bid="conditional"`` (decentralized MCTA's expected collisions
-given the goals the neighbours hold, :func:`.cbaa.conditional_bids`); ``loss=p`` (each send
+given the goals the neighbours hold, :func:`.bids.conditional_bids`); ``loss=p`` (each send
 lost with probability ``p``, :mod:`.loss`); the defaults are the thesis's.
 """
 
 from ..errors import DisconnectedError as DisconnectedError
 from ..errors import RcomError as RcomError
+from .bids import conditional_bids as conditional_bids
+from .bids import default_w2 as default_w2
+from .bids import expected_collisions as expected_collisions
+from .bids import local_conflict_rows as local_conflict_rows
+from .bids import mcta_bids as mcta_bids
+from .bids import mdta_bids as mdta_bids
 from .cbaa import CBAAResult as CBAAResult
-from .cbaa import conditional_bids as conditional_bids
-from .cbaa import default_w2 as default_w2
 from .cbaa import diameter as diameter
-from .cbaa import expected_collisions as expected_collisions
-from .cbaa import local_conflict_rows as local_conflict_rows
-from .cbaa import mcta_bids as mcta_bids
-from .cbaa import mdta_bids as mdta_bids
 from .cbaa import random_assignment as random_assignment
 from .cbaa import run_auction as run_auction
 from .cbaa import run_cbaa as run_cbaa

@@ -32,7 +32,7 @@ class DecentralOptions:
       unsafe_rcom: run with ``rcom`` below :func:`.comm.required_rcom` (no guarantee;
         realized collisions are then reported in the plan).
       w1, w2: weights of the decentralized MCTA bid (5.6); ``w2=None`` picks
-        :func:`.cbaa.default_w2`.
+        :func:`.bids.default_w2`.
       max_steps: a cap on the time steps of graph modification; ``None`` is ``10 V``.
         Without ``allow_wait`` the run stops there; with it the fallback takes over.
       diameter_bound: the bound on the communication graph's diameter that the robots share,
@@ -54,7 +54,7 @@ class DecentralOptions:
         that a robot parked on it is sent on before that robot comes near; :mod:`.relay`).
       relay_hops: the hops of ``"relay"``'s flood (a positive integer).
       balance: beyond the thesis, with ``assignment="auction"``: the auction's bids are
-        ``F_ij = D_ij + balance * D_ij^1.5`` (:func:`.cbaa.balanced_bids`, each robot's own
+        ``F_ij = D_ij + balance * D_ij^1.5`` (:func:`.bids.balanced_bids`, each robot's own
         row), so that of assignments of about the same total distance it prefers the one with
         the shorter moves; ``0``: the distance bids (5.7).
       balance_exchanges: beyond the thesis, before the first move every pair of neighbours
@@ -64,7 +64,7 @@ class DecentralOptions:
       bid: decentralized MCTA's expected collisions: ``"thesis"`` (eq. 5.3, every neighbour's
         goal uniform, ``p_kh = 1 / (N - 1)``) or ``"conditional"`` (beyond the thesis, its
         Chapter 7: given the goals the neighbours currently hold, updated every round,
-        :func:`.cbaa.conditional_bids`).  Only ``dec-mcta+gm`` takes it (the others refuse another bid).
+        :func:`.bids.conditional_bids`).  Only ``dec-mcta+gm`` takes it (the others refuse another bid).
       loss: the probability that a send is lost (:mod:`.loss`; ``0``: every message
         arrives, the thesis's assumption).
       loss_seed: the seed of the losses' draws.

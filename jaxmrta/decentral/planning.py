@@ -2,7 +2,7 @@
 
 The robots of Chapter 5 each compute their own distances ``D_i`` (eq. 4.4) and canonical
 trajectories ``xi_ij`` (Section 4.1); decentralized MCTA's robots also their neighbours'
-trajectories to every goal (:func:`.cbaa.local_conflict_rows`).  The simulator computes each
+trajectories to every goal (:func:`.bids.local_conflict_rows`).  The simulator computes each
 piece once on the host (:class:`OwnPlanning`: the goal-rooted tables of
 :func:`jaxmrta.paths.graphs.goal_tables`, one breadth-first search per goal, timed) and bills
 every robot that uses a piece at its measured cost (:class:`PlanningCharges`), so that a

@@ -405,10 +405,10 @@ class DecentralMDTA(DecentralAssignment):
     takes_balance: ClassVar[bool] = True
 
     def bids(self, instance, own, opts, counter, channel, comm_nbrs, busy) -> tuple:
-        """The distance bids (5.7) on every goal (:func:`jaxmrta.decentral.cbaa.mdta_bids`;
-        with ``balance``, :func:`jaxmrta.decentral.cbaa.balanced_bids`), each robot charged one
+        """The distance bids (5.7) on every goal (:func:`jaxmrta.decentral.bids.mdta_bids`;
+        with ``balance``, :func:`jaxmrta.decentral.bids.balanced_bids`), each robot charged one
         breadth-first search for its row ``D_i``; no rebid."""
-        from ..decentral.cbaa import balanced_bids
+        from ..decentral.bids import balanced_bids
 
         busy += own.field_cost  # each robot's own row D_i: one search from its start
         return balanced_bids(np.asarray(own.D), opts.balance), None
@@ -421,10 +421,10 @@ class DecentralMCTA(DecentralAssignment):
     and its neighbours to every goal (it pays for the ``N`` goal fields, which hold ``D_i``
     too, and for each trajectory's extraction, :class:`~jaxmrta.decentral.planning.
     PlanningCharges`) and builds its local conflict rows ``A[i, :, N_i, :]``
-    (:func:`jaxmrta.decentral.cbaa.local_conflict_rows`, timed in its busy time), over the
+    (:func:`jaxmrta.decentral.bids.local_conflict_rows`, timed in its busy time), over the
     neighbours whose positions arrived (``channel``, :mod:`jaxmrta.decentral.loss`).  With
     ``bid="conditional"`` it keeps the rows and computes its bids when it bids
-    (:func:`jaxmrta.decentral.cbaa.conditional_bids`)."""
+    (:func:`jaxmrta.decentral.bids.conditional_bids`)."""
 
     name: ClassVar[str] = "mcta"
     takes_bid: ClassVar[bool] = True
@@ -433,7 +433,7 @@ class DecentralMCTA(DecentralAssignment):
         """The expected-collision bids (5.6) from each robot's local conflict rows (class
         docstring): ``(F, rebid)``, ``rebid`` the conditional bids with ``bid="conditional"``,
         else ``None``."""
-        from ..decentral.cbaa import conditional_bids, local_conflict_rows, mcta_bids
+        from ..decentral.bids import conditional_bids, local_conflict_rows, mcta_bids
 
         N = instance.n_robots
         D = np.asarray(own.D)
