@@ -7,7 +7,7 @@ roadmap and the conflict graph ``A`` (eq. 4.19).  Two classes provide it (like p
 ``DistTable``, each answers every question; what a source does not hold it says so by its
 answer, never by a missing attribute):
 
-* :class:`jaxmrta.paths.graphs.GoalTables`: one breadth-first search per goal (``N x V``
+* :class:`jaxmrta.paths.tables.GoalTables`: one breadth-first search per goal (``N x V``
   distances, trajectories on demand, no conflict graph);
 * :class:`jaxmrta.types.Evaluation`: the kernels' output (``D``, padded ``paths``, and the
   packed conflict graph when it was computed).

@@ -15,7 +15,8 @@ from jaxmrta.errors import SolverError
 from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.paths.avoidance import TABLE_4_1, WAIT_OPTIONS, edge_before_or_on
 from jaxmrta.paths.collisions import Collision, collisions, collisions_at, first_collision
-from jaxmrta.paths.graphs import distances_from_goals, goal_tables
+from jaxmrta.paths.graphs import distances_from_goals
+from jaxmrta.paths.tables import goal_tables
 from jaxmrta.testing import reference_evaluation
 
 

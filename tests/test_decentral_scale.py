@@ -22,7 +22,7 @@ from jaxmrta.decentral import (
 from jaxmrta.inputs.instance import make_instance
 from jaxmrta.inputs.roadmap import obstacle_grid
 from jaxmrta.methods.decentralized import solve_decentralized
-from jaxmrta.paths.graphs import goal_tables
+from jaxmrta.paths.tables import goal_tables
 from jaxmrta.source import table_from_paths
 from jaxmrta.testing import reference_evaluation
 

@@ -10,7 +10,8 @@ from jaxmrta.constants import UNREACHABLE
 from jaxmrta.errors import SolverError
 from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.paths import fields
-from jaxmrta.paths.graphs import distances_from_goals, distances_to, goal_tables
+from jaxmrta.paths.graphs import distances_from_goals, distances_to
+from jaxmrta.paths.tables import goal_tables
 
 
 @pytest.mark.parametrize("seed", range(20))

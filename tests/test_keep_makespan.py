@@ -128,7 +128,7 @@ def assert_valid(paths, starts, goal_vertices, phi, rm, semantics):
 
 @pytest.mark.parametrize("semantics", ["stay", "vanish"])
 def test_graph_modification_from_the_bottleneck_assignment_is_valid(semantics):
-    from jaxmrta.paths.graphs import GoalTables
+    from jaxmrta.paths.tables import GoalTables
 
     options = TABLE_4_1 + WAIT_OPTIONS if semantics == "stay" else TABLE_4_1
     solved = 0
@@ -153,9 +153,9 @@ def test_the_space_time_layer_keeps_the_makespan(semantics):
     """plan_with_waits and improve under "makespan": valid plans; LNS never raises the makespan
     nor the sum of costs of the plan it is given; untangle keeps the longest distance."""
     from jaxmrta.paths.fields import neighbour_lists
-    from jaxmrta.paths.graphs import GoalTables
     from jaxmrta.paths.lns import improve
     from jaxmrta.paths.prioritized import untangle
+    from jaxmrta.paths.tables import GoalTables
     from jaxmrta.paths.waiting import plan_with_waits
 
     for rm, starts, goals, dist in seeded_instances(8):
@@ -180,7 +180,8 @@ def test_the_space_time_layer_keeps_the_makespan(semantics):
 def dense_instance(seed):
     """A 7 x 7 obstacle grid with robots on two fifths of its cells (tests only)."""
     from jaxmrta.inputs.roadmap import obstacle_grid
-    from jaxmrta.paths.graphs import GoalTables, distances_from_goals
+    from jaxmrta.paths.graphs import distances_from_goals
+    from jaxmrta.paths.tables import GoalTables
 
     rng = np.random.default_rng(seed)
     rm = obstacle_grid(7, 7, 0.25, rng)

@@ -1,4 +1,4 @@
-"""The bounded searches of large deployments: jaxmrta.paths.graphs.LazyGoalTables and PathSearch
+"""The bounded searches of large deployments: jaxmrta.paths.tables.LazyGoalTables and PathSearch
 (the C searches ``near`` and ``path``) against the whole tables and canonical_path, and the
 assignment on them (objectives.assign on LazyGoalTables) against the one on the dense ``D``."""
 
@@ -11,20 +11,18 @@ from jaxmrta.assign import objectives
 from jaxmrta.assign.objectives import assign
 from jaxmrta.assign.transshipment import Network, transshipment_assignment, transshipment_walks
 from jaxmrta.inputs.roadmap import from_edges, grid
-from jaxmrta.paths import graphs
+from jaxmrta.paths import graphs, tables
 from jaxmrta.paths.avoidance import TABLE_4_1, WAIT_OPTIONS, PathContext
 from jaxmrta.paths.graphs import (
-    GoalTables,
-    LazyGoalTables,
     PathSearch,
     canonical_path,
     csr_arrays,
     distances_from_goals,
     distances_to,
     edge_key,
-    goal_tables,
 )
 from jaxmrta.paths.modify import modify_graphs
+from jaxmrta.paths.tables import GoalTables, LazyGoalTables, goal_tables
 
 pytestmark = pytest.mark.skipif(graphs._bfs is None, reason="the C searches are not built here")
 
@@ -87,7 +85,7 @@ def test_goal_tables_are_lazy_above_the_limit(monkeypatch):
     R = grid(6, 6)
     starts, goals = deployment(R, 10, 0)
     assert isinstance(goal_tables(R, starts, goals, lazy=True), GoalTables)
-    monkeypatch.setattr(graphs, "LAZY_ABOVE", 9)
+    monkeypatch.setattr(tables, "LAZY_ABOVE", 9)
     assert isinstance(goal_tables(R, starts, goals, lazy=True), LazyGoalTables)
     assert isinstance(goal_tables(R, starts, goals), GoalTables)  # not asked for
     monkeypatch.setattr(graphs, "_bfs", None)  # no C searches: the whole tables
@@ -95,7 +93,7 @@ def test_goal_tables_are_lazy_above_the_limit(monkeypatch):
 
 
 def test_lazy_above_is_the_flow_limit():
-    assert graphs.LAZY_ABOVE == objectives.DENSE_LIMIT
+    assert tables.LAZY_ABOVE == objectives.DENSE_LIMIT
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -221,7 +219,7 @@ def test_the_c_matching_decides_as_the_maximum_flow(seed):
         r = np.concatenate([rng.integers(0, n, m), rng.permutation(n)[:int(rng.integers(0, n + 1))]])
         c = np.concatenate([rng.integers(0, n, m), rng.permutation(n)[:len(r) - m]])
         want = objectives._matching(n, r.astype(np.int32), c.astype(np.int32)) is not None
-        assert graphs.has_perfect_matching(n, r, c) == want
+        assert tables.has_perfect_matching(n, r, c) == want
 
 
 @pytest.mark.parametrize("objective", ["sum", "makespan"])
@@ -237,7 +235,7 @@ def test_solve_on_lazy_tables_gives_the_plan_of_the_whole_tables(objective, monk
     inst = jaxmrta.make_instance(R, starts.tolist(), goals.tolist())
     opts = dict(semantics="stay", allow_wait=True, objective=objective)
     whole = jaxmrta.solve(inst, "mdta+gm", **opts)
-    monkeypatch.setattr(graphs, "LAZY_ABOVE", 20)
+    monkeypatch.setattr(tables, "LAZY_ABOVE", 20)
     assert isinstance(registry.trajectory_source(inst, "trajectories"), LazyGoalTables)
     lazy = jaxmrta.solve(inst, "mdta+gm", **opts)
     assert lazy.assignment == whole.assignment and lazy.paths == whole.paths

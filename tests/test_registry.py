@@ -68,13 +68,13 @@ def test_given_evaluation_is_used_not_recomputed(monkeypatch):
     given: both are replaced by a function that fails the test."""
     import jaxmrta.evaluation as pipeline
     import jaxmrta.methods.registry as registry
-    import jaxmrta.paths.graphs as graphs
+    import jaxmrta.paths.tables as tables
 
     def boom(*args, **kwargs):
         raise AssertionError("nothing may be computed when an evaluation is given")
 
     monkeypatch.setattr(pipeline, "evaluate", boom)
-    monkeypatch.setattr(graphs, "goal_tables", boom)
+    monkeypatch.setattr(tables, "goal_tables", boom)
     monkeypatch.setattr(registry, "goal_tables", boom)
     inst = tiny_instance(0)
     ev = reference_evaluation(inst)

@@ -33,7 +33,7 @@ def fake_solve(instance, method, *, semantics="vanish", time_limit=None, evaluat
     if sleep:
         time.sleep(sleep)
     if evaluation is None:  # a method that needs nothing (decentralized): its own tables
-        from jaxmrta.paths.graphs import goal_tables
+        from jaxmrta.paths.tables import goal_tables
 
         evaluation = goal_tables(instance.roadmap, instance.starts, instance.goals)
     D = np.asarray(evaluation.D)

@@ -11,7 +11,7 @@ import jaxmrta.methods.registry as registry
 from jaxmrta import limits, make_instance
 from jaxmrta.errors import TimeLimitError
 from jaxmrta.inputs.specs import parse_spec
-from jaxmrta.paths.graphs import GoalTables
+from jaxmrta.paths.tables import GoalTables
 from jaxmrta.study import Store, config_from_dict, run_study
 from jaxmrta.study.trial import Task, TrialSources, mdta_collisions, run_trial
 from jaxmrta.testing import reference_evaluation
@@ -166,15 +166,15 @@ def test_a_trial_on_lazy_tables_builds_no_dense_distances(tmp_path, monkeypatch)
     without graph modification's waits)."""
     pytest.importorskip("jaxmrta.paths._bfs")
     from jaxmrta.assign import objectives
-    from jaxmrta.paths import graphs
+    from jaxmrta.paths import tables
 
     monkeypatch.setattr(objectives, "DENSE_LIMIT", 20)
-    monkeypatch.setattr(graphs, "LAZY_ABOVE", 20)
+    monkeypatch.setattr(tables, "LAZY_ABOVE", 20)
 
     def no_dense(self):
         raise AssertionError("the trial built the dense D of its lazy tables")
 
-    monkeypatch.setattr(graphs.LazyGoalTables, "D", property(no_dense))
+    monkeypatch.setattr(tables.LazyGoalTables, "D", property(no_dense))
     cfg = config_from_dict(dict(name="lazy", trials=2, seed=3, semantics="vanish",
                                 roadmaps=["grid:9x9"], robots=[30], methods=["mdta+gm"]))
     res = run_study(cfg, tmp_path / "l.sqlite", executor="inline", progress=False)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxmrta.inputs.roadmap import from_networkx, grid
-from jaxmrta.paths.graphs import goal_tables
+from jaxmrta.paths.tables import goal_tables
 from jaxmrta.paths.trajectories import canonical_table
 from jaxmrta.source import table_from_paths
 

@@ -38,7 +38,7 @@ scipy's ``min_weight_full_bipartite_matching`` on the allowed entries, exact, gi
 perfect matching the search found first in each row (:func:`sparse_assignment`).
 
 Above :data:`DENSE_LIMIT` robots, on distances served near the goals (:class:`NearDistances`,
-:class:`jaxmrta.paths.graphs.LazyGoalTables`), no dense ``D`` is made: the minimum-cost flow
+:class:`jaxmrta.paths.tables.LazyGoalTables`), no dense ``D`` is made: the minimum-cost flow
 runs first, and its longest walk bounds ``b`` from above; the search reads the entries within
 a radius that grows as its probes need (:func:`_bottleneck_near`), its probes tested by a
 compiled Hopcroft-Karp; the matching at ``b``, and with it the assignment, is the one the
@@ -339,7 +339,7 @@ _MEMO_LOCK = threading.Lock()
 
 class NearDistances(Protocol):
     """Distances served near the goals instead of a dense ``D``
-    (:class:`jaxmrta.paths.graphs.LazyGoalTables`): the number of robots, the dense ``D`` on
+    (:class:`jaxmrta.paths.tables.LazyGoalTables`): the number of robots, the dense ``D`` on
     demand, and the entries within a radius."""
 
     @property
@@ -370,10 +370,11 @@ def _perfect(N: int, r: np.ndarray, c: np.ndarray) -> bool:
 
 def _fast_perfect():
     """The test of the searches' probes: the compiled Hopcroft-Karp
-    (:func:`jaxmrta.paths.graphs.has_perfect_matching`) where it is built, else
+    (:func:`jaxmrta.paths.tables.has_perfect_matching`) where it is built, else
     :func:`_perfect`.  Either decides the same; the matching returned at ``b`` is always
     :func:`_matching`'s."""
-    from ..paths.graphs import PathSearch, has_perfect_matching
+    from ..paths.graphs import PathSearch
+    from ..paths.tables import has_perfect_matching
 
     return has_perfect_matching if PathSearch.built() else _perfect
 

@@ -4,7 +4,7 @@ The robots of Chapter 5 each compute their own distances ``D_i`` (eq. 4.4) and c
 trajectories ``xi_ij`` (Section 4.1); decentralized MCTA's robots also their neighbours'
 trajectories to every goal (:func:`.bids.local_conflict_rows`).  The simulator computes each
 piece once on the host (:class:`OwnPlanning`: the goal-rooted tables of
-:func:`jaxmrta.paths.graphs.goal_tables`, one breadth-first search per goal, timed) and bills
+:func:`jaxmrta.paths.tables.goal_tables`, one breadth-first search per goal, timed) and bills
 every robot that uses a piece at its measured cost (:class:`PlanningCharges`), so that a
 robot's execution time holds the planning it would have done itself.
 """
@@ -17,7 +17,7 @@ from collections.abc import Hashable, Sequence
 import numpy as np
 
 from ..errors import JaxmrtaError
-from ..paths.graphs import goal_tables
+from ..paths.tables import goal_tables
 from ..source import table_from_paths
 
 
@@ -78,7 +78,7 @@ class OwnPlanning:
     the time of its extraction.
 
     Attributes:
-      D, starts: as :class:`~jaxmrta.paths.graphs.GoalTables`.
+      D, starts: as :class:`~jaxmrta.paths.tables.GoalTables`.
       field_cost: seconds of one breadth-first search on the unmodified roadmap (the mean).
       charges: the :class:`PlanningCharges` of this instance's robots.
     """

@@ -8,7 +8,7 @@ declared it needs:
 
 * ``"conflicts"``: a host :class:`~jaxmrta.types.Evaluation` with the conflict graph;
 * ``"trajectories"``: ``D`` and ``path(i, j)``, the canonical trajectory ``xi_ij``
-  (:class:`~jaxmrta.paths.graphs.GoalTables`, or a given Evaluation).
+  (:class:`~jaxmrta.paths.tables.GoalTables`, or a given Evaluation).
 
 Each stage ends with an :class:`~jaxmrta.status.Outcome`; :meth:`Outcome.then
 <jaxmrta.status.Outcome.then>` combines them into the plan's status.
@@ -30,7 +30,8 @@ import numpy as np
 from ..assign.hungarian import total_distance
 from ..assign.objectives import assign
 from ..deadline import offer
-from ..paths.graphs import GoalTables, distances_from_goals, goal_tables
+from ..paths.graphs import distances_from_goals
+from ..paths.tables import GoalTables, goal_tables
 from ..plan import Plan, default_stats, make_plan
 from ..source import TrajectorySource
 from ..status import MctaOutcome, Outcome, Status
@@ -38,7 +39,7 @@ from ..status import MctaOutcome, Outcome, Status
 
 def _goal_table(instance, source: TrajectorySource | None) -> np.ndarray:
     """``int32[N, V]`` distances rooted at the goals for the space-time layer: the table that
-    ``source`` holds when it is :class:`~jaxmrta.paths.graphs.GoalTables` (widened when it is
+    ``source`` holds when it is :class:`~jaxmrta.paths.tables.GoalTables` (widened when it is
     narrow), else one breadth-first search per goal."""
     if isinstance(source, GoalTables):
         return source.dist.astype(np.int32, copy=False)

@@ -35,8 +35,8 @@ from ..deadline import stage
 from ..errors import SolverError
 from ..paths.avoidance import TABLE_4_1, WAIT_OPTIONS, PathContext
 from ..paths.collisions import chosen_conflicts, conflict_pairs
-from ..paths.graphs import goal_tables
 from ..paths.modify import modify_graphs
+from ..paths.tables import goal_tables
 from ..plan import Plan, default_stats, make_plan
 from ..semantics import Semantics
 from ..source import TrajectorySource

@@ -54,7 +54,7 @@ holding ``semantics``, ``time_limit``, ``formulation`` and the keyword options g
 ``"trajectories"``
     (``mdta``, ``mdta+gm``, ``mdta+st``, MCTA with the lazy formulation) only ``D`` and the
     chosen canonical trajectories: a
-    :class:`~jaxmrta.paths.graphs.GoalTables` from one breadth-first search per goal
+    :class:`~jaxmrta.paths.tables.GoalTables` from one breadth-first search per goal
     (``N x V`` distances, trajectories on demand); no kernel runs, no ``A`` and no ``V x V``
     table is built; the lazy MCTA finds the conflicts among the trajectories each of its
     programs uses by the occupancy check.  A caller's Evaluation serves as well (its
@@ -77,7 +77,7 @@ from ..assign.objectives import check_objective
 from ..deadline import before
 from ..errors import SolverError, TimeLimitError
 from ..inputs.instance import Instance
-from ..paths.graphs import goal_tables
+from ..paths.tables import goal_tables
 from ..plan import Plan
 from ..semantics import Semantics
 from ..source import TrajectorySource
@@ -146,8 +146,8 @@ def register_method(name: str, fn: MethodFn, options=(), *, formulation: bool = 
 def _check_evaluation(instance: Instance, evaluation: TrajectorySource,
                       needs: str) -> TrajectorySource:
     """A caller's trajectory source (a host :class:`~jaxmrta.types.Evaluation` or
-    :class:`~jaxmrta.paths.graphs.GoalTables`), checked against the instance: ``D`` of
-    ``N x N`` (of :class:`~jaxmrta.paths.graphs.LazyGoalTables`, its robots and goals,
+    :class:`~jaxmrta.paths.tables.GoalTables`), checked against the instance: ``D`` of
+    ``N x N`` (of :class:`~jaxmrta.paths.tables.LazyGoalTables`, its robots and goals,
     without building ``D``), the robots' starts, and the conflict graph when the method needs
     it."""
     N = instance.n_robots
@@ -183,7 +183,7 @@ def trajectory_source(instance: Instance, needs: str, semantics: str = "vanish",
                       deadline: float | None = None, *,
                       needed_by: str = "this computation") -> TrajectorySource | None:
     """What a method that needs ``needs`` (one of :data:`NEEDS`) reads, computed: nothing
-    (``None``) for ``"nothing"``; :class:`~jaxmrta.paths.graphs.GoalTables` on the host for
+    (``None``) for ``"nothing"``; :class:`~jaxmrta.paths.tables.GoalTables` on the host for
     ``"trajectories"``; the kernels' host :class:`~jaxmrta.types.Evaluation` (``D``, paths,
     packed ``A``) for ``"conflicts"``, refused above
     :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET` (``needed_by`` names the asker in the
@@ -234,7 +234,7 @@ def solve(instance: Instance, method: str, *, semantics: str = "vanish",
         background (:mod:`jaxmrta.deadline`).  ``None``: no limit, no thread.
       evaluation: a :class:`~jaxmrta.source.TrajectorySource` of this instance under this
         semantics: a host :class:`~jaxmrta.types.Evaluation` (``D``, ``paths``, ``A``) or
-        :class:`~jaxmrta.paths.graphs.GoalTables`; when ``None`` only what the method needs
+        :class:`~jaxmrta.paths.tables.GoalTables`; when ``None`` only what the method needs
         is computed (module docstring).
       formulation: MCTA formulation (``"lazy-cliques"`` default, ``"lazy"``, ``"adjacency"``,
         ``"incidence"``, ``"product"``, ``"conflict-free"``), for the MCTA methods only.

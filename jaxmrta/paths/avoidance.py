@@ -75,8 +75,6 @@ from ..source import TrajectorySource
 from .collisions import Collision, collides_at, first_collision
 from .graphs import (
     Edge,
-    GoalTables,
-    LazyGoalTables,
     PathSearch,
     canonical_path,
     csr_arrays,
@@ -84,6 +82,7 @@ from .graphs import (
     distances_to,
     edge_key,
 )
+from .tables import GoalTables, LazyGoalTables
 
 #: Bytes of modified graphs' distance arrays (``int32[V]`` each) that a :class:`PathContext`
 #: keeps (least recently used first out); the unmodified graphs' come from the tables.
@@ -139,7 +138,7 @@ class PathContext:
       starts: ``int[N]`` robot start vertices.
       goals: ``int[N]`` goal vertices.
       tables: the instance's :class:`~jaxmrta.source.TrajectorySource` (a
-        :class:`~jaxmrta.paths.graphs.GoalTables` or a host
+        :class:`~jaxmrta.paths.tables.GoalTables` or a host
         :class:`~jaxmrta.types.Evaluation`), or ``None`` (paths computed here).
       semantics: ``"vanish"`` or ``"stay"``.
     """
@@ -184,8 +183,8 @@ class PathContext:
 
     def _base(self, goal: int) -> np.ndarray | None:
         """The unmodified graph's distances to ``goal`` from ``tables``, or ``None`` where they
-        hold none: the row of :class:`~jaxmrta.paths.graphs.GoalTables` or
-        :class:`~jaxmrta.paths.graphs.LazyGoalTables` as stored (``int16`` or ``int32``;
+        hold none: the row of :class:`~jaxmrta.paths.tables.GoalTables` or
+        :class:`~jaxmrta.paths.tables.LazyGoalTables` as stored (``int16`` or ``int32``;
         its readers here only compare distances, and the decremental search writes an
         ``int32`` copy), else their ``goal_distances``."""
         if isinstance(self._tables, GoalTables | LazyGoalTables):

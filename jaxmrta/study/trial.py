@@ -77,7 +77,7 @@ class TrialSources:
     :data:`jaxmrta.limits.CONFLICT_GRAPH_BUDGET`, the kernels' Evaluation serves the methods
     that need only trajectories too (it holds ``D`` and the canonical trajectories: one
     evaluation per trial, as :func:`jaxmrta.solve` would compute for the most demanding
-    method); otherwise those get :class:`~jaxmrta.paths.graphs.GoalTables`.  The methods that
+    method); otherwise those get :class:`~jaxmrta.paths.tables.GoalTables`.  The methods that
     need nothing get ``None``.  A conflict graph above the budget (``A`` itself, or the
     kernels' tables behind it on a large roadmap) is refused for each method that needs it
     (:class:`~jaxmrta.errors.SolverError` naming the method); the others run.
@@ -123,7 +123,7 @@ class TrialSources:
         return source, time.perf_counter() - t0
 
     def any(self) -> tuple:
-        """The source the trial computes for its methods, or :class:`GoalTables` when it
+        """The source the trial computes for its methods, or :class:`~jaxmrta.paths.tables.GoalTables` when it
         computes none (a trial of decentralized methods only)."""
         for needs in ("conflicts", "trajectories"):
             if needs in self._computed:
