@@ -37,9 +37,9 @@ inst = jaxmrta.load_instance(args["instance"])
 import jaxmrta.assign.lazy as lazy
 sizes = []  # (columns, rows, outcome, seconds) of each program passed whole to HiGHS
 solve_program = lazy.run_program
-def sized(prog, *rest):
+def sized(prog, *rest, **options):
     t = time.perf_counter()
-    out = solve_program(prog, *rest)
+    out = solve_program(prog, *rest, **options)
     sizes.append((len(prog.c), len(prog.row_lo), str(out[1]), time.perf_counter() - t))
     return out
 lazy.run_program = sized

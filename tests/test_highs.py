@@ -67,6 +67,33 @@ def test_run_agrees_with_scipy_milp(seed):
     assert prog.c @ x + prog.offset == pytest.approx(obj, abs=1e-6)
 
 
+
+@pytest.mark.parametrize("seed", range(30))
+def test_without_heuristics_the_same_optimum(seed, monkeypatch):
+    """``heuristics=False`` sets every option of :data:`highs.NO_HEURISTICS` on the solver and
+    changes no answer: scipy's optimum, or infeasible."""
+    made = []
+
+    def recording(time_limit):
+        made.append(new_highs(time_limit))
+        return made[-1]
+
+    new_highs = highs.new_highs
+    monkeypatch.setattr(highs, "new_highs", recording)
+    prog = random_program(seed)
+    x, outcome, obj, *_ = highs.run(prog, None, heuristics=False)
+    for option, value in highs.NO_HEURISTICS.items():
+        assert made[-1].getOptionValue(option)[1] == value, option
+    assert made[-1].getOptionValue("mip_heuristic_effort")[1] == 0.0
+    expected = scipy_answer(prog)
+    if expected is None:
+        assert outcome == MctaOutcome.INFEASIBLE and x is None
+    else:
+        assert outcome == MctaOutcome.OPTIMAL and obj == pytest.approx(expected, abs=1e-6)
+        assert_feasible(prog, x)
+    highs.run(prog, None)
+    assert made[-1].getOptionValue("mip_heuristic_effort")[1] > 0
+
 def test_seeded_programs_include_infeasible_ones():
     answers = [scipy_answer(random_program(seed)) for seed in range(30)]
     assert 3 <= sum(a is None for a in answers) <= 27  # both branches above are exercised

@@ -241,16 +241,23 @@ def test_a_restricted_optimum_above_its_target_is_proven_by_the_larger_program(m
     """A first target below the LP bound (only the LP's support free) makes the restricted
     optimum ``v`` exceed it on some instances: the program over the columns of ``f <= v``
     then looks for a shorter assignment with a new column
-    (:func:`~jaxmrta.assign.programs.beyond`), and the result is still "lazy"'s optimum."""
-    from jaxmrta.assign import programs
+    (:func:`~jaxmrta.assign.programs.beyond`, without HiGHS's heuristics), and the result is
+    still "lazy"'s optimum."""
+    from jaxmrta.assign import highs, programs
 
-    calls = []
+    calls, runs = [], []
 
     def counted(*args):
         calls.append(args[2])
         return programs.beyond(*args)
 
+    def run(prog, remaining, *rest, heuristics=True):
+        # The programs of a shorter assignment (two rows appended) run without heuristics.
+        runs.append((prog.row_lo[-2:].tolist() == [1.0, -np.inf], heuristics))
+        return highs.run(prog, remaining, *rest, heuristics=heuristics)
+
     monkeypatch.setattr(lazy, "beyond", counted)
+    monkeypatch.setattr(lazy, "run_program", run)
     monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
     for semantics in ("vanish", "stay"):
         for seed in range(25):
@@ -262,6 +269,8 @@ def test_a_restricted_optimum_above_its_target_is_proven_by_the_larger_program(m
             assert (got.collisions, got.total) == (want.collisions, want.total), seed
             assert got.collisions == lazy.count_hits(conflicts, got.phi)
     assert calls
+    assert all(shorter != heuristics for shorter, heuristics in runs)
+    assert sum(shorter for shorter, _ in runs) == len(calls)
 
 
 def grid_cases():
@@ -281,8 +290,8 @@ def stopping(when):
 
     calls = []
 
-    def run(prog, remaining, start=None):
-        out = highs.run(prog, remaining, start)
+    def run(prog, remaining, *rest, **options):
+        out = highs.run(prog, remaining, *rest, **options)
         calls.append(out[1])
         y = when(calls, out[0])
         return out if y is False else (y, MctaOutcome.TIME_LIMIT, *out[2:])
@@ -364,11 +373,11 @@ def test_the_programs_that_end_raise_the_bound_a_time_limit_reports(monkeypatch)
             return None, None, 0, None
         calls = []
 
-        def run(prog, remaining, start=None):
+        def run(prog, remaining, *rest, **options):
             calls.append(prog)
             if len(calls) == stop_at:
                 return None, MctaOutcome.TIME_LIMIT, math.inf, math.inf, 0.0, 0.0
-            return highs.run(prog, remaining, start)
+            return highs.run(prog, remaining, *rest, **options)
 
         monkeypatch.setattr(lazy, "run_program", run)
         _, outcome, *_, floor = lazy._fixed_search(h, D, cliques, None, reachable)

@@ -23,6 +23,18 @@ _BANNER_SHOWN = False
 #: several thousand binaries it runs on past the time limit, which HiGHS does not check while
 #: it enumerates (``experiments/BENCHMARKS.md``, "MCTA on room-32-32-4: limits that hold").
 PRESOLVE_RULES_OFF: int = 1 << 16
+#: The HiGHS options that switch its primal heuristics off, for a program whose answer is
+#: expected to be a proof that nothing better exists (:func:`run` with ``heuristics=False``:
+#: the programs of a shorter assignment with a new column of :mod:`jaxmrta.assign.lazy` and
+#: :mod:`jaxmrta.assign.unavoidable`, nearly always infeasible): there the heuristics look for
+#: solutions that do not exist (``experiments/BENCHMARKS.md``, "MCTA on room-32-32-4: integer
+#: distances").
+NO_HEURISTICS: dict = {
+    "mip_heuristic_effort": 0.0, "mip_heuristic_run_feasibility_jump": False,
+    "mip_heuristic_run_rens": False, "mip_heuristic_run_rins": False,
+    "mip_heuristic_run_root_reduced_cost": False, "mip_heuristic_run_zi_round": False,
+    "mip_heuristic_run_shifting": False,
+}
 
 
 @contextlib.contextmanager
@@ -127,8 +139,10 @@ def hold_deadline(h, deadline: float) -> list:
     return stopped
 
 
-def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None):
+def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None, *,
+        heuristics: bool = True):
     """Solve; returns ``(x or None, outcome, objective, gap, build_time, solve_time)``.
+    ``heuristics=False``: HiGHS's primal heuristics off (:data:`NO_HEURISTICS`).
 
     HiGHS's time limit, or the deadline ``time_limit`` after the call began (held by the
     interrupt callbacks), is :attr:`MctaOutcome.TIME_LIMIT`; an infeasible program
@@ -138,6 +152,9 @@ def run(prog: Program, time_limit: float | None, start: np.ndarray | None = None
 
     t0 = time.perf_counter()
     h = new_highs(time_limit)
+    if not heuristics:
+        for option, value in NO_HEURISTICS.items():
+            h.setOptionValue(option, value)
     pass_model(h, prog)  # passing the model counts against the limit
     stopped = [] if time_limit is None else hold_deadline(h, t0 + time_limit)
     if start is not None:

@@ -144,7 +144,7 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
         if last is not None:  # better than the last optimum, with a column it had not
             prog = beyond(prog, ~last[cols], target)
         build += time.perf_counter() - t0
-        y, code, obj, _, tb, ts = run_program(prog, remaining)
+        y, code, obj, _, tb, ts = run_program(prog, remaining, heuristics=last is None)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:
             # ``beyond`` keeps only solutions below ``chosen``'s: the incumbent is better.

@@ -284,7 +284,7 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
         if last is not None:  # better than the last optimum, with a column it had not
             prog = beyond(prog, ~last[cols], target)
         build += time.perf_counter() - t1
-        y, code, _, _, tb, ts = run_program(prog, remaining)
+        y, code, _, _, tb, ts = run_program(prog, remaining, heuristics=last is None)
         build, solve, runs = build + tb, solve + ts, runs + 1
         if code == MctaOutcome.TIME_LIMIT:  # HiGHS's best (h = L) where it is shorter
             if y is not None:
