@@ -50,13 +50,6 @@ from scipy.sparse.csgraph import shortest_path
 
 from ..errors import SolverError
 from ..status import Outcome, Status
-from .bids import balanced_bids as balanced_bids  # the bids lived here: still importable
-from .bids import conditional_bids as conditional_bids
-from .bids import default_w2 as default_w2
-from .bids import expected_collisions as expected_collisions
-from .bids import local_conflict_rows as local_conflict_rows
-from .bids import mcta_bids as mcta_bids
-from .bids import mdta_bids as mdta_bids
 from .comm import MessageCounter, check_connected
 from .loss import Channel
 
