@@ -273,6 +273,37 @@ def test_a_restricted_optimum_above_its_target_is_proven_by_the_larger_program(m
     assert sum(shorter for shorter, _ in runs) == len(calls)
 
 
+def test_after_an_optimum_above_its_target_the_next_allowance_comes_first(monkeypatch):
+    """Fine allowances: after a restricted optimum ``v`` above its target plus one, the next
+    program is the next allowance's (its columns fewer than those of ``f <= v - 1``) with the
+    bound ``v - 1`` and a column outside the last program, so that one search may solve
+    several programs of a shorter assignment; the result is still "lazy"'s optimum."""
+    from jaxmrta.assign import programs
+
+    per_search, bounds = [], []
+    search = lazy._fixed_search
+
+    def counted(*args):
+        per_search.append(0)
+        return search(*args)
+
+    def shorter(prog, new, bound):
+        per_search[-1] += 1
+        bounds.append(bound)
+        return programs.beyond(prog, new, bound)
+
+    monkeypatch.setattr(lazy, "_fixed_search", counted)
+    monkeypatch.setattr(lazy, "beyond", shorter)
+    monkeypatch.setattr(lazy, "ALLOWANCES", (-3, -2, -1, 0, 1, 2, 4, 6))
+    for semantics, _, seed, ev in grid_cases():
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        want = lazy.solve_lazy(D, conflicts, None)
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+        assert got.outcome == MctaOutcome.OPTIMAL
+        assert (got.collisions, got.total) == (want.collisions, want.total), (semantics, seed)
+    assert max(per_search) >= 2, per_search
+
+
 def grid_cases():
     """``(semantics, N, seed, evaluation)`` of 25 seeded instances of 8 robots on a 4x4 grid
     and 25 of 10 on a 5x5 grid, under both semantics."""

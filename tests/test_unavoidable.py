@@ -16,6 +16,7 @@ from jaxmrta import make_instance
 from jaxmrta.assign import lazy, unavoidable
 from jaxmrta.assign.cliques import Cliques
 from jaxmrta.assign.highs import new_highs, pass_model
+from jaxmrta.inputs.gridmap import from_movingai
 from jaxmrta.inputs.roadmap import from_edges
 from jaxmrta.status import MctaOutcome
 from jaxmrta.testing import reference_evaluation
@@ -180,3 +181,65 @@ def test_phase_2_reaches_lazys_optimum_on_larger_instances(semantics, monkeypatc
         assert (got.collisions, got.total) == (want.collisions, want.total), seed
         assert got.collisions == lazy.count_hits(conflicts, got.phi)
     assert any(proven), proven
+
+
+
+def rooms(folder, k: int, N: int, seed: int):
+    """``N`` robots on ``k`` x ``k`` rooms of 3 x 3 cells (room-32-32-4 in small, written as a
+    MovingAI map in ``folder`` and read back), each room joined to its right and lower
+    neighbour by a one-cell door at a seeded place, with seeded distinct starts and goals."""
+    rng = np.random.default_rng(seed)
+    n = 4 * k + 1
+    cells = np.full((n, n), ".")
+    cells[::4, :] = cells[:, ::4] = "@"
+    for r, c in itertools.product(range(k), range(k)):
+        if c + 1 < k:
+            cells[4 * r + 1 + rng.integers(3), 4 * (c + 1)] = "."
+        if r + 1 < k:
+            cells[4 * (r + 1), 4 * c + 1 + rng.integers(3)] = "."
+    path = folder / f"rooms-{k}-{seed}.map"
+    path.write_text(f"type octile\nheight {n}\nwidth {n}\nmap\n" +
+                    "".join("".join(row) + "\n" for row in cells))
+    roadmap = from_movingai(path)
+    rng = np.random.default_rng(seed)
+    V = roadmap.n_vertices
+    return make_instance(roadmap, rng.permutation(V)[:N].tolist(), rng.permutation(V)[:N].tolist())
+
+
+def test_after_an_optimum_above_its_target_the_next_allowance_comes_first(tmp_path, monkeypatch):
+    """Phase 2 with fine allowances on 20 seeded room maps of 50 robots under "stay": after an
+    optimum ``v`` above its target plus one the next allowance's program comes first, with
+    the bound ``v - 1`` and a column outside the last program, so that one search solves
+    several programs of a shorter assignment; the result is the (collisions, distance) of
+    the default allowances, every search proven."""
+    from jaxmrta import evaluate
+    from jaxmrta.assign import programs
+
+    per_search, proven = [], []
+    search = unavoidable.search
+
+    def counted(*args):
+        per_search.append(0)
+        out = search(*args)
+        proven.append(out.proven)
+        return out
+
+    def shorter(prog, new, bound):
+        per_search[-1] += 1
+        return programs.beyond(prog, new, bound)
+
+    monkeypatch.setattr(unavoidable, "search", counted)
+    monkeypatch.setattr(unavoidable, "beyond", shorter)
+    for seed in range(20):
+        inst = rooms(tmp_path, 4, 50, seed)
+        ev = evaluate(inst.roadmap, inst.starts, inst.goals, "stay")
+        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
+        got = {}
+        for allowances in ((-3, -2, -1, 0, 1, 2, 4, 6), unavoidable.ALLOWANCES):
+            monkeypatch.setattr(unavoidable, "ALLOWANCES", allowances)
+            res = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=True)
+            assert res.outcome == MctaOutcome.OPTIMAL
+            assert res.collisions == lazy.count_hits(conflicts, res.phi)
+            got[allowances] = (res.collisions, res.total)
+        assert len(set(got.values())) == 1, (seed, got)
+    assert max(per_search) >= 2 and all(proven), (per_search, proven)

@@ -105,9 +105,12 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
     infeasible program or ``v > t + 1`` proves ``f >= t + 1`` for every collision-free
     assignment.  The targets are ``t = ceil(z) + a`` for the allowances ``a`` of
     :data:`ALLOWANCES`, then every reachable column (``reachable``: infeasible there, (B.6)
-    is); after an optimum ``v > t + 1``, the program for ``t = v - 1`` with a column that the
-    last program had not (:func:`~jaxmrta.assign.programs.beyond`): its optimum is (B.6)'s,
-    and infeasible it leaves ``v``.  Returns ``(phi | None, outcome | None, build, solve,
+    is).  After an optimum ``v > t + 1`` every assignment over its columns has ``f >= v``,
+    and the next target is the next allowance's or ``v - 1``, whichever is smaller, with the
+    rows of :func:`~jaxmrta.assign.programs.beyond`: ``f <= v - 1`` and a column outside the
+    columns over which none is shorter than ``v``.  Its optimum ``v' <= t + 1`` is (B.6)'s;
+    above, it takes ``v``'s place; infeasible, its columns join those over which none is
+    shorter, and at ``t = v - 1`` it leaves ``v`` (B.6)'s optimum.  Returns ``(phi | None, outcome | None, build, solve,
     runs, floor)``: ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(phi | None, TIME_LIMIT)``,
     or ``(None, None)`` where the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`;
     ``floor`` is the largest ``t + 1`` proven as above (``-inf``: none), a lower bound on
@@ -127,7 +130,8 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
     runs = 0
     k = 0
     target = steps[0]
-    chosen, last = None, None  # the last optimum, and its program's columns (``free``)
+    chosen, last = None, None  # the last optimum, and columns over which none is shorter
+    bound = math.inf  # an assignment shorter than ``chosen`` has ``f <= bound``
     floor = -math.inf
     N = D.shape[0]
     while True:
@@ -141,8 +145,8 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
         t0 = time.perf_counter()
         cols = np.flatnonzero(free)
         prog = _restricted(D, cols, restricted)
-        if last is not None:  # better than the last optimum, with a column it had not
-            prog = beyond(prog, ~last[cols], target)
+        if last is not None:  # shorter than the last optimum, with a column outside ``last``
+            prog = beyond(prog, ~last[cols], bound)
         build += time.perf_counter() - t0
         y, code, obj, _, tb, ts = run_program(prog, remaining, heuristics=last is None)
         build, solve, runs = build + tb, solve + ts, runs + 1
@@ -152,22 +156,22 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
             if found is not None and total_distance(D, found) <= floor:  # none is shorter
                 code = MctaOutcome.OPTIMAL
             return found, code, build, solve, runs, floor
+        everything = not (reachable & ~free).any()
         if code == MctaOutcome.OPTIMAL:
             found = decode_columns(y, cols, N)
-            if last is not None or round(obj) <= target + 1 or not (reachable & ~free).any():
+            if round(obj) <= target + 1 or everything:
                 return found, MctaOutcome.OPTIMAL, build, solve, runs, floor
-            floor = max(floor, target + 1)
-            chosen, target, last = found, round(obj) - 1, free
+            chosen, bound = found, round(obj) - 1
             if report is not None:
                 report(chosen)
-            continue
-        if last is not None:  # nothing better: the last optimum is (B.6)'s
-            return chosen, MctaOutcome.OPTIMAL, build, solve, runs, floor
-        if not (reachable & ~free).any():  # infeasible over every reachable column
+        elif last is not None and (target >= bound or everything):
+            return chosen, MctaOutcome.OPTIMAL, build, solve, runs, floor  # none shorter
+        elif everything:  # infeasible over every reachable column
             return None, MctaOutcome.INFEASIBLE, build, solve, runs, floor
-        floor = max(floor, target + 1)  # no assignment with f <= target
+        floor = max(floor, target + 1)  # no assignment with f <= target but over ``last``
+        last = free if chosen is not None else None
         k += 1
-        target = max(target, steps[min(k, len(steps) - 1)])
+        target = min(bound, steps[min(k, len(steps) - 1)])
 
 
 #: A MIP round of phase 1 over every column starts only with this many times the last LP

@@ -75,9 +75,10 @@ Formulations (``formulation=``):
     cost exceeds ``t - z``, so for the targets ``t = ceil(z) + a`` (allowances ``a``) the
     binary program over the other columns with *every* clique among them (no round: its
     optimum is collision-free) is solved; an optimum ``v <= t + 1`` is (B.6)'s (distances are
-    integers).  Above it the program of a shorter assignment is solved, over the columns of
-    ``f <= v - 1``; after an infeasible one, the next allowance, then every column
-    (infeasible there: phase 2).
+    integers).  Above it the next program looks for a shorter assignment (``f <= v - 1``) with
+    a column outside those already searched, over the columns of the next allowance or of
+    ``f <= v - 1``, whichever is fewer; after an infeasible program, the next allowance, then
+    every column (infeasible there: phase 2).
     Past a size (``lazy.FIXED_ENTRIES_BUDGET`` clique entries) the rounds of MIPs
     over all columns take over.
 

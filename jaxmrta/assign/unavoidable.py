@@ -29,11 +29,13 @@ one.  Three programs, all on HiGHS:
    trajectories in one are of one set) and at most once in each, so ``h = L``; every
    assignment over ``F`` with ``h = L`` satisfies the rows.  An assignment outside ``F`` with
    ``h = L`` has ``f > t``, so ``f >= t + 1`` (distances are integers), and every assignment
-   has ``h >= L``: an optimum with ``f <= t + 1`` is MCTA's.  After one with ``f > t + 1``
-   the program for ``t = f - 1`` is solved, for an assignment of smaller ``f`` using a column
-   that the last program had not (none: the last optimum is MCTA's); after an infeasible one
-   the program for the next allowance, up to :data:`ALLOWANCES`, after which the caller's
-   rounds go on from the best assignment found.  The program has rows for the pairs
+   has ``h >= L``: an optimum with ``f <= t + 1`` is MCTA's.  After an infeasible program
+   the next allowance's is solved, up to :data:`ALLOWANCES`, after which the caller's rounds
+   go on.  After an optimum ``v > t + 1`` every assignment over ``F`` with ``h = L`` has
+   ``f >= v``; the next target is the next allowance's or ``v - 1``, whichever is smaller,
+   for an assignment with ``f <= v - 1`` using a column outside the columns over which none
+   is shorter than ``v``: optimal within its ``t + 1``, MCTA's; above, it takes ``v``'s
+   place; infeasible, its columns join those, and at ``t = v - 1`` ``v`` is MCTA's.  The program has rows for the pairs
    of the sets' robots only, not for every pair of robots in a clique (under ``"stay"`` the
    robots parked on a goal make cliques of hundreds of robots).
 """
@@ -54,7 +56,7 @@ from .hungarian import total_distance
 from .programs import beyond, column_of, decode_columns
 
 #: The allowances above the relaxed LP's bound that :func:`search` tries.
-ALLOWANCES = (0, 2, 6, 14)
+ALLOWANCES = (0, 2, 4, 6, 14)
 #: :func:`search` gives up (to the caller's rounds) before a program holding more clique
 #: entries than this.
 ENTRIES_BUDGET = 4_000_000
@@ -269,7 +271,8 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
     x = np.asarray(h.getSolution().col_value)
     base = math.ceil(z - 1e-6)
     build, runs, k, target = 0.0, 0, 0, base
-    best, last = None, None  # the last optimum (h = L), and its program's columns (``free``)
+    best, last = None, None  # the last optimum (h = L), and columns over which none is shorter
+    bound = math.inf  # an assignment with h = L shorter than ``best`` has ``f <= bound``
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
@@ -281,8 +284,8 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
             return Searched(best, False, L, build, solve, runs)
         t1 = time.perf_counter()
         prog = tight_program(D, cols, restricted, sets)
-        if last is not None:  # better than the last optimum, with a column it had not
-            prog = beyond(prog, ~last[cols], target)
+        if last is not None:  # shorter than the last optimum, with a column outside ``last``
+            prog = beyond(prog, ~last[cols], bound)
         build += time.perf_counter() - t1
         y, code, _, _, tb, ts = run_program(prog, remaining, heuristics=last is None)
         build, solve, runs = build + tb, solve + ts, runs + 1
@@ -294,17 +297,18 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
                     best = phi
             return Searched(best, False, L, build, solve, runs, timed_out=True)
         if code == MctaOutcome.INFEASIBLE:
-            if last is not None:  # nothing better: the last optimum is MCTA's
+            if last is not None and target >= bound:  # nothing shorter: ``best`` is MCTA's
                 return Searched(best, True, L, build, solve, runs)
-            k += 1  # no assignment with h = L and f <= target
-            if k >= len(ALLOWANCES):
+        else:  # no assignment with h = L and f <= target but over ``last``
+            phi = decode_columns(y, cols, N)
+            if count_hits(phi) != L:  # the program admits only h = L: HiGHS's tolerances failed
                 return Searched(best, False, L, build, solve, runs)
-            target = base + ALLOWANCES[k]
-            continue
-        phi = decode_columns(y, cols, N)
-        if count_hits(phi) != L:  # the program admits only h = L: HiGHS's tolerances failed
+            best, f = phi, total_distance(D, phi)
+            if f <= target + 1:  # distances are integers: outside F, f >= target + 1
+                return Searched(phi, True, L, build, solve, runs)
+            bound = f - 1
+        last = free if best is not None else None
+        k += 1
+        target = min(bound, base + ALLOWANCES[k]) if k < len(ALLOWANCES) else bound
+        if target == math.inf:  # every allowance infeasible: the caller's rounds
             return Searched(best, False, L, build, solve, runs)
-        best, f = phi, total_distance(D, phi)
-        if f <= target + 1:  # distances are integers: outside F, f >= target + 1
-            return Searched(phi, True, L, build, solve, runs)
-        target, last = f - 1, free
