@@ -3,6 +3,7 @@
     python experiments/bench_mcta_reach.py [--maps random-32-32-10 ...] [--robots 100 200]
         [--seeds 0 1 2 3 4] [--semantics vanish stay] [--method mcta+gm] [--time-limit 60]
         [--formulation F] [--maps-dir /work/shared/maps] [--escalate 60] [--trace]
+        [--allowances-1 0,2,6,14,30] [--allowances-2 0,2,4,6,14]
 
 Each case is `jaxmrta instance --roadmap movingai:MAP --robots N --seed S` (random distinct
 starts and goals, no goal on a start) solved by `solve(inst, METHOD, semantics=...,
@@ -16,6 +17,9 @@ passed whole to HiGHS (`lazy-cliques`' restricted program after reduced-cost fix
 2's programs: columns x rows; the LP rounds grow one model and are not counted).  With
 `--escalate S` a case whose MCTA did not prove its optimum is run again with the limit `S`;
 with `--trace` each program follows its case's line (size, how it ended, seconds).
+`--allowances-1` and `--allowances-2` replace the allowances of phase 1
+(`jaxmrta.assign.lazy.ALLOWANCES`) and phase 2 (`jaxmrta.assign.unavoidable.ALLOWANCES`)
+in the children, to compare them.
 """
 
 from __future__ import annotations
@@ -43,9 +47,13 @@ def sized(prog, *rest, **options):
     sizes.append((len(prog.c), len(prog.row_lo), str(out[1]), time.perf_counter() - t))
     return out
 lazy.run_program = sized
+if args["allowances_1"]:
+    lazy.ALLOWANCES = tuple(args["allowances_1"])
 try:
     import jaxmrta.assign.unavoidable as unavoidable
     unavoidable.run_program = sized
+    if args["allowances_2"]:
+        unavoidable.ALLOWANCES = tuple(args["allowances_2"])
 except ImportError:  # a baseline tree without it
     pass
 opts = {} if args["formulation"] is None else {"formulation": args["formulation"]}
@@ -75,6 +83,11 @@ def make_instance_file(path: str, map_path: str, N: int, seed: int) -> None:
     save_instance(make_instance(rm, S[0].tolist(), G[0].tolist()), path)
 
 
+def allowances(text: str) -> list[int]:
+    """``"0,2,6"`` -> ``[0, 2, 6]``."""
+    return [int(a) for a in text.split(",")]
+
+
 def main() -> None:
     from jaxmrta.errors import JaxmrtaError
 
@@ -92,12 +105,17 @@ def main() -> None:
     ap.add_argument("--trace", action="store_true",
                     help="after each case's line, one line per program passed whole to HiGHS "
                          "(columns x rows, how it ended, seconds), in the order solved")
+    ap.add_argument("--allowances-1", type=allowances, default=None,
+                    help="phase 1's allowances, comma-separated (default: the package's)")
+    ap.add_argument("--allowances-2", type=allowances, default=None,
+                    help="phase 2's allowances, comma-separated (default: the package's)")
     ap.add_argument("--baseline", default=None,
                     help="a source tree (e.g. `git archive main | tar -x -C DIR`): each case is "
                          "run first with it on PYTHONPATH, its line marked (base)")
     args = ap.parse_args()
     print(f"# {args.method}, time limit {args.time_limit:g} s, formulation "
-          f"{args.formulation or 'default'}; load {os.getloadavg()[0]:.1f} at start")
+          f"{args.formulation or 'default'}, allowances {args.allowances_1 or 'default'} and "
+          f"{args.allowances_2 or 'default'}; load {os.getloadavg()[0]:.1f} at start")
     print("| map | N | seed | semantics | limit s | status | MCTA | formulation | rounds | "
           "tables s | assign s | ILP build s | ILP solve s | GM s | call s | gap | largest "
           "program | RSS MB | load |")
@@ -128,7 +146,8 @@ def run_case(args, name, N, seed, semantics, path, limit, tree=None) -> bool:
     """Run one case in a fresh process (with the source ``tree`` first on its path when
     given) and print its line; whether MCTA proved its optimum."""
     spec = dict(instance=path, method=args.method, semantics=semantics, time_limit=limit,
-                formulation=args.formulation)
+                formulation=args.formulation, allowances_1=args.allowances_1,
+                allowances_2=args.allowances_2)
     load = os.getloadavg()[0]
     env = dict(os.environ, PYTHONPATH=tree) if tree else None
     # Not from this checkout's directory: ``python -c`` puts the working directory first on
