@@ -49,6 +49,26 @@ def test_a_pool_starts_every_worker_at_once_and_warms_each(tmp_path):
         pool.close()
 
 
+def _sleep(seconds):
+    time.sleep(seconds)
+
+
+def test_a_terminated_pool_has_no_thread_left_to_close_its_pipes_later():
+    """``close(terminate=True)`` while tasks run kills the workers and returns only once the
+    pool's manager thread has ended: nothing of the pool touches its pipes after it (the
+    process's exit closes them), and the tasks' futures are done."""
+    for _ in range(3):
+        pool = make_executor("local", 2)
+        pool.ready(120)
+        futures = [pool.submit(_sleep, 30) for _ in range(4)]
+        time.sleep(0.2)
+        manager = pool.pool._executor_manager_thread
+        assert manager.is_alive()
+        pool.close(terminate=True)
+        assert not manager.is_alive()
+        assert all(f.done() for f in futures)
+
+
 WORKER = """
 import pickle, sys
 with open(sys.argv[1], "rb") as f:

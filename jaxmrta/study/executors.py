@@ -62,6 +62,11 @@ def _started() -> int:
     return os.getpid()
 
 
+#: How long :meth:`LocalExecutor.close` waits, after killing the workers, for the pool's
+#: manager thread to end (it ends as soon as it has seen them die).
+MANAGER_JOIN_S: float = 10.0
+
+
 class LocalExecutor:
     """A ``ProcessPoolExecutor`` of spawn-started workers (never fork after JAX started),
     all started at once and kept for the whole study."""
@@ -106,10 +111,13 @@ class LocalExecutor:
 
     def close(self, terminate: bool = False):
         """Shut the pool down; ``terminate``: kill its workers first (SIGKILL, which no worker
-        can ignore or outlive) and do not wait.  The pool's task queue is then not joined at
-        exit: its feeder thread may be blocked writing to workers that are gone (the pipe's
-        read end is held by this process too), which would keep the interpreter from
-        exiting."""
+        can ignore or outlive) and do not wait for their tasks.  The pool's task queue is then
+        not joined at exit: its feeder thread may be blocked writing to workers that are gone
+        (the pipe's read end is held by this process too), which would keep the interpreter
+        from exiting.  The pool's manager thread, which sees the workers die and closes the
+        pool's pipes, is waited for (up to :data:`MANAGER_JOIN_S`): left running, it would
+        close them while the process's exit (multiprocessing's finalizers) closes them too,
+        and print an ``OSError`` (bad file descriptor) after the caller's last line."""
         if terminate:
             for p in list(getattr(self.pool, "_processes", {}).values()):
                 if p.is_alive():
@@ -117,7 +125,10 @@ class LocalExecutor:
             queue = getattr(self.pool, "_call_queue", None)
             if queue is not None:
                 queue.cancel_join_thread()
+        manager = getattr(self.pool, "_executor_manager_thread", None)  # shutdown drops it
         self.pool.shutdown(wait=not terminate, cancel_futures=True)
+        if terminate and manager is not None:
+            manager.join(MANAGER_JOIN_S)
 
 
 class InlineExecutor:
