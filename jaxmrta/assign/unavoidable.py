@@ -35,9 +35,10 @@ one.  Three programs, all on HiGHS:
    ``f >= v``; the next target is the next allowance's or ``v - 1``, whichever is smaller,
    for an assignment with ``f <= v - 1`` using a column outside the columns over which none
    is shorter than ``v``: optimal within its ``t + 1``, MCTA's; above, it takes ``v``'s
-   place; infeasible, its columns join those, and at ``t = v - 1`` ``v`` is MCTA's.  The program has rows for the pairs
-   of the sets' robots only, not for every pair of robots in a clique (under ``"stay"`` the
-   robots parked on a goal make cliques of hundreds of robots).
+   place; infeasible, its columns join those, and at ``t = v - 1`` ``v`` is MCTA's.  The
+   program has rows for the pairs of the sets' robots only, not for every pair of robots in
+   a clique (under ``"stay"`` the robots parked on a goal make cliques of hundreds of
+   robots).
 """
 
 from __future__ import annotations
@@ -296,10 +297,10 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
                                              total_distance(D, phi) < total_distance(D, best)):
                     best = phi
             return Searched(best, False, L, build, solve, runs, timed_out=True)
-        if code == MctaOutcome.INFEASIBLE:
+        if code == MctaOutcome.INFEASIBLE:  # none with h = L and f <= target but over ``last``
             if last is not None and target >= bound:  # nothing shorter: ``best`` is MCTA's
                 return Searched(best, True, L, build, solve, runs)
-        else:  # no assignment with h = L and f <= target but over ``last``
+        else:
             phi = decode_columns(y, cols, N)
             if count_hits(phi) != L:  # the program admits only h = L: HiGHS's tolerances failed
                 return Searched(best, False, L, build, solve, runs)
