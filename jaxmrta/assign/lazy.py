@@ -111,8 +111,9 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
     columns over which none is shorter than ``v``.  Its optimum ``v' <= t + 1`` is (B.6)'s;
     above, it takes ``v``'s place; infeasible, its columns join those over which none is
     shorter, and at ``t = v - 1`` it leaves ``v`` (B.6)'s optimum.  Returns ``(phi | None,
-    outcome | None, build, solve, runs, floor)``: ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``, ``(phi | None, TIME_LIMIT)``,
-    or ``(None, None)`` where the restricted program outgrows :data:`FIXED_ENTRIES_BUDGET`;
+    outcome | None, build, solve, runs, floor)``: ``(phi, OPTIMAL)``, ``(None, INFEASIBLE)``,
+    ``(phi | None, TIME_LIMIT)``, or ``(None, None)`` where the restricted program outgrows
+    :data:`FIXED_ENTRIES_BUDGET`;
     ``floor`` is the largest ``t + 1`` proven as above (``-inf``: none), a lower bound on
     every collision-free assignment's distance beside ``z``.  At the time limit ``phi`` is the
     least-distance solution that a restricted program gave (an optimum not yet proven, or the
