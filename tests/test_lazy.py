@@ -280,7 +280,7 @@ def test_after_an_optimum_above_its_target_the_next_allowance_comes_first(monkey
     several programs of a shorter assignment; the result is still "lazy"'s optimum."""
     from jaxmrta.assign import programs
 
-    per_search, bounds = [], []
+    per_search = []
     search = lazy._fixed_search
 
     def counted(*args):
@@ -289,7 +289,6 @@ def test_after_an_optimum_above_its_target_the_next_allowance_comes_first(monkey
 
     def shorter(prog, new, bound):
         per_search[-1] += 1
-        bounds.append(bound)
         return programs.beyond(prog, new, bound)
 
     monkeypatch.setattr(lazy, "_fixed_search", counted)

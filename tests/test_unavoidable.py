@@ -183,7 +183,6 @@ def test_phase_2_reaches_lazys_optimum_on_larger_instances(semantics, monkeypatc
     assert any(proven), proven
 
 
-
 def rooms(folder, k: int, N: int, seed: int):
     """``N`` robots on ``k`` x ``k`` rooms of 3 x 3 cells (room-32-32-4 in small, written as a
     MovingAI map in ``folder`` and read back), each room joined to its right and lower
@@ -230,12 +229,13 @@ def test_after_an_optimum_above_its_target_the_next_allowance_comes_first(tmp_pa
 
     monkeypatch.setattr(unavoidable, "search", counted)
     monkeypatch.setattr(unavoidable, "beyond", shorter)
+    default = unavoidable.ALLOWANCES
     for seed in range(20):
         inst = rooms(tmp_path, 4, 50, seed)
         ev = evaluate(inst.roadmap, inst.starts, inst.goals, "stay")
         D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
         got = {}
-        for allowances in ((-3, -2, -1, 0, 1, 2, 4, 6), unavoidable.ALLOWANCES):
+        for allowances in ((-3, -2, -1, 0, 1, 2, 4, 6), default):
             monkeypatch.setattr(unavoidable, "ALLOWANCES", allowances)
             res = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=True)
             assert res.outcome == MctaOutcome.OPTIMAL
