@@ -113,7 +113,6 @@ class Cliques:
                   idx.astype(np.int32), np.ones(len(idx)))
         return True
 
-
     def among(self, free: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
         """``(members, starts, entries)``: the cliques restricted to the trajectories marked in
         ``free`` (``bool[N^2]``) that keep at least two, each set of members once (restricted,

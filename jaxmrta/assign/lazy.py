@@ -28,6 +28,7 @@ from .programs import (
     column_of,
     decode,
     decode_columns,
+    next_target,
     packing,
     penalty_weight,
     start_vector,
@@ -172,7 +173,7 @@ def _fixed_search(h, D, cliques: Cliques, deadline, reachable: np.ndarray, repor
         floor = max(floor, target + 1)  # no assignment with f <= target but over ``last``
         last = free if chosen is not None else None
         k += 1
-        target = min(bound, steps[min(k, len(steps) - 1)])
+        target = next_target(steps, k, bound)
 
 
 #: A MIP round of phase 1 over every column starts only with this many times the last LP

@@ -78,9 +78,8 @@ Formulations (``formulation=``):
     integers).  Above it the next program looks for a shorter assignment (``f <= v - 1``) with
     a column outside those already searched, over the columns of the next allowance or of
     ``f <= v - 1``, whichever is fewer; after an infeasible program, the next allowance, then
-    every column (infeasible there: phase 2).
-    Past a size (``lazy.FIXED_ENTRIES_BUDGET`` clique entries) the rounds of MIPs
-    over all columns take over.
+    every column (infeasible there: phase 2).  Past a size (``lazy.FIXED_ENTRIES_BUDGET``
+    clique entries) the rounds of MIPs over all columns take over.
 
     Phase 2 (a collision unavoidable) first bounds the collisions from below by disjoint sets
     of robots that collide among themselves under every assignment (read from the dual rays of

@@ -243,6 +243,15 @@ def beyond(prog: Program, new: np.ndarray, bound: float) -> Program:
         row_hi=np.concatenate([prog.row_hi, [np.inf, bound - prog.offset]]))
 
 
+def next_target(targets, k: int, bound: float) -> float:
+    """The target after the ``k``-th of a search through reduced-cost fixing (phase 1's and
+    phase 2's): the ``k``-th of ``targets`` (increasing; past the last, ``bound``) or
+    ``bound``, whichever is smaller.  ``bound`` is ``v - 1`` once an optimum ``v`` above its
+    target was found (``inf`` before): a program over fewer columns than those of ``f <= v
+    - 1`` is tried first, with :func:`beyond`'s rows for an assignment shorter than ``v``."""
+    return min(bound, targets[k]) if k < len(targets) else bound
+
+
 def column_of(N: int, cols: np.ndarray) -> np.ndarray:
     """``int64[N^2]``: the column of a program over the columns ``cols`` (``q = i N + j``) that
     holds ``q``, ``-1`` outside ``cols``."""

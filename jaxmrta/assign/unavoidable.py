@@ -54,7 +54,7 @@ from ..status import MctaOutcome
 from .highs import Program, hold_deadline, new_highs, pass_model
 from .highs import run as run_program
 from .hungarian import total_distance
-from .programs import beyond, column_of, decode_columns
+from .programs import beyond, column_of, decode_columns, next_target
 
 #: The allowances above the relaxed LP's bound that :func:`search` tries.
 ALLOWANCES = (0, 2, 4, 6, 14)
@@ -310,6 +310,6 @@ def search(D, cliques, reachable: np.ndarray, count_hits, deadline) -> Searched:
             bound = f - 1
         last = free if best is not None else None
         k += 1
-        target = min(bound, base + ALLOWANCES[k]) if k < len(ALLOWANCES) else bound
+        target = next_target([base + a for a in ALLOWANCES], k, bound)
         if target == math.inf:  # every allowance infeasible: the caller's rounds
             return Searched(best, False, L, build, solve, runs)

@@ -123,8 +123,9 @@ class TrialSources:
         return source, time.perf_counter() - t0
 
     def any(self) -> tuple:
-        """The source the trial computes for its methods, or :class:`~jaxmrta.paths.tables.GoalTables` when it
-        computes none (a trial of decentralized methods only)."""
+        """The source the trial computes for its methods, or
+        :class:`~jaxmrta.paths.tables.GoalTables` when it computes none (a trial of
+        decentralized methods only)."""
         for needs in ("conflicts", "trajectories"):
             if needs in self._computed:
                 return self._computed[needs]
