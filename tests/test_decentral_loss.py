@@ -237,8 +237,8 @@ def test_the_lossy_consensus_in_c_gives_the_numpy_rounds_and_lists(seed):
 def test_the_compiled_consensus_and_relay_give_the_plans_of_numpy(monkeypatch, loss):
     """dec-auction+relay (and the thesis's CBAA) on seeded grids, with and without loss: the
     same plan, status, rounds and messages with the C consensus as with the NumPy one
-    (``cbaa._flood`` absent), and, without loss, as the neighbour-by-neighbour offers."""
-    from jaxmrta.decentral import DisconnectedError, cbaa
+    (``consensus._flood`` absent), and, without loss, as the neighbour-by-neighbour offers."""
+    from jaxmrta.decentral import DisconnectedError, cbaa, consensus
 
     def run():
         out = []
@@ -258,8 +258,8 @@ def test_the_compiled_consensus_and_relay_give_the_plans_of_numpy(monkeypatch, l
 
     compiled = run()
     assert compiled.count("disconnected") < len(compiled) // 2
-    assert cbaa._flood is not None  # the C loop is built here
-    monkeypatch.setattr(cbaa, "_flood", None)
+    assert consensus.compiled()  # the C loop is built here
+    monkeypatch.setattr(consensus, "_flood", None)
     assert run() == compiled
     if loss == 0.0:
         rounds = cbaa._rounds

@@ -2,7 +2,8 @@
 and per-step local graph modification (Algorithms 5, 6, 7).
 
 Layout: :mod:`.comm` (neighbourhoods, the radius guarantee, the message rule), :mod:`.cbaa`
-(Algorithms 10, 11), :mod:`.bids` (the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
+(Algorithms 10, 11), :mod:`.consensus` (Algorithm 11 for every robot at once: offers, or bid
+by bid), :mod:`.bids` (the bids 5.3-5.7), :mod:`.pairwise` (Algorithm 7, pure logic on two
 robots), :mod:`.execution` (Algorithms 5, 6), :mod:`.handover` (TSWAP), :mod:`.meeting` (one
 meeting of Algorithm 5 and Algorithm 6), :mod:`.loss` (lost messages), :mod:`.relay` (the
 relay of plans beyond ``R_com``), :mod:`.planning` (the robots' own distances and
