@@ -125,6 +125,21 @@ def _deployments(roadmap: Roadmap, starts, goals) -> tuple[np.ndarray, np.ndarra
     return out[0], out[1]
 
 
+#: Entries of the boolean graph unpacked at a time by :func:`unpad_bits`.
+UNPAD_BLOCK_ENTRIES: int = 1 << 26
+
+
+def unpad_bits(bits: np.ndarray, N: int) -> np.ndarray:
+    """``uint32[N, N, W]``: the conflict graph of the first ``N`` robots and goals of a
+    bucket's ``bits: uint32[M, M, W_M]`` (``M >= N``; bit ``k M + h`` of row ``(i, j)``
+    becomes bit ``k N + h``), repacked a block of robot rows at a time so that no more than
+    :data:`UNPAD_BLOCK_ENTRIES` booleans are unpacked at once."""
+    M = bits.shape[0]
+    rows = max(1, UNPAD_BLOCK_ENTRIES // max(M ** 3, 1))
+    return np.concatenate([pack_bits(unpack_bits(bits[lo:min(lo + rows, N)])[:, :N, :N, :N])
+                           for lo in range(0, N, rows)])
+
+
 def _evaluate_single(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray,
                      semantics: Semantics) -> Evaluation:
     """One deployment at bucketed shapes (module docstring), sliced back; host arrays."""
@@ -138,7 +153,7 @@ def _evaluate_single(roadmap: Roadmap, starts: np.ndarray, goals: np.ndarray,
     check_conflict_graph(len(s), tables.n_vertices, tables.horizon + 1, semantics, dense=False,
                          needed_by="evaluate")
     ev = evaluate_one(tables, jnp.asarray(s), jnp.asarray(g), semantics=semantics.value).to_numpy()
-    bits = ev.bits if len(pad) == 0 else pack_bits(unpack_bits(ev.bits)[:N, :N, :N, :N])
+    bits = ev.bits if len(pad) == 0 else unpad_bits(ev.bits, N)
     return Evaluation(D=ev.D[:N, :N], paths=ev.paths[:N, :N, : horizon + 1], bits=bits)
 
 

@@ -403,3 +403,32 @@ def test_evaluation_accessors_read_the_bits():
     again = Evaluation(D=ev.D, paths=ev.paths, A=A)  # a boolean graph is packed on the host
     np.testing.assert_array_equal(again.bits, ev.bits)
     assert A.sum() > 0
+
+
+@pytest.mark.parametrize("N", [1, 2, 3, 5, 8, 31, 32, 33])
+def test_row_masks_hold_the_bits_of_one_robot_or_one_goal_in_two_small_factors(N):
+    """The bits Section 4.2 excludes from row ``(i, j)`` (``k = i`` or ``h = j``) are the OR
+    of two ``[N, W]`` factors, never an ``[N, N, W]`` (or ``N^4``) host constant."""
+    from jaxmrta.kernels import conflicts
+    from jaxmrta.types import unpack_bits
+
+    same_k, same_h = conflicts._row_masks(N)
+    assert same_k.shape == same_h.shape == (N, conflicts.bit_words(N))
+    i, j, k, h = np.indices((N,) * 4)
+    assert np.array_equal(unpack_bits(same_k[:, None, :] | same_h[None, :, :]),
+                          (i == k) | (j == h))
+
+
+@pytest.mark.parametrize("blocked", [1, 64, 1 << 26])
+def test_unpad_bits_keeps_the_first_robots_and_goals_a_block_at_a_time(blocked, monkeypatch):
+    """A bucket's packed graph cut to its first ``N`` robots and goals, block by block, is the
+    packed graph of those robots and goals."""
+    from jaxmrta import evaluation
+    from jaxmrta.types import pack_bits
+
+    monkeypatch.setattr(evaluation, "UNPAD_BLOCK_ENTRIES", blocked)
+    rng = np.random.default_rng(blocked)
+    for M, N in [(5, 1), (8, 5), (12, 12), (16, 9), (28, 25)]:
+        A = rng.random((M, M, M, M)) < 0.3
+        assert np.array_equal(evaluation.unpad_bits(pack_bits(A), N),
+                              pack_bits(A[:N, :N, :N, :N])), (M, N)

@@ -110,16 +110,20 @@ def assigned_trajectories(tables: Tables, starts: jax.Array, goals: jax.Array,
 
 
 @functools.cache
-def _row_masks(n_robots: int) -> np.ndarray:
-    """``uint32[N, N, W]``: the bits of row ``(i, j)`` that Section 4.2 excludes, ``k = i`` or
-    ``h = j`` (a host constant per ``N``)."""
+def _row_masks(n_robots: int) -> tuple[np.ndarray, np.ndarray]:
+    """The bits of row ``(i, j)`` that Section 4.2 excludes, ``k = i`` or ``h = j``, as two
+    host constants per ``N``: ``uint32[N, W]`` words with the bits ``b = k N + h`` of
+    ``k = i`` (row ``i``), and those with the bits of ``h = j`` (row ``j``); row ``(i, j)``'s
+    mask is their OR.  ``N W`` words each, built from ``N^3`` booleans (an ``[N, N, W]`` mask,
+    or one built from ``N^4`` booleans, would be as large as the graph)."""
     N, W = n_robots, bit_words(n_robots)
     b = np.arange(W * 32)
-    k, h = b // N, b % N
-    r = np.arange(N)
-    drop = ((k[None, None] == r[:, None, None]) | (h[None, None] == r[None, :, None])) & (b < N * N)
-    words = drop.reshape(N, N, W, 32).astype(np.uint64) << np.arange(32, dtype=np.uint64)
-    return words.sum(axis=-1).astype(np.uint32)
+    r = np.arange(N)[:, None]
+    inside = b < N * N
+    same_k = (b // N == r) & inside  # [N, 32 W]
+    same_h = (b % N == r) & inside
+    return tuple(np.packbits(m, axis=-1, bitorder="little").view("<u4").astype(np.uint32)
+                 for m in (same_k, same_h))
 
 
 def _length_order(length: jax.Array, horizon: int) -> jax.Array:
@@ -210,7 +214,8 @@ def conflict_bits(
     rows = sorted_rows[rank]
     if semantics.parks:  # xi_ij parked at g_j from D_ij on
         rows = rows | jnp.where((length > 0)[:, None], late[length, b % N], jnp.uint32(0))
-    return rows.reshape(N, N, W) & ~jnp.asarray(_row_masks(N))
+    same_k, same_h = (jnp.asarray(m) for m in _row_masks(N))
+    return rows.reshape(N, N, W) & ~(same_k[:, None, :] | same_h[None, :, :])
 
 
 def unpack_conflicts(bits: jax.Array) -> jax.Array:
