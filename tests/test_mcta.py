@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from jaxmrta import SolverError, make_instance
-from jaxmrta.assign import solve_mcta, solve_mdta
+from jaxmrta.assign import programs, solve_mcta, solve_mdta
 from jaxmrta.assign.mcta import FORMULATIONS, PRODUCT_MAX_N, occupancy_cliques
 from jaxmrta.inputs.roadmap import from_edges, grid
 from jaxmrta.status import MctaOutcome
@@ -69,6 +69,48 @@ def test_unknown_formulation():
     ev = reference_evaluation(star_instance())
     with pytest.raises(SolverError, match="lazy, adjacency"):
         solve_mcta(ev.D, ev.A, formulation="quadratic")
+
+
+def test_a_full_graph_program_above_its_budget_is_refused_in_one_line_before_it_is_built(
+        monkeypatch):
+    import jaxmrta.assign.mcta as mcta
+
+    ev = reference_evaluation(star_instance())
+    N = ev.D.shape[0]
+    pairs = int(np.asarray(ev.A).sum())
+    built = []
+    for name in ("build_adjacency", "build_incidence", "build_product", "build_conflict_free"):
+        monkeypatch.setattr(mcta, name, lambda *a, **k: built.append(1))
+    for formulation in ("adjacency", "incidence", "product", "conflict-free"):
+        need = programs.program_nonzeros(formulation, N, pairs)
+        monkeypatch.setattr(mcta, "FULL_PROGRAM_NONZEROS", need - 1)
+        with pytest.raises(SolverError, match=rf"{formulation}.*{need:,} nonzeros") as err:
+            solve_mcta(ev.D, ev.A, formulation=formulation)
+        assert "\n" not in str(err.value) and "lazy-cliques" in str(err.value)
+    assert not built
+    monkeypatch.undo()
+    monkeypatch.setattr(mcta, "FULL_PROGRAM_NONZEROS",
+                        programs.program_nonzeros("adjacency", N, pairs))
+    assert solve_mcta(ev.D, ev.A, formulation="adjacency").outcome == MctaOutcome.OPTIMAL
+
+
+def test_an_unknown_formulation_is_refused_before_any_work(monkeypatch):
+    """The method's stage refuses it before its inputs are computed (an unknown name is not
+    lazy, so it would otherwise compute the whole conflict graph first)."""
+    import jaxmrta.methods.registry as registry
+    from jaxmrta import solve
+    from jaxmrta.methods.assignment import MCTA
+
+    computed = []
+    monkeypatch.setattr(registry, "trajectory_source", lambda *a, **k: computed.append(1))
+    inst = star_instance()
+    for method in ("mcta", "mcta+gm"):
+        with pytest.raises(SolverError, match="unknown MCTA formulation 'quadratic'") as err:
+            solve(inst, method, formulation="quadratic")
+        assert "\n" not in str(err.value)
+    with pytest.raises(SolverError, match="unknown MCTA formulation 'quadratic'"):
+        MCTA(formulation="quadratic").needs({})
+    assert not computed
 
 
 def test_time_limit_returns_an_assignment_with_status():

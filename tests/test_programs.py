@@ -125,6 +125,47 @@ def test_conflict_edges_are_the_upper_triangle_of_the_conflict_graph():
     assert programs.conflict_edges(np.zeros((2, 2, 2, 2), bool)).shape == (0, 2)
 
 
+def random_graph(rng, N: int, density: float) -> np.ndarray:
+    """A symmetric ``bool[N, N, N, N]`` with no edge between two assignments of one robot or
+    of one goal, as a conflict graph has."""
+    A = rng.random((N, N, N, N)) < density
+    A = A | A.transpose(2, 3, 0, 1)
+    r = np.arange(N)
+    A[r, :, r, :] = False
+    A[:, r, :, r] = False
+    return A
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_conflict_pairs_read_in_blocks_are_the_nonzeros_in_row_major_order(seed, monkeypatch):
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(1, 8))
+    A = random_graph(rng, N, float(rng.random()))
+    monkeypatch.setattr(programs, "ROW_BLOCK_ENTRIES", int(rng.integers(1, 60)))
+    Aq = A.reshape(N * N, N * N)
+    q, r = programs.conflict_pairs(A)
+    assert np.array_equal(np.stack([q, r]), np.stack(np.nonzero(Aq)))
+    q, r = programs.conflict_pairs(A, upper=True)
+    assert np.array_equal(np.stack([q, r]), np.stack(np.nonzero(np.triu(Aq, 1))))
+    assert np.array_equal(programs.conflict_edges(A), np.stack([q, r], axis=1))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_program_nonzeros_counts_each_full_graph_program_before_it_is_built(seed):
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(1, 7))
+    A = random_graph(rng, N, float(rng.random()))
+    D = rng.integers(1, 9, (N, N))
+    W = programs.penalty_weight(D)
+    pairs = int(A.sum())
+    built = {"adjacency": programs.build_adjacency(D, A, W),
+             "incidence": programs.build_incidence(D, A, W),
+             "product": programs.build_product(D, A, W),
+             "conflict-free": programs.build_conflict_free(D, A)}
+    for name, prog in built.items():
+        assert programs.program_nonzeros(name, N, pairs) == prog.M.nnz, name
+
+
 def test_penalty_weight_exceeds_every_total_and_is_a_multiple_of_four():
     rng = np.random.default_rng(0)
     for _ in range(20):

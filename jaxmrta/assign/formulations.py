@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 
+from ..errors import SolverError
+
 
 @dataclasses.dataclass(frozen=True)
 class Formulation:
@@ -33,6 +35,15 @@ TABLE: tuple[Formulation, ...] = (
 #: Formulation names; ``None`` selects :data:`DEFAULT_FORMULATION`.
 FORMULATIONS: tuple[str, ...] = tuple(f.name for f in TABLE)
 DEFAULT_FORMULATION = "lazy-cliques"
+
+
+def check_formulation(name: str | None) -> str | None:
+    """``name`` when it is one of :data:`FORMULATIONS` (or ``None``, the default); else
+    :class:`~jaxmrta.errors.SolverError` (one line, listing them)."""
+    if name is not None and name not in FORMULATIONS:
+        raise SolverError(f"unknown MCTA formulation {name!r:.60}: use one of "
+                          f"{', '.join(FORMULATIONS)}")
+    return name
 
 
 def is_lazy(name: str | None) -> bool:

@@ -110,7 +110,7 @@ from ..errors import SolverError
 from ..semantics import Semantics
 from ..status import MctaOutcome
 from .cliques import occupancy_cliques
-from .formulations import DEFAULT_FORMULATION, FORMULATIONS, is_lazy
+from .formulations import DEFAULT_FORMULATION, FORMULATIONS, check_formulation, is_lazy
 from .highs import run as run_program
 from .hungarian import assignment_conflicts, count_conflicts, solve_mdta, total_distance
 from .lazy import check_paths, solve_lazy
@@ -123,9 +123,11 @@ from .programs import (
     conflict_edges,
     decode,
     penalty_weight,
+    program_nonzeros,
 )
 
-__all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "MAX_N", "PRODUCT_MAX_N",
+__all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "FULL_PROGRAM_NONZEROS",
+           "MAX_N", "PRODUCT_MAX_N",
            "MctaResult", "check_size",
            "conflict_edges", "default_formulation", "occupancy_cliques", "penalty_weight",
            "solve_mcta"]
@@ -135,6 +137,13 @@ __all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "MAX_N"
 #: ``int32`` clique number for each), so the process holds several times the table
 #: (``experiments/BENCHMARKS.md``, "How far the exact MCTA goes").
 CLIQUE_TABLE_BUDGET: int = 512 * 2**20
+#: Nonzeros of a full-graph formulation's program (``"adjacency"``, ``"incidence"``,
+#: ``"product"``, ``"conflict-free"``: :func:`~jaxmrta.assign.programs.program_nonzeros`) above
+#: which it is refused before it is built: HiGHS's presolve and search held about 250 bytes
+#: a nonzero on ``room-32-32-4`` at N = 100-150 (4.9 GB for ``"incidence"``'s 18.1 million,
+#: 6.9 GB for ``"conflict-free"``'s 30.5 million; ``experiments/BENCHMARKS.md``, "The
+#: full-graph formulations' memory"), so this is about 5 GB.
+FULL_PROGRAM_NONZEROS: int = 2 * 10**7
 #: The product linearization has ``N^4`` binaries and ``3 N^4`` rows; refused above this.
 PRODUCT_MAX_N = 16
 #: The most robots any formulation takes (:func:`check_size`): every program has ``N^2``
@@ -205,9 +214,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
     """
     if formulation is None:
         formulation = DEFAULT_FORMULATION if paths is not None else "lazy"
-    if formulation not in FORMULATIONS:
-        raise SolverError(f"unknown MCTA formulation {formulation!r}: use one of "
-                          f"{', '.join(FORMULATIONS)}")
+    check_formulation(formulation)
     D = np.asarray(D)
     N = D.shape[0]
     check_size(N)
@@ -228,6 +235,14 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
         raise SolverError(f"the product formulation (4.31) has N^4 = {N ** 4} binaries: "
                           f"refused above N = {PRODUCT_MAX_N} robots (got N = {N}); use "
                           "'lazy', 'adjacency' or 'incidence'")
+    if not lazy:
+        pairs = int(np.count_nonzero(A))
+        nonzeros = program_nonzeros(formulation, N, pairs)
+        if nonzeros > FULL_PROGRAM_NONZEROS:
+            raise SolverError(f"the {formulation!r} formulation's program for N = {N} would hold "
+                              f"{nonzeros:,} nonzeros ({pairs // 2:,} conflict edges), above "
+                              f"{FULL_PROGRAM_NONZEROS:,} (about 250 bytes each in HiGHS): use "
+                              "'lazy-cliques' (the default) or 'lazy'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if lazy:
         r = solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline, paths, parks,

@@ -59,12 +59,47 @@ def penalty_weight(D: np.ndarray) -> int:
     return 4 * math.ceil(bound / 4)
 
 
+#: Rows of ``A`` (as a ``bool[N^2, N^2]`` matrix) read at a time by :func:`conflict_pairs`:
+#: its working memory is that of one block, not of a copy of ``A``.
+ROW_BLOCK_ENTRIES: int = 1 << 24
+
+
+def conflict_pairs(A: np.ndarray, upper: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The nonzeros ``(q, r)`` of ``A: bool[N, N, N, N]`` (eq. 4.19) as a ``[N^2, N^2]`` matrix
+    over the assignments ``q = i N + j``, in row-major order (only ``q < r`` with ``upper``):
+    two ``int64`` arrays, read one block of :data:`ROW_BLOCK_ENTRIES` entries' rows at a
+    time."""
+    N = A.shape[0]
+    Q = N * N
+    Aq = np.asarray(A, dtype=bool).reshape(Q, Q)
+    step = max(1, ROW_BLOCK_ENTRIES // max(Q, 1))
+    rows, cols = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+    for lo in range(0, Q, step):
+        q, r = np.nonzero(Aq[lo:lo + step])
+        q += lo
+        if upper:
+            q, r = q[r > q], r[r > q]
+        rows.append(q)
+        cols.append(r)
+    return np.concatenate(rows), np.concatenate(cols)
+
+
 def conflict_edges(A: np.ndarray) -> np.ndarray:
     """``int[E_S, 2]`` edges ``(q, r)``, ``q < r``, of the conflict graph, ``q = i N + j``."""
-    N = A.shape[0]
-    Aq = np.asarray(A, dtype=bool).reshape(N * N, N * N)
-    q, r = np.nonzero(np.triu(Aq, 1))
-    return np.stack([q, r], axis=1)
+    return np.stack(conflict_pairs(A, upper=True), axis=1)
+
+
+def program_nonzeros(formulation: str, N: int, pairs: int) -> int:
+    """Nonzeros of the full-graph formulation's program (``"adjacency"``, ``"incidence"``,
+    ``"product"`` or ``"conflict-free"``) for ``N`` robots whose conflict graph has ``pairs``
+    nonzeros ``A[i, j, k, h]`` (each edge twice), before it is built: (4.25)-(4.27)'s two
+    blocks ``[A + N I, -+I]``, (4.12)-(4.14)'s three per edge in each of two blocks,
+    (4.35)-(4.37)'s seven per ordered pair, (B.7)'s two per edge; and the assignment rows'
+    ``2 N^2``."""
+    Q = N * N
+    per = {"adjacency": 2 * pairs + 4 * Q, "incidence": 3 * pairs, "product": 7 * pairs,
+           "conflict-free": pairs}
+    return per[formulation] + 2 * Q
 
 
 def _assignment_rows(N: int, n_cols: int) -> tuple[sp.csr_matrix, np.ndarray]:
@@ -117,7 +152,8 @@ def build_adjacency(D, A, W) -> Program:
     """(4.25)-(4.30)."""
     N = D.shape[0]
     Q = N * N
-    Aq = sp.csr_matrix(np.asarray(A, dtype=bool).reshape(Q, Q).astype(np.float64))
+    q, r = conflict_pairs(A)
+    Aq = sp.csr_matrix((np.ones(len(q)), (q, r)), shape=(Q, Q))
     I = sp.identity(Q, format="csr")
     left = Aq + N * I
     block1 = sp.hstack([left, -I])  # b - N(1 - phi) - z <= 0  <=>  b + N phi - z <= N
@@ -165,7 +201,7 @@ def build_product(D, A, W) -> Program:
     no optimum (HiGHS is many times slower with the ``N^4 - |E(S)|`` idle binaries)."""
     N = D.shape[0]
     Q = N * N
-    q, r = np.nonzero(np.asarray(A, dtype=bool).reshape(Q, Q))
+    q, r = conflict_pairs(A)
     P = len(q)
     p = np.arange(P)
     ycol = Q + p

@@ -34,7 +34,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..assign.formulations import is_lazy
+from ..assign.formulations import check_formulation, is_lazy
 from ..assign.hungarian import solve_mdta, total_distance
 from ..assign.objectives import assign, bounds, restrict
 from ..assign.transshipment import Network
@@ -168,9 +168,11 @@ class MCTA(_Objective, Assignment):
     modules: ClassVar[tuple[str, ...]] = ("jaxmrta.assign.mcta", "highspy")
 
     def formulation_of(self, options: dict) -> str | None:
-        """The formulation asked for (``None``: the default)."""
+        """The formulation asked for (``None``: the default); an unknown one is refused here,
+        before what it would need is computed
+        (:func:`~jaxmrta.assign.formulations.check_formulation`)."""
         asked = options.get("formulation")
-        return self.formulation if asked is None else asked
+        return check_formulation(self.formulation if asked is None else asked)
 
     def lazy(self, options: dict) -> bool:
         """Whether the formulation asked for builds its rows from the trajectories it uses."""
