@@ -331,34 +331,45 @@ def stopping(when):
 
 @pytest.mark.parametrize("stop_at", [1, 2], ids=["first program", "after an optimum"])
 def test_a_restricted_program_stopped_at_its_limit_keeps_its_collision_free_solution(
-        stop_at, monkeypatch):
+        stop_at, monkeypatch, tmp_path):
     """Phase 1 stopped by the time limit in the ``stop_at``-th restricted program (the first,
     with the incumbent it had; or the larger one after a restricted optimum above its target,
     with none) returns ``TIME_LIMIT`` with a collision-free assignment, not MDTA's, and a
     finite gap whose bound holds: ``total - gap * total`` (the rounded-up LP value) is at most
-    the proven optimum."""
+    the proven optimum; ``OPTIMAL`` where that assignment meets the bound.  On small room maps
+    (tests/test_unavoidable.py's), where the optimum may lie above the LP's bound."""
+    from test_unavoidable import rooms
+
+    from jaxmrta import evaluate
     from jaxmrta.assign import highs
 
     monkeypatch.setattr(lazy, "ALLOWANCES", (-3, 0, 2, 6))
-    stopped = 0
-    for semantics, N, seed, ev in grid_cases():
-        D, conflicts = np.asarray(ev.D), ev.assignment_conflicts
-        want = lazy.solve_lazy(D, conflicts, None)
+    stopped = proven = 0
+    for (N, seed), semantics in itertools.product(itertools.product((30, 40), range(4)),
+                                                  ("vanish", "stay")):
+        inst = rooms(tmp_path, 4, N, seed)
+        ev = evaluate(inst.roadmap, inst.starts, inst.goals, semantics)
+        D, conflicts, parks = np.asarray(ev.D), ev.assignment_conflicts, semantics == "stay"
+        want = lazy.solve_lazy(D, conflicts, None, ev.paths, parks)
         run, calls = stopping(lambda calls, y: len(calls) >= stop_at and
                               (y if stop_at == 1 else None))
         monkeypatch.setattr(lazy, "run_program", run)
-        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=semantics == "stay")
+        got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks)
         monkeypatch.setattr(lazy, "run_program", highs.run)
         if want.collisions or len(calls) < stop_at or calls[0] != MctaOutcome.OPTIMAL:
             continue  # no restricted program, phase 2, or too few to stop the second
-        stopped += 1
-        assert got.outcome == MctaOutcome.TIME_LIMIT, seed
         assert got.collisions == lazy.count_hits(conflicts, got.phi) == 0, seed
         assert sorted(got.phi.tolist()) == list(range(N))
+        if got.outcome == MctaOutcome.OPTIMAL:  # its incumbent meets the bound: proven
+            assert (got.total, got.mip_gap) == (want.total, 0.0), seed
+            proven += 1
+            continue
+        stopped += 1
+        assert got.outcome == MctaOutcome.TIME_LIMIT, seed
         assert got.total >= want.total
-        assert 0 <= got.mip_gap < 1
+        assert 0 < got.mip_gap < 1
         assert got.total - got.mip_gap * got.total <= want.total + 1e-6, seed
-    assert stopped >= 2, stopped
+    assert stopped >= 2 and proven >= 2, (stopped, proven)
 
 
 def test_on_better_hears_each_better_assignment_before_the_end(monkeypatch):
@@ -388,7 +399,8 @@ def test_the_programs_that_end_raise_the_bound_a_time_limit_reports(monkeypatch)
     infeasible or with an optimum above the target plus one (the first program's, ``ceil(z)
     - 3``, when stopped at the second), at most the optimum; an optimum of the target plus
     one is proven by its own program; and ``solve_lazy``'s gap at a time limit counts from
-    the floor where it exceeds the rounded-up LP bound."""
+    the floor where it exceeds the rounded-up LP bound (an assignment at the floor is then
+    ``OPTIMAL``)."""
     from jaxmrta.assign import highs
     from jaxmrta.assign.highs import new_highs, pass_model
 
@@ -454,7 +466,9 @@ def test_the_programs_that_end_raise_the_bound_a_time_limit_reports(monkeypatch)
 
         monkeypatch.setattr(lazy, "_fixed_search", stopped)
         got = lazy.solve_lazy(D, conflicts, None, ev.paths, parks=True)
-        assert (got.outcome, got.collisions, got.total) == (MctaOutcome.TIME_LIMIT, 0, 27)
+        # At the floor 27 the assignment meets the bound: proven when the limit came.
+        assert (got.outcome, got.collisions, got.total) == (
+            MctaOutcome.OPTIMAL if floor == 27 else MctaOutcome.TIME_LIMIT, 0, 27)
         assert got.mip_gap == pytest.approx(0.0 if floor == 27 else 1 / 27)
 
 

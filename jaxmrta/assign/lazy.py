@@ -316,11 +316,14 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False,
     if outcome == MctaOutcome.OPTIMAL:
         return _lazy_result(D, conflicts, phi, outcome, 0.0, build, solve, rounds)
     if outcome == MctaOutcome.TIME_LIMIT:
-        # The bound holds for every assignment: a collision costs more than any distance.
+        # The bound holds for every assignment: a collision costs more than any distance.  A
+        # collision-free assignment that meets it is the optimum, proven when the limit came.
         gap = math.inf
         if len(phi):
             best_phi, best_obj = phi, total_distance(D, phi)
             gap = (best_obj - math.ceil(bound - 1e-6)) / max(best_obj, 1.0)
+            if gap <= 0:
+                outcome, gap = MctaOutcome.OPTIMAL, 0.0
         return _lazy_result(D, conflicts, best_phi, outcome, gap, build, solve, rounds)
     # Phase 2 (at least one collision is unavoidable): with the cliques, the unavoidable sets
     # and the exact program over the columns left by reduced-cost fixing (jaxmrta.assign.
@@ -344,6 +347,9 @@ def solve_lazy(D, conflicts, deadline, paths=None, parks: bool = False,
     while True:
         remaining = None if deadline is None else deadline - time.perf_counter()
         if remaining is not None and remaining <= 0:
+            if best_obj <= lower:  # the best assignment meets the bound: proven
+                return _lazy_result(D, conflicts, best_phi, MctaOutcome.OPTIMAL, 0.0, build, solve,
+                                    rounds)
             gap = (best_obj - lower) / max(abs(best_obj), 1.0)
             return _lazy_result(D, conflicts, best_phi, MctaOutcome.TIME_LIMIT, gap, build, solve, rounds)
         edges = np.array(sorted(working), dtype=np.int64).reshape(-1, 2)
