@@ -139,10 +139,11 @@ __all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "FULL_P
 CLIQUE_TABLE_BUDGET: int = 512 * 2**20
 #: Nonzeros of a full-graph formulation's program (``"adjacency"``, ``"incidence"``,
 #: ``"product"``, ``"conflict-free"``: :func:`~jaxmrta.assign.programs.program_nonzeros`) above
-#: which it is refused before it is built: HiGHS's presolve and search held about 250 bytes
-#: a nonzero on ``room-32-32-4`` at N = 100-150 (4.9 GB for ``"incidence"``'s 18.1 million,
-#: 6.9 GB for ``"conflict-free"``'s 30.5 million; ``experiments/BENCHMARKS.md``, "The
-#: full-graph formulations' memory"), so this is about 5 GB.
+#: which it is refused before it is built.  Stopped at a 20 s limit, a solve held 70-360 bytes
+#: a nonzero on ``room-32-32-4`` at N = 100-150, depending on how far HiGHS's presolve and
+#: search had gone (one ``"incidence"`` program of 91 million nonzeros: 21.6 GB;
+#: ``experiments/BENCHMARKS.md``, "The full-graph formulations' memory"), so this budget is
+#: 1.4-7 GB.
 FULL_PROGRAM_NONZEROS: int = 2 * 10**7
 #: The product linearization has ``N^4`` binaries and ``3 N^4`` rows; refused above this.
 PRODUCT_MAX_N = 16
@@ -241,7 +242,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
         if nonzeros > FULL_PROGRAM_NONZEROS:
             raise SolverError(f"the {formulation!r} formulation's program for N = {N} would hold "
                               f"{nonzeros:,} nonzeros ({pairs // 2:,} conflict edges), above "
-                              f"{FULL_PROGRAM_NONZEROS:,} (about 250 bytes each in HiGHS): use "
+                              f"{FULL_PROGRAM_NONZEROS:,} (HiGHS holds 70-360 bytes each): use "
                               "'lazy-cliques' (the default) or 'lazy'")
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if lazy:

@@ -1,0 +1,123 @@
+"""Peak memory of the full conflict graph and of the full-graph MCTA programs, each case in a
+fresh process (peak RSS from ``ru_maxrss``).
+
+``evaluate``: one deployment's kernels (distances, trajectories, packed conflict graph) on a
+MovingAI map, the RSS after importing and loading against the peak after ``evaluate``.
+``--tree DIR`` runs the same against another checkout (a baseline), in the same run.
+
+``formulations``: ``solve(inst, "mcta", formulation=F, time_limit=S)`` for the full-graph
+formulations with :data:`jaxmrta.assign.mcta.FULL_PROGRAM_NONZEROS` raised so that every
+program is built; prints each program's nonzeros (counted before it is built), the peak RSS,
+the bytes a nonzero above the ``"lazy-cliques"`` run's peak, and whether the default budget
+refuses it.
+
+    .venv/bin/python experiments/bench_memory.py evaluate --robots 100 150 200 [--tree DIR]
+    .venv/bin/python experiments/bench_memory.py formulations --robots 100 150 [--time-limit 20] [--formulations ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+EVALUATE = r"""
+import json, resource, sys, time
+import numpy as np
+import jaxmrta as jm
+where, N, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+rm = jm.from_movingai(where)
+v = np.random.default_rng(seed).permutation(rm.n_vertices)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+t0 = time.perf_counter()
+ev = jm.evaluation.evaluate(rm, v[:N], v[N:2 * N])
+wall = time.perf_counter() - t0
+print(json.dumps(dict(before=before, wall=wall, edges=int(np.bitwise_count(np.asarray(ev.bits)).sum()) // 2,
+                      rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20)))
+"""
+
+SOLVE = r"""
+import json, resource, sys, time
+import numpy as np
+import jaxmrta as jm
+import jaxmrta.assign.mcta as mcta
+where, N, seed, formulation, limit = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], float(sys.argv[5])
+budget = mcta.FULL_PROGRAM_NONZEROS
+mcta.FULL_PROGRAM_NONZEROS = 10**15
+counted = []
+real = mcta.program_nonzeros
+mcta.program_nonzeros = lambda *a: counted.append(real(*a)) or counted[-1]
+rm = jm.from_movingai(where)
+v = np.random.default_rng(seed).permutation(rm.n_vertices)
+inst = jm.make_instance(rm, v[:N].tolist(), v[N:2 * N].tolist())
+t0 = time.perf_counter()
+plan = jm.solve(inst, "mcta", formulation=formulation, time_limit=limit)
+wall = time.perf_counter() - t0
+print(json.dumps(dict(wall=wall, status=plan.status, nonzeros=counted[-1] if counted else 0,
+                      refused=bool(counted) and counted[-1] > budget,
+                      rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20)))
+"""
+
+
+def _run(child: str, args: list, tree: str | None = None) -> dict | str:
+    env = dict(os.environ)
+    if tree:
+        env["PYTHONPATH"] = os.path.abspath(tree)
+    out = subprocess.run([sys.executable, "-c", child, *map(str, args)], capture_output=True,
+                         text=True, timeout=1800, env=env, cwd=tree or None)
+    if out.returncode:
+        lines = out.stderr.strip().splitlines()
+        return f"failed (exit {out.returncode}): {lines[-1] if lines else 'killed'}"
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def evaluate(args) -> None:
+    print("| tree | N | conflict edges | RSS before GB | peak RSS GB | evaluate s |")
+    print("|---|---|---|---|---|---|")
+    for tree in ([args.tree] if args.tree else []) + [None]:
+        name = tree or "this checkout"
+        for N in args.robots:
+            r = _run(EVALUATE, [args.map, N, args.seed], tree)
+            if isinstance(r, str):
+                print(f"| {name} | {N} | {r} |", flush=True)
+                continue
+            print(f"| {name} | {N} | {r['edges']:,} | {r['before']:.2f} | {r['rss']:.2f} | "
+                  f"{r['wall']:.1f} |", flush=True)
+
+
+def formulations(args) -> None:
+    print("| N | formulation | nonzeros | refused by default | status | solve s | peak RSS GB | "
+          "bytes a nonzero above lazy-cliques |")
+    print("|---|---|---|---|---|---|---|---|")
+    for N in args.robots:
+        base = _run(SOLVE, [args.map, N, args.seed, "lazy-cliques", args.time_limit])
+        for formulation in ["lazy-cliques", *args.formulations]:
+            r = base if formulation == "lazy-cliques" else _run(
+                SOLVE, [args.map, N, args.seed, formulation, args.time_limit])
+            if isinstance(r, str):
+                print(f"| {N} | {formulation} | {r} |", flush=True)
+                continue
+            per = ("" if not r["nonzeros"] or isinstance(base, str)
+                   else f"{(r['rss'] - base['rss']) * 2**30 / r['nonzeros']:.0f}")
+            print(f"| {N} | {formulation} | {r['nonzeros']:,} | {r['refused']} | {r['status']} | "
+                  f"{r['wall']:.1f} | {r['rss']:.2f} | {per} |", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("part", choices=["evaluate", "formulations"])
+    ap.add_argument("--robots", type=int, nargs="+", default=[100, 150])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--map", default="/work/shared/maps/room-32-32-4.map")
+    ap.add_argument("--time-limit", type=float, default=20.0)
+    ap.add_argument("--formulations", nargs="+", default=["adjacency", "incidence", "conflict-free"],
+                    help="full-graph formulations to build (incidence at N = 150 holds about 22 GB)")
+    ap.add_argument("--tree", help="another checkout to measure first (evaluate only)")
+    args = ap.parse_args()
+    evaluate(args) if args.part == "evaluate" else formulations(args)
+
+
+if __name__ == "__main__":
+    main()
