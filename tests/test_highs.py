@@ -2,6 +2,7 @@
 infeasibility), warm starts change no optimum, a passed deadline is a time limit, and the
 solver is silent."""
 
+import dataclasses
 import time
 
 import numpy as np
@@ -175,15 +176,21 @@ def test_new_highs_is_quiet_exact_and_single_threaded(capfd):
     assert out == "" and err == ""
 
 
-def test_pass_model_loads_the_program_as_given():
-    prog = random_program(3)
+@pytest.mark.parametrize("seed", range(12))
+@pytest.mark.parametrize("relaxed", [False, True])
+def test_pass_model_loads_the_program_as_given(seed, relaxed):
+    prog = random_program(seed)
+    if relaxed:  # what the lazy programs' LP rounds pass
+        prog = dataclasses.replace(prog, integer=np.zeros_like(prog.integer))
     h = highs.new_highs(None)
     highs.pass_model(h, prog)
     lp = h.getLp()
     assert (lp.num_col_, lp.num_row_) == (len(prog.c), len(prog.row_lo))
     np.testing.assert_array_equal(lp.col_cost_, prog.c)
-    np.testing.assert_array_equal(lp.row_lower_, prog.row_lo)
+    np.testing.assert_array_equal(lp.col_lower_, prog.col_lo)
     np.testing.assert_array_equal(lp.col_upper_, prog.col_hi)
+    np.testing.assert_array_equal(lp.row_lower_, prog.row_lo)
+    np.testing.assert_array_equal(lp.row_upper_, prog.row_hi)
     assert lp.offset_ == prog.offset
     dense = sp.csc_matrix((lp.a_matrix_.value_, lp.a_matrix_.index_, lp.a_matrix_.start_),
                           shape=(lp.num_row_, lp.num_col_)).toarray()

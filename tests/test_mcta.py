@@ -94,6 +94,31 @@ def test_a_full_graph_program_above_its_budget_is_refused_in_one_line_before_it_
     assert solve_mcta(ev.D, ev.A, formulation="adjacency").outcome == MctaOutcome.OPTIMAL
 
 
+@pytest.mark.parametrize("formulation", ["adjacency", "incidence", "conflict-free"])
+def test_a_program_built_after_the_deadline_is_not_passed_to_highs(monkeypatch, formulation):
+    """A fake slow build: the deadline passes while the program is built, so HiGHS (which
+    passes and presolves a program before it reads its limit) is never started."""
+    import time
+
+    import jaxmrta.assign.mcta as mcta
+
+    ev = reference_evaluation(figure_b1_instance())
+    name = "build_" + formulation.replace("-", "_")
+    real = getattr(mcta, name)
+
+    def slow(*args):
+        time.sleep(0.2)
+        return real(*args)
+
+    started = []
+    monkeypatch.setattr(mcta, name, slow)
+    monkeypatch.setattr(mcta, "run_program", lambda *a, **k: started.append(1))
+    r = solve_mcta(ev.D, ev.A, formulation=formulation, time_limit=0.05)
+    assert not started
+    assert r.outcome == MctaOutcome.TIME_LIMIT and r.mip_gap == np.inf
+    assert r.phi.tolist() == solve_mdta(ev.D).tolist()
+
+
 def test_an_unknown_formulation_is_refused_before_any_work(monkeypatch):
     """The method's stage refuses it before its inputs are computed (an unknown name is not
     lazy, so it would otherwise compute the whole conflict graph first)."""

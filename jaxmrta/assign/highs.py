@@ -97,28 +97,32 @@ class Program:
 
 
 def pass_model(h, prog: Program) -> None:
-    """Load ``prog`` into the Highs object ``h``."""
+    """Load ``prog`` into the Highs object ``h``, column-wise, from contiguous arrays: HiGHS
+    copies them in C++ (highspy's array overload of ``passModel``), where a ``HighsLp`` built
+    field by field converts every array to a vector under the GIL (about a quarter of a
+    microsecond a nonzero, stretches of half a second at ten million, in which a thread
+    waiting on a deadline cannot run)."""
     import highspy
 
-    lp = highspy.HighsLp()
-    n, m = len(prog.c), len(prog.row_lo)
-    lp.num_col_, lp.num_row_ = n, m
-    lp.col_cost_ = prog.c.astype(np.float64)
-    lp.offset_ = float(prog.offset)
-    lp.col_lower_ = prog.col_lo.astype(np.float64)
-    lp.col_upper_ = prog.col_hi.astype(np.float64)
-    lp.row_lower_ = prog.row_lo.astype(np.float64)
-    lp.row_upper_ = prog.row_hi.astype(np.float64)
     M = prog.M.tocsc()
     M.sort_indices()
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
-    lp.a_matrix_.start_ = M.indptr.astype(np.int32)
-    lp.a_matrix_.index_ = M.indices.astype(np.int32)
-    lp.a_matrix_.value_ = M.data.astype(np.float64)
-    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
-                       for b in prog.integer]
-    h.passModel(lp)
+    n, m = len(prog.c), len(prog.row_lo)
+
+    def floats(x):
+        return np.ascontiguousarray(x, dtype=np.float64)
+
+    def ints(x):
+        return np.ascontiguousarray(x, dtype=np.int32)
+
+    status = h.passModel(n, m, M.nnz, int(highspy.MatrixFormat.kColwise),
+                         int(highspy.ObjSense.kMinimize), float(prog.offset),
+                         floats(prog.c), floats(prog.col_lo), floats(prog.col_hi),
+                         floats(prog.row_lo), floats(prog.row_hi),
+                         ints(M.indptr), ints(M.indices), floats(M.data),
+                         ints(np.where(prog.integer, int(highspy.HighsVarType.kInteger),
+                                       int(highspy.HighsVarType.kContinuous))))
+    if status == highspy.HighsStatus.kError:
+        raise SolverError(f"HiGHS refused a program of {n} columns, {m} rows and {M.nnz} nonzeros")
 
 
 def hold_deadline(h, deadline: float) -> list:

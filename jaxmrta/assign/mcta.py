@@ -206,6 +206,9 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
     Returns:
       :class:`MctaResult`.  At a time limit, ``phi`` is the best assignment found (MDTA if
       HiGHS found none) with :attr:`MctaOutcome.TIME_LIMIT` and its gap.
+      A full-graph program finished after the deadline is not passed to HiGHS (which
+      passes and presolves a program before it looks at its limit): MDTA's assignment
+      with :attr:`MctaOutcome.TIME_LIMIT`.
 
     Raises:
       SolverError: more than :data:`MAX_N` robots, unknown formulation, a formulation other
@@ -260,8 +263,12 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
     else:
         prog = build_conflict_free(D, A)
     t_arrays = time.perf_counter() - t0
-    remaining = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
-    x, code, obj, gap, tb, ts = run_program(prog, remaining)
+    remaining = None if deadline is None else deadline - time.perf_counter()
+    if remaining is not None and remaining <= 0:
+        # HiGHS would pass and presolve the program first, whatever its limit (seconds)
+        x, code, gap, tb, ts = None, MctaOutcome.TIME_LIMIT, math.inf, 0.0, 0.0
+    else:
+        x, code, obj, gap, tb, ts = run_program(prog, remaining)
     build = t_arrays + tb
     if x is None:
         phi = solve_mdta(D)

@@ -1,5 +1,5 @@
-"""Peak memory of the full conflict graph and of the full-graph MCTA programs, each case in a
-fresh process (peak RSS from ``ru_maxrss``).
+"""The full conflict graph and the full-graph MCTA programs: peak memory (each case in a fresh
+process, peak RSS from ``ru_maxrss``) and how a call holds its time limit.
 
 ``evaluate``: one deployment's kernels (distances, trajectories, packed conflict graph) on a
 MovingAI map, the RSS after importing and loading against the peak after ``evaluate``.
@@ -11,8 +11,14 @@ program is built; prints each program's nonzeros (counted before it is built), t
 the bytes a nonzero above the ``"lazy-cliques"`` run's peak, and whether the default budget
 refuses it.
 
-    .venv/bin/python experiments/bench_memory.py evaluate --robots 100 150 200 [--tree DIR]
-    .venv/bin/python experiments/bench_memory.py formulations --robots 100 150 [--time-limit 20] [--formulations ...]
+``limits``: in one process per tree, ``solve(inst, "mcta+gm", formulation=F, time_limit=S)``
+for each limit and formulation, one after another: the seconds until the call returned, and
+until the work it abandoned at its deadline had ended too (the next call starts then).
+``--tree DIR`` runs another checkout first.
+
+    .venv/bin/python experiments/bench_full_graph.py evaluate --robots 100 150 200 [--tree DIR]
+    .venv/bin/python experiments/bench_full_graph.py formulations --robots 100 150 [--formulations F ...]
+    .venv/bin/python experiments/bench_full_graph.py limits --robots 100 --limits 1 2 3 5 [--tree DIR]
 """
 
 from __future__ import annotations
@@ -60,6 +66,30 @@ print(json.dumps(dict(wall=wall, status=plan.status, nonzeros=counted[-1] if cou
                       rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20)))
 """
 
+LIMITS = r"""
+import json, sys, time
+import numpy as np
+import jaxmrta as jm
+from jaxmrta import deadline
+where, N, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+limits, formulations = json.loads(sys.argv[4]), json.loads(sys.argv[5])
+rm = jm.from_movingai(where)
+v = np.random.default_rng(seed).permutation(rm.n_vertices)
+inst = jm.make_instance(rm, v[:N].tolist(), v[N:2 * N].tolist())
+jm.solve(inst, "mdta", time_limit=60)
+rows = []
+for limit in limits:
+    for formulation in formulations:
+        t0 = time.perf_counter()
+        plan = jm.solve(inst, "mcta+gm", formulation=formulation, time_limit=limit)
+        call = time.perf_counter() - t0
+        while deadline.pending():
+            time.sleep(0.02)
+        rows.append(dict(limit=limit, formulation=formulation, call=call,
+                         idle=time.perf_counter() - t0, status=plan.status))
+print(json.dumps(rows))
+"""
+
 
 def _run(child: str, args: list, tree: str | None = None) -> dict | str:
     env = dict(os.environ)
@@ -105,18 +135,34 @@ def formulations(args) -> None:
                   f"{r['wall']:.1f} | {r['rss']:.2f} | {per} |", flush=True)
 
 
+def limits(args) -> None:
+    print("| tree | limit s | formulation | call s | over the limit s | until its work ended s | status |")
+    print("|---|---|---|---|---|---|---|")
+    for tree in ([args.tree] if args.tree else []) + [None]:
+        name = tree or "this checkout"
+        rows = _run(LIMITS, [args.map, args.robots[0], args.seed, json.dumps(args.limits),
+                             json.dumps(args.formulations)], tree)
+        if isinstance(rows, str):
+            print(f"| {name} | {rows} |", flush=True)
+            continue
+        for r in rows:
+            print(f"| {name} | {r['limit']:g} | {r['formulation']} | {r['call']:.2f} | "
+                  f"{r['call'] - r['limit']:+.2f} | {r['idle']:.2f} | {r['status']} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("part", choices=["evaluate", "formulations"])
+    ap.add_argument("part", choices=["evaluate", "formulations", "limits"])
     ap.add_argument("--robots", type=int, nargs="+", default=[100, 150])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--map", default="/work/shared/maps/room-32-32-4.map")
     ap.add_argument("--time-limit", type=float, default=20.0)
+    ap.add_argument("--limits", type=float, nargs="+", default=[1, 2, 3, 5], help="for limits")
     ap.add_argument("--formulations", nargs="+", default=["adjacency", "incidence", "conflict-free"],
                     help="full-graph formulations to build (incidence at N = 150 holds about 22 GB)")
-    ap.add_argument("--tree", help="another checkout to measure first (evaluate only)")
+    ap.add_argument("--tree", help="another checkout to measure first (evaluate, limits)")
     args = ap.parse_args()
-    evaluate(args) if args.part == "evaluate" else formulations(args)
+    {"evaluate": evaluate, "formulations": formulations, "limits": limits}[args.part](args)
 
 
 if __name__ == "__main__":
