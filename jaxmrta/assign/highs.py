@@ -97,11 +97,10 @@ class Program:
 
 
 def pass_model(h, prog: Program) -> None:
-    """Load ``prog`` into the Highs object ``h``, column-wise, from contiguous arrays: HiGHS
-    copies them in C++ (highspy's array overload of ``passModel``), where a ``HighsLp`` built
-    field by field converts every array to a vector under the GIL (about a quarter of a
-    microsecond a nonzero, stretches of half a second at ten million, in which a thread
-    waiting on a deadline cannot run)."""
+    """Load ``prog`` into the Highs object ``h``, column-wise, from contiguous arrays
+    (highspy's array overload of ``passModel``, which HiGHS copies in C++; a ``HighsLp`` set
+    field by field converts each array holding the GIL, for long enough at millions of
+    nonzeros to keep a thread waiting on a deadline from running)."""
     import highspy
 
     M = prog.M.tocsc()
