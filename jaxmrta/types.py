@@ -153,6 +153,19 @@ def pack_bits(A) -> np.ndarray:
     return np.packbits(flat, axis=-1, bitorder="little").view("<u4").astype(np.uint32)
 
 
+_BITS_IN_BYTE = np.array([bin(b).count("1") for b in range(256)], dtype=np.uint8)
+
+
+def count_bits(bits) -> int:
+    """The number of set bits of bit-packed rows ``uint32[..., W]`` (host), a leading row at
+    a time: for one deployment's conflict graph ``uint32[N, N, W]``, the nonzeros of ``A``
+    (each edge twice) without unpacking it."""
+    bits = np.asarray(bits)
+    rows = bits.reshape(-1, *bits.shape[-2:]) if bits.ndim > 1 else bits[None]
+    return sum(int(_BITS_IN_BYTE[np.ascontiguousarray(row, dtype="<u4").view(np.uint8)].sum(
+        dtype=np.int64)) for row in rows)
+
+
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True, init=False)
 class Evaluation:

@@ -94,6 +94,43 @@ def test_a_full_graph_program_above_its_budget_is_refused_in_one_line_before_it_
     assert solve_mcta(ev.D, ev.A, formulation="adjacency").outcome == MctaOutcome.OPTIMAL
 
 
+def test_the_stage_refuses_a_program_too_large_before_it_unpacks_the_conflict_graph(
+        monkeypatch):
+    """``solve`` counts the program from the packed graph (:func:`jaxmrta.types.count_bits`)
+    and refuses it in one line without unpacking ``A``; one nonzero more and it runs."""
+    import jaxmrta.assign.mcta as mcta
+    from jaxmrta import solve
+    from jaxmrta.types import Evaluation
+
+    inst = figure_b1_instance()
+    pairs = int(np.asarray(reference_evaluation(inst).A).sum())
+    assert pairs > 0
+    need = programs.program_nonzeros("incidence", 2, pairs)
+    real = Evaluation.A
+    unpacked = []
+    monkeypatch.setattr(Evaluation, "A", property(lambda ev: unpacked.append(1) or real.fget(ev)))
+    monkeypatch.setattr(mcta, "FULL_PROGRAM_NONZEROS", need - 1)
+    for method in ("mcta", "mcta+gm"):
+        with pytest.raises(SolverError, match=rf"'incidence'.*{need:,} nonzeros") as err:
+            solve(inst, method, formulation="incidence")
+        assert "\n" not in str(err.value)
+    assert not unpacked
+    monkeypatch.setattr(mcta, "FULL_PROGRAM_NONZEROS", need)
+    assert solve(inst, "mcta", formulation="incidence").stats["mcta_status"] == "optimal"
+    assert unpacked
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_count_bits_counts_the_nonzeros_of_the_graph(seed):
+    from jaxmrta.types import count_bits, pack_bits
+
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(1, 12))
+    A = rng.random((N, N, N, N)) < rng.random()
+    assert count_bits(pack_bits(A)) == int(A.sum())
+    assert count_bits(pack_bits(A[None])) == int(A.sum())
+
+
 @pytest.mark.parametrize("formulation", ["adjacency", "incidence", "conflict-free"])
 def test_a_program_built_after_the_deadline_is_not_passed_to_highs(monkeypatch, formulation):
     """A fake slow build: the deadline passes while the program is built, so HiGHS (which

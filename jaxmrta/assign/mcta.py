@@ -128,7 +128,7 @@ from .programs import (
 
 __all__ = ["CLIQUE_TABLE_BUDGET", "DEFAULT_FORMULATION", "FORMULATIONS", "FULL_PROGRAM_NONZEROS",
            "MAX_N", "PRODUCT_MAX_N",
-           "MctaResult", "check_size",
+           "MctaResult", "check_program", "check_size",
            "conflict_edges", "default_formulation", "occupancy_cliques", "penalty_weight",
            "solve_mcta"]
 
@@ -160,6 +160,20 @@ def check_size(N: int) -> None:
         raise SolverError(f"MCTA takes at most {MAX_N} robots (got N = {N}: its programs would "
                           f"have N^2 = {N * N:,} assignment columns, beyond what it solves "
                           "exactly within a minute); use mdta+gm, mdta+st or dec-mcta+gm")
+
+
+def check_program(formulation: str, N: int, pairs: int) -> None:
+    """:class:`SolverError` (one line) when the full-graph ``formulation``'s program for ``N``
+    robots and a conflict graph of ``pairs`` nonzeros (each edge twice) would hold more than
+    :data:`FULL_PROGRAM_NONZEROS` nonzeros; nothing for the lazy formulations."""
+    if is_lazy(formulation):
+        return
+    nonzeros = program_nonzeros(formulation, N, pairs)
+    if nonzeros > FULL_PROGRAM_NONZEROS:
+        raise SolverError(f"the {formulation!r} formulation's program for N = {N} would hold "
+                          f"{nonzeros:,} nonzeros ({pairs // 2:,} conflict edges), above "
+                          f"{FULL_PROGRAM_NONZEROS:,} (HiGHS holds 70-360 bytes each): use "
+                          "'lazy-cliques' (the default) or 'lazy'")
 
 
 def default_formulation(D: np.ndarray, formulation: str | None = None) -> str:
@@ -240,13 +254,7 @@ def solve_mcta(D: np.ndarray, A: np.ndarray | None = None, *, formulation: str |
                           f"refused above N = {PRODUCT_MAX_N} robots (got N = {N}); use "
                           "'lazy', 'adjacency' or 'incidence'")
     if not lazy:
-        pairs = int(np.count_nonzero(A))
-        nonzeros = program_nonzeros(formulation, N, pairs)
-        if nonzeros > FULL_PROGRAM_NONZEROS:
-            raise SolverError(f"the {formulation!r} formulation's program for N = {N} would hold "
-                              f"{nonzeros:,} nonzeros ({pairs // 2:,} conflict edges), above "
-                              f"{FULL_PROGRAM_NONZEROS:,} (HiGHS holds 70-360 bytes each): use "
-                              "'lazy-cliques' (the default) or 'lazy'")
+        check_program(formulation, N, int(np.count_nonzero(A)))
     deadline = None if time_limit is None else time.perf_counter() + time_limit
     if lazy:
         r = solve_lazy(D, lambda phi: assignment_conflicts(A, phi), deadline, paths, parks,

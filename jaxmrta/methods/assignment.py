@@ -195,11 +195,17 @@ class MCTA(_Objective, Assignment):
         (:func:`jaxmrta.assign.mcta.default_formulation`): the lazy formulations'
         ``conflicts(phi)`` (from the conflict graph when held, else from the chosen
         trajectories; ``"lazy-cliques"`` also every trajectory, ``paths``), or ``A`` for the
-        full-graph ones."""
-        from ..assign.mcta import default_formulation
+        full-graph ones, once their program's size is counted from the packed graph
+        (:func:`jaxmrta.assign.mcta.check_program`: a program too large is refused before
+        ``A`` is unpacked)."""
+        from ..assign.mcta import check_program, default_formulation
+        from ..types import count_bits
 
         formulation = default_formulation(source.D, self.formulation_of(options))
         if not is_lazy(formulation):
+            bits = getattr(source, "bits", None)
+            if bits is not None:
+                check_program(formulation, np.asarray(source.D).shape[0], count_bits(bits))
             return dict(A=np.asarray(source.A, dtype=bool), formulation=formulation)
         inputs = {"formulation": formulation}
         if formulation == "lazy-cliques":
