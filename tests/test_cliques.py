@@ -88,6 +88,29 @@ def test_the_cliques_are_the_conflict_graph(semantics):
     assert semantics == "vanish" or missed > 0
 
 
+@pytest.mark.parametrize("semantics", ["vanish", "stay"])
+def test_sorting_the_composite_numbers_orders_the_cliques_as_the_stable_argsort(semantics,
+                                                                              monkeypatch):
+    """Below :data:`cliques.COMPOSITE_BOUND` a block is ordered by sorting the numbers
+    ``key Q + q``; above it (the bound set to 0) by a stable argsort of the keys: the same
+    cliques, in the same order, on seeded grids in blocks of several sizes."""
+    parks = semantics == "stay"
+    real_sort, sorts = np.sort, []
+    for seed, block in itertools.product(range(10), (7, 1 << 30)):
+        ev = reference_evaluation(grid_instance(5, 5, 9, seed), semantics)
+        monkeypatch.setattr(cliques, "CLIQUE_BLOCK_ENTRIES", block)
+        monkeypatch.setattr(np, "sort", lambda a, *k, **kw: sorts.append(1) or real_sort(a, *k, **kw))
+        fast = cliques.occupancy_cliques(ev.paths, parks)
+        assert sorts  # the numbers were sorted
+        sorts.clear()
+        monkeypatch.setattr(cliques, "COMPOSITE_BOUND", 0)
+        stable = cliques.occupancy_cliques(ev.paths, parks)
+        assert not sorts
+        monkeypatch.undo()
+        assert len(fast[1]) > 1
+        assert all(np.array_equal(a, b) for a, b in zip(fast, stable, strict=True)), seed
+
+
 def test_parked_repeats_the_last_vertex():
     paths = np.array([[[3, 4, -1, -1], [5, -1, -1, -1]]], np.int32)
     assert cliques.parked(paths).tolist() == [[[3, 4, 4, 4], [5, 5, 5, 5]]]

@@ -31,6 +31,12 @@ def parked(paths: np.ndarray) -> np.ndarray:
 CLIQUE_BLOCK_ENTRIES: int = 1 << 22
 
 
+#: Bound on ``key Q + q`` (``Q = N^2`` trajectories, ``key < V (T+1) (V + 1)``) under which
+#: :func:`occupancy_cliques` orders a block's entries by sorting those numbers (several times
+#: faster than a stable argsort of the keys, the same order); above it, the argsort.
+COMPOSITE_BOUND: int = 2**63
+
+
 def occupancy_cliques(paths: np.ndarray, parks: bool = False,
                       deadline: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The cliques of ``"lazy-cliques"`` (module docstring) from ``paths: int[N, N, T+1]``
@@ -51,6 +57,8 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False,
     top = int(P.max()) if P.size else -1
     V = top + 1 if top >= 0 else 1
     step = max(1, CLIQUE_BLOCK_ENTRIES // max(N * N, 1))
+    Q = N * N
+    composite = V * T1 * (V + 1) * Q < COMPOSITE_BOUND  # every key Q + q fits in int64
     keys, members, sizes = [], [], []
     for t0 in range(0, T1, step):
         if deadline is not None and time.perf_counter() > deadline:
@@ -63,9 +71,12 @@ def occupancy_cliques(paths: np.ndarray, parks: bool = False,
         qm, tm = np.nonzero((a >= 0) & (b >= 0) & (a != b))
         a, b = a[qm, tm], b[qm, tm]
         along = V * T1 + (np.minimum(a, b) * V + np.maximum(a, b)) * T1 + (tm + t0)
-        key = np.concatenate([here, along])
-        order = np.argsort(key, kind="stable")  # a group's members stay in increasing q
-        key, member = key[order], np.concatenate([q, qm])[order]
+        if composite:  # sorted (key, q) pairs as the numbers key Q + q: a value sort
+            key, member = np.divmod(np.sort(np.concatenate([here * Q + q, along * Q + qm])), Q)
+        else:
+            key = np.concatenate([here, along])
+            order = np.argsort(key, kind="stable")  # a group's members stay in increasing q
+            key, member = key[order], np.concatenate([q, qm])[order]
         if not len(key):
             continue
         starts = np.concatenate([[0], np.flatnonzero(np.diff(key)) + 1, [len(key)]])

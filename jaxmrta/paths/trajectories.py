@@ -58,12 +58,12 @@ def canonical_table(neighbours: Sequence[np.ndarray], dist: np.ndarray,
     reach = left < UNREACHABLE
     T1 = int(left[reach].max()) + 1 if reach.any() else 1
     left = np.where(reach, left, -1)
-    hop = next_hops(neighbours, d)
-    goal = np.broadcast_to(np.arange(M, dtype=np.int64), left.shape)
+    hop = next_hops(neighbours, d).ravel()  # hop[j V + v]
+    row = np.arange(M, dtype=np.int64)[None, :] * d.shape[1]
     here = np.broadcast_to(s[:, None], left.shape).copy()
-    out = np.empty((len(s), M, T1), dtype=np.int32)
+    out = np.empty((T1, len(s), M), dtype=np.int32)  # time-major: each step one contiguous write
     for t in range(T1):
-        out[:, :, t] = np.where(left >= 0, here, NO_VERTEX)
-        here = np.where(left > 0, hop[goal, here], here)
+        out[t] = np.where(left >= 0, here, NO_VERTEX)
+        here = np.where(left > 0, hop[row + here], here)
         left -= 1
-    return out
+    return np.ascontiguousarray(out.transpose(1, 2, 0))
