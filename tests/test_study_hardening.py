@@ -418,6 +418,26 @@ def test_a_bad_scheduler_address_fails_within_seconds(tmp_path, monkeypatch):
     assert asked == [SCHEDULER_TIMEOUT] and 0 < SCHEDULER_TIMEOUT <= 10
 
 
+@pytest.mark.parametrize("quiet", [False, True])
+def test_the_command_lines_resource_tracker_does_not_warn_after_the_last_line(quiet):
+    """A semaphore whose release the resource tracker was not told of (a process ended at once,
+    as an interrupted study ends) makes it warn on stderr after the process's last line,
+    unless the command line started it quiet (``cli._quiet_resource_tracker``)."""
+    child = ("import multiprocessing, os, sys\n"
+             "from jaxmrta import cli\n"
+             f"if {quiet}: cli._quiet_resource_tracker()\n"
+             "lock = multiprocessing.get_context('spawn').Lock()\n"
+             "print('jaxmrta: interrupted', file=sys.stderr)\n"
+             "sys.stderr.flush()\n"
+             "os._exit(130)\n")
+    done = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 130
+    lines = done.stderr.strip().splitlines()
+    assert (lines == ["jaxmrta: interrupted"]) == quiet, done.stderr
+    assert quiet or "leaked semaphore" in done.stderr
+
+
 def test_sigterm_always_ends_with_the_interrupted_line(tmp_path):
     """SIGTERM at varied moments (loading, claiming, solving): one line, exit 130, never a
     traceback; the store resumes."""

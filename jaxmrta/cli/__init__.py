@@ -69,6 +69,8 @@ def main(argv=None) -> int:
     an interrupt (exit 130): the study has stored its trials, closed its store and ended its
     workers, and the interpreter's finalization (JAX's and XLA's teardown, 0.3-2 s on a
     loaded machine) would keep the process alive well after its "interrupted" line."""
+    if argv is None:
+        _quiet_resource_tracker()
     code = _main(argv)
     if argv is None:
         from .. import deadline
@@ -76,6 +78,21 @@ def main(argv=None) -> int:
         if deadline.pending() or code == EXIT_INTERRUPTED:
             _end_now(code)
     return code
+
+
+#: The ``-W`` option that the processes the command line starts (multiprocessing's resource
+#: tracker among them) take from :data:`sys.warnoptions`.
+QUIET_RESOURCE_TRACKER = "ignore::UserWarning:multiprocessing.resource_tracker"
+
+
+def _quiet_resource_tracker() -> None:
+    """Start every later child process with :data:`QUIET_RESOURCE_TRACKER`: after an
+    interrupt the workers are killed and the process ends at once (:func:`_end_now`), so
+    multiprocessing's resource tracker, the last process to end, may find a pool semaphore
+    whose release it was not told of (a thread was releasing it), remove it, and warn of it
+    on stderr after the "interrupted" line."""
+    if QUIET_RESOURCE_TRACKER not in sys.warnoptions:
+        sys.warnoptions.append(QUIET_RESOURCE_TRACKER)
 
 
 def _end_now(code: int) -> None:
