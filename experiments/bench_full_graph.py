@@ -29,35 +29,34 @@ import os
 import subprocess
 import sys
 
-EVALUATE = r"""
+#: What every child starts with: the map, the deployment of ``seed`` (``argv[1:4]``).
+DEPLOYMENT = r"""
 import json, resource, sys, time
 import numpy as np
 import jaxmrta as jm
 where, N, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 rm = jm.from_movingai(where)
 v = np.random.default_rng(seed).permutation(rm.n_vertices)
+inst = jm.make_instance(rm, v[:N].tolist(), v[N:2 * N].tolist())
+"""
+
+EVALUATE = DEPLOYMENT + r"""
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 t0 = time.perf_counter()
-ev = jm.evaluation.evaluate(rm, v[:N], v[N:2 * N])
+ev = jm.evaluation.evaluate(rm, inst.starts, inst.goals)
 wall = time.perf_counter() - t0
 print(json.dumps(dict(before=before, wall=wall, edges=int(np.bitwise_count(np.asarray(ev.bits)).sum()) // 2,
                       rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20)))
 """
 
-SOLVE = r"""
-import json, resource, sys, time
-import numpy as np
-import jaxmrta as jm
+SOLVE = DEPLOYMENT + r"""
 import jaxmrta.assign.mcta as mcta
-where, N, seed, formulation, limit = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], float(sys.argv[5])
+formulation, limit = sys.argv[4], float(sys.argv[5])
 budget = mcta.FULL_PROGRAM_NONZEROS
 mcta.FULL_PROGRAM_NONZEROS = 10**15
 counted = []
 real = mcta.program_nonzeros
 mcta.program_nonzeros = lambda *a: counted.append(real(*a)) or counted[-1]
-rm = jm.from_movingai(where)
-v = np.random.default_rng(seed).permutation(rm.n_vertices)
-inst = jm.make_instance(rm, v[:N].tolist(), v[N:2 * N].tolist())
 t0 = time.perf_counter()
 plan = jm.solve(inst, "mcta", formulation=formulation, time_limit=limit)
 wall = time.perf_counter() - t0
@@ -66,16 +65,9 @@ print(json.dumps(dict(wall=wall, status=plan.status, nonzeros=counted[-1] if cou
                       rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20)))
 """
 
-LIMITS = r"""
-import json, sys, time
-import numpy as np
-import jaxmrta as jm
+LIMITS = DEPLOYMENT + r"""
 from jaxmrta import deadline
-where, N, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 limits, formulations = json.loads(sys.argv[4]), json.loads(sys.argv[5])
-rm = jm.from_movingai(where)
-v = np.random.default_rng(seed).permutation(rm.n_vertices)
-inst = jm.make_instance(rm, v[:N].tolist(), v[N:2 * N].tolist())
 jm.solve(inst, "mdta", time_limit=60)
 rows = []
 for limit in limits:

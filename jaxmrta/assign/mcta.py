@@ -165,9 +165,7 @@ def check_size(N: int) -> None:
 def check_program(formulation: str, N: int, pairs: int) -> None:
     """:class:`SolverError` (one line) when the full-graph ``formulation``'s program for ``N``
     robots and a conflict graph of ``pairs`` nonzeros (each edge twice) would hold more than
-    :data:`FULL_PROGRAM_NONZEROS` nonzeros; nothing for the lazy formulations."""
-    if is_lazy(formulation):
-        return
+    :data:`FULL_PROGRAM_NONZEROS` nonzeros (the callers ask only for the full-graph ones)."""
     nonzeros = program_nonzeros(formulation, N, pairs)
     if nonzeros > FULL_PROGRAM_NONZEROS:
         raise SolverError(f"the {formulation!r} formulation's program for N = {N} would hold "
